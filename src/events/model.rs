@@ -1,0 +1,159 @@
+//! Plain data of the event tables (SPEC "Event tables"). Writing/reading them is in `events::tables`.
+
+use serde::{Deserialize, Serialize};
+
+/// Kind of event.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EventKind {
+    /// Car-following episode.
+    CarFollowing,
+    /// Cut-in.
+    CutIn,
+}
+
+impl EventKind {
+    /// Table spelling.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::CarFollowing => "car_following",
+            Self::CutIn => "cut_in",
+        }
+    }
+    /// Parse the table spelling.
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "car_following" => Some(Self::CarFollowing),
+            "cut_in" => Some(Self::CutIn),
+            _ => None,
+        }
+    }
+}
+
+/// Label of an event (SPEC "Labels").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Label {
+    /// Braking with peak deceleration ≥ 0.4 g while following a lead.
+    Dangerous,
+    /// No braking beyond 0.25 g and no ADAS.
+    Normal,
+    /// Anything else; excluded from ROC.
+    Ambiguous,
+}
+
+impl Label {
+    /// Table spelling.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Dangerous => "dangerous",
+            Self::Normal => "normal",
+            Self::Ambiguous => "ambiguous",
+        }
+    }
+    /// Parse the table spelling.
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "dangerous" => Some(Self::Dangerous),
+            "normal" => Some(Self::Normal),
+            "ambiguous" => Some(Self::Ambiguous),
+            _ => None,
+        }
+    }
+}
+
+/// One row of `events.parquet` / `events.csv`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Event {
+    /// Trip id.
+    pub trip: String,
+    /// Event number within the trip.
+    pub event_id: u32,
+    /// Kind.
+    pub kind: EventKind,
+    /// Label.
+    pub label: Label,
+    /// Start, s (trip time).
+    pub t_start: f64,
+    /// End, s.
+    pub t_end: f64,
+    /// Lead (or cutting) target's track id (the first one when ids switched).
+    pub lead_id: i64,
+    /// Driver's braking onset inside the event.
+    pub onset_t: Option<f64>,
+    /// Peak deceleration, m/s² (positive).
+    pub peak_decel: f64,
+    /// Minimum TTC, s (+∞ when never closing).
+    pub min_ttc: f64,
+    /// Minimum TM, s.
+    pub min_tm: f64,
+    /// Minimum THW, s.
+    pub min_thw: f64,
+    /// Cut-ins: when the target's near edge reached the lane line.
+    pub crossing_t: Option<f64>,
+    /// Cut-ins: quarter-lane section `y0`…`y4` of the target at the driver's onset.
+    pub section_at_onset: Option<String>,
+}
+
+/// One row of `onsets.csv`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Onset {
+    /// Trip id.
+    pub trip: String,
+    /// Event number within the trip.
+    pub event_id: u32,
+    /// Label of the event.
+    pub label: Label,
+    /// Onset time, s.
+    pub onset_t: f64,
+    /// Host speed at onset, m/s.
+    pub v_host: f64,
+    /// Target speed at onset, m/s.
+    pub v_target: f64,
+    /// Gap at onset, m.
+    pub gap: f64,
+    /// 1/TTC at onset, s⁻¹.
+    pub ittc: f64,
+    /// TM at onset, s.
+    pub tm: f64,
+    /// THW at onset, s.
+    pub thw: f64,
+}
+
+/// The aligned per-sample series of one event (rows of `series.parquet`). NaN where the lead was not seen.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct EventSeries {
+    /// Trip id.
+    pub trip: String,
+    /// Event number within the trip.
+    pub event_id: u32,
+    /// Time, s.
+    pub t: Vec<f64>,
+    /// Host speed, m/s.
+    pub v_host: Vec<f64>,
+    /// Host acceleration, m/s².
+    pub a_host: Vec<f64>,
+    /// Target absolute speed, m/s.
+    pub v_target: Vec<f64>,
+    /// Gap, m.
+    pub gap: Vec<f64>,
+    /// 1/TTC, s⁻¹.
+    pub ittc: Vec<f64>,
+    /// TM, s.
+    pub tm: Vec<f64>,
+    /// THW, s.
+    pub thw: Vec<f64>,
+    /// Lateral offset of the target, m.
+    pub dy: Vec<f64>,
+}
+
+/// Everything `extract` writes.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct EventTables {
+    /// Events, sorted by (trip, event_id).
+    pub events: Vec<Event>,
+    /// Braking onsets inside events.
+    pub onsets: Vec<Onset>,
+    /// Per-event series.
+    pub series: Vec<EventSeries>,
+}

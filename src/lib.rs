@@ -1,0 +1,17 @@
+//! # ndrisk — naturalistic-driving-data risk pipeline
+//!
+//! Implements the method of Liu, Zhu, Zhao, Ma, "A Gradual Takeover Strategy of the Active Safety System" on
+//! field-operational-test logs. The data's path is the module path:
+//!
+//! logs ([`log`]) → events ([`events`]) → statistics → calibration → controller (`takeover` crate) →
+//! closed loop → report. Each stage is a pure library module; [`commands`] wires stages to files.
+
+pub mod cli;
+pub mod commands;
+pub mod config;
+pub mod error;
+pub mod events;
+pub mod log;
+pub mod progress;
+
+pub use error::Outcome;

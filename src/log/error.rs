@@ -1,0 +1,209 @@
+//! Errors of log I/O ([`LogError`]) and validation findings ([`Problem`]).
+//!
+//! Every message names the file, the channel (`ego`, `targets`, `lanes`, or `trip` for metadata) and, where
+//! there is one, the 1-based data row (the first row after the CSV header is row 1; in MCAP the n-th message
+//! of the channel is row n) and the offending value, so that a user can open the file and find it.
+
+use std::fmt;
+
+/// One finding of `validate` (or a read error turned into one).
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Problem {
+    /// File (or trip folder) the problem is in.
+    pub file: String,
+    /// Channel: `ego`, `targets`, `lanes` or `trip`.
+    pub channel: String,
+    /// 1-based data row, when the problem is at one row.
+    pub row: Option<usize>,
+    /// What is wrong, with the values.
+    pub message: String,
+}
+
+impl fmt::Display for Problem {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.row {
+            Some(r) => write!(f, "{}: {} row {}: {}", self.file, self.channel, r, self.message),
+            None => write!(f, "{}: {}: {}", self.file, self.channel, self.message),
+        }
+    }
+}
+
+/// An error reading or writing a trip.
+#[derive(Debug, thiserror::Error)]
+pub enum LogError {
+    /// The file could not be opened, read or written.
+    #[error("{file}: {source}")]
+    Io {
+        /// File.
+        file: String,
+        /// Underlying error.
+        source: std::io::Error,
+    },
+    /// A required column (CSV) or field (MCAP) is absent.
+    #[error("{file}: {channel}: missing column `{column}`")]
+    MissingColumn {
+        /// File.
+        file: String,
+        /// Channel.
+        channel: String,
+        /// Canonical column name (and the source name when a mapping renamed it).
+        column: String,
+    },
+    /// A value does not parse as its column's type.
+    #[error("{file}: {channel} row {row}: column `{column}`: cannot read {value:?} as {expected}")]
+    BadValue {
+        /// File.
+        file: String,
+        /// Channel.
+        channel: String,
+        /// 1-based data row.
+        row: usize,
+        /// Column.
+        column: String,
+        /// The text found (truncated to 80 characters).
+        value: String,
+        /// The expected type, e.g. `a number`.
+        expected: &'static str,
+    },
+    /// A row is malformed (wrong number of fields, invalid UTF-8, invalid JSON).
+    #[error("{file}: {channel} row {row}: {message}")]
+    BadRow {
+        /// File.
+        file: String,
+        /// Channel.
+        channel: String,
+        /// 1-based data row.
+        row: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// A file or channel has no data at all (empty file, no header, no messages on `/ego`).
+    #[error("{file}: {channel}: {message}")]
+    Empty {
+        /// File.
+        file: String,
+        /// Channel.
+        channel: String,
+        /// What is missing.
+        message: String,
+    },
+    /// The MCAP container is damaged: truncated, bad magic, bad chunk CRC, undecodable chunk.
+    #[error("{file}: MCAP file is damaged{}: {message}", at_record(*.record))]
+    Mcap {
+        /// File.
+        file: String,
+        /// Records read successfully before the damage (0-based index of the failing record).
+        record: Option<usize>,
+        /// The MCAP library's description.
+        message: String,
+    },
+    /// `trip.toml` or the MCAP trip metadata is invalid.
+    #[error("{file}: trip: {message}")]
+    Meta {
+        /// File.
+        file: String,
+        /// Parser message.
+        message: String,
+    },
+    /// The mapping file is invalid.
+    #[error("{file}: mapping: {message}")]
+    Mapping {
+        /// File.
+        file: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// The trip cannot be written (e.g. a CSV column is shorter than `t`).
+    #[error("{file}: {channel}: cannot write: {message}")]
+    Write {
+        /// File.
+        file: String,
+        /// Channel.
+        channel: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+fn at_record(record: Option<usize>) -> String {
+    record.map(|r| format!(" after record {r}")).unwrap_or_default()
+}
+
+impl LogError {
+    /// An I/O error on `file`.
+    pub fn io(file: impl fmt::Display, source: std::io::Error) -> Self {
+        Self::Io { file: file.to_string(), source }
+    }
+
+    /// The file the error is about.
+    pub fn file(&self) -> &str {
+        match self {
+            Self::Io { file, .. }
+            | Self::MissingColumn { file, .. }
+            | Self::BadValue { file, .. }
+            | Self::BadRow { file, .. }
+            | Self::Empty { file, .. }
+            | Self::Mcap { file, .. }
+            | Self::Meta { file, .. }
+            | Self::Mapping { file, .. }
+            | Self::Write { file, .. } => file,
+        }
+    }
+
+    /// The same error as a [`Problem`] (file, channel, row, message without the prefix).
+    pub fn to_problem(&self) -> Problem {
+        let p = |channel: &str, row: Option<usize>, message: String| Problem {
+            file: self.file().to_string(),
+            channel: channel.to_string(),
+            row,
+            message,
+        };
+        match self {
+            Self::Io { source, .. } => p("file", None, source.to_string()),
+            Self::MissingColumn { channel, column, .. } => p(channel, None, format!("missing column `{column}`")),
+            Self::BadValue { channel, row, column, value, expected, .. } => {
+                p(channel, Some(*row), format!("column `{column}`: cannot read {value:?} as {expected}"))
+            }
+            Self::BadRow { channel, row, message, .. } => p(channel, Some(*row), message.clone()),
+            Self::Empty { channel, message, .. } => p(channel, None, message.clone()),
+            Self::Mcap { record, message, .. } => {
+                p("mcap", None, format!("MCAP file is damaged{}: {message}", at_record(*record)))
+            }
+            Self::Meta { message, .. } => p("trip", None, message.clone()),
+            Self::Mapping { message, .. } => p("mapping", None, message.clone()),
+            Self::Write { channel, message, .. } => p(channel, None, format!("cannot write: {message}")),
+        }
+    }
+}
+
+/// Shortens a value for a message (at most 80 characters).
+pub(crate) fn snippet(s: &str) -> String {
+    if s.chars().count() <= 80 { s.to_string() } else { format!("{}…", s.chars().take(80).collect::<String>()) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn problem_display_names_file_channel_row() {
+        let p = Problem { file: "a/ego.csv".into(), channel: "ego".into(), row: Some(7), message: "NaN".into() };
+        assert_eq!(p.to_string(), "a/ego.csv: ego row 7: NaN");
+        let p = Problem { row: None, ..p };
+        assert_eq!(p.to_string(), "a/ego.csv: ego: NaN");
+    }
+
+    #[test]
+    fn error_to_problem_keeps_row() {
+        let e = LogError::BadValue {
+            file: "x/targets.csv".into(),
+            channel: "targets".into(),
+            row: 3,
+            column: "dx".into(),
+            value: "abc".into(),
+            expected: "a number",
+        };
+        assert_eq!(e.to_string(), "x/targets.csv: targets row 3: column `dx`: cannot read \"abc\" as a number");
+        assert_eq!(e.to_problem().to_string(), e.to_string());
+    }
+}
