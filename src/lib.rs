@@ -11,6 +11,7 @@ pub mod commands;
 pub mod config;
 pub mod error;
 pub mod events;
+pub mod import;
 pub mod log;
 pub mod progress;
 

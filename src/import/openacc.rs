@@ -1,0 +1,549 @@
+//! JRC OpenACC platoon files → one [`Trip`] per leader → follower pair, seen from the follower.
+//!
+//! Source: European Commission Joint Research Centre, OpenACC database (Makridis et al., "OpenACC. An open
+//! database of car-following experiments to study the properties of commercial ACC systems", Transportation
+//! Research Part C 125 (2021) 103047).
+//!
+//! Layout: key-value header lines (`Date,D,M,YYYY`, `Vehicle_order,<veh1>,…`, `Number_of_vehicles,N`,
+//! `ACC,0|1|2`, `Distance_setting,S|M|L|SL|`), then a table with `Time` (s), per vehicle index i `Speed<i>` (m/s),
+//! `E<i>`, `N<i>`, `Lon<i>`, `Lat<i>`, `Alt<i>`, and `IVS<i>` (m) = bumper-to-bumper gap from vehicle i (ahead) to
+//! vehicle i+1 (behind).
+//!
+//! Mapping of pair (i, i+1), trip id `<file stem>/<i>-<i+1>`, times as in `Time`:
+//! - ego: `t` = Time, `speed` = Speed<i+1>, `accel` = [`derive_accel`] of that speed, `adas` from the ACC header
+//!   (1 → all 1, 0 → all 0, 2 mixed → [`MixedAcc`], default: column left out, because the file does not say which
+//!   vehicles drove on ACC).
+//! - targets (one track, id = i, class car): `dx` = IVS<i>, `dy` = 0, `vx_rel` = Speed<i> − Speed<i+1>.
+//! - no lanes (the tool then assumes a 3.5 m lane centred on the ego).
+//!
+//! Nothing is invented. A row whose `Time` is unreadable or not increasing is dropped for all pairs. An ego row
+//! needs Speed<i+1> (a number ≥ 0) and a derivable acceleration; a target row additionally needs Speed<i> and
+//! IVS<i> > `min_gap_m` (gaps ≤ 0 are GNSS errors at standstill). A target row that fails is dropped while its
+//! ego row is kept (the extractor sees a target dropout). Every drop is reported as a [`Problem`], grouped into
+//! runs of consecutive rows.
+
+use super::{AccelFilter, ImportError, Problem, derive_accel, file_problem, number, run_problem, runs};
+use crate::log::{EgoChannel, TargetChannel, TargetClass, Trip, TripMeta};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// The attribution written into every trip's notes.
+pub const ATTRIBUTION: &str = "JRC OpenACC database (European Commission Joint Research Centre), Makridis et al., \
+\"OpenACC. An open database of car-following experiments to study the properties of commercial ACC systems\", \
+Transportation Research Part C 125 (2021) 103047";
+
+/// What `adas` becomes for a file with `ACC,2` (mixed platoon; the file does not say which vehicle used ACC).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MixedAcc {
+    /// Leave the `adas` column out (unknown) and warn.
+    #[default]
+    Omit,
+    /// Mark every sample as ADAS-controlled (conservative: no event is extracted).
+    On,
+    /// Mark every sample as manual.
+    Off,
+}
+
+/// Settings of the OpenACC importer (`[import.openacc]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OpenaccSettings {
+    /// Speed-derivative filter for the follower's acceleration.
+    pub accel: AccelFilter,
+    /// Gaps at or below this (m) are not real (GNSS error at standstill): those target rows are dropped.
+    pub min_gap_m: f64,
+    /// `adas` for files with `ACC,2`.
+    pub acc_mixed: MixedAcc,
+}
+
+impl Default for OpenaccSettings {
+    fn default() -> Self {
+        Self { accel: AccelFilter::default(), min_gap_m: 0.0, acc_mixed: MixedAcc::Omit }
+    }
+}
+
+/// The header lines of an OpenACC file.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct OpenaccHeader {
+    /// `D.M.YYYY` as in the file.
+    pub date: String,
+    /// Vehicle names, index 1 first.
+    pub vehicles: Vec<String>,
+    /// `Number_of_vehicles`.
+    pub number_of_vehicles: Option<usize>,
+    /// `ACC`: 0 all manual, 1 all ACC, 2 mixed.
+    pub acc: Option<u8>,
+    /// `Distance_setting` (ACC time-gap setting), empty for manual driving.
+    pub distance_setting: String,
+}
+
+/// Result of importing one file.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct OpenaccImport {
+    /// The header.
+    pub header: OpenaccHeader,
+    /// One trip per imported pair, in leader-index order.
+    pub trips: Vec<Trip>,
+    /// Everything dropped or skipped.
+    pub warnings: Vec<Problem>,
+}
+
+/// One table cell.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Cell {
+    Num(f64),
+    Empty,
+    /// Not a finite number; the text is in the record.
+    Bad,
+}
+
+fn cell(text: Option<&str>) -> Cell {
+    match text.map(str::trim) {
+        None | Some("") => Cell::Empty,
+        t => number(t).map_or(Cell::Bad, Cell::Num),
+    }
+}
+
+/// The file stem used in trip ids (`short_setting__dynamic_part1.csv` → `short_setting__dynamic_part1`).
+pub fn file_stem(file_name: &str) -> String {
+    let base = file_name.rsplit(['/', '\\']).next().unwrap_or(file_name);
+    base.strip_suffix(".csv").or_else(|| base.strip_suffix(".CSV")).unwrap_or(base).to_string()
+}
+
+/// Parse the header lines; returns the header and the byte offset of the table header line (`Time,…`).
+fn parse_header(text: &str, file: &str) -> Result<(OpenaccHeader, usize), ImportError> {
+    let mut header = OpenaccHeader::default();
+    let mut offset = 0usize;
+    let (mut saw_order, mut saw_acc) = (false, false);
+    for (line_no, line) in text.split_inclusive('\n').enumerate() {
+        let fields: Vec<&str> = line.trim_end_matches(['\r', '\n']).split(',').map(str::trim).collect();
+        let key = fields.first().copied().unwrap_or("").trim_start_matches('\u{feff}');
+        let rest = || fields.iter().skip(1).copied().filter(|s| !s.is_empty());
+        match key {
+            "Time" => {
+                if !saw_order || !saw_acc {
+                    return Err(ImportError::Format {
+                        file: file.to_string(),
+                        message: "not an OpenACC file: the header lines `Vehicle_order` and `ACC` must come \
+                                  before the `Time` table header"
+                            .into(),
+                    });
+                }
+                return Ok((header, offset));
+            }
+            "Date" => header.date = rest().collect::<Vec<_>>().join("."),
+            "Vehicle_order" => {
+                saw_order = true;
+                header.vehicles = rest().map(str::to_string).collect();
+            }
+            "Number_of_vehicles" => header.number_of_vehicles = rest().next().and_then(|s| s.parse().ok()),
+            "ACC" => {
+                saw_acc = true;
+                header.acc = rest().next().and_then(|s| s.parse().ok());
+            }
+            "Distance_setting" => header.distance_setting = rest().next().unwrap_or("").to_string(),
+            "" if line.trim().is_empty() => {}
+            other => {
+                return Err(ImportError::Format {
+                    file: file.to_string(),
+                    message: format!(
+                        "not an OpenACC file: line {} starts with {other:?}, expected a header line \
+                                      (Date, Vehicle_order, Number_of_vehicles, ACC, Distance_setting) or the \
+                                      `Time` table header",
+                        line_no + 1
+                    ),
+                });
+            }
+        }
+        offset += line.len();
+        if line_no > 50 {
+            break;
+        }
+    }
+    Err(ImportError::Format { file: file.to_string(), message: "not an OpenACC file: no `Time` table header".into() })
+}
+
+/// Index `i` of a column named `<prefix><i>`.
+fn indexed(name: &str, prefix: &str) -> Option<usize> {
+    name.strip_prefix(prefix).and_then(|s| s.parse::<usize>().ok())
+}
+
+/// Parse one OpenACC file (`file_name` is used in trip ids and messages).
+pub fn parse_openacc(text: &str, file_name: &str, settings: &OpenaccSettings) -> Result<OpenaccImport, ImportError> {
+    settings.accel.check()?;
+    let file = file_name.to_string();
+    let (header, offset) = parse_header(text, &file)?;
+    let table = text.get(offset..).unwrap_or("");
+    let mut reader = csv::ReaderBuilder::new().flexible(true).trim(csv::Trim::All).from_reader(table.as_bytes());
+    let names: Vec<String> = reader
+        .headers()
+        .map_err(|e| ImportError::Csv { file: file.clone(), row: 0, message: e.to_string() })?
+        .iter()
+        .map(str::to_string)
+        .collect();
+    let col = |n: &str| names.iter().position(|h| h == n);
+    let time_col =
+        col("Time").ok_or_else(|| ImportError::MissingColumn { file: file.clone(), column: "Time".into() })?;
+    let mut speed_cols = BTreeMap::new();
+    let mut ivs_cols = BTreeMap::new();
+    for (j, n) in names.iter().enumerate() {
+        if let Some(i) = indexed(n, "Speed") {
+            speed_cols.insert(i, j);
+        } else if let Some(i) = indexed(n, "IVS") {
+            ivs_cols.insert(i, j);
+        }
+    }
+    let records: Vec<csv::StringRecord> = reader
+        .records()
+        .enumerate()
+        .map(|(k, r)| r.map_err(|e| ImportError::Csv { file: file.clone(), row: k + 1, message: e.to_string() }))
+        .collect::<Result<_, _>>()?;
+
+    let mut warnings = Vec::new();
+    // Time: drop unreadable and non-increasing rows for every pair.
+    let mut t = vec![f64::NAN; records.len()];
+    let mut time_ok = vec![false; records.len()];
+    let (mut bad_time, mut back_time) = (Vec::new(), Vec::new());
+    let mut last = f64::NEG_INFINITY;
+    for (k, rec) in records.iter().enumerate() {
+        match cell(rec.get(time_col)) {
+            Cell::Num(x) if x > last => {
+                t[k] = x;
+                time_ok[k] = true;
+                last = x;
+            }
+            Cell::Num(x) => back_time.push((k + 1, x)),
+            _ => bad_time.push((k + 1, f64::NAN)),
+        }
+    }
+    for r in runs(&bad_time) {
+        warnings.push(run_problem(&file, "Time", &r, "time empty or not a number: rows dropped"));
+    }
+    for r in runs(&back_time) {
+        warnings.push(run_problem(&file, "Time", &r, "time not after the previous row's: rows dropped"));
+    }
+
+    let vehicle_name =
+        |i: usize| header.vehicles.get(i.wrapping_sub(1)).cloned().unwrap_or_else(|| format!("vehicle{i}"));
+    let n_declared = header.number_of_vehicles.unwrap_or(0);
+    for i in 1..=n_declared {
+        if !speed_cols.contains_key(&i) {
+            warnings.push(file_problem(
+                &file,
+                &format!("Speed{i}"),
+                format!(
+                    "vehicle {i} ({}) has no columns: pairs {}-{i} and {i}-{} not imported",
+                    vehicle_name(i),
+                    i.saturating_sub(1),
+                    i + 1
+                ),
+            ));
+        }
+    }
+    let adas_value = match (header.acc, settings.acc_mixed) {
+        (Some(0), _) => Some(false),
+        (Some(1), _) => Some(true),
+        (Some(2), MixedAcc::On) => Some(true),
+        (Some(2), MixedAcc::Off) => Some(false),
+        (Some(2), MixedAcc::Omit) => {
+            warnings.push(file_problem(
+                &file,
+                "ACC",
+                "ACC = 2 (mixed platoon): which vehicles used ACC is not in the \
+                file, so `adas` is left out (setting import.openacc.acc_mixed)"
+                    .into(),
+            ));
+            None
+        }
+        (other, _) => {
+            warnings.push(file_problem(
+                &file,
+                "ACC",
+                format!("ACC header {other:?} is not 0, 1 or 2: `adas` left out"),
+            ));
+            None
+        }
+    };
+
+    let column = |j: usize| -> Vec<Cell> { records.iter().map(|r| cell(r.get(j))).collect() };
+    let raw = |k: usize, j: usize| records.get(k).and_then(|r| r.get(j)).unwrap_or("").to_string();
+    let stem = file_stem(&file);
+    let mut trips = Vec::new();
+    for (&i, &jl) in &speed_cols {
+        let f = i + 1;
+        let Some(&jf) = speed_cols.get(&f) else { continue };
+        let Some(&jg) = ivs_cols.get(&i) else {
+            warnings.push(file_problem(
+                &file,
+                &format!("IVS{i}"),
+                format!("no IVS{i} column: pair {i}-{f} not imported"),
+            ));
+            continue;
+        };
+        let pair = format!("pair {i}-{f}");
+        let (vl, vf, gap) = (column(jl), column(jf), column(jg));
+        let fname = &names[jf];
+
+        // Ego rows.
+        let (mut empty, mut bad, mut neg) = (Vec::new(), Vec::new(), Vec::new());
+        let mut ego_rows = Vec::new();
+        for k in 0..records.len() {
+            if !time_ok[k] {
+                continue;
+            }
+            match vf[k] {
+                Cell::Num(x) if x >= 0.0 => ego_rows.push(k),
+                Cell::Num(_) => neg.push((k + 1, t[k])),
+                Cell::Empty => empty.push((k + 1, t[k])),
+                Cell::Bad => bad.push((k + 1, t[k])),
+            }
+        }
+        for r in runs(&empty) {
+            warnings.push(run_problem(&file, fname, &r, &format!("empty: ego rows of {pair} dropped")));
+        }
+        for r in runs(&bad) {
+            let v = raw(r.first_row - 1, jf);
+            warnings.push(run_problem(&file, fname, &r, &format!("not a number ({v:?}): ego rows of {pair} dropped")));
+        }
+        for r in runs(&neg) {
+            let v = raw(r.first_row - 1, jf);
+            warnings.push(run_problem(&file, fname, &r, &format!("negative speed ({v}): ego rows of {pair} dropped")));
+        }
+        let speed_at = |k: usize| if let Cell::Num(x) = vf[k] { x } else { f64::NAN };
+        let et: Vec<f64> = ego_rows.iter().map(|&k| t[k]).collect();
+        let ev: Vec<f64> = ego_rows.iter().map(|&k| speed_at(k)).collect();
+        let acc = derive_accel(&et, &ev, &settings.accel);
+        let mut isolated = Vec::new();
+        let mut ego = EgoChannel::default();
+        let mut accel = Vec::new();
+        let mut kept = Vec::new();
+        for (n, &k) in ego_rows.iter().enumerate() {
+            match acc[n] {
+                Some(a) => {
+                    ego.t.push(et[n]);
+                    ego.speed.push(ev[n]);
+                    accel.push(a);
+                    kept.push(k);
+                }
+                None => isolated.push((k + 1, t[k])),
+            }
+        }
+        for r in runs(&isolated) {
+            warnings.push(run_problem(
+                &file,
+                fname,
+                &r,
+                &format!(
+                    "fewer than {} speed samples within ±{} s: no acceleration derivable, ego rows of {pair} dropped",
+                    settings.accel.min_points, settings.accel.half_window_s
+                ),
+            ));
+        }
+        if kept.is_empty() {
+            warnings.push(file_problem(&file, fname, format!("no usable ego rows: {pair} not imported")));
+            continue;
+        }
+        ego.accel = Some(accel);
+        ego.adas = adas_value.map(|a| vec![a; kept.len()]);
+
+        // Target rows, only where the ego row exists.
+        let mut targets = TargetChannel::default();
+        let (mut l_empty, mut l_bad, mut g_empty, mut g_bad, mut g_low) = (vec![], vec![], vec![], vec![], vec![]);
+        for &k in &kept {
+            let row = (k + 1, t[k]);
+            let lead = match vl[k] {
+                Cell::Num(x) if x >= 0.0 => Some(x),
+                Cell::Empty => {
+                    l_empty.push(row);
+                    None
+                }
+                _ => {
+                    l_bad.push(row);
+                    None
+                }
+            };
+            let g = match gap[k] {
+                Cell::Num(x) if x > settings.min_gap_m => Some(x),
+                Cell::Num(_) => {
+                    g_low.push(row);
+                    None
+                }
+                Cell::Empty => {
+                    g_empty.push(row);
+                    None
+                }
+                Cell::Bad => {
+                    g_bad.push(row);
+                    None
+                }
+            };
+            if let (Some(vlead), Some(g)) = (lead, g) {
+                targets.t.push(t[k]);
+                targets.id.push(i as i64);
+                targets.class.push(TargetClass::Car);
+                targets.dx.push(g);
+                targets.dy.push(0.0);
+                targets.vx_rel.push(vlead - speed_at(k));
+            }
+        }
+        let lname = &names[jl];
+        let gname = &names[jg];
+        let dropped = format!("target rows of {pair} dropped, ego rows kept");
+        for r in runs(&l_empty) {
+            warnings.push(run_problem(&file, lname, &r, &format!("leader speed empty: {dropped}")));
+        }
+        for r in runs(&l_bad) {
+            let v = raw(r.first_row - 1, jl);
+            warnings.push(run_problem(&file, lname, &r, &format!("leader speed not a number ≥ 0 ({v:?}): {dropped}")));
+        }
+        for r in runs(&g_empty) {
+            warnings.push(run_problem(&file, gname, &r, &format!("gap empty: {dropped}")));
+        }
+        for r in runs(&g_bad) {
+            let v = raw(r.first_row - 1, jg);
+            warnings.push(run_problem(&file, gname, &r, &format!("gap not a number ({v:?}): {dropped}")));
+        }
+        for r in runs(&g_low) {
+            let v = raw(r.first_row - 1, jg);
+            warnings.push(run_problem(
+                &file,
+                gname,
+                &r,
+                &format!("gap ≤ {} m (first {v} m; GNSS error at standstill): {dropped}", settings.min_gap_m),
+            ));
+        }
+
+        let leader = vehicle_name(i);
+        let follower = vehicle_name(f);
+        let acc_text = header.acc.map_or_else(|| "unknown".to_string(), |a| a.to_string());
+        let notes = format!(
+            "{ATTRIBUTION}. File {base}, date {date}, ACC = {acc_text}, distance setting {ds}. Ego = follower vehicle \
+             {f} ({follower}); target = leader vehicle {i} ({leader}), gap = IVS{i}. Imported by `ndrisk import \
+             openacc`: accel = local least-squares slope of Speed{f} over ±{h} s.",
+            base = file.rsplit(['/', '\\']).next().unwrap_or(&file),
+            date = header.date,
+            ds = if header.distance_setting.is_empty() { "none" } else { &header.distance_setting },
+            h = settings.accel.half_window_s,
+        );
+        trips.push(Trip {
+            meta: TripMeta { id: format!("{stem}/{i}-{f}"), vehicle: follower, source: "openacc".into(), notes },
+            ego,
+            targets,
+            lanes: None,
+        });
+    }
+    if trips.is_empty() {
+        warnings.push(file_problem(&file, "file", "no leader → follower pair with data: nothing imported".into()));
+    }
+    Ok(OpenaccImport { header, trips, warnings })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A small hand-made file: vehicles 1, 2, 4 (3 has no columns), vehicle 1 → 2 gap with an empty cell and a
+    /// negative gap, one empty follower speed.
+    fn sample() -> String {
+        let mut s = String::from(
+            "Date,8,10,2019\nVehicle_order,LEAD,CAR_A,CAR_B,CAR_C,\nNumber_of_vehicles,4\nACC,1\nDistance_setting,S\n\
+             Time,Speed1,E1,Speed2,E2,Speed4,E4,IVS1,IVS2,IVS3\n",
+        );
+        for k in 0..20 {
+            let t = 10.0 + k as f64 * 0.1;
+            let v1 = 10.0 - 0.3 * k as f64; // leader brakes at 3 m/s²
+            let v2 = if k == 7 { String::new() } else { format!("{}", 10.0 - 0.1 * k as f64) };
+            let gap = match k {
+                3 => String::new(),
+                4 => "-0.2".into(),
+                _ => format!("{}", 20.0 - 0.2 * k as f64),
+            };
+            s.push_str(&format!("{t:.1},{v1},0,{v2},0,5,0,{gap},,7\n"));
+        }
+        s
+    }
+
+    #[test]
+    fn pairs_names_and_columns() {
+        let imp = parse_openacc(&sample(), "data/some_file.csv", &OpenaccSettings::default()).unwrap_or_default();
+        assert_eq!(imp.header.vehicles, ["LEAD", "CAR_A", "CAR_B", "CAR_C"]);
+        assert_eq!(imp.header.acc, Some(1));
+        // Only pair 1-2 has both speeds and a gap column (3 has no columns, so 2-3 and 3-4 do not exist).
+        let ids: Vec<&str> = imp.trips.iter().map(|t| t.meta.id.as_str()).collect();
+        assert_eq!(ids, ["some_file/1-2"]);
+        let trip = &imp.trips[0];
+        assert_eq!(trip.meta.vehicle, "CAR_A");
+        assert_eq!(trip.meta.source, "openacc");
+        assert!(trip.meta.notes.contains("Transportation Research Part C 125 (2021) 103047"));
+        // 20 rows, row 8 (k = 7) has no follower speed: 19 ego rows, times kept as in the file.
+        assert_eq!(trip.ego.t.len(), 19);
+        assert!((trip.ego.t[0] - 10.0).abs() < 1e-12 && !trip.ego.t.iter().any(|&x| (x - 10.7).abs() < 1e-9));
+        assert_eq!(trip.ego.adas.as_deref(), Some(&vec![true; 19][..]));
+        // Follower decelerates at 1 m/s².
+        for a in trip.ego.accel.as_deref().unwrap_or(&[]) {
+            assert!((a + 1.0).abs() < 1e-9, "{a}");
+        }
+        // Targets: 19 ego rows minus the empty gap (k = 3) and the negative gap (k = 4).
+        assert_eq!(trip.targets.len(), 17);
+        assert!(trip.targets.id.iter().all(|&id| id == 1));
+        assert!(trip.targets.dy.iter().all(|&y| y == 0.0));
+        // k = 0: vx_rel = 10 − 10 = 0; k = 10 (index 7 after dropping k = 3, 4, 7): 7 − 9 = −2.
+        assert!(trip.targets.vx_rel[0].abs() < 1e-12);
+        assert!((trip.targets.t[7] - 11.0).abs() < 1e-9);
+        assert!((trip.targets.vx_rel[7] + 2.0).abs() < 1e-9);
+        assert!((trip.targets.dx[7] - 18.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn problems_name_file_column_row() {
+        let imp = parse_openacc(&sample(), "some_file.csv", &OpenaccSettings::default()).unwrap_or_default();
+        let w: Vec<String> = imp.warnings.iter().map(|p| p.to_string()).collect();
+        let has = |needle: &str| w.iter().any(|s| s.contains(needle));
+        assert!(has("some_file.csv: Speed3: vehicle 3 (CAR_B) has no columns"), "{w:#?}");
+        assert!(has("some_file.csv: Speed2 row 8: row 8 (t = 10.7 s): empty: ego rows of pair 1-2 dropped"), "{w:#?}");
+        assert!(has("some_file.csv: IVS1 row 4: row 4 (t = 10.3 s): gap empty"), "{w:#?}");
+        assert!(has("some_file.csv: IVS1 row 5: row 5 (t = 10.4 s): gap ≤ 0 m (first -0.2 m"), "{w:#?}");
+    }
+
+    #[test]
+    fn acc_header_sets_adas() {
+        let manual = sample().replace("ACC,1", "ACC,0");
+        let imp = parse_openacc(&manual, "f.csv", &OpenaccSettings::default()).unwrap_or_default();
+        assert!(imp.trips[0].ego.adas.as_deref().unwrap_or(&[true]).iter().all(|a| !a));
+        let mixed = sample().replace("ACC,1", "ACC,2");
+        let imp = parse_openacc(&mixed, "f.csv", &OpenaccSettings::default()).unwrap_or_default();
+        assert_eq!(imp.trips[0].ego.adas, None);
+        assert!(imp.warnings.iter().any(|p| p.channel == "ACC"));
+        let on = OpenaccSettings { acc_mixed: MixedAcc::On, ..OpenaccSettings::default() };
+        let imp = parse_openacc(&mixed, "f.csv", &on).unwrap_or_default();
+        assert!(imp.trips[0].ego.adas.as_deref().unwrap_or(&[false]).iter().all(|&a| a));
+    }
+
+    #[test]
+    fn time_going_backwards_drops_rows() {
+        let s = sample().replace("\n10.5,", "\n10.2,");
+        let imp = parse_openacc(&s, "f.csv", &OpenaccSettings::default()).unwrap_or_default();
+        assert!(imp.warnings.iter().any(|p| p.channel == "Time" && p.row == Some(6)), "{:#?}", imp.warnings);
+        assert_eq!(imp.trips[0].ego.t.len(), 18);
+        assert!(imp.trips[0].ego.t.windows(2).all(|w| w[1] > w[0]));
+    }
+
+    #[test]
+    fn not_openacc_is_an_error_not_a_panic() {
+        for text in ["", "a,b,c\n1,2,3\n", "Time,Speed1\n1,2\n", "Date,1,1,2019\nVehicle_order,A\nACC,1\n"] {
+            assert!(parse_openacc(text, "x.csv", &OpenaccSettings::default()).is_err(), "{text:?}");
+        }
+        // A header and nothing else: no trips, a warning.
+        let imp =
+            parse_openacc("Vehicle_order,A,B\nACC,1\nTime,Speed1,Speed2,IVS1\n", "x.csv", &OpenaccSettings::default());
+        let imp = imp.unwrap_or_default();
+        assert!(imp.trips.is_empty() && !imp.warnings.is_empty());
+    }
+
+    #[test]
+    fn stems() {
+        assert_eq!(file_stem("a/b/short_setting__dynamic_part1.csv"), "short_setting__dynamic_part1");
+        assert_eq!(file_stem("x"), "x");
+    }
+}
