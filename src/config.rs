@@ -13,6 +13,8 @@ pub struct PipelineConfig {
     pub ingest: crate::log::IngestSettings,
     /// Event extraction and labels.
     pub events: crate::events::EventSettings,
+    /// Importers of real public datasets (`ndrisk import`).
+    pub import: crate::import::ImportSettings,
 }
 
 impl PipelineConfig {
