@@ -1,0 +1,138 @@
+//! Seeded percentile bootstrap (Efron): B replicates of a statistic on resamples drawn with replacement; the
+//! (1 − level)/2 and (1 + level)/2 type-7 quantiles of the replicate values are the interval.
+//!
+//! Determinism: replicate b draws from its own ChaCha8 stream (`seed`, stream b), and replicates are collected in
+//! index order, so the result is the same for any number of rayon threads. A replicate whose statistic fails
+//! (e.g. a resample with all speeds equal) is dropped and counted; the interval is `None` if fewer than half of
+//! the replicates succeed.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Bootstrap settings (defaults: 2000 replicates, 95 % level, seed 20240607).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BootstrapSettings {
+    /// Number of replicates B.
+    pub replicates: usize,
+    /// Confidence level of the percentile interval.
+    pub level: f64,
+    /// Seed of the ChaCha8 generator.
+    pub seed: u64,
+}
+
+impl Default for BootstrapSettings {
+    fn default() -> Self {
+        Self { replicates: 2000, level: 0.95, seed: 20240607 }
+    }
+}
+
+/// A percentile interval of one statistic.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Interval {
+    /// The statistic on the full sample.
+    pub estimate: f64,
+    /// Lower bound.
+    pub lo: f64,
+    /// Upper bound.
+    pub hi: f64,
+    /// Replicates that gave a finite value.
+    pub replicates_ok: usize,
+}
+
+impl Interval {
+    /// Whether `x` lies in [lo, hi].
+    pub fn contains(&self, x: f64) -> bool {
+        self.lo <= x && x <= self.hi
+    }
+}
+
+/// Indices of one resample of `n` items for replicate `b` (with replacement).
+pub fn resample_indices(n: usize, seed: u64, b: u64) -> Vec<usize> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(b);
+    (0..n).map(|_| rng.random_range(0..n)).collect()
+}
+
+/// Runs `stat` on `settings.replicates` resamples of `n` items (it receives the resampled indices) and
+/// returns, per component of the statistic's output vector, the percentile interval around `estimate[k]`.
+/// `stat` returns `None` for a replicate it cannot evaluate; non-finite components are dropped per component.
+pub fn bootstrap<F>(n: usize, estimate: &[f64], settings: &BootstrapSettings, stat: F) -> Vec<Option<Interval>>
+where
+    F: Fn(&[usize]) -> Option<Vec<f64>> + Sync,
+{
+    let k = estimate.len();
+    if n == 0 || settings.replicates == 0 {
+        return vec![None; k];
+    }
+    let reps: Vec<Option<Vec<f64>>> = (0..settings.replicates as u64)
+        .into_par_iter()
+        .map(|b| stat(&resample_indices(n, settings.seed, b)))
+        .collect();
+    let alpha = ((1.0 - settings.level) / 2.0).clamp(0.0, 0.5);
+    (0..k)
+        .map(|j| {
+            let mut vals: Vec<f64> =
+                reps.iter().filter_map(|r| r.as_ref().and_then(|v| v.get(j).copied())).filter(|v| v.is_finite()).collect();
+            if vals.len() * 2 < settings.replicates || !estimate[j].is_finite() {
+                return None;
+            }
+            vals.sort_by(f64::total_cmp);
+            let lo = super::quantile_sorted(&vals, alpha).ok()?;
+            let hi = super::quantile_sorted(&vals, 1.0 - alpha).ok()?;
+            Some(Interval { estimate: estimate[j], lo, hi, replicates_ok: vals.len() })
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mean_ci(jobs: usize) -> Option<Interval> {
+        let x: Vec<f64> = (0..50).map(|i| (i as f64 * 0.37).sin()).collect();
+        let m = x.iter().sum::<f64>() / 50.0;
+        let s = BootstrapSettings { replicates: 500, level: 0.95, seed: 7 };
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build().unwrap();
+        pool.install(|| {
+            bootstrap(50, &[m], &s, |idx| Some(vec![idx.iter().map(|&i| x[i]).sum::<f64>() / idx.len() as f64]))[0]
+        })
+    }
+
+    #[test]
+    fn same_result_for_any_thread_count() {
+        let a = mean_ci(1).unwrap();
+        let b = mean_ci(2).unwrap();
+        let c = mean_ci(5).unwrap();
+        assert_eq!(a, b);
+        assert_eq!(a, c);
+        assert!(a.lo < a.estimate && a.estimate < a.hi, "{a:?}");
+        assert_eq!(a.replicates_ok, 500);
+    }
+
+    #[test]
+    fn interval_of_normal_mean_matches_theory() {
+        // Mean of 400 draws of N(0,1) via Box–Muller on a fixed stream: CI half-width ≈ 1.96/√400 = 0.098.
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let x: Vec<f64> = (0..400)
+            .map(|_| {
+                let (u1, u2): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
+                (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+            })
+            .collect();
+        let m = x.iter().sum::<f64>() / 400.0;
+        let s = BootstrapSettings { replicates: 1000, level: 0.95, seed: 3 };
+        let ci = bootstrap(400, &[m], &s, |idx| Some(vec![idx.iter().map(|&i| x[i]).sum::<f64>() / 400.0]))[0].unwrap();
+        let half = (ci.hi - ci.lo) / 2.0;
+        assert!((half - 0.098).abs() < 0.02, "half-width {half}");
+    }
+
+    #[test]
+    fn failing_replicates_give_none() {
+        let s = BootstrapSettings { replicates: 100, level: 0.95, seed: 1 };
+        assert_eq!(bootstrap(10, &[1.0], &s, |_| None), vec![None]);
+        assert_eq!(bootstrap(0, &[1.0], &s, |_| Some(vec![1.0])), vec![None]);
+    }
+}

@@ -1,0 +1,216 @@
+//! Ordinary least squares of y on one regressor x with the statistics of the paper's Table 1.
+//!
+//! With x̄, ȳ the means, Sxx = Σ(xᵢ − x̄)², Sxy = Σ(xᵢ − x̄)(yᵢ − ȳ):
+//! slope b = Sxy/Sxx, intercept a = ȳ − b·x̄, residuals eᵢ = yᵢ − a − b·xᵢ, s² = Σeᵢ²/(n − 2),
+//! se(b) = √(s²/Sxx), se(a) = √(s²·(1/n + x̄²/Sxx)), t = b/se(b), two-sided p = 2·P(T_{n−2} > |t|)
+//! (Student t, statrs), R² = 1 − Σeᵢ²/Σ(yᵢ − ȳ)², Durbin–Watson d = Σ(eᵢ − eᵢ₋₁)²/Σeᵢ² over the residuals
+//! in the order given (the caller passes event time order).
+//!
+//! Degenerate input is an error, never a NaN: n < 3, zero variance of x, non-finite values. A perfect fit
+//! (all residuals 0) has se = 0 and |t| = ∞, which is reported as an error too, because t, p and DW are then
+//! undefined.
+
+use statrs::distribution::{ContinuousCDF, StudentsT};
+
+/// Why a regression could not be fitted.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum OlsError {
+    /// x and y differ in length.
+    #[error("regression: x has {x} values but y has {y}")]
+    Length {
+        /// Length of x.
+        x: usize,
+        /// Length of y.
+        y: usize,
+    },
+    /// Fewer than 3 points (df = n − 2 would be < 1).
+    #[error("regression needs at least 3 points, got {0}")]
+    TooFew(usize),
+    /// A value is NaN or infinite.
+    #[error("regression: {which}[{index}] = {value} is not finite")]
+    NotFinite {
+        /// `x` or `y`.
+        which: &'static str,
+        /// Position.
+        index: usize,
+        /// Value.
+        value: f64,
+    },
+    /// All x equal: the slope is undefined.
+    #[error("regression: all {n} x values equal {value} (zero variance), the slope is undefined")]
+    ZeroVariance {
+        /// Number of points.
+        n: usize,
+        /// The common value.
+        value: f64,
+    },
+    /// Residuals are all zero: t, p and Durbin–Watson are undefined.
+    #[error("regression: the {n} points lie exactly on a line (zero residual variance); t, p and DW are undefined")]
+    PerfectFit {
+        /// Number of points.
+        n: usize,
+    },
+}
+
+/// One OLS fit with its tests.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct OlsFit {
+    /// Number of points.
+    pub n: usize,
+    /// Slope b.
+    pub slope: f64,
+    /// Intercept a.
+    pub intercept: f64,
+    /// Standard error of the slope.
+    pub se_slope: f64,
+    /// Standard error of the intercept.
+    pub se_intercept: f64,
+    /// t statistic of the slope, df = n − 2.
+    pub t: f64,
+    /// Two-sided p value of the slope.
+    pub p: f64,
+    /// Coefficient of determination (0 when y has no variance).
+    pub r2: f64,
+    /// Durbin–Watson statistic of the residuals in input order.
+    pub durbin_watson: f64,
+}
+
+impl OlsFit {
+    /// Slope significantly different from 0 at level `alpha` (SPEC: speed dependent when p < 0.05).
+    pub fn significant(&self, alpha: f64) -> bool {
+        self.p < alpha
+    }
+}
+
+/// Slope and intercept only (used inside the bootstrap); same checks as [`ols`] except the residual test.
+pub fn ols_line(x: &[f64], y: &[f64]) -> Result<(f64, f64), OlsError> {
+    let (slope, intercept, _, _) = moments(x, y)?;
+    Ok((slope, intercept))
+}
+
+/// Checks and the sufficient statistics: (slope, intercept, x̄, Sxx).
+fn moments(x: &[f64], y: &[f64]) -> Result<(f64, f64, f64, f64), OlsError> {
+    if x.len() != y.len() {
+        return Err(OlsError::Length { x: x.len(), y: y.len() });
+    }
+    let n = x.len();
+    if n < 3 {
+        return Err(OlsError::TooFew(n));
+    }
+    for (which, v) in [("x", x), ("y", y)] {
+        if let Some((index, &value)) = v.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(OlsError::NotFinite { which, index, value });
+        }
+    }
+    let nf = n as f64;
+    let mx = x.iter().sum::<f64>() / nf;
+    let my = y.iter().sum::<f64>() / nf;
+    let (mut sxx, mut sxy) = (0.0, 0.0);
+    for (&xi, &yi) in x.iter().zip(y) {
+        sxx += (xi - mx) * (xi - mx);
+        sxy += (xi - mx) * (yi - my);
+    }
+    // Zero variance, also when rounding leaves a tiny positive Sxx for identical values.
+    let spread = x.iter().fold(0.0f64, |m, &xi| m.max((xi - x[0]).abs()));
+    if !(sxx > 0.0) || spread == 0.0 {
+        return Err(OlsError::ZeroVariance { n, value: x[0] });
+    }
+    let slope = sxy / sxx;
+    Ok((slope, my - slope * mx, mx, sxx))
+}
+
+/// Fits y = intercept + slope·x and computes the Table 1 statistics.
+pub fn ols(x: &[f64], y: &[f64]) -> Result<OlsFit, OlsError> {
+    let (slope, intercept, mx, sxx) = moments(x, y)?;
+    let n = x.len();
+    let nf = n as f64;
+    let my = y.iter().sum::<f64>() / nf;
+    let resid: Vec<f64> = x.iter().zip(y).map(|(&xi, &yi)| yi - intercept - slope * xi).collect();
+    let sse: f64 = resid.iter().map(|e| e * e).sum();
+    let sst: f64 = y.iter().map(|&yi| (yi - my) * (yi - my)).sum();
+    let df = nf - 2.0;
+    let s2 = sse / df;
+    let se_slope = (s2 / sxx).sqrt();
+    if !(se_slope > 0.0) || !(sse > 0.0) {
+        return Err(OlsError::PerfectFit { n });
+    }
+    let se_intercept = (s2 * (1.0 / nf + mx * mx / sxx)).sqrt();
+    let t = slope / se_slope;
+    let p = two_sided_p(t, df);
+    let r2 = if sst > 0.0 { 1.0 - sse / sst } else { 0.0 };
+    let dw = resid.windows(2).map(|w| (w[1] - w[0]) * (w[1] - w[0])).sum::<f64>() / sse;
+    Ok(OlsFit { n, slope, intercept, se_slope, se_intercept, t, p, r2, durbin_watson: dw })
+}
+
+/// 2·P(T_df > |t|) for Student's t with `df` degrees of freedom.
+pub fn two_sided_p(t: f64, df: f64) -> f64 {
+    match StudentsT::new(0.0, 1.0, df) {
+        Ok(dist) => (2.0 * dist.sf(t.abs())).clamp(0.0, 1.0),
+        // df is ≥ 1 for every caller (n ≥ 3); keep a defined value anyway.
+        Err(_) => 1.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde::Deserialize;
+
+    #[derive(Deserialize)]
+    struct Case {
+        name: String,
+        x: Vec<f64>,
+        y: Vec<f64>,
+        intercept: f64,
+        slope: f64,
+        se_intercept: f64,
+        se_slope: f64,
+        t: f64,
+        p: f64,
+        r2: f64,
+        durbin_watson: f64,
+    }
+    #[derive(Deserialize)]
+    struct Reference {
+        ols: Vec<Case>,
+    }
+
+    fn close(name: &str, what: &str, got: f64, want: f64) {
+        // 1e-9 absolute, or relative for values far from 1 (p = 1e-103, t ≈ 30).
+        let tol = 1e-9 * want.abs().max(1.0);
+        assert!((got - want).abs() <= tol, "{name} {what}: {got} vs reference {want} (diff {})", got - want);
+    }
+
+    /// statsmodels 0.15.0 OLS / durbin_watson (scripts/stats_reference.py → fixtures/stats/reference.json).
+    #[test]
+    fn equals_statsmodels() {
+        let r: Reference = serde_json::from_str(crate::stats::REFERENCE_JSON).unwrap();
+        assert_eq!(r.ols.len(), 5);
+        for c in &r.ols {
+            let f = ols(&c.x, &c.y).unwrap();
+            assert_eq!(f.n, c.x.len());
+            close(&c.name, "slope", f.slope, c.slope);
+            close(&c.name, "intercept", f.intercept, c.intercept);
+            close(&c.name, "se_slope", f.se_slope, c.se_slope);
+            close(&c.name, "se_intercept", f.se_intercept, c.se_intercept);
+            close(&c.name, "t", f.t, c.t);
+            close(&c.name, "r2", f.r2, c.r2);
+            close(&c.name, "durbin_watson", f.durbin_watson, c.durbin_watson);
+            // p: absolute 1e-9, and relative 1e-6 for the tiny ones (t tail through the incomplete beta).
+            assert!((f.p - c.p).abs() <= 1e-9, "{} p: {} vs {}", c.name, f.p, c.p);
+            if c.p > 0.0 {
+                assert!(((f.p - c.p) / c.p).abs() <= 1e-6, "{} p relative: {} vs {}", c.name, f.p, c.p);
+            }
+        }
+    }
+
+    #[test]
+    fn degenerate_inputs_are_errors() {
+        assert_eq!(ols(&[1.0, 2.0], &[1.0, 2.0]), Err(OlsError::TooFew(2)));
+        assert!(matches!(ols(&[3.0, 3.0, 3.0], &[1.0, 2.0, 3.0]), Err(OlsError::ZeroVariance { n: 3, .. })));
+        assert!(matches!(ols(&[0.1, 0.1, 0.1, 0.1], &[1.0, 2.0, 3.0, 0.0]), Err(OlsError::ZeroVariance { .. })));
+        assert!(matches!(ols(&[1.0, 2.0, 3.0], &[2.0, 4.0, 6.0]), Err(OlsError::PerfectFit { n: 3 })));
+        assert!(matches!(ols(&[1.0, f64::NAN, 3.0], &[2.0, 4.0, 6.0]), Err(OlsError::NotFinite { which: "x", .. })));
+        assert!(matches!(ols(&[1.0, 2.0], &[2.0]), Err(OlsError::Length { .. })));
+    }
+}
