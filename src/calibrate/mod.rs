@@ -1,0 +1,411 @@
+//! Calibration: dangerous car-following braking onsets → Table 1 fits → eq. 4 lines and eq. 6 TM thresholds →
+//! [`takeover::Calibration`], plus percentile-bootstrap confidence intervals for every threshold.
+//!
+//! Steps (SPEC "Regression", "Percentiles"):
+//! 1. Onsets: one per dangerous car-following event (join `onsets` with `events` on (trip, event_id), the onset
+//!    at the event's `onset_t`, else its earliest onset). Onsets with non-finite speed, 1/TTC or TM are dropped and
+//!    counted. Points are put in event time order, (trip, onset_t), for the Durbin–Watson statistic.
+//! 2. OLS of 1/TTC on v and of TM on v ([`crate::stats::ols`]). A measure is speed dependent when its slope's
+//!    p < `alpha` (0.05).
+//! 3. Eq. 4: for p ∈ {5, 50, 95} (percent), c_p = Q_{p/100}(1/TTCᵢ − b·vᵢ) (type 7) when speed dependent, else Q_p(1/TTCᵢ)
+//!    and the TOML slope is 0 (the fitted slope stays in `[fit.ittc]`).
+//! 4. Eq. 6: TM falls as danger grows, so the paper's p-th percentile is the (100 − p)/100-quantile:
+//!    tm_pr1 = Q_0.95, tm_pr2 = Q_0.50, tm_pr3 = Q_0.05 (of TMᵢ − b·vᵢ when TM is speed dependent).
+//! 5. Floors thr1..3 (eq. 5), kinematics (eq. 3) and handover (eqs. 8–10) come from [`CalibrateSettings`].
+//! 6. Bootstrap: resample the onsets B times (seeded, [`crate::stats::bootstrap`]), redo steps 2–4 with the
+//!    speed-dependence decisions of the full sample held fixed, and take the percentile interval of each value.
+//!
+//! Degenerate input is a [`CalibrateError`], never a NaN in the TOML.
+
+pub mod provenance;
+
+use crate::events::{EventKind, EventTables, Label};
+use crate::stats::{self, BootstrapSettings, Interval, OlsError, OlsFit};
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use takeover::calibration::{
+    Calibration, Fit, Fits, Handover, Kinematics, ObviousRisk, PotentialRisk, Provenance, SCHEMA_VERSION,
+};
+
+/// Settings of `ndrisk calibrate` (`[calibrate]` in the pipeline config); defaults are SPEC's / the paper's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CalibrateSettings {
+    /// Significance level of the slope test for speed dependence (SPEC: p < 0.05).
+    pub alpha: f64,
+    /// Minimum number of usable dangerous onsets (a regression with df = n − 2 ≥ 1 needs 3).
+    pub min_onsets: usize,
+    /// Percentiles in percent of eq. 4 / eq. 6: low, middle, high (paper: 5, 50, 95). In percent so that the
+    /// TM mapping p → (100 − p)/100 is exact (1 − 0.95 ≠ 0.05 in floating point).
+    pub percentiles: [f64; 3],
+    /// thr1, thr2, thr3 of eq. 5 in s⁻¹ (paper: 0.33, 0.66, 1.0).
+    pub floors: [f64; 3],
+    /// Decelerations of eq. 3 (paper: 7 and 7 m/s²).
+    pub kinematics: Kinematics,
+    /// Handover durations and Λ (paper: 3, 1, 0.5, 2, 6 s; Λ = 0.1).
+    pub handover: Handover,
+    /// Bootstrap of the thresholds.
+    pub bootstrap: BootstrapSettings,
+    /// Free text copied to `[provenance] notes`.
+    pub notes: String,
+}
+
+impl Default for CalibrateSettings {
+    fn default() -> Self {
+        let paper = Calibration::paper();
+        let o = paper.obvious_risk;
+        Self {
+            alpha: 0.05,
+            min_onsets: 3,
+            percentiles: [5.0, 50.0, 95.0],
+            floors: [o.floor_or1, o.floor_or2, o.floor_or3],
+            kinematics: paper.kinematics,
+            handover: paper.handover,
+            bootstrap: BootstrapSettings::default(),
+            notes: String::new(),
+        }
+    }
+}
+
+/// Why no calibration could be made.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CalibrateError {
+    /// Not enough dangerous car-following onsets.
+    #[error(
+        "calibration needs at least {min} dangerous car-following braking onsets, found {found} usable \
+         ({dangerous_events} dangerous car-following events, {without_onset} without an onset row, \
+         {non_finite} with non-finite speed/1/TTC/TM)"
+    )]
+    TooFewOnsets {
+        /// Usable onsets.
+        found: usize,
+        /// Required.
+        min: usize,
+        /// Dangerous car-following events in the input.
+        dangerous_events: usize,
+        /// Of those, without an onset.
+        without_onset: usize,
+        /// Onsets dropped for non-finite values.
+        non_finite: usize,
+    },
+    /// All onsets at one speed.
+    #[error("all {n} dangerous onsets have the same ego speed {v} m/s: the speed regression of Table 1 is undefined")]
+    ZeroSpeedVariance {
+        /// Onsets.
+        n: usize,
+        /// The common speed.
+        v: f64,
+    },
+    /// A regression failed for another reason.
+    #[error("regression of {measure} at braking onset on ego speed failed: {source}")]
+    Fit {
+        /// `1/TTC` or `TM`.
+        measure: &'static str,
+        /// Cause.
+        source: OlsError,
+    },
+    /// A setting is out of range.
+    #[error("calibrate setting {name} = {value} is invalid: {why}")]
+    Setting {
+        /// Setting name.
+        name: &'static str,
+        /// Value.
+        value: f64,
+        /// Expected.
+        why: &'static str,
+    },
+    /// The result failed `takeover`'s checks (should not happen for valid input; reported, not hidden).
+    #[error("the computed calibration is invalid: {0}")]
+    Invalid(String),
+}
+
+/// One onset used by the fits (for plots: Fig. 6 and 7).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct OnsetPoint {
+    /// Trip id.
+    pub trip: String,
+    /// Event id.
+    pub event_id: u32,
+    /// Onset time, s.
+    pub onset_t: f64,
+    /// Ego speed, m/s.
+    pub v: f64,
+    /// 1/TTC, s⁻¹.
+    pub ittc: f64,
+    /// TM, s.
+    pub tm: f64,
+}
+
+/// Input counts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Counts {
+    /// Events of every kind and label.
+    pub events: usize,
+    /// Onset rows.
+    pub onsets: usize,
+    /// Dangerous car-following events.
+    pub dangerous_car_following: usize,
+    /// Of those, without any onset row.
+    pub dangerous_without_onset: usize,
+    /// Onsets dropped for non-finite v, 1/TTC or TM.
+    pub dropped_non_finite: usize,
+    /// Onsets used by the fits.
+    pub used: usize,
+}
+
+/// Bootstrap percentile intervals of every threshold; `None` when too many replicates were degenerate.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Confidence {
+    /// Slope of 1/TTC on speed.
+    pub ittc_slope: Option<Interval>,
+    /// c_5 of eq. 4.
+    pub intercept_p5: Option<Interval>,
+    /// c_50.
+    pub intercept_p50: Option<Interval>,
+    /// c_95.
+    pub intercept_p95: Option<Interval>,
+    /// Slope of TM on speed.
+    pub tm_slope: Option<Interval>,
+    /// PR1 threshold.
+    pub tm_pr1: Option<Interval>,
+    /// PR2 threshold.
+    pub tm_pr2: Option<Interval>,
+    /// PR3 threshold.
+    pub tm_pr3: Option<Interval>,
+}
+
+/// Everything `calibrate` computes; serialised as the report JSON next to the TOML.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CalibrationReport {
+    /// The calibration TOML content.
+    pub calibration: Calibration,
+    /// Full fit of 1/TTC (with the intercept's standard error).
+    pub fit_ittc: OlsFit,
+    /// Full fit of TM.
+    pub fit_tm: OlsFit,
+    /// Percentile-bootstrap intervals.
+    pub confidence: Confidence,
+    /// Bootstrap settings used.
+    pub bootstrap: BootstrapSettings,
+    /// Counts.
+    pub counts: Counts,
+    /// The onsets, in the event time order used for Durbin–Watson.
+    pub points: Vec<OnsetPoint>,
+    /// Non-fatal remarks (dropped onsets, events without onset).
+    pub warnings: Vec<String>,
+}
+
+/// Selects the dangerous car-following onsets (step 1 of the module docs).
+pub fn dangerous_onsets(tables: &EventTables) -> (Vec<OnsetPoint>, Counts, Vec<String>) {
+    let mut by_event: HashMap<(&str, u32), Vec<&crate::events::Onset>> = HashMap::new();
+    for o in &tables.onsets {
+        by_event.entry((o.trip.as_str(), o.event_id)).or_default().push(o);
+    }
+    let mut counts = Counts {
+        events: tables.events.len(),
+        onsets: tables.onsets.len(),
+        dangerous_car_following: 0,
+        dangerous_without_onset: 0,
+        dropped_non_finite: 0,
+        used: 0,
+    };
+    let mut warnings = Vec::new();
+    let mut points = Vec::new();
+    for e in tables.events.iter().filter(|e| e.kind == EventKind::CarFollowing && e.label == Label::Dangerous) {
+        counts.dangerous_car_following += 1;
+        let Some(list) = by_event.get(&(e.trip.as_str(), e.event_id)) else {
+            counts.dangerous_without_onset += 1;
+            warnings.push(format!("trip {} event {}: dangerous car-following event without an onset row", e.trip, e.event_id));
+            continue;
+        };
+        let at_event_onset = e.onset_t.and_then(|t| list.iter().find(|o| (o.onset_t - t).abs() <= 1e-9));
+        let earliest = list.iter().min_by(|a, b| a.onset_t.total_cmp(&b.onset_t));
+        let Some(o) = at_event_onset.or(earliest) else { continue };
+        if !(o.v_host.is_finite() && o.ittc.is_finite() && o.tm.is_finite() && o.onset_t.is_finite()) {
+            counts.dropped_non_finite += 1;
+            warnings.push(format!(
+                "trip {} event {} onset {}: dropped, v_host = {}, ittc = {}, tm = {}",
+                o.trip, o.event_id, o.onset_t, o.v_host, o.ittc, o.tm
+            ));
+            continue;
+        }
+        points.push(OnsetPoint { trip: o.trip.clone(), event_id: o.event_id, onset_t: o.onset_t, v: o.v_host, ittc: o.ittc, tm: o.tm });
+    }
+    points.sort_by(|a, b| a.trip.cmp(&b.trip).then(a.onset_t.total_cmp(&b.onset_t)).then(a.event_id.cmp(&b.event_id)));
+    counts.used = points.len();
+    (points, counts, warnings)
+}
+
+/// The thresholds computed from points: [ittc slope, c_lo, c_mid, c_hi, tm slope, tm_pr1, tm_pr2, tm_pr3].
+/// `slopes` = Some((b_ittc, b_tm)) uses those slopes; `dependent` says which lines are speed dependent.
+fn thresholds(
+    v: &[f64],
+    ittc: &[f64],
+    tm: &[f64],
+    slopes: (f64, f64),
+    dependent: (bool, bool),
+    pct: &[f64; 3],
+) -> Option<[f64; 8]> {
+    let detrend = |y: &[f64], b: f64, on: bool| -> Vec<f64> {
+        let mut r: Vec<f64> = y.iter().zip(v).map(|(&yi, &vi)| if on { yi - b * vi } else { yi }).collect();
+        r.sort_by(f64::total_cmp);
+        r
+    };
+    let ri = detrend(ittc, slopes.0, dependent.0);
+    let rt = detrend(tm, slopes.1, dependent.1);
+    let q = |s: &[f64], percent: f64| stats::quantile_sorted(s, percent / 100.0).ok();
+    Some([
+        slopes.0,
+        q(&ri, pct[0])?,
+        q(&ri, pct[1])?,
+        q(&ri, pct[2])?,
+        slopes.1,
+        // TM: the paper's p-th percentile is the (100 − p)-quantile.
+        q(&rt, 100.0 - pct[0])?,
+        q(&rt, 100.0 - pct[1])?,
+        q(&rt, 100.0 - pct[2])?,
+    ])
+}
+
+fn check_settings(s: &CalibrateSettings) -> Result<(), CalibrateError> {
+    let bad = |name, value, why| Err(CalibrateError::Setting { name, value, why });
+    if !(s.alpha > 0.0 && s.alpha < 1.0) {
+        return bad("alpha", s.alpha, "must be in (0, 1)");
+    }
+    if s.min_onsets < 3 {
+        return bad("min_onsets", s.min_onsets as f64, "must be at least 3 (df = n - 2 >= 1)");
+    }
+    let p = s.percentiles;
+    if !(p.iter().all(|x| (0.0..=100.0).contains(x)) && p[0] <= p[1] && p[1] <= p[2]) {
+        return bad("percentiles", p[1], "must be percents in [0, 100] with low <= mid <= high");
+    }
+    if !(s.bootstrap.level > 0.0 && s.bootstrap.level < 1.0) {
+        return bad("bootstrap.level", s.bootstrap.level, "must be in (0, 1)");
+    }
+    Ok(())
+}
+
+fn to_fit(f: &OlsFit) -> Fit {
+    Fit {
+        n: f.n as u64,
+        slope: f.slope,
+        intercept: f.intercept,
+        se_slope: f.se_slope,
+        t: f.t,
+        p: f.p,
+        r2: f.r2,
+        durbin_watson: f.durbin_watson,
+    }
+}
+
+/// [`calibrate_at`] with the creation time from `SOURCE_DATE_EPOCH` or the clock.
+pub fn calibrate(tables: &EventTables, settings: &CalibrateSettings) -> Result<CalibrationReport, CalibrateError> {
+    calibrate_at(tables, settings, &provenance::creation_time())
+}
+
+/// The whole calibration (module docs), with an explicit RFC 3339 creation time (pure).
+pub fn calibrate_at(
+    tables: &EventTables,
+    settings: &CalibrateSettings,
+    created: &str,
+) -> Result<CalibrationReport, CalibrateError> {
+    check_settings(settings)?;
+    let (points, counts, warnings) = dangerous_onsets(tables);
+    if points.len() < settings.min_onsets {
+        return Err(CalibrateError::TooFewOnsets {
+            found: points.len(),
+            min: settings.min_onsets,
+            dangerous_events: counts.dangerous_car_following,
+            without_onset: counts.dangerous_without_onset,
+            non_finite: counts.dropped_non_finite,
+        });
+    }
+    let v: Vec<f64> = points.iter().map(|p| p.v).collect();
+    let ittc: Vec<f64> = points.iter().map(|p| p.ittc).collect();
+    let tm: Vec<f64> = points.iter().map(|p| p.tm).collect();
+    let fit = |y: &[f64], measure: &'static str| {
+        stats::ols(&v, y).map_err(|e| match e {
+            OlsError::ZeroVariance { n, value } => CalibrateError::ZeroSpeedVariance { n, v: value },
+            source => CalibrateError::Fit { measure, source },
+        })
+    };
+    let fit_ittc = fit(&ittc, "1/TTC")?;
+    let fit_tm = fit(&tm, "TM")?;
+    let dependent = (fit_ittc.significant(settings.alpha), fit_tm.significant(settings.alpha));
+    let pct = settings.percentiles;
+    let est = thresholds(&v, &ittc, &tm, (fit_ittc.slope, fit_tm.slope), dependent, &pct)
+        .ok_or_else(|| CalibrateError::Invalid("quantile of the onsets failed".into()))?;
+
+    let boot = stats::bootstrap(points.len(), &est, &settings.bootstrap, |idx| {
+        let rv: Vec<f64> = idx.iter().map(|&i| v[i]).collect();
+        let ri: Vec<f64> = idx.iter().map(|&i| ittc[i]).collect();
+        let rt: Vec<f64> = idx.iter().map(|&i| tm[i]).collect();
+        let (bi, _) = stats::ols::ols_line(&rv, &ri).ok()?;
+        let (bt, _) = stats::ols::ols_line(&rv, &rt).ok()?;
+        thresholds(&rv, &ri, &rt, (bi, bt), dependent, &pct).map(|a| a.to_vec())
+    });
+    let ci = |k: usize| boot.get(k).copied().flatten();
+    let confidence = Confidence {
+        ittc_slope: ci(0),
+        intercept_p5: ci(1),
+        intercept_p50: ci(2),
+        intercept_p95: ci(3),
+        tm_slope: ci(4),
+        tm_pr1: ci(5),
+        tm_pr2: ci(6),
+        tm_pr3: ci(7),
+    };
+    let mut warnings = warnings;
+    if boot.iter().any(Option::is_none) {
+        warnings.push(format!(
+            "bootstrap: some intervals are missing because fewer than half of the {} replicates were usable",
+            settings.bootstrap.replicates
+        ));
+    }
+
+    let calibration = Calibration {
+        schema_version: SCHEMA_VERSION,
+        provenance: Provenance {
+            tool: format!("ndrisk {}", env!("CARGO_PKG_VERSION")),
+            input_digest: provenance::input_digest(tables),
+            n_dangerous_onsets: points.len() as u64,
+            n_events: tables.events.len() as u64,
+            created: created.to_string(),
+            notes: settings.notes.clone(),
+        },
+        obvious_risk: ObviousRisk {
+            slope: if dependent.0 { est[0] } else { 0.0 },
+            speed_dependent: dependent.0,
+            intercept_p5: est[1],
+            intercept_p50: est[2],
+            intercept_p95: est[3],
+            floor_or1: settings.floors[0],
+            floor_or2: settings.floors[1],
+            floor_or3: settings.floors[2],
+        },
+        potential_risk: PotentialRisk {
+            tm_pr1: est[5],
+            tm_pr2: est[6],
+            tm_pr3: est[7],
+            speed_dependent: dependent.1,
+            slope: if dependent.1 { est[4] } else { 0.0 },
+        },
+        kinematics: settings.kinematics,
+        handover: settings.handover,
+        fit: Some(Fits { ittc: to_fit(&fit_ittc), tm: to_fit(&fit_tm) }),
+    };
+    calibration.check("<calibrate>").map_err(|e| CalibrateError::Invalid(e.to_string()))?;
+    Ok(CalibrationReport {
+        calibration,
+        fit_ittc,
+        fit_tm,
+        confidence,
+        bootstrap: settings.bootstrap,
+        counts,
+        points,
+        warnings,
+    })
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,200 @@
+//! Tests of `calibrate`: paper fixture, recovery of known distributions, degenerate input.
+
+use super::*;
+use crate::events::{Event, Onset};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+
+/// Split normal with the given 5/50/95 % points (each half a half-normal with its own σ).
+pub(crate) fn split_normal(rng: &mut ChaCha8Rng, q05: f64, q50: f64, q95: f64) -> f64 {
+    const Z95: f64 = 1.644_853_626_951_472_2;
+    let z: f64 = rng.sample(StandardNormal);
+    if z < 0.0 { q50 + z * (q50 - q05) / Z95 } else { q50 + z * (q95 - q50) / Z95 }
+}
+
+fn event(trip: &str, id: u32, kind: EventKind, label: Label, onset_t: Option<f64>) -> Event {
+    Event {
+        trip: trip.into(),
+        event_id: id,
+        kind,
+        label,
+        t_start: 0.0,
+        t_end: 20.0,
+        lead_id: 1,
+        onset_t,
+        peak_decel: 5.0,
+        min_ttc: 2.0,
+        min_tm: 0.1,
+        min_thw: 0.8,
+        crossing_t: None,
+        section_at_onset: None,
+    }
+}
+
+fn onset(trip: &str, id: u32, t: f64, v: f64, ittc: f64, tm: f64) -> Onset {
+    Onset { trip: trip.into(), event_id: id, label: Label::Dangerous, onset_t: t, v_host: v, v_target: v - 3.0, gap: 10.0, ittc, tm, thw: 1.0 }
+}
+
+/// Dangerous car-following onsets drawn like `synth --profile paper` (notes/synth-onset-sampling.md):
+/// v ~ U(4, 25) m/s, 1/TTC = −0.0717·v + c with c split normal 0.49/1.18/1.73, TM split normal 0/0.5/1.4 s.
+pub(crate) fn drawn_tables(n: usize, seed: u64) -> EventTables {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut t = EventTables::default();
+    for i in 0..n {
+        let trip = format!("trip{:03}", i / 10);
+        let id = (i % 10) as u32;
+        let v: f64 = rng.random_range(4.0..25.0);
+        let ittc = -0.0717 * v + split_normal(&mut rng, 0.49, 1.18, 1.73);
+        let tm = split_normal(&mut rng, 0.0, 0.5, 1.4);
+        let ot = 10.0 + id as f64;
+        t.events.push(event(&trip, id, EventKind::CarFollowing, Label::Dangerous, Some(ot)));
+        t.onsets.push(onset(&trip, id, ot, v, ittc, tm));
+    }
+    // Distractors that must not enter the fit: a dangerous cut-in and a normal event with an onset row.
+    t.events.push(event("zz", 1, EventKind::CutIn, Label::Dangerous, Some(1.0)));
+    t.onsets.push(onset("zz", 1, 1.0, 10.0, 99.0, -99.0));
+    t.events.push(event("zz", 2, EventKind::CarFollowing, Label::Normal, Some(1.0)));
+    t.onsets.push(onset("zz", 2, 1.0, 10.0, 99.0, -99.0));
+    t
+}
+
+fn quick() -> CalibrateSettings {
+    CalibrateSettings { bootstrap: BootstrapSettings { replicates: 400, ..Default::default() }, ..Default::default() }
+}
+
+#[test]
+fn paper_fixture_is_paper() {
+    let text = include_str!("../../fixtures/calibration/paper.toml");
+    let cal = Calibration::from_toml_str(text, "fixtures/calibration/paper.toml").unwrap();
+    assert_eq!(cal, Calibration::paper());
+    assert_eq!(text, Calibration::paper().to_toml_string().unwrap());
+}
+
+#[test]
+fn selects_only_dangerous_car_following_and_orders_by_time() {
+    let t = drawn_tables(30, 1);
+    let (pts, counts, _) = dangerous_onsets(&t);
+    assert_eq!(counts.dangerous_car_following, 30);
+    assert_eq!(counts.used, 30);
+    assert!(pts.iter().all(|p| p.trip != "zz"));
+    assert!(pts.windows(2).all(|w| (&w[0].trip, w[0].onset_t) <= (&w[1].trip, w[1].onset_t)));
+}
+
+#[test]
+fn fit_and_thresholds_match_direct_computation() {
+    let t = drawn_tables(75, 11);
+    let r = calibrate_at(&t, &quick(), "2000-01-01T00:00:00Z").unwrap();
+    let (pts, _, _) = dangerous_onsets(&t);
+    let v: Vec<f64> = pts.iter().map(|p| p.v).collect();
+    let y: Vec<f64> = pts.iter().map(|p| p.ittc).collect();
+    let tm: Vec<f64> = pts.iter().map(|p| p.tm).collect();
+    let f = stats::ols(&v, &y).unwrap();
+    assert_eq!(r.fit_ittc, f);
+    let o = r.calibration.obvious_risk;
+    assert!(o.speed_dependent, "slope p = {}", f.p);
+    assert_eq!(o.slope, f.slope);
+    let resid: Vec<f64> = v.iter().zip(&y).map(|(v, y)| y - f.slope * v).collect();
+    assert_eq!(o.intercept_p50, stats::quantile(&resid, 0.5).unwrap());
+    // TM is drawn independent of speed: not speed dependent at 5 % for this seed, thresholds are the plain
+    // (1 − p)-quantiles and the TOML slope is 0.
+    let p = r.calibration.potential_risk;
+    assert!(!p.speed_dependent, "TM p = {}", r.fit_tm.p);
+    assert_eq!(p.slope, 0.0);
+    assert_eq!(p.tm_pr1, stats::quantile(&tm, 0.95).unwrap());
+    assert_eq!(p.tm_pr3, stats::quantile(&tm, 0.05).unwrap());
+    assert_eq!(r.calibration.provenance.created, "2000-01-01T00:00:00Z");
+    assert_eq!(r.calibration.provenance.n_dangerous_onsets, 75);
+    assert_eq!(r.calibration.provenance.n_events, 77);
+    // The TOML round-trips through takeover and carries Table 1.
+    let text = r.calibration.to_toml_string().unwrap();
+    let back = Calibration::from_toml_str(&text, "<test>").unwrap();
+    assert_eq!(back, r.calibration);
+    assert!(!text.contains("= nan") && !text.contains("inf\n"), "{text}");
+}
+
+/// Recovery on onsets drawn directly from the generator's distributions (unit-test fallback of the CLI
+/// recovery test): seed 20240607, n = 3000; every generator value lies inside its 95 % bootstrap CI.
+#[test]
+fn recovers_generating_distribution_within_bootstrap_ci() {
+    let t = drawn_tables(3000, 20240607);
+    let r = calibrate_at(&t, &quick(), "1970-01-01T00:00:00Z").unwrap();
+    let c = r.confidence;
+    let truth = [
+        ("slope", c.ittc_slope, -0.0717),
+        ("c5", c.intercept_p5, 0.49),
+        ("c50", c.intercept_p50, 1.18),
+        ("c95", c.intercept_p95, 1.73),
+        ("tm_pr1", c.tm_pr1, 1.4),
+        ("tm_pr2", c.tm_pr2, 0.5),
+        ("tm_pr3", c.tm_pr3, 0.0),
+    ];
+    for (name, ci, want) in truth {
+        let ci = ci.unwrap();
+        assert!(ci.contains(want), "{name}: truth {want} outside [{}, {}] (estimate {})", ci.lo, ci.hi, ci.estimate);
+        assert!(ci.hi - ci.lo < 0.2, "{name}: CI too wide {ci:?}");
+    }
+}
+
+#[test]
+fn bootstrap_is_deterministic_across_threads() {
+    let t = drawn_tables(60, 5);
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let three = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
+    let a = one.install(|| calibrate_at(&t, &quick(), "x").unwrap());
+    let b = three.install(|| calibrate_at(&t, &quick(), "x").unwrap());
+    assert_eq!(a, b);
+}
+
+#[test]
+fn too_few_onsets_is_a_clear_error() {
+    let t = drawn_tables(2, 3);
+    let e = calibrate_at(&t, &quick(), "x").unwrap_err();
+    assert!(matches!(e, CalibrateError::TooFewOnsets { found: 2, min: 3, .. }), "{e}");
+    assert!(e.to_string().contains("at least 3"), "{e}");
+    let empty = calibrate_at(&EventTables::default(), &quick(), "x").unwrap_err();
+    assert!(matches!(empty, CalibrateError::TooFewOnsets { found: 0, .. }));
+}
+
+#[test]
+fn one_speed_is_a_clear_error() {
+    let mut t = drawn_tables(10, 3);
+    for o in &mut t.onsets {
+        o.v_host = 12.5;
+    }
+    let e = calibrate_at(&t, &quick(), "x").unwrap_err();
+    assert!(matches!(e, CalibrateError::ZeroSpeedVariance { n: 10, .. }), "{e}");
+    assert!(e.to_string().contains("12.5"), "{e}");
+}
+
+#[test]
+fn non_finite_onsets_are_dropped_and_counted() {
+    let mut t = drawn_tables(10, 4);
+    t.onsets[0].tm = f64::INFINITY;
+    t.onsets[1].ittc = f64::NAN;
+    t.events[2].event_id = 99; // event 2's onset now has no event; event 99 has none.
+    let r = calibrate_at(&t, &quick(), "x").unwrap();
+    assert_eq!(r.counts.dropped_non_finite, 2);
+    assert_eq!(r.counts.dangerous_without_onset, 1);
+    assert_eq!(r.counts.used, 7);
+    assert_eq!(r.warnings.len(), 3);
+}
+
+#[test]
+fn bad_settings_are_errors() {
+    let t = drawn_tables(10, 4);
+    let s = CalibrateSettings { alpha: 0.0, ..quick() };
+    assert!(matches!(calibrate_at(&t, &s, "x"), Err(CalibrateError::Setting { name: "alpha", .. })));
+    let s = CalibrateSettings { kinematics: Kinematics { a_host: -1.0, a_target: 7.0 }, ..quick() };
+    assert!(matches!(calibrate_at(&t, &s, "x"), Err(CalibrateError::Invalid(_))));
+}
+
+#[test]
+fn settings_toml_defaults_and_unknown_keys() {
+    let s: CalibrateSettings = toml::from_str("alpha = 0.01\n[bootstrap]\nreplicates = 10\n").unwrap();
+    assert_eq!(s.alpha, 0.01);
+    assert_eq!(s.bootstrap.replicates, 10);
+    assert_eq!(s.bootstrap.level, 0.95);
+    assert_eq!(s.floors, [0.33, 0.66, 1.0]);
+    assert!(toml::from_str::<CalibrateSettings>("alpah = 0.01").is_err());
+}
