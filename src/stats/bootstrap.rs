@@ -56,6 +56,33 @@ pub fn resample_indices(n: usize, seed: u64, b: u64) -> Vec<usize> {
     (0..n).map(|_| rng.random_range(0..n)).collect()
 }
 
+/// Stratified version: resamples each group of `sizes[g]` items separately (indices within the group), so
+/// that every replicate keeps the group sizes (ROC: dangerous and normal events). Replicate b uses ChaCha8
+/// stream b, drawing group 0 first, then group 1, …
+pub fn bootstrap_groups<F>(
+    sizes: &[usize],
+    estimate: &[f64],
+    settings: &BootstrapSettings,
+    stat: F,
+) -> Vec<Option<Interval>>
+where
+    F: Fn(&[Vec<usize>]) -> Option<Vec<f64>> + Sync,
+{
+    if sizes.contains(&0) || sizes.is_empty() || settings.replicates == 0 {
+        return vec![None; estimate.len()];
+    }
+    let reps: Vec<Option<Vec<f64>>> = (0..settings.replicates as u64)
+        .into_par_iter()
+        .map(|b| {
+            let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
+            rng.set_stream(b);
+            let idx: Vec<Vec<usize>> = sizes.iter().map(|&n| (0..n).map(|_| rng.random_range(0..n)).collect()).collect();
+            stat(&idx)
+        })
+        .collect();
+    intervals(&reps, estimate, settings)
+}
+
 /// Runs `stat` on `settings.replicates` resamples of `n` items (it receives the resampled indices) and
 /// returns, per component of the statistic's output vector, the percentile interval around `estimate[k]`.
 /// `stat` returns `None` for a replicate it cannot evaluate; non-finite components are dropped per component.
@@ -71,6 +98,12 @@ where
         .into_par_iter()
         .map(|b| stat(&resample_indices(n, settings.seed, b)))
         .collect();
+    intervals(&reps, estimate, settings)
+}
+
+/// Percentile intervals per component of the replicate values.
+fn intervals(reps: &[Option<Vec<f64>>], estimate: &[f64], settings: &BootstrapSettings) -> Vec<Option<Interval>> {
+    let k = estimate.len();
     let alpha = ((1.0 - settings.level) / 2.0).clamp(0.0, 0.5);
     (0..k)
         .map(|j| {
@@ -127,6 +160,20 @@ mod tests {
         let ci = bootstrap(400, &[m], &s, |idx| Some(vec![idx.iter().map(|&i| x[i]).sum::<f64>() / 400.0]))[0].unwrap();
         let half = (ci.hi - ci.lo) / 2.0;
         assert!((half - 0.098).abs() < 0.02, "half-width {half}");
+    }
+
+    #[test]
+    fn groups_keep_sizes_and_single_group_equals_plain() {
+        let x: Vec<f64> = (0..30).map(|i| i as f64).collect();
+        let s = BootstrapSettings { replicates: 200, level: 0.9, seed: 9 };
+        let mean = |idx: &[usize]| idx.iter().map(|&i| x[i]).sum::<f64>() / idx.len() as f64;
+        let plain = bootstrap(30, &[14.5], &s, |idx| Some(vec![mean(idx)]));
+        let grouped = bootstrap_groups(&[30], &[14.5], &s, |g| Some(vec![mean(&g[0])]));
+        assert_eq!(plain, grouped);
+        let sizes = bootstrap_groups(&[3, 5], &[3.0, 5.0], &s, |g| Some(vec![g[0].len() as f64, g[1].len() as f64]));
+        assert_eq!(sizes[0].unwrap().lo, 3.0);
+        assert_eq!(sizes[1].unwrap().hi, 5.0);
+        assert_eq!(bootstrap_groups(&[3, 0], &[1.0], &s, |_| Some(vec![1.0])), vec![None]);
     }
 
     #[test]

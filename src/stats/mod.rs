@@ -10,10 +10,10 @@ pub mod ols;
 pub mod quantile;
 pub mod roc;
 
-pub use bootstrap::{BootstrapSettings, Interval, bootstrap};
+pub use bootstrap::{BootstrapSettings, Interval, bootstrap, bootstrap_groups};
 pub use ols::{OlsError, OlsFit, ols};
 pub use quantile::{QuantileError, quantile, quantile_sorted};
-pub use roc::{RocPoint, auc_trapezoid};
+pub use roc::{RocPoint, auc_trapezoid, score_roc};
 
 /// The committed reference vectors (see module docs), for tests in this crate.
 #[cfg(test)]

@@ -1,0 +1,609 @@
+//! ROC comparison of TTC, THW, TM and the risk algorithm (paper section 3.2, Fig. 13), warning lead time and the
+//! cut-in statistics of section 3.3 ([`cut_in`]).
+//!
+//! Events: car-following events labelled dangerous (positives) or normal (negatives); ambiguous ones are
+//! excluded (SPEC "Labels": labels never use TTC or TM, so the ROC is not biased towards them). A detector fires
+//! on a dangerous event if its alarm holds at any sample from the episode start up to the braking onset (a
+//! warning after the driver braked is worthless), on a normal event at any sample. TPR = TP/(TP + FN) over
+//! dangerous, FPR = FP/(FP + TN) over normal events (Table 3).
+//!
+//! Detectors (all measures from `takeover::risk`, the one implementation):
+//! - `ttc`: TTC ≤ θ, `thw`: THW ≤ θ, `tm`: TM ≤ θ (eq. 3) — θ over every distinct per-event minimum, so the
+//!   curve is the exact empirical ROC;
+//! - `risk_thr1`: RL ≥ 1 (eq. 7) with thr1 (`floor_or1`) swept and the PR1 threshold fixed (calibration's
+//!   `tm_pr1`, paper 1.4 s);
+//! - `risk_pr1`: RL ≥ 1 with the PR1 threshold (`tm_pr1`) swept and thr1 = 0.33 s⁻¹.
+//!
+//! The sweeps build modified calibrations and assess each sample with [`takeover::RiskAssessor`].
+//! AUC by the trapezoid rule with (0,0) and (1,1) added; its CI and those of the operating points come from a
+//! stratified percentile bootstrap (dangerous and normal events resampled separately, seeded).
+
+pub mod cut_in;
+
+use crate::events::{Event, EventKind, EventSeries, EventTables, Label};
+use crate::stats::{self, BootstrapSettings, Interval, RocPoint};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use takeover::risk::{self, Level};
+use takeover::{Calibration, RiskAssessor};
+
+/// An evenly spaced sweep: `count` values `from + i·step`, rounded to 1e-9 so that they print cleanly.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sweep {
+    /// First value.
+    pub from: f64,
+    /// Spacing.
+    pub step: f64,
+    /// Number of values.
+    pub count: usize,
+}
+
+impl Sweep {
+    /// The values, ascending for a positive step.
+    pub fn values(&self) -> Vec<f64> {
+        (0..self.count).map(|i| ((self.from + self.step * i as f64) * 1e9).round() / 1e9).collect()
+    }
+}
+
+/// Settings of `ndrisk roc` (`[roc]` in the pipeline config).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RocSettings {
+    /// thr1 values of the `risk_thr1` curve, s⁻¹ (default 0 to 1.5 by 0.02).
+    pub thr1_sweep: Sweep,
+    /// PR1 thresholds of the `risk_pr1` curve, s (default 0 to 5 by 0.05).
+    pub pr1_sweep: Sweep,
+    /// thr1 held fixed while PR1 is swept (paper: 0.33 s⁻¹).
+    pub thr1_fixed: f64,
+    /// PR1 threshold held fixed while thr1 is swept; `None` = the calibration's `tm_pr1` (paper: 1.4 s).
+    pub pr1_fixed: Option<f64>,
+    /// Bootstrap of AUCs and operating points.
+    pub bootstrap: BootstrapSettings,
+}
+
+impl Default for RocSettings {
+    fn default() -> Self {
+        Self {
+            thr1_sweep: Sweep { from: 0.0, step: 0.02, count: 76 },
+            pr1_sweep: Sweep { from: 0.0, step: 0.05, count: 101 },
+            thr1_fixed: 0.33,
+            pr1_fixed: None,
+            bootstrap: BootstrapSettings::default(),
+        }
+    }
+}
+
+/// Why no ROC could be computed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RocError {
+    /// No usable normal car-following events.
+    #[error(
+        "ROC needs normal car-following events with a series for the false-positive rate, found none \
+         ({events} events in total, {without_series} car-following events without a series)"
+    )]
+    NoNormalEvents {
+        /// Events in the input.
+        events: usize,
+        /// Car-following events lacking a series.
+        without_series: usize,
+    },
+    /// No usable dangerous car-following events.
+    #[error(
+        "ROC needs dangerous car-following events with an onset and a series for the true-positive rate, found \
+         none ({events} events in total, {without_onset} dangerous without onset, {without_series} car-following \
+         events without a series)"
+    )]
+    NoDangerousEvents {
+        /// Events in the input.
+        events: usize,
+        /// Dangerous events without onset.
+        without_onset: usize,
+        /// Car-following events lacking a series.
+        without_series: usize,
+    },
+    /// A setting is out of range.
+    #[error("roc setting {name} is invalid: {why}")]
+    Setting {
+        /// Setting.
+        name: &'static str,
+        /// Expected.
+        why: &'static str,
+    },
+}
+
+/// One row of `roc.csv`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RocRow {
+    /// Detector name (`ttc`, `thw`, `tm`, `risk_thr1`, `risk_pr1`).
+    pub detector: &'static str,
+    /// Threshold θ (s for ttc/thw/tm/risk_pr1, s⁻¹ for risk_thr1).
+    pub threshold: f64,
+    /// True-positive rate.
+    pub tpr: f64,
+    /// False-positive rate.
+    pub fpr: f64,
+}
+
+/// Summary of one detector's curve.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DetectorSummary {
+    /// Name, as in `roc.csv`.
+    pub detector: String,
+    /// What is swept.
+    pub description: String,
+    /// Number of thresholds (rows in `roc.csv`).
+    pub thresholds: usize,
+    /// AUC estimate.
+    pub auc: f64,
+    /// Bootstrap CI of the AUC.
+    pub auc_ci: Option<Interval>,
+}
+
+/// Distribution of warning lead times (s) before the driver's onset on detected dangerous events.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LeadTime {
+    /// Detected dangerous events.
+    pub n: usize,
+    /// Mean, s.
+    pub mean: Option<f64>,
+    /// Type-7 quantiles 5 / 25 / 50 / 75 / 95 %, s.
+    pub p5: Option<f64>,
+    /// 25 %.
+    pub p25: Option<f64>,
+    /// Median.
+    pub median: Option<f64>,
+    /// 75 %.
+    pub p75: Option<f64>,
+    /// 95 %.
+    pub p95: Option<f64>,
+    /// Minimum.
+    pub min: Option<f64>,
+    /// Maximum.
+    pub max: Option<f64>,
+}
+
+/// The calibrated algorithm at one risk level.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct OperatingPoint {
+    /// `rl>=1` or `rl>=2`.
+    pub name: String,
+    /// True positives.
+    pub tp: usize,
+    /// False negatives.
+    pub fn_: usize,
+    /// False positives.
+    pub fp: usize,
+    /// True negatives.
+    pub tn: usize,
+    /// TPR.
+    pub tpr: f64,
+    /// FPR.
+    pub fpr: f64,
+    /// Bootstrap CI of the TPR.
+    pub tpr_ci: Option<Interval>,
+    /// Bootstrap CI of the FPR.
+    pub fpr_ci: Option<Interval>,
+    /// Lead time of the first alarm before the onset on detected dangerous events.
+    pub lead_time: LeadTime,
+}
+
+/// Event counts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RocCounts {
+    /// Events in the input.
+    pub events: usize,
+    /// Dangerous car-following events used (positives).
+    pub dangerous: usize,
+    /// Normal car-following events used (negatives).
+    pub normal: usize,
+    /// Ambiguous car-following events (excluded).
+    pub ambiguous_excluded: usize,
+    /// Dangerous car-following events without onset (excluded).
+    pub dangerous_without_onset: usize,
+    /// Car-following events without a series (excluded).
+    pub without_series: usize,
+    /// Events whose risk sweep was not monotone in the swept threshold (expected 0; a check).
+    pub non_monotone: usize,
+}
+
+/// Everything `roc` computes; `summary` is serialised as `roc_summary.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RocSummary {
+    /// Tool and version.
+    pub tool: String,
+    /// SHA-256 over the event tables (as in the calibration's provenance).
+    pub input_digest: String,
+    /// Where the calibration came from (file or `paper`).
+    pub calibration_source: String,
+    /// The calibration's thresholds used by the operating points and sweeps.
+    pub calibration: Calibration,
+    /// Counts.
+    pub counts: RocCounts,
+    /// PR1 threshold held fixed in `risk_thr1`, s.
+    pub pr1_fixed: f64,
+    /// thr1 held fixed in `risk_pr1`, s⁻¹.
+    pub thr1_fixed: f64,
+    /// Per detector.
+    pub detectors: Vec<DetectorSummary>,
+    /// The calibrated algorithm at RL ≥ 1 and RL ≥ 2.
+    pub operating_points: Vec<OperatingPoint>,
+    /// Section 3.3, Fig. 16.
+    pub cut_in: cut_in::CutInStats,
+    /// Bootstrap settings.
+    pub bootstrap: BootstrapSettings,
+}
+
+/// The ROC result: csv rows and the summary.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RocReport {
+    /// Rows of `roc.csv`, in detector order then ascending threshold.
+    pub rows: Vec<RocRow>,
+    /// Summary.
+    pub summary: RocSummary,
+}
+
+/// One event prepared for the detectors: its window of samples.
+struct Prepared<'a> {
+    event: &'a Event,
+    series: &'a EventSeries,
+    /// Samples [lo, hi) inside the alarm window.
+    lo: usize,
+    hi: usize,
+}
+
+impl Prepared<'_> {
+    fn samples(&self) -> impl Iterator<Item = usize> + '_ {
+        self.lo..self.hi
+    }
+    /// Minimum of a per-sample measure over the window (NaN ignored; +∞ when none).
+    fn min_of(&self, f: impl Fn(usize) -> f64) -> f64 {
+        self.samples().map(f).filter(|x| !x.is_nan()).fold(f64::INFINITY, f64::min)
+    }
+    /// First time in the window at which `alarm` holds.
+    fn first_alarm(&self, alarm: impl Fn(usize) -> bool) -> Option<f64> {
+        self.samples().find(|&i| alarm(i)).map(|i| self.series.t[i])
+    }
+}
+
+/// A curve in "alarm set grows with k" order: each event's first firing index (K = never).
+struct Curve {
+    name: &'static str,
+    description: String,
+    thresholds: Vec<f64>,
+    first_d: Vec<usize>,
+    first_n: Vec<usize>,
+}
+
+impl Curve {
+    /// ROC points for k = 0..K, with per-event weights (resample multiplicities).
+    fn points(&self, wd: &[usize], wn: &[usize]) -> Vec<RocPoint> {
+        let k = self.thresholds.len();
+        let cum = |first: &[usize], w: &[usize]| {
+            let mut h = vec![0usize; k + 1];
+            for (&f, &wi) in first.iter().zip(w) {
+                h[f.min(k)] += wi;
+            }
+            let total: usize = w.iter().sum();
+            let mut acc = 0usize;
+            h.iter()
+                .take(k)
+                .map(|&c| {
+                    acc += c;
+                    if total == 0 { 0.0 } else { acc as f64 / total as f64 }
+                })
+                .collect::<Vec<f64>>()
+        };
+        let tpr = cum(&self.first_d, wd);
+        let fpr = cum(&self.first_n, wn);
+        tpr.into_iter().zip(fpr).map(|(tpr, fpr)| RocPoint { fpr, tpr }).collect()
+    }
+}
+
+fn check(settings: &RocSettings) -> Result<(), RocError> {
+    for (name, s) in [("thr1_sweep", settings.thr1_sweep), ("pr1_sweep", settings.pr1_sweep)] {
+        if s.count == 0 || !s.from.is_finite() || !s.step.is_finite() || s.step <= 0.0 {
+            return Err(RocError::Setting { name, why: "needs count >= 1 and a finite step > 0" });
+        }
+    }
+    if !settings.thr1_fixed.is_finite() || settings.pr1_fixed.is_some_and(|p| !p.is_finite()) {
+        return Err(RocError::Setting { name: "thr1_fixed/pr1_fixed", why: "must be finite" });
+    }
+    if !(settings.bootstrap.level > 0.0 && settings.bootstrap.level < 1.0) {
+        return Err(RocError::Setting { name: "bootstrap.level", why: "must be in (0, 1)" });
+    }
+    Ok(())
+}
+
+/// Score curve "score ≤ θ" over all distinct finite scores.
+fn score_curve(name: &'static str, description: &str, sd: &[f64], sn: &[f64]) -> Curve {
+    let mut th: Vec<f64> = sd.iter().chain(sn).copied().filter(|x| x.is_finite()).collect();
+    th.sort_by(f64::total_cmp);
+    th.dedup();
+    let first = |s: &[f64]| -> Vec<usize> {
+        s.iter().map(|&x| if x.is_finite() { th.partition_point(|&t| t < x) } else { th.len() }).collect()
+    };
+    Curve { name, description: description.into(), first_d: first(sd), first_n: first(sn), thresholds: th }
+}
+
+/// RL ≥ 1 sweep: `cals[k]` are the modified calibrations in alarm-growing order.
+fn risk_curve(
+    name: &'static str,
+    description: String,
+    thresholds: Vec<f64>,
+    cals: &[RiskAssessor],
+    dangerous: &[Prepared],
+    normal: &[Prepared],
+    non_monotone: &mut usize,
+) -> Curve {
+    let first = |evs: &[Prepared]| -> Vec<(usize, bool)> {
+        evs.par_iter()
+            .map(|p| {
+                let s = p.series;
+                let fires: Vec<bool> = cals
+                    .iter()
+                    .map(|a| p.samples().any(|i| a.assess(s.gap[i], s.v_host[i], s.v_target[i]).rl >= Level::L1))
+                    .collect();
+                let f = fires.iter().position(|&x| x).unwrap_or(fires.len());
+                (f, fires[f..].iter().all(|&x| x))
+            })
+            .collect()
+    };
+    let d = first(dangerous);
+    let n = first(normal);
+    *non_monotone += d.iter().chain(&n).filter(|x| !x.1).count();
+    Curve {
+        name,
+        description,
+        thresholds,
+        first_d: d.into_iter().map(|x| x.0).collect(),
+        first_n: n.into_iter().map(|x| x.0).collect(),
+    }
+}
+
+fn lead_summary(mut v: Vec<f64>) -> LeadTime {
+    v.sort_by(f64::total_cmp);
+    let q = |p: f64| stats::quantile_sorted(&v, p).ok();
+    LeadTime {
+        n: v.len(),
+        mean: (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64),
+        p5: q(0.05),
+        p25: q(0.25),
+        median: q(0.5),
+        p75: q(0.75),
+        p95: q(0.95),
+        min: v.first().copied(),
+        max: v.last().copied(),
+    }
+}
+
+/// Computes the ROC curves, AUCs with CIs, operating points, lead times and cut-in statistics.
+/// `calibration_source` names the calibration in the summary.
+pub fn roc(
+    tables: &EventTables,
+    calibration: &Calibration,
+    calibration_source: &str,
+    settings: &RocSettings,
+) -> Result<RocReport, RocError> {
+    check(settings)?;
+    let series: HashMap<(&str, u32), &EventSeries> =
+        tables.series.iter().map(|s| ((s.trip.as_str(), s.event_id), s)).collect();
+    let mut counts = RocCounts {
+        events: tables.events.len(),
+        dangerous: 0,
+        normal: 0,
+        ambiguous_excluded: 0,
+        dangerous_without_onset: 0,
+        without_series: 0,
+        non_monotone: 0,
+    };
+    let mut dangerous = Vec::new();
+    let mut normal = Vec::new();
+    let mut events: Vec<&Event> = tables.events.iter().filter(|e| e.kind == EventKind::CarFollowing).collect();
+    events.sort_by(|a, b| a.trip.cmp(&b.trip).then(a.event_id.cmp(&b.event_id)));
+    for e in events {
+        if e.label == Label::Ambiguous {
+            counts.ambiguous_excluded += 1;
+            continue;
+        }
+        let Some(s) = series.get(&(e.trip.as_str(), e.event_id)).copied() else {
+            counts.without_series += 1;
+            continue;
+        };
+        let n = s.t.len().min(s.gap.len()).min(s.v_host.len()).min(s.v_target.len());
+        let lo = s.t[..n].partition_point(|&t| t < e.t_start);
+        match e.label {
+            Label::Dangerous => match e.onset_t {
+                Some(onset) => {
+                    let hi = s.t[..n].partition_point(|&t| t <= onset);
+                    dangerous.push(Prepared { event: e, series: s, lo, hi: hi.max(lo) });
+                }
+                None => counts.dangerous_without_onset += 1,
+            },
+            _ => normal.push(Prepared { event: e, series: s, lo: 0, hi: n }),
+        }
+    }
+    counts.dangerous = dangerous.len();
+    counts.normal = normal.len();
+    if normal.is_empty() {
+        return Err(RocError::NoNormalEvents { events: counts.events, without_series: counts.without_series });
+    }
+    if dangerous.is_empty() {
+        return Err(RocError::NoDangerousEvents {
+            events: counts.events,
+            without_onset: counts.dangerous_without_onset,
+            without_series: counts.without_series,
+        });
+    }
+
+    // Per-event minima of the threshold detectors.
+    let k = calibration.kinematics;
+    let minima = |evs: &[Prepared]| -> Vec<[f64; 3]> {
+        evs.par_iter()
+            .map(|p| {
+                let s = p.series;
+                [
+                    p.min_of(|i| risk::ttc(s.gap[i], s.v_host[i], s.v_target[i])),
+                    p.min_of(|i| risk::thw(s.gap[i], s.v_host[i])),
+                    p.min_of(|i| risk::time_margin(s.gap[i], s.v_host[i], s.v_target[i], &k)),
+                ]
+            })
+            .collect()
+    };
+    let md = minima(&dangerous);
+    let mn = minima(&normal);
+    let col = |m: &[[f64; 3]], j: usize| m.iter().map(|r| r[j]).collect::<Vec<f64>>();
+    let mut curves = vec![
+        score_curve("ttc", "TTC <= threshold (s)", &col(&md, 0), &col(&mn, 0)),
+        score_curve("thw", "THW <= threshold (s)", &col(&md, 1), &col(&mn, 1)),
+        score_curve("tm", "TM (eq. 3) <= threshold (s)", &col(&md, 2), &col(&mn, 2)),
+    ];
+
+    // Risk-algorithm sweeps with modified calibrations.
+    let pr1_fixed = settings.pr1_fixed.unwrap_or(calibration.potential_risk.tm_pr1);
+    let mut thr1: Vec<f64> = settings.thr1_sweep.values();
+    thr1.reverse(); // larger thr1 = fewer alarms: strictest first
+    let cals: Vec<RiskAssessor> = thr1
+        .iter()
+        .map(|&t| {
+            let mut c = calibration.clone();
+            c.obvious_risk.floor_or1 = t;
+            c.potential_risk.tm_pr1 = pr1_fixed;
+            RiskAssessor::new(&c)
+        })
+        .collect();
+    let desc = format!("RL >= 1 (eq. 7) with thr1 = threshold (1/s), PR1 threshold fixed at {pr1_fixed} s");
+    let mut nm = 0;
+    curves.push(risk_curve("risk_thr1", desc, thr1, &cals, &dangerous, &normal, &mut nm));
+    let pr1 = settings.pr1_sweep.values(); // larger PR1 threshold = more alarms: ascending
+    let cals: Vec<RiskAssessor> = pr1
+        .iter()
+        .map(|&t| {
+            let mut c = calibration.clone();
+            c.obvious_risk.floor_or1 = settings.thr1_fixed;
+            c.potential_risk.tm_pr1 = t;
+            RiskAssessor::new(&c)
+        })
+        .collect();
+    let desc = format!("RL >= 1 (eq. 7) with PR1 threshold tm_pr1 = threshold (s), thr1 fixed at {} 1/s", settings.thr1_fixed);
+    curves.push(risk_curve("risk_pr1", desc, pr1, &cals, &dangerous, &normal, &mut nm));
+    counts.non_monotone = nm;
+
+    // Operating points of the calibrated algorithm.
+    let assessor = RiskAssessor::new(calibration);
+    let levels = [Level::L1, Level::L2];
+    let alarm_first = |evs: &[Prepared]| -> Vec<[Option<f64>; 2]> {
+        evs.par_iter()
+            .map(|p| {
+                let s = p.series;
+                let rl = |i: usize| assessor.assess(s.gap[i], s.v_host[i], s.v_target[i]).rl;
+                [p.first_alarm(|i| rl(i) >= levels[0]), p.first_alarm(|i| rl(i) >= levels[1])]
+            })
+            .collect()
+    };
+    let ad = alarm_first(&dangerous);
+    let an = alarm_first(&normal);
+
+    // Estimates and the stratified bootstrap: [AUC per curve, then TPR, FPR per operating point].
+    let ones_d = vec![1usize; dangerous.len()];
+    let ones_n = vec![1usize; normal.len()];
+    let stat = |wd: &[usize], wn: &[usize]| -> Vec<f64> {
+        let mut out: Vec<f64> = curves.iter().map(|c| stats::auc_trapezoid(&c.points(wd, wn))).collect();
+        let (td, tn): (usize, usize) = (wd.iter().sum(), wn.iter().sum());
+        for j in 0..2 {
+            let hit_d: usize = ad.iter().zip(wd).filter(|(a, _)| a[j].is_some()).map(|(_, w)| w).sum();
+            let hit_n: usize = an.iter().zip(wn).filter(|(a, _)| a[j].is_some()).map(|(_, w)| w).sum();
+            out.push(hit_d as f64 / td.max(1) as f64);
+            out.push(hit_n as f64 / tn.max(1) as f64);
+        }
+        out
+    };
+    let est = stat(&ones_d, &ones_n);
+    let weights = |idx: &[usize], n: usize| {
+        let mut w = vec![0usize; n];
+        for &i in idx {
+            w[i] += 1;
+        }
+        w
+    };
+    let (nd, nn) = (dangerous.len(), normal.len());
+    let ci = stats::bootstrap_groups(&[nd, nn], &est, &settings.bootstrap, |g| {
+        Some(stat(&weights(&g[0], nd), &weights(&g[1], nn)))
+    });
+
+    let mut rows = Vec::new();
+    let mut detectors = Vec::new();
+    for (ci_k, c) in curves.iter().enumerate() {
+        let pts = c.points(&ones_d, &ones_n);
+        let mut r: Vec<RocRow> = c
+            .thresholds
+            .iter()
+            .zip(&pts)
+            .map(|(&threshold, p)| RocRow { detector: c.name, threshold, tpr: p.tpr, fpr: p.fpr })
+            .collect();
+        r.sort_by(|a, b| a.threshold.total_cmp(&b.threshold));
+        rows.extend(r);
+        detectors.push(DetectorSummary {
+            detector: c.name.to_string(),
+            description: c.description.clone(),
+            thresholds: c.thresholds.len(),
+            auc: est[ci_k],
+            auc_ci: ci[ci_k],
+        });
+    }
+    let base = curves.len();
+    let operating_points = (0..2)
+        .map(|j| {
+            let tp = ad.iter().filter(|a| a[j].is_some()).count();
+            let fp = an.iter().filter(|a| a[j].is_some()).count();
+            let leads: Vec<f64> = dangerous
+                .iter()
+                .zip(&ad)
+                .filter_map(|(p, a)| Some(p.event.onset_t? - a[j]?))
+                .collect();
+            OperatingPoint {
+                name: format!("rl>={}", j + 1),
+                tp,
+                fn_: nd - tp,
+                fp,
+                tn: nn - fp,
+                tpr: est[base + 2 * j],
+                fpr: est[base + 2 * j + 1],
+                tpr_ci: ci[base + 2 * j],
+                fpr_ci: ci[base + 2 * j + 1],
+                lead_time: lead_summary(leads),
+            }
+        })
+        .collect();
+
+    Ok(RocReport {
+        rows,
+        summary: RocSummary {
+            tool: format!("ndrisk {}", env!("CARGO_PKG_VERSION")),
+            input_digest: crate::calibrate::provenance::input_digest(tables),
+            calibration_source: calibration_source.to_string(),
+            calibration: calibration.clone(),
+            counts,
+            pr1_fixed,
+            thr1_fixed: settings.thr1_fixed,
+            detectors,
+            operating_points,
+            cut_in: cut_in::cut_in_stats(&tables.events),
+            bootstrap: settings.bootstrap,
+        },
+    })
+}
+
+/// `roc.csv` text: header `detector,threshold,tpr,fpr`, one row per point, floats in Rust's shortest
+/// round-trip form (deterministic).
+pub fn to_csv(rows: &[RocRow]) -> String {
+    let mut s = String::from("detector,threshold,tpr,fpr\n");
+    for r in rows {
+        s.push_str(&format!("{},{},{},{}\n", r.detector, r.threshold, r.tpr, r.fpr));
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,197 @@
+//! Tests of the ROC stage on constructed events.
+
+use super::*;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// An event with constant speeds and a linearly changing gap, sampled at 10 Hz over [0, t_end].
+fn ev(trip: &str, id: u32, label: Label, onset: Option<f64>, v_h: f64, v_t: f64, gap0: f64, t_end: f64) -> (Event, EventSeries) {
+    let n = (t_end * 10.0).round() as usize + 1;
+    let t: Vec<f64> = (0..n).map(|i| i as f64 / 10.0).collect();
+    let gap: Vec<f64> = t.iter().map(|&t| (gap0 - (v_h - v_t) * t).max(0.5)).collect();
+    let e = Event {
+        trip: trip.into(),
+        event_id: id,
+        kind: EventKind::CarFollowing,
+        label,
+        t_start: 0.0,
+        t_end,
+        lead_id: 1,
+        onset_t: onset,
+        peak_decel: if label == Label::Dangerous { 5.0 } else { 1.0 },
+        min_ttc: 0.0,
+        min_tm: 0.0,
+        min_thw: 0.0,
+        crossing_t: None,
+        section_at_onset: None,
+    };
+    let s = EventSeries {
+        trip: trip.into(),
+        event_id: id,
+        v_host: vec![v_h; n],
+        a_host: vec![0.0; n],
+        v_target: vec![v_t; n],
+        ittc: gap.iter().map(|g| (v_h - v_t) / g).collect(),
+        tm: vec![f64::NAN; n],
+        thw: gap.iter().map(|g| g / v_h).collect(),
+        dy: vec![0.0; n],
+        gap,
+        t,
+    };
+    (e, s)
+}
+
+fn tables(list: Vec<(Event, EventSeries)>) -> EventTables {
+    let (events, series) = list.into_iter().unzip();
+    EventTables { events, onsets: vec![], series }
+}
+
+fn quick() -> RocSettings {
+    RocSettings { bootstrap: BootstrapSettings { replicates: 200, ..Default::default() }, ..Default::default() }
+}
+
+/// Random population: dangerous events close in on a slower lead, normal ones follow at a random headway.
+fn population(seed: u64, nd: usize, nn: usize) -> EventTables {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut list = Vec::new();
+    for i in 0..nd {
+        let v_h: f64 = rng.random_range(8.0..25.0);
+        let dv: f64 = rng.random_range(0.5..6.0);
+        let gap0: f64 = rng.random_range(20.0..60.0);
+        let onset: f64 = rng.random_range(3.0..9.0);
+        list.push(ev("d", i as u32, Label::Dangerous, Some(onset), v_h, v_h - dv, gap0, 10.0));
+    }
+    for i in 0..nn {
+        let v_h: f64 = rng.random_range(8.0..30.0);
+        let dv: f64 = rng.random_range(-1.0..1.5);
+        let thw: f64 = rng.random_range(0.8..3.0);
+        list.push(ev("n", i as u32, Label::Normal, None, v_h, v_h - dv, thw * v_h, 10.0));
+    }
+    tables(list)
+}
+
+#[test]
+fn alarm_after_onset_does_not_count() {
+    // Dangerous: 15 vs 10 m/s from 40 m; gap 15 m at t = 5 (TTC 3 s), 5 m at t = 7 (TTC 1 s). Onset at 5 s.
+    // Normal: 20 vs 20 m/s at 30 m (TTC ∞, THW 1.5 s).
+    let t = tables(vec![
+        ev("a", 1, Label::Dangerous, Some(5.0), 15.0, 10.0, 40.0, 10.0),
+        ev("b", 1, Label::Normal, None, 20.0, 20.0, 30.0, 10.0),
+        ev("c", 1, Label::Ambiguous, None, 20.0, 20.0, 1.0, 10.0),
+    ]);
+    let r = roc(&t, &Calibration::paper(), "paper", &quick()).unwrap();
+    let ttc: Vec<&RocRow> = r.rows.iter().filter(|x| x.detector == "ttc").collect();
+    // The only finite TTC minimum is the dangerous one, 15/5 = 3 s at the onset (not the later 1 s).
+    assert_eq!(ttc.len(), 1);
+    assert!((ttc[0].threshold - 3.0).abs() < 1e-9, "{:?}", ttc[0]);
+    assert_eq!((ttc[0].tpr, ttc[0].fpr), (1.0, 0.0));
+    assert_eq!(r.summary.counts.ambiguous_excluded, 1);
+    assert_eq!((r.summary.counts.dangerous, r.summary.counts.normal), (1, 1));
+    // TTC separates perfectly: AUC 1.
+    assert_eq!(r.summary.detectors[0].auc, 1.0);
+    // Calibrated algorithm: at 15 m/s the OR1 threshold is max(0.49 − 1.0755, 0.33) = 0.33 s⁻¹, reached when
+    // the gap is 5/0.33 = 15.15 m, i.e. t = 4.97 s; TM ≤ 1.4 s earlier. So RL1 first at t = 5.0 − lead.
+    let op = &r.summary.operating_points[0];
+    assert_eq!((op.tp, op.fp), (1, 0));
+    let lead = op.lead_time.median.unwrap();
+    let a = RiskAssessor::new(&Calibration::paper());
+    let first = (0..=50).map(|i| i as f64 / 10.0).find(|&t| a.assess(40.0 - 5.0 * t, 15.0, 10.0).rl >= Level::L1).unwrap();
+    assert!((lead - (5.0 - first)).abs() < 1e-9, "lead {lead}, first alarm {first}");
+}
+
+#[test]
+fn score_auc_equals_mann_whitney_and_rates_match_brute_force() {
+    let t = population(3, 40, 60);
+    let r = roc(&t, &Calibration::paper(), "paper", &quick()).unwrap();
+    // Brute-force THW minima in the windows.
+    let min_thw = |e: &Event, s: &EventSeries| {
+        let end = if e.label == Label::Dangerous { e.onset_t.unwrap() } else { f64::INFINITY };
+        (0..s.t.len()).filter(|&i| s.t[i] <= end).map(|i| risk::thw(s.gap[i], s.v_host[i])).fold(f64::INFINITY, f64::min)
+    };
+    let (mut d, mut n) = (vec![], vec![]);
+    for (e, s) in t.events.iter().zip(&t.series) {
+        if e.label == Label::Dangerous { d.push(min_thw(e, s)) } else { n.push(min_thw(e, s)) }
+    }
+    let mut u = 0.0;
+    for &a in &d {
+        for &b in &n {
+            u += if a < b { 1.0 } else if a == b { 0.5 } else { 0.0 };
+        }
+    }
+    let mw = u / (d.len() * n.len()) as f64;
+    let thw = &r.summary.detectors[1];
+    assert_eq!(thw.detector, "thw");
+    assert!((thw.auc - mw).abs() < 1e-12, "{} vs {mw}", thw.auc);
+    let ci = thw.auc_ci.unwrap();
+    assert!(ci.lo <= thw.auc && thw.auc <= ci.hi, "{ci:?}");
+
+    // risk_thr1 at thr1 = 0.5: recount directly with a modified calibration.
+    let mut cal = Calibration::paper();
+    cal.obvious_risk.floor_or1 = 0.5;
+    let a = RiskAssessor::new(&cal);
+    let fires = |e: &Event, s: &EventSeries| {
+        let end = if e.label == Label::Dangerous { e.onset_t.unwrap() } else { f64::INFINITY };
+        (0..s.t.len()).any(|i| s.t[i] <= end && a.assess(s.gap[i], s.v_host[i], s.v_target[i]).rl >= Level::L1)
+    };
+    let tp = t.events.iter().zip(&t.series).filter(|(e, s)| e.label == Label::Dangerous && fires(e, s)).count();
+    let fp = t.events.iter().zip(&t.series).filter(|(e, s)| e.label == Label::Normal && fires(e, s)).count();
+    let row = r.rows.iter().find(|x| x.detector == "risk_thr1" && (x.threshold - 0.5).abs() < 1e-12).unwrap();
+    assert_eq!(row.tpr, tp as f64 / 40.0);
+    assert_eq!(row.fpr, fp as f64 / 60.0);
+    assert_eq!(r.summary.counts.non_monotone, 0);
+}
+
+#[test]
+fn deterministic_across_threads_and_csv_format() {
+    let t = population(4, 20, 30);
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    let a = one.install(|| roc(&t, &Calibration::paper(), "paper", &quick()).unwrap());
+    let b = two.install(|| roc(&t, &Calibration::paper(), "paper", &quick()).unwrap());
+    assert_eq!(a, b);
+    let csv = to_csv(&a.rows);
+    assert!(csv.starts_with("detector,threshold,tpr,fpr\n"));
+    assert!(csv.contains("\nrisk_thr1,0.02,"), "sweep values print cleanly");
+    assert!(csv.contains("\nrisk_pr1,1.4,"));
+    let n_pr1 = a.rows.iter().filter(|r| r.detector == "risk_pr1").count();
+    assert_eq!(n_pr1, 101);
+    // Rows: detector order fixed, thresholds ascending within each detector.
+    let order: Vec<&str> = a.summary.detectors.iter().map(|d| d.detector.as_str()).collect();
+    assert_eq!(order, ["ttc", "thw", "tm", "risk_thr1", "risk_pr1"]);
+    assert!(a.rows.windows(2).all(|w| w[0].detector != w[1].detector || w[0].threshold < w[1].threshold));
+    // Rates are monotone along each curve.
+    for d in order {
+        let r: Vec<&RocRow> = a.rows.iter().filter(|r| r.detector == d).collect();
+        let up = r.windows(2).all(|w| w[0].tpr <= w[1].tpr && w[0].fpr <= w[1].fpr);
+        let down = r.windows(2).all(|w| w[0].tpr >= w[1].tpr && w[0].fpr >= w[1].fpr);
+        assert!(up || down, "{d} not monotone");
+    }
+}
+
+#[test]
+fn degenerate_inputs_are_clear_errors() {
+    let only_dangerous = tables(vec![ev("a", 1, Label::Dangerous, Some(5.0), 15.0, 10.0, 40.0, 10.0)]);
+    let e = roc(&only_dangerous, &Calibration::paper(), "paper", &quick()).unwrap_err();
+    assert!(matches!(e, RocError::NoNormalEvents { events: 1, .. }), "{e}");
+    assert!(e.to_string().contains("normal car-following events"), "{e}");
+    let only_normal = tables(vec![
+        ev("b", 1, Label::Normal, None, 20.0, 20.0, 30.0, 10.0),
+        ev("a", 1, Label::Dangerous, None, 15.0, 10.0, 40.0, 10.0),
+    ]);
+    let e = roc(&only_normal, &Calibration::paper(), "paper", &quick()).unwrap_err();
+    assert!(matches!(e, RocError::NoDangerousEvents { without_onset: 1, .. }), "{e}");
+    let e = roc(&EventTables::default(), &Calibration::paper(), "paper", &quick()).unwrap_err();
+    assert!(matches!(e, RocError::NoNormalEvents { events: 0, .. }));
+    let mut bad = quick();
+    bad.thr1_sweep.count = 0;
+    assert!(matches!(roc(&only_dangerous, &Calibration::paper(), "paper", &bad), Err(RocError::Setting { .. })));
+}
+
+#[test]
+fn sweep_values_are_clean() {
+    let s = Sweep { from: 0.0, step: 0.05, count: 101 };
+    let v = s.values();
+    assert_eq!(v[28], 1.4);
+    assert_eq!(v[100], 5.0);
+    assert_eq!(format!("{}", v[3]), "0.15");
+}
