@@ -13,6 +13,10 @@ pub struct PipelineConfig {
     pub ingest: crate::log::IngestSettings,
     /// Event extraction and labels.
     pub events: crate::events::EventSettings,
+    /// Calibration: Table 1 fits, thresholds, bootstrap (`ndrisk calibrate`).
+    pub calibrate: crate::calibrate::CalibrateSettings,
+    /// ROC sweeps and bootstrap (`ndrisk roc`).
+    pub roc: crate::roc::RocSettings,
     /// Importers of real public datasets (`ndrisk import`).
     pub import: crate::import::ImportSettings,
 }

@@ -6,6 +6,7 @@
 //! logs ([`log`]) → events ([`events`]) → statistics → calibration → controller (`takeover` crate) →
 //! closed loop → report. Each stage is a pure library module; [`commands`] wires stages to files.
 
+pub mod calibrate;
 pub mod cli;
 pub mod commands;
 pub mod config;
@@ -14,5 +15,7 @@ pub mod events;
 pub mod import;
 pub mod log;
 pub mod progress;
+pub mod roc;
+pub mod stats;
 
 pub use error::Outcome;
