@@ -5,9 +5,29 @@
 //!
 //! - [`calibration`]: the calibration TOML written by the `ndrisk` pipeline (schema version 1);
 //! - [`risk`]: TTC, 1/TTC, THW, time margin (eq. 3) and risk levels OR/PR/RL (eqs. 5–7), online;
+//! - [`privilege`]: the κ₁/κ₂ driving-privilege state machine and scripted ramps (eqs. 8–10);
+//! - [`model`]: lateral (eq. 12) and longitudinal (eq. 14) models, exact ZOH discretisation (eqs. 13, 15),
+//!   prediction matrices Ψ, Θ₁, Θ₂, Ξ (eq. 11);
+//! - [`nash`]: the closed-form Nash equilibrium (eqs. 19–28) and a best-response iteration for validation;
+//! - [`controller`]: the two-player MPC step with cached gains, shared settings and outputs;
+//! - [`longitudinal`], [`lateral`]: the axis controllers (risk → κ → gains → u_D, u_A → actuator limits);
+//! - [`sim`]: plants, the section 5 scenarios, traces and metrics.
+//!
+//! The derivation and every choice the paper leaves open are in `docs/controller.md`.
 
 pub mod calibration;
+pub mod controller;
+pub mod lateral;
+pub mod longitudinal;
+pub mod model;
+pub mod nash;
+pub mod privilege;
 pub mod risk;
+pub mod sim;
 
 pub use calibration::{Calibration, CalibrationError};
+pub use controller::{ActuatorLimits, ControllerError, MpcSettings, NashMpc, ReferenceMode, StepOutput};
+pub use lateral::{LateralController, LateralInput, LateralPlanner, LateralSettings};
+pub use longitudinal::{LongitudinalController, LongitudinalInput, LongitudinalSettings};
+pub use privilege::{PrivilegeMachine, Schedule};
 pub use risk::{Assessment, Level, RiskAssessor};

@@ -1,0 +1,245 @@
+//! Longitudinal gradual-takeover controller: online risk → κ → Nash MPC on eq. 14 → u_D + u_A → limits.
+//!
+//! This is the API a replay drives step by step with a recorded lead vehicle:
+//! [`LongitudinalController::new`] (online κ from RL and the DMS intent) or
+//! [`LongitudinalController::with_schedule`] (scripted κ), then [`LongitudinalController::step`] every T.
+//!
+//! Target trajectories (T_i of eq. 17, rows z = [gap, v] for k+1…k+N_p; docs/controller.md):
+//! - driver intent model t_D: speed v_D + a_D·jT (the driver's target speed and acceleration intent), and the gap
+//!   that speed implies, d + (v_t − v_D)jT − a_D(jT)²/2 — a driver who has not noticed the lead has no gap goal
+//!   of his own;
+//! - system plan t_A: the lead's speed v_t, lowered by (d − d_min)/τ_gap when the gap is below `min_gap_m`, and
+//!   the gap that speed implies (never below `min_gap_m`);
+//! - T₁ = t_D, T₂ = [`ReferenceMode::blend`] of both with σ = κ₂/Λ passed through [`ShareFilter`].
+
+use crate::calibration::Calibration;
+use crate::controller::{
+    ActuatorLimits, ControllerError, MpcSettings, NashMpc, PrivilegeSource, ReferenceMode, ShareFilter, StepOutput,
+    finite,
+};
+use crate::model::{discretise, longitudinal_continuous};
+use crate::privilege::{PrivilegeMachine, Schedule};
+use crate::risk::RiskAssessor;
+use serde::{Deserialize, Serialize};
+
+/// Gap used internally when there is no lead (non-finite gap): large enough never to matter.
+pub const NO_LEAD_GAP_M: f64 = 1000.0;
+
+/// Settings of the longitudinal controller (defaults: the paper's cut-in section 5.3).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LongitudinalSettings {
+    /// Horizons, sample time, input weights.
+    pub mpc: MpcSettings,
+    /// λ₁, λ₂ on the speed row (section 5.3: 100, 100).
+    pub lambda: [f64; 2],
+    /// Actuator limits on u_D + u_A.
+    pub limits: ActuatorLimits,
+    /// How T₂ is formed.
+    pub reference: ReferenceMode,
+    /// Smallest gap the system plan accepts, m.
+    pub min_gap_m: f64,
+    /// Time constant with which the plan reopens a gap below `min_gap_m`, s.
+    pub gap_time_constant_s: f64,
+    /// RL must stay 0 this long before the privilege returns, s.
+    pub return_hold_s: f64,
+    /// Time constant of each of the two smoothing stages of σ in the reference blend, s (0: off).
+    pub share_smoothing_s: f64,
+}
+
+impl Default for LongitudinalSettings {
+    fn default() -> Self {
+        Self {
+            mpc: MpcSettings::default(),
+            lambda: [100.0, 100.0],
+            limits: ActuatorLimits::default(),
+            reference: ReferenceMode::default(),
+            min_gap_m: 3.0,
+            gap_time_constant_s: 2.0,
+            return_hold_s: 0.0,
+            share_smoothing_s: 0.15,
+        }
+    }
+}
+
+/// One sample of measurements and driver intent.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LongitudinalInput {
+    /// Gap to the lead, bumper to bumper, m (non-finite: no lead).
+    pub gap: f64,
+    /// Host speed, m/s.
+    pub v_host: f64,
+    /// Lead speed, m/s (ignored without a lead).
+    pub v_target: f64,
+    /// The driver's target speed, m/s (driver intent model).
+    pub driver_speed: f64,
+    /// The driver's acceleration intent over the horizon, m/s².
+    pub driver_accel: f64,
+    /// DMS: the driver intends to take over (return Mode 1 vs Mode 2, eq. 10).
+    pub driver_intent: bool,
+}
+
+/// The longitudinal controller.
+#[derive(Debug, Clone)]
+pub struct LongitudinalController {
+    settings: LongitudinalSettings,
+    mpc: NashMpc,
+    assessor: RiskAssessor,
+    privilege: PrivilegeSource,
+    share: ShareFilter,
+    t: f64,
+}
+
+impl LongitudinalController {
+    /// Online privilege (eqs. 8–10) from the calibration's risk thresholds and handover table.
+    pub fn new(cal: &Calibration, settings: LongitudinalSettings) -> Result<Self, ControllerError> {
+        let m = PrivilegeMachine::new(cal, settings.return_hold_s);
+        Self::build(cal, settings, PrivilegeSource::Online(m))
+    }
+
+    /// Scripted κ (eq. 8 ramp); the risk is still assessed online and reported.
+    pub fn with_schedule(
+        cal: &Calibration,
+        settings: LongitudinalSettings,
+        schedule: Schedule,
+    ) -> Result<Self, ControllerError> {
+        Self::build(cal, settings, PrivilegeSource::Scripted(schedule))
+    }
+
+    fn build(cal: &Calibration, s: LongitudinalSettings, privilege: PrivilegeSource) -> Result<Self, ControllerError> {
+        for (name, v) in [("lambda[0]", s.lambda[0]), ("lambda[1]", s.lambda[1]), ("min_gap_m", s.min_gap_m)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(ControllerError::Setting { name, value: v, why: "must be finite and >= 0" });
+            }
+        }
+        if !(s.gap_time_constant_s.is_finite() && s.gap_time_constant_s > 0.0) {
+            return Err(ControllerError::Setting {
+                name: "gap_time_constant_s",
+                value: s.gap_time_constant_s,
+                why: "must be > 0",
+            });
+        }
+        let model = discretise(&longitudinal_continuous(), s.mpc.dt)?;
+        Ok(Self {
+            settings: s,
+            mpc: NashMpc::new(model, s.mpc)?,
+            assessor: RiskAssessor::new(cal),
+            privilege,
+            share: ShareFilter::new(s.share_smoothing_s, s.mpc.dt),
+            t: 0.0,
+        })
+    }
+
+    /// Time of the next step, s (0 after construction or reset).
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+    /// Settings.
+    pub fn settings(&self) -> &LongitudinalSettings {
+        &self.settings
+    }
+    /// The underlying MPC (prediction matrices, gains).
+    pub fn mpc(&self) -> &NashMpc {
+        &self.mpc
+    }
+    /// Back to t = 0 and κ₁ = Λ.
+    pub fn reset(&mut self) {
+        self.t = 0.0;
+        self.privilege.reset();
+        self.share.reset();
+        self.mpc.invalidate();
+    }
+
+    /// One step at the current time; advances time by T. Allocation-free.
+    pub fn step(&mut self, input: &LongitudinalInput) -> Result<StepOutput, ControllerError> {
+        let v_host = finite("v_host", input.v_host)?;
+        let v_d = finite("driver_speed", input.driver_speed)?;
+        let a_d = finite("driver_accel", input.driver_accel)?;
+        let (gap, v_t) = if input.gap.is_finite() {
+            (input.gap, finite("v_target", input.v_target)?)
+        } else {
+            (NO_LEAD_GAP_M, v_host)
+        };
+        let assessment = self.assessor.assess(gap, v_host, v_t);
+        let dt = self.settings.mpc.dt;
+        let (k1, k2) = self.privilege.step(self.t, assessment.rl, input.driver_intent, dt);
+        let total = self.privilege.total();
+        let sigma = self.share.step(if total > 0.0 { (k2 / total).clamp(0.0, 1.0) } else { 0.0 });
+        let lambda = (self.settings.lambda[0], self.settings.lambda[1]);
+        let s = &self.settings;
+        let v_a = v_t + (gap - s.min_gap_m).min(0.0) / s.gap_time_constant_s;
+        let mode = s.reference;
+        let min_gap = s.min_gap_m;
+        let np = s.mpc.np;
+        {
+            let (t1, t2) = self.mpc.targets_mut();
+            for j in 1..=np {
+                let tau = j as f64 * dt;
+                let v_dj = v_d + a_d * tau;
+                let gap_d = gap + (v_t - v_d) * tau - 0.5 * a_d * tau * tau;
+                let gap_a = (gap + (v_t - v_a) * tau).max(min_gap);
+                let r = 2 * (j - 1);
+                t1[r] = gap_d;
+                t1[r + 1] = v_dj;
+                t2[r] = mode.blend(gap_d, gap_a, sigma, lambda, true);
+                t2[r + 1] = mode.blend(v_dj, v_a, sigma, lambda, false);
+            }
+        }
+        let out = self.mpc.step(&[gap, v_host], &[v_t], (k1, k2), lambda)?;
+        self.t += dt;
+        let lim = &self.settings.limits;
+        Ok(StepOutput {
+            u_d: out.u_d,
+            u_a: out.u_a,
+            u: (out.u_d + out.u_a).clamp(lim.min_accel, lim.max_accel),
+            kappa1: k1,
+            kappa2: k2,
+            rl: assessment.rl,
+            assessment,
+            condition: out.condition,
+            recomputed: out.recomputed,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::risk::Level;
+
+    fn input(gap: f64, v: f64, vt: f64) -> LongitudinalInput {
+        LongitudinalInput { gap, v_host: v, v_target: vt, driver_speed: v, driver_accel: 0.0, driver_intent: false }
+    }
+
+    #[test]
+    fn no_risk_no_conflict() {
+        // Far lead at equal speed: RL0, κ₂ = 0, the system agrees with a speed-keeping driver.
+        let mut c = LongitudinalController::new(&Calibration::paper(), LongitudinalSettings::default()).unwrap();
+        let o = c.step(&input(80.0, 20.0, 20.0)).unwrap();
+        assert_eq!(o.rl, Level::L0);
+        assert_eq!(o.kappa2, 0.0);
+        assert!(o.u.abs() < 1e-9, "{o:?}");
+        assert!((c.time() - 0.01).abs() < 1e-15);
+    }
+
+    #[test]
+    fn risk_brakes_and_reports() {
+        let mut c = LongitudinalController::new(&Calibration::paper(), LongitudinalSettings::default()).unwrap();
+        let mut last = None;
+        for _ in 0..50 {
+            last = Some(c.step(&input(8.0, 12.0, 10.0)).unwrap());
+        }
+        let o = last.unwrap();
+        assert!(o.rl >= Level::L2, "{o:?}");
+        assert!(o.kappa2 > 0.0 && o.u < 0.0 && o.u_a < 0.0, "{o:?}");
+        assert!(!o.recomputed || o.kappa1 > 0.0);
+    }
+
+    #[test]
+    fn missing_lead_is_not_an_error() {
+        let mut c = LongitudinalController::new(&Calibration::paper(), LongitudinalSettings::default()).unwrap();
+        let o = c.step(&input(f64::NAN, 15.0, f64::NAN)).unwrap();
+        assert_eq!(o.rl, Level::L0);
+        assert!(c.step(&input(10.0, f64::NAN, 5.0)).is_err());
+    }
+}

@@ -1,0 +1,510 @@
+//! Open-loop Nash equilibrium of the two-player MPC game (section 4.3, eqs. 19–28).
+//!
+//! Player i minimises V_i = ‖Z − T_i‖²_{Q_i} + ‖U_i‖²_{R_i} (eq. 17) with Z = Ψx + Θ₁U₁ + Θ₂U₂ + ΞD (eq. 11).
+//! Its best response to the other player is U_i = F_i ε_i (eq. 22) with ε_i from eq. 19. F_i is computed as in
+//! eq. 28 — the least-squares solution of [S_Q Θ_i; S_R] F = [S_Q; 0] on the square-root factors — with an
+//! in-place Householder QR, never through the normal equations Θᵀ Q Θ + R. The equilibrium is eq. 25:
+//! U* = [I − L]⁻¹ M e with M = diag(F₁, F₂), L = [[0, −F₁Θ₂], [−F₂Θ₁, 0]] and
+//! e = [T₁ − Ψx − ΞD; T₂ − Ψx − ΞD]. I − L is factorised by LU with partial pivoting; its 1-norm condition
+//! number is reported and a singular or too ill-conditioned I − L is an error (never NaN).
+//!
+//! Q_i is diagonal (q_i = diag(κ_i, λ_i) repeated over the horizon) and R_i = r_i·I, as in the paper.
+//! [`NashSolver::solve`] allocates nothing: every buffer is sized at construction.
+//! [`best_response`] iterates eq. 22 and exists only to validate the closed form.
+
+use nalgebra::DMatrix;
+
+/// Errors of the equilibrium computation.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum NashError {
+    /// I − L(k) is singular or its condition number exceeds the limit: no unique equilibrium (Theorem 1).
+    #[error("I - L is singular (1-norm condition number {condition:e} > limit {limit:e}): no unique Nash equilibrium")]
+    Singular {
+        /// 1-norm condition number (∞ when a pivot vanished).
+        condition: f64,
+        /// The configured limit.
+        limit: f64,
+    },
+    /// The least-squares factor of player `player` is rank deficient (R_i must be positive definite).
+    #[error("player {player}: [S_Q Θ; S_R] is rank deficient (r must be > 0)")]
+    RankDeficient {
+        /// 1 or 2.
+        player: usize,
+    },
+    /// Weights must be finite, Q ≥ 0 and r > 0.
+    #[error("invalid weight {name} = {value}")]
+    Weight {
+        /// Which weight.
+        name: &'static str,
+        /// Value.
+        value: f64,
+    },
+    /// Dimensions do not match the solver.
+    #[error("dimension mismatch: {0}")]
+    Dimension(&'static str),
+}
+
+/// Preallocated workspace for eq. 25 / eq. 28.
+#[derive(Debug, Clone)]
+pub struct NashSolver {
+    nz: usize,
+    m1: usize,
+    m2: usize,
+    /// Limit on the 1-norm condition number of I − L above which it is reported singular.
+    pub max_condition: f64,
+    qr_a: DMatrix<f64>,
+    qr_b: DMatrix<f64>,
+    hh: Vec<f64>,
+    f1: DMatrix<f64>,
+    f2: DMatrix<f64>,
+    iml: DMatrix<f64>,
+    lu: DMatrix<f64>,
+    piv: Vec<usize>,
+    inv: DMatrix<f64>,
+    col: Vec<f64>,
+    k: DMatrix<f64>,
+    condition: f64,
+}
+
+impl NashSolver {
+    /// Workspace for N_p·p = `nz` outputs and `m1`, `m2` stacked inputs (N_u·l) of the two players.
+    pub fn new(nz: usize, m1: usize, m2: usize, max_condition: f64) -> Self {
+        let rows = nz + m1.max(m2);
+        let m = m1 + m2;
+        Self {
+            nz,
+            m1,
+            m2,
+            max_condition,
+            qr_a: DMatrix::zeros(rows, m1.max(m2)),
+            qr_b: DMatrix::zeros(rows, nz),
+            hh: vec![0.0; rows],
+            f1: DMatrix::zeros(m1, nz),
+            f2: DMatrix::zeros(m2, nz),
+            iml: DMatrix::zeros(m, m),
+            lu: DMatrix::zeros(m, m),
+            piv: vec![0; m],
+            inv: DMatrix::zeros(m, m),
+            col: vec![0.0; m],
+            k: DMatrix::zeros(m, 2 * nz),
+            condition: f64::NAN,
+        }
+    }
+
+    /// K(k) = [I − L]⁻¹ M of Theorem 1 (m1 + m2 rows, 2·nz columns), valid after a successful solve.
+    pub fn gain(&self) -> &DMatrix<f64> {
+        &self.k
+    }
+    /// F₁ of eq. 28.
+    pub fn f1(&self) -> &DMatrix<f64> {
+        &self.f1
+    }
+    /// F₂ of eq. 28.
+    pub fn f2(&self) -> &DMatrix<f64> {
+        &self.f2
+    }
+    /// 1-norm condition number of I − L from the last solve.
+    pub fn condition(&self) -> f64 {
+        self.condition
+    }
+
+    /// Computes F₁, F₂ (eq. 28), checks I − L, and forms K (eq. 25). `q1`, `q2` are the diagonals of Q₁, Q₂.
+    /// Returns the 1-norm condition number of I − L.
+    pub fn solve(
+        &mut self,
+        theta1: &DMatrix<f64>,
+        theta2: &DMatrix<f64>,
+        q1: &[f64],
+        q2: &[f64],
+        r1: f64,
+        r2: f64,
+    ) -> Result<f64, NashError> {
+        let nz = self.nz;
+        if theta1.shape() != (nz, self.m1) || theta2.shape() != (nz, self.m2) || q1.len() != nz || q2.len() != nz {
+            return Err(NashError::Dimension("theta/q do not match the solver's nz, m1, m2"));
+        }
+        for (name, r) in [("r1", r1), ("r2", r2)] {
+            if !(r.is_finite() && r > 0.0) {
+                return Err(NashError::Weight { name, value: r });
+            }
+        }
+        for (name, q) in [("q1", q1), ("q2", q2)] {
+            if let Some(&v) = q.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
+                return Err(NashError::Weight { name, value: v });
+            }
+        }
+        // Split borrows: the QR workspace is shared by both players.
+        let Self { qr_a, qr_b, hh, f1, f2, .. } = self;
+        least_squares_gain(theta1, q1, r1, qr_a, qr_b, hh, f1).map_err(|()| NashError::RankDeficient { player: 1 })?;
+        least_squares_gain(theta2, q2, r2, qr_a, qr_b, hh, f2).map_err(|()| NashError::RankDeficient { player: 2 })?;
+        self.form_equilibrium(theta1, theta2)
+    }
+
+    fn form_equilibrium(&mut self, theta1: &DMatrix<f64>, theta2: &DMatrix<f64>) -> Result<f64, NashError> {
+        let (m1, m2, nz) = (self.m1, self.m2, self.nz);
+        let m = m1 + m2;
+        // I − L = [[I, F₁Θ₂], [F₂Θ₁, I]].
+        self.iml.fill(0.0);
+        for i in 0..m {
+            self.iml[(i, i)] = 1.0;
+        }
+        for i in 0..m1 {
+            for j in 0..m2 {
+                let mut s = 0.0;
+                for r in 0..nz {
+                    s += self.f1[(i, r)] * theta2[(r, j)];
+                }
+                self.iml[(i, m1 + j)] = s;
+            }
+        }
+        for i in 0..m2 {
+            for j in 0..m1 {
+                let mut s = 0.0;
+                for r in 0..nz {
+                    s += self.f2[(i, r)] * theta1[(r, j)];
+                }
+                self.iml[(m1 + i, j)] = s;
+            }
+        }
+        let limit = self.max_condition;
+        let norm1 = one_norm(&self.iml);
+        self.lu.copy_from(&self.iml);
+        if !lu_in_place(&mut self.lu, &mut self.piv) || !norm1.is_finite() {
+            self.condition = f64::INFINITY;
+            return Err(NashError::Singular { condition: f64::INFINITY, limit });
+        }
+        for c in 0..m {
+            self.col.fill(0.0);
+            self.col[c] = 1.0;
+            lu_solve(&self.lu, &self.piv, &mut self.col);
+            for r in 0..m {
+                self.inv[(r, c)] = self.col[r];
+            }
+        }
+        let cond = norm1 * one_norm(&self.inv);
+        self.condition = cond;
+        if !(cond.is_finite() && cond <= limit) {
+            return Err(NashError::Singular { condition: cond, limit });
+        }
+        // K = inv · diag(F₁, F₂).
+        for r in 0..m {
+            for c in 0..nz {
+                let mut s1 = 0.0;
+                for j in 0..m1 {
+                    s1 += self.inv[(r, j)] * self.f1[(j, c)];
+                }
+                let mut s2 = 0.0;
+                for j in 0..m2 {
+                    s2 += self.inv[(r, m1 + j)] * self.f2[(j, c)];
+                }
+                self.k[(r, c)] = s1;
+                self.k[(r, nz + c)] = s2;
+            }
+        }
+        Ok(cond)
+    }
+}
+
+/// F = [S_Q Θ; √r I]⁺ [S_Q; 0] by Householder QR in the preallocated buffers. Err when R is singular.
+fn least_squares_gain(
+    theta: &DMatrix<f64>,
+    q: &[f64],
+    r: f64,
+    a: &mut DMatrix<f64>,
+    b: &mut DMatrix<f64>,
+    v: &mut [f64],
+    f: &mut DMatrix<f64>,
+) -> Result<(), ()> {
+    let (nz, m) = theta.shape();
+    let rows = nz + m;
+    let sr = r.sqrt();
+    for j in 0..m {
+        for i in 0..nz {
+            a[(i, j)] = q[i].sqrt() * theta[(i, j)];
+        }
+        for i in 0..m {
+            a[(nz + i, j)] = if i == j { sr } else { 0.0 };
+        }
+    }
+    for c in 0..nz {
+        for i in 0..rows {
+            b[(i, c)] = if i == c { q[i].sqrt() } else { 0.0 };
+        }
+    }
+    let scale = a.iter().fold(0.0f64, |s, x| s.max(x.abs()));
+    for j in 0..m {
+        let mut norm2 = 0.0;
+        for i in j..rows {
+            norm2 += a[(i, j)] * a[(i, j)];
+        }
+        let norm = norm2.sqrt();
+        if !(norm > f64::EPSILON * scale * rows as f64) {
+            return Err(());
+        }
+        let alpha = if a[(j, j)] >= 0.0 { -norm } else { norm };
+        for i in j..rows {
+            v[i] = a[(i, j)];
+        }
+        v[j] -= alpha;
+        let vtv: f64 = v[j..rows].iter().map(|x| x * x).sum();
+        if vtv > 0.0 {
+            for c in j..m {
+                let mut s = 0.0;
+                for i in j..rows {
+                    s += v[i] * a[(i, c)];
+                }
+                let s = 2.0 * s / vtv;
+                for i in j..rows {
+                    a[(i, c)] -= s * v[i];
+                }
+            }
+            for c in 0..nz {
+                let mut s = 0.0;
+                for i in j..rows {
+                    s += v[i] * b[(i, c)];
+                }
+                let s = 2.0 * s / vtv;
+                if s != 0.0 {
+                    for i in j..rows {
+                        b[(i, c)] -= s * v[i];
+                    }
+                }
+            }
+        }
+    }
+    // Back substitution R F = (Qᵀ rhs)[0..m].
+    for c in 0..nz {
+        for i in (0..m).rev() {
+            let mut s = b[(i, c)];
+            for k in (i + 1)..m {
+                s -= a[(i, k)] * f[(k, c)];
+            }
+            f[(i, c)] = s / a[(i, i)];
+        }
+    }
+    Ok(())
+}
+
+fn one_norm(a: &DMatrix<f64>) -> f64 {
+    (0..a.ncols()).map(|c| a.column(c).iter().map(|x| x.abs()).sum::<f64>()).fold(0.0, f64::max)
+}
+
+/// LU with partial pivoting in place; false when a pivot is (numerically) zero.
+fn lu_in_place(a: &mut DMatrix<f64>, piv: &mut [usize]) -> bool {
+    let n = a.nrows();
+    let scale = a.iter().fold(0.0f64, |s, x| s.max(x.abs()));
+    for k in 0..n {
+        let mut p = k;
+        for i in (k + 1)..n {
+            if a[(i, k)].abs() > a[(p, k)].abs() {
+                p = i;
+            }
+        }
+        piv[k] = p;
+        if !(a[(p, k)].abs() > f64::EPSILON * scale) {
+            return false;
+        }
+        if p != k {
+            a.swap_rows(k, p);
+        }
+        let d = a[(k, k)];
+        for i in (k + 1)..n {
+            a[(i, k)] /= d;
+            let lik = a[(i, k)];
+            for j in (k + 1)..n {
+                a[(i, j)] -= lik * a[(k, j)];
+            }
+        }
+    }
+    true
+}
+
+fn lu_solve(lu: &DMatrix<f64>, piv: &[usize], x: &mut [f64]) {
+    let n = lu.nrows();
+    for k in 0..n {
+        x.swap(k, piv[k]);
+    }
+    for i in 0..n {
+        for j in 0..i {
+            x[i] -= lu[(i, j)] * x[j];
+        }
+    }
+    for i in (0..n).rev() {
+        for j in (i + 1)..n {
+            x[i] -= lu[(i, j)] * x[j];
+        }
+        x[i] /= lu[(i, i)];
+    }
+}
+
+/// Cost V_i of eq. 17 for stacked outputs Z, target T_i, diagonal Q_i, input U_i and r_i.
+pub fn cost(z: &DMatrix<f64>, t: &DMatrix<f64>, q: &[f64], u: &DMatrix<f64>, r: f64) -> f64 {
+    let track: f64 = (0..z.nrows()).map(|i| q[i] * (z[i] - t[i]).powi(2)).sum();
+    track + r * u.iter().map(|x| x * x).sum::<f64>()
+}
+
+/// A game instance for validation: Θ₁, Θ₂, Q-diagonals, r's, and the free response e_i = T_i − Ψx − ΞD.
+#[derive(Debug, Clone)]
+pub struct Game {
+    /// Θ₁.
+    pub theta1: DMatrix<f64>,
+    /// Θ₂.
+    pub theta2: DMatrix<f64>,
+    /// diag(Q₁).
+    pub q1: Vec<f64>,
+    /// diag(Q₂).
+    pub q2: Vec<f64>,
+    /// r₁.
+    pub r1: f64,
+    /// r₂.
+    pub r2: f64,
+    /// T₁ − Ψx − ΞD.
+    pub e1: DMatrix<f64>,
+    /// T₂ − Ψx − ΞD.
+    pub e2: DMatrix<f64>,
+}
+
+impl Game {
+    /// V_i at (U₁, U₂), with Z − T_i = Θ₁U₁ + Θ₂U₂ − e_i.
+    pub fn cost(&self, player: usize, u1: &DMatrix<f64>, u2: &DMatrix<f64>) -> f64 {
+        let z = &self.theta1 * u1 + &self.theta2 * u2;
+        if player == 1 { cost(&z, &self.e1, &self.q1, u1, self.r1) } else { cost(&z, &self.e2, &self.q2, u2, self.r2) }
+    }
+}
+
+/// Iterated best responses (eq. 22, Gauss–Seidel) for validation only. Returns the last iterate and whether
+/// the step fell below `tol` within `max_iter` iterations. Allocates freely.
+pub fn best_response(g: &Game, tol: f64, max_iter: usize) -> Result<(DMatrix<f64>, DMatrix<f64>, bool), NashError> {
+    let nz = g.theta1.nrows();
+    let (m1, m2) = (g.theta1.ncols(), g.theta2.ncols());
+    let mut s = NashSolver::new(nz, m1, m2, f64::INFINITY);
+    // F_i only (the equilibrium check is not needed here, so call the least-squares part directly).
+    {
+        let NashSolver { qr_a, qr_b, hh, f1, f2, .. } = &mut s;
+        least_squares_gain(&g.theta1, &g.q1, g.r1, qr_a, qr_b, hh, f1)
+            .map_err(|()| NashError::RankDeficient { player: 1 })?;
+        least_squares_gain(&g.theta2, &g.q2, g.r2, qr_a, qr_b, hh, f2)
+            .map_err(|()| NashError::RankDeficient { player: 2 })?;
+    }
+    let mut u1 = DMatrix::zeros(m1, 1);
+    let mut u2 = DMatrix::zeros(m2, 1);
+    for _ in 0..max_iter {
+        let n1 = &s.f1 * (&g.e1 - &g.theta2 * &u2);
+        let n2 = &s.f2 * (&g.e2 - &g.theta1 * &n1);
+        let step = (&n1 - &u1).amax().max((&n2 - &u2).amax());
+        u1 = n1;
+        u2 = n2;
+        if step < tol {
+            return Ok((u1, u2, true));
+        }
+    }
+    Ok((u1, u2, false))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn closed_form(g: &Game) -> Result<(DMatrix<f64>, DMatrix<f64>, f64), NashError> {
+        let nz = g.theta1.nrows();
+        let (m1, m2) = (g.theta1.ncols(), g.theta2.ncols());
+        let mut s = NashSolver::new(nz, m1, m2, 1e12);
+        let cond = s.solve(&g.theta1, &g.theta2, &g.q1, &g.q2, g.r1, g.r2)?;
+        let mut e = DMatrix::zeros(2 * nz, 1);
+        e.view_mut((0, 0), (nz, 1)).copy_from(&g.e1);
+        e.view_mut((nz, 0), (nz, 1)).copy_from(&g.e2);
+        let u = s.gain() * e;
+        Ok((u.rows(0, m1).into_owned(), u.rows(m1, m2).into_owned(), cond))
+    }
+
+    fn game_strategy() -> impl Strategy<Value = Game> {
+        (2usize..7, 1usize..4, 1usize..4).prop_flat_map(|(nz, m1, m2)| {
+            (
+                proptest::collection::vec(-1.0f64..1.0, nz * m1),
+                proptest::collection::vec(-1.0f64..1.0, nz * m2),
+                proptest::collection::vec(0.0f64..2.0, nz),
+                proptest::collection::vec(0.0f64..2.0, nz),
+                0.2f64..3.0,
+                0.2f64..3.0,
+                proptest::collection::vec(-2.0f64..2.0, nz),
+                proptest::collection::vec(-2.0f64..2.0, nz),
+            )
+                .prop_map(move |(t1, t2, q1, q2, r1, r2, e1, e2)| Game {
+                    theta1: DMatrix::from_vec(nz, m1, t1),
+                    theta2: DMatrix::from_vec(nz, m2, t2),
+                    q1,
+                    q2,
+                    r1,
+                    r2,
+                    e1: DMatrix::from_vec(nz, 1, e1),
+                    e2: DMatrix::from_vec(nz, 1, e2),
+                })
+        })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(300))]
+
+        /// Eq. 25 equals the fixed point of iterated best responses (eq. 22) on every game where the
+        /// iteration converges (well-posed: spectral radius of L below 1).
+        #[test]
+        fn closed_form_equals_best_response(g in game_strategy()) {
+            let (u1, u2, _) = closed_form(&g).unwrap();
+            let (b1, b2, converged) = best_response(&g, 1e-14, 20_000).unwrap();
+            prop_assume!(converged);
+            prop_assert!((&u1 - &b1).amax() < 1e-9, "{u1} vs {b1}");
+            prop_assert!((&u2 - &b2).amax() < 1e-9, "{u2} vs {b2}");
+        }
+
+        /// No player lowers its own cost by a unilateral change of its input sequence.
+        #[test]
+        fn no_profitable_unilateral_deviation(g in game_strategy(), seed in proptest::collection::vec(-1.0f64..1.0, 8), scale in 1e-4f64..1.0) {
+            let (u1, u2, _) = closed_form(&g).unwrap();
+            let v1 = g.cost(1, &u1, &u2);
+            let v2 = g.cost(2, &u1, &u2);
+            let d1 = DMatrix::from_fn(u1.nrows(), 1, |i, _| scale * seed[i % 8]);
+            let d2 = DMatrix::from_fn(u2.nrows(), 1, |i, _| scale * seed[(i + 3) % 8]);
+            prop_assert!(g.cost(1, &(&u1 + &d1), &u2) >= v1 - 1e-12 * (1.0 + v1));
+            prop_assert!(g.cost(2, &u1, &(&u2 + &d2)) >= v2 - 1e-12 * (1.0 + v2));
+        }
+    }
+
+    #[test]
+    fn normal_equations_agree_on_a_well_conditioned_case() {
+        // F = (ΘᵀQΘ + R)⁻¹ΘᵀQ (eq. 22) must equal the square-root least squares (eq. 28).
+        let theta = DMatrix::from_row_slice(3, 2, &[1.0, 0.0, 0.5, 1.0, 0.2, 0.3]);
+        let q = [1.0, 0.5, 2.0];
+        let mut s = NashSolver::new(3, 2, 2, 1e12);
+        s.solve(&theta, &theta, &q, &q, 1.0, 1.0).unwrap();
+        let qm = DMatrix::from_diagonal(&nalgebra::DVector::from_row_slice(&q));
+        let normal = (theta.transpose() * &qm * &theta + DMatrix::identity(2, 2)).try_inverse().unwrap()
+            * theta.transpose()
+            * &qm;
+        assert!((s.f1() - normal).amax() < 1e-13);
+    }
+
+    #[test]
+    fn singular_i_minus_l_is_reported() {
+        // Scalar inputs, two outputs: Θ₁ = [1, 1]ᵀ, Θ₂ = [4, 1]ᵀ, Q₁ = diag(1, 0), Q₂ = diag(0, 1), r = 1:
+        // det P = (1 + 1)(1 + 1) − (Θ₁ᵀQ₁Θ₂)(Θ₂ᵀQ₂Θ₁) = 4 − 4·1 = 0.
+        let t1 = DMatrix::from_column_slice(2, 1, &[1.0, 1.0]);
+        let t2 = DMatrix::from_column_slice(2, 1, &[4.0, 1.0]);
+        let mut s = NashSolver::new(2, 1, 1, 1e12);
+        let err = s.solve(&t1, &t2, &[1.0, 0.0], &[0.0, 1.0], 1.0, 1.0).unwrap_err();
+        assert!(matches!(err, NashError::Singular { .. }), "{err}");
+        assert!(!s.gain().iter().any(|v| v.is_nan()));
+        // A nearby regular game is solved and reports a large but finite condition number.
+        let t2 = DMatrix::from_column_slice(2, 1, &[3.9, 1.0]);
+        let cond = s.solve(&t1, &t2, &[1.0, 0.0], &[0.0, 1.0], 1.0, 1.0).unwrap();
+        assert!(cond.is_finite() && cond > 10.0, "{cond}");
+    }
+
+    #[test]
+    fn rejects_bad_weights() {
+        let t = DMatrix::from_column_slice(2, 1, &[1.0, 1.0]);
+        let mut s = NashSolver::new(2, 1, 1, 1e12);
+        assert!(matches!(s.solve(&t, &t, &[1.0, 1.0], &[1.0, 1.0], 0.0, 1.0), Err(NashError::Weight { .. })));
+        assert!(matches!(s.solve(&t, &t, &[f64::NAN, 1.0], &[1.0, 1.0], 1.0, 1.0), Err(NashError::Weight { .. })));
+    }
+}

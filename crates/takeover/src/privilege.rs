@@ -1,0 +1,269 @@
+//! Driving-privilege assignment (section 3.4, eqs. 8–10): the driver's weight κ₁ and the system's κ₂ = Λ − κ₁.
+//!
+//! Eq. 8 moves κ₁ linearly from α to β over K = t/T steps. Eq. 9 fixes the escalation ramps (driver → system,
+//! κ₁: Λ → 0) by risk level: 3 s at RL1, 1 s at RL2, 0.5 s at RL3; eq. 10 the return (κ₁: 0 → Λ): 2 s when
+//! the DMS reports a takeover intent (Mode 1), 6 s without (Mode 2). Durations come from the calibration's
+//! `[handover]` table.
+//!
+//! Choices the paper leaves open (documented in docs/controller.md):
+//! - A ramp is a *rate*, Λ/duration per second. A ramp that starts from an intermediate κ (a rise in risk during
+//!   a ramp, or a new escalation during a return) continues from the current κ at that rate — "a faster ramp
+//!   taking over from the current κ" (SPEC "Privilege").
+//! - While RL > 0 the escalation rate never slows down: a fall from RL2 to RL1 keeps the RL2 rate.
+//! - The return starts when RL has been 0 for `return_hold_s` (setting, default 0 s: immediately). The DMS intent
+//!   flag is read every step, so the return rate can switch between Mode 1 and Mode 2 mid-ramp.
+
+use crate::calibration::{Calibration, Handover};
+use crate::risk::Level;
+use serde::{Deserialize, Serialize};
+
+/// Relative tolerance at which a ramp snaps to its end value (absorbs rounding of rate·dt sums).
+const SNAP: f64 = 1e-9;
+
+/// What the privilege is doing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Phase {
+    /// κ₁ = Λ, the driver drives.
+    Driver,
+    /// κ₁ falls towards 0 (eq. 9).
+    Escalating,
+    /// κ₁ = 0, the system drives.
+    System,
+    /// κ₁ rises towards Λ (eq. 10).
+    Returning,
+}
+
+/// The κ₁/κ₂ state machine of eqs. 8–10.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PrivilegeMachine {
+    handover: Handover,
+    return_hold_s: f64,
+    kappa1: f64,
+    rate: f64,
+    phase: Phase,
+    calm_s: f64,
+}
+
+impl PrivilegeMachine {
+    /// From a calibration's `[handover]` table; `return_hold_s` is how long RL must stay 0 before the return.
+    pub fn new(cal: &Calibration, return_hold_s: f64) -> Self {
+        Self::from_handover(cal.handover, return_hold_s)
+    }
+
+    /// From the handover durations and Λ directly.
+    pub fn from_handover(handover: Handover, return_hold_s: f64) -> Self {
+        Self {
+            handover,
+            return_hold_s: if return_hold_s.is_finite() { return_hold_s.max(0.0) } else { 0.0 },
+            kappa1: handover.total_privilege,
+            rate: 0.0,
+            phase: Phase::Driver,
+            calm_s: 0.0,
+        }
+    }
+
+    /// Back to κ₁ = Λ.
+    pub fn reset(&mut self) {
+        *self = Self::from_handover(self.handover, self.return_hold_s);
+    }
+
+    /// Λ.
+    pub fn total(&self) -> f64 {
+        self.handover.total_privilege
+    }
+    /// κ₁ now.
+    pub fn kappa1(&self) -> f64 {
+        self.kappa1
+    }
+    /// κ₂ = Λ − κ₁ now.
+    pub fn kappa2(&self) -> f64 {
+        self.total() - self.kappa1
+    }
+    /// Current phase.
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    /// Ramp duration of eq. 9 for a risk level (None at RL0).
+    pub fn escalation_s(&self, rl: Level) -> Option<f64> {
+        match rl {
+            Level::L0 => None,
+            Level::L1 => Some(self.handover.rl1_s),
+            Level::L2 => Some(self.handover.rl2_s),
+            Level::L3 => Some(self.handover.rl3_s),
+        }
+    }
+
+    /// Advance by `dt` seconds with the current risk level and DMS takeover intent; returns (κ₁, κ₂) after
+    /// the step.
+    pub fn step(&mut self, rl: Level, driver_intent: bool, dt: f64) -> (f64, f64) {
+        let lam = self.total();
+        let dt = if dt.is_finite() { dt.max(0.0) } else { 0.0 };
+        if let Some(dur) = self.escalation_s(rl) {
+            self.calm_s = 0.0;
+            let rate = lam / dur;
+            if self.phase != Phase::Escalating || rate > self.rate {
+                self.rate = if self.phase == Phase::Escalating { self.rate.max(rate) } else { rate };
+            }
+            if self.kappa1 > 0.0 {
+                self.phase = Phase::Escalating;
+                self.kappa1 = (self.kappa1 - self.rate * dt).max(0.0);
+            }
+            if self.kappa1 <= SNAP * lam {
+                self.kappa1 = 0.0;
+                self.phase = Phase::System;
+            }
+        } else {
+            self.calm_s += dt;
+            if self.kappa1 < lam && self.calm_s >= self.return_hold_s {
+                let dur = if driver_intent { self.handover.return_intent_s } else { self.handover.return_no_intent_s };
+                self.rate = lam / dur;
+                self.phase = Phase::Returning;
+                self.kappa1 = (self.kappa1 + self.rate * dt).min(lam);
+            } else if self.kappa1 < lam && self.phase == Phase::Escalating {
+                // Risk gone, waiting for the hold time: κ stays where it is.
+                self.phase = Phase::System;
+            }
+            if self.kappa1 >= lam * (1.0 - SNAP) {
+                self.kappa1 = lam;
+                self.phase = Phase::Driver;
+                self.rate = 0.0;
+            }
+        }
+        (self.kappa1, self.kappa2())
+    }
+}
+
+/// A scripted eq. 8 ramp: κ₁ = α until `t_start`, linear to β over `duration`, then β (the paper's
+/// section 5 scenarios: α = Λ = 0.1, β = 0).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Schedule {
+    /// Λ.
+    pub total: f64,
+    /// κ₁ before the ramp (α).
+    pub from: f64,
+    /// κ₁ after the ramp (β).
+    pub to: f64,
+    /// Start of the ramp (k₀·T), s.
+    pub t_start: f64,
+    /// Ramp duration (K·T), s.
+    pub duration: f64,
+}
+
+impl Schedule {
+    /// Driver → system handover of Λ starting at `t_start` over `duration`.
+    pub fn takeover(total: f64, t_start: f64, duration: f64) -> Self {
+        Self { total, from: total, to: 0.0, t_start, duration }
+    }
+
+    /// (κ₁, κ₂) at time `t`.
+    pub fn at(&self, t: f64) -> (f64, f64) {
+        let s = if self.duration > 0.0 {
+            ((t - self.t_start) / self.duration).clamp(0.0, 1.0)
+        } else if t >= self.t_start {
+            1.0
+        } else {
+            0.0
+        };
+        let k1 = self.from + (self.to - self.from) * s;
+        (k1, self.total - k1)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const T: f64 = 0.01;
+
+    fn run(m: &mut PrivilegeMachine, rl: Level, intent: bool, seconds: f64) -> (f64, f64) {
+        let n = (seconds / T).round() as usize;
+        let mut k = (m.kappa1(), m.kappa2());
+        for _ in 0..n {
+            k = m.step(rl, intent, T);
+        }
+        k
+    }
+
+    #[test]
+    fn escalation_durations_of_eq9() {
+        for (rl, secs) in [(Level::L1, 3.0), (Level::L2, 1.0), (Level::L3, 0.5)] {
+            let mut m = PrivilegeMachine::new(&Calibration::paper(), 0.0);
+            let (k1, _) = run(&mut m, rl, false, secs / 2.0);
+            assert!((k1 - 0.05).abs() < 1e-9, "{rl:?}: half way κ1 = {k1}");
+            let (k1, k2) = run(&mut m, rl, false, secs / 2.0);
+            assert!(k1.abs() < 1e-9 && (k2 - 0.1).abs() < 1e-9, "{rl:?}");
+            assert_eq!(m.phase(), Phase::System);
+        }
+    }
+
+    #[test]
+    fn return_durations_of_eq10() {
+        for (intent, secs) in [(true, 2.0), (false, 6.0)] {
+            let mut m = PrivilegeMachine::new(&Calibration::paper(), 0.0);
+            run(&mut m, Level::L3, intent, 0.5);
+            let (k1, _) = run(&mut m, Level::L0, intent, secs * 0.25);
+            assert!((k1 - 0.025).abs() < 1e-9, "intent {intent}: {k1}");
+            let (k1, _) = run(&mut m, Level::L0, intent, secs * 0.75);
+            assert!((k1 - 0.1).abs() < 1e-9);
+            assert_eq!(m.phase(), Phase::Driver);
+        }
+    }
+
+    #[test]
+    fn rise_mid_ramp_continues_at_faster_rate() {
+        // RL1 for 1.5 s (κ1 0.1 → 0.05), then RL3: 0.05 left at 0.1/0.5 s = 0.2 /s → 0.25 s more.
+        let mut m = PrivilegeMachine::new(&Calibration::paper(), 0.0);
+        let (k1, _) = run(&mut m, Level::L1, false, 1.5);
+        assert!((k1 - 0.05).abs() < 1e-9);
+        let (k1, _) = run(&mut m, Level::L3, false, 0.1);
+        assert!((k1 - 0.03).abs() < 1e-9, "{k1}");
+        // A fall back to RL1 keeps the RL3 rate.
+        let (k1, _) = run(&mut m, Level::L1, false, 0.1);
+        assert!((k1 - 0.01).abs() < 1e-9, "{k1}");
+        let (k1, _) = run(&mut m, Level::L1, false, 0.05);
+        assert!(k1.abs() < 1e-12);
+    }
+
+    #[test]
+    fn risk_during_return_escalates_from_current_kappa() {
+        let mut m = PrivilegeMachine::new(&Calibration::paper(), 0.0);
+        run(&mut m, Level::L2, false, 1.0);
+        let (k1, _) = run(&mut m, Level::L0, true, 1.0); // Mode 1: 0.05 after 1 s
+        assert!((k1 - 0.05).abs() < 1e-9);
+        let (k1, _) = run(&mut m, Level::L2, true, 0.2); // 0.1/s → 0.03
+        assert!((k1 - 0.03).abs() < 1e-9, "{k1}");
+        assert_eq!(m.phase(), Phase::Escalating);
+    }
+
+    #[test]
+    fn return_waits_for_hold_time() {
+        let mut m = PrivilegeMachine::new(&Calibration::paper(), 1.0);
+        run(&mut m, Level::L3, false, 0.5);
+        let (k1, _) = run(&mut m, Level::L0, false, 0.99);
+        assert_eq!(k1, 0.0);
+        let (k1, _) = run(&mut m, Level::L0, false, 0.61);
+        assert!(k1 > 0.0 && k1 < 0.1 * 0.62 / 6.0 + 1e-9, "{k1}");
+    }
+
+    #[test]
+    fn total_privilege_is_configurable() {
+        let mut h = Calibration::paper().handover;
+        h.total_privilege = 1.0;
+        let mut m = PrivilegeMachine::from_handover(h, 0.0);
+        let (k1, k2) = run(&mut m, Level::L2, false, 0.5);
+        assert!((k1 - 0.5).abs() < 1e-9 && (k1 + k2 - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn scripted_schedule() {
+        // Lane change case 1: κ1 = 0.1 until 3.2 s, 0 after 4.2 s.
+        let s = Schedule::takeover(0.1, 3.2, 1.0);
+        assert_eq!(s.at(0.0), (0.1, 0.0));
+        let (k1, k2) = s.at(3.7);
+        assert!((k1 - 0.05).abs() < 1e-12 && (k2 - 0.05).abs() < 1e-12);
+        assert_eq!(s.at(5.0), (0.0, 0.1));
+    }
+}
