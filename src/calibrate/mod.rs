@@ -215,7 +215,10 @@ pub fn dangerous_onsets(tables: &EventTables) -> (Vec<OnsetPoint>, Counts, Vec<S
         counts.dangerous_car_following += 1;
         let Some(list) = by_event.get(&(e.trip.as_str(), e.event_id)) else {
             counts.dangerous_without_onset += 1;
-            warnings.push(format!("trip {} event {}: dangerous car-following event without an onset row", e.trip, e.event_id));
+            warnings.push(format!(
+                "trip {} event {}: dangerous car-following event without an onset row",
+                e.trip, e.event_id
+            ));
             continue;
         };
         let at_event_onset = e.onset_t.and_then(|t| list.iter().find(|o| (o.onset_t - t).abs() <= 1e-9));
@@ -229,7 +232,14 @@ pub fn dangerous_onsets(tables: &EventTables) -> (Vec<OnsetPoint>, Counts, Vec<S
             ));
             continue;
         }
-        points.push(OnsetPoint { trip: o.trip.clone(), event_id: o.event_id, onset_t: o.onset_t, v: o.v_host, ittc: o.ittc, tm: o.tm });
+        points.push(OnsetPoint {
+            trip: o.trip.clone(),
+            event_id: o.event_id,
+            onset_t: o.onset_t,
+            v: o.v_host,
+            ittc: o.ittc,
+            tm: o.tm,
+        });
     }
     points.sort_by(|a, b| a.trip.cmp(&b.trip).then(a.onset_t.total_cmp(&b.onset_t)).then(a.event_id.cmp(&b.event_id)));
     counts.used = points.len();

@@ -64,9 +64,7 @@ pub fn input_digest(tables: &EventTables) -> String {
         }
     }
     let mut onsets: Vec<&Onset> = tables.onsets.iter().collect();
-    onsets.sort_by(|a, b| {
-        a.trip.cmp(&b.trip).then(a.event_id.cmp(&b.event_id)).then(a.onset_t.total_cmp(&b.onset_t))
-    });
+    onsets.sort_by(|a, b| a.trip.cmp(&b.trip).then(a.event_id.cmp(&b.event_id)).then(a.onset_t.total_cmp(&b.onset_t)));
     put_str(&mut h, "onsets");
     h.update((onsets.len() as u64).to_le_bytes());
     for o in onsets {
@@ -112,10 +110,7 @@ pub fn rfc3339_utc(unix_seconds: i64) -> String {
 pub fn creation_time() -> String {
     let from_env = std::env::var("SOURCE_DATE_EPOCH").ok().and_then(|s| s.trim().parse::<i64>().ok());
     let secs = from_env.unwrap_or_else(|| {
-        std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.as_secs() as i64)
-            .unwrap_or(0)
+        std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs() as i64).unwrap_or(0)
     });
     rfc3339_utc(secs)
 }

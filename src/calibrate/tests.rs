@@ -33,7 +33,18 @@ fn event(trip: &str, id: u32, kind: EventKind, label: Label, onset_t: Option<f64
 }
 
 fn onset(trip: &str, id: u32, t: f64, v: f64, ittc: f64, tm: f64) -> Onset {
-    Onset { trip: trip.into(), event_id: id, label: Label::Dangerous, onset_t: t, v_host: v, v_target: v - 3.0, gap: 10.0, ittc, tm, thw: 1.0 }
+    Onset {
+        trip: trip.into(),
+        event_id: id,
+        label: Label::Dangerous,
+        onset_t: t,
+        v_host: v,
+        v_target: v - 3.0,
+        gap: 10.0,
+        ittc,
+        tm,
+        thw: 1.0,
+    }
 }
 
 /// Dangerous car-following onsets drawn like `synth --profile paper` (notes/synth-onset-sampling.md):

@@ -1,13 +1,98 @@
-//! `ndrisk calibrate` (placeholder until its issue lands).
+//! `ndrisk calibrate EVENTS_DIR --out calibration.toml`: reads the event tables, runs
+//! [`crate::calibrate::calibrate`] and writes the calibration TOML plus the report JSON (Table 1 with the
+//! intercept's SE, bootstrap CIs, counts, the onsets used) next to it, both atomically.
 
 use crate::cli::Ctx;
 use crate::error::Outcome;
+use anyhow::Context;
+use std::io::Write;
+use std::path::{Path, PathBuf};
 
 /// Arguments of `ndrisk calibrate`.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Folder written by `ndrisk extract` (events.parquet, onsets.csv, series.parquet).
+    pub events_dir: PathBuf,
+    /// Calibration TOML to write.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Report JSON to write (default: next to the TOML, `<stem>.report.json`).
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+}
+
+/// Default report path: `calibration.toml` → `calibration.report.json` in the same folder.
+pub fn report_path(out: &Path) -> PathBuf {
+    let stem = out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "calibration".into());
+    out.with_file_name(format!("{stem}.report.json"))
+}
+
+/// Writes `bytes` to `path` through a temporary file in the same folder and a rename.
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create folder {}", dir.display()))?;
+    let mut tmp = tempfile::NamedTempFile::new_in(&dir)
+        .with_context(|| format!("cannot create a temporary file in {}", dir.display()))?;
+    tmp.write_all(bytes).with_context(|| format!("cannot write {}", path.display()))?;
+    tmp.as_file().sync_all().with_context(|| format!("cannot write {}", path.display()))?;
+    tmp.persist(path).map_err(|e| e.error).with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
+}
 
 /// Run the command.
-pub fn run(_ctx: &Ctx, _args: Args) -> anyhow::Result<Outcome> {
-    anyhow::bail!("`ndrisk calibrate` is not implemented yet")
+pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
+    let tables = crate::events::tables::read_tables(&args.events_dir)
+        .with_context(|| format!("cannot read event tables in {}", args.events_dir.display()))?;
+    let report = crate::calibrate::calibrate(&tables, &ctx.config.calibrate)
+        .with_context(|| format!("cannot calibrate from {}", args.events_dir.display()))?;
+    let toml = report.calibration.to_toml_string().context("cannot serialise the calibration")?;
+    write_atomic(&args.out, toml.as_bytes())?;
+    let report_file = args.report.clone().unwrap_or_else(|| report_path(&args.out));
+    let mut json = serde_json::to_string_pretty(&report).context("cannot serialise the calibration report")?;
+    json.push('\n');
+    write_atomic(&report_file, json.as_bytes())?;
+    if ctx.verbose > 0 {
+        let c = &report.calibration;
+        eprintln!(
+            "calibrate: {} onsets; 1/TTC slope {:.4} (p = {:.3e}, speed dependent: {}), c5/c50/c95 = {:.3}/{:.3}/{:.3}; \
+             TM thresholds {:.3}/{:.3}/{:.3} s; wrote {} and {}",
+            report.counts.used,
+            report.fit_ittc.slope,
+            report.fit_ittc.p,
+            c.obvious_risk.speed_dependent,
+            c.obvious_risk.intercept_p5,
+            c.obvious_risk.intercept_p50,
+            c.obvious_risk.intercept_p95,
+            c.potential_risk.tm_pr1,
+            c.potential_risk.tm_pr2,
+            c.potential_risk.tm_pr3,
+            args.out.display(),
+            report_file.display()
+        );
+    }
+    Ok(Outcome::from_warnings(report.warnings.iter().map(|w| format!("{}: {w}", args.events_dir.display())).collect()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn report_sits_next_to_the_toml() {
+        assert_eq!(report_path(Path::new("out/cal.toml")), PathBuf::from("out/cal.report.json"));
+        assert_eq!(report_path(Path::new("calibration.toml")), PathBuf::from("calibration.report.json"));
+    }
+
+    #[test]
+    fn atomic_write_replaces_content() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("sub/x.txt");
+        write_atomic(&p, b"one").unwrap();
+        write_atomic(&p, b"two").unwrap();
+        assert_eq!(std::fs::read(&p).unwrap(), b"two");
+        assert_eq!(std::fs::read_dir(dir.path().join("sub")).unwrap().count(), 1);
+    }
 }

@@ -1,13 +1,75 @@
-//! `ndrisk roc` (placeholder until its issue lands).
+//! `ndrisk roc EVENTS_DIR [--calibration FILE] --out DIR`: reads the event tables and writes `DIR/roc.csv`
+//! (`detector, threshold, tpr, fpr`) and `DIR/roc_summary.json` (AUCs with bootstrap CIs, the calibrated
+//! algorithm's operating points at RL ≥ 1 and RL ≥ 2 with warning lead times, cut-in sections), atomically.
+//! Without `--calibration` the paper's values ([`takeover::Calibration::paper`]) are used.
 
 use crate::cli::Ctx;
 use crate::error::Outcome;
+use anyhow::Context;
+use std::path::PathBuf;
+use takeover::Calibration;
+
+/// ROC curve file name.
+pub const ROC_CSV: &str = "roc.csv";
+/// Summary file name.
+pub const ROC_SUMMARY: &str = "roc_summary.json";
 
 /// Arguments of `ndrisk roc`.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Folder written by `ndrisk extract`.
+    pub events_dir: PathBuf,
+    /// Calibration TOML (default: the paper's values).
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+}
 
 /// Run the command.
-pub fn run(_ctx: &Ctx, _args: Args) -> anyhow::Result<Outcome> {
-    anyhow::bail!("`ndrisk roc` is not implemented yet")
+pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
+    let (cal, source) = match &args.calibration {
+        Some(p) => (Calibration::load(p)?, p.display().to_string()),
+        None => (Calibration::paper(), "paper".to_string()),
+    };
+    let tables = crate::events::tables::read_tables(&args.events_dir)
+        .with_context(|| format!("cannot read event tables in {}", args.events_dir.display()))?;
+    let report = crate::roc::roc(&tables, &cal, &source, &ctx.config.roc)
+        .with_context(|| format!("cannot compute the ROC from {}", args.events_dir.display()))?;
+    super::calibrate::write_atomic(&args.out.join(ROC_CSV), crate::roc::to_csv(&report.rows).as_bytes())?;
+    let mut json = serde_json::to_string_pretty(&report.summary).context("cannot serialise the ROC summary")?;
+    json.push('\n');
+    super::calibrate::write_atomic(&args.out.join(ROC_SUMMARY), json.as_bytes())?;
+    let s = &report.summary;
+    let mut warnings = Vec::new();
+    if s.counts.without_series > 0 {
+        warnings.push(format!(
+            "{}: {} car-following events have no series and were left out of the ROC",
+            args.events_dir.display(),
+            s.counts.without_series
+        ));
+    }
+    if s.counts.dangerous_without_onset > 0 {
+        warnings.push(format!(
+            "{}: {} dangerous car-following events have no braking onset and were left out of the ROC",
+            args.events_dir.display(),
+            s.counts.dangerous_without_onset
+        ));
+    }
+    if s.counts.non_monotone > 0 {
+        warnings.push(format!(
+            "{} events were not monotone in a risk sweep (check the calibration)",
+            s.counts.non_monotone
+        ));
+    }
+    if ctx.verbose > 0 {
+        for d in &s.detectors {
+            eprintln!("roc: {:<10} AUC {:.3}", d.detector, d.auc);
+        }
+        for o in &s.operating_points {
+            eprintln!("roc: {} TPR {:.3} FPR {:.3}", o.name, o.tpr, o.fpr);
+        }
+    }
+    Ok(Outcome::from_warnings(warnings))
 }

@@ -486,7 +486,8 @@ pub fn roc(
             RiskAssessor::new(&c)
         })
         .collect();
-    let desc = format!("RL >= 1 (eq. 7) with PR1 threshold tm_pr1 = threshold (s), thr1 fixed at {} 1/s", settings.thr1_fixed);
+    let desc =
+        format!("RL >= 1 (eq. 7) with PR1 threshold tm_pr1 = threshold (s), thr1 fixed at {} 1/s", settings.thr1_fixed);
     curves.push(risk_curve("risk_pr1", desc, pr1, &cals, &dangerous, &normal, &mut nm));
     counts.non_monotone = nm;
 
@@ -557,11 +558,8 @@ pub fn roc(
         .map(|j| {
             let tp = ad.iter().filter(|a| a[j].is_some()).count();
             let fp = an.iter().filter(|a| a[j].is_some()).count();
-            let leads: Vec<f64> = dangerous
-                .iter()
-                .zip(&ad)
-                .filter_map(|(p, a)| Some(p.event.onset_t? - a[j]?))
-                .collect();
+            let leads: Vec<f64> =
+                dangerous.iter().zip(&ad).filter_map(|(p, a)| Some(p.event.onset_t? - a[j]?)).collect();
             OperatingPoint {
                 name: format!("rl>={}", j + 1),
                 tp,

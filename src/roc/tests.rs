@@ -5,7 +5,16 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// An event with constant speeds and a linearly changing gap, sampled at 10 Hz over [0, t_end].
-fn ev(trip: &str, id: u32, label: Label, onset: Option<f64>, v_h: f64, v_t: f64, gap0: f64, t_end: f64) -> (Event, EventSeries) {
+fn ev(
+    trip: &str,
+    id: u32,
+    label: Label,
+    onset: Option<f64>,
+    v_h: f64,
+    v_t: f64,
+    gap0: f64,
+    t_end: f64,
+) -> (Event, EventSeries) {
     let n = (t_end * 10.0).round() as usize + 1;
     let t: Vec<f64> = (0..n).map(|i| i as f64 / 10.0).collect();
     let gap: Vec<f64> = t.iter().map(|&t| (gap0 - (v_h - v_t) * t).max(0.5)).collect();
@@ -95,7 +104,8 @@ fn alarm_after_onset_does_not_count() {
     assert_eq!((op.tp, op.fp), (1, 0));
     let lead = op.lead_time.median.unwrap();
     let a = RiskAssessor::new(&Calibration::paper());
-    let first = (0..=50).map(|i| i as f64 / 10.0).find(|&t| a.assess(40.0 - 5.0 * t, 15.0, 10.0).rl >= Level::L1).unwrap();
+    let first =
+        (0..=50).map(|i| i as f64 / 10.0).find(|&t| a.assess(40.0 - 5.0 * t, 15.0, 10.0).rl >= Level::L1).unwrap();
     assert!((lead - (5.0 - first)).abs() < 1e-9, "lead {lead}, first alarm {first}");
 }
 
@@ -106,7 +116,10 @@ fn score_auc_equals_mann_whitney_and_rates_match_brute_force() {
     // Brute-force THW minima in the windows.
     let min_thw = |e: &Event, s: &EventSeries| {
         let end = if e.label == Label::Dangerous { e.onset_t.unwrap() } else { f64::INFINITY };
-        (0..s.t.len()).filter(|&i| s.t[i] <= end).map(|i| risk::thw(s.gap[i], s.v_host[i])).fold(f64::INFINITY, f64::min)
+        (0..s.t.len())
+            .filter(|&i| s.t[i] <= end)
+            .map(|i| risk::thw(s.gap[i], s.v_host[i]))
+            .fold(f64::INFINITY, f64::min)
     };
     let (mut d, mut n) = (vec![], vec![]);
     for (e, s) in t.events.iter().zip(&t.series) {
@@ -115,7 +128,13 @@ fn score_auc_equals_mann_whitney_and_rates_match_brute_force() {
     let mut u = 0.0;
     for &a in &d {
         for &b in &n {
-            u += if a < b { 1.0 } else if a == b { 0.5 } else { 0.0 };
+            u += if a < b {
+                1.0
+            } else if a == b {
+                0.5
+            } else {
+                0.0
+            };
         }
     }
     let mw = u / (d.len() * n.len()) as f64;

@@ -76,7 +76,8 @@ where
         .map(|b| {
             let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
             rng.set_stream(b);
-            let idx: Vec<Vec<usize>> = sizes.iter().map(|&n| (0..n).map(|_| rng.random_range(0..n)).collect()).collect();
+            let idx: Vec<Vec<usize>> =
+                sizes.iter().map(|&n| (0..n).map(|_| rng.random_range(0..n)).collect()).collect();
             stat(&idx)
         })
         .collect();
@@ -94,10 +95,8 @@ where
     if n == 0 || settings.replicates == 0 {
         return vec![None; k];
     }
-    let reps: Vec<Option<Vec<f64>>> = (0..settings.replicates as u64)
-        .into_par_iter()
-        .map(|b| stat(&resample_indices(n, settings.seed, b)))
-        .collect();
+    let reps: Vec<Option<Vec<f64>>> =
+        (0..settings.replicates as u64).into_par_iter().map(|b| stat(&resample_indices(n, settings.seed, b))).collect();
     intervals(&reps, estimate, settings)
 }
 
@@ -107,8 +106,11 @@ fn intervals(reps: &[Option<Vec<f64>>], estimate: &[f64], settings: &BootstrapSe
     let alpha = ((1.0 - settings.level) / 2.0).clamp(0.0, 0.5);
     (0..k)
         .map(|j| {
-            let mut vals: Vec<f64> =
-                reps.iter().filter_map(|r| r.as_ref().and_then(|v| v.get(j).copied())).filter(|v| v.is_finite()).collect();
+            let mut vals: Vec<f64> = reps
+                .iter()
+                .filter_map(|r| r.as_ref().and_then(|v| v.get(j).copied()))
+                .filter(|v| v.is_finite())
+                .collect();
             if vals.len() * 2 < settings.replicates || !estimate[j].is_finite() {
                 return None;
             }
