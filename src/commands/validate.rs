@@ -1,13 +1,78 @@
-//! `ndrisk validate` (placeholder until its issue lands).
+//! `ndrisk validate LOGS`: reads every trip under LOGS and lists every problem with file, channel and row.
+//!
+//! Exit 0 when all trips are clean, 3 when some have problems (all trips are still checked), 1 with
+//! `--strict` at the first trip (in path order) that has a problem.
 
 use crate::cli::Ctx;
 use crate::error::Outcome;
+use crate::log::{Mapping, Problem, find_trips, validate::check_source};
+use anyhow::Context;
+use rayon::prelude::*;
+use std::path::PathBuf;
 
 /// Arguments of `ndrisk validate`.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// A folder searched recursively for trips (CSV folders and .mcap files), or one trip.
+    pub logs: PathBuf,
+    /// Mapping TOML for foreign column/topic names and units (data-schema/mapping.schema.json).
+    #[arg(long)]
+    pub mapping: Option<PathBuf>,
+}
 
 /// Run the command.
-pub fn run(_ctx: &Ctx, _args: Args) -> anyhow::Result<Outcome> {
-    anyhow::bail!("`ndrisk validate` is not implemented yet")
+pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
+    let mapping = match &args.mapping {
+        Some(p) => Some(Mapping::load(p).with_context(|| format!("cannot use mapping {}", p.display()))?),
+        None => None,
+    };
+    let sources =
+        find_trips(&args.logs).with_context(|| format!("cannot search {} for trips", args.logs.display()))?;
+    if sources.is_empty() {
+        anyhow::bail!("no trips under {} (a trip is a folder with ego.csv or an .mcap file)", args.logs.display());
+    }
+    let settings = &ctx.config.ingest.validate;
+    let bar = crate::progress::bar(sources.len() as u64, "validate");
+    let check = |s: &crate::log::TripSource| {
+        let ps = check_source(s, mapping.as_ref(), settings);
+        bar.inc(1);
+        ps
+    };
+    if ctx.strict {
+        let first = sources.par_iter().find_map_first(|s| {
+            let ps = check(s);
+            (!ps.is_empty()).then(|| (s.display_name(), ps))
+        });
+        bar.finish_and_clear();
+        if let Some((name, ps)) = first {
+            let lines: Vec<String> = ps.iter().map(Problem::to_string).collect();
+            anyhow::bail!("--strict: trip {name} has {} problem(s):\n  {}", ps.len(), lines.join("\n  "));
+        }
+        println!("validated {} trip(s): all clean", sources.len());
+        return Ok(Outcome::Success);
+    }
+    let results: Vec<Vec<Problem>> = sources.par_iter().map(check).collect();
+    bar.finish_and_clear();
+    let bad = results.iter().filter(|p| !p.is_empty()).count();
+    let n_problems: usize = results.iter().map(Vec::len).sum();
+    for (src, ps) in sources.iter().zip(&results) {
+        let status = if ps.is_empty() { "ok".to_string() } else { format!("{} problem(s)", ps.len()) };
+        println!("{}: {status}", src.display_name());
+        for p in ps {
+            println!("  {p}");
+        }
+    }
+    println!(
+        "validated {} trip(s): {} clean, {bad} with problems ({n_problems} problem(s))",
+        sources.len(),
+        sources.len() - bad
+    );
+    // Problems are listed above (stdout); the warnings name the trips that have them (stderr, exit 3).
+    let warnings = sources
+        .iter()
+        .zip(&results)
+        .filter(|(_, ps)| !ps.is_empty())
+        .map(|(s, ps)| format!("{}: {} problem(s), first: {}", s.display_name(), ps.len(), ps[0]))
+        .collect();
+    Ok(Outcome::from_warnings(warnings))
 }

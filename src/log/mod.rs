@@ -2,12 +2,42 @@
 //!
 //! A trip is a folder (`ego.csv`, `targets.csv`, optional `lanes.csv`, optional `trip.toml`) or one `.mcap` file
 //! (topics `/ego`, `/targets`, `/lanes`, JSON messages with JSON Schema). Both read into [`Trip`].
+//!
+//! - [`csv`] and [`mcap`]: `write_trip` / `read_trip` for each format (bit-exact f64 round trip);
+//! - [`mapping`]: renames and unit scales for a team's own files;
+//! - [`discover`]: [`find_trips`] under a folder, [`TripSource`]; [`read_trip`] reads either kind;
+//! - [`validate`]: [`validate_trip`] lists every [`Problem`] (file, channel, row);
+//! - [`schema`]: the canonical columns and the embedded JSON Schemas of `data-schema/`;
+//! - [`align`]: nearest-sample alignment of channels within a tolerance.
 
+pub mod align;
+mod columns;
+pub mod csv;
+pub mod discover;
+pub mod error;
+pub mod mapping;
+pub mod mcap;
+pub mod schema;
+#[cfg(test)]
+pub(crate) mod test_util;
 pub mod trip;
+pub mod validate;
 
+pub use discover::{TripSource, find_trips};
+pub use error::{LogError, Problem};
+pub use mapping::Mapping;
 pub use trip::{EgoChannel, LaneChannel, TargetChannel, TargetClass, Trip, TripMeta};
+pub use validate::{ValidateSettings, validate_trip};
 
 use serde::{Deserialize, Serialize};
+
+/// Reads a trip from either kind of source.
+pub fn read_trip(src: &TripSource, mapping: Option<&Mapping>) -> Result<Trip, LogError> {
+    match src {
+        TripSource::CsvDir(d) => csv::read_trip(d, mapping),
+        TripSource::Mcap(p) => mcap::read_trip(p, mapping),
+    }
+}
 
 /// Settings for reading and aligning logs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -17,10 +47,12 @@ pub struct IngestSettings {
     pub align_tolerance_s: f64,
     /// Lane width assumed when a trip has no lane lines (m), lane centred on the ego.
     pub default_lane_width_m: f64,
+    /// Plausibility checks of `validate` (and of every command that reads logs).
+    pub validate: ValidateSettings,
 }
 
 impl Default for IngestSettings {
     fn default() -> Self {
-        Self { align_tolerance_s: 0.15, default_lane_width_m: 3.5 }
+        Self { align_tolerance_s: 0.15, default_lane_width_m: 3.5, validate: ValidateSettings::default() }
     }
 }

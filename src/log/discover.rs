@@ -1,0 +1,107 @@
+//! Finding trips under a folder: a folder holding `ego.csv` is a CSV trip (not searched further), every
+//! `*.mcap` file is an MCAP trip. Recursive, sorted by path, so the order is the same on every machine.
+
+use super::error::LogError;
+use std::path::{Path, PathBuf};
+
+/// Where one trip is stored.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum TripSource {
+    /// A folder with `ego.csv`, `targets.csv`, … .
+    CsvDir(PathBuf),
+    /// One `.mcap` file.
+    Mcap(PathBuf),
+}
+
+impl TripSource {
+    /// The folder or file.
+    pub fn path(&self) -> &Path {
+        match self {
+            Self::CsvDir(p) | Self::Mcap(p) => p,
+        }
+    }
+    /// The path as shown in messages.
+    pub fn display_name(&self) -> String {
+        self.path().display().to_string()
+    }
+}
+
+/// Folders deeper than this are not searched (guards against symlink loops).
+const MAX_DEPTH: usize = 64;
+
+fn is_mcap(p: &Path) -> bool {
+    p.extension().is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
+}
+
+/// All trips under `root` (or `root` itself when it is a trip folder or an `.mcap` file).
+pub fn find_trips(root: &Path) -> Result<Vec<TripSource>, LogError> {
+    let meta = std::fs::metadata(root).map_err(|e| LogError::io(root.display(), e))?;
+    let mut out = Vec::new();
+    if meta.is_file() {
+        if is_mcap(root) {
+            out.push(TripSource::Mcap(root.to_path_buf()));
+        }
+        return Ok(out);
+    }
+    walk(root, 0, &mut out)?;
+    out.sort();
+    Ok(out)
+}
+
+fn walk(dir: &Path, depth: usize, out: &mut Vec<TripSource>) -> Result<(), LogError> {
+    if dir.join("ego.csv").is_file() {
+        out.push(TripSource::CsvDir(dir.to_path_buf()));
+    }
+    if depth >= MAX_DEPTH {
+        return Ok(());
+    }
+    let rd = std::fs::read_dir(dir).map_err(|e| LogError::io(dir.display(), e))?;
+    let mut entries: Vec<PathBuf> = Vec::new();
+    for e in rd {
+        let e = e.map_err(|e| LogError::io(dir.display(), e))?;
+        entries.push(e.path());
+    }
+    entries.sort();
+    for p in entries {
+        let hidden = p.file_name().is_some_and(|n| n.to_string_lossy().starts_with('.'));
+        if hidden {
+            continue;
+        }
+        if p.is_dir() {
+            walk(&p, depth + 1, out)?;
+        } else if p.is_file() && is_mcap(&p) {
+            out.push(TripSource::Mcap(p));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finds_csv_folders_and_mcap_files_sorted() {
+        let d = tempfile::tempdir().unwrap();
+        let r = d.path();
+        std::fs::create_dir_all(r.join("b/trip2")).unwrap();
+        std::fs::create_dir_all(r.join("a/trip1")).unwrap();
+        std::fs::create_dir_all(r.join(".hidden/t")).unwrap();
+        std::fs::write(r.join("b/trip2/ego.csv"), "t,speed\n").unwrap();
+        std::fs::write(r.join("a/trip1/ego.csv"), "t,speed\n").unwrap();
+        std::fs::write(r.join(".hidden/t/ego.csv"), "t,speed\n").unwrap();
+        std::fs::write(r.join("a/x.mcap"), b"").unwrap();
+        std::fs::write(r.join("a/notes.txt"), b"").unwrap();
+        let found = find_trips(r).unwrap();
+        assert_eq!(
+            found,
+            vec![
+                TripSource::Mcap(r.join("a/x.mcap")),
+                TripSource::CsvDir(r.join("a/trip1")),
+                TripSource::CsvDir(r.join("b/trip2")),
+            ]
+        );
+        assert_eq!(find_trips(&r.join("a/x.mcap")).unwrap(), vec![TripSource::Mcap(r.join("a/x.mcap"))]);
+        assert!(find_trips(&r.join("nope")).unwrap_err().to_string().contains("nope"));
+    }
+}

@@ -1,0 +1,202 @@
+//! [`Mapping`]: read a team's own CSV columns or MCAP topics and fields without converting them first.
+//!
+//! ```toml
+//! [ego]
+//! file = "can.csv"            # CSV file in the trip folder (default ego.csv)
+//! topic = "/vehicle/can"      # MCAP topic (default /ego)
+//! [ego.fields]                # canonical name = source name
+//! t = "timestamp"
+//! speed = "VehicleSpeed"
+//! [ego.units]                 # canonical name = unit of the source values
+//! t = "ms"
+//! speed = "km/h"
+//! [ego.scale]                 # canonical name = extra factor (after the unit)
+//! brake_pressure = 0.01
+//! [targets]
+//! array = "objects"           # MCAP: field holding a frame's target array (default "targets")
+//! [classes]                   # source class name = canonical class
+//! "Passenger Car" = "car"
+//! ```
+//!
+//! SI value = source value × unit factor × scale. The schema is `data-schema/mapping.schema.json`.
+
+use super::error::LogError;
+use super::schema::Channel;
+use super::trip::TargetClass;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Renames and unit scales of one channel.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ChannelMapping {
+    /// CSV file name inside the trip folder.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub file: Option<String>,
+    /// MCAP topic.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub topic: Option<String>,
+    /// Targets only: MCAP field holding a frame's target array.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub array: Option<String>,
+    /// Canonical column → source column/field name.
+    pub fields: BTreeMap<String, String>,
+    /// Canonical column → unit of the source values (see [`unit_factor`]).
+    pub units: BTreeMap<String, String>,
+    /// Canonical column → extra factor.
+    pub scale: BTreeMap<String, f64>,
+}
+
+/// The whole mapping file.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Mapping {
+    /// Ego channel.
+    pub ego: ChannelMapping,
+    /// Targets channel.
+    pub targets: ChannelMapping,
+    /// Lanes channel.
+    pub lanes: ChannelMapping,
+    /// Source class name → canonical class.
+    pub classes: BTreeMap<String, TargetClass>,
+}
+
+/// Factor from a source unit to the SI unit of the column (`None` for an unknown unit).
+pub fn unit_factor(unit: &str) -> Option<f64> {
+    Some(match unit {
+        "1" | "s" | "m/s" | "m/s^2" | "m/s2" | "rad" | "rad/s" | "m" | "bar" => 1.0,
+        "ms" => 1e-3,
+        "us" => 1e-6,
+        "ns" => 1e-9,
+        "km/h" | "kph" => 1.0 / 3.6,
+        "mph" => 0.44704,
+        "g" => 9.80665,
+        "deg" | "deg/s" => std::f64::consts::PI / 180.0,
+        "cm" => 0.01,
+        "mm" => 0.001,
+        "ft" => 0.3048,
+        "kPa" => 0.01,
+        "MPa" => 10.0,
+        "psi" => 0.068_947_572_931_683_6,
+        _ => return None,
+    })
+}
+
+impl Mapping {
+    /// Parses and checks a mapping from TOML text; `origin` names it in messages.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, LogError> {
+        let m: Mapping =
+            toml::from_str(text).map_err(|e| LogError::Mapping { file: origin.into(), message: e.to_string() })?;
+        m.check(origin)?;
+        Ok(m)
+    }
+
+    /// Reads and checks a mapping file.
+    pub fn load(path: &Path) -> Result<Self, LogError> {
+        let text = std::fs::read_to_string(path).map_err(|e| LogError::io(path.display(), e))?;
+        Self::from_toml_str(&text, &path.display().to_string())
+    }
+
+    /// The mapping of one channel.
+    pub fn channel(&self, ch: Channel) -> &ChannelMapping {
+        match ch {
+            Channel::Ego => &self.ego,
+            Channel::Targets => &self.targets,
+            Channel::Lanes => &self.lanes,
+        }
+    }
+
+    /// Checks that every key names a canonical column and every unit is known.
+    pub fn check(&self, origin: &str) -> Result<(), LogError> {
+        let bad = |message: String| Err(LogError::Mapping { file: origin.into(), message });
+        for ch in Channel::ALL {
+            let cm = self.channel(ch);
+            let keys = cm.fields.keys().chain(cm.units.keys()).chain(cm.scale.keys());
+            for k in keys {
+                if ch.column_index(k).is_none() {
+                    let known: Vec<&str> = ch.columns().iter().map(|c| c.name).collect();
+                    return bad(format!("[{}] `{k}` is not a column (known: {})", ch.name(), known.join(", ")));
+                }
+            }
+            for (k, u) in &cm.units {
+                if unit_factor(u).is_none() {
+                    return bad(format!("[{}.units] {k} = {u:?} is not a known unit", ch.name()));
+                }
+            }
+            for (k, s) in &cm.scale {
+                if !s.is_finite() || *s == 0.0 {
+                    return bad(format!("[{}.scale] {k} = {s} must be a finite non-zero number", ch.name()));
+                }
+            }
+            if cm.array.is_some() && ch != Channel::Targets {
+                return bad(format!("[{}] `array` applies to targets only", ch.name()));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl ChannelMapping {
+    /// Source name of a canonical column.
+    pub fn source_name<'a>(&'a self, canonical: &'a str) -> &'a str {
+        self.fields.get(canonical).map_or(canonical, String::as_str)
+    }
+
+    /// Factor turning source values of a canonical column into SI (1.0 when not mapped).
+    pub fn factor(&self, canonical: &str) -> f64 {
+        let u = self.units.get(canonical).and_then(|u| unit_factor(u)).unwrap_or(1.0);
+        let s = self.scale.get(canonical).copied().unwrap_or(1.0);
+        u * s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_example_and_scales() {
+        let text = r#"
+[ego]
+file = "can.csv"
+[ego.fields]
+speed = "VehicleSpeed"
+[ego.units]
+speed = "km/h"
+t = "ms"
+[targets]
+array = "objects"
+[classes]
+"Passenger Car" = "car"
+"#;
+        let m = Mapping::from_toml_str(text, "m.toml").unwrap();
+        assert_eq!(m.ego.source_name("speed"), "VehicleSpeed");
+        assert_eq!(m.ego.source_name("t"), "t");
+        assert!((m.ego.factor("speed") * 36.0 - 10.0).abs() < 1e-12);
+        assert_eq!(m.ego.factor("t"), 1e-3);
+        assert_eq!(m.classes["Passenger Car"], TargetClass::Car);
+    }
+
+    #[test]
+    fn rejects_unknown_column_unit_and_key() {
+        let e = Mapping::from_toml_str("[ego.fields]\nsped = \"x\"\n", "m.toml").unwrap_err().to_string();
+        assert!(e.contains("m.toml") && e.contains("sped"), "{e}");
+        let e = Mapping::from_toml_str("[ego.units]\nspeed = \"furlong\"\n", "m.toml").unwrap_err().to_string();
+        assert!(e.contains("furlong"), "{e}");
+        let e = Mapping::from_toml_str("[ego]\nfiel = \"x\"\n", "m.toml").unwrap_err().to_string();
+        assert!(e.contains("fiel"), "{e}");
+    }
+
+    /// The schema's unit list is exactly the units [`unit_factor`] knows.
+    #[test]
+    fn schema_units_are_known() {
+        let v: serde_json::Value = serde_json::from_str(super::super::schema::MAPPING_SCHEMA).unwrap();
+        let units = v["$defs"]["channel"]["properties"]["units"]["additionalProperties"]["enum"].as_array().unwrap();
+        for u in units {
+            let u = u.as_str().unwrap();
+            assert!(unit_factor(u).is_some(), "{u}");
+        }
+        assert!(unit_factor("furlong").is_none());
+    }
+}

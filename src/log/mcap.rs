@@ -1,0 +1,652 @@
+//! One trip as one MCAP file: topics `/ego`, `/targets`, `/lanes`, JSON messages (`message_encoding = "json"`)
+//! with JSON Schemas (`schema.encoding = "jsonschema"`, the files of `data-schema/`, embedded).
+//!
+//! Layout written:
+//! - a metadata record `trip` with the keys of `trip.toml` (id, vehicle, source, notes);
+//! - `/ego` and `/lanes`: one message per sample, fields = the CSV columns;
+//! - `/targets`: one message per sensor frame `{"t": .., "targets": [{"id": .., "class": .., "dx": ..}, ..]}`
+//!   (consecutive target rows with the same `t` form one frame);
+//! - `log_time` = `publish_time` = round(t · 10⁹) ns (clamped at 0); messages of all channels interleaved in
+//!   log-time order; each channel's metadata `columns` lists its columns (so even an empty channel keeps them).
+//!
+//! `t` inside the message is authoritative (bit-exact); a message without `t` takes `log_time`. Floats are
+//! written in shortest round-trip form, NaN/±inf as `null` (read back as NaN).
+//!
+//! Reading streams the file (memory = the trip plus one chunk), validates chunk CRCs, and turns every
+//! container error (truncation, bad magic, CRC mismatch, undecodable chunk) into a [`LogError::Mcap`].
+
+use super::columns::{Builder, Cell, push_f64};
+use super::csv::ego_columns;
+use super::error::LogError;
+use super::mapping::Mapping;
+use super::schema::Channel;
+use super::trip::{LaneChannel, TargetChannel, Trip, TripMeta};
+use serde::de::{self, DeserializeSeed, IgnoredAny, MapAccess, SeqAccess, Visitor};
+use std::collections::BTreeMap;
+use std::io::{Read, Write};
+use std::path::Path;
+
+/// Chunk compression.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Compression {
+    /// Uncompressed chunks.
+    None,
+    /// zstd (default).
+    #[default]
+    Zstd,
+    /// LZ4 frame.
+    Lz4,
+}
+
+/// How to write an MCAP file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct McapWriteOptions {
+    /// Chunk compression.
+    pub compression: Compression,
+    /// Target uncompressed chunk size, bytes.
+    pub chunk_size: u64,
+    /// Write the summary section (statistics, chunk indexes, repeated schemas/channels, summary offsets).
+    pub with_summary: bool,
+}
+
+impl Default for McapWriteOptions {
+    fn default() -> Self {
+        Self { compression: Compression::Zstd, chunk_size: 1 << 20, with_summary: true }
+    }
+}
+
+fn log_time(t: f64) -> u64 {
+    if t.is_finite() && t > 0.0 { (t * 1e9).round().min(u64::MAX as f64) as u64 } else { 0 }
+}
+
+fn mcap_err(file: &str, record: Option<usize>, e: impl std::fmt::Display) -> LogError {
+    LogError::Mcap { file: file.into(), record, message: e.to_string() }
+}
+
+/// JSON for column values.
+fn push_json_value(out: &mut Vec<u8>, c: &super::csv::Out<'_>, i: usize) {
+    use super::csv::Out;
+    match c {
+        Out::F(v) => push_f64(out, v[i], true),
+        Out::B(v) => out.push(if v[i] { b'1' } else { b'0' }),
+        Out::I(v) => out.extend_from_slice(v[i].to_string().as_bytes()),
+        Out::C(v) => {
+            out.push(b'"');
+            out.extend_from_slice(v[i].as_str().as_bytes());
+            out.push(b'"');
+        }
+    }
+}
+
+fn push_object(out: &mut Vec<u8>, cols: &[(&'static str, super::csv::Out<'_>)], i: usize, skip_t: bool) {
+    out.push(b'{');
+    let mut first = true;
+    for (name, c) in cols {
+        if skip_t && *name == "t" {
+            continue;
+        }
+        if !first {
+            out.push(b',');
+        }
+        first = false;
+        out.push(b'"');
+        out.extend_from_slice(name.as_bytes());
+        out.extend_from_slice(b"\":");
+        push_json_value(out, c, i);
+    }
+    out.push(b'}');
+}
+
+fn check_len(file: &str, ch: Channel, cols: &[(&'static str, super::csv::Out<'_>)]) -> Result<usize, LogError> {
+    let n = cols.first().map_or(0, |c| c.1.len());
+    for (name, c) in cols {
+        if c.len() != n {
+            return Err(LogError::Write {
+                file: file.into(),
+                channel: ch.name().into(),
+                message: format!("column `{name}` has {} rows but `t` has {n}", c.len()),
+            });
+        }
+    }
+    Ok(n)
+}
+
+/// Start index of each target frame (consecutive rows with the same `t` bits), plus the end.
+fn frames(t: &[f64]) -> Vec<usize> {
+    let mut s = Vec::new();
+    for i in 0..t.len() {
+        if i == 0 || t[i].to_bits() != t[i - 1].to_bits() {
+            s.push(i);
+        }
+    }
+    s.push(t.len());
+    s
+}
+
+/// Writes a trip as one MCAP file, atomically (temp file in the same folder, then rename).
+pub fn write_trip(path: &Path, trip: &Trip, opts: &McapWriteOptions) -> Result<(), LogError> {
+    let file = path.display().to_string();
+    let ego_cols = ego_columns(&trip.ego);
+    let tg_cols = super::csv::target_columns(&trip.targets);
+    let lane_cols = trip.lanes.as_ref().map(super::csv::lane_columns);
+    let n_ego = check_len(&file, Channel::Ego, &ego_cols)?;
+    let n_tg = check_len(&file, Channel::Targets, &tg_cols)?;
+    let n_lane = match &lane_cols {
+        Some(c) => check_len(&file, Channel::Lanes, c)?,
+        None => 0,
+    };
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(|e| LogError::io(&file, e))?;
+    let compression = match opts.compression {
+        Compression::None => None,
+        Compression::Zstd => Some(mcap::Compression::Zstd),
+        Compression::Lz4 => Some(mcap::Compression::Lz4),
+    };
+    let mut wo = mcap::WriteOptions::new()
+        .compression(compression)
+        .chunk_size(Some(opts.chunk_size.max(1)))
+        .library(format!("ndrisk {}", env!("CARGO_PKG_VERSION")))
+        .compression_threads(0);
+    if !opts.with_summary {
+        wo = wo.emit_summary_records(false).emit_summary_offsets(false);
+    }
+    let werr = |e: mcap::McapError| mcap_err(&file, None, e);
+    {
+        let buf = std::io::BufWriter::with_capacity(1 << 20, tmp.as_file_mut());
+        let mut w = wo.create(buf).map_err(werr)?;
+        let meta = [
+            ("id", &trip.meta.id),
+            ("vehicle", &trip.meta.vehicle),
+            ("source", &trip.meta.source),
+            ("notes", &trip.meta.notes),
+        ];
+        w.write_metadata(&mcap::records::Metadata {
+            name: "trip".into(),
+            metadata: meta.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect(),
+        })
+        .map_err(werr)?;
+        let mut add = |ch: Channel, names: Vec<&str>| -> Result<u16, LogError> {
+            let sid = w.add_schema(ch.schema_name(), "jsonschema", ch.json_schema().as_bytes()).map_err(werr)?;
+            let md = BTreeMap::from([("columns".to_string(), names.join(","))]);
+            w.add_channel(sid, ch.topic(), "json", &md).map_err(werr)
+        };
+        let ego_id = add(Channel::Ego, ego_cols.iter().map(|c| c.0).collect())?;
+        let tg_id = add(Channel::Targets, tg_cols.iter().map(|c| c.0).collect())?;
+        let lane_id = match &lane_cols {
+            Some(c) => Some(add(Channel::Lanes, c.iter().map(|c| c.0).collect())?),
+            None => None,
+        };
+        let fr = frames(&trip.targets.t);
+        let (mut i, mut j, mut k) = (0usize, 0usize, 0usize);
+        let (mut seq_e, mut seq_t, mut seq_l) = (0u32, 0u32, 0u32);
+        let mut msg = Vec::with_capacity(4096);
+        loop {
+            let te = (i < n_ego).then(|| log_time(trip.ego.t[i]));
+            let tt = (j + 1 < fr.len() && fr[j] < n_tg).then(|| log_time(trip.targets.t[fr[j]]));
+            let tl = match &trip.lanes {
+                Some(l) if k < n_lane => Some(log_time(l.t[k])),
+                _ => None,
+            };
+            let pick = [te, tt, tl].iter().enumerate().filter_map(|(c, x)| x.map(|x| (x, c))).min();
+            let Some((lt, c)) = pick else { break };
+            msg.clear();
+            let (channel_id, sequence) = match c {
+                0 => {
+                    push_object(&mut msg, &ego_cols, i, false);
+                    i += 1;
+                    seq_e += 1;
+                    (ego_id, seq_e)
+                }
+                1 => {
+                    let (a, b) = (fr[j], fr[j + 1]);
+                    msg.extend_from_slice(b"{\"t\":");
+                    push_f64(&mut msg, trip.targets.t[a], true);
+                    msg.extend_from_slice(b",\"targets\":[");
+                    for r in a..b {
+                        if r > a {
+                            msg.push(b',');
+                        }
+                        push_object(&mut msg, &tg_cols, r, true);
+                    }
+                    msg.extend_from_slice(b"]}");
+                    j += 1;
+                    seq_t += 1;
+                    (tg_id, seq_t)
+                }
+                _ => {
+                    if let Some(lc) = &lane_cols {
+                        push_object(&mut msg, lc, k, false);
+                    }
+                    k += 1;
+                    seq_l += 1;
+                    (lane_id.unwrap_or(0), seq_l)
+                }
+            };
+            let header = mcap::records::MessageHeader { channel_id, sequence, log_time: lt, publish_time: lt };
+            w.write_to_known_channel(&header, &msg).map_err(werr)?;
+        }
+        w.finish().map_err(werr)?;
+        let mut buf = w.into_inner();
+        buf.flush().map_err(|e| LogError::io(&file, e))?;
+    }
+    tmp.persist(path).map_err(|e| LogError::io(&file, e.error))?;
+    Ok(())
+}
+
+// ---------------------------------------------------------------- reading
+
+/// Deserializes one JSON value into a [`Cell`].
+struct CellSeed;
+
+impl<'de> DeserializeSeed<'de> for CellSeed {
+    type Value = Cell;
+    fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> Result<Cell, D::Error> {
+        d.deserialize_any(CellVisitor)
+    }
+}
+
+struct CellVisitor;
+
+impl<'de> Visitor<'de> for CellVisitor {
+    type Value = Cell;
+    fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("a number, string, boolean or null")
+    }
+    fn visit_f64<E: de::Error>(self, v: f64) -> Result<Cell, E> {
+        Ok(Cell::F(v))
+    }
+    fn visit_i64<E: de::Error>(self, v: i64) -> Result<Cell, E> {
+        Ok(Cell::I(v))
+    }
+    fn visit_u64<E: de::Error>(self, v: u64) -> Result<Cell, E> {
+        Ok(Cell::U(v))
+    }
+    fn visit_bool<E: de::Error>(self, v: bool) -> Result<Cell, E> {
+        Ok(Cell::B(v))
+    }
+    fn visit_str<E: de::Error>(self, v: &str) -> Result<Cell, E> {
+        Ok(Cell::S(v.to_string()))
+    }
+    fn visit_unit<E: de::Error>(self) -> Result<Cell, E> {
+        Ok(Cell::Null)
+    }
+    fn visit_none<E: de::Error>(self) -> Result<Cell, E> {
+        Ok(Cell::Null)
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Cell, A::Error> {
+        while seq.next_element::<IgnoredAny>()?.is_some() {}
+        Ok(Cell::S("<array>".into()))
+    }
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Cell, A::Error> {
+        while map.next_entry::<IgnoredAny, IgnoredAny>()?.is_some() {}
+        Ok(Cell::S("<object>".into()))
+    }
+}
+
+/// Where a key goes: a column slot, the frame's target array, or nowhere.
+enum Slot {
+    Col(usize),
+    Array,
+    Skip,
+}
+
+struct KeySeed<'a> {
+    names: &'a [(String, usize)],
+    array: Option<&'a str>,
+}
+
+impl<'de> DeserializeSeed<'de> for KeySeed<'_> {
+    type Value = Slot;
+    fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> Result<Slot, D::Error> {
+        d.deserialize_str(self)
+    }
+}
+
+impl<'de> Visitor<'de> for KeySeed<'_> {
+    type Value = Slot;
+    fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("a field name")
+    }
+    fn visit_str<E: de::Error>(self, v: &str) -> Result<Slot, E> {
+        if self.array == Some(v) {
+            return Ok(Slot::Array);
+        }
+        Ok(self.names.iter().find(|(n, _)| n == v).map_or(Slot::Skip, |(_, i)| Slot::Col(*i)))
+    }
+}
+
+/// One JSON object → cells; with `array`, the nested target objects go to `rows`.
+struct ObjSeed<'a> {
+    names: &'a [(String, usize)],
+    cells: &'a mut Vec<Cell>,
+    array: Option<&'a str>,
+    rows: Option<&'a mut Vec<Vec<Cell>>>,
+    width: usize,
+}
+
+impl<'de> DeserializeSeed<'de> for ObjSeed<'_> {
+    type Value = bool;
+    fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> Result<bool, D::Error> {
+        d.deserialize_map(self)
+    }
+}
+
+impl<'de> Visitor<'de> for ObjSeed<'_> {
+    type Value = bool;
+    fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("a JSON object")
+    }
+    fn visit_map<A: MapAccess<'de>>(mut self, mut map: A) -> Result<bool, A::Error> {
+        let mut had_array = false;
+        while let Some(slot) = map.next_key_seed(KeySeed { names: self.names, array: self.array })? {
+            match slot {
+                Slot::Col(i) => self.cells[i] = map.next_value_seed(CellSeed)?,
+                Slot::Skip => {
+                    map.next_value::<IgnoredAny>()?;
+                }
+                Slot::Array => match self.rows.as_deref_mut() {
+                    Some(rows) => {
+                        had_array = true;
+                        map.next_value_seed(ArraySeed { names: self.names, rows, width: self.width })?;
+                    }
+                    None => {
+                        map.next_value::<IgnoredAny>()?;
+                    }
+                },
+            }
+        }
+        Ok(had_array)
+    }
+}
+
+struct ArraySeed<'a> {
+    names: &'a [(String, usize)],
+    rows: &'a mut Vec<Vec<Cell>>,
+    width: usize,
+}
+
+impl<'de> DeserializeSeed<'de> for ArraySeed<'_> {
+    type Value = ();
+    fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
+        d.deserialize_seq(self)
+    }
+}
+
+impl<'de> Visitor<'de> for ArraySeed<'_> {
+    type Value = ();
+    fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("an array of target objects")
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<(), A::Error> {
+        loop {
+            let mut cells = vec![Cell::Absent; self.width];
+            let seed = ObjSeed { names: self.names, cells: &mut cells, array: None, rows: None, width: self.width };
+            match seq.next_element_seed(seed)? {
+                Some(_) => self.rows.push(cells),
+                None => return Ok(()),
+            }
+        }
+    }
+}
+
+/// Per-channel reading state.
+struct ChanState<'m> {
+    b: Builder<'m>,
+    names: Vec<(String, usize)>,
+    array: Option<String>,
+    seen: bool,
+}
+
+impl<'m> ChanState<'m> {
+    fn new(ch: Channel, file: &str, mapping: Option<&'m Mapping>) -> Self {
+        let cm = mapping.map(|m| m.channel(ch));
+        let b = Builder::new(ch, file.to_string(), cm, mapping.map(|m| &m.classes));
+        let names = (0..ch.columns().len()).map(|i| (b.source_name(i).to_string(), i)).collect();
+        let array = (ch == Channel::Targets)
+            .then(|| cm.and_then(|m| m.array.clone()).unwrap_or_else(|| "targets".to_string()));
+        Self { b, names, array, seen: false }
+    }
+
+    /// Declares the columns a channel's `columns` metadata lists (canonical names).
+    fn declare(&mut self, columns: Option<&String>) {
+        self.seen = true;
+        for name in columns.map(|s| s.split(',')).into_iter().flatten() {
+            if let Some(i) = self.b.ch.column_index(name.trim())
+                && self.b.cols[i].is_none()
+                && self.b.rows == 0
+            {
+                self.b.declare(i, 0);
+            }
+        }
+    }
+
+    fn message(&mut self, data: &[u8], log_time: u64) -> Result<(), LogError> {
+        let width = self.b.ch.columns().len();
+        let mut cells = vec![Cell::Absent; width];
+        let mut rows: Vec<Vec<Cell>> = Vec::new();
+        let is_targets = self.array.is_some();
+        let parsed = {
+            let mut de = serde_json::Deserializer::from_slice(data);
+            let seed = ObjSeed {
+                names: &self.names,
+                cells: &mut cells,
+                array: self.array.as_deref(),
+                rows: is_targets.then_some(&mut rows),
+                width,
+            };
+            seed.deserialize(&mut de).and_then(|had| de.end().map(|()| had))
+        };
+        let had_array = match parsed {
+            Ok(h) => h,
+            Err(e) => {
+                return Err(LogError::BadRow {
+                    file: self.b.file.clone(),
+                    channel: self.b.ch.name().into(),
+                    row: self.b.rows + 1,
+                    message: format!("message is not a valid JSON object: {e}"),
+                });
+            }
+        };
+        if matches!(cells[0], Cell::Absent) {
+            cells[0] = Cell::F(log_time as f64 / 1e9);
+        }
+        if !had_array {
+            let row = self.b.rows + 1;
+            return self.b.push_cells(&mut cells, row);
+        }
+        for mut r in rows {
+            for (c, frame) in r.iter_mut().zip(cells.iter()) {
+                if matches!(c, Cell::Absent) {
+                    *c = frame.clone();
+                }
+            }
+            let row = self.b.rows + 1;
+            self.b.push_cells(&mut r, row)?;
+        }
+        Ok(())
+    }
+}
+
+fn meta_from(md: &BTreeMap<String, String>) -> TripMeta {
+    let g = |k: &str| md.get(k).cloned().unwrap_or_default();
+    TripMeta { id: g("id"), vehicle: g("vehicle"), source: g("source"), notes: g("notes") }
+}
+
+/// Reads a trip from one MCAP file (chunked or not, zstd / lz4 / uncompressed, with or without summary).
+pub fn read_trip(path: &Path, mapping: Option<&Mapping>) -> Result<Trip, LogError> {
+    let file = path.display().to_string();
+    let mut f = std::fs::File::open(path).map_err(|e| LogError::io(&file, e))?;
+    let size = f.metadata().map_err(|e| LogError::io(&file, e))?.len();
+    if size == 0 {
+        return Err(LogError::Empty { file, channel: "mcap".into(), message: "file is empty (0 bytes)".into() });
+    }
+    let opts = mcap::sans_io::LinearReaderOptions::default()
+        .with_prevalidate_chunk_crcs(true)
+        .with_record_length_limit(usize::try_from(size).unwrap_or(usize::MAX));
+    let mut reader = mcap::sans_io::LinearReader::new_with_options(opts);
+    let topic = |ch: Channel| -> String {
+        mapping.and_then(|m| m.channel(ch).topic.clone()).unwrap_or_else(|| ch.topic().to_string())
+    };
+    let topics = [topic(Channel::Ego), topic(Channel::Targets), topic(Channel::Lanes)];
+    let mut states = [
+        ChanState::new(Channel::Ego, &file, mapping),
+        ChanState::new(Channel::Targets, &file, mapping),
+        ChanState::new(Channel::Lanes, &file, mapping),
+    ];
+    let mut channel_of: BTreeMap<u16, usize> = BTreeMap::new();
+    let mut meta: Option<TripMeta> = None;
+    let mut n_records = 0usize;
+    let mut buf_reader = std::io::BufReader::with_capacity(1 << 20, &mut f);
+    while let Some(event) = reader.next_event() {
+        let event = event.map_err(|e| mcap_err(&file, Some(n_records), e))?;
+        match event {
+            mcap::sans_io::LinearReadEvent::ReadRequest(need) => {
+                let n = buf_reader.read(reader.insert(need)).map_err(|e| LogError::io(&file, e))?;
+                reader.notify_read(n);
+            }
+            mcap::sans_io::LinearReadEvent::Record { opcode, data } => {
+                let rec = mcap::parse_record(opcode, data).map_err(|e| mcap_err(&file, Some(n_records), e))?;
+                n_records += 1;
+                match rec {
+                    mcap::records::Record::Channel(c) => {
+                        if let Some(k) = topics.iter().position(|t| *t == c.topic) {
+                            channel_of.insert(c.id, k);
+                            states[k].declare(c.metadata.get("columns"));
+                        }
+                    }
+                    mcap::records::Record::Message { header, data } => {
+                        if let Some(&k) = channel_of.get(&header.channel_id) {
+                            states[k].message(&data, header.log_time)?;
+                        }
+                    }
+                    mcap::records::Record::Metadata(m) if m.name == "trip" && meta.is_none() => {
+                        meta = Some(meta_from(&m.metadata));
+                    }
+                    mcap::records::Record::DataEnd(_) => {
+                        // Summary records repeat schemas and channels; nothing new after the data end.
+                    }
+                    _ => {}
+                }
+            }
+        }
+    }
+    let [ego, targets, lanes] = states;
+    let mut meta = meta.unwrap_or_default();
+    if meta.id.is_empty() {
+        meta.id = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    }
+    if !ego.seen {
+        return Err(LogError::Empty {
+            file,
+            channel: "ego".into(),
+            message: format!("no channel on topic {}", topics[0]),
+        });
+    }
+    let ego = ego.b.into_ego()?;
+    let targets = if !targets.seen || (targets.b.rows == 0 && targets.b.cols.iter().all(Option::is_none)) {
+        TargetChannel::default()
+    } else {
+        targets.b.into_targets()?
+    };
+    let lanes: Option<LaneChannel> = if lanes.seen { Some(lanes.b.into_lanes()?) } else { None };
+    Ok(Trip { meta, ego, targets, lanes })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::log::test_util::sample_trip;
+
+    fn all_options() -> Vec<McapWriteOptions> {
+        let mut v = Vec::new();
+        for compression in [Compression::None, Compression::Zstd, Compression::Lz4] {
+            for with_summary in [true, false] {
+                for chunk_size in [64, 1 << 20] {
+                    v.push(McapWriteOptions { compression, chunk_size, with_summary });
+                }
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn round_trip_every_layout() {
+        let dir = tempfile::tempdir().unwrap();
+        let trip = sample_trip();
+        for o in all_options() {
+            let p = dir.path().join("t.mcap");
+            write_trip(&p, &trip, &o).unwrap();
+            let back = read_trip(&p, None).unwrap();
+            assert_eq!(back, trip, "{o:?}");
+        }
+    }
+
+    #[test]
+    fn truncated_file_is_a_clear_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.mcap");
+        write_trip(&p, &sample_trip(), &McapWriteOptions { chunk_size: 64, ..Default::default() }).unwrap();
+        let bytes = std::fs::read(&p).unwrap();
+        for cut in [1, 9, bytes.len() / 3, bytes.len() / 2, bytes.len() - 9, bytes.len() - 1] {
+            std::fs::write(&p, &bytes[..cut]).unwrap();
+            let e = read_trip(&p, None).unwrap_err();
+            assert!(matches!(e, LogError::Mcap { .. }), "cut {cut}: {e}");
+            assert!(e.to_string().contains("t.mcap"), "{e}");
+        }
+    }
+
+    #[test]
+    fn corrupt_chunk_crc_is_a_clear_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.mcap");
+        let o = McapWriteOptions { compression: Compression::None, ..Default::default() };
+        write_trip(&p, &sample_trip(), &o).unwrap();
+        let mut bytes = std::fs::read(&p).unwrap();
+        // Flip a byte inside the first message payload (uncompressed, so the record still parses).
+        let pos = bytes.windows(6).position(|w| w == b"\"speed").unwrap();
+        bytes[pos + 1] = b'S';
+        std::fs::write(&p, &bytes).unwrap();
+        let e = read_trip(&p, None).unwrap_err().to_string();
+        assert!(e.contains("t.mcap") && e.contains("CRC"), "{e}");
+    }
+
+    #[test]
+    fn empty_file_is_a_clear_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.mcap");
+        std::fs::write(&p, b"").unwrap();
+        let e = read_trip(&p, None).unwrap_err().to_string();
+        assert!(e.contains("t.mcap") && e.contains("empty"), "{e}");
+    }
+
+    #[test]
+    fn flat_foreign_targets_and_mapping() {
+        // A foreign file: one message per target, renamed fields, speed in km/h, time from log_time.
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("f.mcap");
+        {
+            let f = std::fs::File::create(&p).unwrap();
+            let mut w = mcap::Writer::new(std::io::BufWriter::new(f)).unwrap();
+            let s = w.add_schema("x", "jsonschema", b"{}").unwrap();
+            let e = w.add_channel(s, "/can", "json", &BTreeMap::new()).unwrap();
+            let t = w.add_channel(s, "/radar", "json", &BTreeMap::new()).unwrap();
+            let hdr = |c, lt| mcap::records::MessageHeader { channel_id: c, sequence: 0, log_time: lt, publish_time: lt };
+            w.write_to_known_channel(&hdr(e, 1_000_000_000), br#"{"v":36}"#).unwrap();
+            w.write_to_known_channel(&hdr(t, 1_000_000_000), br#"{"oid":4,"class":"Auto","dx":10,"dy":0,"vx_rel":-1}"#)
+                .unwrap();
+            w.finish().unwrap();
+        }
+        let m = Mapping::from_toml_str(
+            "[ego]\ntopic = \"/can\"\n[ego.fields]\nspeed = \"v\"\n[ego.units]\nspeed = \"km/h\"\n\
+             [targets]\ntopic = \"/radar\"\n[targets.fields]\nid = \"oid\"\n[classes]\nAuto = \"car\"\n",
+            "m.toml",
+        )
+        .unwrap();
+        let trip = read_trip(&p, Some(&m)).unwrap();
+        assert_eq!(trip.ego.t, vec![1.0]);
+        assert!((trip.ego.speed[0] - 10.0).abs() < 1e-12);
+        assert_eq!(trip.targets.id, vec![4]);
+        assert_eq!(trip.targets.class, vec![crate::log::TargetClass::Car]);
+        assert_eq!(trip.meta.id, "f");
+    }
+}
