@@ -16,6 +16,7 @@ pub mod import;
 pub mod log;
 pub mod progress;
 pub mod roc;
+pub mod report;
 pub mod stats;
 
 pub use error::Outcome;
