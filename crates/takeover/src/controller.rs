@@ -231,6 +231,8 @@ pub struct NashMpc {
     t1: Vec<f64>,
     t2: Vec<f64>,
     free: Vec<f64>,
+    /// Ξ summed over the horizon blocks per disturbance channel (nz × w): D holds w constant, so ΞD = Ξ̄ w.
+    xi_held: DMatrix<f64>,
 }
 
 impl NashMpc {
@@ -250,6 +252,7 @@ impl NashMpc {
             }
         }
         let pred = prediction(&model, settings.np, settings.nu, settings.beyond_horizon)?;
+        let xi_held = held_disturbance(&pred.xi, model.w());
         let nz = settings.np * model.p();
         let m = settings.nu * model.l();
         Ok(Self {
@@ -263,6 +266,7 @@ impl NashMpc {
             t1: vec![0.0; nz],
             t2: vec![0.0; nz],
             free: vec![0.0; nz],
+            xi_held,
         })
     }
 
@@ -273,6 +277,7 @@ impl NashMpc {
             return Err(ControllerError::Setting { name: "model", value: model.n() as f64, why: "shape changed" });
         }
         self.pred = prediction(&model, self.settings.np, self.settings.nu, self.settings.beyond_horizon)?;
+        self.xi_held = held_disturbance(&self.pred.xi, model.w());
         self.model = model;
         self.key = None;
         Ok(())
@@ -290,9 +295,13 @@ impl NashMpc {
     pub fn settings(&self) -> &MpcSettings {
         &self.settings
     }
-    /// K(k) of Theorem 1 for the current weights (after at least one step).
-    pub fn gain(&self) -> &DMatrix<f64> {
-        self.solver.gain()
+    /// The first-input rows of K(k) (eq. 26) for the current weights (after at least one step).
+    pub fn gain_rows(&self) -> &DMatrix<f64> {
+        self.solver.gain_rows()
+    }
+    /// The Nash solver (F₁, F₂, [I − L]⁻¹, condition number).
+    pub fn solver(&self) -> &NashSolver {
+        &self.solver
     }
 
     /// T₁ and T₂ (N_p·p each, stacked z(k+1)…z(k+N_p)) to fill before [`NashMpc::step`].
@@ -331,34 +340,50 @@ impl NashMpc {
                 self.q2[j * p] = kappa.1;
                 self.q2[j * p + 1] = lambda.1;
             }
-            self.solver.solve(&self.pred.theta1, &self.pred.theta2, &self.q1, &self.q2, self.settings.r1, self.settings.r2)?;
+            self.solver.solve(
+                &self.pred.theta1,
+                &self.pred.theta2,
+                &self.q1,
+                &self.q2,
+                self.settings.r1,
+                self.settings.r2,
+            )?;
             self.key = Some(key);
             recomputed = true;
         }
         // Free response Ψx + ΞD with D = [w, …, w].
         let nz = self.free.len();
-        let xi_cols = self.pred.xi.ncols();
         for r in 0..nz {
             let mut s = 0.0;
-            for c in 0..n {
-                s += self.pred.psi[(r, c)] * x[c];
+            for (c, xc) in x.iter().enumerate() {
+                s += self.pred.psi[(r, c)] * xc;
             }
-            for c in 0..xi_cols {
-                s += self.pred.xi[(r, c)] * w[c % nw.max(1)];
+            for (c, wc) in w.iter().enumerate() {
+                s += self.xi_held[(r, c)] * wc;
             }
             self.free[r] = s;
         }
-        let k = self.solver.gain();
-        let row_a = self.settings.nu * self.model.l();
+        let k = self.solver.gain_rows();
         let (mut u_d, mut u_a) = (0.0, 0.0);
         for r in 0..nz {
             let e1 = self.t1[r] - self.free[r];
             let e2 = self.t2[r] - self.free[r];
             u_d += k[(0, r)] * e1 + k[(0, nz + r)] * e2;
-            u_a += k[(row_a, r)] * e1 + k[(row_a, nz + r)] * e2;
+            u_a += k[(1, r)] * e1 + k[(1, nz + r)] * e2;
         }
         Ok(MpcOutput { u_d, u_a, condition: self.solver.condition(), recomputed })
     }
+}
+
+/// Ξ̄ with Ξ̄[r, c] = Σ_j Ξ[r, j·w + c].
+fn held_disturbance(xi: &DMatrix<f64>, w: usize) -> DMatrix<f64> {
+    let mut out = DMatrix::zeros(xi.nrows(), w);
+    for c in 0..xi.ncols() {
+        for r in 0..xi.nrows() {
+            out[(r, c % w)] += xi[(r, c)];
+        }
+    }
+    out
 }
 
 /// Checks that a measured input is finite.
@@ -367,6 +392,7 @@ pub(crate) fn finite(name: &'static str, value: f64) -> Result<f64, ControllerEr
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
     use crate::model::{discretise, longitudinal_continuous};
@@ -410,7 +436,14 @@ mod tests {
         };
         let (b1, b2, conv) = best_response(&g, 1e-15, 100_000).unwrap();
         assert!(conv);
-        assert!((b1[0] - out.u_d).abs() < 1e-9 && (b2[0] - out.u_a).abs() < 1e-9, "{} {} {} {}", b1[0], out.u_d, b2[0], out.u_a);
+        assert!(
+            (b1[0] - out.u_d).abs() < 1e-9 && (b2[0] - out.u_a).abs() < 1e-9,
+            "{} {} {} {}",
+            b1[0],
+            out.u_d,
+            b2[0],
+            out.u_a
+        );
     }
 
     #[test]
@@ -447,6 +480,9 @@ mod tests {
     fn rejects_nan_state() {
         let d = discretise(&longitudinal_continuous(), 0.01).unwrap();
         let mut mpc = NashMpc::new(d, MpcSettings::default()).unwrap();
-        assert!(matches!(mpc.step(&[f64::NAN, 1.0], &[1.0], (0.1, 0.0), (1.0, 1.0)), Err(ControllerError::Input { .. })));
+        assert!(matches!(
+            mpc.step(&[f64::NAN, 1.0], &[1.0], (0.1, 0.0), (1.0, 1.0)),
+            Err(ControllerError::Input { .. })
+        ));
     }
 }

@@ -203,6 +203,7 @@ impl LongitudinalController {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
     use crate::risk::Level;

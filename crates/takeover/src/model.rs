@@ -263,8 +263,8 @@ pub fn prediction(d: &DiscreteModel, np: usize, nu: usize, beyond: BeyondHorizon
         pow = &d.a * pow;
     }
     let mut psi = DMatrix::zeros(np * p, n);
-    for i in 1..=np {
-        psi.view_mut(((i - 1) * p, 0), (p, n)).copy_from(&ca[i]);
+    for (i, cai) in ca.iter().enumerate().skip(1) {
+        psi.view_mut(((i - 1) * p, 0), (p, n)).copy_from(cai);
     }
     let block = |b: &DMatrix<f64>| -> DMatrix<f64> {
         let cols = b.ncols();
@@ -274,8 +274,8 @@ pub fn prediction(d: &DiscreteModel, np: usize, nu: usize, beyond: BeyondHorizon
             for j in 1..=nu.min(i) {
                 let mut blk = cab[i - j].clone();
                 if j == nu && beyond == BeyondHorizon::Hold {
-                    for m in 0..(i - nu) {
-                        blk += &cab[m];
+                    for extra in &cab[..(i - nu)] {
+                        blk += extra;
                     }
                 }
                 out.view_mut(((i - 1) * p, (j - 1) * cols), (p, cols)).copy_from(&blk);
@@ -287,6 +287,7 @@ pub fn prediction(d: &DiscreteModel, np: usize, nu: usize, beyond: BeyondHorizon
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
@@ -403,8 +404,7 @@ mod tests {
         // Gap with constant target speed and no input: d(k+i) = d + i·T·(v_t − v).
         let d = discretise(&longitudinal_continuous(), 0.01).unwrap();
         let pr = prediction(&d, 10, 10, BeyondHorizon::Zero).unwrap();
-        let z = &pr.psi * DMatrix::from_column_slice(2, 1, &[10.0, 8.0])
-            + &pr.xi * DMatrix::from_element(10, 1, 5.0);
+        let z = &pr.psi * DMatrix::from_column_slice(2, 1, &[10.0, 8.0]) + &pr.xi * DMatrix::from_element(10, 1, 5.0);
         for i in 1..=10 {
             assert!((z[2 * (i - 1)] - (10.0 - 0.03 * i as f64)).abs() < 1e-12);
             assert!((z[2 * (i - 1) + 1] - 8.0).abs() < 1e-12);

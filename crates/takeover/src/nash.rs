@@ -5,8 +5,10 @@
 //! eq. 28 — the least-squares solution of [S_Q Θ_i; S_R] F = [S_Q; 0] on the square-root factors — with an
 //! in-place Householder QR, never through the normal equations Θᵀ Q Θ + R. The equilibrium is eq. 25:
 //! U* = [I − L]⁻¹ M e with M = diag(F₁, F₂), L = [[0, −F₁Θ₂], [−F₂Θ₁, 0]] and
-//! e = [T₁ − Ψx − ΞD; T₂ − Ψx − ΞD]. I − L is factorised by LU with partial pivoting; its 1-norm condition
-//! number is reported and a singular or too ill-conditioned I − L is an error (never NaN).
+//! e = [T₁ − Ψx − ΞD; T₂ − Ψx − ΞD]. I − L = [[I, F₁Θ₂], [F₂Θ₁, I]] is inverted through its Schur complement
+//! S = I − F₂Θ₁F₁Θ₂ (det(I − L) = det S; LU with partial pivoting); its exact 1-norm condition number is
+//! reported and a singular or too ill-conditioned I − L is an error (never NaN). Only the rows of K giving the
+//! first input of each player (eq. 26) are formed per solve; [`NashSolver::full_gain`] gives all of K.
 //!
 //! Q_i is diagonal (q_i = diag(κ_i, λ_i) repeated over the horizon) and R_i = r_i·I, as in the paper.
 //! [`NashSolver::solve`] allocates nothing: every buffer is sized at construction.
@@ -52,48 +54,74 @@ pub struct NashSolver {
     m2: usize,
     /// Limit on the 1-norm condition number of I − L above which it is reported singular.
     pub max_condition: f64,
-    qr_a: DMatrix<f64>,
-    qr_b: DMatrix<f64>,
-    hh: Vec<f64>,
+    ls: LsWork,
     f1: DMatrix<f64>,
     f2: DMatrix<f64>,
-    iml: DMatrix<f64>,
-    lu: DMatrix<f64>,
+    a12: DMatrix<f64>,
+    b21: DMatrix<f64>,
+    schur: DMatrix<f64>,
     piv: Vec<usize>,
-    inv: DMatrix<f64>,
     col: Vec<f64>,
-    k: DMatrix<f64>,
+    inv: DMatrix<f64>,
+    rows: DMatrix<f64>,
     condition: f64,
+}
+
+/// Buffers of one least-squares solve (Householder QR, explicit thin Q).
+#[derive(Debug, Clone)]
+struct LsWork {
+    a: Vec<f64>,
+    v: Vec<f64>,
+    beta: Vec<f64>,
+    q: Vec<f64>,
 }
 
 impl NashSolver {
     /// Workspace for N_p·p = `nz` outputs and `m1`, `m2` stacked inputs (N_u·l) of the two players.
     pub fn new(nz: usize, m1: usize, m2: usize, max_condition: f64) -> Self {
-        let rows = nz + m1.max(m2);
+        let mm = m1.max(m2);
+        let rows = nz + mm;
         let m = m1 + m2;
         Self {
             nz,
             m1,
             m2,
             max_condition,
-            qr_a: DMatrix::zeros(rows, m1.max(m2)),
-            qr_b: DMatrix::zeros(rows, nz),
-            hh: vec![0.0; rows],
+            ls: LsWork {
+                a: vec![0.0; rows * mm],
+                v: vec![0.0; rows * mm],
+                beta: vec![0.0; mm],
+                q: vec![0.0; rows * mm],
+            },
             f1: DMatrix::zeros(m1, nz),
             f2: DMatrix::zeros(m2, nz),
-            iml: DMatrix::zeros(m, m),
-            lu: DMatrix::zeros(m, m),
-            piv: vec![0; m],
+            a12: DMatrix::zeros(m1, m2),
+            b21: DMatrix::zeros(m2, m1),
+            schur: DMatrix::zeros(m2, m2),
+            piv: vec![0; m2],
+            col: vec![0.0; m2],
             inv: DMatrix::zeros(m, m),
-            col: vec![0.0; m],
-            k: DMatrix::zeros(m, 2 * nz),
+            rows: DMatrix::zeros(2, 2 * nz),
             condition: f64::NAN,
         }
     }
 
-    /// K(k) = [I − L]⁻¹ M of Theorem 1 (m1 + m2 rows, 2·nz columns), valid after a successful solve.
-    pub fn gain(&self) -> &DMatrix<f64> {
-        &self.k
+    /// The rows of K(k) = [I − L]⁻¹M (Theorem 1) that give the first input of each player (rows 0 and m1;
+    /// eq. 26 with l = 1): a 2 × 2·nz matrix, valid after a successful solve.
+    pub fn gain_rows(&self) -> &DMatrix<f64> {
+        &self.rows
+    }
+    /// The whole K(k) = [I − L]⁻¹ M (m1 + m2 rows, 2·nz columns). Allocates; for validation.
+    pub fn full_gain(&self) -> DMatrix<f64> {
+        let (m1, m2, nz) = (self.m1, self.m2, self.nz);
+        let mut k = DMatrix::zeros(m1 + m2, 2 * nz);
+        k.view_mut((0, 0), (m1 + m2, nz)).copy_from(&(self.inv.columns(0, m1) * &self.f1));
+        k.view_mut((0, nz), (m1 + m2, nz)).copy_from(&(self.inv.columns(m1, m2) * &self.f2));
+        k
+    }
+    /// [I − L]⁻¹ from the last solve.
+    pub fn inverse(&self) -> &DMatrix<f64> {
+        &self.inv
     }
     /// F₁ of eq. 28.
     pub fn f1(&self) -> &DMatrix<f64> {
@@ -108,8 +136,8 @@ impl NashSolver {
         self.condition
     }
 
-    /// Computes F₁, F₂ (eq. 28), checks I − L, and forms K (eq. 25). `q1`, `q2` are the diagonals of Q₁, Q₂.
-    /// Returns the 1-norm condition number of I − L.
+    /// Computes F₁, F₂ (eq. 28), checks I − L, and forms the first-input rows of K (eqs. 25–26).
+    /// `q1`, `q2` are the diagonals of Q₁, Q₂. Returns the 1-norm condition number of I − L.
     pub fn solve(
         &mut self,
         theta1: &DMatrix<f64>,
@@ -133,61 +161,84 @@ impl NashSolver {
                 return Err(NashError::Weight { name, value: v });
             }
         }
-        // Split borrows: the QR workspace is shared by both players.
-        let Self { qr_a, qr_b, hh, f1, f2, .. } = self;
-        least_squares_gain(theta1, q1, r1, qr_a, qr_b, hh, f1).map_err(|()| NashError::RankDeficient { player: 1 })?;
-        least_squares_gain(theta2, q2, r2, qr_a, qr_b, hh, f2).map_err(|()| NashError::RankDeficient { player: 2 })?;
+        least_squares_gain(theta1, q1, r1, &mut self.ls, &mut self.f1)
+            .map_err(|()| NashError::RankDeficient { player: 1 })?;
+        least_squares_gain(theta2, q2, r2, &mut self.ls, &mut self.f2)
+            .map_err(|()| NashError::RankDeficient { player: 2 })?;
         self.form_equilibrium(theta1, theta2)
     }
 
+    /// I − L = [[I, A], [B, I]] with A = F₁Θ₂, B = F₂Θ₁; its inverse by the Schur complement S = I − BA:
+    /// [[I + A S⁻¹B, −A S⁻¹], [−S⁻¹B, S⁻¹]]. det(I − L) = det S, so S singular ⇔ I − L singular.
     fn form_equilibrium(&mut self, theta1: &DMatrix<f64>, theta2: &DMatrix<f64>) -> Result<f64, NashError> {
         let (m1, m2, nz) = (self.m1, self.m2, self.nz);
-        let m = m1 + m2;
-        // I − L = [[I, F₁Θ₂], [F₂Θ₁, I]].
-        self.iml.fill(0.0);
-        for i in 0..m {
-            self.iml[(i, i)] = 1.0;
-        }
-        for i in 0..m1 {
-            for j in 0..m2 {
-                let mut s = 0.0;
-                for r in 0..nz {
-                    s += self.f1[(i, r)] * theta2[(r, j)];
-                }
-                self.iml[(i, m1 + j)] = s;
-            }
+        let limit = self.max_condition;
+        matmul(&self.f1, theta2, &mut self.a12);
+        matmul(&self.f2, theta1, &mut self.b21);
+        // S = I − B A.
+        matmul(&self.b21, &self.a12, &mut self.schur);
+        for v in self.schur.iter_mut() {
+            *v = -*v;
         }
         for i in 0..m2 {
-            for j in 0..m1 {
-                let mut s = 0.0;
-                for r in 0..nz {
-                    s += self.f2[(i, r)] * theta1[(r, j)];
-                }
-                self.iml[(m1 + i, j)] = s;
-            }
+            self.schur[(i, i)] += 1.0;
         }
-        let limit = self.max_condition;
-        let norm1 = one_norm(&self.iml);
-        self.lu.copy_from(&self.iml);
-        if !lu_in_place(&mut self.lu, &mut self.piv) || !norm1.is_finite() {
+        if !lu_in_place(&mut self.schur, &mut self.piv) {
             self.condition = f64::INFINITY;
             return Err(NashError::Singular { condition: f64::INFINITY, limit });
         }
-        for c in 0..m {
+        // S⁻¹ into the bottom-right block of inv.
+        for c in 0..m2 {
             self.col.fill(0.0);
             self.col[c] = 1.0;
-            lu_solve(&self.lu, &self.piv, &mut self.col);
-            for r in 0..m {
-                self.inv[(r, c)] = self.col[r];
+            lu_solve(&self.schur, &self.piv, &mut self.col);
+            for r in 0..m2 {
+                self.inv[(m1 + r, m1 + c)] = self.col[r];
             }
         }
-        let cond = norm1 * one_norm(&self.inv);
+        // X21 = −S⁻¹B, X12 = −A S⁻¹, X11 = I − A X21.
+        for c in 0..m1 {
+            for r in 0..m2 {
+                let mut s = 0.0;
+                for k in 0..m2 {
+                    s += self.inv[(m1 + r, m1 + k)] * self.b21[(k, c)];
+                }
+                self.inv[(m1 + r, c)] = -s;
+            }
+        }
+        for c in 0..m2 {
+            for r in 0..m1 {
+                let mut s = 0.0;
+                for k in 0..m2 {
+                    s += self.a12[(r, k)] * self.inv[(m1 + k, m1 + c)];
+                }
+                self.inv[(r, m1 + c)] = -s;
+            }
+        }
+        for c in 0..m1 {
+            for r in 0..m1 {
+                let mut s = if r == c { 1.0 } else { 0.0 };
+                for k in 0..m2 {
+                    s -= self.a12[(r, k)] * self.inv[(m1 + k, c)];
+                }
+                self.inv[(r, c)] = s;
+            }
+        }
+        // ‖I − L‖₁ · ‖(I − L)⁻¹‖₁.
+        let mut norm = 0.0f64;
+        for c in 0..m1 {
+            norm = norm.max(1.0 + (0..m2).map(|r| self.b21[(r, c)].abs()).sum::<f64>());
+        }
+        for c in 0..m2 {
+            norm = norm.max(1.0 + (0..m1).map(|r| self.a12[(r, c)].abs()).sum::<f64>());
+        }
+        let cond = norm * one_norm(&self.inv);
         self.condition = cond;
         if !(cond.is_finite() && cond <= limit) {
             return Err(NashError::Singular { condition: cond, limit });
         }
-        // K = inv · diag(F₁, F₂).
-        for r in 0..m {
+        // First-input rows of K = inv · diag(F₁, F₂).
+        for (out_row, r) in [(0usize, 0usize), (1, m1)] {
             for c in 0..nz {
                 let mut s1 = 0.0;
                 for j in 0..m1 {
@@ -197,89 +248,103 @@ impl NashSolver {
                 for j in 0..m2 {
                     s2 += self.inv[(r, m1 + j)] * self.f2[(j, c)];
                 }
-                self.k[(r, c)] = s1;
-                self.k[(r, nz + c)] = s2;
+                self.rows[(out_row, c)] = s1;
+                self.rows[(out_row, nz + c)] = s2;
             }
         }
         Ok(cond)
     }
 }
 
-/// F = [S_Q Θ; √r I]⁺ [S_Q; 0] by Householder QR in the preallocated buffers. Err when R is singular.
-fn least_squares_gain(
-    theta: &DMatrix<f64>,
-    q: &[f64],
-    r: f64,
-    a: &mut DMatrix<f64>,
-    b: &mut DMatrix<f64>,
-    v: &mut [f64],
-    f: &mut DMatrix<f64>,
-) -> Result<(), ()> {
+/// out = a · b (no allocation; shapes must match).
+fn matmul(a: &DMatrix<f64>, b: &DMatrix<f64>, out: &mut DMatrix<f64>) {
+    let (n, k) = a.shape();
+    let m = b.ncols();
+    let (a, b) = (a.as_slice(), b.as_slice());
+    let o = out.as_mut_slice();
+    for c in 0..m {
+        let oc = &mut o[c * n..(c + 1) * n];
+        oc.fill(0.0);
+        for j in 0..k {
+            let bj = b[j + c * k];
+            if bj != 0.0 {
+                let aj = &a[j * n..(j + 1) * n];
+                for (x, y) in oc.iter_mut().zip(aj) {
+                    *x += bj * y;
+                }
+            }
+        }
+    }
+}
+
+/// F = [S_Q Θ; √r I]⁺ [S_Q; 0] (eq. 28). Householder QR A = Q₁R, A⁺ = R⁻¹Q₁ᵀ, so F = R⁻¹ (Q₁ᵀ[S_Q; 0]) =
+/// R⁻¹ Q₁,topᵀ S_Q with Q₁ accumulated explicitly — a least-squares solve on the square-root factors, never
+/// ΘᵀQΘ + R. Column-major buffers, no allocation. Err when R is numerically singular.
+fn least_squares_gain(theta: &DMatrix<f64>, q: &[f64], r: f64, w: &mut LsWork, f: &mut DMatrix<f64>) -> Result<(), ()> {
     let (nz, m) = theta.shape();
     let rows = nz + m;
     let sr = r.sqrt();
+    let th = theta.as_slice();
+    let (a, v, beta, qm) = (&mut w.a[..rows * m], &mut w.v[..rows * m], &mut w.beta[..m], &mut w.q[..rows * m]);
     for j in 0..m {
+        let col = &mut a[j * rows..(j + 1) * rows];
         for i in 0..nz {
-            a[(i, j)] = q[i].sqrt() * theta[(i, j)];
+            col[i] = q[i].sqrt() * th[i + j * nz];
         }
         for i in 0..m {
-            a[(nz + i, j)] = if i == j { sr } else { 0.0 };
-        }
-    }
-    for c in 0..nz {
-        for i in 0..rows {
-            b[(i, c)] = if i == c { q[i].sqrt() } else { 0.0 };
+            col[nz + i] = if i == j { sr } else { 0.0 };
         }
     }
     let scale = a.iter().fold(0.0f64, |s, x| s.max(x.abs()));
     for j in 0..m {
-        let mut norm2 = 0.0;
-        for i in j..rows {
-            norm2 += a[(i, j)] * a[(i, j)];
-        }
-        let norm = norm2.sqrt();
-        if !(norm > f64::EPSILON * scale * rows as f64) {
+        let (done, rest) = a.split_at_mut(j * rows);
+        let _ = done;
+        let cj = &rest[..rows];
+        let norm = cj[j..].iter().map(|x| x * x).sum::<f64>().sqrt();
+        if norm.is_nan() || norm <= f64::EPSILON * scale * rows as f64 {
             return Err(());
         }
-        let alpha = if a[(j, j)] >= 0.0 { -norm } else { norm };
-        for i in j..rows {
-            v[i] = a[(i, j)];
-        }
-        v[j] -= alpha;
-        let vtv: f64 = v[j..rows].iter().map(|x| x * x).sum();
-        if vtv > 0.0 {
-            for c in j..m {
-                let mut s = 0.0;
-                for i in j..rows {
-                    s += v[i] * a[(i, c)];
-                }
-                let s = 2.0 * s / vtv;
-                for i in j..rows {
-                    a[(i, c)] -= s * v[i];
-                }
-            }
-            for c in 0..nz {
-                let mut s = 0.0;
-                for i in j..rows {
-                    s += v[i] * b[(i, c)];
-                }
-                let s = 2.0 * s / vtv;
-                if s != 0.0 {
-                    for i in j..rows {
-                        b[(i, c)] -= s * v[i];
-                    }
-                }
+        let alpha = if cj[j] >= 0.0 { -norm } else { norm };
+        let vj = &mut v[j * rows..(j + 1) * rows];
+        vj[..j].fill(0.0);
+        vj[j..].copy_from_slice(&cj[j..]);
+        vj[j] -= alpha;
+        let vtv: f64 = vj[j..].iter().map(|x| x * x).sum();
+        beta[j] = if vtv > 0.0 { 2.0 / vtv } else { 0.0 };
+        for c in j..m {
+            let cc = &mut rest[(c - j) * rows..(c - j + 1) * rows];
+            let s: f64 = vj[j..].iter().zip(&cc[j..]).map(|(x, y)| x * y).sum::<f64>() * beta[j];
+            for (y, x) in cc[j..].iter_mut().zip(&vj[j..]) {
+                *y -= s * x;
             }
         }
     }
-    // Back substitution R F = (Qᵀ rhs)[0..m].
-    for c in 0..nz {
-        for i in (0..m).rev() {
-            let mut s = b[(i, c)];
-            for k in (i + 1)..m {
-                s -= a[(i, k)] * f[(k, c)];
+    // Q₁ = H₀ … H_{m−1} [I_m; 0], accumulated backwards.
+    qm.fill(0.0);
+    for c in 0..m {
+        qm[c + c * rows] = 1.0;
+    }
+    for j in (0..m).rev() {
+        let vj = &v[j * rows..(j + 1) * rows];
+        for c in j..m {
+            let cc = &mut qm[c * rows..(c + 1) * rows];
+            let s: f64 = vj[j..].iter().zip(&cc[j..]).map(|(x, y)| x * y).sum::<f64>() * beta[j];
+            for (y, x) in cc[j..].iter_mut().zip(&vj[j..]) {
+                *y -= s * x;
             }
-            f[(i, c)] = s / a[(i, i)];
+        }
+    }
+    // F[:, c] = R⁻¹ (√q_c · Q₁[c, :]ᵀ).
+    let fs = f.as_mut_slice();
+    for c in 0..nz {
+        let sq = q[c].sqrt();
+        let fc = &mut fs[c * m..(c + 1) * m];
+        for i in (0..m).rev() {
+            let mut s = sq * qm[c + i * rows];
+            for k in (i + 1)..m {
+                s -= a[i + k * rows] * fc[k];
+            }
+            fc[i] = s / a[i + i * rows];
         }
     }
     Ok(())
@@ -301,7 +366,7 @@ fn lu_in_place(a: &mut DMatrix<f64>, piv: &mut [usize]) -> bool {
             }
         }
         piv[k] = p;
-        if !(a[(p, k)].abs() > f64::EPSILON * scale) {
+        if a[(p, k)].is_nan() || a[(p, k)].abs() <= 64.0 * f64::EPSILON * scale {
             return false;
         }
         if p != k {
@@ -321,8 +386,8 @@ fn lu_in_place(a: &mut DMatrix<f64>, piv: &mut [usize]) -> bool {
 
 fn lu_solve(lu: &DMatrix<f64>, piv: &[usize], x: &mut [f64]) {
     let n = lu.nrows();
-    for k in 0..n {
-        x.swap(k, piv[k]);
+    for (k, &p) in piv.iter().enumerate().take(n) {
+        x.swap(k, p);
     }
     for i in 0..n {
         for j in 0..i {
@@ -378,14 +443,11 @@ pub fn best_response(g: &Game, tol: f64, max_iter: usize) -> Result<(DMatrix<f64
     let nz = g.theta1.nrows();
     let (m1, m2) = (g.theta1.ncols(), g.theta2.ncols());
     let mut s = NashSolver::new(nz, m1, m2, f64::INFINITY);
-    // F_i only (the equilibrium check is not needed here, so call the least-squares part directly).
-    {
-        let NashSolver { qr_a, qr_b, hh, f1, f2, .. } = &mut s;
-        least_squares_gain(&g.theta1, &g.q1, g.r1, qr_a, qr_b, hh, f1)
-            .map_err(|()| NashError::RankDeficient { player: 1 })?;
-        least_squares_gain(&g.theta2, &g.q2, g.r2, qr_a, qr_b, hh, f2)
-            .map_err(|()| NashError::RankDeficient { player: 2 })?;
-    }
+    // F_i only (the equilibrium check is not needed here).
+    least_squares_gain(&g.theta1, &g.q1, g.r1, &mut s.ls, &mut s.f1)
+        .map_err(|()| NashError::RankDeficient { player: 1 })?;
+    least_squares_gain(&g.theta2, &g.q2, g.r2, &mut s.ls, &mut s.f2)
+        .map_err(|()| NashError::RankDeficient { player: 2 })?;
     let mut u1 = DMatrix::zeros(m1, 1);
     let mut u2 = DMatrix::zeros(m2, 1);
     for _ in 0..max_iter {
@@ -402,6 +464,7 @@ pub fn best_response(g: &Game, tol: f64, max_iter: usize) -> Result<(DMatrix<f64
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
     use proptest::prelude::*;
@@ -414,7 +477,10 @@ mod tests {
         let mut e = DMatrix::zeros(2 * nz, 1);
         e.view_mut((0, 0), (nz, 1)).copy_from(&g.e1);
         e.view_mut((nz, 0), (nz, 1)).copy_from(&g.e2);
-        let u = s.gain() * e;
+        let k = s.full_gain();
+        // The first-input rows the controller uses are rows 0 and m1 of the full K.
+        assert!((s.gain_rows().row(0) - k.row(0)).amax() < 1e-12 && (s.gain_rows().row(1) - k.row(m1)).amax() < 1e-12);
+        let u = k * e;
         Ok((u.rows(0, m1).into_owned(), u.rows(m1, m2).into_owned(), cond))
     }
 
@@ -493,7 +559,7 @@ mod tests {
         let mut s = NashSolver::new(2, 1, 1, 1e12);
         let err = s.solve(&t1, &t2, &[1.0, 0.0], &[0.0, 1.0], 1.0, 1.0).unwrap_err();
         assert!(matches!(err, NashError::Singular { .. }), "{err}");
-        assert!(!s.gain().iter().any(|v| v.is_nan()));
+        assert!(!s.gain_rows().iter().any(|v| v.is_nan()));
         // A nearby regular game is solved and reports a large but finite condition number.
         let t2 = DMatrix::from_column_slice(2, 1, &[3.9, 1.0]);
         let cond = s.solve(&t1, &t2, &[1.0, 0.0], &[0.0, 1.0], 1.0, 1.0).unwrap();

@@ -204,6 +204,7 @@ pub fn extrema(y: &[f64], tol: f64) -> usize {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

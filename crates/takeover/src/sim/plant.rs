@@ -47,6 +47,7 @@ impl LongitudinalPlant {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
