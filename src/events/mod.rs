@@ -1,22 +1,142 @@
 //! Event extraction: lead selection, car-following episodes, braking onset, labels, cut-ins, and the per-sample
-//! measures (SPEC "Definitions and defaults", "Event tables").
+//! measures (SPEC "Definitions and defaults", "Event tables"; paper sections 3.2–3.3).
+//!
+//! The pipeline for one trip ([`extract_trip`], pure):
+//!
+//! 1. [`align`]: every ego sample gets the nearest target frame and lane sample within the ingest tolerance.
+//! 2. [`lead`]: the in-lane nearest target with dx > 0, debounced across track-id switches, ghosts and dropouts.
+//! 3. [`onset`]: braking phases (rising edge of `brake`, else smoothed deceleration) with their peaks.
+//! 4. [`car_following`] and [`cut_in`]: the events; ADAS-active samples never belong to an event.
+//! 5. [`label`]: dangerous / normal / ambiguous from deceleration only (never TTC/TM).
+//! 6. [`measures`]: per-sample 1/TTC, TM, THW via `takeover::risk` (eq. 3), and the event minima.
+//!
+//! [`tables`] writes and reads the event tables; [`merge`] combines trips deterministically.
 
+pub mod align;
+pub mod car_following;
+pub mod cut_in;
+pub mod extract;
+pub mod label;
+pub mod lead;
+pub mod measures;
 pub mod model;
+pub mod onset;
+pub mod tables;
 
+pub use extract::{EventError, TripEvents, extract_trip, merge};
 pub use model::{Event, EventKind, EventSeries, EventTables, Label, Onset};
+pub use tables::{TablesError, read_tables, write_tables};
 
 use serde::{Deserialize, Serialize};
 
-/// Settings of event extraction; defaults are SPEC's.
+/// Standard gravity, m/s² (converts the SPEC's "g" thresholds).
+pub const STANDARD_GRAVITY: f64 = 9.806_65;
+
+/// Settings of event extraction; every default is SPEC's (or, where SPEC is silent, documented in
+/// docs/events.md).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EventSettings {
-    /// Minimum car-following episode length, s.
+    /// Minimum car-following episode length, s (SPEC: 5 s).
     pub min_episode_s: f64,
+    /// Track-id switches, ghosts and sensor dropouts of the lead shorter than this are bridged, s (SPEC: 0.3 s).
+    pub bridge_s: f64,
+    /// A nearer target interrupting the lead for less than this while the lead is still seen (ghost) is
+    /// ignored, s.
+    pub ghost_max_s: f64,
+    /// An id switch is accepted when the new track's gap is within this distance of the old track's
+    /// extrapolated gap, m.
+    pub id_switch_max_gap_jump_m: f64,
+    /// … and its relative speed within this of the old one's, m/s.
+    pub id_switch_max_speed_jump_mps: f64,
+    /// … and its lateral offset within this of the old one's, m.
+    pub id_switch_max_lateral_jump_m: f64,
+    /// Braking phase: smoothed acceleration at or below this, m/s² (SPEC: −0.5).
+    pub phase_accel_mps2: f64,
+    /// Braking phase: lasting at least this long, s (SPEC: 0.5 s).
+    pub phase_min_s: f64,
+    /// Braking phase: with a peak at or below this, m/s² (SPEC: −1.0).
+    pub phase_peak_mps2: f64,
+    /// Width of the centred moving average applied to acceleration before phase detection and peaks, s.
+    pub accel_smoothing_s: f64,
+    /// Without a brake signal the onset is moved back from the −0.5 m/s² crossing to where the smoothed
+    /// deceleration began (last sample above this acceleration, m/s²) …
+    pub onset_start_accel_mps2: f64,
+    /// … looking back at most this long, s (0 = report the threshold crossing itself).
+    pub onset_backtrack_max_s: f64,
+    /// With a brake signal, pedal-on samples at most this far apart belong to one phase (pedal bounce), s.
+    pub brake_debounce_s: f64,
+    /// With a brake signal, a braking phase is the pedal-on stretch; its peak is searched until this long after
+    /// release as well (deceleration lags the pedal), s.
+    pub brake_peak_tail_s: f64,
+    /// Dangerous: peak deceleration of a braking phase while following, in g (SPEC: 0.4 g).
+    pub dangerous_decel_g: f64,
+    /// Normal: no braking beyond this, in g (SPEC: 0.25 g).
+    pub normal_max_decel_g: f64,
+    /// Cut-in: the target is at most this far ahead at the crossing, m (SPEC: 60 m).
+    pub cut_in_max_dx_m: f64,
+    /// Target width assumed when the log has none, m.
+    pub default_target_width_m: f64,
+    /// Cut-in: the target must have been seen in the adjacent lane (centre outside the ego lane, less than one
+    /// lane width beyond its line) within this long before the crossing, s.
+    pub cut_in_lookback_s: f64,
+    /// Cut-in: after the crossing its centre must be inside the ego lane within this long, s …
+    pub cut_in_enter_within_s: f64,
+    /// … and stay inside (debounced by `bridge_s`) at least this long, s (rejects aborted lane changes and ghosts).
+    pub cut_in_min_in_lane_s: f64,
+    /// Cut-in event window: starts this long before the crossing (not before the first sighting), s.
+    pub cut_in_pre_s: f64,
+    /// Width of the centred moving average applied to the target's lateral offset for the crossing, s.
+    pub dy_smoothing_s: f64,
+    /// Host braking deceleration a_h of eq. 3, m/s² (SPEC: 7).
+    pub a_host_mps2: f64,
+    /// Target braking deceleration a_t of eq. 3, m/s² (SPEC: 7).
+    pub a_target_mps2: f64,
 }
 
 impl Default for EventSettings {
     fn default() -> Self {
-        Self { min_episode_s: 5.0 }
+        Self {
+            min_episode_s: 5.0,
+            bridge_s: 0.3,
+            ghost_max_s: 0.5,
+            id_switch_max_gap_jump_m: 3.0,
+            id_switch_max_speed_jump_mps: 3.0,
+            id_switch_max_lateral_jump_m: 1.0,
+            phase_accel_mps2: -0.5,
+            phase_min_s: 0.5,
+            phase_peak_mps2: -1.0,
+            accel_smoothing_s: 0.3,
+            onset_start_accel_mps2: -0.15,
+            onset_backtrack_max_s: 1.0,
+            brake_debounce_s: 0.3,
+            brake_peak_tail_s: 0.5,
+            dangerous_decel_g: 0.4,
+            normal_max_decel_g: 0.25,
+            cut_in_max_dx_m: 60.0,
+            default_target_width_m: 1.8,
+            cut_in_lookback_s: 3.0,
+            cut_in_enter_within_s: 3.0,
+            cut_in_min_in_lane_s: 1.0,
+            cut_in_pre_s: 3.0,
+            dy_smoothing_s: 0.3,
+            a_host_mps2: 7.0,
+            a_target_mps2: 7.0,
+        }
+    }
+}
+
+impl EventSettings {
+    /// Deceleration (positive, m/s²) from which a braking phase makes an event dangerous.
+    pub fn dangerous_decel_mps2(&self) -> f64 {
+        self.dangerous_decel_g * STANDARD_GRAVITY
+    }
+    /// Deceleration (positive, m/s²) a normal event never exceeds.
+    pub fn normal_max_decel_mps2(&self) -> f64 {
+        self.normal_max_decel_g * STANDARD_GRAVITY
+    }
+    /// The decelerations of eq. 3 as the `takeover` type.
+    pub fn kinematics(&self) -> takeover::calibration::Kinematics {
+        takeover::calibration::Kinematics { a_host: self.a_host_mps2, a_target: self.a_target_mps2 }
     }
 }

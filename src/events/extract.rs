@@ -1,0 +1,417 @@
+//! [`extract_trip`]: one trip in, its events, onsets and series out (pure); [`merge`]: many trips into the event
+//! tables, sorted by (trip, event_id) so the result does not depend on the order trips finished in.
+
+use super::align::{self, TimeProblem};
+use super::car_following::{episodes, phases_within, strongest};
+use super::measures::{SeriesInput, minima, sample_at, series};
+use super::model::{Event, EventKind, EventSeries, EventTables, Onset};
+use super::onset::{derive_accel, phases_from_accel, phases_from_brake, smooth};
+use super::{EventSettings, cut_in, label, lead};
+use crate::log::{IngestSettings, Trip};
+
+/// Why a trip could not be processed. Messages name trip, channel, column and row.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EventError {
+    /// The ego channel has no rows.
+    #[error("trip `{trip}`: channel ego is empty; nothing to extract")]
+    EmptyEgo {
+        /// Trip id.
+        trip: String,
+    },
+    /// A column's length differs from its channel's time column.
+    #[error("trip `{trip}`: channel {channel}, column `{column}` has {len} rows but `t` has {expected}")]
+    ColumnLength {
+        /// Trip id.
+        trip: String,
+        /// Channel.
+        channel: &'static str,
+        /// Column.
+        column: &'static str,
+        /// Its length.
+        len: usize,
+        /// Length of `t`.
+        expected: usize,
+    },
+    /// Time is not finite or goes backwards (ego and lanes must strictly increase; targets must not decrease).
+    #[error(
+        "trip `{trip}`: channel {channel}, row {row}: time {t} after {t_prev} ({what}); the trip is skipped"
+    )]
+    Time {
+        /// Trip id.
+        trip: String,
+        /// Channel.
+        channel: &'static str,
+        /// 0-based data row.
+        row: usize,
+        /// Previous time.
+        t_prev: f64,
+        /// This time.
+        t: f64,
+        /// Description.
+        what: &'static str,
+    },
+}
+
+/// What one trip produced.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TripEvents {
+    /// Trip id.
+    pub trip: String,
+    /// Events, by event_id.
+    pub events: Vec<Event>,
+    /// Onsets of events, by event_id.
+    pub onsets: Vec<Onset>,
+    /// Series of events, by event_id.
+    pub series: Vec<EventSeries>,
+    /// Problems that did not stop the trip (each names trip and channel).
+    pub warnings: Vec<String>,
+    /// Samples over all channels.
+    pub samples: usize,
+    /// Whether the default lane was used throughout (no lane samples).
+    pub default_lane: bool,
+}
+
+/// Nominal sample period: median step of the first (up to) 1000 steps; 0.1 s with fewer than 2 samples.
+pub fn nominal_dt(t: &[f64]) -> f64 {
+    let mut d: Vec<f64> = t.windows(2).take(1000).map(|w| w[1] - w[0]).filter(|x| x.is_finite() && *x > 0.0).collect();
+    if d.is_empty() {
+        return 0.1;
+    }
+    d.sort_by(f64::total_cmp);
+    d[d.len() / 2]
+}
+
+fn check_len<T>(trip: &str, channel: &'static str, column: &'static str, col: Option<&[T]>, n: usize) -> Result<(), EventError> {
+    match col {
+        Some(c) if c.len() != n => {
+            Err(EventError::ColumnLength { trip: trip.to_string(), channel, column, len: c.len(), expected: n })
+        }
+        _ => Ok(()),
+    }
+}
+
+fn time_err(trip: &str, channel: &'static str, strict: bool) -> impl Fn(TimeProblem) -> EventError + '_ {
+    move |p| EventError::Time {
+        trip: trip.to_string(),
+        channel,
+        row: p.row,
+        t_prev: p.t_prev,
+        t: p.t,
+        what: if !p.t.is_finite() {
+            "not a finite number"
+        } else if p.t < p.t_prev {
+            "time goes backwards"
+        } else if strict {
+            "repeated time stamp"
+        } else {
+            "time goes backwards"
+        },
+    }
+}
+
+fn validate(trip: &Trip) -> Result<(), EventError> {
+    let id = trip.meta.id.as_str();
+    let e = &trip.ego;
+    let n = e.t.len();
+    if n == 0 {
+        return Err(EventError::EmptyEgo { trip: id.to_string() });
+    }
+    check_len(id, "ego", "speed", Some(e.speed.as_slice()), n)?;
+    check_len(id, "ego", "accel", e.accel.as_deref(), n)?;
+    check_len(id, "ego", "brake", e.brake.as_deref(), n)?;
+    check_len(id, "ego", "adas", e.adas.as_deref(), n)?;
+    align::check_time(&e.t, true).map_err(time_err(id, "ego", true))?;
+    let g = &trip.targets;
+    let m = g.t.len();
+    check_len(id, "targets", "id", Some(g.id.as_slice()), m)?;
+    check_len(id, "targets", "dx", Some(g.dx.as_slice()), m)?;
+    check_len(id, "targets", "dy", Some(g.dy.as_slice()), m)?;
+    check_len(id, "targets", "vx_rel", Some(g.vx_rel.as_slice()), m)?;
+    check_len(id, "targets", "width", g.width.as_deref(), m)?;
+    align::check_time(&g.t, false).map_err(time_err(id, "targets", false))?;
+    if let Some(l) = &trip.lanes {
+        let k = l.t.len();
+        check_len(id, "lanes", "left", Some(l.left.as_slice()), k)?;
+        check_len(id, "lanes", "right", Some(l.right.as_slice()), k)?;
+        align::check_time(&l.t, true).map_err(time_err(id, "lanes", true))?;
+    }
+    Ok(())
+}
+
+struct Draft {
+    kind: EventKind,
+    first: usize,
+    last: usize,
+    lead_id: i64,
+    rows: Vec<Option<usize>>,
+    crossing_t: Option<f64>,
+}
+
+/// Extract the events of one trip (pure; see the module docs of [`crate::events`]).
+pub fn extract_trip(trip: &Trip, settings: &EventSettings, ingest: &IngestSettings) -> Result<TripEvents, EventError> {
+    validate(trip)?;
+    let s = settings;
+    let id = trip.meta.id.clone();
+    let ego = &trip.ego;
+    let t = ego.t.as_slice();
+    let n = t.len();
+    let mut warnings = Vec::new();
+    let dt = nominal_dt(t);
+    let accel = match &ego.accel {
+        Some(a) => a.clone(),
+        None => derive_accel(t, &ego.speed),
+    };
+    let a_s = smooth(t, &accel, s.accel_smoothing_s);
+    let adas: Vec<bool> = ego.adas.clone().unwrap_or_else(|| vec![false; n]);
+    let phases = match &ego.brake {
+        Some(b) => phases_from_brake(t, b, &a_s, s),
+        None => phases_from_accel(t, &a_s, s),
+    };
+    if trip.targets.is_empty() {
+        warnings.push(format!("trip `{id}`: channel targets is empty; no events can be found"));
+    }
+    let lanes = trip.lanes.as_ref().map(|l| (l.t.as_slice(), l.left.as_slice(), l.right.as_slice()));
+    if trip.lanes.as_ref().is_some_and(|l| l.t.is_empty()) {
+        warnings.push(format!("trip `{id}`: channel lanes is empty; the default lane is used"));
+    }
+    let al = align::align(t, &trip.targets.t, lanes, ingest.align_tolerance_s, ingest.default_lane_width_m);
+
+    let mut drafts: Vec<Draft> = Vec::new();
+    let segs = lead::segments(t, dt, &al, &trip.targets, &adas, s);
+    let mut cuts = cut_in::detect(t, dt, &al, &trip.targets, &adas, s);
+    // A lead segment that is the cutting-in target's following belongs to the cut-in (extends it); a part of it
+    // before the cut-in window stays a car-following candidate.
+    let mut following = Vec::new();
+    for mut g in segs {
+        let owner = cuts.iter_mut().find(|c| {
+            g.first <= c.last
+                && g.last >= c.first
+                && (c.first.max(g.first)..=c.last.min(g.last))
+                    .any(|i| g.rows[i - g.first].is_some_and(|r| trip.targets.id[r] == c.id))
+        });
+        let Some(c) = owner else {
+            following.push(g);
+            continue;
+        };
+        if g.last > c.last {
+            c.rows.extend_from_slice(&g.rows[c.last + 1 - g.first..]);
+            c.last = g.last;
+        }
+        if g.first < c.first {
+            g.rows.truncate(c.first - g.first);
+            g.last = c.first - 1;
+            following.push(g);
+        }
+    }
+    for g in episodes(t, following, s) {
+        drafts.push(Draft {
+            kind: EventKind::CarFollowing,
+            first: g.first,
+            last: g.last,
+            lead_id: g.first_id,
+            rows: g.rows,
+            crossing_t: None,
+        });
+    }
+    for c in cuts {
+        drafts.push(Draft {
+            kind: EventKind::CutIn,
+            first: c.first,
+            last: c.last,
+            lead_id: c.id,
+            rows: c.rows,
+            crossing_t: Some(c.crossing_t),
+        });
+    }
+    drafts.sort_by(|a, b| t[a.first].total_cmp(&t[b.first]).then(a.kind.cmp(&b.kind)).then(a.lead_id.cmp(&b.lead_id)));
+
+    let k = s.kinematics();
+    let inp = SeriesInput { t, v: &ego.speed, a: &a_s, targets: &trip.targets, kinematics: &k };
+    let mut out = TripEvents {
+        trip: id.clone(),
+        samples: trip.samples(),
+        default_lane: al.measured_lane_samples == 0,
+        ..Default::default()
+    };
+    for (num, d) in drafts.into_iter().enumerate() {
+        let event_id = u32::try_from(num + 1).unwrap_or(u32::MAX);
+        let (t0, t1) = (t[d.first], t[d.last]);
+        let inside = phases_within(&phases, t0, t1);
+        let chosen = strongest(&inside);
+        let ser = series(&inp, &id, event_id, d.first, &d.rows);
+        let (min_ttc, min_tm, min_thw) = minima(&ser, d.crossing_t.unwrap_or(t0));
+        let peak_decel = a_s[d.first..=d.last].iter().filter(|x| x.is_finite()).fold(0.0_f64, |m, &x| m.max(-x));
+        let adas_any = adas[d.first..=d.last].iter().any(|&x| x);
+        let lab = label::label(&inside, peak_decel, adas_any, s);
+        let at_onset = chosen.and_then(|p| sample_at(&ser, p.onset_t, s.bridge_s));
+        let section_at_onset = match (d.kind, at_onset) {
+            (EventKind::CutIn, Some(j)) => d.rows[j].map(|r| cut_in::section_at(&al, &trip.targets, d.first + j, r, s).to_string()),
+            _ => None,
+        };
+        if let (Some(p), Some(j)) = (chosen, at_onset) {
+            out.onsets.push(Onset {
+                trip: id.clone(),
+                event_id,
+                label: lab,
+                onset_t: p.onset_t,
+                v_host: ser.v_host[j],
+                v_target: ser.v_target[j],
+                gap: ser.gap[j],
+                ittc: ser.ittc[j],
+                tm: ser.tm[j],
+                thw: ser.thw[j],
+            });
+        } else if let Some(p) = chosen {
+            warnings.push(format!(
+                "trip `{id}`: event {event_id}: the target was not seen within {} s of the onset at {:.3} s; no onsets row",
+                s.bridge_s, p.onset_t
+            ));
+        }
+        out.events.push(Event {
+            trip: id.clone(),
+            event_id,
+            kind: d.kind,
+            label: lab,
+            t_start: t0,
+            t_end: t1,
+            lead_id: d.lead_id,
+            onset_t: chosen.map(|p| p.onset_t),
+            peak_decel,
+            min_ttc,
+            min_tm,
+            min_thw,
+            crossing_t: d.crossing_t,
+            section_at_onset,
+        });
+        out.series.push(ser);
+    }
+    out.warnings = warnings;
+    Ok(out)
+}
+
+/// Merge per-trip results into the event tables, sorted by (trip, event_id).
+pub fn merge(trips: Vec<TripEvents>) -> EventTables {
+    let mut tables = EventTables::default();
+    for tr in trips {
+        tables.events.extend(tr.events);
+        tables.onsets.extend(tr.onsets);
+        tables.series.extend(tr.series);
+    }
+    tables.events.sort_by(|a, b| (a.trip.as_str(), a.event_id).cmp(&(b.trip.as_str(), b.event_id)));
+    tables.onsets.sort_by(|a, b| (a.trip.as_str(), a.event_id).cmp(&(b.trip.as_str(), b.event_id)));
+    tables.series.sort_by(|a, b| (a.trip.as_str(), a.event_id).cmp(&(b.trip.as_str(), b.event_id)));
+    tables
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::events::model::Label;
+    use crate::log::{EgoChannel, LaneChannel, TargetChannel, TargetClass, TripMeta};
+
+    /// 20 s at 20 Hz: ego at 15 m/s behind a lead 25 m ahead (same speed) in lane; from 12.0 s the driver brakes
+    /// at `decel` m/s² for 1.5 s (brake switch on). Targets at 10 Hz, lanes at 10 Hz (±1.8 m).
+    fn trip(decel: f64, adas: bool) -> Trip {
+        let t: Vec<f64> = (0..400).map(|i| i as f64 * 0.05).collect();
+        let braking = |x: f64| (12.0..13.5).contains(&x);
+        let accel: Vec<f64> = t.iter().map(|&x| if braking(x) { -decel } else { 0.0 }).collect();
+        let ego = EgoChannel {
+            speed: vec![15.0; t.len()],
+            accel: Some(accel),
+            brake: Some(t.iter().map(|&x| braking(x)).collect()),
+            adas: Some(vec![adas; t.len()]),
+            t: t.clone(),
+            ..Default::default()
+        };
+        let tt: Vec<f64> = (0..200).map(|i| i as f64 * 0.1).collect();
+        let n = tt.len();
+        let targets = TargetChannel {
+            id: vec![5; n],
+            class: vec![TargetClass::Car; n],
+            dx: vec![25.0; n],
+            dy: vec![0.2; n],
+            vx_rel: vec![-1.0; n],
+            t: tt.clone(),
+            ..Default::default()
+        };
+        let lanes = LaneChannel { left: vec![1.8; n], right: vec![-1.8; n], quality: None, t: tt };
+        Trip { meta: TripMeta { id: "hand".into(), ..Default::default() }, ego, targets, lanes: Some(lanes) }
+    }
+
+    fn run(t: &Trip) -> Result<TripEvents, EventError> {
+        extract_trip(t, &EventSettings::default(), &IngestSettings::default())
+    }
+
+    #[test]
+    fn dangerous_following_with_onset_and_measures() {
+        let tr = trip(5.0, false);
+        let r = run(&tr).unwrap_or_default();
+        assert_eq!(r.events.len(), 1, "{:?}", r.events);
+        let edge = tr.ego.t.iter().zip(tr.ego.brake.as_deref().unwrap_or(&[])).find(|(_, b)| **b).map(|(t, _)| *t);
+        let e = &r.events[0];
+        assert_eq!((e.kind, e.label, e.lead_id, e.event_id), (EventKind::CarFollowing, Label::Dangerous, 5, 1));
+        // Rising edge of the brake switch at the first sample ≥ 12.0 s.
+        assert!(edge.is_some_and(|x| (x - 12.0).abs() < 0.051));
+        assert_eq!(e.onset_t, edge);
+        // Peak of the 0.3 s moving average of a constant −5 m/s² plateau is 5.
+        assert!((e.peak_decel - 5.0).abs() < 1e-9);
+        // Onset row by hand: D = 25, v_h = 15, v_t = 14: 1/TTC = 0.04, THW = 25/15, TM = (25 + 196/14 − 225/14)/15.
+        let o = &r.onsets[0];
+        assert_eq!((o.v_host, o.v_target, o.gap), (15.0, 14.0, 25.0));
+        assert!((o.ittc - 0.04).abs() < 1e-12 && (o.thw - 25.0 / 15.0).abs() < 1e-12);
+        assert!((o.tm - (25.0 + 196.0 / 14.0 - 225.0 / 14.0) / 15.0).abs() < 1e-12);
+        assert_eq!(r.series[0].t.len(), 400);
+        assert!(!r.default_lane);
+    }
+
+    #[test]
+    fn labels_normal_and_adas_excluded() {
+        let r = run(&trip(1.5, false)).unwrap_or_default();
+        assert_eq!(r.events.iter().map(|e| e.label).collect::<Vec<_>>(), vec![Label::Normal]);
+        // ADAS active throughout: no event at all.
+        let r = run(&trip(5.0, true)).unwrap_or_default();
+        assert!(r.events.is_empty());
+    }
+
+    #[test]
+    fn bad_input_reported() {
+        let mut t = trip(5.0, false);
+        t.targets = TargetChannel::default();
+        let r = run(&t).unwrap_or_default();
+        assert!(r.events.is_empty() && r.warnings.iter().any(|w| w.contains("targets is empty")));
+        // Without lanes: the default lane; the lead at dy 0.2 is still followed.
+        let mut t = trip(5.0, false);
+        t.lanes = None;
+        let r = run(&t).unwrap_or_default();
+        assert_eq!(r.events.len(), 1);
+        assert!(r.default_lane && r.warnings.is_empty());
+        // Time going backwards mid-file in ego.
+        let mut t = trip(5.0, false);
+        t.ego.t.swap(200, 201);
+        let e = run(&t);
+        assert!(matches!(e, Err(EventError::Time { channel: "ego", row: 201, .. })), "{e:?}");
+        assert!(e.is_err_and(|e| e.to_string().contains("row 201")));
+        // Empty ego channel.
+        let mut t = trip(5.0, false);
+        t.ego = EgoChannel::default();
+        assert!(matches!(run(&t), Err(EventError::EmptyEgo { .. })));
+        // Column length mismatch.
+        let mut t = trip(5.0, false);
+        t.targets.dy.pop();
+        assert!(matches!(run(&t), Err(EventError::ColumnLength { column: "dy", .. })));
+    }
+
+    #[test]
+    fn merge_sorts_by_trip_and_event() {
+        let mut a = run(&trip(5.0, false)).unwrap_or_default();
+        let mut b = a.clone();
+        b.trip = "a".into();
+        for e in &mut b.events {
+            e.trip = "a".into();
+        }
+        a.events.push(Event { event_id: 0, ..a.events[0].clone() });
+        let m = merge(vec![a, b]);
+        let keys: Vec<(&str, u32)> = m.events.iter().map(|e| (e.trip.as_str(), e.event_id)).collect();
+        assert_eq!(keys, vec![("a", 1), ("hand", 0), ("hand", 1)]);
+    }
+}

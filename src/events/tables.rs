@@ -1,0 +1,392 @@
+//! Writing and reading the event tables (SPEC "Event tables"):
+//!
+//! - `events.parquet` and `events.csv` — one row per event;
+//! - `onsets.csv` — one row per event with a braking onset (values at the onset sample);
+//! - `series.parquet` — the aligned per-sample series of every event.
+//!
+//! Column names are SPEC's. Every file is written to a temporary file in the same folder and renamed into place
+//! (atomic). Rows are written in the order of [`EventTables`] (sorted by trip, event_id by
+//! [`super::merge`]), so equal tables give byte-identical files. Parquet is written with zstd and without
+//! parallel column encoding, which keeps the bytes independent of the thread count.
+
+use super::model::{Event, EventKind, EventSeries, EventTables, Label, Onset};
+use polars::prelude::*;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// File names in the output folder.
+pub const EVENTS_PARQUET: &str = "events.parquet";
+/// Events as CSV.
+pub const EVENTS_CSV: &str = "events.csv";
+/// Onsets.
+pub const ONSETS_CSV: &str = "onsets.csv";
+/// Series.
+pub const SERIES_PARQUET: &str = "series.parquet";
+
+/// A problem writing or reading event tables; names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum TablesError {
+    /// Filesystem.
+    #[error("{path}: {source}")]
+    Io {
+        /// File.
+        path: PathBuf,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// Content.
+    #[error("{path}: {message}")]
+    Format {
+        /// File.
+        path: PathBuf,
+        /// What is wrong (column, row, value).
+        message: String,
+    },
+}
+
+fn io(path: &Path) -> impl Fn(std::io::Error) -> TablesError + '_ {
+    move |source| TablesError::Io { path: path.to_path_buf(), source }
+}
+
+fn fmt_err(path: &Path, message: impl std::fmt::Display) -> TablesError {
+    TablesError::Format { path: path.to_path_buf(), message: message.to_string() }
+}
+
+/// Write `bytes` (produced by `fill`) to `dir/name` atomically.
+fn write_atomic(
+    dir: &Path,
+    name: &str,
+    fill: impl FnOnce(&mut std::fs::File) -> Result<(), String>,
+) -> Result<(), TablesError> {
+    let path = dir.join(name);
+    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(io(&path))?;
+    fill(tmp.as_file_mut()).map_err(|m| fmt_err(&path, m))?;
+    tmp.as_file_mut().flush().map_err(io(&path))?;
+    tmp.persist(&path).map_err(|e| TablesError::Io { path: path.clone(), source: e.error })?;
+    Ok(())
+}
+
+fn events_frame(events: &[Event]) -> PolarsResult<DataFrame> {
+    let col_f = |name: &str, f: &dyn Fn(&Event) -> f64| Column::new(name.into(), events.iter().map(f).collect::<Vec<_>>());
+    let col_o = |name: &str, f: &dyn Fn(&Event) -> Option<f64>| {
+        Column::new(name.into(), events.iter().map(f).collect::<Vec<_>>())
+    };
+    DataFrame::new_infer_height(vec![
+        Column::new("trip".into(), events.iter().map(|e| e.trip.as_str()).collect::<Vec<_>>()),
+        Column::new("event_id".into(), events.iter().map(|e| e.event_id).collect::<Vec<_>>()),
+        Column::new("kind".into(), events.iter().map(|e| e.kind.as_str()).collect::<Vec<_>>()),
+        Column::new("label".into(), events.iter().map(|e| e.label.as_str()).collect::<Vec<_>>()),
+        col_f("t_start", &|e| e.t_start),
+        col_f("t_end", &|e| e.t_end),
+        Column::new("lead_id".into(), events.iter().map(|e| e.lead_id).collect::<Vec<_>>()),
+        col_o("onset_t", &|e| e.onset_t),
+        col_f("peak_decel", &|e| e.peak_decel),
+        col_f("min_ttc", &|e| e.min_ttc),
+        col_f("min_tm", &|e| e.min_tm),
+        col_f("min_thw", &|e| e.min_thw),
+        col_o("crossing_t", &|e| e.crossing_t),
+        Column::new(
+            "section_at_onset".into(),
+            events.iter().map(|e| e.section_at_onset.as_deref()).collect::<Vec<_>>(),
+        ),
+    ])
+}
+
+fn series_frame(series: &[EventSeries]) -> PolarsResult<DataFrame> {
+    let n: usize = series.iter().map(|s| s.t.len()).sum();
+    let mut trip: Vec<&str> = Vec::with_capacity(n);
+    let mut id: Vec<u32> = Vec::with_capacity(n);
+    for s in series {
+        trip.extend(std::iter::repeat_n(s.trip.as_str(), s.t.len()));
+        id.extend(std::iter::repeat_n(s.event_id, s.t.len()));
+    }
+    let cat = |f: &dyn Fn(&EventSeries) -> &Vec<f64>| {
+        let mut v = Vec::with_capacity(n);
+        for s in series {
+            v.extend_from_slice(f(s));
+        }
+        v
+    };
+    DataFrame::new_infer_height(vec![
+        Column::new("trip".into(), trip),
+        Column::new("event_id".into(), id),
+        Column::new("t".into(), cat(&|s| &s.t)),
+        Column::new("v_host".into(), cat(&|s| &s.v_host)),
+        Column::new("a_host".into(), cat(&|s| &s.a_host)),
+        Column::new("v_target".into(), cat(&|s| &s.v_target)),
+        Column::new("gap".into(), cat(&|s| &s.gap)),
+        Column::new("ittc".into(), cat(&|s| &s.ittc)),
+        Column::new("tm".into(), cat(&|s| &s.tm)),
+        Column::new("thw".into(), cat(&|s| &s.thw)),
+        Column::new("dy".into(), cat(&|s| &s.dy)),
+    ])
+}
+
+fn write_parquet(dir: &Path, name: &str, df: PolarsResult<DataFrame>) -> Result<(), TablesError> {
+    let mut df = df.map_err(|e| fmt_err(&dir.join(name), e))?;
+    write_atomic(dir, name, |f| {
+        ParquetWriter::new(f).set_parallel(false).finish(&mut df).map(|_| ()).map_err(|e| e.to_string())
+    })
+}
+
+fn write_csv<T: serde::Serialize>(dir: &Path, name: &str, rows: &[T], header: &[&str]) -> Result<(), TablesError> {
+    write_atomic(dir, name, |f| {
+        let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(std::io::BufWriter::new(f));
+        // Explicit header so an empty table still has its columns.
+        w.write_record(header).map_err(|e| e.to_string())?;
+        for r in rows {
+            w.serialize(r).map_err(|e| e.to_string())?;
+        }
+        w.flush().map_err(|e| e.to_string())
+    })
+}
+
+/// Column names of `events.csv` / `events.parquet`.
+pub const EVENT_COLUMNS: [&str; 14] = [
+    "trip",
+    "event_id",
+    "kind",
+    "label",
+    "t_start",
+    "t_end",
+    "lead_id",
+    "onset_t",
+    "peak_decel",
+    "min_ttc",
+    "min_tm",
+    "min_thw",
+    "crossing_t",
+    "section_at_onset",
+];
+/// Column names of `onsets.csv`.
+pub const ONSET_COLUMNS: [&str; 10] = ["trip", "event_id", "label", "onset_t", "v_host", "v_target", "gap", "ittc", "tm", "thw"];
+
+/// Write the four files into `dir` (created when missing), each atomically.
+pub fn write_tables(dir: &Path, tables: &EventTables) -> Result<(), TablesError> {
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    write_parquet(dir, EVENTS_PARQUET, events_frame(&tables.events))?;
+    write_csv(dir, EVENTS_CSV, &tables.events, &EVENT_COLUMNS)?;
+    write_csv(dir, ONSETS_CSV, &tables.onsets, &ONSET_COLUMNS)?;
+    write_parquet(dir, SERIES_PARQUET, series_frame(&tables.series))?;
+    Ok(())
+}
+
+fn read_parquet(path: &Path) -> Result<DataFrame, TablesError> {
+    let f = std::fs::File::open(path).map_err(io(path))?;
+    ParquetReader::new(f).finish().map_err(|e| fmt_err(path, e))
+}
+
+fn f64s(df: &DataFrame, name: &str, path: &Path) -> Result<Vec<Option<f64>>, TablesError> {
+    let c = df.column(name).map_err(|e| fmt_err(path, e))?;
+    let c = c.cast(&DataType::Float64).map_err(|e| fmt_err(path, format!("column `{name}`: {e}")))?;
+    Ok(c.f64().map_err(|e| fmt_err(path, e))?.iter().collect())
+}
+
+fn strs(df: &DataFrame, name: &str, path: &Path) -> Result<Vec<Option<String>>, TablesError> {
+    let c = df.column(name).map_err(|e| fmt_err(path, e))?;
+    Ok(c.str().map_err(|e| fmt_err(path, format!("column `{name}`: {e}")))?.iter().map(|s| s.map(str::to_string)).collect())
+}
+
+fn ints(df: &DataFrame, name: &str, path: &Path) -> Result<Vec<Option<i64>>, TablesError> {
+    let c = df.column(name).map_err(|e| fmt_err(path, e))?;
+    let c = c.cast(&DataType::Int64).map_err(|e| fmt_err(path, format!("column `{name}`: {e}")))?;
+    Ok(c.i64().map_err(|e| fmt_err(path, e))?.iter().collect())
+}
+
+fn need<T>(v: Option<T>, path: &Path, col: &str, row: usize) -> Result<T, TablesError> {
+    v.ok_or_else(|| fmt_err(path, format!("column `{col}`, row {row}: missing value")))
+}
+
+fn read_events(path: &Path) -> Result<Vec<Event>, TablesError> {
+    let df = read_parquet(path)?;
+    let (trip, kind, label, section) =
+        (strs(&df, "trip", path)?, strs(&df, "kind", path)?, strs(&df, "label", path)?, strs(&df, "section_at_onset", path)?);
+    let (id, lead) = (ints(&df, "event_id", path)?, ints(&df, "lead_id", path)?);
+    let f = |n| f64s(&df, n, path);
+    let (t0, t1, onset, peak, ttc, tm, thw, cross) = (
+        f("t_start")?,
+        f("t_end")?,
+        f("onset_t")?,
+        f("peak_decel")?,
+        f("min_ttc")?,
+        f("min_tm")?,
+        f("min_thw")?,
+        f("crossing_t")?,
+    );
+    let mut out = Vec::with_capacity(df.height());
+    for r in 0..df.height() {
+        let k = need(kind[r].clone(), path, "kind", r)?;
+        let l = need(label[r].clone(), path, "label", r)?;
+        out.push(Event {
+            trip: need(trip[r].clone(), path, "trip", r)?,
+            event_id: u32::try_from(need(id[r], path, "event_id", r)?)
+                .map_err(|_| fmt_err(path, format!("column `event_id`, row {r}: out of range")))?,
+            kind: EventKind::parse(&k).ok_or_else(|| fmt_err(path, format!("column `kind`, row {r}: `{k}`")))?,
+            label: Label::parse(&l).ok_or_else(|| fmt_err(path, format!("column `label`, row {r}: `{l}`")))?,
+            t_start: need(t0[r], path, "t_start", r)?,
+            t_end: need(t1[r], path, "t_end", r)?,
+            lead_id: need(lead[r], path, "lead_id", r)?,
+            onset_t: onset[r],
+            peak_decel: need(peak[r], path, "peak_decel", r)?,
+            min_ttc: need(ttc[r], path, "min_ttc", r)?,
+            min_tm: need(tm[r], path, "min_tm", r)?,
+            min_thw: need(thw[r], path, "min_thw", r)?,
+            crossing_t: cross[r],
+            section_at_onset: section[r].clone(),
+        });
+    }
+    Ok(out)
+}
+
+fn read_series(path: &Path) -> Result<Vec<EventSeries>, TablesError> {
+    let df = read_parquet(path)?;
+    let trip = strs(&df, "trip", path)?;
+    let id = ints(&df, "event_id", path)?;
+    let names = ["t", "v_host", "a_host", "v_target", "gap", "ittc", "tm", "thw", "dy"];
+    let mut cols = Vec::with_capacity(names.len());
+    for n in names {
+        cols.push(f64s(&df, n, path)?);
+    }
+    let mut out: Vec<EventSeries> = Vec::new();
+    for r in 0..df.height() {
+        let tr = need(trip[r].clone(), path, "trip", r)?;
+        let ev = u32::try_from(need(id[r], path, "event_id", r)?)
+            .map_err(|_| fmt_err(path, format!("column `event_id`, row {r}: out of range")))?;
+        let start_new = out.last().is_none_or(|s| s.trip != tr || s.event_id != ev);
+        if start_new {
+            out.push(EventSeries { trip: tr, event_id: ev, ..Default::default() });
+        }
+        let Some(s) = out.last_mut() else { continue };
+        let v = |c: usize| cols[c][r].unwrap_or(f64::NAN);
+        s.t.push(v(0));
+        s.v_host.push(v(1));
+        s.a_host.push(v(2));
+        s.v_target.push(v(3));
+        s.gap.push(v(4));
+        s.ittc.push(v(5));
+        s.tm.push(v(6));
+        s.thw.push(v(7));
+        s.dy.push(v(8));
+    }
+    Ok(out)
+}
+
+fn read_onsets(path: &Path) -> Result<Vec<Onset>, TablesError> {
+    let mut rdr = csv::Reader::from_path(path).map_err(|e| fmt_err(path, e))?;
+    let mut out = Vec::new();
+    for (row, rec) in rdr.deserialize::<Onset>().enumerate() {
+        out.push(rec.map_err(|e| fmt_err(path, format!("row {}: {e}", row + 1)))?);
+    }
+    Ok(out)
+}
+
+/// Read the tables `write_tables` wrote (events and series from parquet, onsets from CSV).
+pub fn read_tables(dir: &Path) -> Result<EventTables, TablesError> {
+    Ok(EventTables {
+        events: read_events(&dir.join(EVENTS_PARQUET))?,
+        onsets: read_onsets(&dir.join(ONSETS_CSV))?,
+        series: read_series(&dir.join(SERIES_PARQUET))?,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    pub(crate) fn sample_tables() -> EventTables {
+        let ev = |trip: &str, id: u32, kind, label, crossing: Option<f64>| Event {
+            trip: trip.into(),
+            event_id: id,
+            kind,
+            label,
+            t_start: 1.5,
+            t_end: 9.25,
+            lead_id: 7,
+            onset_t: if id == 1 { Some(4.125) } else { None },
+            peak_decel: 4.5,
+            min_ttc: f64::INFINITY,
+            min_tm: -0.25,
+            min_thw: 0.8,
+            crossing_t: crossing,
+            section_at_onset: crossing.map(|_| "y3".to_string()),
+        };
+        EventTables {
+            events: vec![
+                ev("a/1-2", 1, EventKind::CarFollowing, Label::Dangerous, None),
+                ev("a/1-2", 2, EventKind::CutIn, Label::Normal, Some(3.0)),
+            ],
+            onsets: vec![Onset {
+                trip: "a/1-2".into(),
+                event_id: 1,
+                label: Label::Dangerous,
+                onset_t: 4.125,
+                v_host: 15.0,
+                v_target: 10.0,
+                gap: 20.0,
+                ittc: 0.25,
+                tm: f64::INFINITY,
+                thw: 1.25,
+            }],
+            series: vec![
+                EventSeries {
+                    trip: "a/1-2".into(),
+                    event_id: 1,
+                    t: vec![0.0, 0.1],
+                    v_host: vec![1.0, 2.0],
+                    a_host: vec![0.0, -1.0],
+                    v_target: vec![f64::NAN, 3.0],
+                    gap: vec![f64::NAN, 10.0],
+                    ittc: vec![f64::NAN, -0.1],
+                    tm: vec![f64::NAN, f64::INFINITY],
+                    thw: vec![f64::NAN, 5.0],
+                    dy: vec![f64::NAN, 0.2],
+                },
+                EventSeries { trip: "a/1-2".into(), event_id: 2, t: vec![5.0], v_host: vec![1.0], a_host: vec![0.0], v_target: vec![1.0], gap: vec![1.0], ittc: vec![0.0], tm: vec![1.0], thw: vec![1.0], dy: vec![0.0] },
+            ],
+        }
+    }
+
+    /// NaN-aware equality of series.
+    fn same(a: &[f64], b: &[f64]) -> bool {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x == y || (x.is_nan() && y.is_nan()))
+    }
+
+    #[test]
+    fn round_trip_and_deterministic_bytes() {
+        let dir = tempfile::tempdir();
+        let Ok(dir) = dir else { panic!("no temp dir") };
+        let t = sample_tables();
+        assert!(write_tables(dir.path(), &t).is_ok());
+        let back = read_tables(dir.path());
+        let back = match back {
+            Ok(b) => b,
+            Err(e) => panic!("{e}"),
+        };
+        assert_eq!(back.events, t.events);
+        assert_eq!(back.onsets, t.onsets);
+        assert_eq!(back.series.len(), 2);
+        assert!(same(&back.series[0].gap, &t.series[0].gap) && same(&back.series[0].tm, &t.series[0].tm));
+        assert_eq!(back.series[1].t, vec![5.0]);
+        let csv = std::fs::read_to_string(dir.path().join(EVENTS_CSV)).unwrap_or_default();
+        assert!(csv.starts_with("trip,event_id,kind,label,t_start,t_end,lead_id,onset_t,"), "{csv}");
+        assert!(csv.contains("a/1-2,2,cut_in,normal,1.5,9.25,7,,4.5,inf,-0.25,0.8,3.0,y3"), "{csv}");
+        // Same tables again → identical bytes.
+        let bytes = |n: &str| std::fs::read(dir.path().join(n)).unwrap_or_default();
+        let first: Vec<Vec<u8>> = [EVENTS_PARQUET, EVENTS_CSV, ONSETS_CSV, SERIES_PARQUET].iter().map(|n| bytes(n)).collect();
+        assert!(write_tables(dir.path(), &t).is_ok());
+        let second: Vec<Vec<u8>> = [EVENTS_PARQUET, EVENTS_CSV, ONSETS_CSV, SERIES_PARQUET].iter().map(|n| bytes(n)).collect();
+        assert_eq!(first, second);
+        // Only the four files, no temporaries left behind.
+        assert_eq!(std::fs::read_dir(dir.path()).map(|d| d.count()).unwrap_or(0), 4);
+    }
+
+    #[test]
+    fn empty_tables_have_headers() {
+        let Ok(dir) = tempfile::tempdir() else { panic!("no temp dir") };
+        assert!(write_tables(dir.path(), &EventTables::default()).is_ok());
+        let on = std::fs::read_to_string(dir.path().join(ONSETS_CSV)).unwrap_or_default();
+        assert_eq!(on.trim(), ONSET_COLUMNS.join(","));
+        let back = read_tables(dir.path());
+        assert!(back.is_ok_and(|b| b.events.is_empty() && b.series.is_empty()));
+    }
+}

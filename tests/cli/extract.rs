@@ -1,0 +1,273 @@
+//! `ndrisk extract` end to end on a generated synth dataset, scored against its ground truth (issue 3,
+//! "Must show"): ≥ 95 % of true braking onsets found within ±0.15 s, label agreement ≥ 95 % on car-following
+//! episodes, cut-in crossing within ±0.2 s for ≥ 90 %, no event from ADAS stretches, no ghost-target event.
+//! Plus: byte-identical output for `--jobs 1` and `--jobs 2`, and the bad-input matrix.
+//!
+//! The dataset is written with the library generator (`ndrisk::synth`) and the canonical CSV writer, with
+//! `truth.csv`, `truth_events.csv` (event windows) and `truth_nonevents.csv` (ADAS stretches, ghosts) rendered
+//! by `ndrisk::synth::truth`; the figures are computed from those files.
+
+use ndrisk::events::{Event, EventKind, read_tables};
+use ndrisk::synth::{Profile, SynthSettings, truth};
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Output;
+
+const TRIPS: usize = 200;
+const SEED: u64 = 20_260_213;
+
+fn ndrisk(args: &[&str]) -> Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_ndrisk"))
+        .args(args)
+        .env("CI", "1")
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run ndrisk: {e}"))
+}
+
+fn s(p: &Path) -> String {
+    p.display().to_string()
+}
+
+/// Write `n` synth trips under `dir/logs` and the truth files under `dir`.
+fn generate(dir: &Path, n: usize, seed: u64) -> PathBuf {
+    let logs = dir.join("logs");
+    let settings = SynthSettings::default();
+    let truths: Vec<truth::TripTruth> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let (trip, t) = ndrisk::synth::generate_trip_full(&settings, Profile::Default, n, seed, i);
+            let d = logs.join(&trip.meta.id);
+            ndrisk::log::csv::write_trip(&d, &trip).unwrap_or_else(|e| panic!("cannot write {}: {e}", d.display()));
+            t
+        })
+        .collect();
+    let rows: Vec<truth::TruthRow> = truths.iter().flat_map(|t| t.rows()).collect();
+    let events: Vec<truth::TruthEvent> = truths.iter().flat_map(|t| t.events.clone()).collect();
+    let non: Vec<truth::TruthNonEvent> = truths.iter().flat_map(|t| t.nonevents.clone()).collect();
+    let w = |name: &str, text: String| {
+        std::fs::write(dir.join(name), text).unwrap_or_else(|e| panic!("cannot write {name}: {e}"));
+    };
+    w("truth.csv", truth::truth_csv(&rows));
+    w("truth_events.csv", truth::truth_events_csv(&events));
+    w("truth_nonevents.csv", truth::truth_nonevents_csv(&non));
+    logs
+}
+
+/// A CSV file as rows of (column → text).
+fn read_csv(path: &Path) -> Vec<BTreeMap<String, String>> {
+    let mut r = csv::Reader::from_path(path).unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    let h = r.headers().unwrap_or_else(|e| panic!("{e}")).clone();
+    r.records()
+        .map(|rec| {
+            let rec = rec.unwrap_or_else(|e| panic!("{e}"));
+            h.iter().zip(rec.iter()).map(|(k, v)| (k.to_string(), v.to_string())).collect()
+        })
+        .collect()
+}
+
+fn num(row: &BTreeMap<String, String>, col: &str) -> Option<f64> {
+    row.get(col).and_then(|v| v.parse().ok())
+}
+
+#[derive(Debug)]
+struct TruthEv {
+    trip: String,
+    kind: String,
+    label: String,
+    t_start: f64,
+    t_end: f64,
+    onset_t: Option<f64>,
+    crossing_t: Option<f64>,
+}
+
+fn overlap(a0: f64, a1: f64, b0: f64, b1: f64) -> f64 {
+    (a1.min(b1) - a0.max(b0)).max(0.0)
+}
+
+/// The extracted event of the same trip and kind overlapping the truth event most.
+fn matched<'a>(t: &TruthEv, by_trip: &'a BTreeMap<&str, Vec<&'a Event>>) -> Option<&'a Event> {
+    by_trip
+        .get(t.trip.as_str())?
+        .iter()
+        .filter(|e| e.kind.as_str() == t.kind && overlap(e.t_start, e.t_end, t.t_start, t.t_end) > 0.0)
+        .max_by(|a, b| {
+            overlap(a.t_start, a.t_end, t.t_start, t.t_end).total_cmp(&overlap(b.t_start, b.t_end, t.t_start, t.t_end))
+        })
+        .copied()
+}
+
+#[test]
+fn extract_on_synth_meets_accuracy_bounds() {
+    let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let logs = generate(tmp.path(), TRIPS, SEED);
+    let out = tmp.path().join("events");
+    let o = ndrisk(&["extract", &s(&logs), "--out", &s(&out), "--jobs", "2"]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(matches!(o.status.code(), Some(0) | Some(3)), "extract failed: {stdout}\n{stderr}");
+    println!("{stdout}");
+    let tables = read_tables(&out).unwrap_or_else(|e| panic!("{e}"));
+    let mut by_trip: BTreeMap<&str, Vec<&Event>> = BTreeMap::new();
+    for e in &tables.events {
+        by_trip.entry(e.trip.as_str()).or_default().push(e);
+    }
+
+    // truth.csv rows joined with the windows of truth_events.csv (same trip, event_id).
+    let windows: BTreeMap<(String, String), (f64, f64)> = read_csv(&tmp.path().join("truth_events.csv"))
+        .iter()
+        .map(|r| {
+            ((r["trip"].clone(), r["event_id"].clone()), (num(r, "t_start").unwrap_or(0.0), num(r, "t_end").unwrap_or(0.0)))
+        })
+        .collect();
+    let truth: Vec<TruthEv> = read_csv(&tmp.path().join("truth.csv"))
+        .iter()
+        .map(|r| {
+            let (t_start, t_end) = windows[&(r["trip"].clone(), r["event_id"].clone())];
+            TruthEv {
+                trip: r["trip"].clone(),
+                kind: r["kind"].clone(),
+                label: r["label"].clone(),
+                t_start,
+                t_end,
+                onset_t: num(r, "onset_t"),
+                crossing_t: num(r, "crossing_t"),
+            }
+        })
+        .collect();
+    assert!(truth.len() >= 10 * TRIPS, "expected ≥ 10 truth events per trip, got {}", truth.len());
+
+    // 1. Braking onsets within ±0.15 s (the matched event's onset).
+    let with_onset: Vec<&TruthEv> = truth.iter().filter(|t| t.onset_t.is_some()).collect();
+    let found = with_onset
+        .iter()
+        .filter(|t| {
+            let Some(on) = t.onset_t else { return false };
+            matched(t, &by_trip).and_then(|e| e.onset_t).is_some_and(|x| (x - on).abs() <= 0.15)
+        })
+        .count();
+    let onset_rate = found as f64 / with_onset.len().max(1) as f64;
+
+    // 2. Label agreement on car-following episodes (matched ones), and how many were matched at all.
+    let cf: Vec<&TruthEv> = truth.iter().filter(|t| t.kind == "car_following").collect();
+    let cf_matched: Vec<(&TruthEv, &Event)> = cf.iter().filter_map(|t| matched(t, &by_trip).map(|e| (*t, e))).collect();
+    let agree = cf_matched.iter().filter(|(t, e)| e.label.as_str() == t.label).count();
+    let label_rate = agree as f64 / cf_matched.len().max(1) as f64;
+    let cf_found = cf_matched.len() as f64 / cf.len().max(1) as f64;
+
+    // 3. Cut-in crossing within ±0.2 s (unmatched cut-ins count as misses).
+    let ci: Vec<&TruthEv> = truth.iter().filter(|t| t.kind == "cut_in").collect();
+    let cross_ok = ci
+        .iter()
+        .filter(|t| {
+            let Some(c) = t.crossing_t else { return false };
+            matched(t, &by_trip).and_then(|e| e.crossing_t).is_some_and(|x| (x - c).abs() <= 0.2)
+        })
+        .count();
+    let cross_rate = cross_ok as f64 / ci.len().max(1) as f64;
+
+    // 4./5. No event overlapping an ADAS stretch, none following a ghost.
+    let non = read_csv(&tmp.path().join("truth_nonevents.csv"));
+    let mut adas_events = 0;
+    let mut ghost_events = 0;
+    for r in &non {
+        let (a, b) = (num(r, "t_start").unwrap_or(0.0), num(r, "t_end").unwrap_or(0.0));
+        let evs = by_trip.get(r["trip"].as_str()).map(Vec::as_slice).unwrap_or(&[]);
+        match r["what"].as_str() {
+            "adas" => adas_events += evs.iter().filter(|e| overlap(e.t_start, e.t_end, a, b) > 0.0).count(),
+            "ghost" => {
+                let id: i64 = r["id"].parse().unwrap_or(i64::MIN);
+                ghost_events += evs.iter().filter(|e| e.lead_id == id).count();
+            }
+            _ => {}
+        }
+    }
+    let extra_cf = tables.events.iter().filter(|e| e.kind == EventKind::CarFollowing).count() as i64 - cf.len() as i64;
+    println!(
+        "synth accuracy over {TRIPS} trips (seed {SEED}): onsets within ±0.15 s {found}/{} = {:.3}; \
+         car-following matched {}/{} = {:.3}, label agreement {agree}/{} = {:.3}; cut-in crossing within ±0.2 s \
+         {cross_ok}/{} = {:.3}; events in ADAS stretches {adas_events}; ghost events {ghost_events}; \
+         extracted minus true car-following events {extra_cf}",
+        with_onset.len(),
+        onset_rate,
+        cf_matched.len(),
+        cf.len(),
+        cf_found,
+        cf_matched.len(),
+        label_rate,
+        ci.len(),
+        cross_rate
+    );
+    assert!(onset_rate >= 0.95, "onsets within ±0.15 s: {onset_rate:.3}");
+    assert!(label_rate >= 0.95, "car-following label agreement: {label_rate:.3}");
+    assert!(cf_found >= 0.9, "car-following episodes matched: {cf_found:.3}");
+    assert!(cross_rate >= 0.9, "cut-in crossing within ±0.2 s: {cross_rate:.3}");
+    assert_eq!(adas_events, 0, "events overlapping ADAS stretches");
+    assert_eq!(ghost_events, 0, "events following a ghost target");
+    assert!(non.iter().any(|r| r["what"] == "adas"), "the dataset has ADAS stretches");
+}
+
+#[test]
+fn output_is_byte_identical_for_any_jobs() {
+    let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let logs = generate(tmp.path(), 6, 7);
+    let (a, b) = (tmp.path().join("j1"), tmp.path().join("j2"));
+    for (dir, jobs) in [(&a, "1"), (&b, "2")] {
+        let o = ndrisk(&["extract", &s(&logs), "--out", &s(dir), "--jobs", jobs]);
+        assert!(matches!(o.status.code(), Some(0) | Some(3)), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    for f in ["events.parquet", "events.csv", "onsets.csv", "series.parquet", "summary.json"] {
+        let (x, y) = (std::fs::read(a.join(f)), std::fs::read(b.join(f)));
+        assert!(x.is_ok(), "{f} missing");
+        assert_eq!(x.ok(), y.ok(), "{f} differs between --jobs 1 and 2");
+    }
+}
+
+#[test]
+fn bad_input_is_reported_and_nothing_else_is_lost() {
+    let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let logs = generate(tmp.path(), 5, 11);
+    let trip = |i: usize| logs.join(ndrisk::synth::trip_id(i));
+    let header_only = |p: &Path| {
+        let text = std::fs::read_to_string(p).unwrap_or_default();
+        let first = text.lines().next().unwrap_or("").to_string();
+        std::fs::write(p, format!("{first}\n")).unwrap_or_else(|e| panic!("{e}"));
+    };
+    // trip 0: no targets (header only); trip 1: no lanes file; trip 2: empty lanes channel;
+    // trip 3: time going backwards mid-file in ego.csv; trip 4 untouched.
+    header_only(&trip(0).join("targets.csv"));
+    let _ = std::fs::remove_file(trip(1).join("lanes.csv"));
+    header_only(&trip(2).join("lanes.csv"));
+    let ego = trip(3).join("ego.csv");
+    let text = std::fs::read_to_string(&ego).unwrap_or_default();
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let mid = lines.len() / 2;
+    lines.swap(mid, mid + 1);
+    std::fs::write(&ego, lines.join("\n") + "\n").unwrap_or_else(|e| panic!("{e}"));
+
+    let out = tmp.path().join("events");
+    let o = ndrisk(&["extract", &s(&logs), "--out", &s(&out)]);
+    let stdout = String::from_utf8_lossy(&o.stdout).to_string();
+    let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+    assert_eq!(o.status.code(), Some(3), "{stdout}\n{stderr}");
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap_or_default())
+        .unwrap_or_else(|e| panic!("summary.json: {e}"));
+    println!("{stdout}\n{stderr}");
+    // Trip 3 is skipped with a reason naming the file and the row; the other four are read.
+    let skipped = summary["skipped"].as_array().cloned().unwrap_or_default();
+    assert_eq!(skipped.len(), 1, "{summary:#}");
+    let reason = skipped[0]["reason"].as_str().unwrap_or("");
+    assert!(reason.contains("trip_0003") && reason.contains("ego") && reason.contains("row"), "{reason}");
+    assert_eq!(summary["trips_read"], 4);
+    let tables = read_tables(&out).unwrap_or_else(|e| panic!("{e}"));
+    let count = |t: &str| tables.events.iter().filter(|e| e.trip == t).count();
+    assert_eq!(count("trip_0000"), 0);
+    assert!(count("trip_0001") >= 5, "trip without lanes still has its events (default lane)");
+    assert!(count("trip_0002") >= 5, "trip with an empty lanes channel still has its events");
+    assert!(count("trip_0004") >= 5);
+    let warnings = summary["warnings"].to_string();
+    assert!(warnings.contains("targets"), "{warnings}");
+    // --strict stops at the first problem.
+    let o = ndrisk(&["extract", &s(&logs), "--out", &s(&tmp.path().join("strict")), "--strict"]);
+    assert_eq!(o.status.code(), Some(1));
+}
