@@ -44,7 +44,7 @@ pub fn find_trips(root: &Path) -> Result<Vec<TripSource>, LogError> {
         return Ok(out);
     }
     walk(root, 0, &mut out)?;
-    out.sort();
+    out.sort_by(|a, b| a.path().cmp(b.path()));
     Ok(out)
 }
 
@@ -96,8 +96,8 @@ mod tests {
         assert_eq!(
             found,
             vec![
-                TripSource::Mcap(r.join("a/x.mcap")),
                 TripSource::CsvDir(r.join("a/trip1")),
+                TripSource::Mcap(r.join("a/x.mcap")),
                 TripSource::CsvDir(r.join("b/trip2")),
             ]
         );

@@ -467,6 +467,10 @@ impl<'m> ChanState<'m> {
     }
 }
 
+/// Largest record or (decompressed) chunk accepted, bytes: guards against a corrupt length field asking for
+/// an absurd allocation. Files bigger than this raise the limit to their own size.
+const MAX_RECORD_BYTES: usize = 1 << 30;
+
 fn meta_from(md: &BTreeMap<String, String>) -> TripMeta {
     let g = |k: &str| md.get(k).cloned().unwrap_or_default();
     TripMeta { id: g("id"), vehicle: g("vehicle"), source: g("source"), notes: g("notes") }
@@ -482,7 +486,7 @@ pub fn read_trip(path: &Path, mapping: Option<&Mapping>) -> Result<Trip, LogErro
     }
     let opts = mcap::sans_io::LinearReaderOptions::default()
         .with_prevalidate_chunk_crcs(true)
-        .with_record_length_limit(usize::try_from(size).unwrap_or(usize::MAX));
+        .with_record_length_limit(usize::try_from(size).unwrap_or(usize::MAX).max(MAX_RECORD_BYTES));
     let mut reader = mcap::sans_io::LinearReader::new_with_options(opts);
     let topic = |ch: Channel| -> String {
         mapping.and_then(|m| m.channel(ch).topic.clone()).unwrap_or_else(|| ch.topic().to_string())
@@ -603,8 +607,8 @@ mod tests {
         write_trip(&p, &sample_trip(), &o).unwrap();
         let mut bytes = std::fs::read(&p).unwrap();
         // Flip a byte inside the first message payload (uncompressed, so the record still parses).
-        let pos = bytes.windows(6).position(|w| w == b"\"speed").unwrap();
-        bytes[pos + 1] = b'S';
+        let pos = bytes.windows(9).position(|w| w == b"\"speed\":2").unwrap();
+        bytes[pos + 8] = b'3';
         std::fs::write(&p, &bytes).unwrap();
         let e = read_trip(&p, None).unwrap_err().to_string();
         assert!(e.contains("t.mcap") && e.contains("CRC"), "{e}");

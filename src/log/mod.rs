@@ -17,6 +17,8 @@ pub mod discover;
 pub mod error;
 pub mod mapping;
 pub mod mcap;
+#[cfg(test)]
+mod roundtrip_tests;
 pub mod schema;
 #[cfg(test)]
 pub(crate) mod test_util;

@@ -244,8 +244,12 @@ mod tests {
         cal.fit = Some(takeover::calibration::Fits { ittc: fit, tm: fit });
         let toml_text = cal.to_toml_string().unwrap();
         let as_json: Value = serde_json::to_value(toml::from_str::<toml::Value>(&toml_text).unwrap()).unwrap();
-        fn walk(schema: &Value, value: &Value, path: &str) {
+        fn walk(root: &Value, schema: &Value, value: &Value, path: &str) {
             let Some(obj) = value.as_object() else { return };
+            let schema = match schema["$ref"].as_str().and_then(|r| r.strip_prefix("#/$defs/")) {
+                Some(name) => &root["$defs"][name],
+                None => schema,
+            };
             let props = schema["properties"].as_object().unwrap_or_else(|| panic!("{path}: no properties"));
             let mut a: Vec<&String> = obj.keys().collect();
             let mut b: Vec<&String> = props.keys().collect();
@@ -253,9 +257,9 @@ mod tests {
             b.sort();
             assert_eq!(a, b, "calibration schema at {path}");
             for (k, v) in obj {
-                walk(&props[k], v, &format!("{path}.{k}"));
+                walk(root, &props[k], v, &format!("{path}.{k}"));
             }
         }
-        walk(&schema, &as_json, "$");
+        walk(&schema, &schema, &as_json, "$");
     }
 }

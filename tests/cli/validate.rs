@@ -1,0 +1,243 @@
+//! `ndrisk validate` end to end (issue 2, "Must show": a test per bad input of SPEC "Bad input"): each bad trip
+//! sits next to a clean one; the message names file, channel and row; the clean trip is still checked ("ok");
+//! exit 3; `--strict` exits 1; never a panic.
+
+use ndrisk::log::mcap::{Compression, McapWriteOptions};
+use ndrisk::log::{EgoChannel, LaneChannel, TargetChannel, TargetClass, Trip, TripMeta};
+use std::path::Path;
+use std::process::Output;
+
+fn ndrisk(args: &[&str]) -> Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_ndrisk"))
+        .args(args)
+        .env("CI", "1")
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run ndrisk: {e}"))
+}
+
+/// 20 s at 20 Hz: ego at 22 m/s accelerating gently, one lead 30 m ahead at 10 Hz, lanes at 10 Hz.
+fn clean_trip(id: &str) -> Trip {
+    let n = 400;
+    let t: Vec<f64> = (0..n).map(|i| i as f64 * 0.05).collect();
+    let speed: Vec<f64> = t.iter().map(|x| 22.0 + 0.2 * x).collect();
+    let m = 200;
+    let tt: Vec<f64> = (0..m).map(|i| i as f64 * 0.1 + 0.02).collect();
+    Trip {
+        meta: TripMeta { id: id.into(), vehicle: "test".into(), source: "cli test".into(), notes: String::new() },
+        ego: EgoChannel {
+            t: t.clone(),
+            speed,
+            accel: Some(vec![0.2; n]),
+            brake: Some(vec![false; n]),
+            brake_pressure: None,
+            yaw_rate: Some(vec![0.0; n]),
+            steer: None,
+            adas: Some(vec![false; n]),
+        },
+        targets: TargetChannel {
+            t: tt.clone(),
+            id: vec![7; m],
+            class: vec![TargetClass::Car; m],
+            dx: vec![30.0; m],
+            dy: vec![0.2; m],
+            vx_rel: vec![0.0; m],
+            ax_rel: None,
+            width: Some(vec![1.8; m]),
+            length: None,
+        },
+        lanes: Some(LaneChannel { t: tt, left: vec![1.8; m], right: vec![-1.7; m], quality: None }),
+    }
+}
+
+/// A dataset with the clean trip `a_clean` (CSV) and `b_clean.mcap`, plus what `bad` adds under `dir`.
+fn dataset(bad: impl FnOnce(&Path)) -> tempfile::TempDir {
+    let d = tempfile::tempdir().unwrap();
+    ndrisk::log::csv::write_trip(&d.path().join("a_clean"), &clean_trip("a_clean")).unwrap();
+    ndrisk::log::mcap::write_trip(&d.path().join("b_clean.mcap"), &clean_trip("b_clean"), &McapWriteOptions::default())
+        .unwrap();
+    bad(d.path());
+    d
+}
+
+fn text(o: &Output) -> (String, String) {
+    (String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
+}
+
+/// Runs validate plain and `--strict`; checks exit codes, that `expect` appears in one line of the report, and
+/// that the clean trips were still checked.
+fn check_bad(bad: impl FnOnce(&Path), expect: &[&str]) {
+    let d = dataset(bad);
+    let root = d.path().display().to_string();
+    let out = ndrisk(&["validate", &root]);
+    let (so, se) = text(&out);
+    assert_eq!(out.status.code(), Some(3), "stdout:\n{so}\nstderr:\n{se}");
+    assert!(!se.contains("panicked") && !so.contains("panicked"), "{se}");
+    assert!(so.lines().any(|l| expect.iter().all(|e| l.contains(e))), "no line with {expect:?} in:\n{so}");
+    assert!(so.contains("a_clean: ok") && so.contains("b_clean.mcap: ok"), "clean trips not checked:\n{so}");
+    assert!(so.contains("2 clean, 1 with problems"), "{so}");
+    assert!(se.contains("warning:"), "{se}");
+
+    let out = ndrisk(&["validate", "--strict", &root]);
+    let (so, se) = text(&out);
+    assert_eq!(out.status.code(), Some(1), "--strict: stdout:\n{so}\nstderr:\n{se}");
+    assert!(!se.contains("panicked"), "{se}");
+    assert!(se.lines().any(|l| expect.iter().all(|e| l.contains(e))), "--strict: no line with {expect:?} in:\n{se}");
+}
+
+fn write_csv(dir: &Path, name: &str, trip: &Trip) {
+    ndrisk::log::csv::write_trip(&dir.join(name), trip).unwrap();
+}
+
+#[test]
+fn clean_dataset_exits_0() {
+    let d = dataset(|_| {});
+    let out = ndrisk(&["validate", &d.path().display().to_string()]);
+    let (so, se) = text(&out);
+    assert_eq!(out.status.code(), Some(0), "{so}\n{se}");
+    assert!(so.contains("validated 2 trip(s): 2 clean, 0 with problems"), "{so}");
+}
+
+#[test]
+fn missing_column() {
+    check_bad(
+        |d| {
+            write_csv(d, "c_bad", &clean_trip("c_bad"));
+            std::fs::write(d.join("c_bad/ego.csv"), "t,accel\n0,0\n0.05,0\n").unwrap();
+        },
+        &["c_bad/ego.csv", "ego", "missing column `speed`"],
+    );
+}
+
+#[test]
+fn wrong_type() {
+    check_bad(
+        |d| {
+            write_csv(d, "c_bad", &clean_trip("c_bad"));
+            let p = d.join("c_bad/targets.csv");
+            let text = std::fs::read_to_string(&p).unwrap();
+            let mut lines: Vec<String> = text.lines().map(String::from).collect();
+            // Data row 5 is line 6; its dx (4th column) becomes text.
+            let mut cells: Vec<String> = lines[5].split(',').map(String::from).collect();
+            cells[3] = "thirty".into();
+            lines[5] = cells.join(",");
+            std::fs::write(&p, lines.join("\n") + "\n").unwrap();
+        },
+        &["c_bad/targets.csv", "targets row 5", "`dx`", "\"thirty\""],
+    );
+}
+
+#[test]
+fn nan_value() {
+    check_bad(
+        |d| {
+            let mut t = clean_trip("c_bad");
+            t.ego.speed[6] = f64::NAN;
+            write_csv(d, "c_bad", &t);
+        },
+        &["c_bad/ego.csv", "ego row 7", "`speed` is NaN"],
+    );
+}
+
+#[test]
+fn non_monotonic_time() {
+    check_bad(
+        |d| {
+            let mut t = clean_trip("c_bad");
+            t.ego.t.swap(9, 10);
+            write_csv(d, "c_bad", &t);
+        },
+        &["c_bad/ego.csv", "ego row 11", "not strictly increasing"],
+    );
+}
+
+#[test]
+fn non_monotonic_time_in_mcap() {
+    check_bad(
+        |d| {
+            let mut t = clean_trip("c_bad");
+            t.lanes.as_mut().unwrap().t.swap(3, 4);
+            ndrisk::log::mcap::write_trip(&d.join("c_bad.mcap"), &t, &McapWriteOptions::default()).unwrap();
+        },
+        &["c_bad.mcap", "lanes row 5", "not strictly increasing"],
+    );
+}
+
+#[test]
+fn truncated_mcap() {
+    check_bad(
+        |d| {
+            let p = d.join("c_bad.mcap");
+            let o = McapWriteOptions { chunk_size: 4096, ..Default::default() };
+            ndrisk::log::mcap::write_trip(&p, &clean_trip("c_bad"), &o).unwrap();
+            let bytes = std::fs::read(&p).unwrap();
+            std::fs::write(&p, &bytes[..bytes.len() / 2]).unwrap();
+        },
+        &["c_bad.mcap", "MCAP file is damaged"],
+    );
+}
+
+#[test]
+fn corrupt_chunk_crc() {
+    check_bad(
+        |d| {
+            let p = d.join("c_bad.mcap");
+            let o = McapWriteOptions { compression: Compression::None, ..Default::default() };
+            ndrisk::log::mcap::write_trip(&p, &clean_trip("c_bad"), &o).unwrap();
+            let mut bytes = std::fs::read(&p).unwrap();
+            // The last ego message's speed digit (inside the last chunk; the summary holds no messages).
+            let pos = bytes.windows(9).rposition(|w| w == b"\"speed\":2").unwrap();
+            bytes[pos + 8] = b'3';
+            std::fs::write(&p, &bytes).unwrap();
+        },
+        &["c_bad.mcap", "MCAP file is damaged", "CRC"],
+    );
+}
+
+#[test]
+fn empty_csv_file() {
+    check_bad(
+        |d| {
+            write_csv(d, "c_bad", &clean_trip("c_bad"));
+            std::fs::write(d.join("c_bad/ego.csv"), "").unwrap();
+        },
+        &["c_bad/ego.csv", "ego", "empty"],
+    );
+}
+
+#[test]
+fn empty_mcap_file() {
+    check_bad(|d| std::fs::write(d.join("c_bad.mcap"), b"").unwrap(), &["c_bad.mcap", "empty"]);
+}
+
+#[test]
+fn gap_not_positive() {
+    check_bad(
+        |d| {
+            let mut t = clean_trip("c_bad");
+            t.targets.dx[2] = -0.5;
+            write_csv(d, "c_bad", &t);
+        },
+        &["c_bad/targets.csv", "targets row 3", "gap dx = -0.5"],
+    );
+}
+
+#[test]
+fn speed_in_kmh() {
+    check_bad(
+        |d| {
+            let mut t = clean_trip("c_bad");
+            t.ego.speed.iter_mut().for_each(|v| *v *= 3.6);
+            write_csv(d, "c_bad", &t);
+        },
+        &["c_bad/ego.csv", "ego row 1", "looks like km/h"],
+    );
+}
+
+#[test]
+fn no_trips_is_an_error() {
+    let d = tempfile::tempdir().unwrap();
+    let out = ndrisk(&["validate", &d.path().display().to_string()]);
+    let (_, se) = text(&out);
+    assert_eq!(out.status.code(), Some(1), "{se}");
+    assert!(se.contains("no trips"), "{se}");
+}
