@@ -125,7 +125,10 @@ fn fit_and_thresholds_match_direct_computation() {
 }
 
 /// Recovery on onsets drawn directly from the generator's distributions (unit-test fallback of the CLI
-/// recovery test): seed 20240607, n = 3000; every generator value lies inside its 95 % bootstrap CI.
+/// recovery test): seed 20240607, n = 3000, B = 400; every generator value lies inside its 95 % bootstrap CI.
+/// Measured (estimate [CI]): slope −0.0724 [−0.0743, −0.0703] (truth −0.0717); c5 0.501 [0.451, 0.541] (0.49);
+/// c50 1.183 [1.148, 1.216] (1.18); c95 1.728 [1.695, 1.770] (1.73); tm_pr1 1.383 [1.347, 1.420] (1.4);
+/// tm_pr2 0.495 [0.483, 0.517] (0.5); tm_pr3 −0.007 [−0.031, 0.015] (0).
 #[test]
 fn recovers_generating_distribution_within_bootstrap_ci() {
     let t = drawn_tables(3000, 20240607);

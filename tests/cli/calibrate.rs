@@ -1,0 +1,209 @@
+//! `ndrisk calibrate` and `ndrisk roc` end to end (issue 4, "Must show"):
+//! - recovery: on a large `--profile paper` synth population (the library generator, more dangerous episodes than
+//!   the paper's 75) extract → calibrate recovers the generator's slope and eq. 4 intercepts (and the TM
+//!   thresholds) within their 95 % bootstrap CIs; the figures are printed (`--nocapture`) and quoted in the report;
+//! - degenerate input is a clear error (exit 1), never a NaN in a TOML: < 3 dangerous onsets, one speed, no normal
+//!   events for ROC.
+
+use ndrisk::events::{Event, EventKind, EventSeries, EventTables, Label, Onset, write_tables};
+use ndrisk::synth::{Profile, SynthSettings};
+use rayon::prelude::*;
+use std::path::Path;
+use std::process::Output;
+
+/// Seed of the synth population.
+const SEED: u64 = 4_2024;
+/// Trips the population is spread over.
+const TRIPS: usize = 120;
+/// Dangerous car-following episodes (paper: 75).
+const DANGEROUS: usize = 1200;
+
+fn ndrisk(args: &[&str]) -> Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_ndrisk"))
+        .args(args)
+        .env("CI", "1")
+        .env("SOURCE_DATE_EPOCH", "1700000000")
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run ndrisk: {e}"))
+}
+
+fn s(p: &Path) -> String {
+    p.display().to_string()
+}
+
+fn ok(out: &Output, what: &str) {
+    assert!(
+        out.status.success() || out.status.code() == Some(3),
+        "{what} failed ({:?}):\n{}",
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn recovers_generator_percentiles_on_paper_profile() {
+    let dir = tempfile::tempdir().unwrap();
+    let logs = dir.path().join("logs");
+    let mut settings = SynthSettings::default();
+    settings.paper_mix.dangerous_following = DANGEROUS;
+    settings.paper_mix.normal_following = 200;
+    settings.paper_mix.dangerous_cut_in = 20;
+    settings.paper_mix.normal_cut_in = 20;
+    settings.paper_mix.adas = 0;
+    (0..TRIPS).into_par_iter().for_each(|i| {
+        let (trip, _) = ndrisk::synth::generate_trip_full(&settings, Profile::Paper, TRIPS, SEED, i);
+        let d = logs.join(&trip.meta.id);
+        ndrisk::log::csv::write_trip(&d, &trip).unwrap_or_else(|e| panic!("cannot write {}: {e}", d.display()));
+    });
+    let ev = dir.path().join("events");
+    ok(&ndrisk(&["extract", &s(&logs), "--out", &s(&ev)]), "extract");
+    let cal = dir.path().join("cal.toml");
+    ok(&ndrisk(&["calibrate", &s(&ev), "--out", &s(&cal)]), "calibrate");
+
+    let toml = std::fs::read_to_string(&cal).unwrap();
+    let c = takeover::Calibration::from_toml_str(&toml, "cal.toml").unwrap();
+    assert_eq!(c.provenance.created, "2023-11-14T22:13:20Z");
+    assert!(c.obvious_risk.speed_dependent);
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("cal.report.json")).unwrap()).unwrap();
+    let n = report["counts"]["used"].as_u64().unwrap();
+    eprintln!("recovery: seed {SEED}, {TRIPS} trips, {DANGEROUS} dangerous episodes generated, {n} onsets fitted");
+    eprintln!("fit 1/TTC: {}", report["fit_ittc"]);
+    eprintln!("fit TM: {}", report["fit_tm"]);
+    assert!(n as f64 >= 0.9 * DANGEROUS as f64, "only {n} of {DANGEROUS} dangerous onsets used");
+    let truth = [
+        ("ittc_slope", -0.0717),
+        ("intercept_p5", 0.49),
+        ("intercept_p50", 1.18),
+        ("intercept_p95", 1.73),
+        ("tm_pr1", 1.4),
+        ("tm_pr2", 0.5),
+        ("tm_pr3", 0.0),
+    ];
+    let mut misses = Vec::new();
+    for (key, want) in truth {
+        let ci = &report["confidence"][key];
+        let (est, lo, hi) = (ci["estimate"].as_f64().unwrap(), ci["lo"].as_f64().unwrap(), ci["hi"].as_f64().unwrap());
+        eprintln!("{key:>14}: truth {want:>8.4}  estimate {est:>8.4}  95% CI [{lo:.4}, {hi:.4}]");
+        if !(lo <= want && want <= hi) {
+            misses.push(format!("{key}: truth {want} outside [{lo}, {hi}] (estimate {est})"));
+        }
+    }
+    assert!(misses.is_empty(), "not recovered:\n{}", misses.join("\n"));
+
+    // ROC on the same events with that calibration: files exist, rates in range, the algorithm detects most.
+    let roc = dir.path().join("roc");
+    ok(&ndrisk(&["roc", &s(&ev), "--calibration", &s(&cal), "--out", &s(&roc)]), "roc");
+    let csv = std::fs::read_to_string(roc.join("roc.csv")).unwrap();
+    assert!(csv.starts_with("detector,threshold,tpr,fpr\n"));
+    let sum: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(roc.join("roc_summary.json")).unwrap()).unwrap();
+    for d in sum["detectors"].as_array().unwrap() {
+        eprintln!("AUC {:>10}: {:.4} CI {}", d["detector"].as_str().unwrap(), d["auc"].as_f64().unwrap(), d["auc_ci"]);
+    }
+    for o in sum["operating_points"].as_array().unwrap() {
+        eprintln!("{}: TPR {} FPR {} lead {}", o["name"], o["tpr"], o["fpr"], o["lead_time"]);
+    }
+    assert!(sum["operating_points"][0]["tpr"].as_f64().unwrap() > 0.5);
+}
+
+fn event(trip: &str, id: u32, label: Label, onset: Option<f64>) -> Event {
+    Event {
+        trip: trip.into(),
+        event_id: id,
+        kind: EventKind::CarFollowing,
+        label,
+        t_start: 0.0,
+        t_end: 10.0,
+        lead_id: 1,
+        onset_t: onset,
+        peak_decel: if label == Label::Dangerous { 5.0 } else { 1.0 },
+        min_ttc: 3.0,
+        min_tm: 0.5,
+        min_thw: 1.0,
+        crossing_t: None,
+        section_at_onset: None,
+    }
+}
+
+fn series(trip: &str, id: u32, v: f64, dv: f64, gap0: f64) -> EventSeries {
+    let t: Vec<f64> = (0..=100).map(|i| i as f64 / 10.0).collect();
+    let gap: Vec<f64> = t.iter().map(|&t| (gap0 - dv * t).max(1.0)).collect();
+    let k = takeover::calibration::Kinematics { a_host: 7.0, a_target: 7.0 };
+    EventSeries {
+        trip: trip.into(),
+        event_id: id,
+        v_host: vec![v; t.len()],
+        a_host: vec![0.0; t.len()],
+        v_target: vec![v - dv; t.len()],
+        ittc: gap.iter().map(|&g| takeover::risk::inverse_ttc(g, v, v - dv)).collect(),
+        tm: gap.iter().map(|&g| takeover::risk::time_margin(g, v, v - dv, &k)).collect(),
+        thw: gap.iter().map(|&g| takeover::risk::thw(g, v)).collect(),
+        dy: vec![0.0; t.len()],
+        gap,
+        t,
+    }
+}
+
+/// Event tables with `n` dangerous events (speeds from `speed(i)`) and `normal` normal ones.
+fn tables(n: usize, speed: impl Fn(usize) -> f64, normal: usize) -> EventTables {
+    let mut t = EventTables::default();
+    for i in 0..n {
+        let v = speed(i);
+        let trip = format!("d{i:02}");
+        t.events.push(event(&trip, 1, Label::Dangerous, Some(6.0)));
+        let s = series(&trip, 1, v, 4.0, 40.0);
+        let g = s.gap[60];
+        let k = takeover::calibration::Kinematics { a_host: 7.0, a_target: 7.0 };
+        t.onsets.push(Onset {
+            trip: trip.clone(),
+            event_id: 1,
+            label: Label::Dangerous,
+            onset_t: 6.0,
+            v_host: v,
+            v_target: v - 4.0,
+            gap: g,
+            ittc: 4.0 / g + 0.01 * i as f64,
+            tm: takeover::risk::time_margin(g, v, v - 4.0, &k) - 0.02 * (i % 3) as f64,
+            thw: g / v,
+        });
+        t.series.push(s);
+    }
+    for i in 0..normal {
+        let trip = format!("n{i:02}");
+        t.events.push(event(&trip, 1, Label::Normal, None));
+        t.series.push(series(&trip, 1, 20.0, 0.0, 30.0 + i as f64));
+    }
+    t
+}
+
+fn fails_with(args: &[&str], needle: &str) {
+    let out = ndrisk(args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{args:?} should fail with exit 1: {err}");
+    assert!(err.contains(needle), "{args:?}: stderr lacks {needle:?}:\n{err}");
+}
+
+#[test]
+fn degenerate_input_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let few = dir.path().join("few");
+    write_tables(&few, &tables(2, |i| 10.0 + i as f64, 3)).unwrap();
+    let cal = dir.path().join("out/cal.toml");
+    fails_with(&["calibrate", &s(&few), "--out", &s(&cal)], "at least 3 dangerous car-following braking onsets");
+    assert!(!cal.exists(), "no TOML is written on error");
+
+    let flat = dir.path().join("flat");
+    write_tables(&flat, &tables(8, |_| 12.5, 3)).unwrap();
+    fails_with(&["calibrate", &s(&flat), "--out", &s(&cal)], "same ego speed 12.5 m/s");
+    assert!(!cal.exists());
+
+    let no_normal = dir.path().join("no_normal");
+    write_tables(&no_normal, &tables(8, |i| 8.0 + i as f64, 0)).unwrap();
+    fails_with(&["roc", &s(&no_normal), "--out", &s(&dir.path().join("roc"))], "normal car-following events");
+    // The same tables calibrate fine, and the TOML has no NaN.
+    let good = ndrisk(&["calibrate", &s(&no_normal), "--out", &s(&cal)]);
+    ok(&good, "calibrate");
+    let text = std::fs::read_to_string(&cal).unwrap();
+    assert!(!text.to_lowercase().contains("nan"), "{text}");
+    takeover::Calibration::from_toml_str(&text, "cal.toml").unwrap();
+}

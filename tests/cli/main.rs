@@ -1,0 +1,3 @@
+//! End-to-end CLI tests: one test binary (`cargo test --test cli`), one module per command.
+
+mod calibrate;
