@@ -19,6 +19,10 @@ pub struct PipelineConfig {
     pub roc: crate::roc::RocSettings,
     /// Importers of real public datasets (`ndrisk import`).
     pub import: crate::import::ImportSettings,
+    /// Closed-loop replay of recorded events (`ndrisk replay`).
+    pub replay: crate::replay::ReplaySettings,
+    /// Controller settings of the section 5 scenarios (`ndrisk simulate`; see docs/controller.md).
+    pub simulate: takeover::sim::SimSettings,
 }
 
 impl PipelineConfig {

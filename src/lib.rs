@@ -15,6 +15,7 @@ pub mod events;
 pub mod import;
 pub mod log;
 pub mod progress;
+pub mod replay;
 pub mod roc;
 pub mod report;
 pub mod stats;

@@ -1,0 +1,418 @@
+//! # Closed-loop replay of recorded events and counterfactual safety benefit
+//!
+//! For every car-following and cut-in event of the event tables, the ego is re-simulated in closed loop from its
+//! recorded state at the event start (for cut-ins: at the crossing, where the paper's section 3.3 starts the risk
+//! assessment), with the lead (or cutting) target moving as recorded. The data path per event is:
+//!
+//! 1. [`scene`]: event series → [`scene::Scene`] — recorded host speed, the target's absolute speed and its
+//!    position integrated from that speed, anchored at the initial gap and checked against the recorded gap;
+//!    events too short, without lead data, with the lead lost mid-event or with a reconstruction that drifts are
+//!    refused with a [`scene::SkipReason`] (never replayed on invented data).
+//! 2. [`driver`]: the driver variants (counterfactuals) as a desired-speed profile: `as-recorded`, `late`
+//!    (recorded braking shifted later by a reaction delay), `distracted` (no braking response at all).
+//! 3. [`sim`]: the longitudinal plant (eq. 14, exact zero-order hold, actuator limits) driven by a
+//!    [`sim::Controller`]; system off = the driver alone ([`sim::DriverAlone`]), system on = the takeover
+//!    controller ([`system`]). Outcomes per run: collision, minima of gap/TTC/TM, peak deceleration and jerk,
+//!    the system's intervention time relative to the recorded onset, time at each RL.
+//! 4. [`summary`]: per-variant safety benefit (collisions without/with the system, impact-speed reduction,
+//!    interventions beyond RL1 on normal events).
+//!
+//! [`replay_tables`] runs all of it in parallel over events (rayon) and returns rows sorted by
+//! (trip, event, variant, system), so the output does not depend on the number of threads.
+
+pub mod driver;
+pub mod scene;
+pub mod sim;
+pub mod summary;
+pub mod system;
+
+pub use driver::Variant;
+pub use scene::{Scene, SkipReason, build_scene};
+pub use sim::{Controller, RunOutcome, Trace};
+pub use summary::{ReplaySummary, VariantSummary, summarise};
+
+use crate::events::model::{EventKind, EventTables, Label};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use takeover::Calibration;
+
+/// Settings of the replay stage (`[replay]` in the pipeline TOML). Defaults are documented in docs/replay.md.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ReplaySettings {
+    /// Reaction delay of the `late` driver: the recorded braking starts this much later, s.
+    pub late_delay_s: f64,
+    /// Events whose replayable window is shorter than this are skipped, s.
+    pub min_event_s: f64,
+    /// Lead dropouts (NaN gap or target speed) up to this long are bridged by linear interpolation; longer ones
+    /// mean the lead was lost and the event is skipped, s (SPEC bridge: 0.3 s).
+    pub max_lead_dropout_s: f64,
+    /// The lead's position integrated from its recorded speed may differ from (recorded host position + recorded
+    /// gap) by at most this much anywhere in the window, m; otherwise the event is skipped.
+    pub lead_recon_tolerance_m: f64,
+    /// Samples whose recorded time step exceeds this are a hole in the log: the event is skipped, s.
+    pub max_sample_step_s: f64,
+    /// Driver model: time constant of speed tracking (feedback 1/τ on top of the profile's own acceleration), s.
+    pub driver_tau_s: f64,
+    /// The system counts as braking once its command u_A is at or below minus this, m/s².
+    pub intervention_accel_mps2: f64,
+    /// Peak jerk is measured as the change of applied acceleration over this window (a 10 Hz log's speed
+    /// derivative is piecewise constant; a one-step difference would report its sample edges), s.
+    pub jerk_window_s: f64,
+    /// Events drawn in the time-series figure (the worst by impact speed without the system).
+    pub plot_worst_events: usize,
+    /// The takeover controller (horizons, step T = `controller.mpc.dt`, λ, reference mode, …). Its actuator
+    /// limits are also the plant's, for the driver alone too; replay defaults them to −9 … +4 m/s² (a driver's
+    /// emergency braking on a dry road) instead of the controller's −7 … +3 so that recorded hard braking is
+    /// replayed unclipped.
+    pub controller: takeover::LongitudinalSettings,
+}
+
+impl Default for ReplaySettings {
+    fn default() -> Self {
+        Self {
+            late_delay_s: 1.0,
+            min_event_s: 2.0,
+            max_lead_dropout_s: 0.3,
+            lead_recon_tolerance_m: 2.0,
+            max_sample_step_s: 0.5,
+            driver_tau_s: 0.3,
+            intervention_accel_mps2: 0.2,
+            jerk_window_s: 0.1,
+            plot_worst_events: 4,
+            controller: takeover::LongitudinalSettings {
+                limits: takeover::ActuatorLimits { min_accel: -9.0, max_accel: 4.0, ..Default::default() },
+                ..Default::default()
+            },
+        }
+    }
+}
+
+/// Errors of the replay stage (bad settings; per-event problems are [`SkipReason`]s).
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    /// A setting is out of range.
+    #[error("replay setting {field} = {value} is invalid: {why}")]
+    Setting {
+        /// Key in `[replay]`.
+        field: &'static str,
+        /// Value given.
+        value: f64,
+        /// What is expected.
+        why: &'static str,
+    },
+    /// The controller failed (e.g. I − L(k) singular); names trip and event.
+    #[error("trip {trip} event {event_id}: controller failed at t = {t:.2} s: {message}")]
+    Controller {
+        /// Trip id.
+        trip: String,
+        /// Event id.
+        event_id: u32,
+        /// Simulation time (trip time), s.
+        t: f64,
+        /// The controller's message.
+        message: String,
+    },
+}
+
+impl ReplaySettings {
+    /// Simulation step T = the controller's sample time, s (paper section 5.1: 0.01 s).
+    pub fn dt(&self) -> f64 {
+        self.controller.mpc.dt
+    }
+    /// Strongest deceleration of the plant, m/s² (positive).
+    pub fn max_decel(&self) -> f64 {
+        -self.controller.limits.min_accel
+    }
+    /// Strongest acceleration of the plant, m/s².
+    pub fn max_accel(&self) -> f64 {
+        self.controller.limits.max_accel
+    }
+    /// Checks ranges.
+    pub fn check(&self) -> Result<(), ReplayError> {
+        let lim = &self.controller.limits;
+        let pos: [(&'static str, f64); 8] = [
+            ("jerk_window_s", self.jerk_window_s),
+            ("controller.mpc.dt", self.controller.mpc.dt),
+            ("-controller.limits.min_accel", -lim.min_accel),
+            ("min_event_s", self.min_event_s),
+            ("lead_recon_tolerance_m", self.lead_recon_tolerance_m),
+            ("max_sample_step_s", self.max_sample_step_s),
+            ("controller.limits.max_accel", lim.max_accel),
+            ("driver_tau_s", self.driver_tau_s),
+        ];
+        for (field, value) in pos {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(ReplayError::Setting { field, value, why: "must be a finite number > 0" });
+            }
+        }
+        let nonneg: [(&'static str, f64); 3] = [
+            ("late_delay_s", self.late_delay_s),
+            ("max_lead_dropout_s", self.max_lead_dropout_s),
+            ("intervention_accel_mps2", self.intervention_accel_mps2),
+        ];
+        for (field, value) in nonneg {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(ReplayError::Setting { field, value, why: "must be a finite number >= 0" });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Whether the active safety system takes part in a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum System {
+    /// The driver alone (risk is still assessed, monitor-only).
+    Off,
+    /// Driver and active safety system in the Nash game.
+    On,
+}
+
+impl System {
+    /// Table spelling.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Off => "off",
+            Self::On => "on",
+        }
+    }
+}
+
+/// One row of `replay.csv`: one event × driver variant × system off/on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReplayRow {
+    /// Trip id.
+    pub trip: String,
+    /// Event id within the trip.
+    pub event_id: u32,
+    /// Event kind.
+    pub kind: EventKind,
+    /// Event label.
+    pub label: Label,
+    /// Driver variant.
+    pub variant: Variant,
+    /// System off/on.
+    pub system: System,
+    /// Start of the replayed window (trip time), s.
+    pub t0: f64,
+    /// Recorded braking onset (trip time), s, if any.
+    pub onset_t: Option<f64>,
+    /// Largest |integrated lead position − (recorded host position + recorded gap)|, m.
+    pub lead_recon_err_m: f64,
+    /// The run's outcomes.
+    pub outcome: RunOutcome,
+}
+
+/// Everything [`replay_tables`] returns.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ReplayResult {
+    /// Rows sorted by (trip, event_id, variant, system).
+    pub rows: Vec<ReplayRow>,
+    /// Events that were not replayed, with the reason (sorted by trip, event).
+    pub skipped: Vec<(String, u32, SkipReason)>,
+}
+
+/// One run of a scene: the driver alone (`Off`) or with the system built by `system` (`On`).
+pub fn run_one(
+    scene: &Scene,
+    profile: &driver::DriverProfile,
+    sys: System,
+    cal: &Calibration,
+    settings: &ReplaySettings,
+    system: &SystemFactory<'_>,
+    trace: Option<&mut Trace>,
+) -> Result<RunOutcome, ReplayError> {
+    let assessor = takeover::RiskAssessor::new(cal);
+    let mut ctl: Box<dyn Controller> = match sys {
+        System::Off => Box::new(sim::DriverAlone::new(assessor, settings, cal.handover.total_privilege)),
+        System::On => system(),
+    };
+    sim::run(scene, profile, ctl.as_mut(), &assessor, settings, trace)
+}
+
+/// Re-runs one event with traces (for figures): `(scene, trace off, trace on)`, or `None` when the event is not
+/// in the tables or is skipped.
+pub fn trace_event(
+    tables: &EventTables,
+    trip: &str,
+    event_id: u32,
+    variant: Variant,
+    cal: &Calibration,
+    settings: &ReplaySettings,
+    system: &SystemFactory<'_>,
+) -> Result<Option<(Scene, Trace, Trace)>, ReplayError> {
+    let ev = tables.events.iter().find(|e| e.trip == trip && e.event_id == event_id);
+    let se = tables.series.iter().find(|s| s.trip == trip && s.event_id == event_id);
+    let (Some(ev), Some(se)) = (ev, se) else { return Ok(None) };
+    let Ok(scene) = build_scene(ev, se, settings) else { return Ok(None) };
+    let profile = driver::profile(&scene, variant, settings);
+    let (mut off, mut on) = (Trace::new(), Trace::new());
+    run_one(&scene, &profile, System::Off, cal, settings, system, Some(&mut off))?;
+    run_one(&scene, &profile, System::On, cal, settings, system, Some(&mut on))?;
+    Ok(Some((scene, off, on)))
+}
+
+/// Builds the closed-loop controller for "system on" runs of one scene. Called once per run (cheap: the
+/// controller's gain cache starts empty).
+pub type SystemFactory<'a> = dyn Fn() -> Box<dyn Controller> + Sync + 'a;
+
+/// Replays every car-following and cut-in event of `tables` with every variant in `variants`, system off and on.
+/// `system` builds the system-on controller (normally [`system::factory`]); tests plug simpler loops.
+pub fn replay_tables(
+    tables: &EventTables,
+    cal: &Calibration,
+    settings: &ReplaySettings,
+    variants: &[Variant],
+    system: &SystemFactory<'_>,
+) -> Result<ReplayResult, ReplayError> {
+    replay_tables_with_progress(tables, cal, settings, variants, system, &|| {})
+}
+
+/// [`replay_tables`], calling `tick` once per event (for a progress bar).
+pub fn replay_tables_with_progress(
+    tables: &EventTables,
+    cal: &Calibration,
+    settings: &ReplaySettings,
+    variants: &[Variant],
+    system: &SystemFactory<'_>,
+    tick: &(dyn Fn() + Sync),
+) -> Result<ReplayResult, ReplayError> {
+    settings.check()?;
+    // Pair each event with its series (both sorted by trip, event_id; look up by key to be safe).
+    let mut series_by_key: std::collections::BTreeMap<(&str, u32), &crate::events::model::EventSeries> =
+        std::collections::BTreeMap::new();
+    for s in &tables.series {
+        series_by_key.insert((s.trip.as_str(), s.event_id), s);
+    }
+    let mut events: Vec<&crate::events::model::Event> = tables.events.iter().collect();
+    events.sort_by(|a, b| (a.trip.as_str(), a.event_id).cmp(&(b.trip.as_str(), b.event_id)));
+
+    type PerEvent = Result<Result<Vec<ReplayRow>, (String, u32, SkipReason)>, ReplayError>;
+    let per_event: Vec<PerEvent> = events
+        .par_iter()
+        .map(|ev| {
+            tick();
+            let Some(series) = series_by_key.get(&(ev.trip.as_str(), ev.event_id)) else {
+                return Ok(Err((ev.trip.clone(), ev.event_id, SkipReason::NoSeries)));
+            };
+            let scene = match build_scene(ev, series, settings) {
+                Ok(s) => s,
+                Err(r) => return Ok(Err((ev.trip.clone(), ev.event_id, r))),
+            };
+            let mut rows = Vec::with_capacity(variants.len() * 2);
+            for &variant in variants {
+                let profile = driver::profile(&scene, variant, settings);
+                for sys in [System::Off, System::On] {
+                    let out = run_one(&scene, &profile, sys, cal, settings, system, None)?;
+                    rows.push(ReplayRow {
+                        trip: scene.trip.clone(),
+                        event_id: scene.event_id,
+                        kind: scene.kind,
+                        label: scene.label,
+                        variant,
+                        system: sys,
+                        t0: scene.t0(),
+                        onset_t: scene.onset_t,
+                        lead_recon_err_m: scene.recon_max_err_m,
+                        outcome: out,
+                    });
+                }
+            }
+            Ok(Ok(rows))
+        })
+        .collect();
+
+    let mut result = ReplayResult::default();
+    for r in per_event {
+        match r? {
+            Ok(rows) => result.rows.extend(rows),
+            Err(skip) => result.skipped.push(skip),
+        }
+    }
+    result.rows.sort_by(|a, b| {
+        (a.trip.as_str(), a.event_id, a.variant, a.system).cmp(&(b.trip.as_str(), b.event_id, b.variant, b.system))
+    });
+    result.skipped.sort_by(|a, b| (a.0.as_str(), a.1).cmp(&(b.0.as_str(), b.1)));
+    Ok(result)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::events::model::{EventKind, Label};
+    use crate::replay::scene::tests::braking_lead;
+
+    /// Two dangerous events (lead brakes hard, the recorded driver brakes too) and one normal event
+    /// (lead at constant speed, far).
+    pub(super) fn tables() -> EventTables {
+        let mut t = EventTables::default();
+        // Lead at 20 m/s, 25 m ahead, brakes at 6 m/s² from 3 s; host at 20 m/s. Distracted: hits.
+        let (mut ev, s) = braking_lead("t1", 1, Label::Dangerous, 20.0, 25.0, 6.0, 3.0, 10.0);
+        ev.onset_t = Some(104.0);
+        t.events.push(ev);
+        t.series.push(s);
+        let (mut ev, s) = braking_lead("t0", 2, Label::Dangerous, 15.0, 20.0, 4.0, 2.0, 10.0);
+        ev.onset_t = Some(103.0);
+        t.events.push(ev);
+        t.series.push(s);
+        let (ev, s) = braking_lead("t0", 1, Label::Normal, 15.0, 40.0, 0.0, 0.0, 10.0);
+        t.events.push(ev);
+        t.series.push(s);
+        // A cut-in too short to replay.
+        let (mut ev, s) = braking_lead("t2", 1, Label::Normal, 15.0, 40.0, 0.0, 0.0, 10.0);
+        ev.kind = EventKind::CutIn;
+        ev.crossing_t = Some(109.0);
+        t.events.push(ev);
+        t.series.push(s);
+        t
+    }
+
+    fn replay_with(jobs: usize) -> ReplayResult {
+        let cal = Calibration::paper();
+        let set = ReplaySettings::default();
+        let f = system::factory(&cal, &set).unwrap();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build().unwrap();
+        pool.install(|| replay_tables(&tables(), &cal, &set, &Variant::ALL, &f)).unwrap()
+    }
+
+    #[test]
+    fn system_avoids_distracted_collisions_and_leaves_normal_driving_alone() {
+        let r = replay_with(2);
+        assert_eq!(r.skipped.len(), 1);
+        assert!(r.skipped[0].2.to_string().contains("too short"), "{:?}", r.skipped);
+        assert_eq!(r.rows.len(), 3 * 3 * 2);
+        let find = |trip: &str, id: u32, v: Variant, s: System| {
+            r.rows.iter().find(|x| x.trip == trip && x.event_id == id && x.variant == v && x.system == s).unwrap()
+        };
+        for (trip, id) in [("t1", 1), ("t0", 2)] {
+            let off = &find(trip, id, Variant::Distracted, System::Off).outcome;
+            let on = &find(trip, id, Variant::Distracted, System::On).outcome;
+            assert!(off.collision, "{trip}/{id} off: {off:?}");
+            assert!(!on.collision, "{trip}/{id} on: {on:?}");
+            assert!(on.first_brake_t.is_some() && on.max_kappa2 > 0.0);
+        }
+        let n_off = &find("t0", 1, Variant::AsRecorded, System::Off).outcome;
+        let n_on = &find("t0", 1, Variant::AsRecorded, System::On).outcome;
+        assert_eq!((n_off.max_rl, n_on.max_rl), (0, 0));
+        assert!(n_on.first_brake_t.is_none(), "{n_on:?}");
+        // Sorted output.
+        let keys: Vec<_> = r.rows.iter().map(|x| (x.trip.clone(), x.event_id, x.variant, x.system)).collect();
+        let mut sorted = keys.clone();
+        sorted.sort();
+        assert_eq!(keys, sorted);
+    }
+
+    #[test]
+    fn deterministic_across_thread_counts() {
+        assert_eq!(replay_with(1), replay_with(3));
+    }
+
+    #[test]
+    fn settings_are_checked() {
+        let s = ReplaySettings { late_delay_s: -1.0, ..Default::default() };
+        assert!(s.check().unwrap_err().to_string().contains("late_delay_s"));
+        assert!(ReplaySettings::default().check().is_ok());
+    }
+}

@@ -1,0 +1,445 @@
+//! Recorded event → replayable scene: the ego's initial state and the lead's motion as recorded.
+//!
+//! The lead's absolute speed v_t is in the event series (the extraction reconstructs it as v_h + vx_rel). Its
+//! position is integrated from that speed (trapezoidal rule) and anchored at the recorded initial gap D(t₀), in a
+//! frame where the ego's front bumper is at 0 at t₀:
+//!
+//! x_t(tᵢ) = D(t₀) + Σ ½(v_t,j + v_t,j+1)·Δt_j,   x_h,rec(tᵢ) = Σ ½(v_h,j + v_h,j+1)·Δt_j.
+//!
+//! The check against the log is e(tᵢ) = x_t(tᵢ) − x_h,rec(tᵢ) − D(tᵢ); its largest |e| is kept and an event whose
+//! reconstruction drifts beyond `lead_recon_tolerance_m` is refused: the replayed lead would not be the lead the
+//! driver saw. Short lead dropouts (≤ `max_lead_dropout_s`) are bridged linearly, as the extraction bridges them;
+//! a longer dropout means the lead was lost and the event is refused.
+//!
+//! Cut-ins start at the crossing (paper section 3.3: risk assessment of a cut-in starts when the target reaches
+//! the lane line); before it the target is in the adjacent lane and is no longitudinal constraint.
+
+use super::ReplaySettings;
+use crate::events::model::{Event, EventKind, EventSeries, Label};
+
+/// Why an event is not replayed.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SkipReason {
+    /// The event has no series in `series.parquet`.
+    NoSeries,
+    /// Series columns differ in length.
+    RaggedSeries {
+        /// Length of `t`.
+        t: usize,
+        /// Name of the column that differs.
+        column: &'static str,
+        /// Its length.
+        len: usize,
+    },
+    /// The replayable window is shorter than `min_event_s`.
+    TooShort {
+        /// Window length, s.
+        duration_s: f64,
+        /// Required, s.
+        min_s: f64,
+    },
+    /// No lead data at the window start (or none at all).
+    NoLeadAtStart {
+        /// Window start, s.
+        t: f64,
+    },
+    /// The lead is missing for longer than `max_lead_dropout_s`.
+    LeadLost {
+        /// First missing sample, s.
+        t: f64,
+        /// How long it stays missing, s (to the window end when it never comes back).
+        duration_s: f64,
+    },
+    /// Host speed or time is missing or not finite.
+    BadHost {
+        /// Sample time (or index as f64 when time itself is bad).
+        t: f64,
+        /// Column.
+        column: &'static str,
+        /// Value found.
+        value: f64,
+    },
+    /// Time is not strictly increasing or has a hole.
+    BadTime {
+        /// Sample time.
+        t: f64,
+        /// Step to the next sample, s.
+        step_s: f64,
+    },
+    /// The recorded gap is not positive at the window start (sensor fault or a recorded collision).
+    NonPositiveGap {
+        /// Window start, s.
+        t: f64,
+        /// Gap, m.
+        gap: f64,
+    },
+    /// The integrated lead position drifts from the recorded gap.
+    ReconstructionDrift {
+        /// Where the error is largest, s.
+        t: f64,
+        /// |error|, m.
+        err_m: f64,
+        /// Tolerance, m.
+        tol_m: f64,
+    },
+}
+
+impl std::fmt::Display for SkipReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::NoSeries => write!(f, "no series in the event tables"),
+            Self::RaggedSeries { t, column, len } => {
+                write!(f, "series column {column} has {len} samples but t has {t}")
+            }
+            Self::TooShort { duration_s, min_s } => {
+                write!(f, "too short to replay: {duration_s:.2} s < min_event_s = {min_s} s")
+            }
+            Self::NoLeadAtStart { t } => write!(f, "missing lead data (gap or target speed) at the start t = {t:.2} s"),
+            Self::LeadLost { t, duration_s } => {
+                write!(f, "lead lost mid-event at t = {t:.2} s for {duration_s:.2} s (more than max_lead_dropout_s)")
+            }
+            Self::BadHost { t, column, value } => write!(f, "host column {column} = {value} at t = {t:.2} s"),
+            Self::BadTime { t, step_s } => {
+                write!(f, "time not strictly increasing or with a hole at t = {t:.2} s (step {step_s:.3} s)")
+            }
+            Self::NonPositiveGap { t, gap } => write!(f, "recorded gap {gap:.2} m <= 0 at the start t = {t:.2} s"),
+            Self::ReconstructionDrift { t, err_m, tol_m } => write!(
+                f,
+                "lead position integrated from its speed is {err_m:.2} m off the recorded gap at t = {t:.2} s \
+                 (lead_recon_tolerance_m = {tol_m} m)"
+            ),
+        }
+    }
+}
+
+/// A recorded event ready for closed-loop replay. All vectors share the time base `t` (trip time, s).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scene {
+    /// Trip id.
+    pub trip: String,
+    /// Event id.
+    pub event_id: u32,
+    /// Kind.
+    pub kind: EventKind,
+    /// Label.
+    pub label: Label,
+    /// Recorded braking onset (trip time), if inside the window.
+    pub onset_t: Option<f64>,
+    /// Sample times, s, strictly increasing.
+    pub t: Vec<f64>,
+    /// Recorded host speed, m/s.
+    pub v_host: Vec<f64>,
+    /// Recorded host acceleration, m/s² (NaN where not recorded).
+    pub a_host: Vec<f64>,
+    /// Lead absolute speed (dropouts bridged), m/s.
+    pub v_target: Vec<f64>,
+    /// Recorded gap (dropouts bridged), m.
+    pub gap: Vec<f64>,
+    /// Lead rear position, m, ego front at 0 at t₀.
+    pub x_target: Vec<f64>,
+    /// Recorded host front position, m (0 at t₀).
+    pub x_host: Vec<f64>,
+    /// Largest |x_target − x_host − gap|, m.
+    pub recon_max_err_m: f64,
+}
+
+impl Scene {
+    /// Window start, s.
+    pub fn t0(&self) -> f64 {
+        self.t.first().copied().unwrap_or(0.0)
+    }
+    /// Window end, s.
+    pub fn t_end(&self) -> f64 {
+        self.t.last().copied().unwrap_or(0.0)
+    }
+    /// Window length, s.
+    pub fn duration(&self) -> f64 {
+        self.t_end() - self.t0()
+    }
+    /// Index i with t[i] ≤ tq < t[i+1] (clamped), and the interpolation weight.
+    fn locate(&self, tq: f64) -> (usize, f64) {
+        let n = self.t.len();
+        if n < 2 || tq <= self.t[0] {
+            return (0, 0.0);
+        }
+        if tq >= self.t[n - 1] {
+            return (n - 2, 1.0);
+        }
+        let i = self.t.partition_point(|&x| x <= tq).saturating_sub(1).min(n - 2);
+        let w = (tq - self.t[i]) / (self.t[i + 1] - self.t[i]);
+        (i, w)
+    }
+    fn interp(&self, col: &[f64], tq: f64) -> f64 {
+        if col.len() < 2 {
+            return col.first().copied().unwrap_or(f64::NAN);
+        }
+        let (i, w) = self.locate(tq);
+        col[i] + w * (col[i + 1] - col[i])
+    }
+    /// Lead position and speed at time `tq` (linear between samples; clamped to the window).
+    pub fn lead_at(&self, tq: f64) -> (f64, f64) {
+        (self.interp(&self.x_target, tq), self.interp(&self.v_target, tq))
+    }
+    /// Recorded host speed at `tq`.
+    pub fn v_host_at(&self, tq: f64) -> f64 {
+        self.interp(&self.v_host, tq)
+    }
+    /// Recorded gap at `tq`.
+    pub fn gap_at(&self, tq: f64) -> f64 {
+        self.interp(&self.gap, tq)
+    }
+    /// Recorded host position at `tq`.
+    pub fn x_host_at(&self, tq: f64) -> f64 {
+        self.interp(&self.x_host, tq)
+    }
+}
+
+/// Bridges NaN runs of ≤ `max_s` in `col` by linear interpolation; returns the first unbridgeable run
+/// (start time, duration) otherwise. Leading/trailing NaNs count as unbridgeable (nothing to interpolate to).
+fn bridge(t: &[f64], col: &mut [f64], max_s: f64) -> Result<(), (f64, f64)> {
+    let n = col.len();
+    let mut i = 0;
+    while i < n {
+        if col[i].is_finite() {
+            i += 1;
+            continue;
+        }
+        let start = i;
+        while i < n && !col[i].is_finite() {
+            i += 1;
+        }
+        // Run [start, i) is missing.
+        if start == 0 || i == n {
+            let end_t = if i < n { t[i] } else { t[n - 1] };
+            return Err((t[start], end_t - t[start]));
+        }
+        let (ta, tb) = (t[start - 1], t[i]);
+        let missing = tb - ta;
+        if missing > max_s + 1e-9 {
+            return Err((t[start], t[i] - t[start]));
+        }
+        let (ya, yb) = (col[start - 1], col[i]);
+        for j in start..i {
+            col[j] = ya + (yb - ya) * (t[j] - ta) / (tb - ta);
+        }
+    }
+    Ok(())
+}
+
+/// Builds the scene of one event, or says why it cannot be replayed.
+pub fn build_scene(ev: &Event, s: &EventSeries, settings: &ReplaySettings) -> Result<Scene, SkipReason> {
+    let n = s.t.len();
+    let cols: [(&'static str, usize); 4] =
+        [("v_host", s.v_host.len()), ("v_target", s.v_target.len()), ("gap", s.gap.len()), ("a_host", s.a_host.len())];
+    for (column, len) in cols {
+        if len != n {
+            return Err(SkipReason::RaggedSeries { t: n, column, len });
+        }
+    }
+    // Window: car-following from the event start, cut-ins from the crossing; clipped to the event's [t_start, t_end].
+    let start_t = match (ev.kind, ev.crossing_t) {
+        (EventKind::CutIn, Some(c)) if c.is_finite() => c.max(ev.t_start),
+        _ => ev.t_start,
+    };
+    let end_t = ev.t_end;
+    let idx: Vec<usize> = (0..n).filter(|&i| s.t[i] >= start_t - 1e-9 && s.t[i] <= end_t + 1e-9).collect();
+    let (Some(&first), Some(&last)) = (idx.first(), idx.last()) else {
+        return Err(SkipReason::TooShort { duration_s: 0.0, min_s: settings.min_event_s });
+    };
+    let range = first..last + 1;
+    let t: Vec<f64> = s.t[range.clone()].to_vec();
+    for (k, &ti) in t.iter().enumerate() {
+        if !ti.is_finite() {
+            return Err(SkipReason::BadHost { t: k as f64, column: "t", value: ti });
+        }
+    }
+    for w in t.windows(2) {
+        let step = w[1] - w[0];
+        if !(step > 0.0 && step <= settings.max_sample_step_s) {
+            return Err(SkipReason::BadTime { t: w[0], step_s: step });
+        }
+    }
+    let duration_s = t.last().copied().unwrap_or(0.0) - t[0];
+    if duration_s < settings.min_event_s {
+        return Err(SkipReason::TooShort { duration_s, min_s: settings.min_event_s });
+    }
+    let v_host: Vec<f64> = s.v_host[range.clone()].to_vec();
+    for (k, &v) in v_host.iter().enumerate() {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(SkipReason::BadHost { t: t[k], column: "v_host", value: v });
+        }
+    }
+    let a_host: Vec<f64> = s.a_host[range.clone()].to_vec();
+    let mut v_target: Vec<f64> = s.v_target[range.clone()].to_vec();
+    let mut gap: Vec<f64> = s.gap[range].to_vec();
+    if !(v_target[0].is_finite() && gap[0].is_finite()) {
+        return Err(SkipReason::NoLeadAtStart { t: t[0] });
+    }
+    if gap[0] <= 0.0 {
+        return Err(SkipReason::NonPositiveGap { t: t[0], gap: gap[0] });
+    }
+    // A lead "lost" in either column: report the earlier loss.
+    let lost_v = bridge(&t, &mut v_target, settings.max_lead_dropout_s).err();
+    let lost_g = bridge(&t, &mut gap, settings.max_lead_dropout_s).err();
+    let lost = match (lost_v, lost_g) {
+        (Some(a), Some(b)) => Some(if a.0 <= b.0 { a } else { b }),
+        (a, b) => a.or(b),
+    };
+    if let Some((lt, d)) = lost {
+        return Err(SkipReason::LeadLost { t: lt, duration_s: d });
+    }
+    // Integrate positions (trapezoidal) and check the lead against the recorded gap.
+    let mut x_target = Vec::with_capacity(t.len());
+    let mut x_host = Vec::with_capacity(t.len());
+    x_target.push(gap[0]);
+    x_host.push(0.0);
+    let mut worst = (t[0], 0.0_f64);
+    for i in 1..t.len() {
+        let dt = t[i] - t[i - 1];
+        let xt = x_target[i - 1] + 0.5 * (v_target[i - 1] + v_target[i]) * dt;
+        let xh = x_host[i - 1] + 0.5 * (v_host[i - 1] + v_host[i]) * dt;
+        x_target.push(xt);
+        x_host.push(xh);
+        let e = (xt - xh - gap[i]).abs();
+        if e > worst.1 {
+            worst = (t[i], e);
+        }
+    }
+    if worst.1 > settings.lead_recon_tolerance_m {
+        return Err(SkipReason::ReconstructionDrift { t: worst.0, err_m: worst.1, tol_m: settings.lead_recon_tolerance_m });
+    }
+    let (t0, t1) = (t[0], t[t.len() - 1]);
+    let onset_t = ev.onset_t.filter(|&o| o.is_finite() && o >= t0 && o <= t1);
+    Ok(Scene {
+        trip: ev.trip.clone(),
+        event_id: ev.event_id,
+        kind: ev.kind,
+        label: ev.label,
+        onset_t,
+        t,
+        v_host,
+        a_host,
+        v_target,
+        gap,
+        x_target,
+        x_host,
+        recon_max_err_m: worst.1,
+    })
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    /// A lead braking at `decel` from `t_brake`, host at constant speed; sampled at 10 Hz over `dur` s.
+    pub(crate) fn braking_lead(trip: &str, id: u32, label: Label, v0: f64, gap0: f64, decel: f64, t_brake: f64, dur: f64)
+    -> (Event, EventSeries) {
+        let dt = 0.1;
+        let n = (dur / dt).round() as usize + 1;
+        let mut s = EventSeries { trip: trip.into(), event_id: id, ..Default::default() };
+        let (mut xt, mut vt) = (gap0, v0);
+        let mut xh = 0.0;
+        for i in 0..n {
+            let t = 100.0 + i as f64 * dt;
+            s.t.push(t);
+            s.v_host.push(v0);
+            s.a_host.push(0.0);
+            s.v_target.push(vt);
+            s.gap.push(xt - xh);
+            s.ittc.push(f64::NAN);
+            s.tm.push(f64::NAN);
+            s.thw.push(f64::NAN);
+            s.dy.push(0.0);
+            // exact kinematics for the next sample
+            let a = if t >= 100.0 + t_brake - 1e-9 && vt > 0.0 { -decel } else { 0.0 };
+            let vn = (vt + a * dt).max(0.0);
+            xt += 0.5 * (vt + vn) * dt;
+            vt = vn;
+            xh += v0 * dt;
+        }
+        let ev = Event {
+            trip: trip.into(),
+            event_id: id,
+            kind: EventKind::CarFollowing,
+            label,
+            t_start: 100.0,
+            t_end: 100.0 + (n - 1) as f64 * dt,
+            lead_id: 7,
+            onset_t: None,
+            peak_decel: 0.0,
+            min_ttc: f64::INFINITY,
+            min_tm: f64::INFINITY,
+            min_thw: f64::INFINITY,
+            crossing_t: None,
+            section_at_onset: None,
+        };
+        (ev, s)
+    }
+
+    #[test]
+    fn reconstruction_of_exact_kinematics_matches_recorded_gap() {
+        let (ev, s) = braking_lead("a", 1, Label::Dangerous, 15.0, 30.0, 4.0, 2.0, 10.0);
+        let sc = build_scene(&ev, &s, &ReplaySettings::default()).unwrap();
+        // Trapezoidal integration of piecewise-linear speed is exact here (speed changes linearly in each step).
+        assert!(sc.recon_max_err_m < 1e-9, "{}", sc.recon_max_err_m);
+        assert_eq!(sc.x_target[0], 30.0);
+        assert!((sc.lead_at(100.05).0 - 0.5 * (sc.x_target[0] + sc.x_target[1])).abs() < 1e-12);
+    }
+
+    #[test]
+    fn skips_short_missing_lost_and_drifting() {
+        let set = ReplaySettings::default();
+        let (mut ev, s) = braking_lead("a", 1, Label::Normal, 15.0, 30.0, 0.0, 0.0, 10.0);
+        ev.t_end = 101.0;
+        assert!(matches!(build_scene(&ev, &s, &set), Err(SkipReason::TooShort { .. })));
+
+        let (ev, mut s) = braking_lead("a", 1, Label::Normal, 15.0, 30.0, 0.0, 0.0, 10.0);
+        s.gap[0] = f64::NAN;
+        assert!(matches!(build_scene(&ev, &s, &set), Err(SkipReason::NoLeadAtStart { .. })));
+
+        // A 0.2 s dropout is bridged, a 1 s dropout is a lost lead.
+        let (ev, mut s) = braking_lead("a", 1, Label::Normal, 15.0, 30.0, 0.0, 0.0, 10.0);
+        s.gap[20] = f64::NAN;
+        s.v_target[20] = f64::NAN;
+        let sc = build_scene(&ev, &s, &set).unwrap();
+        assert!((sc.gap[20] - 30.0).abs() < 1e-9);
+        for i in 40..50 {
+            s.v_target[i] = f64::NAN;
+        }
+        let r = build_scene(&ev, &s, &set).unwrap_err();
+        assert!(matches!(r, SkipReason::LeadLost { .. }), "{r}");
+        assert!(r.to_string().contains("lead lost mid-event at t = 104.00"), "{r}");
+
+        // Lead speed biased by 0.5 m/s: drifts 5 m over 10 s.
+        let (ev, mut s) = braking_lead("a", 1, Label::Normal, 15.0, 30.0, 0.0, 0.0, 10.0);
+        for v in &mut s.v_target {
+            *v += 0.5;
+        }
+        let r = build_scene(&ev, &s, &set).unwrap_err();
+        assert!(matches!(r, SkipReason::ReconstructionDrift { .. }), "{r}");
+
+        let (ev, mut s) = braking_lead("a", 1, Label::Normal, 15.0, 30.0, 0.0, 0.0, 10.0);
+        s.gap[0] = -0.2;
+        assert!(matches!(build_scene(&ev, &s, &set), Err(SkipReason::NonPositiveGap { .. })));
+        let (ev, mut s) = braking_lead("a", 1, Label::Normal, 15.0, 30.0, 0.0, 0.0, 10.0);
+        s.t[30] = s.t[29];
+        assert!(matches!(build_scene(&ev, &s, &set), Err(SkipReason::BadTime { .. })));
+        let (ev, mut s) = braking_lead("a", 1, Label::Normal, 15.0, 30.0, 0.0, 0.0, 10.0);
+        s.v_host.pop();
+        assert!(matches!(build_scene(&ev, &s, &set), Err(SkipReason::RaggedSeries { .. })));
+    }
+
+    #[test]
+    fn cut_in_window_starts_at_crossing() {
+        let (mut ev, mut s) = braking_lead("a", 1, Label::Normal, 15.0, 30.0, 0.0, 0.0, 10.0);
+        ev.kind = EventKind::CutIn;
+        ev.crossing_t = Some(103.0);
+        // Before the crossing the target is not the lead: no data there must not matter.
+        for i in 0..30 {
+            s.gap[i] = f64::NAN;
+            s.v_target[i] = f64::NAN;
+        }
+        let sc = build_scene(&ev, &s, &ReplaySettings::default()).unwrap();
+        assert!((sc.t0() - 103.0).abs() < 1e-9);
+    }
+}
