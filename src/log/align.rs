@@ -26,6 +26,7 @@ pub fn nearest_one(t: &[f64], q: f64, tol: f64) -> Option<usize> {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

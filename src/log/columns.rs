@@ -40,6 +40,8 @@ pub(crate) enum Cell {
     I(i64),
     U(u64),
     B(bool),
+    /// A string that is a canonical class name (no allocation).
+    Class(TargetClass),
     S(String),
 }
 
@@ -89,7 +91,7 @@ impl<'m> Builder<'m> {
     }
 
     fn class_of(&self, s: &str) -> Option<TargetClass> {
-        TargetClass::parse(s).or_else(|| self.classes.and_then(|c| c.get(s).or_else(|| c.get(s.trim())).copied()))
+        class_fast(s).or_else(|| self.classes.and_then(|c| c.get(s).or_else(|| c.get(s.trim())).copied()))
     }
 
     /// Parses one CSV cell of column `i` at 1-based data `row`.
@@ -119,7 +121,7 @@ impl<'m> Builder<'m> {
             },
             ColData::Class(_) => {
                 let s = String::from_utf8_lossy(text);
-                match self.class_of(&s) {
+                match self.class_of(s.as_ref()) {
                     Some(c) => {
                         if let Some(ColData::Class(v)) = self.cols[i].as_mut() {
                             v.push(c);
@@ -164,7 +166,11 @@ impl<'m> Builder<'m> {
 
     fn push_cell(&mut self, i: usize, cell: Cell, row: usize) -> Result<(), LogError> {
         let kind = self.ch.columns()[i].kind;
-        let class = if let Cell::S(s) = &cell { self.class_of(s) } else { None };
+        let class = match &cell {
+            Cell::Class(c) => Some(*c),
+            Cell::S(s) => self.class_of(s),
+            _ => None,
+        };
         let describe = |c: &Cell| match c {
             Cell::Absent => "<absent>".to_string(),
             Cell::Null => "null".to_string(),
@@ -172,6 +178,7 @@ impl<'m> Builder<'m> {
             Cell::I(x) => x.to_string(),
             Cell::U(x) => x.to_string(),
             Cell::B(b) => b.to_string(),
+            Cell::Class(c) => c.as_str().to_string(),
             Cell::S(s) => s.clone(),
         };
         let ok = match (self.cols[i].as_mut(), &cell) {
@@ -302,16 +309,30 @@ fn trim(b: &[u8]) -> &[u8] {
     b.trim_ascii()
 }
 
-/// Parses a number; an empty cell is NaN (a missing value).
+/// Parses a number (correctly rounded, from bytes: no UTF-8 pass); an empty cell is NaN (a missing value).
 pub(crate) fn parse_f64(b: &[u8]) -> Option<f64> {
-    let s = std::str::from_utf8(b).ok()?;
-    match s.parse::<f64>() {
+    match fast_float2::parse::<f64, _>(b) {
         Ok(x) => Some(x),
         Err(_) => {
-            let t = s.trim();
-            if t.is_empty() { Some(f64::NAN) } else { t.parse::<f64>().ok() }
+            let t = trim(b);
+            if t.is_empty() { Some(f64::NAN) } else { fast_float2::parse::<f64, _>(t).ok() }
         }
     }
+}
+
+/// A canonical class name, case-insensitive, without allocating.
+pub(crate) fn class_fast(s: &str) -> Option<TargetClass> {
+    let s = s.trim();
+    [
+        TargetClass::Car,
+        TargetClass::Truck,
+        TargetClass::Motorcycle,
+        TargetClass::Bicycle,
+        TargetClass::Pedestrian,
+        TargetClass::Unknown,
+    ]
+    .into_iter()
+    .find(|c| c.as_str().eq_ignore_ascii_case(s))
 }
 
 fn parse_bool(b: &[u8]) -> Option<bool> {
@@ -348,6 +369,7 @@ pub(crate) fn push_f64(out: &mut Vec<u8>, x: f64, json: bool) {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

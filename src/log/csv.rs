@@ -117,7 +117,19 @@ pub(crate) fn write_atomic(path: &Path, write: impl FnOnce(&mut dyn Write) -> st
         write(&mut w).map_err(err)?;
         w.flush().map_err(err)?;
     }
-    tmp.persist(path).map_err(|e| err(e.error))?;
+    publish(tmp, path)
+}
+
+/// Gives a finished temp file the usual permissions (temp files are created 0600) and renames it to `path`.
+pub(crate) fn publish(tmp: tempfile::NamedTempFile, path: &Path) -> Result<(), LogError> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        tmp.as_file()
+            .set_permissions(std::fs::Permissions::from_mode(0o644))
+            .map_err(|e| LogError::io(path.display(), e))?;
+    }
+    tmp.persist(path).map_err(|e| LogError::io(path.display(), e.error))?;
     Ok(())
 }
 
@@ -265,6 +277,7 @@ pub fn read_trip(dir: &Path, mapping: Option<&Mapping>) -> Result<Trip, LogError
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
     use crate::log::test_util::sample_trip;

@@ -77,6 +77,7 @@ fn walk(dir: &Path, depth: usize, out: &mut Vec<TripSource>) -> Result<(), LogEr
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

@@ -182,6 +182,7 @@ pub(crate) fn snippet(s: &str) -> String {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

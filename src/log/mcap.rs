@@ -229,8 +229,7 @@ pub fn write_trip(path: &Path, trip: &Trip, opts: &McapWriteOptions) -> Result<(
         let mut buf = w.into_inner();
         buf.flush().map_err(|e| LogError::io(&file, e))?;
     }
-    tmp.persist(path).map_err(|e| LogError::io(&file, e.error))?;
-    Ok(())
+    super::csv::publish(tmp, path)
 }
 
 // ---------------------------------------------------------------- reading
@@ -265,7 +264,7 @@ impl<'de> Visitor<'de> for CellVisitor {
         Ok(Cell::B(v))
     }
     fn visit_str<E: de::Error>(self, v: &str) -> Result<Cell, E> {
-        Ok(Cell::S(v.to_string()))
+        Ok(super::columns::class_fast(v).map_or_else(|| Cell::S(v.to_string()), Cell::Class))
     }
     fn visit_unit<E: de::Error>(self) -> Result<Cell, E> {
         Ok(Cell::Null)
@@ -318,9 +317,10 @@ impl<'de> Visitor<'de> for KeySeed<'_> {
 /// One JSON object → cells; with `array`, the nested target objects go to `rows`.
 struct ObjSeed<'a> {
     names: &'a [(String, usize)],
-    cells: &'a mut Vec<Cell>,
+    cells: &'a mut [Cell],
     array: Option<&'a str>,
-    rows: Option<&'a mut Vec<Vec<Cell>>>,
+    /// Target rows of a frame, flat (`width` cells per row).
+    rows: Option<&'a mut Vec<Cell>>,
     width: usize,
 }
 
@@ -361,7 +361,7 @@ impl<'de> Visitor<'de> for ObjSeed<'_> {
 
 struct ArraySeed<'a> {
     names: &'a [(String, usize)],
-    rows: &'a mut Vec<Vec<Cell>>,
+    rows: &'a mut Vec<Cell>,
     width: usize,
 }
 
@@ -379,11 +379,13 @@ impl<'de> Visitor<'de> for ArraySeed<'_> {
     }
     fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<(), A::Error> {
         loop {
-            let mut cells = vec![Cell::Absent; self.width];
-            let seed = ObjSeed { names: self.names, cells: &mut cells, array: None, rows: None, width: self.width };
-            match seq.next_element_seed(seed)? {
-                Some(_) => self.rows.push(cells),
-                None => return Ok(()),
+            let start = self.rows.len();
+            self.rows.resize(start + self.width, Cell::Absent);
+            let cells = &mut self.rows[start..];
+            let seed = ObjSeed { names: self.names, cells, array: None, rows: None, width: self.width };
+            if seq.next_element_seed(seed)?.is_none() {
+                self.rows.truncate(start);
+                return Ok(());
             }
         }
     }
@@ -395,6 +397,9 @@ struct ChanState<'m> {
     names: Vec<(String, usize)>,
     array: Option<String>,
     seen: bool,
+    /// Reused buffers: the message's own fields, and its target rows (flat).
+    cells: Vec<Cell>,
+    rows: Vec<Cell>,
 }
 
 impl<'m> ChanState<'m> {
@@ -404,7 +409,8 @@ impl<'m> ChanState<'m> {
         let names = (0..ch.columns().len()).map(|i| (b.source_name(i).to_string(), i)).collect();
         let array = (ch == Channel::Targets)
             .then(|| cm.and_then(|m| m.array.clone()).unwrap_or_else(|| "targets".to_string()));
-        Self { b, names, array, seen: false }
+        let width = ch.columns().len();
+        Self { b, names, array, seen: false, cells: vec![Cell::Absent; width], rows: Vec::new() }
     }
 
     /// Declares the columns a channel's `columns` metadata lists (canonical names).
@@ -422,16 +428,16 @@ impl<'m> ChanState<'m> {
 
     fn message(&mut self, data: &[u8], log_time: u64) -> Result<(), LogError> {
         let width = self.b.ch.columns().len();
-        let mut cells = vec![Cell::Absent; width];
-        let mut rows: Vec<Vec<Cell>> = Vec::new();
+        self.cells.iter_mut().for_each(|c| *c = Cell::Absent);
+        self.rows.clear();
         let is_targets = self.array.is_some();
         let parsed = {
             let mut de = serde_json::Deserializer::from_slice(data);
             let seed = ObjSeed {
                 names: &self.names,
-                cells: &mut cells,
+                cells: &mut self.cells,
                 array: self.array.as_deref(),
-                rows: is_targets.then_some(&mut rows),
+                rows: is_targets.then_some(&mut self.rows),
                 width,
             };
             seed.deserialize(&mut de).and_then(|had| de.end().map(|()| had))
@@ -447,21 +453,21 @@ impl<'m> ChanState<'m> {
                 });
             }
         };
-        if matches!(cells[0], Cell::Absent) {
-            cells[0] = Cell::F(log_time as f64 / 1e9);
+        if matches!(self.cells[0], Cell::Absent) {
+            self.cells[0] = Cell::F(log_time as f64 / 1e9);
         }
         if !had_array {
             let row = self.b.rows + 1;
-            return self.b.push_cells(&mut cells, row);
+            return self.b.push_cells(&mut self.cells, row);
         }
-        for mut r in rows {
-            for (c, frame) in r.iter_mut().zip(cells.iter()) {
+        for r in self.rows.chunks_mut(width) {
+            for (c, frame) in r.iter_mut().zip(self.cells.iter()) {
                 if matches!(c, Cell::Absent) {
                     *c = frame.clone();
                 }
             }
             let row = self.b.rows + 1;
-            self.b.push_cells(&mut r, row)?;
+            self.b.push_cells(r, row)?;
         }
         Ok(())
     }
@@ -557,6 +563,7 @@ pub fn read_trip(path: &Path, mapping: Option<&Mapping>) -> Result<Trip, LogErro
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
     use crate::log::test_util::sample_trip;

@@ -1,6 +1,8 @@
 //! Property test (issue 2 "Must show"): CSV → MCAP → CSV keeps every value bit-exact, for random trips with
 //! random optional columns, awkward floats (±0, subnormals, extremes) and every MCAP layout.
 
+#![allow(clippy::unwrap_used)]
+
 use super::mcap::{Compression, McapWriteOptions};
 use super::trip::{EgoChannel, LaneChannel, TargetChannel, TargetClass, Trip, TripMeta};
 use proptest::prelude::*;

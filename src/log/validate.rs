@@ -351,6 +351,7 @@ pub fn check_source(src: &TripSource, mapping: Option<&Mapping>, s: &ValidateSet
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
     use crate::log::test_util::sample_trip;

@@ -1,3 +1,5 @@
 //! End-to-end CLI tests: one test binary (`cargo test --test cli`), one module per command.
 
 mod calibrate;
+mod extract;
+mod validate;

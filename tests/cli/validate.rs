@@ -2,6 +2,8 @@
 //! sits next to a clean one; the message names file, channel and row; the clean trip is still checked ("ok");
 //! exit 3; `--strict` exits 1; never a panic.
 
+#![allow(clippy::unwrap_used)]
+
 use ndrisk::log::mcap::{Compression, McapWriteOptions};
 use ndrisk::log::{EgoChannel, LaneChannel, TargetChannel, TargetClass, Trip, TripMeta};
 use std::path::Path;
