@@ -302,10 +302,23 @@ pub fn replay_tables_with_progress(
                 Err(r) => return Ok(Err((ev.trip.clone(), ev.event_id, r))),
             };
             let mut rows = Vec::with_capacity(variants.len() * 2);
+            // Variants whose profiles coincide (events without a braking onset) give identical runs: run once.
+            let mut done: Vec<(driver::DriverProfile, [RunOutcome; 2])> = Vec::new();
             for &variant in variants {
                 let profile = driver::profile(&scene, variant, settings);
-                for sys in [System::Off, System::On] {
-                    let out = run_one(&scene, &profile, sys, cal, settings, system, None)?;
+                let cached = done.iter().find(|(p, _)| *p == profile).map(|(_, o)| o.clone());
+                let outs = match cached {
+                    Some(o) => o,
+                    None => {
+                        let o = [
+                            run_one(&scene, &profile, System::Off, cal, settings, system, None)?,
+                            run_one(&scene, &profile, System::On, cal, settings, system, None)?,
+                        ];
+                        done.push((profile, o.clone()));
+                        o
+                    }
+                };
+                for (sys, out) in [System::Off, System::On].into_iter().zip(outs) {
                     rows.push(ReplayRow {
                         trip: scene.trip.clone(),
                         event_id: scene.event_id,

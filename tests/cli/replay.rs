@@ -1,0 +1,238 @@
+//! `ndrisk replay` end to end (issue 6, "Must show"):
+//! - on a `synth` dataset, `distracted` drivers on dangerous events: the system avoids most collisions the driver
+//!   alone has; on normal events (`as-recorded`, what the driver really did) it rarely goes beyond RL1 — both rates
+//!   read from `replay_summary.json` and checked against fixed bounds (justified in docs/replay.md from the
+//!   measured rates, printed here with `--nocapture`);
+//! - on the real OpenACC sample (imported), the `as-recorded` system-off replay of the hardest recorded braking
+//!   event reproduces the recorded gap within `FAITHFUL_GAP_M` (the figure is printed);
+//! - output is byte-identical with `--jobs 1` and `--jobs 2`;
+//! - events that cannot be replayed are skipped with a warning naming trip and event (exit code 3).
+
+use ndrisk::events::{Event, EventKind, EventSeries, EventTables, Label, write_tables};
+use std::path::{Path, PathBuf};
+use std::process::Output;
+
+/// Synth population: trips and seed.
+const TRIPS: &str = "40";
+const SEED: &str = "606";
+/// Bound on the share of driver-alone collisions the system must avoid (distracted, dangerous events).
+const MIN_AVOIDED_RATE: f64 = 0.8;
+/// Bound on the share of normal events on which the system goes beyond RL1 (as-recorded driver).
+const MAX_BEYOND_RL1_RATE: f64 = 0.1;
+/// Faithfulness of the as-recorded, system-off replay on real data: max |gap_sim − gap_rec|, m.
+const FAITHFUL_GAP_M: f64 = 0.5;
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn ndrisk(args: &[&str]) -> Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_ndrisk"))
+        .args(args)
+        .env("CI", "1")
+        .env("SOURCE_DATE_EPOCH", "1700000000")
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run ndrisk: {e}"))
+}
+
+fn s(p: &Path) -> String {
+    p.display().to_string()
+}
+
+fn ok(out: &Output, what: &str) {
+    assert!(
+        out.status.success() || out.status.code() == Some(3),
+        "{what} failed ({:?}):\n{}",
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+fn paper_cal() -> String {
+    s(&repo().join("fixtures/calibration/paper.toml"))
+}
+
+fn summary(dir: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(dir.join("replay_summary.json")).unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+fn variant<'a>(sum: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
+    sum["variants"].as_array().unwrap().iter().find(|v| v["variant"] == name).unwrap()
+}
+
+/// synth → extract, once per test binary run.
+fn synth_events(root: &Path) -> PathBuf {
+    let logs = root.join("logs");
+    ok(&ndrisk(&["synth", "--out", &s(&logs), "--trips", TRIPS, "--seed", SEED]), "synth");
+    let ev = root.join("events");
+    ok(&ndrisk(&["extract", &s(&logs), "--out", &s(&ev)]), "extract");
+    ev
+}
+
+#[test]
+fn synth_system_avoids_distracted_collisions_and_rarely_escalates_on_normal_events() {
+    let dir = tempfile::tempdir().unwrap();
+    let ev = synth_events(dir.path());
+    let out1 = dir.path().join("replay1");
+    let out2 = dir.path().join("replay2");
+    let cal = paper_cal();
+    let r1 = ndrisk(&["--jobs", "1", "replay", &s(&ev), "--calibration", &cal, "--out", &s(&out1)]);
+    ok(&r1, "replay --jobs 1");
+    let r2 = ndrisk(&["--jobs", "2", "replay", &s(&ev), "--calibration", &cal, "--out", &s(&out2), "--no-plots"]);
+    ok(&r2, "replay --jobs 2");
+
+    // Determinism across --jobs.
+    for f in ["replay.csv", "replay_summary.json"] {
+        let a = std::fs::read(out1.join(f)).unwrap();
+        let b = std::fs::read(out2.join(f)).unwrap();
+        assert!(a == b, "{f} differs between --jobs 1 and --jobs 2");
+    }
+    for f in ["replay_event_1.svg", "replay_event_1.png", "replay_impact_reduction.svg", "replay_impact_reduction.png"]
+    {
+        assert!(out1.join(f).exists(), "missing figure {f}");
+    }
+
+    let sum = summary(&out1);
+    let dis = &variant(&sum, "distracted")["dangerous"];
+    let rec_normal = &variant(&sum, "as-recorded")["normal"];
+    eprintln!(
+        "replay synth (seed {SEED}, {TRIPS} trips): {} events replayed, {} skipped",
+        sum["events_replayed"], sum["events_skipped"]
+    );
+    for v in ["as-recorded", "late", "distracted"] {
+        let x = variant(&sum, v);
+        eprintln!("  {v} dangerous: {}", x["dangerous"]);
+        eprintln!("  {v} normal:    {}", x["normal"]);
+    }
+    let off = dis["collisions_off"].as_u64().unwrap();
+    assert!(off >= 5, "too few distracted collisions ({off}) to measure a benefit");
+    let avoided = dis["avoided_rate"].as_f64().unwrap();
+    assert!(avoided >= MIN_AVOIDED_RATE, "distracted: system avoided only {avoided:.3} of {off} collisions");
+    let n_normal = rec_normal["events"].as_u64().unwrap();
+    assert!(n_normal >= 10, "too few normal events ({n_normal})");
+    let beyond = rec_normal["beyond_rl1_rate"].as_f64().unwrap();
+    assert!(beyond <= MAX_BEYOND_RL1_RATE, "normal events: system beyond RL1 on {beyond:.3} of {n_normal}");
+    // The system never turns a clear normal event into a collision.
+    assert_eq!(rec_normal["new_collisions"].as_u64(), Some(0));
+}
+
+/// The hardest braking event of the imported OpenACC sample: as-recorded, system off, replays the recorded gap.
+#[test]
+fn openacc_hardest_braking_event_replays_faithfully() {
+    let real =
+        std::env::var_os("NDRISK_REAL_DATA").map_or_else(|| PathBuf::from("/work/shared/data/real"), PathBuf::from);
+    let src = real.join("openacc");
+    if !src.is_dir() {
+        println!("note: {} not found: OpenACC replay test skipped (set NDRISK_REAL_DATA)", src.display());
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let logs = dir.path().join("logs");
+    ok(&ndrisk(&["import", "openacc", &s(&src), "--out", &s(&logs)]), "import openacc");
+    let ev = dir.path().join("events");
+    ok(&ndrisk(&["extract", &s(&logs), "--out", &s(&ev)]), "extract");
+    let out = dir.path().join("replay");
+    let r = ndrisk(&["replay", &s(&ev), "--calibration", &paper_cal(), "--out", &s(&out), "--variants", "as-recorded"]);
+    ok(&r, "replay");
+    let tables = ndrisk::events::read_tables(&ev).unwrap();
+    // Hardest recorded braking among the replayed events.
+    let csv = std::fs::read_to_string(out.join("replay.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<String>> = csv.lines().skip(1).map(|l| l.split(',').map(str::to_string).collect()).collect();
+    let offs: Vec<&Vec<String>> = rows.iter().filter(|r| r[col("system")] == "off").collect();
+    assert!(!offs.is_empty(), "no OpenACC event replayed:\n{}", String::from_utf8_lossy(&r.stderr));
+    let hardest = offs
+        .iter()
+        .max_by(|a, b| {
+            let pd = |r: &Vec<String>| {
+                let e = tables
+                    .events
+                    .iter()
+                    .find(|e| e.trip == r[col("trip")] && e.event_id.to_string() == r[col("event_id")]);
+                e.map(|e| e.peak_decel).unwrap_or(0.0)
+            };
+            pd(a).total_cmp(&pd(b))
+        })
+        .unwrap();
+    let err: f64 = hardest[col("gap_err_max_m")].parse().unwrap();
+    let recon: f64 = hardest[col("lead_recon_err_m")].parse().unwrap();
+    let ev_row = tables
+        .events
+        .iter()
+        .find(|e| e.trip == hardest[col("trip")] && e.event_id.to_string() == hardest[col("event_id")])
+        .unwrap();
+    eprintln!(
+        "openacc: {} events replayed of {}; hardest braking: trip {} event {} (peak decel {:.2} m/s², {:.1} s): \
+         max |gap_sim − gap_rec| = {err:.3} m (lead reconstruction alone {recon:.3} m)",
+        offs.len(),
+        tables.events.len(),
+        ev_row.trip,
+        ev_row.event_id,
+        ev_row.peak_decel,
+        ev_row.t_end - ev_row.t_start
+    );
+    assert!(err <= FAITHFUL_GAP_M, "as-recorded replay off the recorded gap by {err} m");
+}
+
+fn series_event(trip: &str, id: u32, dur: f64, lose_lead: bool) -> (Event, EventSeries) {
+    let dt = 0.1;
+    let n = (dur / dt).round() as usize + 1;
+    let mut s = EventSeries { trip: trip.into(), event_id: id, ..Default::default() };
+    for i in 0..n {
+        let t = i as f64 * dt;
+        s.t.push(t);
+        s.v_host.push(15.0);
+        s.a_host.push(0.0);
+        let lost = lose_lead && (20..40).contains(&i);
+        s.v_target.push(if lost { f64::NAN } else { 15.0 });
+        s.gap.push(if lost { f64::NAN } else { 30.0 });
+        s.ittc.push(0.0);
+        s.tm.push(1.0);
+        s.thw.push(2.0);
+        s.dy.push(0.0);
+    }
+    let e = Event {
+        trip: trip.into(),
+        event_id: id,
+        kind: EventKind::CarFollowing,
+        label: Label::Normal,
+        t_start: 0.0,
+        t_end: (n - 1) as f64 * dt,
+        lead_id: 1,
+        onset_t: None,
+        peak_decel: 0.0,
+        min_ttc: f64::INFINITY,
+        min_tm: 1.0,
+        min_thw: 2.0,
+        crossing_t: None,
+        section_at_onset: None,
+    };
+    (e, s)
+}
+
+#[test]
+fn unreplayable_events_are_skipped_with_trip_and_event() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut t = EventTables::default();
+    for (id, dur, lose) in [(1, 8.0, false), (2, 1.0, false), (3, 8.0, true)] {
+        let (e, s) = series_event("trip_a", id, dur, lose);
+        t.events.push(e);
+        t.series.push(s);
+    }
+    let ev = dir.path().join("events");
+    write_tables(&ev, &t).unwrap();
+    let out = dir.path().join("out");
+    let r = ndrisk(&["replay", &s(&ev), "--calibration", &paper_cal(), "--out", &s(&out), "--no-plots"]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(3), "{err}");
+    assert!(err.contains("trip trip_a event 2 skipped: too short"), "{err}");
+    assert!(err.contains("trip trip_a event 3 skipped: lead lost mid-event at t = 2.00 s"), "{err}");
+    let sum = summary(&out);
+    assert_eq!(sum["events_replayed"], 1);
+    assert_eq!(sum["events_skipped"], 2);
+    // --strict stops at the first.
+    let r = ndrisk(&["--strict", "replay", &s(&ev), "--calibration", &paper_cal(), "--out", &s(&out), "--no-plots"]);
+    assert_eq!(r.status.code(), Some(1));
+}
