@@ -2,6 +2,5 @@
 
 mod calibrate;
 mod extract;
-mod import;
 mod replay;
 mod validate;
