@@ -77,7 +77,12 @@ fn make_trip(k: usize, hours: f64) -> Trip {
         t: tl,
     };
     Trip {
-        meta: TripMeta { id: format!("bench_{k:03}"), vehicle: "bench".into(), source: "bench_ingest".into(), notes: String::new() },
+        meta: TripMeta {
+            id: format!("bench_{k:03}"),
+            vehicle: "bench".into(),
+            source: "bench_ingest".into(),
+            notes: String::new(),
+        },
         ego: EgoChannel {
             brake: Some(accel.iter().map(|a| *a < -1.0).collect()),
             brake_pressure: Some(accel.iter().map(|a| (-a * 20.0).max(0.0)).collect()),
@@ -97,9 +102,7 @@ fn dir_bytes(p: &Path) -> u64 {
     if p.is_file() {
         return std::fs::metadata(p).map(|m| m.len()).unwrap_or(0);
     }
-    std::fs::read_dir(p)
-        .map(|rd| rd.flatten().map(|e| dir_bytes(&e.path())).sum())
-        .unwrap_or(0)
+    std::fs::read_dir(p).map(|rd| rd.flatten().map(|e| dir_bytes(&e.path())).sum()).unwrap_or(0)
 }
 
 /// Peak resident set (VmHWM) in MiB.
@@ -143,7 +146,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         largest_samples = largest_samples.max(trip.samples());
         largest_mib = largest_mib.max(trip_bytes(&trip) as f64 / 1048576.0);
         ndrisk::log::csv::write_trip(&csv_root.join(format!("trip_{k:03}")), &trip)?;
-        ndrisk::log::mcap::write_trip(&mcap_root.join(format!("trip_{k:03}.mcap")), &trip, &McapWriteOptions::default())?;
+        ndrisk::log::mcap::write_trip(
+            &mcap_root.join(format!("trip_{k:03}.mcap")),
+            &trip,
+            &McapWriteOptions::default(),
+        )?;
     }
     let gen_s = t0.elapsed().as_secs_f64();
     let (csv_bytes, mcap_bytes) = (dir_bytes(&csv_root), dir_bytes(&mcap_root));
@@ -187,7 +194,8 @@ fn trip_bytes(t: &Trip) -> usize {
     let b = |v: &Option<Vec<bool>>| v.as_ref().map_or(0, Vec::len);
     let e = &t.ego;
     let g = &t.targets;
-    let ego = e.t.len() * 16 + f(&e.accel) + f(&e.brake_pressure) + f(&e.yaw_rate) + f(&e.steer) + b(&e.brake) + b(&e.adas);
+    let ego =
+        e.t.len() * 16 + f(&e.accel) + f(&e.brake_pressure) + f(&e.yaw_rate) + f(&e.steer) + b(&e.brake) + b(&e.adas);
     let tg = g.t.len() * (8 * 5 + 1) + f(&g.ax_rel) + f(&g.width) + f(&g.length);
     let l = t.lanes.as_ref().map_or(0, |l| l.t.len() * 24 + f(&l.quality));
     ego + tg + l

@@ -26,8 +26,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         Some(p) => Some(Mapping::load(p).with_context(|| format!("cannot use mapping {}", p.display()))?),
         None => None,
     };
-    let sources =
-        find_trips(&args.logs).with_context(|| format!("cannot search {} for trips", args.logs.display()))?;
+    let sources = find_trips(&args.logs).with_context(|| format!("cannot search {} for trips", args.logs.display()))?;
     if sources.is_empty() {
         anyhow::bail!("no trips under {} (a trip is a folder with ego.csv or an .mcap file)", args.logs.display());
     }

@@ -33,14 +33,10 @@ mod tests {
     #[test]
     fn nearest_with_tolerance() {
         let t = [0.0, 0.1, 0.2, 0.5];
-        assert_eq!(nearest_within(&t, &[0.04, 0.06, 0.35, 0.36, 0.9, -0.1], 0.15), vec![
-            Some(0),
-            Some(1),
-            Some(2),
-            Some(3),
-            None,
-            Some(0)
-        ]);
+        assert_eq!(
+            nearest_within(&t, &[0.04, 0.06, 0.35, 0.36, 0.9, -0.1], 0.15),
+            vec![Some(0), Some(1), Some(2), Some(3), None, Some(0)]
+        );
         assert_eq!(nearest_one(&t, 0.05, 0.15), Some(0), "tie goes to the earlier sample");
         assert_eq!(nearest_one(&[], 0.0, 1.0), None);
         assert_eq!(nearest_one(&t, f64::NAN, 1.0), None);

@@ -141,8 +141,8 @@ impl<'m> Builder<'m> {
 
     /// Appends one JSON row (`cells` indexed by canonical column; `Absent` where the message lacks the field).
     pub fn push_cells(&mut self, cells: &mut [Cell], row: usize) -> Result<(), LogError> {
-        for i in 0..self.cols.len() {
-            let cell = std::mem::take(&mut cells[i]);
+        for (i, slot) in cells.iter_mut().enumerate().take(self.cols.len()) {
+            let cell = std::mem::take(slot);
             let kind = self.ch.columns()[i].kind;
             if self.cols[i].is_none() {
                 if matches!(cell, Cell::Absent) {
@@ -157,8 +157,7 @@ impl<'m> Builder<'m> {
                 }
                 self.cols[i] = Some(data);
             }
-            let r = self.push_cell(i, cell, row);
-            r?;
+            self.push_cell(i, cell, row)?;
         }
         self.rows += 1;
         Ok(())
@@ -181,7 +180,7 @@ impl<'m> Builder<'m> {
             Cell::Class(c) => c.as_str().to_string(),
             Cell::S(s) => s.clone(),
         };
-        let ok = match (self.cols[i].as_mut(), &cell) {
+        match (self.cols[i].as_mut(), &cell) {
             (Some(ColData::F64(v)), c) => match c {
                 Cell::Absent | Cell::Null => v.push(f64::NAN),
                 Cell::F(x) => v.push(*x),
@@ -207,8 +206,7 @@ impl<'m> Builder<'m> {
                 None => return Err(self.bad_value(i, row, &describe(&cell), CLASS_EXPECTED)),
             },
             (None, _) => {}
-        };
-        let () = ok;
+        }
         Ok(())
     }
 
@@ -217,8 +215,13 @@ impl<'m> Builder<'m> {
         for (i, c) in self.ch.columns().iter().enumerate() {
             if c.required && self.cols[i].is_none() {
                 let src = self.source_name(i);
-                let column = if src == c.name { c.name.to_string() } else { format!("{} (mapped from `{src}`)", c.name) };
-                return Err(LogError::MissingColumn { file: self.file.clone(), channel: self.ch.name().into(), column });
+                let column =
+                    if src == c.name { c.name.to_string() } else { format!("{} (mapped from `{src}`)", c.name) };
+                return Err(LogError::MissingColumn {
+                    file: self.file.clone(),
+                    channel: self.ch.name().into(),
+                    column,
+                });
             }
         }
         Ok(())

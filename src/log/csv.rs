@@ -108,7 +108,10 @@ fn check_lengths(file: &str, ch: Channel, cols: &[(&'static str, Out<'_>)]) -> R
 }
 
 /// Writes `bytes` to `path` atomically (temp file in the same folder, then rename).
-pub(crate) fn write_atomic(path: &Path, write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) -> Result<(), LogError> {
+pub(crate) fn write_atomic(
+    path: &Path,
+    write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<(), LogError> {
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     let err = |e: std::io::Error| LogError::io(path.display(), e);
     let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(err)?;
@@ -194,7 +197,11 @@ fn read_channel<'m>(
         Err(e) => return Err(csv_error(&file, ch, 0, e)),
     };
     if headers.is_empty() || (headers.len() == 1 && headers[0].trim_ascii().is_empty()) {
-        return Err(LogError::Empty { file, channel: ch.name().into(), message: "file is empty (no header line)".into() });
+        return Err(LogError::Empty {
+            file,
+            channel: ch.name().into(),
+            message: "file is empty (no header line)".into(),
+        });
     }
     // Map header positions to canonical columns.
     let cap = (size / 40).min(1 << 24) as usize;
@@ -239,7 +246,12 @@ fn csv_error(file: &str, ch: Channel, row: usize, e: csv::Error) -> LogError {
         _ => e.to_string(),
     };
     if row == 0 {
-        return LogError::BadRow { file: file.into(), channel: ch.name().into(), row: 0, message: format!("header {message}") };
+        return LogError::BadRow {
+            file: file.into(),
+            channel: ch.name().into(),
+            row: 0,
+            message: format!("header {message}"),
+        };
     }
     LogError::BadRow { file: file.into(), channel: ch.name().into(), row, message: format!("row {message}") }
 }
@@ -264,9 +276,8 @@ pub fn read_trip(dir: &Path, mapping: Option<&Mapping>) -> Result<Trip, LogError
     let cm = |ch: Channel| mapping.map(|m| m.channel(ch));
     let meta = read_meta(dir)?;
     let ego = read_channel(&dir.join(name(Channel::Ego)), Channel::Ego, cm(Channel::Ego), mapping)?.into_ego()?;
-    let targets =
-        read_channel(&dir.join(name(Channel::Targets)), Channel::Targets, cm(Channel::Targets), mapping)?
-            .into_targets()?;
+    let targets = read_channel(&dir.join(name(Channel::Targets)), Channel::Targets, cm(Channel::Targets), mapping)?
+        .into_targets()?;
     let lanes_path = dir.join(name(Channel::Lanes));
     let lanes = if lanes_path.exists() {
         Some(read_channel(&lanes_path, Channel::Lanes, cm(Channel::Lanes), mapping)?.into_lanes()?)

@@ -407,8 +407,8 @@ impl<'m> ChanState<'m> {
         let cm = mapping.map(|m| m.channel(ch));
         let b = Builder::new(ch, file.to_string(), cm, mapping.map(|m| &m.classes));
         let names = (0..ch.columns().len()).map(|i| (b.source_name(i).to_string(), i)).collect();
-        let array = (ch == Channel::Targets)
-            .then(|| cm.and_then(|m| m.array.clone()).unwrap_or_else(|| "targets".to_string()));
+        let array =
+            (ch == Channel::Targets).then(|| cm.and_then(|m| m.array.clone()).unwrap_or_else(|| "targets".to_string()));
         let width = ch.columns().len();
         Self { b, names, array, seen: false, cells: vec![Cell::Absent; width], rows: Vec::new() }
     }
@@ -641,7 +641,8 @@ mod tests {
             let s = w.add_schema("x", "jsonschema", b"{}").unwrap();
             let e = w.add_channel(s, "/can", "json", &BTreeMap::new()).unwrap();
             let t = w.add_channel(s, "/radar", "json", &BTreeMap::new()).unwrap();
-            let hdr = |c, lt| mcap::records::MessageHeader { channel_id: c, sequence: 0, log_time: lt, publish_time: lt };
+            let hdr =
+                |c, lt| mcap::records::MessageHeader { channel_id: c, sequence: 0, log_time: lt, publish_time: lt };
             w.write_to_known_channel(&hdr(e, 1_000_000_000), br#"{"v":36}"#).unwrap();
             w.write_to_known_channel(&hdr(t, 1_000_000_000), br#"{"oid":4,"class":"Auto","dx":10,"dy":0,"vx_rel":-1}"#)
                 .unwrap();

@@ -89,7 +89,12 @@ fn targets() -> impl Strategy<Value = TargetChannel> {
 
 fn lanes() -> impl Strategy<Value = Option<LaneChannel>> {
     prop::option::of((1usize..30).prop_flat_map(|n| {
-        (col(n), col(n), col(n), opt_col(n)).prop_map(|(t, left, right, quality)| LaneChannel { t, left, right, quality })
+        (col(n), col(n), col(n), opt_col(n)).prop_map(|(t, left, right, quality)| LaneChannel {
+            t,
+            left,
+            right,
+            quality,
+        })
     }))
 }
 
@@ -108,7 +113,11 @@ fn layout() -> impl Strategy<Value = McapWriteOptions> {
         prop_oneof![Just(128u64), Just(1u64 << 20)],
         any::<bool>(),
     )
-        .prop_map(|(compression, chunk_size, with_summary)| McapWriteOptions { compression, chunk_size, with_summary })
+        .prop_map(|(compression, chunk_size, with_summary)| McapWriteOptions {
+            compression,
+            chunk_size,
+            with_summary,
+        })
 }
 
 /// Bit patterns of every float of a trip, so that -0.0 vs 0.0 would differ.

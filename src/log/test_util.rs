@@ -22,7 +22,12 @@ pub(crate) fn sample_trip() -> Trip {
     }
     let m = tt.len();
     Trip {
-        meta: TripMeta { id: "trip_0001".into(), vehicle: "test car".into(), source: "unit test".into(), notes: "".into() },
+        meta: TripMeta {
+            id: "trip_0001".into(),
+            vehicle: "test car".into(),
+            source: "unit test".into(),
+            notes: "".into(),
+        },
         ego: EgoChannel {
             t: t.clone(),
             speed,

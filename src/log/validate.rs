@@ -160,7 +160,9 @@ pub fn validate_trip_with(trip: &Trip, origin: &str, s: &ValidateSettings) -> Ve
         let mut r = Rows::new(&mut out, f, Channel::Targets, format!("gap dx <= {} m", s.min_gap_m), s.max_listed_rows);
         for (i, &dx) in tg.dx.iter().enumerate() {
             if dx <= s.min_gap_m {
-                r.add(i, || format!("gap dx = {dx} m is <= {} m (target id {})", s.min_gap_m, tg.id.get(i).unwrap_or(&-1)));
+                r.add(i, || {
+                    format!("gap dx = {dx} m is <= {} m (target id {})", s.min_gap_m, tg.id.get(i).unwrap_or(&-1))
+                });
             }
         }
     }
@@ -194,7 +196,8 @@ pub fn validate_trip_with(trip: &Trip, origin: &str, s: &ValidateSettings) -> Ve
         check_time(&mut out, f, Channel::Lanes, &l.t, true, s);
         check_finite(&mut out, f, Channel::Lanes, &lcols, s);
         if ok {
-            let mut r = Rows::new(&mut out, f, Channel::Lanes, "left line not left of the right line", s.max_listed_rows);
+            let mut r =
+                Rows::new(&mut out, f, Channel::Lanes, "left line not left of the right line", s.max_listed_rows);
             for i in 0..l.t.len() {
                 if l.left[i] <= l.right[i] {
                     r.add(i, || format!("left line {} m is not left of right line {} m", l.left[i], l.right[i]));
