@@ -418,4 +418,5 @@ pub fn calibrate_at(
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests;

@@ -116,6 +116,7 @@ pub fn creation_time() -> String {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

@@ -67,6 +67,7 @@ pub fn cut_in_stats(events: &[Event]) -> CutInStats {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

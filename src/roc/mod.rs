@@ -604,4 +604,5 @@ pub fn to_csv(rows: &[RocRow]) -> String {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests;

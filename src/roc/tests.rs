@@ -5,6 +5,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// An event with constant speeds and a linearly changing gap, sampled at 10 Hz over [0, t_end].
+#[allow(clippy::too_many_arguments)]
 fn ev(
     trip: &str,
     id: u32,

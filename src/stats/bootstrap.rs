@@ -123,6 +123,7 @@ fn intervals(reps: &[Option<Vec<f64>>], estimate: &[f64], settings: &BootstrapSe
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

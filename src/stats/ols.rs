@@ -112,7 +112,8 @@ fn moments(x: &[f64], y: &[f64]) -> Result<(f64, f64, f64, f64), OlsError> {
     }
     // Zero variance, also when rounding leaves a tiny positive Sxx for identical values.
     let spread = x.iter().fold(0.0f64, |m, &xi| m.max((xi - x[0]).abs()));
-    if !(sxx > 0.0) || spread == 0.0 {
+    // (x values are finite here, so Sxx is a number; `<= 0.0` covers an exact zero.)
+    if sxx <= 0.0 || spread == 0.0 {
         return Err(OlsError::ZeroVariance { n, value: x[0] });
     }
     let slope = sxy / sxx;
@@ -131,7 +132,8 @@ pub fn ols(x: &[f64], y: &[f64]) -> Result<OlsFit, OlsError> {
     let df = nf - 2.0;
     let s2 = sse / df;
     let se_slope = (s2 / sxx).sqrt();
-    if !(se_slope > 0.0) || !(sse > 0.0) {
+    // sse ≥ 0 and finite for finite input; exactly 0 means a perfect fit.
+    if se_slope.is_nan() || se_slope <= 0.0 || sse <= 0.0 {
         return Err(OlsError::PerfectFit { n });
     }
     let se_intercept = (s2 * (1.0 / nf + mx * mx / sxx)).sqrt();
@@ -152,6 +154,7 @@ pub fn two_sided_p(t: f64, df: f64) -> f64 {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
     use serde::Deserialize;

@@ -61,6 +61,7 @@ pub fn quantile_sorted(sorted: &[f64], p: f64) -> Result<f64, QuantileError> {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
     use serde::Deserialize;

@@ -41,6 +41,7 @@ pub fn score_roc(dangerous: &[f64], normal: &[f64]) -> Vec<(f64, RocPoint)> {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
     use serde::Deserialize;

@@ -5,6 +5,8 @@
 //! - degenerate input is a clear error (exit 1), never a NaN in a TOML: < 3 dangerous onsets, one speed, no normal
 //!   events for ROC.
 
+#![allow(clippy::unwrap_used)]
+
 use ndrisk::events::{Event, EventKind, EventSeries, EventTables, Label, Onset, write_tables};
 use ndrisk::synth::{Profile, SynthSettings};
 use rayon::prelude::*;
@@ -96,7 +98,8 @@ fn recovers_generator_percentiles_on_paper_profile() {
     ok(&ndrisk(&["roc", &s(&ev), "--calibration", &s(&cal), "--out", &s(&roc)]), "roc");
     let csv = std::fs::read_to_string(roc.join("roc.csv")).unwrap();
     assert!(csv.starts_with("detector,threshold,tpr,fpr\n"));
-    let sum: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(roc.join("roc_summary.json")).unwrap()).unwrap();
+    let sum: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(roc.join("roc_summary.json")).unwrap()).unwrap();
     for d in sum["detectors"].as_array().unwrap() {
         eprintln!("AUC {:>10}: {:.4} CI {}", d["detector"].as_str().unwrap(), d["auc"].as_f64().unwrap(), d["auc_ci"]);
     }
