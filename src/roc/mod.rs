@@ -204,7 +204,7 @@ pub struct RocCounts {
     pub dangerous_without_onset: usize,
     /// Car-following events without a series (excluded).
     pub without_series: usize,
-    /// Events whose risk sweep was not monotone in the swept threshold (expected 0; a check).
+    /// Events failing the monotonicity spot check of the risk sweeps (expected 0; see `risk_curve`).
     pub non_monotone: usize,
 }
 
@@ -328,6 +328,12 @@ fn score_curve(name: &'static str, description: &str, sd: &[f64], sn: &[f64]) ->
 }
 
 /// RL ≥ 1 sweep: `cals[k]` are the modified calibrations in alarm-growing order.
+///
+/// The alarm set {RL ≥ 1} = {OR ≥ 2} ∪ {PR ≥ 2} ∪ {OR ≥ 1 ∧ PR ≥ 1} (eq. 7) is upward closed in (OR, PR), OR falls
+/// as thr1 rises and PR rises with the PR1 threshold (eqs. 5–6), so an event's alarm is monotone along the sweep
+/// and its first firing index is found by binary search (⌈log₂ K⌉ + 1 window scans instead of K). As a spot check
+/// of that property, an event that fires at its first index but not at the most lenient one is counted in
+/// `non_monotone`.
 fn risk_curve(
     name: &'static str,
     description: String,
@@ -341,12 +347,17 @@ fn risk_curve(
         evs.par_iter()
             .map(|p| {
                 let s = p.series;
-                let fires: Vec<bool> = cals
-                    .iter()
-                    .map(|a| p.samples().any(|i| a.assess(s.gap[i], s.v_host[i], s.v_target[i]).rl >= Level::L1))
-                    .collect();
-                let f = fires.iter().position(|&x| x).unwrap_or(fires.len());
-                (f, fires[f..].iter().all(|&x| x))
+                let fires = |a: &RiskAssessor| {
+                    p.samples().any(|i| a.assess(s.gap[i], s.v_host[i], s.v_target[i]).rl >= Level::L1)
+                };
+                // Smallest k with fires(k), K when none.
+                let (mut lo, mut hi) = (0usize, cals.len());
+                while lo < hi {
+                    let mid = lo + (hi - lo) / 2;
+                    if fires(&cals[mid]) { hi = mid } else { lo = mid + 1 }
+                }
+                let consistent = lo >= cals.len() || cals.last().is_some_and(|a| fires(a));
+                (lo, consistent)
             })
             .collect()
     };

@@ -162,6 +162,48 @@ fn score_auc_equals_mann_whitney_and_rates_match_brute_force() {
 }
 
 #[test]
+fn binary_search_sweep_equals_brute_force_at_every_threshold() {
+    let t = population(8, 25, 35);
+    let r = roc(&t, &Calibration::paper(), "paper", &quick()).unwrap();
+    let check = |detector: &str, set: &dyn Fn(&mut Calibration, f64)| {
+        for row in r.rows.iter().filter(|x| x.detector == detector) {
+            let mut cal = Calibration::paper();
+            set(&mut cal, row.threshold);
+            let a = RiskAssessor::new(&cal);
+            let fires = |e: &Event, s: &EventSeries| {
+                let end = if e.label == Label::Dangerous { e.onset_t.unwrap() } else { f64::INFINITY };
+                (0..s.t.len()).any(|i| s.t[i] <= end && a.assess(s.gap[i], s.v_host[i], s.v_target[i]).rl >= Level::L1)
+            };
+            let rate = |label: Label| {
+                let all: Vec<bool> = t
+                    .events
+                    .iter()
+                    .zip(&t.series)
+                    .filter(|(e, _)| e.label == label)
+                    .map(|(e, s)| fires(e, s))
+                    .collect();
+                all.iter().filter(|&&x| x).count() as f64 / all.len() as f64
+            };
+            assert_eq!(
+                (row.tpr, row.fpr),
+                (rate(Label::Dangerous), rate(Label::Normal)),
+                "{detector} at {}",
+                row.threshold
+            );
+        }
+    };
+    check("risk_thr1", &|c, v| {
+        c.obvious_risk.floor_or1 = v;
+        c.potential_risk.tm_pr1 = 1.4;
+    });
+    check("risk_pr1", &|c, v| {
+        c.obvious_risk.floor_or1 = 0.33;
+        c.potential_risk.tm_pr1 = v;
+    });
+    assert_eq!(r.summary.counts.non_monotone, 0);
+}
+
+#[test]
 fn deterministic_across_threads_and_csv_format() {
     let t = population(4, 20, 30);
     let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
