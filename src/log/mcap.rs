@@ -431,7 +431,19 @@ impl<'m> ChanState<'m> {
         self.cells.iter_mut().for_each(|c| *c = Cell::Absent);
         self.rows.clear();
         let is_targets = self.array.is_some();
-        let parsed = {
+        let fast = super::fastjson::decode(
+            data,
+            &self.names,
+            &mut self.cells,
+            self.array.as_deref(),
+            is_targets.then_some(&mut self.rows),
+            width,
+        );
+        let parsed = if let Some(had) = fast {
+            Ok(had)
+        } else {
+            self.cells.iter_mut().for_each(|c| *c = Cell::Absent);
+            self.rows.clear();
             let mut de = serde_json::Deserializer::from_slice(data);
             let seed = ObjSeed {
                 names: &self.names,

@@ -15,6 +15,7 @@ mod columns;
 pub mod csv;
 pub mod discover;
 pub mod error;
+mod fastjson;
 pub mod mapping;
 pub mod mcap;
 #[cfg(test)]

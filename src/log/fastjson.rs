@@ -1,0 +1,177 @@
+//! Fast path for decoding the compact JSON objects ndrisk itself writes to MCAP (no whitespace, no escapes):
+//! numbers go straight to `fast-float2` (correctly rounded, so still bit-exact) and keys are matched as bytes.
+//! Anything unexpected returns `None` and the caller falls back to the general serde_json decoder, so foreign
+//! or hand-written JSON is still read — this only makes the common case fast.
+
+use super::columns::{Cell, class_fast};
+
+/// Scanner state over one message.
+struct Scan<'a> {
+    b: &'a [u8],
+    i: usize,
+}
+
+impl<'a> Scan<'a> {
+    fn peek(&self) -> Option<u8> {
+        self.b.get(self.i).copied()
+    }
+    fn eat(&mut self, c: u8) -> Option<()> {
+        (self.peek()? == c).then(|| self.i += 1)
+    }
+    /// A string without escapes; returns its bytes.
+    fn string(&mut self) -> Option<&'a [u8]> {
+        self.eat(b'"')?;
+        let start = self.i;
+        let b: &'a [u8] = self.b;
+        let rest = b.get(start..)?;
+        let len = rest.iter().position(|&c| c == b'"' || c == b'\\')?;
+        if rest[len] != b'"' {
+            return None;
+        }
+        self.i = start + len + 1;
+        b.get(start..start + len)
+    }
+    fn literal(&mut self, word: &[u8]) -> Option<()> {
+        let end = self.i + word.len();
+        (self.b.get(self.i..end)? == word).then(|| self.i = end)
+    }
+    fn value(&mut self) -> Option<Cell> {
+        match self.peek()? {
+            b'"' => {
+                let s = std::str::from_utf8(self.string()?).ok()?;
+                Some(class_fast(s).map_or_else(|| Cell::S(s.to_string()), Cell::Class))
+            }
+            b'n' => self.literal(b"null").map(|()| Cell::Null),
+            b't' => self.literal(b"true").map(|()| Cell::B(true)),
+            b'f' => self.literal(b"false").map(|()| Cell::B(false)),
+            b'-' | b'0'..=b'9' => {
+                let start = self.i;
+                let mut float = false;
+                while let Some(c) = self.peek() {
+                    match c {
+                        b'0'..=b'9' | b'-' | b'+' => {}
+                        b'.' | b'e' | b'E' => float = true,
+                        _ => break,
+                    }
+                    self.i += 1;
+                }
+                let text = self.b.get(start..self.i)?;
+                if float {
+                    fast_float2::parse::<f64, _>(text).ok().map(Cell::F)
+                } else {
+                    let s = std::str::from_utf8(text).ok()?;
+                    // serde_json's convention: non-negative integers are u64, negative ones i64; "-0" is a float.
+                    if s == "-0" {
+                        Some(Cell::F(-0.0))
+                    } else if s.starts_with('-') {
+                        s.parse::<i64>().ok().map(Cell::I)
+                    } else {
+                        s.parse::<u64>().ok().map(Cell::U)
+                    }
+                }
+            }
+            _ => None,
+        }
+    }
+}
+
+fn slot(names: &[(String, usize)], key: &[u8]) -> Option<usize> {
+    names.iter().find(|(n, _)| n.as_bytes() == key).map(|(_, i)| *i)
+}
+
+/// One object into `cells`; with `array`, the objects of that field go to `rows` (`width` cells each).
+fn object(
+    s: &mut Scan<'_>,
+    names: &[(String, usize)],
+    cells: &mut [Cell],
+    array: Option<&str>,
+    mut rows: Option<&mut Vec<Cell>>,
+    width: usize,
+) -> Option<bool> {
+    s.eat(b'{')?;
+    let mut had_array = false;
+    if s.eat(b'}').is_some() {
+        return Some(false);
+    }
+    loop {
+        let key = s.string()?;
+        s.eat(b':')?;
+        if array.is_some_and(|a| a.as_bytes() == key) {
+            let rows = rows.as_deref_mut()?;
+            had_array = true;
+            s.eat(b'[')?;
+            if s.eat(b']').is_none() {
+                loop {
+                    let start = rows.len();
+                    rows.resize(start + width, Cell::Absent);
+                    object(s, names, &mut rows[start..], None, None, width)?;
+                    if s.eat(b',').is_none() {
+                        s.eat(b']')?;
+                        break;
+                    }
+                }
+            }
+        } else {
+            let k = slot(names, key);
+            let v = s.value()?;
+            if let Some(k) = k {
+                *cells.get_mut(k)? = v;
+            }
+        }
+        if s.eat(b',').is_none() {
+            s.eat(b'}')?;
+            return Some(had_array);
+        }
+    }
+}
+
+/// Decodes a whole message; `None` when it is not in the compact form (the caller then uses serde_json).
+/// On `None`, `cells` and `rows` may hold partial data and must be reset by the caller.
+pub(crate) fn decode(
+    data: &[u8],
+    names: &[(String, usize)],
+    cells: &mut [Cell],
+    array: Option<&str>,
+    rows: Option<&mut Vec<Cell>>,
+    width: usize,
+) -> Option<bool> {
+    let mut s = Scan { b: data, i: 0 };
+    let had = object(&mut s, names, cells, array, rows, width)?;
+    (s.i == data.len()).then_some(had)
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    fn names() -> Vec<(String, usize)> {
+        vec![("t".into(), 0), ("id".into(), 1), ("class".into(), 2), ("dx".into(), 3)]
+    }
+
+    #[test]
+    fn decodes_compact_frames() {
+        let mut cells = vec![Cell::Absent; 4];
+        let mut rows = Vec::new();
+        let msg =
+            br#"{"t":1.5,"targets":[{"id":3,"class":"car","dx":-0.0},{"id":-4,"class":"Lorry","dx":null}],"x":true}"#;
+        let had = decode(msg, &names(), &mut cells, Some("targets"), Some(&mut rows), 4).unwrap();
+        assert!(had);
+        assert_eq!(cells[0], Cell::F(1.5));
+        assert_eq!(rows.len(), 8);
+        assert_eq!(rows[1], Cell::U(3));
+        assert_eq!(rows[2], Cell::Class(crate::log::TargetClass::Car));
+        assert!(matches!(rows[3], Cell::F(x) if x == 0.0 && x.is_sign_negative()));
+        assert_eq!(rows[5], Cell::I(-4));
+        assert_eq!(rows[6], Cell::S("Lorry".into()));
+        assert_eq!(rows[7], Cell::Null);
+    }
+
+    #[test]
+    fn falls_back_on_anything_else() {
+        let mut cells = vec![Cell::Absent; 4];
+        for msg in [&br#"{ "t": 1 }"#[..], br#"{"t":"a\"b"}"#, br#"{"t":1}x"#, br#"{"t":{"a":1}}"#, b"{\"t\":1", b""] {
+            assert_eq!(decode(msg, &names(), &mut cells, None, None, 4), None, "{}", String::from_utf8_lossy(msg));
+        }
+    }
+}
