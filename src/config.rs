@@ -23,6 +23,8 @@ pub struct PipelineConfig {
     pub replay: crate::replay::ReplaySettings,
     /// Controller settings of the section 5 scenarios (`ndrisk simulate`; see docs/controller.md).
     pub simulate: takeover::sim::SimSettings,
+    /// Synthetic FOT generator (`ndrisk synth`; see docs/synth.md).
+    pub synth: crate::synth::SynthSettings,
 }
 
 impl PipelineConfig {

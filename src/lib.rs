@@ -19,5 +19,6 @@ pub mod replay;
 pub mod roc;
 pub mod report;
 pub mod stats;
+pub mod synth;
 
 pub use error::Outcome;

@@ -1,0 +1,407 @@
+//! Sensor model: turns the noise-free [`World`] into a logged [`Trip`].
+//!
+//! - ego CAN at a per-trip rate in `ego_rate_hz` (20–50 Hz), jittered timestamps (strictly increasing);
+//!   speed, accel (white noise), brake switch (exact), brake pressure (∝ brake deceleration + noise), yaw rate and
+//!   front-wheel angle from a slowly curving road plus lane-keeping wander, adas;
+//! - targets from a camera/radar at ~`target_rate_hz` (15 Hz) with its own jittered clock (not aligned with the
+//!   ego); dx, dy, vx_rel with range-dependent AR(1) noise σ = base + per_m·dx; short dropouts; track-id switches;
+//!   a field of view and at most `max_targets` nearest targets per frame; short-lived ghost targets;
+//! - lane lines at the camera's frames with AR(1) noise, a quality value and short lane dropouts.
+//!
+//! Dropouts and id switches of a lead are kept out of `protect_s` around its onset and crossing, and ghosts and
+//! lane dropouts out of `2·protect_s`, so the truth values stay measurable.
+
+use super::SynthSettings;
+use super::world::{Role, World};
+use crate::log::{EgoChannel, LaneChannel, TargetChannel, TargetClass, Trip, TripMeta};
+use rand::Rng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::{Deserialize, Serialize};
+
+/// Sensor settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensorSettings {
+    /// Ego channel rate is drawn per trip uniformly in this range, Hz.
+    pub ego_rate_hz: [f64; 2],
+    /// Timestamp jitter σ as a fraction of the period (clamped at ±0.2 periods).
+    pub jitter_frac: f64,
+    /// Camera/radar frame rate, Hz.
+    pub target_rate_hz: f64,
+    /// Ego speed noise σ, m/s.
+    pub speed_sigma_mps: f64,
+    /// Ego accel noise σ, m/s².
+    pub accel_sigma_mps2: f64,
+    /// Brake pressure per m/s² of brake deceleration, bar.
+    pub pressure_bar_per_mps2: f64,
+    /// Brake pressure noise σ, bar.
+    pub pressure_sigma_bar: f64,
+    /// Yaw-rate noise σ, rad/s.
+    pub yaw_sigma_rps: f64,
+    /// Steer noise σ, rad.
+    pub steer_sigma_rad: f64,
+    /// Wheelbase, m.
+    pub wheelbase_m: f64,
+    /// dx noise σ = base + per_m·dx.
+    pub dx_sigma: [f64; 2],
+    /// dy noise σ = base + per_m·dx.
+    pub dy_sigma: [f64; 2],
+    /// vx_rel noise σ = base + per_m·dx.
+    pub vx_sigma: [f64; 2],
+    /// ax_rel noise σ, m/s².
+    pub ax_sigma_mps2: f64,
+    /// AR(1) coefficient of target noise between frames.
+    pub noise_rho: f64,
+    /// Range of the sensor, m.
+    pub range_m: f64,
+    /// Field of view: |dy| ≤ base + slope·dx.
+    pub fov: [f64; 2],
+    /// At most this many targets per frame (nearest first).
+    pub max_targets: usize,
+    /// Dropouts per second of track life.
+    pub dropout_per_s: f64,
+    /// Duration range of dropouts of leads and cutting cars, s (below SPEC's 0.3 s bridging).
+    pub dropout_lead_s: [f64; 2],
+    /// Duration range of dropouts of other targets, s.
+    pub dropout_other_s: [f64; 2],
+    /// Probability that a lead / cutting car's track id switches once.
+    pub id_switch_lead_p: f64,
+    /// Probability that another target's track id switches once.
+    pub id_switch_other_p: f64,
+    /// Ghost targets per second.
+    pub ghost_per_s: f64,
+    /// Ghost life in frames.
+    pub ghost_frames: [usize; 2],
+    /// No dropout / id switch of an event's actor within this of its onset or crossing, s.
+    pub protect_s: f64,
+    /// Lane-line noise σ, m.
+    pub lane_sigma_m: f64,
+    /// Lane dropouts per second.
+    pub lane_dropout_per_s: f64,
+    /// Lane dropout duration range, s.
+    pub lane_dropout_s: [f64; 2],
+}
+
+impl Default for SensorSettings {
+    fn default() -> Self {
+        Self {
+            ego_rate_hz: [20.0, 50.0],
+            jitter_frac: 0.05,
+            target_rate_hz: 15.0,
+            speed_sigma_mps: 0.02,
+            accel_sigma_mps2: 0.08,
+            pressure_bar_per_mps2: 12.0,
+            pressure_sigma_bar: 0.2,
+            yaw_sigma_rps: 0.002,
+            steer_sigma_rad: 0.0005,
+            wheelbase_m: 2.7,
+            dx_sigma: [0.05, 0.005],
+            dy_sigma: [0.03, 0.002],
+            vx_sigma: [0.08, 0.003],
+            ax_sigma_mps2: 0.3,
+            noise_rho: 0.8,
+            range_m: 150.0,
+            fov: [2.0, 0.7],
+            max_targets: 8,
+            dropout_per_s: 0.05,
+            dropout_lead_s: [0.07, 0.25],
+            dropout_other_s: [0.1, 1.0],
+            id_switch_lead_p: 0.3,
+            id_switch_other_p: 0.1,
+            ghost_per_s: 1.0 / 60.0,
+            ghost_frames: [2, 5],
+            protect_s: 0.6,
+            lane_sigma_m: 0.03,
+            lane_dropout_per_s: 1.0 / 90.0,
+            lane_dropout_s: [0.3, 1.5],
+        }
+    }
+}
+
+fn q(x: f64, decimals: i32) -> f64 {
+    let m = 10f64.powi(decimals);
+    let r = (x * m).round() / m;
+    if r == 0.0 { 0.0 } else { r } // no "-0"
+}
+
+fn nrm<R: Rng + ?Sized>(rng: &mut R) -> f64 {
+    StandardNormal.sample(rng)
+}
+
+fn uni<R: Rng + ?Sized>(rng: &mut R, r: [f64; 2]) -> f64 {
+    if r[1] > r[0] { rng.random_range(r[0]..r[1]) } else { r[0] }
+}
+
+/// Jittered, strictly increasing clock of `period` over [0, dur).
+fn clock<R: Rng + ?Sized>(rng: &mut R, period: f64, jitter_frac: f64, dur: f64) -> Vec<f64> {
+    let t0 = uni(rng, [0.0, period]);
+    let n = ((dur - t0) / period).floor().max(0.0) as usize;
+    let lim = 0.2 * period;
+    (0..n)
+        .map(|k| q(t0 + k as f64 * period + (jitter_frac * period * nrm(rng)).clamp(-lim, lim), 4))
+        .filter(|t| *t < dur)
+        .collect()
+}
+
+/// State of a trace at time `t` (exact for the held acceleration); None outside the trace.
+fn state_at(tr: &super::world::Trace, t: f64, dt: f64) -> Option<(f64, f64, f64, f64)> {
+    let kf = t / dt;
+    let k = kf.floor() as usize;
+    let i = tr.idx(k)?;
+    if i + 1 >= tr.x.len() {
+        return None;
+    }
+    let tau = t - k as f64 * dt;
+    let a = tr.a[i];
+    let y = tr.y[i] + (tr.y[i + 1] - tr.y[i]) * tau / dt;
+    Some((tr.x[i] + tr.v[i] * tau + 0.5 * a * tau * tau, tr.v[i] + a * tau, a, y))
+}
+
+fn in_any(t: f64, w: &[(f64, f64)]) -> bool {
+    w.iter().any(|(a, b)| t >= *a && t <= *b)
+}
+
+/// Ego lateral wander and road curvature: sums of slow sinusoids.
+struct Lateral {
+    wander: [(f64, f64, f64); 2],
+    curve: [(f64, f64, f64); 2],
+}
+
+impl Lateral {
+    fn new<R: Rng + ?Sized>(rng: &mut R) -> Self {
+        let mut w = || (uni(rng, [0.02, 0.06]), std::f64::consts::TAU / uni(rng, [6.0, 20.0]), uni(rng, [0.0, 6.28]));
+        let wander = [w(), w()];
+        let mut c =
+            || (uni(rng, [0.0, 1.0 / 1500.0]), std::f64::consts::TAU / uni(rng, [60.0, 240.0]), uni(rng, [0.0, 6.28]));
+        let curve = [c(), c()];
+        Self { wander, curve }
+    }
+    fn y(&self, t: f64) -> f64 {
+        self.wander.iter().map(|(a, w, p)| a * (w * t + p).sin()).sum()
+    }
+    fn y_dd(&self, t: f64) -> f64 {
+        self.wander.iter().map(|(a, w, p)| -a * w * w * (w * t + p).sin()).sum()
+    }
+    fn kappa(&self, t: f64) -> f64 {
+        self.curve.iter().map(|(a, w, p)| a * (w * t + p).sin()).sum()
+    }
+}
+
+/// Output of the sensor model besides the trip: per actor its id schedule, and the ghosts (id, t0, t1).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SensorTruth {
+    /// `ids[actor]` = [(t_from, id)].
+    pub ids: Vec<Vec<(f64, i64)>>,
+    /// Ghost tracks.
+    pub ghosts: Vec<(i64, f64, f64)>,
+    /// Ego rate, Hz.
+    pub ego_rate_hz: f64,
+}
+
+/// Log the world.
+pub fn observe<R: Rng + ?Sized>(rng: &mut R, world: &World, s: &SynthSettings, meta: TripMeta) -> (Trip, SensorTruth) {
+    let ss = &s.sensor;
+    let dt = world.dt;
+    let dur = world.duration() - 2.0 * dt;
+    let lat = Lateral::new(rng);
+    let ego = &world.ego;
+    // Critical times (onsets, crossings) keep ghosts and lane dropouts away.
+    let mut critical: Vec<(f64, f64)> = vec![];
+    for ev in &world.events {
+        for t in ev.onset_k.map(|k| k as f64 * dt).into_iter().chain(ev.crossing_t) {
+            critical.push((t - 2.0 * ss.protect_s, t + 2.0 * ss.protect_s));
+        }
+    }
+
+    // --- ego channel
+    let rate = uni(rng, ss.ego_rate_hz);
+    let period = q(1.0 / rate, 4);
+    let te = clock(rng, period, ss.jitter_frac, dur);
+    let mut ch = EgoChannel {
+        t: Vec::with_capacity(te.len()),
+        speed: vec![],
+        accel: Some(vec![]),
+        brake: Some(vec![]),
+        brake_pressure: Some(vec![]),
+        yaw_rate: Some(vec![]),
+        steer: Some(vec![]),
+        adas: Some(vec![]),
+    };
+    let (mut acc, mut brk, mut prs, mut yaw, mut ste, mut ads) = (vec![], vec![], vec![], vec![], vec![], vec![]);
+    for &t in &te {
+        let Some((_, v, a, _)) = state_at(&ego.trace, t, dt) else { continue };
+        let k = (t / dt).floor() as usize;
+        let pedal = ego.pedal.get(k).copied().unwrap_or(false);
+        ch.t.push(t);
+        ch.speed.push(if v < 0.05 { 0.0 } else { q((v + ss.speed_sigma_mps * nrm(rng)).max(0.0), 2) });
+        acc.push(q(a + ss.accel_sigma_mps2 * nrm(rng), 3));
+        brk.push(pedal);
+        let p = if pedal {
+            (1.0 + ss.pressure_bar_per_mps2 * (-a - s.driver.coast_decel_mps2).max(0.0)
+                + ss.pressure_sigma_bar * nrm(rng))
+            .max(0.0)
+        } else {
+            0.0
+        };
+        prs.push(q(p, 1));
+        let vv = v.max(2.0);
+        let yr = v * lat.kappa(t) + lat.y_dd(t) / vv;
+        yaw.push(q(yr + ss.yaw_sigma_rps * nrm(rng), 5));
+        ste.push(q(ss.wheelbase_m * yr / vv + ss.steer_sigma_rad * nrm(rng), 5));
+        ads.push(ego.adas.get(k).copied().unwrap_or(false));
+    }
+    ch.accel = Some(acc);
+    ch.brake = Some(brk);
+    ch.brake_pressure = Some(prs);
+    ch.yaw_rate = Some(yaw);
+    ch.steer = Some(ste);
+    ch.adas = Some(ads);
+
+    // --- camera / radar frames
+    let cam_period = 1.0 / (ss.target_rate_hz * (1.0 + uni(rng, [-0.01, 0.01])));
+    let tc = clock(rng, cam_period, ss.jitter_frac, dur);
+    let mut next_id: i64 = rng.random_range(1..40);
+    // Id schedules and dropouts per actor.
+    let mut ids: Vec<Vec<(f64, i64)>> = vec![];
+    let mut drops: Vec<Vec<(f64, f64)>> = vec![];
+    for a in &world.actors {
+        let t0 = a.trace.k0 as f64 * dt;
+        let t1 = a.trace.k_end() as f64 * dt;
+        let lead_like = matches!(a.role, Role::Lead | Role::CutIn);
+        let mut sched = vec![(t0, next_id)];
+        next_id += 1;
+        let p_sw = if lead_like { ss.id_switch_lead_p } else { ss.id_switch_other_p };
+        let lo = a.no_switch_before.max(t0 + 1.0);
+        if rng.random_bool(p_sw.clamp(0.0, 1.0)) && t1 - 1.0 > lo {
+            let ts = uni(rng, [lo, t1 - 1.0]);
+            if !in_any(ts, &a.protect) {
+                sched.push((ts, next_id));
+                next_id += 1;
+            }
+        }
+        let mut dr = vec![];
+        let rate_d = ss.dropout_per_s.max(1e-9);
+        let mut t = t0 - (1.0 - rng.random::<f64>()).ln() / rate_d;
+        while t < t1 {
+            let d = uni(rng, if lead_like { ss.dropout_lead_s } else { ss.dropout_other_s });
+            let w = (t, t + d);
+            if !a.protect.iter().any(|p| w.0 <= p.1 && w.1 >= p.0) {
+                dr.push(w);
+            }
+            t += d - (1.0 - rng.random::<f64>()).ln() / rate_d;
+        }
+        ids.push(sched);
+        drops.push(dr);
+    }
+    // Ghosts.
+    let mut ghosts: Vec<(i64, f64, f64, f64, f64, f64)> = vec![]; // id, t0, t1, dx, dy, vx
+    let mut t = -(1.0 - rng.random::<f64>()).ln() / ss.ghost_per_s.max(1e-9);
+    while t < dur - 1.0 {
+        let frames = rng.random_range(ss.ghost_frames[0]..=ss.ghost_frames[1].max(ss.ghost_frames[0]));
+        let t1 = t + frames as f64 * cam_period;
+        if !critical.iter().any(|c| t <= c.1 && t1 >= c.0) {
+            ghosts.push((next_id, t, t1, uni(rng, [8.0, 80.0]), uni(rng, [-2.5, 2.5]), uni(rng, [-5.0, 2.0])));
+            next_id += 1;
+        }
+        t = t1 - (1.0 - rng.random::<f64>()).ln() / ss.ghost_per_s.max(1e-9);
+    }
+    let mut noise: Vec<[f64; 3]> = vec![[0.0; 3]; world.actors.len()];
+    let rho = ss.noise_rho.clamp(0.0, 0.999);
+    let inn = (1.0 - rho * rho).sqrt();
+    let mut tg =
+        TargetChannel { ax_rel: Some(vec![]), width: Some(vec![]), length: Some(vec![]), ..TargetChannel::default() };
+    let (mut axr, mut wid, mut len) = (vec![], vec![], vec![]);
+    // Lanes.
+    let mut lane_drops = vec![];
+    let mut t = -(1.0 - rng.random::<f64>()).ln() / ss.lane_dropout_per_s.max(1e-9);
+    while t < dur {
+        let d = uni(rng, ss.lane_dropout_s);
+        if !critical.iter().any(|c| t <= c.1 && t + d >= c.0) {
+            lane_drops.push((t, t + d));
+        }
+        t += d - (1.0 - rng.random::<f64>()).ln() / ss.lane_dropout_per_s.max(1e-9);
+    }
+    let mut lanes = LaneChannel { quality: Some(vec![]), ..LaneChannel::default() };
+    let mut qual = vec![];
+    let (mut nl, mut nr) = (0.0, 0.0);
+    let w = world.lane_width;
+    for &t in &tc {
+        let Some((xe, ve, ae, _)) = state_at(&ego.trace, t, dt) else { continue };
+        let ye = lat.y(t);
+        let mut rows: Vec<(f64, i64, TargetClass, f64, f64, f64, f64, f64, f64)> = vec![];
+        for (ai, a) in world.actors.iter().enumerate() {
+            let Some((x, v, aa, y)) = state_at(&a.trace, t, dt) else { continue };
+            let dx = x - xe;
+            let dy = y - ye;
+            if !(0.5..=ss.range_m).contains(&dx) || dy.abs() > ss.fov[0] + ss.fov[1] * dx || in_any(t, &drops[ai]) {
+                continue;
+            }
+            let n = &mut noise[ai];
+            for c in n.iter_mut() {
+                *c = rho * *c + inn * nrm(rng);
+            }
+            let id = ids[ai].iter().rev().find(|(t0, _)| *t0 <= t).map_or(ids[ai][0].1, |x| x.1);
+            rows.push((
+                dx,
+                id,
+                a.class,
+                q((dx + (ss.dx_sigma[0] + ss.dx_sigma[1] * dx) * n[0]).max(0.1), 2),
+                q(dy + (ss.dy_sigma[0] + ss.dy_sigma[1] * dx) * n[1], 2),
+                q(v - ve + (ss.vx_sigma[0] + ss.vx_sigma[1] * dx) * n[2], 2),
+                q(aa - ae + ss.ax_sigma_mps2 * nrm(rng), 2),
+                q(a.width + 0.05 * nrm(rng), 2),
+                q(a.length + 0.3 * nrm(rng), 1),
+            ));
+        }
+        for g in &ghosts {
+            if t >= g.1 && t < g.2 {
+                let dxg = g.3 + g.5 * (t - g.1);
+                rows.push((
+                    dxg,
+                    g.0,
+                    TargetClass::Unknown,
+                    q(dxg, 2),
+                    q(g.4, 2),
+                    q(g.5, 2),
+                    0.0,
+                    q(uni(rng, [0.5, 2.0]), 2),
+                    0.0,
+                ));
+            }
+        }
+        rows.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        rows.truncate(ss.max_targets);
+        for r in rows {
+            tg.t.push(t);
+            tg.id.push(r.1);
+            tg.class.push(r.2);
+            tg.dx.push(r.3);
+            tg.dy.push(r.4);
+            tg.vx_rel.push(r.5);
+            axr.push(r.6);
+            wid.push(r.7);
+            len.push(r.8);
+        }
+        // Lane lines.
+        nl = rho * nl + inn * nrm(rng);
+        nr = rho * nr + inn * nrm(rng);
+        if !in_any(t, &lane_drops) {
+            let _ = ve;
+            lanes.t.push(t);
+            lanes.left.push(q(w / 2.0 - ye + ss.lane_sigma_m * nl, 2));
+            lanes.right.push(q(-w / 2.0 - ye + ss.lane_sigma_m * nr, 2));
+            qual.push(if rng.random_bool(0.9) { 3.0 } else { 2.0 });
+        }
+    }
+    tg.ax_rel = Some(axr);
+    tg.width = Some(wid);
+    tg.length = Some(len);
+    lanes.quality = Some(qual);
+    let trip = Trip { meta, ego: ch, targets: tg, lanes: Some(lanes) };
+    let truth = SensorTruth {
+        ids,
+        ghosts: ghosts.iter().map(|g| (g.0, q(g.1, 4), q(g.2, 4))).collect(),
+        ego_rate_hz: 1.0 / period,
+    };
+    (trip, truth)
+}

@@ -1,0 +1,385 @@
+//! Ground truth of a synthetic trip: braking phases and labels by SPEC's rule on the noise-free motion, the
+//! onset scene, crossings and lead ids; and the CSV rendering of the truth files.
+//!
+//! Label rule (SPEC "Labels"), applied to the noise-free ego acceleration: a braking phase is a run of steps
+//! with the brake pedal on, its peak is the largest deceleration in it. An event is `dangerous` when a braking
+//! phase overlapping it peaks at ≥ `dangerous_decel_g`·g (0.4 g), `normal` when no overlapping phase exceeds
+//! `normal_max_decel_g`·g (0.25 g) and `adas` is off throughout, else `ambiguous`. The event's `onset_t` is the
+//! pedal's rising edge of its strongest braking phase (empty when the driver did not brake).
+
+use super::SynthSettings;
+use super::world::{Design, SegView, World};
+use crate::events::{EventKind, Label};
+use serde::Serialize;
+use std::fmt::Write as _;
+
+/// A run of steps with the pedal on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BrakePhase {
+    /// First step with the pedal on (the rising edge).
+    pub k_start: usize,
+    /// Last step with the pedal on.
+    pub k_end: usize,
+    /// Largest deceleration (positive), m/s².
+    pub peak_decel: f64,
+}
+
+/// Braking phases of a pedal series.
+pub fn brake_phases(a: &[f64], pedal: &[bool]) -> Vec<BrakePhase> {
+    let mut out = vec![];
+    let mut cur: Option<BrakePhase> = None;
+    for (k, (&p, &ak)) in pedal.iter().zip(a).enumerate() {
+        match (&mut cur, p) {
+            (None, true) => cur = Some(BrakePhase { k_start: k, k_end: k, peak_decel: -ak }),
+            (Some(ph), true) => {
+                ph.k_end = k;
+                ph.peak_decel = ph.peak_decel.max(-ak);
+            }
+            (Some(ph), false) => {
+                out.push(*ph);
+                cur = None;
+            }
+            (None, false) => {}
+        }
+    }
+    out.extend(cur);
+    out
+}
+
+/// Label of the event covering steps `[k_s, k_e]`, and its strongest overlapping braking phase.
+pub fn label_window(
+    phases: &[BrakePhase],
+    adas: &[bool],
+    k_s: usize,
+    k_e: usize,
+    s: &SynthSettings,
+) -> (Label, Option<BrakePhase>) {
+    let over: Vec<&BrakePhase> = phases.iter().filter(|p| p.k_start <= k_e && p.k_end >= k_s).collect();
+    let strongest = over.iter().copied().copied().max_by(|a, b| a.peak_decel.total_cmp(&b.peak_decel));
+    let peak = strongest.map_or(0.0, |p| p.peak_decel);
+    let adas_on = adas.get(k_s..=k_e.min(adas.len().saturating_sub(1))).is_some_and(|w| w.iter().any(|&x| x));
+    let label = if peak >= s.dangerous_decel_g * s.g_mps2 {
+        Label::Dangerous
+    } else if peak <= s.normal_max_decel_g * s.g_mps2 && !adas_on {
+        Label::Normal
+    } else {
+        Label::Ambiguous
+    };
+    (label, strongest)
+}
+
+fn intended(d: Design) -> Label {
+    match d {
+        Design::Dangerous => Label::Dangerous,
+        Design::Normal => Label::Normal,
+        Design::Moderate => Label::Ambiguous,
+    }
+}
+
+/// A segment's events got their intended labels, and no braking phase peaks within `label_margin_mps2` of a
+/// threshold (so noise in the logged acceleration cannot flip a label).
+pub(super) fn segment_labels_ok(v: &SegView<'_>, s: &SynthSettings) -> bool {
+    let phases = brake_phases(v.a, v.pedal);
+    let thr = [s.dangerous_decel_g * s.g_mps2, s.normal_max_decel_g * s.g_mps2];
+    if phases.iter().any(|p| thr.iter().any(|t| (p.peak_decel - t).abs() < s.label_margin_mps2)) {
+        return false;
+    }
+    v.events.iter().all(|ev| {
+        let k_s = (ev.t_start / v.dt).floor() as usize;
+        let k_e = ((ev.t_end / v.dt).ceil() as usize).min(v.a.len().saturating_sub(1));
+        let (label, strongest) = label_window(&phases, v.adas, k_s, k_e, s);
+        let onset_ok = match (ev.design, ev.onset_k, strongest) {
+            (Design::Dangerous, Some(k), Some(p)) => p.k_start == k,
+            (Design::Dangerous, _, _) => false,
+            _ => true,
+        };
+        label == intended(ev.design) && onset_ok
+    })
+}
+
+/// One row of `truth.csv`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TruthRow {
+    /// Trip id.
+    pub trip: String,
+    /// Event number within the trip, from 1 in time order.
+    pub event_id: u32,
+    /// Kind.
+    pub kind: EventKind,
+    /// Label by SPEC's rule on the noise-free motion.
+    pub label: Label,
+    /// Rising edge of the brake pedal of the strongest braking phase, s.
+    pub onset_t: Option<f64>,
+    /// Track id of the lead (cut-in: the cutting car) when the event starts.
+    pub lead_id: i64,
+    /// Cut-in: time the near edge (|dy| − width/2) reaches the lane line at lane half-width, s.
+    pub crossing_t: Option<f64>,
+}
+
+/// Extra ground truth of an event (`truth_events.csv`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TruthEvent {
+    /// The `truth.csv` row.
+    pub row: TruthRow,
+    /// Start, s (lead appears in lane; cut-in: the cutting car starts its lateral move).
+    pub t_start: f64,
+    /// End, s (the lead's centre leaves the ego lane).
+    pub t_end: f64,
+    /// Peak deceleration of the strongest braking phase, m/s² (0 without braking).
+    pub peak_decel: f64,
+    /// Noise-free values at onset: ego speed, lead speed, gap, 1/TTC, TM (NaN without onset).
+    pub v_host: f64,
+    /// Lead speed at onset.
+    pub v_target: f64,
+    /// Gap at onset.
+    pub gap: f64,
+    /// 1/TTC at onset.
+    pub ittc: f64,
+    /// TM at onset (eq. 3, a = 7).
+    pub tm: f64,
+    /// Every track id the lead had during the event, in order.
+    pub lead_ids: Vec<i64>,
+}
+
+/// Every brake rising edge of a trip (`truth_onsets.csv`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TruthOnset {
+    /// Trip id.
+    pub trip: String,
+    /// Rising edge, s.
+    pub t: f64,
+    /// Peak deceleration of the phase, m/s².
+    pub peak_decel: f64,
+    /// Event the phase overlaps, if any.
+    pub event_id: Option<u32>,
+}
+
+/// Things in a trip that must not become events (`truth_nonevents.csv`): ADAS stretches and ghost targets.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TruthNonEvent {
+    /// Trip id.
+    pub trip: String,
+    /// `adas` or `ghost`.
+    pub what: &'static str,
+    /// Track id (ghost) or −1.
+    pub id: i64,
+    /// Start, s.
+    pub t_start: f64,
+    /// End, s.
+    pub t_end: f64,
+}
+
+/// All truth of one trip.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TripTruth {
+    /// Events.
+    pub events: Vec<TruthEvent>,
+    /// Brake rising edges.
+    pub onsets: Vec<TruthOnset>,
+    /// ADAS stretches and ghosts.
+    pub nonevents: Vec<TruthNonEvent>,
+}
+
+impl TripTruth {
+    /// The `truth.csv` rows.
+    pub fn rows(&self) -> Vec<TruthRow> {
+        self.events.iter().map(|e| e.row.clone()).collect()
+    }
+}
+
+/// Truth of a built world; `ids[a]` is actor a's id schedule `(t_from, id)` and `ghosts` the ghost tracks.
+pub fn compute_truth(
+    trip: &str,
+    world: &World,
+    ids: &[Vec<(f64, i64)>],
+    ghosts: &[(i64, f64, f64)],
+    s: &SynthSettings,
+) -> TripTruth {
+    let dt = world.dt;
+    let e = &world.ego;
+    let phases = brake_phases(&e.trace.a, &e.pedal);
+    let kin = takeover::calibration::Kinematics { a_host: s.onset.a_tm_mps2, a_target: s.onset.a_tm_mps2 };
+    let mut order: Vec<usize> = (0..world.events.len()).collect();
+    order.sort_by(|&a, &b| world.events[a].t_start.total_cmp(&world.events[b].t_start));
+    let mut events = vec![];
+    let mut windows = vec![];
+    for (n, &i) in order.iter().enumerate() {
+        let ev = &world.events[i];
+        let k_s = (ev.t_start / dt).floor() as usize;
+        let k_e = ((ev.t_end / dt).ceil() as usize).min(e.pedal.len().saturating_sub(1));
+        let (label, strongest) = label_window(&phases, &e.adas, k_s, k_e, s);
+        let sched = &ids[ev.actor];
+        let id_at = |t: f64| sched.iter().rev().find(|(t0, _)| *t0 <= t).or(sched.first()).map_or(-1, |x| x.1);
+        let lead_ids: Vec<i64> = {
+            let mut v = vec![id_at(ev.t_start)];
+            v.extend(sched.iter().filter(|(t0, _)| *t0 > ev.t_start && *t0 <= ev.t_end).map(|x| x.1));
+            v
+        };
+        let actor = &world.actors[ev.actor];
+        let (mut vh, mut vt, mut gap, mut ittc, mut tm) = (f64::NAN, f64::NAN, f64::NAN, f64::NAN, f64::NAN);
+        if let Some(p) = strongest {
+            let k = p.k_start;
+            if let Some(j) = actor.trace.idx(k) {
+                vh = e.trace.v[k];
+                vt = actor.trace.v[j];
+                gap = actor.trace.x[j] - e.trace.x[k];
+                ittc = takeover::risk::inverse_ttc(gap, vh, vt);
+                tm = takeover::risk::time_margin(gap, vh, vt, &kin);
+            }
+        }
+        let event_id = (n + 1) as u32;
+        windows.push((k_s, k_e, event_id));
+        events.push(TruthEvent {
+            row: TruthRow {
+                trip: trip.to_string(),
+                event_id,
+                kind: ev.kind,
+                label,
+                onset_t: strongest.map(|p| p.k_start as f64 * dt),
+                lead_id: lead_ids[0],
+                crossing_t: ev.crossing_t,
+            },
+            t_start: ev.t_start,
+            t_end: ev.t_end,
+            peak_decel: strongest.map_or(0.0, |p| p.peak_decel),
+            v_host: vh,
+            v_target: vt,
+            gap,
+            ittc,
+            tm,
+            lead_ids,
+        });
+    }
+    let onsets = phases
+        .iter()
+        .map(|p| TruthOnset {
+            trip: trip.to_string(),
+            t: p.k_start as f64 * dt,
+            peak_decel: p.peak_decel,
+            event_id: windows.iter().find(|(a, b, _)| p.k_start <= *b && p.k_end >= *a).map(|w| w.2),
+        })
+        .collect();
+    let mut nonevents: Vec<TruthNonEvent> = world
+        .adas_windows
+        .iter()
+        .map(|&(a, b)| TruthNonEvent { trip: trip.to_string(), what: "adas", id: -1, t_start: a, t_end: b })
+        .collect();
+    nonevents.extend(ghosts.iter().map(|&(id, a, b)| TruthNonEvent {
+        trip: trip.to_string(),
+        what: "ghost",
+        id,
+        t_start: a,
+        t_end: b,
+    }));
+    TripTruth { events, onsets, nonevents }
+}
+
+fn opt(x: Option<f64>) -> String {
+    x.map_or_else(String::new, |v| format!("{v}"))
+}
+
+/// Round to 1e-6 s for the truth files (the truth grid is 0.01 s; crossings are continuous).
+fn r6(x: f64) -> f64 {
+    (x * 1e6).round() / 1e6
+}
+
+/// `truth.csv` text: `trip,event_id,kind,label,onset_t,lead_id,crossing_t`.
+pub fn truth_csv(rows: &[TruthRow]) -> String {
+    let mut s = String::from("trip,event_id,kind,label,onset_t,lead_id,crossing_t\n");
+    for r in rows {
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{},{}",
+            r.trip,
+            r.event_id,
+            r.kind.as_str(),
+            r.label.as_str(),
+            opt(r.onset_t.map(r6)),
+            r.lead_id,
+            opt(r.crossing_t.map(r6))
+        );
+    }
+    s
+}
+
+fn fnum(x: f64) -> String {
+    if x.is_finite() { format!("{}", (x * 1e6).round() / 1e6) } else { String::new() }
+}
+
+/// `truth_events.csv` text (the truth row plus window, peak, onset scene and all lead ids).
+pub fn truth_events_csv(events: &[TruthEvent]) -> String {
+    let mut s = String::from(
+        "trip,event_id,kind,label,t_start,t_end,onset_t,lead_id,crossing_t,peak_decel,v_host,v_target,gap,ittc,tm,lead_ids\n",
+    );
+    for e in events {
+        let r = &e.row;
+        let ids: Vec<String> = e.lead_ids.iter().map(|i| i.to_string()).collect();
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            r.trip,
+            r.event_id,
+            r.kind.as_str(),
+            r.label.as_str(),
+            fnum(e.t_start),
+            fnum(e.t_end),
+            opt(r.onset_t.map(r6)),
+            r.lead_id,
+            opt(r.crossing_t.map(r6)),
+            fnum(e.peak_decel),
+            fnum(e.v_host),
+            fnum(e.v_target),
+            fnum(e.gap),
+            fnum(e.ittc),
+            fnum(e.tm),
+            ids.join(";")
+        );
+    }
+    s
+}
+
+/// `truth_onsets.csv` text.
+pub fn truth_onsets_csv(onsets: &[TruthOnset]) -> String {
+    let mut s = String::from("trip,t,peak_decel,event_id\n");
+    for o in onsets {
+        let _ = writeln!(
+            s,
+            "{},{},{},{}",
+            o.trip,
+            fnum(o.t),
+            fnum(o.peak_decel),
+            o.event_id.map_or(String::new(), |e| e.to_string())
+        );
+    }
+    s
+}
+
+/// `truth_nonevents.csv` text.
+pub fn truth_nonevents_csv(rows: &[TruthNonEvent]) -> String {
+    let mut s = String::from("trip,what,id,t_start,t_end\n");
+    for r in rows {
+        let _ = writeln!(s, "{},{},{},{},{}", r.trip, r.what, r.id, fnum(r.t_start), fnum(r.t_end));
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn phases_and_labels() {
+        let s = SynthSettings::default();
+        let a = [0.0, -1.0, -4.5, -2.0, 0.0, -1.5, 0.0];
+        let p = [false, true, true, true, false, true, false];
+        let ph = brake_phases(&a, &p);
+        assert_eq!(ph.len(), 2);
+        assert_eq!((ph[0].k_start, ph[0].k_end, ph[0].peak_decel), (1, 3, 4.5));
+        let adas = [false; 7];
+        assert_eq!(label_window(&ph, &adas, 0, 6, &s).0, Label::Dangerous);
+        assert_eq!(label_window(&ph, &adas, 5, 6, &s).0, Label::Normal);
+        let adas_on = [false, false, false, false, false, true, false];
+        assert_eq!(label_window(&ph, &adas_on, 5, 6, &s).0, Label::Ambiguous);
+        assert_eq!(label_window(&[], &adas, 0, 6, &s), (Label::Normal, None));
+    }
+}

@@ -1,0 +1,829 @@
+//! The noise-free world on a fine time grid: the ego's longitudinal motion and driver (brake pedal, ADAS), and
+//! every other vehicle's trace, built segment by segment (free transitions, car following, lead braking,
+//! dangerous late braking solved from the onset scene, cut-ins, ADAS stretches).
+//!
+//! Motion is integrated exactly for an acceleration held constant over each step of `dt`:
+//! x ← x + v·dt + a·dt²/2, v ← v + a·dt (speeds clamped at 0). The ego driver is IDM-like (desired gap
+//! s0 + v·T + v·Δv/2√(ab)) acting on what they perceived a reaction time ago; the realised acceleration follows
+//! the command through a first-order lag. The brake pedal (the logged `brake` switch) is on while the command
+//! asks for more than `brake_on` deceleration (hysteresis down to `brake_off`); without pedal the car only coasts.
+
+use super::scene::{OnsetScene, Quintic, draw_scene, quintic_crossing};
+use super::{DriverSettings, SynthSettings};
+use crate::events::EventKind;
+use crate::log::TargetClass;
+use rand::Rng;
+
+/// Intended outcome of an episode (the label itself is computed from the motion, see `truth`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Design {
+    /// Late braking ≥ 0.4 g.
+    Dangerous,
+    /// No braking beyond 0.25 g.
+    Normal,
+    /// Lead brakes moderately, driver brakes between the two thresholds.
+    Moderate,
+}
+
+/// What a vehicle other than the ego is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    /// Lead of a car-following episode.
+    Lead,
+    /// Lead under ACC (not an event).
+    AdasLead,
+    /// Car cutting in.
+    CutIn,
+    /// Car in an adjacent lane.
+    Adjacent,
+}
+
+/// State samples of one vehicle from step `k0` on (x = rear bumper for targets, front bumper for the ego).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Trace {
+    /// First step.
+    pub k0: usize,
+    /// Position, m.
+    pub x: Vec<f64>,
+    /// Speed, m/s.
+    pub v: Vec<f64>,
+    /// Acceleration held over the step, m/s².
+    pub a: Vec<f64>,
+    /// Lateral position of the centre in the lane frame (ego lane centre = 0, left positive), m.
+    pub y: Vec<f64>,
+}
+
+impl Trace {
+    fn start(k0: usize, x: f64, v: f64, y: f64) -> Self {
+        Self { k0, x: vec![x], v: vec![v], a: vec![], y: vec![y] }
+    }
+    /// Append one step with acceleration `a` (held) and the lateral position at the new step.
+    fn advance(&mut self, a: f64, y_next: f64, dt: f64) {
+        let (x, v) = (self.x[self.x.len() - 1], self.v[self.v.len() - 1]);
+        let a = if v + a * dt < 0.0 { -v / dt } else { a };
+        self.a.push(a);
+        self.x.push(x + v * dt + 0.5 * a * dt * dt);
+        self.v.push((v + a * dt).max(0.0));
+        self.y.push(y_next);
+    }
+    /// Last step index (global).
+    pub fn k_end(&self) -> usize {
+        self.k0 + self.x.len() - 1
+    }
+    /// Index into the arrays for global step `k`, if covered.
+    pub fn idx(&self, k: usize) -> Option<usize> {
+        if k >= self.k0 && k <= self.k_end() { Some(k - self.k0) } else { None }
+    }
+    fn finish(&mut self) {
+        while self.a.len() < self.x.len() {
+            self.a.push(0.0);
+        }
+    }
+}
+
+/// A vehicle other than the ego.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Actor {
+    /// Role.
+    pub role: Role,
+    /// Class.
+    pub class: TargetClass,
+    /// Width, m.
+    pub width: f64,
+    /// Length, m.
+    pub length: f64,
+    /// Motion.
+    pub trace: Trace,
+    /// Time windows (s) without dropouts or track-id switches (around onsets and crossings).
+    pub protect: Vec<(f64, f64)>,
+    /// Earliest time a track-id switch may happen (s).
+    pub no_switch_before: f64,
+}
+
+/// A ground-truth event before labels and ids are attached.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EventDraft {
+    /// Kind.
+    pub kind: EventKind,
+    /// Intended outcome.
+    pub design: Design,
+    /// Index of the lead / cutting actor.
+    pub actor: usize,
+    /// Start: lead appears in lane (car following) or the cutting car starts moving over (cut-in), s.
+    pub t_start: f64,
+    /// End: the lead's centre leaves the ego lane, s.
+    pub t_end: f64,
+    /// Cut-in crossing time (near edge at the lane line), s.
+    pub crossing_t: Option<f64>,
+    /// Designed onset scene of dangerous car following.
+    pub scene: Option<OnsetScene>,
+    /// Designed onset step.
+    pub onset_k: Option<usize>,
+}
+
+/// The ego's noise-free signals, per step.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Ego {
+    /// Front-bumper position, speed, acceleration.
+    pub trace: Trace,
+    /// Brake pedal (switch).
+    pub pedal: Vec<bool>,
+    /// ADAS in control.
+    pub adas: Vec<bool>,
+}
+
+/// The whole trip's noise-free world.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct World {
+    /// Step, s.
+    pub dt: f64,
+    /// Lane width, m.
+    pub lane_width: f64,
+    /// Ego.
+    pub ego: Ego,
+    /// Other vehicles.
+    pub actors: Vec<Actor>,
+    /// Events.
+    pub events: Vec<EventDraft>,
+    /// ADAS stretches (s).
+    pub adas_windows: Vec<(f64, f64)>,
+    /// Draws of the onset scene that were rejected (diagnostics).
+    pub rejected_draws: usize,
+}
+
+/// A segment under construction (local steps from 0, ego starts at x = 0).
+#[derive(Debug, Clone)]
+struct Seg {
+    ego: Trace,
+    pedal: Vec<bool>,
+    adas: Vec<bool>,
+    actors: Vec<Actor>,
+    events: Vec<EventDraft>,
+    adas_windows: Vec<(f64, f64)>,
+}
+
+impl Seg {
+    fn new(v0: f64) -> Self {
+        Self {
+            ego: Trace::start(0, 0.0, v0, 0.0),
+            pedal: vec![],
+            adas: vec![],
+            actors: vec![],
+            events: vec![],
+            adas_windows: vec![],
+        }
+    }
+    fn k(&self) -> usize {
+        self.ego.x.len() - 1
+    }
+    fn push_ego(&mut self, a: f64, pedal: bool, adas: bool, dt: f64) {
+        self.ego.advance(a, 0.0, dt);
+        self.pedal.push(pedal);
+        self.adas.push(adas);
+    }
+}
+
+/// Why a segment draw was thrown away.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Reject {
+    Scene,
+    Collision,
+    Label,
+}
+
+/// IDM acceleration for speed `v`, gap `gap` (None: free road) and lead speed `v_lead`.
+pub fn idm(v: f64, gap: Option<f64>, v_lead: f64, v0: f64, t_hw: f64, d: &DriverSettings) -> f64 {
+    let free = 1.0 - (v / v0.max(1.0)).powi(4);
+    let inter = match gap {
+        Some(s) => {
+            let s_star =
+                d.idm_s0_m + (v * t_hw + v * (v - v_lead) / (2.0 * (d.idm_a_mps2 * d.idm_b_mps2).sqrt())).max(0.0);
+            (s_star / s.max(0.1)).powi(2)
+        }
+        None => 0.0,
+    };
+    d.idm_a_mps2 * (free - inter)
+}
+
+/// Pedal state and the realisable command: without pedal the car only coasts.
+fn pedal_logic(a_cmd: f64, pedal_prev: bool, d: &DriverSettings) -> (bool, f64) {
+    let on = if pedal_prev { a_cmd < -d.brake_off_mps2 } else { a_cmd < -d.brake_on_mps2 };
+    (on, if on { a_cmd } else { a_cmd.max(-d.coast_decel_mps2) })
+}
+
+/// Lateral position of a lane change between `y0` and `y1` that starts at `t0` and lasts `dur`.
+fn lane_change(y0: f64, y1: f64, t0: f64, dur: f64) -> impl Fn(f64) -> f64 {
+    let q = Quintic::new(y0, 0.0, 0.0, y1, 0.0, 0.0, dur);
+    move |t: f64| if t <= t0 { y0 } else { q.eval(t - t0).0 }
+}
+
+fn uni<R: Rng + ?Sized>(rng: &mut R, r: [f64; 2]) -> f64 {
+    if r[1] > r[0] { rng.random_range(r[0]..r[1]) } else { r[0] }
+}
+
+fn pick_class<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings) -> (TargetClass, f64, f64) {
+    if rng.random_bool(s.traffic.truck_share.clamp(0.0, 1.0)) {
+        (TargetClass::Truck, uni(rng, [2.4, 2.55]), uni(rng, [8.0, 12.0]))
+    } else {
+        (TargetClass::Car, uni(rng, [1.7, 1.95]), uni(rng, [4.1, 4.9]))
+    }
+}
+
+/// Gentle random acceleration plan of a lead: sin² pulses; returns a(t).
+fn lead_plan<R: Rng + ?Sized>(rng: &mut R, t_total: f64, v_start: f64, s: &SynthSettings) -> Vec<(f64, f64, f64)> {
+    // (t0, duration, amplitude)
+    let mut pulses = vec![];
+    let mut t = uni(rng, [2.0, 5.0]);
+    let mut v = v_start;
+    while t < t_total {
+        let dur = uni(rng, [3.0, 7.0]);
+        let amax = s.traffic.lead_gentle_accel_mps2;
+        let mut dv = uni(rng, [-0.5 * amax * dur, 0.5 * amax * dur]);
+        if v + dv < s.traffic.lead_speed_range_mps[0] || v + dv > s.traffic.lead_speed_range_mps[1] {
+            dv = -dv;
+        }
+        if v + dv >= 0.0 {
+            pulses.push((t, dur, 2.0 * dv / dur));
+            v += dv;
+        }
+        t += dur + uni(rng, [1.0, 6.0]);
+    }
+    pulses
+}
+
+fn plan_accel(pulses: &[(f64, f64, f64)], t: f64) -> f64 {
+    pulses
+        .iter()
+        .filter(|(t0, d, _)| t >= *t0 && t < t0 + d)
+        .map(|(t0, d, a)| a * (std::f64::consts::PI * (t - t0) / d).sin().powi(2))
+        .sum()
+}
+
+/// Ego lag factor for one step with time constant `tau`.
+fn lag(dt: f64, tau: f64) -> f64 {
+    1.0 - (-dt / tau.max(dt)).exp()
+}
+
+/// Follow `lead` (an actor of `seg`, index `li`) with the IDM driver for `n` steps while the lead moves by
+/// `lead_accel(t_local)` and `lead_y(t_local)`; `brake_hard` = Some((a_peak, hold_until_step, release_dv)) starts
+/// with a hard braking. Returns false on a collision (gap below `min_gap`).
+#[allow(clippy::too_many_arguments)]
+fn follow(
+    seg: &mut Seg,
+    li: usize,
+    n: usize,
+    lead_accel: &dyn Fn(f64) -> f64,
+    lead_y: &dyn Fn(f64) -> f64,
+    drv: &DriverParams,
+    mut brake_hard: Option<(f64, usize, f64)>,
+    s: &SynthSettings,
+) -> bool {
+    let dt = s.dt_s;
+    let d = &s.driver;
+    let w = s.lane_width_m;
+    let react = (drv.reaction_s / dt).round() as usize;
+    let mut a_act = seg.ego.a.last().copied().unwrap_or(0.0);
+    for _ in 0..n {
+        let k = seg.k();
+        let t = k as f64 * dt;
+        let lead = &seg.actors[li];
+        let width = lead.width;
+        let Some(li_k) = lead.trace.idx(k) else { return false };
+        let gap_now = lead.trace.x[li_k] - seg.ego.x[k];
+        let overlap = lead.trace.y[li_k].abs() < (width + s.traffic.ego_width_m) / 2.0;
+        if overlap && gap_now < s.min_gap_after_onset_m {
+            return false;
+        }
+        // Perceived state a reaction time ago (or the earliest known).
+        let kp = k.saturating_sub(react).max(lead.trace.k0);
+        let lp = kp - lead.trace.k0;
+        let in_lane = lead.trace.y[lp].abs() - width / 2.0 < w / 2.0;
+        let gap_p = lead.trace.x[lp] - seg.ego.x[kp];
+        let v_lp = lead.trace.v[lp];
+        let v = seg.ego.v[k];
+        let pedal_prev = seg.pedal.last().copied().unwrap_or(false);
+        let (pedal, a_cmd, tau) = match brake_hard {
+            Some((a_peak, hold_until, release_dv)) => {
+                let v_l = lead.trace.v[li_k];
+                if k >= hold_until && (v <= v_l + release_dv || v < 0.3) {
+                    brake_hard = None;
+                    let c = idm(v, in_lane.then_some(gap_p), v_lp, drv.v0, drv.t_hw, d).max(-drv.b_clamp);
+                    let (p, c) = if drv.acc { (false, c) } else { pedal_logic(c, pedal_prev, d) };
+                    (p, c, drv.tau_accel_s)
+                } else {
+                    (true, -a_peak, d.brake_lag_s)
+                }
+            }
+            None => {
+                let c = idm(v, in_lane.then_some(gap_p), v_lp, drv.v0, drv.t_hw, d).max(-drv.b_clamp);
+                let (p, c) = if drv.acc { (false, c) } else { pedal_logic(c, pedal_prev, d) };
+                (p, c, drv.tau_accel_s)
+            }
+        };
+        a_act += (a_cmd - a_act) * lag(dt, tau);
+        let a_lead = lead_accel(t);
+        let y_next = lead_y(t + dt);
+        seg.actors[li].trace.advance(a_lead, y_next, dt);
+        seg.push_ego(a_act, pedal, drv.acc, dt);
+    }
+    true
+}
+
+/// Parameters of the driver (or ACC) in one episode.
+#[derive(Debug, Clone, Copy)]
+struct DriverParams {
+    reaction_s: f64,
+    t_hw: f64,
+    v0: f64,
+    b_clamp: f64,
+    tau_accel_s: f64,
+    acc: bool,
+}
+
+fn draw_driver<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, v_ref: f64, b_clamp: f64) -> DriverParams {
+    DriverParams {
+        reaction_s: uni(rng, s.driver.reaction_s),
+        t_hw: uni(rng, s.driver.time_headway_s),
+        v0: v_ref + uni(rng, [3.0, 6.0]),
+        b_clamp,
+        tau_accel_s: s.driver.accel_lag_s,
+        acc: false,
+    }
+}
+
+/// Lane change out of the lead at local time `t_lc`: returns the time its centre leaves the lane.
+fn exit_time(t_lc: f64, dur: f64, side: f64, w: f64) -> f64 {
+    let q = Quintic::new(0.0, 0.0, 0.0, side * w, 0.0, 0.0, dur);
+    t_lc + quintic_crossing(&q, side * w / 2.0).unwrap_or(dur / 2.0)
+}
+
+fn side<R: Rng + ?Sized>(rng: &mut R) -> f64 {
+    if rng.random_bool(0.5) { 1.0 } else { -1.0 }
+}
+
+/// Car following with a gentle (Normal) or moderately braking (Moderate) lead, or under ACC (`acc`).
+fn build_following<R: Rng + ?Sized>(
+    rng: &mut R,
+    s: &SynthSettings,
+    v_start: f64,
+    design: Design,
+    acc: bool,
+) -> Result<Seg, Reject> {
+    let dt = s.dt_s;
+    let w = s.lane_width_m;
+    let mut seg = Seg::new(v_start);
+    let b_clamp = match (acc, design) {
+        (true, _) => s.driver.acc_decel_max_mps2,
+        (false, Design::Moderate) => s.driver.moderate_decel_max_mps2,
+        _ => s.driver.normal_decel_max_mps2,
+    };
+    let mut drv = draw_driver(rng, s, v_start, b_clamp);
+    if acc {
+        drv.reaction_s = s.driver.acc_reaction_s;
+        drv.t_hw = s.driver.acc_time_headway_s;
+    }
+    let pre = if acc { 2.0 } else { 0.0 };
+    // ADAS engages before the lead is acquired.
+    for _ in 0..((pre / dt).round() as usize) {
+        seg.push_ego(0.0, false, acc, dt);
+    }
+    let k0 = seg.k();
+    let gap0 = s.driver.idm_s0_m + v_start * drv.t_hw * uni(rng, [1.0, 1.3]);
+    let (class, width, length) = pick_class(rng, s);
+    let y_wander = uni(rng, [-0.15, 0.15]);
+    let v_lead0 = (v_start + uni(rng, [-0.5, 0.5])).max(0.0);
+    seg.actors.push(Actor {
+        role: if acc { Role::AdasLead } else { Role::Lead },
+        class,
+        width,
+        length,
+        trace: Trace::start(k0, seg.ego.x[k0] + gap0, v_lead0, y_wander),
+        protect: vec![],
+        no_switch_before: (k0 as f64) * dt + 1.0,
+    });
+    let t_follow = uni(rng, if acc { s.episodes.adas_follow_s } else { s.episodes.follow_s });
+    let mut pulses = lead_plan(rng, t_follow, v_lead0, s);
+    if design == Design::Moderate {
+        let t0 = uni(rng, [5.0, 10.0]);
+        let a = uni(rng, s.traffic.moderate_lead_decel_mps2);
+        let dur = uni(rng, [1.5, 3.0]).min(2.0 * (v_lead0 - 1.0).max(0.5) / a);
+        pulses.retain(|(tp, dp, _)| tp + dp < t0 || *tp > t0 + dur + 2.0);
+        pulses.push((t0, dur, -a));
+    }
+    let side_out = side(rng);
+    let lc_dur = uni(rng, [3.0, 4.5]);
+    let t_lc = t_follow; // local to lead start
+    let t_out = exit_time(t_lc, lc_dur, side_out, w);
+    let yf = lane_change(y_wander, side_out * w, t_lc, lc_dur);
+    let t0 = k0 as f64 * dt;
+    let n = ((t_out + s.episodes.after_exit_s) / dt).round() as usize;
+    let acc_f = move |t: f64| plan_accel(&pulses, t - t0);
+    let y_f = move |t: f64| yf(t - t0);
+    if !follow(&mut seg, 0, n, &acc_f, &y_f, &drv, None, s) {
+        return Err(Reject::Collision);
+    }
+    seg.actors[0].trace.finish();
+    let (t_s, t_e) = (t0, t0 + t_out);
+    if acc {
+        seg.adas_windows.push((0.0, seg.k() as f64 * dt));
+    } else {
+        seg.events.push(EventDraft {
+            kind: EventKind::CarFollowing,
+            design,
+            actor: 0,
+            t_start: t_s,
+            t_end: t_e,
+            crossing_t: None,
+            scene: None,
+            onset_k: None,
+        });
+    }
+    Ok(seg)
+}
+
+/// Dangerous car following: the scene at onset is drawn and solved (see `scene`), the history before onset is
+/// a steady following phase then a manoeuvre (quintic in the gap) ending exactly in that scene, and after onset
+/// the driver brakes hard.
+fn build_dangerous_cf<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, rejected: &mut usize) -> Result<Seg, Reject> {
+    let dt = s.dt_s;
+    let w = s.lane_width_m;
+    let (sc, tries) = draw_scene(&s.onset, rng, 1000).ok_or(Reject::Scene)?;
+    *rejected += tries;
+    let dg = &s.dangerous;
+    // Try a few histories for this scene.
+    for _ in 0..dg.history_tries {
+        let n_s = (uni(rng, dg.steady_s) / dt).round() as usize;
+        // Opening scenes (negative 1/TTC) need a short manoeuvre from a close steady gap, else the gap curve
+        // dips far below the onset gap.
+        let opening = sc.v_t > sc.v;
+        let n_m = (uni(rng, if opening { dg.opening_manoeuvre_s } else { dg.manoeuvre_s }) / dt).round() as usize;
+        let t_m = n_m as f64 * dt;
+        let a_ec = -uni(rng, [0.0, s.driver.coast_decel_mps2]);
+        let lead_brakes = rng.random_bool(dg.lead_brake_share.clamp(0.0, 1.0));
+        let a_l0 = if lead_brakes { -uni(rng, dg.lead_decel_mps2) } else { uni(rng, [-0.3, 0.3]) };
+        let v_s = sc.v - a_ec * t_m;
+        let d_s = if opening { sc.gap + uni(rng, [0.0, 2.0]) } else { uni(rng, dg.steady_thw_s) * v_s + 1.0 };
+        let q = Quintic::new(d_s, 0.0, 0.0, sc.gap, sc.v_t - sc.v, a_l0 - a_ec, t_m);
+        // Validate the manoeuvre.
+        let mut ok = v_s <= s.traffic.lead_speed_range_mps[1] + 5.0;
+        let mut i = 0;
+        while ok && i <= n_m {
+            let tl = i as f64 * dt;
+            let (g, gd, gdd) = q.eval(tl);
+            let ve = v_s + a_ec * tl;
+            let (vl, al) = (ve + gd, a_ec + gdd);
+            ok = g >= dg.min_history_gap_m.min(dg.min_history_gap_frac * sc.gap)
+                && g <= 150.0
+                && vl >= 0.0
+                && al >= -dg.lead_decel_limit_mps2
+                && al <= dg.lead_accel_limit_mps2;
+            i += 1;
+        }
+        if !ok {
+            continue;
+        }
+        // Build: steady + manoeuvre (ego accels prescribed), lead from the gap curve.
+        let mut seg = Seg::new(v_s);
+        let (class, width, length) = pick_class(rng, s);
+        let y_l = uni(rng, [-0.15, 0.15]);
+        let mut tr = Trace::start(0, d_s, v_s, y_l);
+        for _ in 0..n_s {
+            seg.push_ego(0.0, false, false, dt);
+            tr.advance(0.0, y_l, dt);
+        }
+        for i in 0..n_m {
+            seg.push_ego(a_ec, false, false, dt);
+            let (g, gd, _) = q.eval((i + 1) as f64 * dt);
+            let (_, _, gdd0) = q.eval(i as f64 * dt);
+            let ke = seg.k();
+            tr.a.push(a_ec + gdd0);
+            tr.x.push(seg.ego.x[ke] + g);
+            tr.v.push(seg.ego.v[ke] + gd);
+            tr.y.push(y_l);
+        }
+        let k_on = seg.k();
+        let t_on = k_on as f64 * dt;
+        // Pin the onset state exactly to the scene (removes rounding of the manoeuvre integration).
+        tr.x[k_on] = seg.ego.x[k_on] + sc.gap;
+        tr.v[k_on] = sc.v_t;
+        seg.actors.push(Actor {
+            role: Role::Lead,
+            class,
+            width,
+            length,
+            trace: tr,
+            protect: vec![(t_on - s.sensor.protect_s, t_on + s.sensor.protect_s)],
+            no_switch_before: 1.0,
+        });
+        // After onset.
+        let t_lb2 = if lead_brakes { uni(rng, [0.5, 2.5]) } else { 0.0 };
+        let t_hold_l = uni(rng, [2.0, 4.0]);
+        let a_up = uni(rng, [0.5, 1.2]);
+        let t_up = uni(rng, [3.0, 6.0]);
+        let t_post = uni(rng, dg.post_s);
+        let side_out = side(rng);
+        let lc_dur = uni(rng, [3.0, 4.5]);
+        let t_out_rel = exit_time(t_post, lc_dur, side_out, w);
+        let yf = lane_change(y_l, side_out * w, t_post, lc_dur);
+        let lead_acc = move |t: f64| {
+            let r = t - t_on;
+            if r < t_lb2 {
+                a_l0
+            } else if r < t_lb2 + t_hold_l || r >= t_lb2 + t_hold_l + t_up {
+                0.0
+            } else {
+                a_up
+            }
+        };
+        let mut a_peak = uni(rng, dg.driver_peak_decel_mps2);
+        let drv = draw_driver(rng, s, sc.v.max(5.0), s.driver.moderate_decel_max_mps2);
+        let hold = ((uni(rng, [0.8, 1.5]) / dt).round() as usize) + k_on;
+        let n = ((t_out_rel + s.episodes.after_exit_s) / dt).round() as usize;
+        loop {
+            let mut trial = seg.clone();
+            let y_c = |t: f64| yf(t - t_on);
+            if follow(&mut trial, 0, n, &lead_acc, &y_c, &drv, Some((a_peak, hold, 0.3)), s) {
+                trial.actors[0].trace.finish();
+                trial.events.push(EventDraft {
+                    kind: EventKind::CarFollowing,
+                    design: Design::Dangerous,
+                    actor: 0,
+                    t_start: 0.0,
+                    t_end: t_on + t_out_rel,
+                    crossing_t: None,
+                    scene: Some(sc),
+                    onset_k: Some(k_on),
+                });
+                return Ok(trial);
+            }
+            a_peak += 1.0;
+            if a_peak > dg.driver_peak_decel_limit_mps2 {
+                break;
+            }
+        }
+    }
+    *rejected += 1;
+    Err(Reject::Scene)
+}
+
+/// A cut-in from the left or right adjacent lane.
+fn build_cut_in<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, v: f64, design: Design) -> Result<Seg, Reject> {
+    let dt = s.dt_s;
+    let w = s.lane_width_m;
+    let ci = &s.cut_in;
+    let dangerous = design == Design::Dangerous;
+    let sd = side(rng);
+    let (class, width, length) = (TargetClass::Car, uni(rng, [1.7, 1.95]), uni(rng, [4.1, 4.9]));
+    let gap_x = uni(rng, if dangerous { ci.dangerous_gap_m } else { ci.normal_gap_m });
+    let dv = uni(rng, if dangerous { ci.dangerous_closing_mps } else { ci.normal_closing_mps });
+    let v_c = (v - dv).max(1.0);
+    let t_ls = uni(rng, [1.5, 3.0]);
+    let lc_dur = uni(rng, ci.lateral_duration_s);
+    let q = Quintic::new(sd * w, 0.0, 0.0, 0.0, 0.0, 0.0, lc_dur);
+    let edge_y = (w + width) / 2.0; // |y| at which the near edge is on the line
+    let t_x = t_ls + quintic_crossing(&q, sd * edge_y).ok_or(Reject::Scene)?;
+    // Lateral penetration of the near edge at onset (fraction of lane width, + inside).
+    let (mu, sig) = if dangerous {
+        (ci.dangerous_onset_pen_mean, ci.dangerous_onset_pen_sd)
+    } else {
+        (ci.normal_onset_pen_mean, ci.normal_onset_pen_sd)
+    };
+    let z: f64 = rand_distr::Distribution::sample(&rand_distr::StandardNormal, rng);
+    let pen = ((mu + sig * z) * w).clamp(-(w - width) / 2.0 * 0.8, (w + width) / 2.0 * 0.9);
+    let t_on = t_ls + quintic_crossing(&q, sd * (edge_y - pen)).ok_or(Reject::Scene)?;
+    let k_on = (t_on / dt).round() as usize;
+    let gap_at = |t: f64| gap_x + (v_c - v) * (t - t_x);
+    if gap_at(0.0) > 150.0 || gap_at(k_on as f64 * dt) < 1.5 {
+        return Err(Reject::Scene);
+    }
+    let mut seg = Seg::new(v);
+    let t_accel = t_x + uni(rng, [5.0, 8.0]);
+    let a_up = uni(rng, [0.6, 1.2]);
+    let t_exit_lc = t_accel + uni(rng, [3.0, 5.0]);
+    let side_out = side(rng);
+    let lc2 = uni(rng, [3.0, 4.5]);
+    let t_out = exit_time(t_exit_lc, lc2, side_out, w);
+    let y_in = lane_change(sd * w, 0.0, t_ls, lc_dur);
+    let y_out = lane_change(0.0, side_out * w, t_exit_lc, lc2);
+    let y_f = move |t: f64| if t < t_exit_lc { y_in(t) } else { y_out(t) };
+    let a_f = move |t: f64| if t >= t_accel && t < t_accel + 4.0 { a_up } else { 0.0 };
+    let mut tr = Trace::start(0, gap_at(0.0), v_c, sd * w);
+    // Before onset: ego cruises, car keeps its speed.
+    for k in 0..k_on {
+        seg.push_ego(0.0, false, false, dt);
+        tr.advance(0.0, y_f((k + 1) as f64 * dt), dt);
+    }
+    let p = s.sensor.protect_s;
+    seg.actors.push(Actor {
+        role: Role::CutIn,
+        class,
+        width,
+        length,
+        trace: tr,
+        protect: vec![(t_on - p, t_on + p), (t_x - p, t_x + p)],
+        no_switch_before: t_x.max(t_on) + p,
+    });
+    let mut a_peak = uni(rng, if dangerous { ci.dangerous_peak_decel_mps2 } else { ci.normal_peak_decel_mps2 });
+    let drv = draw_driver(rng, s, v, s.driver.normal_decel_max_mps2.min(if dangerous { 9.0 } else { 2.0 }));
+    let hold = k_on + ((uni(rng, [0.6, 1.2]) / dt).round() as usize);
+    let n = (((t_out + s.episodes.after_exit_s) / dt).round() as usize).saturating_sub(k_on);
+    for _ in 0..4 {
+        let mut trial = seg.clone();
+        if follow(&mut trial, 0, n, &a_f, &y_f, &drv, Some((a_peak, hold, if dangerous { -0.5 } else { 0.3 })), s) {
+            trial.actors[0].trace.finish();
+            trial.events.push(EventDraft {
+                kind: EventKind::CutIn,
+                design,
+                actor: 0,
+                t_start: t_ls,
+                t_end: t_out,
+                crossing_t: Some(t_x),
+                scene: None,
+                onset_k: Some(k_on),
+            });
+            return Ok(trial);
+        }
+        if !dangerous {
+            break;
+        }
+        a_peak += 1.0;
+    }
+    Err(Reject::Collision)
+}
+
+/// Free driving from `v_a` to `v_b` (sin² acceleration pulse), no lead.
+fn build_transition(s: &SynthSettings, v_a: f64, v_b: f64, hold_s: f64) -> Seg {
+    let dt = s.dt_s;
+    let d = &s.driver;
+    let dv = v_b - v_a;
+    let t_p = (2.0 * dv.abs() / s.episodes.transition_accel_mps2).max(1.0);
+    let n_p = (t_p / dt).ceil() as usize;
+    let n_h = (hold_s / dt).round() as usize;
+    let w: Vec<f64> = (0..n_p).map(|i| (std::f64::consts::PI * (i as f64 + 0.5) / n_p as f64).sin().powi(2)).collect();
+    let sw: f64 = w.iter().sum::<f64>() * dt;
+    let mut seg = Seg::new(v_a);
+    let mut pedal = false;
+    for _ in 0..n_h {
+        seg.push_ego(0.0, false, false, dt);
+    }
+    for wi in &w {
+        let a = dv * wi / sw;
+        pedal = if pedal { a < -d.brake_off_mps2 } else { a < -d.brake_on_mps2 };
+        seg.push_ego(a, pedal, false, dt);
+    }
+    for _ in 0..n_h {
+        seg.push_ego(0.0, false, false, dt);
+    }
+    seg
+}
+
+impl World {
+    fn append(&mut self, seg: Seg) {
+        let off_k = self.ego.trace.x.len() - 1;
+        let off_x = self.ego.trace.x[off_k];
+        let off_t = off_k as f64 * self.dt;
+        let e = &mut self.ego.trace;
+        e.x.extend(seg.ego.x[1..].iter().map(|x| x + off_x));
+        e.v.extend_from_slice(&seg.ego.v[1..]);
+        e.y.extend_from_slice(&seg.ego.y[1..]);
+        e.a.extend_from_slice(&seg.ego.a);
+        self.ego.pedal.extend_from_slice(&seg.pedal);
+        self.ego.adas.extend_from_slice(&seg.adas);
+        let base = self.actors.len();
+        for mut a in seg.actors {
+            a.trace.k0 += off_k;
+            a.trace.x.iter_mut().for_each(|x| *x += off_x);
+            a.protect.iter_mut().for_each(|p| *p = (p.0 + off_t, p.1 + off_t));
+            a.no_switch_before += off_t;
+            self.actors.push(a);
+        }
+        for mut ev in seg.events {
+            ev.actor += base;
+            ev.t_start += off_t;
+            ev.t_end += off_t;
+            ev.crossing_t = ev.crossing_t.map(|t| t + off_t);
+            ev.onset_k = ev.onset_k.map(|k| k + off_k);
+            self.events.push(ev);
+        }
+        self.adas_windows.extend(seg.adas_windows.into_iter().map(|(a, b)| (a + off_t, b + off_t)));
+    }
+    fn v_now(&self) -> f64 {
+        self.ego.trace.v[self.ego.trace.v.len() - 1]
+    }
+    /// Trip duration, s.
+    pub fn duration(&self) -> f64 {
+        (self.ego.trace.x.len() - 1) as f64 * self.dt
+    }
+}
+
+/// One episode to place in a trip.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Episode {
+    /// Car following with the given design.
+    Following(Design),
+    /// Cut-in with the given design.
+    CutIn(Design),
+    /// ADAS (ACC) following stretch.
+    Adas,
+}
+
+/// Build the world of one trip from its episodes (in the given order).
+pub fn build_world<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, episodes: &[Episode]) -> World {
+    let mut world = World { dt: s.dt_s, lane_width: s.lane_width_m, ..World::default() };
+    let v0 = uni(rng, s.episodes.cruise_speed_mps);
+    world.ego.trace = Trace::start(0, 0.0, v0, 0.0);
+    world.append(build_transition(s, v0, v0, s.episodes.gap_s[0]));
+    for ep in episodes {
+        let mut rejected = 0;
+        let mut seg = None;
+        for _ in 0..s.episodes.max_redraws {
+            // Start speed near the current one (short transitions), within the episode's range.
+            let r = if matches!(ep, Episode::CutIn(_)) { s.cut_in.ego_speed_mps } else { s.episodes.cruise_speed_mps };
+            let vn = world.v_now();
+            let near = [r[0].max(vn - s.episodes.start_speed_step_mps), r[1].min(vn + s.episodes.start_speed_step_mps)];
+            let v_des = uni(rng, if near[0] < near[1] { near } else { r });
+            let r = match ep {
+                Episode::Following(Design::Dangerous) => build_dangerous_cf(rng, s, &mut rejected),
+                Episode::Following(d) => build_following(rng, s, v_des, *d, false),
+                Episode::Adas => build_following(rng, s, v_des, Design::Normal, true),
+                Episode::CutIn(d) => build_cut_in(rng, s, v_des, *d),
+            };
+            match r.and_then(|sg| {
+                if super::truth::segment_labels_ok(&sg_view(&sg, s), s) { Ok(sg) } else { Err(Reject::Label) }
+            }) {
+                Ok(sg) => {
+                    seg = Some(sg);
+                    break;
+                }
+                Err(_) => rejected += usize::from(matches!(ep, Episode::Following(Design::Dangerous))),
+            }
+        }
+        world.rejected_draws += rejected;
+        let Some(seg) = seg else { continue };
+        let v_start = seg.ego.v[0];
+        let gap = uni(rng, s.episodes.gap_s);
+        world.append(build_transition(s, world.v_now(), v_start, gap / 2.0));
+        world.append(seg);
+    }
+    let v_end = world.v_now();
+    world.append(build_transition(s, v_end, v_end, s.episodes.gap_s[0]));
+    world.ego.trace.finish();
+    world.ego.pedal.push(false);
+    world.ego.adas.push(false);
+    add_adjacent_traffic(rng, s, &mut world);
+    world
+}
+
+/// A view of a segment for label checks (ego accel, pedal, adas, events).
+pub(super) struct SegView<'a> {
+    pub a: &'a [f64],
+    pub pedal: &'a [bool],
+    pub adas: &'a [bool],
+    pub events: &'a [EventDraft],
+    pub dt: f64,
+}
+
+fn sg_view<'a>(sg: &'a Seg, s: &SynthSettings) -> SegView<'a> {
+    SegView { a: &sg.ego.a, pedal: &sg.pedal, adas: &sg.adas, events: &sg.events, dt: s.dt_s }
+}
+
+/// Cars in the adjacent lanes at constant speed (Poisson arrivals), visible while ahead of the ego.
+fn add_adjacent_traffic<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, world: &mut World) {
+    let dt = s.dt_s;
+    let w = s.lane_width_m;
+    let dur = world.duration();
+    let rate = s.traffic.adjacent_per_s.max(1e-9);
+    let mut t = -rate.recip() * (1.0 - rng.random::<f64>()).ln();
+    while t < dur - 2.0 {
+        let k0 = (t / dt) as usize;
+        let ve = world.ego.trace.v[k0];
+        let v = (ve + uni(rng, [-4.0, 4.0])).max(0.0);
+        let dx0 = uni(rng, [15.0, 110.0]);
+        let lane = side(rng) * w;
+        let wander = uni(rng, [-0.2, 0.2]);
+        let (class, width, length) = pick_class(rng, s);
+        let life = uni(rng, [8.0, 40.0]);
+        let mut tr = Trace::start(k0, world.ego.trace.x[k0] + dx0, v, lane + wander);
+        let n = ((life / dt) as usize).min(world.ego.trace.x.len() - 1 - k0);
+        let ph = uni(rng, [0.0, 6.28]);
+        for i in 0..n {
+            let k = k0 + i + 1;
+            tr.advance(0.0, lane + wander + 0.1 * (0.3 * k as f64 * dt + ph).sin(), dt);
+            let dx = tr.x[i + 1] - world.ego.trace.x[k];
+            if !(-10.0..=170.0).contains(&dx) {
+                break;
+            }
+        }
+        tr.finish();
+        world.actors.push(Actor {
+            role: Role::Adjacent,
+            class,
+            width,
+            length,
+            trace: tr,
+            protect: vec![],
+            no_switch_before: t + 1.0,
+        });
+        t += -rate.recip() * (1.0 - rng.random::<f64>()).ln();
+    }
+}
