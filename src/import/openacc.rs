@@ -55,11 +55,14 @@ pub struct OpenaccSettings {
     pub min_gap_m: f64,
     /// `adas` for files with `ACC,2`.
     pub acc_mixed: MixedAcc,
+    /// Write `adas` from the `ACC` header (default). `false` leaves the column out, so that the braking of ACC
+    /// followers can be extracted as events (the extractor never takes events from ADAS-active samples).
+    pub use_acc_header: bool,
 }
 
 impl Default for OpenaccSettings {
     fn default() -> Self {
-        Self { accel: AccelFilter::default(), min_gap_m: 0.0, acc_mixed: MixedAcc::Omit }
+        Self { accel: AccelFilter::default(), min_gap_m: 0.0, acc_mixed: MixedAcc::Omit, use_acc_header: true }
     }
 }
 
@@ -242,6 +245,7 @@ pub fn parse_openacc(text: &str, file_name: &str, settings: &OpenaccSettings) ->
         }
     }
     let adas_value = match (header.acc, settings.acc_mixed) {
+        _ if !settings.use_acc_header => None,
         (Some(0), _) => Some(false),
         (Some(1), _) => Some(true),
         (Some(2), MixedAcc::On) => Some(true),
@@ -518,6 +522,10 @@ mod tests {
         let on = OpenaccSettings { acc_mixed: MixedAcc::On, ..OpenaccSettings::default() };
         let imp = parse_openacc(&mixed, "f.csv", &on).unwrap_or_default();
         assert!(imp.trips[0].ego.adas.as_deref().unwrap_or(&[false]).iter().all(|&a| a));
+        let off = OpenaccSettings { use_acc_header: false, ..OpenaccSettings::default() };
+        let imp = parse_openacc(&sample(), "f.csv", &off).unwrap_or_default();
+        assert_eq!(imp.trips[0].ego.adas, None);
+        assert!(imp.warnings.iter().all(|p| p.channel != "ACC"));
     }
 
     #[test]

@@ -2,5 +2,6 @@
 
 mod calibrate;
 mod extract;
+mod import;
 mod replay;
 mod validate;

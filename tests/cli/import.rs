@@ -1,0 +1,428 @@
+//! `ndrisk import openacc|comma2k19`: end to end through the binary, read back with the library.
+//!
+//! The committed excerpts (fixtures/real/, attributed in fixtures/real/README.md) are tested unconditionally;
+//! the full development samples only when /work/shared/data/real (or `NDRISK_REAL_DATA`) exists.
+
+use ndrisk::import::comma2k19::TRACK_ID_STRIDE;
+use ndrisk::log::Trip;
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+use std::process::Output;
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn openacc_excerpt() -> PathBuf {
+    repo().join("fixtures/real/openacc/short_setting__dynamic_part1_t315-350.csv")
+}
+
+fn comma_excerpt() -> PathBuf {
+    repo().join("fixtures/real/comma2k19")
+}
+
+/// The real development data, or `None` with a printed note (the test then checks nothing more).
+fn real_data() -> Option<PathBuf> {
+    let p = std::env::var_os("NDRISK_REAL_DATA").map_or_else(|| PathBuf::from("/work/shared/data/real"), PathBuf::from);
+    if p.is_dir() {
+        Some(p)
+    } else {
+        println!("note: {} not found: real-data import test skipped (set NDRISK_REAL_DATA)", p.display());
+        None
+    }
+}
+
+fn ndrisk(args: &[&str]) -> Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_ndrisk"))
+        .args(args)
+        .env("CI", "1")
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run ndrisk: {e}"))
+}
+
+fn import(dataset: &str, input: &Path, out: &Path) -> (i32, String) {
+    let o = ndrisk(&["import", dataset, &input.display().to_string(), "--out", &out.display().to_string()]);
+    let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+    (o.status.code().unwrap_or(-1), stderr)
+}
+
+fn read(dir: &Path) -> Trip {
+    ndrisk::log::csv::read_trip(dir, None).unwrap_or_else(|e| panic!("cannot read trip {}: {e}", dir.display()))
+}
+
+/// Trip folders (relative paths of folders holding ego.csv) under `root`, sorted.
+fn trip_dirs(root: &Path) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).into_iter().flatten().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.file_name().is_some_and(|n| n == "ego.csv") {
+                let rel = d.strip_prefix(root).unwrap_or(&d).to_string_lossy().replace('\\', "/");
+                out.push(rel);
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// The raw OpenACC table: header names and rows of cells.
+fn raw_openacc(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let mut lines = text.lines().skip(5);
+    let names = lines.next().unwrap_or("").split(',').map(str::to_string).collect();
+    let rows = lines.map(|l| l.split(',').map(str::to_string).collect()).collect();
+    (names, rows)
+}
+
+#[test]
+fn openacc_excerpt_gives_one_trip_per_pair_with_raw_values() {
+    let out = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let (code, stderr) = import("openacc", &openacc_excerpt(), out.path());
+    assert_eq!(code, 0, "{stderr}");
+    let stem = "short_setting__dynamic_part1_t315-350";
+    let expected: Vec<String> = (1..=5).map(|i| format!("{stem}/{i}-{}", i + 1)).collect();
+    assert_eq!(trip_dirs(out.path()), expected);
+
+    let (names, rows) = raw_openacc(&openacc_excerpt());
+    let col = |n: &str| names.iter().position(|h| h == n).unwrap_or_else(|| panic!("no column {n}"));
+    let vehicles = ["SMART_TARGET", "MERCEDES_GLE450", "JAGUAR_I_PACE", "BMW_I3", "TESLA_MODELX", "TESLA_MODEL3"];
+    for i in 1..=5usize {
+        let f = i + 1;
+        let trip = read(&out.path().join(format!("{stem}/{i}-{f}")));
+        assert_eq!(trip.meta.id, format!("{stem}/{i}-{f}"));
+        assert_eq!(trip.meta.vehicle, vehicles[f - 1]);
+        assert_eq!(trip.meta.source, "openacc");
+        assert!(trip.meta.notes.contains("Makridis") && trip.meta.notes.contains("103047"));
+        assert_eq!(trip.ego.t.len(), 350);
+        assert_eq!(trip.targets.len(), 350);
+        assert!(trip.ego.adas.as_deref().is_some_and(|a| a.iter().all(|&x| x)), "ACC = 1 → adas all 1");
+        assert!(trip.lanes.is_none());
+        // Raw columns, row by row: t = Time, speed = Speed<f>, dx = IVS<i>, vx_rel = Speed<i> − Speed<f>.
+        let (ct, cl, cf, cg) =
+            (col("Time"), col(&format!("Speed{i}")), col(&format!("Speed{f}")), col(&format!("IVS{i}")));
+        for (k, r) in rows.iter().enumerate() {
+            let x = |c: usize| r[c].parse::<f64>().unwrap_or(f64::NAN);
+            assert_eq!(trip.ego.t[k], x(ct), "row {}", k + 1);
+            assert_eq!(trip.ego.speed[k], x(cf));
+            assert_eq!(trip.targets.t[k], x(ct));
+            assert_eq!(trip.targets.dx[k], x(cg));
+            assert!((trip.targets.vx_rel[k] - (x(cl) - x(cf))).abs() < 1e-12);
+            assert_eq!(trip.targets.dy[k], 0.0);
+            assert_eq!(trip.targets.id[k], i as i64);
+        }
+        // Every follower in the excerpt brakes harder than 3 m/s² (fixtures/real/README.md).
+        let amin = trip.ego.accel.as_deref().unwrap_or(&[]).iter().copied().fold(f64::INFINITY, f64::min);
+        assert!(amin < -3.0, "{i}-{f}: hardest braking {amin}");
+        // The 1 s slope at the hardest braking agrees with a plain centred difference over ±0.5 s.
+        let accel = trip.ego.accel.as_deref().unwrap_or(&[]);
+        let k = accel.iter().enumerate().fold(0, |m, (k, &a)| if a < accel[m] { k } else { m });
+        if (5..345).contains(&k) {
+            let diff = (trip.ego.speed[k + 5] - trip.ego.speed[k - 5]) / 1.0;
+            assert!((accel[k] - diff).abs() < 1.0, "{i}-{f}: slope {} vs difference {diff}", accel[k]);
+        }
+    }
+}
+
+#[test]
+fn openacc_gaps_at_or_below_zero_and_empty_cells_are_reported_and_only_target_rows_dropped() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let text = std::fs::read_to_string(openacc_excerpt()).unwrap_or_default();
+    let (names, _) = raw_openacc(&openacc_excerpt());
+    let g4 = names.iter().position(|h| h == "IVS4").unwrap_or(usize::MAX);
+    // Data row 10 gets IVS4 = -0.25 (as at standstill), data row 20 an empty IVS4.
+    let lines: Vec<String> = text
+        .lines()
+        .enumerate()
+        .map(|(n, l)| {
+            let mut cells: Vec<String> = l.split(',').map(str::to_string).collect();
+            match n.checked_sub(6).map(|r| r + 1) {
+                Some(10) => cells[g4] = "-0.25".into(),
+                Some(20) => cells[g4] = String::new(),
+                _ => {}
+            }
+            cells.join(",")
+        })
+        .collect();
+    let file = dir.path().join("bad_gaps.csv");
+    std::fs::write(&file, lines.join("\n") + "\n").unwrap_or_else(|e| panic!("{e}"));
+    let out = dir.path().join("out");
+    let (code, stderr) = import("openacc", &file, &out);
+    assert_eq!(code, 3, "warnings → exit 3: {stderr}");
+    assert!(stderr.contains("bad_gaps.csv: IVS4 row 10:") && stderr.contains("gap ≤ 0 m (first -0.25 m"), "{stderr}");
+    assert!(stderr.contains("bad_gaps.csv: IVS4 row 20:") && stderr.contains("gap empty"), "{stderr}");
+    let trip = read(&out.join("bad_gaps/4-5"));
+    assert_eq!(trip.ego.t.len(), 350, "ego rows kept");
+    assert_eq!(trip.targets.len(), 348, "two target rows dropped");
+    assert!(trip.targets.dx.iter().all(|&d| d > 0.0));
+    // The other pairs are untouched.
+    assert_eq!(read(&out.join("bad_gaps/3-4")).targets.len(), 350);
+    // --strict stops at the first warning.
+    let o =
+        ndrisk(&["--strict", "import", "openacc", &file.display().to_string(), "--out", &out.display().to_string()]);
+    assert_eq!(o.status.code(), Some(1));
+}
+
+#[test]
+fn openacc_real_sample_files_import_with_expected_trips_and_warnings() {
+    let Some(real) = real_data() else { return };
+    let out = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let (code, stderr) = import("openacc", &real.join("openacc"), out.path());
+    assert_eq!(code, 3, "the sample files have empty cells and gaps ≤ 0: {stderr}");
+    let mut expected: Vec<String> = Vec::new();
+    for (stem, pairs) in [
+        ("medium_setting__dynamic_part8", vec![1, 2, 3, 4]),
+        ("no_ACC__handling_part22", vec![2, 3, 4, 5, 6, 7, 10]),
+        ("short_setting__dynamic_part1", vec![1, 2, 3, 4, 5]),
+    ] {
+        expected.extend(pairs.iter().map(|i| format!("{stem}/{i}-{}", i + 1)));
+    }
+    expected.sort();
+    assert_eq!(trip_dirs(out.path()), expected);
+    // Vehicles without columns and the gaps ≤ 0 at standstill (data README: min gap −0.3 m) are reported.
+    assert!(stderr.contains("vehicle 1 (SKODA_TARGET) has no columns"), "{stderr}");
+    assert!(stderr.contains("vehicle 9 (TOYOTA_RAV4) has no columns"), "{stderr}");
+    assert!(stderr.contains("no_ACC__handling_part22.csv: IVS7 row 2962:") && stderr.contains("gap ≤ 0 m"), "{stderr}");
+    let t78 = read(&out.path().join("no_ACC__handling_part22/7-8"));
+    assert!(t78.targets.dx.iter().all(|&d| d > 0.0));
+    assert!(t78.ego.adas.as_deref().is_some_and(|a| a.iter().all(|&x| !x)), "ACC = 0 → adas all 0");
+    assert_eq!(t78.ego.t.len(), 3200, "every row has the follower's speed, so every ego row is kept");
+    // Times kept as in the file.
+    assert_eq!(t78.ego.t.first().copied(), Some(5370.0));
+    let t12 = read(&out.path().join("short_setting__dynamic_part1/1-2"));
+    assert_eq!((t12.ego.t.len(), t12.targets.len()), (5497, 5497));
+    assert_eq!(t12.meta.vehicle, "MERCEDES_GLE450");
+}
+
+/// Raw radar rows: (t, slot, new_track, d_rel).
+fn raw_radar(path: &Path) -> Vec<(f64, i64, bool, f64)> {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    text.lines()
+        .skip(1)
+        .map(|l| {
+            let c: Vec<&str> = l.split(',').collect();
+            (
+                c[1].parse().unwrap_or(f64::NAN),
+                c[2].parse().unwrap_or(-1),
+                c[6] == "1",
+                c[3].parse().unwrap_or(f64::NAN),
+            )
+        })
+        .collect()
+}
+
+/// The ids change exactly at `new_track` rows, stay unique per slot, and agree row by row with the raw file.
+fn check_track_ids(trip: &Trip, raw: &[(f64, i64, bool, f64)]) {
+    assert_eq!(trip.targets.len(), raw.len());
+    let mut last: BTreeMap<i64, i64> = BTreeMap::new();
+    let mut owner: BTreeMap<i64, i64> = BTreeMap::new();
+    for (k, &(t, slot, new, d)) in raw.iter().enumerate() {
+        let id = trip.targets.id[k];
+        assert_eq!(trip.targets.t[k], t);
+        assert_eq!(trip.targets.dx[k], d);
+        assert_eq!(id / TRACK_ID_STRIDE, slot, "row {}: id {id} names its slot", k + 1);
+        match last.get(&slot) {
+            Some(&prev) if new => assert_ne!(id, prev, "row {}: new_track must give a new id", k + 1),
+            Some(&prev) => assert_eq!(id, prev, "row {}: same track, same id", k + 1),
+            None => {}
+        }
+        assert!(*owner.entry(id).or_insert(slot) == slot);
+        if new && last.contains_key(&slot) {
+            assert!(!last.values().any(|&v| v == id), "row {}: id {id} reused", k + 1);
+        }
+        last.insert(slot, id);
+    }
+}
+
+/// Nearest in-lane (|dy| < 1.75 m, dx > 0) target id and gap at each radar time within [t0, t1].
+fn leads(trip: &Trip, t0: f64, t1: f64) -> Vec<(f64, i64, f64)> {
+    let tg = &trip.targets;
+    let mut by_t: BTreeMap<u64, (f64, i64, f64)> = BTreeMap::new();
+    for k in 0..tg.len() {
+        // One radar cycle is ~50 ms; bin at 0.1 s so that every slot of a cycle is compared.
+        if tg.t[k] < t0 || tg.t[k] > t1 || tg.dy[k].abs() >= 1.75 || tg.dx[k] <= 0.0 {
+            continue;
+        }
+        let bin = (tg.t[k] * 10.0).floor() as u64;
+        let e = by_t.entry(bin).or_insert((tg.t[k], tg.id[k], tg.dx[k]));
+        if tg.dx[k] < e.2 {
+            *e = (tg.t[k], tg.id[k], tg.dx[k]);
+        }
+    }
+    by_t.into_values().collect()
+}
+
+fn check_lead_switch(trip: &Trip) {
+    let before = leads(trip, 6.5, 7.7);
+    let after = leads(trip, 8.1, 9.5);
+    assert!(!before.is_empty() && !after.is_empty());
+    let ids_before: BTreeSet<i64> = before.iter().map(|l| l.1).collect();
+    let ids_after: BTreeSet<i64> = after.iter().map(|l| l.1).collect();
+    // Before: the ≈ 42 m lead (reported by slots 530 and 536); after: one other track at ≈ 79 m.
+    assert!(ids_before.iter().all(|id| [530, 536].contains(&(id / TRACK_ID_STRIDE))), "{ids_before:?}");
+    assert_eq!(ids_after.len(), 1, "{after:?}");
+    assert!(ids_before.is_disjoint(&ids_after), "the lead switch gives a new id");
+    assert!(before.iter().all(|l| (40.0..45.0).contains(&l.2)), "{before:?}");
+    assert!(after.iter().all(|l| (70.0..85.0).contains(&l.2)), "{after:?}");
+    // No zero gap anywhere near the switch.
+    assert!(leads(trip, 6.5, 9.5).iter().all(|l| l.2 > 20.0));
+}
+
+#[test]
+fn comma2k19_excerpt_track_ids_and_lead_switch() {
+    let out = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let (code, stderr) = import("comma2k19", &comma_excerpt(), out.path());
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(trip_dirs(out.path()), ["rav4_seg40_t2-14"]);
+    let trip = read(&out.path().join("rav4_seg40_t2-14"));
+    assert_eq!(trip.meta.source, "comma2k19");
+    assert!(trip.meta.notes.contains("MIT"));
+    assert_eq!(trip.ego.t.len(), 995);
+    assert!(trip.ego.t.windows(2).all(|w| w[1] > w[0]));
+    assert!(trip.ego.adas.is_none() && trip.ego.steer.is_none());
+    let raw = raw_radar(&comma_excerpt().join("rav4_seg40_t2-14_radar_tracks.csv"));
+    check_track_ids(&trip, &raw);
+    check_lead_switch(&trip);
+}
+
+#[test]
+fn comma2k19_real_segment() {
+    let Some(real) = real_data() else { return };
+    let out = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let (code, stderr) = import("comma2k19", &real.join("comma2k19"), out.path());
+    assert_eq!(code, 0, "{stderr}");
+    let trip = read(&out.path().join("rav4_seg40"));
+    assert_eq!(trip.ego.t.len(), 4974);
+    let raw = raw_radar(&real.join("comma2k19/rav4_seg40_radar_tracks.csv"));
+    check_track_ids(&trip, &raw);
+    // Distinct ids = slots + restarts of slots already seen (computed from the raw file).
+    let mut seen = BTreeSet::new();
+    let mut expected = 0;
+    for &(_, slot, new, _) in &raw {
+        if seen.insert(slot) || new {
+            expected += 1;
+        }
+    }
+    let ids: BTreeSet<i64> = trip.targets.id.iter().copied().collect();
+    assert_eq!(ids.len(), expected);
+    check_lead_switch(&trip);
+}
+
+#[test]
+fn import_usage_errors() {
+    let out = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let o = out.path().display().to_string();
+    assert_eq!(ndrisk(&["import", "openacc", "/nonexistent/x.csv", "--out", &o]).status.code(), Some(2));
+    assert_eq!(ndrisk(&["import", "nuscenes", "x", "--out", &o]).status.code(), Some(2));
+    // A file that is not OpenACC: error, nothing written.
+    let f = out.path().join("x.csv");
+    std::fs::write(&f, "a,b\n1,2\n").unwrap_or_else(|e| panic!("{e}"));
+    let r = ndrisk(&["import", "openacc", &f.display().to_string(), "--out", &o]);
+    assert_eq!(r.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("x.csv"));
+    // A folder without comma2k19 segments is a usage error.
+    let empty = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let r = ndrisk(&["import", "comma2k19", &empty.path().display().to_string(), "--out", &o]);
+    assert_eq!(r.status.code(), Some(2));
+}
+
+/// Rows of a CSV file as maps column → text.
+fn csv_rows(path: &Path) -> Vec<BTreeMap<String, String>> {
+    let mut r = csv::Reader::from_path(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let names: Vec<String> = r.headers().map(|h| h.iter().map(str::to_string).collect()).unwrap_or_default();
+    r.records().flatten().map(|rec| names.iter().cloned().zip(rec.iter().map(str::to_string)).collect()).collect()
+}
+
+fn num(row: &BTreeMap<String, String>, col: &str) -> f64 {
+    row.get(col).and_then(|s| s.parse().ok()).unwrap_or(f64::NAN)
+}
+
+/// SPEC "Definitions": 1/TTC = (v_h − v_t)/D, THW = D/v_h, TM (eq. 3) = (D + v_t²/2a_t − v_h²/2a_h)/v_h with
+/// a_h = a_t = 7 m/s². Computed here from the raw OpenACC columns, independently of takeover::risk.
+fn hand_measures(d: f64, vh: f64, vt: f64) -> (f64, f64, f64) {
+    let a = 7.0;
+    ((vh - vt) / d, (d + vt * vt / (2.0 * a) - vh * vh / (2.0 * a)) / vh, d / vh)
+}
+
+#[test]
+fn openacc_excerpt_every_hard_braking_is_an_onset_with_hand_computed_measures() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    // The excerpt is ACC = 1: with `adas` from the header the extractor (rightly) takes no event from it. To
+    // study the followers' braking, import without the ACC flag.
+    let cfg = dir.path().join("no_adas.toml");
+    std::fs::write(&cfg, "[import.openacc]\nuse_acc_header = false\n").unwrap_or_else(|e| panic!("{e}"));
+    let (logs, ev) = (dir.path().join("logs"), dir.path().join("events"));
+    let (cfg_s, logs_s, ev_s) = (cfg.display().to_string(), logs.display().to_string(), ev.display().to_string());
+    let o =
+        ndrisk(&["--config", &cfg_s, "import", "openacc", &openacc_excerpt().display().to_string(), "--out", &logs_s]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = ndrisk(&["extract", &logs_s, "--out", &ev_s]);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", String::from_utf8_lossy(&o.stderr));
+    let onsets = csv_rows(&ev.join("onsets.csv"));
+
+    let (names, rows) = raw_openacc(&openacc_excerpt());
+    let col = |n: &str| names.iter().position(|h| h == n).unwrap_or(usize::MAX);
+    let stem = "short_setting__dynamic_part1_t315-350";
+    let mut checked = 0;
+    for i in 1..=5usize {
+        let f = i + 1;
+        let id = format!("{stem}/{i}-{f}");
+        let trip = read(&logs.join(&id));
+        let accel = trip.ego.accel.as_deref().unwrap_or(&[]);
+        // Hardest braking of this follower (all five exceed 3 m/s², see the first test).
+        let k = accel.iter().enumerate().fold(0, |m, (k, &a)| if a < accel[m] { k } else { m });
+        assert!(accel[k] < -3.0);
+        let t_peak = trip.ego.t[k];
+        let mine: Vec<_> = onsets.iter().filter(|r| r.get("trip") == Some(&id)).collect();
+        let onset = mine.iter().find(|r| (t_peak - 3.0..=t_peak).contains(&num(r, "onset_t"))).unwrap_or_else(|| {
+            panic!("{id}: no onset in the 3 s before the {:.2} m/s² peak at {t_peak} s: {mine:?}", accel[k])
+        });
+        // The onset time is a sample of the file; take the raw row there.
+        let t_on = num(onset, "onset_t");
+        let row = rows
+            .iter()
+            .find(|r| r[col("Time")].parse::<f64>().is_ok_and(|t| (t - t_on).abs() < 1e-6))
+            .unwrap_or_else(|| panic!("{id}: onset_t {t_on} is not a Time of the file"));
+        let x = |c: String| row[col(&c)].parse::<f64>().unwrap_or(f64::NAN);
+        let (d, vh, vt) = (x(format!("IVS{i}")), x(format!("Speed{f}")), x(format!("Speed{i}")));
+        let (ittc, tm, thw) = hand_measures(d, vh, vt);
+        for (name, want) in [("gap", d), ("v_host", vh), ("v_target", vt), ("ittc", ittc), ("tm", tm), ("thw", thw)] {
+            let got = num(onset, name);
+            assert!(
+                (got - want).abs() <= 1e-6 * want.abs().max(1.0),
+                "{id} at {t_on} s: {name} = {got}, by hand {want}"
+            );
+        }
+        checked += 1;
+    }
+    assert_eq!(checked, 5);
+}
+
+#[test]
+fn comma2k19_excerpt_lead_switch_is_one_episode_boundary() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let (logs, ev) = (dir.path().join("logs"), dir.path().join("events"));
+    let (code, stderr) = import("comma2k19", &comma_excerpt(), &logs);
+    assert_eq!(code, 0, "{stderr}");
+    let o = ndrisk(&["extract", &logs.display().to_string(), "--out", &ev.display().to_string()]);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", String::from_utf8_lossy(&o.stderr));
+    let events: Vec<_> = csv_rows(&ev.join("events.csv"))
+        .into_iter()
+        .filter(|r| r.get("kind").map(String::as_str) == Some("car_following"))
+        .collect();
+    let near = |x: f64| (7.0..=8.8).contains(&x);
+    let ending: Vec<_> = events.iter().filter(|e| near(num(e, "t_end"))).collect();
+    let starting: Vec<_> = events.iter().filter(|e| near(num(e, "t_start"))).collect();
+    assert_eq!((ending.len(), starting.len()), (1, 1), "one boundary near 7.9 s: {events:?}");
+    let (a, b) = (ending[0], starting[0]);
+    assert_ne!(a.get("lead_id"), b.get("lead_id"), "a new lead across the boundary");
+    assert!(num(b, "t_start") >= num(a, "t_end"), "{a:?} {b:?}");
+    assert!(num(a, "t_end") - num(a, "t_start") >= 5.0 && num(b, "t_end") - num(b, "t_start") >= 5.0);
+    for e in &events {
+        let g = num(e, "min_thw");
+        assert!(g.is_nan() || g > 0.0, "no zero gap: {e:?}");
+    }
+}
