@@ -306,7 +306,11 @@ pub fn build_scene(ev: &Event, s: &EventSeries, settings: &ReplaySettings) -> Re
         }
     }
     if worst.1 > settings.lead_recon_tolerance_m {
-        return Err(SkipReason::ReconstructionDrift { t: worst.0, err_m: worst.1, tol_m: settings.lead_recon_tolerance_m });
+        return Err(SkipReason::ReconstructionDrift {
+            t: worst.0,
+            err_m: worst.1,
+            tol_m: settings.lead_recon_tolerance_m,
+        });
     }
     let (t0, t1) = (t[0], t[t.len() - 1]);
     let onset_t = ev.onset_t.filter(|&o| o.is_finite() && o >= t0 && o <= t1);
@@ -332,8 +336,17 @@ pub(crate) mod tests {
     use super::*;
 
     /// A lead braking at `decel` from `t_brake`, host at constant speed; sampled at 10 Hz over `dur` s.
-    pub(crate) fn braking_lead(trip: &str, id: u32, label: Label, v0: f64, gap0: f64, decel: f64, t_brake: f64, dur: f64)
-    -> (Event, EventSeries) {
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn braking_lead(
+        trip: &str,
+        id: u32,
+        label: Label,
+        v0: f64,
+        gap0: f64,
+        decel: f64,
+        t_brake: f64,
+        dur: f64,
+    ) -> (Event, EventSeries) {
         let dt = 0.1;
         let n = (dur / dt).round() as usize + 1;
         let mut s = EventSeries { trip: trip.into(), event_id: id, ..Default::default() };

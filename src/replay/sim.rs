@@ -218,7 +218,16 @@ pub fn run(
         if k == n {
             break;
         }
-        let obs = Observation { k, t, gap, v_host: v_h, v_target: v_t, a_prev, driver: profile, intent: profile.intent_at(t) };
+        let obs = Observation {
+            k,
+            t,
+            gap,
+            v_host: v_h,
+            v_target: v_t,
+            a_prev,
+            driver: profile,
+            intent: profile.intent_at(t),
+        };
         let cmd = ctl.step(&obs).map_err(|message| super::ReplayError::Controller {
             trip: scene.trip.clone(),
             event_id: scene.event_id,

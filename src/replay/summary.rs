@@ -149,7 +149,11 @@ fn group(pairs: &[(&ReplayRow, &ReplayRow)]) -> (GroupSummary, Vec<(String, u32,
 }
 
 /// Builds the summary from rows sorted by (trip, event, variant, system) and the skip list.
-pub fn summarise(rows: &[ReplayRow], skipped: &[(String, u32, super::SkipReason)], variants: &[Variant]) -> ReplaySummary {
+pub fn summarise(
+    rows: &[ReplayRow],
+    skipped: &[(String, u32, super::SkipReason)],
+    variants: &[Variant],
+) -> ReplaySummary {
     let mut by_variant: BTreeMap<Variant, Vec<(&ReplayRow, &ReplayRow)>> = BTreeMap::new();
     let mut events = std::collections::BTreeSet::new();
     for w in rows.windows(2) {

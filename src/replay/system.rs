@@ -41,7 +41,10 @@ impl Controller for TakeoverSystem {
 
 /// A factory of system-on controllers for [`super::replay_tables`]: checks the controller settings once, then
 /// builds a fresh controller per run.
-pub fn factory(cal: &Calibration, settings: &ReplaySettings) -> Result<impl Fn() -> Box<dyn Controller> + Sync, ControllerError> {
+pub fn factory(
+    cal: &Calibration,
+    settings: &ReplaySettings,
+) -> Result<impl Fn() -> Box<dyn Controller> + Sync, ControllerError> {
     let proto = TakeoverSystem::new(cal, settings)?;
     Ok(move || Box::new(proto.clone()) as Box<dyn Controller>)
 }

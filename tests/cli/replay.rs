@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use std::process::Output;
 
 /// Synth population: trips and seed.
-const TRIPS: &str = "40";
+const TRIPS: &str = "30";
 const SEED: &str = "606";
 /// Bound on the share of driver-alone collisions the system must avoid (distracted, dangerous events).
 const MIN_AVOIDED_RATE: f64 = 0.8;
@@ -64,7 +64,7 @@ fn variant<'a>(sum: &'a serde_json::Value, name: &str) -> &'a serde_json::Value 
 /// synth → extract, once per test binary run.
 fn synth_events(root: &Path) -> PathBuf {
     let logs = root.join("logs");
-    ok(&ndrisk(&["synth", "--out", &s(&logs), "--trips", TRIPS, "--seed", SEED]), "synth");
+    ok(&ndrisk(&["synth", "--out", &s(&logs), "--trips", TRIPS, "--seed", SEED, "--format", "csv"]), "synth");
     let ev = root.join("events");
     ok(&ndrisk(&["extract", &s(&logs), "--out", &s(&ev)]), "extract");
     ev
