@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# Render an ndrisk report.html in a real headless browser (Debian chromium), save a screenshot, and fail when the
+# page logs console errors or the screenshot is missing. Installs nothing.
+#
+#   scripts/report-screenshot.sh [REPORT_HTML] [SCREENSHOT_PNG]
+#     REPORT_HTML     default: reports/reference/report.html
+#     SCREENSHOT_PNG  default: next to the report, screenshot.png
+#   env: CHROMIUM (default /usr/bin/chromium), WINDOW (default 1280,4000)
+#
+# Exit codes: 0 rendered without console errors; 1 console errors / no screenshot; 2 usage or chromium missing.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+report="${1:-reports/reference/report.html}"
+shot="${2:-$(dirname "$report")/screenshot.png}"
+chromium="${CHROMIUM:-/usr/bin/chromium}"
+window="${WINDOW:-1280,4000}"
+
+if [[ ! -x "$chromium" ]]; then
+  echo "error: $chromium not found. Install Debian's chromium first, e.g.:" >&2
+  echo "  sudo apt-get update && sudo apt-get install -y chromium" >&2
+  exit 2
+fi
+if [[ ! -f "$report" ]]; then
+  echo "error: $report does not exist (make one with: cargo run -- run --out reports/run)" >&2
+  exit 2
+fi
+
+abs_report="$(cd "$(dirname "$report")" && pwd)/$(basename "$report")"
+mkdir -p "$(dirname "$shot")"
+abs_shot="$(cd "$(dirname "$shot")" && pwd)/$(basename "$shot")"
+profile="$(mktemp -d)"
+log="$(mktemp)"
+trap 'rm -rf "$profile" "$log"' EXIT
+rm -f "$abs_shot"
+
+# No network: the report must be self-contained. --enable-logging=stderr --v=0 makes chromium print the page's
+# console messages (CONSOLE lines) and load failures on stderr.
+"$chromium" --headless --no-sandbox --disable-gpu --disable-quic --no-first-run --disable-background-networking \
+  --disable-component-update --disable-sync --disable-extensions --disable-dev-shm-usage \
+  --user-data-dir="$profile" --enable-logging=stderr --v=0 --hide-scrollbars \
+  --window-size="$window" --screenshot="$abs_shot" "file://$abs_report" >"$log" 2>&1 || {
+  echo "error: chromium exited with status $?; its log:" >&2
+  cat "$log" >&2
+  exit 1
+}
+
+# Console errors, uncaught exceptions, and resources that failed to load (an external request in an offline page).
+if grep -E "Uncaught|ERROR:CONSOLE|CONSOLE\(.*\)\] \"?(Error|Uncaught)|Failed to load resource|net::ERR_" "$log" >&2; then
+  echo "error: the page logged console errors (above) while rendering $report" >&2
+  exit 1
+fi
+if [[ ! -s "$abs_shot" ]]; then
+  echo "error: no screenshot was written to $shot; chromium log:" >&2
+  cat "$log" >&2
+  exit 1
+fi
+echo "ok: $report rendered without console errors; screenshot $shot ($(wc -c <"$abs_shot") bytes)"

@@ -1,0 +1,278 @@
+//! Report sections of `ndrisk run` built from the stage outputs (calibration report, ROC summary, and the
+//! simulate / replay folders read as generic JSON so that the report composes whatever those stages write).
+
+use super::figures::Figures;
+use crate::calibrate::CalibrationReport;
+use crate::report::html::{
+    AucRow, CalibrationSection, Figure, FigureContent, OperatingRow, RocSection, Section, Table, ThresholdRow, num,
+};
+use crate::roc::RocSummary;
+use crate::roc::cut_in::SECTIONS;
+use crate::stats::Interval;
+use serde_json::Value;
+use std::path::Path;
+
+fn ci(i: &Option<Interval>) -> Option<(f64, f64)> {
+    i.as_ref().map(|i| (i.lo, i.hi))
+}
+
+/// Table 1, thresholds with CIs, Fig. 6–7 and the TOML.
+pub fn calibration(r: &CalibrationReport, toml: &str, figs: &Figures) -> CalibrationSection {
+    let o = &r.calibration.obvious_risk;
+    let p = &r.calibration.potential_risk;
+    let c = &r.confidence;
+    let row = |name: &str, meaning: &str, value: f64, i: &Option<Interval>, unit: &str| ThresholdRow {
+        name: name.into(),
+        meaning: meaning.into(),
+        value,
+        ci: ci(i),
+        unit: unit.into(),
+    };
+    let mut thresholds = vec![
+        row(
+            "fit.ittc.slope",
+            "slope of 1/TTC at onset on speed (eq. 4)",
+            r.fit_ittc.slope,
+            &c.ittc_slope,
+            "(1/s)/(m/s)",
+        ),
+        row(
+            "obvious_risk.intercept_p5",
+            "c5: 5 % of drivers had braked (eq. 4)",
+            o.intercept_p5,
+            &c.intercept_p5,
+            "1/s",
+        ),
+        row("obvious_risk.intercept_p50", "c50: 50 % had braked (eq. 4)", o.intercept_p50, &c.intercept_p50, "1/s"),
+        row("obvious_risk.intercept_p95", "c95: 95 % had braked (eq. 4)", o.intercept_p95, &c.intercept_p95, "1/s"),
+        row("fit.tm.slope", "slope of TM at onset on speed", r.fit_tm.slope, &c.tm_slope, "s/(m/s)"),
+        row("potential_risk.tm_pr1", "PR1: TM at which 5 % had braked (eq. 6)", p.tm_pr1, &c.tm_pr1, "s"),
+        row("potential_risk.tm_pr2", "PR2: 50 % had braked (eq. 6)", p.tm_pr2, &c.tm_pr2, "s"),
+        row("potential_risk.tm_pr3", "PR3: 95 % had braked (eq. 6)", p.tm_pr3, &c.tm_pr3, "s"),
+    ];
+    for (k, v) in [("floor_or1", o.floor_or1), ("floor_or2", o.floor_or2), ("floor_or3", o.floor_or3)] {
+        thresholds.push(row(&format!("obvious_risk.{k}"), "eq. 5 floor (setting, not estimated)", v, &None, "1/s"));
+    }
+    CalibrationSection {
+        fits: r.calibration.fit,
+        thresholds,
+        bootstrap_note: format!(
+            "Percentile bootstrap over onsets: {} replicates, level {}, seed {}; speed-dependence decisions of the full \
+             sample held fixed. 1/TTC speed dependent: {}; TM speed dependent: {}. {} onsets used of {} dangerous \
+             car-following events.",
+            r.bootstrap.replicates,
+            r.bootstrap.level,
+            r.bootstrap.seed,
+            o.speed_dependent,
+            p.speed_dependent,
+            r.counts.used,
+            r.counts.dangerous_car_following
+        ),
+        toml: toml.to_string(),
+        figures: [&figs.fig06, &figs.fig07].into_iter().flatten().cloned().collect(),
+    }
+}
+
+/// Fig. 13, AUC and operating points.
+pub fn roc(s: &RocSummary, figs: &Figures) -> RocSection {
+    RocSection {
+        n_dangerous: s.counts.dangerous,
+        n_normal: s.counts.normal,
+        figure: figs.fig13.clone(),
+        auc: s
+            .detectors
+            .iter()
+            .map(|d| AucRow {
+                detector: format!("{} — {}", d.detector, d.description), auc: d.auc, ci: ci(&d.auc_ci)
+            })
+            .collect(),
+        operating: s
+            .operating_points
+            .iter()
+            .map(|o| OperatingRow {
+                name: format!("{} (TP {} FN {} FP {} TN {})", o.name, o.tp, o.fn_, o.fp, o.tn),
+                tpr: o.tpr,
+                fpr: o.fpr,
+                lead_time_median_s: o.lead_time.median,
+            })
+            .collect(),
+    }
+}
+
+/// Fig. 16 and its counts, when there were cut-ins.
+pub fn cut_in(s: &RocSummary, figs: &Figures) -> Option<Section> {
+    let c = &s.cut_in;
+    if c.normal.events + c.dangerous.events + c.ambiguous.events == 0 {
+        return None;
+    }
+    let mut t = Table {
+        caption: "Cut-ins by lateral section of the target at the driver's braking onset".into(),
+        header: ["label", "events"]
+            .into_iter()
+            .map(String::from)
+            .chain(SECTIONS.iter().map(|s| s.to_string()))
+            .chain(["no onset/section".into(), "share at or past the lane line".into()])
+            .collect(),
+        ..Default::default()
+    };
+    for (name, g) in [("normal", &c.normal), ("dangerous", &c.dangerous), ("ambiguous", &c.ambiguous)] {
+        let mut r = vec![name.to_string(), g.events.to_string()];
+        r.extend(g.by_section.iter().map(|k| k.to_string()));
+        r.push(g.no_section.to_string());
+        r.push(g.share_at_or_past_lane_line.map_or("—".into(), |x| format!("{} %", num(100.0 * x, 1))));
+        t.rows.push(r);
+    }
+    Some(Section {
+        title: "Cut-ins (section 3.3)".into(),
+        paragraphs: vec![
+            "The paper finds that most drivers start braking once the cutting-in target reaches the lane line, so \
+             risk assessment of a cut-in starts at the crossing."
+                .into(),
+        ],
+        tables: vec![t],
+        figures: figs.fig16.iter().cloned().collect(),
+    })
+}
+
+fn read_value(path: &Path) -> Option<Value> {
+    serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
+}
+
+/// A JSON scalar as a table cell.
+fn cell(v: Option<&Value>) -> String {
+    match v {
+        None | Some(Value::Null) => "—".into(),
+        Some(Value::Number(n)) => match (n.as_i64(), n.as_f64()) {
+            (Some(i), _) => i.to_string(),
+            (None, Some(f)) => num(f, 3),
+            _ => n.to_string(),
+        },
+        Some(Value::String(s)) => s.clone(),
+        Some(Value::Bool(b)) => b.to_string(),
+        Some(other) => other.to_string(),
+    }
+}
+
+/// SVG figures in `dir` whose file name starts with `prefix`, sorted by name.
+fn svg_figures(dir: &Path, prefix: &str, caption: impl Fn(&str) -> String) -> Vec<Figure> {
+    let Ok(rd) = std::fs::read_dir(dir) else { return vec![] };
+    let mut names: Vec<String> = rd
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with(prefix) && n.ends_with(".svg"))
+        .collect();
+    names.sort();
+    names
+        .into_iter()
+        .filter_map(|n| {
+            let svg = std::fs::read_to_string(dir.join(&n)).ok()?;
+            Some(Figure { caption: caption(n.trim_end_matches(".svg")), content: FigureContent::Svg(svg) })
+        })
+        .collect()
+}
+
+/// Metrics shown per simulated scenario and run (keys of `takeover::sim::Metrics`).
+const SIM_METRICS: [(&str, &str); 8] = [
+    ("t_first_risk", "first RL ≥ 1 (s)"),
+    ("max_rl", "max RL"),
+    ("final_dy", "final dy (m)"),
+    ("max_abs_dy", "max |dy| (m)"),
+    ("max_abs_delta", "max |δ| (rad)"),
+    ("min_gap", "min gap (m)"),
+    ("peak_decel", "peak decel (m/s²)"),
+    ("final_speed", "final speed (m/s)"),
+];
+
+/// The paper's section 5 scenarios from `DIR/simulate/summary.json`, when present.
+pub fn simulation(dir: &Path) -> Option<Section> {
+    let v = read_value(&dir.join("summary.json"))?;
+    let scenarios = v.get("scenarios")?.as_array()?;
+    let mut t = Table {
+        caption: "Closed-loop scenarios (paper section 5): scripted κ as in the paper vs κ from the online risk".into(),
+        header: ["scenario", "κ"]
+            .into_iter()
+            .map(String::from)
+            .chain(SIM_METRICS.iter().map(|m| m.1.to_string()))
+            .collect(),
+        ..Default::default()
+    };
+    let mut figures = Vec::new();
+    for sc in scenarios {
+        let name = cell(sc.get("scenario"));
+        for mode in ["scripted", "online"] {
+            let m = sc.get(mode);
+            let mut r = vec![name.clone(), mode.to_string()];
+            r.extend(SIM_METRICS.iter().map(|(k, _)| cell(m.and_then(|m| m.get(*k)))));
+            t.rows.push(r);
+        }
+        let sub = dir.join(&name);
+        figures.extend(svg_figures(&sub, "", |f| format!("Scenario {name}: {f}")));
+    }
+    let mut paragraphs = vec![];
+    if let Some(s) = v.get("cut_in_braking").and_then(|s| s.as_str()) {
+        paragraphs.push(s.to_string());
+    }
+    Some(Section { title: "Simulation of the paper's scenarios".into(), paragraphs, tables: vec![t], figures })
+}
+
+/// Flattens the scalar leaves of a JSON object into (dotted key, value) pairs, skipping `skip` keys.
+fn leaves<'a>(prefix: &str, v: &'a Value, skip: &[&str], out: &mut Vec<(String, &'a Value)>) {
+    match v {
+        Value::Object(m) => {
+            for (k, x) in m {
+                if skip.contains(&k.as_str()) {
+                    continue;
+                }
+                let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                leaves(&key, x, skip, out);
+            }
+        }
+        Value::Array(_) => {}
+        _ => out.push((prefix.to_string(), v)),
+    }
+}
+
+/// Replay of recorded events from `DIR/replay/replay_summary.json`, when present.
+pub fn replay(dir: &Path) -> Option<Section> {
+    let v = read_value(&dir.join("replay_summary.json"))?;
+    let variants = v.get("variants")?.as_array()?;
+    let names: Vec<String> = variants.iter().map(|x| cell(x.get("variant"))).collect();
+    // Rows = metrics (dangerous.*, normal.*), columns = variants.
+    let mut keys: Vec<String> = Vec::new();
+    let mut cols: Vec<Vec<(String, &Value)>> = Vec::new();
+    for x in variants {
+        let mut l = Vec::new();
+        leaves("", x, &["variant", "all", "ambiguous"], &mut l);
+        for (k, _) in &l {
+            if !keys.contains(k) {
+                keys.push(k.clone());
+            }
+        }
+        cols.push(l);
+    }
+    let mut t = Table {
+        caption: "Replay outcomes per driver variant (system off = driver alone, on = with the takeover controller)"
+            .into(),
+        header: std::iter::once("metric".to_string()).chain(names.iter().cloned()).collect(),
+        ..Default::default()
+    };
+    for k in &keys {
+        let mut r = vec![k.clone()];
+        r.extend(cols.iter().map(|c| cell(c.iter().find(|(kk, _)| kk == k).map(|(_, v)| *v))));
+        t.rows.push(r);
+    }
+    let mut paragraphs = vec![format!(
+        "{} events replayed, {} skipped (too short, missing lead data, or lead lost).",
+        cell(v.get("events_replayed")),
+        cell(v.get("events_skipped"))
+    )];
+    if let Some(d) = v.get("settings").and_then(|s| s.get("late_delay_s")) {
+        paragraphs.push(format!("`late` driver reaction delay: {} s.", cell(Some(d))));
+    }
+    Some(Section {
+        title: "Replay of recorded events (counterfactual safety benefit)".into(),
+        paragraphs,
+        tables: vec![t],
+        figures: svg_figures(dir, "replay_", |f| format!("Replay: {f}")),
+    })
+}
