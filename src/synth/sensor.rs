@@ -169,10 +169,21 @@ struct Lateral {
 
 impl Lateral {
     fn new<R: Rng + ?Sized>(rng: &mut R) -> Self {
-        let mut w = || (uni(rng, [0.02, 0.06]), std::f64::consts::TAU / uni(rng, [6.0, 20.0]), uni(rng, [0.0, 6.28]));
+        let mut w = || {
+            (
+                uni(rng, [0.02, 0.06]),
+                std::f64::consts::TAU / uni(rng, [6.0, 20.0]),
+                uni(rng, [0.0, std::f64::consts::TAU]),
+            )
+        };
         let wander = [w(), w()];
-        let mut c =
-            || (uni(rng, [0.0, 1.0 / 1500.0]), std::f64::consts::TAU / uni(rng, [60.0, 240.0]), uni(rng, [0.0, 6.28]));
+        let mut c = || {
+            (
+                uni(rng, [0.0, 1.0 / 1500.0]),
+                std::f64::consts::TAU / uni(rng, [60.0, 240.0]),
+                uni(rng, [0.0, std::f64::consts::TAU]),
+            )
+        };
         let curve = [c(), c()];
         Self { wander, curve }
     }
@@ -186,6 +197,9 @@ impl Lateral {
         self.curve.iter().map(|(a, w, p)| a * (w * t + p).sin()).sum()
     }
 }
+
+/// One target row of a frame: true dx (sort key), id, class, dx, dy, vx_rel, ax_rel, width, length.
+type Row = (f64, i64, TargetClass, f64, f64, f64, f64, f64, f64);
 
 /// Output of the sensor model besides the trip: per actor its id schedule, and the ghosts (id, t0, t1).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -328,7 +342,7 @@ pub fn observe<R: Rng + ?Sized>(rng: &mut R, world: &World, s: &SynthSettings, m
     for &t in &tc {
         let Some((xe, ve, ae, _)) = state_at(&ego.trace, t, dt) else { continue };
         let ye = lat.y(t);
-        let mut rows: Vec<(f64, i64, TargetClass, f64, f64, f64, f64, f64, f64)> = vec![];
+        let mut rows: Vec<Row> = vec![];
         for (ai, a) in world.actors.iter().enumerate() {
             let Some((x, v, aa, y)) = state_at(&a.trace, t, dt) else { continue };
             let dx = x - xe;

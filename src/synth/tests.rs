@@ -1,3 +1,5 @@
+#![allow(clippy::expect_used)] // tests may use expect (TEAM.md)
+
 use super::*;
 use crate::events::{EventKind, Label};
 

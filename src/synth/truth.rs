@@ -364,6 +364,7 @@ pub fn truth_nonevents_csv(rows: &[TruthNonEvent]) -> String {
 }
 
 #[cfg(test)]
+#[allow(clippy::expect_used)] // tests may use expect (TEAM.md)
 mod tests {
     use super::*;
 

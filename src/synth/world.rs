@@ -805,7 +805,7 @@ fn add_adjacent_traffic<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, world: 
         let life = uni(rng, [8.0, 40.0]);
         let mut tr = Trace::start(k0, world.ego.trace.x[k0] + dx0, v, lane + wander);
         let n = ((life / dt) as usize).min(world.ego.trace.x.len() - 1 - k0);
-        let ph = uni(rng, [0.0, 6.28]);
+        let ph = uni(rng, [0.0, std::f64::consts::TAU]);
         for i in 0..n {
             let k = k0 + i + 1;
             tr.advance(0.0, lane + wander + 0.1 * (0.3 * k as f64 * dt + ph).sin(), dt);
