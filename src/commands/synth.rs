@@ -1,13 +1,125 @@
-//! `ndrisk synth` (placeholder until its issue lands).
+//! `ndrisk synth --out DIR [--trips N] [--seed S] [--format csv|mcap|both] [--profile default|paper]`: realistic
+//! synthetic FOT logs with ground truth (see `ndrisk::synth` and docs/synth.md).
+//!
+//! Layout: `DIR/csv/<trip>/{ego,targets,lanes}.csv + trip.toml`, `DIR/mcap/<trip>.mcap` (the same content),
+//! `DIR/truth.csv` (`trip,event_id,kind,label,onset_t,lead_id,crossing_t`), `DIR/truth_events.csv`,
+//! `DIR/truth_onsets.csv`, `DIR/truth_nonevents.csv` and `DIR/synth_settings.toml` (the settings and arguments used).
+//! Trips are generated in parallel; each depends only on (settings, profile, trips, seed, index).
 
 use crate::cli::Ctx;
-use crate::error::Outcome;
+use crate::error::{Outcome, UsageError};
+use crate::synth::{self, Profile, TripTruth};
+use anyhow::Context;
+use rayon::prelude::*;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Output formats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    /// CSV trip folders under DIR/csv/.
+    Csv,
+    /// One MCAP file per trip under DIR/mcap/.
+    Mcap,
+    /// Both, with identical content.
+    Both,
+}
 
 /// Arguments of `ndrisk synth`.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Number of trips.
+    #[arg(long, default_value_t = 10)]
+    pub trips: usize,
+    /// Random seed (output is a function of seed, trips, profile and settings only).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Both)]
+    pub format: Format,
+    /// Episode population: `default` (settings `default_mix` per trip) or `paper` (the paper's 75/822/77/249
+    /// spread over the trips).
+    #[arg(long, value_enum, default_value_t = Profile::Default)]
+    pub profile: Profile,
+}
+
+/// Write `text` to `path` atomically (temp file in the same folder, then rename).
+fn write_atomic(path: &Path, text: &str) -> anyhow::Result<()> {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let mut tmp = tempfile::NamedTempFile::new_in(dir)
+        .with_context(|| format!("cannot create a temp file in {}", dir.display()))?;
+    tmp.write_all(text.as_bytes()).with_context(|| format!("cannot write {}", path.display()))?;
+    tmp.persist(path).with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
+}
 
 /// Run the command.
-pub fn run(_ctx: &Ctx, _args: Args) -> anyhow::Result<Outcome> {
-    anyhow::bail!("`ndrisk synth` is not implemented yet")
+pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
+    if args.trips == 0 {
+        return Err(UsageError("--trips must be at least 1".into()).into());
+    }
+    let s = &ctx.config.synth;
+    let csv_dir = args.out.join("csv");
+    let mcap_dir = args.out.join("mcap");
+    let (want_csv, want_mcap) = match args.format {
+        Format::Csv => (true, false),
+        Format::Mcap => (false, true),
+        Format::Both => (true, true),
+    };
+    for (want, d) in [(true, &args.out), (want_csv, &csv_dir), (want_mcap, &mcap_dir)] {
+        if want {
+            std::fs::create_dir_all(d).with_context(|| format!("cannot create {}", d.display()))?;
+        }
+    }
+    let pb = crate::progress::bar(args.trips as u64, "synth");
+    let opts = crate::log::mcap::McapWriteOptions::default();
+    let truths: Vec<TripTruth> = (0..args.trips)
+        .into_par_iter()
+        .map(|i| -> anyhow::Result<TripTruth> {
+            let (trip, truth) = synth::generate_trip_full(s, args.profile, args.trips, args.seed, i);
+            if want_csv {
+                let d = csv_dir.join(&trip.meta.id);
+                crate::log::csv::write_trip(&d, &trip).with_context(|| format!("cannot write trip {}", d.display()))?;
+            }
+            if want_mcap {
+                let p = mcap_dir.join(format!("{}.mcap", trip.meta.id));
+                crate::log::mcap::write_trip(&p, &trip, &opts)
+                    .with_context(|| format!("cannot write trip {}", p.display()))?;
+            }
+            pb.inc(1);
+            Ok(truth)
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    pb.finish_and_clear();
+    let events: Vec<_> = truths.iter().flat_map(|t| t.events.iter().cloned()).collect();
+    let rows: Vec<_> = events.iter().map(|e| e.row.clone()).collect();
+    let onsets: Vec<_> = truths.iter().flat_map(|t| t.onsets.iter().cloned()).collect();
+    let non: Vec<_> = truths.iter().flat_map(|t| t.nonevents.iter().cloned()).collect();
+    write_atomic(&args.out.join("truth.csv"), &synth::truth::truth_csv(&rows))?;
+    write_atomic(&args.out.join("truth_events.csv"), &synth::truth::truth_events_csv(&events))?;
+    write_atomic(&args.out.join("truth_onsets.csv"), &synth::truth::truth_onsets_csv(&onsets))?;
+    write_atomic(&args.out.join("truth_nonevents.csv"), &synth::truth::truth_nonevents_csv(&non))?;
+    let settings = toml::to_string(s).context("cannot serialise the synth settings")?;
+    let header = format!(
+        "# ndrisk synth --trips {} --seed {} --profile {:?} (format {:?}); settings used:\n",
+        args.trips, args.seed, args.profile, args.format
+    )
+    .to_lowercase();
+    write_atomic(&args.out.join("synth_settings.toml"), &format!("{header}{settings}"))?;
+    if ctx.verbose > 0 {
+        let n = |l: crate::events::Label| rows.iter().filter(|r| r.label == l).count();
+        eprintln!(
+            "synth: {} trips, {} events ({} dangerous, {} normal, {} ambiguous) in {}",
+            args.trips,
+            rows.len(),
+            n(crate::events::Label::Dangerous),
+            n(crate::events::Label::Normal),
+            n(crate::events::Label::Ambiguous),
+            args.out.display()
+        );
+    }
+    Ok(Outcome::Success)
 }
