@@ -90,7 +90,7 @@ fn check_len<T>(trip: &str, channel: &'static str, column: &'static str, col: Op
     }
 }
 
-fn time_err(trip: &str, channel: &'static str, strict: bool) -> impl Fn(TimeProblem) -> EventError + '_ {
+fn time_err<'a>(trip: &'a str, channel: &'static str, strict: bool) -> impl Fn(TimeProblem) -> EventError + 'a {
     move |p| EventError::Time {
         trip: trip.to_string(),
         channel,
