@@ -330,6 +330,9 @@ impl NashMpc {
         if let Some(v) = x.iter().chain(w).find(|v| !v.is_finite()) {
             return Err(ControllerError::Input { name: "state", value: *v });
         }
+        if let Some(v) = self.t1.iter().chain(&self.t2).find(|v| !v.is_finite()) {
+            return Err(ControllerError::Input { name: "target trajectory", value: *v });
+        }
         let key = [kappa.0, kappa.1, lambda.0, lambda.1];
         let mut recomputed = false;
         if self.key != Some(key) {

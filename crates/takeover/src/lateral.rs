@@ -303,6 +303,23 @@ mod tests {
     }
 
     #[test]
+    fn nan_driver_path_is_an_error_not_nan() {
+        let mut c = LateralController::new(&Calibration::paper(), LateralSettings::default(), 20.0).unwrap();
+        let mut path = vec![0.0; 20];
+        path[3] = f64::NAN;
+        let input = LateralInput {
+            x: [0.0; 4],
+            speed: 20.0,
+            driver_path: &path,
+            rear_gap: 30.0,
+            v_rear: 23.0,
+            driver_intent: false,
+        };
+        assert!(matches!(c.step(&input), Err(ControllerError::Input { .. })));
+        assert!(c.step(&LateralInput { driver_path: &path[..10], ..input }).is_err());
+    }
+
+    #[test]
     fn straight_driving_needs_no_steering() {
         let mut c = LateralController::new(&Calibration::paper(), LateralSettings::default(), 20.0).unwrap();
         let path = vec![0.0; 20];

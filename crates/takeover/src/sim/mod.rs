@@ -55,7 +55,7 @@ pub struct Sample {
     pub accel_d: f64,
     /// System acceleration input, m/s².
     pub accel_a: f64,
-    /// Gap, m: to the lead (cut-in) or from the approaching rear car (lane change).
+    /// Gap, m: to the lead (cut-in) or from the approaching rear car (lane change; negative once it has passed).
     pub gap: f64,
     /// Speed of the other vehicle, m/s.
     pub v_other: f64,
@@ -111,7 +111,7 @@ pub struct Metrics {
     pub dy_extrema: usize,
     /// Largest |front-wheel angle|, rad.
     pub max_abs_delta: f64,
-    /// Smallest gap, m.
+    /// Smallest gap, m (lane change: the rear car's gap, negative once it has passed).
     pub min_gap: f64,
     /// Peak deceleration (−min accel), m/s².
     pub peak_decel: f64,
@@ -128,7 +128,7 @@ pub struct Metrics {
 }
 
 impl Metrics {
-    /// Computes the metrics of a trace; `lateral` selects the lane-change quantities' sign convention.
+    /// Computes the metrics of a trace; `total_privilege` is Λ (for the handover-complete time).
     pub fn of(trace: &Trace, total_privilege: f64) -> Self {
         let s = &trace.samples;
         let first = |f: &dyn Fn(&Sample) -> bool| s.iter().find(|x| f(x)).map(|x| x.t);
