@@ -356,7 +356,7 @@ fn risk_curve(
                     let mid = lo + (hi - lo) / 2;
                     if fires(&cals[mid]) { hi = mid } else { lo = mid + 1 }
                 }
-                let consistent = lo >= cals.len() || cals.last().is_some_and(|a| fires(a));
+                let consistent = lo >= cals.len() || cals.last().is_some_and(fires);
                 (lo, consistent)
             })
             .collect()
