@@ -128,13 +128,13 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     };
     let overrides = match &args.labels {
         Some(p) => {
-            let text = std::fs::read_to_string(p).with_context(|| format!("cannot read labels file {}", p.display()))?;
+            let text =
+                std::fs::read_to_string(p).with_context(|| format!("cannot read labels file {}", p.display()))?;
             Some(label::parse_overrides(&text, &p.display().to_string())?)
         }
         None => None,
     };
-    let sources =
-        find_trips(&args.logs).with_context(|| format!("cannot search {} for trips", args.logs.display()))?;
+    let sources = find_trips(&args.logs).with_context(|| format!("cannot search {} for trips", args.logs.display()))?;
     if sources.is_empty() {
         anyhow::bail!("no trips under {} (a trip is a folder with ego.csv or an .mcap file)", args.logs.display());
     }

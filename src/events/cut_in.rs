@@ -97,7 +97,11 @@ pub fn detect(
         let dy = smooth(&tt, &dy_raw, s.dy_smoothing_s);
         let lane: Vec<Lane> = tr.iter().map(|&(i, _)| al.lane[i]).collect();
         let width = |r: usize| {
-            targets.width.as_ref().and_then(|w| w.get(r).copied()).filter(|w| w.is_finite() && *w > 0.0)
+            targets
+                .width
+                .as_ref()
+                .and_then(|w| w.get(r).copied())
+                .filter(|w| w.is_finite() && *w > 0.0)
                 .unwrap_or(s.default_target_width_m)
         };
         let pen: Vec<f64> = tr.iter().enumerate().map(|(k, &(_, r))| penetration(dy[k], width(r), &lane[k])).collect();
@@ -108,7 +112,7 @@ pub fn detect(
         };
         let mut k = 1;
         while k < tr.len() {
-            if !(inside(k) && !inside(k - 1)) {
+            if !inside(k) || inside(k - 1) {
                 k += 1;
                 continue;
             }

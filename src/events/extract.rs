@@ -33,9 +33,7 @@ pub enum EventError {
         expected: usize,
     },
     /// Time is not finite or goes backwards (ego and lanes must strictly increase; targets must not decrease).
-    #[error(
-        "trip `{trip}`: channel {channel}, row {row}: time {t} after {t_prev} ({what}); the trip is skipped"
-    )]
+    #[error("trip `{trip}`: channel {channel}, row {row}: time {t} after {t_prev} ({what}); the trip is skipped")]
     Time {
         /// Trip id.
         trip: String,
@@ -81,7 +79,13 @@ pub fn nominal_dt(t: &[f64]) -> f64 {
     d[d.len() / 2]
 }
 
-fn check_len<T>(trip: &str, channel: &'static str, column: &'static str, col: Option<&[T]>, n: usize) -> Result<(), EventError> {
+fn check_len<T>(
+    trip: &str,
+    channel: &'static str,
+    column: &'static str,
+    col: Option<&[T]>,
+    n: usize,
+) -> Result<(), EventError> {
     match col {
         Some(c) if c.len() != n => {
             Err(EventError::ColumnLength { trip: trip.to_string(), channel, column, len: c.len(), expected: n })
@@ -245,7 +249,9 @@ pub fn extract_trip(trip: &Trip, settings: &EventSettings, ingest: &IngestSettin
         let lab = label::label(&inside, peak_decel, adas_any, s);
         let at_onset = chosen.and_then(|p| sample_at(&ser, p.onset_t, s.bridge_s));
         let section_at_onset = match (d.kind, at_onset) {
-            (EventKind::CutIn, Some(j)) => d.rows[j].map(|r| cut_in::section_at(&al, &trip.targets, d.first + j, r, s).to_string()),
+            (EventKind::CutIn, Some(j)) => {
+                d.rows[j].map(|r| cut_in::section_at(&al, &trip.targets, d.first + j, r, s).to_string())
+            }
             _ => None,
         };
         if let (Some(p), Some(j)) = (chosen, at_onset) {

@@ -47,9 +47,8 @@ pub fn parse_overrides(text: &str, file: &str) -> Result<Overrides, LabelFileErr
     let err = |row: usize, message: String| LabelFileError { file: file.to_string(), row, message };
     let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(text.as_bytes());
     let headers = rdr.headers().map_err(|e| err(0, format!("cannot read header: {e}")))?.clone();
-    let col = |name: &str| {
-        headers.iter().position(|h| h == name).ok_or_else(|| err(0, format!("missing column `{name}`")))
-    };
+    let col =
+        |name: &str| headers.iter().position(|h| h == name).ok_or_else(|| err(0, format!("missing column `{name}`")));
     let (ct, ce, cl) = (col("trip")?, col("event_id")?, col("label")?);
     let mut out = Overrides::new();
     for (k, rec) in rdr.records().enumerate() {
@@ -58,9 +57,8 @@ pub fn parse_overrides(text: &str, file: &str) -> Result<Overrides, LabelFileErr
         let get = |c: usize| rec.get(c).unwrap_or("");
         let id: u32 =
             get(ce).parse().map_err(|_| err(row, format!("event_id `{}` is not a non-negative integer", get(ce))))?;
-        let label = Label::parse(get(cl)).ok_or_else(|| {
-            err(row, format!("label `{}` is not one of dangerous, normal, ambiguous", get(cl)))
-        })?;
+        let label = Label::parse(get(cl))
+            .ok_or_else(|| err(row, format!("label `{}` is not one of dangerous, normal, ambiguous", get(cl))))?;
         out.insert((get(ct).to_string(), id), label);
     }
     Ok(out)

@@ -174,13 +174,7 @@ mod tests {
         let ramp_s = -a_min / j;
         let a = t
             .iter()
-            .map(|&x| {
-                if x < t_on || x > t_on + ramp_s + hold_s {
-                    0.0
-                } else {
-                    (-j * (x - t_on)).max(a_min)
-                }
-            })
+            .map(|&x| if x < t_on || x > t_on + ramp_s + hold_s { 0.0 } else { (-j * (x - t_on)).max(a_min) })
             .collect();
         (t, a)
     }
@@ -215,12 +209,19 @@ mod tests {
         let s = EventSettings::default();
         let t: Vec<f64> = (0..100).map(|i| i as f64 * 0.1).collect();
         // pedal on 2.0–3.0, bounce off 3.1, on 3.2–4.0; on from the first sample (no rising edge) 0.0–0.5.
-        let brake: Vec<bool> = t
-            .iter()
-            .enumerate()
-            .map(|(i, _)| i <= 5 || (20..=30).contains(&i) || (32..=40).contains(&i))
+        let brake: Vec<bool> =
+            t.iter().enumerate().map(|(i, _)| i <= 5 || (20..=30).contains(&i) || (32..=40).contains(&i)).collect();
+        let a: Vec<f64> = (0..100)
+            .map(|i| {
+                if i == 43 {
+                    -5.0
+                } else if (20..=40).contains(&i) {
+                    -2.0
+                } else {
+                    0.0
+                }
+            })
             .collect();
-        let a: Vec<f64> = (0..100).map(|i| if i == 43 { -5.0 } else if i >= 20 && i <= 40 { -2.0 } else { 0.0 }).collect();
         let p = phases_from_brake(&t, &brake, &a, &s);
         assert_eq!(p.len(), 1, "{p:?}");
         assert_eq!((p[0].onset_idx, p[0].end_idx), (20, 40));

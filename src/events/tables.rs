@@ -67,7 +67,8 @@ fn write_atomic(
 }
 
 fn events_frame(events: &[Event]) -> PolarsResult<DataFrame> {
-    let col_f = |name: &str, f: &dyn Fn(&Event) -> f64| Column::new(name.into(), events.iter().map(f).collect::<Vec<_>>());
+    let col_f =
+        |name: &str, f: &dyn Fn(&Event) -> f64| Column::new(name.into(), events.iter().map(f).collect::<Vec<_>>());
     let col_o = |name: &str, f: &dyn Fn(&Event) -> Option<f64>| {
         Column::new(name.into(), events.iter().map(f).collect::<Vec<_>>())
     };
@@ -159,7 +160,8 @@ pub const EVENT_COLUMNS: [&str; 14] = [
     "section_at_onset",
 ];
 /// Column names of `onsets.csv`.
-pub const ONSET_COLUMNS: [&str; 10] = ["trip", "event_id", "label", "onset_t", "v_host", "v_target", "gap", "ittc", "tm", "thw"];
+pub const ONSET_COLUMNS: [&str; 10] =
+    ["trip", "event_id", "label", "onset_t", "v_host", "v_target", "gap", "ittc", "tm", "thw"];
 
 /// Write the four files into `dir` (created when missing), each atomically.
 pub fn write_tables(dir: &Path, tables: &EventTables) -> Result<(), TablesError> {
@@ -184,7 +186,11 @@ fn f64s(df: &DataFrame, name: &str, path: &Path) -> Result<Vec<Option<f64>>, Tab
 
 fn strs(df: &DataFrame, name: &str, path: &Path) -> Result<Vec<Option<String>>, TablesError> {
     let c = df.column(name).map_err(|e| fmt_err(path, e))?;
-    Ok(c.str().map_err(|e| fmt_err(path, format!("column `{name}`: {e}")))?.iter().map(|s| s.map(str::to_string)).collect())
+    Ok(c.str()
+        .map_err(|e| fmt_err(path, format!("column `{name}`: {e}")))?
+        .iter()
+        .map(|s| s.map(str::to_string))
+        .collect())
 }
 
 fn ints(df: &DataFrame, name: &str, path: &Path) -> Result<Vec<Option<i64>>, TablesError> {
@@ -199,8 +205,12 @@ fn need<T>(v: Option<T>, path: &Path, col: &str, row: usize) -> Result<T, Tables
 
 fn read_events(path: &Path) -> Result<Vec<Event>, TablesError> {
     let df = read_parquet(path)?;
-    let (trip, kind, label, section) =
-        (strs(&df, "trip", path)?, strs(&df, "kind", path)?, strs(&df, "label", path)?, strs(&df, "section_at_onset", path)?);
+    let (trip, kind, label, section) = (
+        strs(&df, "trip", path)?,
+        strs(&df, "kind", path)?,
+        strs(&df, "label", path)?,
+        strs(&df, "section_at_onset", path)?,
+    );
     let (id, lead) = (ints(&df, "event_id", path)?, ints(&df, "lead_id", path)?);
     let f = |n| f64s(&df, n, path);
     let (t0, t1, onset, peak, ttc, tm, thw, cross) = (
@@ -341,7 +351,19 @@ mod tests {
                     thw: vec![f64::NAN, 5.0],
                     dy: vec![f64::NAN, 0.2],
                 },
-                EventSeries { trip: "a/1-2".into(), event_id: 2, t: vec![5.0], v_host: vec![1.0], a_host: vec![0.0], v_target: vec![1.0], gap: vec![1.0], ittc: vec![0.0], tm: vec![1.0], thw: vec![1.0], dy: vec![0.0] },
+                EventSeries {
+                    trip: "a/1-2".into(),
+                    event_id: 2,
+                    t: vec![5.0],
+                    v_host: vec![1.0],
+                    a_host: vec![0.0],
+                    v_target: vec![1.0],
+                    gap: vec![1.0],
+                    ittc: vec![0.0],
+                    tm: vec![1.0],
+                    thw: vec![1.0],
+                    dy: vec![0.0],
+                },
             ],
         }
     }
@@ -372,9 +394,11 @@ mod tests {
         assert!(csv.contains("a/1-2,2,cut_in,normal,1.5,9.25,7,,4.5,inf,-0.25,0.8,3.0,y3"), "{csv}");
         // Same tables again → identical bytes.
         let bytes = |n: &str| std::fs::read(dir.path().join(n)).unwrap_or_default();
-        let first: Vec<Vec<u8>> = [EVENTS_PARQUET, EVENTS_CSV, ONSETS_CSV, SERIES_PARQUET].iter().map(|n| bytes(n)).collect();
+        let first: Vec<Vec<u8>> =
+            [EVENTS_PARQUET, EVENTS_CSV, ONSETS_CSV, SERIES_PARQUET].iter().map(|n| bytes(n)).collect();
         assert!(write_tables(dir.path(), &t).is_ok());
-        let second: Vec<Vec<u8>> = [EVENTS_PARQUET, EVENTS_CSV, ONSETS_CSV, SERIES_PARQUET].iter().map(|n| bytes(n)).collect();
+        let second: Vec<Vec<u8>> =
+            [EVENTS_PARQUET, EVENTS_CSV, ONSETS_CSV, SERIES_PARQUET].iter().map(|n| bytes(n)).collect();
         assert_eq!(first, second);
         // Only the four files, no temporaries left behind.
         assert_eq!(std::fs::read_dir(dir.path()).map(|d| d.count()).unwrap_or(0), 4);
