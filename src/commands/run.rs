@@ -272,7 +272,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         calibration: cal_report.as_ref().map(|r| sections::calibration(r, &cal_text, &figs)),
         roc: roc_summary.as_ref().map(|s| sections::roc(s, &figs)),
         cut_in: roc_summary.as_ref().and_then(|s| sections::cut_in(s, &figs)),
-        examples: figs.examples.iter().map(|f| f.html.clone()).collect(),
+        examples: figs.examples.clone(),
         simulation: sections::simulation(&sim_dir),
         replay: sections::replay(&replay_dir),
     };
