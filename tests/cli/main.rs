@@ -4,4 +4,5 @@ mod calibrate;
 mod extract;
 mod import;
 mod replay;
+mod synth;
 mod validate;

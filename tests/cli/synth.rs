@@ -1,0 +1,116 @@
+//! `ndrisk synth` end to end: the committed fixture regenerates byte for byte, output does not depend on
+//! `--jobs`, CSV and MCAP carry the same trips, and the truth file has SPEC's columns.
+#![allow(clippy::expect_used)] // tests may use expect (TEAM.md)
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Output;
+
+fn ndrisk(args: &[&str]) -> Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_ndrisk"))
+        .args(args)
+        .env("CI", "1")
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run ndrisk: {e}"))
+}
+
+/// Every file under `dir`, by relative path.
+fn files(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    fn walk(root: &Path, d: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
+        let Ok(rd) = std::fs::read_dir(d) else { return };
+        for e in rd.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else if let (Ok(rel), Ok(b)) = (p.strip_prefix(root), std::fs::read(&p)) {
+                out.insert(rel.to_path_buf(), b);
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    walk(dir, dir, &mut out);
+    out
+}
+
+fn assert_same(a: &Path, b: &Path) {
+    let (fa, fb) = (files(a), files(b));
+    assert_eq!(fa.keys().collect::<Vec<_>>(), fb.keys().collect::<Vec<_>>(), "different file lists");
+    for (k, v) in &fa {
+        assert!(v == &fb[k], "{} differs", k.display());
+    }
+}
+
+#[test]
+fn fixture_regenerates_byte_identically() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let out = tmp.path().join("synth");
+    let o = ndrisk(&[
+        "--config",
+        "fixtures/synth.toml",
+        "--jobs",
+        "2",
+        "synth",
+        "--out",
+        &out.display().to_string(),
+        "--trips",
+        "2",
+        "--seed",
+        "7",
+        "--format",
+        "both",
+    ]);
+    assert!(o.status.success(), "synth failed: {}", String::from_utf8_lossy(&o.stderr));
+    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/synth");
+    assert_same(&fixture, &out);
+}
+
+#[test]
+fn output_does_not_depend_on_jobs_and_truth_has_spec_columns() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let run = |jobs: &str, name: &str| {
+        let out = tmp.path().join(name);
+        let o = ndrisk(&["--jobs", jobs, "synth", "--out", &out.display().to_string(), "--trips", "3", "--seed", "3"]);
+        assert!(o.status.success(), "synth failed: {}", String::from_utf8_lossy(&o.stderr));
+        out
+    };
+    let a = run("1", "a");
+    let b = run("2", "b");
+    assert_same(&a, &b);
+    let truth = std::fs::read_to_string(a.join("truth.csv")).expect("truth.csv");
+    assert_eq!(truth.lines().next(), Some("trip,event_id,kind,label,onset_t,lead_id,crossing_t"));
+    assert!(truth.lines().any(|l| l.contains(",dangerous,")) && truth.lines().any(|l| l.contains(",normal,")));
+    for i in 0..3 {
+        let id = format!("trip_{i:04}");
+        assert!(a.join("csv").join(&id).join("ego.csv").is_file());
+        assert!(a.join("mcap").join(format!("{id}.mcap")).is_file());
+    }
+}
+
+#[test]
+fn csv_and_mcap_carry_the_same_trip() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let out = tmp.path().join("s");
+    let o = ndrisk(&["synth", "--out", &out.display().to_string(), "--trips", "1", "--seed", "5", "--format", "both"]);
+    assert!(o.status.success(), "synth failed: {}", String::from_utf8_lossy(&o.stderr));
+    let c = ndrisk::log::csv::read_trip(&out.join("csv/trip_0000"), None).expect("read csv");
+    let m = ndrisk::log::mcap::read_trip(&out.join("mcap/trip_0000.mcap"), None).expect("read mcap");
+    assert_eq!(c.ego, m.ego);
+    assert_eq!(c.targets, m.targets);
+    assert_eq!(c.lanes, m.lanes);
+    let (g, _) = ndrisk::synth::generate_trip(
+        &ndrisk::synth::SynthSettings::default(),
+        ndrisk::synth::Profile::Default,
+        1,
+        5,
+        0,
+    );
+    assert_eq!(c.ego, g.ego);
+}
+
+#[test]
+fn zero_trips_is_a_usage_error() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let o = ndrisk(&["synth", "--out", &tmp.path().display().to_string(), "--trips", "0"]);
+    assert_eq!(o.status.code(), Some(2));
+}
