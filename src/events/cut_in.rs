@@ -41,6 +41,11 @@ pub struct CutIn {
     pub crossing_t: f64,
     /// Per ego sample `first..=last`: the target's row.
     pub rows: Vec<Option<usize>>,
+    /// When its centre entered the ego lane, s.
+    pub entry_t: f64,
+    /// The track was lost inside the lane before `cut_in_min_in_lane_s` (e.g. an id switch): the cut-in only
+    /// counts when the lead segment continuing it lasts long enough (checked in [`super::extract`]).
+    pub provisional: bool,
 }
 
 /// Near-edge penetration past the lane line on the target's side (see module docs), m.
@@ -123,7 +128,9 @@ pub fn detect(
                 end += 1;
             }
             k = end + 1;
-            if tt[end] - tt[entry] < s.cut_in_min_in_lane_s - TIME_EPS {
+            let left_lane = end + 1 < tr.len() && !inside(end + 1);
+            let provisional = tt[end] - tt[entry] < s.cut_in_min_in_lane_s - TIME_EPS;
+            if provisional && left_lane {
                 continue;
             }
             // Crossing: last rise of the penetration through 0 at or before the entry.
@@ -155,7 +162,7 @@ pub fn detect(
                     rows[i - first] = Some(r);
                 }
             }
-            out.push(CutIn { id, first, last, crossing_t, rows });
+            out.push(CutIn { id, first, last, crossing_t, rows, entry_t: tt[entry], provisional });
         }
     }
     out

@@ -218,6 +218,9 @@ pub fn extract_trip(trip: &Trip, settings: &EventSettings, ingest: &IngestSettin
         });
     }
     for c in cuts {
+        if c.provisional && t[c.last] - c.entry_t < s.cut_in_min_in_lane_s - align::TIME_EPS {
+            continue; // lost inside the lane and not continued by a lead segment
+        }
         drafts.push(Draft {
             kind: EventKind::CutIn,
             first: c.first,
