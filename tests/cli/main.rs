@@ -4,5 +4,6 @@ mod calibrate;
 mod extract;
 mod import;
 mod replay;
+mod run;
 mod synth;
 mod validate;
