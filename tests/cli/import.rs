@@ -372,20 +372,24 @@ fn openacc_excerpt_every_hard_braking_is_an_onset_with_hand_computed_measures() 
         let id = format!("{stem}/{i}-{f}");
         let trip = read(&logs.join(&id));
         let accel = trip.ego.accel.as_deref().unwrap_or(&[]);
-        // Hardest braking of this follower (all five exceed 3 m/s², see the first test).
+        // Hardest braking of this follower (all five exceed 3 m/s², see the first test); its onset is the start
+        // of the braking phase, up to 5 s earlier (vehicle 6 eases off from 331.7 s before braking hard at 335 s).
         let k = accel.iter().enumerate().fold(0, |m, (k, &a)| if a < accel[m] { k } else { m });
         assert!(accel[k] < -3.0);
         let t_peak = trip.ego.t[k];
         let mine: Vec<_> = onsets.iter().filter(|r| r.get("trip") == Some(&id)).collect();
-        let onset = mine.iter().find(|r| (t_peak - 3.0..=t_peak).contains(&num(r, "onset_t"))).unwrap_or_else(|| {
-            panic!("{id}: no onset in the 3 s before the {:.2} m/s² peak at {t_peak} s: {mine:?}", accel[k])
+        let onset = mine.iter().find(|r| (t_peak - 5.0..=t_peak).contains(&num(r, "onset_t"))).unwrap_or_else(|| {
+            panic!("{id}: no onset in the 5 s before the {:.2} m/s² peak at {t_peak} s: {mine:?}", accel[k])
         });
-        // The onset time is a sample of the file; take the raw row there.
+        // The onset time is interpolated between samples; the measures at onset are those of the nearest
+        // sample (SPEC "onsets.csv"), so take the raw row nearest in time (within half a 0.1 s step).
         let t_on = num(onset, "onset_t");
+        let time = |r: &Vec<String>| r[col("Time")].parse::<f64>().unwrap_or(f64::NAN);
         let row = rows
             .iter()
-            .find(|r| r[col("Time")].parse::<f64>().is_ok_and(|t| (t - t_on).abs() < 1e-6))
-            .unwrap_or_else(|| panic!("{id}: onset_t {t_on} is not a Time of the file"));
+            .min_by(|a, b| (time(a) - t_on).abs().total_cmp(&(time(b) - t_on).abs()))
+            .filter(|r| (time(r) - t_on).abs() <= 0.05 + 1e-9)
+            .unwrap_or_else(|| panic!("{id}: no row of the file within 0.05 s of onset_t {t_on}"));
         let x = |c: String| row[col(&c)].parse::<f64>().unwrap_or(f64::NAN);
         let (d, vh, vt) = (x(format!("IVS{i}")), x(format!("Speed{f}")), x(format!("Speed{i}")));
         let (ittc, tm, thw) = hand_measures(d, vh, vt);
