@@ -39,7 +39,7 @@ pub enum EventError {
         trip: String,
         /// Channel.
         channel: &'static str,
-        /// 0-based data row.
+        /// 1-based data row (as `validate` counts).
         row: usize,
         /// Previous time.
         t_prev: f64,
@@ -98,7 +98,7 @@ fn time_err<'a>(trip: &'a str, channel: &'static str, strict: bool) -> impl Fn(T
     move |p| EventError::Time {
         trip: trip.to_string(),
         channel,
-        row: p.row,
+        row: p.row + 1,
         t_prev: p.t_prev,
         t: p.t,
         what: if !p.t.is_finite() {
@@ -398,8 +398,8 @@ mod tests {
         let mut t = trip(5.0, false);
         t.ego.t.swap(200, 201);
         let e = run(&t);
-        assert!(matches!(e, Err(EventError::Time { channel: "ego", row: 201, .. })), "{e:?}");
-        assert!(e.is_err_and(|e| e.to_string().contains("row 201")));
+        assert!(matches!(e, Err(EventError::Time { channel: "ego", row: 202, .. })), "{e:?}");
+        assert!(e.is_err_and(|e| e.to_string().contains("row 202")));
         // Empty ego channel.
         let mut t = trip(5.0, false);
         t.ego = EgoChannel::default();
