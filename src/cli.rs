@@ -1,9 +1,9 @@
 //! Command-line interface: global options, one enum of subcommands, one `match` dispatching to
 //! `commands::<name>::run`.
 
+use crate::commands;
 use crate::config::PipelineConfig;
 use crate::error::{Outcome, exit_code};
-use crate::commands;
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -201,7 +201,8 @@ impl Calibration {
             schema_version: SCHEMA_VERSION,
             provenance: Provenance {
                 tool: "hand-written".into(),
-                input_digest: "paper: Liu, Zhu, Zhao, Ma, A Gradual Takeover Strategy of the Active Safety System".into(),
+                input_digest: "paper: Liu, Zhu, Zhao, Ma, A Gradual Takeover Strategy of the Active Safety System"
+                    .into(),
                 n_dangerous_onsets: 75,
                 n_events: 75 + 822 + 77 + 249,
                 created: "1970-01-01T00:00:00Z".into(),
@@ -257,7 +258,8 @@ impl Calibration {
 
     /// Serialises to TOML (stable key order: the struct order above).
     pub fn to_toml_string(&self) -> Result<String, CalibrationError> {
-        toml::to_string(self).map_err(|e| CalibrationError::Parse { path: "<serialise>".into(), message: e.to_string() })
+        toml::to_string(self)
+            .map_err(|e| CalibrationError::Parse { path: "<serialise>".into(), message: e.to_string() })
     }
 
     /// Checks ranges: finite values, ordered thresholds, positive decelerations and durations.
