@@ -400,7 +400,7 @@ impl Figure for IttcFigure {
             } else {
                 format!("{name}: {c_p:.2} (not speed dependent)")
             };
-            c.draw_series(LineSeries::new(clip_y(sample_line(x, &f), y), color.stroke_width(3)))?
+            c.draw_series(LineSeries::new(clip_y(sample_line(x, f), y), color.stroke_width(3)))?
                 .label(label)
                 .legend(legend_line(color, 3));
             c.draw_series(DashedLineSeries::new([(x.0, floor), (x.1, floor)], 8, 6, color.stroke_width(2)))?
@@ -667,6 +667,7 @@ fn text_anchor_bottom() -> plotters::style::text_anchor::Pos {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
     use takeover::Calibration;

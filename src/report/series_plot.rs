@@ -295,6 +295,7 @@ impl Figure for ExampleSeries {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
     use crate::report::plots::render;

@@ -7,6 +7,8 @@
 //! Regenerate the expected files after an intended change: see fixtures/README.md ("Expected outputs of
 //! `ndrisk run`").
 
+#![allow(clippy::unwrap_used)]
+
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
@@ -93,10 +95,7 @@ fn run_on_fixture_matches_expected_files_for_any_jobs() {
     let summary: serde_json::Value = serde_json::from_slice(&read(&a.join("summary.json"))).unwrap();
     let stages = summary["stages"].as_array().unwrap();
     for st in ["extract", "calibrate", "roc"] {
-        assert!(
-            stages.iter().any(|s| s["stage"] == st && s["status"] == "done"),
-            "stage {st} not done: {stages:?}"
-        );
+        assert!(stages.iter().any(|s| s["stage"] == st && s["status"] == "done"), "stage {st} not done: {stages:?}");
     }
 }
 
