@@ -16,8 +16,8 @@ pub mod import;
 pub mod log;
 pub mod progress;
 pub mod replay;
-pub mod roc;
 pub mod report;
+pub mod roc;
 pub mod stats;
 pub mod synth;
 

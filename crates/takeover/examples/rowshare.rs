@@ -1,6 +1,8 @@
 //! Share of the κ (position) row in ΘᵀQΘ vs the λ row, for docs/controller.md section 6.
 #![allow(clippy::unwrap_used)]
-use takeover::model::{BeyondHorizon, VehicleParams, discretise, lateral_continuous, longitudinal_continuous, prediction};
+use takeover::model::{
+    BeyondHorizon, VehicleParams, discretise, lateral_continuous, longitudinal_continuous, prediction,
+};
 fn main() {
     for (name, m, kappa, lambda) in [
         ("longitudinal", longitudinal_continuous(), 0.1, 100.0),
@@ -15,6 +17,10 @@ fn main() {
                 if r % 2 == 0 { pos += kappa * t * t } else { vel += lambda * t * t }
             }
         }
-        println!("{name}: trace share of kappa row = {:.3e} (kappa {kappa}, lambda {lambda}); unweighted ratio {:.3e}", pos / vel, pos / vel * lambda / kappa);
+        println!(
+            "{name}: trace share of kappa row = {:.3e} (kappa {kappa}, lambda {lambda}); unweighted ratio {:.3e}",
+            pos / vel,
+            pos / vel * lambda / kappa
+        );
     }
 }
