@@ -207,6 +207,12 @@ fn degenerate_input_is_a_clear_error() {
     let good = ndrisk(&["calibrate", &s(&no_normal), "--out", &s(&cal)]);
     ok(&good, "calibrate");
     let text = std::fs::read_to_string(&cal).unwrap();
-    assert!(!text.to_lowercase().contains("nan"), "{text}");
+    // TOML spells non-finite floats `nan`, `+nan`, `-nan`, `inf`, `+inf`, `-inf`; no value may be one of them
+    // (a substring test would trip over the word "provenance").
+    let non_finite = ["nan", "+nan", "-nan", "inf", "+inf", "-inf"];
+    assert!(
+        !text.lines().filter_map(|l| l.split_once('=')).any(|(_, v)| non_finite.contains(&v.trim())),
+        "{text}"
+    );
     takeover::Calibration::from_toml_str(&text, "cal.toml").unwrap();
 }
