@@ -52,11 +52,22 @@ fn recovers_generator_percentiles_on_paper_profile() {
     settings.paper_mix.dangerous_cut_in = 20;
     settings.paper_mix.normal_cut_in = 20;
     settings.paper_mix.adas = 0;
-    (0..TRIPS).into_par_iter().for_each(|i| {
-        let (trip, _) = ndrisk::synth::generate_trip_full(&settings, Profile::Paper, TRIPS, SEED, i);
-        let d = logs.join(&trip.meta.id);
-        ndrisk::log::csv::write_trip(&d, &trip).unwrap_or_else(|e| panic!("cannot write {}: {e}", d.display()));
-    });
+    // The generator's own noise-free scenes at onset (v, 1/TTC, TM) of its dangerous car-following episodes.
+    let scenes: Vec<(f64, f64, f64)> = (0..TRIPS)
+        .into_par_iter()
+        .map(|i| {
+            let (trip, truth) = ndrisk::synth::generate_trip_full(&settings, Profile::Paper, TRIPS, SEED, i);
+            let d = logs.join(&trip.meta.id);
+            ndrisk::log::csv::write_trip(&d, &trip).unwrap_or_else(|e| panic!("cannot write {}: {e}", d.display()));
+            truth
+                .events
+                .iter()
+                .filter(|e| e.row.kind == EventKind::CarFollowing && e.row.label == Label::Dangerous)
+                .map(|e| (e.v_host, e.ittc, e.tm))
+                .collect::<Vec<_>>()
+        })
+        .flatten()
+        .collect();
     let ev = dir.path().join("events");
     ok(&ndrisk(&["extract", &s(&logs), "--out", &s(&ev)]), "extract");
     let cal = dir.path().join("cal.toml");
@@ -73,17 +84,27 @@ fn recovers_generator_percentiles_on_paper_profile() {
     eprintln!("fit 1/TTC: {}", report["fit_ittc"]);
     eprintln!("fit TM: {}", report["fit_tm"]);
     assert!(n as f64 >= 0.9 * DANGEROUS as f64, "only {n} of {DANGEROUS} dangerous onsets used");
+    // What the generator really produced (the nominal eq. 4/6 values reshaped by its rejection step, see
+    // docs/synth.md), computed from its noise-free truth with the same estimators (OLS, type-7 quantiles).
+    let v: Vec<f64> = scenes.iter().map(|s| s.0).collect();
+    let ittc: Vec<f64> = scenes.iter().map(|s| s.1).collect();
+    let tm: Vec<f64> = scenes.iter().map(|s| s.2).collect();
+    let slope = ndrisk::stats::ols(&v, &ittc).unwrap().slope;
+    let resid: Vec<f64> = v.iter().zip(&ittc).map(|(v, y)| y - slope * v).collect();
+    let q = |x: &[f64], p: f64| ndrisk::stats::quantile(x, p).unwrap();
     let truth = [
-        ("ittc_slope", -0.0717),
-        ("intercept_p5", 0.49),
-        ("intercept_p50", 1.18),
-        ("intercept_p95", 1.73),
-        ("tm_pr1", 1.4),
-        ("tm_pr2", 0.5),
-        ("tm_pr3", 0.0),
+        ("ittc_slope", slope, -0.0717),
+        ("intercept_p5", q(&resid, 0.05), 0.49),
+        ("intercept_p50", q(&resid, 0.50), 1.18),
+        ("intercept_p95", q(&resid, 0.95), 1.73),
+        ("tm_pr1", q(&tm, 0.95), 1.4),
+        ("tm_pr2", q(&tm, 0.50), 0.5),
+        ("tm_pr3", q(&tm, 0.05), 0.0),
     ];
+    eprintln!("generator truth: {} dangerous car-following scenes", scenes.len());
     let mut misses = Vec::new();
-    for (key, want) in truth {
+    for (key, want, nominal) in truth {
+        eprintln!("{key:>14}: nominal (paper) {nominal:>8.4}  generator truth {want:>8.4}");
         let ci = &report["confidence"][key];
         let (est, lo, hi) = (ci["estimate"].as_f64().unwrap(), ci["lo"].as_f64().unwrap(), ci["hi"].as_f64().unwrap());
         eprintln!("{key:>14}: truth {want:>8.4}  estimate {est:>8.4}  95% CI [{lo:.4}, {hi:.4}]");
@@ -210,9 +231,6 @@ fn degenerate_input_is_a_clear_error() {
     // TOML spells non-finite floats `nan`, `+nan`, `-nan`, `inf`, `+inf`, `-inf`; no value may be one of them
     // (a substring test would trip over the word "provenance").
     let non_finite = ["nan", "+nan", "-nan", "inf", "+inf", "-inf"];
-    assert!(
-        !text.lines().filter_map(|l| l.split_once('=')).any(|(_, v)| non_finite.contains(&v.trim())),
-        "{text}"
-    );
+    assert!(!text.lines().filter_map(|l| l.split_once('=')).any(|(_, v)| non_finite.contains(&v.trim())), "{text}");
     takeover::Calibration::from_toml_str(&text, "cal.toml").unwrap();
 }
