@@ -23,7 +23,7 @@ fn comma_excerpt() -> PathBuf {
 
 /// The real development data, or `None` with a printed note (the test then checks nothing more).
 fn real_data() -> Option<PathBuf> {
-    let p = std::env::var_os("NDRISK_REAL_DATA").map_or_else(|| PathBuf::from("/work/shared/data/real"), PathBuf::from);
+    let p = crate::real_data_root();
     if p.is_dir() {
         Some(p)
     } else {

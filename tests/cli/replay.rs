@@ -121,8 +121,7 @@ fn synth_system_avoids_distracted_collisions_and_rarely_escalates_on_normal_even
 #[test]
 #[ignore = "fails: all 10 imported OpenACC events exceed lead_recon_tolerance_m = 2 m (drift up to 6.75 m over long episodes); see docs/replay.md"]
 fn openacc_hardest_braking_event_replays_faithfully() {
-    let real =
-        std::env::var_os("NDRISK_REAL_DATA").map_or_else(|| PathBuf::from("/work/shared/data/real"), PathBuf::from);
+    let real = crate::real_data_root();
     let src = real.join("openacc");
     if !src.is_dir() {
         println!("note: {} not found: OpenACC replay test skipped (set NDRISK_REAL_DATA)", src.display());
