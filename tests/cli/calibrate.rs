@@ -7,11 +7,10 @@
 
 #![allow(clippy::unwrap_used)]
 
+use crate::{ndrisk_reproducible as ndrisk, ok, s};
 use ndrisk::events::{Event, EventKind, EventSeries, EventTables, Label, Onset, write_tables};
 use ndrisk::synth::{Profile, SynthSettings};
 use rayon::prelude::*;
-use std::path::Path;
-use std::process::Output;
 
 /// Seed of the synth population.
 const SEED: u64 = 4_2024;
@@ -19,28 +18,6 @@ const SEED: u64 = 4_2024;
 const TRIPS: usize = 120;
 /// Dangerous car-following episodes (paper: 75).
 const DANGEROUS: usize = 1200;
-
-fn ndrisk(args: &[&str]) -> Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_ndrisk"))
-        .args(args)
-        .env("CI", "1")
-        .env("SOURCE_DATE_EPOCH", "1700000000")
-        .output()
-        .unwrap_or_else(|e| panic!("cannot run ndrisk: {e}"))
-}
-
-fn s(p: &Path) -> String {
-    p.display().to_string()
-}
-
-fn ok(out: &Output, what: &str) {
-    assert!(
-        out.status.success() || out.status.code() == Some(3),
-        "{what} failed ({:?}):\n{}",
-        out.status.code(),
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
 
 #[test]
 fn recovers_generator_percentiles_on_paper_profile() {

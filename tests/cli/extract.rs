@@ -7,27 +7,15 @@
 //! `truth.csv`, `truth_events.csv` (event windows) and `truth_nonevents.csv` (ADAS stretches, ghosts) rendered
 //! by `ndrisk::synth::truth`; the figures are computed from those files.
 
+use crate::{ndrisk, s};
 use ndrisk::events::{Event, EventKind, read_tables};
 use ndrisk::synth::{Profile, SynthSettings, truth};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::Output;
 
 const TRIPS: usize = 200;
 const SEED: u64 = 20_260_213;
-
-fn ndrisk(args: &[&str]) -> Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_ndrisk"))
-        .args(args)
-        .env("CI", "1")
-        .output()
-        .unwrap_or_else(|e| panic!("cannot run ndrisk: {e}"))
-}
-
-fn s(p: &Path) -> String {
-    p.display().to_string()
-}
 
 /// Write `n` synth trips under `dir/logs` and the truth files under `dir`.
 fn generate(dir: &Path, n: usize, seed: u64) -> PathBuf {

@@ -3,15 +3,11 @@
 //! The committed excerpts (fixtures/real/, attributed in fixtures/real/README.md) are tested unconditionally;
 //! the full development samples only when /work/shared/data/real (or `NDRISK_REAL_DATA`) exists.
 
+use crate::{ndrisk, repo};
 use ndrisk::import::comma2k19::TRACK_ID_STRIDE;
 use ndrisk::log::Trip;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
-use std::process::Output;
-
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
 
 fn openacc_excerpt() -> PathBuf {
     repo().join("fixtures/real/openacc/short_setting__dynamic_part1_t315-350.csv")
@@ -30,14 +26,6 @@ fn real_data() -> Option<PathBuf> {
         println!("note: {} not found: real-data import test skipped (set NDRISK_REAL_DATA)", p.display());
         None
     }
-}
-
-fn ndrisk(args: &[&str]) -> Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_ndrisk"))
-        .args(args)
-        .env("CI", "1")
-        .output()
-        .unwrap_or_else(|e| panic!("cannot run ndrisk: {e}"))
 }
 
 fn import(dataset: &str, input: &Path, out: &Path) -> (i32, String) {

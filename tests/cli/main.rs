@@ -18,3 +18,44 @@ pub fn real_data_root() -> std::path::PathBuf {
     let beside = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/real");
     if beside.is_dir() { beside } else { std::path::PathBuf::from("/work/shared/data/real") }
 }
+
+// Helpers shared by the command modules.
+
+/// Run the `ndrisk` binary with progress bars off (`CI` set).
+pub fn ndrisk(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_ndrisk"))
+        .args(args)
+        .env("CI", "1")
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run ndrisk: {e}"))
+}
+
+/// Like [`ndrisk`], with `SOURCE_DATE_EPOCH` fixed so provenance timestamps are reproducible.
+pub fn ndrisk_reproducible(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_ndrisk"))
+        .args(args)
+        .env("CI", "1")
+        .env("SOURCE_DATE_EPOCH", "1700000000")
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run ndrisk: {e}"))
+}
+
+/// A path as an argument string.
+pub fn s(p: &std::path::Path) -> String {
+    p.display().to_string()
+}
+
+/// Assert a command finished (exit 0, or 3 = finished with warnings), printing its stderr otherwise.
+pub fn ok(out: &std::process::Output, what: &str) {
+    assert!(
+        out.status.success() || out.status.code() == Some(3),
+        "{what} failed ({:?}):\n{}",
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// The repository root.
+pub fn repo() -> std::path::PathBuf {
+    std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}

@@ -8,9 +8,9 @@
 //! - output is byte-identical with `--jobs 1` and `--jobs 2`;
 //! - events that cannot be replayed are skipped with a warning naming trip and event (exit code 3).
 
+use crate::{ndrisk_reproducible as ndrisk, ok, repo, s};
 use ndrisk::events::{Event, EventKind, EventSeries, EventTables, Label, write_tables};
 use std::path::{Path, PathBuf};
-use std::process::Output;
 
 /// Synth population: trips and seed.
 const TRIPS: &str = "30";
@@ -21,32 +21,6 @@ const MIN_AVOIDED_RATE: f64 = 0.8;
 const MAX_BEYOND_RL1_RATE: f64 = 0.1;
 /// Faithfulness of the as-recorded, system-off replay on real data: max |gap_sim − gap_rec|, m.
 const FAITHFUL_GAP_M: f64 = 0.5;
-
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn ndrisk(args: &[&str]) -> Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_ndrisk"))
-        .args(args)
-        .env("CI", "1")
-        .env("SOURCE_DATE_EPOCH", "1700000000")
-        .output()
-        .unwrap_or_else(|e| panic!("cannot run ndrisk: {e}"))
-}
-
-fn s(p: &Path) -> String {
-    p.display().to_string()
-}
-
-fn ok(out: &Output, what: &str) {
-    assert!(
-        out.status.success() || out.status.code() == Some(3),
-        "{what} failed ({:?}):\n{}",
-        out.status.code(),
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
 
 fn paper_cal() -> String {
     s(&repo().join("fixtures/calibration/paper.toml"))

@@ -9,6 +9,7 @@
 
 #![allow(clippy::unwrap_used)]
 
+use crate::ok;
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
@@ -23,15 +24,6 @@ fn ndrisk(args: &[&str]) -> Output {
         .env_remove("NDRISK_FIXTURES")
         .output()
         .unwrap_or_else(|e| panic!("cannot run ndrisk: {e}"))
-}
-
-fn ok(out: &Output, what: &str) {
-    assert!(
-        out.status.success() || out.status.code() == Some(3),
-        "{what} failed ({:?}):\n{}",
-        out.status.code(),
-        String::from_utf8_lossy(&out.stderr)
-    );
 }
 
 fn expected_dir() -> PathBuf {

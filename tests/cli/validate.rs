@@ -4,18 +4,11 @@
 
 #![allow(clippy::unwrap_used)]
 
+use crate::ndrisk;
 use ndrisk::log::mcap::{Compression, McapWriteOptions};
 use ndrisk::log::{EgoChannel, LaneChannel, TargetChannel, TargetClass, Trip, TripMeta};
 use std::path::Path;
 use std::process::Output;
-
-fn ndrisk(args: &[&str]) -> Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_ndrisk"))
-        .args(args)
-        .env("CI", "1")
-        .output()
-        .unwrap_or_else(|e| panic!("cannot run ndrisk: {e}"))
-}
 
 /// 20 s at 20 Hz: ego at 22 m/s accelerating gently, one lead 30 m ahead at 10 Hz, lanes at 10 Hz.
 fn clean_trip(id: &str) -> Trip {
