@@ -1,14 +1,18 @@
 //! One step of the non-cooperative MPC (section 4): costs of eq. 17 with q_i = diag(κ_i, λ_i) repeated over the
 //! horizon, R_i = r_i·I, the Nash equilibrium of eq. 25 with F_i of eq. 28, and the first inputs of eq. 27.
 //!
-//! [`NashMpc`] is axis-agnostic (lateral or longitudinal model); its gains are cached and recomputed only when
-//! (κ₁, κ₂, λ₁, λ₂) or the model change. Every buffer is allocated in [`NashMpc::new`]; [`NashMpc::step`]
-//! allocates nothing, with or without a gain recomputation.
+//! [`NashMpc`] is axis-agnostic (lateral or longitudinal model). Its gains are reused while (κ₁, κ₂, λ₁, λ₂)
+//! and the model do not change; when the weights change they are looked up in a bounded table keyed by the exact
+//! bits of the weights ([`crate::gain_cache`], `MpcSettings::gain_cache_entries` slots) and solved only on a
+//! miss. A hit returns the numbers the solver produced for those same bits, so no output depends on the table's
+//! state (tested bit for bit). Every buffer is allocated in [`NashMpc::new`]; [`NashMpc::step`] allocates
+//! nothing, with or without a hit or a recomputation.
 //!
 //! The axis controllers a vehicle team calls — risk → κ → gains → (u_D, u_A) → actuator limits — are
 //! [`crate::longitudinal::LongitudinalController`] and [`crate::lateral::LateralController`]. This module holds
 //! what they share: settings, the privilege source, the reference blending of docs/controller.md, the output.
 
+use crate::gain_cache::{GainCache, GainCacheStats};
 use crate::model::{BeyondHorizon, DiscreteModel, ModelError, Prediction, prediction};
 use crate::nash::{NashError, NashSolver};
 use crate::privilege::{PrivilegeMachine, Schedule};
@@ -63,11 +67,28 @@ pub struct MpcSettings {
     pub beyond_horizon: BeyondHorizon,
     /// I − L is reported singular above this 1-norm condition number.
     pub max_condition: f64,
+    /// Slots of the table of solved Nash gains keyed by the bits of (κ₁, κ₂, λ₁, λ₂) ([`crate::gain_cache`]);
+    /// 0 disables it. Each slot holds 2 × 2·N_p·p gains (680 bytes at N_p = 10, p = 2).
+    pub gain_cache_entries: usize,
 }
+
+/// Default of [`MpcSettings::gain_cache_entries`]: the escalation ramps from Λ (eq. 9: 3 s, 1 s, 0.5 s) and the
+/// returns from 0 (eq. 10: 2 s, 6 s) visit 300 + 100 + 50 + 200 + 600 = 1250 distinct κ at T = 0.01 s; 2048 slots
+/// hold them at a load of 0.6 plus room for ramps that change rate midway (≈ 1.4 MB per controller).
+pub const DEFAULT_GAIN_CACHE_ENTRIES: usize = 2048;
 
 impl Default for MpcSettings {
     fn default() -> Self {
-        Self { np: 10, nu: 10, dt: 0.01, r1: 1.0, r2: 1.0, beyond_horizon: BeyondHorizon::Zero, max_condition: 1e12 }
+        Self {
+            np: 10,
+            nu: 10,
+            dt: 0.01,
+            r1: 1.0,
+            r2: 1.0,
+            beyond_horizon: BeyondHorizon::Zero,
+            max_condition: 1e12,
+            gain_cache_entries: DEFAULT_GAIN_CACHE_ENTRIES,
+        }
     }
 }
 
@@ -212,9 +233,9 @@ pub struct MpcOutput {
     pub u_d: f64,
     /// u_A(k).
     pub u_a: f64,
-    /// Condition number of I − L.
+    /// Condition number of I − L for the gains in use.
     pub condition: f64,
-    /// Whether the gains were recomputed.
+    /// Whether the gains were solved this step (false when reused or found in the gain table).
     pub recomputed: bool,
 }
 
@@ -227,7 +248,12 @@ pub struct NashMpc {
     solver: NashSolver,
     q1: Vec<f64>,
     q2: Vec<f64>,
-    key: Option<[f64; 4]>,
+    /// Bits of the weights whose gains are in `rows` (None: look up / solve at the next step).
+    key: Option<[u64; 4]>,
+    /// First-input rows of K in use (2 × 2nz) and the condition number of their I − L.
+    rows: DMatrix<f64>,
+    condition: f64,
+    cache: GainCache,
     t1: Vec<f64>,
     t2: Vec<f64>,
     free: Vec<f64>,
@@ -263,6 +289,9 @@ impl NashMpc {
             q1: vec![0.0; nz],
             q2: vec![0.0; nz],
             key: None,
+            rows: DMatrix::zeros(2, 2 * nz),
+            condition: f64::NAN,
+            cache: GainCache::new(settings.gain_cache_entries, 4 * nz),
             t1: vec![0.0; nz],
             t2: vec![0.0; nz],
             free: vec![0.0; nz],
@@ -270,8 +299,8 @@ impl NashMpc {
         })
     }
 
-    /// Replaces the model (e.g. the lateral model at a new speed); gains are recomputed at the next step.
-    /// This allocates (prediction matrices); the step path does not.
+    /// Replaces the model (e.g. the lateral model at a new speed); the gain table is cleared and the gains are
+    /// recomputed at the next step. This allocates (prediction matrices); the step path does not.
     pub fn set_model(&mut self, model: DiscreteModel) -> Result<(), ControllerError> {
         if model.n() != self.model.n() || model.p() != 2 || model.l() != 1 || model.w() != self.model.w() {
             return Err(ControllerError::Setting { name: "model", value: model.n() as f64, why: "shape changed" });
@@ -280,6 +309,7 @@ impl NashMpc {
         self.xi_held = held_disturbance(&self.pred.xi, model.w());
         self.model = model;
         self.key = None;
+        self.cache.clear();
         Ok(())
     }
 
@@ -295,13 +325,29 @@ impl NashMpc {
     pub fn settings(&self) -> &MpcSettings {
         &self.settings
     }
-    /// The first-input rows of K(k) (eq. 26) for the current weights (after at least one step).
+    /// The first-input rows of K(k) (eq. 26) in use — those of the weights of the last successful step (zeros
+    /// before the first one), whether solved or found in the gain table.
     pub fn gain_rows(&self) -> &DMatrix<f64> {
-        self.solver.gain_rows()
+        &self.rows
     }
-    /// The Nash solver (F₁, F₂, [I − L]⁻¹, condition number).
+    /// 1-norm condition number of I − L for the gains in use (NaN before the first step).
+    pub fn condition(&self) -> f64 {
+        self.condition
+    }
+    /// The Nash solver (F₁, F₂, [I − L]⁻¹, condition number) as left by the last *recomputation*. After a step
+    /// whose gains came from the table (`recomputed == false`) it still describes the weights solved last, which
+    /// may differ from the gains in use; [`NashMpc::gain_rows`] and [`NashMpc::condition`] are always current.
     pub fn solver(&self) -> &NashSolver {
         &self.solver
+    }
+    /// Hit / miss / eviction counters of the gain table (cumulative since construction).
+    pub fn gain_cache_stats(&self) -> GainCacheStats {
+        self.cache.stats()
+    }
+    /// Empties the gain table (the gains in use are kept). Not needed when only the weights change; the model
+    /// changing through [`NashMpc::set_model`] clears it.
+    pub fn clear_gain_cache(&mut self) {
+        self.cache.clear();
     }
 
     /// T₁ and T₂ (N_p·p each, stacked z(k+1)…z(k+N_p)) to fill before [`NashMpc::step`].
@@ -309,7 +355,8 @@ impl NashMpc {
         (&mut self.t1, &mut self.t2)
     }
 
-    /// Drops the cached gains (next step recomputes).
+    /// Forgets which gains are in use: the next step looks its weights up in the gain table (solving on a miss)
+    /// even if they equal the last ones. The table itself is kept; see [`NashMpc::clear_gain_cache`].
     pub fn invalidate(&mut self) {
         self.key = None;
     }
@@ -333,26 +380,34 @@ impl NashMpc {
         if let Some(v) = self.t1.iter().chain(&self.t2).find(|v| !v.is_finite()) {
             return Err(ControllerError::Input { name: "target trajectory", value: *v });
         }
-        let key = [kappa.0, kappa.1, lambda.0, lambda.1];
+        let key = GainCache::key(kappa, lambda);
         let mut recomputed = false;
         if self.key != Some(key) {
             self.key = None;
-            for j in 0..self.settings.np {
-                self.q1[j * p] = kappa.0;
-                self.q1[j * p + 1] = lambda.0;
-                self.q2[j * p] = kappa.1;
-                self.q2[j * p + 1] = lambda.1;
+            if let Some((rows, condition)) = self.cache.get(&key) {
+                self.rows.as_mut_slice().copy_from_slice(rows);
+                self.condition = condition;
+            } else {
+                for j in 0..self.settings.np {
+                    self.q1[j * p] = kappa.0;
+                    self.q1[j * p + 1] = lambda.0;
+                    self.q2[j * p] = kappa.1;
+                    self.q2[j * p + 1] = lambda.1;
+                }
+                self.solver.solve(
+                    &self.pred.theta1,
+                    &self.pred.theta2,
+                    &self.q1,
+                    &self.q2,
+                    self.settings.r1,
+                    self.settings.r2,
+                )?;
+                self.rows.copy_from(self.solver.gain_rows());
+                self.condition = self.solver.condition();
+                self.cache.insert(&key, self.rows.as_slice(), self.condition);
+                recomputed = true;
             }
-            self.solver.solve(
-                &self.pred.theta1,
-                &self.pred.theta2,
-                &self.q1,
-                &self.q2,
-                self.settings.r1,
-                self.settings.r2,
-            )?;
             self.key = Some(key);
-            recomputed = true;
         }
         // Free response Ψx + ΞD with D = [w, …, w].
         let nz = self.free.len();
@@ -366,7 +421,7 @@ impl NashMpc {
             }
             self.free[r] = s;
         }
-        let k = self.solver.gain_rows();
+        let k = &self.rows;
         let (mut u_d, mut u_a) = (0.0, 0.0);
         for r in 0..nz {
             let e1 = self.t1[r] - self.free[r];
@@ -374,7 +429,7 @@ impl NashMpc {
             u_d += k[(0, r)] * e1 + k[(0, nz + r)] * e2;
             u_a += k[(1, r)] * e1 + k[(1, nz + r)] * e2;
         }
-        Ok(MpcOutput { u_d, u_a, condition: self.solver.condition(), recomputed })
+        Ok(MpcOutput { u_d, u_a, condition: self.condition, recomputed })
     }
 }
 
@@ -477,6 +532,83 @@ mod tests {
         assert!((prev - 1.0).abs() < 1e-6);
         let mut pass = ShareFilter::new(0.0, 0.01);
         assert_eq!(pass.step(0.3), 0.3);
+    }
+
+    /// A κ ramp down at the RL2 rate and back at the Mode 2 rate (eqs. 9–10 at Λ = 0.1), twice, with a state and
+    /// targets that move every step. Returns every step's (u_D, u_A, condition, recomputed) and the final stats.
+    fn ramp_twice(entries: usize) -> (Vec<(u64, u64, u64, bool)>, GainCacheStats) {
+        let d = discretise(&longitudinal_continuous(), 0.01).unwrap();
+        let mut mpc = NashMpc::new(d, MpcSettings { gain_cache_entries: entries, ..MpcSettings::default() }).unwrap();
+        let mut out = Vec::new();
+        for _ in 0..2 {
+            let mut m = crate::privilege::PrivilegeMachine::new(&crate::Calibration::paper(), 0.0);
+            for k in 0..800 {
+                let rl = if k < 120 { Level::L2 } else { Level::L0 };
+                let kappa = m.step(rl, false, 0.01);
+                let x = [10.0 - 0.01 * f64::from(k), 8.0 + (0.05 * f64::from(k)).sin()];
+                {
+                    let (t1, t2) = mpc.targets_mut();
+                    for j in 0..10 {
+                        t1[2 * j] = x[0] + 0.1 * j as f64;
+                        t1[2 * j + 1] = 8.0;
+                        t2[2 * j] = x[0];
+                        t2[2 * j + 1] = 5.0 + 0.01 * f64::from(k);
+                    }
+                }
+                let o = mpc.step(&x, &[5.0], kappa, (100.0, 100.0)).unwrap();
+                assert_eq!(o.condition.to_bits(), mpc.condition().to_bits());
+                out.push((o.u_d.to_bits(), o.u_a.to_bits(), o.condition.to_bits(), o.recomputed));
+            }
+        }
+        (out, mpc.gain_cache_stats())
+    }
+
+    #[test]
+    fn gain_table_leaves_outputs_bit_identical_and_hits() {
+        let (plain, s0) = ramp_twice(0);
+        let (cached, s1) = ramp_twice(MpcSettings::default().gain_cache_entries);
+        assert_eq!(plain.len(), cached.len());
+        for (k, (a, b)) in plain.iter().zip(&cached).enumerate() {
+            assert_eq!((a.0, a.1, a.2), (b.0, b.1, b.2), "step {k}: outputs differ with the gain table");
+        }
+        // Without the table both passes solve on every κ change; with it only the first pass does.
+        let solves = |v: &[(u64, u64, u64, bool)]| v.iter().filter(|o| o.3).count();
+        let (first, second) = cached.split_at(800);
+        assert_eq!(solves(second), 0, "second pass must find every κ in the table");
+        // The first pass already finds a few: κ returns to exactly Λ (the snap of eq. 10).
+        assert!(solves(first) <= solves(&plain[..800]));
+        assert_eq!(solves(&plain[800..]), solves(&plain[..800]));
+        assert!(solves(first) > 500, "the ramps change κ on most steps: {}", solves(first));
+        assert_eq!(s0.hits, 0);
+        assert_eq!(s1.misses as usize, solves(first));
+        assert!(s1.hits as usize >= solves(first) - 1, "{s1:?}");
+        assert_eq!(s1.evictions, 0);
+    }
+
+    #[test]
+    fn gain_rows_and_condition_follow_the_weights_in_use() {
+        let d = discretise(&longitudinal_continuous(), 0.01).unwrap();
+        let mut mpc = NashMpc::new(d.clone(), MpcSettings::default()).unwrap();
+        let mut fresh =
+            NashMpc::new(d.clone(), MpcSettings { gain_cache_entries: 0, ..MpcSettings::default() }).unwrap();
+        let (x, w, lam) = ([10.0, 8.0], [5.0], (100.0, 100.0));
+        mpc.step(&x, &w, (0.1, 0.0), lam).unwrap();
+        mpc.step(&x, &w, (0.03, 0.07), lam).unwrap();
+        // Back to (0.1, 0): a hit; the solver still holds the (0.03, 0.07) solve, gain_rows() the hit.
+        let hit = mpc.step(&x, &w, (0.1, 0.0), lam).unwrap();
+        assert!(!hit.recomputed);
+        fresh.step(&x, &w, (0.1, 0.0), lam).unwrap();
+        assert_eq!(mpc.gain_rows().as_slice(), fresh.gain_rows().as_slice());
+        assert_eq!(mpc.condition().to_bits(), fresh.condition().to_bits());
+        assert_ne!(mpc.solver().gain_rows().as_slice(), mpc.gain_rows().as_slice());
+        // A new model clears the table: the same weights are solved again.
+        mpc.set_model(d).unwrap();
+        assert!(mpc.step(&x, &w, (0.1, 0.0), lam).unwrap().recomputed);
+        assert_eq!(mpc.gain_cache_stats().entries, 1);
+        // invalidate() keeps the table: the next step is a lookup, not a solve.
+        mpc.invalidate();
+        assert!(!mpc.step(&x, &w, (0.1, 0.0), lam).unwrap().recomputed);
+        assert_eq!(mpc.gain_cache_stats().hits, 2);
     }
 
     #[test]

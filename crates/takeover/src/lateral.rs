@@ -197,9 +197,19 @@ impl LateralController {
             (y, s.atan())
         })
     }
-    /// Distance travelled since construction, m.
+    /// Distance travelled since construction or the last [`LateralController::reset`], m.
     pub fn distance(&self) -> f64 {
         self.distance
+    }
+    /// Back to t = 0, distance 0, κ₁ = Λ, σ = 0 and no return plan, ready for a new run. The model (at the last
+    /// speed) and its Nash-gain table are kept — a new speed at the next step rebuilds the model and clears the
+    /// table, as during a run.
+    pub fn reset(&mut self) {
+        self.t = 0.0;
+        self.distance = 0.0;
+        self.plan = None;
+        self.privilege.reset();
+        self.share.reset();
     }
 
     /// One step; advances time by T.

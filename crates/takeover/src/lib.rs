@@ -10,6 +10,7 @@
 //!   prediction matrices Ψ, Θ₁, Θ₂, Ξ (eq. 11);
 //! - [`nash`]: the closed-form Nash equilibrium (eqs. 19–28) and a best-response iteration for validation;
 //! - [`controller`]: the two-player MPC step with cached gains, shared settings and outputs;
+//! - [`gain_cache`]: the bounded table of Nash gains keyed by the bits of (κ₁, κ₂, λ₁, λ₂);
 //! - [`longitudinal`], [`lateral`]: the axis controllers (risk → κ → gains → u_D, u_A → actuator limits);
 //! - [`sim`]: plants, the section 5 scenarios, traces and metrics.
 //!
@@ -17,6 +18,7 @@
 
 pub mod calibration;
 pub mod controller;
+pub mod gain_cache;
 pub mod lateral;
 pub mod longitudinal;
 pub mod model;
@@ -27,6 +29,7 @@ pub mod sim;
 
 pub use calibration::{Calibration, CalibrationError};
 pub use controller::{ActuatorLimits, ControllerError, MpcSettings, NashMpc, ReferenceMode, StepOutput};
+pub use gain_cache::GainCacheStats;
 pub use lateral::{LateralController, LateralInput, LateralPlanner, LateralSettings};
 pub use longitudinal::{LongitudinalController, LongitudinalInput, LongitudinalSettings};
 pub use privilege::{PrivilegeMachine, Schedule};

@@ -142,12 +142,14 @@ impl LongitudinalController {
     pub fn mpc(&self) -> &NashMpc {
         &self.mpc
     }
-    /// Back to t = 0 and κ₁ = Λ.
+    /// Back to t = 0, κ₁ = Λ and σ = 0, ready for a new run with the same settings. The model has not changed,
+    /// so the Nash-gain table is kept: gains are a function of the weights' bits alone, and a replay that reuses
+    /// one controller per worker finds the κ values of earlier ramps there. The output of a run after `reset()`
+    /// is bit-identical to that of a freshly built controller.
     pub fn reset(&mut self) {
         self.t = 0.0;
         self.privilege.reset();
         self.share.reset();
-        self.mpc.invalidate();
     }
 
     /// One step at the current time; advances time by T. Allocation-free.
@@ -206,6 +208,7 @@ impl LongitudinalController {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
+    use crate::controller::MpcSettings;
     use crate::risk::Level;
 
     fn input(gap: f64, v: f64, vt: f64) -> LongitudinalInput {
@@ -234,6 +237,49 @@ mod tests {
         assert!(o.rl >= Level::L2, "{o:?}");
         assert!(o.kappa2 > 0.0 && o.u < 0.0 && o.u_a < 0.0, "{o:?}");
         assert!(!o.recomputed || o.kappa1 > 0.0);
+    }
+
+    /// Closed loop on a point-mass plant: a lead 12 m ahead at 10 m/s brakes at 3 m/s² for 1.5 s and then holds
+    /// its speed (escalation, then the return once RL is 0 again). Two runs through one controller with
+    /// `reset()` between them; every output's bits, and whether the step solved.
+    fn two_runs(entries: usize) -> (Vec<[u64; 6]>, Vec<bool>, LongitudinalController) {
+        let mut s = LongitudinalSettings::default();
+        s.mpc.gain_cache_entries = entries;
+        let mut c = LongitudinalController::new(&Calibration::paper(), s).unwrap();
+        let (mut bits, mut solved) = (Vec::new(), Vec::new());
+        for _ in 0..2 {
+            c.reset();
+            let (mut gap, mut v, mut vt) = (12.0, 12.0, 10.0);
+            for k in 0..1000 {
+                let o = c.step(&input(gap, v, vt)).unwrap();
+                bits.push([o.u_d, o.u_a, o.u, o.kappa1, o.kappa2, o.condition].map(f64::to_bits));
+                solved.push(o.recomputed);
+                let a_t = if k < 150 { -3.0 } else { 0.0 };
+                vt = (vt + a_t * 0.01).max(0.0);
+                v = (v + o.u * 0.01).max(0.0);
+                gap += (vt - v) * 0.01;
+            }
+        }
+        (bits, solved, c)
+    }
+
+    #[test]
+    fn reset_keeps_gain_table_and_outputs_do_not_depend_on_it() {
+        let (plain, plain_solved, _) = two_runs(0);
+        let (cached, cached_solved, c) = two_runs(MpcSettings::default().gain_cache_entries);
+        assert_eq!(plain, cached, "outputs differ with the gain table");
+        // The run after reset() equals the first one (the controller is as new) …
+        assert_eq!(plain[..1000], plain[1000..]);
+        // … and with the table it solves nothing: every κ of the ramps is found.
+        let n = |v: &[bool]| v.iter().filter(|x| **x).count();
+        assert!(n(&cached_solved[..1000]) > 100, "κ ramps expected: {}", n(&cached_solved[..1000]));
+        assert_eq!(n(&cached_solved[1000..]), 0);
+        // Without the table the second run solves as often as the first (less one: its first κ = Λ equals the
+        // last κ of the first run, so those gains are still in use).
+        assert_eq!(n(&plain_solved[1000..]) + 1, n(&plain_solved[..1000]));
+        let st = c.mpc().gain_cache_stats();
+        assert_eq!(st.misses as usize, n(&cached_solved));
+        assert!(st.hits as usize >= n(&cached_solved[..1000]), "{st:?}");
     }
 
     #[test]
