@@ -72,10 +72,12 @@ pub struct MpcSettings {
     pub gain_cache_entries: usize,
 }
 
-/// Default of [`MpcSettings::gain_cache_entries`]: the escalation ramps from Λ (eq. 9: 3 s, 1 s, 0.5 s) and the
-/// returns from 0 (eq. 10: 2 s, 6 s) visit 300 + 100 + 50 + 200 + 600 = 1250 distinct κ at T = 0.01 s; 2048 slots
-/// hold them at a load of 0.6 plus room for ramps that change rate midway (≈ 1.4 MB per controller).
-pub const DEFAULT_GAIN_CACHE_ENTRIES: usize = 2048;
+/// Default of [`MpcSettings::gain_cache_entries`]. With the paper's handover durations (3, 1, 0.5, 2, 6 s) at
+/// T = 0.01 s the privilege machine keeps κ₁ on a lattice of Q + 1 = 601 values ([`crate::privilege`]), whatever
+/// the risk sequence; with λ fixed that is 601 keys, which 1024 slots hold at a load of 0.59 (measured on 600
+/// replay-like runs: 601 entries, 4 evictions, then no miss; `examples/gain_cache.rs`). 0.7 MB per controller.
+/// Calibrated durations with a larger Q (e.g. 3.3 s: Q = 3300) want a larger table.
+pub const DEFAULT_GAIN_CACHE_ENTRIES: usize = 1024;
 
 impl Default for MpcSettings {
     fn default() -> Self {

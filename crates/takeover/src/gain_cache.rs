@@ -17,7 +17,7 @@
 //! allocated in [`GainCache::new`]; lookups and inserts allocate nothing. Capacity 0 disables the table.
 
 /// Slots examined per lookup / insert.
-pub const PROBE_WINDOW: usize = 8;
+pub const PROBE_WINDOW: usize = 16;
 
 /// Counters of a [`GainCache`] (cumulative since construction; clearing keeps them).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

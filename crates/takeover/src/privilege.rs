@@ -12,6 +12,14 @@
 //! - While RL > 0 the escalation rate never slows down: a fall from RL2 to RL1 keeps the RL2 rate.
 //! - The return starts when RL has been 0 for `return_hold_s` (setting, default 0 s: immediately). The DMS intent
 //!   flag is read every step, so the return rate can switch between Mode 1 and Mode 2 mid-ramp.
+//!
+//! κ on a lattice: when every ramp lasts a whole number of steps n_i = duration_i/T (the paper's 3, 1, 0.5, 2,
+//! 6 s at T = 0.01 s: 300, 100, 50, 200, 600), κ₁ moves in integer units of Λ/Q, Q = lcm(n_i) (600), by Q/n_i
+//! units per step (2, 6, 12, 3, 1), and κ₁ = Λ·m/Q. This is eq. 8's linear ramp exactly — the same values as the
+//! running sum Λ − Σ rate·T up to rounding, which the sum accumulates and the lattice does not — and it makes κ
+//! take at most Q + 1 values whatever the sequence of risk levels (rate changes mid-ramp, reversals), so the
+//! Nash-gain table of [`crate::gain_cache`] finds them again. Durations that are not whole steps, or a Q above
+//! [`MAX_LATTICE_UNITS`], fall back to the running sum.
 
 use crate::calibration::{Calibration, Handover};
 use crate::risk::Level;
@@ -19,6 +27,50 @@ use serde::{Deserialize, Serialize};
 
 /// Relative tolerance at which a ramp snaps to its end value (absorbs rounding of rate·dt sums).
 const SNAP: f64 = 1e-9;
+
+/// Largest lattice Q (units of Λ) used for κ; above it the ramps use the running sum.
+pub const MAX_LATTICE_UNITS: u64 = 1 << 20;
+
+/// κ₁ in integer units of Λ/Q for one sample time (see the module documentation).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Lattice {
+    /// The sample time the increments belong to.
+    dt: f64,
+    /// Q.
+    units: u64,
+    /// Units per step of the RL1, RL2, RL3 escalations and the Mode 1, Mode 2 returns.
+    step: [u64; 5],
+}
+
+impl Lattice {
+    /// The lattice for `h` at sample time `dt`, if every ramp lasts a whole number of steps.
+    fn new(h: &Handover, dt: f64) -> Option<Self> {
+        let durations = [h.rl1_s, h.rl2_s, h.rl3_s, h.return_intent_s, h.return_no_intent_s];
+        let mut n = [0u64; 5];
+        let mut q = 1u64;
+        for (ni, d) in n.iter_mut().zip(durations) {
+            let steps = d / dt;
+            let r = steps.round();
+            if !(steps.is_finite() && r >= 1.0 && (steps - r).abs() <= SNAP * r && r <= MAX_LATTICE_UNITS as f64) {
+                return None;
+            }
+            *ni = r as u64;
+            q = lcm(q, *ni);
+            if q > MAX_LATTICE_UNITS {
+                return None;
+            }
+        }
+        Some(Self { dt, units: q, step: n.map(|ni| q / ni) })
+    }
+}
+
+fn lcm(a: u64, b: u64) -> u64 {
+    let (mut x, mut y) = (a, b);
+    while y != 0 {
+        (x, y) = (y, x % y);
+    }
+    a / x * b
+}
 
 /// What the privilege is doing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -43,6 +95,12 @@ pub struct PrivilegeMachine {
     rate: f64,
     phase: Phase,
     calm_s: f64,
+    /// The lattice of the last sample time seen (None: not tried yet or not applicable).
+    lattice: Option<Lattice>,
+    /// κ₁ in lattice units while it is on the lattice (None: running sum, until κ₁ next reaches 0 or Λ).
+    units: Option<u64>,
+    /// Which ramp `rate` belongs to: 0–2 the RL1–RL3 escalations, 3 and 4 the Mode 1 and Mode 2 returns.
+    ramp: usize,
 }
 
 impl PrivilegeMachine {
@@ -60,12 +118,49 @@ impl PrivilegeMachine {
             rate: 0.0,
             phase: Phase::Driver,
             calm_s: 0.0,
+            lattice: None,
+            units: None,
+            ramp: 0,
         }
+    }
+
+    /// The lattice for `dt` (built on first use and whenever the sample time changes), and κ₁ in its units.
+    fn on_lattice(&mut self, dt: f64) -> Option<(Lattice, u64)> {
+        if self.lattice.is_none_or(|l| l.dt.to_bits() != dt.to_bits()) {
+            self.lattice = Lattice::new(&self.handover, dt);
+            self.units = None;
+        }
+        let l = self.lattice?;
+        let lam = self.total();
+        if self.units.is_none() {
+            // (Re-)enter the lattice where κ₁ is exactly one of its ends.
+            if self.kappa1 == lam {
+                self.units = Some(l.units);
+            } else if self.kappa1 == 0.0 {
+                self.units = Some(0);
+            }
+        }
+        self.units.map(|m| (l, m))
+    }
+
+    /// κ₁ = Λ·m/Q, with both ends exact.
+    fn set_units(&mut self, l: &Lattice, m: u64) {
+        self.units = Some(m);
+        let lam = self.total();
+        self.kappa1 = if m >= l.units {
+            lam
+        } else if m == 0 {
+            0.0
+        } else {
+            lam * (m as f64 / l.units as f64)
+        };
     }
 
     /// Back to κ₁ = Λ.
     pub fn reset(&mut self) {
+        let lattice = self.lattice;
         *self = Self::from_handover(self.handover, self.return_hold_s);
+        self.lattice = lattice;
     }
 
     /// Λ.
@@ -100,15 +195,21 @@ impl PrivilegeMachine {
     pub fn step(&mut self, rl: Level, driver_intent: bool, dt: f64) -> (f64, f64) {
         let lam = self.total();
         let dt = if dt.is_finite() { dt.max(0.0) } else { 0.0 };
+        let lattice = self.on_lattice(dt);
         if let Some(dur) = self.escalation_s(rl) {
             self.calm_s = 0.0;
             let rate = lam / dur;
+            // A new escalation takes its rate; during one, only a faster rate takes over (never slower).
             if self.phase != Phase::Escalating || rate > self.rate {
-                self.rate = if self.phase == Phase::Escalating { self.rate.max(rate) } else { rate };
+                self.rate = rate;
+                self.ramp = rl.index() - 1;
             }
             if self.kappa1 > 0.0 {
                 self.phase = Phase::Escalating;
-                self.kappa1 = (self.kappa1 - self.rate * dt).max(0.0);
+                match lattice {
+                    Some((l, m)) => self.set_units(&l, m.saturating_sub(l.step[self.ramp])),
+                    None => self.kappa1 = (self.kappa1 - self.rate * dt).max(0.0),
+                }
             }
             if self.kappa1 <= SNAP * lam {
                 self.kappa1 = 0.0;
@@ -117,10 +218,18 @@ impl PrivilegeMachine {
         } else {
             self.calm_s += dt;
             if self.kappa1 < lam && self.calm_s >= self.return_hold_s {
-                let dur = if driver_intent { self.handover.return_intent_s } else { self.handover.return_no_intent_s };
+                let (dur, ramp) = if driver_intent {
+                    (self.handover.return_intent_s, 3)
+                } else {
+                    (self.handover.return_no_intent_s, 4)
+                };
                 self.rate = lam / dur;
+                self.ramp = ramp;
                 self.phase = Phase::Returning;
-                self.kappa1 = (self.kappa1 + self.rate * dt).min(lam);
+                match lattice {
+                    Some((l, m)) => self.set_units(&l, (m + l.step[ramp]).min(l.units)),
+                    None => self.kappa1 = (self.kappa1 + self.rate * dt).min(lam),
+                }
             } else if self.kappa1 < lam && self.phase == Phase::Escalating {
                 // Risk gone, waiting for the hold time: κ stays where it is.
                 self.phase = Phase::System;
@@ -256,6 +365,62 @@ mod tests {
         let mut m = PrivilegeMachine::from_handover(h, 0.0);
         let (k1, k2) = run(&mut m, Level::L2, false, 0.5);
         assert!((k1 - 0.5).abs() < 1e-9 && (k1 + k2 - 1.0).abs() < 1e-12);
+    }
+
+    /// Risk levels that change every few steps (a deterministic pseudo-random walk): mid-ramp rate changes,
+    /// reversals, Mode 1 / Mode 2 switches.
+    fn erratic(m: &mut PrivilegeMachine, steps: usize) -> Vec<f64> {
+        let mut x = 12345u64;
+        let mut rl = Level::L0;
+        (0..steps)
+            .map(|k| {
+                x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                if k % 7 == 0 {
+                    rl = Level::from_index(((x >> 33) % 4) as usize);
+                }
+                m.step(rl, (x >> 40) % 3 == 0, T).0
+            })
+            .collect()
+    }
+
+    #[test]
+    fn kappa_stays_on_the_lattice_of_the_paper_durations() {
+        // 3, 1, 0.5, 2, 6 s at T = 0.01 s: Q = lcm(300, 100, 50, 200, 600) = 600 units of Λ.
+        let l = Lattice::new(&Calibration::paper().handover, T).unwrap();
+        assert_eq!((l.units, l.step), (600, [2, 6, 12, 3, 1]));
+        let mut m = PrivilegeMachine::new(&Calibration::paper(), 0.0);
+        let ks = erratic(&mut m, 20_000);
+        let mut bits: Vec<u64> = ks.iter().map(|k| k.to_bits()).collect();
+        bits.sort_unstable();
+        bits.dedup();
+        assert!(bits.len() <= 601, "{} distinct κ1", bits.len());
+        assert!(bits.len() > 100, "the walk should visit many lattice points: {}", bits.len());
+        for k in &ks {
+            let units = k / 0.1 * 600.0;
+            assert!((units - units.round()).abs() < 1e-9, "κ1 = {k} is not a multiple of Λ/600");
+        }
+    }
+
+    #[test]
+    fn lattice_equals_running_sum_up_to_rounding() {
+        // 1.2 s ramps are 120 steps, but 0.123 s is not a whole number of steps: no lattice, running sum.
+        let mut h = Calibration::paper().handover;
+        h.rl3_s = 0.123;
+        assert!(Lattice::new(&h, T).is_none());
+        let mut sum = PrivilegeMachine::from_handover(h, 0.0);
+        h.rl3_s = 0.12;
+        let mut lat = PrivilegeMachine::from_handover(h, 0.0);
+        // Same RL walk, RL3 never used in it: both machines follow the same ramps.
+        let mut x = 99u64;
+        for k in 0..20_000 {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            let rl = Level::from_index(((x >> 33) % 3) as usize);
+            let intent = k % 500 < 250;
+            let (a, b) = (sum.step(rl, intent, T).0, lat.step(rl, intent, T).0);
+            assert!((a - b).abs() < 1e-12, "step {k}: running sum {a} vs lattice {b}");
+            assert_eq!(sum.phase(), lat.phase(), "step {k}");
+        }
+        assert!(lat.units.is_some() && sum.units.is_none());
     }
 
     #[test]
