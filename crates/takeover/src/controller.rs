@@ -130,18 +130,55 @@ pub enum ReferenceMode {
 impl ReferenceMode {
     /// Player 2's target for one output: `position_row` is the κ-weighted row.
     pub fn blend(self, t_d: f64, t_a: f64, sigma: f64, lambda: (f64, f64), position_row: bool) -> f64 {
+        let b = self.blender(sigma, lambda);
+        if position_row { b.position.apply(t_d, t_a) } else { b.velocity.apply(t_d, t_a) }
+    }
+
+    /// The blend of both rows for one step's σ and λ, formed once and applied to every horizon step (the
+    /// factor is the same expression [`ReferenceMode::blend`] evaluates, so the targets are bit-identical).
+    pub fn blender(self, sigma: f64, lambda: (f64, f64)) -> Blender {
         match self {
-            Self::Literal => t_a,
-            Self::Gated => t_d + sigma * (t_a - t_d),
-            Self::AuthorityConsistent => {
-                if position_row || lambda.1 <= 0.0 {
-                    t_a
+            Self::Literal => Blender { position: RowBlend::System, velocity: RowBlend::System },
+            Self::Gated => Blender { position: RowBlend::Towards(sigma), velocity: RowBlend::Towards(sigma) },
+            Self::AuthorityConsistent => Blender {
+                position: RowBlend::System,
+                velocity: if lambda.1 <= 0.0 {
+                    RowBlend::System
                 } else {
-                    t_d + sigma * (lambda.0 + lambda.1) / lambda.1 * (t_a - t_d)
-                }
-            }
+                    RowBlend::Towards(sigma * (lambda.0 + lambda.1) / lambda.1)
+                },
+            },
         }
     }
+}
+
+/// How one output row of T₂ is formed from t_D and t_A.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RowBlend {
+    /// T₂ = t_A.
+    System,
+    /// T₂ = t_D + f·(t_A − t_D).
+    Towards(f64),
+}
+
+impl RowBlend {
+    /// T₂ for one target pair.
+    #[inline]
+    pub fn apply(self, t_d: f64, t_a: f64) -> f64 {
+        match self {
+            Self::System => t_a,
+            Self::Towards(f) => t_d + f * (t_a - t_d),
+        }
+    }
+}
+
+/// [`ReferenceMode::blend`] prepared for one step: the κ-weighted (position) and λ-weighted rows.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Blender {
+    /// Position row (d_y or gap).
+    pub position: RowBlend,
+    /// Velocity / yaw row.
+    pub velocity: RowBlend,
 }
 
 /// Critically damped second-order smoothing (two equal exact first-order stages, time constant τ each) of the
@@ -376,11 +413,13 @@ impl NashMpc {
         if x.len() != n || w.len() != nw {
             return Err(ControllerError::Setting { name: "state length", value: x.len() as f64, why: "model size" });
         }
-        if let Some(v) = x.iter().chain(w).find(|v| !v.is_finite()) {
-            return Err(ControllerError::Input { name: "state", value: *v });
+        if !(all_finite(x) && all_finite(w)) {
+            let v = x.iter().chain(w).find(|v| !v.is_finite()).map_or(f64::NAN, |v| *v);
+            return Err(ControllerError::Input { name: "state", value: v });
         }
-        if let Some(v) = self.t1.iter().chain(&self.t2).find(|v| !v.is_finite()) {
-            return Err(ControllerError::Input { name: "target trajectory", value: *v });
+        if !(all_finite(&self.t1) && all_finite(&self.t2)) {
+            let v = self.t1.iter().chain(&self.t2).find(|v| !v.is_finite()).map_or(f64::NAN, |v| *v);
+            return Err(ControllerError::Input { name: "target trajectory", value: v });
         }
         let key = GainCache::key(kappa, lambda);
         let mut recomputed = false;
@@ -411,25 +450,30 @@ impl NashMpc {
             }
             self.key = Some(key);
         }
-        // Free response Ψx + ΞD with D = [w, …, w].
+        // Free response Ψx + ΞD with D = [w, …, w], column by column (per row the same sums in the same order
+        // as Σ_c Ψ[r, c] x_c + Σ_c Ξ̄[r, c] w_c, so bit-identical; column-major slices, no bounds checks inside).
         let nz = self.free.len();
-        for r in 0..nz {
-            let mut s = 0.0;
-            for (c, xc) in x.iter().enumerate() {
-                s += self.pred.psi[(r, c)] * xc;
+        self.free.fill(0.0);
+        for (col, xc) in self.pred.psi.as_slice().chunks_exact(nz).zip(x) {
+            for (f, a) in self.free.iter_mut().zip(col) {
+                *f += a * xc;
             }
-            for (c, wc) in w.iter().enumerate() {
-                s += self.xi_held[(r, c)] * wc;
-            }
-            self.free[r] = s;
         }
-        let k = &self.rows;
+        for (col, wc) in self.xi_held.as_slice().chunks_exact(nz).zip(w) {
+            for (f, a) in self.free.iter_mut().zip(col) {
+                *f += a * wc;
+            }
+        }
+        // u = K rows · [T₁ − free; T₂ − free]; K is 2 × 2nz column-major: (0, c) at 2c, (1, c) at 2c + 1.
+        let (k1, k2) = self.rows.as_slice().split_at(2 * nz);
         let (mut u_d, mut u_a) = (0.0, 0.0);
-        for r in 0..nz {
-            let e1 = self.t1[r] - self.free[r];
-            let e2 = self.t2[r] - self.free[r];
-            u_d += k[(0, r)] * e1 + k[(0, nz + r)] * e2;
-            u_a += k[(1, r)] * e1 + k[(1, nz + r)] * e2;
+        for ((((t1, t2), f), g1), g2) in
+            self.t1.iter().zip(&self.t2).zip(&self.free).zip(k1.chunks_exact(2)).zip(k2.chunks_exact(2))
+        {
+            let e1 = t1 - f;
+            let e2 = t2 - f;
+            u_d += g1[0] * e1 + g2[0] * e2;
+            u_a += g1[1] * e1 + g2[1] * e2;
         }
         Ok(MpcOutput { u_d, u_a, condition: self.condition, recomputed })
     }
@@ -444,6 +488,11 @@ fn held_disturbance(xi: &DMatrix<f64>, w: usize) -> DMatrix<f64> {
         }
     }
     out
+}
+
+/// Whether every value is finite (no early exit, so the loop vectorises; the error path finds the value).
+fn all_finite(v: &[f64]) -> bool {
+    v.iter().fold(true, |ok, x| ok & x.is_finite())
 }
 
 /// Checks that a measured input is finite.

@@ -256,6 +256,7 @@ impl LateralController {
             _ => None,
         };
         let x_now = self.distance;
+        let blend = mode.blender(sigma, lambda);
         {
             let (t1, t2) = self.mpc.targets_mut();
             for j in 1..=np {
@@ -271,8 +272,8 @@ impl LateralController {
                 };
                 t1[r] = yd;
                 t1[r + 1] = pd;
-                t2[r] = mode.blend(yd, ya, sigma, lambda, true);
-                t2[r + 1] = mode.blend(pd, pa, sigma, lambda, false);
+                t2[r] = blend.position.apply(yd, ya);
+                t2[r + 1] = blend.velocity.apply(pd, pa);
             }
         }
         let out = self.mpc.step(&input.x, &[], (k1, k2), lambda)?;

@@ -170,21 +170,19 @@ impl LongitudinalController {
         let lambda = (self.settings.lambda[0], self.settings.lambda[1]);
         let s = &self.settings;
         let v_a = v_t + (gap - s.min_gap_m).min(0.0) / s.gap_time_constant_s;
-        let mode = s.reference;
+        let blend = s.reference.blender(sigma, lambda);
         let min_gap = s.min_gap_m;
-        let np = s.mpc.np;
         {
             let (t1, t2) = self.mpc.targets_mut();
-            for j in 1..=np {
-                let tau = j as f64 * dt;
+            for (j, (r1, r2)) in (1u32..).zip(t1.chunks_exact_mut(2).zip(t2.chunks_exact_mut(2))) {
+                let tau = f64::from(j) * dt;
                 let v_dj = v_d + a_d * tau;
                 let gap_d = gap + (v_t - v_d) * tau - 0.5 * a_d * tau * tau;
                 let gap_a = (gap + (v_t - v_a) * tau).max(min_gap);
-                let r = 2 * (j - 1);
-                t1[r] = gap_d;
-                t1[r + 1] = v_dj;
-                t2[r] = mode.blend(gap_d, gap_a, sigma, lambda, true);
-                t2[r + 1] = mode.blend(v_dj, v_a, sigma, lambda, false);
+                r1[0] = gap_d;
+                r1[1] = v_dj;
+                r2[0] = blend.position.apply(gap_d, gap_a);
+                r2[1] = blend.velocity.apply(v_dj, v_a);
             }
         }
         let out = self.mpc.step(&[gap, v_host], &[v_t], (k1, k2), lambda)?;
