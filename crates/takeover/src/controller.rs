@@ -240,6 +240,15 @@ impl PrivilegeSource {
             m.reset();
         }
     }
+    /// Every (κ₁, κ₂) the online machine can produce at sample time `dt` (its lattice; see
+    /// [`PrivilegeMachine::lattice_kappas`]); none for a scripted ramp.
+    pub fn lattice_kappas(&self, dt: f64) -> impl Iterator<Item = (f64, f64)> + use<> {
+        let m = match self {
+            Self::Online(m) => Some(*m),
+            Self::Scripted(_) => None,
+        };
+        m.into_iter().flat_map(move |m| m.lattice_kappas(dt))
+    }
 }
 
 /// What one controller step returns.
@@ -383,6 +392,46 @@ impl NashMpc {
     pub fn gain_cache_stats(&self) -> GainCacheStats {
         self.cache.stats()
     }
+    /// Solves and stores the gains of every weight set in `weights` not yet in the table (e.g. every κ of the
+    /// privilege lattice, so that no step of a later ramp has to solve: bounded step time, and clones of this
+    /// controller start with a full table). Returns how many were solved. The gains in use are unchanged;
+    /// the solver is left at the last weights solved. Hit/miss counters are not touched. Stops at the first
+    /// weight set without a unique equilibrium.
+    pub fn prefill(
+        &mut self,
+        weights: impl IntoIterator<Item = ((f64, f64), (f64, f64))>,
+    ) -> Result<usize, ControllerError> {
+        let mut solved = 0;
+        for (kappa, lambda) in weights {
+            let key = GainCache::key(kappa, lambda);
+            if self.cache.capacity() == 0 || self.cache.contains(&key) {
+                continue;
+            }
+            self.solve_for(kappa, lambda)?;
+            self.cache.insert(&key, self.solver.gain_rows().as_slice(), self.solver.condition());
+            solved += 1;
+        }
+        Ok(solved)
+    }
+    /// Q₁, Q₂ = diag(κ_i, λ_i) over the horizon, then eq. 28 + eq. 25 into the solver.
+    fn solve_for(&mut self, kappa: (f64, f64), lambda: (f64, f64)) -> Result<(), ControllerError> {
+        let p = self.model.p();
+        for j in 0..self.settings.np {
+            self.q1[j * p] = kappa.0;
+            self.q1[j * p + 1] = lambda.0;
+            self.q2[j * p] = kappa.1;
+            self.q2[j * p + 1] = lambda.1;
+        }
+        self.solver.solve(
+            &self.pred.theta1,
+            &self.pred.theta2,
+            &self.q1,
+            &self.q2,
+            self.settings.r1,
+            self.settings.r2,
+        )?;
+        Ok(())
+    }
     /// Empties the gain table (the gains in use are kept). Not needed when only the weights change; the model
     /// changing through [`NashMpc::set_model`] clears it.
     pub fn clear_gain_cache(&mut self) {
@@ -409,7 +458,7 @@ impl NashMpc {
         kappa: (f64, f64),
         lambda: (f64, f64),
     ) -> Result<MpcOutput, ControllerError> {
-        let (n, p, nw) = (self.model.n(), self.model.p(), self.model.w());
+        let (n, nw) = (self.model.n(), self.model.w());
         if x.len() != n || w.len() != nw {
             return Err(ControllerError::Setting { name: "state length", value: x.len() as f64, why: "model size" });
         }
@@ -429,20 +478,7 @@ impl NashMpc {
                 self.rows.as_mut_slice().copy_from_slice(rows);
                 self.condition = condition;
             } else {
-                for j in 0..self.settings.np {
-                    self.q1[j * p] = kappa.0;
-                    self.q1[j * p + 1] = lambda.0;
-                    self.q2[j * p] = kappa.1;
-                    self.q2[j * p + 1] = lambda.1;
-                }
-                self.solver.solve(
-                    &self.pred.theta1,
-                    &self.pred.theta2,
-                    &self.q1,
-                    &self.q2,
-                    self.settings.r1,
-                    self.settings.r2,
-                )?;
+                self.solve_for(kappa, lambda)?;
                 self.rows.copy_from(self.solver.gain_rows());
                 self.condition = self.solver.condition();
                 self.cache.insert(&key, self.rows.as_slice(), self.condition);
@@ -660,6 +696,14 @@ mod tests {
         mpc.invalidate();
         assert!(!mpc.step(&x, &w, (0.1, 0.0), lam).unwrap().recomputed);
         assert_eq!(mpc.gain_cache_stats().hits, 2);
+    }
+
+    #[test]
+    fn settings_files_without_the_gain_table_field_still_parse() {
+        let s: crate::LongitudinalSettings = toml::from_str("lambda = [100.0, 100.0]\n[mpc]\nnp = 10\n").unwrap();
+        assert_eq!(s.mpc.gain_cache_entries, DEFAULT_GAIN_CACHE_ENTRIES);
+        let s: MpcSettings = toml::from_str("gain_cache_entries = 0").unwrap();
+        assert_eq!(s, MpcSettings { gain_cache_entries: 0, ..MpcSettings::default() });
     }
 
     #[test]

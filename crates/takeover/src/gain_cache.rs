@@ -69,6 +69,11 @@ impl GainCache {
         [kappa.0.to_bits(), kappa.1.to_bits(), lambda.0.to_bits(), lambda.1.to_bits()]
     }
 
+    /// Slots.
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
     /// Counters.
     pub fn stats(&self) -> GainCacheStats {
         self.stats
@@ -117,6 +122,18 @@ impl GainCache {
         }
         self.stats.misses += 1;
         None
+    }
+
+    /// Whether `key` is stored (not counted as a hit or miss).
+    pub fn contains(&self, key: &[u64; 4]) -> bool {
+        if self.capacity == 0 {
+            return false;
+        }
+        let home = self.home(key);
+        (0..self.window())
+            .map(|i| (home + i) % self.capacity)
+            .take_while(|&s| self.generation_of[s] == self.generation)
+            .any(|s| self.keys[s] == *key)
     }
 
     /// Stores `values` (exactly `width` numbers; otherwise nothing is stored) and `condition` for `key`.

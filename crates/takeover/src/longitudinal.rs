@@ -142,6 +142,15 @@ impl LongitudinalController {
     pub fn mpc(&self) -> &NashMpc {
         &self.mpc
     }
+    /// Solves the Nash gains of every κ the online privilege machine can produce (its lattice, 601 values for
+    /// the paper's durations at T = 0.01 s; [`crate::privilege`]) with this controller's λ, and stores them in
+    /// the gain table, so that no later step solves (bounded step time; clones start with a full table).
+    /// Returns how many were solved (0 for a scripted κ or durations without a lattice). ≈ 28 µs each.
+    pub fn prefill_gain_table(&mut self) -> Result<usize, ControllerError> {
+        let lambda = (self.settings.lambda[0], self.settings.lambda[1]);
+        let kappas = self.privilege.lattice_kappas(self.settings.mpc.dt);
+        self.mpc.prefill(kappas.map(|k| (k, lambda)))
+    }
     /// Back to t = 0, κ₁ = Λ and σ = 0, ready for a new run with the same settings. The model has not changed,
     /// so the Nash-gain table is kept: gains are a function of the weights' bits alone, and a replay that reuses
     /// one controller per worker finds the κ values of earlier ramps there. The output of a run after `reset()`
@@ -278,6 +287,28 @@ mod tests {
         let st = c.mpc().gain_cache_stats();
         assert_eq!(st.misses as usize, n(&cached_solved));
         assert!(st.hits as usize >= n(&cached_solved[..1000]), "{st:?}");
+    }
+
+    #[test]
+    fn prefilled_table_solves_nothing_and_changes_nothing() {
+        let (plain, _, _) = two_runs(0);
+        let mut c = LongitudinalController::new(&Calibration::paper(), LongitudinalSettings::default()).unwrap();
+        assert_eq!(c.prefill_gain_table().unwrap(), 601);
+        assert_eq!(c.prefill_gain_table().unwrap(), 0, "already there");
+        assert_eq!(c.mpc().gain_cache_stats().entries, 601);
+        // A clone of the prefilled controller runs the braking event without a single solve, bit for bit.
+        let mut run = c.clone();
+        let (mut gap, mut v, mut vt) = (12.0, 12.0, 10.0);
+        for (k, want) in plain[..1000].iter().enumerate() {
+            let o = run.step(&input(gap, v, vt)).unwrap();
+            assert!(!o.recomputed, "step {k} solved");
+            assert_eq!(&[o.u_d, o.u_a, o.u, o.kappa1, o.kappa2, o.condition].map(f64::to_bits), want, "step {k}");
+            let a_t = if k < 150 { -3.0 } else { 0.0 };
+            vt = (vt + a_t * 0.01).max(0.0);
+            v = (v + o.u * 0.01).max(0.0);
+            gap += (vt - v) * 0.01;
+        }
+        assert_eq!(run.mpc().gain_cache_stats().misses, 0);
     }
 
     #[test]

@@ -64,6 +64,17 @@ impl Lattice {
     }
 }
 
+/// κ₁ at lattice point m of Q (both ends exact). The one formula for κ₁ on the lattice.
+fn lattice_kappa1(lam: f64, q: u64, m: u64) -> f64 {
+    if m >= q {
+        lam
+    } else if m == 0 {
+        0.0
+    } else {
+        lam * (m as f64 / q as f64)
+    }
+}
+
 fn lcm(a: u64, b: u64) -> u64 {
     let (mut x, mut y) = (a, b);
     while y != 0 {
@@ -146,14 +157,20 @@ impl PrivilegeMachine {
     /// κ₁ = Λ·m/Q, with both ends exact.
     fn set_units(&mut self, l: &Lattice, m: u64) {
         self.units = Some(m);
+        self.kappa1 = lattice_kappa1(self.total(), l.units, m);
+    }
+
+    /// Every (κ₁, κ₂) this machine can return at sample time `dt` while on the lattice — the same bits as
+    /// [`PrivilegeMachine::step`] produces — from κ₁ = Λ down to 0 (Q + 1 pairs); empty when the durations
+    /// give no lattice at `dt`. For filling the Nash-gain table ahead of time.
+    pub fn lattice_kappas(&self, dt: f64) -> impl Iterator<Item = (f64, f64)> + use<> {
         let lam = self.total();
-        self.kappa1 = if m >= l.units {
-            lam
-        } else if m == 0 {
-            0.0
-        } else {
-            lam * (m as f64 / l.units as f64)
-        };
+        let q = Lattice::new(&self.handover, dt).map_or(0, |l| l.units);
+        let count = if q > 0 { q + 1 } else { 0 };
+        (0..count).map(move |i| {
+            let k1 = lattice_kappa1(lam, q, q - i);
+            (k1, lam - k1)
+        })
     }
 
     /// Back to κ₁ = Λ.
