@@ -132,6 +132,23 @@ fn ramps(c: &mut Criterion) {
             black_box(ramp_run(&mut warm))
         })
     });
+    // The replay's clone-per-run pattern: a prototype whose table was prefilled with the whole κ lattice,
+    // cloned (≈ 0.7 MB copied) for every run.
+    let mut proto = fresh(MpcSettings::default().gain_cache_entries);
+    c.bench_function("prefill_gain_table", |b| {
+        b.iter_batched(
+            || fresh(MpcSettings::default().gain_cache_entries),
+            |mut ctl| black_box(ctl.prefill_gain_table().unwrap()),
+            BatchSize::SmallInput,
+        )
+    });
+    proto.prefill_gain_table().unwrap();
+    c.bench_function("ramp_run_clone_of_prefilled", |b| {
+        b.iter(|| {
+            let mut ctl = proto.clone();
+            black_box(ramp_run(&mut ctl))
+        })
+    });
     let mut plain = fresh(0);
     c.bench_function("ramp_run_after_reset_no_table", |b| {
         b.iter(|| {

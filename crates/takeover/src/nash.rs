@@ -196,32 +196,44 @@ impl NashSolver {
                 self.inv[(m1 + r, m1 + c)] = self.col[r];
             }
         }
-        // X21 = −S⁻¹B, X12 = −A S⁻¹, X11 = I − A X21.
-        for c in 0..m1 {
-            for r in 0..m2 {
-                let mut s = 0.0;
-                for k in 0..m2 {
-                    s += self.inv[(m1 + r, m1 + k)] * self.b21[(k, c)];
+        // X21 = −S⁻¹B, X12 = −A S⁻¹, X11 = I − A X21, column by column on column-major slices. Each element
+        // is the same sum in the same order (k ascending, from 0 or from δ_rc) as the textbook triple loop.
+        let m = m1 + m2;
+        let (a12, b21) = (self.a12.as_slice(), self.b21.as_slice());
+        let (left, right) = self.inv.as_mut_slice().split_at_mut(m1 * m);
+        for (c, col) in left.chunks_exact_mut(m).enumerate() {
+            let x21 = &mut col[m1..];
+            x21.fill(0.0);
+            for (k, sk) in right.chunks_exact(m).enumerate() {
+                let bkc = b21[k + c * m2];
+                for (x, s) in x21.iter_mut().zip(&sk[m1..]) {
+                    *x += s * bkc;
                 }
-                self.inv[(m1 + r, c)] = -s;
+            }
+            for x in x21.iter_mut() {
+                *x = -*x;
             }
         }
-        for c in 0..m2 {
-            for r in 0..m1 {
-                let mut s = 0.0;
-                for k in 0..m2 {
-                    s += self.a12[(r, k)] * self.inv[(m1 + k, m1 + c)];
+        for col in right.chunks_exact_mut(m) {
+            let (x12, sinv) = col.split_at_mut(m1);
+            x12.fill(0.0);
+            for (ak, skc) in a12.chunks_exact(m1).zip(sinv.iter()) {
+                for (x, a) in x12.iter_mut().zip(ak) {
+                    *x += a * skc;
                 }
-                self.inv[(r, m1 + c)] = -s;
+            }
+            for x in x12.iter_mut() {
+                *x = -*x;
             }
         }
-        for c in 0..m1 {
-            for r in 0..m1 {
-                let mut s = if r == c { 1.0 } else { 0.0 };
-                for k in 0..m2 {
-                    s -= self.a12[(r, k)] * self.inv[(m1 + k, c)];
+        for (c, col) in left.chunks_exact_mut(m).enumerate() {
+            let (x11, x21) = col.split_at_mut(m1);
+            x11.fill(0.0);
+            x11[c] = 1.0;
+            for (ak, xkc) in a12.chunks_exact(m1).zip(x21.iter()) {
+                for (x, a) in x11.iter_mut().zip(ak) {
+                    *x -= a * xkc;
                 }
-                self.inv[(r, c)] = s;
             }
         }
         // ‖I − L‖₁ · ‖(I − L)⁻¹‖₁.
@@ -237,16 +249,20 @@ impl NashSolver {
         if !(cond.is_finite() && cond <= limit) {
             return Err(NashError::Singular { condition: cond, limit });
         }
-        // First-input rows of K = inv · diag(F₁, F₂).
+        // First-input rows of K = inv · diag(F₁, F₂): row r of inv times the columns of F₁ and F₂, each dot
+        // product summed in index order.
         for (out_row, r) in [(0usize, 0usize), (1, m1)] {
             for c in 0..nz {
+                let f1c = &self.f1.as_slice()[c * m1..(c + 1) * m1];
+                let f2c = &self.f2.as_slice()[c * m2..(c + 1) * m2];
+                let inv = self.inv.as_slice();
                 let mut s1 = 0.0;
-                for j in 0..m1 {
-                    s1 += self.inv[(r, j)] * self.f1[(j, c)];
+                for (j, f) in f1c.iter().enumerate() {
+                    s1 += inv[r + j * m] * f;
                 }
                 let mut s2 = 0.0;
-                for j in 0..m2 {
-                    s2 += self.inv[(r, m1 + j)] * self.f2[(j, c)];
+                for (j, f) in f2c.iter().enumerate() {
+                    s2 += inv[r + (m1 + j) * m] * f;
                 }
                 self.rows[(out_row, c)] = s1;
                 self.rows[(out_row, nz + c)] = s2;
@@ -389,16 +405,21 @@ fn lu_solve(lu: &DMatrix<f64>, piv: &[usize], x: &mut [f64]) {
     for (k, &p) in piv.iter().enumerate().take(n) {
         x.swap(k, p);
     }
+    // Same operations in the same order as x[i] -= L[i, j]·x[j] (j ascending), in a register.
+    let a = lu.as_slice();
     for i in 0..n {
-        for j in 0..i {
-            x[i] -= lu[(i, j)] * x[j];
+        let mut s = x[i];
+        for (j, xj) in x[..i].iter().enumerate() {
+            s -= a[i + j * n] * xj;
         }
+        x[i] = s;
     }
     for i in (0..n).rev() {
-        for j in (i + 1)..n {
-            x[i] -= lu[(i, j)] * x[j];
+        let mut s = x[i];
+        for (j, xj) in x.iter().enumerate().skip(i + 1) {
+            s -= a[i + j * n] * xj;
         }
-        x[i] /= lu[(i, i)];
+        x[i] = s / a[i + i * n];
     }
 }
 
