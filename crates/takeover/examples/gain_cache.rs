@@ -9,10 +9,11 @@
 //! to a stop. Three driver players per event, as the replay's variants: `as-recorded` (brakes at decel + 1 from
 //! t = 4 s), `late` (the same from t = 5 s), `distracted` (keeps his speed). One controller with online κ (paper
 //! calibration) serves every run, `reset()` between runs, as a replay worker would. Printed per table size: the
-//! cold pass (fresh controller over N events, what a replay worker sees) and a warm pass over N other events.
+//! cold pass (fresh controller over N events, what a replay worker sees) and a warm pass over N other events;
+//! for the default size also a pass over the first N events on a new controller after `prefill_gain_table()`.
 
 use std::time::Instant;
-use takeover::{Calibration, LongitudinalController, LongitudinalInput, LongitudinalSettings};
+use takeover::{Calibration, LongitudinalController, LongitudinalInput, LongitudinalSettings, MpcSettings};
 
 const T: f64 = 0.01;
 const STEPS: usize = 1000;
@@ -65,7 +66,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         s.limits.min_accel = -9.0;
         s.limits.max_accel = 4.0;
         let mut c = LongitudinalController::new(&cal, s)?;
-        for (pass, first) in [("cold", 1usize), ("warm", n + 1)] {
+        let mut passes = vec![("cold", 1usize), ("warm", n + 1)];
+        if entries == MpcSettings::default().gain_cache_entries {
+            // A controller whose table was filled ahead with every lattice κ (prefill_gain_table), same events.
+            passes.push(("prefilled", 1));
+        }
+        for (pass, first) in passes {
+            if pass == "prefilled" {
+                c = LongitudinalController::new(&cal, s)?;
+                let t = Instant::now();
+                let solved = c.prefill_gain_table()?;
+                println!("prefill_gain_table: {solved} solves in {:.1} ms", t.elapsed().as_secs_f64() * 1e3);
+            }
             let before = c.mpc().gain_cache_stats();
             let start = Instant::now();
             let mut solves = 0;
@@ -78,7 +90,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let after = c.mpc().gain_cache_stats();
             let runs = (3 * n) as f64;
             println!(
-                "{entries:>7} {pass} | {:>10.1} | {:>7} | {:>6} | {:>9} | {:>8} | {:>6.1} | {:>8.0}",
+                "{entries:>7} {pass:>9} | {:>10.1} | {:>7} | {:>6} | {:>9} | {:>8} | {:>6.1} | {:>8.0}",
                 solves as f64 / runs,
                 after.hits - before.hits,
                 after.misses - before.misses,
