@@ -47,14 +47,19 @@ pub struct ReplaySettings {
     /// Lead dropouts (NaN gap or target speed) up to this long are bridged by linear interpolation; longer ones
     /// mean the lead was lost and the event is skipped, s (SPEC bridge: 0.3 s).
     pub max_lead_dropout_s: f64,
-    /// The lead's position integrated from its recorded speed may differ from (recorded host position + recorded
-    /// gap) by at most this much anywhere in the window, m; otherwise the event is skipped.
+    /// The lead is placed at (recorded host position + recorded gap); within any stretch of
+    /// `lead_recon_window_s` that position may move by at most this much differently from the lead's integrated
+    /// speed, m; otherwise the sensors disagree (id switch, range glitch) and the event is skipped.
     pub lead_recon_tolerance_m: f64,
+    /// Length of the stretches over which `lead_recon_tolerance_m` is checked, s.
+    pub lead_recon_window_s: f64,
+    /// The disagreement is averaged over this centered window first (range noise), s; 0 = raw.
+    pub lead_recon_smooth_s: f64,
     /// Samples whose recorded time step exceeds this are a hole in the log: the event is skipped, s.
     pub max_sample_step_s: f64,
     /// Driver model: time constant of speed tracking (feedback 1/τ on top of the profile's own acceleration), s.
     pub driver_tau_s: f64,
-    /// The system counts as braking once its command u_A is at or below minus this, m/s².
+    /// The system counts as intervening once its command u_A is at or below minus this while κ₂ > 0, m/s².
     pub intervention_accel_mps2: f64,
     /// Peak jerk is measured as the change of applied acceleration over this window (a 10 Hz log's speed
     /// derivative is piecewise constant; a one-step difference would report its sample edges), s.
@@ -75,6 +80,8 @@ impl Default for ReplaySettings {
             min_event_s: 2.0,
             max_lead_dropout_s: 0.3,
             lead_recon_tolerance_m: 2.0,
+            lead_recon_window_s: 5.0,
+            lead_recon_smooth_s: 1.0,
             max_sample_step_s: 0.5,
             driver_tau_s: 0.3,
             intervention_accel_mps2: 0.2,
@@ -131,7 +138,8 @@ impl ReplaySettings {
     /// Checks ranges.
     pub fn check(&self) -> Result<(), ReplayError> {
         let lim = &self.controller.limits;
-        let pos: [(&'static str, f64); 8] = [
+        let pos: [(&'static str, f64); 9] = [
+            ("lead_recon_window_s", self.lead_recon_window_s),
             ("jerk_window_s", self.jerk_window_s),
             ("controller.mpc.dt", self.controller.mpc.dt),
             ("-controller.limits.min_accel", -lim.min_accel),
@@ -146,7 +154,8 @@ impl ReplaySettings {
                 return Err(ReplayError::Setting { field, value, why: "must be a finite number > 0" });
             }
         }
-        let nonneg: [(&'static str, f64); 3] = [
+        let nonneg: [(&'static str, f64); 4] = [
+            ("lead_recon_smooth_s", self.lead_recon_smooth_s),
             ("late_delay_s", self.late_delay_s),
             ("max_lead_dropout_s", self.max_lead_dropout_s),
             ("intervention_accel_mps2", self.intervention_accel_mps2),
@@ -214,22 +223,27 @@ pub struct ReplayResult {
     pub skipped: Vec<(String, u32, SkipReason)>,
 }
 
-/// One run of a scene: the driver alone (`Off`) or with the system built by `system` (`On`).
+/// One run of a scene: the driver alone (`Off`) or with the system controller `on` (`On`; reset first).
 pub fn run_one(
     scene: &Scene,
     profile: &driver::DriverProfile,
     sys: System,
     cal: &Calibration,
     settings: &ReplaySettings,
-    system: &SystemFactory<'_>,
+    on: &mut dyn Controller,
     trace: Option<&mut Trace>,
 ) -> Result<RunOutcome, ReplayError> {
     let assessor = takeover::RiskAssessor::new(cal);
-    let mut ctl: Box<dyn Controller> = match sys {
-        System::Off => Box::new(sim::DriverAlone::new(assessor, settings, cal.handover.total_privilege)),
-        System::On => system(),
-    };
-    sim::run(scene, profile, ctl.as_mut(), &assessor, settings, trace)
+    match sys {
+        System::Off => {
+            let mut alone = sim::DriverAlone::new(assessor, settings, cal.handover.total_privilege);
+            sim::run(scene, profile, &mut alone, &assessor, settings, trace)
+        }
+        System::On => {
+            on.reset();
+            sim::run(scene, profile, on, &assessor, settings, trace)
+        }
+    }
 }
 
 /// Re-runs one event with traces (for figures): `(scene, trace off, trace on)`, or `None` when the event is not
@@ -249,13 +263,14 @@ pub fn trace_event(
     let Ok(scene) = build_scene(ev, se, settings) else { return Ok(None) };
     let profile = driver::profile(&scene, variant, settings);
     let (mut off, mut on) = (Trace::new(), Trace::new());
-    run_one(&scene, &profile, System::Off, cal, settings, system, Some(&mut off))?;
-    run_one(&scene, &profile, System::On, cal, settings, system, Some(&mut on))?;
+    let mut ctl = system();
+    run_one(&scene, &profile, System::Off, cal, settings, ctl.as_mut(), Some(&mut off))?;
+    run_one(&scene, &profile, System::On, cal, settings, ctl.as_mut(), Some(&mut on))?;
     Ok(Some((scene, off, on)))
 }
 
-/// Builds the closed-loop controller for "system on" runs of one scene. Called once per run (cheap: the
-/// controller's gain cache starts empty).
+/// Builds the closed-loop controller for "system on" runs. Called once per rayon worker job; the controller is
+/// [`Controller::reset`] before every run, so results do not depend on which worker ran which event.
 pub type SystemFactory<'a> = dyn Fn() -> Box<dyn Controller> + Sync + 'a;
 
 /// Replays every car-following and cut-in event of `tables` with every variant in `variants`, system off and on.
@@ -292,7 +307,7 @@ pub fn replay_tables_with_progress(
     type PerEvent = Result<Result<Vec<ReplayRow>, (String, u32, SkipReason)>, ReplayError>;
     let per_event: Vec<PerEvent> = events
         .par_iter()
-        .map(|ev| {
+        .map_init(system, |ctl, ev| {
             tick();
             let Some(series) = series_by_key.get(&(ev.trip.as_str(), ev.event_id)) else {
                 return Ok(Err((ev.trip.clone(), ev.event_id, SkipReason::NoSeries)));
@@ -311,8 +326,8 @@ pub fn replay_tables_with_progress(
                     Some(o) => o,
                     None => {
                         let o = [
-                            run_one(&scene, &profile, System::Off, cal, settings, system, None)?,
-                            run_one(&scene, &profile, System::On, cal, settings, system, None)?,
+                            run_one(&scene, &profile, System::Off, cal, settings, ctl.as_mut(), None)?,
+                            run_one(&scene, &profile, System::On, cal, settings, ctl.as_mut(), None)?,
                         ];
                         done.push((profile, o.clone()));
                         o

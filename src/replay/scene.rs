@@ -1,13 +1,22 @@
 //! Recorded event → replayable scene: the ego's initial state and the lead's motion as recorded.
 //!
-//! The lead's absolute speed v_t is in the event series (the extraction reconstructs it as v_h + vx_rel). Its
-//! position is integrated from that speed (trapezoidal rule) and anchored at the recorded initial gap D(t₀), in a
-//! frame where the ego's front bumper is at 0 at t₀:
+//! The lead's position is anchored on the recorded gap: in a frame where the ego's front bumper is at 0 at t₀,
+//! the recorded ego position is integrated from its speed (trapezoidal rule) and the lead's rear is the recorded
+//! gap ahead of it,
 //!
-//! x_t(tᵢ) = D(t₀) + Σ ½(v_t,j + v_t,j+1)·Δt_j,   x_h,rec(tᵢ) = Σ ½(v_h,j + v_h,j+1)·Δt_j.
+//! x_h,rec(tᵢ) = Σ ½(v_h,j + v_h,j+1)·Δt_j,   x_t(tᵢ) = x_h,rec(tᵢ) + D(tᵢ).
 //!
-//! The check against the log is e(tᵢ) = x_t(tᵢ) − x_h,rec(tᵢ) − D(tᵢ); its largest |e| is kept and an event whose
-//! reconstruction drifts beyond `lead_recon_tolerance_m` is refused: the replayed lead would not be the lead the
+//! The lead's absolute speed v_t (the extraction reconstructs it as v_h + vx_rel) is the measured disturbance the
+//! controller sees. Integrating v_t instead would let a speed bias of a few cm/s drift the lead by metres over a
+//! five-minute car-following episode (measured on the OpenACC sample: up to 8.4 m over 300 s); anchoring on the gap
+//! keeps the lead where the sensor saw it, so an as-recorded replay reproduces the recorded gap up to the ego's own
+//! tracking error.
+//!
+//! The two sensors must still tell the same story: the consistency error e(tᵢ) = x_t(tᵢ) − x_t(t₀) − ∫v_t,
+//! averaged over `lead_recon_smooth_s` (centered; range noise of a few dm would otherwise dominate), is
+//! compared over every stretch of `lead_recon_window_s`, and an event whose lead moves by more than
+//! `lead_recon_tolerance_m` differently from what its speed says within one such window (a target id switch, a
+//! range glitch, a relative speed of the wrong vehicle) is refused: the replayed lead would not be the lead the
 //! driver saw. Short lead dropouts (≤ `max_lead_dropout_s`) are bridged linearly, as the extraction bridges them;
 //! a longer dropout means the lead was lost and the event is refused.
 //!
@@ -73,14 +82,16 @@ pub enum SkipReason {
         /// Gap, m.
         gap: f64,
     },
-    /// The integrated lead position drifts from the recorded gap.
+    /// Within one `lead_recon_window_s` the lead's position from the gap moves differently from its speed.
     ReconstructionDrift {
-        /// Where the error is largest, s.
+        /// End of the window where the disagreement is largest, s.
         t: f64,
-        /// |error|, m.
+        /// The disagreement, m.
         err_m: f64,
         /// Tolerance, m.
         tol_m: f64,
+        /// Window, s.
+        window_s: f64,
     },
 }
 
@@ -103,10 +114,10 @@ impl std::fmt::Display for SkipReason {
                 write!(f, "time not strictly increasing or with a hole at t = {t:.2} s (step {step_s:.3} s)")
             }
             Self::NonPositiveGap { t, gap } => write!(f, "recorded gap {gap:.2} m <= 0 at the start t = {t:.2} s"),
-            Self::ReconstructionDrift { t, err_m, tol_m } => write!(
+            Self::ReconstructionDrift { t, err_m, tol_m, window_s } => write!(
                 f,
-                "lead position integrated from its speed is {err_m:.2} m off the recorded gap at t = {t:.2} s \
-                 (lead_recon_tolerance_m = {tol_m} m)"
+                "lead position from the recorded gap and lead speed disagree by {err_m:.2} m within \
+                 {window_s} s up to t = {t:.2} s (lead_recon_tolerance_m = {tol_m} m)"
             ),
         }
     }
@@ -139,7 +150,8 @@ pub struct Scene {
     pub x_target: Vec<f64>,
     /// Recorded host front position, m (0 at t₀).
     pub x_host: Vec<f64>,
-    /// Largest |x_target − x_host − gap|, m.
+    /// Largest disagreement between the lead's gap-anchored position and its integrated speed within one
+    /// `lead_recon_window_s`, m.
     pub recon_max_err_m: f64,
 }
 
@@ -226,6 +238,67 @@ fn bridge(t: &[f64], col: &mut [f64], max_s: f64) -> Result<(), (f64, f64)> {
     Ok(())
 }
 
+/// Centered moving average of `y` over the samples within ±`width_s`/2 of each sample (prefix sums, O(n));
+/// `width_s` ≤ 0 returns `y` unchanged.
+fn centered_mean(t: &[f64], y: &[f64], width_s: f64) -> Vec<f64> {
+    if width_s.is_nan() || width_s <= 0.0 {
+        return y.to_vec();
+    }
+    let half = 0.5 * width_s + 1e-9;
+    let mut prefix = Vec::with_capacity(y.len() + 1);
+    prefix.push(0.0);
+    for v in y {
+        prefix.push(prefix[prefix.len() - 1] + v);
+    }
+    let (mut lo, mut hi) = (0, 0);
+    t.iter()
+        .map(|&ti| {
+            while t[lo] < ti - half {
+                lo += 1;
+            }
+            while hi < t.len() && t[hi] <= ti + half {
+                hi += 1;
+            }
+            (prefix[hi] - prefix[lo]) / (hi - lo) as f64
+        })
+        .collect()
+}
+
+/// Largest max − min of `e` over the samples of any stretch of at most `window_s` (sliding window with two
+/// monotone deques, O(n)); returns (time at the end of that stretch, spread).
+fn windowed_spread(t: &[f64], e: &[f64], window_s: f64) -> (f64, f64) {
+    use std::collections::VecDeque;
+    let (mut hi, mut lo) = (VecDeque::new(), VecDeque::new());
+    let mut start = 0;
+    let mut worst = (t.first().copied().unwrap_or(0.0), 0.0_f64);
+    for i in 0..e.len() {
+        while t[i] - t[start] > window_s + 1e-9 {
+            start += 1;
+        }
+        while hi.back().is_some_and(|&j: &usize| e[j] <= e[i]) {
+            hi.pop_back();
+        }
+        while lo.back().is_some_and(|&j: &usize| e[j] >= e[i]) {
+            lo.pop_back();
+        }
+        hi.push_back(i);
+        lo.push_back(i);
+        while hi.front().is_some_and(|&j| j < start) {
+            hi.pop_front();
+        }
+        while lo.front().is_some_and(|&j| j < start) {
+            lo.pop_front();
+        }
+        if let (Some(&a), Some(&b)) = (hi.front(), lo.front()) {
+            let spread = e[a] - e[b];
+            if spread > worst.1 {
+                worst = (t[i], spread);
+            }
+        }
+    }
+    worst
+}
+
 /// Builds the scene of one event, or says why it cannot be replayed.
 pub fn build_scene(ev: &Event, s: &EventSeries, settings: &ReplaySettings) -> Result<Scene, SkipReason> {
     let n = s.t.len();
@@ -288,28 +361,26 @@ pub fn build_scene(ev: &Event, s: &EventSeries, settings: &ReplaySettings) -> Re
     if let Some((lt, d)) = lost {
         return Err(SkipReason::LeadLost { t: lt, duration_s: d });
     }
-    // Integrate positions (trapezoidal) and check the lead against the recorded gap.
-    let mut x_target = Vec::with_capacity(t.len());
+    // Recorded ego position (trapezoidal), the lead anchored on the recorded gap, and the lead's own speed
+    // integral for the consistency check.
     let mut x_host = Vec::with_capacity(t.len());
-    x_target.push(gap[0]);
+    let mut along = Vec::with_capacity(t.len());
     x_host.push(0.0);
-    let mut worst = (t[0], 0.0_f64);
+    along.push(0.0);
     for i in 1..t.len() {
         let dt = t[i] - t[i - 1];
-        let xt = x_target[i - 1] + 0.5 * (v_target[i - 1] + v_target[i]) * dt;
-        let xh = x_host[i - 1] + 0.5 * (v_host[i - 1] + v_host[i]) * dt;
-        x_target.push(xt);
-        x_host.push(xh);
-        let e = (xt - xh - gap[i]).abs();
-        if e > worst.1 {
-            worst = (t[i], e);
-        }
+        x_host.push(x_host[i - 1] + 0.5 * (v_host[i - 1] + v_host[i]) * dt);
+        along.push(along[i - 1] + 0.5 * (v_target[i - 1] + v_target[i]) * dt);
     }
+    let x_target: Vec<f64> = x_host.iter().zip(&gap).map(|(xh, d)| xh + d).collect();
+    let e: Vec<f64> = x_target.iter().zip(&along).map(|(xt, s)| xt - x_target[0] - s).collect();
+    let worst = windowed_spread(&t, &centered_mean(&t, &e, settings.lead_recon_smooth_s), settings.lead_recon_window_s);
     if worst.1 > settings.lead_recon_tolerance_m {
         return Err(SkipReason::ReconstructionDrift {
             t: worst.0,
             err_m: worst.1,
             tol_m: settings.lead_recon_tolerance_m,
+            window_s: settings.lead_recon_window_s,
         });
     }
     let (t0, t1) = (t[0], t[t.len() - 1]);
@@ -440,6 +511,54 @@ pub(crate) mod tests {
         let (ev, mut s) = braking_lead("a", 1, Label::Normal, 15.0, 30.0, 0.0, 0.0, 10.0);
         s.v_host.pop();
         assert!(matches!(build_scene(&ev, &s, &set), Err(SkipReason::RaggedSeries { .. })));
+    }
+
+    #[test]
+    fn lead_is_anchored_on_the_gap_and_slow_speed_bias_is_accepted() {
+        // 0.02 m/s lead-speed bias over 100 s: 2 m of integrated drift in total, 0.1 m within any 5 s window
+        // (the OpenACC sample drifts 2–8 m over 300 s episodes in this way).
+        let (ev, mut s) = braking_lead("a", 1, Label::Normal, 15.0, 30.0, 0.0, 0.0, 100.0);
+        for v in &mut s.v_target {
+            *v += 0.02;
+        }
+        let sc = build_scene(&ev, &s, &ReplaySettings::default()).unwrap();
+        assert!((sc.recon_max_err_m - 0.1).abs() < 1e-6, "{}", sc.recon_max_err_m);
+        for i in 0..sc.t.len() {
+            assert_eq!(sc.x_target[i], sc.x_host[i] + sc.gap[i]);
+        }
+    }
+
+    #[test]
+    fn gap_jump_is_refused_and_spread_is_windowed() {
+        // A 3 m step in the gap with unchanged speed (a target id switch) at t = 105 s.
+        let (ev, mut s) = braking_lead("a", 1, Label::Normal, 15.0, 30.0, 0.0, 0.0, 10.0);
+        for i in 50..s.gap.len() {
+            s.gap[i] += 3.0;
+        }
+        let r = build_scene(&ev, &s, &ReplaySettings::default()).unwrap_err();
+        match r {
+            SkipReason::ReconstructionDrift { t, err_m, .. } => {
+                // The 1 s mean turns the step into a ramp over [104.5, 105.5]; any 5 s window holding all of it
+                // sees 3 m (up to rounding of the sums).
+                assert!((105.5 - 1e-9..=110.0).contains(&t) && (err_m - 3.0).abs() < 1e-9, "{t} {err_m}")
+            }
+            other => panic!("{other}"),
+        }
+        // Range noise of ±1.2 m from sample to sample: refused on the raw disagreement, accepted once averaged.
+        let (ev, mut s) = braking_lead("a", 1, Label::Normal, 15.0, 30.0, 0.0, 0.0, 10.0);
+        for (i, g) in s.gap.iter_mut().enumerate() {
+            *g += if i % 2 == 0 { 1.2 } else { -1.2 };
+        }
+        let raw = ReplaySettings { lead_recon_smooth_s: 0.0, ..ReplaySettings::default() };
+        assert!(matches!(build_scene(&ev, &s, &raw), Err(SkipReason::ReconstructionDrift { .. })));
+        let sc = build_scene(&ev, &s, &ReplaySettings::default()).unwrap();
+        assert!(sc.recon_max_err_m < 0.5, "{}", sc.recon_max_err_m);
+        assert_eq!(centered_mean(&[0.0, 1.0, 2.0], &[3.0, 6.0, 9.0], 2.0), vec![4.5, 6.0, 7.5]);
+        // The spread only looks within the window: a ramp of 1 per second seen through 2 s windows is 2.
+        let t: Vec<f64> = (0..101).map(|i| i as f64 * 0.1).collect();
+        assert!((windowed_spread(&t, &t, 2.0).1 - 2.0).abs() < 1e-9);
+        let vee: Vec<f64> = t.iter().map(|x| (x - 5.0).abs()).collect();
+        assert!((windowed_spread(&t, &vee, 4.0).1 - 4.0).abs() < 1e-9);
     }
 
     #[test]

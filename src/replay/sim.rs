@@ -58,6 +58,9 @@ pub struct Command {
 pub trait Controller {
     /// One step.
     fn step(&mut self, obs: &Observation<'_>) -> Result<Command, String>;
+    /// Back to the state of a new run (t = 0, κ₁ = Λ). A reset controller must behave exactly like a fresh one;
+    /// what it may keep is what does not change its outputs (the takeover controller keeps its gain cache).
+    fn reset(&mut self);
 }
 
 /// Driver speed tracking, shared by the driver-alone loop: u_D = a_ff + (v_D − v_h)/τ, with a_ff the profile's own
@@ -87,6 +90,7 @@ impl Controller for DriverAlone {
         let u_d = driver_tracking(obs, self.tau_s);
         Ok(Command { u_d, u_a: 0.0, u: u_d, kappa1: self.total_privilege, kappa2: 0.0, rl })
     }
+    fn reset(&mut self) {}
 }
 
 /// One sample of a recorded run (for plots).
@@ -148,7 +152,9 @@ pub struct RunOutcome {
     pub time_at_rl: [f64; 4],
     /// First time with RL ≥ 1 (trip time), s.
     pub first_rl1_t: Option<f64>,
-    /// First time the system braked (u_A ≤ −`intervention_accel_mps2`), s.
+    /// First time the system intervened: braked (u_A ≤ −`intervention_accel_mps2`) while holding privilege
+    /// (κ₂ > 0). At RL0 (κ₂ = 0) the system player shares the driver's own braking in the Nash game; that is not
+    /// an intervention. Trip time, s.
     pub first_brake_t: Option<f64>,
     /// `first_rl1_t` − recorded onset, s (negative: before the driver braked).
     pub rl1_rel_onset_s: Option<f64>,
@@ -240,7 +246,7 @@ pub fn run(
         if rl >= 1 && out.first_rl1_t.is_none() {
             out.first_rl1_t = Some(t);
         }
-        if cmd.u_a <= -settings.intervention_accel_mps2 && out.first_brake_t.is_none() {
+        if cmd.kappa2 > 0.0 && cmd.u_a <= -settings.intervention_accel_mps2 && out.first_brake_t.is_none() {
             out.first_brake_t = Some(t);
         }
         out.max_kappa2 = out.max_kappa2.max(cmd.kappa2);
@@ -312,6 +318,9 @@ mod tests {
                 c.kappa2 = 0.1;
             }
             Ok(c)
+        }
+        fn reset(&mut self) {
+            self.latched = false;
         }
     }
 

@@ -41,7 +41,8 @@ pub struct GroupSummary {
     pub beyond_rl1: usize,
     /// beyond_rl1 / events.
     pub beyond_rl1_rate: Option<f64>,
-    /// System-on runs in which the system braked (u_A ≤ −intervention threshold).
+    /// System-on runs in which the system intervened: braked (u_A ≤ −intervention threshold) while holding
+    /// privilege (κ₂ > 0).
     pub system_braked: usize,
     /// system_braked / events.
     pub system_braked_rate: Option<f64>,

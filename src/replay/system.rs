@@ -37,10 +37,13 @@ impl Controller for TakeoverSystem {
         let o = self.ctl.step(&input).map_err(|e| e.to_string())?;
         Ok(Command { u_d: o.u_d, u_a: o.u_a, u: o.u, kappa1: o.kappa1, kappa2: o.kappa2, rl: o.rl })
     }
+    fn reset(&mut self) {
+        self.ctl.reset();
+    }
 }
 
 /// A factory of system-on controllers for [`super::replay_tables`]: checks the controller settings once, then
-/// builds a fresh controller per run.
+/// builds one controller per worker thread (reset between runs, so its Nash-gain cache carries over).
 pub fn factory(
     cal: &Calibration,
     settings: &ReplaySettings,

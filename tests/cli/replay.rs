@@ -19,8 +19,11 @@ const SEED: &str = "606";
 const MIN_AVOIDED_RATE: f64 = 0.8;
 /// Bound on the share of normal events on which the system goes beyond RL1 (as-recorded driver).
 const MAX_BEYOND_RL1_RATE: f64 = 0.1;
-/// Faithfulness of the as-recorded, system-off replay on real data: max |gap_sim − gap_rec|, m.
-const FAITHFUL_GAP_M: f64 = 0.5;
+/// Faithfulness of the as-recorded, system-off replay on real data: max |gap_sim − gap_rec|, m. The lead is
+/// anchored on the recorded gap, so what is left is the driver model's tracking of the recorded speed through the
+/// plant (measured 0.003 m over the 301 s hardest-braking episode of the sample); 0.05 m is a tenth of the range
+/// resolution of a typical automotive radar and would catch a plant/driver/time-base error of a few cm/s.
+const FAITHFUL_GAP_M: f64 = 0.05;
 
 fn paper_cal() -> String {
     s(&repo().join("fixtures/calibration/paper.toml"))
@@ -93,7 +96,6 @@ fn synth_system_avoids_distracted_collisions_and_rarely_escalates_on_normal_even
 
 /// The hardest braking event of the imported OpenACC sample: as-recorded, system off, replays the recorded gap.
 #[test]
-#[ignore = "fails: all 10 imported OpenACC events exceed lead_recon_tolerance_m = 2 m (drift up to 6.75 m over long episodes); see docs/replay.md"]
 fn openacc_hardest_braking_event_replays_faithfully() {
     let real = crate::real_data_root();
     let src = real.join("openacc");
@@ -139,7 +141,7 @@ fn openacc_hardest_braking_event_replays_faithfully() {
         .unwrap();
     eprintln!(
         "openacc: {} events replayed of {}; hardest braking: trip {} event {} (peak decel {:.2} m/s², {:.1} s): \
-         max |gap_sim − gap_rec| = {err:.3} m (lead reconstruction alone {recon:.3} m)",
+         max |gap_sim − gap_rec| = {err:.4} m (gap vs lead speed disagree by at most {recon:.3} m within 5 s)",
         offs.len(),
         tables.events.len(),
         ev_row.trip,
@@ -148,6 +150,9 @@ fn openacc_hardest_braking_event_replays_faithfully() {
         ev_row.t_end - ev_row.t_start
     );
     assert!(err <= FAITHFUL_GAP_M, "as-recorded replay off the recorded gap by {err} m");
+    // It is the hardest braking of the whole sample, not only of what happened to be replayable.
+    let hardest_overall = tables.events.iter().map(|e| e.peak_decel).fold(f64::NEG_INFINITY, f64::max);
+    assert_eq!(ev_row.peak_decel, hardest_overall, "the hardest-braking event was skipped");
 }
 
 fn series_event(trip: &str, id: u32, dur: f64, lose_lead: bool) -> (Event, EventSeries) {
