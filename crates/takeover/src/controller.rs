@@ -79,6 +79,10 @@ pub struct MpcSettings {
 /// Calibrated durations with a larger Q (e.g. 3.3 s: Q = 3300) want a larger table.
 pub const DEFAULT_GAIN_CACHE_ENTRIES: usize = 1024;
 
+/// Largest accepted [`MpcSettings::gain_cache_entries`] (2²⁰ slots ≈ 0.7 GB at N_p = 10): a larger value is a
+/// setting error, not an allocation failure.
+pub const MAX_GAIN_CACHE_ENTRIES: usize = 1 << 20;
+
 impl Default for MpcSettings {
     fn default() -> Self {
         Self {
@@ -324,6 +328,13 @@ impl NashMpc {
             if !(v.is_finite() && v > 0.0) {
                 return Err(ControllerError::Setting { name, value: v, why: "must be finite and > 0" });
             }
+        }
+        if settings.gain_cache_entries > MAX_GAIN_CACHE_ENTRIES {
+            return Err(ControllerError::Setting {
+                name: "mpc.gain_cache_entries",
+                value: settings.gain_cache_entries as f64,
+                why: "at most 1048576 (2^20) slots",
+            });
         }
         let pred = prediction(&model, settings.np, settings.nu, settings.beyond_horizon)?;
         let xi_held = held_disturbance(&pred.xi, model.w());
@@ -704,6 +715,13 @@ mod tests {
         assert_eq!(s.mpc.gain_cache_entries, DEFAULT_GAIN_CACHE_ENTRIES);
         let s: MpcSettings = toml::from_str("gain_cache_entries = 0").unwrap();
         assert_eq!(s, MpcSettings { gain_cache_entries: 0, ..MpcSettings::default() });
+    }
+
+    #[test]
+    fn oversized_gain_table_is_a_setting_error() {
+        let d = discretise(&longitudinal_continuous(), 0.01).unwrap();
+        let s = MpcSettings { gain_cache_entries: MAX_GAIN_CACHE_ENTRIES + 1, ..MpcSettings::default() };
+        assert!(matches!(NashMpc::new(d, s), Err(ControllerError::Setting { name: "mpc.gain_cache_entries", .. })));
     }
 
     #[test]
