@@ -16,8 +16,10 @@
 //! lookup may stop at the first empty slot. Clearing bumps a generation counter (O(1)). Every buffer is
 //! allocated in [`GainCache::new`]; lookups and inserts allocate nothing. Capacity 0 disables the table.
 
-/// Slots examined per lookup / insert.
-pub const PROBE_WINDOW: usize = 16;
+/// Most slots examined per lookup / insert (a lookup stops at the first empty slot, so at the default load of
+/// 0.59 it typically examines 1–4). 64 keeps window overflows away: prefilling the 601 lattice κ into 1024 slots
+/// for 40 combinations of λ (0.5–1000) and Λ (0.1–1) evicts nothing (tested; a window of 16 or 32 did evict).
+pub const PROBE_WINDOW: usize = 64;
 
 /// Counters of a [`GainCache`] (cumulative since construction; clearing keeps them).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -89,13 +91,18 @@ impl GainCache {
         self.stats.entries = 0;
     }
 
-    /// First slot of a key's probe window (a 64-bit mix of the four words, reduced to [0, capacity)).
+    /// First slot of a key's probe window: the four words folded and passed through the splitmix64 finaliser
+    /// (full avalanche, so the regular bit patterns of lattice κ values spread evenly), reduced to [0, capacity).
     fn home(&self, key: &[u64; 4]) -> usize {
         let mut h: u64 = 0x9E37_79B9_7F4A_7C15;
         for &k in key {
-            h = (h ^ k).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            h ^= h >> 31;
+            h = (h ^ k).wrapping_mul(0xBF58_476D_1CE4_E5B9).rotate_left(29);
         }
+        h ^= h >> 30;
+        h = h.wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        h ^= h >> 27;
+        h = h.wrapping_mul(0x94D0_49BB_1331_11EB);
+        h ^= h >> 31;
         ((u128::from(h) * self.capacity as u128) >> 64) as usize
     }
 
@@ -222,15 +229,21 @@ mod tests {
     }
 
     #[test]
-    fn keys_of_a_ramp_spread_over_the_table() {
-        // The 300 κ values of a 3 s ramp in a 1024-slot table: no window overflows.
-        let mut c = GainCache::new(1024, 1);
-        let mut k1 = 0.1f64;
-        for _ in 0..300 {
-            k1 -= 0.1 / 3.0 * 0.01;
-            c.insert(&GainCache::key((k1, 0.1 - k1), (100.0, 100.0)), &[k1], 1.0);
+    fn lattice_keys_fit_the_default_table_without_evictions() {
+        // The 601 κ of the paper's lattice (crate::privilege) for 40 combinations of λ and Λ, each set in a
+        // table of the default 1024 slots (the PROBE_WINDOW documentation quotes this).
+        for lam in [0.5, 1.0, 2.0, 3.3, 5.0, 10.0, 50.0, 100.0, 200.0, 1000.0] {
+            for total in [0.1, 0.25, 0.7, 1.0] {
+                let mut h = crate::Calibration::paper().handover;
+                h.total_privilege = total;
+                let m = crate::PrivilegeMachine::from_handover(h, 0.0);
+                let mut c = GainCache::new(crate::controller::DEFAULT_GAIN_CACHE_ENTRIES, 1);
+                for k in m.lattice_kappas(0.01) {
+                    c.insert(&GainCache::key(k, (lam, lam)), &[k.0], 1.0);
+                }
+                assert_eq!(c.stats().entries, 601, "λ {lam}, Λ {total}");
+                assert_eq!(c.stats().evictions, 0, "λ {lam}, Λ {total}");
+            }
         }
-        assert_eq!(c.stats().evictions, 0);
-        assert_eq!(c.stats().entries, 300);
     }
 }

@@ -339,6 +339,43 @@ mod tests {
         assert!(c.step(&LateralInput { driver_path: &path[..10], ..input }).is_err());
     }
 
+    /// 3 s of a car closing from 15 m behind at 3 m/s (RL2–3: online κ escalates), open loop on a fixed state.
+    fn closing_run(c: &mut LateralController) -> Vec<[u64; 4]> {
+        let path = vec![0.0; 20];
+        (0..300)
+            .map(|k| {
+                let o = c
+                    .step(&LateralInput {
+                        x: [0.2, 0.0, 0.01, 0.0],
+                        speed: 20.0,
+                        driver_path: &path,
+                        rear_gap: 15.0 - 0.02 * f64::from(k),
+                        v_rear: 23.0,
+                        driver_intent: false,
+                    })
+                    .unwrap();
+                [o.u_d, o.u_a, o.kappa1, o.condition].map(f64::to_bits)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn reset_and_prefill_keep_outputs_bit_identical() {
+        let cal = Calibration::paper();
+        let mut fresh = LateralController::new(&cal, LateralSettings::default(), 20.0).unwrap();
+        let want = closing_run(&mut fresh);
+        assert!(want.iter().any(|o| o[2] != 0.1f64.to_bits()), "κ must move in this run");
+        let mut c = LateralController::new(&cal, LateralSettings::default(), 20.0).unwrap();
+        assert_eq!(c.prefill_gain_table().unwrap(), 601);
+        for _ in 0..2 {
+            assert_eq!(closing_run(&mut c), want);
+            c.reset();
+            assert_eq!((c.time(), c.distance()), (0.0, 0.0));
+        }
+        let st = c.mpc().gain_cache_stats();
+        assert_eq!((st.misses, st.entries), (0, 601), "{st:?}");
+    }
+
     #[test]
     fn straight_driving_needs_no_steering() {
         let mut c = LateralController::new(&Calibration::paper(), LateralSettings::default(), 20.0).unwrap();
