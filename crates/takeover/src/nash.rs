@@ -74,6 +74,8 @@ struct LsWork {
     v: Vec<f64>,
     beta: Vec<f64>,
     q: Vec<f64>,
+    /// One dot product per column of a reflection's update (accumulated side by side).
+    dots: Vec<f64>,
 }
 
 impl NashSolver {
@@ -92,6 +94,7 @@ impl NashSolver {
                 v: vec![0.0; rows * mm],
                 beta: vec![0.0; mm],
                 q: vec![0.0; rows * mm],
+                dots: vec![0.0; mm.max(nz)],
             },
             f1: DMatrix::zeros(m1, nz),
             f2: DMatrix::zeros(m2, nz),
@@ -295,75 +298,98 @@ fn matmul(a: &DMatrix<f64>, b: &DMatrix<f64>, out: &mut DMatrix<f64>) {
 
 /// F = [S_Q Θ; √r I]⁺ [S_Q; 0] (eq. 28). Householder QR A = Q₁R, A⁺ = R⁻¹Q₁ᵀ, so F = R⁻¹ (Q₁ᵀ[S_Q; 0]) =
 /// R⁻¹ Q₁,topᵀ S_Q with Q₁ accumulated explicitly — a least-squares solve on the square-root factors, never
-/// ΘᵀQΘ + R. Column-major buffers, no allocation. Err when R is numerically singular.
+/// ΘᵀQΘ + R. A and Q₁ are kept row-major so that a reflection updates all columns of a row side by side (the
+/// sums per column are still formed one row after the other, see [`reflect`]); no allocation. Err when R is
+/// numerically singular.
 fn least_squares_gain(theta: &DMatrix<f64>, q: &[f64], r: f64, w: &mut LsWork, f: &mut DMatrix<f64>) -> Result<(), ()> {
     let (nz, m) = theta.shape();
     let rows = nz + m;
     let sr = r.sqrt();
     let th = theta.as_slice();
     let (a, v, beta, qm) = (&mut w.a[..rows * m], &mut w.v[..rows * m], &mut w.beta[..m], &mut w.q[..rows * m]);
-    for j in 0..m {
-        let col = &mut a[j * rows..(j + 1) * rows];
-        for i in 0..nz {
-            col[i] = q[i].sqrt() * th[i + j * nz];
-        }
-        for i in 0..m {
-            col[nz + i] = if i == j { sr } else { 0.0 };
+    let dots = &mut w.dots[..];
+    // A = [S_Q Θ; √r I], row-major: A[i, c] = a[i·m + c]; √q_i once per row (kept in `dots` for F below).
+    for (s, qi) in dots[..nz].iter_mut().zip(q) {
+        *s = qi.sqrt();
+    }
+    for (i, row) in a.chunks_exact_mut(m).enumerate() {
+        for (c, x) in row.iter_mut().enumerate() {
+            *x = if i < nz {
+                dots[i] * th[i + c * nz]
+            } else if i - nz == c {
+                sr
+            } else {
+                0.0
+            };
         }
     }
     let scale = a.iter().fold(0.0f64, |s, x| s.max(x.abs()));
     for j in 0..m {
-        let (done, rest) = a.split_at_mut(j * rows);
-        let _ = done;
-        let cj = &rest[..rows];
-        let norm = cj[j..].iter().map(|x| x * x).sum::<f64>().sqrt();
+        let norm = (j..rows).map(|i| a[i * m + j]).map(|x| x * x).sum::<f64>().sqrt();
         if norm.is_nan() || norm <= f64::EPSILON * scale * rows as f64 {
             return Err(());
         }
-        let alpha = if cj[j] >= 0.0 { -norm } else { norm };
+        let ajj = a[j * m + j];
+        let alpha = if ajj >= 0.0 { -norm } else { norm };
         let vj = &mut v[j * rows..(j + 1) * rows];
         vj[..j].fill(0.0);
-        vj[j..].copy_from_slice(&cj[j..]);
+        for (i, x) in vj.iter_mut().enumerate().skip(j) {
+            *x = a[i * m + j];
+        }
         vj[j] -= alpha;
         let vtv: f64 = vj[j..].iter().map(|x| x * x).sum();
         beta[j] = if vtv > 0.0 { 2.0 / vtv } else { 0.0 };
-        for c in j..m {
-            let cc = &mut rest[(c - j) * rows..(c - j + 1) * rows];
-            let s: f64 = vj[j..].iter().zip(&cc[j..]).map(|(x, y)| x * y).sum::<f64>() * beta[j];
-            for (y, x) in cc[j..].iter_mut().zip(&vj[j..]) {
-                *y -= s * x;
-            }
-        }
+        reflect(vj, beta[j], j, a, m, dots);
     }
-    // Q₁ = H₀ … H_{m−1} [I_m; 0], accumulated backwards.
+    // Q₁ = H₀ … H_{m−1} [I_m; 0], accumulated backwards (row-major, rows × m).
     qm.fill(0.0);
     for c in 0..m {
-        qm[c + c * rows] = 1.0;
+        qm[c * m + c] = 1.0;
     }
     for j in (0..m).rev() {
-        let vj = &v[j * rows..(j + 1) * rows];
-        for c in j..m {
-            let cc = &mut qm[c * rows..(c + 1) * rows];
-            let s: f64 = vj[j..].iter().zip(&cc[j..]).map(|(x, y)| x * y).sum::<f64>() * beta[j];
-            for (y, x) in cc[j..].iter_mut().zip(&vj[j..]) {
-                *y -= s * x;
-            }
-        }
+        reflect(&v[j * rows..(j + 1) * rows], beta[j], j, qm, m, dots);
     }
-    // F[:, c] = R⁻¹ (√q_c · Q₁[c, :]ᵀ).
+    // F[:, c] = R⁻¹ (√q_c · Q₁[c, :]ᵀ): back substitution for all nz columns side by side (row i of every
+    // column, then row i − 1, …), each column's operations in the textbook order.
     let fs = f.as_mut_slice();
-    for c in 0..nz {
-        let sq = q[c].sqrt();
-        let fc = &mut fs[c * m..(c + 1) * m];
-        for i in (0..m).rev() {
-            let mut s = sq * qm[c + i * rows];
-            for k in (i + 1)..m {
-                s -= a[i + k * rows] * fc[k];
+    let sq = &mut dots[..nz];
+    for (s, qc) in sq.iter_mut().zip(q) {
+        *s = qc.sqrt();
+    }
+    for i in (0..m).rev() {
+        let ri = &a[i * m..(i + 1) * m];
+        let d = ri[i];
+        for (c, fc) in fs.chunks_exact_mut(m).enumerate() {
+            let mut s = sq[c] * qm[c * m + i];
+            for (rik, fk) in ri[i + 1..].iter().zip(&fc[i + 1..]) {
+                s -= rik * fk;
             }
-            fc[i] = s / a[i + i * rows];
+            fc[i] = s / d;
         }
     }
     Ok(())
+}
+
+/// Applies the Householder reflection I − β v vᵀ (v zero above row `j`) to columns `j..m` of the row-major
+/// `rows × m` matrix `a`: y ← y − (β Σ_{i≥j} v_i y_i) v for every column y. The dot products of all columns are
+/// accumulated side by side, one row after the other, each in ascending i from −0.0 exactly as `Iterator::sum`
+/// does it, so the result is bit-identical to one `sum()` per column, while the columns' sums run in parallel.
+fn reflect(v: &[f64], beta: f64, j: usize, a: &mut [f64], m: usize, dots: &mut [f64]) {
+    let dots = &mut dots[j..m];
+    dots.fill(-0.0);
+    for (vi, row) in v.iter().zip(a.chunks_exact(m)).skip(j) {
+        for (d, x) in dots.iter_mut().zip(&row[j..]) {
+            *d += vi * x;
+        }
+    }
+    for d in dots.iter_mut() {
+        *d *= beta;
+    }
+    for (vi, row) in v.iter().zip(a.chunks_exact_mut(m)).skip(j) {
+        for (y, s) in row[j..].iter_mut().zip(dots.iter()) {
+            *y -= s * vi;
+        }
+    }
 }
 
 fn one_norm(a: &DMatrix<f64>) -> f64 {
