@@ -61,7 +61,6 @@ pub struct NashSolver {
     b21: DMatrix<f64>,
     schur: DMatrix<f64>,
     piv: Vec<usize>,
-    col: Vec<f64>,
     inv: DMatrix<f64>,
     rows: DMatrix<f64>,
     condition: f64,
@@ -102,7 +101,6 @@ impl NashSolver {
             b21: DMatrix::zeros(m2, m1),
             schur: DMatrix::zeros(m2, m2),
             piv: vec![0; m2],
-            col: vec![0.0; m2],
             inv: DMatrix::zeros(m, m),
             rows: DMatrix::zeros(2, 2 * nz),
             condition: f64::NAN,
@@ -190,18 +188,22 @@ impl NashSolver {
             self.condition = f64::INFINITY;
             return Err(NashError::Singular { condition: f64::INFINITY, limit });
         }
-        // S⁻¹ into the bottom-right block of inv.
-        for c in 0..m2 {
-            self.col.fill(0.0);
-            self.col[c] = 1.0;
-            lu_solve(&self.schur, &self.piv, &mut self.col);
-            for r in 0..m2 {
-                self.inv[(m1 + r, m1 + c)] = self.col[r];
+        // S⁻¹ into the bottom-right block of inv: the m2 solves S x = e_c side by side.
+        let m = m1 + m2;
+        {
+            let right = &mut self.inv.as_mut_slice()[m1 * m..];
+            for (c, col) in right.chunks_exact_mut(m).enumerate() {
+                let x = &mut col[m1..];
+                x.fill(0.0);
+                x[c] = 1.0;
+                for (k, &p) in self.piv.iter().enumerate() {
+                    x.swap(k, p);
+                }
             }
+            lu_solve_columns(&self.schur, right, m, m1);
         }
         // X21 = −S⁻¹B, X12 = −A S⁻¹, X11 = I − A X21, column by column on column-major slices. Each element
         // is the same sum in the same order (k ascending, from 0 or from δ_rc) as the textbook triple loop.
-        let m = m1 + m2;
         let (a12, b21) = (self.a12.as_slice(), self.b21.as_slice());
         let (left, right) = self.inv.as_mut_slice().split_at_mut(m1 * m);
         for (c, col) in left.chunks_exact_mut(m).enumerate() {
@@ -426,6 +428,36 @@ fn lu_in_place(a: &mut DMatrix<f64>, piv: &mut [usize]) -> bool {
     true
 }
 
+/// [`lu_solve`] for several already permuted right-hand sides at once: column c is `cols[c·stride + off ..][..n]`.
+/// Row i of every column, then row i + 1, …; each column's operations are those of [`lu_solve`], in its order.
+fn lu_solve_columns(lu: &DMatrix<f64>, cols: &mut [f64], stride: usize, off: usize) {
+    let n = lu.nrows();
+    let a = lu.as_slice();
+    for i in 0..n {
+        for col in cols.chunks_exact_mut(stride) {
+            let x = &mut col[off..off + n];
+            let mut s = x[i];
+            for (j, xj) in x[..i].iter().enumerate() {
+                s -= a[i + j * n] * xj;
+            }
+            x[i] = s;
+        }
+    }
+    for i in (0..n).rev() {
+        let d = a[i + i * n];
+        for col in cols.chunks_exact_mut(stride) {
+            let x = &mut col[off..off + n];
+            let mut s = x[i];
+            for (j, xj) in x.iter().enumerate().skip(i + 1) {
+                s -= a[i + j * n] * xj;
+            }
+            x[i] = s / d;
+        }
+    }
+}
+
+/// One solve L U x = P b in place (the reference for [`lu_solve_columns`]).
+#[cfg(test)]
 fn lu_solve(lu: &DMatrix<f64>, piv: &[usize], x: &mut [f64]) {
     let n = lu.nrows();
     for (k, &p) in piv.iter().enumerate().take(n) {
@@ -515,6 +547,32 @@ pub fn best_response(g: &Game, tol: f64, max_iter: usize) -> Result<(DMatrix<f64
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    #[test]
+    fn side_by_side_lu_solves_equal_single_solves_bit_for_bit() {
+        let n = 7;
+        let mut a =
+            DMatrix::from_fn(n, n, |i, j| ((i * 7 + j * 3) % 11) as f64 / 3.0 - 1.5 + if i == j { 0.2 } else { 0.0 });
+        let mut piv = vec![0; n];
+        assert!(lu_in_place(&mut a, &mut piv));
+        // Three right-hand sides in a strided buffer (stride 10, offset 2), permuted as lu_solve does.
+        let rhs = |c: usize| (0..n).map(|i| ((i + 2 * c) % 5) as f64 - 1.7).collect::<Vec<_>>();
+        let mut buf = vec![0.0; 30];
+        for c in 0..3 {
+            let mut x = rhs(c);
+            for (k, &p) in piv.iter().enumerate() {
+                x.swap(k, p);
+            }
+            buf[c * 10 + 2..c * 10 + 2 + n].copy_from_slice(&x);
+        }
+        lu_solve_columns(&a, &mut buf, 10, 2);
+        for c in 0..3 {
+            let mut x = rhs(c);
+            lu_solve(&a, &piv, &mut x);
+            let got: Vec<u64> = buf[c * 10 + 2..c * 10 + 2 + n].iter().map(|v| v.to_bits()).collect();
+            assert_eq!(got, x.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), "column {c}");
+        }
+    }
 
     fn closed_form(g: &Game) -> Result<(DMatrix<f64>, DMatrix<f64>, f64), NashError> {
         let nz = g.theta1.nrows();
