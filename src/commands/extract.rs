@@ -13,6 +13,7 @@
 
 use crate::cli::Ctx;
 use crate::error::Outcome;
+use crate::events::spill::Spill;
 use crate::events::{self, EventKind, Label, TripEvents, label};
 use crate::log::validate::validate_trip_with;
 use crate::log::{Mapping, TripSource, find_trips, read_trip};
@@ -74,11 +75,16 @@ pub struct Summary {
 }
 
 enum TripResult {
-    Done { events: TripEvents, problems: Vec<String> },
+    /// Extracted; the series were moved into the spill file `spill` (`events.series` is empty).
+    Done {
+        events: TripEvents,
+        problems: Vec<String>,
+        spill: PathBuf,
+    },
     Skipped(Skipped),
 }
 
-fn process(src: &TripSource, mapping: Option<&Mapping>, ctx: &Ctx) -> TripResult {
+fn process(index: usize, src: &TripSource, mapping: Option<&Mapping>, ctx: &Ctx, spill: &Spill) -> TripResult {
     let name = src.display_name();
     let mut trip = match read_trip(src, mapping) {
         Ok(t) => t,
@@ -90,7 +96,17 @@ fn process(src: &TripSource, mapping: Option<&Mapping>, ctx: &Ctx) -> TripResult
     let problems: Vec<String> =
         validate_trip_with(&trip, &name, &ctx.config.ingest.validate).iter().map(ToString::to_string).collect();
     match events::extract_trip(&trip, &ctx.config.events, &ctx.config.ingest) {
-        Ok(ev) => TripResult::Done { events: ev, problems },
+        Ok(mut ev) => {
+            drop(trip);
+            let series = std::mem::take(&mut ev.series);
+            match spill.write(index, &series) {
+                Ok(path) => TripResult::Done { events: ev, problems, spill: path },
+                Err(e) => TripResult::Skipped(Skipped {
+                    source: name,
+                    reason: format!("cannot spill the event series to a temporary file: {e}"),
+                }),
+            }
+        }
         Err(e) => {
             let mut reason = format!("{name}: {e}");
             if !problems.is_empty() {
@@ -112,7 +128,7 @@ fn input_bytes(src: &TripSource) -> u64 {
 
 fn write_json_atomic(path: &Path, value: &impl Serialize) -> anyhow::Result<()> {
     let dir = path.parent().unwrap_or(Path::new("."));
-    let mut tmp = tempfile::NamedTempFile::new_in(dir).with_context(|| format!("cannot write {}", path.display()))?;
+    let mut tmp = crate::atomic::temp_file_in(dir).with_context(|| format!("cannot write {}", path.display()))?;
     serde_json::to_writer_pretty(&mut tmp, value).with_context(|| format!("cannot write {}", path.display()))?;
     tmp.write_all(b"\n").with_context(|| format!("cannot write {}", path.display()))?;
     tmp.persist(path).with_context(|| format!("cannot write {}", path.display()))?;
@@ -138,11 +154,16 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     if sources.is_empty() {
         anyhow::bail!("no trips under {} (a trip is a folder with ego.csv or an .mcap file)", args.logs.display());
     }
+    // Series go to spill files as each trip finishes; only event and onset rows stay in memory.
+    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
+    let spill = Spill::new_in(&args.out)
+        .with_context(|| format!("cannot create a temporary folder in {}", args.out.display()))?;
     let bar = crate::progress::bar(sources.len() as u64, "extract");
     let results: Vec<TripResult> = sources
         .par_iter()
-        .map(|s| {
-            let r = process(s, mapping.as_ref(), ctx);
+        .enumerate()
+        .map(|(i, s)| {
+            let r = process(i, s, mapping.as_ref(), ctx, &spill);
             bar.inc(1);
             r
         })
@@ -152,11 +173,12 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
 
     let mut summary = Summary { trips_found: sources.len(), ..Default::default() };
     let mut done = Vec::new();
+    let mut spills: Vec<(String, PathBuf)> = Vec::new();
     let mut seen_ids = BTreeSet::new();
     for (src, r) in sources.iter().zip(results) {
         match r {
             TripResult::Skipped(s) => summary.skipped.push(s),
-            TripResult::Done { events, problems } => {
+            TripResult::Done { events, problems, spill: path } => {
                 if !seen_ids.insert(events.trip.clone()) {
                     summary.skipped.push(Skipped {
                         source: src.display_name(),
@@ -169,6 +191,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
                 summary.trips_read += 1;
                 summary.samples += events.samples;
                 summary.trips_default_lane += usize::from(events.default_lane);
+                spills.push((events.trip.clone(), path));
                 done.push(events);
             }
         }
@@ -200,8 +223,10 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
             m.insert(l.as_str().to_string(), tables.events.iter().filter(|e| e.kind == kind && e.label == l).count());
         }
     }
-    events::write_tables(&args.out, &tables)
+    events::tables::write_event_rows(&args.out, &tables)
         .with_context(|| format!("cannot write event tables into {}", args.out.display()))?;
+    write_series(&args.out, spills)?;
+    drop(spill);
     write_json_atomic(&args.out.join("summary.json"), &summary)?;
 
     let secs = started.elapsed().as_secs_f64().max(1e-9);
@@ -218,6 +243,22 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let mut warnings: Vec<String> = summary.skipped.iter().map(|s| format!("skipped: {}", s.reason)).collect();
     warnings.extend(summary.warnings.iter().cloned());
     Ok(Outcome::from_warnings(warnings))
+}
+
+/// Streams the spilled series into `series.parquet` in (trip, event_id) order — the order of the event rows.
+fn write_series(out: &Path, mut spills: Vec<(String, PathBuf)>) -> anyhow::Result<()> {
+    spills.sort();
+    let mut w = events::tables::SeriesWriter::create(out)
+        .with_context(|| format!("cannot write {}", out.join(events::tables::SERIES_PARQUET).display()))?;
+    for (trip, path) in spills {
+        let mut series =
+            Spill::read(&path).with_context(|| format!("cannot read back the event series of trip {trip}"))?;
+        series.sort_by_key(|s| s.event_id);
+        for s in series {
+            w.push(s).with_context(|| format!("cannot write {}", out.display()))?;
+        }
+    }
+    w.finish().with_context(|| format!("cannot write {}", out.join(events::tables::SERIES_PARQUET).display()))
 }
 
 fn print_summary(s: &Summary, out: &Path) {

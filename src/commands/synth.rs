@@ -49,8 +49,8 @@ pub struct Args {
 /// Write `text` to `path` atomically (temp file in the same folder, then rename).
 fn write_atomic(path: &Path, text: &str) -> anyhow::Result<()> {
     let dir = path.parent().unwrap_or(Path::new("."));
-    let mut tmp = tempfile::NamedTempFile::new_in(dir)
-        .with_context(|| format!("cannot create a temp file in {}", dir.display()))?;
+    let mut tmp =
+        crate::atomic::temp_file_in(dir).with_context(|| format!("cannot create a temp file in {}", dir.display()))?;
     tmp.write_all(text.as_bytes()).with_context(|| format!("cannot write {}", path.display()))?;
     tmp.persist(path).with_context(|| format!("cannot write {}", path.display()))?;
     #[cfg(unix)]

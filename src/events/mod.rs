@@ -21,6 +21,7 @@ pub mod lead;
 pub mod measures;
 pub mod model;
 pub mod onset;
+pub mod spill;
 pub mod tables;
 
 pub use extract::{EventError, TripEvents, extract_trip, merge};

@@ -59,7 +59,7 @@ fn write_atomic(
     fill: impl FnOnce(&mut std::fs::File) -> Result<(), String>,
 ) -> Result<(), TablesError> {
     let path = dir.join(name);
-    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(io(&path))?;
+    let mut tmp = crate::atomic::temp_file_in(dir).map_err(io(&path))?;
     fill(tmp.as_file_mut()).map_err(|m| fmt_err(&path, m))?;
     tmp.as_file_mut().flush().map_err(io(&path))?;
     tmp.persist(&path).map_err(|e| TablesError::Io { path: path.clone(), source: e.error })?;
@@ -165,12 +165,89 @@ pub const ONSET_COLUMNS: [&str; 10] =
 
 /// Write the four files into `dir` (created when missing), each atomically.
 pub fn write_tables(dir: &Path, tables: &EventTables) -> Result<(), TablesError> {
+    write_event_rows(dir, tables)?;
+    let mut w = SeriesWriter::create(dir)?;
+    for s in &tables.series {
+        w.push(s.clone())?;
+    }
+    w.finish()
+}
+
+/// Write `events.parquet`, `events.csv` and `onsets.csv` into `dir` (created when missing), each atomically;
+/// `tables.series` is not used (see [`SeriesWriter`]).
+pub fn write_event_rows(dir: &Path, tables: &EventTables) -> Result<(), TablesError> {
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     write_parquet(dir, EVENTS_PARQUET, events_frame(&tables.events))?;
     write_csv(dir, EVENTS_CSV, &tables.events, &EVENT_COLUMNS)?;
     write_csv(dir, ONSETS_CSV, &tables.onsets, &ONSET_COLUMNS)?;
-    write_parquet(dir, SERIES_PARQUET, series_frame(&tables.series))?;
     Ok(())
+}
+
+/// Rows per row group of `series.parquet` (polars' default row-group size): series are buffered until a batch
+/// holds at least this many rows, so memory stays at one batch whatever the dataset size.
+pub const SERIES_BATCH_ROWS: usize = 262_144;
+
+/// Streams event series into `dir/series.parquet`: push them in (trip, event_id) order, then
+/// [`SeriesWriter::finish`] renames the file into place (atomic; nothing is left behind on error). The bytes
+/// depend only on the series pushed, not on how they were produced.
+pub struct SeriesWriter {
+    path: PathBuf,
+    tmp: tempfile::NamedTempFile,
+    writer: polars::io::parquet::write::BatchedWriter<std::fs::File>,
+    pending: Vec<EventSeries>,
+    pending_rows: usize,
+}
+
+impl std::fmt::Debug for SeriesWriter {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SeriesWriter").field("path", &self.path).field("pending_rows", &self.pending_rows).finish()
+    }
+}
+
+impl SeriesWriter {
+    /// Opens a temporary file next to `dir/series.parquet` (creating `dir`).
+    pub fn create(dir: &Path) -> Result<Self, TablesError> {
+        std::fs::create_dir_all(dir).map_err(io(dir))?;
+        let path = dir.join(SERIES_PARQUET);
+        let tmp = crate::atomic::temp_file_in(dir).map_err(io(&path))?;
+        let file = tmp.as_file().try_clone().map_err(io(&path))?;
+        let schema = series_frame(&[]).map_err(|e| fmt_err(&path, e))?.schema().clone();
+        let writer = ParquetWriter::new(file).set_parallel(false).batched(&schema).map_err(|e| fmt_err(&path, e))?;
+        Ok(Self { path, tmp, writer, pending: Vec::new(), pending_rows: 0 })
+    }
+
+    /// Adds one event's series (after the previous one in (trip, event_id) order).
+    pub fn push(&mut self, s: EventSeries) -> Result<(), TablesError> {
+        self.pending_rows += s.t.len();
+        self.pending.push(s);
+        if self.pending_rows >= SERIES_BATCH_ROWS { self.flush_batch() } else { Ok(()) }
+    }
+
+    fn flush_batch(&mut self) -> Result<(), TablesError> {
+        if self.pending.is_empty() {
+            return Ok(());
+        }
+        let df = series_frame(&self.pending).map_err(|e| fmt_err(&self.path, e))?;
+        self.writer.write_batch(&df).map_err(|e| fmt_err(&self.path, e))?;
+        self.pending.clear();
+        self.pending_rows = 0;
+        Ok(())
+    }
+
+    /// Writes the last batch and the footer and renames the file into place.
+    pub fn finish(mut self) -> Result<(), TablesError> {
+        // An empty table still gets its (empty) row group, as the one-shot writer wrote it.
+        if self.pending.is_empty() {
+            let df = series_frame(&[]).map_err(|e| fmt_err(&self.path, e))?;
+            self.writer.write_batch(&df).map_err(|e| fmt_err(&self.path, e))?;
+        }
+        self.flush_batch()?;
+        self.writer.finish().map_err(|e| fmt_err(&self.path, e))?;
+        self.tmp.as_file_mut().flush().map_err(io(&self.path))?;
+        let path = self.path;
+        self.tmp.persist(&path).map_err(|e| TablesError::Io { path: path.clone(), source: e.error })?;
+        Ok(())
+    }
 }
 
 fn read_parquet(path: &Path) -> Result<DataFrame, TablesError> {

@@ -114,7 +114,7 @@ pub(crate) fn write_atomic(
 ) -> Result<(), LogError> {
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     let err = |e: std::io::Error| LogError::io(path.display(), e);
-    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(err)?;
+    let mut tmp = crate::atomic::temp_file_in(dir).map_err(err)?;
     {
         let mut w = std::io::BufWriter::with_capacity(1 << 20, tmp.as_file_mut());
         write(&mut w).map_err(err)?;

@@ -136,7 +136,7 @@ pub fn write_trip(path: &Path, trip: &Trip, opts: &McapWriteOptions) -> Result<(
         None => 0,
     };
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(|e| LogError::io(&file, e))?;
+    let mut tmp = crate::atomic::temp_file_in(dir).map_err(|e| LogError::io(&file, e))?;
     let compression = match opts.compression {
         Compression::None => None,
         Compression::Zstd => Some(mcap::Compression::Zstd),
