@@ -145,7 +145,7 @@ impl LongitudinalController {
     /// Solves the Nash gains of every κ the online privilege machine can produce (its lattice, 601 values for
     /// the paper's durations at T = 0.01 s; [`crate::privilege`]) with this controller's λ, and stores them in
     /// the gain table, so that no later step solves (bounded step time; clones start with a full table).
-    /// Returns how many were solved (0 for a scripted κ or durations without a lattice). ≈ 28 µs each.
+    /// Returns how many were solved (0 for a scripted κ or durations without a lattice). ≈ 24 µs each in release.
     pub fn prefill_gain_table(&mut self) -> Result<usize, ControllerError> {
         let lambda = (self.settings.lambda[0], self.settings.lambda[1]);
         let kappas = self.privilege.lattice_kappas(self.settings.mpc.dt);
