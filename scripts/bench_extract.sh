@@ -31,7 +31,7 @@ echo "data: $data, $bytes bytes, $(nproc) cores, $(grep -m1 'model name' /proc/c
 echo "load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
 "$bin" validate "$data" >/dev/null 2>&1 || true # warm the page cache
 samples=""
-printf '%-9s %5s %9s %9s %12s %12s\n' command jobs wall_s MB/s samples/s peak_RSS_MiB
+rows=()
 for jobs in 1 2; do
     for cmd in validate extract; do
         out="$work/out-$cmd-$jobs"
@@ -52,9 +52,14 @@ for jobs in 1 2; do
         if [ "$cmd" = extract ] && [ -z "$samples" ]; then
             samples=$(grep -o '"samples": *[0-9]*' "$out/summary.json" | grep -o '[0-9]*$')
         fi
-        awk -v c="$cmd" -v j="$jobs" -v w="$wall" -v b="$bytes" -v s="${samples:-0}" -v r="$rss" \
-            'BEGIN { printf "%-9s %5d %9.2f %9.1f %12.3g %12.1f\n", c, j, w, b/w/1e6, s/w, r/1024 }'
+        rows+=("$cmd $jobs $wall $rss")
     done
+done
+printf '%-9s %5s %9s %9s %12s %12s\n' command jobs wall_s MB/s samples/s peak_RSS_MiB
+for row in "${rows[@]}"; do
+    read -r cmd jobs wall rss <<<"$row"
+    awk -v c="$cmd" -v j="$jobs" -v w="$wall" -v b="$bytes" -v s="$samples" -v r="$rss" \
+        'BEGIN { printf "%-9s %5d %9.2f %9.1f %12.3g %12.1f\n", c, j, w, b/w/1e6, s/w, r/1024 }'
 done
 echo "samples over all channels: $samples (validate's samples/s uses extract's count: same trips)"
 echo "load average after: $(cut -d' ' -f1-3 /proc/loadavg)"

@@ -169,6 +169,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         })
         .collect();
     bar.finish_and_clear();
+    let extracted_s = started.elapsed().as_secs_f64();
     let bytes: u64 = sources.par_iter().map(input_bytes).sum();
 
     let mut summary = Summary { trips_found: sources.len(), ..Default::default() };
@@ -230,6 +231,13 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     write_json_atomic(&args.out.join("summary.json"), &summary)?;
 
     let secs = started.elapsed().as_secs_f64().max(1e-9);
+    if ctx.verbose > 0 {
+        eprintln!(
+            "timing: read + extract {extracted_s:.2} s ({} threads), merge + write {:.2} s (one thread)",
+            ctx.jobs,
+            secs - extracted_s
+        );
+    }
     print_summary(&summary, &args.out);
     println!(
         "throughput: {:.0} samples/s, {:.1} MB/s ({} samples, {:.1} MB in {:.2} s, {} threads)",

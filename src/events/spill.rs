@@ -9,7 +9,7 @@
 //! declaration order, n little-endian values each. f64 bits round-trip exactly (NaN payloads included).
 
 use super::model::EventSeries;
-use std::io::{BufReader, BufWriter, Read, Write};
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 /// Spill files of one run, in a temporary folder removed on drop.
@@ -66,34 +66,55 @@ impl Spill {
 
     /// Reads a spill written by [`Spill::write`] back.
     pub fn read(path: &Path) -> std::io::Result<Vec<EventSeries>> {
-        let mut r = BufReader::new(std::fs::File::open(path)?);
+        let bytes = std::fs::read(path)?;
+        let mut cur = Cursor { rest: &bytes, path };
         let mut out = Vec::new();
-        let mut b4 = [0u8; 4];
-        let mut b8 = [0u8; 8];
-        loop {
-            match r.read_exact(&mut b4) {
-                Ok(()) => {}
-                Err(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => break,
-                Err(e) => return Err(e),
-            }
-            let mut trip = vec![0u8; u32::from_le_bytes(b4) as usize];
-            r.read_exact(&mut trip)?;
-            let trip = String::from_utf8(trip).map_err(|_| bad(path, "trip id is not UTF-8"))?;
-            r.read_exact(&mut b4)?;
-            let event_id = u32::from_le_bytes(b4);
-            r.read_exact(&mut b8)?;
-            let n = usize::try_from(u64::from_le_bytes(b8)).map_err(|_| bad(path, "row count too large"))?;
+        while !cur.rest.is_empty() {
+            let trip_len = cur.u32()? as usize;
+            let trip =
+                String::from_utf8(cur.take(trip_len)?.to_vec()).map_err(|_| bad(path, "trip id is not UTF-8"))?;
+            let event_id = cur.u32()?;
+            let n = usize::try_from(cur.u64()?).map_err(|_| bad(path, "row count too large"))?;
+            let len = n.checked_mul(8).ok_or_else(|| bad(path, "row count too large"))?;
             let mut s = EventSeries { trip, event_id, ..Default::default() };
             for c in columns_mut(&mut s) {
-                c.reserve_exact(n);
-                for _ in 0..n {
-                    r.read_exact(&mut b8)?;
-                    c.push(f64::from_le_bytes(b8));
-                }
+                let raw = cur.take(len)?;
+                c.extend(raw.chunks_exact(8).map(|b| {
+                    let mut a = [0u8; 8];
+                    a.copy_from_slice(b);
+                    f64::from_le_bytes(a)
+                }));
             }
             out.push(s);
         }
         Ok(out)
+    }
+}
+
+/// Reads little-endian values off the front of a byte slice; running short is an error naming the file.
+struct Cursor<'a> {
+    rest: &'a [u8],
+    path: &'a Path,
+}
+
+impl<'a> Cursor<'a> {
+    fn take(&mut self, n: usize) -> std::io::Result<&'a [u8]> {
+        if self.rest.len() < n {
+            return Err(bad(self.path, "truncated"));
+        }
+        let (head, tail) = self.rest.split_at(n);
+        self.rest = tail;
+        Ok(head)
+    }
+    fn u32(&mut self) -> std::io::Result<u32> {
+        let mut a = [0u8; 4];
+        a.copy_from_slice(self.take(4)?);
+        Ok(u32::from_le_bytes(a))
+    }
+    fn u64(&mut self) -> std::io::Result<u64> {
+        let mut a = [0u8; 8];
+        a.copy_from_slice(self.take(8)?);
+        Ok(u64::from_le_bytes(a))
     }
 }
 

@@ -187,6 +187,9 @@ pub fn write_event_rows(dir: &Path, tables: &EventTables) -> Result<(), TablesEr
 /// holds at least this many rows, so memory stays at one batch whatever the dataset size.
 pub const SERIES_BATCH_ROWS: usize = 262_144;
 
+/// zstd level of `series.parquet` (the largest output by far): level 1 instead of polars' default 3.
+pub const SERIES_ZSTD_LEVEL: i32 = 1;
+
 /// Streams event series into `dir/series.parquet`: push them in (trip, event_id) order, then
 /// [`SeriesWriter::finish`] renames the file into place (atomic; nothing is left behind on error). The bytes
 /// depend only on the series pushed, not on how they were produced.
@@ -196,6 +199,8 @@ pub struct SeriesWriter {
     writer: polars::io::parquet::write::BatchedWriter<std::fs::File>,
     pending: Vec<EventSeries>,
     pending_rows: usize,
+    ready: Vec<DataFrame>,
+    batch_rows: usize,
 }
 
 impl std::fmt::Debug for SeriesWriter {
@@ -207,41 +212,81 @@ impl std::fmt::Debug for SeriesWriter {
 impl SeriesWriter {
     /// Opens a temporary file next to `dir/series.parquet` (creating `dir`).
     pub fn create(dir: &Path) -> Result<Self, TablesError> {
+        Self::with_batch_rows(dir, SERIES_BATCH_ROWS)
+    }
+
+    /// [`SeriesWriter::create`] with another row-group size (rows per batch, at least 1).
+    pub fn with_batch_rows(dir: &Path, batch_rows: usize) -> Result<Self, TablesError> {
         std::fs::create_dir_all(dir).map_err(io(dir))?;
         let path = dir.join(SERIES_PARQUET);
         let tmp = crate::atomic::temp_file_in(dir).map_err(io(&path))?;
         let file = tmp.as_file().try_clone().map_err(io(&path))?;
         let schema = series_frame(&[]).map_err(|e| fmt_err(&path, e))?.schema().clone();
-        let writer = ParquetWriter::new(file).set_parallel(false).batched(&schema).map_err(|e| fmt_err(&path, e))?;
-        Ok(Self { path, tmp, writer, pending: Vec::new(), pending_rows: 0 })
+        let level = polars_parquet::write::ZstdLevel::try_new(SERIES_ZSTD_LEVEL).map_err(|e| fmt_err(&path, e))?;
+        let writer = ParquetWriter::new(file)
+            .with_compression(ParquetCompression::Zstd(Some(level)))
+            .set_parallel(false)
+            .batched(&schema)
+            .map_err(|e| fmt_err(&path, e))?;
+        Ok(Self {
+            path,
+            tmp,
+            writer,
+            pending: Vec::new(),
+            pending_rows: 0,
+            ready: Vec::new(),
+            batch_rows: batch_rows.max(1),
+        })
     }
 
     /// Adds one event's series (after the previous one in (trip, event_id) order).
     pub fn push(&mut self, s: EventSeries) -> Result<(), TablesError> {
         self.pending_rows += s.t.len();
         self.pending.push(s);
-        if self.pending_rows >= SERIES_BATCH_ROWS { self.flush_batch() } else { Ok(()) }
+        if self.pending_rows >= self.batch_rows { self.flush_batch() } else { Ok(()) }
     }
 
+    /// Turns the pending series into one batch; once there is a batch per worker thread, encodes and compresses
+    /// them in parallel (each batch is one row group, encoded independently, so the bytes do not depend on the
+    /// thread count) and appends them in order.
     fn flush_batch(&mut self) -> Result<(), TablesError> {
-        if self.pending.is_empty() {
-            return Ok(());
+        if !self.pending.is_empty() {
+            let df = series_frame(&self.pending).map_err(|e| fmt_err(&self.path, e))?;
+            self.ready.push(df);
+            self.pending.clear();
+            self.pending_rows = 0;
         }
-        let df = series_frame(&self.pending).map_err(|e| fmt_err(&self.path, e))?;
-        self.writer.write_batch(&df).map_err(|e| fmt_err(&self.path, e))?;
-        self.pending.clear();
-        self.pending_rows = 0;
+        if self.ready.len() >= rayon::current_num_threads() {
+            self.write_ready()?;
+        }
+        Ok(())
+    }
+
+    fn write_ready(&mut self) -> Result<(), TablesError> {
+        use rayon::prelude::*;
+        let writer = &self.writer;
+        let encoded: Vec<_> = self
+            .ready
+            .par_iter()
+            .map(|df| writer.encode_and_compress(df).collect::<PolarsResult<Vec<_>>>())
+            .collect::<PolarsResult<Vec<_>>>()
+            .map_err(|e| fmt_err(&self.path, e))?;
+        for groups in encoded {
+            self.writer.write_row_groups(groups).map_err(|e| fmt_err(&self.path, e))?;
+        }
+        self.ready.clear();
         Ok(())
     }
 
     /// Writes the last batch and the footer and renames the file into place.
     pub fn finish(mut self) -> Result<(), TablesError> {
         // An empty table still gets its (empty) row group, as the one-shot writer wrote it.
-        if self.pending.is_empty() {
+        if self.pending.is_empty() && self.ready.is_empty() {
             let df = series_frame(&[]).map_err(|e| fmt_err(&self.path, e))?;
             self.writer.write_batch(&df).map_err(|e| fmt_err(&self.path, e))?;
         }
         self.flush_batch()?;
+        self.write_ready()?;
         self.writer.finish().map_err(|e| fmt_err(&self.path, e))?;
         self.tmp.as_file_mut().flush().map_err(io(&self.path))?;
         let path = self.path;
@@ -479,6 +524,58 @@ mod tests {
         assert_eq!(first, second);
         // Only the four files, no temporaries left behind.
         assert_eq!(std::fs::read_dir(dir.path()).map(|d| d.count()).unwrap_or(0), 4);
+    }
+
+    #[test]
+    fn batched_series_are_identical_for_any_thread_count_and_read_back() {
+        // 40 events × 37 rows in row groups of 100 rows: 15 batches, encoded 1, 2 or 3 at a time.
+        let series: Vec<EventSeries> = (0..40u32)
+            .map(|id| {
+                let v = |k: f64| (0..37).map(|i| f64::from(id) * k + f64::from(i) * 0.1).collect::<Vec<_>>();
+                EventSeries {
+                    trip: format!("trip_{:02}", id / 7),
+                    event_id: id,
+                    t: v(1.0),
+                    v_host: v(0.5),
+                    a_host: vec![f64::NAN; 37],
+                    v_target: v(-0.25),
+                    gap: v(2.0),
+                    ittc: v(0.01),
+                    tm: v(-0.3),
+                    thw: vec![f64::INFINITY; 37],
+                    dy: v(0.0),
+                }
+            })
+            .collect();
+        let write = |threads: usize| {
+            let dir = tempfile::tempdir().unwrap();
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| {
+                let mut w = SeriesWriter::with_batch_rows(dir.path(), 100).unwrap();
+                for s in &series {
+                    w.push(s.clone()).unwrap();
+                }
+                w.finish().unwrap();
+            });
+            let bytes = std::fs::read(dir.path().join(SERIES_PARQUET)).unwrap();
+            (dir, bytes)
+        };
+        let (dir, one) = write(1);
+        for threads in [2, 3] {
+            assert!(write(threads).1 == one, "series.parquet differs with {threads} threads");
+        }
+        let back = read_series(&dir.path().join(SERIES_PARQUET)).unwrap();
+        assert_eq!(back.len(), series.len());
+        for (a, b) in back.iter().zip(&series) {
+            assert_eq!((&a.trip, a.event_id), (&b.trip, b.event_id));
+            assert!(same(&a.t, &b.t) && same(&a.a_host, &b.a_host) && same(&a.thw, &b.thw) && same(&a.tm, &b.tm));
+        }
+        let rows = polars::io::parquet::read::ParquetReader::new(
+            std::fs::File::open(dir.path().join(SERIES_PARQUET)).unwrap(),
+        )
+        .num_rows()
+        .unwrap();
+        assert_eq!(rows, 40 * 37);
     }
 
     #[test]
