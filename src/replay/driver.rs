@@ -101,22 +101,32 @@ pub fn profile(scene: &Scene, variant: Variant, settings: &ReplaySettings) -> Dr
     let len = n_steps(scene, dt) + 1 + settings.controller.mpc.np;
     let onset = scene.onset_t;
     let rec = |t: f64| scene.v_host_at(t.min(t_end));
+    // The recording on the grid itself (one sweep; bit-identical to rec(t₀ + k·dt), clamped past the end the
+    // same way), so only shifted queries need a search.
+    let on_grid = scene.on_grid(dt, len.saturating_sub(1)).v_host;
+    let rec_k = |k: usize, t: f64| on_grid.get(k).copied().unwrap_or_else(|| rec(t));
     let mut v = Vec::with_capacity(len);
     for k in 0..len {
         let t = t0 + k as f64 * dt;
         let vd = match (variant, onset) {
-            (Variant::AsRecorded, _) | (_, None) => rec(t),
+            (Variant::AsRecorded, _) | (_, None) => rec_k(k, t),
             (Variant::Late, Some(tb)) => {
                 let d = settings.late_delay_s;
                 if t < tb {
-                    rec(t)
+                    rec_k(k, t)
                 } else if t < tb + d {
                     rec(tb)
                 } else {
                     rec(t - d)
                 }
             }
-            (Variant::Distracted, Some(tb)) => rec(t.min(tb)),
+            (Variant::Distracted, Some(tb)) => {
+                if t < tb {
+                    rec_k(k, t)
+                } else {
+                    rec(tb)
+                }
+            }
         };
         v.push(vd);
     }
@@ -151,6 +161,31 @@ mod tests {
         }
         ev.onset_t = Some(102.0);
         build_scene(&ev, &s, &ReplaySettings::default()).unwrap()
+    }
+
+    #[test]
+    fn profile_equals_the_pointwise_definition_bit_for_bit() {
+        // The definition of the variants table in docs/replay.md, one interpolation query per grid point.
+        let sc = scene();
+        let set = ReplaySettings::default();
+        let (dt, t0, t_end) = (set.dt(), sc.t0(), sc.t_end());
+        let rec = |t: f64| sc.v_host_at(t.min(t_end));
+        let tb = sc.onset_t.unwrap();
+        let d = set.late_delay_s;
+        for variant in Variant::ALL {
+            let p = profile(&sc, variant, &set);
+            for (k, v) in p.v.iter().enumerate() {
+                let t = t0 + k as f64 * dt;
+                let want = match variant {
+                    Variant::AsRecorded => rec(t),
+                    Variant::Late if t < tb => rec(t),
+                    Variant::Late if t < tb + d => rec(tb),
+                    Variant::Late => rec(t - d),
+                    Variant::Distracted => rec(t.min(tb)),
+                };
+                assert_eq!(v.to_bits(), want.to_bits(), "{variant:?} k = {k}");
+            }
+        }
     }
 
     #[test]

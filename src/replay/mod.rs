@@ -224,8 +224,10 @@ pub struct ReplayResult {
 }
 
 /// One run of a scene: the driver alone (`Off`) or with the system controller `on` (`On`; reset first).
+#[allow(clippy::too_many_arguments)]
 pub fn run_one(
     scene: &Scene,
+    grid: &scene::Grid,
     profile: &driver::DriverProfile,
     sys: System,
     cal: &Calibration,
@@ -237,11 +239,11 @@ pub fn run_one(
     match sys {
         System::Off => {
             let mut alone = sim::DriverAlone::new(assessor, settings, cal.handover.total_privilege);
-            sim::run(scene, profile, &mut alone, &assessor, settings, trace)
+            sim::run_on_grid(scene, grid, profile, &mut alone, &assessor, settings, trace)
         }
         System::On => {
             on.reset();
-            sim::run(scene, profile, on, &assessor, settings, trace)
+            sim::run_on_grid(scene, grid, profile, on, &assessor, settings, trace)
         }
     }
 }
@@ -264,8 +266,9 @@ pub fn trace_event(
     let profile = driver::profile(&scene, variant, settings);
     let (mut off, mut on) = (Trace::new(), Trace::new());
     let mut ctl = system();
-    run_one(&scene, &profile, System::Off, cal, settings, ctl.as_mut(), Some(&mut off))?;
-    run_one(&scene, &profile, System::On, cal, settings, ctl.as_mut(), Some(&mut on))?;
+    let grid = scene.on_grid(settings.dt(), driver::n_steps(&scene, settings.dt()));
+    run_one(&scene, &grid, &profile, System::Off, cal, settings, ctl.as_mut(), Some(&mut off))?;
+    run_one(&scene, &grid, &profile, System::On, cal, settings, ctl.as_mut(), Some(&mut on))?;
     Ok(Some((scene, off, on)))
 }
 
@@ -316,6 +319,7 @@ pub fn replay_tables_with_progress(
                 Ok(s) => s,
                 Err(r) => return Ok(Err((ev.trip.clone(), ev.event_id, r))),
             };
+            let grid = scene.on_grid(settings.dt(), driver::n_steps(&scene, settings.dt()));
             let mut rows = Vec::with_capacity(variants.len() * 2);
             // Variants whose profiles coincide (events without a braking onset) give identical runs: run once.
             let mut done: Vec<(driver::DriverProfile, [RunOutcome; 2])> = Vec::new();
@@ -326,8 +330,8 @@ pub fn replay_tables_with_progress(
                     Some(o) => o,
                     None => {
                         let o = [
-                            run_one(&scene, &profile, System::Off, cal, settings, ctl.as_mut(), None)?,
-                            run_one(&scene, &profile, System::On, cal, settings, ctl.as_mut(), None)?,
+                            run_one(&scene, &grid, &profile, System::Off, cal, settings, ctl.as_mut(), None)?,
+                            run_one(&scene, &grid, &profile, System::On, cal, settings, ctl.as_mut(), None)?,
                         ];
                         done.push((profile, o.clone()));
                         o

@@ -188,6 +188,44 @@ impl Scene {
         let (i, w) = self.locate(tq);
         col[i] + w * (col[i + 1] - col[i])
     }
+    /// The lead and the recording on the simulation grid tₖ = t₀ + k·dt, k = 0…n: the same values as
+    /// [`Scene::lead_at`], [`Scene::gap_at`] and [`Scene::v_host_at`] at each tₖ (same segment, same weight), found
+    /// with one forward sweep instead of a search per query.
+    pub fn on_grid(&self, dt: f64, n: usize) -> Grid {
+        let mut g = Grid {
+            x_target: Vec::with_capacity(n + 1),
+            v_target: Vec::with_capacity(n + 1),
+            gap: Vec::with_capacity(n + 1),
+            v_host: Vec::with_capacity(n + 1),
+        };
+        let len = self.t.len();
+        let t0 = self.t0();
+        let mut cur = 0;
+        for k in 0..=n {
+            let tq = t0 + k as f64 * dt;
+            let (i, w) = if len < 2 || tq <= self.t[0] {
+                (0, 0.0)
+            } else if tq >= self.t[len - 1] {
+                (len - 2, 1.0)
+            } else {
+                while cur + 1 < len && self.t[cur + 1] <= tq {
+                    cur += 1;
+                }
+                let i = cur.min(len - 2);
+                (i, (tq - self.t[i]) / (self.t[i + 1] - self.t[i]))
+            };
+            let at = |col: &[f64]| match col.len() {
+                0 => f64::NAN,
+                1 => col[0],
+                _ => col[i] + w * (col[i + 1] - col[i]),
+            };
+            g.x_target.push(at(&self.x_target));
+            g.v_target.push(at(&self.v_target));
+            g.gap.push(at(&self.gap));
+            g.v_host.push(at(&self.v_host));
+        }
+        g
+    }
     /// Lead position and speed at time `tq` (linear between samples; clamped to the window).
     pub fn lead_at(&self, tq: f64) -> (f64, f64) {
         (self.interp(&self.x_target, tq), self.interp(&self.v_target, tq))
@@ -204,6 +242,19 @@ impl Scene {
     pub fn x_host_at(&self, tq: f64) -> f64 {
         self.interp(&self.x_host, tq)
     }
+}
+
+/// A scene sampled on the simulation grid ([`Scene::on_grid`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Grid {
+    /// Lead rear position, m.
+    pub x_target: Vec<f64>,
+    /// Lead speed, m/s.
+    pub v_target: Vec<f64>,
+    /// Recorded gap, m.
+    pub gap: Vec<f64>,
+    /// Recorded host speed, m/s.
+    pub v_host: Vec<f64>,
 }
 
 /// Bridges NaN runs of ≤ `max_s` in `col` by linear interpolation; returns the first unbridgeable run
@@ -468,6 +519,27 @@ pub(crate) mod tests {
         assert!(sc.recon_max_err_m < 1e-9, "{}", sc.recon_max_err_m);
         assert_eq!(sc.x_target[0], 30.0);
         assert!((sc.lead_at(100.05).0 - 0.5 * (sc.x_target[0] + sc.x_target[1])).abs() < 1e-12);
+    }
+
+    #[test]
+    fn grid_matches_point_queries_bit_for_bit() {
+        let (ev, mut s) = braking_lead("a", 1, Label::Dangerous, 15.0, 30.0, 4.0, 2.0, 10.0);
+        // Uneven sampling so segments and weights vary.
+        for (i, t) in s.t.iter_mut().enumerate() {
+            *t += if i % 3 == 1 { 0.03 } else { 0.0 };
+        }
+        let sc = build_scene(&ev, &s, &ReplaySettings::default()).unwrap();
+        let (dt, n) = (0.01, 1005);
+        let g = sc.on_grid(dt, n);
+        for k in 0..=n {
+            let t = sc.t0() + k as f64 * dt;
+            let (x, v) = sc.lead_at(t);
+            assert_eq!(
+                (g.x_target[k].to_bits(), g.v_target[k].to_bits(), g.gap[k].to_bits(), g.v_host[k].to_bits()),
+                (x.to_bits(), v.to_bits(), sc.gap_at(t).to_bits(), sc.v_host_at(t).to_bits()),
+                "k = {k}"
+            );
+        }
     }
 
     #[test]

@@ -12,7 +12,7 @@
 
 use super::ReplaySettings;
 use super::driver::{DriverProfile, n_steps};
-use super::scene::Scene;
+use super::scene::{Grid, Scene};
 use serde::Serialize;
 use takeover::risk::{Level, RiskAssessor};
 
@@ -175,10 +175,26 @@ pub fn run(
     ctl: &mut dyn Controller,
     assessor: &RiskAssessor,
     settings: &ReplaySettings,
+    trace: Option<&mut Trace>,
+) -> Result<RunOutcome, super::ReplayError> {
+    let dt = settings.dt();
+    let grid = scene.on_grid(dt, n_steps(scene, dt));
+    run_on_grid(scene, &grid, profile, ctl, assessor, settings, trace)
+}
+
+/// [`run`] with the scene already sampled on the simulation grid (`scene.on_grid(dt, n_steps(scene, dt))`), so
+/// that the runs of one event share it.
+pub fn run_on_grid(
+    scene: &Scene,
+    grid: &Grid,
+    profile: &DriverProfile,
+    ctl: &mut dyn Controller,
+    assessor: &RiskAssessor,
+    settings: &ReplaySettings,
     mut trace: Option<&mut Trace>,
 ) -> Result<RunOutcome, super::ReplayError> {
     let dt = settings.dt();
-    let n = n_steps(scene, dt);
+    let n = n_steps(scene, dt).min(grid.x_target.len().saturating_sub(1));
     let t0 = scene.t0();
     let mut x_h = 0.0_f64;
     let mut v_h = scene.v_host.first().copied().unwrap_or(0.0);
@@ -207,10 +223,10 @@ pub fn run(
     };
     for k in 0..=n {
         let t = t0 + k as f64 * dt;
-        let (x_t, v_t) = scene.lead_at(t);
+        let (x_t, v_t) = (grid.x_target[k], grid.v_target[k]);
         let gap = x_t - x_h;
         out.min_gap = out.min_gap.min(gap);
-        out.gap_err_max_m = out.gap_err_max_m.max((gap - scene.gap_at(t)).abs());
+        out.gap_err_max_m = out.gap_err_max_m.max((gap - grid.gap[k]).abs());
         out.v_end = v_h;
         out.sim_s = t - t0;
         if gap <= 0.0 {
@@ -273,9 +289,9 @@ pub fn run(
             tr.push(TraceSample {
                 t,
                 gap,
-                gap_rec: scene.gap_at(t),
+                gap_rec: grid.gap[k],
                 v_host: obs.v_host,
-                v_rec: scene.v_host_at(t),
+                v_rec: grid.v_host[k],
                 v_target: v_t,
                 accel: a,
                 u_d: cmd.u_d,
