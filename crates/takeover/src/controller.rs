@@ -403,6 +403,19 @@ impl NashMpc {
     pub fn gain_cache_stats(&self) -> GainCacheStats {
         self.cache.stats()
     }
+    /// Solves the Nash gains of every κ the online privilege machine can produce (its lattice, 601 values for
+    /// the paper's durations at T = 0.01 s; [`crate::privilege`]) at weights λ and stores them in the gain table,
+    /// so that no later step solves (bounded step time; clones start with a full table). Returns how many were
+    /// solved (0 for a scripted κ or durations without a lattice). ≈ 24 µs each in release.
+    pub fn prefill_lattice(
+        &mut self,
+        privilege: &PrivilegeSource,
+        lambda: (f64, f64),
+    ) -> Result<usize, ControllerError> {
+        let kappas = privilege.lattice_kappas(self.settings.dt);
+        self.prefill(kappas.map(|k| (k, lambda)))
+    }
+
     /// Solves and stores the gains of every weight set in `weights` not yet in the table (e.g. every κ of the
     /// privilege lattice, so that no step of a later ramp has to solve: bounded step time, and clones of this
     /// controller start with a full table). Returns how many were solved. The gains in use are unchanged;

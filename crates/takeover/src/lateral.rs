@@ -201,14 +201,9 @@ impl LateralController {
     pub fn distance(&self) -> f64 {
         self.distance
     }
-    /// Solves the Nash gains of every κ the online privilege machine can produce (its lattice, 601 values for
-    /// the paper's durations at T = 0.01 s; [`crate::privilege`]) with this controller's λ, and stores them in
-    /// the gain table, so that no later step solves (bounded step time; clones start with a full table).
-    /// Returns how many were solved (0 for a scripted κ or durations without a lattice). ≈ 24 µs each in release.
+    /// [`NashMpc::prefill_lattice`] for this controller's privilege machine and λ: after it no step solves.
     pub fn prefill_gain_table(&mut self) -> Result<usize, ControllerError> {
-        let lambda = (self.settings.lambda[0], self.settings.lambda[1]);
-        let kappas = self.privilege.lattice_kappas(self.settings.mpc.dt);
-        self.mpc.prefill(kappas.map(|k| (k, lambda)))
+        self.mpc.prefill_lattice(&self.privilege, (self.settings.lambda[0], self.settings.lambda[1]))
     }
     /// Back to t = 0, distance 0, κ₁ = Λ, σ = 0 and no return plan, ready for a new run. The model (at the last
     /// speed) and its Nash-gain table are kept — a new speed at the next step rebuilds the model and clears the

@@ -142,14 +142,9 @@ impl LongitudinalController {
     pub fn mpc(&self) -> &NashMpc {
         &self.mpc
     }
-    /// Solves the Nash gains of every κ the online privilege machine can produce (its lattice, 601 values for
-    /// the paper's durations at T = 0.01 s; [`crate::privilege`]) with this controller's λ, and stores them in
-    /// the gain table, so that no later step solves (bounded step time; clones start with a full table).
-    /// Returns how many were solved (0 for a scripted κ or durations without a lattice). ≈ 24 µs each in release.
+    /// [`NashMpc::prefill_lattice`] for this controller's privilege machine and λ: after it no step solves.
     pub fn prefill_gain_table(&mut self) -> Result<usize, ControllerError> {
-        let lambda = (self.settings.lambda[0], self.settings.lambda[1]);
-        let kappas = self.privilege.lattice_kappas(self.settings.mpc.dt);
-        self.mpc.prefill(kappas.map(|k| (k, lambda)))
+        self.mpc.prefill_lattice(&self.privilege, (self.settings.lambda[0], self.settings.lambda[1]))
     }
     /// Back to t = 0, κ₁ = Λ and σ = 0, ready for a new run with the same settings. The model has not changed,
     /// so the Nash-gain table is kept: gains are a function of the weights' bits alone, and a replay that reuses
