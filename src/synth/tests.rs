@@ -54,8 +54,25 @@ fn default_trip_has_the_mix_and_valid_channels() {
     let on_grid = frames.iter().filter(|t| trip.ego.t.binary_search_by(|e| e.total_cmp(t)).is_ok()).count();
     assert!(on_grid * 10 < frames.len());
     // ADAS stretches exist and ghosts were made with their own ids.
-    assert!(trip.ego.adas.as_ref().expect("adas").iter().any(|&a| a));
+    let adas = trip.ego.adas.as_ref().expect("adas");
+    assert!(adas.iter().any(|&a| a));
     assert!(truth.nonevents.iter().any(|n| n.what == "adas"));
+    // The logged flag covers each ADAS stretch of the truth (it once covered only the 2 s before the lead was
+    // acquired), and no brake pedal is pressed while the ACC drives.
+    let brake = trip.ego.brake.as_ref().expect("brake");
+    for w in truth.nonevents.iter().filter(|n| n.what == "adas") {
+        let inside: Vec<usize> =
+            (0..trip.ego.t.len()).filter(|&k| (w.t_start..=w.t_end).contains(&trip.ego.t[k])).collect();
+        let on = inside.iter().filter(|&&k| adas[k]).count();
+        assert!(
+            on * 100 >= inside.len() * 99,
+            "adas on for {on} of {} samples in [{}, {}]",
+            inside.len(),
+            w.t_start,
+            w.t_end
+        );
+        assert!(inside.iter().all(|&k| !brake[k]), "pedal pressed under ACC in [{}, {}]", w.t_start, w.t_end);
+    }
     // Every event id is 1..n in time order; cut-ins have crossings, car following none.
     for (i, r) in rows.iter().enumerate() {
         assert_eq!(r.event_id as usize, i + 1);

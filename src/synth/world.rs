@@ -379,6 +379,8 @@ fn build_following<R: Rng + ?Sized>(
     };
     let mut drv = draw_driver(rng, s, v_start, b_clamp);
     if acc {
+        // The ACC drives (no pedal logic) and the log's `adas` flag is on for the whole stretch.
+        drv.acc = true;
         drv.reaction_s = s.driver.acc_reaction_s;
         drv.t_hw = s.driver.acc_time_headway_s;
     }
