@@ -7,7 +7,7 @@
 //! - figures `DIR/replay_event_<n>.svg|png` (the worst events by impact speed of the driver alone, for the
 //!   most demanding variant asked for) and `DIR/replay_impact_reduction.svg|png`.
 //!
-//! Skipped events (too short, no lead data, lead lost, drifting reconstruction) are warnings naming trip and
+//! Skipped events (too short, no lead data, lead lost, gap and lead speed disagreeing) are warnings naming trip and
 //! event (exit code 3); with `--strict` the first one is an error.
 
 use crate::cli::Ctx;

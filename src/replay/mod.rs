@@ -5,9 +5,9 @@
 //! assessment), with the lead (or cutting) target moving as recorded. The data path per event is:
 //!
 //! 1. [`scene`]: event series → [`scene::Scene`] — recorded host speed, the target's absolute speed and its
-//!    position integrated from that speed, anchored at the initial gap and checked against the recorded gap;
-//!    events too short, without lead data, with the lead lost mid-event or with a reconstruction that drifts are
-//!    refused with a [`scene::SkipReason`] (never replayed on invented data).
+//!    position anchored on the recorded gap (recorded host position + gap), checked against the integral of its
+//!    speed; events too short, without lead data, with the lead lost mid-event or whose gap and lead speed
+//!    disagree are refused with a [`scene::SkipReason`] (never replayed on invented data).
 //! 2. [`driver`]: the driver variants (counterfactuals) as a desired-speed profile: `as-recorded`, `late`
 //!    (recorded braking shifted later by a reaction delay), `distracted` (no braking response at all).
 //! 3. [`sim`]: the longitudinal plant (eq. 14, exact zero-order hold, actuator limits) driven by a

@@ -56,8 +56,11 @@ pub enum SkipReason {
     LeadLost {
         /// First missing sample, s.
         t: f64,
-        /// How long it stays missing, s (to the window end when it never comes back).
+        /// How long there is no lead data: from the last sample with data before the loss to the first one after
+        /// it (the span a linear bridge would have to cover; to the window end when it never comes back), s.
         duration_s: f64,
+        /// `max_lead_dropout_s`, s.
+        max_s: f64,
     },
     /// Host speed or time is missing or not finite.
     BadHost {
@@ -106,9 +109,10 @@ impl std::fmt::Display for SkipReason {
                 write!(f, "too short to replay: {duration_s:.2} s < min_event_s = {min_s} s")
             }
             Self::NoLeadAtStart { t } => write!(f, "missing lead data (gap or target speed) at the start t = {t:.2} s"),
-            Self::LeadLost { t, duration_s } => {
-                write!(f, "lead lost mid-event at t = {t:.2} s for {duration_s:.2} s (more than max_lead_dropout_s)")
-            }
+            Self::LeadLost { t, duration_s, max_s } => write!(
+                f,
+                "lead lost mid-event at t = {t:.2} s: no lead data for {duration_s:.3} s (max_lead_dropout_s = {max_s} s)"
+            ),
             Self::BadHost { t, column, value } => write!(f, "host column {column} = {value} at t = {t:.2} s"),
             Self::BadTime { t, step_s } => {
                 write!(f, "time not strictly increasing or with a hole at t = {t:.2} s (step {step_s:.3} s)")
@@ -274,12 +278,13 @@ fn bridge(t: &[f64], col: &mut [f64], max_s: f64) -> Result<(), (f64, f64)> {
         // Run [start, i) is missing.
         if start == 0 || i == n {
             let end_t = if i < n { t[i] } else { t[n - 1] };
-            return Err((t[start], end_t - t[start]));
+            let from = if start > 0 { t[start - 1] } else { t[start] };
+            return Err((t[start], end_t - from));
         }
         let (ta, tb) = (t[start - 1], t[i]);
         let missing = tb - ta;
         if missing > max_s + 1e-9 {
-            return Err((t[start], t[i] - t[start]));
+            return Err((t[start], missing));
         }
         let (ya, yb) = (col[start - 1], col[i]);
         for j in start..i {
@@ -410,7 +415,7 @@ pub fn build_scene(ev: &Event, s: &EventSeries, settings: &ReplaySettings) -> Re
         (a, b) => a.or(b),
     };
     if let Some((lt, d)) = lost {
-        return Err(SkipReason::LeadLost { t: lt, duration_s: d });
+        return Err(SkipReason::LeadLost { t: lt, duration_s: d, max_s: settings.max_lead_dropout_s });
     }
     // Recorded ego position (trapezoidal), the lead anchored on the recorded gap, and the lead's own speed
     // integral for the consistency check.

@@ -90,6 +90,9 @@ fn synth_system_avoids_distracted_collisions_and_rarely_escalates_on_normal_even
     assert!(n_normal >= 10, "too few normal events ({n_normal})");
     let beyond = rec_normal["beyond_rl1_rate"].as_f64().unwrap();
     assert!(beyond <= MAX_BEYOND_RL1_RATE, "normal events: system beyond RL1 on {beyond:.3} of {n_normal}");
+    // Nor does it brake there on its own authority (u_A braking while κ₂ > 0): same bound, measured 1 of 216.
+    let braked = rec_normal["system_braked_rate"].as_f64().unwrap();
+    assert!(braked <= MAX_BEYOND_RL1_RATE, "normal events: system intervened on {braked:.3} of {n_normal}");
     // The system never turns a clear normal event into a collision.
     assert_eq!(rec_normal["new_collisions"].as_u64(), Some(0));
 }

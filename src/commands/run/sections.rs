@@ -262,7 +262,7 @@ pub fn replay(dir: &Path) -> Option<Section> {
         t.rows.push(r);
     }
     let mut paragraphs = vec![format!(
-        "{} events replayed, {} skipped (too short, missing lead data, or lead lost).",
+        "{} events replayed, {} skipped (too short, missing lead data, lead lost, or gap and lead speed disagreeing).",
         cell(v.get("events_replayed")),
         cell(v.get("events_skipped"))
     )];
