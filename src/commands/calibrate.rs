@@ -5,7 +5,6 @@
 use crate::cli::Ctx;
 use crate::error::Outcome;
 use anyhow::Context;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// Arguments of `ndrisk calibrate`.
@@ -27,19 +26,9 @@ pub fn report_path(out: &Path) -> PathBuf {
     out.with_file_name(format!("{stem}.report.json"))
 }
 
-/// Writes `bytes` to `path` through a temporary file in the same folder and a rename.
+/// Writes `bytes` to `path` atomically ([`crate::atomic::write_file`]); the error names the file.
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create folder {}", dir.display()))?;
-    let mut tmp = crate::atomic::temp_file_in(&dir)
-        .with_context(|| format!("cannot create a temporary file in {}", dir.display()))?;
-    tmp.write_all(bytes).with_context(|| format!("cannot write {}", path.display()))?;
-    tmp.as_file().sync_all().with_context(|| format!("cannot write {}", path.display()))?;
-    tmp.persist(path).map_err(|e| e.error).with_context(|| format!("cannot write {}", path.display()))?;
-    Ok(())
+    crate::atomic::write_file(path, bytes).with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// Run the command.

@@ -21,7 +21,6 @@ use anyhow::Context;
 use rayon::prelude::*;
 use serde::Serialize;
 use std::collections::{BTreeMap, BTreeSet};
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// Arguments of `ndrisk extract`.
@@ -127,12 +126,8 @@ fn input_bytes(src: &TripSource) -> u64 {
 }
 
 fn write_json_atomic(path: &Path, value: &impl Serialize) -> anyhow::Result<()> {
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let mut tmp = crate::atomic::temp_file_in(dir).with_context(|| format!("cannot write {}", path.display()))?;
-    serde_json::to_writer_pretty(&mut tmp, value).with_context(|| format!("cannot write {}", path.display()))?;
-    tmp.write_all(b"\n").with_context(|| format!("cannot write {}", path.display()))?;
-    tmp.persist(path).with_context(|| format!("cannot write {}", path.display()))?;
-    Ok(())
+    let json = serde_json::to_string_pretty(value).with_context(|| format!("cannot write {}", path.display()))?;
+    super::calibrate::write_atomic(path, format!("{json}\n").as_bytes())
 }
 
 /// Run the command.

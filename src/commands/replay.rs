@@ -10,13 +10,13 @@
 //! Skipped events (too short, no lead data, lead lost, gap and lead speed disagreeing) are warnings naming trip and
 //! event (exit code 3); with `--strict` the first one is an error.
 
+use super::calibrate::write_atomic;
 use crate::cli::Ctx;
 use crate::error::{Outcome, UsageError};
 use crate::replay::{self, ReplaySettings, System, Variant, summary};
 use crate::report::plots::render;
 use crate::report::replay_plots::{EventReplayFigure, ReductionHistogram};
 use anyhow::Context;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// Arguments of `ndrisk replay`.
@@ -50,19 +50,6 @@ struct SummaryFile<'a> {
     settings: &'a ReplaySettings,
     #[serde(flatten)]
     summary: &'a summary::ReplaySummary,
-}
-
-fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create folder {}", dir.display()))?;
-    let mut tmp = crate::atomic::temp_file_in(&dir)
-        .with_context(|| format!("cannot create a temporary file in {}", dir.display()))?;
-    tmp.write_all(bytes).with_context(|| format!("cannot write {}", path.display()))?;
-    tmp.persist(path).map_err(|e| e.error).with_context(|| format!("cannot write {}", path.display()))?;
-    Ok(())
 }
 
 fn parse_variants(v: &[String]) -> anyhow::Result<Vec<Variant>> {

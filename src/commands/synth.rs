@@ -11,7 +11,6 @@ use crate::error::{Outcome, UsageError};
 use crate::synth::{self, Profile, TripTruth};
 use anyhow::Context;
 use rayon::prelude::*;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// Output formats.
@@ -46,21 +45,9 @@ pub struct Args {
     pub profile: Profile,
 }
 
-/// Write `text` to `path` atomically (temp file in the same folder, then rename).
+/// Write `text` to `path` atomically.
 fn write_atomic(path: &Path, text: &str) -> anyhow::Result<()> {
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let mut tmp =
-        crate::atomic::temp_file_in(dir).with_context(|| format!("cannot create a temp file in {}", dir.display()))?;
-    tmp.write_all(text.as_bytes()).with_context(|| format!("cannot write {}", path.display()))?;
-    tmp.persist(path).with_context(|| format!("cannot write {}", path.display()))?;
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        // Temp files are created 0600; the outputs are ordinary readable files.
-        std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o644))
-            .with_context(|| format!("cannot set permissions of {}", path.display()))?;
-    }
-    Ok(())
+    super::calibrate::write_atomic(path, text.as_bytes())
 }
 
 /// Run the command.

@@ -93,15 +93,14 @@ pub fn render<F: Figure>(fig: &F, stem: &Path, size: (u32, u32)) -> Result<Figur
     };
     write_atomic(&svg_path, svg.as_bytes()).map_err(io(&svg_path))?;
     // The bitmap backend picks the encoder from the extension: the temporary file must end in `.png`.
-    let dir = png_path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let tmp = tempfile::Builder::new().prefix(".ndrisk-").suffix(".png").tempfile_in(dir).map_err(io(&png_path))?;
+    let dir = crate::atomic::parent_dir(&png_path);
+    let tmp = crate::atomic::temp_file_with_suffix_in(dir, ".png").map_err(io(&png_path))?;
     {
         let root = BitMapBackend::new(tmp.path(), size).into_drawing_area();
         root.fill(&WHITE).map_err(|e| draw_err(e.into()))?;
         fig.draw(&root).map_err(draw_err)?;
         root.present().map_err(|e| draw_err(e.into()))?;
     }
-    super::publish_permissions(tmp.as_file()).map_err(io(&png_path))?;
     tmp.persist(&png_path).map_err(|e| io(&png_path)(e.error))?;
     Ok(FigureFiles { svg_path, png_path, svg })
 }
