@@ -14,7 +14,7 @@
 //! the variant's own braking start on, never for `distracted`.
 
 use super::ReplaySettings;
-use super::scene::Scene;
+use super::scene::{Grid, Scene};
 use serde::{Deserialize, Serialize};
 
 /// A driver variant.
@@ -93,18 +93,29 @@ pub fn n_steps(scene: &Scene, dt: f64) -> usize {
     if n.is_finite() && n > 0.0 { n as usize } else { 0 }
 }
 
+/// Grid points a profile needs: the run's n_steps + 1 and the MPC preview N_p beyond them.
+pub fn profile_len(scene: &Scene, settings: &ReplaySettings) -> usize {
+    n_steps(scene, settings.dt()) + 1 + settings.controller.mpc.np
+}
+
 /// The desired-speed profile of `variant` on the scene's simulation grid.
 pub fn profile(scene: &Scene, variant: Variant, settings: &ReplaySettings) -> DriverProfile {
+    let grid = scene.on_grid(settings.dt(), profile_len(scene, settings).saturating_sub(1));
+    profile_on_grid(scene, &grid, variant, settings)
+}
+
+/// [`profile`] with the scene already sampled on the grid (`scene.on_grid(dt, profile_len − 1)`, shared by the
+/// variants and runs of one event).
+pub fn profile_on_grid(scene: &Scene, grid: &Grid, variant: Variant, settings: &ReplaySettings) -> DriverProfile {
     let dt = settings.dt();
     let t0 = scene.t0();
     let t_end = scene.t_end();
-    let len = n_steps(scene, dt) + 1 + settings.controller.mpc.np;
+    let len = profile_len(scene, settings);
     let onset = scene.onset_t;
     let rec = |t: f64| scene.v_host_at(t.min(t_end));
-    // The recording on the grid itself (one sweep; bit-identical to rec(t₀ + k·dt), clamped past the end the
-    // same way), so only shifted queries need a search.
-    let on_grid = scene.on_grid(dt, len.saturating_sub(1)).v_host;
-    let rec_k = |k: usize, t: f64| on_grid.get(k).copied().unwrap_or_else(|| rec(t));
+    // The recording on the grid itself (bit-identical to rec(t₀ + k·dt), clamped past the end the same way), so
+    // only shifted queries need a search.
+    let rec_k = |k: usize, t: f64| grid.v_host.get(k).copied().unwrap_or_else(|| rec(t));
     let mut v = Vec::with_capacity(len);
     for k in 0..len {
         let t = t0 + k as f64 * dt;

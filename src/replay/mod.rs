@@ -319,12 +319,13 @@ pub fn replay_tables_with_progress(
                 Ok(s) => s,
                 Err(r) => return Ok(Err((ev.trip.clone(), ev.event_id, r))),
             };
-            let grid = scene.on_grid(settings.dt(), driver::n_steps(&scene, settings.dt()));
+            // One sweep of the recording for all variants and runs (profiles look N_p beyond the last step).
+            let grid = scene.on_grid(settings.dt(), driver::profile_len(&scene, settings).saturating_sub(1));
             let mut rows = Vec::with_capacity(variants.len() * 2);
             // Variants whose profiles coincide (events without a braking onset) give identical runs: run once.
             let mut done: Vec<(driver::DriverProfile, [RunOutcome; 2])> = Vec::new();
             for &variant in variants {
-                let profile = driver::profile(&scene, variant, settings);
+                let profile = driver::profile_on_grid(&scene, &grid, variant, settings);
                 let cached = done.iter().find(|(p, _)| *p == profile).map(|(_, o)| o.clone());
                 let outs = match cached {
                     Some(o) => o,

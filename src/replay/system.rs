@@ -42,12 +42,16 @@ impl Controller for TakeoverSystem {
     }
 }
 
-/// A factory of system-on controllers for [`super::replay_tables`]: checks the controller settings once, then
-/// builds one controller per worker thread (reset between runs, so its Nash-gain cache carries over).
+/// A factory of system-on controllers for [`super::replay_tables`]: checks the controller settings and fills its
+/// Nash-gain table once, then hands out copies, one per worker job (reset between runs).
 pub fn factory(
     cal: &Calibration,
     settings: &ReplaySettings,
 ) -> Result<impl Fn() -> Box<dyn Controller> + Sync, ControllerError> {
-    let proto = TakeoverSystem::new(cal, settings)?;
+    let mut proto = TakeoverSystem::new(cal, settings)?;
+    // Solve the Nash gains of every κ the privilege machine can reach once (601 values for the paper's ramps,
+    // ≈ 15 ms), so that no run solves on its ramps; gains are a function of the weights alone, so results do not
+    // change, only the time.
+    proto.ctl.prefill_gain_table()?;
     Ok(move || Box::new(proto.clone()) as Box<dyn Controller>)
 }
