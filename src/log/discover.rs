@@ -1,5 +1,6 @@
-//! Finding trips under a folder: a folder holding `ego.csv` is a CSV trip (not searched further), every
-//! `*.mcap` file is an MCAP trip. Recursive, sorted by path, so the order is the same on every machine.
+//! Finding trips under a folder: a folder holding `ego.csv` (or the ego file a mapping names, `[ego] file`) is a
+//! CSV trip (not searched further), every other `*.mcap` file is an MCAP trip. Recursive, sorted by path, so the order is the same on every
+//! machine.
 
 use super::error::LogError;
 use std::path::{Path, PathBuf};
@@ -33,8 +34,16 @@ fn is_mcap(p: &Path) -> bool {
     p.extension().is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
 }
 
+/// Name of the ego file that marks a CSV trip folder.
+pub const EGO_CSV: &str = "ego.csv";
+
 /// All trips under `root` (or `root` itself when it is a trip folder or an `.mcap` file).
 pub fn find_trips(root: &Path) -> Result<Vec<TripSource>, LogError> {
+    find_trips_with(root, EGO_CSV)
+}
+
+/// [`find_trips`] where a CSV trip folder is one holding `ego_file` (a mapping's `[ego] file`).
+pub fn find_trips_with(root: &Path, ego_file: &str) -> Result<Vec<TripSource>, LogError> {
     let meta = std::fs::metadata(root).map_err(|e| LogError::io(root.display(), e))?;
     let mut out = Vec::new();
     if meta.is_file() {
@@ -43,14 +52,16 @@ pub fn find_trips(root: &Path) -> Result<Vec<TripSource>, LogError> {
         }
         return Ok(out);
     }
-    walk(root, 0, &mut out)?;
+    walk(root, ego_file, 0, &mut out)?;
     out.sort_by(|a, b| a.path().cmp(b.path()));
     Ok(out)
 }
 
-fn walk(dir: &Path, depth: usize, out: &mut Vec<TripSource>) -> Result<(), LogError> {
-    if dir.join("ego.csv").is_file() {
+fn walk(dir: &Path, ego_file: &str, depth: usize, out: &mut Vec<TripSource>) -> Result<(), LogError> {
+    if dir.join(ego_file).is_file() {
+        // A trip folder is a leaf: its subfolders (camera frames, raw dumps, …) are not searched.
         out.push(TripSource::CsvDir(dir.to_path_buf()));
+        return Ok(());
     }
     if depth >= MAX_DEPTH {
         return Ok(());
@@ -68,7 +79,7 @@ fn walk(dir: &Path, depth: usize, out: &mut Vec<TripSource>) -> Result<(), LogEr
             continue;
         }
         if p.is_dir() {
-            walk(&p, depth + 1, out)?;
+            walk(&p, ego_file, depth + 1, out)?;
         } else if p.is_file() && is_mcap(&p) {
             out.push(TripSource::Mcap(p));
         }
@@ -104,5 +115,15 @@ mod tests {
         );
         assert_eq!(find_trips(&r.join("a/x.mcap")).unwrap(), vec![TripSource::Mcap(r.join("a/x.mcap"))]);
         assert!(find_trips(&r.join("nope")).unwrap_err().to_string().contains("nope"));
+        // Nothing inside a trip folder is a trip of its own.
+        std::fs::create_dir_all(r.join("a/trip1/inner")).unwrap();
+        std::fs::write(r.join("a/trip1/inner/ego.csv"), "t,speed\n").unwrap();
+        std::fs::write(r.join("a/trip1/video.mcap"), b"").unwrap();
+        assert_eq!(find_trips(&r.join("a")).unwrap().len(), 2);
+        // A mapping that renames the ego file finds folders by that name instead.
+        std::fs::create_dir_all(r.join("c/trip3")).unwrap();
+        std::fs::write(r.join("c/trip3/can.csv"), "t,VehicleSpeed\n").unwrap();
+        assert_eq!(find_trips_with(&r.join("c"), "can.csv").unwrap(), vec![TripSource::CsvDir(r.join("c/trip3"))]);
+        assert!(find_trips(&r.join("c")).unwrap().is_empty());
     }
 }

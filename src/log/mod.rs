@@ -26,7 +26,7 @@ pub(crate) mod test_util;
 pub mod trip;
 pub mod validate;
 
-pub use discover::{TripSource, find_trips};
+pub use discover::{EGO_CSV, TripSource, find_trips, find_trips_with};
 pub use error::{LogError, Problem};
 pub use mapping::Mapping;
 pub use trip::{EgoChannel, LaneChannel, TargetChannel, TargetClass, Trip, TripMeta};

@@ -236,3 +236,22 @@ fn no_trips_is_an_error() {
     assert_eq!(out.status.code(), Some(1), "{se}");
     assert!(se.contains("no trips"), "{se}");
 }
+
+#[test]
+fn mapping_that_renames_the_ego_file_is_used_to_find_trips() {
+    let d = tempfile::tempdir().unwrap();
+    write_csv(d.path(), "renamed", &clean_trip("renamed"));
+    std::fs::rename(d.path().join("renamed/ego.csv"), d.path().join("renamed/can.csv")).unwrap();
+    let mapping = d.path().join("mapping.toml");
+    std::fs::write(&mapping, "[ego]\nfile = \"can.csv\"\n").unwrap();
+    let root = d.path().display().to_string();
+    let out = ndrisk(&["validate", &root, "--mapping", &mapping.display().to_string()]);
+    let (so, se) = text(&out);
+    assert_eq!(out.status.code(), Some(0), "{so}\n{se}");
+    assert!(so.contains("renamed: ok") && so.contains("validated 1 trip(s)"), "{so}");
+    // Without the mapping there is no trip folder, and the message says what one is.
+    let out = ndrisk(&["validate", &root]);
+    let (_, se) = text(&out);
+    assert_ne!(out.status.code(), Some(0));
+    assert!(se.contains("a folder with ego.csv or an .mcap file"), "{se}");
+}
