@@ -16,7 +16,7 @@ use crate::error::Outcome;
 use crate::events::spill::Spill;
 use crate::events::{self, EventKind, Label, TripEvents, label};
 use crate::log::validate::validate_trip_with;
-use crate::log::{EGO_CSV, Mapping, TripSource, find_trips_with, read_trip};
+use crate::log::{Mapping, TripSource, read_trip};
 use anyhow::Context;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -133,10 +133,7 @@ fn write_json_atomic(path: &Path, value: &impl Serialize) -> anyhow::Result<()> 
 /// Run the command.
 pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let started = std::time::Instant::now();
-    let mapping = match &args.mapping {
-        Some(p) => Some(Mapping::load(p).with_context(|| format!("cannot use mapping {}", p.display()))?),
-        None => None,
-    };
+    let (mapping, sources) = super::mapping_and_trips(&args.logs, args.mapping.as_deref())?;
     let overrides = match &args.labels {
         Some(p) => {
             let text =
@@ -145,12 +142,6 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         }
         None => None,
     };
-    let ego_file = mapping.as_ref().and_then(|m| m.ego.file.as_deref()).unwrap_or(EGO_CSV);
-    let sources = find_trips_with(&args.logs, ego_file)
-        .with_context(|| format!("cannot search {} for trips", args.logs.display()))?;
-    if sources.is_empty() {
-        anyhow::bail!("no trips under {} (a trip is a folder with {ego_file} or an .mcap file)", args.logs.display());
-    }
     // Series go to spill files as each trip finishes; only event and onset rows stay in memory.
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     let spill = Spill::new_in(&args.out)

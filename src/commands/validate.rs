@@ -5,8 +5,7 @@
 
 use crate::cli::Ctx;
 use crate::error::Outcome;
-use crate::log::{EGO_CSV, Mapping, Problem, find_trips_with, validate::check_source};
-use anyhow::Context;
+use crate::log::{Problem, validate::check_source};
 use rayon::prelude::*;
 use std::path::PathBuf;
 
@@ -22,16 +21,7 @@ pub struct Args {
 
 /// Run the command.
 pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
-    let mapping = match &args.mapping {
-        Some(p) => Some(Mapping::load(p).with_context(|| format!("cannot use mapping {}", p.display()))?),
-        None => None,
-    };
-    let ego_file = mapping.as_ref().and_then(|m| m.ego.file.as_deref()).unwrap_or(EGO_CSV);
-    let sources = find_trips_with(&args.logs, ego_file)
-        .with_context(|| format!("cannot search {} for trips", args.logs.display()))?;
-    if sources.is_empty() {
-        anyhow::bail!("no trips under {} (a trip is a folder with {ego_file} or an .mcap file)", args.logs.display());
-    }
+    let (mapping, sources) = super::mapping_and_trips(&args.logs, args.mapping.as_deref())?;
     let settings = &ctx.config.ingest.validate;
     let bar = crate::progress::bar(sources.len() as u64, "validate");
     let check = |s: &crate::log::TripSource| {
