@@ -2,10 +2,11 @@
 //! tables, sorted by (trip, event_id) so the result does not depend on the order trips finished in.
 
 use super::align::{self, TimeProblem};
-use super::car_following::{episodes, phases_within, strongest};
+use super::car_following::{episodes, phases_within, strongest, windows};
+use super::lead::LeadSegment;
 use super::measures::{SeriesInput, minima, sample_at, series};
 use super::model::{Event, EventKind, EventSeries, EventTables, Onset};
-use super::onset::{derive_accel, phases_from_accel, phases_from_brake, smooth};
+use super::onset::{BrakingPhase, derive_accel, phases_from_accel, phases_from_brake, smooth};
 use super::{EventSettings, cut_in, label, lead};
 use crate::log::{IngestSettings, Trip};
 
@@ -149,6 +150,25 @@ struct Draft {
     lead_id: i64,
     rows: Vec<Option<usize>>,
     crossing_t: Option<f64>,
+    /// The braking phases that label the event (a braking event: its own; a cut-in: all in its window).
+    phases: Vec<BrakingPhase>,
+    /// The onset reported for the event.
+    chosen: Option<BrakingPhase>,
+}
+
+/// The cut-in `c` ends at most `cut_in_post_s` after its crossing; the rest of its rows (the cutting car
+/// followed as the lead) goes back to car following.
+fn bound_cut_in(t: &[f64], c: &mut cut_in::CutIn, s: &EventSettings) -> Option<LeadSegment> {
+    let limit = c.crossing_t + s.cut_in_post_s;
+    let keep = t[c.first..=c.last].partition_point(|&x| x <= limit + align::TIME_EPS);
+    if keep == 0 || keep > c.last - c.first {
+        return None;
+    }
+    let rest = c.rows.split_off(keep);
+    let first = c.first + keep;
+    let (last, first_id) = (c.last, c.id);
+    c.last = first - 1;
+    rest.iter().any(Option::is_some).then(|| LeadSegment { first, last, first_id, rows: rest, id_switches: 0 })
 }
 
 /// Extract the events of one trip (pure; see the module docs of [`crate::events`]).
@@ -207,28 +227,37 @@ pub fn extract_trip(trip: &Trip, settings: &EventSettings, ingest: &IngestSettin
             following.push(g);
         }
     }
-    for g in episodes(t, following, s) {
-        drafts.push(Draft {
-            kind: EventKind::CarFollowing,
-            first: g.first,
-            last: g.last,
-            lead_id: g.first_id,
-            rows: g.rows,
-            crossing_t: None,
-        });
-    }
-    for c in cuts {
-        if c.provisional && t[c.last] - c.entry_t < s.cut_in_min_in_lane_s - align::TIME_EPS {
-            continue; // lost inside the lane and not continued by a lead segment
-        }
+    cuts.retain(|c| !c.provisional || t[c.last] - c.entry_t >= s.cut_in_min_in_lane_s - align::TIME_EPS);
+    for mut c in cuts {
+        following.extend(bound_cut_in(t, &mut c, s));
+        let phases_in = phases_within(&phases, t[c.first], t[c.last]);
         drafts.push(Draft {
             kind: EventKind::CutIn,
             first: c.first,
             last: c.last,
             lead_id: c.id,
+            chosen: strongest(&phases_in),
+            phases: phases_in,
             rows: c.rows,
             crossing_t: Some(c.crossing_t),
         });
+    }
+    for g in episodes(t, following, s) {
+        for w in windows(t, &a_s, g.first, g.last, &phases, s) {
+            let rows = g.rows[w.first - g.first..=w.last - g.first].to_vec();
+            // The track seen first in the window (the lead may have switched ids since the episode began).
+            let lead_id = rows.iter().flatten().next().map_or(g.first_id, |&r| trip.targets.id[r]);
+            drafts.push(Draft {
+                kind: EventKind::CarFollowing,
+                first: w.first,
+                last: w.last,
+                lead_id,
+                rows,
+                crossing_t: None,
+                phases: w.phase.into_iter().collect(),
+                chosen: w.phase,
+            });
+        }
     }
     drafts.sort_by(|a, b| t[a.first].total_cmp(&t[b.first]).then(a.kind.cmp(&b.kind)).then(a.lead_id.cmp(&b.lead_id)));
 
@@ -243,13 +272,12 @@ pub fn extract_trip(trip: &Trip, settings: &EventSettings, ingest: &IngestSettin
     for (num, d) in drafts.into_iter().enumerate() {
         let event_id = u32::try_from(num + 1).unwrap_or(u32::MAX);
         let (t0, t1) = (t[d.first], t[d.last]);
-        let inside = phases_within(&phases, t0, t1);
-        let chosen = strongest(&inside);
+        let chosen = d.chosen;
         let ser = series(&inp, &id, event_id, d.first, &d.rows);
         let (min_ttc, min_tm, min_thw) = minima(&ser, d.crossing_t.unwrap_or(t0));
         let peak_decel = a_s[d.first..=d.last].iter().filter(|x| x.is_finite()).fold(0.0_f64, |m, &x| m.max(-x));
         let adas_any = adas[d.first..=d.last].iter().any(|&x| x);
-        let lab = label::label(&inside, peak_decel, adas_any, s);
+        let lab = label::label(&d.phases, peak_decel, adas_any, s);
         let at_onset = chosen.and_then(|p| sample_at(&ser, p.onset_t, s.bridge_s));
         let section_at_onset = match (d.kind, at_onset) {
             (EventKind::CutIn, Some(j)) => {
@@ -369,7 +397,10 @@ mod tests {
         assert_eq!((o.v_host, o.v_target, o.gap), (15.0, 14.0, 25.0));
         assert!((o.ittc - 0.04).abs() < 1e-12 && (o.thw - 25.0 / 15.0).abs() < 1e-12);
         assert!((o.tm - (25.0 + 196.0 / 14.0 - 225.0 / 14.0) / 15.0).abs() < 1e-12);
-        assert_eq!(r.series[0].t.len(), 400);
+        // The braking event's window: from the episode start (less than pre_onset_s = 15 s before the onset at
+        // 12.0 s) to post_onset_s = 5 s after it: samples 0..=340.
+        assert_eq!(r.series[0].t.len(), 341);
+        assert_eq!((e.t_start, e.t_end), (0.0, 17.0));
         assert!(!r.default_lane);
     }
 

@@ -40,6 +40,18 @@ pub const STANDARD_GRAVITY: f64 = 9.806_65;
 pub struct EventSettings {
     /// Minimum car-following episode length, s (SPEC: 5 s).
     pub min_episode_s: f64,
+    /// A car-following braking event starts at most this long before its onset (never before the end of the
+    /// previous braking phase or the episode start), s (the paper's recorder keeps 15 s before the trigger).
+    pub pre_onset_s: f64,
+    /// … and ends this long after its onset (earlier at the next braking onset or the episode end), s (the
+    /// recorder's 5 s after the trigger).
+    pub post_onset_s: f64,
+    /// Length of a normal car-following window, s (cut from calm following, comparable with a braking event's
+    /// `pre_onset_s + post_onset_s`).
+    pub normal_window_s: f64,
+    /// A cut-in event ends at most this long after its crossing; the cutting car's following after that is
+    /// ordinary car following, s.
+    pub cut_in_post_s: f64,
     /// Track-id switches, ghosts and sensor dropouts of the lead shorter than this are bridged, s (SPEC: 0.3 s).
     pub bridge_s: f64,
     /// A nearer target interrupting the lead for less than this while the lead is still seen (ghost) is
@@ -99,6 +111,10 @@ impl Default for EventSettings {
     fn default() -> Self {
         Self {
             min_episode_s: 5.0,
+            pre_onset_s: 15.0,
+            post_onset_s: 5.0,
+            normal_window_s: 20.0,
+            cut_in_post_s: 10.0,
             bridge_s: 0.3,
             ghost_max_s: 0.5,
             id_switch_max_gap_jump_m: 3.0,

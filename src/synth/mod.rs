@@ -67,6 +67,8 @@ pub struct Mix {
     pub normal_cut_in: usize,
     /// ADAS stretches.
     pub adas: usize,
+    /// Long car following (minutes behind one lead, several brakings of different strengths).
+    pub long_following: usize,
 }
 
 impl Default for Mix {
@@ -78,6 +80,7 @@ impl Default for Mix {
             dangerous_cut_in: 1,
             normal_cut_in: 2,
             adas: 1,
+            long_following: 1,
         }
     }
 }
@@ -92,6 +95,7 @@ impl Mix {
             dangerous_cut_in: 77,
             normal_cut_in: 249,
             adas: 120,
+            long_following: 0,
         }
     }
     /// Trip `i` of `n`'s share of a total (the counts differ by at most one between trips).
@@ -105,6 +109,7 @@ impl Mix {
             dangerous_cut_in: f(self.dangerous_cut_in),
             normal_cut_in: f(self.normal_cut_in),
             adas: f(self.adas),
+            long_following: f(self.long_following),
         }
     }
     fn episodes(&self) -> Vec<Episode> {
@@ -115,6 +120,7 @@ impl Mix {
         v.extend(std::iter::repeat_n(Episode::CutIn(Design::Dangerous), self.dangerous_cut_in));
         v.extend(std::iter::repeat_n(Episode::CutIn(Design::Normal), self.normal_cut_in));
         v.extend(std::iter::repeat_n(Episode::Adas, self.adas));
+        v.extend(std::iter::repeat_n(Episode::LongFollowing, self.long_following));
         v
     }
 }
@@ -233,7 +239,7 @@ pub struct EpisodeSettings {
 impl Default for EpisodeSettings {
     fn default() -> Self {
         Self {
-            follow_s: [15.0, 35.0],
+            follow_s: [22.0, 40.0],
             adas_follow_s: [20.0, 40.0],
             after_exit_s: 1.5,
             gap_s: [4.0, 8.0],
@@ -241,6 +247,46 @@ impl Default for EpisodeSettings {
             cruise_speed_mps: [6.0, 28.0],
             max_redraws: 200,
             start_speed_step_mps: 6.0,
+        }
+    }
+}
+
+/// Long car following (continuous drives: one lead for minutes, several brakings).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LongFollowingSettings {
+    /// Following before the lead leaves, s.
+    pub duration_s: [f64; 2],
+    /// First lead braking after the episode start, s.
+    pub first_braking_s: [f64; 2],
+    /// Time from one lead braking to the next, s.
+    pub spacing_s: [f64; 2],
+    /// No lead braking starts later than this before the lead leaves, s.
+    pub after_last_braking_s: f64,
+    /// Share of hard brakings (the driver brakes ≥ 0.4 g).
+    pub hard_share: f64,
+    /// Share of moderate brakings (the driver's cap is the moderate one).
+    pub moderate_share: f64,
+    /// Lead deceleration of a light braking, m/s².
+    pub light_lead_decel_mps2: [f64; 2],
+    /// Lead deceleration of a hard braking, m/s².
+    pub hard_lead_decel_mps2: [f64; 2],
+    /// Driver's peak deceleration in a hard braking, m/s².
+    pub hard_driver_decel_mps2: [f64; 2],
+}
+
+impl Default for LongFollowingSettings {
+    fn default() -> Self {
+        Self {
+            duration_s: [90.0, 240.0],
+            first_braking_s: [12.0, 20.0],
+            spacing_s: [25.0, 50.0],
+            after_last_braking_s: 10.0,
+            hard_share: 0.35,
+            moderate_share: 0.2,
+            light_lead_decel_mps2: [0.8, 1.6],
+            hard_lead_decel_mps2: [4.0, 6.0],
+            hard_driver_decel_mps2: [4.6, 7.0],
         }
     }
 }
@@ -371,6 +417,8 @@ pub struct SynthSettings {
     pub onset: OnsetSettings,
     /// Dangerous car following.
     pub dangerous: DangerousSettings,
+    /// Long car following.
+    pub long_following: LongFollowingSettings,
     /// Cut-ins.
     pub cut_in: CutInSettings,
     /// Driver.
@@ -399,6 +447,7 @@ impl Default for SynthSettings {
             min_gap_after_onset_m: 0.5,
             onset: OnsetSettings::default(),
             dangerous: DangerousSettings::default(),
+            long_following: LongFollowingSettings::default(),
             cut_in: CutInSettings::default(),
             driver: DriverSettings::default(),
             traffic: TrafficSettings::default(),

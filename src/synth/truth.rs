@@ -1,11 +1,15 @@
 //! Ground truth of a synthetic trip: braking phases and labels by SPEC's rule on the noise-free motion, the
 //! onset scene, crossings and lead ids; and the CSV rendering of the truth files.
 //!
-//! Label rule (SPEC "Labels"), applied to the noise-free ego acceleration: a braking phase is a run of steps
-//! with the brake pedal on, its peak is the largest deceleration in it. An event is `dangerous` when a braking
-//! phase overlapping it peaks at ≥ `dangerous_decel_g`·g (0.4 g), `normal` when no overlapping phase exceeds
-//! `normal_max_decel_g`·g (0.25 g) and `adas` is off throughout, else `ambiguous`. The event's `onset_t` is the
-//! pedal's rising edge of its strongest braking phase (empty when the driver did not brake).
+//! Events follow the event model of docs/events.md §4: in a car-following episode every braking phase (a run
+//! of steps with the brake pedal on; its peak the largest noise-free deceleration in it) whose rising edge lies
+//! in the episode is one **braking event**, labelled by that phase alone, with `onset_t` its rising edge and the
+//! bounded window of the `[events]` defaults (15 s before, 5 s after). A car-following episode without any
+//! braking is one row without onset (the extractor cuts it into normal windows). A cut-in is one event labelled
+//! by the phases overlapping its window, `onset_t` the rising edge of the strongest.
+//!
+//! Label rule (SPEC "Labels"): `dangerous` when the phase(s) peak at ≥ `dangerous_decel_g`·g (0.4 g), `normal`
+//! when none exceeds `normal_max_decel_g`·g (0.25 g) and `adas` is off throughout, else `ambiguous`.
 
 use super::SynthSettings;
 use super::world::{Design, SegView, World};
@@ -68,11 +72,13 @@ pub fn label_window(
     (label, strongest)
 }
 
-fn intended(d: Design) -> Label {
+/// The label an episode was designed for (`None`: a long episode whose brakings are labelled one by one).
+fn intended(d: Design) -> Option<Label> {
     match d {
-        Design::Dangerous => Label::Dangerous,
-        Design::Normal => Label::Normal,
-        Design::Moderate => Label::Ambiguous,
+        Design::Dangerous => Some(Label::Dangerous),
+        Design::Normal => Some(Label::Normal),
+        Design::Moderate => Some(Label::Ambiguous),
+        Design::Mixed => None,
     }
 }
 
@@ -93,7 +99,7 @@ pub(super) fn segment_labels_ok(v: &SegView<'_>, s: &SynthSettings) -> bool {
             (Design::Dangerous, _, _) => false,
             _ => true,
         };
-        label == intended(ev.design) && onset_ok
+        intended(ev.design).is_none_or(|l| l == label) && onset_ok
     })
 }
 
@@ -199,20 +205,56 @@ pub fn compute_truth(
     let e = &world.ego;
     let phases = brake_phases(&e.trace.a, &e.pedal);
     let kin = takeover::calibration::Kinematics { a_host: s.onset.a_tm_mps2, a_target: s.onset.a_tm_mps2 };
-    let mut order: Vec<usize> = (0..world.events.len()).collect();
-    order.sort_by(|&a, &b| world.events[a].t_start.total_cmp(&world.events[b].t_start));
-    let mut events = vec![];
-    let mut windows = vec![];
-    for (n, &i) in order.iter().enumerate() {
-        let ev = &world.events[i];
+    let ev_defaults = crate::events::EventSettings::default();
+    // Truth events before numbering: (world event, step window, the phase that labels it / gives the onset).
+    struct Cand {
+        i: usize,
+        k_s: usize,
+        k_e: usize,
+        t_s: f64,
+        t_e: f64,
+        label: Label,
+        phase: Option<BrakePhase>,
+    }
+    let mut cands: Vec<Cand> = vec![];
+    for (i, ev) in world.events.iter().enumerate() {
         let k_s = (ev.t_start / dt).floor() as usize;
         let k_e = ((ev.t_end / dt).ceil() as usize).min(e.pedal.len().saturating_sub(1));
-        let (label, strongest) = label_window(&phases, &e.adas, k_s, k_e, s);
+        let inside: Vec<(usize, &BrakePhase)> =
+            phases.iter().enumerate().filter(|(_, p)| p.k_start >= k_s && p.k_start <= k_e).collect();
+        if ev.kind == EventKind::CutIn || inside.is_empty() {
+            // A cut-in (its strongest overlapping phase), or car following without any braking.
+            let (label, strongest) = label_window(&phases, &e.adas, k_s, k_e, s);
+            cands.push(Cand { i, k_s, k_e, t_s: ev.t_start, t_e: ev.t_end, label, phase: strongest });
+            continue;
+        }
+        // Car following: one braking event per phase with its onset in the episode, labelled by that phase,
+        // in the bounded window of docs/events.md §4 (15 s before, 5 s after, the defaults of `[events]`).
+        for (j, p) in inside {
+            let t_on = p.k_start as f64 * dt;
+            let mut t_s = (t_on - ev_defaults.pre_onset_s).max(ev.t_start);
+            if let Some(prev) = j.checked_sub(1).map(|q| phases[q]) {
+                t_s = t_s.max((prev.k_end + 1) as f64 * dt);
+            }
+            let mut t_e = (t_on + ev_defaults.post_onset_s).min(ev.t_end);
+            if let Some(next) = phases.get(j + 1) {
+                t_e = t_e.min(next.k_start as f64 * dt);
+            }
+            let (label, _) = label_window(&phases, &e.adas, p.k_start, p.k_end, s);
+            cands.push(Cand { i, k_s: p.k_start, k_e: p.k_end, t_s, t_e, label, phase: Some(*p) });
+        }
+    }
+    cands.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
+    let mut events = vec![];
+    let mut windows = vec![];
+    for (n, c) in cands.iter().enumerate() {
+        let ev = &world.events[c.i];
+        let (label, strongest) = (c.label, c.phase);
         let sched = &ids[ev.actor];
         let id_at = |t: f64| sched.iter().rev().find(|(t0, _)| *t0 <= t).or(sched.first()).map_or(-1, |x| x.1);
         let lead_ids: Vec<i64> = {
-            let mut v = vec![id_at(ev.t_start)];
-            v.extend(sched.iter().filter(|(t0, _)| *t0 > ev.t_start && *t0 <= ev.t_end).map(|x| x.1));
+            let mut v = vec![id_at(c.t_s)];
+            v.extend(sched.iter().filter(|(t0, _)| *t0 > c.t_s && *t0 <= c.t_e).map(|x| x.1));
             v
         };
         let actor = &world.actors[ev.actor];
@@ -228,7 +270,7 @@ pub fn compute_truth(
             }
         }
         let event_id = (n + 1) as u32;
-        windows.push((k_s, k_e, event_id));
+        windows.push((c.k_s, c.k_e, event_id));
         events.push(TruthEvent {
             row: TruthRow {
                 trip: trip.to_string(),
@@ -239,8 +281,8 @@ pub fn compute_truth(
                 lead_id: lead_ids[0],
                 crossing_t: ev.crossing_t,
             },
-            t_start: ev.t_start,
-            t_end: ev.t_end,
+            t_start: c.t_s,
+            t_end: c.t_e,
             peak_decel: strongest.map_or(0.0, |p| p.peak_decel),
             v_host: vh,
             v_target: vt,

@@ -23,6 +23,9 @@ pub enum Design {
     Normal,
     /// Lead brakes moderately, driver brakes between the two thresholds.
     Moderate,
+    /// A long car-following episode with several brakings of different strengths (each braking is its own
+    /// event, labelled by its own peak).
+    Mixed,
 }
 
 /// What a vehicle other than the ego is.
@@ -443,6 +446,155 @@ fn build_following<R: Rng + ?Sized>(
     Ok(seg)
 }
 
+/// Strength of one braking of a long car-following episode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Braking {
+    /// The lead slows gently; the driver brakes lightly (IDM, capped below 0.25 g).
+    Light,
+    /// The lead brakes moderately; the driver brakes between 0.25 g and 0.4 g.
+    Moderate,
+    /// The lead brakes hard; the driver brakes hard (≥ 0.4 g) after a reaction time.
+    Hard,
+}
+
+/// Long car following (the shape of real drives, `docs/synth.md`): one lead for minutes, gentle speed changes,
+/// and every `long_braking_spacing_s` a lead braking of a drawn strength (light, moderate or hard) that makes
+/// the driver brake accordingly; the lead finally changes lane out.
+fn build_long_following<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, v_start: f64) -> Result<Seg, Reject> {
+    let dt = s.dt_s;
+    let w = s.lane_width_m;
+    let l = &s.long_following;
+    let mut seg = Seg::new(v_start);
+    let mut drv = draw_driver(rng, s, v_start, s.driver.normal_decel_max_mps2);
+    let gap0 = s.driver.idm_s0_m + v_start * drv.t_hw * uni(rng, [1.0, 1.3]);
+    let (class, width, length) = pick_class(rng, s);
+    let y_wander = uni(rng, [-0.15, 0.15]);
+    let v_lead0 = (v_start + uni(rng, [-0.5, 0.5])).max(0.0);
+    seg.actors.push(Actor {
+        role: Role::Lead,
+        class,
+        width,
+        length,
+        trace: Trace::start(0, gap0, v_lead0, y_wander),
+        protect: vec![],
+        no_switch_before: 1.0,
+    });
+    let t_follow = uni(rng, l.duration_s);
+    // The brakings: times spaced by long_braking_spacing_s, strengths drawn with the configured shares.
+    let mut brakings: Vec<(f64, Braking, f64, f64)> = vec![]; // (t0, strength, lead decel, duration)
+    let mut t = uni(rng, l.first_braking_s);
+    while t < t_follow - l.after_last_braking_s {
+        let u: f64 = rng.random();
+        let kind = if u < l.hard_share {
+            Braking::Hard
+        } else if u < l.hard_share + l.moderate_share {
+            Braking::Moderate
+        } else {
+            Braking::Light
+        };
+        let (a, dur) = match kind {
+            Braking::Light => (uni(rng, l.light_lead_decel_mps2), uni(rng, [2.0, 4.0])),
+            Braking::Moderate => (uni(rng, s.traffic.moderate_lead_decel_mps2), uni(rng, [1.5, 3.0])),
+            Braking::Hard => (uni(rng, l.hard_lead_decel_mps2), uni(rng, [1.5, 2.5])),
+        };
+        brakings.push((t, kind, a, dur));
+        t += uni(rng, l.spacing_s);
+    }
+    // The lead's plan: gentle changes away from the brakings, each braking a sin² pulse (never below 1 m/s),
+    // then a recovery back to the speed before.
+    let mut pulses = lead_plan(rng, t_follow, v_lead0, s);
+    for &(t0, _, _, dur) in &brakings {
+        pulses.retain(|(tp, dp, _)| tp + dp < t0 - 1.0 || *tp > t0 + dur + 8.0);
+    }
+    let mut v_plan = v_lead0;
+    let mut all: Vec<(f64, f64, f64)> = vec![];
+    {
+        // Integrate the plan to keep the lead's speed positive: scale each braking to at most v − 2 m/s.
+        let mut events: Vec<(f64, f64, f64, bool)> = pulses.iter().map(|&(a, b, c)| (a, b, c, false)).collect();
+        events.extend(brakings.iter().map(|&(t0, _, a, dur)| (t0, dur, -a, true)));
+        events.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (t0, dur, amp, is_brake) in events {
+            let mut amp = amp;
+            let dv = amp * dur / 2.0;
+            if v_plan + dv < 2.0 {
+                amp = (2.0 - v_plan).min(0.0) * 2.0 / dur;
+            }
+            let dv = amp * dur / 2.0;
+            all.push((t0, dur, amp));
+            v_plan += dv;
+            if is_brake && dv < 0.0 {
+                // Back to the speed before within 6–10 s, starting 1–3 s after the braking.
+                let rec = uni(rng, [6.0, 10.0]);
+                let t1 = t0 + dur + uni(rng, [1.0, 3.0]);
+                all.push((t1, rec, -2.0 * dv / rec));
+                v_plan -= dv;
+            }
+        }
+    }
+    let side_out = side(rng);
+    let lc_dur = uni(rng, [3.0, 4.5]);
+    let t_out = exit_time(t_follow, lc_dur, side_out, w);
+    let yf = lane_change(y_wander, side_out * w, t_follow, lc_dur);
+    let acc_f = move |t: f64| plan_accel(&all, t);
+    let y_f = move |t: f64| yf(t);
+    let n_total = ((t_out + s.episodes.after_exit_s) / dt).round() as usize;
+    // Drive: IDM with the cap of the braking in progress; a hard braking switches to the hard-braking driver
+    // a reaction time after the lead starts braking.
+    let cap_normal = s.driver.normal_decel_max_mps2;
+    let mut k_done = 0usize;
+    for &(t0, kind, _, dur) in &brakings {
+        // Protect the onset region from dropouts and id switches (as for the other episodes).
+        seg.actors[0].protect.push((t0 - 1.0, t0 + dur + 3.0));
+        let k_react = ((t0 + drv.reaction_s) / dt).round() as usize;
+        let k_until = ((t0 + dur + 6.0) / dt).round() as usize;
+        match kind {
+            Braking::Light => continue,
+            Braking::Moderate => {
+                let k0 = ((t0 - 0.5) / dt).round() as usize;
+                drv.b_clamp = cap_normal;
+                if !follow(&mut seg, 0, k0.saturating_sub(k_done), &acc_f, &y_f, &drv, None, s) {
+                    return Err(Reject::Collision);
+                }
+                drv.b_clamp = s.driver.moderate_decel_max_mps2;
+                if !follow(&mut seg, 0, k_until.saturating_sub(k0.max(k_done)), &acc_f, &y_f, &drv, None, s) {
+                    return Err(Reject::Collision);
+                }
+            }
+            Braking::Hard => {
+                drv.b_clamp = cap_normal;
+                if !follow(&mut seg, 0, k_react.saturating_sub(k_done), &acc_f, &y_f, &drv, None, s) {
+                    return Err(Reject::Collision);
+                }
+                let a_peak = uni(rng, l.hard_driver_decel_mps2);
+                let hold = k_react.max(k_done) + (uni(rng, [0.8, 1.5]) / dt).round() as usize;
+                drv.b_clamp = s.driver.moderate_decel_max_mps2;
+                let brake = Some((a_peak, hold, 0.0));
+                if !follow(&mut seg, 0, k_until.saturating_sub(k_react.max(k_done)), &acc_f, &y_f, &drv, brake, s) {
+                    return Err(Reject::Collision);
+                }
+            }
+        }
+        k_done = seg.k();
+    }
+    drv.b_clamp = cap_normal;
+    let rest = n_total.saturating_sub(seg.k());
+    if !follow(&mut seg, 0, rest, &acc_f, &y_f, &drv, None, s) {
+        return Err(Reject::Collision);
+    }
+    seg.actors[0].trace.finish();
+    seg.events.push(EventDraft {
+        kind: EventKind::CarFollowing,
+        design: Design::Mixed,
+        actor: 0,
+        t_start: 0.0,
+        t_end: t_out,
+        crossing_t: None,
+        scene: None,
+        onset_k: None,
+    });
+    Ok(seg)
+}
+
 /// Dangerous car following: the scene at onset is drawn and solved (see `scene`), the history before onset is
 /// a steady following phase then a manoeuvre (quintic in the gap) ending exactly in that scene, and after onset
 /// the driver brakes hard.
@@ -727,6 +879,8 @@ pub enum Episode {
     CutIn(Design),
     /// ADAS (ACC) following stretch.
     Adas,
+    /// Minutes behind the same lead with several brakings of different strengths.
+    LongFollowing,
 }
 
 /// Build the world of one trip from its episodes (in the given order).
@@ -748,6 +902,7 @@ pub fn build_world<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, episodes: &[
                 Episode::Following(Design::Dangerous) => build_dangerous_cf(rng, s, &mut rejected),
                 Episode::Following(d) => build_following(rng, s, v_des, *d, false),
                 Episode::Adas => build_following(rng, s, v_des, Design::Normal, true),
+                Episode::LongFollowing => build_long_following(rng, s, v_des),
                 Episode::CutIn(d) => build_cut_in(rng, s, v_des, *d),
             };
             match r.and_then(|sg| {

@@ -1,6 +1,7 @@
 //! `ndrisk extract` end to end on a generated synth dataset, scored against its ground truth (issue 3,
-//! "Must show"): ≥ 95 % of true braking onsets found within ±0.15 s, label agreement ≥ 95 % on car-following
-//! episodes, cut-in crossing within ±0.2 s for ≥ 90 %, no event from ADAS stretches, no ghost-target event.
+//! and 10 "Must show"): on 200 continuous-drive trips ≥ 95 % of true braking onsets found within ±0.15 s, label
+//! agreement ≥ 95 % on them, cut-in crossing within ±0.2 s for ≥ 90 %, no car-following event longer than
+//! `pre_onset_s + post_onset_s`, no event from ADAS stretches, no ghost-target event.
 //! Plus: byte-identical output for `--jobs 1` and `--jobs 2`, and the bad-input matrix.
 //!
 //! The dataset is written with the library generator (`ndrisk::synth`) and the canonical CSV writer, with
@@ -128,24 +129,48 @@ fn extract_on_synth_meets_accuracy_bounds() {
         .collect();
     assert!(truth.len() >= 10 * TRIPS, "expected ≥ 10 truth events per trip, got {}", truth.len());
 
-    // 1. Braking onsets within ±0.15 s (the matched event's onset).
+    // 1. Braking onsets within ±0.15 s: an extracted event of the same trip and kind has its onset there.
+    let by_onset = |t: &TruthEv| -> Option<&Event> {
+        let on = t.onset_t?;
+        by_trip
+            .get(t.trip.as_str())?
+            .iter()
+            .filter(|e| e.kind.as_str() == t.kind && e.onset_t.is_some_and(|x| (x - on).abs() <= 0.15))
+            .min_by(|a, b| {
+                let d = |e: &Event| e.onset_t.map_or(f64::INFINITY, |x| (x - on).abs());
+                d(a).total_cmp(&d(b))
+            })
+            .copied()
+    };
     let with_onset: Vec<&TruthEv> = truth.iter().filter(|t| t.onset_t.is_some()).collect();
-    let found = with_onset
-        .iter()
-        .filter(|t| {
-            let Some(on) = t.onset_t else { return false };
-            matched(t, &by_trip).and_then(|e| e.onset_t).is_some_and(|x| (x - on).abs() <= 0.15)
-        })
-        .count();
+    let onset_matched: Vec<(&TruthEv, &Event)> =
+        with_onset.iter().filter_map(|t| by_onset(t).map(|e| (*t, e))).collect();
+    let found = onset_matched.len();
     let onset_rate = found as f64 / with_onset.len().max(1) as f64;
 
-    // 2. Label agreement on car-following episodes (matched ones), and how many were matched at all.
+    // 2. Label agreement on the matched braking events (every braking is its own event, labelled by its own
+    // peak), and car-following events never longer than pre_onset_s + post_onset_s (braking events) or
+    // normal_window_s (normal windows). Truth car-following rows without an onset are calm episodes: the
+    // extractor cuts normal windows from them (counted, and every normal window lies in a truth episode).
+    let settings = ndrisk::events::EventSettings::default();
+    let agree = onset_matched.iter().filter(|(t, e)| e.label.as_str() == t.label).count();
+    let label_rate = agree as f64 / onset_matched.len().max(1) as f64;
     let cf: Vec<&TruthEv> = truth.iter().filter(|t| t.kind == "car_following").collect();
-    let cf_matched: Vec<(&TruthEv, &Event)> = cf.iter().filter_map(|t| matched(t, &by_trip).map(|e| (*t, e))).collect();
-    let agree = cf_matched.iter().filter(|(t, e)| e.label.as_str() == t.label).count();
-    let label_rate = agree as f64 / cf_matched.len().max(1) as f64;
-    let cf_found = cf_matched.len() as f64 / cf.len().max(1) as f64;
-
+    let braking_truth = cf.iter().filter(|t| t.onset_t.is_some()).count();
+    let cf_events: Vec<&Event> = tables.events.iter().filter(|e| e.kind == EventKind::CarFollowing).collect();
+    let longest_cf = cf_events.iter().map(|e| e.t_end - e.t_start).fold(0.0_f64, f64::max);
+    let max_len = (settings.pre_onset_s + settings.post_onset_s).max(settings.normal_window_s);
+    let normal_windows: Vec<&&Event> = cf_events.iter().filter(|e| e.onset_t.is_none()).collect();
+    let windows_in_truth = normal_windows
+        .iter()
+        .filter(|e| {
+            truth.iter().any(|t| {
+                t.trip == e.trip && t.kind == "car_following" && overlap(e.t_start, e.t_end, t.t_start, t.t_end) > 0.0
+            })
+        })
+        .count();
+    let cf_found = onset_matched.iter().filter(|(t, _)| t.kind == "car_following").count() as f64
+        / braking_truth.max(1) as f64;
     // 3. Cut-in crossing within ±0.2 s (unmatched cut-ins count as misses).
     let ci: Vec<&TruthEv> = truth.iter().filter(|t| t.kind == "cut_in").collect();
     let cross_ok = ci
@@ -183,26 +208,26 @@ fn extract_on_synth_meets_accuracy_bounds() {
             _ => {}
         }
     }
-    let extra_cf = tables.events.iter().filter(|e| e.kind == EventKind::CarFollowing).count() as i64 - cf.len() as i64;
     println!(
-        "synth accuracy over {TRIPS} trips (seed {SEED}): onsets within ±0.15 s {found}/{} = {:.3}; \
-         car-following matched {}/{} = {:.3}, label agreement {agree}/{} = {:.3}; cut-in crossing within ±0.2 s \
-         {cross_ok}/{} = {:.3}; events with logged adas {adas_logged}; events overlapping truth ADAS windows \
-         {adas_events}; ghost events {ghost_events}; \
-         extracted minus true car-following events {extra_cf}",
+        "synth accuracy over {TRIPS} trips (seed {SEED}): onsets within ±0.15 s {found}/{} = {:.3} \
+         (car-following braking events {cf_found:.3} of {braking_truth}); label agreement {agree}/{found} = {:.3}; \
+         cut-in crossing within ±0.2 s {cross_ok}/{} = {:.3}; longest car-following event {longest_cf:.2} s; \
+         normal windows {} ({windows_in_truth} inside truth episodes); events with logged adas {adas_logged}; \
+         events overlapping truth ADAS windows {adas_events}; ghost events {ghost_events}",
         with_onset.len(),
         onset_rate,
-        cf_matched.len(),
-        cf.len(),
-        cf_found,
-        cf_matched.len(),
         label_rate,
         ci.len(),
-        cross_rate
+        cross_rate,
+        normal_windows.len(),
     );
     assert!(onset_rate >= 0.95, "onsets within ±0.15 s: {onset_rate:.3}");
     assert!(label_rate >= 0.95, "car-following label agreement: {label_rate:.3}");
-    assert!(cf_found >= 0.9, "car-following episodes matched: {cf_found:.3}");
+    assert!(cf_found >= 0.95, "car-following braking events found: {cf_found:.3}");
+    assert!(longest_cf <= max_len + 1e-9, "a car-following event lasts {longest_cf} s > {max_len} s");
+    assert_eq!(windows_in_truth, normal_windows.len(), "normal windows outside every truth episode");
+    assert!(normal_windows.len() >= TRIPS, "expected ≥ 1 normal window per trip, got {}", normal_windows.len());
+    assert_eq!(adas_events, 0, "events overlapping truth ADAS stretches");
     assert!(cross_rate >= 0.9, "cut-in crossing within ±0.2 s: {cross_rate:.3}");
     assert_eq!(adas_logged, 0, "events containing ADAS-active samples");
     assert_eq!(ghost_events, 0, "events following a ghost target");

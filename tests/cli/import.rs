@@ -335,62 +335,135 @@ fn hand_measures(d: f64, vh: f64, vt: f64) -> (f64, f64, f64) {
     ((vh - vt) / d, (d + vt * vt / (2.0 * a) - vh * vh / (2.0 * a)) / vh, d / vh)
 }
 
-#[test]
-fn openacc_excerpt_every_hard_braking_is_an_onset_with_hand_computed_measures() {
+/// Import `input` (one OpenACC file or a folder of them) with the ACC header off, extract, and check the event
+/// model of docs/events.md §4 against the raw file (issue 10, "Must show"):
+///
+/// - every follower braking harder than 3 m/s² — a run of the imported acceleration below −0.5 m/s² whose
+///   minimum is below −3 m/s² — has an onset of its own event in the 5 s up to its hardest point;
+/// - no car-following event lasts longer than 60 s;
+/// - gap, speeds, 1/TTC, TM and THW at every onset equal the hand computation from the raw columns of the file.
+///
+/// Returns (follower brakings beyond 3 m/s², onsets checked by hand, longest car-following event in s).
+fn openacc_braking_events(input: &Path, files: &[PathBuf]) -> (usize, usize, f64) {
     let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
-    // The excerpt is ACC = 1: with `adas` from the header the extractor (rightly) takes no event from it. To
-    // study the followers' braking, import without the ACC flag.
+    // With `adas` from the ACC header the extractor (rightly) takes no event from ACC drives. To study the
+    // followers' braking, import without the ACC flag.
     let cfg = dir.path().join("no_adas.toml");
     std::fs::write(&cfg, "[import.openacc]\nuse_acc_header = false\n").unwrap_or_else(|e| panic!("{e}"));
     let (logs, ev) = (dir.path().join("logs"), dir.path().join("events"));
     let (cfg_s, logs_s, ev_s) = (cfg.display().to_string(), logs.display().to_string(), ev.display().to_string());
-    let o =
-        ndrisk(&["--config", &cfg_s, "import", "openacc", &openacc_excerpt().display().to_string(), "--out", &logs_s]);
-    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = ndrisk(&["--config", &cfg_s, "import", "openacc", &input.display().to_string(), "--out", &logs_s]);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", String::from_utf8_lossy(&o.stderr));
     let o = ndrisk(&["extract", &logs_s, "--out", &ev_s]);
     assert!(matches!(o.status.code(), Some(0 | 3)), "{}", String::from_utf8_lossy(&o.stderr));
     let onsets = csv_rows(&ev.join("onsets.csv"));
+    let events = csv_rows(&ev.join("events.csv"));
+    let longest = events
+        .iter()
+        .filter(|e| e.get("kind").map(String::as_str) == Some("car_following"))
+        .map(|e| num(e, "t_end") - num(e, "t_start"))
+        .fold(0.0_f64, f64::max);
+    assert!(longest <= 60.0, "a car-following event lasts {longest} s");
 
-    let (names, rows) = raw_openacc(&openacc_excerpt());
-    let col = |n: &str| names.iter().position(|h| h == n).unwrap_or(usize::MAX);
-    let stem = "short_setting__dynamic_part1_t315-350";
-    let mut checked = 0;
-    for i in 1..=5usize {
-        let f = i + 1;
-        let id = format!("{stem}/{i}-{f}");
-        let trip = read(&logs.join(&id));
-        let accel = trip.ego.accel.as_deref().unwrap_or(&[]);
-        // Hardest braking of this follower (all five exceed 3 m/s², see the first test); its onset is the start
-        // of the braking phase, up to 5 s earlier (vehicle 6 eases off from 331.7 s before braking hard at 335 s).
-        let k = accel.iter().enumerate().fold(0, |m, (k, &a)| if a < accel[m] { k } else { m });
-        assert!(accel[k] < -3.0);
-        let t_peak = trip.ego.t[k];
-        let mine: Vec<_> = onsets.iter().filter(|r| r.get("trip") == Some(&id)).collect();
-        let onset = mine.iter().find(|r| (t_peak - 5.0..=t_peak).contains(&num(r, "onset_t"))).unwrap_or_else(|| {
-            panic!("{id}: no onset in the 5 s before the {:.2} m/s² peak at {t_peak} s: {mine:?}", accel[k])
-        });
-        // The onset time is interpolated between samples; the measures at onset are those of the nearest
-        // sample (SPEC "onsets.csv"), so take the raw row nearest in time (within half a 0.1 s step).
-        let t_on = num(onset, "onset_t");
-        let time = |r: &Vec<String>| r[col("Time")].parse::<f64>().unwrap_or(f64::NAN);
-        let row = rows
-            .iter()
-            .min_by(|a, b| (time(a) - t_on).abs().total_cmp(&(time(b) - t_on).abs()))
-            .filter(|r| (time(r) - t_on).abs() <= 0.05 + 1e-9)
-            .unwrap_or_else(|| panic!("{id}: no row of the file within 0.05 s of onset_t {t_on}"));
-        let x = |c: String| row[col(&c)].parse::<f64>().unwrap_or(f64::NAN);
-        let (d, vh, vt) = (x(format!("IVS{i}")), x(format!("Speed{f}")), x(format!("Speed{i}")));
-        let (ittc, tm, thw) = hand_measures(d, vh, vt);
-        for (name, want) in [("gap", d), ("v_host", vh), ("v_target", vt), ("ittc", ittc), ("tm", tm), ("thw", thw)] {
-            let got = num(onset, name);
-            assert!(
-                (got - want).abs() <= 1e-6 * want.abs().max(1.0),
-                "{id} at {t_on} s: {name} = {got}, by hand {want}"
-            );
+    let (mut brakings, mut checked) = (0, 0);
+    for file in files {
+        let stem = file.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
+        let (names, rows) = raw_openacc(file);
+        let col = |n: &str| names.iter().position(|h| h == n).unwrap_or(usize::MAX);
+        for id in trip_dirs(&logs).into_iter().filter(|d| d.starts_with(&format!("{stem}/"))) {
+            let pair = id.rsplit('/').next().unwrap_or("");
+            let (i, f): (usize, usize) = match pair.split_once('-') {
+                Some((a, b)) => (a.parse().unwrap_or(0), b.parse().unwrap_or(0)),
+                None => (0, 0),
+            };
+            let trip = read(&logs.join(&id));
+            let (t, accel) = (&trip.ego.t, trip.ego.accel.as_deref().unwrap_or(&[]));
+            let mine: Vec<_> = onsets.iter().filter(|r| r.get("trip") == Some(&id)).collect();
+            // Runs of accel < −0.5 m/s² with a minimum below −3 m/s².
+            let mut k = 0;
+            let mut used = BTreeSet::new();
+            while k < accel.len() {
+                if accel[k] >= -0.5 {
+                    k += 1;
+                    continue;
+                }
+                let start = k;
+                while k < accel.len() && accel[k] < -0.5 {
+                    k += 1;
+                }
+                let kmin = (start..k).fold(start, |m, j| if accel[j] < accel[m] { j } else { m });
+                if accel[kmin] >= -3.0 {
+                    continue;
+                }
+                brakings += 1;
+                let t_peak = t[kmin];
+                let hit = mine.iter().find(|r| (t_peak - 5.0..=t_peak).contains(&num(r, "onset_t")));
+                let hit = hit.unwrap_or_else(|| {
+                    panic!("{id}: no onset in the 5 s before the {:.2} m/s² braking at {t_peak} s: {mine:?}", accel[kmin])
+                });
+                let event = hit.get("event_id").cloned().unwrap_or_default();
+                assert!(used.insert(event.clone()), "{id}: two brakings share event {event}");
+            }
+            // Every onset against the raw row nearest in time (the onset time is interpolated between samples;
+            // the measures are those of the nearest sample, docs/events.md §7).
+            for onset in &mine {
+                let t_on = num(onset, "onset_t");
+                let time = |r: &Vec<String>| r[col("Time")].parse::<f64>().unwrap_or(f64::NAN);
+                let Some(row) = rows
+                    .iter()
+                    .min_by(|a, b| (time(a) - t_on).abs().total_cmp(&(time(b) - t_on).abs()))
+                    .filter(|r| (time(r) - t_on).abs() <= 0.05 + 1e-9)
+                else {
+                    panic!("{id}: no row of the file within 0.05 s of onset_t {t_on}")
+                };
+                let x = |c: String| row.get(col(&c)).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN);
+                let (d, vh, vt) = (x(format!("IVS{i}")), x(format!("Speed{f}")), x(format!("Speed{i}")));
+                if d.is_nan() || d <= 0.0 {
+                    continue; // the importer drops gaps ≤ 0 and empty cells; the onset took a neighbour
+                }
+                let (ittc, tm, thw) = hand_measures(d, vh, vt);
+                for (name, want) in [("gap", d), ("v_host", vh), ("v_target", vt), ("ittc", ittc), ("tm", tm), ("thw", thw)]
+                {
+                    let got = num(onset, name);
+                    assert!(
+                        (got - want).abs() <= 1e-6 * want.abs().max(1.0),
+                        "{id} at {t_on} s: {name} = {got}, by hand {want}"
+                    );
+                }
+                checked += 1;
+            }
         }
-        checked += 1;
     }
-    assert_eq!(checked, 5);
+    (brakings, checked, longest)
+}
+
+#[test]
+fn openacc_excerpt_every_hard_braking_is_an_onset_of_its_own_event_with_hand_computed_measures() {
+    let file = openacc_excerpt();
+    let (brakings, checked, longest) = openacc_braking_events(&file, std::slice::from_ref(&file));
+    println!("OpenACC excerpt: {brakings} follower brakings beyond 3 m/s², {checked} onsets by hand, longest {longest} s");
+    // Every follower (vehicles 2…6) brakes harder than 3 m/s² once in the excerpt (fixtures/real/README.md).
+    assert!(brakings >= 5, "{brakings}");
+    assert!(checked >= brakings);
+}
+
+#[test]
+#[ignore = "needs the JRC OpenACC development files (../shared/data/real or NDRISK_REAL_DATA); .ci/run runs it"]
+fn openacc_full_drives_every_hard_braking_is_an_onset_of_its_own_event() {
+    let root = crate::real_data_root().join("openacc");
+    assert!(root.is_dir(), "real data not found at {} (set NDRISK_REAL_DATA)", root.display());
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&root)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "csv"))
+        .collect();
+    files.sort();
+    let (brakings, checked, longest) = openacc_braking_events(&root, &files);
+    println!("OpenACC full drives: {brakings} follower brakings beyond 3 m/s², {checked} onsets by hand, longest {longest} s");
+    assert!(brakings >= 10, "{brakings}");
+    assert!(checked >= brakings);
 }
 
 #[test]
