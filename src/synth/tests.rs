@@ -43,12 +43,10 @@ fn default_trip_has_the_mix_and_valid_channels() {
     assert_eq!(count(EventKind::CutIn, Label::Dangerous), m.dangerous_cut_in);
     assert_eq!(count(EventKind::CutIn, Label::Normal), m.normal_cut_in);
     // The long episode lasts minutes and holds several braking events.
-    let long: Vec<&truth::TruthEvent> = truth
-        .events
-        .iter()
-        .filter(|e| e.row.kind == EventKind::CarFollowing && e.row.onset_t.is_some())
-        .collect();
-    let span = |a: &truth::TruthEvent, b: &truth::TruthEvent| b.row.onset_t.unwrap_or(0.0) - a.row.onset_t.unwrap_or(0.0);
+    let long: Vec<&truth::TruthEvent> =
+        truth.events.iter().filter(|e| e.row.kind == EventKind::CarFollowing && e.row.onset_t.is_some()).collect();
+    let span =
+        |a: &truth::TruthEvent, b: &truth::TruthEvent| b.row.onset_t.unwrap_or(0.0) - a.row.onset_t.unwrap_or(0.0);
     let in_long = long.windows(2).filter(|w| span(w[0], w[1]) >= 20.0 && w[0].lead_ids == w[1].lead_ids).count();
     assert!(in_long >= 1, "no two braking events behind the same lead ≥ 20 s apart");
     let dur_trip = trip.ego.t[trip.ego.t.len() - 1] - trip.ego.t[0];

@@ -145,6 +145,10 @@ pub struct TruthEvent {
     pub tm: f64,
     /// Every track id the lead had during the event, in order.
     pub lead_ids: Vec<i64>,
+    /// Start of the episode holding the event (car following: the lead appears in lane; cut-in: = `t_start`), s.
+    pub episode_start: f64,
+    /// End of that episode, s.
+    pub episode_end: f64,
 }
 
 /// Every brake rising edge of a trip (`truth_onsets.csv`).
@@ -290,6 +294,8 @@ pub fn compute_truth(
             ittc,
             tm,
             lead_ids,
+            episode_start: ev.t_start,
+            episode_end: ev.t_end,
         });
     }
     let onsets = phases
@@ -351,14 +357,15 @@ fn fnum(x: f64) -> String {
 /// `truth_events.csv` text (the truth row plus window, peak, onset scene and all lead ids).
 pub fn truth_events_csv(events: &[TruthEvent]) -> String {
     let mut s = String::from(
-        "trip,event_id,kind,label,t_start,t_end,onset_t,lead_id,crossing_t,peak_decel,v_host,v_target,gap,ittc,tm,lead_ids\n",
+        "trip,event_id,kind,label,t_start,t_end,onset_t,lead_id,crossing_t,peak_decel,v_host,v_target,gap,ittc,tm,lead_ids,\
+         episode_start,episode_end\n",
     );
     for e in events {
         let r = &e.row;
         let ids: Vec<String> = e.lead_ids.iter().map(|i| i.to_string()).collect();
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.trip,
             r.event_id,
             r.kind.as_str(),
@@ -374,7 +381,9 @@ pub fn truth_events_csv(events: &[TruthEvent]) -> String {
             fnum(e.gap),
             fnum(e.ittc),
             fnum(e.tm),
-            ids.join(";")
+            ids.join(";"),
+            fnum(e.episode_start),
+            fnum(e.episode_end)
         );
     }
     s

@@ -103,7 +103,8 @@ fn extract_on_synth_meets_accuracy_bounds() {
     }
 
     // truth.csv rows joined with the windows of truth_events.csv (same trip, event_id).
-    let windows: BTreeMap<(String, String), (f64, f64)> = read_csv(&tmp.path().join("truth_events.csv"))
+    let truth_events = read_csv(&tmp.path().join("truth_events.csv"));
+    let windows: BTreeMap<(String, String), (f64, f64)> = truth_events
         .iter()
         .map(|r| {
             (
@@ -111,6 +112,12 @@ fn extract_on_synth_meets_accuracy_bounds() {
                 (num(r, "t_start").unwrap_or(0.0), num(r, "t_end").unwrap_or(0.0)),
             )
         })
+        .collect();
+    // The car-following episodes of the truth (every braking event names the episode holding it).
+    let episodes: Vec<(String, f64, f64)> = truth_events
+        .iter()
+        .filter(|r| r["kind"] == "car_following")
+        .map(|r| (r["trip"].clone(), num(r, "episode_start").unwrap_or(0.0), num(r, "episode_end").unwrap_or(0.0)))
         .collect();
     let truth: Vec<TruthEv> = read_csv(&tmp.path().join("truth.csv"))
         .iter()
@@ -163,14 +170,21 @@ fn extract_on_synth_meets_accuracy_bounds() {
     let normal_windows: Vec<&&Event> = cf_events.iter().filter(|e| e.onset_t.is_none()).collect();
     let windows_in_truth = normal_windows
         .iter()
+        .filter(|e| episodes.iter().any(|(trip, a, b)| *trip == e.trip && overlap(e.t_start, e.t_end, *a, *b) > 0.0))
+        .count();
+    // … and holds no true braking that is not light (a dangerous or ambiguous onset inside a normal window).
+    let unclean_windows = normal_windows
+        .iter()
         .filter(|e| {
             truth.iter().any(|t| {
-                t.trip == e.trip && t.kind == "car_following" && overlap(e.t_start, e.t_end, t.t_start, t.t_end) > 0.0
+                t.trip == e.trip
+                    && t.label != "normal"
+                    && t.onset_t.is_some_and(|x| x >= e.t_start - 0.15 && x <= e.t_end + 0.15)
             })
         })
         .count();
-    let cf_found = onset_matched.iter().filter(|(t, _)| t.kind == "car_following").count() as f64
-        / braking_truth.max(1) as f64;
+    let cf_found =
+        onset_matched.iter().filter(|(t, _)| t.kind == "car_following").count() as f64 / braking_truth.max(1) as f64;
     // 3. Cut-in crossing within ±0.2 s (unmatched cut-ins count as misses).
     let ci: Vec<&TruthEv> = truth.iter().filter(|t| t.kind == "cut_in").collect();
     let cross_ok = ci
@@ -212,7 +226,7 @@ fn extract_on_synth_meets_accuracy_bounds() {
         "synth accuracy over {TRIPS} trips (seed {SEED}): onsets within ±0.15 s {found}/{} = {:.3} \
          (car-following braking events {cf_found:.3} of {braking_truth}); label agreement {agree}/{found} = {:.3}; \
          cut-in crossing within ±0.2 s {cross_ok}/{} = {:.3}; longest car-following event {longest_cf:.2} s; \
-         normal windows {} ({windows_in_truth} inside truth episodes); events with logged adas {adas_logged}; \
+         normal windows {} ({windows_in_truth} inside truth episodes, {unclean_windows} holding a harder true braking); events with logged adas {adas_logged}; \
          events overlapping truth ADAS windows {adas_events}; ghost events {ghost_events}",
         with_onset.len(),
         onset_rate,
@@ -226,6 +240,7 @@ fn extract_on_synth_meets_accuracy_bounds() {
     assert!(cf_found >= 0.95, "car-following braking events found: {cf_found:.3}");
     assert!(longest_cf <= max_len + 1e-9, "a car-following event lasts {longest_cf} s > {max_len} s");
     assert_eq!(windows_in_truth, normal_windows.len(), "normal windows outside every truth episode");
+    assert_eq!(unclean_windows, 0, "normal windows holding a true dangerous or ambiguous onset");
     assert!(normal_windows.len() >= TRIPS, "expected ≥ 1 normal window per trip, got {}", normal_windows.len());
     assert_eq!(adas_events, 0, "events overlapping truth ADAS stretches");
     assert!(cross_rate >= 0.9, "cut-in crossing within ±0.2 s: {cross_rate:.3}");

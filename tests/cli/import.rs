@@ -1,7 +1,8 @@
 //! `ndrisk import openacc|comma2k19`: end to end through the binary, read back with the library.
 //!
 //! The committed excerpts (fixtures/real/, attributed in fixtures/real/README.md) are tested unconditionally;
-//! the full development samples only when /work/shared/data/real (or `NDRISK_REAL_DATA`) exists.
+//! the full development samples (`NDRISK_REAL_DATA`, else `../shared/data/real` beside the repository) by the
+//! `#[ignore]`d `real_data_*` tests, which `.ci/run` runs and which fail when the data is missing.
 
 use crate::{ndrisk, repo};
 use ndrisk::import::comma2k19::TRACK_ID_STRIDE;
@@ -17,15 +18,12 @@ fn comma_excerpt() -> PathBuf {
     repo().join("fixtures/real/comma2k19")
 }
 
-/// The real development data, or `None` with a printed note (the test then checks nothing more).
-fn real_data() -> Option<PathBuf> {
+/// The real development data; a test that needs it is `#[ignore]`d (run by `.ci/run` with `--ignored
+/// real_data`) and fails when it is missing rather than passing without running.
+fn real_data() -> PathBuf {
     let p = crate::real_data_root();
-    if p.is_dir() {
-        Some(p)
-    } else {
-        println!("note: {} not found: real-data import test skipped (set NDRISK_REAL_DATA)", p.display());
-        None
-    }
+    assert!(p.is_dir(), "real development data not found at {} (set NDRISK_REAL_DATA)", p.display());
+    p
 }
 
 fn import(dataset: &str, input: &Path, out: &Path) -> (i32, String) {
@@ -155,8 +153,9 @@ fn openacc_gaps_at_or_below_zero_and_empty_cells_are_reported_and_only_target_ro
 }
 
 #[test]
-fn openacc_real_sample_files_import_with_expected_trips_and_warnings() {
-    let Some(real) = real_data() else { return };
+#[ignore = "needs the real development data (../shared/data/real or NDRISK_REAL_DATA); .ci/run runs it"]
+fn real_data_openacc_sample_files_import_with_expected_trips_and_warnings() {
+    let real = real_data();
     let out = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
     let (code, stderr) = import("openacc", &real.join("openacc"), out.path());
     assert_eq!(code, 3, "the sample files have empty cells and gaps ≤ 0: {stderr}");
@@ -277,8 +276,9 @@ fn comma2k19_excerpt_track_ids_and_lead_switch() {
 }
 
 #[test]
-fn comma2k19_real_segment() {
-    let Some(real) = real_data() else { return };
+#[ignore = "needs the real development data (../shared/data/real or NDRISK_REAL_DATA); .ci/run runs it"]
+fn real_data_comma2k19_segment() {
+    let real = real_data();
     let out = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
     let (code, stderr) = import("comma2k19", &real.join("comma2k19"), out.path());
     assert_eq!(code, 0, "{stderr}");
@@ -399,7 +399,10 @@ fn openacc_braking_events(input: &Path, files: &[PathBuf]) -> (usize, usize, f64
                 let t_peak = t[kmin];
                 let hit = mine.iter().find(|r| (t_peak - 5.0..=t_peak).contains(&num(r, "onset_t")));
                 let hit = hit.unwrap_or_else(|| {
-                    panic!("{id}: no onset in the 5 s before the {:.2} m/s² braking at {t_peak} s: {mine:?}", accel[kmin])
+                    panic!(
+                        "{id}: no onset in the 5 s before the {:.2} m/s² braking at {t_peak} s: {mine:?}",
+                        accel[kmin]
+                    )
                 });
                 let event = hit.get("event_id").cloned().unwrap_or_default();
                 assert!(used.insert(event.clone()), "{id}: two brakings share event {event}");
@@ -422,7 +425,8 @@ fn openacc_braking_events(input: &Path, files: &[PathBuf]) -> (usize, usize, f64
                     continue; // the importer drops gaps ≤ 0 and empty cells; the onset took a neighbour
                 }
                 let (ittc, tm, thw) = hand_measures(d, vh, vt);
-                for (name, want) in [("gap", d), ("v_host", vh), ("v_target", vt), ("ittc", ittc), ("tm", tm), ("thw", thw)]
+                for (name, want) in
+                    [("gap", d), ("v_host", vh), ("v_target", vt), ("ittc", ittc), ("tm", tm), ("thw", thw)]
                 {
                     let got = num(onset, name);
                     assert!(
@@ -441,17 +445,18 @@ fn openacc_braking_events(input: &Path, files: &[PathBuf]) -> (usize, usize, f64
 fn openacc_excerpt_every_hard_braking_is_an_onset_of_its_own_event_with_hand_computed_measures() {
     let file = openacc_excerpt();
     let (brakings, checked, longest) = openacc_braking_events(&file, std::slice::from_ref(&file));
-    println!("OpenACC excerpt: {brakings} follower brakings beyond 3 m/s², {checked} onsets by hand, longest {longest} s");
+    println!(
+        "OpenACC excerpt: {brakings} follower brakings beyond 3 m/s², {checked} onsets by hand, longest {longest} s"
+    );
     // Every follower (vehicles 2…6) brakes harder than 3 m/s² once in the excerpt (fixtures/real/README.md).
     assert!(brakings >= 5, "{brakings}");
     assert!(checked >= brakings);
 }
 
 #[test]
-#[ignore = "needs the JRC OpenACC development files (../shared/data/real or NDRISK_REAL_DATA); .ci/run runs it"]
-fn openacc_full_drives_every_hard_braking_is_an_onset_of_its_own_event() {
-    let root = crate::real_data_root().join("openacc");
-    assert!(root.is_dir(), "real data not found at {} (set NDRISK_REAL_DATA)", root.display());
+#[ignore = "needs the real development data (../shared/data/real or NDRISK_REAL_DATA); .ci/run runs it"]
+fn real_data_openacc_full_drives_every_hard_braking_is_an_onset_of_its_own_event() {
+    let root = real_data().join("openacc");
     let mut files: Vec<PathBuf> = std::fs::read_dir(&root)
         .into_iter()
         .flatten()
@@ -461,7 +466,9 @@ fn openacc_full_drives_every_hard_braking_is_an_onset_of_its_own_event() {
         .collect();
     files.sort();
     let (brakings, checked, longest) = openacc_braking_events(&root, &files);
-    println!("OpenACC full drives: {brakings} follower brakings beyond 3 m/s², {checked} onsets by hand, longest {longest} s");
+    println!(
+        "OpenACC full drives: {brakings} follower brakings beyond 3 m/s², {checked} onsets by hand, longest {longest} s"
+    );
     assert!(brakings >= 10, "{brakings}");
     assert!(checked >= brakings);
 }

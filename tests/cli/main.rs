@@ -10,13 +10,12 @@ mod synth;
 mod validate;
 
 /// Where the real development data lives: `NDRISK_REAL_DATA`, else `../shared/data/real` beside the repository
-/// (the layout of developer machines and CI), else `/work/shared/data/real`.
+/// (the layout of developer machines and CI). Tests that need it are `#[ignore]`d and named `real_data_*`.
 pub fn real_data_root() -> std::path::PathBuf {
-    if let Some(p) = std::env::var_os("NDRISK_REAL_DATA") {
-        return p.into();
+    match std::env::var_os("NDRISK_REAL_DATA") {
+        Some(p) => p.into(),
+        None => std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/real"),
     }
-    let beside = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/real");
-    if beside.is_dir() { beside } else { std::path::PathBuf::from("/work/shared/data/real") }
 }
 
 // Helpers shared by the command modules.

@@ -99,13 +99,10 @@ fn synth_system_avoids_distracted_collisions_and_rarely_escalates_on_normal_even
 
 /// The hardest braking event of the imported OpenACC sample: as-recorded, system off, replays the recorded gap.
 #[test]
-fn openacc_hardest_braking_event_replays_faithfully() {
-    let real = crate::real_data_root();
-    let src = real.join("openacc");
-    if !src.is_dir() {
-        println!("note: {} not found: OpenACC replay test skipped (set NDRISK_REAL_DATA)", src.display());
-        return;
-    }
+#[ignore = "needs the real development data (../shared/data/real or NDRISK_REAL_DATA); .ci/run runs it"]
+fn real_data_openacc_hardest_braking_event_replays_faithfully() {
+    let src = crate::real_data_root().join("openacc");
+    assert!(src.is_dir(), "real development data not found at {} (set NDRISK_REAL_DATA)", src.display());
     let dir = tempfile::tempdir().unwrap();
     let logs = dir.path().join("logs");
     ok(&ndrisk(&["import", "openacc", &s(&src), "--out", &s(&logs)]), "import openacc");
