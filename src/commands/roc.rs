@@ -1,6 +1,7 @@
 //! `ndrisk roc EVENTS_DIR [--calibration FILE] --out DIR`: reads the event tables and writes `DIR/roc.csv`
 //! (`detector, threshold, tpr, fpr`) and `DIR/roc_summary.json` (AUCs with bootstrap CIs, the calibrated
-//! algorithm's operating points at RL ≥ 1 and RL ≥ 2 with warning lead times, cut-in sections), atomically.
+//! algorithm's operating points at RL ≥ 1 and RL ≥ 2 with warning lead times, paired DeLong tests of the risk
+//! sweeps against TTC, THW and TM under `delong`, cut-in sections), atomically.
 //! Without `--calibration` the paper's values ([`takeover::Calibration::paper`]) are used.
 
 use crate::cli::Ctx;
@@ -70,6 +71,10 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         for o in &s.operating_points {
             eprintln!("roc: {} TPR {:.3} FPR {:.3}", o.name, o.tpr, o.fpr);
         }
+        for c in &s.delong.comparisons {
+            eprintln!("roc: DeLong {}", c.verdict);
+        }
+        eprintln!("roc: risk algorithm beats TTC? {}", s.delong.risk_vs_ttc);
     }
     Ok(Outcome::from_warnings(warnings))
 }

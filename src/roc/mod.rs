@@ -17,8 +17,15 @@
 //! The sweeps build modified calibrations and assess each sample with [`takeover::RiskAssessor`].
 //! AUC by the trapezoid rule with (0,0) and (1,1) added; its CI and those of the operating points come from a
 //! stratified percentile bootstrap (dangerous and normal events resampled separately, seeded).
+//!
+//! Paired DeLong tests ([`delong`]) of each risk sweep's AUC against TTC, THW and TM on the same events. The
+//! per-event score is minus the event's first firing index along the curve's alarm-growing order (K = never
+//! fires): for `ttc`/`thw`/`tm` that index is the rank of the event's window minimum among the distinct minima,
+//! for the risk sweeps the first grid value at which RL ≥ 1 holds. The Mann–Whitney AUC of these scores (ties ½)
+//! is exactly the trapezoid AUC of the reported curve (tested), so the test is about the AUCs in `detectors`.
 
 pub mod cut_in;
+pub mod delong;
 
 use crate::events::{Event, EventKind, EventSeries, EventTables, Label};
 use crate::stats::{self, BootstrapSettings, Interval, RocPoint};
@@ -208,6 +215,50 @@ pub struct RocCounts {
     pub non_monotone: usize,
 }
 
+/// One paired DeLong comparison in `roc_summary.json` (`delong.comparisons`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DelongComparison {
+    /// Detector a (a risk sweep).
+    pub a: String,
+    /// Detector b (a threshold detector).
+    pub b: String,
+    /// AUC of a (equals its `detectors` AUC).
+    pub auc_a: f64,
+    /// AUC of b.
+    pub auc_b: f64,
+    /// auc_a − auc_b.
+    pub diff: f64,
+    /// DeLong standard error of the difference (`None` with fewer than 2 events of a label).
+    pub se: Option<f64>,
+    /// z = diff / se.
+    pub z: Option<f64>,
+    /// Two-sided p of H₀: equal AUCs.
+    pub p: Option<f64>,
+    /// 95 % CI of the difference, [lo, hi].
+    pub ci95: Option<[f64; 2]>,
+    /// Dangerous events (positives).
+    pub m: usize,
+    /// Normal events (negatives).
+    pub n: usize,
+    /// `ok`, `too_few_events` or `zero_variance`.
+    pub status: delong::DelongStatus,
+    /// The result in plain words at 5 %.
+    pub verdict: String,
+}
+
+/// DeLong tests of the risk sweeps against TTC, THW and TM (`roc_summary.json` key `delong`).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct DelongSummary {
+    /// How the scores and the test are defined.
+    pub method: String,
+    /// Significance level of the verdicts.
+    pub alpha: f64,
+    /// Does the data support the paper's claim that the risk algorithm beats TTC? In words.
+    pub risk_vs_ttc: String,
+    /// `risk_thr1` and `risk_pr1` each against `ttc`, `thw`, `tm`.
+    pub comparisons: Vec<DelongComparison>,
+}
+
 /// Everything `roc` computes; `summary` is serialised as `roc_summary.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RocSummary {
@@ -227,6 +278,9 @@ pub struct RocSummary {
     pub thr1_fixed: f64,
     /// Per detector.
     pub detectors: Vec<DetectorSummary>,
+    /// Paired DeLong tests of the AUC differences (risk sweeps vs TTC, THW, TM).
+    #[serde(default)]
+    pub delong: DelongSummary,
     /// The calibrated algorithm at RL ≥ 1 and RL ≥ 2.
     pub operating_points: Vec<OperatingPoint>,
     /// Section 3.3, Fig. 16.
@@ -277,6 +331,12 @@ struct Curve {
 }
 
 impl Curve {
+    /// Per-event scores for the DeLong test: minus the first firing index (higher = alarms sooner = more
+    /// dangerous-looking), dangerous then normal.
+    fn scores(&self) -> (Vec<f64>, Vec<f64>) {
+        let f = |v: &[usize]| v.iter().map(|&k| -(k as f64)).collect::<Vec<f64>>();
+        (f(&self.first_d), f(&self.first_n))
+    }
     /// ROC points for k = 0..K, with per-event weights (resample multiplicities).
     fn points(&self, wd: &[usize], wn: &[usize]) -> Vec<RocPoint> {
         let k = self.thresholds.len();
@@ -386,6 +446,64 @@ fn lead_summary(mut v: Vec<f64>) -> LeadTime {
         p95: q(0.95),
         min: v.first().copied(),
         max: v.last().copied(),
+    }
+}
+
+/// Significance level of the DeLong verdicts.
+const DELONG_ALPHA: f64 = 0.05;
+
+/// DeLong tests of `risk_thr1` and `risk_pr1` against `ttc`, `thw` and `tm` on the same events.
+fn delong_summary(curves: &[Curve]) -> DelongSummary {
+    let find = |name: &str| curves.iter().find(|c| c.name == name);
+    let mut comparisons = Vec::new();
+    for a in ["risk_thr1", "risk_pr1"] {
+        for b in ["ttc", "thw", "tm"] {
+            let (Some(ca), Some(cb)) = (find(a), find(b)) else { continue };
+            let ((ap, an), (bp, bn)) = (ca.scores(), cb.scores());
+            // Scores are finite integers and both curves cover the same events, so this cannot fail; an
+            // error would only drop the comparison.
+            let Ok(t) = delong::delong_paired(&ap, &an, &bp, &bn, 0.95) else { continue };
+            comparisons.push(DelongComparison {
+                a: a.into(),
+                b: b.into(),
+                auc_a: t.auc_a,
+                auc_b: t.auc_b,
+                diff: t.diff,
+                se: t.se,
+                z: t.z,
+                p: t.p,
+                ci95: t.ci,
+                m: t.m,
+                n: t.n,
+                status: t.status,
+                verdict: delong::verdict(a, b, &t, DELONG_ALPHA),
+            });
+        }
+    }
+    let vs_ttc: Vec<&DelongComparison> = comparisons.iter().filter(|c| c.b == "ttc").collect();
+    let beats = |c: &&DelongComparison| c.p.is_some_and(|p| p < DELONG_ALPHA) && c.diff > 0.0;
+    let lower = |c: &&DelongComparison| c.p.is_some_and(|p| p < DELONG_ALPHA) && c.diff < 0.0;
+    let detail = vs_ttc.iter().map(|c| c.verdict.clone()).collect::<Vec<_>>().join("; ");
+    let risk_vs_ttc = if vs_ttc.is_empty() {
+        "no comparison with TTC".to_string()
+    } else if vs_ttc.iter().all(beats) {
+        format!("supported: every risk sweep has a significantly higher AUC than TTC at 5 % ({detail})")
+    } else if vs_ttc.iter().any(beats) {
+        format!("partly supported: only some risk sweeps have a significantly higher AUC than TTC at 5 % ({detail})")
+    } else if vs_ttc.iter().any(lower) {
+        format!("contradicted: a risk sweep has a significantly lower AUC than TTC at 5 % ({detail})")
+    } else {
+        format!("not supported: no significant AUC difference from TTC at 5 % ({detail})")
+    };
+    DelongSummary {
+        method: "DeLong, DeLong & Clarke-Pearson (1988) paired test of AUC differences on the same dangerous and \
+                 normal events; per-event score = minus the first firing index along the swept curve (ties 1/2), \
+                 so the AUCs are those of `detectors`; two-sided p, 95 % CI = diff -/+ 1.96 se, no multiplicity \
+                 adjustment"
+            .into(),
+        alpha: DELONG_ALPHA,
+        risk_vs_ttc,
+        comparisons,
     }
 }
 
@@ -564,6 +682,7 @@ pub fn roc(
             auc_ci: ci[ci_k],
         });
     }
+    let delong = delong_summary(&curves);
     let base = curves.len();
     let operating_points = (0..2)
         .map(|j| {
@@ -597,6 +716,7 @@ pub fn roc(
             pr1_fixed,
             thr1_fixed: settings.thr1_fixed,
             detectors,
+            delong,
             operating_points,
             cut_in: cut_in::cut_in_stats(&tables.events),
             bootstrap: settings.bootstrap,

@@ -108,6 +108,69 @@ fn alarm_after_onset_does_not_count() {
     let first =
         (0..=50).map(|i| i as f64 / 10.0).find(|&t| a.assess(40.0 - 5.0 * t, 15.0, 10.0).rl >= Level::L1).unwrap();
     assert!((lead - (5.0 - first)).abs() < 1e-9, "lead {lead}, first alarm {first}");
+    // One event of each label: DeLong has no variance estimate and says so.
+    let d = &r.summary.delong;
+    assert_eq!(d.comparisons.len(), 6);
+    assert!(d.comparisons.iter().all(|c| c.status == delong::DelongStatus::TooFewEvents && c.p.is_none()));
+    assert!(d.risk_vs_ttc.starts_with("not supported"), "{}", d.risk_vs_ttc);
+}
+
+#[test]
+fn delong_aucs_are_the_trapezoid_aucs_and_index_scores_equal_raw_minima() {
+    let t = population(5, 40, 60);
+    let r = roc(&t, &Calibration::paper(), "paper", &quick()).unwrap();
+    let d = &r.summary.delong;
+    let pairs: Vec<(&str, &str)> = d.comparisons.iter().map(|c| (c.a.as_str(), c.b.as_str())).collect();
+    assert_eq!(
+        pairs,
+        [
+            ("risk_thr1", "ttc"),
+            ("risk_thr1", "thw"),
+            ("risk_thr1", "tm"),
+            ("risk_pr1", "ttc"),
+            ("risk_pr1", "thw"),
+            ("risk_pr1", "tm")
+        ]
+    );
+    let auc = |name: &str| r.summary.detectors.iter().find(|x| x.detector == name).unwrap().auc;
+    for c in &d.comparisons {
+        // The Mann–Whitney AUC of the first-index scores is the trapezoid AUC of the swept curve, risk sweeps
+        // included (their grid ties events whose critical threshold falls between the same two grid values).
+        assert!((c.auc_a - auc(&c.a)).abs() < 1e-12, "{}: {} vs {}", c.a, c.auc_a, auc(&c.a));
+        assert!((c.auc_b - auc(&c.b)).abs() < 1e-12, "{}: {} vs {}", c.b, c.auc_b, auc(&c.b));
+        assert_eq!((c.m, c.n, c.status), (40, 60, delong::DelongStatus::Ok));
+        let (se, ci) = (c.se.unwrap(), c.ci95.unwrap());
+        assert!((c.z.unwrap() - c.diff / se).abs() < 1e-12);
+        assert!(ci[0] < c.diff && c.diff < ci[1] && (ci[1] - ci[0] - 2.0 * 1.959963984540054 * se).abs() < 1e-12);
+        assert!(!c.verdict.is_empty());
+    }
+    assert!(
+        ["supported", "partly supported", "contradicted", "not supported"].iter().any(|w| d.risk_vs_ttc.starts_with(w)),
+        "{}",
+        d.risk_vs_ttc
+    );
+
+    // For the threshold detectors the index score is a monotone transform of minus the raw window minimum, so
+    // DeLong on the raw minima gives the identical result.
+    let (mut md, mut mn) = ([vec![], vec![]], [vec![], vec![]]);
+    for (e, s) in t.events.iter().zip(&t.series) {
+        let end = if e.label == Label::Dangerous { e.onset_t.unwrap() } else { f64::INFINITY };
+        let min = |f: &dyn Fn(usize) -> f64| {
+            (0..s.t.len()).filter(|&i| s.t[i] <= end).map(f).filter(|x| !x.is_nan()).fold(f64::INFINITY, f64::min)
+        };
+        let v = [min(&|i| risk::ttc(s.gap[i], s.v_host[i], s.v_target[i])), min(&|i| risk::thw(s.gap[i], s.v_host[i]))];
+        for j in 0..2 {
+            if e.label == Label::Dangerous { md[j].push(v[j]) } else { mn[j].push(v[j]) }
+        }
+    }
+    assert!(md[0].iter().chain(&mn[0]).any(|x| x.is_infinite()), "some windows never close in (TTC = inf)");
+    let neg = |v: &[f64]| v.iter().map(|x| -x).collect::<Vec<f64>>();
+    let raw = delong::delong_paired(&neg(&md[0]), &neg(&mn[0]), &neg(&md[1]), &neg(&mn[1]), 0.95).unwrap();
+    let ttc = score_curve("ttc", "", &md[0], &mn[0]).scores();
+    let thw = score_curve("thw", "", &md[1], &mn[1]).scores();
+    let idx = delong::delong_paired(&ttc.0, &ttc.1, &thw.0, &thw.1, 0.95).unwrap();
+    assert_eq!(raw, idx);
+    assert!((raw.auc_a - auc("ttc")).abs() < 1e-12 && (raw.auc_b - auc("thw")).abs() < 1e-12);
 }
 
 #[test]
