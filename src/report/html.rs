@@ -3,8 +3,8 @@
 //!
 //! Sections, in pipeline order: run summary (trips, skipped trips with reasons, events by kind and label),
 //! Table 1 (OLS of 1/TTC and TM at braking onset on speed: n, slope, intercept, SE, t, p, R², Durbin–Watson),
-//! thresholds with bootstrap CIs, the calibration TOML, Fig. 6–7, ROC (Fig. 13) with AUC and operating points,
-//! cut-ins (Fig. 16), example time series (Fig. 9–12), and simulation / replay sections when present. Absent
+//! thresholds with bootstrap CIs, the calibration TOML, Fig. 6–7, ROC (Fig. 13) with AUC, the DeLong tests of
+//! the AUC differences and operating points, cut-ins (Fig. 16), example time series (Fig. 9–12), and simulation / replay sections when present. Absent
 //! stages are listed with their reason in the summary and their sections are left out.
 //!
 //! [`render`] is pure (data in, string out) and deterministic: no clock, no environment.
@@ -149,6 +149,29 @@ pub struct OperatingRow {
     pub lead_time_median_s: Option<f64>,
 }
 
+/// A paired DeLong test of two detectors' AUCs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DelongRow {
+    /// Detector a (risk sweep).
+    pub a: String,
+    /// Detector b.
+    pub b: String,
+    /// AUC of a.
+    pub auc_a: f64,
+    /// AUC of b.
+    pub auc_b: f64,
+    /// AUC a − AUC b.
+    pub diff: f64,
+    /// 95 % CI of the difference.
+    pub ci: Option<(f64, f64)>,
+    /// z statistic.
+    pub z: Option<f64>,
+    /// Two-sided p.
+    pub p: Option<f64>,
+    /// Plain-words result.
+    pub verdict: String,
+}
+
 /// ROC results.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct RocSection {
@@ -162,6 +185,10 @@ pub struct RocSection {
     pub auc: Vec<AucRow>,
     /// Operating points.
     pub operating: Vec<OperatingRow>,
+    /// DeLong tests of the AUC differences.
+    pub delong: Vec<DelongRow>,
+    /// Whether the data support "the risk algorithm beats TTC", in words.
+    pub delong_claim: String,
 }
 
 /// Everything the page shows.
@@ -480,6 +507,36 @@ fn roc(out: &mut String, r: &RocSection) {
         t.rows = r.auc.iter().map(|a| vec![a.detector.clone(), num(a.auc, 3), interval(a.ci, 3)]).collect();
         table(out, &t);
     }
+    if !r.delong.is_empty() {
+        let mut t = Table {
+            caption: "DeLong test of the paired AUC difference (same events), two-sided, 95 % CI".into(),
+            header: ["a", "b", "AUC a", "AUC b", "a − b", "95 % CI", "z", "p", "result"].map(String::from).to_vec(),
+            ..Default::default()
+        };
+        let opt = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map_or("—".into(), f);
+        t.rows = r
+            .delong
+            .iter()
+            .map(|d| {
+                vec![
+                    d.a.clone(),
+                    d.b.clone(),
+                    num(d.auc_a, 3),
+                    num(d.auc_b, 3),
+                    num(d.diff, 3),
+                    interval(d.ci, 3),
+                    opt(d.z, &|z| num(z, 2)),
+                    opt(d.p, &pval),
+                    d.verdict.clone(),
+                ]
+            })
+            .collect();
+        table(out, &t);
+        if !r.delong_claim.is_empty() {
+            let _ =
+                writeln!(out, "<p>The paper's claim that the risk algorithm beats TTC is {}</p>", esc(&r.delong_claim));
+        }
+    }
     if !r.operating.is_empty() {
         let mut t = Table {
             caption: "Operating points of the calibrated algorithm (marked + in the figure)".into(),
@@ -627,6 +684,18 @@ mod tests {
                     fpr: 0.111,
                     lead_time_median_s: Some(1.25),
                 }],
+                delong: vec![DelongRow {
+                    a: "risk_thr1".into(),
+                    b: "ttc".into(),
+                    auc_a: 0.91,
+                    auc_b: 0.8123,
+                    diff: 0.0977,
+                    ci: Some((0.031, 0.164)),
+                    z: Some(2.88),
+                    p: Some(0.004),
+                    verdict: "risk_thr1 AUC higher than ttc (AUC 0.910 vs 0.812), p = 0.004".into(),
+                }],
+                delong_claim: "supported: every risk sweep has a significantly higher AUC than TTC at 5 %".into(),
             }),
             cut_in: None,
             examples: vec![],

@@ -4,7 +4,8 @@
 use super::figures::Figures;
 use crate::calibrate::CalibrationReport;
 use crate::report::html::{
-    AucRow, CalibrationSection, Figure, FigureContent, OperatingRow, RocSection, Section, Table, ThresholdRow, num,
+    AucRow, CalibrationSection, DelongRow, Figure, FigureContent, OperatingRow, RocSection, Section, Table,
+    ThresholdRow, num,
 };
 use crate::roc::RocSummary;
 use crate::roc::cut_in::SECTIONS;
@@ -96,6 +97,23 @@ pub fn roc(s: &RocSummary, figs: &Figures) -> RocSection {
                 lead_time_median_s: o.lead_time.median,
             })
             .collect(),
+        delong: s
+            .delong
+            .comparisons
+            .iter()
+            .map(|c| DelongRow {
+                a: c.a.clone(),
+                b: c.b.clone(),
+                auc_a: c.auc_a,
+                auc_b: c.auc_b,
+                diff: c.diff,
+                ci: c.ci95.map(|[lo, hi]| (lo, hi)),
+                z: c.z,
+                p: c.p,
+                verdict: c.verdict.clone(),
+            })
+            .collect(),
+        delong_claim: s.delong.risk_vs_ttc.clone(),
     }
 }
 
