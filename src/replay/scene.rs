@@ -375,6 +375,12 @@ pub fn build_scene(ev: &Event, s: &EventSeries, settings: &ReplaySettings) -> Re
     let (Some(&first), Some(&last)) = (idx.first(), idx.last()) else {
         return Err(SkipReason::TooShort { duration_s: 0.0, min_s: settings.min_event_s });
     };
+    // The replay runs while the lead is seen: a window that begins or ends inside a (bridged) dropout of the lead
+    // is trimmed to its first and last sample with the lead, so only a dropout *inside* it can lose the lead.
+    let seen =
+        |i: &usize| s.gap.get(*i).is_some_and(|g| g.is_finite()) && s.v_target.get(*i).is_some_and(|v| v.is_finite());
+    let first = (first..=last).find(seen).unwrap_or(first);
+    let last = (first..=last).rev().find(seen).unwrap_or(last);
     let range = first..last + 1;
     let t: Vec<f64> = s.t[range.clone()].to_vec();
     for (k, &ti) in t.iter().enumerate() {
@@ -554,8 +560,18 @@ pub(crate) mod tests {
         ev.t_end = 101.0;
         assert!(matches!(build_scene(&ev, &s, &set), Err(SkipReason::TooShort { .. })));
 
+        // A window beginning or ending inside a dropout is trimmed to the samples with the lead (the fixture's
+        // demo once skipped events for a 0.3 s dropout at the window's end, "0.300 s (max 0.3 s)").
         let (ev, mut s) = braking_lead("a", 1, Label::Normal, 15.0, 30.0, 0.0, 0.0, 10.0);
         s.gap[0] = f64::NAN;
+        let n = s.gap.len();
+        for i in n - 3..n {
+            s.gap[i] = f64::NAN;
+        }
+        let sc = build_scene(&ev, &s, &set).unwrap();
+        assert_eq!((sc.t[0], sc.t[sc.t.len() - 1]), (s.t[1], s.t[n - 4]));
+        let (ev, mut s) = braking_lead("a", 1, Label::Normal, 15.0, 30.0, 0.0, 0.0, 10.0);
+        s.gap.iter_mut().for_each(|g| *g = f64::NAN);
         assert!(matches!(build_scene(&ev, &s, &set), Err(SkipReason::NoLeadAtStart { .. })));
 
         // A 0.2 s dropout is bridged, a 1 s dropout is a lost lead.

@@ -3,8 +3,9 @@
 //!
 //! Events: car-following events labelled dangerous (positives) or normal (negatives); ambiguous ones are
 //! excluded (SPEC "Labels": labels never use TTC or TM, so the ROC is not biased towards them). A detector fires
-//! on a dangerous event if its alarm holds at any sample from the episode start up to the braking onset (a
-//! warning after the driver braked is worthless), on a normal event at any sample. TPR = TP/(TP + FN) over
+//! on a dangerous event if its alarm holds at any sample from the event's start up to the braking onset (a
+//! warning after the driver braked is worthless), on a normal event at any sample. Events are the bounded
+//! windows of docs/events.md §4 (a braking event ≤ 15 s before its onset, a normal window 20 s). TPR = TP/(TP + FN) over
 //! dangerous, FPR = FP/(FP + TN) over normal events (Table 3).
 //!
 //! Detectors (all measures from `takeover::risk`, the one implementation):
