@@ -243,6 +243,36 @@ mod tests {
         }
     }
 
+    /// The drawing of docs/events.md §4, on a 10 Hz grid.
+    #[test]
+    fn the_drawing_in_docs_events() {
+        let s = EventSettings::default();
+        let t = grid(1000); // 0.0 … 99.9 s
+        let ph = [
+            phase_on_grid(6.0, 9.0, 5.0),
+            phase_on_grid(60.0, 65.0, 5.0),
+            phase_on_grid(72.0, 74.0, 2.0),
+            phase_on_grid(96.0, 98.0, 3.0),
+        ];
+        let mut a = vec![0.0; t.len()];
+        for p in &ph {
+            a[p.onset_idx..=p.end_idx].iter_mut().for_each(|x| *x = -p.peak_decel);
+        }
+        let w = windows(&t, &a, 0, 999, &ph, &s);
+        let got: Vec<(f64, f64, bool)> = w.iter().map(|w| (t[w.first], t[w.last], w.phase.is_some())).collect();
+        let want = [
+            (0.0, 11.0, true),   // E1
+            (11.1, 31.1, false), // N1 (the calm 11.1–44.9 s holds one 20 s window)
+            (45.0, 65.0, true),  // E2
+            (65.1, 77.0, true),  // E3: after P2's last sample
+            (81.0, 99.9, true),  // E4: to the episode end
+        ];
+        assert_eq!(got.len(), want.len(), "{got:?}");
+        for (g, w) in got.iter().zip(&want) {
+            assert!((g.0 - w.0).abs() < 1e-9 && (g.1 - w.1).abs() < 1e-9 && g.2 == w.2, "{got:?}");
+        }
+    }
+
     #[test]
     fn a_deceleration_beyond_the_normal_limit_breaks_calm_following() {
         let s = EventSettings::default();
