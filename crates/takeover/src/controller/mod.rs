@@ -11,272 +11,22 @@
 //! The axis controllers a vehicle team calls — risk → κ → gains → (u_D, u_A) → actuator limits — are
 //! [`crate::longitudinal::LongitudinalController`] and [`crate::lateral::LateralController`]. This module holds
 //! what they share: settings, the privilege source, the reference blending of docs/controller.md, the output.
+//!
+//! Submodules: [`settings`] (settings, errors, actuator limits), [`reference`] (player 2's target blend and the
+//! privilege-share filter), [`source`] (the κ source and the step output); this file holds the MPC itself.
+
+pub mod reference;
+pub mod settings;
+pub mod source;
+
+pub use reference::{Blender, ReferenceMode, RowBlend, ShareFilter};
+pub use settings::{ActuatorLimits, ControllerError, DEFAULT_GAIN_CACHE_ENTRIES, MAX_GAIN_CACHE_ENTRIES, MpcSettings};
+pub use source::{PrivilegeSource, StepOutput};
 
 use crate::gain_cache::{GainCache, GainCacheStats};
-use crate::model::{BeyondHorizon, DiscreteModel, ModelError, Prediction, prediction};
-use crate::nash::{NashError, NashSolver};
-use crate::privilege::{PrivilegeMachine, Schedule};
-use crate::risk::{Assessment, Level};
+use crate::model::{DiscreteModel, Prediction, prediction};
+use crate::nash::NashSolver;
 use nalgebra::DMatrix;
-use serde::{Deserialize, Serialize};
-
-/// Errors of a controller step or construction.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ControllerError {
-    /// Model or horizon problem.
-    #[error(transparent)]
-    Model(#[from] ModelError),
-    /// No unique Nash equilibrium (I − L singular) or bad weights.
-    #[error(transparent)]
-    Nash(#[from] NashError),
-    /// A measured input is not finite.
-    #[error("input {name} = {value} is not a finite number")]
-    Input {
-        /// Input name.
-        name: &'static str,
-        /// Value.
-        value: f64,
-    },
-    /// A setting is out of range.
-    #[error("setting {name} = {value} is invalid: {why}")]
-    Setting {
-        /// Setting name.
-        name: &'static str,
-        /// Value.
-        value: f64,
-        /// Expected.
-        why: &'static str,
-    },
-}
-
-/// MPC settings (section 5.1 defaults: N_p = N_u = 10, T = 0.01 s, r₁ = r₂ = 1).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct MpcSettings {
-    /// Preview horizon N_p.
-    pub np: usize,
-    /// Control horizon N_u.
-    pub nu: usize,
-    /// Sample time T, s.
-    pub dt: f64,
-    /// Driver input weight r₁.
-    pub r1: f64,
-    /// System input weight r₂.
-    pub r2: f64,
-    /// Inputs after N_u (eq. 11 reading, see [`crate::model`]).
-    pub beyond_horizon: BeyondHorizon,
-    /// I − L is reported singular above this 1-norm condition number.
-    pub max_condition: f64,
-    /// Slots of the table of solved Nash gains keyed by the bits of (κ₁, κ₂, λ₁, λ₂) ([`crate::gain_cache`]);
-    /// 0 disables it. Each slot holds 2 × 2·N_p·p gains (680 bytes at N_p = 10, p = 2).
-    pub gain_cache_entries: usize,
-}
-
-/// Default of [`MpcSettings::gain_cache_entries`]. With the paper's handover durations (3, 1, 0.5, 2, 6 s) at
-/// T = 0.01 s the privilege machine keeps κ₁ on a lattice of Q + 1 = 601 values ([`crate::privilege`]), whatever
-/// the risk sequence; with λ fixed that is 601 keys, which 1024 slots hold at a load of 0.59 (measured on 600
-/// replay-like runs: 601 entries, 4 evictions, then no miss; `examples/gain_cache.rs`). 0.7 MB per controller.
-/// Calibrated durations with a larger Q (e.g. 3.3 s: Q = 3300) want a larger table.
-pub const DEFAULT_GAIN_CACHE_ENTRIES: usize = 1024;
-
-/// Largest accepted [`MpcSettings::gain_cache_entries`] (2²⁰ slots ≈ 0.7 GB at N_p = 10): a larger value is a
-/// setting error, not an allocation failure.
-pub const MAX_GAIN_CACHE_ENTRIES: usize = 1 << 20;
-
-impl Default for MpcSettings {
-    fn default() -> Self {
-        Self {
-            np: 10,
-            nu: 10,
-            dt: 0.01,
-            r1: 1.0,
-            r2: 1.0,
-            beyond_horizon: BeyondHorizon::Zero,
-            max_condition: 1e12,
-            gain_cache_entries: DEFAULT_GAIN_CACHE_ENTRIES,
-        }
-    }
-}
-
-/// Actuator limits applied to u_D + u_A before it reaches the vehicle.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ActuatorLimits {
-    /// |front-wheel angle| limit, rad.
-    pub max_front_wheel_angle: f64,
-    /// Lowest acceleration (strongest braking), m/s² (default −7, the a_h of eq. 3).
-    pub min_accel: f64,
-    /// Highest acceleration, m/s².
-    pub max_accel: f64,
-}
-
-impl Default for ActuatorLimits {
-    fn default() -> Self {
-        Self { max_front_wheel_angle: 0.5, min_accel: -7.0, max_accel: 3.0 }
-    }
-}
-
-/// How player 2's target T₂ is formed from the driver-intent trajectory t_D and the system plan t_A
-/// (docs/controller.md, "Making the handover real"). σ = κ₂/Λ is the system's privilege share.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ReferenceMode {
-    /// T₂ = t_A always (the paper read literally; κ then barely moves the λ rows).
-    Literal,
-    /// T₂ = t_D + σ (t_A − t_D) on both rows (the system agrees with the driver at RL0).
-    Gated,
-    /// κ row: T₂ = t_A; λ row: T₂ = t_D + σ (λ₁+λ₂)/λ₂ (t_A − t_D), so the λ-weighted mean of both targets —
-    /// where the equilibrium puts the output — is (1−σ) t_D + σ t_A.
-    #[default]
-    AuthorityConsistent,
-}
-
-impl ReferenceMode {
-    /// Player 2's target for one output: `position_row` is the κ-weighted row.
-    pub fn blend(self, t_d: f64, t_a: f64, sigma: f64, lambda: (f64, f64), position_row: bool) -> f64 {
-        let b = self.blender(sigma, lambda);
-        if position_row { b.position.apply(t_d, t_a) } else { b.velocity.apply(t_d, t_a) }
-    }
-
-    /// The blend of both rows for one step's σ and λ, formed once and applied to every horizon step (the
-    /// factor is the same expression [`ReferenceMode::blend`] evaluates, so the targets are bit-identical).
-    pub fn blender(self, sigma: f64, lambda: (f64, f64)) -> Blender {
-        match self {
-            Self::Literal => Blender { position: RowBlend::System, velocity: RowBlend::System },
-            Self::Gated => Blender { position: RowBlend::Towards(sigma), velocity: RowBlend::Towards(sigma) },
-            Self::AuthorityConsistent => Blender {
-                position: RowBlend::System,
-                velocity: if lambda.1 <= 0.0 {
-                    RowBlend::System
-                } else {
-                    RowBlend::Towards(sigma * (lambda.0 + lambda.1) / lambda.1)
-                },
-            },
-        }
-    }
-}
-
-/// How one output row of T₂ is formed from t_D and t_A.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum RowBlend {
-    /// T₂ = t_A.
-    System,
-    /// T₂ = t_D + f·(t_A − t_D).
-    Towards(f64),
-}
-
-impl RowBlend {
-    /// T₂ for one target pair.
-    #[inline]
-    pub fn apply(self, t_d: f64, t_a: f64) -> f64 {
-        match self {
-            Self::System => t_a,
-            Self::Towards(f) => t_d + f * (t_a - t_d),
-        }
-    }
-}
-
-/// [`ReferenceMode::blend`] prepared for one step: the κ-weighted (position) and λ-weighted rows.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Blender {
-    /// Position row (d_y or gap).
-    pub position: RowBlend,
-    /// Velocity / yaw row.
-    pub velocity: RowBlend,
-}
-
-/// Critically damped second-order smoothing (two equal exact first-order stages, time constant τ each) of the
-/// privilege share σ used in the reference blend, so that a linear κ ramp does not put kinks (acceleration or
-/// steering-rate steps) into the targets. τ = 0 passes σ through.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ShareFilter {
-    alpha: f64,
-    s1: f64,
-    s2: f64,
-}
-
-impl ShareFilter {
-    /// Filter with time constant `tau_s` per stage at sample time `dt`.
-    pub fn new(tau_s: f64, dt: f64) -> Self {
-        let alpha = if tau_s.is_finite() && tau_s > 0.0 { 1.0 - (-dt / tau_s).exp() } else { 1.0 };
-        Self { alpha, s1: 0.0, s2: 0.0 }
-    }
-    /// Next filtered value for input `sigma`.
-    pub fn step(&mut self, sigma: f64) -> f64 {
-        self.s1 += self.alpha * (sigma - self.s1);
-        self.s2 += self.alpha * (self.s1 - self.s2);
-        self.s2
-    }
-    /// Back to 0.
-    pub fn reset(&mut self) {
-        self.s1 = 0.0;
-        self.s2 = 0.0;
-    }
-}
-
-/// Where κ comes from.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum PrivilegeSource {
-    /// From the online risk level and the DMS intent (eqs. 8–10).
-    Online(PrivilegeMachine),
-    /// A scripted eq. 8 ramp (the paper's section 5 times); the risk is still assessed and reported.
-    Scripted(Schedule),
-}
-
-impl PrivilegeSource {
-    /// (κ₁, κ₂) for this step at time `t` (after advancing the machine by `dt`).
-    pub fn step(&mut self, t: f64, rl: Level, intent: bool, dt: f64) -> (f64, f64) {
-        match self {
-            Self::Online(m) => m.step(rl, intent, dt),
-            Self::Scripted(s) => s.at(t),
-        }
-    }
-    /// Λ.
-    pub fn total(&self) -> f64 {
-        match self {
-            Self::Online(m) => m.total(),
-            Self::Scripted(s) => s.total,
-        }
-    }
-    /// Back to the initial state.
-    pub fn reset(&mut self) {
-        if let Self::Online(m) = self {
-            m.reset();
-        }
-    }
-    /// Every (κ₁, κ₂) the online machine can produce at sample time `dt` (its lattice; see
-    /// [`PrivilegeMachine::lattice_kappas`]); none for a scripted ramp.
-    pub fn lattice_kappas(&self, dt: f64) -> impl Iterator<Item = (f64, f64)> + use<> {
-        let m = match self {
-            Self::Online(m) => Some(*m),
-            Self::Scripted(_) => None,
-        };
-        m.into_iter().flat_map(move |m| m.lattice_kappas(dt))
-    }
-}
-
-/// What one controller step returns.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct StepOutput {
-    /// Driver input u_D (first element of U₁*, eq. 27), before limits.
-    pub u_d: f64,
-    /// System input u_A (first element of U₂*, eq. 27), before limits.
-    pub u_a: f64,
-    /// What the vehicle receives: u_D + u_A clipped to the actuator limits.
-    pub u: f64,
-    /// Driver weight κ₁.
-    pub kappa1: f64,
-    /// System weight κ₂.
-    pub kappa2: f64,
-    /// Risk level used this step.
-    pub rl: Level,
-    /// The full risk assessment.
-    pub assessment: Assessment,
-    /// 1-norm condition number of I − L for the gains in use.
-    pub condition: f64,
-    /// Whether the gains were recomputed this step.
-    pub recomputed: bool,
-}
 
 /// First inputs of both players from one MPC step.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -566,6 +316,7 @@ mod tests {
     use super::*;
     use crate::model::{discretise, longitudinal_continuous};
     use crate::nash::{Game, best_response};
+    use crate::risk::Level;
 
     #[test]
     fn step_matches_validation_solver_and_caches() {
