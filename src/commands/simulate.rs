@@ -195,9 +195,16 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let summary = simulate(&names, &cal, &cal_name, &ctx.config.simulate, &args.out)?;
     if ctx.verbose > 0 {
         for r in &summary.scenarios {
+            let gap = match r.scripted.other_passed_t {
+                Some(t) => format!("rear car passed at t = {t:.2} s"),
+                None => format!("min gap {:.2} m", r.scripted.min_gap),
+            };
             eprintln!(
-                "{}: final dy {:.4} m, max |delta| {:.4} rad, min gap {:.2} m, peak decel {:.2} m/s²",
-                r.scenario, r.scripted.final_dy, r.scripted.max_abs_delta, r.scripted.min_gap, r.scripted.peak_decel
+                "{}: final dy {:.4} m, max |delta| {:.4} rad, {gap}, peak decel {:.2} m/s²",
+                r.scenario,
+                r.scripted.final_dy,
+                r.scripted.max_abs_delta,
+                r.scripted.peak_decel + 0.0 // no "-0.00"
             );
         }
         if let Some(s) = &summary.cut_in_braking {

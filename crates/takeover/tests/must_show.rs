@@ -25,6 +25,15 @@ fn lane_change_returns_to_initial_lane_smoothly() {
         // κ₂ becomes positive on the first step after the scripted start.
         assert!(m.t_handover_start.is_some_and(|t| t > t0 && t < t0 + 0.011), "{name}: {m:?}");
         assert!(m.t_handover_end.is_some_and(|t| (t - (t0 + 1.0)).abs() < 0.011), "{name}: {m:?}");
+        // The faster rear car passes (its gap turns negative): reported as a pass, not as a negative gap.
+        assert_eq!(m.other_passed_t.is_some(), m.min_gap < 0.0, "{name}: {m:?}");
+        if name == "lane-change-1" {
+            assert!(m.other_passed_t.is_some_and(|t| t > t0), "{name}: the rear car passes: {m:?}");
+        }
+    }
+    // In the cut-ins the lead is never passed.
+    for name in ["cut-in-1", "cut-in-2"] {
+        assert_eq!(metrics(name, KappaMode::Scripted, &SimSettings::default()).other_passed_t, None);
     }
 }
 

@@ -220,7 +220,14 @@ pub fn simulation(dir: &Path) -> Option<Section> {
         for mode in ["scripted", "online"] {
             let m = sc.get(mode);
             let mut r = vec![name.clone(), mode.to_string()];
-            r.extend(SIM_METRICS.iter().map(|(k, _)| cell(m.and_then(|m| m.get(*k)))));
+            r.extend(SIM_METRICS.iter().map(|(k, _)| {
+                // A car that came from behind and passed has a negative gap, which is no collision: say so.
+                let passed = m.and_then(|m| m.get("other_passed_t")).and_then(Value::as_f64);
+                match (*k, passed) {
+                    ("min_gap", Some(t)) => format!("rear car passed at t = {} s", num(t, 2)),
+                    _ => cell(m.and_then(|m| m.get(*k))),
+                }
+            }));
             t.rows.push(r);
         }
         let sub = dir.join(&name);

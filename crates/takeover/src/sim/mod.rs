@@ -113,6 +113,11 @@ pub struct Metrics {
     pub max_abs_delta: f64,
     /// Smallest gap, m (lane change: the rear car's gap, negative once it has passed).
     pub min_gap: f64,
+    /// First time the gap turned negative with the other car the faster one (lane change: the rear car has
+    /// passed), s; `None` when it never passed. A report shows this instead of a negative
+    /// "min gap", which would read like a collision.
+    #[serde(default)]
+    pub other_passed_t: Option<f64>,
     /// Peak deceleration (−min accel), m/s².
     pub peak_decel: f64,
     /// Largest change of commanded acceleration between consecutive steps, m/s².
@@ -149,6 +154,12 @@ impl Metrics {
             dy_extrema: extrema(&s.iter().map(|x| x.dy).collect::<Vec<_>>(), 0.01),
             max_abs_delta: max_by(&|x| x.delta.abs()).max(0.0),
             min_gap: s.iter().map(|x| x.gap).fold(f64::INFINITY, f64::min),
+            // The gap changes sign with the other car the faster one: it came from behind and passed (a lead
+            // reached by a faster ego would be a collision, not a pass).
+            other_passed_t: s
+                .windows(2)
+                .find(|w| w[0].gap >= 0.0 && w[1].gap < 0.0 && w[1].v_other > w[1].v)
+                .map(|w| w[1].t),
             peak_decel: max_by(&|x| -x.accel).max(0.0),
             max_accel_step,
             speed_error_at_8s: at8.map_or(f64::NAN, |x| (x.v - x.v_other).abs()),
