@@ -105,6 +105,23 @@ fn recovers_generator_percentiles_on_paper_profile() {
         eprintln!("{}: TPR {} FPR {} lead {}", o["name"], o["tpr"], o["fpr"], o["lead_time"]);
     }
     assert!(sum["operating_points"][0]["tpr"].as_f64().unwrap() > 0.5);
+    // DeLong (issue 10): both risk sweeps against TTC, THW and TM on the same events, each with AUCs, a CI that
+    // holds the difference and a p in [0, 1], and a plain-words answer to the paper's claim.
+    let dl = &sum["delong"];
+    let comps = dl["comparisons"].as_array().unwrap();
+    assert_eq!(comps.len(), 6, "{dl}");
+    for c in comps {
+        eprintln!("DeLong {} vs {}: diff {} p {} — {}", c["a"], c["b"], c["diff"], c["p"], c["verdict"]);
+        assert_eq!(c["status"], "ok", "{c}");
+        let (diff, p) = (c["diff"].as_f64().unwrap(), c["p"].as_f64().unwrap());
+        let (lo, hi) = (c["ci95"][0].as_f64().unwrap(), c["ci95"][1].as_f64().unwrap());
+        assert!((0.0..=1.0).contains(&p) && lo <= diff && diff <= hi, "{c}");
+        let (a, b) = (c["auc_a"].as_f64().unwrap(), c["auc_b"].as_f64().unwrap());
+        assert!((a - b - diff).abs() < 1e-12, "{c}");
+    }
+    let answer = dl["risk_vs_ttc"].as_str().unwrap();
+    eprintln!("risk algorithm vs TTC: {answer}");
+    assert!(["supported", "partly supported", "not supported", "contradicted"].iter().any(|w| answer.starts_with(w)));
 }
 
 fn event(trip: &str, id: u32, label: Label, onset: Option<f64>) -> Event {
