@@ -230,7 +230,7 @@ mod tests {
             assert!(t[b.last] - t[b.first] <= s.pre_onset_s + s.post_onset_s + 1e-9);
         }
         // Normal windows: calm 0–14.9 s (too short), 45.1–134.9 s (four windows of 20 s), 155.1–200 s (two).
-        let normal: Vec<_> = w.iter().filter(|w| w.phase.is_none()).map(|w| span(w)).collect();
+        let normal: Vec<_> = w.iter().filter(|w| w.phase.is_none()).map(span).collect();
         assert_eq!(normal.len(), 6, "{normal:?}");
         for (lo, hi) in &normal {
             assert!((hi - lo - 20.0).abs() < 1e-9, "{lo} {hi}");

@@ -168,7 +168,11 @@ fn bound_cut_in(t: &[f64], c: &mut cut_in::CutIn, s: &EventSettings) -> Option<L
     let first = c.first + keep;
     let (last, first_id) = (c.last, c.id);
     c.last = first - 1;
-    rest.iter().any(Option::is_some).then(|| LeadSegment { first, last, first_id, rows: rest, id_switches: 0 })
+    if rest.iter().any(Option::is_some) {
+        Some(LeadSegment { first, last, first_id, rows: rest, id_switches: 0 })
+    } else {
+        None
+    }
 }
 
 /// Extract the events of one trip (pure; see the module docs of [`crate::events`]).
@@ -200,18 +204,38 @@ pub fn extract_trip(trip: &Trip, settings: &EventSettings, ingest: &IngestSettin
     }
     let al = align::align(t, &trip.targets.t, lanes, ingest.align_tolerance_s, ingest.default_lane_width_m);
 
-    let mut drafts: Vec<Draft> = Vec::new();
     let segs = lead::segments(t, dt, &al, &trip.targets, &adas, s);
     let mut cuts = cut_in::detect(t, dt, &al, &trip.targets, &adas, s);
-    // A lead segment that is the cutting-in target's following belongs to the cut-in (extends it); a part of it
-    // before the cut-in window stays a car-following candidate.
+    let following = hand_leads_to_cut_ins(segs, &mut cuts, &trip.targets.id);
+    let drafts = draft_events(t, &a_s, &phases, following, cuts, &trip.targets.id, s);
+
+    let k = s.kinematics();
+    let inp = SeriesInput { t, v: &ego.speed, a: &a_s, targets: &trip.targets, kinematics: &k };
+    let mut out = TripEvents {
+        trip: id.clone(),
+        samples: trip.samples(),
+        default_lane: al.measured_lane_samples == 0,
+        ..Default::default()
+    };
+    let ctx = EmitContext { trip: id.as_str(), inp: &inp, a_s: &a_s, adas: &adas, al: &al, targets: &trip.targets, s };
+    for (num, d) in drafts.into_iter().enumerate() {
+        let event_id = u32::try_from(num + 1).unwrap_or(u32::MAX);
+        ctx.emit(d, event_id, &mut out, &mut warnings);
+    }
+    out.warnings = warnings;
+    Ok(out)
+}
+
+/// Lead segments that are a cutting-in target's following belong to the cut-in (they extend it); the part of
+/// such a segment before the cut-in window, and every other segment, stay car-following candidates.
+fn hand_leads_to_cut_ins(segs: Vec<LeadSegment>, cuts: &mut [cut_in::CutIn], target_id: &[i64]) -> Vec<LeadSegment> {
     let mut following = Vec::new();
     for mut g in segs {
         let owner = cuts.iter_mut().find(|c| {
             g.first <= c.last
                 && g.last >= c.first
                 && (c.first.max(g.first)..=c.last.min(g.last))
-                    .any(|i| g.rows[i - g.first].is_some_and(|r| trip.targets.id[r] == c.id))
+                    .any(|i| g.rows[i - g.first].is_some_and(|r| target_id[r] == c.id))
         });
         let Some(c) = owner else {
             following.push(g);
@@ -227,10 +251,26 @@ pub fn extract_trip(trip: &Trip, settings: &EventSettings, ingest: &IngestSettin
             following.push(g);
         }
     }
+    following
+}
+
+/// The events of a trip before numbering: cut-ins (bounded by `cut_in_post_s`, the rest of their following
+/// back to car following), then the braking events and normal windows of every episode (docs/events.md §4),
+/// in order of start (then kind, then lead id).
+fn draft_events(
+    t: &[f64],
+    a_s: &[f64],
+    phases: &[BrakingPhase],
+    mut following: Vec<LeadSegment>,
+    mut cuts: Vec<cut_in::CutIn>,
+    target_id: &[i64],
+    s: &EventSettings,
+) -> Vec<Draft> {
+    let mut drafts = Vec::new();
     cuts.retain(|c| !c.provisional || t[c.last] - c.entry_t >= s.cut_in_min_in_lane_s - align::TIME_EPS);
     for mut c in cuts {
         following.extend(bound_cut_in(t, &mut c, s));
-        let phases_in = phases_within(&phases, t[c.first], t[c.last]);
+        let phases_in = phases_within(phases, t[c.first], t[c.last]);
         drafts.push(Draft {
             kind: EventKind::CutIn,
             first: c.first,
@@ -243,10 +283,10 @@ pub fn extract_trip(trip: &Trip, settings: &EventSettings, ingest: &IngestSettin
         });
     }
     for g in episodes(t, following, s) {
-        for w in windows(t, &a_s, g.first, g.last, &phases, s) {
+        for w in windows(t, a_s, g.first, g.last, phases, s) {
             let rows = g.rows[w.first - g.first..=w.last - g.first].to_vec();
             // The track seen first in the window (the lead may have switched ids since the episode began).
-            let lead_id = rows.iter().flatten().next().map_or(g.first_id, |&r| trip.targets.id[r]);
+            let lead_id = rows.iter().flatten().next().map_or(g.first_id, |&r| target_id[r]);
             drafts.push(Draft {
                 kind: EventKind::CarFollowing,
                 first: w.first,
@@ -260,34 +300,41 @@ pub fn extract_trip(trip: &Trip, settings: &EventSettings, ingest: &IngestSettin
         }
     }
     drafts.sort_by(|a, b| t[a.first].total_cmp(&t[b.first]).then(a.kind.cmp(&b.kind)).then(a.lead_id.cmp(&b.lead_id)));
+    drafts
+}
 
-    let k = s.kinematics();
-    let inp = SeriesInput { t, v: &ego.speed, a: &a_s, targets: &trip.targets, kinematics: &k };
-    let mut out = TripEvents {
-        trip: id.clone(),
-        samples: trip.samples(),
-        default_lane: al.measured_lane_samples == 0,
-        ..Default::default()
-    };
-    for (num, d) in drafts.into_iter().enumerate() {
-        let event_id = u32::try_from(num + 1).unwrap_or(u32::MAX);
+/// What turning a draft into table rows needs.
+struct EmitContext<'a> {
+    trip: &'a str,
+    inp: &'a SeriesInput<'a>,
+    a_s: &'a [f64],
+    adas: &'a [bool],
+    al: &'a align::Alignment,
+    targets: &'a crate::log::TargetChannel,
+    s: &'a EventSettings,
+}
+
+impl EmitContext<'_> {
+    /// The event, onset and series rows of one draft (measures, minima, label, lane section at onset).
+    fn emit(&self, d: Draft, event_id: u32, out: &mut TripEvents, warnings: &mut Vec<String>) {
+        let (s, id, t) = (self.s, self.trip, self.inp.t);
         let (t0, t1) = (t[d.first], t[d.last]);
         let chosen = d.chosen;
-        let ser = series(&inp, &id, event_id, d.first, &d.rows);
+        let ser = series(self.inp, id, event_id, d.first, &d.rows);
         let (min_ttc, min_tm, min_thw) = minima(&ser, d.crossing_t.unwrap_or(t0));
-        let peak_decel = a_s[d.first..=d.last].iter().filter(|x| x.is_finite()).fold(0.0_f64, |m, &x| m.max(-x));
-        let adas_any = adas[d.first..=d.last].iter().any(|&x| x);
+        let peak_decel = self.a_s[d.first..=d.last].iter().filter(|x| x.is_finite()).fold(0.0_f64, |m, &x| m.max(-x));
+        let adas_any = self.adas[d.first..=d.last].iter().any(|&x| x);
         let lab = label::label(&d.phases, peak_decel, adas_any, s);
         let at_onset = chosen.and_then(|p| sample_at(&ser, p.onset_t, s.bridge_s));
         let section_at_onset = match (d.kind, at_onset) {
             (EventKind::CutIn, Some(j)) => {
-                d.rows[j].map(|r| cut_in::section_at(&al, &trip.targets, d.first + j, r, s).to_string())
+                d.rows[j].map(|r| cut_in::section_at(self.al, self.targets, d.first + j, r, s).to_string())
             }
             _ => None,
         };
         if let (Some(p), Some(j)) = (chosen, at_onset) {
             out.onsets.push(Onset {
-                trip: id.clone(),
+                trip: id.to_string(),
                 event_id,
                 label: lab,
                 onset_t: p.onset_t,
@@ -305,7 +352,7 @@ pub fn extract_trip(trip: &Trip, settings: &EventSettings, ingest: &IngestSettin
             ));
         }
         out.events.push(Event {
-            trip: id.clone(),
+            trip: id.to_string(),
             event_id,
             kind: d.kind,
             label: lab,
@@ -322,8 +369,6 @@ pub fn extract_trip(trip: &Trip, settings: &EventSettings, ingest: &IngestSettin
         });
         out.series.push(ser);
     }
-    out.warnings = warnings;
-    Ok(out)
 }
 
 /// Merge per-trip results into the event tables, sorted by (trip, event_id).

@@ -457,6 +457,68 @@ enum Braking {
     Hard,
 }
 
+/// The lead brakings of a long episode: (start, strength, lead deceleration, duration), spaced by
+/// `spacing_s`, strengths drawn with the configured shares.
+fn long_brakings<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, t_follow: f64) -> Vec<(f64, Braking, f64, f64)> {
+    let l = &s.long_following;
+    let mut brakings = vec![];
+    let mut t = uni(rng, l.first_braking_s);
+    while t < t_follow - l.after_last_braking_s {
+        let u: f64 = rng.random();
+        let kind = if u < l.hard_share {
+            Braking::Hard
+        } else if u < l.hard_share + l.moderate_share {
+            Braking::Moderate
+        } else {
+            Braking::Light
+        };
+        let (a, dur) = match kind {
+            Braking::Light => (uni(rng, l.light_lead_decel_mps2), uni(rng, [2.0, 4.0])),
+            Braking::Moderate => (uni(rng, s.traffic.moderate_lead_decel_mps2), uni(rng, [1.5, 3.0])),
+            Braking::Hard => (uni(rng, l.hard_lead_decel_mps2), uni(rng, [1.5, 2.5])),
+        };
+        brakings.push((t, kind, a, dur));
+        t += uni(rng, l.spacing_s);
+    }
+    brakings
+}
+
+/// The lead's acceleration pulses of a long episode: gentle changes away from the brakings, each braking a sin²
+/// pulse (scaled so the lead stays at ≥ 2 m/s), then a recovery to the speed before within 6–10 s.
+fn long_lead_plan<R: Rng + ?Sized>(
+    rng: &mut R,
+    s: &SynthSettings,
+    t_follow: f64,
+    v_lead0: f64,
+    brakings: &[(f64, Braking, f64, f64)],
+) -> Vec<(f64, f64, f64)> {
+    let mut pulses = lead_plan(rng, t_follow, v_lead0, s);
+    for &(t0, _, _, dur) in brakings {
+        pulses.retain(|(tp, dp, _)| tp + dp < t0 - 1.0 || *tp > t0 + dur + 8.0);
+    }
+    let mut events: Vec<(f64, f64, f64, bool)> = pulses.iter().map(|&(a, b, c)| (a, b, c, false)).collect();
+    events.extend(brakings.iter().map(|&(t0, _, a, dur)| (t0, dur, -a, true)));
+    events.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut v_plan = v_lead0;
+    let mut all = vec![];
+    for (t0, dur, amp, is_brake) in events {
+        let mut amp = amp;
+        if v_plan + amp * dur / 2.0 < 2.0 {
+            amp = (2.0 - v_plan).min(0.0) * 2.0 / dur;
+        }
+        let dv = amp * dur / 2.0;
+        all.push((t0, dur, amp));
+        v_plan += dv;
+        if is_brake && dv < 0.0 {
+            let rec = uni(rng, [6.0, 10.0]);
+            let t1 = t0 + dur + uni(rng, [1.0, 3.0]);
+            all.push((t1, rec, -2.0 * dv / rec));
+            v_plan -= dv;
+        }
+    }
+    all
+}
+
 /// Long car following (the shape of real drives, `docs/synth.md`): one lead for minutes, gentle speed changes,
 /// and every `long_braking_spacing_s` a lead braking of a drawn strength (light, moderate or hard) that makes
 /// the driver brake accordingly; the lead finally changes lane out.
@@ -480,57 +542,8 @@ fn build_long_following<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, v_start
         no_switch_before: 1.0,
     });
     let t_follow = uni(rng, l.duration_s);
-    // The brakings: times spaced by long_braking_spacing_s, strengths drawn with the configured shares.
-    let mut brakings: Vec<(f64, Braking, f64, f64)> = vec![]; // (t0, strength, lead decel, duration)
-    let mut t = uni(rng, l.first_braking_s);
-    while t < t_follow - l.after_last_braking_s {
-        let u: f64 = rng.random();
-        let kind = if u < l.hard_share {
-            Braking::Hard
-        } else if u < l.hard_share + l.moderate_share {
-            Braking::Moderate
-        } else {
-            Braking::Light
-        };
-        let (a, dur) = match kind {
-            Braking::Light => (uni(rng, l.light_lead_decel_mps2), uni(rng, [2.0, 4.0])),
-            Braking::Moderate => (uni(rng, s.traffic.moderate_lead_decel_mps2), uni(rng, [1.5, 3.0])),
-            Braking::Hard => (uni(rng, l.hard_lead_decel_mps2), uni(rng, [1.5, 2.5])),
-        };
-        brakings.push((t, kind, a, dur));
-        t += uni(rng, l.spacing_s);
-    }
-    // The lead's plan: gentle changes away from the brakings, each braking a sin² pulse (never below 1 m/s),
-    // then a recovery back to the speed before.
-    let mut pulses = lead_plan(rng, t_follow, v_lead0, s);
-    for &(t0, _, _, dur) in &brakings {
-        pulses.retain(|(tp, dp, _)| tp + dp < t0 - 1.0 || *tp > t0 + dur + 8.0);
-    }
-    let mut v_plan = v_lead0;
-    let mut all: Vec<(f64, f64, f64)> = vec![];
-    {
-        // Integrate the plan to keep the lead's speed positive: scale each braking to at most v − 2 m/s.
-        let mut events: Vec<(f64, f64, f64, bool)> = pulses.iter().map(|&(a, b, c)| (a, b, c, false)).collect();
-        events.extend(brakings.iter().map(|&(t0, _, a, dur)| (t0, dur, -a, true)));
-        events.sort_by(|a, b| a.0.total_cmp(&b.0));
-        for (t0, dur, amp, is_brake) in events {
-            let mut amp = amp;
-            let dv = amp * dur / 2.0;
-            if v_plan + dv < 2.0 {
-                amp = (2.0 - v_plan).min(0.0) * 2.0 / dur;
-            }
-            let dv = amp * dur / 2.0;
-            all.push((t0, dur, amp));
-            v_plan += dv;
-            if is_brake && dv < 0.0 {
-                // Back to the speed before within 6–10 s, starting 1–3 s after the braking.
-                let rec = uni(rng, [6.0, 10.0]);
-                let t1 = t0 + dur + uni(rng, [1.0, 3.0]);
-                all.push((t1, rec, -2.0 * dv / rec));
-                v_plan -= dv;
-            }
-        }
-    }
+    let brakings = long_brakings(rng, s, t_follow);
+    let all = long_lead_plan(rng, s, t_follow, v_lead0, &brakings);
     let side_out = side(rng);
     let lc_dur = uni(rng, [3.0, 4.5]);
     let t_out = exit_time(t_follow, lc_dur, side_out, w);
