@@ -517,6 +517,92 @@ pub fn roc(
     settings: &RocSettings,
 ) -> Result<RocReport, RocError> {
     check(settings)?;
+    let (dangerous, normal, mut counts) = prepare(tables)?;
+    let mut curves = threshold_curves(&dangerous, &normal, &calibration.kinematics);
+    let pr1_fixed = settings.pr1_fixed.unwrap_or(calibration.potential_risk.tm_pr1);
+    let mut nm = 0;
+    curves.extend(risk_sweeps(calibration, settings, pr1_fixed, &dangerous, &normal, &mut nm));
+    counts.non_monotone = nm;
+
+    // Operating points of the calibrated algorithm: each event's first alarm at RL ≥ 1 and RL ≥ 2.
+    let assessor = RiskAssessor::new(calibration);
+    let levels = [Level::L1, Level::L2];
+    let alarm_first = |evs: &[Prepared]| -> Vec<[Option<f64>; 2]> {
+        evs.par_iter()
+            .map(|p| {
+                let s = p.series;
+                let rl = |i: usize| assessor.assess(s.gap[i], s.v_host[i], s.v_target[i]).rl;
+                [p.first_alarm(|i| rl(i) >= levels[0]), p.first_alarm(|i| rl(i) >= levels[1])]
+            })
+            .collect()
+    };
+    let ad = alarm_first(&dangerous);
+    let an = alarm_first(&normal);
+
+    // Estimates and the stratified bootstrap over one statistic vector laid out by `Layout`.
+    let layout = Layout { curves: curves.len() };
+    let ones_d = vec![1usize; dangerous.len()];
+    let ones_n = vec![1usize; normal.len()];
+    let stat = |wd: &[usize], wn: &[usize]| layout.statistic(&curves, &ad, &an, wd, wn);
+    let est = stat(&ones_d, &ones_n);
+    let weights = |idx: &[usize], n: usize| {
+        let mut w = vec![0usize; n];
+        for &i in idx {
+            w[i] += 1;
+        }
+        w
+    };
+    let (nd, nn) = (dangerous.len(), normal.len());
+    let ci = stats::bootstrap_groups(&[nd, nn], &est, &settings.bootstrap, |g| {
+        Some(stat(&weights(&g[0], nd), &weights(&g[1], nn)))
+    });
+
+    let (rows, detectors) = curve_tables(&curves, &est, &ci, &layout, &ones_d, &ones_n);
+    let delong = delong_summary(&curves);
+    let operating_points = (0..2)
+        .map(|j| {
+            let tp = ad.iter().filter(|a| a[j].is_some()).count();
+            let fp = an.iter().filter(|a| a[j].is_some()).count();
+            let leads: Vec<f64> =
+                dangerous.iter().zip(&ad).filter_map(|(p, a)| Some(p.event.onset_t? - a[j]?)).collect();
+            OperatingPoint {
+                name: format!("rl>={}", j + 1),
+                tp,
+                fn_: nd - tp,
+                fp,
+                tn: nn - fp,
+                tpr: est[layout.tpr(j)],
+                fpr: est[layout.fpr(j)],
+                tpr_ci: ci[layout.tpr(j)],
+                fpr_ci: ci[layout.fpr(j)],
+                lead_time: lead_summary(leads),
+            }
+        })
+        .collect();
+
+    Ok(RocReport {
+        rows,
+        summary: RocSummary {
+            tool: format!("ndrisk {}", env!("CARGO_PKG_VERSION")),
+            input_digest: crate::calibrate::provenance::input_digest(tables),
+            calibration_source: calibration_source.to_string(),
+            calibration: calibration.clone(),
+            counts,
+            pr1_fixed,
+            thr1_fixed: settings.thr1_fixed,
+            detectors,
+            delong,
+            operating_points,
+            cut_in: cut_in::cut_in_stats(&tables.events),
+            bootstrap: settings.bootstrap,
+        },
+    })
+}
+
+/// The car-following events with a series, in (trip, event_id) order, split into dangerous (alarm window from
+/// the event start up to the onset) and normal (the whole window); ambiguous ones and those without a series or
+/// (dangerous) onset are counted and left out.
+fn prepare(tables: &EventTables) -> Result<(Vec<Prepared<'_>>, Vec<Prepared<'_>>, RocCounts), RocError> {
     let series: HashMap<(&str, u32), &EventSeries> =
         tables.series.iter().map(|s| ((s.trip.as_str(), s.event_id), s)).collect();
     let mut counts = RocCounts {
@@ -566,9 +652,11 @@ pub fn roc(
             without_series: counts.without_series,
         });
     }
+    Ok((dangerous, normal, counts))
+}
 
-    // Per-event minima of the threshold detectors.
-    let k = calibration.kinematics;
+/// The TTC, THW and TM detectors: each event's minimum over its alarm window is its score.
+fn threshold_curves(dangerous: &[Prepared], normal: &[Prepared], k: &takeover::calibration::Kinematics) -> Vec<Curve> {
     let minima = |evs: &[Prepared]| -> Vec<[f64; 3]> {
         evs.par_iter()
             .map(|p| {
@@ -576,97 +664,123 @@ pub fn roc(
                 [
                     p.min_of(|i| risk::ttc(s.gap[i], s.v_host[i], s.v_target[i])),
                     p.min_of(|i| risk::thw(s.gap[i], s.v_host[i])),
-                    p.min_of(|i| risk::time_margin(s.gap[i], s.v_host[i], s.v_target[i], &k)),
+                    p.min_of(|i| risk::time_margin(s.gap[i], s.v_host[i], s.v_target[i], k)),
                 ]
             })
             .collect()
     };
-    let md = minima(&dangerous);
-    let mn = minima(&normal);
+    let md = minima(dangerous);
+    let mn = minima(normal);
     let col = |m: &[[f64; 3]], j: usize| m.iter().map(|r| r[j]).collect::<Vec<f64>>();
-    let mut curves = vec![
+    vec![
         score_curve("ttc", "TTC <= threshold (s)", &col(&md, 0), &col(&mn, 0)),
         score_curve("thw", "THW <= threshold (s)", &col(&md, 1), &col(&mn, 1)),
         score_curve("tm", "TM (eq. 3) <= threshold (s)", &col(&md, 2), &col(&mn, 2)),
-    ];
+    ]
+}
 
-    // Risk-algorithm sweeps with modified calibrations.
-    let pr1_fixed = settings.pr1_fixed.unwrap_or(calibration.potential_risk.tm_pr1);
+/// The two risk-algorithm sweeps of Fig. 13, each over calibrations that differ in one threshold:
+/// `risk_thr1` (thr1 swept, strictest first, PR1 threshold fixed) and `risk_pr1` (PR1 threshold swept
+/// ascending, thr1 fixed).
+fn risk_sweeps(
+    calibration: &Calibration,
+    settings: &RocSettings,
+    pr1_fixed: f64,
+    dangerous: &[Prepared],
+    normal: &[Prepared],
+    non_monotone: &mut usize,
+) -> Vec<Curve> {
+    let sweep = |name: &'static str, desc: String, values: Vec<f64>, set: &dyn Fn(&mut Calibration, f64)| {
+        let cals: Vec<RiskAssessor> = values
+            .iter()
+            .map(|&t| {
+                let mut c = calibration.clone();
+                set(&mut c, t);
+                RiskAssessor::new(&c)
+            })
+            .collect();
+        let mut nm = 0;
+        let curve = risk_curve(name, desc, values, &cals, dangerous, normal, &mut nm);
+        (curve, nm)
+    };
     let mut thr1: Vec<f64> = settings.thr1_sweep.values();
     thr1.reverse(); // larger thr1 = fewer alarms: strictest first
-    let cals: Vec<RiskAssessor> = thr1
-        .iter()
-        .map(|&t| {
-            let mut c = calibration.clone();
+    let (a, na) = sweep(
+        "risk_thr1",
+        format!("RL >= 1 (eq. 7) with thr1 = threshold (1/s), PR1 threshold fixed at {pr1_fixed} s"),
+        thr1,
+        &|c, t| {
             c.obvious_risk.floor_or1 = t;
             c.potential_risk.tm_pr1 = pr1_fixed;
-            RiskAssessor::new(&c)
-        })
-        .collect();
-    let desc = format!("RL >= 1 (eq. 7) with thr1 = threshold (1/s), PR1 threshold fixed at {pr1_fixed} s");
-    let mut nm = 0;
-    curves.push(risk_curve("risk_thr1", desc, thr1, &cals, &dangerous, &normal, &mut nm));
-    let pr1 = settings.pr1_sweep.values(); // larger PR1 threshold = more alarms: ascending
-    let cals: Vec<RiskAssessor> = pr1
-        .iter()
-        .map(|&t| {
-            let mut c = calibration.clone();
+        },
+    );
+    let (b, nb) = sweep(
+        "risk_pr1",
+        format!("RL >= 1 (eq. 7) with PR1 threshold tm_pr1 = threshold (s), thr1 fixed at {} 1/s", settings.thr1_fixed),
+        settings.pr1_sweep.values(), // larger PR1 threshold = more alarms: ascending
+        &|c, t| {
             c.obvious_risk.floor_or1 = settings.thr1_fixed;
             c.potential_risk.tm_pr1 = t;
-            RiskAssessor::new(&c)
-        })
-        .collect();
-    let desc =
-        format!("RL >= 1 (eq. 7) with PR1 threshold tm_pr1 = threshold (s), thr1 fixed at {} 1/s", settings.thr1_fixed);
-    curves.push(risk_curve("risk_pr1", desc, pr1, &cals, &dangerous, &normal, &mut nm));
-    counts.non_monotone = nm;
+        },
+    );
+    *non_monotone += na + nb;
+    vec![a, b]
+}
 
-    // Operating points of the calibrated algorithm.
-    let assessor = RiskAssessor::new(calibration);
-    let levels = [Level::L1, Level::L2];
-    let alarm_first = |evs: &[Prepared]| -> Vec<[Option<f64>; 2]> {
-        evs.par_iter()
-            .map(|p| {
-                let s = p.series;
-                let rl = |i: usize| assessor.assess(s.gap[i], s.v_host[i], s.v_target[i]).rl;
-                [p.first_alarm(|i| rl(i) >= levels[0]), p.first_alarm(|i| rl(i) >= levels[1])]
-            })
-            .collect()
-    };
-    let ad = alarm_first(&dangerous);
-    let an = alarm_first(&normal);
+/// Positions in the statistic vector the bootstrap resamples: the AUC of every curve, then TPR and FPR of the
+/// operating points RL ≥ 1 and RL ≥ 2.
+struct Layout {
+    curves: usize,
+}
 
-    // Estimates and the stratified bootstrap: [AUC per curve, then TPR, FPR per operating point].
-    let ones_d = vec![1usize; dangerous.len()];
-    let ones_n = vec![1usize; normal.len()];
-    let stat = |wd: &[usize], wn: &[usize]| -> Vec<f64> {
-        let mut out: Vec<f64> = curves.iter().map(|c| stats::auc_trapezoid(&c.points(wd, wn))).collect();
+impl Layout {
+    fn auc(&self, k: usize) -> usize {
+        debug_assert!(k < self.curves);
+        k
+    }
+    fn tpr(&self, j: usize) -> usize {
+        self.curves + 2 * j
+    }
+    fn fpr(&self, j: usize) -> usize {
+        self.curves + 2 * j + 1
+    }
+    /// The statistic for per-event weights (resample multiplicities) `wd`, `wn`.
+    fn statistic(
+        &self,
+        curves: &[Curve],
+        ad: &[[Option<f64>; 2]],
+        an: &[[Option<f64>; 2]],
+        wd: &[usize],
+        wn: &[usize],
+    ) -> Vec<f64> {
+        let mut out = vec![0.0; self.curves + 4];
+        for (k, c) in curves.iter().enumerate() {
+            out[self.auc(k)] = stats::auc_trapezoid(&c.points(wd, wn));
+        }
         let (td, tn): (usize, usize) = (wd.iter().sum(), wn.iter().sum());
         for j in 0..2 {
             let hit_d: usize = ad.iter().zip(wd).filter(|(a, _)| a[j].is_some()).map(|(_, w)| w).sum();
             let hit_n: usize = an.iter().zip(wn).filter(|(a, _)| a[j].is_some()).map(|(_, w)| w).sum();
-            out.push(hit_d as f64 / td.max(1) as f64);
-            out.push(hit_n as f64 / tn.max(1) as f64);
+            out[self.tpr(j)] = hit_d as f64 / td.max(1) as f64;
+            out[self.fpr(j)] = hit_n as f64 / tn.max(1) as f64;
         }
         out
-    };
-    let est = stat(&ones_d, &ones_n);
-    let weights = |idx: &[usize], n: usize| {
-        let mut w = vec![0usize; n];
-        for &i in idx {
-            w[i] += 1;
-        }
-        w
-    };
-    let (nd, nn) = (dangerous.len(), normal.len());
-    let ci = stats::bootstrap_groups(&[nd, nn], &est, &settings.bootstrap, |g| {
-        Some(stat(&weights(&g[0], nd), &weights(&g[1], nn)))
-    });
+    }
+}
 
+/// `roc.csv` rows (per curve, thresholds ascending) and the per-detector summaries with AUC and its CI.
+fn curve_tables(
+    curves: &[Curve],
+    est: &[f64],
+    ci: &[Option<Interval>],
+    layout: &Layout,
+    ones_d: &[usize],
+    ones_n: &[usize],
+) -> (Vec<RocRow>, Vec<DetectorSummary>) {
     let mut rows = Vec::new();
     let mut detectors = Vec::new();
-    for (ci_k, c) in curves.iter().enumerate() {
-        let pts = c.points(&ones_d, &ones_n);
+    for (k, c) in curves.iter().enumerate() {
+        let pts = c.points(ones_d, ones_n);
         let mut r: Vec<RocRow> = c
             .thresholds
             .iter()
@@ -679,50 +793,11 @@ pub fn roc(
             detector: c.name.to_string(),
             description: c.description.clone(),
             thresholds: c.thresholds.len(),
-            auc: est[ci_k],
-            auc_ci: ci[ci_k],
+            auc: est[layout.auc(k)],
+            auc_ci: ci[layout.auc(k)],
         });
     }
-    let delong = delong_summary(&curves);
-    let base = curves.len();
-    let operating_points = (0..2)
-        .map(|j| {
-            let tp = ad.iter().filter(|a| a[j].is_some()).count();
-            let fp = an.iter().filter(|a| a[j].is_some()).count();
-            let leads: Vec<f64> =
-                dangerous.iter().zip(&ad).filter_map(|(p, a)| Some(p.event.onset_t? - a[j]?)).collect();
-            OperatingPoint {
-                name: format!("rl>={}", j + 1),
-                tp,
-                fn_: nd - tp,
-                fp,
-                tn: nn - fp,
-                tpr: est[base + 2 * j],
-                fpr: est[base + 2 * j + 1],
-                tpr_ci: ci[base + 2 * j],
-                fpr_ci: ci[base + 2 * j + 1],
-                lead_time: lead_summary(leads),
-            }
-        })
-        .collect();
-
-    Ok(RocReport {
-        rows,
-        summary: RocSummary {
-            tool: format!("ndrisk {}", env!("CARGO_PKG_VERSION")),
-            input_digest: crate::calibrate::provenance::input_digest(tables),
-            calibration_source: calibration_source.to_string(),
-            calibration: calibration.clone(),
-            counts,
-            pr1_fixed,
-            thr1_fixed: settings.thr1_fixed,
-            detectors,
-            delong,
-            operating_points,
-            cut_in: cut_in::cut_in_stats(&tables.events),
-            bootstrap: settings.bootstrap,
-        },
-    })
+    (rows, detectors)
 }
 
 /// `roc.csv` text: header `detector,threshold,tpr,fpr`, one row per point, floats in Rust's shortest
