@@ -218,7 +218,6 @@ pub fn observe<R: Rng + ?Sized>(rng: &mut R, world: &World, s: &SynthSettings, m
     let dt = world.dt;
     let dur = world.duration() - 2.0 * dt;
     let lat = Lateral::new(rng);
-    let ego = &world.ego;
     // Critical times (onsets, crossings) keep ghosts and lane dropouts away.
     let mut critical: Vec<(f64, f64)> = vec![];
     for ev in &world.events {
@@ -226,21 +225,51 @@ pub fn observe<R: Rng + ?Sized>(rng: &mut R, world: &World, s: &SynthSettings, m
             critical.push((t - 2.0 * ss.protect_s, t + 2.0 * ss.protect_s));
         }
     }
+    // The draws happen in this order (ego, camera clock, tracks, ghosts, lane dropouts, frames), so a trip
+    // depends only on its seed and settings.
+    let (ego, period) = log_ego(rng, world, s, &lat, dur);
+    let cam_period = 1.0 / (ss.target_rate_hz * (1.0 + uni(rng, [-0.01, 0.01])));
+    let tc = clock(rng, cam_period, ss.jitter_frac, dur);
+    let mut next_id: i64 = rng.random_range(1..40);
+    let (ids, drops) = track_schedules(rng, world, ss, &mut next_id);
+    let ghosts = draw_ghosts(rng, ss, dur, cam_period, &critical, &mut next_id);
+    let lane_drops = lane_dropouts(rng, ss, dur, &critical);
+    let tracks = Tracks { ids: &ids, drops: &drops, ghosts: &ghosts, lane_drops: &lane_drops };
+    let (targets, lanes) = log_frames(rng, world, ss, &lat, &tc, &tracks);
+    let trip = Trip { meta, ego, targets, lanes: Some(lanes) };
+    let truth = SensorTruth {
+        ids,
+        ghosts: ghosts.iter().map(|g| (g.0, q(g.1, 4), q(g.2, 4))).collect(),
+        ego_rate_hz: 1.0 / period,
+    };
+    (trip, truth)
+}
 
-    // --- ego channel
+/// A ghost track: id, t0, t1, dx, dy, vx.
+type Ghost = (i64, f64, f64, f64, f64, f64);
+
+/// What the camera frames are drawn from besides the world.
+struct Tracks<'a> {
+    ids: &'a [Vec<(f64, i64)>],
+    drops: &'a [Vec<(f64, f64)>],
+    ghosts: &'a [Ghost],
+    lane_drops: &'a [(f64, f64)],
+}
+
+/// The ego CAN channel on its own jittered clock, and its period.
+fn log_ego<R: Rng + ?Sized>(
+    rng: &mut R,
+    world: &World,
+    s: &SynthSettings,
+    lat: &Lateral,
+    dur: f64,
+) -> (EgoChannel, f64) {
+    let ss = &s.sensor;
+    let (dt, ego) = (world.dt, &world.ego);
     let rate = uni(rng, ss.ego_rate_hz);
     let period = q(1.0 / rate, 4);
     let te = clock(rng, period, ss.jitter_frac, dur);
-    let mut ch = EgoChannel {
-        t: Vec::with_capacity(te.len()),
-        speed: vec![],
-        accel: Some(vec![]),
-        brake: Some(vec![]),
-        brake_pressure: Some(vec![]),
-        yaw_rate: Some(vec![]),
-        steer: Some(vec![]),
-        adas: Some(vec![]),
-    };
+    let mut ch = EgoChannel { t: Vec::with_capacity(te.len()), ..EgoChannel::default() };
     let (mut acc, mut brk, mut prs, mut yaw, mut ste, mut ads) = (vec![], vec![], vec![], vec![], vec![], vec![]);
     for &t in &te {
         let Some((_, v, a, _)) = state_at(&ego.trace, t, dt) else { continue };
@@ -270,27 +299,34 @@ pub fn observe<R: Rng + ?Sized>(rng: &mut R, world: &World, s: &SynthSettings, m
     ch.yaw_rate = Some(yaw);
     ch.steer = Some(ste);
     ch.adas = Some(ads);
+    (ch, period)
+}
 
-    // --- camera / radar frames
-    let cam_period = 1.0 / (ss.target_rate_hz * (1.0 + uni(rng, [-0.01, 0.01])));
-    let tc = clock(rng, cam_period, ss.jitter_frac, dur);
-    let mut next_id: i64 = rng.random_range(1..40);
-    // Id schedules and dropouts per actor.
+/// Per actor its track-id schedule [(t_from, id)] (at most one switch, never in a protected window) and its
+/// dropouts.
+#[allow(clippy::type_complexity)]
+fn track_schedules<R: Rng + ?Sized>(
+    rng: &mut R,
+    world: &World,
+    ss: &SensorSettings,
+    next_id: &mut i64,
+) -> (Vec<Vec<(f64, i64)>>, Vec<Vec<(f64, f64)>>) {
+    let dt = world.dt;
     let mut ids: Vec<Vec<(f64, i64)>> = vec![];
     let mut drops: Vec<Vec<(f64, f64)>> = vec![];
     for a in &world.actors {
         let t0 = a.trace.k0 as f64 * dt;
         let t1 = a.trace.k_end() as f64 * dt;
         let lead_like = matches!(a.role, Role::Lead | Role::CutIn);
-        let mut sched = vec![(t0, next_id)];
-        next_id += 1;
+        let mut sched = vec![(t0, *next_id)];
+        *next_id += 1;
         let p_sw = if lead_like { ss.id_switch_lead_p } else { ss.id_switch_other_p };
         let lo = a.no_switch_before.max(t0 + 1.0);
         if rng.random_bool(p_sw.clamp(0.0, 1.0)) && t1 - 1.0 > lo {
             let ts = uni(rng, [lo, t1 - 1.0]);
             if !in_any(ts, &a.protect) {
-                sched.push((ts, next_id));
-                next_id += 1;
+                sched.push((ts, *next_id));
+                *next_id += 1;
             }
         }
         let mut dr = vec![];
@@ -307,25 +343,39 @@ pub fn observe<R: Rng + ?Sized>(rng: &mut R, world: &World, s: &SynthSettings, m
         ids.push(sched);
         drops.push(dr);
     }
-    // Ghosts.
-    let mut ghosts: Vec<(i64, f64, f64, f64, f64, f64)> = vec![]; // id, t0, t1, dx, dy, vx
+    (ids, drops)
+}
+
+/// Ghost tracks (Poisson, a few frames each), never near a critical time.
+fn draw_ghosts<R: Rng + ?Sized>(
+    rng: &mut R,
+    ss: &SensorSettings,
+    dur: f64,
+    cam_period: f64,
+    critical: &[(f64, f64)],
+    next_id: &mut i64,
+) -> Vec<Ghost> {
+    let mut ghosts: Vec<Ghost> = vec![];
     let mut t = -(1.0 - rng.random::<f64>()).ln() / ss.ghost_per_s.max(1e-9);
     while t < dur - 1.0 {
         let frames = rng.random_range(ss.ghost_frames[0]..=ss.ghost_frames[1].max(ss.ghost_frames[0]));
         let t1 = t + frames as f64 * cam_period;
         if !critical.iter().any(|c| t <= c.1 && t1 >= c.0) {
-            ghosts.push((next_id, t, t1, uni(rng, [8.0, 80.0]), uni(rng, [-2.5, 2.5]), uni(rng, [-5.0, 2.0])));
-            next_id += 1;
+            ghosts.push((*next_id, t, t1, uni(rng, [8.0, 80.0]), uni(rng, [-2.5, 2.5]), uni(rng, [-5.0, 2.0])));
+            *next_id += 1;
         }
         t = t1 - (1.0 - rng.random::<f64>()).ln() / ss.ghost_per_s.max(1e-9);
     }
-    let mut noise: Vec<[f64; 3]> = vec![[0.0; 3]; world.actors.len()];
-    let rho = ss.noise_rho.clamp(0.0, 0.999);
-    let inn = (1.0 - rho * rho).sqrt();
-    let mut tg =
-        TargetChannel { ax_rel: Some(vec![]), width: Some(vec![]), length: Some(vec![]), ..TargetChannel::default() };
-    let (mut axr, mut wid, mut len) = (vec![], vec![], vec![]);
-    // Lanes.
+    ghosts
+}
+
+/// Lane-line dropouts (Poisson), never near a critical time.
+fn lane_dropouts<R: Rng + ?Sized>(
+    rng: &mut R,
+    ss: &SensorSettings,
+    dur: f64,
+    critical: &[(f64, f64)],
+) -> Vec<(f64, f64)> {
     let mut lane_drops = vec![];
     let mut t = -(1.0 - rng.random::<f64>()).ln() / ss.lane_dropout_per_s.max(1e-9);
     while t < dur {
@@ -335,11 +385,31 @@ pub fn observe<R: Rng + ?Sized>(rng: &mut R, world: &World, s: &SynthSettings, m
         }
         t += d - (1.0 - rng.random::<f64>()).ln() / ss.lane_dropout_per_s.max(1e-9);
     }
+    lane_drops
+}
+
+/// The camera/radar frames at times `tc`: targets (AR(1) noise per actor, ghosts, the nearest `max_targets`)
+/// and the lane lines.
+fn log_frames<R: Rng + ?Sized>(
+    rng: &mut R,
+    world: &World,
+    ss: &SensorSettings,
+    lat: &Lateral,
+    tc: &[f64],
+    tracks: &Tracks<'_>,
+) -> (TargetChannel, LaneChannel) {
+    let (dt, ego) = (world.dt, &world.ego);
+    let mut noise: Vec<[f64; 3]> = vec![[0.0; 3]; world.actors.len()];
+    let rho = ss.noise_rho.clamp(0.0, 0.999);
+    let inn = (1.0 - rho * rho).sqrt();
+    let mut tg =
+        TargetChannel { ax_rel: Some(vec![]), width: Some(vec![]), length: Some(vec![]), ..TargetChannel::default() };
+    let (mut axr, mut wid, mut len) = (vec![], vec![], vec![]);
     let mut lanes = LaneChannel { quality: Some(vec![]), ..LaneChannel::default() };
     let mut qual = vec![];
     let (mut nl, mut nr) = (0.0, 0.0);
     let w = world.lane_width;
-    for &t in &tc {
+    for &t in tc {
         let Some((xe, ve, ae, _)) = state_at(&ego.trace, t, dt) else { continue };
         let ye = lat.y(t);
         let mut rows: Vec<Row> = vec![];
@@ -347,14 +417,18 @@ pub fn observe<R: Rng + ?Sized>(rng: &mut R, world: &World, s: &SynthSettings, m
             let Some((x, v, aa, y)) = state_at(&a.trace, t, dt) else { continue };
             let dx = x - xe;
             let dy = y - ye;
-            if !(0.5..=ss.range_m).contains(&dx) || dy.abs() > ss.fov[0] + ss.fov[1] * dx || in_any(t, &drops[ai]) {
+            if !(0.5..=ss.range_m).contains(&dx)
+                || dy.abs() > ss.fov[0] + ss.fov[1] * dx
+                || in_any(t, &tracks.drops[ai])
+            {
                 continue;
             }
             let n = &mut noise[ai];
             for c in n.iter_mut() {
                 *c = rho * *c + inn * nrm(rng);
             }
-            let id = ids[ai].iter().rev().find(|(t0, _)| *t0 <= t).map_or(ids[ai][0].1, |x| x.1);
+            let ids = &tracks.ids[ai];
+            let id = ids.iter().rev().find(|(t0, _)| *t0 <= t).map_or(ids[0].1, |x| x.1);
             rows.push((
                 dx,
                 id,
@@ -367,7 +441,7 @@ pub fn observe<R: Rng + ?Sized>(rng: &mut R, world: &World, s: &SynthSettings, m
                 q(a.length + 0.3 * nrm(rng), 1),
             ));
         }
-        for g in &ghosts {
+        for g in tracks.ghosts {
             if t >= g.1 && t < g.2 {
                 let dxg = g.3 + g.5 * (t - g.1);
                 rows.push((
@@ -399,8 +473,7 @@ pub fn observe<R: Rng + ?Sized>(rng: &mut R, world: &World, s: &SynthSettings, m
         // Lane lines.
         nl = rho * nl + inn * nrm(rng);
         nr = rho * nr + inn * nrm(rng);
-        if !in_any(t, &lane_drops) {
-            let _ = ve;
+        if !in_any(t, tracks.lane_drops) {
             lanes.t.push(t);
             lanes.left.push(q(w / 2.0 - ye + ss.lane_sigma_m * nl, 2));
             lanes.right.push(q(-w / 2.0 - ye + ss.lane_sigma_m * nr, 2));
@@ -411,11 +484,5 @@ pub fn observe<R: Rng + ?Sized>(rng: &mut R, world: &World, s: &SynthSettings, m
     tg.width = Some(wid);
     tg.length = Some(len);
     lanes.quality = Some(qual);
-    let trip = Trip { meta, ego: ch, targets: tg, lanes: Some(lanes) };
-    let truth = SensorTruth {
-        ids,
-        ghosts: ghosts.iter().map(|g| (g.0, q(g.1, 4), q(g.2, 4))).collect(),
-        ego_rate_hz: 1.0 / period,
-    };
-    (trip, truth)
+    (tg, lanes)
 }
