@@ -141,6 +141,7 @@ fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> anyhow::Result<T> {
 }
 
 /// Run the command.
+#[allow(clippy::too_many_lines)] // to be split into named phases (issue 16); another change is open in this file
 pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let logs = match args.logs.clone() {
         Some(l) => l,

@@ -86,6 +86,43 @@ fn matched<'a>(t: &TruthEv, by_trip: &'a BTreeMap<&str, Vec<&'a Event>>) -> Opti
         .copied()
 }
 
+/// truth.csv rows joined with the windows of truth_events.csv (same trip, event_id), and the car-following
+/// episodes of the truth (every braking event names the episode holding it).
+#[allow(clippy::type_complexity)]
+fn read_truth(dir: &Path) -> (Vec<TruthEv>, Vec<(String, f64, f64)>) {
+    let truth_events = read_csv(&dir.join("truth_events.csv"));
+    let windows: BTreeMap<(String, String), (f64, f64)> = truth_events
+        .iter()
+        .map(|r| {
+            (
+                (r["trip"].clone(), r["event_id"].clone()),
+                (num(r, "t_start").unwrap_or(0.0), num(r, "t_end").unwrap_or(0.0)),
+            )
+        })
+        .collect();
+    let episodes: Vec<(String, f64, f64)> = truth_events
+        .iter()
+        .filter(|r| r["kind"] == "car_following")
+        .map(|r| (r["trip"].clone(), num(r, "episode_start").unwrap_or(0.0), num(r, "episode_end").unwrap_or(0.0)))
+        .collect();
+    let truth: Vec<TruthEv> = read_csv(&dir.join("truth.csv"))
+        .iter()
+        .map(|r| {
+            let (t_start, t_end) = windows[&(r["trip"].clone(), r["event_id"].clone())];
+            TruthEv {
+                trip: r["trip"].clone(),
+                kind: r["kind"].clone(),
+                label: r["label"].clone(),
+                t_start,
+                t_end,
+                onset_t: num(r, "onset_t"),
+                crossing_t: num(r, "crossing_t"),
+            }
+        })
+        .collect();
+    (truth, episodes)
+}
+
 #[test]
 fn extract_on_synth_meets_accuracy_bounds() {
     let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
@@ -102,38 +139,7 @@ fn extract_on_synth_meets_accuracy_bounds() {
         by_trip.entry(e.trip.as_str()).or_default().push(e);
     }
 
-    // truth.csv rows joined with the windows of truth_events.csv (same trip, event_id).
-    let truth_events = read_csv(&tmp.path().join("truth_events.csv"));
-    let windows: BTreeMap<(String, String), (f64, f64)> = truth_events
-        .iter()
-        .map(|r| {
-            (
-                (r["trip"].clone(), r["event_id"].clone()),
-                (num(r, "t_start").unwrap_or(0.0), num(r, "t_end").unwrap_or(0.0)),
-            )
-        })
-        .collect();
-    // The car-following episodes of the truth (every braking event names the episode holding it).
-    let episodes: Vec<(String, f64, f64)> = truth_events
-        .iter()
-        .filter(|r| r["kind"] == "car_following")
-        .map(|r| (r["trip"].clone(), num(r, "episode_start").unwrap_or(0.0), num(r, "episode_end").unwrap_or(0.0)))
-        .collect();
-    let truth: Vec<TruthEv> = read_csv(&tmp.path().join("truth.csv"))
-        .iter()
-        .map(|r| {
-            let (t_start, t_end) = windows[&(r["trip"].clone(), r["event_id"].clone())];
-            TruthEv {
-                trip: r["trip"].clone(),
-                kind: r["kind"].clone(),
-                label: r["label"].clone(),
-                t_start,
-                t_end,
-                onset_t: num(r, "onset_t"),
-                crossing_t: num(r, "crossing_t"),
-            }
-        })
-        .collect();
+    let (truth, episodes) = read_truth(tmp.path());
     assert!(truth.len() >= 10 * TRIPS, "expected ≥ 10 truth events per trip, got {}", truth.len());
 
     // 1. Braking onsets within ±0.15 s: an extracted event of the same trip and kind has its onset there.
