@@ -12,10 +12,12 @@
 //!   (labels between the thresholds → `ambiguous`);
 //! - **dangerous car following**: ego speed v ~ U(4, 20) m/s, 1/TTC = −0.0717·v + c with c a split normal of
 //!   5/50/95 % points 0.49/1.18/1.73 (eq. 4) and TM a split normal with 5/50/95 % quantiles 0/0.5/1.4 s (the
-//!   paper's 95th/50th/5th percentiles of eq. 6); the scene (gap, lead speed) is solved as in [`scene`], invalid
-//!   draws are rejected (≈ 25 %, which reshapes the marginals slightly — the realised percentiles are checked in
-//!   a test), the history is a ≥ 5.5 s steady following then a 2–6 s manoeuvre ending exactly in that scene,
-//!   and the driver then brakes 4.4–7.5 m/s² (more if needed to avoid a collision);
+//!   paper's 95th/50th/5th percentiles of eq. 6); (v, c, TM) is drawn from a fitted joint population on the
+//!   reachable scenes whose marginals and conditional means are those targets ([`scene::ScenePopulation`]), so
+//!   nothing is redrawn and the *realised* onsets follow Table 1 (checked in tests); the scene (gap, lead speed)
+//!   is solved as in [`scene`], the history is a ≥ 5.5 s steady following then a manoeuvre ending exactly in
+//!   that scene (retried for the same scene), and the driver then brakes 4.4–7.5 m/s² (more if needed to avoid
+//!   a collision);
 //! - **cut-ins** from the left or right lane: the near edge's penetration at the driver's braking onset is a
 //!   normal around the lane line (dangerous: mean 0, sd 0.10 lane; normal: mean 0.08, sd 0.12 lane), so most
 //!   drivers brake when the car reaches the line (section 3.3, Fig. 16), dangerous ones slightly earlier;
@@ -92,6 +94,17 @@ impl Mix {
             dangerous_cut_in: 77,
             normal_cut_in: 249,
             adas: 120,
+        }
+    }
+    /// `k` times every count (`synth --scale k`).
+    pub fn scaled(&self, k: usize) -> Self {
+        Self {
+            dangerous_following: self.dangerous_following * k,
+            normal_following: self.normal_following * k,
+            moderate_following: self.moderate_following * k,
+            dangerous_cut_in: self.dangerous_cut_in * k,
+            normal_cut_in: self.normal_cut_in * k,
+            adas: self.adas * k,
         }
     }
     /// Trip `i` of `n`'s share of a total (the counts differ by at most one between trips).
@@ -269,7 +282,8 @@ pub struct DangerousSettings {
     pub lead_accel_limit_mps2: f64,
     /// Smallest gap before onset (or the onset gap if smaller), m.
     pub min_history_gap_m: f64,
-    /// Histories tried per scene.
+    /// Histories (and brakings after onset) tried per scene before the scene is given up; the scene itself
+    /// is never redrawn for a failed history (that would reshape the population).
     pub history_tries: usize,
     /// Following after onset before the lead leaves, s.
     pub post_s: [f64; 2],
@@ -292,7 +306,7 @@ impl Default for DangerousSettings {
             lead_decel_limit_mps2: 8.0,
             lead_accel_limit_mps2: 3.0,
             min_history_gap_m: 3.0,
-            history_tries: 30,
+            history_tries: 200,
             post_s: [8.0, 12.0],
             driver_peak_decel_mps2: [4.4, 7.5],
             driver_peak_decel_limit_mps2: 9.5,

@@ -1,5 +1,5 @@
-//! The scene at a dangerous car-following braking onset, solved from drawn (v, 1/TTC, TM), and the small
-//! distributions and curves the generator uses.
+//! The scene at a dangerous car-following braking onset, solved from drawn (v, 1/TTC, TM), the population the
+//! scenes are drawn from, and the small distributions and curves the generator uses.
 //!
 //! With a_h = a_t = a (eq. 3, 7 m/s²), given the ego speed v, the signed inverse TTC `ittc` = (v − v_t)/D and
 //! the time margin TM = (D + v_t²/2a − v²/2a)/v, the lead speed is v_t = v − ittc·D and D solves
@@ -8,13 +8,18 @@
 //! (ittc²/2a)·D² + (1 − v·ittc/a)·D − TM·v = 0
 //! ```
 //!
-//! (take the smallest positive root). A draw without a positive root, with D below the minimum gap or with
-//! v_t < 0 has no valid scene and is redrawn — this rejection reshapes the drawn marginals slightly (see
-//! `docs/synth.md` and the percentile test in `synth::tests`).
+//! Not every (v, 1/TTC, TM) has a scene: the gap must lie in the [`SceneDomain`] (≥ 2 m, v_t ≥ 0, a lead that
+//! could have pulled away that fast, within sensor range), and TM(D) for fixed (v, 1/TTC) is a parabola, so the
+//! reachable TMs are an interval that depends on (v, c). Drawing v, c and TM independently and redrawing the
+//! unreachable triples reshapes the marginals (the realised 1/TTC slope was −0.056 instead of −0.0717). The
+//! [`ScenePopulation`] instead is a joint density on the reachable set whose marginals and conditional means
+//! are the targets, so the *realised* onsets follow eqs. 4 and 6 (docs/synth.md).
 
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
+use statrs::distribution::{ContinuousCDF, Normal};
+use std::sync::{Arc, Mutex};
 
 /// z of the 95 % point of the standard normal (Φ⁻¹(0.95)).
 pub const Z95: f64 = 1.644_853_626_951_472_2;
@@ -35,11 +40,31 @@ impl SplitNormal {
     pub fn from_quantiles(q05: f64, q50: f64, q95: f64) -> Self {
         Self { median: q50, sigma_lo: (q50 - q05).max(0.0) / Z95, sigma_hi: (q95 - q50).max(0.0) / Z95 }
     }
+    /// The distribution function.
+    pub fn cdf(&self, x: f64) -> f64 {
+        let sigma = if x < self.median { self.sigma_lo } else { self.sigma_hi };
+        if sigma > 0.0 {
+            std_normal().cdf((x - self.median) / sigma)
+        } else if x < self.median {
+            0.0
+        } else {
+            1.0
+        }
+    }
+    /// The quantile function (±∞ at 0 and 1).
+    pub fn quantile(&self, u: f64) -> f64 {
+        let z = std_normal().inverse_cdf(u.clamp(0.0, 1.0));
+        if z < 0.0 { self.median + z * self.sigma_lo } else { self.median + z * self.sigma_hi }
+    }
     /// One draw.
     pub fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> f64 {
         let z: f64 = StandardNormal.sample(rng);
         if z < 0.0 { self.median + z * self.sigma_lo } else { self.median + z * self.sigma_hi }
     }
+}
+
+fn std_normal() -> Normal {
+    Normal::standard()
 }
 
 /// Distributions of the onset draw (SPEC / paper eq. 4 and eq. 6 defaults).
@@ -66,8 +91,19 @@ pub struct OnsetSettings {
     pub tm_paper_p95: f64,
     /// a_h = a_t of eq. 3, m/s².
     pub a_tm_mps2: f64,
-    /// A scene with a gap below this at onset is rejected, m.
+    /// Smallest gap at onset, m.
     pub min_gap_m: f64,
+    /// Largest gap at onset, m (within the sensor range).
+    pub max_gap_m: f64,
+    /// Opening scenes (lead faster than the ego): the lead pulled away from a gap ≥ the history's minimum gap
+    /// with at most this mean relative acceleration, m/s² (see [`SceneDomain`]).
+    pub opening_accel_mps2: f64,
+    /// Bins of the population fit in v, c and TM (equal-probability cells; TM's must put edges on 5/50/95 %).
+    pub fit_bins: [usize; 3],
+    /// Iterations of the population fit at most.
+    pub fit_max_iterations: usize,
+    /// The fit stops when every constraint is met to this.
+    pub fit_tolerance: f64,
 }
 
 impl Default for OnsetSettings {
@@ -84,6 +120,11 @@ impl Default for OnsetSettings {
             tm_paper_p95: 0.0,
             a_tm_mps2: 7.0,
             min_gap_m: 2.0,
+            max_gap_m: 100.0,
+            opening_accel_mps2: 1.2,
+            fit_bins: [24, 48, 40],
+            fit_max_iterations: 400,
+            fit_tolerance: 1e-9,
         }
     }
 }
@@ -150,20 +191,331 @@ pub fn solve_scene(v: f64, ittc: f64, tm: f64, a: f64, min_gap: f64) -> Option<O
     Some(OnsetScene { v, v_t, gap, ittc, tm })
 }
 
-/// Draw (v, ittc, TM) and solve; retried up to `max_tries` times. Returns the scene and the number of rejected
-/// draws.
-pub fn draw_scene<R: Rng + ?Sized>(s: &OnsetSettings, rng: &mut R, max_tries: usize) -> Option<(OnsetScene, usize)> {
-    let c = s.ittc_intercept();
-    let tm = s.tm();
-    for tries in 0..max_tries {
-        let v = rng.random_range(s.v_min_mps..=s.v_max_mps.max(s.v_min_mps));
-        let ittc = s.ittc_slope * v + c.sample(rng);
-        let tmv = tm.sample(rng);
-        if let Some(sc) = solve_scene(v, ittc, tmv, s.a_tm_mps2, s.min_gap_m) {
-            return Some((sc, tries));
+/// The kinematic domain of an onset scene: the gaps the generator accepts for a given (v, 1/TTC), i.e. the
+/// scenes for which the history before onset can be built (see `world::build_dangerous_cf`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SceneDomain {
+    /// a_h = a_t of eq. 3, m/s².
+    pub a: f64,
+    /// Smallest gap at onset, m.
+    pub min_gap: f64,
+    /// Largest gap at onset, m.
+    pub max_gap: f64,
+    /// Opening scenes (v_t > v): the lead has pulled away from a gap ≥ `opening_gap` with at most this mean
+    /// relative acceleration, so (v_t − v)² ≤ 2·`opening_accel`·(D − `opening_gap`), m/s².
+    pub opening_accel: f64,
+    /// See `opening_accel`, m.
+    pub opening_gap: f64,
+}
+
+impl SceneDomain {
+    /// The gaps D ∈ [lo, hi] allowed for ego speed `v` and 1/TTC `ittc` (v_t = v − ittc·D ≥ 0, the opening
+    /// bound, [min_gap, max_gap]); `None` when empty.
+    pub fn gap_range(&self, v: f64, ittc: f64) -> Option<(f64, f64)> {
+        if !(v > 0.0 && ittc.is_finite()) {
+            return None;
         }
+        let (mut lo, mut hi) = (self.min_gap, self.max_gap);
+        if ittc > 0.0 {
+            hi = hi.min(v / ittc);
+        } else if ittc < 0.0 {
+            // (ittc·D)² ≤ 2·ao·(D − go): D between the roots of ittc²·D² − 2·ao·D + 2·ao·go.
+            let (i2, ao, go) = (ittc * ittc, self.opening_accel, self.opening_gap);
+            let disc = ao * ao - 2.0 * i2 * ao * go;
+            if !(ao > 0.0) || disc < 0.0 {
+                return None;
+            }
+            let r = disc.sqrt();
+            lo = lo.max(2.0 * ao * go / (ao + r));
+            hi = hi.min((ao + r) / i2);
+        }
+        (hi > lo).then_some((lo, hi))
     }
-    None
+    /// TM of the scene (v, ittc, D): (D·(1 − v·ittc/a) + ittc²·D²/2a)/v.
+    pub fn tm_at(&self, v: f64, ittc: f64, d: f64) -> f64 {
+        (d * (1.0 - v * ittc / self.a) + ittc * ittc * d * d / (2.0 * self.a)) / v
+    }
+    /// The TMs reachable for (v, ittc): the image of [`Self::gap_range`] under [`Self::tm_at`] (an interval:
+    /// TM(D) is a parabola in D).
+    pub fn tm_range(&self, v: f64, ittc: f64) -> Option<(f64, f64)> {
+        let (lo, hi) = self.gap_range(v, ittc)?;
+        let (t1, t2) = (self.tm_at(v, ittc, lo), self.tm_at(v, ittc, hi));
+        let (b, q) = (1.0 - v * ittc / self.a, ittc * ittc / (2.0 * self.a));
+        let mut t_min = t1.min(t2);
+        if q > 0.0 && b < 0.0 {
+            let d_star = -b / (2.0 * q);
+            if d_star > lo && d_star < hi {
+                t_min = t_min.min(self.tm_at(v, ittc, d_star));
+            }
+        }
+        Some((t_min, t1.max(t2)))
+    }
+    /// The scene (v, ittc, TM) with the smallest gap in [`Self::gap_range`]; `None` when TM is not reachable.
+    pub fn solve(&self, v: f64, ittc: f64, tm: f64) -> Option<OnsetScene> {
+        let (lo, hi) = self.gap_range(v, ittc)?;
+        if !tm.is_finite() {
+            return None;
+        }
+        let (qa, qb, qc) = (ittc * ittc / (2.0 * self.a), 1.0 - v * ittc / self.a, -tm * v);
+        let mut roots = Vec::with_capacity(2);
+        if qa.abs() < 1e-12 {
+            if qb.abs() > 1e-12 {
+                roots.push(-qc / qb);
+            }
+        } else {
+            let disc = qb * qb - 4.0 * qa * qc;
+            let s = disc.max(0.0).sqrt();
+            if disc >= -1e-12 * qb * qb {
+                let q = -0.5 * (qb + if qb < 0.0 { -s } else { s });
+                roots.push(q / qa);
+                if q.abs() > 1e-15 {
+                    roots.push(qc / q);
+                }
+            }
+        }
+        let tol = 1e-9 * hi.max(1.0);
+        let gap = roots
+            .into_iter()
+            .filter(|d| d.is_finite() && *d >= lo - tol && *d <= hi + tol)
+            .fold(f64::INFINITY, f64::min);
+        if !gap.is_finite() {
+            return None;
+        }
+        let gap = gap.clamp(lo, hi);
+        let v_t = (v - ittc * gap).max(0.0);
+        Some(OnsetScene { v, v_t, gap, ittc, tm })
+    }
+}
+
+/// Sub-points per bin of v and of c for the reachable shares of the population fit.
+const SUB: usize = 3;
+
+/// The population of dangerous-following onset scenes: a joint density of (v, c, TM), c = 1/TTC − slope·v,
+/// on the reachable set whose marginals are the targets (v uniform, c and TM the split normals of eqs. 4 and 6)
+/// and in which E[c | v] and E[TM | v] do not depend on v (so the OLS slopes of 1/TTC and TM on v are the
+/// target slope and 0). It is the I-projection (closest in Kullback–Leibler divergence) of the product of the
+/// targets, restricted to the reachable set, onto those constraints, fitted by iterative proportional fitting
+/// on a grid of equal-probability cells (docs/synth.md). Drawing picks a cell and then a point uniformly in the
+/// reachable part of the cell, so every drawn scene is valid and nothing is redrawn.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScenePopulation {
+    settings: OnsetSettings,
+    domain: SceneDomain,
+    bins: [usize; 3],
+    /// Cumulative cell weights (cell (iv, ic, it) at (iv·nc + ic)·nt + it), last = 1.
+    cum: Vec<f64>,
+    /// Largest error of the fitted constraints (marginal shares relative to their target, conditional means
+    /// in units of the target's sd).
+    pub fit_error: f64,
+    /// Share of the (v, c, TM) target volume (product measure) that is reachable.
+    pub reachable_share: f64,
+    /// Iterations of the fit.
+    pub iterations: usize,
+}
+
+impl ScenePopulation {
+    /// Fit the population; `None` when no scene is reachable.
+    pub fn fit(s: &OnsetSettings, domain: &SceneDomain) -> Option<Self> {
+        let [nv, nc, nt] = s.fit_bins.map(|b| b.max(2));
+        let (cd, td) = (s.ittc_intercept(), s.tm());
+        let v_of = |u: f64| s.v_min_mps + u * (s.v_max_mps - s.v_min_mps);
+        // Reachable share of each cell, from SUB × SUB points in (v, c) and the exact TM interval in u-space.
+        let mut fr = vec![0.0; nv * nc * nt];
+        for iv in 0..nv {
+            for jv in 0..SUB {
+                let v = v_of((iv as f64 + (jv as f64 + 0.5) / SUB as f64) / nv as f64);
+                for ic in 0..nc {
+                    for jc in 0..SUB {
+                        let c = cd.quantile((ic as f64 + (jc as f64 + 0.5) / SUB as f64) / nc as f64);
+                        let Some((t_lo, t_hi)) = domain.tm_range(v, s.ittc_slope * v + c) else { continue };
+                        let (u_lo, u_hi) = (td.cdf(t_lo), td.cdf(t_hi));
+                        let (a, b) =
+                            ((u_lo * nt as f64).floor() as usize, ((u_hi * nt as f64).ceil() as usize).min(nt));
+                        for it in a..b {
+                            let (e0, e1) = (it as f64 / nt as f64, (it + 1) as f64 / nt as f64);
+                            let f = (u_hi.min(e1) - u_lo.max(e0)).max(0.0) * nt as f64;
+                            fr[(iv * nc + ic) * nt + it] += f / (SUB * SUB) as f64;
+                        }
+                    }
+                }
+            }
+        }
+        let reachable_share = fr.iter().sum::<f64>() / fr.len() as f64;
+        if !(reachable_share > 0.0) {
+            return None;
+        }
+        // Cell means of c and TM (16 points per cell in u), centred on the target means.
+        let cell_mean = |d: &SplitNormal, i: usize, n: usize| {
+            (0..16).map(|j| d.quantile((i as f64 + (j as f64 + 0.5) / 16.0) / n as f64)).sum::<f64>() / 16.0
+        };
+        let mut cm: Vec<f64> = (0..nc).map(|i| cell_mean(&cd, i, nc)).collect();
+        let mut tm: Vec<f64> = (0..nt).map(|i| cell_mean(&td, i, nt)).collect();
+        let (c_bar, t_bar) = (cm.iter().sum::<f64>() / nc as f64, tm.iter().sum::<f64>() / nt as f64);
+        cm.iter_mut().for_each(|x| *x -= c_bar);
+        tm.iter_mut().for_each(|x| *x -= t_bar);
+        let sd = |x: &[f64]| (x.iter().map(|x| x * x).sum::<f64>() / x.len() as f64).sqrt().max(1e-12);
+        let (c_sd, t_sd) = (sd(&cm), sd(&tm));
+        // Factors: w = fr · al[iv] · be[ic] · ga[it] · exp(lc[iv]·cm[ic]) · exp(lt[iv]·tm[it]).
+        let (mut al, mut be, mut ga) = (vec![1.0; nv], vec![1.0; nc], vec![1.0; nt]);
+        let (mut lc, mut lt) = (vec![0.0; nv], vec![0.0; nv]);
+        let mut fit_error = f64::INFINITY;
+        let mut iterations = 0;
+        let mut w = vec![0.0; fr.len()];
+        let fill = |w: &mut [f64], al: &[f64], be: &[f64], ga: &[f64], lc: &[f64], lt: &[f64]| {
+            for iv in 0..nv {
+                let ec: Vec<f64> = cm.iter().zip(be).map(|(c, b)| b * (lc[iv] * c).exp()).collect();
+                let et: Vec<f64> = tm.iter().zip(ga).map(|(t, g)| g * (lt[iv] * t).exp()).collect();
+                for ic in 0..nc {
+                    let base = (iv * nc + ic) * nt;
+                    let f = al[iv] * ec[ic];
+                    for it in 0..nt {
+                        w[base + it] = fr[base + it] * f * et[it];
+                    }
+                }
+            }
+        };
+        for iter in 0..s.fit_max_iterations {
+            iterations = iter + 1;
+            // v marginal.
+            fill(&mut w, &al, &be, &ga, &lc, &lt);
+            let tot: f64 = w.iter().sum();
+            let mut err: f64 = 0.0;
+            for iv in 0..nv {
+                let m: f64 = w[iv * nc * nt..(iv + 1) * nc * nt].iter().sum::<f64>() / tot;
+                err = err.max((m * nv as f64 - 1.0).abs());
+                if m > 0.0 {
+                    al[iv] /= m * nv as f64;
+                }
+            }
+            // c marginal.
+            fill(&mut w, &al, &be, &ga, &lc, &lt);
+            let tot: f64 = w.iter().sum();
+            let mut mc = vec![0.0; nc];
+            let mut mt = vec![0.0; nt];
+            for (k, x) in w.iter().enumerate() {
+                mc[(k / nt) % nc] += x;
+            }
+            for ic in 0..nc {
+                let m = mc[ic] / tot;
+                err = err.max((m * nc as f64 - 1.0).abs());
+                if m > 0.0 {
+                    be[ic] /= m * nc as f64;
+                }
+            }
+            // TM marginal.
+            fill(&mut w, &al, &be, &ga, &lc, &lt);
+            let tot: f64 = w.iter().sum();
+            for (k, x) in w.iter().enumerate() {
+                mt[k % nt] += x;
+            }
+            for it in 0..nt {
+                let m = mt[it] / tot;
+                err = err.max((m * nt as f64 - 1.0).abs());
+                if m > 0.0 {
+                    ga[it] /= m * nt as f64;
+                }
+            }
+            // E[c | v] = E[TM | v] = target means: one Newton step on each tilt per v bin.
+            fill(&mut w, &al, &be, &ga, &lc, &lt);
+            for iv in 0..nv {
+                let (mut s0, mut sc, mut scc, mut st, mut stt) = (0.0, 0.0, 0.0, 0.0, 0.0);
+                for ic in 0..nc {
+                    let base = (iv * nc + ic) * nt;
+                    for it in 0..nt {
+                        let x = w[base + it];
+                        s0 += x;
+                        sc += x * cm[ic];
+                        scc += x * cm[ic] * cm[ic];
+                        st += x * tm[it];
+                        stt += x * tm[it] * tm[it];
+                    }
+                }
+                if s0 > 0.0 {
+                    let (ec, et) = (sc / s0, st / s0);
+                    err = err.max((ec / c_sd).abs()).max((et / t_sd).abs());
+                    let (vc, vt) = (scc / s0 - ec * ec, stt / s0 - et * et);
+                    if vc > 1e-12 {
+                        lc[iv] -= ec / vc;
+                    }
+                    if vt > 1e-12 {
+                        lt[iv] -= et / vt;
+                    }
+                }
+            }
+            fit_error = err;
+            if err < s.fit_tolerance {
+                break;
+            }
+        }
+        fill(&mut w, &al, &be, &ga, &lc, &lt);
+        let tot: f64 = w.iter().sum();
+        if !(tot > 0.0 && tot.is_finite()) {
+            return None;
+        }
+        let mut acc = 0.0;
+        let cum = w
+            .iter()
+            .map(|x| {
+                acc += x / tot;
+                acc
+            })
+            .collect();
+        Some(Self {
+            settings: s.clone(),
+            domain: *domain,
+            bins: [nv, nc, nt],
+            cum,
+            fit_error,
+            reachable_share,
+            iterations,
+        })
+    }
+
+    /// Draw one scene: a cell by its weight, then (v, c, TM) uniformly in the cell's reachable part (points of
+    /// the cell outside it are drawn again, in the same cell). `None` only if a cell's reachable part is not hit
+    /// in many tries (then another cell is drawn; `None` after that fails too).
+    pub fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> Option<OnsetScene> {
+        let s = &self.settings;
+        let [nv, nc, nt] = self.bins;
+        let (cd, td) = (s.ittc_intercept(), s.tm());
+        for _ in 0..100 {
+            let r: f64 = rng.random();
+            let k = self.cum.partition_point(|&c| c <= r).min(self.cum.len() - 1);
+            let (iv, ic, it) = (k / (nc * nt), (k / nt) % nc, k % nt);
+            for _ in 0..2000 {
+                let u = |rng: &mut R, i: usize, n: usize| (i as f64 + rng.random::<f64>()) / n as f64;
+                let v = s.v_min_mps + u(rng, iv, nv) * (s.v_max_mps - s.v_min_mps);
+                let c = cd.quantile(u(rng, ic, nc));
+                let tm = td.quantile(u(rng, it, nt));
+                let ittc = s.ittc_slope * v + c;
+                if !(c.is_finite() && tm.is_finite()) {
+                    continue;
+                }
+                let Some((lo, hi)) = self.domain.tm_range(v, ittc) else { continue };
+                if tm < lo || tm > hi {
+                    continue;
+                }
+                if let Some(sc) = self.domain.solve(v, ittc, tm) {
+                    return Some(sc);
+                }
+            }
+        }
+        None
+    }
+}
+
+/// The fitted population of `s` in `domain`, computed once per process and distinct settings (the fit takes
+/// a fraction of a second in an optimised build).
+pub fn population(s: &OnsetSettings, domain: &SceneDomain) -> Option<Arc<ScenePopulation>> {
+    type Cache = Vec<(OnsetSettings, SceneDomain, Option<Arc<ScenePopulation>>)>;
+    static CACHE: Mutex<Cache> = Mutex::new(Vec::new());
+    let mut cache = CACHE.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    if let Some((_, _, p)) = cache.iter().find(|(cs, cd, _)| cs == s && cd == domain) {
+        return p.clone();
+    }
+    let p = ScenePopulation::fit(s, domain).map(Arc::new);
+    cache.push((s.clone(), *domain, p.clone()));
+    p
 }
 
 /// A quintic on [0, T] with given value, slope and curvature at both ends (minimum-jerk boundary problem).

@@ -8,7 +8,7 @@
 //! the command through a first-order lag. The brake pedal (the logged `brake` switch) is on while the command
 //! asks for more than `brake_on` deceleration (hysteresis down to `brake_off`); without pedal the car only coasts.
 
-use super::scene::{OnsetScene, Quintic, draw_scene, quintic_crossing};
+use super::scene::{OnsetScene, Quintic, SceneDomain, population, quintic_crossing};
 use super::{DriverSettings, SynthSettings};
 use crate::events::EventKind;
 use crate::log::TargetClass;
@@ -443,29 +443,58 @@ fn build_following<R: Rng + ?Sized>(
     Ok(seg)
 }
 
-/// Dangerous car following: the scene at onset is drawn and solved (see `scene`), the history before onset is
-/// a steady following phase then a manoeuvre (quintic in the gap) ending exactly in that scene, and after onset
-/// the driver brakes hard.
+/// The scene domain of dangerous car following: the gaps at onset for which [`build_dangerous_cf`] can build a
+/// history (an opening scene needs room for the lead to have pulled away from the history's minimum gap).
+pub(super) fn scene_domain(s: &SynthSettings) -> SceneDomain {
+    SceneDomain {
+        a: s.onset.a_tm_mps2,
+        min_gap: s.onset.min_gap_m,
+        max_gap: s.onset.max_gap_m,
+        opening_accel: s.onset.opening_accel_mps2,
+        opening_gap: s.dangerous.min_history_gap_m.max(s.onset.min_gap_m),
+    }
+}
+
+/// Dangerous car following: the scene at onset is drawn from the fitted population (see `scene`), the history
+/// before onset is a steady following phase then a manoeuvre (quintic in the gap) ending exactly in that scene,
+/// and after onset the driver brakes hard. The scene is drawn once: histories and the braking after onset are
+/// retried (up to `history_tries`) for the same scene, so the retries do not reshape the drawn population; the
+/// scene is given up (and `rejected` counted) only when all of them fail.
 fn build_dangerous_cf<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, rejected: &mut usize) -> Result<Seg, Reject> {
     let dt = s.dt_s;
     let w = s.lane_width_m;
-    let (sc, tries) = draw_scene(&s.onset, rng, 1000).ok_or(Reject::Scene)?;
-    *rejected += tries;
+    let pop = population(&s.onset, &scene_domain(s)).ok_or(Reject::Scene)?;
+    let sc = pop.sample(rng).ok_or(Reject::Scene)?;
     let dg = &s.dangerous;
-    // Try a few histories for this scene.
-    for _ in 0..dg.history_tries {
+    // Opening scenes (negative 1/TTC): the lead pulls away from a closer steady gap; closing: it slows down.
+    let dv = sc.v_t - sc.v;
+    let opening = dv > 0.0;
+    let g_min = dg.min_history_gap_m.min(dg.min_history_gap_frac * sc.gap);
+    for attempt in 0..dg.history_tries {
         let n_s = (uni(rng, dg.steady_s) / dt).round() as usize;
-        // Opening scenes (negative 1/TTC) need a short manoeuvre from a close steady gap, else the gap curve
-        // dips far below the onset gap.
-        let opening = sc.v_t > sc.v;
-        let n_m = (uni(rng, if opening { dg.opening_manoeuvre_s } else { dg.manoeuvre_s }) / dt).round() as usize;
+        let (t_m, d_s) = if opening {
+            // Relative speed 0 → dv with a smooth profile covers about dv·T/2 of gap (peak relative
+            // acceleration ≈ 1.5·dv/T): T between that and the room the gap leaves.
+            let lo = dg.opening_manoeuvre_s[0].max(0.6 * dv);
+            let hi = dg.opening_manoeuvre_s[1].max(lo).max((2.0 * (sc.gap - g_min) / dv.max(1e-9)).min(8.0));
+            let t = uni(rng, [lo, hi]);
+            (t, (sc.gap - uni(rng, [0.4, 0.5]) * dv * t).max(g_min))
+        } else if attempt < dg.history_tries / 2 {
+            // Steady following at a time headway, then the manoeuvre.
+            let t = uni(rng, dg.manoeuvre_s);
+            (t, uni(rng, dg.steady_thw_s) * (sc.v + s.driver.coast_decel_mps2 * t) + 1.0)
+        } else {
+            // A steady gap consistent with closing at about half the final relative speed on average.
+            let t = uni(rng, [dg.manoeuvre_s[0].max(-dv / 4.0), dg.manoeuvre_s[1].max(-dv / 2.0)]);
+            (t, sc.gap - uni(rng, [0.4, 0.6]) * dv * t)
+        };
+        let n_m = ((t_m / dt).round() as usize).max(1);
         let t_m = n_m as f64 * dt;
         let a_ec = -uni(rng, [0.0, s.driver.coast_decel_mps2]);
         let lead_brakes = rng.random_bool(dg.lead_brake_share.clamp(0.0, 1.0));
         let a_l0 = if lead_brakes { -uni(rng, dg.lead_decel_mps2) } else { uni(rng, [-0.3, 0.3]) };
         let v_s = sc.v - a_ec * t_m;
-        let d_s = if opening { sc.gap + uni(rng, [0.0, 2.0]) } else { uni(rng, dg.steady_thw_s) * v_s + 1.0 };
-        let q = Quintic::new(d_s, 0.0, 0.0, sc.gap, sc.v_t - sc.v, a_l0 - a_ec, t_m);
+        let q = Quintic::new(d_s, 0.0, 0.0, sc.gap, dv, a_l0 - a_ec, t_m);
         // Validate the manoeuvre.
         let mut ok = v_s <= s.traffic.lead_speed_range_mps[1] + 5.0;
         let mut i = 0;
@@ -474,7 +503,7 @@ fn build_dangerous_cf<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, rejected:
             let (g, gd, gdd) = q.eval(tl);
             let ve = v_s + a_ec * tl;
             let (vl, al) = (ve + gd, a_ec + gdd);
-            ok = g >= dg.min_history_gap_m.min(dg.min_history_gap_frac * sc.gap)
+            ok = g >= g_min - 1e-9
                 && g <= 150.0
                 && vl >= 0.0
                 && al >= -dg.lead_decel_limit_mps2
@@ -556,7 +585,11 @@ fn build_dangerous_cf<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, rejected:
                     scene: Some(sc),
                     onset_k: Some(k_on),
                 });
-                return Ok(trial);
+                // A label check failing here would redraw the scene in `build_world`: try another history.
+                if super::truth::segment_labels_ok(&sg_view(&trial, s), s) {
+                    return Ok(trial);
+                }
+                break;
             }
             a_peak += 1.0;
             if a_peak > dg.driver_peak_decel_limit_mps2 {
