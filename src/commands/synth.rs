@@ -1,5 +1,5 @@
-//! `ndrisk synth --out DIR [--trips N] [--seed S] [--format csv|mcap|both] [--profile default|paper]`: realistic
-//! synthetic FOT logs with ground truth (see `ndrisk::synth` and docs/synth.md).
+//! `ndrisk synth --out DIR [--trips N] [--seed S] [--format csv|mcap|both] [--profile default|paper]
+//! [--scale K]`: realistic synthetic FOT logs with ground truth (see `ndrisk::synth` and docs/synth.md).
 //!
 //! Layout: `DIR/csv/<trip>/{ego,targets,lanes}.csv + trip.toml`, `DIR/mcap/<trip>.mcap` (the same content),
 //! `DIR/truth.csv` (`trip,event_id,kind,label,onset_t,lead_id,crossing_t`), `DIR/truth_events.csv`,
@@ -43,7 +43,14 @@ pub struct Args {
     /// spread over the trips).
     #[arg(long, value_enum, default_value_t = Profile::Default)]
     pub profile: Profile,
+    /// With `--profile paper`: K times the paper's population (K × 75/822/77/249 events and K × the ADAS
+    /// stretches of `paper_mix`), an integer from 1 to 1000.
+    #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=MAX_SCALE))]
+    pub scale: u64,
 }
+
+/// Largest `--scale`.
+pub const MAX_SCALE: u64 = 1000;
 
 /// Write `text` to `path` atomically.
 fn write_atomic(path: &Path, text: &str) -> anyhow::Result<()> {
@@ -55,7 +62,15 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     if args.trips == 0 {
         return Err(UsageError("--trips must be at least 1".into()).into());
     }
-    let s = &ctx.config.synth;
+    if !(1..=MAX_SCALE).contains(&args.scale) {
+        return Err(UsageError(format!("--scale must be an integer from 1 to {MAX_SCALE}, got {}", args.scale)).into());
+    }
+    if args.scale != 1 && args.profile != Profile::Paper {
+        return Err(UsageError("--scale applies to --profile paper only".into()).into());
+    }
+    let mut scaled = ctx.config.synth.clone();
+    scaled.paper_mix = scaled.paper_mix.scaled(args.scale as usize);
+    let s = &scaled;
     let csv_dir = args.out.join("csv");
     let mcap_dir = args.out.join("mcap");
     let (want_csv, want_mcap) = match args.format {
@@ -98,8 +113,9 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     write_atomic(&args.out.join("truth_nonevents.csv"), &synth::truth::truth_nonevents_csv(&non))?;
     let settings = toml::to_string(s).context("cannot serialise the synth settings")?;
     let header = format!(
-        "# ndrisk synth --trips {} --seed {} --profile {:?} (format {:?}); settings used:\n",
-        args.trips, args.seed, args.profile, args.format
+        "# ndrisk synth --trips {} --seed {} --profile {:?} --scale {} (format {:?}); settings used (paper_mix \
+         scaled):\n",
+        args.trips, args.seed, args.profile, args.scale, args.format
     )
     .to_lowercase();
     write_atomic(&args.out.join("synth_settings.toml"), &format!("{header}{settings}"))?;
@@ -116,4 +132,31 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         );
     }
     Ok(Outcome::Success)
+}
+
+#[cfg(test)]
+#[allow(clippy::expect_used)] // tests may use expect (TEAM.md)
+mod tests {
+    use crate::cli::{Cli, Command};
+    use clap::Parser;
+
+    fn scale(args: &[&str]) -> Result<u64, String> {
+        let mut all = vec!["ndrisk", "synth", "--out", "x", "--profile", "paper"];
+        all.extend_from_slice(args);
+        match Cli::try_parse_from(all) {
+            Ok(Cli { command: Command::Synth(a), .. }) => Ok(a.scale),
+            Ok(_) => Err("not synth".into()),
+            Err(e) => Err(e.to_string()),
+        }
+    }
+
+    #[test]
+    fn scale_is_a_positive_integer_up_to_the_limit() {
+        assert_eq!(scale(&[]), Ok(1));
+        assert_eq!(scale(&["--scale", "12"]), Ok(12));
+        for bad in ["0", "-1", "1.5", "1001", "many"] {
+            let e = scale(&[&format!("--scale={bad}")]).expect_err(bad);
+            assert!(e.contains("--scale"), "{bad}: {e}");
+        }
+    }
 }
