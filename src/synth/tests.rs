@@ -180,3 +180,114 @@ fn settings_round_trip_through_toml() {
     let back: SynthSettings = toml::from_str(&text).expect("parse");
     assert_eq!(s, back);
 }
+
+#[test]
+fn scene_population_realises_eqs_4_and_6_without_rejection() {
+    // Noise-free draws straight from the fitted population: every draw is a valid scene, and the realised
+    // slope, intercept percentiles and TM quantiles are the paper's (40 000 draws: bounds ≈ 4 sampling SE).
+    let s = SynthSettings::default();
+    let dom = world::scene_domain(&s);
+    let pop = scene::population(&s.onset, &dom).expect("reachable scenes");
+    eprintln!(
+        "population fit: error {:.2e} after {} iterations, reachable share {:.3}",
+        pop.fit_error, pop.iterations, pop.reachable_share
+    );
+    assert!(pop.fit_error < 1e-6, "fit error {}", pop.fit_error);
+    let mut rng = trip_rng(5, 0);
+    let n = 40_000;
+    let (mut v, mut ittc, mut tm) = (vec![], vec![], vec![]);
+    for _ in 0..n {
+        let sc = pop.sample(&mut rng).expect("a scene");
+        let (lo, hi) = dom.gap_range(sc.v, sc.ittc).expect("domain");
+        assert!(sc.gap >= lo && sc.gap <= hi && sc.v_t >= 0.0, "{sc:?}");
+        assert!(((sc.v - sc.v_t) / sc.gap - sc.ittc).abs() < 1e-9, "{sc:?}");
+        let tm_check = (sc.gap + sc.v_t * sc.v_t / 14.0 - sc.v * sc.v / 14.0) / sc.v;
+        assert!((tm_check - sc.tm).abs() < 1e-9, "{sc:?}");
+        v.push(sc.v);
+        ittc.push(sc.ittc);
+        tm.push(sc.tm);
+    }
+    let fit = crate::stats::ols(&v, &ittc).expect("fit");
+    let fit_tm = crate::stats::ols(&v, &tm).expect("fit");
+    let mut c: Vec<f64> = v.iter().zip(&ittc).map(|(v, i)| i - fit.slope * v).collect();
+    let (c5, c50, c95) = (q7(&mut c, 0.05), q7(&mut c, 0.5), q7(&mut c, 0.95));
+    let (t5, t50, t95) = (q7(&mut tm, 0.05), q7(&mut tm, 0.5), q7(&mut tm, 0.95));
+    eprintln!("slope {:.5} ± {:.5}; TM slope {:.5} ± {:.5}", fit.slope, fit.se_slope, fit_tm.slope, fit_tm.se_slope);
+    eprintln!("c 5/50/95 %: {c5:.3} {c50:.3} {c95:.3}; TM 5/50/95 %: {t5:.3} {t50:.3} {t95:.3}");
+    assert!((fit.slope + 0.0717).abs() < 0.0015, "slope {}", fit.slope);
+    assert!(fit_tm.slope.abs() < 0.0015, "TM slope {}", fit_tm.slope);
+    for (got, want) in [(c5, 0.49), (c50, 1.18), (c95, 1.73), (t5, 0.0), (t50, 0.5), (t95, 1.4)] {
+        assert!((got - want).abs() < 0.015, "{got} vs {want}");
+    }
+    let v_min = v.iter().copied().fold(f64::INFINITY, f64::min);
+    let v_max = v.iter().copied().fold(0.0, f64::max);
+    assert!(v_min < 4.01 && v_max > 19.99);
+}
+
+/// Scale of the paper population in the end-to-end test: the must-show's 12 (its dangerous car-following part,
+/// 900 episodes, takes ≈ 20 s in a debug build). With a smaller K the bounds are widened by √(12/K).
+const E2E_SCALE: usize = 12;
+
+#[test]
+fn paper_population_at_scale_comes_back_through_extract_and_calibrate() {
+    // `--profile paper --scale K`'s dangerous car-following population (75·K episodes) through the sensor
+    // model, `events::extract_trip` and the calibration fit; truth is the paper's numbers. The other episodes do
+    // not enter the fit and are cut to a few to keep the debug run short. Bounds (issue 10): slope within 2 SE
+    // of −0.0717, c5/c50/c95 within 0.1 of 0.49/1.18/1.73, TM thresholds within 0.12/0.08/0.08 of 1.4/0.5/0 s,
+    // widened by √(12/K) (sampling error) when K < 12, except the slope's (its SE already grows as 1/√n).
+    // These are ≈ 2–4 sampling SE at K = 12 (c5: SE ≈ 0.045 with the slope's error), so not every seed passes:
+    // docs/synth.md lists a sweep over seeds.
+    use rayon::prelude::*;
+    let k = E2E_SCALE;
+    let mut s = SynthSettings::default();
+    s.paper_mix = Mix {
+        dangerous_following: Mix::paper().scaled(k).dangerous_following,
+        normal_following: 8,
+        moderate_following: 0,
+        dangerous_cut_in: 4,
+        normal_cut_in: 4,
+        adas: 2,
+    };
+    let trips = 6;
+    let seed = 1;
+    let per_trip: Vec<_> = (0..trips)
+        .into_par_iter()
+        .map(|i| {
+            let (trip, _) = generate_trip_full(&s, Profile::Paper, trips, seed, i);
+            crate::events::extract_trip(&trip, &crate::events::EventSettings::default(), &Default::default())
+                .expect("extract")
+        })
+        .collect();
+    let tables = crate::events::merge(per_trip);
+    let mut cs = crate::calibrate::CalibrateSettings::default();
+    cs.bootstrap.replicates = 200;
+    let r = crate::calibrate::calibrate_at(&tables, &cs, "2026-01-01T00:00:00Z").expect("calibrate");
+    let (o, p) = (&r.calibration.obvious_risk, &r.calibration.potential_risk);
+    let widen = (12.0 / k as f64).sqrt();
+    eprintln!(
+        "scale {k}: {} onsets used of {} designed; slope {:.5} ± {:.5} (TM slope {:.5}, p {:.3})",
+        r.counts.used,
+        s.paper_mix.dangerous_following,
+        r.fit_ittc.slope,
+        r.fit_ittc.se_slope,
+        r.fit_tm.slope,
+        r.fit_tm.p
+    );
+    eprintln!(
+        "c5/c50/c95 {:.3} {:.3} {:.3}; tm_pr1/2/3 {:.3} {:.3} {:.3}",
+        o.intercept_p5, o.intercept_p50, o.intercept_p95, p.tm_pr1, p.tm_pr2, p.tm_pr3
+    );
+    assert!(r.counts.used * 100 >= s.paper_mix.dangerous_following * 97, "{:?}", r.counts);
+    assert!(o.speed_dependent && !p.speed_dependent, "TM slope p = {}", r.fit_tm.p);
+    assert!((r.fit_ittc.slope + 0.0717).abs() <= 2.0 * r.fit_ittc.se_slope, "slope {}", r.fit_ittc.slope);
+    for (got, want, tol) in [
+        (o.intercept_p5, 0.49, 0.1),
+        (o.intercept_p50, 1.18, 0.1),
+        (o.intercept_p95, 1.73, 0.1),
+        (p.tm_pr1, 1.4, 0.12),
+        (p.tm_pr2, 0.5, 0.08),
+        (p.tm_pr3, 0.0, 0.08),
+    ] {
+        assert!((got - want).abs() <= tol * widen, "{got} vs {want} ± {}", tol * widen);
+    }
+}

@@ -459,8 +459,8 @@ pub(super) fn scene_domain(s: &SynthSettings) -> SceneDomain {
 /// before onset is a steady following phase then a manoeuvre (quintic in the gap) ending exactly in that scene,
 /// and after onset the driver brakes hard. The scene is drawn once: histories and the braking after onset are
 /// retried (up to `history_tries`) for the same scene, so the retries do not reshape the drawn population; the
-/// scene is given up (and `rejected` counted) only when all of them fail.
-fn build_dangerous_cf<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, rejected: &mut usize) -> Result<Seg, Reject> {
+/// scene is given up only when all of them fail (`build_world` counts that in `rejected_draws`).
+fn build_dangerous_cf<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, _rejected: &mut usize) -> Result<Seg, Reject> {
     let dt = s.dt_s;
     let w = s.lane_width_m;
     let pop = population(&s.onset, &scene_domain(s)).ok_or(Reject::Scene)?;
@@ -597,7 +597,6 @@ fn build_dangerous_cf<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, rejected:
             }
         }
     }
-    *rejected += 1;
     Err(Reject::Scene)
 }
 
