@@ -27,6 +27,28 @@ impl TripSource {
     }
 }
 
+/// Why a path that should be a regular file is not one, for messages ("is a directory, not a regular file").
+pub fn kind_of(meta: &std::fs::Metadata) -> &'static str {
+    let ft = meta.file_type();
+    if ft.is_dir() {
+        return "is a directory, not a regular file";
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if ft.is_fifo() {
+            return "is a FIFO (named pipe), not a regular file";
+        }
+        if ft.is_char_device() || ft.is_block_device() {
+            return "is a device, not a regular file";
+        }
+        if ft.is_socket() {
+            return "is a socket, not a regular file";
+        }
+    }
+    if ft.is_file() { "is a regular file" } else { "is not a regular file" }
+}
+
 /// Folders deeper than this are not searched (guards against symlink loops).
 const MAX_DEPTH: usize = 64;
 

@@ -3,6 +3,7 @@
 
 mod calibrate;
 mod extract;
+mod hostile;
 mod import;
 mod replay;
 mod run;
