@@ -16,7 +16,7 @@ use crate::error::Outcome;
 use crate::events::spill::Spill;
 use crate::events::{self, EventKind, Label, TripEvents, label};
 use crate::log::validate::validate_trip_with;
-use crate::log::{Mapping, TripSource, read_trip};
+use crate::log::{Mapping, TripSource, read_trip_with};
 use anyhow::Context;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -85,7 +85,7 @@ enum TripResult {
 
 fn process(index: usize, src: &TripSource, mapping: Option<&Mapping>, ctx: &Ctx, spill: &Spill) -> TripResult {
     let name = src.display_name();
-    let mut trip = match read_trip(src, mapping) {
+    let mut trip = match read_trip_with(src, mapping, &ctx.config.ingest.limits) {
         Ok(t) => t,
         Err(e) => return TripResult::Skipped(Skipped { source: name, reason: e.to_string() }),
     };
@@ -133,7 +133,8 @@ fn write_json_atomic(path: &Path, value: &impl Serialize) -> anyhow::Result<()> 
 /// Run the command.
 pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let started = std::time::Instant::now();
-    let (mapping, sources) = super::mapping_and_trips(&args.logs, args.mapping.as_deref())?;
+    let (mapping, sources, not_searched) =
+        super::mapping_and_trips(&args.logs, args.mapping.as_deref(), &ctx.config.ingest.limits)?;
     let overrides = match &args.labels {
         Some(p) => {
             let text =
@@ -160,7 +161,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let extracted_s = started.elapsed().as_secs_f64();
     let bytes: u64 = sources.par_iter().map(input_bytes).sum();
 
-    let mut summary = Summary { trips_found: sources.len(), ..Default::default() };
+    let mut summary = Summary { trips_found: sources.len(), warnings: not_searched, ..Default::default() };
     let mut done = Vec::new();
     let mut spills: Vec<(String, PathBuf)> = Vec::new();
     let mut seen_ids = BTreeSet::new();

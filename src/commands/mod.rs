@@ -11,25 +11,28 @@ pub mod simulate;
 pub mod synth;
 pub mod validate;
 
-use crate::log::{EGO_CSV, Mapping, TripSource, find_trips_with};
+use crate::log::{EGO_CSV, IngestLimits, Mapping, TripSource, discover::discover};
 use anyhow::Context;
 use std::path::Path;
 
-/// The `--mapping` file (when given) and the trips under `logs` it lets us find (its `[ego] file` marks CSV trip
-/// folders); no trip at all is an error saying what a trip is. Shared by `validate` and `extract`.
+/// The `--mapping` file (when given), the trips under `logs` it lets us find (its `[ego] file` marks CSV trip
+/// folders) and one line per thing the search passed over (links to what was already found, folders too deep);
+/// no trip at all is an error saying what a trip is. Shared by `validate` and `extract`.
 pub(crate) fn mapping_and_trips(
     logs: &Path,
     mapping: Option<&Path>,
-) -> anyhow::Result<(Option<Mapping>, Vec<TripSource>)> {
+    limits: &IngestLimits,
+) -> anyhow::Result<(Option<Mapping>, Vec<TripSource>, Vec<String>)> {
     let mapping = match mapping {
         Some(p) => Some(Mapping::load(p).with_context(|| format!("cannot use mapping {}", p.display()))?),
         None => None,
     };
     let ego_file = mapping.as_ref().and_then(|m| m.ego.file.as_deref()).unwrap_or(EGO_CSV);
-    let sources =
-        find_trips_with(logs, ego_file).with_context(|| format!("cannot search {} for trips", logs.display()))?;
+    let found =
+        discover(logs, ego_file, limits).with_context(|| format!("cannot search {} for trips", logs.display()))?;
+    let (sources, skipped) = (found.trips, found.skipped);
     if sources.is_empty() {
         anyhow::bail!("no trips under {} (a trip is a folder with {ego_file} or an .mcap file)", logs.display());
     }
-    Ok((mapping, sources))
+    Ok((mapping, sources, skipped))
 }

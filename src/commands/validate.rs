@@ -21,15 +21,19 @@ pub struct Args {
 
 /// Run the command.
 pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
-    let (mapping, sources) = super::mapping_and_trips(&args.logs, args.mapping.as_deref())?;
+    let limits = &ctx.config.ingest.limits;
+    let (mapping, sources, skipped) = super::mapping_and_trips(&args.logs, args.mapping.as_deref(), limits)?;
     let settings = &ctx.config.ingest.validate;
     let bar = crate::progress::bar(sources.len() as u64, "validate");
     let check = |s: &crate::log::TripSource| {
-        let ps = check_source(s, mapping.as_ref(), settings);
+        let ps = check_source(s, mapping.as_ref(), settings, limits);
         bar.inc(1);
         ps
     };
     if ctx.strict {
+        if let Some(first) = skipped.first() {
+            anyhow::bail!("--strict: {first}");
+        }
         let first = sources.par_iter().find_map_first(|s| {
             let ps = check(s);
             (!ps.is_empty()).then(|| (s.display_name(), ps))
@@ -59,11 +63,16 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         sources.len() - bad
     );
     // Problems are listed above (stdout); the warnings name the trips that have them (stderr, exit 3).
-    let warnings = sources
-        .iter()
-        .zip(&results)
-        .filter(|(_, ps)| !ps.is_empty())
-        .map(|(s, ps)| format!("{}: {} problem(s), first: {}", s.display_name(), ps.len(), ps[0]))
-        .collect();
+    for line in &skipped {
+        println!("not searched: {line}");
+    }
+    let mut warnings = skipped;
+    warnings.extend(
+        sources
+            .iter()
+            .zip(&results)
+            .filter(|(_, ps)| !ps.is_empty())
+            .map(|(s, ps)| format!("{}: {} problem(s), first: {}", s.display_name(), ps.len(), ps[0])),
+    );
     Ok(Outcome::from_warnings(warnings))
 }

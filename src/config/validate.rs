@@ -197,6 +197,7 @@ fn ingest(cfg: &PipelineConfig, c: &mut Check) {
     c.pos("ingest.validate.max_abs_yaw_rate", v.max_abs_yaw_rate);
     c.pos("ingest.validate.max_abs_steer", v.max_abs_steer);
     c.within("ingest.validate.min_gap_m", v.min_gap_m, -1e3, 1e3);
+    s.limits.check(&mut |key, value, why| c.bad(key, value, why));
 }
 
 fn events(cfg: &PipelineConfig, c: &mut Check) {

@@ -6,6 +6,7 @@
 
 use super::columns::{Builder, push_f64};
 use super::error::LogError;
+use super::limits::{IngestLimits, LineLimit, LineTooLong};
 use super::mapping::{ChannelMapping, Mapping};
 use super::schema::Channel;
 use super::trip::{EgoChannel, LaneChannel, TargetChannel, Trip, TripMeta};
@@ -180,21 +181,25 @@ pub fn write_trip(dir: &Path, trip: &Trip) -> Result<(), LogError> {
     write_atomic(&meta_path, |w| w.write_all(text.as_bytes()))
 }
 
-/// Reads one channel's CSV file into a builder.
+/// Reads one channel's CSV file into a builder; `samples` is what is left of the trip's sample budget.
 fn read_channel<'m>(
     path: &Path,
     ch: Channel,
     map: Option<&'m ChannelMapping>,
     mapping: Option<&'m Mapping>,
+    limits: &IngestLimits,
+    samples: &mut usize,
 ) -> Result<Builder<'m>, LogError> {
     let file = path.display().to_string();
-    let f = std::fs::File::open(path).map_err(|e| LogError::io(&file, e))?;
+    let f = super::open_regular(path, ch.name())?;
     let size = f.metadata().map(|m| m.len()).unwrap_or(0);
-    let mut rdr = csv::ReaderBuilder::new().has_headers(true).buffer_capacity(1 << 18).from_reader(f);
+    let mut input = std::io::BufReader::with_capacity(1 << 18, LineLimit::new(f, limits.max_csv_line_bytes));
+    check_encoding(&file, ch, &mut input)?;
+    let mut rdr = csv::ReaderBuilder::new().has_headers(true).buffer_capacity(1 << 18).from_reader(input);
     let mut b = Builder::new(ch, file.clone(), map, mapping.map(|m| &m.classes));
     let headers = match rdr.byte_headers() {
         Ok(h) => h.clone(),
-        Err(e) => return Err(csv_error(&file, ch, 0, e)),
+        Err(e) => return Err(csv_error(&file, ch, 0, e, limits)),
     };
     if headers.is_empty() || (headers.len() == 1 && headers[0].trim_ascii().is_empty()) {
         return Err(LogError::Empty {
@@ -208,36 +213,96 @@ fn read_channel<'m>(
     let mut slots: Vec<(usize, usize)> = Vec::new(); // (position in record, canonical index)
     for (ci, _) in ch.columns().iter().enumerate() {
         let want = b.source_name(ci).to_string();
-        let pos = headers.iter().position(|h| {
-            let h = h.trim_ascii();
-            let h = h.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(h);
-            h == want.as_bytes()
-        });
-        if let Some(p) = pos {
+        let found: Vec<usize> = headers
+            .iter()
+            .enumerate()
+            .filter(|(_, h)| {
+                let h = h.trim_ascii();
+                h.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(h) == want.as_bytes()
+            })
+            .map(|(p, _)| p)
+            .collect();
+        if found.len() > 1 {
+            let fields: Vec<String> = found.iter().map(|p| (p + 1).to_string()).collect();
+            return Err(LogError::Format {
+                file,
+                channel: ch.name().into(),
+                message: format!(
+                    "header names column `{want}` {} times (fields {}); which one is meant is ambiguous",
+                    found.len(),
+                    fields.join(", ")
+                ),
+            });
+        }
+        if let Some(&p) = found.first() {
             b.declare(ci, cap);
             slots.push((p, ci));
         }
     }
     b.check_required()?;
+    // Frames (rows with the same `t`) are counted on the targets channel.
+    let t_pos = (ch == Channel::Targets).then(|| slots.iter().find(|s| s.1 == 0).map(|s| s.0)).flatten();
+    let (mut last_t, mut frame) = (Vec::new(), 0usize);
     let mut rec = csv::ByteRecord::new();
     let mut row = 0usize;
     loop {
         match rdr.read_byte_record(&mut rec) {
             Ok(true) => {}
             Ok(false) => break,
-            Err(e) => return Err(csv_error(&file, ch, row + 1, e)),
+            Err(e) => return Err(csv_error(&file, ch, row + 1, e, limits)),
         }
         row += 1;
+        if row > *samples {
+            return Err(limits.exceeded("max_samples_per_trip", &file, ch.name(), Some(row)));
+        }
+        if let Some(p) = t_pos {
+            let t = rec.get(p).unwrap_or(b"");
+            if t == last_t.as_slice() {
+                frame += 1;
+                if frame > limits.max_targets_per_frame {
+                    return Err(limits.exceeded("max_targets_per_frame", &file, ch.name(), Some(row)));
+                }
+            } else {
+                last_t.clear();
+                last_t.extend_from_slice(t);
+                frame = 1;
+            }
+        }
         for &(p, ci) in &slots {
             let cell = rec.get(p).unwrap_or(b"");
             b.push_text(ci, cell, row)?;
         }
     }
+    *samples -= row;
     b.rows = row;
     Ok(b)
 }
 
-fn csv_error(file: &str, ch: Channel, row: usize, e: csv::Error) -> LogError {
+/// Refuses UTF-16 (byte-order mark, or NUL bytes in the first block) before the CSV parser sees it, so the
+/// message says what the file is instead of "missing column `t`".
+fn check_encoding(file: &str, ch: Channel, input: &mut impl std::io::BufRead) -> Result<(), LogError> {
+    let head = input.fill_buf().map_err(|e| LogError::io(file, e))?;
+    let what = if head.starts_with(&[0xFF, 0xFE]) {
+        Some("is UTF-16 little-endian (byte-order mark FF FE); save it as UTF-8")
+    } else if head.starts_with(&[0xFE, 0xFF]) {
+        Some("is UTF-16 big-endian (byte-order mark FE FF); save it as UTF-8")
+    } else if head.contains(&0) {
+        Some("contains NUL bytes: UTF-16 without a byte-order mark, or not a text file; save it as UTF-8 CSV")
+    } else {
+        None
+    };
+    match what {
+        Some(m) => Err(LogError::Format { file: file.into(), channel: ch.name().into(), message: m.into() }),
+        None => Ok(()),
+    }
+}
+
+fn csv_error(file: &str, ch: Channel, row: usize, e: csv::Error, limits: &IngestLimits) -> LogError {
+    if let csv::ErrorKind::Io(io) = e.kind()
+        && io.get_ref().is_some_and(|i| i.is::<LineTooLong>())
+    {
+        return limits.exceeded("max_csv_line_bytes", file, ch.name(), Some(row));
+    }
     let message = match e.kind() {
         csv::ErrorKind::UnequalLengths { expected_len, len, .. } => {
             format!("has {len} fields but the header has {expected_len}")
@@ -256,34 +321,43 @@ fn csv_error(file: &str, ch: Channel, row: usize, e: csv::Error) -> LogError {
     LogError::BadRow { file: file.into(), channel: ch.name().into(), row, message: format!("row {message}") }
 }
 
+/// Whether anything (file, folder, link, even a dangling one) is at `p`.
+fn present(p: &Path) -> bool {
+    std::fs::symlink_metadata(p).is_ok()
+}
+
 /// Reads `trip.toml` if present; the id defaults to the folder name.
 fn read_meta(dir: &Path) -> Result<TripMeta, LogError> {
     let path = dir.join("trip.toml");
     let default_id = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    if !path.exists() {
+    if !present(&path) {
         return Ok(TripMeta { id: default_id, ..TripMeta::default() });
     }
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(&path).map_err(|e| LogError::io(&file, e))?;
+    let mut text = String::new();
+    std::io::Read::read_to_string(&mut super::open_regular(&path, "trip")?, &mut text)
+        .map_err(|e| LogError::io(&file, e))?;
     toml::from_str(&text).map_err(|e| LogError::Meta { file, message: e.to_string() })
 }
 
-/// Reads a trip folder. With a mapping, file names, column names and units are translated first.
+/// Reads a trip folder with the default [`IngestLimits`]. With a mapping, file names, column names and units
+/// are translated first.
 pub fn read_trip(dir: &Path, mapping: Option<&Mapping>) -> Result<Trip, LogError> {
+    read_trip_with(dir, mapping, &IngestLimits::default())
+}
+
+/// Reads a trip folder within `limits`. Every file must be a regular file (links to one are followed).
+pub fn read_trip_with(dir: &Path, mapping: Option<&Mapping>, limits: &IngestLimits) -> Result<Trip, LogError> {
     let name = |ch: Channel| -> String {
         mapping.and_then(|m| m.channel(ch).file.clone()).unwrap_or_else(|| ch.csv_file().to_string())
     };
     let cm = |ch: Channel| mapping.map(|m| m.channel(ch));
+    let mut budget = limits.max_samples_per_trip;
     let meta = read_meta(dir)?;
-    let ego = read_channel(&dir.join(name(Channel::Ego)), Channel::Ego, cm(Channel::Ego), mapping)?.into_ego()?;
-    let targets = read_channel(&dir.join(name(Channel::Targets)), Channel::Targets, cm(Channel::Targets), mapping)?
-        .into_targets()?;
-    let lanes_path = dir.join(name(Channel::Lanes));
-    let lanes = if lanes_path.exists() {
-        Some(read_channel(&lanes_path, Channel::Lanes, cm(Channel::Lanes), mapping)?.into_lanes()?)
-    } else {
-        None
-    };
+    let mut read = |ch: Channel| read_channel(&dir.join(name(ch)), ch, cm(ch), mapping, limits, &mut budget);
+    let ego = read(Channel::Ego)?.into_ego()?;
+    let targets = read(Channel::Targets)?.into_targets()?;
+    let lanes = if present(&dir.join(name(Channel::Lanes))) { Some(read(Channel::Lanes)?.into_lanes()?) } else { None };
     Ok(Trip { meta, ego, targets, lanes })
 }
 

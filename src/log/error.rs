@@ -113,6 +113,31 @@ pub enum LogError {
         /// What is wrong.
         message: String,
     },
+    /// The file is not usable as it is: not a regular file (directory, FIFO, device, dangling link), a
+    /// text encoding other than UTF-8 (UTF-16), or a header naming one column twice.
+    #[error("{file}: {channel}: {message}")]
+    Format {
+        /// File.
+        file: String,
+        /// Channel (`file` when the problem is the file itself).
+        channel: String,
+        /// What is wrong and what to do.
+        message: String,
+    },
+    /// A resource limit of `[ingest.limits]` was exceeded; the trip is not read.
+    #[error("{file}: {channel}{}: exceeds the limit [ingest.limits] {key} = {value}", at_row(*.row))]
+    Limit {
+        /// File.
+        file: String,
+        /// Channel (`mcap` for the container, `folder` for discovery).
+        channel: String,
+        /// 1-based data row (CSV) or message (MCAP), when known.
+        row: Option<usize>,
+        /// The setting (field of `IngestLimits`).
+        key: &'static str,
+        /// Its value.
+        value: usize,
+    },
     /// The trip cannot be written (e.g. a CSV column is shorter than `t`).
     #[error("{file}: {channel}: cannot write: {message}")]
     Write {
@@ -123,6 +148,10 @@ pub enum LogError {
         /// What is wrong.
         message: String,
     },
+}
+
+fn at_row(row: Option<usize>) -> String {
+    row.map(|r| format!(" row {r}")).unwrap_or_default()
 }
 
 fn at_record(record: Option<usize>) -> String {
@@ -146,6 +175,8 @@ impl LogError {
             | Self::Mcap { file, .. }
             | Self::Meta { file, .. }
             | Self::Mapping { file, .. }
+            | Self::Format { file, .. }
+            | Self::Limit { file, .. }
             | Self::Write { file, .. } => file,
         }
     }
@@ -172,6 +203,10 @@ impl LogError {
             Self::Meta { message, .. } => p("trip", None, message.clone()),
             Self::Mapping { message, .. } => p("mapping", None, message.clone()),
             Self::Write { channel, message, .. } => p(channel, None, format!("cannot write: {message}")),
+            Self::Format { channel, message, .. } => p(channel, None, message.clone()),
+            Self::Limit { channel, row, key, value, .. } => {
+                p(channel, *row, format!("exceeds the limit [ingest.limits] {key} = {value}"))
+            }
         }
     }
 }

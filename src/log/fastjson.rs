@@ -87,6 +87,7 @@ fn object(
     array: Option<&str>,
     mut rows: Option<&mut Vec<Cell>>,
     width: usize,
+    max_rows: usize,
 ) -> Option<bool> {
     s.eat(b'{')?;
     let mut had_array = false;
@@ -103,8 +104,12 @@ fn object(
             if s.eat(b']').is_none() {
                 loop {
                     let start = rows.len();
+                    if start >= max_rows.saturating_mul(width) {
+                        // Too many targets: the general decoder reports it.
+                        return None;
+                    }
                     rows.resize(start + width, Cell::Absent);
-                    object(s, names, &mut rows[start..], None, None, width)?;
+                    object(s, names, &mut rows[start..], None, None, width, 0)?;
                     if s.eat(b',').is_none() {
                         s.eat(b']')?;
                         break;
@@ -125,8 +130,9 @@ fn object(
     }
 }
 
-/// Decodes a whole message; `None` when it is not in the compact form (the caller then uses serde_json).
-/// On `None`, `cells` and `rows` may hold partial data and must be reset by the caller.
+/// Decodes a whole message; `None` when it is not in the compact form, or has more than `max_rows` targets
+/// (the caller then uses serde_json, which reports the latter). On `None`, `cells` and `rows` may hold partial
+/// data and must be reset by the caller.
 pub(crate) fn decode(
     data: &[u8],
     names: &[(String, usize)],
@@ -134,9 +140,10 @@ pub(crate) fn decode(
     array: Option<&str>,
     rows: Option<&mut Vec<Cell>>,
     width: usize,
+    max_rows: usize,
 ) -> Option<bool> {
     let mut s = Scan { b: data, i: 0 };
-    let had = object(&mut s, names, cells, array, rows, width)?;
+    let had = object(&mut s, names, cells, array, rows, width, max_rows)?;
     (s.i == data.len()).then_some(had)
 }
 
@@ -155,7 +162,7 @@ mod tests {
         let mut rows = Vec::new();
         let msg =
             br#"{"t":1.5,"targets":[{"id":3,"class":"car","dx":-0.0},{"id":-4,"class":"Lorry","dx":null}],"x":true}"#;
-        let had = decode(msg, &names(), &mut cells, Some("targets"), Some(&mut rows), 4).unwrap();
+        let had = decode(msg, &names(), &mut cells, Some("targets"), Some(&mut rows), 4, 10).unwrap();
         assert!(had);
         assert_eq!(cells[0], Cell::F(1.5));
         assert_eq!(rows.len(), 8);
@@ -171,7 +178,7 @@ mod tests {
     fn falls_back_on_anything_else() {
         let mut cells = vec![Cell::Absent; 4];
         for msg in [&br#"{ "t": 1 }"#[..], br#"{"t":"a\"b"}"#, br#"{"t":1}x"#, br#"{"t":{"a":1}}"#, b"{\"t\":1", b""] {
-            assert_eq!(decode(msg, &names(), &mut cells, None, None, 4), None, "{}", String::from_utf8_lossy(msg));
+            assert_eq!(decode(msg, &names(), &mut cells, None, None, 4, 10), None, "{}", String::from_utf8_lossy(msg));
         }
     }
 }

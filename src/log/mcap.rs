@@ -18,6 +18,7 @@
 use super::columns::{Builder, Cell, push_f64};
 use super::csv::ego_columns;
 use super::error::LogError;
+use super::limits::IngestLimits;
 use super::mapping::Mapping;
 use super::schema::Channel;
 use super::trip::{LaneChannel, TargetChannel, Trip, TripMeta};
@@ -322,6 +323,8 @@ struct ObjSeed<'a> {
     /// Target rows of a frame, flat (`width` cells per row).
     rows: Option<&'a mut Vec<Cell>>,
     width: usize,
+    /// Most target rows in one frame (`max_targets_per_frame`).
+    max_rows: usize,
 }
 
 impl<'de> DeserializeSeed<'de> for ObjSeed<'_> {
@@ -347,7 +350,8 @@ impl<'de> Visitor<'de> for ObjSeed<'_> {
                 Slot::Array => match self.rows.as_deref_mut() {
                     Some(rows) => {
                         had_array = true;
-                        map.next_value_seed(ArraySeed { names: self.names, rows, width: self.width })?;
+                        let max = self.max_rows;
+                        map.next_value_seed(ArraySeed { names: self.names, rows, width: self.width, max })?;
                     }
                     None => {
                         map.next_value::<IgnoredAny>()?;
@@ -363,7 +367,11 @@ struct ArraySeed<'a> {
     names: &'a [(String, usize)],
     rows: &'a mut Vec<Cell>,
     width: usize,
+    max: usize,
 }
+
+/// Marker text of the error raised when a frame has too many targets.
+const TOO_MANY_TARGETS: &str = "ndrisk: too many targets in one frame";
 
 impl<'de> DeserializeSeed<'de> for ArraySeed<'_> {
     type Value = ();
@@ -380,9 +388,12 @@ impl<'de> Visitor<'de> for ArraySeed<'_> {
     fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<(), A::Error> {
         loop {
             let start = self.rows.len();
+            if start >= self.max.saturating_mul(self.width) {
+                return Err(de::Error::custom(TOO_MANY_TARGETS));
+            }
             self.rows.resize(start + self.width, Cell::Absent);
             let cells = &mut self.rows[start..];
-            let seed = ObjSeed { names: self.names, cells, array: None, rows: None, width: self.width };
+            let seed = ObjSeed { names: self.names, cells, array: None, rows: None, width: self.width, max_rows: 0 };
             if seq.next_element_seed(seed)?.is_none() {
                 self.rows.truncate(start);
                 return Ok(());
@@ -400,17 +411,18 @@ struct ChanState<'m> {
     /// Reused buffers: the message's own fields, and its target rows (flat).
     cells: Vec<Cell>,
     rows: Vec<Cell>,
+    limits: IngestLimits,
 }
 
 impl<'m> ChanState<'m> {
-    fn new(ch: Channel, file: &str, mapping: Option<&'m Mapping>) -> Self {
+    fn new(ch: Channel, file: &str, mapping: Option<&'m Mapping>, limits: &IngestLimits) -> Self {
         let cm = mapping.map(|m| m.channel(ch));
         let b = Builder::new(ch, file.to_string(), cm, mapping.map(|m| &m.classes));
         let names = (0..ch.columns().len()).map(|i| (b.source_name(i).to_string(), i)).collect();
         let array =
             (ch == Channel::Targets).then(|| cm.and_then(|m| m.array.clone()).unwrap_or_else(|| "targets".to_string()));
         let width = ch.columns().len();
-        Self { b, names, array, seen: false, cells: vec![Cell::Absent; width], rows: Vec::new() }
+        Self { b, names, array, seen: false, cells: vec![Cell::Absent; width], rows: Vec::new(), limits: *limits }
     }
 
     /// Declares the columns a channel's `columns` metadata lists (canonical names).
@@ -438,6 +450,7 @@ impl<'m> ChanState<'m> {
             self.array.as_deref(),
             is_targets.then_some(&mut self.rows),
             width,
+            self.limits.max_targets_per_frame,
         );
         let parsed = if let Some(had) = fast {
             Ok(had)
@@ -451,11 +464,16 @@ impl<'m> ChanState<'m> {
                 array: self.array.as_deref(),
                 rows: is_targets.then_some(&mut self.rows),
                 width,
+                max_rows: self.limits.max_targets_per_frame,
             };
             seed.deserialize(&mut de).and_then(|had| de.end().map(|()| had))
         };
         let had_array = match parsed {
             Ok(h) => h,
+            Err(e) if e.to_string().starts_with(TOO_MANY_TARGETS) => {
+                let row = Some(self.b.rows + 1);
+                return Err(self.limits.exceeded("max_targets_per_frame", &self.b.file, self.b.ch.name(), row));
+            }
             Err(e) => {
                 return Err(LogError::BadRow {
                     file: self.b.file.clone(),
@@ -485,48 +503,70 @@ impl<'m> ChanState<'m> {
     }
 }
 
-/// Largest record or (decompressed) chunk accepted, bytes: guards against a corrupt length field asking for
-/// an absurd allocation. Files bigger than this raise the limit to their own size.
-const MAX_RECORD_BYTES: usize = 1 << 30;
+/// Bytes asked of the file per read: the reader's buffer grows only by what the file really delivers, so a
+/// length field claiming more than the file holds costs at most the file's size (plus this), never the claim.
+const READ_STEP: usize = 1 << 20;
 
 fn meta_from(md: &BTreeMap<String, String>) -> TripMeta {
     let g = |k: &str| md.get(k).cloned().unwrap_or_default();
     TripMeta { id: g("id"), vehicle: g("vehicle"), source: g("source"), notes: g("notes") }
 }
 
-/// Reads a trip from one MCAP file (chunked or not, zstd / lz4 / uncompressed, with or without summary).
+/// Reads a trip from one MCAP file with the default [`IngestLimits`].
 pub fn read_trip(path: &Path, mapping: Option<&Mapping>) -> Result<Trip, LogError> {
+    read_trip_with(path, mapping, &IngestLimits::default())
+}
+
+/// Reads a trip from one MCAP file (chunked or not, zstd / lz4 / uncompressed, with or without summary) within
+/// `limits`: record and decompressed-chunk sizes, messages, samples and targets per frame.
+pub fn read_trip_with(path: &Path, mapping: Option<&Mapping>, limits: &IngestLimits) -> Result<Trip, LogError> {
     let file = path.display().to_string();
-    let mut f = std::fs::File::open(path).map_err(|e| LogError::io(&file, e))?;
+    let mut f = super::open_regular(path, "mcap")?;
     let size = f.metadata().map_err(|e| LogError::io(&file, e))?.len();
     if size == 0 {
         return Err(LogError::Empty { file, channel: "mcap".into(), message: "file is empty (0 bytes)".into() });
     }
+    // The library has one limit for records and decompressed chunks; records are checked again below.
     let opts = mcap::sans_io::LinearReaderOptions::default()
         .with_prevalidate_chunk_crcs(true)
-        .with_record_length_limit(usize::try_from(size).unwrap_or(usize::MAX).max(MAX_RECORD_BYTES));
+        .with_record_length_limit(limits.mcap_max_record_bytes.max(limits.mcap_max_chunk_bytes));
+    let too_large = |e: &mcap::McapError| match e {
+        mcap::McapError::RecordTooLarge { .. } => Some("mcap_max_record_bytes"),
+        mcap::McapError::ChunkTooLarge(_) => Some("mcap_max_chunk_bytes"),
+        _ => None,
+    };
     let mut reader = mcap::sans_io::LinearReader::new_with_options(opts);
     let topic = |ch: Channel| -> String {
         mapping.and_then(|m| m.channel(ch).topic.clone()).unwrap_or_else(|| ch.topic().to_string())
     };
     let topics = [topic(Channel::Ego), topic(Channel::Targets), topic(Channel::Lanes)];
     let mut states = [
-        ChanState::new(Channel::Ego, &file, mapping),
-        ChanState::new(Channel::Targets, &file, mapping),
-        ChanState::new(Channel::Lanes, &file, mapping),
+        ChanState::new(Channel::Ego, &file, mapping, limits),
+        ChanState::new(Channel::Targets, &file, mapping, limits),
+        ChanState::new(Channel::Lanes, &file, mapping, limits),
     ];
+    let mut n_messages = 0usize;
     let mut channel_of: BTreeMap<u16, usize> = BTreeMap::new();
     let mut meta: Option<TripMeta> = None;
     let mut n_records = 0usize;
     let mut buf_reader = std::io::BufReader::with_capacity(1 << 20, &mut f);
     while let Some(event) = reader.next_event() {
-        let event = event.map_err(|e| mcap_err(&file, Some(n_records), e))?;
+        let event = match event {
+            Ok(ev) => ev,
+            Err(e) => match too_large(&e) {
+                Some(key) => return Err(limits.exceeded(key, &file, "mcap", None)),
+                None => return Err(mcap_err(&file, Some(n_records), e)),
+            },
+        };
         match event {
             mcap::sans_io::LinearReadEvent::ReadRequest(need) => {
-                let n = buf_reader.read(reader.insert(need)).map_err(|e| LogError::io(&file, e))?;
+                let n = buf_reader.read(reader.insert(need.min(READ_STEP))).map_err(|e| LogError::io(&file, e))?;
                 reader.notify_read(n);
             }
             mcap::sans_io::LinearReadEvent::Record { opcode, data } => {
+                if data.len() > limits.mcap_max_record_bytes {
+                    return Err(limits.exceeded("mcap_max_record_bytes", &file, "mcap", None));
+                }
                 let rec = mcap::parse_record(opcode, data).map_err(|e| mcap_err(&file, Some(n_records), e))?;
                 n_records += 1;
                 match rec {
@@ -537,8 +577,17 @@ pub fn read_trip(path: &Path, mapping: Option<&Mapping>) -> Result<Trip, LogErro
                         }
                     }
                     mcap::records::Record::Message { header, data } => {
+                        n_messages += 1;
+                        if n_messages > limits.max_messages_per_trip {
+                            return Err(limits.exceeded("max_messages_per_trip", &file, "mcap", Some(n_messages)));
+                        }
                         if let Some(&k) = channel_of.get(&header.channel_id) {
                             states[k].message(&data, header.log_time)?;
+                            if states.iter().map(|s| s.b.rows).sum::<usize>() > limits.max_samples_per_trip {
+                                let ch = states[k].b.ch.name();
+                                let row = Some(states[k].b.rows);
+                                return Err(limits.exceeded("max_samples_per_trip", &file, ch, row));
+                            }
                         }
                     }
                     mcap::records::Record::Metadata(m) if m.name == "trip" && meta.is_none() => {

@@ -16,6 +16,7 @@ pub mod csv;
 pub mod discover;
 pub mod error;
 mod fastjson;
+pub mod limits;
 pub mod mapping;
 pub mod mcap;
 #[cfg(test)]
@@ -28,18 +29,45 @@ pub mod validate;
 
 pub use discover::{EGO_CSV, TripSource, find_trips, find_trips_with};
 pub use error::{LogError, Problem};
+pub use limits::IngestLimits;
 pub use mapping::Mapping;
 pub use trip::{EgoChannel, LaneChannel, TargetChannel, TargetClass, Trip, TripMeta};
 pub use validate::{ValidateSettings, validate_trip};
 
 use serde::{Deserialize, Serialize};
 
-/// Reads a trip from either kind of source.
+/// Reads a trip from either kind of source, with the default [`IngestLimits`].
 pub fn read_trip(src: &TripSource, mapping: Option<&Mapping>) -> Result<Trip, LogError> {
+    read_trip_with(src, mapping, &IngestLimits::default())
+}
+
+/// Reads a trip from either kind of source within `limits`.
+pub fn read_trip_with(src: &TripSource, mapping: Option<&Mapping>, limits: &IngestLimits) -> Result<Trip, LogError> {
     match src {
-        TripSource::CsvDir(d) => csv::read_trip(d, mapping),
-        TripSource::Mcap(p) => mcap::read_trip(p, mapping),
+        TripSource::CsvDir(d) => csv::read_trip_with(d, mapping, limits),
+        TripSource::Mcap(p) => mcap::read_trip_with(p, mapping, limits),
     }
+}
+
+/// Opens `path` for reading after checking that it is a regular file (following links): a directory, FIFO,
+/// device or dangling link is refused with a message naming it, and a FIFO is never opened (it would block).
+pub fn open_regular(path: &std::path::Path, channel: &str) -> Result<std::fs::File, LogError> {
+    let file = path.display().to_string();
+    let meta = match std::fs::metadata(path) {
+        Ok(m) => m,
+        Err(e) => {
+            let dangling = std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink());
+            if dangling {
+                let message = "is a symbolic link to a file that does not exist (dangling link)".to_string();
+                return Err(LogError::Format { file, channel: channel.into(), message });
+            }
+            return Err(LogError::io(file, e));
+        }
+    };
+    if !meta.is_file() {
+        return Err(LogError::Format { file, channel: channel.into(), message: discover::kind_of(&meta).into() });
+    }
+    std::fs::File::open(path).map_err(|e| LogError::io(file, e))
 }
 
 /// Settings for reading and aligning logs.
@@ -52,10 +80,17 @@ pub struct IngestSettings {
     pub default_lane_width_m: f64,
     /// Plausibility checks of `validate` (and of every command that reads logs).
     pub validate: ValidateSettings,
+    /// Resource limits of discovery and the readers (`[ingest.limits]`, docs/reliability.md).
+    pub limits: IngestLimits,
 }
 
 impl Default for IngestSettings {
     fn default() -> Self {
-        Self { align_tolerance_s: 0.15, default_lane_width_m: 3.5, validate: ValidateSettings::default() }
+        Self {
+            align_tolerance_s: 0.15,
+            default_lane_width_m: 3.5,
+            validate: ValidateSettings::default(),
+            limits: IngestLimits::default(),
+        }
     }
 }

@@ -332,8 +332,13 @@ fn check_speed(out: &mut Vec<Problem>, f: &str, trip: &Trip, s: &ValidateSetting
 
 /// Reads and checks one trip: read errors and validation findings alike become problems. For a CSV folder
 /// each problem names the channel's file (`dir/ego.csv`, …).
-pub fn check_source(src: &TripSource, mapping: Option<&Mapping>, s: &ValidateSettings) -> Vec<Problem> {
-    match super::read_trip(src, mapping) {
+pub fn check_source(
+    src: &TripSource,
+    mapping: Option<&Mapping>,
+    s: &ValidateSettings,
+    limits: &super::IngestLimits,
+) -> Vec<Problem> {
+    match super::read_trip_with(src, mapping, limits) {
         Err(e) => vec![e.to_problem()],
         Ok(trip) => {
             let origin = src.display_name();

@@ -152,3 +152,179 @@ fn config_that_is_not_a_regular_file_does_not_hang() {
     let bad = config(d.path(), "[synth]\nno_such_key = 1\n");
     run(&["--config", &bad, "synth", "--out", &s(&d.path().join("o"))]).expect(2, &["bad.toml", "no_such_key"]);
 }
+
+// ------------------------------------------------------------------ input discovery (Deliver 3)
+
+/// `extract logs` into `dir/out`, returning the run and the output folder.
+fn extract(dir: &Path, logs: &Path, extra: &[&str]) -> (Run, PathBuf) {
+    let out = dir.join("out");
+    let mut a: Vec<String> = extra.iter().map(|x| x.to_string()).collect();
+    a.extend(["extract".into(), s(logs), "--out".into(), s(&out)]);
+    let a: Vec<&str> = a.iter().map(String::as_str).collect();
+    (run(&a), out)
+}
+
+#[cfg(unix)]
+#[test]
+fn symlink_loop_ends_and_a_linked_trip_counts_once() {
+    use std::os::unix::fs::symlink;
+    let d = tempfile::tempdir().unwrap();
+    let logs = logs_with_good(d.path());
+    symlink(&logs, logs.join("loop")).unwrap();
+    symlink(logs.join("good"), logs.join("same_trip")).unwrap();
+    std::fs::create_dir_all(logs.join("sub")).unwrap();
+    symlink(&logs, logs.join("sub/back")).unwrap();
+    let (r, out) = extract(d.path(), &logs, &[]);
+    r.expect(3, &["loop: same folder as", "same_trip: same folder as", "back: same folder as"]);
+    good_trip_extracted(&out, 1);
+}
+
+#[cfg(unix)]
+#[test]
+fn fifo_device_directory_and_dangling_link_where_a_file_should_be_are_refused_without_hanging() {
+    use std::os::unix::fs::symlink;
+    let d = tempfile::tempdir().unwrap();
+    let logs = logs_with_good(d.path());
+    let trip = |name: &str| {
+        let p = logs.join(name);
+        std::fs::create_dir_all(&p).unwrap();
+        p
+    };
+    let fifo_ok = |p: &Path| Command::new("mkfifo").arg(p).status().is_ok_and(|s| s.success());
+    let mut expect = vec!["is a device", "is a directory", "dangling link"];
+    symlink("/dev/zero", trip("zero").join("ego.csv")).unwrap();
+    std::fs::create_dir_all(trip("dir").join("ego.csv")).unwrap();
+    symlink(d.path().join("nowhere.csv"), trip("dangling").join("ego.csv")).unwrap();
+    // A good ego file but /dev/zero as targets.csv.
+    let tz = trip("zero_targets");
+    std::fs::copy(logs.join("good/ego.csv"), tz.join("ego.csv")).unwrap();
+    symlink("/dev/zero", tz.join("targets.csv")).unwrap();
+    if fifo_ok(&trip("fifo").join("ego.csv")) && fifo_ok(&logs.join("pipe.mcap")) {
+        expect.push("FIFO");
+    }
+    let (r, out) = extract(d.path(), &logs, &[]);
+    r.expect(3, &expect);
+    for name in ["zero/ego.csv", "dir/ego.csv", "dangling/ego.csv", "zero_targets/targets.csv"] {
+        assert!(r.stderr.contains(name), "{name} not named:\n{}", r.stderr);
+    }
+    good_trip_extracted(&out, 1);
+    // `validate` lists the same problems and also finishes.
+    run(&["validate", &s(&logs)]).expect(3, &["zero/ego.csv", "is a device"]);
+}
+
+// ------------------------------------------------------------------ resource limits (Deliver 2)
+
+const MAGIC: &[u8] = b"\x89MCAP0\r\n";
+
+/// A 25-byte MCAP: magic, then a Header record (opcode 1) whose length field claims `claim` bytes.
+fn mcap_claiming(claim: u64) -> Vec<u8> {
+    let mut b = MAGIC.to_vec();
+    b.push(0x01);
+    b.extend_from_slice(&claim.to_le_bytes());
+    b.extend_from_slice(&[0u8; 8]);
+    assert_eq!(b.len(), 25);
+    b
+}
+
+#[test]
+fn mcap_record_claiming_1_gib_reserves_no_1_gib() {
+    let d = tempfile::tempdir().unwrap();
+    let logs = logs_with_good(d.path());
+    std::fs::write(logs.join("bomb.mcap"), mcap_claiming(1 << 30)).unwrap();
+    // Default limit (64 MiB): refused by the limit.
+    let (r, out) = extract(d.path(), &logs, &["--jobs", "2"]);
+    r.expect(3, &["bomb.mcap", "mcap_max_record_bytes = 67108864"]).peak_below(400);
+    good_trip_extracted(&out, 1);
+    // Limit raised to 2 GiB: the claim passes the limit, but only the bytes really in the file are buffered.
+    let cfg = config(d.path(), "[ingest.limits]\nmcap_max_record_bytes = 2147483648\n");
+    std::fs::remove_dir_all(&out).unwrap();
+    let (r, out) = extract(d.path(), &logs, &["--config", &cfg, "--jobs", "2"]);
+    r.expect(3, &["bomb.mcap", "damaged"]).peak_below(400);
+    good_trip_extracted(&out, 1);
+}
+
+#[test]
+fn mcap_chunk_claiming_1_gib_decompressed_is_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let logs = logs_with_good(d.path());
+    let mut chunk = Vec::new();
+    chunk.extend_from_slice(&0u64.to_le_bytes()); // start time
+    chunk.extend_from_slice(&0u64.to_le_bytes()); // end time
+    chunk.extend_from_slice(&(1u64 << 30).to_le_bytes()); // uncompressed size: 1 GiB
+    chunk.extend_from_slice(&1u32.to_le_bytes()); // uncompressed CRC (non-zero: checked before use)
+    chunk.extend_from_slice(&4u32.to_le_bytes());
+    chunk.extend_from_slice(b"zstd");
+    let payload = [0x28u8, 0xb5, 0x2f, 0xfd, 0, 0, 0, 0];
+    chunk.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    chunk.extend_from_slice(&payload);
+    let mut b = MAGIC.to_vec();
+    b.push(0x06);
+    b.extend_from_slice(&(chunk.len() as u64).to_le_bytes());
+    b.extend_from_slice(&chunk);
+    std::fs::write(logs.join("zip.mcap"), b).unwrap();
+    let (r, out) = extract(d.path(), &logs, &["--jobs", "2"]);
+    r.expect(3, &["zip.mcap", "mcap_max_chunk_bytes = 67108864"]).peak_below(400);
+    good_trip_extracted(&out, 1);
+}
+
+#[test]
+fn messages_samples_targets_per_frame_and_line_length_limits_skip_only_that_trip() {
+    let d = tempfile::tempdir().unwrap();
+    let logs = logs_with_good(d.path());
+    // Messages per trip: the MCAP fixture has thousands; the CSV good trip has none.
+    std::fs::copy(repo().join("fixtures/synth/mcap/trip_0001.mcap"), logs.join("many.mcap")).unwrap();
+    // Targets per frame: 300 targets at one time (default limit 256).
+    let frame = logs.join("frame");
+    std::fs::create_dir_all(&frame).unwrap();
+    std::fs::copy(logs.join("good/ego.csv"), frame.join("ego.csv")).unwrap();
+    let mut t = String::from("t,id,class,dx,dy,vx_rel\n");
+    for i in 0..300 {
+        t.push_str(&format!("1.0,{i},car,10,0,0\n"));
+    }
+    std::fs::write(frame.join("targets.csv"), t).unwrap();
+    // Line length: a 2 MiB line (default limit 1 MiB).
+    let long = logs.join("long");
+    std::fs::create_dir_all(&long).unwrap();
+    std::fs::write(long.join("ego.csv"), format!("t,speed\n0,{}\n", "1".repeat(2 << 20))).unwrap();
+    let cfg = config(d.path(), "[ingest.limits]\nmax_messages_per_trip = 1000\n");
+    let (r, out) = extract(d.path(), &logs, &["--config", &cfg]);
+    r.expect(
+        3,
+        &[
+            "many.mcap: mcap row 1001: exceeds the limit [ingest.limits] max_messages_per_trip = 1000",
+            "frame/targets.csv: targets row 257: exceeds the limit [ingest.limits] max_targets_per_frame = 256",
+            "long/ego.csv: ego row 1: exceeds the limit [ingest.limits] max_csv_line_bytes = 1048576",
+        ],
+    );
+    good_trip_extracted(&out, 1);
+    // Samples per trip: a limit below the fixture's size refuses it, naming file, channel and row.
+    let cfg = config(d.path(), "[ingest.limits]\nmax_samples_per_trip = 5000\n");
+    run(&["--config", &cfg, "validate", &s(&logs.join("good"))])
+        .expect(3, &["good/ego.csv: ego row 5001: exceeds the limit [ingest.limits] max_samples_per_trip = 5000"]);
+}
+
+// ------------------------------------------------------------------ silently accepted nonsense, unclear messages
+
+#[test]
+fn duplicate_columns_and_utf16_files_get_clear_messages() {
+    let d = tempfile::tempdir().unwrap();
+    let logs = logs_with_good(d.path());
+    let dup = logs.join("dup");
+    std::fs::create_dir_all(&dup).unwrap();
+    std::fs::write(dup.join("ego.csv"), "t,speed,speed\n0,1,2\n0.1,1,2\n").unwrap();
+    std::fs::write(dup.join("targets.csv"), "t,id,class,dx,dy,vx_rel\n").unwrap();
+    let u16 = logs.join("utf16");
+    std::fs::create_dir_all(&u16).unwrap();
+    let mut b = vec![0xFF, 0xFE];
+    for c in "t,speed\n0,1\n".encode_utf16() {
+        b.extend_from_slice(&c.to_le_bytes());
+    }
+    std::fs::write(u16.join("ego.csv"), b).unwrap();
+    let (r, out) = extract(d.path(), &logs, &[]);
+    r.expect(
+        3,
+        &["dup/ego.csv: ego: header names column `speed` 2 times (fields 2, 3)", "utf16/ego.csv: ego: is UTF-16"],
+    );
+    assert!(!r.stderr.contains("missing column `t`"), "{}", r.stderr);
+    good_trip_extracted(&out, 1);
+}
