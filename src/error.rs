@@ -42,6 +42,19 @@ pub const EXIT_WARNINGS: u8 = 3;
 #[error("{0}")]
 pub struct UsageError(pub String);
 
+/// A number for messages: plain when of ordinary size, scientific (`{:e}`) when very large or very small, so
+/// that −1e308 prints as `-1e308` and not as 309 digits. `Num(x).to_string()`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Num(pub f64);
+
+impl std::fmt::Display for Num {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let v = self.0;
+        let a = v.abs();
+        if v.is_finite() && a != 0.0 && !(1e-6..1e15).contains(&a) { write!(f, "{v:e}") } else { write!(f, "{v}") }
+    }
+}
+
 /// Exit code for a finished command.
 pub fn exit_code(result: &anyhow::Result<Outcome>) -> ExitCode {
     match result {

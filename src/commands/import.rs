@@ -97,8 +97,12 @@ fn files(root: &Path, keep: &dyn Fn(&str) -> bool) -> anyhow::Result<Vec<PathBuf
     Ok(out)
 }
 
+/// Reads a whole input file; a FIFO, device or directory is refused before opening (it could block).
 fn read(path: &Path) -> anyhow::Result<String> {
-    std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))
+    let mut text = String::new();
+    std::io::Read::read_to_string(&mut crate::log::open_regular(path, "file")?, &mut text)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    Ok(text)
 }
 
 /// Import every OpenACC file; a file that is not OpenACC is skipped with a warning (an error for a single file).

@@ -73,8 +73,7 @@ impl fmt::Display for ConfigInvalid {
 
 /// A number for a message: plain when it is of ordinary size, `{:e}` otherwise (never 309 digits).
 pub fn show(v: f64) -> String {
-    let a = v.abs();
-    if v.is_finite() && a != 0.0 && !(1e-6..1e15).contains(&a) { format!("{v:e}") } else { format!("{v}") }
+    crate::error::Num(v).to_string()
 }
 
 /// Collects problems.

@@ -222,7 +222,11 @@ pub fn parse_comma2k19(
                 message: format!("slot {slot} started more than {} tracks: ids would collide", TRACK_ID_STRIDE - 1),
             });
         }
-        let id = slot * TRACK_ID_STRIDE + *count;
+        // Overflow-safe: an absurd track_address (near i64::MAX) drops the row instead of wrapping or panicking.
+        let Some(id) = slot.checked_mul(TRACK_ID_STRIDE).and_then(|x| x.checked_add(*count)) else {
+            bad_slot.push((row, tk));
+            continue;
+        };
         let (Some(d), Some(y), Some(vr)) = (number(rec.get(rd)), number(rec.get(ry)), number(rec.get(rv))) else {
             bad_val.push((row, tk));
             continue;
@@ -246,7 +250,10 @@ pub fn parse_comma2k19(
             radar_file,
             "track_address",
             &r,
-            "track_address not an integer ≥ 0 or new_track not 0/1: radar rows dropped",
+            &format!(
+                "track_address not an integer in [0, {}] or new_track not 0/1: radar rows dropped",
+                i64::MAX / TRACK_ID_STRIDE - 1
+            ),
         ));
     }
     for r in runs(&bad_val) {
@@ -331,5 +338,14 @@ mod tests {
         assert_eq!(segment_prefix("rav4_seg40_radar_tracks.csv"), Some("rav4_seg40"));
         assert_eq!(segment_prefix("_ego_can.csv"), None);
         assert_eq!(segment_prefix("x.csv"), None);
+    }
+
+    #[test]
+    fn track_address_near_i64_max_is_a_dropped_row_not_an_overflow() {
+        let radar = "t_rel_s,track_address,d_rel_m,y_left_m,v_rel_mps,new_track\n\
+                     0.1,9223372036854775807,10,0,0,0\n0.2,9223372036854775000,10,0,0,1\n0.3,530,10,0,0,0\n";
+        let imp = parse_comma2k19(EGO, "e.csv", radar, "r.csv", "seg", &Comma2k19Settings::default()).unwrap();
+        assert_eq!(imp.trip.targets.id, [530 * TRACK_ID_STRIDE]);
+        assert!(imp.warnings.iter().any(|w| w.to_string().contains("r.csv") && w.to_string().contains("rows 1")));
     }
 }

@@ -208,11 +208,15 @@ impl Run {
     /// `rows 12–15 (t = 1.1–1.4 s)` or `row 12 (t = 1.1 s)`.
     pub fn describe(&self) -> String {
         match (self.count, self.t_first.is_finite() && self.t_last.is_finite()) {
-            (1, true) => format!("row {} (t = {} s)", self.first_row, self.t_first),
+            (1, true) => format!("row {} (t = {} s)", self.first_row, crate::error::Num(self.t_first)),
             (1, false) => format!("row {}", self.first_row),
             (_, true) => format!(
                 "rows {}–{} (t = {}–{} s, {} rows)",
-                self.first_row, self.last_row, self.t_first, self.t_last, self.count
+                self.first_row,
+                self.last_row,
+                crate::error::Num(self.t_first),
+                crate::error::Num(self.t_last),
+                self.count
             ),
             (_, false) => format!("rows {}–{} ({} rows)", self.first_row, self.last_row, self.count),
         }

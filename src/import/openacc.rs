@@ -114,6 +114,25 @@ pub fn file_stem(file_name: &str) -> String {
     base.strip_suffix(".csv").or_else(|| base.strip_suffix(".CSV")).unwrap_or(base).to_string()
 }
 
+/// Most vehicles (`Number_of_vehicles`, and the index `i` of `Speed<i>` / `IVS<i>` columns) accepted; the
+/// OpenACC campaigns have at most 11. A larger count is an error, not an allocation.
+pub const MAX_VEHICLES: usize = 1000;
+
+/// `Number_of_vehicles`: a whole number in `[1, MAX_VEHICLES]`.
+fn vehicle_count(value: Option<&str>, file: &str, line_no: usize) -> Result<Option<usize>, ImportError> {
+    let Some(v) = value else { return Ok(None) };
+    match v.parse::<usize>() {
+        Ok(n) if (1..=MAX_VEHICLES).contains(&n) => Ok(Some(n)),
+        _ => Err(ImportError::Format {
+            file: file.to_string(),
+            message: format!(
+                "line {line_no}: Number_of_vehicles = {}: must be a whole number in [1, {MAX_VEHICLES}]",
+                crate::log::error::snippet(v)
+            ),
+        }),
+    }
+}
+
 /// Parse the header lines; returns the header and the byte offset of the table header line (`Time,…`).
 fn parse_header(text: &str, file: &str) -> Result<(OpenaccHeader, usize), ImportError> {
     let mut header = OpenaccHeader::default();
@@ -140,7 +159,7 @@ fn parse_header(text: &str, file: &str) -> Result<(OpenaccHeader, usize), Import
                 saw_order = true;
                 header.vehicles = rest().map(str::to_string).collect();
             }
-            "Number_of_vehicles" => header.number_of_vehicles = rest().next().and_then(|s| s.parse().ok()),
+            "Number_of_vehicles" => header.number_of_vehicles = vehicle_count(rest().next(), file, line_no + 1)?,
             "ACC" => {
                 saw_acc = true;
                 header.acc = rest().next().and_then(|s| s.parse().ok());
@@ -167,9 +186,23 @@ fn parse_header(text: &str, file: &str) -> Result<(OpenaccHeader, usize), Import
     Err(ImportError::Format { file: file.to_string(), message: "not an OpenACC file: no `Time` table header".into() })
 }
 
-/// Index `i` of a column named `<prefix><i>`.
-fn indexed(name: &str, prefix: &str) -> Option<usize> {
-    name.strip_prefix(prefix).and_then(|s| s.parse::<usize>().ok())
+/// Index `i` of a column named `<prefix><i>` (`None` when the name is not of that form); an index outside
+/// `[1, MAX_VEHICLES]` (`Speed0`, `Speed18446744073709551615`, longer digit strings) is an error naming it.
+fn indexed(name: &str, prefix: &str, file: &str) -> Result<Option<usize>, ImportError> {
+    let Some(digits) = name.strip_prefix(prefix).filter(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
+    else {
+        return Ok(None);
+    };
+    match digits.parse::<usize>() {
+        Ok(i) if (1..=MAX_VEHICLES).contains(&i) => Ok(Some(i)),
+        _ => Err(ImportError::Format {
+            file: file.to_string(),
+            message: format!(
+                "column `{}`: vehicle index must be a whole number in [1, {MAX_VEHICLES}]",
+                crate::log::error::snippet(name)
+            ),
+        }),
+    }
 }
 
 /// Parse one OpenACC file (`file_name` is used in trip ids and messages).
@@ -191,9 +224,9 @@ pub fn parse_openacc(text: &str, file_name: &str, settings: &OpenaccSettings) ->
     let mut speed_cols = BTreeMap::new();
     let mut ivs_cols = BTreeMap::new();
     for (j, n) in names.iter().enumerate() {
-        if let Some(i) = indexed(n, "Speed") {
+        if let Some(i) = indexed(n, "Speed", &file)? {
             speed_cols.insert(i, j);
-        } else if let Some(i) = indexed(n, "IVS") {
+        } else if let Some(i) = indexed(n, "IVS", &file)? {
             ivs_cols.insert(i, j);
         }
     }
@@ -553,5 +586,21 @@ mod tests {
     fn stems() {
         assert_eq!(file_stem("a/b/short_setting__dynamic_part1.csv"), "short_setting__dynamic_part1");
         assert_eq!(file_stem("x"), "x");
+    }
+
+    #[test]
+    fn absurd_vehicle_counts_and_indices_are_errors_not_panics() {
+        let head = "Vehicle_order,A,B\nACC,1\n";
+        for (extra, table, needle) in [
+            ("Number_of_vehicles,-1\n", "Time,Speed1,Speed2,IVS1\n", "Number_of_vehicles = -1"),
+            ("Number_of_vehicles,1000000000\n", "Time,Speed1,Speed2,IVS1\n", "Number_of_vehicles = 1000000000"),
+            ("", "Time,Speed1,Speed18446744073709551615,IVS1\n", "column `Speed18446744073709551615`"),
+            ("", "Time,Speed1,Speed99999999999999999999999,IVS1\n", "vehicle index"),
+            ("", "Time,Speed0,Speed1,IVS0\n", "column `Speed0`"),
+        ] {
+            let text = format!("{head}{extra}{table}0,1,1,5\n");
+            let e = parse_openacc(&text, "x.csv", &OpenaccSettings::default()).unwrap_err().to_string();
+            assert!(e.starts_with("x.csv: ") && e.contains(needle), "{e}");
+        }
     }
 }

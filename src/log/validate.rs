@@ -8,6 +8,7 @@ use super::error::Problem;
 use super::mapping::Mapping;
 use super::schema::Channel;
 use super::trip::Trip;
+use crate::error::Num;
 use serde::{Deserialize, Serialize};
 
 /// Thresholds of the plausibility checks.
@@ -161,7 +162,12 @@ pub fn validate_trip_with(trip: &Trip, origin: &str, s: &ValidateSettings) -> Ve
         for (i, &dx) in tg.dx.iter().enumerate() {
             if dx <= s.min_gap_m {
                 r.add(i, || {
-                    format!("gap dx = {dx} m is <= {} m (target id {})", s.min_gap_m, tg.id.get(i).unwrap_or(&-1))
+                    format!(
+                        "gap dx = {} m is <= {} m (target id {})",
+                        Num(dx),
+                        Num(s.min_gap_m),
+                        tg.id.get(i).unwrap_or(&-1)
+                    )
                 });
             }
         }
@@ -175,7 +181,7 @@ pub fn validate_trip_with(trip: &Trip, origin: &str, s: &ValidateSettings) -> Ve
                 ids.sort_unstable();
                 for w in ids.windows(2) {
                     if w[0].0 == w[1].0 {
-                        r.add(w[1].1, || format!("target id {} appears twice at t = {}", w[1].0, tg.t[w[1].1]));
+                        r.add(w[1].1, || format!("target id {} appears twice at t = {}", w[1].0, Num(tg.t[w[1].1])));
                     }
                 }
                 start = i;
@@ -200,7 +206,9 @@ pub fn validate_trip_with(trip: &Trip, origin: &str, s: &ValidateSettings) -> Ve
                 Rows::new(&mut out, f, Channel::Lanes, "left line not left of the right line", s.max_listed_rows);
             for i in 0..l.t.len() {
                 if l.left[i] <= l.right[i] {
-                    r.add(i, || format!("left line {} m is not left of right line {} m", l.left[i], l.right[i]));
+                    r.add(i, || {
+                        format!("left line {} m is not left of right line {} m", Num(l.left[i]), Num(l.right[i]))
+                    });
                 }
             }
         }
@@ -224,9 +232,9 @@ fn check_time(out: &mut Vec<Problem>, f: &str, ch: Channel, t: &[f64], strict: b
     let mut r = Rows::new(out, f, ch, what, s.max_listed_rows);
     for i in 0..t.len() {
         if !t[i].is_finite() {
-            r.add(i, || format!("time t = {} is not a finite number", t[i]));
+            r.add(i, || format!("time t = {} is not a finite number", Num(t[i])));
         } else if i > 0 && t[i - 1].is_finite() && (t[i] < t[i - 1] || (strict && t[i] == t[i - 1])) {
-            r.add(i, || format!("{what}: t = {} after t = {}", t[i], t[i - 1]));
+            r.add(i, || format!("{what}: t = {} after t = {}", Num(t[i]), Num(t[i - 1])));
         }
     }
 }
@@ -236,7 +244,7 @@ fn check_finite(out: &mut Vec<Problem>, f: &str, ch: Channel, cols: &[(&str, &[f
         let mut r = Rows::new(out, f, ch, format!("`{name}` is NaN or infinite"), s.max_listed_rows);
         for (i, x) in v.iter().enumerate() {
             if !x.is_finite() {
-                r.add(i, || format!("`{name}` is {x} (missing or not a number)"));
+                r.add(i, || format!("`{name}` is {} (missing or not a number)", Num(*x)));
             }
         }
     }
@@ -248,7 +256,7 @@ fn check_speed(out: &mut Vec<Problem>, f: &str, trip: &Trip, s: &ValidateSetting
         let mut r = Rows::new(out, f, Channel::Ego, "negative speed", s.max_listed_rows);
         for (i, &v) in e.speed.iter().enumerate() {
             if v < s.min_speed_mps {
-                r.add(i, || format!("speed {v} m/s is below {} m/s", s.min_speed_mps));
+                r.add(i, || format!("speed {} m/s is below {} m/s", Num(v), Num(s.min_speed_mps)));
             }
         }
     }
@@ -323,7 +331,7 @@ fn check_speed(out: &mut Vec<Problem>, f: &str, trip: &Trip, s: &ValidateSetting
             let mut r = Rows::new(out, f, Channel::Ego, format!("|{name}| > {max} {unit}"), s.max_listed_rows);
             for (i, x) in v.iter().enumerate() {
                 if x.abs() > max {
-                    r.add(i, || format!("{name} = {x} exceeds {max} {unit}: degrees instead of radians?"));
+                    r.add(i, || format!("{name} = {} exceeds {max} {unit}: degrees instead of radians?", Num(*x)));
                 }
             }
         }

@@ -328,3 +328,70 @@ fn duplicate_columns_and_utf16_files_get_clear_messages() {
     assert!(!r.stderr.contains("missing column `t`"), "{}", r.stderr);
     good_trip_extracted(&out, 1);
 }
+
+#[test]
+fn importers_refuse_absurd_ids_and_counts_without_panic_and_keep_the_good_file() {
+    let d = tempfile::tempdir().unwrap();
+    let input = d.path().join("openacc");
+    std::fs::create_dir_all(&input).unwrap();
+    let excerpt = repo().join("fixtures/real/openacc/short_setting__dynamic_part1_t315-350.csv");
+    std::fs::copy(&excerpt, input.join("good.csv")).unwrap();
+    let head = "Date,8,10,2019\nVehicle_order,A,B\nACC,1\n";
+    std::fs::write(input.join("overflow.csv"), format!("{head}Time,Speed1,Speed18446744073709551615,IVS1\n0,1,1,5\n"))
+        .unwrap();
+    std::fs::write(input.join("minus.csv"), format!("{head}Number_of_vehicles,-1\nTime,Speed1,Speed2,IVS1\n0,1,1,5\n"))
+        .unwrap();
+    std::fs::write(input.join("huge.csv"), format!("{head}Number_of_vehicles,1000000000\nTime,Speed1\n0,1\n")).unwrap();
+    let out = d.path().join("logs");
+    run(&["import", "openacc", &s(&input), "--out", &s(&out)]).expect(
+        3,
+        &[
+            "overflow.csv: column `Speed18446744073709551615`: vehicle index must be a whole number in [1, 1000]",
+            "minus.csv: line 4: Number_of_vehicles = -1",
+            "huge.csv: line 4: Number_of_vehicles = 1000000000",
+        ],
+    );
+    let trips = std::fs::read_dir(&out).unwrap().filter(|e| e.as_ref().is_ok_and(|e| e.path().is_dir())).count();
+    assert!(trips >= 1, "the good file's trips must be imported");
+    // A single bad file is an error (exit 1) naming it.
+    run(&["import", "openacc", &s(&input.join("overflow.csv")), "--out", &s(&d.path().join("o2"))])
+        .expect(1, &["overflow.csv", "Speed18446744073709551615"]);
+
+    // comma2k19: a track_address near i64::MAX drops those rows with a warning naming file and row.
+    let seg = d.path().join("comma");
+    std::fs::create_dir_all(&seg).unwrap();
+    for e in std::fs::read_dir(repo().join("fixtures/real/comma2k19")).unwrap().flatten() {
+        std::fs::copy(e.path(), seg.join(e.file_name())).unwrap();
+    }
+    let radar =
+        std::fs::read_dir(&seg).unwrap().flatten().map(|e| e.path()).find(|p| s(p).ends_with("_radar_tracks.csv"));
+    let radar = radar.unwrap();
+    let mut text = std::fs::read_to_string(&radar).unwrap();
+    let header = text.lines().next().unwrap().to_string();
+    let cols: Vec<&str> = header.split(',').collect();
+    let row: Vec<String> = cols
+        .iter()
+        .map(|c| match *c {
+            "track_address" => "9223372036854775807".to_string(),
+            "new_track" => "1".to_string(),
+            _ => "0".to_string(),
+        })
+        .collect();
+    text.insert_str(header.len() + 1, &format!("{}\n", row.join(",")));
+    std::fs::write(&radar, text).unwrap();
+    run(&["import", "comma2k19", &s(&seg), "--out", &s(&d.path().join("o3"))])
+        .expect(3, &["_radar_tracks.csv: track_address row 1", "not an integer in [0, 92233720368546]"]);
+}
+
+#[test]
+fn absurd_numbers_are_printed_bounded() {
+    let d = tempfile::tempdir().unwrap();
+    let logs = logs_with_good(d.path());
+    let bad = logs.join("huge");
+    std::fs::create_dir_all(&bad).unwrap();
+    std::fs::write(bad.join("ego.csv"), "t,speed\n0,1\n0.1,-1e308\n0.2,1\n").unwrap();
+    std::fs::write(bad.join("targets.csv"), "t,id,class,dx,dy,vx_rel\n").unwrap();
+    let r = run(&["validate", &s(&logs)]);
+    r.expect(3, &["huge/ego.csv: ego row 2: speed -1e308 m/s is below -0.5 m/s"]);
+    assert!(!r.stdout.contains("00000000000000000000"), "{}", r.stdout);
+}
