@@ -330,10 +330,20 @@ pub fn replay_tables_with_progress(
                 let outs = match cached {
                     Some(o) => o,
                     None => {
-                        let o = [
-                            run_one(&scene, &grid, &profile, System::Off, cal, settings, ctl.as_mut(), None)?,
-                            run_one(&scene, &grid, &profile, System::On, cal, settings, ctl.as_mut(), None)?,
-                        ];
+                        // A failure on one event (non-finite state in the controller, …) skips that event only.
+                        let run = |sys, ctl: &mut Box<dyn Controller>| {
+                            run_one(&scene, &grid, &profile, sys, cal, settings, ctl.as_mut(), None)
+                        };
+                        let o = match (run(System::Off, ctl), run(System::On, ctl)) {
+                            (Ok(a), Ok(b)) => [a, b],
+                            (Err(e), _) | (_, Err(e)) => {
+                                let (t, message) = match e {
+                                    ReplayError::Controller { t, message, .. } => (t, message),
+                                    other => (scene.t0(), other.to_string()),
+                                };
+                                return Ok(Err((ev.trip.clone(), ev.event_id, SkipReason::Failed { t, message })));
+                            }
+                        };
                         done.push((profile, o.clone()));
                         o
                     }
@@ -447,5 +457,73 @@ mod tests {
         let s = ReplaySettings { late_delay_s: -1.0, ..Default::default() };
         assert!(s.check().unwrap_err().to_string().contains("late_delay_s"));
         assert!(ReplaySettings::default().check().is_ok());
+    }
+
+    #[test]
+    fn one_event_with_non_finite_input_is_skipped_with_a_reason_and_the_others_replayed() {
+        let cal = Calibration::paper();
+        let set = ReplaySettings::default();
+        let f = system::factory(&cal, &set).unwrap();
+        type Series = crate::events::model::EventSeries;
+        let cases: [(&str, fn(&mut Series)); 9] = [
+            ("a_host NaN", |s| s.a_host.iter_mut().for_each(|a| *a = f64::NAN)),
+            ("a_host inf", |s| s.a_host[3] = f64::INFINITY),
+            ("v_target huge", |s| s.v_target.iter_mut().for_each(|v| *v = 1e300)),
+            ("gap huge", |s| s.gap.iter_mut().for_each(|v| *v = 1e300)),
+            ("v_host huge", |s| s.v_host.iter_mut().for_each(|v| *v = 1e300)),
+            ("both huge", |s| {
+                s.v_host.iter_mut().for_each(|v| *v = 1e200);
+                s.v_target.iter_mut().for_each(|v| *v = 1e200);
+                s.gap.iter_mut().for_each(|v| *v = 20.0);
+            }),
+            ("both 1e154", |s| {
+                s.v_host.iter_mut().for_each(|v| *v = 1e154);
+                s.v_target.iter_mut().for_each(|v| *v = 1e154);
+                s.gap.iter_mut().for_each(|v| *v = 20.0);
+            }),
+            ("gap tiny", |s| s.gap.iter_mut().for_each(|v| *v = 1e-300)),
+            ("a_host huge", |s| s.a_host.iter_mut().for_each(|v| *v = -1e300)),
+        ];
+        for (what, poison) in cases {
+            let mut t = tables();
+            let k = t.series.iter().position(|s| s.trip == "t1").unwrap();
+            poison(&mut t.series[k]);
+            let r = replay_tables(&t, &cal, &set, &Variant::ALL, &f);
+            let r = match r {
+                Ok(r) => r,
+                Err(e) => panic!("{what}: the whole replay failed: {e}"),
+            };
+            assert!(r.rows.iter().any(|x| x.trip == "t0"), "{what}: other events must be replayed");
+            let t1_rows = r.rows.iter().filter(|x| x.trip == "t1").count();
+            let t1_skipped = r.skipped.iter().any(|x| x.0 == "t1");
+            assert!(t1_skipped != (t1_rows > 0), "{what}: t1 either replayed or skipped: {:?}", r.skipped);
+            if what.contains("huge") && !what.contains("a_host") {
+                assert!(t1_skipped, "{what}: {:?}", r.skipped);
+            }
+        }
+    }
+
+    /// A controller that fails on one event stops that event only.
+    #[test]
+    fn a_controller_failure_skips_that_event_only() {
+        #[derive(Debug)]
+        struct FailsFast;
+        impl Controller for FailsFast {
+            fn step(&mut self, obs: &sim::Observation<'_>) -> Result<sim::Command, String> {
+                if obs.v_host > 19.0 {
+                    return Err("state is not finite".into());
+                }
+                let rl = takeover::Level::L0;
+                Ok(sim::Command { u_d: 0.0, u_a: 0.0, u: 0.0, kappa1: 1.0, kappa2: 0.0, rl })
+            }
+            fn reset(&mut self) {}
+        }
+        let cal = Calibration::paper();
+        let set = ReplaySettings::default();
+        let f = || Box::new(FailsFast) as Box<dyn Controller>;
+        let r = replay_tables(&tables(), &cal, &set, &[Variant::AsRecorded], &f).unwrap();
+        let why: Vec<String> = r.skipped.iter().map(|s| format!("{} {} {}", s.0, s.1, s.2)).collect();
+        assert!(why.iter().any(|w| w.starts_with("t1 1 replay failed at t = ") && w.contains("not finite")), "{why:?}");
+        assert!(r.rows.iter().any(|x| x.trip == "t0"));
     }
 }

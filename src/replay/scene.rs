@@ -85,6 +85,25 @@ pub enum SkipReason {
         /// Gap, m.
         gap: f64,
     },
+    /// A finite but physically absurd value (speed above [`MAX_REPLAY_SPEED_MPS`], gap above
+    /// [`MAX_REPLAY_GAP_M`]).
+    Implausible {
+        /// Sample time, s.
+        t: f64,
+        /// Column.
+        column: &'static str,
+        /// Value found.
+        value: f64,
+        /// Largest value replayed.
+        max: f64,
+    },
+    /// The controller or the plant failed on this event (e.g. a non-finite state); the other events go on.
+    Failed {
+        /// Trip time, s.
+        t: f64,
+        /// The controller's message.
+        message: String,
+    },
     /// Within one `lead_recon_window_s` the lead's position from the gap moves differently from its speed.
     ReconstructionDrift {
         /// End of the window where the disagreement is largest, s.
@@ -97,6 +116,12 @@ pub enum SkipReason {
         window_s: f64,
     },
 }
+
+/// Largest host or target speed replayed, m/s (3600 km/h): a finite but absurd speed (1e200 from a broken
+/// sensor) would make every outcome meaningless, so such an event is skipped.
+pub const MAX_REPLAY_SPEED_MPS: f64 = 1000.0;
+/// Largest recorded gap replayed, m.
+pub const MAX_REPLAY_GAP_M: f64 = 10_000.0;
 
 impl std::fmt::Display for SkipReason {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -113,7 +138,15 @@ impl std::fmt::Display for SkipReason {
                 f,
                 "lead lost mid-event at t = {t:.2} s: no lead data for {duration_s:.3} s (max_lead_dropout_s = {max_s} s)"
             ),
-            Self::BadHost { t, column, value } => write!(f, "host column {column} = {value} at t = {t:.2} s"),
+            Self::BadHost { t, column, value } => {
+                write!(f, "host column {column} = {} at t = {t:.2} s", crate::error::Num(*value))
+            }
+            Self::Implausible { t, column, value, max } => write!(
+                f,
+                "{column} = {} at t = {t:.2} s is not plausible (largest replayed: {max})",
+                crate::error::Num(*value)
+            ),
+            Self::Failed { t, message } => write!(f, "replay failed at t = {t:.2} s: {message}"),
             Self::BadTime { t, step_s } => {
                 write!(f, "time not strictly increasing or with a hole at t = {t:.2} s (step {step_s:.3} s)")
             }
@@ -401,6 +434,16 @@ pub fn build_scene(ev: &Event, s: &EventSeries, settings: &ReplaySettings) -> Re
     let a_host: Vec<f64> = s.a_host[range.clone()].to_vec();
     let mut v_target: Vec<f64> = s.v_target[range.clone()].to_vec();
     let mut gap: Vec<f64> = s.gap[range].to_vec();
+    for (column, col, max) in [
+        ("v_host", &v_host, MAX_REPLAY_SPEED_MPS),
+        ("v_target", &v_target, MAX_REPLAY_SPEED_MPS),
+        ("gap", &gap, MAX_REPLAY_GAP_M),
+    ] {
+        // Non-finite lead values are dropouts (bridged or "lead lost" below); finite absurd ones are refused.
+        if let Some(k) = col.iter().position(|x| x.is_finite() && x.abs() > max) {
+            return Err(SkipReason::Implausible { t: t[k], column, value: col[k], max });
+        }
+    }
     if !(v_target[0].is_finite() && gap[0].is_finite()) {
         return Err(SkipReason::NoLeadAtStart { t: t[0] });
     }

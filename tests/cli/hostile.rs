@@ -395,3 +395,36 @@ fn absurd_numbers_are_printed_bounded() {
     r.expect(3, &["huge/ego.csv: ego row 2: speed -1e308 m/s is below -0.5 m/s"]);
     assert!(!r.stdout.contains("00000000000000000000"), "{}", r.stdout);
 }
+
+// ------------------------------------------------------------------ per-event isolation in replay (Deliver 5)
+
+#[test]
+fn replay_skips_an_event_with_absurd_input_and_replays_the_others() {
+    let d = tempfile::tempdir().unwrap();
+    let logs = logs_with_good(d.path());
+    let (r, ev) = extract(d.path(), &logs, &[]);
+    r.expect(0, &[]);
+    let mut tables = ndrisk::events::read_tables(&ev).unwrap();
+    assert!(tables.events.len() >= 3, "fixture trip has {} events", tables.events.len());
+    // Three poisoned events: speeds of 1e200 (finite, consistent), a NaN-only acceleration, an infinite lead.
+    let keys: Vec<(String, u32)> = tables.events.iter().take(3).map(|e| (e.trip.clone(), e.event_id)).collect();
+    for (n, (trip, id)) in keys.iter().enumerate() {
+        let s = tables.series.iter_mut().find(|s| &s.trip == trip && s.event_id == *id).unwrap();
+        match n {
+            0 => {
+                s.v_host.iter_mut().for_each(|v| *v = 1e200);
+                s.v_target.iter_mut().for_each(|v| *v = 1e200);
+            }
+            1 => s.a_host.iter_mut().for_each(|a| *a = f64::NAN),
+            _ => s.v_target.iter_mut().for_each(|v| *v = f64::INFINITY),
+        }
+    }
+    let poisoned = d.path().join("poisoned");
+    ndrisk::events::tables::write_tables(&poisoned, &tables).unwrap();
+    let cal = s(&repo().join("fixtures/calibration/paper.toml"));
+    let out = d.path().join("replay");
+    let r = run(&["replay", &s(&poisoned), "--calibration", &cal, "--out", &s(&out)]);
+    r.expect(3, &[&format!("trip {} event {} skipped: v_host = 1e200 at t = ", keys[0].0, keys[0].1), "not plausible"]);
+    let csv = std::fs::read_to_string(out.join("replay.csv")).unwrap();
+    assert!(csv.lines().count() > 1, "the other events must be replayed");
+}
