@@ -21,7 +21,7 @@
 //! SI value = source value × unit factor × scale. The schema is `data-schema/mapping.schema.json`.
 
 use super::error::LogError;
-use super::schema::Channel;
+use super::schema::{Channel, Kind};
 use super::trip::TargetClass;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -94,7 +94,9 @@ impl Mapping {
 
     /// Reads and checks a mapping file.
     pub fn load(path: &Path) -> Result<Self, LogError> {
-        let text = std::fs::read_to_string(path).map_err(|e| LogError::io(path.display(), e))?;
+        let mut text = String::new();
+        std::io::Read::read_to_string(&mut super::open_regular(path, "mapping")?, &mut text)
+            .map_err(|e| LogError::io(path.display(), e))?;
         Self::from_toml_str(&text, &path.display().to_string())
     }
 
@@ -117,6 +119,22 @@ impl Mapping {
                 if ch.column_index(k).is_none() {
                     let known: Vec<&str> = ch.columns().iter().map(|c| c.name).collect();
                     return bad(format!("[{}] `{k}` is not a column (known: {})", ch.name(), known.join(", ")));
+                }
+            }
+            for k in cm.units.keys().chain(cm.scale.keys()) {
+                let kind = ch.column_index(k).map(|i| ch.columns()[i].kind);
+                if let Some(kind @ (Kind::Bool | Kind::I64 | Kind::Class)) = kind {
+                    let what = match kind {
+                        Kind::Bool => "a 0/1 flag",
+                        Kind::I64 => "an integer id",
+                        _ => "a class name",
+                    };
+                    let table = if cm.units.contains_key(k) { "units" } else { "scale" };
+                    return bad(format!(
+                        "[{}.{table}] {k}: `{k}` is {what}, not a measurement; units and scale apply to numeric \
+                         columns only",
+                        ch.name()
+                    ));
                 }
             }
             for (k, u) in &cm.units {
@@ -199,5 +217,17 @@ array = "objects"
             assert!(unit_factor(u).is_some(), "{u}");
         }
         assert!(unit_factor("furlong").is_none());
+    }
+
+    #[test]
+    fn units_on_flag_or_id_columns_are_errors() {
+        for (text, needle) in [
+            ("[ego.units]\nbrake = \"bar\"\n", "[ego.units] brake: `brake` is a 0/1 flag"),
+            ("[targets.scale]\nid = 2.0\n", "[targets.scale] id: `id` is an integer id"),
+            ("[targets.units]\nclass = \"m\"\n", "`class` is a class name"),
+        ] {
+            let e = Mapping::from_toml_str(text, "m.toml").unwrap_err().to_string();
+            assert!(e.starts_with("m.toml: mapping: ") && e.contains(needle), "{e}");
+        }
     }
 }

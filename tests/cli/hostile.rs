@@ -428,3 +428,15 @@ fn replay_skips_an_event_with_absurd_input_and_replays_the_others() {
     let csv = std::fs::read_to_string(out.join("replay.csv")).unwrap();
     assert!(csv.lines().count() > 1, "the other events must be replayed");
 }
+
+#[test]
+fn mapping_units_on_a_flag_column_are_refused_naming_file_and_key() {
+    let d = tempfile::tempdir().unwrap();
+    let logs = logs_with_good(d.path());
+    let m = d.path().join("map.toml");
+    std::fs::write(&m, "[ego.units]\nbrake = \"bar\"\n").unwrap();
+    run(&["validate", &s(&logs), "--mapping", &s(&m)]).expect(1, &["map.toml: mapping: [ego.units] brake", "0/1 flag"]);
+    // The same mapping without the nonsense is used.
+    std::fs::write(&m, "[ego.units]\nspeed = \"m/s\"\n").unwrap();
+    run(&["validate", &s(&logs), "--mapping", &s(&m)]).expect(0, &["1 clean"]);
+}
