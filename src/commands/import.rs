@@ -77,18 +77,25 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
 type Imported = (Vec<Trip>, Vec<String>, usize);
 
 /// Files under `root` (or `root` itself) whose name satisfies `keep`, sorted.
-fn files(root: &Path, keep: &dyn Fn(&str) -> bool) -> anyhow::Result<Vec<PathBuf>> {
+fn files(root: &Path, keep: &dyn Fn(&str) -> bool, max_depth: usize) -> anyhow::Result<Vec<PathBuf>> {
     if root.is_file() {
         return Ok(vec![root.to_path_buf()]);
     }
+    // Links are followed, but each folder and file is taken once by canonical path (a symlink loop ends).
+    let mut seen = std::collections::HashSet::new();
     let mut out = Vec::new();
-    let mut stack = vec![root.to_path_buf()];
-    while let Some(dir) = stack.pop() {
+    let mut stack = vec![(root.to_path_buf(), 0usize)];
+    while let Some((dir, depth)) = stack.pop() {
+        if !std::fs::canonicalize(&dir).is_ok_and(|c| seen.insert(c)) || depth > max_depth {
+            continue;
+        }
         for entry in std::fs::read_dir(&dir).with_context(|| format!("cannot list {}", dir.display()))? {
             let path = entry.with_context(|| format!("cannot list {}", dir.display()))?.path();
             if path.is_dir() {
-                stack.push(path);
-            } else if path.file_name().and_then(|n| n.to_str()).is_some_and(keep) {
+                stack.push((path, depth + 1));
+            } else if path.file_name().and_then(|n| n.to_str()).is_some_and(keep)
+                && std::fs::canonicalize(&path).map_or(true, |c| seen.insert(c))
+            {
                 out.push(path);
             }
         }
@@ -108,7 +115,7 @@ fn read(path: &Path) -> anyhow::Result<String> {
 /// Import every OpenACC file; a file that is not OpenACC is skipped with a warning (an error for a single file).
 fn import_openacc(ctx: &Ctx, input: &Path) -> anyhow::Result<Imported> {
     let settings = &ctx.config.import.openacc;
-    let paths = files(input, &|n| n.to_ascii_lowercase().ends_with(".csv"))?;
+    let paths = files(input, &|n| n.to_ascii_lowercase().ends_with(".csv"), ctx.config.ingest.limits.max_folder_depth)?;
     let single = input.is_file();
     let bar = crate::progress::bar(paths.len() as u64, "read");
     let results: Vec<anyhow::Result<openacc::OpenaccImport>> = paths
@@ -168,7 +175,7 @@ fn import_comma2k19(ctx: &Ctx, input: &Path) -> anyhow::Result<Imported> {
         .into());
     }
     let only = only.flatten();
-    let paths = files(root, &|n| comma2k19::segment_prefix(n).is_some())?;
+    let paths = files(root, &|n| comma2k19::segment_prefix(n).is_some(), ctx.config.ingest.limits.max_folder_depth)?;
     // (folder, prefix) → files of the segment.
     let mut segments: BTreeMap<(PathBuf, String), BTreeSet<PathBuf>> = BTreeMap::new();
     for p in &paths {

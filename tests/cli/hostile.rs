@@ -440,3 +440,19 @@ fn mapping_units_on_a_flag_column_are_refused_naming_file_and_key() {
     std::fs::write(&m, "[ego.units]\nspeed = \"m/s\"\n").unwrap();
     run(&["validate", &s(&logs), "--mapping", &s(&m)]).expect(0, &["1 clean"]);
 }
+
+#[cfg(unix)]
+#[test]
+fn import_input_folder_with_a_symlink_loop_ends() {
+    let d = tempfile::tempdir().unwrap();
+    let input = d.path().join("openacc");
+    std::fs::create_dir_all(input.join("sub")).unwrap();
+    let excerpt = repo().join("fixtures/real/openacc/short_setting__dynamic_part1_t315-350.csv");
+    std::fs::copy(&excerpt, input.join("sub/good.csv")).unwrap();
+    std::os::unix::fs::symlink(&input, input.join("sub/loop")).unwrap();
+    std::os::unix::fs::symlink(input.join("sub/good.csv"), input.join("again.csv")).unwrap();
+    let r = run(&["import", "openacc", &s(&input), "--out", &s(&d.path().join("logs"))]);
+    assert!(r.code == Some(0) || r.code == Some(3), "{}", r.stderr);
+    r.expect(r.code.unwrap_or(1), &[]); // no panic
+    assert!(!r.stderr.contains("collide"), "the linked file must be imported once:\n{}", r.stderr);
+}
