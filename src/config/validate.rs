@@ -87,7 +87,7 @@ impl Check {
     }
     /// `lo <= v <= hi` (finite).
     fn within(&mut self, key: &str, v: f64, lo: f64, hi: f64) {
-        if !(v.is_finite() && v >= lo && v <= hi) {
+        if !(v.is_finite() && (lo..=hi).contains(&v)) {
             self.bad(key, show(v), format!("must be in [{}, {}]", show(lo), show(hi)));
         }
     }

@@ -199,12 +199,23 @@ fn fifo_device_directory_and_dangling_link_where_a_file_should_be_are_refused_wi
     let tz = trip("zero_targets");
     std::fs::copy(logs.join("good/ego.csv"), tz.join("ego.csv")).unwrap();
     symlink("/dev/zero", tz.join("targets.csv")).unwrap();
-    if fifo_ok(&trip("fifo").join("ego.csv")) && fifo_ok(&logs.join("pipe.mcap")) {
+    // Good channels, but a dangling lanes.csv (was silently "no lanes").
+    let tl = trip("dangling_lanes");
+    std::fs::copy(logs.join("good/ego.csv"), tl.join("ego.csv")).unwrap();
+    std::fs::copy(logs.join("good/targets.csv"), tl.join("targets.csv")).unwrap();
+    symlink(d.path().join("nowhere.csv"), tl.join("lanes.csv")).unwrap();
+    let mut named = vec!["zero/ego.csv", "dir/ego.csv", "dangling/ego.csv", "zero_targets/targets.csv"];
+    named.push("dangling_lanes/lanes.csv");
+    // A FIFO as ego.csv, as trip.toml (metadata is read first) and as an .mcap file.
+    let tm = trip("fifo_meta");
+    std::fs::copy(logs.join("good/ego.csv"), tm.join("ego.csv")).unwrap();
+    if fifo_ok(&trip("fifo").join("ego.csv")) && fifo_ok(&logs.join("pipe.mcap")) && fifo_ok(&tm.join("trip.toml")) {
         expect.push("FIFO");
+        named.extend(["fifo/ego.csv", "pipe.mcap", "fifo_meta/trip.toml"]);
     }
     let (r, out) = extract(d.path(), &logs, &[]);
     r.expect(3, &expect);
-    for name in ["zero/ego.csv", "dir/ego.csv", "dangling/ego.csv", "zero_targets/targets.csv"] {
+    for name in named {
         assert!(r.stderr.contains(name), "{name} not named:\n{}", r.stderr);
     }
     good_trip_extracted(&out, 1);
