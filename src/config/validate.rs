@@ -215,9 +215,14 @@ fn events(cfg: &PipelineConfig, c: &mut Check) {
         ("cut_in_min_in_lane_s", e.cut_in_min_in_lane_s),
         ("cut_in_pre_s", e.cut_in_pre_s),
         ("dy_smoothing_s", e.dy_smoothing_s),
+        ("pre_onset_s", e.pre_onset_s),
+        ("post_onset_s", e.post_onset_s),
+        ("normal_window_s", e.normal_window_s),
     ] {
         c.nonneg(&format!("events.{k}"), v);
     }
+    // A cut-in window must reach past its crossing.
+    c.pos("events.cut_in_post_s", e.cut_in_post_s);
     for (k, v) in [
         ("id_switch_max_gap_jump_m", e.id_switch_max_gap_jump_m),
         ("id_switch_max_speed_jump_mps", e.id_switch_max_speed_jump_mps),

@@ -520,7 +520,7 @@ fn long_lead_plan<R: Rng + ?Sized>(
 }
 
 /// Long car following (the shape of real drives, `docs/synth.md`): one lead for minutes, gentle speed changes,
-/// and every `long_braking_spacing_s` a lead braking of a drawn strength (light, moderate or hard) that makes
+/// and every `spacing_s` a lead braking of a drawn strength (light, moderate or hard) that makes
 /// the driver brake accordingly; the lead finally changes lane out.
 fn build_long_following<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, v_start: f64) -> Result<Seg, Reject> {
     let dt = s.dt_s;

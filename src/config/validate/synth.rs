@@ -33,6 +33,9 @@ pub(super) fn synth(cfg: &PipelineConfig, c: &mut Check) {
     c.order("synth.onset.tm_paper_p50", o.tm_paper_p50, "synth.onset.tm_paper_p5", o.tm_paper_p5);
     c.pos("synth.onset.a_tm_mps2", o.a_tm_mps2);
     c.nonneg("synth.onset.min_gap_m", o.min_gap_m);
+    c.pos("synth.onset.max_gap_m", o.max_gap_m);
+    c.order("synth.onset.min_gap_m", o.min_gap_m, "synth.onset.max_gap_m", o.max_gap_m);
+    c.pos("synth.onset.opening_accel_mps2", o.opening_accel_mps2);
 
     let d = &s.dangerous;
     for (k, r) in [
@@ -109,6 +112,24 @@ pub(super) fn synth(cfg: &PipelineConfig, c: &mut Check) {
     c.count("synth.episodes.max_redraws", e.max_redraws, 1, MAX_TRIES);
     c.nonneg("synth.episodes.start_speed_step_mps", e.start_speed_step_mps);
 
+    let l = &s.long_following;
+    for (k, r) in [("duration_s", l.duration_s), ("first_braking_s", l.first_braking_s), ("spacing_s", l.spacing_s)] {
+        c.range(&format!("synth.long_following.{k}"), r, Check::dur);
+    }
+    // The brakings are placed by adding a spacing drawn from this range: 0 would never end.
+    c.pos("synth.long_following.spacing_s[0]", l.spacing_s[0]);
+    c.dur("synth.long_following.after_last_braking_s", l.after_last_braking_s);
+    c.frac("synth.long_following.hard_share", l.hard_share);
+    c.frac("synth.long_following.moderate_share", l.moderate_share);
+    c.frac("synth.long_following.hard_share + moderate_share", l.hard_share + l.moderate_share);
+    for (k, r) in [
+        ("light_lead_decel_mps2", l.light_lead_decel_mps2),
+        ("hard_lead_decel_mps2", l.hard_lead_decel_mps2),
+        ("hard_driver_decel_mps2", l.hard_driver_decel_mps2),
+    ] {
+        c.range(&format!("synth.long_following.{k}"), r, Check::pos);
+    }
+
     let se = &s.sensor;
     let rate = |c: &mut Check, k: &str, v: f64| c.within(k, v, f64::MIN_POSITIVE, MAX_RATE_HZ);
     c.range("synth.sensor.ego_rate_hz", se.ego_rate_hz, rate);
@@ -169,6 +190,7 @@ pub(super) fn synth(cfg: &PipelineConfig, c: &mut Check) {
             ("dangerous_cut_in", m.dangerous_cut_in),
             ("normal_cut_in", m.normal_cut_in),
             ("adas", m.adas),
+            ("long_following", m.long_following),
         ] {
             c.count(&format!("{k}.{f}"), n, 0, MAX_SYNTH_EPISODES);
         }
