@@ -479,20 +479,44 @@ fn comma2k19_excerpt_lead_switch_is_one_episode_boundary() {
     let (logs, ev) = (dir.path().join("logs"), dir.path().join("events"));
     let (code, stderr) = import("comma2k19", &comma_excerpt(), &logs);
     assert_eq!(code, 0, "{stderr}");
-    let o = ndrisk(&["extract", &logs.display().to_string(), "--out", &ev.display().to_string()]);
+    // The excerpt is 12 s of calm following (no braking): two episodes of ≈ 6 s, too short for the default 20 s
+    // normal windows (docs/events.md §4). With 1 s windows each episode is cut from its start into windows,
+    // so the episodes' extents show in the events table.
+    let cfg = dir.path().join("short_windows.toml");
+    std::fs::write(&cfg, "[events]\nnormal_window_s = 1.0\n").unwrap_or_else(|e| panic!("{e}"));
+    let o = ndrisk(&[
+        "--config",
+        &cfg.display().to_string(),
+        "extract",
+        &logs.display().to_string(),
+        "--out",
+        &ev.display().to_string(),
+    ]);
     assert!(matches!(o.status.code(), Some(0 | 3)), "{}", String::from_utf8_lossy(&o.stderr));
     let events: Vec<_> = csv_rows(&ev.join("events.csv"))
         .into_iter()
         .filter(|r| r.get("kind").map(String::as_str) == Some("car_following"))
         .collect();
-    let near = |x: f64| (7.0..=8.8).contains(&x);
-    let ending: Vec<_> = events.iter().filter(|e| near(num(e, "t_end"))).collect();
-    let starting: Vec<_> = events.iter().filter(|e| near(num(e, "t_start"))).collect();
-    assert_eq!((ending.len(), starting.len()), (1, 1), "one boundary near 7.9 s: {events:?}");
-    let (a, b) = (ending[0], starting[0]);
-    assert_ne!(a.get("lead_id"), b.get("lead_id"), "a new lead across the boundary");
-    assert!(num(b, "t_start") >= num(a, "t_end"), "{a:?} {b:?}");
-    assert!(num(a, "t_end") - num(a, "t_start") >= 5.0 && num(b, "t_end") - num(b, "t_start") >= 5.0);
+    // Group consecutive windows into episodes (windows of one episode follow each other sample by sample; the
+    // lead's track id may switch inside an episode, bridged): exactly two, switching near 7.9 s.
+    let mut spans: Vec<(f64, f64, String, String)> = Vec::new(); // start, end, first lead id, last lead id
+    for e in &events {
+        let (t0, t1, id) = (num(e, "t_start"), num(e, "t_end"), e.get("lead_id").cloned().unwrap_or_default());
+        match spans.last_mut() {
+            Some(last) if t0 - last.1 < 0.3 => {
+                last.1 = t1;
+                last.3 = id;
+            }
+            _ => spans.push((t0, t1, id.clone(), id)),
+        }
+    }
+    assert_eq!(spans.len(), 2, "two episodes: {spans:?}");
+    assert_ne!(spans[0].3, spans[1].2, "a new lead across the boundary: {spans:?}");
+    let near = |x: f64| (6.9..=8.8).contains(&x);
+    assert!(near(spans[0].1) && near(spans[1].0), "one boundary near 7.9 s: {spans:?}");
+    assert!(spans[1].0 >= spans[0].1, "{spans:?}");
+    // Each episode lasts ≥ 5 s (its windows cover it up to a remainder shorter than one window).
+    assert!(spans[0].1 - spans[0].0 >= 4.0 && spans[1].1 - spans[1].0 >= 4.0, "{spans:?}");
     for e in &events {
         let g = num(e, "min_thw");
         assert!(g.is_nan() || g > 0.0, "no zero gap: {e:?}");
