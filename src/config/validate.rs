@@ -269,6 +269,21 @@ fn calibrate(cfg: &PipelineConfig, c: &mut Check) {
     }
     c.pos("calibrate.kinematics.a_host", s.kinematics.a_host);
     c.pos("calibrate.kinematics.a_target", s.kinematics.a_target);
+    // Eq. 3's decelerations are set for extraction (the TM of every onset) and recorded by calibration (the
+    // thresholds' kinematics): a calibration must not record kinematics its TM thresholds were not computed with.
+    let e = &cfg.events;
+    for (ke, ve, kc, vc) in [
+        ("[events] a_host_mps2", e.a_host_mps2, "calibrate.kinematics.a_host", s.kinematics.a_host),
+        ("[events] a_target_mps2", e.a_target_mps2, "calibrate.kinematics.a_target", s.kinematics.a_target),
+    ] {
+        if ve.to_bits() != vc.to_bits() && ve.is_finite() && vc.is_finite() {
+            c.bad(
+                kc,
+                show(vc),
+                format!("must equal {ke} = {} (eq. 3 is computed with one pair of decelerations)", show(ve)),
+            );
+        }
+    }
     let h = &s.handover;
     for (k, v) in [
         ("rl1_s", h.rl1_s),
@@ -410,6 +425,16 @@ mod tests {
             Ok(()) => Vec::new(),
             Err(e) => e.to_string().lines().map(str::to_string).collect(),
         }
+    }
+
+    #[test]
+    fn extraction_and_calibration_kinematics_must_agree() {
+        assert!(errs("[events]\na_host_mps2 = 6.0\n[calibrate.kinematics]\na_host = 6.0\na_target = 7.0\n").is_empty());
+        let e = errs("[events]\na_host_mps2 = 6.0\n");
+        assert!(
+            e.iter().any(|l| l.contains("[calibrate.kinematics] a_host = 7") && l.contains("[events] a_host_mps2 = 6")),
+            "{e:?}"
+        );
     }
 
     #[test]

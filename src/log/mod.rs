@@ -8,9 +8,7 @@
 //! - [`discover`]: [`find_trips`] under a folder, [`TripSource`]; [`read_trip`] reads either kind;
 //! - [`validate`]: [`validate_trip`] lists every [`Problem`] (file, channel, row);
 //! - [`schema`]: the canonical columns and the embedded JSON Schemas of `data-schema/`;
-//! - [`align`]: nearest-sample alignment of channels within a tolerance.
 
-pub mod align;
 mod columns;
 pub mod csv;
 pub mod discover;
