@@ -76,6 +76,17 @@ pub fn default_logs() -> Result<PathBuf, UsageError> {
     })
 }
 
+/// A path as the report and `summary.json` show it: relative to the working directory when inside it (the
+/// bundled fixture is found by an absolute path; a report should not carry the machine's folder layout).
+fn shown_path(p: &Path) -> String {
+    std::env::current_dir()
+        .ok()
+        .and_then(|cwd| p.strip_prefix(&cwd).ok().map(Path::to_path_buf))
+        .unwrap_or_else(|| p.to_path_buf())
+        .display()
+        .to_string()
+}
+
 /// One stage in `summary.json`.
 #[derive(Debug, Clone, Serialize)]
 struct StageRecord {
@@ -283,7 +294,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
 
     let file = RunSummaryFile {
         tool: format!("ndrisk {}", env!("CARGO_PKG_VERSION")),
-        input: logs.display().to_string(),
+        input: shown_path(&logs),
         stages: stages
             .iter()
             .map(|(n, s)| {
@@ -369,7 +380,7 @@ fn html_summary(
         })
         .unwrap_or_default();
     html::RunSummary {
-        input: logs.display().to_string(),
+        input: shown_path(&logs),
         tool: format!("ndrisk {}", env!("CARGO_PKG_VERSION")),
         trips_ok: ex.get("trips_read").and_then(|v| v.as_u64()).unwrap_or(0) as usize,
         skipped,
