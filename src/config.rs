@@ -1,4 +1,4 @@
-//! Pipeline settings (TOML, `--config FILE`). Every default is the SPEC value; unknown keys are errors.
+//! Pipeline settings (TOML, `--config FILE`). Every default is documented in docs/; unknown keys are errors.
 //! Each stage owns its own settings struct; this file only composes them, and [`validate`] checks every value
 //! when the file is loaded.
 //!

@@ -1,4 +1,4 @@
-//! Outcomes and exit codes (SPEC "CLI"): 0 success, 1 error, 2 usage error, 3 finished with warnings.
+//! Outcomes and exit codes (README.md "Commands"): 0 success, 1 error, 2 usage error, 3 finished with warnings.
 
 use std::process::ExitCode;
 

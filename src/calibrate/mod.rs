@@ -1,7 +1,7 @@
 //! Calibration: dangerous car-following braking onsets → Table 1 fits → eq. 4 lines and eq. 6 TM thresholds →
 //! [`takeover::Calibration`], plus percentile-bootstrap confidence intervals for every threshold.
 //!
-//! Steps (SPEC "Regression", "Percentiles"):
+//! Steps (docs/statistics.md "Regression", "Percentiles"):
 //! 1. Onsets: one per dangerous car-following event (join `onsets` with `events` on (trip, event_id), the onset
 //!    at the event's `onset_t`, else its earliest onset). Onsets with non-finite speed, 1/TTC or TM are dropped and
 //!    counted. Points are put in event time order, (trip, onset_t), for the Durbin–Watson statistic.
@@ -27,11 +27,12 @@ use takeover::calibration::{
     Calibration, Fit, Fits, Handover, Kinematics, ObviousRisk, PotentialRisk, Provenance, SCHEMA_VERSION,
 };
 
-/// Settings of `ndrisk calibrate` (`[calibrate]` in the pipeline config); defaults are SPEC's / the paper's.
+/// Settings of `ndrisk calibrate` (`[calibrate]` in the pipeline config); defaults are the paper's
+/// (docs/statistics.md).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CalibrateSettings {
-    /// Significance level of the slope test for speed dependence (SPEC: p < 0.05).
+    /// Significance level of the slope test for speed dependence (default p < 0.05).
     pub alpha: f64,
     /// Minimum number of usable dangerous onsets (a regression with df = n − 2 ≥ 1 needs 3).
     pub min_onsets: usize,

@@ -1,5 +1,5 @@
 //! `ndrisk import openacc|comma2k19 INPUT --out DIR`: real public datasets → canonical CSV trip folders
-//! (SPEC "Canonical log format"). The parsing is in [`crate::import`]; this file finds the input files, reads
+//! (docs/data-format.md). The parsing is in [`crate::import`]; this file finds the input files, reads
 //! them, writes one folder per trip (`DIR/<trip id>/`, atomically via [`crate::log::csv::write_trip`]) and turns
 //! the importers' warnings into [`Outcome::Warnings`] (exit 3; `--strict` stops at the first, exit 1).
 

@@ -1,4 +1,4 @@
-//! Multi-rate alignment (SPEC "Canonical log format": channels run at different rates and are aligned to the
+//! Multi-rate alignment (docs/data-format.md: channels run at different rates and are aligned to the
 //! nearest sample within a tolerance, default 0.15 s).
 //!
 //! The ego channel is the time base. For every ego sample we look up the nearest target *frame* (all target

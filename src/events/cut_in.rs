@@ -1,4 +1,4 @@
-//! Cut-ins (SPEC "Cut-in"; paper 3.3, Figs. 14–16).
+//! Cut-ins (docs/events.md §5; paper 3.3, Figs. 14–16).
 //!
 //! A target cuts in when, ahead of the ego, it moves from an adjacent lane (centre outside the ego lane, less
 //! than one lane width beyond its line) into the ego lane. Per track, on its lateral offset smoothed with a

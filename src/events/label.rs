@@ -1,4 +1,4 @@
-//! Event labels (SPEC "Labels"), from the ego's deceleration and ADAS flag only:
+//! Event labels (docs/events.md §6), from the ego's deceleration and ADAS flag only:
 //!
 //! - **dangerous**: a braking phase whose onset lies inside the event (the driver was following the lead or the
 //!   cutting-in target) with peak deceleration ≥ `dangerous_decel_g` (0.4 g, the paper's VDR trigger, 2.2);

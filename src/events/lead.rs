@@ -1,4 +1,4 @@
-//! Lead selection (SPEC "Car-following episode"): the nearest target with dx > 0 whose centre is inside the ego
+//! Lead selection (docs/events.md §2, §4): the nearest target with dx > 0 whose centre is inside the ego
 //! lane, debounced.
 //!
 //! 1. Per ego sample the *candidate* is the in-lane target with the smallest dx in the aligned frame (ties: the

@@ -1,5 +1,5 @@
 //! Event extraction: lead selection, car-following episodes, braking onset, labels, cut-ins, and the per-sample
-//! measures (SPEC "Definitions and defaults", "Event tables"; paper sections 3.2–3.3).
+//! measures (docs/events.md; paper sections 3.2–3.3).
 //!
 //! The pipeline for one trip ([`extract_trip`], pure):
 //!
@@ -30,15 +30,15 @@ pub use tables::{TablesError, read_tables, write_tables};
 
 use serde::{Deserialize, Serialize};
 
-/// Standard gravity, m/s² (converts the SPEC's "g" thresholds).
+/// Standard gravity, m/s² (converts the thresholds given in g).
 pub const STANDARD_GRAVITY: f64 = 9.806_65;
 
-/// Settings of event extraction; every default is SPEC's (or, where SPEC is silent, documented in
-/// docs/events.md).
+/// Settings of event extraction; every default is documented in
+/// docs/events.md.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EventSettings {
-    /// Minimum car-following episode length, s (SPEC: 5 s).
+    /// Minimum car-following episode length, s (default 5 s).
     pub min_episode_s: f64,
     /// A car-following braking event starts at most this long before its onset (never before the end of the
     /// previous braking phase or the episode start), s (the paper's recorder keeps 15 s before the trigger).
@@ -52,7 +52,7 @@ pub struct EventSettings {
     /// A cut-in event ends at most this long after its crossing; the cutting car's following after that is
     /// ordinary car following, s.
     pub cut_in_post_s: f64,
-    /// Track-id switches, ghosts and sensor dropouts of the lead shorter than this are bridged, s (SPEC: 0.3 s).
+    /// Track-id switches, ghosts and sensor dropouts of the lead shorter than this are bridged, s (default 0.3 s).
     pub bridge_s: f64,
     /// A nearer target interrupting the lead for less than this while the lead is still seen (ghost) is
     /// ignored, s.
@@ -64,11 +64,11 @@ pub struct EventSettings {
     pub id_switch_max_speed_jump_mps: f64,
     /// … and its lateral offset within this of the old one's, m.
     pub id_switch_max_lateral_jump_m: f64,
-    /// Braking phase: smoothed acceleration at or below this, m/s² (SPEC: −0.5).
+    /// Braking phase: smoothed acceleration at or below this, m/s² (default −0.5).
     pub phase_accel_mps2: f64,
-    /// Braking phase: lasting at least this long, s (SPEC: 0.5 s).
+    /// Braking phase: lasting at least this long, s (default 0.5 s).
     pub phase_min_s: f64,
-    /// Braking phase: with a peak at or below this, m/s² (SPEC: −1.0).
+    /// Braking phase: with a peak at or below this, m/s² (default −1.0).
     pub phase_peak_mps2: f64,
     /// Width of the centred moving average applied to acceleration before phase detection and peaks, s.
     pub accel_smoothing_s: f64,
@@ -82,11 +82,11 @@ pub struct EventSettings {
     /// With a brake signal, a braking phase is the pedal-on stretch; its peak is searched until this long after
     /// release as well (deceleration lags the pedal), s.
     pub brake_peak_tail_s: f64,
-    /// Dangerous: peak deceleration of a braking phase while following, in g (SPEC: 0.4 g).
+    /// Dangerous: peak deceleration of a braking phase while following, in g (default 0.4 g).
     pub dangerous_decel_g: f64,
-    /// Normal: no braking beyond this, in g (SPEC: 0.25 g).
+    /// Normal: no braking beyond this, in g (default 0.25 g).
     pub normal_max_decel_g: f64,
-    /// Cut-in: the target is at most this far ahead at the crossing, m (SPEC: 60 m).
+    /// Cut-in: the target is at most this far ahead at the crossing, m (default 60 m).
     pub cut_in_max_dx_m: f64,
     /// Target width assumed when the log has none, m.
     pub default_target_width_m: f64,
@@ -101,9 +101,9 @@ pub struct EventSettings {
     pub cut_in_pre_s: f64,
     /// Width of the centred moving average applied to the target's lateral offset for the crossing, s.
     pub dy_smoothing_s: f64,
-    /// Host braking deceleration a_h of eq. 3, m/s² (SPEC: 7).
+    /// Host braking deceleration a_h of eq. 3, m/s² (default 7).
     pub a_host_mps2: f64,
-    /// Target braking deceleration a_t of eq. 3, m/s² (SPEC: 7).
+    /// Target braking deceleration a_t of eq. 3, m/s² (default 7).
     pub a_target_mps2: f64,
 }
 

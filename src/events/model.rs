@@ -1,4 +1,4 @@
-//! Plain data of the event tables (SPEC "Event tables"). Writing/reading them is in `events::tables`.
+//! Plain data of the event tables (docs/events.md §8). Writing/reading them is in `events::tables`.
 
 use serde::{Deserialize, Serialize};
 
@@ -30,7 +30,7 @@ impl EventKind {
     }
 }
 
-/// Label of an event (SPEC "Labels").
+/// Label of an event (docs/events.md §6).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Label {

@@ -1,4 +1,4 @@
-//! Braking phases and the driver's braking onset (SPEC "Braking onset"; paper 3.2: "the moment when the vehicle
+//! Braking phases and the driver's braking onset (docs/events.md §3; paper 3.2: "the moment when the vehicle
 //! starts to decelerate … is defined as the break starting time", 3.3: "the moment when the driver … steps the
 //! brake pedal").
 //!

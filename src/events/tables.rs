@@ -1,10 +1,11 @@
-//! Writing and reading the event tables (SPEC "Event tables"):
+//! Writing and reading the event tables (docs/events.md §8):
 //!
 //! - `events.parquet` and `events.csv` — one row per event;
 //! - `onsets.csv` — one row per event with a braking onset (values at the onset sample);
 //! - `series.parquet` — the aligned per-sample series of every event.
 //!
-//! Column names are SPEC's. Every file is written to a temporary file in the same folder and renamed into place
+//! Column names are those of docs/events.md §8. Every file is written to a temporary file in the same folder and
+//! renamed into place
 //! (atomic). Rows are written in the order of [`EventTables`] (sorted by trip, event_id by
 //! [`super::merge`]), so equal tables give byte-identical files. Parquet is written with zstd and without
 //! parallel column encoding, which keeps the bytes independent of the thread count.

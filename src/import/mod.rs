@@ -1,5 +1,5 @@
-//! Importers for real public driving datasets into the canonical [`Trip`](crate::log::Trip) (SPEC "Canonical log
-//! format"; `ndrisk import openacc|comma2k19 INPUT --out DIR`).
+//! Importers for real public driving datasets into the canonical [`Trip`](crate::log::Trip) (docs/data-format.md;
+//! `ndrisk import openacc|comma2k19 INPUT --out DIR`).
 //!
 //! - [`openacc`]: JRC OpenACC platoon files (Makridis et al., Transportation Research Part C 125 (2021) 103047).
 //!   Every leader → follower pair becomes one trip seen from the follower.

@@ -1,4 +1,4 @@
-//! The canonical trip model and its I/O (SPEC "Canonical log format").
+//! The canonical trip model and its I/O (docs/data-format.md).
 //!
 //! A trip is a folder (`ego.csv`, `targets.csv`, optional `lanes.csv`, optional `trip.toml`) or one `.mcap` file
 //! (topics `/ego`, `/targets`, `/lanes`, JSON messages with JSON Schema). Both read into [`Trip`].

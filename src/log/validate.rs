@@ -1,4 +1,5 @@
-//! Checks of a [`Trip`] against the canonical format (SPEC "Bad input"): column lengths, empty channels,
+//! Checks of a [`Trip`] against the canonical format (docs/data-format.md "What `validate` checks"): column lengths,
+//! empty channels,
 //! NaN/infinite values, time order, gaps ≤ 0, and units that are obviously wrong (speed in km/h, angles in
 //! degrees). Every finding is a [`Problem`] with channel and 1-based row; long runs of one finding are
 //! listed up to [`ValidateSettings::max_listed_rows`] rows and then summarised.

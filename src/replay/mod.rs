@@ -45,7 +45,7 @@ pub struct ReplaySettings {
     /// Events whose replayable window is shorter than this are skipped, s.
     pub min_event_s: f64,
     /// Lead dropouts (NaN gap or target speed) up to this long are bridged by linear interpolation; longer ones
-    /// mean the lead was lost and the event is skipped, s (SPEC bridge: 0.3 s).
+    /// mean the lead was lost and the event is skipped, s (the extraction's `bridge_s`: 0.3 s).
     pub max_lead_dropout_s: f64,
     /// The lead is placed at (recorded host position + recorded gap); within any stretch of
     /// `lead_recon_window_s` that position may move by at most this much differently from the lead's integrated

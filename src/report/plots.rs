@@ -582,7 +582,7 @@ pub struct CutInFigure {
     pub dangerous: [u64; 5],
 }
 
-/// What each section means (SPEC "Cut-in").
+/// What each section means (docs/events.md §5).
 pub const SECTION_NAMES: [&str; 5] =
     ["y0 (adjacent lane)", "y1 (outer quarter)", "y2 (lane line)", "y3 (inner quarter)", "y4 (ego lane)"];
 

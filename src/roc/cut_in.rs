@@ -1,6 +1,6 @@
 //! Cut-in statistics of section 3.3 (Fig. 16): the cutting target's lateral section y0…y4 at the driver's braking
 //! onset, counted for normal and dangerous cut-ins. y2 is the lane line, y0/y1 outside the ego lane, y3/y4
-//! inside (quarter-lane sections, SPEC "Cut-in"). The paper finds most drivers brake once the target reaches the
+//! inside (quarter-lane sections, docs/events.md §5). The paper finds most drivers brake once the target reaches the
 //! lane line (y2 and beyond), which is why risk assessment of a cut-in starts at the crossing.
 
 use crate::events::{Event, EventKind, Label};

@@ -2,7 +2,7 @@
 //! cut-in statistics of section 3.3 ([`cut_in`]).
 //!
 //! Events: car-following events labelled dangerous (positives) or normal (negatives); ambiguous ones are
-//! excluded (SPEC "Labels": labels never use TTC or TM, so the ROC is not biased towards them). A detector fires
+//! excluded (docs/events.md §6: labels never use TTC or TM, so the ROC is not biased towards them). A detector fires
 //! on a dangerous event if its alarm holds at any sample from the event's start up to the braking onset (a
 //! warning after the driver braked is worthless), on a normal event at any sample. Events are the bounded
 //! windows of docs/events.md §4 (a braking event ≤ 15 s before its onset, a normal window 20 s). TPR = TP/(TP + FN) over

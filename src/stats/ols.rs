@@ -76,7 +76,7 @@ pub struct OlsFit {
 }
 
 impl OlsFit {
-    /// Slope significantly different from 0 at level `alpha` (SPEC: speed dependent when p < 0.05).
+    /// Slope significantly different from 0 at level `alpha` (docs/statistics.md: speed dependent when p < 0.05).
     pub fn significant(&self, alpha: f64) -> bool {
         self.p < alpha
     }

@@ -2,7 +2,7 @@
 //! (`numpy.quantile(x, p)`, `method="linear"`): with the sorted sample x₍₀₎ ≤ … ≤ x₍ₙ₋₁₎ and h = (n − 1)·p,
 //! Q(p) = x₍⌊h⌋₎ + (h − ⌊h⌋)·(x₍⌊h⌋+1₎ − x₍⌊h⌋₎).
 //!
-//! SPEC "Percentiles": the paper's p-th percentile of 1/TTC is `quantile(p)`; of TM (which falls as danger grows)
+//! docs/statistics.md "Percentiles": the paper's p-th percentile of 1/TTC is `quantile(p)`; of TM (which falls as danger grows)
 //! it is `quantile(1 − p)`. That mapping is applied by the caller (`calibrate`), not here.
 
 /// Why a quantile could not be computed.

@@ -410,7 +410,7 @@ impl Default for CutInSettings {
     }
 }
 
-/// All settings of `synth` (defaults: SPEC's thresholds, the paper's distributions).
+/// All settings of `synth` (defaults: the documented thresholds, the paper's distributions).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SynthSettings {
@@ -420,9 +420,9 @@ pub struct SynthSettings {
     pub lane_width_m: f64,
     /// g, m/s².
     pub g_mps2: f64,
-    /// Dangerous label: braking peak ≥ this × g (SPEC 0.4).
+    /// Dangerous label: braking peak ≥ this × g (default 0.4).
     pub dangerous_decel_g: f64,
-    /// Normal label: no braking beyond this × g (SPEC 0.25).
+    /// Normal label: no braking beyond this × g (default 0.25).
     pub normal_max_decel_g: f64,
     /// Braking peaks are kept at least this far from both thresholds, m/s².
     pub label_margin_mps2: f64,

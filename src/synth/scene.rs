@@ -67,7 +67,7 @@ fn std_normal() -> Normal {
     Normal::standard()
 }
 
-/// Distributions of the onset draw (SPEC / paper eq. 4 and eq. 6 defaults).
+/// Distributions of the onset draw (defaults: the paper's eq. 4 and eq. 6).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct OnsetSettings {

@@ -60,7 +60,7 @@ pub struct SensorSettings {
     pub max_targets: usize,
     /// Dropouts per second of track life.
     pub dropout_per_s: f64,
-    /// Duration range of dropouts of leads and cutting cars, s (below SPEC's 0.3 s bridging).
+    /// Duration range of dropouts of leads and cutting cars, s (below the extraction's 0.3 s `bridge_s`).
     pub dropout_lead_s: [f64; 2],
     /// Duration range of dropouts of other targets, s.
     pub dropout_other_s: [f64; 2],

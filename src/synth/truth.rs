@@ -1,4 +1,5 @@
-//! Ground truth of a synthetic trip: braking phases and labels by SPEC's rule on the noise-free motion, the
+//! Ground truth of a synthetic trip: braking phases and labels by the rule of docs/events.md §6 on the noise-free
+//! motion, the
 //! onset scene, crossings and lead ids; and the CSV rendering of the truth files.
 //!
 //! Events follow the event model of docs/events.md §4: in a car-following episode every braking phase (a run
@@ -8,7 +9,7 @@
 //! braking is one row without onset (the extractor cuts it into normal windows). A cut-in is one event labelled
 //! by the phases overlapping its window, `onset_t` the rising edge of the strongest.
 //!
-//! Label rule (SPEC "Labels"): `dangerous` when the phase(s) peak at ≥ `dangerous_decel_g`·g (0.4 g), `normal`
+//! Label rule (docs/events.md §6): `dangerous` when the phase(s) peak at ≥ `dangerous_decel_g`·g (0.4 g), `normal`
 //! when none exceeds `normal_max_decel_g`·g (0.25 g) and `adas` is off throughout, else `ambiguous`.
 
 use super::SynthSettings;
@@ -112,7 +113,7 @@ pub struct TruthRow {
     pub event_id: u32,
     /// Kind.
     pub kind: EventKind,
-    /// Label by SPEC's rule on the noise-free motion.
+    /// Label by the rule of docs/events.md §6 on the noise-free motion.
     pub label: Label,
     /// Rising edge of the brake pedal of the strongest braking phase, s.
     pub onset_t: Option<f64>,

@@ -328,7 +328,7 @@ fn num(row: &BTreeMap<String, String>, col: &str) -> f64 {
     row.get(col).and_then(|s| s.parse().ok()).unwrap_or(f64::NAN)
 }
 
-/// SPEC "Definitions": 1/TTC = (v_h − v_t)/D, THW = D/v_h, TM (eq. 3) = (D + v_t²/2a_t − v_h²/2a_h)/v_h with
+/// docs/events.md §7: 1/TTC = (v_h − v_t)/D, THW = D/v_h, TM (eq. 3) = (D + v_t²/2a_t − v_h²/2a_h)/v_h with
 /// a_h = a_t = 7 m/s². Computed here from the raw OpenACC columns, independently of takeover::risk.
 fn hand_measures(d: f64, vh: f64, vt: f64) -> (f64, f64, f64) {
     let a = 7.0;

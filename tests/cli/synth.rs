@@ -1,5 +1,5 @@
 //! `ndrisk synth` end to end: the committed fixture regenerates byte for byte, output does not depend on
-//! `--jobs`, CSV and MCAP carry the same trips, and the truth file has SPEC's columns.
+//! `--jobs`, CSV and MCAP carry the same trips, and the truth file has the documented columns.
 #![allow(clippy::expect_used)] // tests may use expect (TEAM.md)
 
 use std::collections::BTreeMap;

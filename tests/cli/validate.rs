@@ -1,4 +1,5 @@
-//! `ndrisk validate` end to end (issue 2, "Must show": a test per bad input of SPEC "Bad input"): each bad trip
+//! `ndrisk validate` end to end (issue 2, "Must show": a test per bad input of docs/data-format.md "What `validate`
+//! checks"): each bad trip
 //! sits next to a clean one; the message names file, channel and row; the clean trip is still checked ("ok");
 //! exit 3; `--strict` exits 1; never a panic.
 

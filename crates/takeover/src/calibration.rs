@@ -1,6 +1,7 @@
 //! The calibration TOML shared by the `ndrisk` pipeline (which writes it) and the controller (which reads it).
 //!
-//! Keys are fixed by SPEC "Calibration TOML"; `schema_version = 1`. [`Calibration::paper`] returns the values
+//! Keys are fixed by docs/data-format.md "Calibration TOML"; `schema_version = 1`. [`Calibration::paper`] returns
+//! the values
 //! of Liu, Zhu, Zhao, Ma, "A Gradual Takeover Strategy of the Active Safety System": eq. 4 (1/TTC percentile
 //! lines), eq. 5 floors, eq. 6 TM thresholds, eq. 3 decelerations and eqs. 9–10 handover durations.
 //!

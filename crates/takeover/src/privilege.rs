@@ -8,7 +8,7 @@
 //! Choices the paper leaves open (documented in docs/controller.md):
 //! - A ramp is a *rate*, Λ/duration per second. A ramp that starts from an intermediate κ (a rise in risk during
 //!   a ramp, or a new escalation during a return) continues from the current κ at that rate — "a faster ramp
-//!   taking over from the current κ" (SPEC "Privilege").
+//!   taking over from the current κ" (docs/controller.md §2).
 //! - While RL > 0 the escalation rate never slows down: a fall from RL2 to RL1 keeps the RL2 rate.
 //! - The return starts when RL has been 0 for `return_hold_s` (setting, default 0 s: immediately). The DMS intent
 //!   flag is read every step, so the return rate can switch between Mode 1 and Mode 2 mid-ramp.

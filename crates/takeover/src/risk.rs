@@ -2,7 +2,7 @@
 //! combined risk level (eq. 7). This is the one implementation in the workspace: the pipeline's ROC and
 //! replay call it too.
 //!
-//! Conventions (SPEC "Definitions"): `gap` = D, bumper to bumper, m; `v_host` = v_h and `v_target` = v_t, m/s.
+//! Conventions (docs/events.md §7): `gap` = D, bumper to bumper, m; `v_host` = v_h and `v_target` = v_t, m/s.
 //! 1/TTC = (v_h − v_t)/D is signed (≤ 0 when opening). TM = (D + v_t²/2a_t − v_h²/2a_h)/v_h, +∞ below
 //! [`MIN_HOST_SPEED_FOR_TM`] (no potential risk when standing). A missing or non-positive gap gives no risk
 //! (1/TTC = 0, TM = +∞): the caller decides whether a gap ≤ 0 is a collision or a sensor fault.
@@ -10,7 +10,7 @@
 use crate::calibration::{Calibration, Kinematics, ObviousRisk, PotentialRisk};
 use serde::{Deserialize, Serialize};
 
-/// Below this host speed (m/s) TM is +∞ (SPEC: "for v_h below 0.5 m/s there is no potential risk").
+/// Below this host speed (m/s) TM is +∞ (docs/events.md §7: "+∞ below 0.5 m/s host speed").
 pub const MIN_HOST_SPEED_FOR_TM: f64 = 0.5;
 
 /// Time to collision D/(v_h − v_t) when closing, else +∞.
