@@ -40,6 +40,8 @@ pub enum Command {
     Validate(commands::validate::Args),
     /// Extract car-following and cut-in events into event tables.
     Extract(commands::extract::Args),
+    /// Combine the folders of `extract --shard I/N` into the event set of one unsharded extract.
+    Merge(commands::merge::Args),
     /// Fit Table 1 and write the calibration TOML.
     Calibrate(commands::calibrate::Args),
     /// ROC of TTC, THW, TM and the risk algorithm (Fig. 13).
@@ -110,6 +112,7 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Import(a) => commands::import::run(&ctx, a),
         Command::Validate(a) => commands::validate::run(&ctx, a),
         Command::Extract(a) => commands::extract::run(&ctx, a),
+        Command::Merge(a) => commands::merge::run(&ctx, a),
         Command::Calibrate(a) => commands::calibrate::run(&ctx, a),
         Command::Roc(a) => commands::roc::run(&ctx, a),
         Command::Simulate(a) => commands::simulate::run(&ctx, a),

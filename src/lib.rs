@@ -19,6 +19,7 @@ pub mod progress;
 pub mod replay;
 pub mod report;
 pub mod roc;
+pub mod shard;
 pub mod stats;
 pub mod synth;
 

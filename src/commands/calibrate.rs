@@ -10,8 +10,10 @@ use std::path::{Path, PathBuf};
 /// Arguments of `ndrisk calibrate`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Folder written by `ndrisk extract` (events.parquet, onsets.csv, series.parquet).
-    pub events_dir: PathBuf,
+    /// Folder written by `ndrisk extract` (events.parquet, onsets.csv, series.parquet), or the N folders of
+    /// `extract --shard I/N` (combined as `ndrisk merge` combines them).
+    #[arg(required = true, num_args = 1..)]
+    pub events_dir: Vec<PathBuf>,
     /// Calibration TOML to write.
     #[arg(long)]
     pub out: PathBuf,
@@ -33,10 +35,9 @@ pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
 
 /// Run the command.
 pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
-    let tables = crate::events::tables::read_tables(&args.events_dir)
-        .with_context(|| format!("cannot read event tables in {}", args.events_dir.display()))?;
+    let (tables, input) = super::merge::read_event_dirs(&args.events_dir)?;
     let report = crate::calibrate::calibrate(&tables, &ctx.config.calibrate)
-        .with_context(|| format!("cannot calibrate from {}", args.events_dir.display()))?;
+        .with_context(|| format!("cannot calibrate from {input}"))?;
     let toml = report.calibration.to_toml_string().context("cannot serialise the calibration")?;
     write_atomic(&args.out, toml.as_bytes())?;
     let report_file = args.report.clone().unwrap_or_else(|| report_path(&args.out));
@@ -62,7 +63,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
             report_file.display()
         );
     }
-    Ok(Outcome::from_warnings(report.warnings.iter().map(|w| format!("{}: {w}", args.events_dir.display())).collect()))
+    Ok(Outcome::from_warnings(report.warnings.iter().map(|w| format!("{input}: {w}")).collect()))
 }
 
 #[cfg(test)]

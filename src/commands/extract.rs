@@ -8,8 +8,13 @@
 //! stops with an error at the first problem in path order.
 //!
 //! Writes `events.parquet`, `events.csv`, `onsets.csv`, `series.parquet` and `summary.json` (trips read,
-//! skipped with reasons, warnings, events by kind and label) into DIR, each atomically; prints the summary and
-//! the throughput (timings are printed only, never written, so the files stay reproducible).
+//! skipped with reasons, warnings, events by kind and label) into DIR, each atomically, and last `manifest.json`
+//! ([`crate::shard::Manifest`]: inputs with content digests, settings digest, tool version, shard); prints the
+//! summary and the throughput (timings are printed only, never written, so the files stay reproducible).
+//!
+//! `--shard I/N` processes only the trips the partition rule ([`crate::shard`]) puts into shard I; `ndrisk merge`
+//! combines the N folders into the tables of an unsharded run. A folder whose manifest matches the trips (paths
+//! and digests), settings and tool is up to date and not redone (`--force` redoes it); docs/scale.md.
 
 use crate::cli::Ctx;
 use crate::error::Outcome;
@@ -17,9 +22,10 @@ use crate::events::spill::Spill;
 use crate::events::{self, EventKind, Label, TripEvents, label};
 use crate::log::validate::validate_trip_with;
 use crate::log::{Mapping, TripSource, read_trip};
+use crate::shard::{self, Digest256, Listing, Manifest, ShardSpec, TripRecord, UnusedOverride};
 use anyhow::Context;
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
@@ -37,10 +43,16 @@ pub struct Args {
     /// Mapping TOML for foreign column/topic names and units (data-schema/mapping.schema.json).
     #[arg(long)]
     pub mapping: Option<PathBuf>,
+    /// Process only shard I of N (0 <= I < N) of the trips under LOGS; combine the N folders with `ndrisk merge`.
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<ShardSpec>,
+    /// Redo the extraction even when DIR/manifest.json shows it is up to date.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// A skipped trip.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Skipped {
     /// Folder or file of the trip.
     pub source: String,
@@ -49,9 +61,9 @@ pub struct Skipped {
 }
 
 /// `summary.json`.
-#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Summary {
-    /// Trips found under LOGS.
+    /// Trips found under LOGS (in this shard, with `--shard`).
     pub trips_found: usize,
     /// Trips read and extracted.
     pub trips_read: usize,
@@ -73,21 +85,34 @@ pub struct Summary {
     pub labels_file: Option<String>,
 }
 
-enum TripResult {
-    /// Extracted; the series were moved into the spill file `spill` (`events.series` is empty).
-    Done {
-        events: TripEvents,
-        problems: Vec<String>,
-        spill: PathBuf,
-    },
-    Skipped(Skipped),
-}
+/// Name of the summary file.
+pub const SUMMARY_JSON: &str = "summary.json";
 
-fn process(index: usize, src: &TripSource, mapping: Option<&Mapping>, ctx: &Ctx, spill: &Spill) -> TripResult {
+/// The files an extract folder holds besides the manifest, each with a digest in it.
+pub const OUTPUT_FILES: [&str; 5] = [
+    events::tables::EVENTS_PARQUET,
+    events::tables::EVENTS_CSV,
+    events::tables::ONSETS_CSV,
+    events::tables::SERIES_PARQUET,
+    SUMMARY_JSON,
+];
+
+/// One trip's record, and its events with the spill file holding their series when it was extracted.
+type TripResult = (TripRecord, Option<(TripEvents, PathBuf)>);
+
+fn process(
+    index: usize,
+    src: &TripSource,
+    base: TripRecord,
+    mapping: Option<&Mapping>,
+    ctx: &Ctx,
+    spill: &Spill,
+) -> TripResult {
     let name = src.display_name();
+    let skip = |reason: String| (TripRecord { skipped: Some(reason), ..base.clone() }, None);
     let mut trip = match read_trip(src, mapping) {
         Ok(t) => t,
-        Err(e) => return TripResult::Skipped(Skipped { source: name, reason: e.to_string() }),
+        Err(e) => return skip(e.to_string()),
     };
     if trip.meta.id.is_empty() {
         trip.meta.id = name.clone();
@@ -99,11 +124,19 @@ fn process(index: usize, src: &TripSource, mapping: Option<&Mapping>, ctx: &Ctx,
             drop(trip);
             let series = std::mem::take(&mut ev.series);
             match spill.write(index, &series) {
-                Ok(path) => TripResult::Done { events: ev, problems, spill: path },
-                Err(e) => TripResult::Skipped(Skipped {
-                    source: name,
-                    reason: format!("cannot spill the event series to a temporary file: {e}"),
-                }),
+                Ok(path) => {
+                    let mut warnings = problems;
+                    warnings.extend(ev.warnings.iter().cloned());
+                    let rec = TripRecord {
+                        trip: Some(ev.trip.clone()),
+                        warnings,
+                        samples: ev.samples,
+                        default_lane: ev.default_lane,
+                        ..base
+                    };
+                    (rec, Some((ev, path)))
+                }
+                Err(e) => skip(format!("cannot spill the event series to a temporary file: {e}")),
             }
         }
         Err(e) => {
@@ -111,17 +144,8 @@ fn process(index: usize, src: &TripSource, mapping: Option<&Mapping>, ctx: &Ctx,
             if !problems.is_empty() {
                 reason.push_str(&format!(" (validation: {})", problems.join("; ")));
             }
-            TripResult::Skipped(Skipped { source: name, reason })
+            skip(reason)
         }
-    }
-}
-
-fn input_bytes(src: &TripSource) -> u64 {
-    match src {
-        TripSource::Mcap(p) => std::fs::metadata(p).map(|m| m.len()).unwrap_or(0),
-        TripSource::CsvDir(d) => std::fs::read_dir(d)
-            .map(|rd| rd.flatten().filter_map(|e| e.metadata().ok()).filter(|m| m.is_file()).map(|m| m.len()).sum())
-            .unwrap_or(0),
     }
 }
 
@@ -130,61 +154,31 @@ fn write_json_atomic(path: &Path, value: &impl Serialize) -> anyhow::Result<()> 
     super::calibrate::write_atomic(path, format!("{json}\n").as_bytes())
 }
 
-/// Run the command.
-pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
-    let started = std::time::Instant::now();
-    let (mapping, sources) = super::mapping_and_trips(&args.logs, args.mapping.as_deref())?;
-    let overrides = match &args.labels {
-        Some(p) => {
-            let text =
-                std::fs::read_to_string(p).with_context(|| format!("cannot read labels file {}", p.display()))?;
-            Some(label::parse_overrides(&text, &p.display().to_string())?)
-        }
-        None => None,
-    };
-    // Series go to spill files as each trip finishes; only event and onset rows stay in memory.
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
-    let spill = Spill::new_in(&args.out)
-        .with_context(|| format!("cannot create a temporary folder in {}", args.out.display()))?;
-    let bar = crate::progress::bar(sources.len() as u64, "extract");
-    let results: Vec<TripResult> = sources
-        .par_iter()
-        .enumerate()
-        .map(|(i, s)| {
-            let r = process(i, s, mapping.as_ref(), ctx, &spill);
-            bar.inc(1);
-            r
-        })
-        .collect();
-    bar.finish_and_clear();
-    let extracted_s = started.elapsed().as_secs_f64();
-    let bytes: u64 = sources.par_iter().map(input_bytes).sum();
-
-    let mut summary = Summary { trips_found: sources.len(), ..Default::default() };
-    let mut done = Vec::new();
-    let mut spills: Vec<(String, PathBuf)> = Vec::new();
+/// The trip part of `summary.json` from trip records in path order, resolving trip ids used twice as an unsharded
+/// run does (the first in path order is kept, later ones are skipped); `kept[i]` says whether the events of
+/// record i belong in the tables. `--strict` stops at the first problem in path order. Shared with `merge`, so
+/// a merged summary is the unsharded one.
+pub(crate) fn summarise(records: &[&TripRecord], strict: bool) -> anyhow::Result<(Summary, Vec<bool>)> {
+    let mut summary = Summary { trips_found: records.len(), ..Default::default() };
+    let mut kept = vec![false; records.len()];
     let mut seen_ids = BTreeSet::new();
-    for (src, r) in sources.iter().zip(results) {
-        match r {
-            TripResult::Skipped(s) => summary.skipped.push(s),
-            TripResult::Done { events, problems, spill: path } => {
-                if !seen_ids.insert(events.trip.clone()) {
-                    summary.skipped.push(Skipped {
-                        source: src.display_name(),
-                        reason: format!("trip id `{}` already used by an earlier trip; skipped", events.trip),
-                    });
-                    continue;
-                }
-                summary.warnings.extend(problems);
-                summary.warnings.extend(events.warnings.iter().cloned());
+    for (i, r) in records.iter().enumerate() {
+        match (&r.skipped, &r.trip) {
+            (Some(reason), _) => summary.skipped.push(Skipped { source: r.source.clone(), reason: reason.clone() }),
+            (None, Some(id)) if !seen_ids.insert(id.clone()) => summary.skipped.push(Skipped {
+                source: r.source.clone(),
+                reason: format!("trip id `{id}` already used by an earlier trip; skipped"),
+            }),
+            (None, Some(_)) => {
+                summary.warnings.extend(r.warnings.iter().cloned());
                 summary.trips_read += 1;
-                summary.samples += events.samples;
-                summary.trips_default_lane += usize::from(events.default_lane);
-                spills.push((events.trip.clone(), path));
-                done.push(events);
+                summary.samples += r.samples;
+                summary.trips_default_lane += usize::from(r.default_lane);
+                kept[i] = true;
             }
+            (None, None) => anyhow::bail!("trip {}: the record has neither a trip id nor a reason to skip", r.source),
         }
-        if ctx.strict {
+        if strict {
             if let Some(s) = summary.skipped.first() {
                 anyhow::bail!("--strict: {}", s.reason);
             }
@@ -193,17 +187,11 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
             }
         }
     }
-    let mut tables = events::merge(done);
-    if let (Some(o), Some(p)) = (&overrides, &args.labels) {
-        let w = label::apply_overrides(&mut tables, o, &p.display().to_string());
-        if ctx.strict {
-            if let Some(first) = w.first() {
-                anyhow::bail!("--strict: {first}");
-            }
-        }
-        summary.warnings.extend(w);
-        summary.labels_file = Some(p.display().to_string());
-    }
+    Ok((summary, kept))
+}
+
+/// Fills the event counts of `summary` from the final tables.
+pub(crate) fn count_events(summary: &mut Summary, tables: &crate::events::EventTables) {
     summary.events = tables.events.len();
     summary.onsets = tables.onsets.len();
     for kind in [EventKind::CarFollowing, EventKind::CutIn] {
@@ -212,11 +200,185 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
             m.insert(l.as_str().to_string(), tables.events.iter().filter(|e| e.kind == kind && e.label == l).count());
         }
     }
+}
+
+/// The outcome of an extraction with this summary: every skipped trip and warning is a warning (exit 3).
+pub(crate) fn outcome(summary: &Summary) -> Outcome {
+    let mut warnings: Vec<String> = summary.skipped.iter().map(|s| format!("skipped: {}", s.reason)).collect();
+    warnings.extend(summary.warnings.iter().cloned());
+    Outcome::from_warnings(warnings)
+}
+
+/// The manifest and summary of `out` when its manifest matches `expected` (tool, shard, LOGS, settings, and this
+/// shard's trips with their digests) and its outputs are intact; `None` means the work must be done. The listing
+/// of the other shards' trips does not matter: adding a trip elsewhere leaves this shard's tables valid. With
+/// `--strict` a folder with problems is redone (so they stop the run again).
+fn up_to_date(out: &Path, expected: &Manifest, strict: bool) -> Option<(Manifest, Summary)> {
+    let m = Manifest::read(out).ok()?;
+    let same = m.tool == expected.tool
+        && m.shard == expected.shard
+        && m.partition == expected.partition
+        && m.logs == expected.logs
+        && m.settings_sha256 == expected.settings_sha256
+        && m.inputs.len() == expected.inputs.len()
+        && m.inputs.iter().zip(&expected.inputs).all(|(a, b)| a.path == b.path && a.input == b.input);
+    if !same || !m.outputs_intact(out) {
+        return None;
+    }
+    let text = std::fs::read_to_string(out.join(SUMMARY_JSON)).ok()?;
+    let summary: Summary = serde_json::from_str(&text).ok()?;
+    if strict && (!summary.skipped.is_empty() || !summary.warnings.is_empty()) {
+        return None;
+    }
+    Some((m, summary))
+}
+
+fn read_optional(path: Option<&Path>, what: &str) -> anyhow::Result<Option<Vec<u8>>> {
+    path.map(|p| std::fs::read(p).with_context(|| format!("cannot read {what} {}", p.display()))).transpose()
+}
+
+/// Run the command.
+pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
+    let started = std::time::Instant::now();
+    let (mapping, all_sources) = super::mapping_and_trips(&args.logs, args.mapping.as_deref())?;
+    let shard = args.shard.unwrap_or(ShardSpec::WHOLE);
+    let all_keys: Vec<String> = all_sources.iter().map(|s| shard::relative_key(&args.logs, s.path())).collect();
+    let listing = Listing::of(&all_keys);
+    let (sources, keys): (Vec<TripSource>, Vec<String>) =
+        all_sources.into_iter().zip(all_keys).filter(|(_, k)| shard.contains(k)).unzip();
+    let labels_bytes = read_optional(args.labels.as_deref(), "labels file")?;
+    let overrides = match (&args.labels, &labels_bytes) {
+        (Some(p), Some(bytes)) => {
+            let text = std::str::from_utf8(bytes)
+                .with_context(|| format!("cannot read labels file {}: not UTF-8", p.display()))?;
+            Some(label::parse_overrides(text, &p.display().to_string())?)
+        }
+        _ => None,
+    };
+    let mapping_bytes = read_optional(args.mapping.as_deref(), "mapping")?;
+    let labels_name = args.labels.as_ref().map(|p| p.display().to_string());
+    let settings_sha256 = shard::settings_digest(
+        &ctx.config,
+        mapping_bytes.as_deref(),
+        labels_name.as_deref().zip(labels_bytes.as_deref()),
+    )?;
+    // Content digests first: they decide whether the folder is up to date, and go into the manifest.
+    let inputs: Vec<TripRecord> = sources
+        .par_iter()
+        .zip(keys.par_iter())
+        .map(|(src, key)| TripRecord {
+            path: key.clone(),
+            source: src.display_name(),
+            input: shard::digest_trip(src)
+                .unwrap_or_else(|e| Digest256 { bytes: 0, sha256: format!("unreadable: {e}") }),
+            trip: None,
+            skipped: None,
+            warnings: Vec::new(),
+            samples: 0,
+            default_lane: false,
+        })
+        .collect();
+    let mut manifest = Manifest {
+        format: shard::MANIFEST_FORMAT.to_string(),
+        tool: shard::tool_version(),
+        shard,
+        partition: shard::PARTITION_RULE.to_string(),
+        logs: args.logs.display().to_string(),
+        listing,
+        settings_sha256,
+        inputs,
+        labels_unused: Vec::new(),
+        outputs: BTreeMap::new(),
+    };
+    if !args.force
+        && let Some((mut old, summary)) = up_to_date(&args.out, &manifest, ctx.strict)
+    {
+        let path = args.out.join(shard::MANIFEST_JSON);
+        println!(
+            "up to date: {} matches the {} trip(s) of shard {shard}, the settings and the tool; nothing redone \
+             (--force redoes it)",
+            path.display(),
+            manifest.inputs.len()
+        );
+        if old.listing != manifest.listing {
+            // Trips were added or removed in other shards: record the new listing so `merge` sees one set.
+            println!("  trips under LOGS: {} (was {}); listing updated", manifest.listing.trips, old.listing.trips);
+            old.listing = manifest.listing;
+            super::calibrate::write_atomic(&path, old.to_json()?.as_bytes())?;
+        }
+        print_summary(&summary, &args.out);
+        return Ok(outcome(&summary));
+    }
+
+    // Series go to spill files as each trip finishes; only event and onset rows stay in memory.
+    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
+    let manifest_path = args.out.join(shard::MANIFEST_JSON);
+    match std::fs::remove_file(&manifest_path) {
+        Ok(()) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+        Err(e) => return Err(e).with_context(|| format!("cannot remove the old {}", manifest_path.display())),
+    }
+    let spill = Spill::new_in(&args.out)
+        .with_context(|| format!("cannot create a temporary folder in {}", args.out.display()))?;
+    let bar = crate::progress::bar(sources.len() as u64, "extract");
+    let results: Vec<TripResult> = sources
+        .par_iter()
+        .zip(manifest.inputs.par_iter())
+        .enumerate()
+        .map(|(i, (s, base))| {
+            let r = process(i, s, base.clone(), mapping.as_ref(), ctx, &spill);
+            bar.inc(1);
+            r
+        })
+        .collect();
+    bar.finish_and_clear();
+    let extracted_s = started.elapsed().as_secs_f64();
+    let bytes: u64 = results.iter().map(|(r, _)| r.input.bytes).sum();
+
+    let records: Vec<&TripRecord> = results.iter().map(|(r, _)| r).collect();
+    let (mut summary, kept) = summarise(&records, ctx.strict)?;
+    let mut done = Vec::new();
+    let mut spills: Vec<(String, PathBuf)> = Vec::new();
+    let mut new_inputs = Vec::with_capacity(results.len());
+    for ((rec, res), keep) in results.into_iter().zip(kept) {
+        if keep && let Some((events, path)) = res {
+            spills.push((events.trip.clone(), path));
+            done.push(events);
+        }
+        new_inputs.push(rec);
+    }
+    manifest.inputs = new_inputs;
+    let mut tables = events::merge(done);
+    if let (Some(o), Some(p)) = (&overrides, &args.labels) {
+        let w = label::apply_overrides(&mut tables, o, &p.display().to_string());
+        if ctx.strict
+            && let Some(first) = w.first()
+        {
+            anyhow::bail!("--strict: {first}");
+        }
+        let present: BTreeSet<(&str, u32)> = tables.events.iter().map(|e| (e.trip.as_str(), e.event_id)).collect();
+        let unused: Vec<&(String, u32)> = o.keys().filter(|(t, id)| !present.contains(&(t.as_str(), *id))).collect();
+        if unused.len() == w.len() {
+            manifest.labels_unused = unused
+                .into_iter()
+                .zip(&w)
+                .map(|((trip, event_id), warning)| UnusedOverride {
+                    trip: trip.clone(),
+                    event_id: *event_id,
+                    warning: warning.clone(),
+                })
+                .collect();
+        }
+        summary.warnings.extend(w);
+        summary.labels_file = Some(p.display().to_string());
+    }
+    count_events(&mut summary, &tables);
     events::tables::write_event_rows(&args.out, &tables)
         .with_context(|| format!("cannot write event tables into {}", args.out.display()))?;
     write_series(&args.out, spills)?;
     drop(spill);
-    write_json_atomic(&args.out.join("summary.json"), &summary)?;
+    write_json_atomic(&args.out.join(SUMMARY_JSON), &summary)?;
+    write_manifest(&args.out, &mut manifest)?;
 
     let secs = started.elapsed().as_secs_f64().max(1e-9);
     if ctx.verbose > 0 {
@@ -228,17 +390,24 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     }
     print_summary(&summary, &args.out);
     println!(
-        "throughput: {:.0} samples/s, {:.1} MB/s ({} samples, {:.1} MB in {:.2} s, {} threads)",
+        "throughput: {:.0} samples/s, {:.1} MB/s ({} samples, {:.1} MB in {:.2} s, {} threads{})",
         summary.samples as f64 / secs,
         bytes as f64 / 1e6 / secs,
         summary.samples,
         bytes as f64 / 1e6,
         secs,
-        ctx.jobs
+        ctx.jobs,
+        if shard == ShardSpec::WHOLE { String::new() } else { format!(", shard {shard}") }
     );
-    let mut warnings: Vec<String> = summary.skipped.iter().map(|s| format!("skipped: {}", s.reason)).collect();
-    warnings.extend(summary.warnings.iter().cloned());
-    Ok(Outcome::from_warnings(warnings))
+    Ok(outcome(&summary))
+}
+
+/// Digests the outputs into `manifest` and writes it (atomically, last: it marks the folder complete).
+pub(crate) fn write_manifest(out: &Path, manifest: &mut Manifest) -> anyhow::Result<()> {
+    manifest.outputs = shard::digest_outputs(out, &OUTPUT_FILES)
+        .with_context(|| format!("cannot hash the outputs in {}", out.display()))?;
+    let json = manifest.to_json()?;
+    super::calibrate::write_atomic(&out.join(shard::MANIFEST_JSON), json.as_bytes())
 }
 
 /// Streams the spilled series into `series.parquet` in (trip, event_id) order — the order of the event rows.
@@ -257,7 +426,7 @@ fn write_series(out: &Path, mut spills: Vec<(String, PathBuf)>) -> anyhow::Resul
     w.finish().with_context(|| format!("cannot write {}", out.join(events::tables::SERIES_PARQUET).display()))
 }
 
-fn print_summary(s: &Summary, out: &Path) {
+pub(crate) fn print_summary(s: &Summary, out: &Path) {
     println!("trips: {} found, {} read, {} skipped", s.trips_found, s.trips_read, s.skipped.len());
     for k in &s.skipped {
         println!("  skipped {}: {}", k.source, k.reason);
@@ -270,5 +439,8 @@ fn print_summary(s: &Summary, out: &Path) {
         let parts: Vec<String> = m.iter().map(|(l, n)| format!("{l} {n}")).collect();
         println!("  {kind}: {}", parts.join(", "));
     }
-    println!("wrote {}/{{events.parquet,events.csv,onsets.csv,series.parquet,summary.json}}", out.display());
+    println!(
+        "wrote {}/{{events.parquet,events.csv,onsets.csv,series.parquet,summary.json,manifest.json}}",
+        out.display()
+    );
 }

@@ -4,6 +4,7 @@
 pub mod calibrate;
 pub mod extract;
 pub mod import;
+pub mod merge;
 pub mod replay;
 pub mod roc;
 pub mod run;

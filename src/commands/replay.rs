@@ -22,8 +22,10 @@ use std::path::{Path, PathBuf};
 /// Arguments of `ndrisk replay`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Folder written by `ndrisk extract` (events.parquet, series.parquet, …).
-    pub events_dir: PathBuf,
+    /// Folder written by `ndrisk extract` (events.parquet, series.parquet, …), or the N folders of
+    /// `extract --shard I/N`.
+    #[arg(required = true, num_args = 1..)]
+    pub events_dir: Vec<PathBuf>,
     /// Calibration TOML (from `ndrisk calibrate`, or fixtures/calibration/paper.toml).
     #[arg(long)]
     pub calibration: PathBuf,
@@ -78,8 +80,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     settings.check().map_err(|e| UsageError(e.to_string()))?;
     let variants = parse_variants(&args.variants)?;
     let cal = takeover::Calibration::load(&args.calibration)?;
-    let tables = crate::events::tables::read_tables(&args.events_dir)
-        .with_context(|| format!("cannot read event tables in {}", args.events_dir.display()))?;
+    let (tables, input) = super::merge::read_event_dirs(&args.events_dir)?;
     let factory = replay::system::factory(&cal, &settings)
         .with_context(|| format!("cannot build the takeover controller from {}", args.calibration.display()))?;
 
@@ -89,7 +90,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     if ctx.strict
         && let Some((trip, ev, why)) = result.skipped.first()
     {
-        anyhow::bail!("{}: trip {trip} event {ev}: {why}", args.events_dir.display());
+        anyhow::bail!("{input}: trip {trip} event {ev}: {why}");
     }
     let summ = replay::summarise(&result.rows, &result.skipped, &variants);
 
@@ -97,7 +98,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     write_atomic(&args.out.join("replay.csv"), summary::to_csv(&result.rows).as_bytes())?;
     let file = SummaryFile {
         tool: format!("ndrisk {}", env!("CARGO_PKG_VERSION")),
-        events_dir: args.events_dir.display().to_string(),
+        events_dir: input.clone(),
         calibration: args.calibration.display().to_string(),
         settings: &settings,
         summary: &summ,
@@ -123,7 +124,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         result
             .skipped
             .iter()
-            .map(|(trip, ev, why)| format!("{}: trip {trip} event {ev} skipped: {why}", args.events_dir.display()))
+            .map(|(trip, ev, why)| format!("{input}: trip {trip} event {ev} skipped: {why}"))
             .collect(),
     ))
 }

@@ -18,8 +18,9 @@ pub const ROC_SUMMARY: &str = "roc_summary.json";
 /// Arguments of `ndrisk roc`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Folder written by `ndrisk extract`.
-    pub events_dir: PathBuf,
+    /// Folder written by `ndrisk extract`, or the N folders of `extract --shard I/N`.
+    #[arg(required = true, num_args = 1..)]
+    pub events_dir: Vec<PathBuf>,
     /// Calibration TOML (default: the paper's values).
     #[arg(long)]
     pub calibration: Option<PathBuf>,
@@ -34,10 +35,9 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         Some(p) => (Calibration::load(p)?, p.display().to_string()),
         None => (Calibration::paper(), "paper".to_string()),
     };
-    let tables = crate::events::tables::read_tables(&args.events_dir)
-        .with_context(|| format!("cannot read event tables in {}", args.events_dir.display()))?;
+    let (tables, input) = super::merge::read_event_dirs(&args.events_dir)?;
     let report = crate::roc::roc(&tables, &cal, &source, &ctx.config.roc)
-        .with_context(|| format!("cannot compute the ROC from {}", args.events_dir.display()))?;
+        .with_context(|| format!("cannot compute the ROC from {input}"))?;
     super::calibrate::write_atomic(&args.out.join(ROC_CSV), crate::roc::to_csv(&report.rows).as_bytes())?;
     let mut json = serde_json::to_string_pretty(&report.summary).context("cannot serialise the ROC summary")?;
     json.push('\n');
@@ -46,15 +46,13 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let mut warnings = Vec::new();
     if s.counts.without_series > 0 {
         warnings.push(format!(
-            "{}: {} car-following events have no series and were left out of the ROC",
-            args.events_dir.display(),
+            "{input}: {} car-following events have no series and were left out of the ROC",
             s.counts.without_series
         ));
     }
     if s.counts.dangerous_without_onset > 0 {
         warnings.push(format!(
-            "{}: {} dangerous car-following events have no braking onset and were left out of the ROC",
-            args.events_dir.display(),
+            "{input}: {} dangerous car-following events have no braking onset and were left out of the ROC",
             s.counts.dangerous_without_onset
         ));
     }

@@ -161,6 +161,8 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         out: events_dir.clone(),
         labels: args.labels.clone(),
         mapping: args.mapping.clone(),
+        shard: None,
+        force: false,
     };
     match commands::extract::run(ctx, ex_args).with_context(|| format!("extract {} failed", logs.display()))? {
         Outcome::Success => {}
@@ -179,7 +181,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let cal_ok = stage("calibrate", &mut stages, &mut warnings, "calibration.toml", || {
         commands::calibrate::run(
             ctx,
-            commands::calibrate::Args { events_dir: events_dir.clone(), out: cal_path.clone(), report: None },
+            commands::calibrate::Args { events_dir: vec![events_dir.clone()], out: cal_path.clone(), report: None },
         )
     });
     let cal_report: Option<crate::calibrate::CalibrationReport> = if cal_ok {
@@ -211,7 +213,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         commands::roc::run(
             ctx,
             commands::roc::Args {
-                events_dir: events_dir.clone(),
+                events_dir: vec![events_dir.clone()],
                 calibration: Some(cal_file.clone()),
                 out: out.clone(),
             },
@@ -251,7 +253,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
             commands::replay::run(
                 ctx,
                 commands::replay::Args {
-                    events_dir: events_dir.clone(),
+                    events_dir: vec![events_dir.clone()],
                     calibration: cal_file.clone(),
                     out: replay_dir.clone(),
                     variants: vec![],

@@ -372,14 +372,21 @@ fn read_events(path: &Path) -> Result<Vec<Event>, TablesError> {
 
 fn read_series(path: &Path) -> Result<Vec<EventSeries>, TablesError> {
     let df = read_parquet(path)?;
-    let trip = strs(&df, "trip", path)?;
-    let id = ints(&df, "event_id", path)?;
+    let mut out: Vec<EventSeries> = Vec::new();
+    append_series_rows(&df, path, &mut out)?;
+    Ok(out)
+}
+
+/// Appends the rows of a `series.parquet` frame to `out`, continuing the last series when the first rows belong to
+/// it (a series split across row groups).
+fn append_series_rows(df: &DataFrame, path: &Path, out: &mut Vec<EventSeries>) -> Result<(), TablesError> {
+    let trip = strs(df, "trip", path)?;
+    let id = ints(df, "event_id", path)?;
     let names = ["t", "v_host", "a_host", "v_target", "gap", "ittc", "tm", "thw", "dy"];
     let mut cols = Vec::with_capacity(names.len());
     for n in names {
-        cols.push(f64s(&df, n, path)?);
+        cols.push(f64s(df, n, path)?);
     }
-    let mut out: Vec<EventSeries> = Vec::new();
     for r in 0..df.height() {
         let tr = need(trip[r].clone(), path, "trip", r)?;
         let ev = u32::try_from(need(id[r], path, "event_id", r)?)
@@ -400,7 +407,60 @@ fn read_series(path: &Path) -> Result<Vec<EventSeries>, TablesError> {
         s.thw.push(v(7));
         s.dy.push(v(8));
     }
-    Ok(out)
+    Ok(())
+}
+
+/// Reads `dir/series.parquet` one row group at a time and hands out its series in file order, so memory stays at
+/// about one row group ([`SERIES_BATCH_ROWS`] rows) whatever the file size (used by `ndrisk merge`).
+pub struct SeriesReader {
+    path: PathBuf,
+    metadata: polars::io::parquet::metadata::FileMetadataRef,
+    group_rows: Vec<usize>,
+    next_group: usize,
+    offset: usize,
+    buffered: std::collections::VecDeque<EventSeries>,
+}
+
+impl std::fmt::Debug for SeriesReader {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SeriesReader").field("path", &self.path).field("next_group", &self.next_group).finish()
+    }
+}
+
+impl SeriesReader {
+    /// Opens `dir/series.parquet` and reads its footer.
+    pub fn open(dir: &Path) -> Result<Self, TablesError> {
+        let path = dir.join(SERIES_PARQUET);
+        let f = std::fs::File::open(&path).map_err(io(&path))?;
+        let mut r = ParquetReader::new(f);
+        let metadata = r.get_metadata().map_err(|e| fmt_err(&path, e))?.clone();
+        let group_rows = metadata.row_groups.iter().map(|g| g.num_rows()).collect();
+        Ok(Self { path, metadata, group_rows, next_group: 0, offset: 0, buffered: Default::default() })
+    }
+
+    fn read_group(&mut self) -> Result<(), TablesError> {
+        let rows = self.group_rows[self.next_group];
+        let f = std::fs::File::open(&self.path).map_err(io(&self.path))?;
+        let mut r = ParquetReader::new(f).with_slice(Some((self.offset, rows)));
+        r.set_metadata(self.metadata.clone());
+        let df = r.finish().map_err(|e| fmt_err(&self.path, e))?;
+        self.next_group += 1;
+        self.offset += rows;
+        let mut v: Vec<EventSeries> = self.buffered.drain(..).collect();
+        append_series_rows(&df, &self.path, &mut v)?;
+        self.buffered = v.into();
+        Ok(())
+    }
+
+    /// The next series, or `None` at the end of the file.
+    pub fn next_series(&mut self) -> Result<Option<EventSeries>, TablesError> {
+        // The last buffered series may continue in the next row group: hand it out only when a later one (or the
+        // end of the file) shows it is complete.
+        while self.buffered.len() < 2 && self.next_group < self.group_rows.len() {
+            self.read_group()?;
+        }
+        Ok(self.buffered.pop_front())
+    }
 }
 
 fn read_onsets(path: &Path) -> Result<Vec<Onset>, TablesError> {
@@ -410,6 +470,15 @@ fn read_onsets(path: &Path) -> Result<Vec<Onset>, TablesError> {
         out.push(rec.map_err(|e| fmt_err(path, format!("row {}: {e}", row + 1)))?);
     }
     Ok(out)
+}
+
+/// Read the event and onset rows `write_tables` wrote (`series` stays empty; see [`SeriesReader`]).
+pub fn read_event_rows(dir: &Path) -> Result<EventTables, TablesError> {
+    Ok(EventTables {
+        events: read_events(&dir.join(EVENTS_PARQUET))?,
+        onsets: read_onsets(&dir.join(ONSETS_CSV))?,
+        series: Vec::new(),
+    })
 }
 
 /// Read the tables `write_tables` wrote (events and series from parquet, onsets from CSV).
@@ -586,5 +655,45 @@ mod tests {
         assert_eq!(on.trim(), ONSET_COLUMNS.join(","));
         let back = read_tables(dir.path());
         assert!(back.is_ok_and(|b| b.events.is_empty() && b.series.is_empty()));
+    }
+
+    #[test]
+    fn series_reader_streams_across_row_groups() {
+        let Ok(dir) = tempfile::tempdir() else { panic!("no temp dir") };
+        let series: Vec<EventSeries> = (0..9u32)
+            .map(|i| {
+                let n = 1 + (i as usize * 5) % 7;
+                let v = |k: f64| (0..n).map(|j| j as f64 * k + f64::from(i)).collect::<Vec<_>>();
+                EventSeries {
+                    trip: format!("t{}", i / 4),
+                    event_id: i,
+                    t: v(0.1),
+                    v_host: v(1.0),
+                    a_host: v(-0.5),
+                    v_target: vec![f64::NAN; n],
+                    gap: v(2.0),
+                    ittc: v(0.01),
+                    tm: vec![f64::INFINITY; n],
+                    thw: v(0.3),
+                    dy: v(-0.2),
+                }
+            })
+            .collect();
+        // Row groups of ~4 rows: most series end in a group of their own, some groups hold several.
+        let Ok(mut w) = SeriesWriter::with_batch_rows(dir.path(), 4) else { panic!("writer") };
+        for s in &series {
+            assert!(w.push(s.clone()).is_ok());
+        }
+        assert!(w.finish().is_ok());
+        let Ok(mut r) = SeriesReader::open(dir.path()) else { panic!("reader") };
+        let mut back = Vec::new();
+        while let Ok(Some(s)) = r.next_series() {
+            back.push(s);
+        }
+        let bits = |v: &[EventSeries]| {
+            v.iter().map(|s| (s.trip.clone(), s.event_id, s.t.clone(), s.v_target.len())).collect::<Vec<_>>()
+        };
+        assert_eq!(bits(&back), bits(&series));
+        assert!(r.group_rows.len() > 2, "{:?}", r.group_rows);
     }
 }

@@ -6,6 +6,7 @@ mod extract;
 mod import;
 mod replay;
 mod run;
+mod scale;
 mod synth;
 mod validate;
 
