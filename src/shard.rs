@@ -568,4 +568,40 @@ mod tests {
         other.1.listing.trips = 4;
         assert!(check_set(&[s0, other]).unwrap_err().to_string().contains("trips found under LOGS"));
     }
+
+    #[test]
+    fn schema_names_every_key_of_the_manifest() {
+        let schema: serde_json::Value =
+            serde_json::from_str(include_str!("../data-schema/extract-manifest.schema.json")).unwrap();
+        let mut m = manifest(0, 1, &["a"]);
+        m.labels_unused.push(UnusedOverride { trip: "a".into(), event_id: 1, warning: "w".into() });
+        m.outputs.insert("events.csv".into(), Digest256 { bytes: 1, sha256: "x".into() });
+        let v = serde_json::to_value(&m).unwrap();
+        let keys = |o: &serde_json::Value| {
+            let mut k: Vec<String> = o.as_object().unwrap().keys().cloned().collect();
+            k.sort();
+            k
+        };
+        let props = |s: &serde_json::Value| keys(&s["properties"]);
+        let req = |s: &serde_json::Value| {
+            let mut r: Vec<String> =
+                s["required"].as_array().unwrap().iter().map(|x| x.as_str().unwrap().to_string()).collect();
+            r.sort();
+            r
+        };
+        let p = &schema["properties"];
+        assert_eq!(keys(&v), props(&schema));
+        assert_eq!(keys(&v), req(&schema));
+        for (field, sch) in [
+            (&v["shard"], &p["shard"]),
+            (&v["listing"], &p["listing"]),
+            (&v["inputs"][0], &p["inputs"]["items"]),
+            (&v["labels_unused"][0], &p["labels_unused"]["items"]),
+            (&v["inputs"][0]["input"], &schema["$defs"]["digest"]),
+        ] {
+            assert_eq!(keys(field), props(sch));
+            assert_eq!(keys(field), req(sch));
+        }
+        assert_eq!(p["format"]["const"], MANIFEST_FORMAT);
+    }
 }

@@ -37,10 +37,7 @@ fn dataset(root: &Path) -> PathBuf {
 }
 
 fn extract(logs: &Path, out: &Path, extra: &[&str]) -> String {
-    let mut a = vec!["extract", &s(logs) as &str, "--out", &s(out) as &str, "--jobs", "2"]
-        .into_iter()
-        .map(String::from)
-        .collect::<Vec<_>>();
+    let mut a = vec!["extract".to_string(), s(logs), "--out".into(), s(out), "--jobs".into(), "2".into()];
     a.extend(extra.iter().map(|x| x.to_string()));
     let refs: Vec<&str> = a.iter().map(String::as_str).collect();
     let o = ndrisk(&refs);
