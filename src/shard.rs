@@ -167,7 +167,12 @@ pub struct Digest256 {
 }
 
 fn hex(d: &[u8]) -> String {
-    d.iter().map(|b| format!("{b:02x}")).collect()
+    use std::fmt::Write;
+    let mut s = String::with_capacity(d.len() * 2);
+    for b in d {
+        let _ = write!(s, "{b:02x}");
+    }
+    s
 }
 
 fn hash_reader(h: &mut Sha256, path: &Path) -> Result<u64, ShardError> {

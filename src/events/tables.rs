@@ -377,36 +377,63 @@ fn read_series(path: &Path) -> Result<Vec<EventSeries>, TablesError> {
     Ok(out)
 }
 
+/// A float column as values, nulls as NaN (one copy when the column has no nulls).
+fn f64_values(df: &DataFrame, name: &str, path: &Path) -> Result<Vec<f64>, TablesError> {
+    let c = df.column(name).map_err(|e| fmt_err(path, e))?;
+    let c = c.cast(&DataType::Float64).map_err(|e| fmt_err(path, format!("column `{name}`: {e}")))?;
+    let ca = c.f64().map_err(|e| fmt_err(path, e))?.rechunk();
+    match ca.cont_slice() {
+        Ok(v) => Ok(v.to_vec()),
+        Err(_) => Ok(ca.iter().map(|v| v.unwrap_or(f64::NAN)).collect()),
+    }
+}
+
+/// Appends rows `a..b` of the nine value columns to the last series of `out`.
+fn extend_last(out: &mut [EventSeries], cols: &[Vec<f64>], a: usize, b: usize) {
+    let Some(s) = out.last_mut() else { return };
+    for (dst, src) in [
+        &mut s.t,
+        &mut s.v_host,
+        &mut s.a_host,
+        &mut s.v_target,
+        &mut s.gap,
+        &mut s.ittc,
+        &mut s.tm,
+        &mut s.thw,
+        &mut s.dy,
+    ]
+    .into_iter()
+    .zip(cols)
+    {
+        dst.extend_from_slice(&src[a..b]);
+    }
+}
+
 /// Appends the rows of a `series.parquet` frame to `out`, continuing the last series when the first rows belong to
-/// it (a series split across row groups).
+/// it (a series split across row groups). Columns are copied in runs of one series, not row by row.
 fn append_series_rows(df: &DataFrame, path: &Path, out: &mut Vec<EventSeries>) -> Result<(), TablesError> {
-    let trip = strs(df, "trip", path)?;
-    let id = ints(df, "event_id", path)?;
+    let trip = df.column("trip").map_err(|e| fmt_err(path, e))?;
+    let trip = trip.str().map_err(|e| fmt_err(path, format!("column `trip`: {e}")))?;
+    let id = df.column("event_id").map_err(|e| fmt_err(path, e))?;
+    let id = id.cast(&DataType::Int64).map_err(|e| fmt_err(path, format!("column `event_id`: {e}")))?;
+    let id = id.i64().map_err(|e| fmt_err(path, e))?;
     let names = ["t", "v_host", "a_host", "v_target", "gap", "ittc", "tm", "thw", "dy"];
     let mut cols = Vec::with_capacity(names.len());
     for n in names {
-        cols.push(f64s(df, n, path)?);
+        cols.push(f64_values(df, n, path)?);
     }
-    for r in 0..df.height() {
-        let tr = need(trip[r].clone(), path, "trip", r)?;
-        let ev = u32::try_from(need(id[r], path, "event_id", r)?)
+    let mut start = 0usize;
+    for (r, (tr, ev)) in trip.iter().zip(id.iter()).enumerate() {
+        let tr = need(tr, path, "trip", r)?;
+        let ev = u32::try_from(need(ev, path, "event_id", r)?)
             .map_err(|_| fmt_err(path, format!("column `event_id`, row {r}: out of range")))?;
-        let start_new = out.last().is_none_or(|s| s.trip != tr || s.event_id != ev);
-        if start_new {
-            out.push(EventSeries { trip: tr, event_id: ev, ..Default::default() });
+        if !out.last().is_some_and(|s| s.trip == tr && s.event_id == ev) {
+            extend_last(out, &cols, start, r);
+            start = r;
+            out.push(EventSeries { trip: tr.to_string(), event_id: ev, ..Default::default() });
         }
-        let Some(s) = out.last_mut() else { continue };
-        let v = |c: usize| cols[c][r].unwrap_or(f64::NAN);
-        s.t.push(v(0));
-        s.v_host.push(v(1));
-        s.a_host.push(v(2));
-        s.v_target.push(v(3));
-        s.gap.push(v(4));
-        s.ittc.push(v(5));
-        s.tm.push(v(6));
-        s.thw.push(v(7));
-        s.dy.push(v(8));
     }
+    extend_last(out, &cols, start, df.height());
     Ok(())
 }
 
