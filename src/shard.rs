@@ -488,8 +488,12 @@ mod tests {
 
     #[test]
     fn partition_is_stable_and_spread() {
-        // Fixed values: the rule must never change silently (docs/scale.md quotes it).
+        // Fixed values (computed independently with Python's hashlib): the rule must never change silently, or
+        // existing shard folders would no longer merge (docs/scale.md quotes it).
         assert_eq!(shard_of("trip_0000", 1), 0);
+        assert_eq!([shard_of("trip_0000", 4), shard_of("trip_0000", 3), shard_of("trip_0000", 1000)], [0, 1, 296]);
+        assert_eq!([shard_of("fleet/car1/trip_0042", 4), shard_of("fleet/car1/trip_0042", 1000)], [2, 894]);
+        assert_eq!([shard_of("a/b.mcap", 4), shard_of("a/b.mcap", 3), shard_of("a/b.mcap", 1000)], [3, 0, 351]);
         let keys: Vec<String> = (0..400).map(|i| format!("fleet/car{}/trip_{i:04}", i % 7)).collect();
         let mut counts = [0usize; 4];
         for k in &keys {
