@@ -7,6 +7,7 @@ mod hostile;
 mod import;
 mod replay;
 mod run;
+mod scale;
 mod synth;
 mod validate;
 
