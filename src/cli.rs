@@ -21,7 +21,7 @@ pub struct Cli {
     /// Stop at the first problem instead of skipping the trip (exit 1).
     #[arg(long, global = true)]
     pub strict: bool,
-    /// Pipeline settings TOML (defaults are SPEC's; every key is documented in docs/; checked at load, see docs/reliability.md).
+    /// Pipeline settings TOML (every key and default is documented in docs/; checked at load, see docs/reliability.md).
     #[arg(long, global = true)]
     pub config: Option<PathBuf>,
     /// The command.

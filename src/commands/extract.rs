@@ -238,6 +238,7 @@ fn read_optional(path: Option<&Path>, what: &str) -> anyhow::Result<Option<Vec<u
 }
 
 /// Run the command.
+#[allow(clippy::too_many_lines)] // to be split into named phases with `run` (issue 16)
 pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let started = std::time::Instant::now();
     let (mapping, all_sources, not_searched) =

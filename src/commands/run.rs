@@ -382,7 +382,7 @@ fn html_summary(
         })
         .unwrap_or_default();
     html::RunSummary {
-        input: shown_path(&logs),
+        input: shown_path(logs),
         tool: format!("ndrisk {}", env!("CARGO_PKG_VERSION")),
         trips_ok: ex.get("trips_read").and_then(|v| v.as_u64()).unwrap_or(0) as usize,
         skipped,

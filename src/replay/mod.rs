@@ -465,7 +465,8 @@ mod tests {
         let set = ReplaySettings::default();
         let f = system::factory(&cal, &set).unwrap();
         type Series = crate::events::model::EventSeries;
-        let cases: [(&str, fn(&mut Series)); 9] = [
+        type Case = (&'static str, fn(&mut Series));
+        let cases: [Case; 9] = [
             ("a_host NaN", |s| s.a_host.iter_mut().for_each(|a| *a = f64::NAN)),
             ("a_host inf", |s| s.a_host[3] = f64::INFINITY),
             ("v_target huge", |s| s.v_target.iter_mut().for_each(|v| *v = 1e300)),

@@ -222,7 +222,7 @@ impl SceneDomain {
             // (ittc·D)² ≤ 2·ao·(D − go): D between the roots of ittc²·D² − 2·ao·D + 2·ao·go.
             let (i2, ao, go) = (ittc * ittc, self.opening_accel, self.opening_gap);
             let disc = ao * ao - 2.0 * i2 * ao * go;
-            if !(ao > 0.0) || disc < 0.0 {
+            if ao.is_nan() || ao <= 0.0 || disc < 0.0 {
                 return None;
             }
             let r = disc.sqrt();
@@ -315,6 +315,9 @@ pub struct ScenePopulation {
 
 impl ScenePopulation {
     /// Fit the population; `None` when no scene is reachable.
+    // One iterative fit on a flattened (v, c, TM) grid: its steps share a dozen local arrays and index them by
+    // (iv, ic, it), so the loops index rather than zip, and splitting it would pass all of them around.
+    #[allow(clippy::too_many_lines, clippy::needless_range_loop)]
     pub fn fit(s: &OnsetSettings, domain: &SceneDomain) -> Option<Self> {
         let [nv, nc, nt] = s.fit_bins.map(|b| b.max(2));
         let (cd, td) = (s.ittc_intercept(), s.tm());
@@ -341,7 +344,7 @@ impl ScenePopulation {
             }
         }
         let reachable_share = fr.iter().sum::<f64>() / fr.len() as f64;
-        if !(reachable_share > 0.0) {
+        if reachable_share.is_nan() || reachable_share <= 0.0 {
             return None;
         }
         // Cell means of c and TM (16 points per cell in u), centred on the target means.

@@ -266,15 +266,17 @@ fn paper_population_at_scale_comes_back_through_extract_and_calibrate() {
     // docs/synth.md lists a sweep over seeds.
     use rayon::prelude::*;
     let k = E2E_SCALE;
-    let mut s = SynthSettings::default();
-    s.paper_mix = Mix {
-        dangerous_following: Mix::paper().scaled(k).dangerous_following,
-        normal_following: 8,
-        moderate_following: 0,
-        dangerous_cut_in: 4,
-        normal_cut_in: 4,
-        adas: 2,
-        long_following: 0,
+    let s = SynthSettings {
+        paper_mix: Mix {
+            dangerous_following: Mix::paper().scaled(k).dangerous_following,
+            normal_following: 8,
+            moderate_following: 0,
+            dangerous_cut_in: 4,
+            normal_cut_in: 4,
+            adas: 2,
+            long_following: 0,
+        },
+        ..SynthSettings::default()
     };
     let trips = 6;
     let seed = 1;

@@ -625,6 +625,9 @@ pub(super) fn scene_domain(s: &SynthSettings) -> SceneDomain {
 /// and after onset the driver brakes hard. The scene is drawn once: histories and the braking after onset are
 /// retried (up to `history_tries`) for the same scene, so the retries do not reshape the drawn population; the
 /// scene is given up only when all of them fail (`build_world` counts that in `rejected_draws`).
+// The history before onset and the braking after it are one retry loop over the same scene (docs/synth.md):
+// its steps share the scene, the lead curve and the driver, so it stays one function.
+#[allow(clippy::too_many_lines)]
 fn build_dangerous_cf<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, _rejected: &mut usize) -> Result<Seg, Reject> {
     let dt = s.dt_s;
     let w = s.lane_width_m;

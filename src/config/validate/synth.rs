@@ -12,6 +12,14 @@ const MAX_PER_S: f64 = 100.0;
 const MAX_TARGETS: usize = 1_000;
 
 pub(super) fn synth(cfg: &PipelineConfig, c: &mut Check) {
+    synth_scenes(cfg, c);
+    synth_cut_in_and_driver(cfg, c);
+    synth_traffic_and_episodes(cfg, c);
+    synth_sensor_and_mix(cfg, c);
+}
+
+/// Time step, labels, the onset scene and dangerous following.
+fn synth_scenes(cfg: &PipelineConfig, c: &mut Check) {
     let s = &cfg.synth;
     c.within("synth.dt_s", s.dt_s, MIN_SYNTH_DT_S, 1.0);
     c.pos("synth.lane_width_m", s.lane_width_m);
@@ -56,7 +64,11 @@ pub(super) fn synth(cfg: &PipelineConfig, c: &mut Check) {
     c.pos("synth.dangerous.driver_peak_decel_limit_mps2", d.driver_peak_decel_limit_mps2);
     c.nonneg("synth.dangerous.min_history_gap_m", d.min_history_gap_m);
     c.count("synth.dangerous.history_tries", d.history_tries, 1, MAX_TRIES);
+}
 
+/// Cut-ins and the driver model.
+fn synth_cut_in_and_driver(cfg: &PipelineConfig, c: &mut Check) {
+    let s = &cfg.synth;
     let ci = &s.cut_in;
     c.range("synth.cut_in.ego_speed_mps", ci.ego_speed_mps, Check::pos);
     c.range("synth.cut_in.dangerous_gap_m", ci.dangerous_gap_m, Check::pos);
@@ -93,7 +105,11 @@ pub(super) fn synth(cfg: &PipelineConfig, c: &mut Check) {
     ] {
         c.nonneg(&format!("synth.driver.{k}"), v);
     }
+}
 
+/// Traffic, episode timing and long following.
+fn synth_traffic_and_episodes(cfg: &PipelineConfig, c: &mut Check) {
+    let s = &cfg.synth;
     let t = &s.traffic;
     c.frac("synth.traffic.truck_share", t.truck_share);
     c.nonneg("synth.traffic.lead_gentle_accel_mps2", t.lead_gentle_accel_mps2);
@@ -129,7 +145,11 @@ pub(super) fn synth(cfg: &PipelineConfig, c: &mut Check) {
     ] {
         c.range(&format!("synth.long_following.{k}"), r, Check::pos);
     }
+}
 
+/// Sensor model and the episode mixes.
+fn synth_sensor_and_mix(cfg: &PipelineConfig, c: &mut Check) {
+    let s = &cfg.synth;
     let se = &s.sensor;
     let rate = |c: &mut Check, k: &str, v: f64| c.within(k, v, f64::MIN_POSITIVE, MAX_RATE_HZ);
     c.range("synth.sensor.ego_rate_hz", se.ego_rate_hz, rate);
