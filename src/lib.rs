@@ -15,6 +15,7 @@ pub mod error;
 pub mod events;
 pub mod import;
 pub mod log;
+pub mod output_set;
 pub mod progress;
 pub mod replay;
 pub mod report;

@@ -22,6 +22,7 @@ use crate::events::spill::Spill;
 use crate::events::{self, EventKind, Label, TripEvents, label};
 use crate::log::validate::validate_trip_with;
 use crate::log::{Mapping, TripSource, read_trip_with};
+use crate::output_set::OutputSet;
 use crate::shard::{self, Digest256, Listing, Manifest, ShardSpec, TripRecord, UnusedOverride};
 use anyhow::Context;
 use rayon::prelude::*;
@@ -312,16 +313,17 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         return Ok(outcome(&summary));
     }
 
-    // Series go to spill files as each trip finishes; only event and onset rows stay in memory.
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
-    let manifest_path = args.out.join(shard::MANIFEST_JSON);
-    match std::fs::remove_file(&manifest_path) {
-        Ok(()) => {}
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-        Err(e) => return Err(e).with_context(|| format!("cannot remove the old {}", manifest_path.display())),
+    // The new set is written into a staging folder beside --out and published whole (crate::output_set); a
+    // second writer of the same --out is refused. Series go to spill files in it as each trip finishes; only event
+    // and onset rows stay in memory.
+    let (set, notes) =
+        OutputSet::begin(&args.out).with_context(|| format!("cannot write into {}", args.out.display()))?;
+    for n in notes {
+        eprintln!("note: {n}");
     }
-    let spill = Spill::new_in(&args.out)
-        .with_context(|| format!("cannot create a temporary folder in {}", args.out.display()))?;
+    let out = set.staging().to_path_buf();
+    let spill =
+        Spill::new_in(&out).with_context(|| format!("cannot create a temporary folder in {}", out.display()))?;
     let bar = crate::progress::bar(sources.len() as u64, "extract");
     let results: Vec<TripResult> = sources
         .par_iter()
@@ -378,12 +380,13 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         summary.labels_file = Some(p.display().to_string());
     }
     count_events(&mut summary, &tables);
-    events::tables::write_event_rows(&args.out, &tables)
-        .with_context(|| format!("cannot write event tables into {}", args.out.display()))?;
-    write_series(&args.out, spills)?;
+    events::tables::write_event_rows(&out, &tables)
+        .with_context(|| format!("cannot write event tables into {}", out.display()))?;
+    write_series(&out, spills)?;
     drop(spill);
-    write_json_atomic(&args.out.join(SUMMARY_JSON), &summary)?;
-    write_manifest(&args.out, &mut manifest)?;
+    write_json_atomic(&out.join(SUMMARY_JSON), &summary)?;
+    write_manifest(&out, &mut manifest)?;
+    set.publish().with_context(|| format!("cannot publish the event tables as {}", args.out.display()))?;
 
     let secs = started.elapsed().as_secs_f64().max(1e-9);
     if ctx.verbose > 0 {

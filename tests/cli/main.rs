@@ -5,6 +5,7 @@ mod calibrate;
 mod extract;
 mod hostile;
 mod import;
+mod output_sets;
 mod replay;
 mod run;
 mod scale;

@@ -1,0 +1,240 @@
+//! Whole output sets (docs/reliability.md, "Output sets"): a stage that writes several files into one `--out`
+//! folder writes them into a staging folder beside it and publishes the set by renaming folders, so a reader sees
+//! the complete old set, the complete new set, or (for the instant between two renames) no folder — never files
+//! of two runs side by side. A lock file beside the folder refuses a second writer.
+//!
+//! For `--out DIR` (parent `P`, name `N`) the writer uses, all in `P`:
+//!
+//! - `.N.lock` — created exclusively, holds the writer's pid; a lock whose pid no longer runs is stale and taken
+//!   over (reported);
+//! - `.N.staging-<pid>` — the new set while it is written (removed on error);
+//! - `.N.old-<pid>` — the old set between the two renames of [`OutputSet::publish`] (removed after).
+//!
+//! A writer killed at any point leaves at most a stale lock, a staging folder and an old folder; the next writer
+//! removes them, and restores the old folder when `DIR` itself is missing (killed between the renames), so the
+//! complete old set comes back. What it cleaned up is returned as notes.
+
+use std::path::{Path, PathBuf};
+
+/// Why an output set could not be started or published.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputSetError {
+    /// Another process holds the lock.
+    #[error("another ndrisk (pid {pid}) is writing {out}: lock file {lock}; wait for it or remove the lock if it died")]
+    Locked {
+        /// The output folder.
+        out: String,
+        /// The lock file.
+        lock: String,
+        /// The writer's pid.
+        pid: u32,
+    },
+    /// The output path has no folder name.
+    #[error("--out {0} must name a folder (not `.`, `..` or a root)")]
+    NoName(String),
+    /// A file operation failed.
+    #[error("{what} {path}: {source}")]
+    Io {
+        /// What was attempted.
+        what: &'static str,
+        /// The path.
+        path: String,
+        /// The error.
+        source: std::io::Error,
+    },
+}
+
+fn io<'a>(what: &'static str, path: &'a Path) -> impl FnOnce(std::io::Error) -> OutputSetError + 'a {
+    move |source| OutputSetError::Io { what, path: path.display().to_string(), source }
+}
+
+/// A staged output set of one `--out` folder; dropping it without [`OutputSet::publish`] removes the staging
+/// folder and releases the lock (the old set stays).
+#[derive(Debug)]
+pub struct OutputSet {
+    out: PathBuf,
+    staging: PathBuf,
+    lock: PathBuf,
+    old: PathBuf,
+    published: bool,
+}
+
+/// Whether a process with this pid runs (Linux `/proc`; elsewhere every pid counts as running, so a stale lock
+/// must be removed by hand).
+fn pid_alive(pid: u32) -> bool {
+    if cfg!(target_os = "linux") { Path::new(&format!("/proc/{pid}")).exists() } else { true }
+}
+
+impl OutputSet {
+    /// Take the lock for `out`, clean up what killed writers left, and create an empty staging folder.
+    /// Returns the set and notes on what was cleaned up.
+    pub fn begin(out: &Path) -> Result<(Self, Vec<String>), OutputSetError> {
+        let name = out
+            .file_name()
+            .filter(|n| !n.is_empty() && *n != "." && *n != "..")
+            .ok_or_else(|| OutputSetError::NoName(out.display().to_string()))?
+            .to_string_lossy()
+            .into_owned();
+        let parent = match out.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        std::fs::create_dir_all(&parent).map_err(io("cannot create", &parent))?;
+        let pid = std::process::id();
+        let lock = parent.join(format!(".{name}.lock"));
+        let mut notes = Vec::new();
+        take_lock(&lock, out, pid, &mut notes)?;
+        let set = Self {
+            out: out.to_path_buf(),
+            staging: parent.join(format!(".{name}.staging-{pid}")),
+            old: parent.join(format!(".{name}.old-{pid}")),
+            lock,
+            published: false,
+        };
+        set.recover(&parent, &name, &mut notes)?;
+        std::fs::create_dir(&set.staging).map_err(io("cannot create", &set.staging))?;
+        Ok((set, notes))
+    }
+
+    /// The folder to write the new set into.
+    pub fn staging(&self) -> &Path {
+        &self.staging
+    }
+
+    /// Publish the staged set as `out` (old set renamed aside, staging renamed in, old set removed).
+    pub fn publish(mut self) -> Result<(), OutputSetError> {
+        if self.out.exists() {
+            std::fs::rename(&self.out, &self.old).map_err(io("cannot move the old set aside", &self.out))?;
+        }
+        std::fs::rename(&self.staging, &self.out).map_err(io("cannot publish", &self.out))?;
+        self.published = true;
+        if self.old.exists() {
+            std::fs::remove_dir_all(&self.old).map_err(io("cannot remove the old set", &self.old))?;
+        }
+        Ok(())
+    }
+
+    /// Remove staging and old folders of dead writers of the same `out`; restore an old set when `out` is gone.
+    fn recover(&self, parent: &Path, name: &str, notes: &mut Vec<String>) -> Result<(), OutputSetError> {
+        let (staging_prefix, old_prefix) = (format!(".{name}.staging-"), format!(".{name}.old-"));
+        let mut olds = Vec::new();
+        for e in std::fs::read_dir(parent).map_err(io("cannot list", parent))?.flatten() {
+            let file = e.file_name().to_string_lossy().into_owned();
+            let p = e.path();
+            if file.starts_with(&staging_prefix) {
+                std::fs::remove_dir_all(&p).map_err(io("cannot remove the stale staging folder", &p))?;
+                notes.push(format!("removed {} left by a killed run", p.display()));
+            } else if file.starts_with(&old_prefix) {
+                olds.push(p);
+            }
+        }
+        olds.sort();
+        for p in olds {
+            if self.out.exists() {
+                std::fs::remove_dir_all(&p).map_err(io("cannot remove the stale old set", &p))?;
+                notes.push(format!("removed {} left by a killed run", p.display()));
+            } else {
+                std::fs::rename(&p, &self.out).map_err(io("cannot restore the old set", &p))?;
+                notes.push(format!(
+                    "restored {} from {} (a run was killed while publishing)",
+                    self.out.display(),
+                    p.display()
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Create the lock exclusively; a lock of a dead pid is stale and taken over.
+fn take_lock(lock: &Path, out: &Path, pid: u32, notes: &mut Vec<String>) -> Result<(), OutputSetError> {
+    use std::io::Write;
+    for _ in 0..2 {
+        match std::fs::OpenOptions::new().write(true).create_new(true).open(lock) {
+            Ok(mut f) => {
+                return writeln!(f, "{pid}").map_err(io("cannot write the lock file", lock));
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                let text = std::fs::read_to_string(lock).unwrap_or_default();
+                match text.trim().parse::<u32>() {
+                    Ok(other) if other != pid && pid_alive(other) => {
+                        return Err(OutputSetError::Locked {
+                            out: out.display().to_string(),
+                            lock: lock.display().to_string(),
+                            pid: other,
+                        });
+                    }
+                    _ => {
+                        std::fs::remove_file(lock).map_err(io("cannot remove the stale lock file", lock))?;
+                        notes.push(format!(
+                            "removed the stale lock {} (pid `{}` no longer runs)",
+                            lock.display(),
+                            text.trim()
+                        ));
+                    }
+                }
+            }
+            Err(e) => return Err(io("cannot create the lock file", lock)(e)),
+        }
+    }
+    Err(io("cannot create the lock file", lock)(std::io::Error::other("it reappeared after removing a stale one")))
+}
+
+impl Drop for OutputSet {
+    fn drop(&mut self) {
+        if !self.published {
+            let _ = std::fs::remove_dir_all(&self.staging);
+        }
+        let _ = std::fs::remove_file(&self.lock);
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn publish_replaces_the_whole_folder_and_failure_keeps_the_old_one() {
+        let d = tempfile::tempdir().unwrap();
+        let out = d.path().join("events");
+        let (set, notes) = OutputSet::begin(&out).unwrap();
+        assert!(notes.is_empty());
+        std::fs::write(set.staging().join("a.csv"), "old").unwrap();
+        set.publish().unwrap();
+        assert_eq!(std::fs::read_to_string(out.join("a.csv")).unwrap(), "old");
+        // A failed second run (dropped before publishing) leaves the old set and no staging folder.
+        let (set, _) = OutputSet::begin(&out).unwrap();
+        std::fs::write(set.staging().join("b.csv"), "new").unwrap();
+        drop(set);
+        assert!(out.join("a.csv").exists() && !out.join("b.csv").exists());
+        let left: Vec<_> = std::fs::read_dir(d.path()).unwrap().flatten().map(|e| e.file_name()).collect();
+        assert_eq!(left.len(), 1, "{left:?}");
+        // A third run publishes a set without the old file.
+        let (set, _) = OutputSet::begin(&out).unwrap();
+        std::fs::write(set.staging().join("b.csv"), "new").unwrap();
+        set.publish().unwrap();
+        assert!(!out.join("a.csv").exists() && out.join("b.csv").exists());
+    }
+
+    #[test]
+    fn a_live_lock_refuses_and_a_dead_writers_leftovers_are_cleaned_or_restored() {
+        let d = tempfile::tempdir().unwrap();
+        let out = d.path().join("events");
+        // pid 1 runs (init): a live writer.
+        std::fs::write(d.path().join(".events.lock"), "1\n").unwrap();
+        let e = OutputSet::begin(&out).unwrap_err();
+        assert!(e.to_string().contains("pid 1") && e.to_string().contains(".events.lock"), "{e}");
+        // A dead writer (pid beyond pid_max) killed between the renames: lock, staging and old set left, no out.
+        std::fs::write(d.path().join(".events.lock"), "4194305\n").unwrap();
+        std::fs::create_dir(d.path().join(".events.staging-4194305")).unwrap();
+        let old = d.path().join(".events.old-4194305");
+        std::fs::create_dir(&old).unwrap();
+        std::fs::write(old.join("a.csv"), "old").unwrap();
+        let (set, notes) = OutputSet::begin(&out).unwrap();
+        assert_eq!(notes.len(), 3, "{notes:?}");
+        assert_eq!(std::fs::read_to_string(out.join("a.csv")).unwrap(), "old", "the old set is restored");
+        drop(set);
+        assert!(!d.path().join(".events.lock").exists());
+    }
+}
