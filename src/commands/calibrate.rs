@@ -2,6 +2,7 @@
 //! [`crate::calibrate::calibrate`] and writes the calibration TOML plus the report JSON (Table 1 with the
 //! intercept's SE, bootstrap CIs, counts, the onsets used) next to it, both atomically.
 
+use super::write_atomic;
 use crate::cli::Ctx;
 use crate::error::Outcome;
 use anyhow::Context;
@@ -26,11 +27,6 @@ pub struct Args {
 pub fn report_path(out: &Path) -> PathBuf {
     let stem = out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "calibration".into());
     out.with_file_name(format!("{stem}.report.json"))
-}
-
-/// Writes `bytes` to `path` atomically ([`crate::atomic::write_file`]); the error names the file.
-pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    crate::atomic::write_file(path, bytes).with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// Run the command.

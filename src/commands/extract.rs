@@ -152,7 +152,7 @@ fn process(
 
 fn write_json_atomic(path: &Path, value: &impl Serialize) -> anyhow::Result<()> {
     let json = serde_json::to_string_pretty(value).with_context(|| format!("cannot write {}", path.display()))?;
-    super::calibrate::write_atomic(path, format!("{json}\n").as_bytes())
+    super::write_atomic(path, format!("{json}\n").as_bytes())
 }
 
 /// The trip part of `summary.json` from trip records in path order, resolving trip ids used twice as an unsharded
@@ -307,7 +307,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
             // Trips were added or removed in other shards: record the new listing so `merge` sees one set.
             println!("  trips under LOGS: {} (was {}); listing updated", manifest.listing.trips, old.listing.trips);
             old.listing = manifest.listing;
-            super::calibrate::write_atomic(&path, old.to_json()?.as_bytes())?;
+            super::write_atomic(&path, old.to_json()?.as_bytes())?;
         }
         print_summary(&summary, &args.out);
         return Ok(outcome(&summary));
@@ -415,7 +415,7 @@ pub(crate) fn write_manifest(out: &Path, manifest: &mut Manifest) -> anyhow::Res
     manifest.outputs = shard::digest_outputs(out, &OUTPUT_FILES)
         .with_context(|| format!("cannot hash the outputs in {}", out.display()))?;
     let json = manifest.to_json()?;
-    super::calibrate::write_atomic(&out.join(shard::MANIFEST_JSON), json.as_bytes())
+    super::write_atomic(&out.join(shard::MANIFEST_JSON), json.as_bytes())
 }
 
 /// Streams the spilled series into `series.parquet` in (trip, event_id) order — the order of the event rows.

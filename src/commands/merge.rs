@@ -193,7 +193,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         .with_context(|| format!("cannot write event tables into {}", args.out.display()))?;
     let rows = merge_series(&plan, &args.out)?;
     let json = serde_json::to_string_pretty(&summary).context("cannot serialise the summary")?;
-    super::calibrate::write_atomic(&args.out.join(SUMMARY_JSON), format!("{json}\n").as_bytes())?;
+    super::write_atomic(&args.out.join(SUMMARY_JSON), format!("{json}\n").as_bytes())?;
     let m0 = &plan.sets[0].1;
     let mut manifest = Manifest {
         format: shard::MANIFEST_FORMAT.to_string(),

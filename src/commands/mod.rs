@@ -16,6 +16,12 @@ use crate::log::{EGO_CSV, IngestLimits, Mapping, TripSource, discover::discover}
 use anyhow::Context;
 use std::path::Path;
 
+/// Writes `bytes` to `path` atomically ([`crate::atomic::write_file`]); the error names the file. The one
+/// file writer of the commands.
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    crate::atomic::write_file(path, bytes).with_context(|| format!("cannot write {}", path.display()))
+}
+
 /// The `--mapping` file (when given), the trips under `logs` it lets us find (its `[ego] file` marks CSV trip
 /// folders) and one line per thing the search passed over (links to what was already found, folders too deep);
 /// no trip at all is an error saying what a trip is. Shared by `validate` and `extract`.

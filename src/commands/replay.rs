@@ -10,7 +10,7 @@
 //! Skipped events (too short, no lead data, lead lost, gap and lead speed disagreeing) are warnings naming trip and
 //! event (exit code 3); with `--strict` the first one is an error.
 
-use super::calibrate::write_atomic;
+use super::write_atomic;
 use crate::cli::Ctx;
 use crate::error::{Outcome, UsageError};
 use crate::replay::{self, ReplaySettings, System, Variant, summary};

@@ -38,10 +38,10 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let (tables, input) = super::merge::read_event_dirs(&args.events_dir)?;
     let report = crate::roc::roc(&tables, &cal, &source, &ctx.config.roc)
         .with_context(|| format!("cannot compute the ROC from {input}"))?;
-    super::calibrate::write_atomic(&args.out.join(ROC_CSV), crate::roc::to_csv(&report.rows).as_bytes())?;
+    super::write_atomic(&args.out.join(ROC_CSV), crate::roc::to_csv(&report.rows).as_bytes())?;
     let mut json = serde_json::to_string_pretty(&report.summary).context("cannot serialise the ROC summary")?;
     json.push('\n');
-    super::calibrate::write_atomic(&args.out.join(ROC_SUMMARY), json.as_bytes())?;
+    super::write_atomic(&args.out.join(ROC_SUMMARY), json.as_bytes())?;
     let s = &report.summary;
     let mut warnings = Vec::new();
     if s.counts.without_series > 0 {

@@ -54,7 +54,7 @@ pub const MAX_SCALE: u64 = 1000;
 
 /// Write `text` to `path` atomically.
 fn write_atomic(path: &Path, text: &str) -> anyhow::Result<()> {
-    super::calibrate::write_atomic(path, text.as_bytes())
+    super::write_atomic(path, text.as_bytes())
 }
 
 /// Run the command.
