@@ -152,7 +152,6 @@ fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> anyhow::Result<T> {
 }
 
 /// Run the command.
-#[allow(clippy::too_many_lines)] // to be split into named phases (issue 16); another change is open in this file
 pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let logs = match args.logs.clone() {
         Some(l) => l,
@@ -188,37 +187,9 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         StageStatus::Done(format!("{} events, {} onsets", tables.events.len(), tables.onsets.len())),
     ));
 
-    // 2. Calibration.
-    let cal_path = out.join("calibration.toml");
-    let cal_ok = stage("calibrate", &mut stages, &mut warnings, "calibration.toml", || {
-        commands::calibrate::run(
-            ctx,
-            commands::calibrate::Args { events_dir: vec![events_dir.clone()], out: cal_path.clone(), report: None },
-        )
-    });
-    let cal_report: Option<crate::calibrate::CalibrationReport> = if cal_ok {
-        match read_json(&commands::calibrate::report_path(&cal_path)) {
-            Ok(r) => Some(r),
-            Err(e) => {
-                warnings.push(format!("calibrate: {e:#}"));
-                None
-            }
-        }
-    } else {
-        None
-    };
-    let cal_text = if cal_ok { std::fs::read_to_string(&cal_path).unwrap_or_default() } else { String::new() };
-    // Later stages use the calibrated values, or the paper's when calibration failed.
-    let (cal, cal_file) = match (&cal_report, cal_ok) {
-        (Some(r), true) => (r.calibration.clone(), cal_path.clone()),
-        _ => {
-            let p = out.join("paper-calibration.toml");
-            let text = Calibration::paper().to_toml_string().context("cannot serialise the paper's calibration")?;
-            write_atomic(&p, text.as_bytes()).with_context(|| format!("cannot write {}", p.display()))?;
-            warnings.push("calibration unavailable: ROC, simulation and replay use the paper's values".into());
-            (Calibration::paper(), p)
-        }
-    };
+    // 2. Calibration (later stages use the calibrated values, or the paper's when calibration failed).
+    let CalibrationStage { report: cal_report, text: cal_text, calibration: cal, file: cal_file } =
+        calibration_stage(ctx, &out, &events_dir, &mut stages, &mut warnings)?;
 
     // 3. ROC.
     let roc_ok = stage("roc", &mut stages, &mut warnings, "roc.csv, roc_summary.json", || {
@@ -239,42 +210,9 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let roc_rows =
         if roc_ok { figures::read_roc_csv(&out.join(commands::roc::ROC_CSV)).unwrap_or_default() } else { vec![] };
 
-    // 4. Simulation of the paper's scenarios.
-    let sim_dir = out.join("simulate");
-    if args.no_simulate {
-        stages.push(("simulate".into(), StageStatus::Skipped("--no-simulate".into())));
-    } else {
-        stage("simulate", &mut stages, &mut warnings, "4 scenarios", || {
-            commands::simulate::run(
-                ctx,
-                commands::simulate::Args {
-                    scenario: "all".into(),
-                    calibration: Some(cal_file.clone()),
-                    out: sim_dir.clone(),
-                },
-            )
-        });
-    }
-
-    // 5. Replay of the recorded events.
-    let replay_dir = out.join("replay");
-    if args.no_replay {
-        stages.push(("replay".into(), StageStatus::Skipped("--no-replay".into())));
-    } else {
-        stage("replay", &mut stages, &mut warnings, "replay.csv, replay_summary.json", || {
-            commands::replay::run(
-                ctx,
-                commands::replay::Args {
-                    events_dir: vec![events_dir.clone()],
-                    calibration: cal_file.clone(),
-                    out: replay_dir.clone(),
-                    variants: vec![],
-                    late_delay: None,
-                    no_plots: false,
-                },
-            )
-        });
-    }
+    // 4–5. The paper's scenarios and the replay of the recorded events.
+    let (sim_dir, replay_dir) =
+        closed_loop_stages(ctx, &args, &out, &events_dir, &cal_file, &mut stages, &mut warnings);
 
     // Figures and report.
     let fig_dir = out.join("figures");
@@ -294,9 +232,146 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let report_path = out.join("report.html");
     write_atomic(&report_path, page.as_bytes()).with_context(|| format!("cannot write {}", report_path.display()))?;
 
-    let file = RunSummaryFile {
+    let file = summary_file(
+        &out,
+        &logs,
+        &stages,
+        &tables,
+        &ex_summary,
+        cal_report.as_ref(),
+        roc_summary.as_ref(),
+        &figs,
+        &warnings,
+    );
+    let mut json = serde_json::to_string_pretty(&file).context("cannot serialise summary.json")?;
+    json.push('\n');
+    let sp = out.join("summary.json");
+    write_atomic(&sp, json.as_bytes()).with_context(|| format!("cannot write {}", sp.display()))?;
+    if ctx.verbose > 0 {
+        eprintln!("run: wrote {} and {}", report_path.display(), sp.display());
+    }
+    Ok(Outcome::from_warnings(warnings))
+}
+
+/// What the calibration stage leaves for the later ones.
+struct CalibrationStage {
+    report: Option<crate::calibrate::CalibrationReport>,
+    text: String,
+    calibration: Calibration,
+    file: PathBuf,
+}
+
+/// Calibrate `events_dir` into `out/calibration.toml`; when that fails, the paper's calibration is written to
+/// `out/paper-calibration.toml` and used by ROC, simulation and replay.
+fn calibration_stage(
+    ctx: &Ctx,
+    out: &Path,
+    events_dir: &Path,
+    stages: &mut Vec<(String, StageStatus)>,
+    warnings: &mut Vec<String>,
+) -> anyhow::Result<CalibrationStage> {
+    let cal_path = out.join("calibration.toml");
+    let cal_ok = stage("calibrate", stages, warnings, "calibration.toml", || {
+        commands::calibrate::run(
+            ctx,
+            commands::calibrate::Args {
+                events_dir: vec![events_dir.to_path_buf()],
+                out: cal_path.clone(),
+                report: None,
+            },
+        )
+    });
+    let cal_report: Option<crate::calibrate::CalibrationReport> = if cal_ok {
+        match read_json(&commands::calibrate::report_path(&cal_path)) {
+            Ok(r) => Some(r),
+            Err(e) => {
+                warnings.push(format!("calibrate: {e:#}"));
+                None
+            }
+        }
+    } else {
+        None
+    };
+    let cal_text = if cal_ok { std::fs::read_to_string(&cal_path).unwrap_or_default() } else { String::new() };
+    let (cal, cal_file) = match (&cal_report, cal_ok) {
+        (Some(r), true) => (r.calibration.clone(), cal_path.clone()),
+        _ => {
+            let p = out.join("paper-calibration.toml");
+            let text = Calibration::paper().to_toml_string().context("cannot serialise the paper's calibration")?;
+            write_atomic(&p, text.as_bytes()).with_context(|| format!("cannot write {}", p.display()))?;
+            warnings.push("calibration unavailable: ROC, simulation and replay use the paper's values".into());
+            (Calibration::paper(), p)
+        }
+    };
+
+    Ok(CalibrationStage { report: cal_report, text: cal_text, calibration: cal, file: cal_file })
+}
+
+/// The paper's section 5 scenarios (`out/simulate`) and the replay of the recorded events (`out/replay`), each
+/// unless switched off; returns both folders.
+fn closed_loop_stages(
+    ctx: &Ctx,
+    args: &Args,
+    out: &Path,
+    events_dir: &Path,
+    cal_file: &Path,
+    stages: &mut Vec<(String, StageStatus)>,
+    warnings: &mut Vec<String>,
+) -> (PathBuf, PathBuf) {
+    let sim_dir = out.join("simulate");
+    if args.no_simulate {
+        stages.push(("simulate".into(), StageStatus::Skipped("--no-simulate".into())));
+    } else {
+        stage("simulate", stages, warnings, "4 scenarios", || {
+            commands::simulate::run(
+                ctx,
+                commands::simulate::Args {
+                    scenario: "all".into(),
+                    calibration: Some(cal_file.to_path_buf()),
+                    out: sim_dir.clone(),
+                },
+            )
+        });
+    }
+
+    let replay_dir = out.join("replay");
+    if args.no_replay {
+        stages.push(("replay".into(), StageStatus::Skipped("--no-replay".into())));
+    } else {
+        stage("replay", stages, warnings, "replay.csv, replay_summary.json", || {
+            commands::replay::run(
+                ctx,
+                commands::replay::Args {
+                    events_dir: vec![events_dir.to_path_buf()],
+                    calibration: cal_file.to_path_buf(),
+                    out: replay_dir.clone(),
+                    variants: vec![],
+                    late_delay: None,
+                    no_plots: false,
+                },
+            )
+        });
+    }
+
+    (sim_dir, replay_dir)
+}
+
+/// The machine-readable `out/summary.json` of the run.
+#[allow(clippy::too_many_arguments)]
+fn summary_file(
+    out: &Path,
+    logs: &Path,
+    stages: &[(String, StageStatus)],
+    tables: &EventTables,
+    ex_summary: &serde_json::Value,
+    cal_report: Option<&crate::calibrate::CalibrationReport>,
+    roc_summary: Option<&crate::roc::RocSummary>,
+    figs: &figures::Figures,
+    warnings: &[String],
+) -> RunSummaryFile {
+    RunSummaryFile {
         tool: format!("ndrisk {}", env!("CARGO_PKG_VERSION")),
-        input: shown_path(&logs),
+        input: shown_path(logs),
         stages: stages
             .iter()
             .map(|(n, s)| {
@@ -310,9 +385,9 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
             .collect(),
         trips_read: ex_summary.get("trips_read").and_then(|v| v.as_u64()).unwrap_or(0) as usize,
         trips_skipped: ex_summary.get("skipped").and_then(|v| v.as_array()).cloned().unwrap_or_default(),
-        events_by_kind: events_by_kind(&tables),
+        events_by_kind: events_by_kind(tables),
         onsets: tables.onsets.len(),
-        calibration: cal_report.as_ref().map(|r| {
+        calibration: cal_report.map(|r| {
             serde_json::json!({
                 "obvious_risk": r.calibration.obvious_risk,
                 "potential_risk": r.calibration.potential_risk,
@@ -320,7 +395,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
                 "onsets_used": r.counts.used,
             })
         }),
-        roc: roc_summary.as_ref().map(|s| {
+        roc: roc_summary.map(|s| {
             serde_json::json!({
                 "counts": s.counts,
                 "auc": s.detectors.iter().map(|d| (d.detector.clone(), d.auc)).collect::<BTreeMap<_, _>>(),
@@ -329,17 +404,9 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
                 })).collect::<Vec<_>>(),
             })
         }),
-        figures: figs.files.iter().map(|p| rel(&out, p)).collect(),
-        warnings: warnings.clone(),
-    };
-    let mut json = serde_json::to_string_pretty(&file).context("cannot serialise summary.json")?;
-    json.push('\n');
-    let sp = out.join("summary.json");
-    write_atomic(&sp, json.as_bytes()).with_context(|| format!("cannot write {}", sp.display()))?;
-    if ctx.verbose > 0 {
-        eprintln!("run: wrote {} and {}", report_path.display(), sp.display());
+        figures: figs.files.iter().map(|p| rel(out, p)).collect(),
+        warnings: warnings.to_vec(),
     }
-    Ok(Outcome::from_warnings(warnings))
 }
 
 /// `path` relative to `root` with `/` separators (for stable listings).
