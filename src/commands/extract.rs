@@ -238,8 +238,78 @@ fn read_optional(path: Option<&Path>, what: &str) -> anyhow::Result<Option<Vec<u
     path.map(|p| std::fs::read(p).with_context(|| format!("cannot read {what} {}", p.display()))).transpose()
 }
 
+/// Apply the `--labels` overrides to the tables; overrides matching no event become warnings (recorded in the
+/// manifest so a merge reports them once).
+fn apply_labels(
+    tables: &mut crate::events::EventTables,
+    o: &label::Overrides,
+    p: &Path,
+    strict: bool,
+    summary: &mut Summary,
+    manifest: &mut Manifest,
+) -> anyhow::Result<()> {
+    let w = label::apply_overrides(tables, o, &p.display().to_string());
+    if strict && let Some(first) = w.first() {
+        anyhow::bail!("--strict: {first}");
+    }
+    let present: BTreeSet<(&str, u32)> = tables.events.iter().map(|e| (e.trip.as_str(), e.event_id)).collect();
+    let unused: Vec<&(String, u32)> = o.keys().filter(|(t, id)| !present.contains(&(t.as_str(), *id))).collect();
+    if unused.len() == w.len() {
+        manifest.labels_unused = unused
+            .into_iter()
+            .zip(&w)
+            .map(|((trip, event_id), warning)| UnusedOverride {
+                trip: trip.clone(),
+                event_id: *event_id,
+                warning: warning.clone(),
+            })
+            .collect();
+    }
+    summary.warnings.extend(w);
+    summary.labels_file = Some(p.display().to_string());
+    Ok(())
+}
+
+/// The manifest of this run before extraction: the trips' content digests first (they decide whether the folder
+/// is up to date, and go into the manifest); records and outputs are filled in later.
+fn new_manifest(
+    logs: &Path,
+    shard: ShardSpec,
+    listing: Listing,
+    settings_sha256: String,
+    sources: &[TripSource],
+    keys: &[String],
+) -> Manifest {
+    let inputs: Vec<TripRecord> = sources
+        .par_iter()
+        .zip(keys.par_iter())
+        .map(|(src, key)| TripRecord {
+            path: key.clone(),
+            source: src.display_name(),
+            input: shard::digest_trip(src)
+                .unwrap_or_else(|e| Digest256 { bytes: 0, sha256: format!("unreadable: {e}") }),
+            trip: None,
+            skipped: None,
+            warnings: Vec::new(),
+            samples: 0,
+            default_lane: false,
+        })
+        .collect();
+    Manifest {
+        format: shard::MANIFEST_FORMAT.to_string(),
+        tool: shard::tool_version(),
+        shard,
+        partition: shard::PARTITION_RULE.to_string(),
+        logs: logs.display().to_string(),
+        listing,
+        settings_sha256,
+        inputs,
+        labels_unused: Vec::new(),
+        outputs: BTreeMap::new(),
+    }
+}
+
 /// Run the command.
-#[allow(clippy::too_many_lines)] // to be split into named phases with `run` (issue 16)
 pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let started = std::time::Instant::now();
     let (mapping, all_sources, not_searched) =
@@ -265,34 +335,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         mapping_bytes.as_deref(),
         labels_name.as_deref().zip(labels_bytes.as_deref()),
     )?;
-    // Content digests first: they decide whether the folder is up to date, and go into the manifest.
-    let inputs: Vec<TripRecord> = sources
-        .par_iter()
-        .zip(keys.par_iter())
-        .map(|(src, key)| TripRecord {
-            path: key.clone(),
-            source: src.display_name(),
-            input: shard::digest_trip(src)
-                .unwrap_or_else(|e| Digest256 { bytes: 0, sha256: format!("unreadable: {e}") }),
-            trip: None,
-            skipped: None,
-            warnings: Vec::new(),
-            samples: 0,
-            default_lane: false,
-        })
-        .collect();
-    let mut manifest = Manifest {
-        format: shard::MANIFEST_FORMAT.to_string(),
-        tool: shard::tool_version(),
-        shard,
-        partition: shard::PARTITION_RULE.to_string(),
-        logs: args.logs.display().to_string(),
-        listing,
-        settings_sha256,
-        inputs,
-        labels_unused: Vec::new(),
-        outputs: BTreeMap::new(),
-    };
+    let mut manifest = new_manifest(&args.logs, shard, listing, settings_sha256, &sources, &keys);
     if !args.force
         && let Some((mut old, summary)) = up_to_date(&args.out, &manifest, ctx.strict)
     {
@@ -357,27 +400,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     manifest.inputs = new_inputs;
     let mut tables = events::merge(done);
     if let (Some(o), Some(p)) = (&overrides, &args.labels) {
-        let w = label::apply_overrides(&mut tables, o, &p.display().to_string());
-        if ctx.strict
-            && let Some(first) = w.first()
-        {
-            anyhow::bail!("--strict: {first}");
-        }
-        let present: BTreeSet<(&str, u32)> = tables.events.iter().map(|e| (e.trip.as_str(), e.event_id)).collect();
-        let unused: Vec<&(String, u32)> = o.keys().filter(|(t, id)| !present.contains(&(t.as_str(), *id))).collect();
-        if unused.len() == w.len() {
-            manifest.labels_unused = unused
-                .into_iter()
-                .zip(&w)
-                .map(|((trip, event_id), warning)| UnusedOverride {
-                    trip: trip.clone(),
-                    event_id: *event_id,
-                    warning: warning.clone(),
-                })
-                .collect();
-        }
-        summary.warnings.extend(w);
-        summary.labels_file = Some(p.display().to_string());
+        apply_labels(&mut tables, o, p, ctx.strict, &mut summary, &mut manifest)?;
     }
     count_events(&mut summary, &tables);
     events::tables::write_event_rows(&out, &tables)

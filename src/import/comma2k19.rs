@@ -100,7 +100,7 @@ impl Table {
 }
 
 /// Import one segment from the text of its CAN and radar files (`name` = trip id, usually the prefix).
-#[allow(clippy::too_many_lines)] // to be split into named phases (issue 16); another change is open in this file
+#[allow(clippy::too_many_lines)] // one pass over the file's table; to be split into named phases (issue 16)
 pub fn parse_comma2k19(
     ego_text: &str,
     ego_file: &str,

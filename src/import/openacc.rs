@@ -206,7 +206,7 @@ fn indexed(name: &str, prefix: &str, file: &str) -> Result<Option<usize>, Import
 }
 
 /// Parse one OpenACC file (`file_name` is used in trip ids and messages).
-#[allow(clippy::too_many_lines)] // to be split into named phases (issue 16); another change is open in this file
+#[allow(clippy::too_many_lines)] // one pass over the file's table; to be split into named phases (issue 16)
 pub fn parse_openacc(text: &str, file_name: &str, settings: &OpenaccSettings) -> Result<OpenaccImport, ImportError> {
     settings.accel.check()?;
     let file = file_name.to_string();
