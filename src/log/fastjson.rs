@@ -1,7 +1,9 @@
 //! Fast path for decoding the compact JSON objects ndrisk itself writes to MCAP (no whitespace, no escapes):
 //! numbers go straight to `fast-float2` (correctly rounded, so still bit-exact) and keys are matched as bytes.
 //! Anything unexpected returns `None` and the caller falls back to the general serde_json decoder, so foreign
-//! or hand-written JSON is still read — this only makes the common case fast.
+//! or hand-written JSON is still read — this only makes the common case fast. What it accepts is strict JSON
+//! (numbers by the JSON grammar, no control characters in strings, UTF-8 keys and strings); everything else
+//! goes to serde_json, which rejects invalid JSON such as `01`.
 
 use super::columns::{Cell, class_fast};
 
@@ -24,12 +26,43 @@ impl<'a> Scan<'a> {
         let start = self.i;
         let b: &'a [u8] = self.b;
         let rest = b.get(start..)?;
-        let len = rest.iter().position(|&c| c == b'"' || c == b'\\')?;
+        // A control character (< 0x20) is invalid JSON, an escape is left to serde_json: both fall back.
+        let len = rest.iter().position(|&c| c == b'"' || c == b'\\' || c < 0x20)?;
         if rest[len] != b'"' {
             return None;
         }
         self.i = start + len + 1;
         b.get(start..start + len)
+    }
+    /// Scans a number in the strict JSON grammar `-?(0|[1-9][0-9]*)(.[0-9]+)?([eE][+-]?[0-9]+)?`; returns
+    /// whether it has a fraction or exponent, `None` for anything else (`01`, `+1`, `1.`, `.5`, `1e`).
+    fn number(&mut self) -> Option<bool> {
+        let digits = |s: &mut Self| {
+            let from = s.i;
+            while s.peek().is_some_and(|c| c.is_ascii_digit()) {
+                s.i += 1;
+            }
+            (s.i > from).then_some(())
+        };
+        let _ = self.eat(b'-');
+        if self.eat(b'0').is_none() {
+            digits(self)?;
+        }
+        let mut float = false;
+        if self.eat(b'.').is_some() {
+            float = true;
+            digits(self)?;
+        }
+        if matches!(self.peek(), Some(b'e' | b'E')) {
+            float = true;
+            self.i += 1;
+            if matches!(self.peek(), Some(b'+' | b'-')) {
+                self.i += 1;
+            }
+            digits(self)?;
+        }
+        // A digit right after `0` (as in `01`) is not JSON.
+        (!self.peek().is_some_and(|c| c.is_ascii_digit())).then_some(float)
     }
     fn literal(&mut self, word: &[u8]) -> Option<()> {
         let end = self.i + word.len();
@@ -46,15 +79,7 @@ impl<'a> Scan<'a> {
             b'f' => self.literal(b"false").map(|()| Cell::B(false)),
             b'-' | b'0'..=b'9' => {
                 let start = self.i;
-                let mut float = false;
-                while let Some(c) = self.peek() {
-                    match c {
-                        b'0'..=b'9' | b'-' | b'+' => {}
-                        b'.' | b'e' | b'E' => float = true,
-                        _ => break,
-                    }
-                    self.i += 1;
-                }
+                let float = self.number()?;
                 let text = self.b.get(start..self.i)?;
                 if float {
                     fast_float2::parse::<f64, _>(text).ok().map(Cell::F)
@@ -96,6 +121,7 @@ fn object(
     }
     loop {
         let key = s.string()?;
+        std::str::from_utf8(key).ok()?;
         s.eat(b':')?;
         if array.is_some_and(|a| a.as_bytes() == key) {
             let rows = rows.as_deref_mut()?;
@@ -174,10 +200,45 @@ mod tests {
         assert_eq!(rows[7], Cell::Null);
     }
 
+    /// Invalid JSON the fast path must not accept (serde_json then rejects it).
+    const INVALID: &[&[u8]] = &[
+        br#"{"t":01}"#,
+        br#"{"t":-01}"#,
+        br#"{"t":+1}"#,
+        br#"{"t":1.}"#,
+        br#"{"t":.5}"#,
+        br#"{"t":1e}"#,
+        br#"{"t":1e+}"#,
+        br#"{"t":--1}"#,
+        br#"{"t":1-2}"#,
+        b"{\"t\":\"a\tb\"}",
+        b"{\"\xff\":1}",
+        br#"{"t":0x10}"#,
+    ];
+
+    #[test]
+    fn invalid_json_is_rejected_by_both_paths() {
+        let mut cells = vec![Cell::Absent; 4];
+        for msg in INVALID {
+            assert!(serde_json::from_slice::<serde_json::Value>(msg).is_err(), "{}", String::from_utf8_lossy(msg));
+        }
+        for (msg, want) in [
+            (&br#"{"t":0}"#[..], Cell::U(0)),
+            (br#"{"t":-0.5e-3}"#, Cell::F(-0.5e-3)),
+            (br#"{"t":1E2}"#, Cell::F(100.0)),
+        ] {
+            assert_eq!(decode(msg, &names(), &mut cells, None, None, 4, 10), Some(false));
+            assert_eq!(cells[0], want);
+        }
+    }
+
     #[test]
     fn falls_back_on_anything_else() {
         let mut cells = vec![Cell::Absent; 4];
-        for msg in [&br#"{ "t": 1 }"#[..], br#"{"t":"a\"b"}"#, br#"{"t":1}x"#, br#"{"t":{"a":1}}"#, b"{\"t\":1", b""] {
+        for msg in [&br#"{ "t": 1 }"#[..], br#"{"t":"a\"b"}"#, br#"{"t":1}x"#, br#"{"t":{"a":1}}"#, b"{\"t\":1", b""]
+            .into_iter()
+            .chain(INVALID.iter().copied())
+        {
             assert_eq!(decode(msg, &names(), &mut cells, None, None, 4, 10), None, "{}", String::from_utf8_lossy(msg));
         }
     }
