@@ -168,6 +168,9 @@ impl<'m> Builder<'m> {
         let class = match &cell {
             Cell::Class(c) => Some(*c),
             Cell::S(s) => self.class_of(s),
+            // Integer class codes (`[classes] "1" = "car"`).
+            Cell::I(x) if kind == Kind::Class => self.class_of(&x.to_string()),
+            Cell::U(x) if kind == Kind::Class => self.class_of(&x.to_string()),
             _ => None,
         };
         let describe = |c: &Cell| match c {
@@ -206,6 +209,23 @@ impl<'m> Builder<'m> {
                 None => return Err(self.bad_value(i, row, &describe(&cell), CLASS_EXPECTED)),
             },
             (None, _) => {}
+        }
+        Ok(())
+    }
+
+    /// The values of an `f64` column as read (before unit scaling).
+    pub fn raw_f64(&self, i: usize) -> Option<&[f64]> {
+        match self.cols.get(i)? {
+            Some(ColData::F64(v)) => Some(v),
+            _ => None,
+        }
+    }
+
+    /// Sets column `i` from one cell per row (a column taken from another topic); rows are 1-based in errors.
+    pub fn set_column(&mut self, i: usize, cells: Vec<Cell>) -> Result<(), LogError> {
+        self.declare(i, cells.len());
+        for (r, c) in cells.into_iter().enumerate() {
+            self.push_cell(i, c, r + 1)?;
         }
         Ok(())
     }

@@ -97,6 +97,23 @@ pub enum LogError {
         /// The MCAP library's description.
         message: String,
     },
+    /// An MCAP channel the mapping reads cannot be decoded: an unsupported message or schema encoding, a
+    /// missing or unparsable schema, or a message that does not match its schema.
+    #[error("{file}: {channel}{}: topic {topic} ({encoding}): {message}", at_row(*.row))]
+    Decode {
+        /// File.
+        file: String,
+        /// Canonical channel the topic feeds (`ego`, `targets`, `lanes`).
+        channel: String,
+        /// MCAP topic.
+        topic: String,
+        /// The channel's message encoding and its schema's encoding, e.g. `cdr/ros2msg`.
+        encoding: String,
+        /// 1-based message of the topic, when one message is at fault.
+        row: Option<usize>,
+        /// What is wrong.
+        message: String,
+    },
     /// `trip.toml` or the MCAP trip metadata is invalid.
     #[error("{file}: trip: {message}")]
     Meta {
@@ -173,6 +190,7 @@ impl LogError {
             | Self::BadRow { file, .. }
             | Self::Empty { file, .. }
             | Self::Mcap { file, .. }
+            | Self::Decode { file, .. }
             | Self::Meta { file, .. }
             | Self::Mapping { file, .. }
             | Self::Format { file, .. }
@@ -199,6 +217,9 @@ impl LogError {
             Self::Empty { channel, message, .. } => p(channel, None, message.clone()),
             Self::Mcap { record, message, .. } => {
                 p("mcap", None, format!("MCAP file is damaged{}: {message}", at_record(*record)))
+            }
+            Self::Decode { channel, row, topic, encoding, message, .. } => {
+                p(channel, *row, format!("topic {topic} ({encoding}): {message}"))
             }
             Self::Meta { message, .. } => p("trip", None, message.clone()),
             Self::Mapping { message, .. } => p("mapping", None, message.clone()),

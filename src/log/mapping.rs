@@ -14,9 +14,15 @@
 //! brake_pressure = 0.01
 //! [targets]
 //! array = "objects"           # MCAP: field holding a frame's target array (default "targets")
-//! [classes]                   # source class name = canonical class
+//! [classes]                   # source class name (or integer code) = canonical class
 //! "Passenger Car" = "car"
 //! ```
+//!
+//! Foreign MCAP (ROS 2 CDR, nested JSON): fields are dotted paths into the decoded message (`twist.linear.x`),
+//! `time` names a stamp field (`header.stamp`: `{sec, nanosec}`, `{seconds, nanos}` or float seconds; default
+//! the message's `log_time`), and an ego/lanes field may come from another topic
+//! (`accel = { topic = "/imu", field = "linear_acceleration.x", time = "header.stamp" }`), aligned onto the
+//! channel's rows by the nearest sample within `align_tolerance_s` (default 0.15 s).
 //!
 //! SI value = source value × unit factor × scale. The schema is `data-schema/mapping.schema.json`.
 
@@ -26,6 +32,42 @@ use super::trip::TargetClass;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
+
+/// A field read from another MCAP topic than the channel's own.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TopicField {
+    /// The topic.
+    pub topic: String,
+    /// Dotted path into its messages.
+    pub field: String,
+    /// Dotted path to the message's time stamp (default: the message's `log_time`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time: Option<String>,
+}
+
+/// Where a canonical column comes from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum FieldSource {
+    /// A column (CSV) or dotted field path (MCAP) of the channel's own file or topic.
+    Path(String),
+    /// A field of another MCAP topic, aligned onto the channel's time base.
+    Topic(TopicField),
+}
+
+impl FieldSource {
+    /// The column name or field path.
+    pub fn path(&self) -> &str {
+        match self {
+            Self::Path(p) => p,
+            Self::Topic(t) => &t.field,
+        }
+    }
+}
+
+/// Default of [`Mapping::align_tolerance_s`], the same as `ingest.align_tolerance_s`.
+pub const DEFAULT_ALIGN_TOLERANCE_S: f64 = 0.15;
 
 /// Renames and unit scales of one channel.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -37,11 +79,14 @@ pub struct ChannelMapping {
     /// MCAP topic.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub topic: Option<String>,
-    /// Targets only: MCAP field holding a frame's target array.
+    /// Targets only: MCAP field (dotted path) holding a frame's target array.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub array: Option<String>,
-    /// Canonical column → source column/field name.
-    pub fields: BTreeMap<String, String>,
+    /// MCAP: dotted path to the message's time stamp (default: `fields.t`, else the message's `log_time`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub time: Option<String>,
+    /// Canonical column → source column / field path, or a field of another topic.
+    pub fields: BTreeMap<String, FieldSource>,
     /// Canonical column → unit of the source values (see [`unit_factor`]).
     pub units: BTreeMap<String, String>,
     /// Canonical column → extra factor.
@@ -58,8 +103,11 @@ pub struct Mapping {
     pub targets: ChannelMapping,
     /// Lanes channel.
     pub lanes: ChannelMapping,
-    /// Source class name → canonical class.
+    /// Source class name or integer code → canonical class.
     pub classes: BTreeMap<String, TargetClass>,
+    /// Fields from other topics are taken from the nearest sample within this many seconds (default 0.15).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub align_tolerance_s: Option<f64>,
 }
 
 /// Factor from a source unit to the SI unit of the column (`None` for an unknown unit).
@@ -150,15 +198,33 @@ impl Mapping {
             if cm.array.is_some() && ch != Channel::Targets {
                 return bad(format!("[{}] `array` applies to targets only", ch.name()));
             }
+            for (k, f) in &cm.fields {
+                if matches!(f, FieldSource::Topic(_)) && (ch == Channel::Targets || k == "t") {
+                    return bad(format!(
+                        "[{}.fields] {k}: a field from another topic applies to ego and lanes columns other than `t`",
+                        ch.name()
+                    ));
+                }
+            }
+        }
+        if let Some(tol) = self.align_tolerance_s
+            && !(tol.is_finite() && tol >= 0.0)
+        {
+            return bad(format!("align_tolerance_s = {tol} must be a finite number >= 0"));
         }
         Ok(())
+    }
+
+    /// Tolerance for aligning fields of other topics (s).
+    pub fn align_tolerance(&self) -> f64 {
+        self.align_tolerance_s.unwrap_or(DEFAULT_ALIGN_TOLERANCE_S)
     }
 }
 
 impl ChannelMapping {
     /// Source name of a canonical column.
     pub fn source_name<'a>(&'a self, canonical: &'a str) -> &'a str {
-        self.fields.get(canonical).map_or(canonical, String::as_str)
+        self.fields.get(canonical).map_or(canonical, FieldSource::path)
     }
 
     /// Factor turning source values of a canonical column into SI (1.0 when not mapped).

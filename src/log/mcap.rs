@@ -17,7 +17,9 @@
 
 use super::columns::{Builder, Cell, push_f64};
 use super::csv::ego_columns;
+use super::decode::{Decoder, SchemaInfo, Value};
 use super::error::LogError;
+use super::foreign::{AuxSeries, Plan, Role};
 use super::limits::IngestLimits;
 use super::mapping::Mapping;
 use super::schema::Channel;
@@ -412,17 +414,38 @@ struct ChanState<'m> {
     cells: Vec<Cell>,
     rows: Vec<Cell>,
     limits: IngestLimits,
+    /// Field paths for decoded (CDR, nested JSON) messages.
+    plan: Plan,
 }
 
 impl<'m> ChanState<'m> {
     fn new(ch: Channel, file: &str, mapping: Option<&'m Mapping>, limits: &IngestLimits) -> Self {
         let cm = mapping.map(|m| m.channel(ch));
         let b = Builder::new(ch, file.to_string(), cm, mapping.map(|m| &m.classes));
-        let names = (0..ch.columns().len()).map(|i| (b.source_name(i).to_string(), i)).collect();
-        let array =
-            (ch == Channel::Targets).then(|| cm.and_then(|m| m.array.clone()).unwrap_or_else(|| "targets".to_string()));
+        let plan = Plan::new(ch, cm);
+        let names = (0..ch.columns().len())
+            .filter(|&i| i == 0 || plan.paths[i].is_some())
+            .map(|i| (b.source_name(i).to_string(), i))
+            .collect();
+        let array = plan.array.clone();
         let width = ch.columns().len();
-        Self { b, names, array, seen: false, cells: vec![Cell::Absent; width], rows: Vec::new(), limits: *limits }
+        let cells = vec![Cell::Absent; width];
+        Self { b, names, array, seen: false, cells, rows: Vec::new(), limits: *limits, plan }
+    }
+
+    /// One decoded message (CDR, or JSON read through field paths); `row` is its 1-based index on its topic.
+    fn tree_message(&mut self, v: &Value, log_time: u64, sub: &Sub) -> Result<(), LogError> {
+        self.cells.iter_mut().for_each(|c| *c = Cell::Absent);
+        self.rows.clear();
+        let max = self.limits.max_targets_per_frame;
+        match self.plan.extract(v, log_time, &mut self.cells, &mut self.rows, max) {
+            Ok(had_array) => self.push_parsed(had_array),
+            Err(None) => {
+                let row = Some(self.b.rows + 1);
+                Err(self.limits.exceeded("max_targets_per_frame", &self.b.file, self.b.ch.name(), row))
+            }
+            Err(Some(message)) => Err(sub.error(&self.b.file, self.b.ch.name(), Some(sub.n), message)),
+        }
     }
 
     /// Declares the columns a channel's `columns` metadata lists (canonical names).
@@ -486,6 +509,12 @@ impl<'m> ChanState<'m> {
         if matches!(self.cells[0], Cell::Absent) {
             self.cells[0] = Cell::F(log_time as f64 / 1e9);
         }
+        self.push_parsed(had_array)
+    }
+
+    /// Pushes the parsed message: one row, or one row per object of the frame (frame fields filling in).
+    fn push_parsed(&mut self, had_array: bool) -> Result<(), LogError> {
+        let width = self.b.ch.columns().len();
         if !had_array {
             let row = self.b.rows + 1;
             return self.b.push_cells(&mut self.cells, row);
@@ -517,8 +546,173 @@ pub fn read_trip(path: &Path, mapping: Option<&Mapping>) -> Result<Trip, LogErro
     read_trip_with(path, mapping, &IngestLimits::default())
 }
 
+/// A channel (MCAP channel id) the mapping reads, with its decoder.
+struct Sub {
+    topic: String,
+    /// `message_encoding/schema encoding`, for messages.
+    encoding: String,
+    decoder: Decoder,
+    roles: Vec<Role>,
+    /// Messages read so far (the 1-based row of the current one).
+    n: usize,
+}
+
+impl Sub {
+    fn error(&self, file: &str, channel: &str, row: Option<usize>, message: String) -> LogError {
+        let (topic, encoding) = (self.topic.clone(), self.encoding.clone());
+        LogError::Decode { file: file.into(), channel: channel.into(), topic, encoding, row, message }
+    }
+}
+
+/// Everything one read of an MCAP trip keeps.
+struct ReadState<'m> {
+    file: String,
+    limits: IngestLimits,
+    tolerance: f64,
+    states: [ChanState<'m>; 3],
+    roles: Vec<(String, Role)>,
+    aux: Vec<AuxSeries>,
+    schemas: BTreeMap<u16, SchemaInfo>,
+    subs: BTreeMap<u16, Sub>,
+    n_messages: usize,
+    meta: Option<TripMeta>,
+}
+
+impl<'m> ReadState<'m> {
+    fn new(file: &str, mapping: Option<&'m Mapping>, limits: &IngestLimits) -> Self {
+        let (roles, aux) = super::foreign::roles(mapping);
+        Self {
+            file: file.into(),
+            limits: *limits,
+            tolerance: mapping.map_or(super::mapping::DEFAULT_ALIGN_TOLERANCE_S, Mapping::align_tolerance),
+            states: Channel::ALL.map(|ch| ChanState::new(ch, file, mapping, limits)),
+            roles,
+            aux,
+            schemas: BTreeMap::new(),
+            subs: BTreeMap::new(),
+            n_messages: 0,
+            meta: None,
+        }
+    }
+
+    fn role_channel(&self, r: &Role) -> &'static str {
+        match r {
+            Role::Primary(k) => Channel::ALL[*k].name(),
+            Role::Aux(a) => Channel::ALL[self.aux[*a].k].name(),
+        }
+    }
+
+    /// A channel record: picks its decoder (an error for an encoding or schema it cannot decode).
+    fn channel(&mut self, c: &mcap::records::Channel) -> Result<(), LogError> {
+        let roles: Vec<Role> = self.roles.iter().filter(|(t, _)| *t == c.topic).map(|(_, r)| r.clone()).collect();
+        if roles.is_empty() || self.subs.contains_key(&c.id) {
+            return Ok(());
+        }
+        let schema = (c.schema_id != 0).then(|| self.schemas.get(&c.schema_id)).flatten();
+        let encoding = format!("{}/{}", c.message_encoding, schema.map_or("no schema", |s| s.encoding.as_str()));
+        let decoder = super::decode::select(&c.message_encoding, schema).map_err(|e| LogError::Decode {
+            file: self.file.clone(),
+            channel: self.role_channel(&roles[0]).into(),
+            topic: c.topic.clone(),
+            encoding: encoding.clone(),
+            row: None,
+            message: e.0,
+        })?;
+        for r in &roles {
+            if let Role::Primary(k) = r {
+                self.states[*k].declare(c.metadata.get("columns"));
+            }
+        }
+        self.subs.insert(c.id, Sub { topic: c.topic.clone(), encoding, decoder, roles, n: 0 });
+        Ok(())
+    }
+
+    fn message(&mut self, header: &mcap::records::MessageHeader, data: &[u8]) -> Result<(), LogError> {
+        self.n_messages += 1;
+        if self.n_messages > self.limits.max_messages_per_trip {
+            return Err(self.limits.exceeded("max_messages_per_trip", &self.file, "mcap", Some(self.n_messages)));
+        }
+        let Some(sub) = self.subs.get_mut(&header.channel_id) else { return Ok(()) };
+        sub.n += 1;
+        let lt = header.log_time;
+        let flat = matches!(sub.decoder, Decoder::Json)
+            && sub.roles.iter().all(|r| matches!(r, Role::Primary(k) if self.states[*k].plan.is_flat()));
+        if flat {
+            for r in &sub.roles {
+                if let Role::Primary(k) = r {
+                    self.states[*k].message(data, lt)?;
+                }
+            }
+        } else {
+            let value = match &sub.decoder {
+                Decoder::Json => serde_json::from_slice::<serde_json::Value>(data)
+                    .map(super::decode::from_json)
+                    .map_err(|e| format!("message is not valid JSON: {e}")),
+                Decoder::Cdr(set) => super::decode::cdr::decode(set, data),
+            };
+            let value = value.map_err(|m| {
+                let ch = match &sub.roles[0] {
+                    Role::Primary(k) => Channel::ALL[*k].name(),
+                    Role::Aux(a) => Channel::ALL[self.aux[*a].k].name(),
+                };
+                sub.error(&self.file, ch, Some(sub.n), m)
+            })?;
+            for r in &sub.roles {
+                match r {
+                    Role::Primary(k) => self.states[*k].tree_message(&value, lt, sub)?,
+                    Role::Aux(a) => {
+                        let ch = Channel::ALL[self.aux[*a].k].name();
+                        self.aux[*a].push(&value, lt).map_err(|m| sub.error(&self.file, ch, Some(sub.n), m))?;
+                    }
+                }
+            }
+        }
+        if self.states.iter().map(|s| s.b.rows).sum::<usize>() > self.limits.max_samples_per_trip {
+            let row = sub.roles.iter().find_map(|r| match r {
+                Role::Primary(k) => Some((*k, self.states[*k].b.rows)),
+                Role::Aux(_) => None,
+            });
+            let (k, row) = row.unwrap_or((0, 0));
+            return Err(self.limits.exceeded("max_samples_per_trip", &self.file, Channel::ALL[k].name(), Some(row)));
+        }
+        Ok(())
+    }
+
+    /// Aligns the columns from other topics and assembles the trip.
+    fn finish(mut self, path: &Path) -> Result<Trip, LogError> {
+        for a in &self.aux {
+            if a.t.is_empty() {
+                continue;
+            }
+            let b = &mut self.states[a.k].b;
+            let at = b.raw_f64(0).map(<[f64]>::to_vec).unwrap_or_default();
+            b.set_column(a.col, a.align(&at, self.tolerance))?;
+        }
+        let [ego, targets, lanes] = self.states;
+        let mut meta = self.meta.unwrap_or_default();
+        if meta.id.is_empty() {
+            meta.id = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        }
+        if !ego.seen {
+            let topic = &self.roles[0].0;
+            let message = format!("no channel on topic {topic}");
+            return Err(LogError::Empty { file: self.file, channel: "ego".into(), message });
+        }
+        let ego = ego.b.into_ego()?;
+        let targets = if !targets.seen || (targets.b.rows == 0 && targets.b.cols.iter().all(Option::is_none)) {
+            TargetChannel::default()
+        } else {
+            targets.b.into_targets()?
+        };
+        let lanes: Option<LaneChannel> = if lanes.seen { Some(lanes.b.into_lanes()?) } else { None };
+        Ok(Trip { meta, ego, targets, lanes })
+    }
+}
+
 /// Reads a trip from one MCAP file (chunked or not, zstd / lz4 / uncompressed, with or without summary) within
-/// `limits`: record and decompressed-chunk sizes, messages, samples and targets per frame.
+/// `limits`: record and decompressed-chunk sizes, messages, samples and targets per frame. The channels the
+/// mapping reads are decoded by their encoding (`json`, `cdr`); another encoding or a missing schema is an
+/// error naming the file, topic and encoding.
 pub fn read_trip_with(path: &Path, mapping: Option<&Mapping>, limits: &IngestLimits) -> Result<Trip, LogError> {
     let file = path.display().to_string();
     let mut f = super::open_regular(path, "mcap")?;
@@ -536,18 +730,7 @@ pub fn read_trip_with(path: &Path, mapping: Option<&Mapping>, limits: &IngestLim
         _ => None,
     };
     let mut reader = mcap::sans_io::LinearReader::new_with_options(opts);
-    let topic = |ch: Channel| -> String {
-        mapping.and_then(|m| m.channel(ch).topic.clone()).unwrap_or_else(|| ch.topic().to_string())
-    };
-    let topics = [topic(Channel::Ego), topic(Channel::Targets), topic(Channel::Lanes)];
-    let mut states = [
-        ChanState::new(Channel::Ego, &file, mapping, limits),
-        ChanState::new(Channel::Targets, &file, mapping, limits),
-        ChanState::new(Channel::Lanes, &file, mapping, limits),
-    ];
-    let mut n_messages = 0usize;
-    let mut channel_of: BTreeMap<u16, usize> = BTreeMap::new();
-    let mut meta: Option<TripMeta> = None;
+    let mut st = ReadState::new(&file, mapping, limits);
     let mut n_records = 0usize;
     let mut buf_reader = std::io::BufReader::with_capacity(1 << 20, &mut f);
     while let Some(event) = reader.next_event() {
@@ -570,57 +753,22 @@ pub fn read_trip_with(path: &Path, mapping: Option<&Mapping>, limits: &IngestLim
                 let rec = mcap::parse_record(opcode, data).map_err(|e| mcap_err(&file, Some(n_records), e))?;
                 n_records += 1;
                 match rec {
-                    mcap::records::Record::Channel(c) => {
-                        if let Some(k) = topics.iter().position(|t| *t == c.topic) {
-                            channel_of.insert(c.id, k);
-                            states[k].declare(c.metadata.get("columns"));
-                        }
+                    mcap::records::Record::Schema { header, data } => {
+                        let info = SchemaInfo { name: header.name, encoding: header.encoding, data: data.into_owned() };
+                        st.schemas.entry(header.id).or_insert(info);
                     }
-                    mcap::records::Record::Message { header, data } => {
-                        n_messages += 1;
-                        if n_messages > limits.max_messages_per_trip {
-                            return Err(limits.exceeded("max_messages_per_trip", &file, "mcap", Some(n_messages)));
-                        }
-                        if let Some(&k) = channel_of.get(&header.channel_id) {
-                            states[k].message(&data, header.log_time)?;
-                            if states.iter().map(|s| s.b.rows).sum::<usize>() > limits.max_samples_per_trip {
-                                let ch = states[k].b.ch.name();
-                                let row = Some(states[k].b.rows);
-                                return Err(limits.exceeded("max_samples_per_trip", &file, ch, row));
-                            }
-                        }
+                    mcap::records::Record::Channel(c) => st.channel(&c)?,
+                    mcap::records::Record::Message { header, data } => st.message(&header, &data)?,
+                    mcap::records::Record::Metadata(m) if m.name == "trip" && st.meta.is_none() => {
+                        st.meta = Some(meta_from(&m.metadata));
                     }
-                    mcap::records::Record::Metadata(m) if m.name == "trip" && meta.is_none() => {
-                        meta = Some(meta_from(&m.metadata));
-                    }
-                    mcap::records::Record::DataEnd(_) => {
-                        // Summary records repeat schemas and channels; nothing new after the data end.
-                    }
+                    // Summary records repeat schemas and channels; nothing new after the data end.
                     _ => {}
                 }
             }
         }
     }
-    let [ego, targets, lanes] = states;
-    let mut meta = meta.unwrap_or_default();
-    if meta.id.is_empty() {
-        meta.id = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-    }
-    if !ego.seen {
-        return Err(LogError::Empty {
-            file,
-            channel: "ego".into(),
-            message: format!("no channel on topic {}", topics[0]),
-        });
-    }
-    let ego = ego.b.into_ego()?;
-    let targets = if !targets.seen || (targets.b.rows == 0 && targets.b.cols.iter().all(Option::is_none)) {
-        TargetChannel::default()
-    } else {
-        targets.b.into_targets()?
-    };
-    let lanes: Option<LaneChannel> = if lanes.seen { Some(lanes.b.into_lanes()?) } else { None };
-    Ok(Trip { meta, ego, targets, lanes })
+    st.finish(path)
 }
 
 #[cfg(test)]

@@ -11,9 +11,13 @@
 
 mod columns;
 pub mod csv;
+mod decode;
 pub mod discover;
 pub mod error;
 mod fastjson;
+mod foreign;
+#[cfg(test)]
+mod foreign_tests;
 pub mod limits;
 pub mod mapping;
 pub mod mcap;

@@ -1,0 +1,205 @@
+//! CDR (XCDR1, as ROS 2 writes it) into a [`Value`] tree by a [`MsgSet`]: a 4-byte encapsulation header
+//! (`00 00` big-endian, `00 01` little-endian, then two option bytes), each primitive aligned to its size
+//! relative to the end of the header, strings as a `uint32` length (with the NUL) and the bytes, sequences as a
+//! `uint32` count and the elements. A length larger than the bytes left is an error before any allocation;
+//! nesting deeper than [`MAX_DEPTH`] is an error.
+
+use super::Value;
+use super::ros2msg::{Arity, Elem, MsgSet, Prim};
+
+/// Deepest nesting of message types decoded.
+pub(crate) const MAX_DEPTH: usize = 32;
+
+struct Reader<'a> {
+    b: &'a [u8],
+    /// Position relative to the end of the encapsulation header.
+    pos: usize,
+    le: bool,
+}
+
+impl<'a> Reader<'a> {
+    fn take(&mut self, n: usize, align: usize) -> Result<&'a [u8], String> {
+        let start = self.pos.next_multiple_of(align.max(1));
+        let end = start
+            .checked_add(n)
+            .filter(|&e| e <= self.b.len())
+            .ok_or_else(|| format!("message too short: needs {} bytes at offset {start}, has {}", n, self.b.len()))?;
+        self.pos = end;
+        Ok(&self.b[start..end])
+    }
+
+    fn left(&self) -> usize {
+        self.b.len().saturating_sub(self.pos)
+    }
+
+    fn arr<const N: usize>(&mut self) -> Result<[u8; N], String> {
+        let s = self.take(N, N)?;
+        let mut a = [0u8; N];
+        a.copy_from_slice(s);
+        if !self.le {
+            a.reverse();
+        }
+        Ok(a)
+    }
+
+    fn u32(&mut self) -> Result<u32, String> {
+        Ok(u32::from_le_bytes(self.arr::<4>()?))
+    }
+
+    fn prim(&mut self, p: Prim) -> Result<Value, String> {
+        Ok(match p {
+            Prim::Bool => Value::Bool(self.arr::<1>()?[0] != 0),
+            Prim::U8 => Value::U(u64::from(self.arr::<1>()?[0])),
+            Prim::I8 => Value::I(i64::from(i8::from_le_bytes(self.arr::<1>()?))),
+            Prim::I16 => Value::I(i64::from(i16::from_le_bytes(self.arr::<2>()?))),
+            Prim::U16 => Value::U(u64::from(u16::from_le_bytes(self.arr::<2>()?))),
+            Prim::I32 => Value::I(i64::from(i32::from_le_bytes(self.arr::<4>()?))),
+            Prim::U32 => Value::U(u64::from(u32::from_le_bytes(self.arr::<4>()?))),
+            Prim::I64 => Value::I(i64::from_le_bytes(self.arr::<8>()?)),
+            Prim::U64 => Value::U(u64::from_le_bytes(self.arr::<8>()?)),
+            Prim::F32 => Value::F(f64::from(f32::from_le_bytes(self.arr::<4>()?))),
+            Prim::F64 => Value::F(f64::from_le_bytes(self.arr::<8>()?)),
+        })
+    }
+
+    fn string(&mut self) -> Result<Value, String> {
+        let n = self.u32()? as usize;
+        let s = self.take(n, 1)?;
+        let s = s.strip_suffix(&[0]).unwrap_or(s);
+        Ok(Value::Str(String::from_utf8_lossy(s).into_owned()))
+    }
+
+    fn elem(&mut self, set: &MsgSet, e: &Elem, depth: usize) -> Result<Value, String> {
+        match e {
+            Elem::Prim(p) => self.prim(*p),
+            Elem::Str => self.string(),
+            Elem::Msg(k) => self.msg(set, *k, depth + 1),
+        }
+    }
+
+    fn msg(&mut self, set: &MsgSet, k: usize, depth: usize) -> Result<Value, String> {
+        if depth > MAX_DEPTH {
+            return Err(format!("message types nested deeper than {MAX_DEPTH}"));
+        }
+        let t = set.types.get(k).ok_or("unknown message type")?;
+        if t.fields.is_empty() {
+            // An empty ROS 2 message is serialized as one byte (`structure_needs_at_least_one_member`).
+            self.take(1, 1)?;
+            return Ok(Value::Obj(Vec::new()));
+        }
+        let mut fields = Vec::with_capacity(t.fields.len());
+        for f in &t.fields {
+            let v = match f.arity {
+                Arity::One => self.elem(set, &f.elem, depth)?,
+                Arity::Fixed(_) | Arity::Seq => {
+                    let n = if let Arity::Fixed(n) = f.arity {
+                        n
+                    } else {
+                        let n = self.u32()? as usize;
+                        let min = match f.elem {
+                            Elem::Prim(p) => p.size(),
+                            Elem::Str => 4,
+                            Elem::Msg(_) => 1,
+                        };
+                        if n.saturating_mul(min) > self.left() {
+                            return Err(format!(
+                                "field `{}`: sequence of {n} elements is longer than the {} bytes left",
+                                f.name,
+                                self.left()
+                            ));
+                        }
+                        n
+                    };
+                    let mut items = Vec::with_capacity(n.min(4096));
+                    for _ in 0..n {
+                        items.push(self.elem(set, &f.elem, depth)?);
+                    }
+                    Value::Arr(items)
+                }
+            };
+            fields.push((f.name.clone(), v));
+        }
+        Ok(Value::Obj(fields))
+    }
+}
+
+/// Decodes one CDR message of the root type of `set`.
+pub(crate) fn decode(set: &MsgSet, data: &[u8]) -> Result<Value, String> {
+    let (head, body) = data.split_at_checked(4).ok_or("message shorter than the 4-byte CDR header")?;
+    let le = match head[..2] {
+        [0, 0] => false,
+        [0, 1] => true,
+        [a, b] => return Err(format!("CDR encapsulation {a:02x} {b:02x} is not supported (00 00 or 00 01)")),
+        _ => return Err("bad CDR header".into()),
+    };
+    let mut r = Reader { b: body, pos: 0, le };
+    r.msg(set, 0, 0)
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    fn set() -> MsgSet {
+        MsgSet::parse("p/A", "uint8 a\nfloat64 b\nstring s\nint16[2] c\nB[] d\n===\nMSG: p/B\nint32 x\n").unwrap()
+    }
+
+    /// Little- or big-endian bytes of the message {a: 7, b: 1.5, s: "hi", c: [-1, 2], d: [{x: 9}]}.
+    fn bytes(le: bool) -> Vec<u8> {
+        let mut v = vec![0, u8::from(le), 0, 0];
+        let w = |v: &mut Vec<u8>, b: &[u8]| {
+            let mut b = b.to_vec();
+            if !le {
+                b.reverse();
+            }
+            v.extend_from_slice(&b);
+        };
+        v.push(7);
+        v.extend_from_slice(&[0; 7]); // align 8 (relative to after the header)
+        w(&mut v, &1.5f64.to_le_bytes());
+        w(&mut v, &3u32.to_le_bytes());
+        v.extend_from_slice(b"hi\0");
+        v.push(0); // align 2
+        w(&mut v, &(-1i16).to_le_bytes());
+        w(&mut v, &2i16.to_le_bytes());
+        // Offset 28: already aligned for the sequence length.
+        w(&mut v, &1u32.to_le_bytes());
+        w(&mut v, &9i32.to_le_bytes());
+        v
+    }
+
+    #[test]
+    fn decodes_both_endiannesses() {
+        for le in [true, false] {
+            let v = decode(&set(), &bytes(le)).unwrap();
+            assert_eq!(v.get("a"), Some(&Value::U(7)));
+            assert_eq!(v.get("b"), Some(&Value::F(1.5)));
+            assert_eq!(v.get("s"), Some(&Value::Str("hi".into())));
+            assert_eq!(v.get("c.0"), Some(&Value::I(-1)));
+            assert_eq!(v.get("d.0.x"), Some(&Value::I(9)));
+        }
+    }
+
+    #[test]
+    fn short_hostile_and_foreign_messages_are_errors() {
+        let b = bytes(true);
+        for cut in [0, 3, 5, 12, b.len() - 1] {
+            assert!(decode(&set(), &b[..cut]).is_err(), "cut {cut}");
+        }
+        let mut huge = b.clone();
+        let at = huge.len() - 8;
+        huge[at..at + 4].copy_from_slice(&u32::MAX.to_le_bytes());
+        let e = decode(&set(), &huge).unwrap_err();
+        assert!(e.contains("longer than"), "{e}");
+        let mut pl = b;
+        pl[1] = 3;
+        assert!(decode(&set(), &pl).unwrap_err().contains("not supported"));
+        let deep = MsgSet::parse("p/R", "R[] r\n").unwrap();
+        let mut msg = vec![0, 1, 0, 0];
+        for _ in 0..40 {
+            msg.extend_from_slice(&1u32.to_le_bytes());
+        }
+        assert!(decode(&deep, &msg).unwrap_err().contains("deeper"));
+    }
+}

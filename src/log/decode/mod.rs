@@ -1,0 +1,166 @@
+//! Message decoders of foreign MCAP channels, chosen by the channel's `message_encoding` and its schema's
+//! `encoding` (never guessed): `json` + `jsonschema`, `cdr` + `ros2msg`. Anything else, or a channel without a
+//! schema, is an [`UnsupportedEncoding`] naming the encodings. A message decodes into a small [`Value`] tree
+//! that the mapping's dotted field paths address.
+
+pub(crate) mod cdr;
+pub(crate) mod ros2msg;
+
+use super::columns::{Cell, class_fast};
+use std::sync::Arc;
+
+/// A decoded message (or part of one).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum Value {
+    Null,
+    Bool(bool),
+    I(i64),
+    U(u64),
+    F(f64),
+    Str(String),
+    Arr(Vec<Value>),
+    /// Fields in definition order.
+    Obj(Vec<(String, Value)>),
+}
+
+impl Value {
+    /// The value at a dotted path (`header.stamp.sec`; a numeric part indexes an array).
+    pub fn get(&self, path: &str) -> Option<&Value> {
+        let mut v = self;
+        for part in path.split('.').filter(|p| !p.is_empty()) {
+            v = match v {
+                Value::Obj(fields) => &fields.iter().find(|(n, _)| n == part)?.1,
+                Value::Arr(items) => items.get(part.parse::<usize>().ok()?)?,
+                _ => return None,
+            };
+        }
+        Some(v)
+    }
+
+    /// This value as one cell of a column (`Absent` for arrays and structures).
+    pub fn to_cell(&self) -> Cell {
+        match self {
+            Value::Null => Cell::Null,
+            Value::Bool(b) => Cell::B(*b),
+            Value::I(x) => Cell::I(*x),
+            Value::U(x) => Cell::U(*x),
+            Value::F(x) => Cell::F(*x),
+            Value::Str(s) => class_fast(s).map_or_else(|| Cell::S(s.clone()), Cell::Class),
+            Value::Arr(_) | Value::Obj(_) => Cell::Absent,
+        }
+    }
+
+    /// A time in seconds: a `{sec, nanosec}` (ROS 2) or `{seconds, nanos}` (protobuf) structure, or a number
+    /// of seconds.
+    pub fn seconds(&self) -> Option<f64> {
+        let num = |v: &Value| match v {
+            Value::I(x) => Some(*x as f64),
+            Value::U(x) => Some(*x as f64),
+            Value::F(x) => Some(*x),
+            _ => None,
+        };
+        match self {
+            Value::Obj(_) => {
+                let s = self.get("sec").or_else(|| self.get("seconds")).and_then(num)?;
+                let n = self.get("nanosec").or_else(|| self.get("nanos")).and_then(num).unwrap_or(0.0);
+                Some(s + n * 1e-9)
+            }
+            v => num(v),
+        }
+    }
+}
+
+/// How the messages of one channel are decoded.
+#[derive(Debug, Clone)]
+pub(crate) enum Decoder {
+    /// JSON objects (`json` + `jsonschema`).
+    Json,
+    /// CDR with a ROS 2 message definition (`cdr` + `ros2msg`).
+    Cdr(Arc<ros2msg::MsgSet>),
+}
+
+/// A channel whose encoding ndrisk cannot decode, or whose schema is missing or unreadable.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub(crate) struct UnsupportedEncoding(pub String);
+
+/// The schema record of a channel: name, encoding, data.
+#[derive(Debug, Clone)]
+pub(crate) struct SchemaInfo {
+    pub name: String,
+    pub encoding: String,
+    pub data: Vec<u8>,
+}
+
+/// Chooses the decoder of a channel from its message encoding and its schema (`None`: no schema record).
+pub(crate) fn select(message_encoding: &str, schema: Option<&SchemaInfo>) -> Result<Decoder, UnsupportedEncoding> {
+    let err = |m: String| Err(UnsupportedEncoding(m));
+    let Some(s) = schema else {
+        return err(format!("message encoding `{message_encoding}` without a schema (schema id 0 or unknown)"));
+    };
+    match (message_encoding, s.encoding.as_str()) {
+        ("json", "jsonschema") => Ok(Decoder::Json),
+        ("cdr", "ros2msg") => {
+            let text = std::str::from_utf8(&s.data)
+                .map_err(|_| UnsupportedEncoding(format!("ros2msg schema `{}` is not UTF-8 text", s.name)))?;
+            let set = ros2msg::MsgSet::parse(&s.name, text)
+                .map_err(|e| UnsupportedEncoding(format!("ros2msg schema `{}` does not parse: {e}", s.name)))?;
+            Ok(Decoder::Cdr(Arc::new(set)))
+        }
+        (m, e) => err(format!(
+            "message encoding `{m}` with schema encoding `{e}` is not supported (supported: json + jsonschema, \
+             cdr + ros2msg)"
+        )),
+    }
+}
+
+/// Converts a serde_json value into a [`Value`].
+pub(crate) fn from_json(v: serde_json::Value) -> Value {
+    match v {
+        serde_json::Value::Null => Value::Null,
+        serde_json::Value::Bool(b) => Value::Bool(b),
+        serde_json::Value::Number(n) => match (n.as_u64(), n.as_i64()) {
+            (Some(u), _) => Value::U(u),
+            (None, Some(i)) => Value::I(i),
+            _ => Value::F(n.as_f64().unwrap_or(f64::NAN)),
+        },
+        serde_json::Value::String(s) => Value::Str(s),
+        serde_json::Value::Array(a) => Value::Arr(a.into_iter().map(from_json).collect()),
+        serde_json::Value::Object(o) => Value::Obj(o.into_iter().map(|(k, v)| (k, from_json(v))).collect()),
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    fn schema(encoding: &str, data: &str) -> SchemaInfo {
+        SchemaInfo { name: "pkg/msg/T".into(), encoding: encoding.into(), data: data.as_bytes().to_vec() }
+    }
+
+    #[test]
+    fn decoder_is_chosen_never_guessed() {
+        assert!(matches!(select("json", Some(&schema("jsonschema", "{}"))), Ok(Decoder::Json)));
+        assert!(matches!(select("cdr", Some(&schema("ros2msg", "float64 x\n"))), Ok(Decoder::Cdr(_))));
+        let e = select("cbor", Some(&schema("jsonschema", "{}"))).unwrap_err().0;
+        assert!(e.contains("`cbor`"), "{e}");
+        let e = select("protobuf", Some(&schema("protobuf", ""))).unwrap_err().0;
+        assert!(e.contains("`protobuf`"), "{e}");
+        let e = select("json", None).unwrap_err().0;
+        assert!(e.contains("without a schema"), "{e}");
+        let e = select("cdr", Some(&schema("ros2msg", "floot64 x y z\n"))).unwrap_err().0;
+        assert!(e.contains("does not parse"), "{e}");
+    }
+
+    #[test]
+    fn paths_and_stamps() {
+        let v = from_json(
+            serde_json::from_str(r#"{"h":{"stamp":{"sec":3,"nanosec":500000000}},"a":[{"x":1.5}]}"#).unwrap(),
+        );
+        assert_eq!(v.get("h.stamp").unwrap().seconds(), Some(3.5));
+        assert_eq!(v.get("a.0.x").unwrap().to_cell(), Cell::F(1.5));
+        assert_eq!(v.get("a.1.x"), None);
+        assert_eq!(Value::F(2.25).seconds(), Some(2.25));
+    }
+}
