@@ -3,6 +3,7 @@
 
 mod calibrate;
 mod extract;
+mod foreign;
 mod hostile;
 mod import;
 mod replay;

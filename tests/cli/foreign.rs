@@ -1,0 +1,82 @@
+//! A ROS 2 MCAP written by the official `mcap-ros2-support` writer (`scripts/make_foreign_mcap.py`, committed
+//! in `fixtures/foreign/`): `validate` and `extract` through `fixtures/foreign/mapping.toml` give the same events
+//! as the canonical CSV window the script wrote it from (`fixtures/foreign/csv/trip`, rows 40 ≤ t ≤ 72 s of
+//! `fixtures/synth/csv/trip_0001`). The bag's stamps are EPOCH + t (the script's EPOCH), speed is km/h as
+//! float32, so onsets agree to ±0.05 s after subtracting EPOCH and values to float32 precision.
+
+use crate::{ndrisk, ok, repo, s};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// `EPOCH` of scripts/make_foreign_mcap.py.
+const EPOCH: f64 = 1_765_800_000.0;
+
+fn read_csv(path: &Path) -> Vec<BTreeMap<String, String>> {
+    let mut r = csv::Reader::from_path(path).unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    let h = r.headers().unwrap().clone();
+    r.records().map(|rec| h.iter().zip(rec.unwrap().iter()).map(|(k, v)| (k.into(), v.into())).collect()).collect()
+}
+
+fn f(row: &BTreeMap<String, String>, col: &str) -> f64 {
+    row[col].parse().unwrap_or_else(|_| panic!("{col} = {:?}", row[col]))
+}
+
+#[test]
+fn ros2_bag_validates_and_extracts_like_its_csv() {
+    let fx = repo().join("fixtures/foreign");
+    let mapping = s(&fx.join("mapping.toml"));
+    let bag = s(&fx.join("ros2.mcap"));
+    let v = ndrisk(&["validate", &bag, "--mapping", &mapping]);
+    assert_eq!(v.status.code(), Some(0), "{}", String::from_utf8_lossy(&v.stdout));
+    let tmp = tempfile::tempdir().unwrap();
+    let (m, c) = (tmp.path().join("mcap"), tmp.path().join("csv"));
+    ok(&ndrisk(&["extract", &bag, "--mapping", &mapping, "--out", &s(&m)]), "extract mcap");
+    ok(&ndrisk(&["extract", &s(&fx.join("csv")), "--out", &s(&c)]), "extract csv");
+    let (em, ec) = (read_csv(&m.join("events.csv")), read_csv(&c.join("events.csv")));
+    assert!(!ec.is_empty());
+    assert_eq!(em.len(), ec.len());
+    for (a, b) in em.iter().zip(&ec) {
+        for k in ["event_id", "kind", "label", "lead_id"] {
+            assert_eq!(a[k], b[k], "{k}");
+        }
+        for k in ["t_start", "t_end", "onset_t"] {
+            assert!((f(a, k) - EPOCH - f(b, k)).abs() <= 0.05, "{k}: {} vs {}", a[k], b[k]);
+        }
+        assert!((f(a, "peak_decel") - f(b, "peak_decel")).abs() <= 1e-5 * f(b, "peak_decel").abs().max(1.0));
+    }
+    let (om, oc) = (read_csv(&m.join("onsets.csv")), read_csv(&c.join("onsets.csv")));
+    assert_eq!(om.len(), oc.len());
+    for (a, b) in om.iter().zip(&oc) {
+        assert!((f(a, "onset_t") - EPOCH - f(b, "onset_t")).abs() <= 0.05);
+        for k in ["v_host", "v_target", "gap", "ittc", "tm", "thw"] {
+            let (x, y) = (f(a, k), f(b, k));
+            assert!((x - y).abs() <= 1e-5 * y.abs().max(1.0), "{k}: {x} vs {y}");
+        }
+    }
+}
+
+/// A folder with the bag and a copy whose ego topic has an unknown encoding: the copy is an error naming file,
+/// topic and encoding, the bag is still processed.
+#[test]
+fn undecodable_channel_is_reported_and_other_trips_are_read() {
+    let fx = repo().join("fixtures/foreign");
+    let tmp = tempfile::tempdir().unwrap();
+    let logs = tmp.path().join("logs");
+    std::fs::create_dir_all(&logs).unwrap();
+    std::fs::copy(fx.join("ros2.mcap"), logs.join("a.mcap")).unwrap();
+    {
+        let file = std::fs::File::create(logs.join("b.mcap")).unwrap();
+        let mut w = mcap::Writer::new(std::io::BufWriter::new(file)).unwrap();
+        let sid = w.add_schema("x.Velocity", "protobuf", b"\x00").unwrap();
+        let id = w.add_channel(sid, "/vehicle/status/velocity", "protobuf", &BTreeMap::new()).unwrap();
+        let h = mcap::records::MessageHeader { channel_id: id, sequence: 0, log_time: 0, publish_time: 0 };
+        w.write_to_known_channel(&h, b"\x08\x01").unwrap();
+        w.finish().unwrap();
+    }
+    let mapping = s(&fx.join("mapping.toml"));
+    let out = ndrisk(&["validate", &s(&logs), "--mapping", &mapping]);
+    let text = String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{text}");
+    assert!(text.contains("b.mcap: ego: topic /vehicle/status/velocity (protobuf/protobuf)"), "{text}");
+    assert!(text.contains("a.mcap: ok"), "{text}");
+}
