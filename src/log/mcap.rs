@@ -649,6 +649,7 @@ impl<'m> ReadState<'m> {
                     .map(super::decode::from_json)
                     .map_err(|e| format!("message is not valid JSON: {e}")),
                 Decoder::Cdr(set) => super::decode::cdr::decode(set, data),
+                Decoder::Protobuf(t) => super::decode::protobuf::decode(t, data),
             };
             let value = value.map_err(|m| {
                 let ch = match &sub.roles[0] {
@@ -711,7 +712,7 @@ impl<'m> ReadState<'m> {
 
 /// Reads a trip from one MCAP file (chunked or not, zstd / lz4 / uncompressed, with or without summary) within
 /// `limits`: record and decompressed-chunk sizes, messages, samples and targets per frame. The channels the
-/// mapping reads are decoded by their encoding (`json`, `cdr`); another encoding or a missing schema is an
+/// mapping reads are decoded by their encoding (`json`, `cdr`, `protobuf`); another encoding or a missing schema is an
 /// error naming the file, topic and encoding.
 pub fn read_trip_with(path: &Path, mapping: Option<&Mapping>, limits: &IngestLimits) -> Result<Trip, LogError> {
     let file = path.display().to_string();

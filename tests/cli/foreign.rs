@@ -67,8 +67,8 @@ fn undecodable_channel_is_reported_and_other_trips_are_read() {
     {
         let file = std::fs::File::create(logs.join("b.mcap")).unwrap();
         let mut w = mcap::Writer::new(std::io::BufWriter::new(file)).unwrap();
-        let sid = w.add_schema("x.Velocity", "protobuf", b"\x00").unwrap();
-        let id = w.add_channel(sid, "/vehicle/status/velocity", "protobuf", &BTreeMap::new()).unwrap();
+        let sid = w.add_schema("x.Velocity", "jsonschema", b"{}").unwrap();
+        let id = w.add_channel(sid, "/vehicle/status/velocity", "cbor", &BTreeMap::new()).unwrap();
         let h = mcap::records::MessageHeader { channel_id: id, sequence: 0, log_time: 0, publish_time: 0 };
         w.write_to_known_channel(&h, b"\x08\x01").unwrap();
         w.finish().unwrap();
@@ -77,6 +77,6 @@ fn undecodable_channel_is_reported_and_other_trips_are_read() {
     let out = ndrisk(&["validate", &s(&logs), "--mapping", &mapping]);
     let text = String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(3), "{text}");
-    assert!(text.contains("b.mcap: ego: topic /vehicle/status/velocity (protobuf/protobuf)"), "{text}");
+    assert!(text.contains("b.mcap: ego: topic /vehicle/status/velocity (cbor/jsonschema)"), "{text}");
     assert!(text.contains("a.mcap: ok"), "{text}");
 }

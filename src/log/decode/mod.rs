@@ -1,9 +1,10 @@
 //! Message decoders of foreign MCAP channels, chosen by the channel's `message_encoding` and its schema's
-//! `encoding` (never guessed): `json` + `jsonschema`, `cdr` + `ros2msg`. Anything else, or a channel without a
+//! `encoding` (never guessed): `json` + `jsonschema`, `cdr` + `ros2msg`, `protobuf` + `protobuf`. Anything else, or a channel without a
 //! schema, is an [`UnsupportedEncoding`] naming the encodings. A message decodes into a small [`Value`] tree
 //! that the mapping's dotted field paths address.
 
 pub(crate) mod cdr;
+pub(crate) mod protobuf;
 pub(crate) mod ros2msg;
 
 use super::columns::{Cell, class_fast};
@@ -77,6 +78,8 @@ pub(crate) enum Decoder {
     Json,
     /// CDR with a ROS 2 message definition (`cdr` + `ros2msg`).
     Cdr(Arc<ros2msg::MsgSet>),
+    /// Protobuf with a `FileDescriptorSet` (`protobuf` + `protobuf`).
+    Protobuf(Arc<protobuf::ProtoType>),
 }
 
 /// A channel whose encoding ndrisk cannot decode, or whose schema is missing or unreadable.
@@ -107,9 +110,12 @@ pub(crate) fn select(message_encoding: &str, schema: Option<&SchemaInfo>) -> Res
                 .map_err(|e| UnsupportedEncoding(format!("ros2msg schema `{}` does not parse: {e}", s.name)))?;
             Ok(Decoder::Cdr(Arc::new(set)))
         }
+        ("protobuf", "protobuf") => protobuf::ProtoType::parse(&s.name, &s.data)
+            .map(|t| Decoder::Protobuf(Arc::new(t)))
+            .map_err(|e| UnsupportedEncoding(format!("protobuf schema `{}`: {e}", s.name))),
         (m, e) => err(format!(
             "message encoding `{m}` with schema encoding `{e}` is not supported (supported: json + jsonschema, \
-             cdr + ros2msg)"
+             cdr + ros2msg, protobuf + protobuf)"
         )),
     }
 }
@@ -145,8 +151,10 @@ mod tests {
         assert!(matches!(select("cdr", Some(&schema("ros2msg", "float64 x\n"))), Ok(Decoder::Cdr(_))));
         let e = select("cbor", Some(&schema("jsonschema", "{}"))).unwrap_err().0;
         assert!(e.contains("`cbor`"), "{e}");
-        let e = select("protobuf", Some(&schema("protobuf", ""))).unwrap_err().0;
+        let e = select("protobuf", Some(&schema("jsonschema", ""))).unwrap_err().0;
         assert!(e.contains("`protobuf`"), "{e}");
+        let e = select("protobuf", Some(&schema("protobuf", "\u{ff}"))).unwrap_err().0;
+        assert!(e.contains("FileDescriptorSet"), "{e}");
         let e = select("json", None).unwrap_err().0;
         assert!(e.contains("without a schema"), "{e}");
         let e = select("cdr", Some(&schema("ros2msg", "floot64 x y z\n"))).unwrap_err().0;

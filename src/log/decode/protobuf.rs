@@ -1,0 +1,138 @@
+//! Protobuf channels (`protobuf` messages, schema = a serialized `google.protobuf.FileDescriptorSet`, the
+//! schema's name = the full message name), decoded dynamically with `prost-reflect` into a [`Value`] tree:
+//! every field of the descriptor by its name (absent scalars take their protobuf default), enums as their
+//! number (so `[classes] "1" = "car"` maps enum codes), `bytes` as an array of bytes, maps as structures.
+
+use super::Value;
+use prost_reflect::{DescriptorPool, DynamicMessage, MapKey, MessageDescriptor, ReflectMessage};
+
+/// Deepest nesting of messages converted.
+const MAX_DEPTH: usize = 32;
+
+/// The message type of a channel.
+#[derive(Debug, Clone)]
+pub(crate) struct ProtoType(MessageDescriptor);
+
+impl ProtoType {
+    /// Reads the descriptor set and finds the message `name` in it.
+    pub fn parse(name: &str, descriptor_set: &[u8]) -> Result<Self, String> {
+        let pool = DescriptorPool::decode(descriptor_set)
+            .map_err(|e| format!("schema is not a valid FileDescriptorSet: {e}"))?;
+        let name = name.trim_start_matches('.');
+        pool.get_message_by_name(name)
+            .map(Self)
+            .ok_or_else(|| format!("message type `{name}` is not in the schema's FileDescriptorSet"))
+    }
+}
+
+fn key(k: &MapKey) -> String {
+    match k {
+        MapKey::Bool(b) => b.to_string(),
+        MapKey::I32(x) => x.to_string(),
+        MapKey::I64(x) => x.to_string(),
+        MapKey::U32(x) => x.to_string(),
+        MapKey::U64(x) => x.to_string(),
+        MapKey::String(s) => s.clone(),
+    }
+}
+
+fn convert(v: &prost_reflect::Value, depth: usize) -> Result<Value, String> {
+    use prost_reflect::Value as P;
+    Ok(match v {
+        P::Bool(b) => Value::Bool(*b),
+        P::I32(x) => Value::I(i64::from(*x)),
+        P::I64(x) => Value::I(*x),
+        P::U32(x) => Value::U(u64::from(*x)),
+        P::U64(x) => Value::U(*x),
+        P::F32(x) => Value::F(f64::from(*x)),
+        P::F64(x) => Value::F(*x),
+        P::String(s) => Value::Str(s.clone()),
+        P::Bytes(b) => Value::Arr(b.iter().map(|&x| Value::U(u64::from(x))).collect()),
+        P::EnumNumber(n) => Value::I(i64::from(*n)),
+        P::Message(m) => message(m, depth + 1)?,
+        P::List(items) => Value::Arr(items.iter().map(|x| convert(x, depth)).collect::<Result<_, _>>()?),
+        P::Map(m) => {
+            let mut fields: Vec<(String, Value)> =
+                m.iter().map(|(k, x)| Ok((key(k), convert(x, depth)?))).collect::<Result<_, String>>()?;
+            fields.sort_by(|a, b| a.0.cmp(&b.0));
+            Value::Obj(fields)
+        }
+    })
+}
+
+fn message(m: &DynamicMessage, depth: usize) -> Result<Value, String> {
+    if depth > MAX_DEPTH {
+        return Err(format!("messages nested deeper than {MAX_DEPTH}"));
+    }
+    let desc = m.descriptor();
+    let mut fields = Vec::with_capacity(desc.fields().len());
+    for f in desc.fields() {
+        fields.push((f.name().to_string(), convert(&m.get_field(&f), depth)?));
+    }
+    Ok(Value::Obj(fields))
+}
+
+/// Decodes one protobuf message of type `t`.
+pub(crate) fn decode(t: &ProtoType, data: &[u8]) -> Result<Value, String> {
+    let m = DynamicMessage::decode(t.0.clone(), data)
+        .map_err(|e| format!("message does not match its descriptor `{}`: {e}", t.0.full_name()))?;
+    message(&m, 0)
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+    use prost_reflect::prost::Message;
+    use prost_reflect::prost_types::{
+        DescriptorProto, FieldDescriptorProto, FileDescriptorProto, FileDescriptorSet, field_descriptor_proto,
+    };
+
+    /// A descriptor set of `t.Frame { double speed = 1; repeated Obj objs = 2; }`, `t.Obj { int32 kind = 1; }`.
+    fn set() -> Vec<u8> {
+        let field = |name: &str, n: i32, ty: field_descriptor_proto::Type, repeated: bool, type_name: &str| {
+            FieldDescriptorProto {
+                name: Some(name.into()),
+                number: Some(n),
+                r#type: Some(ty as i32),
+                label: Some(if repeated { 3 } else { 1 }),
+                type_name: (!type_name.is_empty()).then(|| type_name.into()),
+                ..Default::default()
+            }
+        };
+        use field_descriptor_proto::Type;
+        let frame = DescriptorProto {
+            name: Some("Frame".into()),
+            field: vec![field("speed", 1, Type::Double, false, ""), field("objs", 2, Type::Message, true, ".t.Obj")],
+            ..Default::default()
+        };
+        let obj = DescriptorProto {
+            name: Some("Obj".into()),
+            field: vec![field("kind", 1, Type::Int32, false, "")],
+            ..Default::default()
+        };
+        let file = FileDescriptorProto {
+            name: Some("t.proto".into()),
+            package: Some("t".into()),
+            message_type: vec![frame, obj],
+            syntax: Some("proto3".into()),
+            ..Default::default()
+        };
+        FileDescriptorSet { file: vec![file] }.encode_to_vec()
+    }
+
+    #[test]
+    fn decodes_dynamically_and_rejects_mismatches() {
+        let t = ProtoType::parse("t.Frame", &set()).unwrap();
+        // speed = 2.5 (field 1, fixed64), objs = [{kind: 7}] (field 2, length-delimited).
+        let mut msg = vec![0x09];
+        msg.extend_from_slice(&2.5f64.to_le_bytes());
+        msg.extend_from_slice(&[0x12, 2, 0x08, 7]);
+        let v = decode(&t, &msg).unwrap();
+        assert_eq!(v.get("speed"), Some(&Value::F(2.5)));
+        assert_eq!(v.get("objs.0.kind"), Some(&Value::I(7)));
+        assert!(decode(&t, &[0x12, 9, 1]).unwrap_err().contains("does not match"));
+        assert!(ProtoType::parse("t.Nope", &set()).unwrap_err().contains("not in the schema"));
+        assert!(ProtoType::parse("t.Frame", b"\xff\xff").unwrap_err().contains("FileDescriptorSet"));
+    }
+}
