@@ -1,8 +1,9 @@
-//! A ROS 2 MCAP written by the official `mcap-ros2-support` writer (`scripts/make_foreign_mcap.py`, committed
-//! in `fixtures/foreign/`): `validate` and `extract` through `fixtures/foreign/mapping.toml` give the same events
-//! as the canonical CSV window the script wrote it from (`fixtures/foreign/csv/trip`, rows 40 ≤ t ≤ 72 s of
-//! `fixtures/synth/csv/trip_0001`). The bag's stamps are EPOCH + t (the script's EPOCH), speed is km/h as
-//! float32, so onsets agree to ±0.05 s after subtracting EPOCH and values to float32 precision.
+//! MCAP files written by the official writers, committed in `fixtures/foreign/`: a ROS 2 bag (CDR,
+//! `mcap-ros2-support`, `scripts/make_foreign_mcap.py`) and a protobuf file (`mcap-protobuf-support`,
+//! `scripts/make_foreign_protobuf.py`). `validate` and `extract` through their mappings give the same events as
+//! the canonical CSV window both were written from (`fixtures/foreign/csv/trip`, rows 40 ≤ t ≤ 72 s of
+//! `fixtures/synth/csv/trip_0001`). Stamps are EPOCH + t (the scripts' EPOCH), speeds are float32 (km/h in the
+//! bag), so onsets agree to ±0.05 s after subtracting EPOCH and values to float32 precision.
 
 use crate::{ndrisk, ok, repo, s};
 use std::collections::BTreeMap;
@@ -23,9 +24,18 @@ fn f(row: &BTreeMap<String, String>, col: &str) -> f64 {
 
 #[test]
 fn ros2_bag_validates_and_extracts_like_its_csv() {
+    same_events_as_csv("ros2.mcap", "mapping.toml");
+}
+
+#[test]
+fn protobuf_file_validates_and_extracts_like_its_csv() {
+    same_events_as_csv("protobuf.mcap", "mapping-protobuf.toml");
+}
+
+fn same_events_as_csv(file: &str, mapping: &str) {
     let fx = repo().join("fixtures/foreign");
-    let mapping = s(&fx.join("mapping.toml"));
-    let bag = s(&fx.join("ros2.mcap"));
+    let mapping = s(&fx.join(mapping));
+    let bag = s(&fx.join(file));
     let v = ndrisk(&["validate", &bag, "--mapping", &mapping]);
     assert_eq!(v.status.code(), Some(0), "{}", String::from_utf8_lossy(&v.stdout));
     let tmp = tempfile::tempdir().unwrap();
