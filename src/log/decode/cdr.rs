@@ -12,6 +12,9 @@ pub(crate) const MAX_DEPTH: usize = 32;
 
 struct Reader<'a> {
     b: &'a [u8],
+    /// Values still allowed: a type of only `T[0]` fields takes no bytes, so the bytes alone do not bound the
+    /// work of a hostile schema (`A[1000000]` of such a type).
+    budget: usize,
     /// Position relative to the end of the encapsulation header.
     pos: usize,
     le: bool,
@@ -70,6 +73,7 @@ impl<'a> Reader<'a> {
     }
 
     fn elem(&mut self, set: &MsgSet, e: &Elem, depth: usize) -> Result<Value, String> {
+        self.budget = self.budget.checked_sub(1).ok_or("message has more values than its bytes can hold")?;
         match e {
             Elem::Prim(p) => self.prim(*p),
             Elem::Str => self.string(),
@@ -132,7 +136,8 @@ pub(crate) fn decode(set: &MsgSet, data: &[u8]) -> Result<Value, String> {
         [a, b] => return Err(format!("CDR encapsulation {a:02x} {b:02x} is not supported (00 00 or 00 01)")),
         _ => return Err("bad CDR header".into()),
     };
-    let mut r = Reader { b: body, pos: 0, le };
+    let budget = body.len().saturating_add(1).saturating_mul(8);
+    let mut r = Reader { b: body, budget, pos: 0, le };
     r.msg(set, 0, 0)
 }
 
@@ -201,5 +206,8 @@ mod tests {
             msg.extend_from_slice(&1u32.to_le_bytes());
         }
         assert!(decode(&deep, &msg).unwrap_err().contains("deeper"));
+        let empty =
+            MsgSet::parse("p/R", "B[1000000] b\n===\nMSG: p/B\nC[1000000] c\n===\nMSG: p/C\nfloat64[0] x\n").unwrap();
+        assert!(decode(&empty, &[0, 1, 0, 0]).unwrap_err().contains("more values"));
     }
 }
