@@ -72,6 +72,36 @@ fn invalid_json_numbers_are_rejected() {
     assert!(e.contains("ego row 2") && e.contains("not a valid JSON"), "{e}");
 }
 
+#[test]
+fn protobuf_messages_not_matching_their_descriptor_are_errors_naming_the_row() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("pb.mcap");
+    let set = super::decode::protobuf::tests::set();
+    let good = |speed: f64| {
+        let mut m = vec![0x09];
+        m.extend_from_slice(&speed.to_le_bytes());
+        m
+    };
+    let write_pb = |messages: Vec<(u64, Vec<u8>)>| {
+        let f = std::fs::File::create(&p).unwrap();
+        let mut w = mcap::Writer::new(std::io::BufWriter::new(f)).unwrap();
+        let sid = w.add_schema("t.Frame", "protobuf", &set).unwrap();
+        let id = w.add_channel(sid, "/state", "protobuf", &BTreeMap::new()).unwrap();
+        for (i, (lt, data)) in messages.iter().enumerate() {
+            let header =
+                mcap::records::MessageHeader { channel_id: id, sequence: i as u32, log_time: *lt, publish_time: *lt };
+            w.write_to_known_channel(&header, data).unwrap();
+        }
+        w.finish().unwrap();
+    };
+    let m = Mapping::from_toml_str("[ego]\ntopic = \"/state\"\n", "m.toml").unwrap();
+    write_pb(vec![(0, good(1.0)), (100_000_000, good(2.0))]);
+    assert_eq!(read_trip(&p, Some(&m)).unwrap().ego.speed, vec![1.0, 2.0]);
+    write_pb(vec![(0, good(1.0)), (100_000_000, vec![0x12, 9, 1])]);
+    let e = read_trip(&p, Some(&m)).unwrap_err().to_string();
+    assert!(e.contains("pb.mcap: ego row 2: topic /state (protobuf/protobuf): message does not match"), "{e}");
+}
+
 /// CDR little-endian bytes of `{header: {stamp: {sec, nanosec}, frame_id: ""}, v: f64, brake: bool}`.
 fn cdr_status(sec: i32, nanosec: u32, v: f64, brake: bool) -> Vec<u8> {
     let mut b = vec![0, 1, 0, 0];

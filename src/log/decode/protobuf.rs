@@ -81,7 +81,7 @@ pub(crate) fn decode(t: &ProtoType, data: &[u8]) -> Result<Value, String> {
 
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use prost_reflect::prost::Message;
     use prost_reflect::prost_types::{
@@ -89,7 +89,7 @@ mod tests {
     };
 
     /// A descriptor set of `t.Frame { double speed = 1; repeated Obj objs = 2; }`, `t.Obj { int32 kind = 1; }`.
-    fn set() -> Vec<u8> {
+    pub(crate) fn set() -> Vec<u8> {
         let field = |name: &str, n: i32, ty: field_descriptor_proto::Type, repeated: bool, type_name: &str| {
             FieldDescriptorProto {
                 name: Some(name.into()),
