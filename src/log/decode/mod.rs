@@ -1,10 +1,11 @@
 //! Message decoders of foreign MCAP channels, chosen by the channel's `message_encoding` and its schema's
-//! `encoding` (never guessed): `json` + `jsonschema`, `cdr` + `ros2msg`, `protobuf` + `protobuf`. Anything else, or a channel without a
+//! `encoding` (never guessed): `json` + `jsonschema`, `cdr` + `ros2msg` or `ros2idl`, `protobuf` + `protobuf`. Anything else, or a channel without a
 //! schema, is an [`UnsupportedEncoding`] naming the encodings. A message decodes into a small [`Value`] tree
 //! that the mapping's dotted field paths address.
 
 pub(crate) mod cdr;
 pub(crate) mod protobuf;
+pub(crate) mod ros2idl;
 pub(crate) mod ros2msg;
 
 use super::columns::{Cell, class_fast};
@@ -110,12 +111,19 @@ pub(crate) fn select(message_encoding: &str, schema: Option<&SchemaInfo>) -> Res
                 .map_err(|e| UnsupportedEncoding(format!("ros2msg schema `{}` does not parse: {e}", s.name)))?;
             Ok(Decoder::Cdr(Arc::new(set)))
         }
+        ("cdr", "ros2idl") => {
+            let text = std::str::from_utf8(&s.data)
+                .map_err(|_| UnsupportedEncoding(format!("ros2idl schema `{}` is not UTF-8 text", s.name)))?;
+            let set = ros2idl::parse(&s.name, text)
+                .map_err(|e| UnsupportedEncoding(format!("ros2idl schema `{}` does not parse: {e}", s.name)))?;
+            Ok(Decoder::Cdr(Arc::new(set)))
+        }
         ("protobuf", "protobuf") => protobuf::ProtoType::parse(&s.name, &s.data)
             .map(|t| Decoder::Protobuf(Arc::new(t)))
             .map_err(|e| UnsupportedEncoding(format!("protobuf schema `{}`: {e}", s.name))),
         (m, e) => err(format!(
             "message encoding `{m}` with schema encoding `{e}` is not supported (supported: json + jsonschema, \
-             cdr + ros2msg, protobuf + protobuf)"
+             cdr + ros2msg, cdr + ros2idl, protobuf + protobuf)"
         )),
     }
 }
@@ -149,6 +157,8 @@ mod tests {
     fn decoder_is_chosen_never_guessed() {
         assert!(matches!(select("json", Some(&schema("jsonschema", "{}"))), Ok(Decoder::Json)));
         assert!(matches!(select("cdr", Some(&schema("ros2msg", "float64 x\n"))), Ok(Decoder::Cdr(_))));
+        let idl = "module pkg { module msg { struct T { double x; }; }; };";
+        assert!(matches!(select("cdr", Some(&schema("ros2idl", idl))), Ok(Decoder::Cdr(_))));
         let e = select("cbor", Some(&schema("jsonschema", "{}"))).unwrap_err().0;
         assert!(e.contains("`cbor`"), "{e}");
         let e = select("protobuf", Some(&schema("jsonschema", ""))).unwrap_err().0;

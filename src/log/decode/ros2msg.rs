@@ -87,6 +87,11 @@ fn normalize(name: &str) -> String {
     }
 }
 
+/// `pkg/msg/Type` → `pkg/Type` (for the other schema parsers).
+pub(crate) fn normalize_name(name: &str) -> String {
+    normalize(name)
+}
+
 fn package(name: &str) -> &str {
     name.split('/').next().unwrap_or("")
 }
