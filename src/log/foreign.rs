@@ -23,8 +23,9 @@ pub(crate) enum Role {
 pub(crate) struct Plan {
     /// Field path per canonical column (`None`: from another topic); column 0 (`t`) is handled by `time`.
     pub paths: Vec<Option<String>>,
-    /// Stamp path; `None`: `fields.t` when mapped, else `log_time`.
+    /// Stamp path; `None`: the `t_path` field when the message has it, else `log_time`.
     pub time: Option<String>,
+    /// Field holding `t` in the mapping's units (`fields.t`, default `t`).
     pub t_path: Option<String>,
     /// Targets: path of the repeated field holding a frame's objects.
     pub array: Option<String>,
@@ -42,7 +43,8 @@ impl Plan {
                 None => Some(c.name.to_string()),
             })
             .collect();
-        let t_path = cm.and_then(|m| m.fields.get("t")).map(|f| f.path().to_string());
+        // Like the flat reader: `fields.t` when mapped, else a field named `t`, else `log_time`.
+        let t_path = Some(cm.and_then(|m| m.fields.get("t")).map_or_else(|| "t".to_string(), |f| f.path().to_string()));
         let array =
             (ch == Channel::Targets).then(|| cm.and_then(|m| m.array.clone()).unwrap_or_else(|| "targets".into()));
         Self { paths, time: cm.and_then(|m| m.time.clone()), t_path, array }
