@@ -99,16 +99,14 @@ pub enum LogError {
     },
     /// An MCAP channel the mapping reads cannot be decoded: an unsupported message or schema encoding, a
     /// missing or unparsable schema, or a message that does not match its schema.
-    #[error("{file}: {channel}{}: topic {topic} ({encoding}): {message}", at_row(*.row))]
+    #[error("{file}: {channel}{}: topic {topic}: {message}", at_row(*.row))]
     Decode {
         /// File.
         file: String,
         /// Canonical channel the topic feeds (`ego`, `targets`, `lanes`).
         channel: String,
-        /// MCAP topic.
+        /// MCAP topic and its encodings (message encoding / schema encoding), e.g. `/status (cdr/ros2msg)`.
         topic: String,
-        /// The channel's message encoding and its schema's encoding, e.g. `cdr/ros2msg`.
-        encoding: String,
         /// 1-based message of the topic, when one message is at fault.
         row: Option<usize>,
         /// What is wrong.
@@ -218,9 +216,7 @@ impl LogError {
             Self::Mcap { record, message, .. } => {
                 p("mcap", None, format!("MCAP file is damaged{}: {message}", at_record(*record)))
             }
-            Self::Decode { channel, row, topic, encoding, message, .. } => {
-                p(channel, *row, format!("topic {topic} ({encoding}): {message}"))
-            }
+            Self::Decode { channel, row, topic, message, .. } => p(channel, *row, format!("topic {topic}: {message}")),
             Self::Meta { message, .. } => p("trip", None, message.clone()),
             Self::Mapping { message, .. } => p("mapping", None, message.clone()),
             Self::Write { channel, message, .. } => p(channel, None, format!("cannot write: {message}")),

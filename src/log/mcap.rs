@@ -559,8 +559,8 @@ struct Sub {
 
 impl Sub {
     fn error(&self, file: &str, channel: &str, row: Option<usize>, message: String) -> LogError {
-        let (topic, encoding) = (self.topic.clone(), self.encoding.clone());
-        LogError::Decode { file: file.into(), channel: channel.into(), topic, encoding, row, message }
+        let topic = format!("{} ({})", self.topic, self.encoding);
+        LogError::Decode { file: file.into(), channel: channel.into(), topic, row, message }
     }
 }
 
@@ -613,8 +613,7 @@ impl<'m> ReadState<'m> {
         let decoder = super::decode::select(&c.message_encoding, schema).map_err(|e| LogError::Decode {
             file: self.file.clone(),
             channel: self.role_channel(&roles[0]).into(),
-            topic: c.topic.clone(),
-            encoding: encoding.clone(),
+            topic: format!("{} ({encoding})", c.topic),
             row: None,
             message: e.0,
         })?;

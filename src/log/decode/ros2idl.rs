@@ -284,7 +284,7 @@ pub(crate) fn parse(root: &str, text: &str) -> Result<MsgSet, String> {
         .lines()
         .filter(|l| {
             let t = l.trim();
-            !(t.len() >= 3 && t.bytes().all(|b| b == b'=')) && !t.starts_with("IDL:")
+            !(t.starts_with("IDL:") || t.len() >= 3 && t.bytes().all(|b| b == b'='))
         })
         .map(|l| format!("{l}\n"))
         .collect();
