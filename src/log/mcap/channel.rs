@@ -1,0 +1,309 @@
+//! Per-channel reading state of an MCAP trip: the flat JSON messages of ndrisk's own layout (the fast path of
+//! `fastjson`, else serde_json through the seeds below) and decoded message trees (CDR, protobuf, nested JSON)
+//! through the mapping's field paths.
+
+use super::read::Sub;
+use crate::log::columns::{Builder, Cell};
+use crate::log::decode::Value;
+use crate::log::error::LogError;
+use crate::log::foreign::Plan;
+use crate::log::limits::IngestLimits;
+use crate::log::mapping::Mapping;
+use crate::log::schema::Channel;
+use serde::de::{self, DeserializeSeed, IgnoredAny, MapAccess, SeqAccess, Visitor};
+
+/// Deserializes one JSON value into a [`Cell`].
+struct CellSeed;
+
+impl<'de> DeserializeSeed<'de> for CellSeed {
+    type Value = Cell;
+    fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> Result<Cell, D::Error> {
+        d.deserialize_any(CellVisitor)
+    }
+}
+
+struct CellVisitor;
+
+impl<'de> Visitor<'de> for CellVisitor {
+    type Value = Cell;
+    fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("a number, string, boolean or null")
+    }
+    fn visit_f64<E: de::Error>(self, v: f64) -> Result<Cell, E> {
+        Ok(Cell::F(v))
+    }
+    fn visit_i64<E: de::Error>(self, v: i64) -> Result<Cell, E> {
+        Ok(Cell::I(v))
+    }
+    fn visit_u64<E: de::Error>(self, v: u64) -> Result<Cell, E> {
+        Ok(Cell::U(v))
+    }
+    fn visit_bool<E: de::Error>(self, v: bool) -> Result<Cell, E> {
+        Ok(Cell::B(v))
+    }
+    fn visit_str<E: de::Error>(self, v: &str) -> Result<Cell, E> {
+        Ok(crate::log::columns::class_fast(v).map_or_else(|| Cell::S(v.to_string()), Cell::Class))
+    }
+    fn visit_unit<E: de::Error>(self) -> Result<Cell, E> {
+        Ok(Cell::Null)
+    }
+    fn visit_none<E: de::Error>(self) -> Result<Cell, E> {
+        Ok(Cell::Null)
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Cell, A::Error> {
+        while seq.next_element::<IgnoredAny>()?.is_some() {}
+        Ok(Cell::S("<array>".into()))
+    }
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Cell, A::Error> {
+        while map.next_entry::<IgnoredAny, IgnoredAny>()?.is_some() {}
+        Ok(Cell::S("<object>".into()))
+    }
+}
+
+/// Where a key goes: a column slot, the frame's target array, or nowhere.
+enum Slot {
+    Col(usize),
+    Array,
+    Skip,
+}
+
+struct KeySeed<'a> {
+    names: &'a [(String, usize)],
+    array: Option<&'a str>,
+}
+
+impl<'de> DeserializeSeed<'de> for KeySeed<'_> {
+    type Value = Slot;
+    fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> Result<Slot, D::Error> {
+        d.deserialize_str(self)
+    }
+}
+
+impl<'de> Visitor<'de> for KeySeed<'_> {
+    type Value = Slot;
+    fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("a field name")
+    }
+    fn visit_str<E: de::Error>(self, v: &str) -> Result<Slot, E> {
+        if self.array == Some(v) {
+            return Ok(Slot::Array);
+        }
+        Ok(self.names.iter().find(|(n, _)| n == v).map_or(Slot::Skip, |(_, i)| Slot::Col(*i)))
+    }
+}
+
+/// One JSON object → cells; with `array`, the nested target objects go to `rows`.
+struct ObjSeed<'a> {
+    names: &'a [(String, usize)],
+    cells: &'a mut [Cell],
+    array: Option<&'a str>,
+    /// Target rows of a frame, flat (`width` cells per row).
+    rows: Option<&'a mut Vec<Cell>>,
+    width: usize,
+    /// Most target rows in one frame (`max_targets_per_frame`).
+    max_rows: usize,
+}
+
+impl<'de> DeserializeSeed<'de> for ObjSeed<'_> {
+    type Value = bool;
+    fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> Result<bool, D::Error> {
+        d.deserialize_map(self)
+    }
+}
+
+impl<'de> Visitor<'de> for ObjSeed<'_> {
+    type Value = bool;
+    fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("a JSON object")
+    }
+    fn visit_map<A: MapAccess<'de>>(mut self, mut map: A) -> Result<bool, A::Error> {
+        let mut had_array = false;
+        while let Some(slot) = map.next_key_seed(KeySeed { names: self.names, array: self.array })? {
+            match slot {
+                Slot::Col(i) => self.cells[i] = map.next_value_seed(CellSeed)?,
+                Slot::Skip => {
+                    map.next_value::<IgnoredAny>()?;
+                }
+                Slot::Array => match self.rows.as_deref_mut() {
+                    Some(rows) => {
+                        had_array = true;
+                        let max = self.max_rows;
+                        map.next_value_seed(ArraySeed { names: self.names, rows, width: self.width, max })?;
+                    }
+                    None => {
+                        map.next_value::<IgnoredAny>()?;
+                    }
+                },
+            }
+        }
+        Ok(had_array)
+    }
+}
+
+struct ArraySeed<'a> {
+    names: &'a [(String, usize)],
+    rows: &'a mut Vec<Cell>,
+    width: usize,
+    max: usize,
+}
+
+/// Marker text of the error raised when a frame has too many targets.
+const TOO_MANY_TARGETS: &str = "ndrisk: too many targets in one frame";
+
+impl<'de> DeserializeSeed<'de> for ArraySeed<'_> {
+    type Value = ();
+    fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
+        d.deserialize_seq(self)
+    }
+}
+
+impl<'de> Visitor<'de> for ArraySeed<'_> {
+    type Value = ();
+    fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("an array of target objects")
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<(), A::Error> {
+        loop {
+            let start = self.rows.len();
+            if start >= self.max.saturating_mul(self.width) {
+                return Err(de::Error::custom(TOO_MANY_TARGETS));
+            }
+            self.rows.resize(start + self.width, Cell::Absent);
+            let cells = &mut self.rows[start..];
+            let seed = ObjSeed { names: self.names, cells, array: None, rows: None, width: self.width, max_rows: 0 };
+            if seq.next_element_seed(seed)?.is_none() {
+                self.rows.truncate(start);
+                return Ok(());
+            }
+        }
+    }
+}
+
+/// Per-channel reading state.
+pub(super) struct ChanState<'m> {
+    pub(super) b: Builder<'m>,
+    names: Vec<(String, usize)>,
+    array: Option<String>,
+    /// A channel record on this channel's topic was seen.
+    pub(super) seen: bool,
+    /// Reused buffers: the message's own fields, and its target rows (flat).
+    cells: Vec<Cell>,
+    rows: Vec<Cell>,
+    limits: IngestLimits,
+    /// Field paths for decoded (CDR, nested JSON) messages.
+    pub(super) plan: Plan,
+}
+
+impl<'m> ChanState<'m> {
+    pub(super) fn new(ch: Channel, file: &str, mapping: Option<&'m Mapping>, limits: &IngestLimits) -> Self {
+        let cm = mapping.map(|m| m.channel(ch));
+        let b = Builder::new(ch, file.to_string(), cm, mapping.map(|m| &m.classes));
+        let plan = Plan::new(ch, cm);
+        let names = (0..ch.columns().len())
+            .filter(|&i| i == 0 || plan.paths[i].is_some())
+            .map(|i| (b.source_name(i).to_string(), i))
+            .collect();
+        let array = plan.array.clone();
+        let width = ch.columns().len();
+        let cells = vec![Cell::Absent; width];
+        Self { b, names, array, seen: false, cells, rows: Vec::new(), limits: *limits, plan }
+    }
+
+    /// One decoded message (CDR, or JSON read through field paths); `row` is its 1-based index on its topic.
+    pub(super) fn tree_message(&mut self, v: &Value, log_time: u64, sub: &Sub) -> Result<(), LogError> {
+        self.cells.iter_mut().for_each(|c| *c = Cell::Absent);
+        self.rows.clear();
+        let max = self.limits.max_targets_per_frame;
+        match self.plan.extract(v, log_time, &mut self.cells, &mut self.rows, max) {
+            Ok(had_array) => self.push_parsed(had_array),
+            Err(None) => {
+                let row = Some(self.b.rows + 1);
+                Err(self.limits.exceeded("max_targets_per_frame", &self.b.file, self.b.ch.name(), row))
+            }
+            Err(Some(message)) => Err(sub.error(&self.b.file, self.b.ch.name(), Some(sub.n), message)),
+        }
+    }
+
+    /// Declares the columns a channel's `columns` metadata lists (canonical names).
+    pub(super) fn declare(&mut self, columns: Option<&String>) {
+        self.seen = true;
+        for name in columns.map(|s| s.split(',')).into_iter().flatten() {
+            if let Some(i) = self.b.ch.column_index(name.trim())
+                && self.b.cols[i].is_none()
+                && self.b.rows == 0
+            {
+                self.b.declare(i, 0);
+            }
+        }
+    }
+
+    pub(super) fn message(&mut self, data: &[u8], log_time: u64) -> Result<(), LogError> {
+        let width = self.b.ch.columns().len();
+        self.cells.iter_mut().for_each(|c| *c = Cell::Absent);
+        self.rows.clear();
+        let is_targets = self.array.is_some();
+        let fast = crate::log::fastjson::decode(
+            data,
+            &self.names,
+            &mut self.cells,
+            self.array.as_deref(),
+            is_targets.then_some(&mut self.rows),
+            width,
+            self.limits.max_targets_per_frame,
+        );
+        let parsed = if let Some(had) = fast {
+            Ok(had)
+        } else {
+            self.cells.iter_mut().for_each(|c| *c = Cell::Absent);
+            self.rows.clear();
+            let mut de = serde_json::Deserializer::from_slice(data);
+            let seed = ObjSeed {
+                names: &self.names,
+                cells: &mut self.cells,
+                array: self.array.as_deref(),
+                rows: is_targets.then_some(&mut self.rows),
+                width,
+                max_rows: self.limits.max_targets_per_frame,
+            };
+            seed.deserialize(&mut de).and_then(|had| de.end().map(|()| had))
+        };
+        let had_array = match parsed {
+            Ok(h) => h,
+            Err(e) if e.to_string().starts_with(TOO_MANY_TARGETS) => {
+                let row = Some(self.b.rows + 1);
+                return Err(self.limits.exceeded("max_targets_per_frame", &self.b.file, self.b.ch.name(), row));
+            }
+            Err(e) => {
+                return Err(LogError::BadRow {
+                    file: self.b.file.clone(),
+                    channel: self.b.ch.name().into(),
+                    row: self.b.rows + 1,
+                    message: format!("message is not a valid JSON object: {e}"),
+                });
+            }
+        };
+        if matches!(self.cells[0], Cell::Absent) {
+            self.cells[0] = Cell::F(log_time as f64 / 1e9);
+        }
+        self.push_parsed(had_array)
+    }
+
+    /// Pushes the parsed message: one row, or one row per object of the frame (frame fields filling in).
+    fn push_parsed(&mut self, had_array: bool) -> Result<(), LogError> {
+        let width = self.b.ch.columns().len();
+        if !had_array {
+            let row = self.b.rows + 1;
+            return self.b.push_cells(&mut self.cells, row);
+        }
+        for r in self.rows.chunks_mut(width) {
+            for (c, frame) in r.iter_mut().zip(self.cells.iter()) {
+                if matches!(c, Cell::Absent) {
+                    *c = frame.clone();
+                }
+            }
+            let row = self.b.rows + 1;
+            self.b.push_cells(r, row)?;
+        }
+        Ok(())
+    }
+}

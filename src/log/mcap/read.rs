@@ -1,0 +1,255 @@
+//! Reading an MCAP trip: the container (streamed, chunk CRCs checked, limits), schemas and channels (the
+//! decoder of each channel the mapping reads), messages to the channels, then the columns from other topics.
+
+use super::channel::ChanState;
+use super::mcap_err;
+use crate::log::decode::{Decoder, SchemaInfo};
+use crate::log::error::LogError;
+use crate::log::foreign::{AuxSeries, Role};
+use crate::log::limits::IngestLimits;
+use crate::log::mapping::Mapping;
+use crate::log::schema::Channel;
+use crate::log::trip::{LaneChannel, TargetChannel, Trip, TripMeta};
+use std::collections::BTreeMap;
+use std::io::Read;
+use std::path::Path;
+
+/// Bytes asked of the file per read: the reader's buffer grows only by what the file really delivers, so a
+/// length field claiming more than the file holds costs at most the file's size (plus this), never the claim.
+const READ_STEP: usize = 1 << 20;
+
+fn meta_from(md: &BTreeMap<String, String>) -> TripMeta {
+    let g = |k: &str| md.get(k).cloned().unwrap_or_default();
+    TripMeta { id: g("id"), vehicle: g("vehicle"), source: g("source"), notes: g("notes") }
+}
+
+/// Reads a trip from one MCAP file with the default [`IngestLimits`].
+pub fn read_trip(path: &Path, mapping: Option<&Mapping>) -> Result<Trip, LogError> {
+    read_trip_with(path, mapping, &IngestLimits::default())
+}
+
+/// A channel (MCAP channel id) the mapping reads, with its decoder.
+pub(super) struct Sub {
+    topic: String,
+    /// `message_encoding/schema encoding`, for messages.
+    encoding: String,
+    decoder: Decoder,
+    roles: Vec<Role>,
+    /// Messages read so far (the 1-based row of the current one).
+    pub(super) n: usize,
+}
+
+impl Sub {
+    /// The error of this channel's message `row` (or of the channel).
+    pub(super) fn error(&self, file: &str, channel: &str, row: Option<usize>, message: String) -> LogError {
+        let topic = format!("{} ({})", self.topic, self.encoding);
+        LogError::Decode { file: file.into(), channel: channel.into(), topic, row, message }
+    }
+}
+
+/// Everything one read of an MCAP trip keeps.
+struct ReadState<'m> {
+    file: String,
+    limits: IngestLimits,
+    tolerance: f64,
+    states: [ChanState<'m>; 3],
+    roles: Vec<(String, Role)>,
+    aux: Vec<AuxSeries>,
+    schemas: BTreeMap<u16, SchemaInfo>,
+    subs: BTreeMap<u16, Sub>,
+    n_messages: usize,
+    meta: Option<TripMeta>,
+}
+
+impl<'m> ReadState<'m> {
+    fn new(file: &str, mapping: Option<&'m Mapping>, limits: &IngestLimits) -> Self {
+        let (roles, aux) = crate::log::foreign::roles(mapping);
+        Self {
+            file: file.into(),
+            limits: *limits,
+            tolerance: mapping.map_or(crate::log::mapping::DEFAULT_ALIGN_TOLERANCE_S, Mapping::align_tolerance),
+            states: Channel::ALL.map(|ch| ChanState::new(ch, file, mapping, limits)),
+            roles,
+            aux,
+            schemas: BTreeMap::new(),
+            subs: BTreeMap::new(),
+            n_messages: 0,
+            meta: None,
+        }
+    }
+
+    fn role_channel(&self, r: &Role) -> &'static str {
+        match r {
+            Role::Primary(k) => Channel::ALL[*k].name(),
+            Role::Aux(a) => Channel::ALL[self.aux[*a].k].name(),
+        }
+    }
+
+    /// A channel record: picks its decoder (an error for an encoding or schema it cannot decode).
+    fn channel(&mut self, c: &mcap::records::Channel) -> Result<(), LogError> {
+        let roles: Vec<Role> = self.roles.iter().filter(|(t, _)| *t == c.topic).map(|(_, r)| r.clone()).collect();
+        if roles.is_empty() || self.subs.contains_key(&c.id) {
+            return Ok(());
+        }
+        let schema = (c.schema_id != 0).then(|| self.schemas.get(&c.schema_id)).flatten();
+        let encoding = format!("{}/{}", c.message_encoding, schema.map_or("no schema", |s| s.encoding.as_str()));
+        let decoder = crate::log::decode::select(&c.message_encoding, schema).map_err(|e| LogError::Decode {
+            file: self.file.clone(),
+            channel: self.role_channel(&roles[0]).into(),
+            topic: format!("{} ({encoding})", c.topic),
+            row: None,
+            message: e.0,
+        })?;
+        for r in &roles {
+            if let Role::Primary(k) = r {
+                self.states[*k].declare(c.metadata.get("columns"));
+            }
+        }
+        self.subs.insert(c.id, Sub { topic: c.topic.clone(), encoding, decoder, roles, n: 0 });
+        Ok(())
+    }
+
+    fn message(&mut self, header: &mcap::records::MessageHeader, data: &[u8]) -> Result<(), LogError> {
+        self.n_messages += 1;
+        if self.n_messages > self.limits.max_messages_per_trip {
+            return Err(self.limits.exceeded("max_messages_per_trip", &self.file, "mcap", Some(self.n_messages)));
+        }
+        let Some(sub) = self.subs.get_mut(&header.channel_id) else { return Ok(()) };
+        sub.n += 1;
+        let lt = header.log_time;
+        let flat = matches!(sub.decoder, Decoder::Json)
+            && sub.roles.iter().all(|r| matches!(r, Role::Primary(k) if self.states[*k].plan.is_flat()));
+        if flat {
+            for r in &sub.roles {
+                if let Role::Primary(k) = r {
+                    self.states[*k].message(data, lt)?;
+                }
+            }
+        } else {
+            let value = match &sub.decoder {
+                Decoder::Json => serde_json::from_slice::<serde_json::Value>(data)
+                    .map(crate::log::decode::from_json)
+                    .map_err(|e| format!("message is not valid JSON: {e}")),
+                Decoder::Cdr(set) => crate::log::decode::cdr::decode(set, data),
+                Decoder::Protobuf(t) => crate::log::decode::protobuf::decode(t, data),
+            };
+            let value = value.map_err(|m| {
+                let ch = match &sub.roles[0] {
+                    Role::Primary(k) => Channel::ALL[*k].name(),
+                    Role::Aux(a) => Channel::ALL[self.aux[*a].k].name(),
+                };
+                sub.error(&self.file, ch, Some(sub.n), m)
+            })?;
+            for r in &sub.roles {
+                match r {
+                    Role::Primary(k) => self.states[*k].tree_message(&value, lt, sub)?,
+                    Role::Aux(a) => {
+                        let ch = Channel::ALL[self.aux[*a].k].name();
+                        self.aux[*a].push(&value, lt).map_err(|m| sub.error(&self.file, ch, Some(sub.n), m))?;
+                    }
+                }
+            }
+        }
+        if self.states.iter().map(|s| s.b.rows).sum::<usize>() > self.limits.max_samples_per_trip {
+            let row = sub.roles.iter().find_map(|r| match r {
+                Role::Primary(k) => Some((*k, self.states[*k].b.rows)),
+                Role::Aux(_) => None,
+            });
+            let (k, row) = row.unwrap_or((0, 0));
+            return Err(self.limits.exceeded("max_samples_per_trip", &self.file, Channel::ALL[k].name(), Some(row)));
+        }
+        Ok(())
+    }
+
+    /// Aligns the columns from other topics and assembles the trip.
+    fn finish(mut self, path: &Path) -> Result<Trip, LogError> {
+        for a in &self.aux {
+            if a.t.is_empty() {
+                continue;
+            }
+            let b = &mut self.states[a.k].b;
+            let at = b.raw_f64(0).map(<[f64]>::to_vec).unwrap_or_default();
+            b.set_column(a.col, a.align(&at, self.tolerance))?;
+        }
+        let [ego, targets, lanes] = self.states;
+        let mut meta = self.meta.unwrap_or_default();
+        if meta.id.is_empty() {
+            meta.id = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        }
+        if !ego.seen {
+            let topic = &self.roles[0].0;
+            let message = format!("no channel on topic {topic}");
+            return Err(LogError::Empty { file: self.file, channel: "ego".into(), message });
+        }
+        let ego = ego.b.into_ego()?;
+        let targets = if !targets.seen || (targets.b.rows == 0 && targets.b.cols.iter().all(Option::is_none)) {
+            TargetChannel::default()
+        } else {
+            targets.b.into_targets()?
+        };
+        let lanes: Option<LaneChannel> = if lanes.seen { Some(lanes.b.into_lanes()?) } else { None };
+        Ok(Trip { meta, ego, targets, lanes })
+    }
+}
+
+/// Reads a trip from one MCAP file (chunked or not, zstd / lz4 / uncompressed, with or without summary) within
+/// `limits`: record and decompressed-chunk sizes, messages, samples and targets per frame. The channels the
+/// mapping reads are decoded by their encoding (`json`, `cdr`, `protobuf`); another encoding or a missing schema is an
+/// error naming the file, topic and encoding.
+pub fn read_trip_with(path: &Path, mapping: Option<&Mapping>, limits: &IngestLimits) -> Result<Trip, LogError> {
+    let file = path.display().to_string();
+    let mut f = crate::log::open_regular(path, "mcap")?;
+    let size = f.metadata().map_err(|e| LogError::io(&file, e))?.len();
+    if size == 0 {
+        return Err(LogError::Empty { file, channel: "mcap".into(), message: "file is empty (0 bytes)".into() });
+    }
+    // The library has one limit for records and decompressed chunks; records are checked again below.
+    let opts = mcap::sans_io::LinearReaderOptions::default()
+        .with_prevalidate_chunk_crcs(true)
+        .with_record_length_limit(limits.mcap_max_record_bytes.max(limits.mcap_max_chunk_bytes));
+    let too_large = |e: &mcap::McapError| match e {
+        mcap::McapError::RecordTooLarge { .. } => Some("mcap_max_record_bytes"),
+        mcap::McapError::ChunkTooLarge(_) => Some("mcap_max_chunk_bytes"),
+        _ => None,
+    };
+    let mut reader = mcap::sans_io::LinearReader::new_with_options(opts);
+    let mut st = ReadState::new(&file, mapping, limits);
+    let mut n_records = 0usize;
+    let mut buf_reader = std::io::BufReader::with_capacity(1 << 20, &mut f);
+    while let Some(event) = reader.next_event() {
+        let event = match event {
+            Ok(ev) => ev,
+            Err(e) => match too_large(&e) {
+                Some(key) => return Err(limits.exceeded(key, &file, "mcap", None)),
+                None => return Err(mcap_err(&file, Some(n_records), e)),
+            },
+        };
+        match event {
+            mcap::sans_io::LinearReadEvent::ReadRequest(need) => {
+                let n = buf_reader.read(reader.insert(need.min(READ_STEP))).map_err(|e| LogError::io(&file, e))?;
+                reader.notify_read(n);
+            }
+            mcap::sans_io::LinearReadEvent::Record { opcode, data } => {
+                if data.len() > limits.mcap_max_record_bytes {
+                    return Err(limits.exceeded("mcap_max_record_bytes", &file, "mcap", None));
+                }
+                let rec = mcap::parse_record(opcode, data).map_err(|e| mcap_err(&file, Some(n_records), e))?;
+                n_records += 1;
+                match rec {
+                    mcap::records::Record::Schema { header, data } => {
+                        let info = SchemaInfo { name: header.name, encoding: header.encoding, data: data.into_owned() };
+                        st.schemas.entry(header.id).or_insert(info);
+                    }
+                    mcap::records::Record::Channel(c) => st.channel(&c)?,
+                    mcap::records::Record::Message { header, data } => st.message(&header, &data)?,
+                    mcap::records::Record::Metadata(m) if m.name == "trip" && st.meta.is_none() => {
+                        st.meta = Some(meta_from(&m.metadata));
+                    }
+                    // Summary records repeat schemas and channels; nothing new after the data end.
+                    _ => {}
+                }
+            }
+        }
+    }
+    st.finish(path)
+}
