@@ -11,6 +11,9 @@ pub(crate) mod ros2msg;
 use super::columns::{Cell, class_fast};
 use std::sync::Arc;
 
+/// A field name, shared with the schema it comes from (no allocation per message).
+pub(crate) type Name = Arc<str>;
+
 /// A decoded message (or part of one).
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) enum Value {
@@ -22,7 +25,7 @@ pub(crate) enum Value {
     Str(String),
     Arr(Vec<Value>),
     /// Fields in definition order.
-    Obj(Vec<(String, Value)>),
+    Obj(Vec<(Name, Value)>),
 }
 
 impl Value {
@@ -31,7 +34,7 @@ impl Value {
         let mut v = self;
         for part in path.split('.').filter(|p| !p.is_empty()) {
             v = match v {
-                Value::Obj(fields) => &fields.iter().find(|(n, _)| n == part)?.1,
+                Value::Obj(fields) => &fields.iter().find(|(n, _)| &**n == part)?.1,
                 Value::Arr(items) => items.get(part.parse::<usize>().ok()?)?,
                 _ => return None,
             };
@@ -140,7 +143,7 @@ pub(crate) fn from_json(v: serde_json::Value) -> Value {
         },
         serde_json::Value::String(s) => Value::Str(s),
         serde_json::Value::Array(a) => Value::Arr(a.into_iter().map(from_json).collect()),
-        serde_json::Value::Object(o) => Value::Obj(o.into_iter().map(|(k, v)| (k, from_json(v))).collect()),
+        serde_json::Value::Object(o) => Value::Obj(o.into_iter().map(|(k, v)| (Name::from(k), from_json(v))).collect()),
     }
 }
 

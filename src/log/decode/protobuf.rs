@@ -52,8 +52,8 @@ fn convert(v: &prost_reflect::Value, depth: usize) -> Result<Value, String> {
         P::Message(m) => message(m, depth + 1)?,
         P::List(items) => Value::Arr(items.iter().map(|x| convert(x, depth)).collect::<Result<_, _>>()?),
         P::Map(m) => {
-            let mut fields: Vec<(String, Value)> =
-                m.iter().map(|(k, x)| Ok((key(k), convert(x, depth)?))).collect::<Result<_, String>>()?;
+            let mut fields: Vec<(super::Name, Value)> =
+                m.iter().map(|(k, x)| Ok((key(k).into(), convert(x, depth)?))).collect::<Result<_, String>>()?;
             fields.sort_by(|a, b| a.0.cmp(&b.0));
             Value::Obj(fields)
         }
@@ -67,7 +67,7 @@ fn message(m: &DynamicMessage, depth: usize) -> Result<Value, String> {
     let desc = m.descriptor();
     let mut fields = Vec::with_capacity(desc.fields().len());
     for f in desc.fields() {
-        fields.push((f.name().to_string(), convert(&m.get_field(&f), depth)?));
+        fields.push((f.name().into(), convert(&m.get_field(&f), depth)?));
     }
     Ok(Value::Obj(fields))
 }

@@ -337,7 +337,7 @@ pub(crate) fn parse(root: &str, text: &str) -> Result<MsgSet, String> {
                 (x, Arity::One) => x,
                 _ => return Err(format!("`{}`: an array of a typedef'd array is not supported", m.name)),
             };
-            fields.push(Field { name: m.name.clone(), elem, arity });
+            fields.push(Field { name: m.name.as_str().into(), elem, arity });
         }
         types.push(MsgType { name: name.clone(), fields });
     }
@@ -380,7 +380,7 @@ module builtin_interfaces { module msg { struct Time { int32 sec; uint32 nanosec
         assert_eq!(s.types[0].name, "sensor_msgs/Imu");
         let f = &s.types[0].fields;
         assert_eq!(
-            f.iter().map(|f| f.name.as_str()).collect::<Vec<_>>(),
+            f.iter().map(|f| &*f.name).collect::<Vec<_>>(),
             ["header", "orientation_covariance", "bounded", "big", "s"]
         );
         assert_eq!((f[1].elem.clone(), f[1].arity), (Elem::Prim(Prim::F64), Arity::Fixed(9)));

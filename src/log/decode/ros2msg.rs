@@ -59,7 +59,7 @@ pub(crate) enum Arity {
 /// One field of a message type.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub(crate) struct Field {
-    pub name: String,
+    pub name: super::Name,
     pub elem: Elem,
     pub arity: Arity,
 }
@@ -211,7 +211,7 @@ impl MsgSet {
                     ))?;
                     Elem::Msg(*k)
                 };
-                fields.push(Field { name: f.name.clone(), elem, arity: f.arity });
+                fields.push(Field { name: f.name.as_str().into(), elem, arity: f.arity });
             }
             types.push(MsgType { name: name.clone(), fields });
         }
