@@ -10,6 +10,10 @@ use super::ros2msg::{Arity, Elem, MsgSet, Prim};
 /// Deepest nesting of message types decoded.
 pub(crate) const MAX_DEPTH: usize = 32;
 
+/// Longest array kept as values: a longer one (an image, a point cloud) is read past and becomes `Null`, so a
+/// large message on a mapped topic costs its bytes, not 32 bytes of tree per element.
+pub(crate) const MAX_KEPT: usize = 65_536;
+
 struct Reader<'a> {
     b: &'a [u8],
     /// Values still allowed: a type of only `T[0]` fields takes no bytes, so the bytes alone do not bound the
@@ -81,6 +85,25 @@ impl<'a> Reader<'a> {
         }
     }
 
+    /// `n` elements; more than [`MAX_KEPT`] are read past (checked, not kept) and give `Null`.
+    fn array(&mut self, set: &MsgSet, e: &Elem, n: usize, depth: usize) -> Result<Value, String> {
+        if n <= MAX_KEPT {
+            let mut items = Vec::with_capacity(n);
+            for _ in 0..n {
+                items.push(self.elem(set, e, depth)?);
+            }
+            return Ok(Value::Arr(items));
+        }
+        if let Elem::Prim(p) = e {
+            self.take(n.saturating_mul(p.size()), p.size())?;
+        } else {
+            for _ in 0..n {
+                self.elem(set, e, depth)?;
+            }
+        }
+        Ok(Value::Null)
+    }
+
     fn msg(&mut self, set: &MsgSet, k: usize, depth: usize) -> Result<Value, String> {
         if depth > MAX_DEPTH {
             return Err(format!("message types nested deeper than {MAX_DEPTH}"));
@@ -114,11 +137,7 @@ impl<'a> Reader<'a> {
                         }
                         n
                     };
-                    let mut items = Vec::with_capacity(n.min(4096));
-                    for _ in 0..n {
-                        items.push(self.elem(set, &f.elem, depth)?);
-                    }
-                    Value::Arr(items)
+                    self.array(set, &f.elem, n, depth)?
                 }
             };
             fields.push((f.name.clone(), v));
@@ -200,6 +219,14 @@ mod tests {
         let mut pl = b;
         pl[1] = 3;
         assert!(decode(&set(), &pl).unwrap_err().contains("not supported"));
+        let img = MsgSet::parse("p/I", "uint8[] data\nfloat64 x\n").unwrap();
+        let mut msg = vec![0, 1, 0, 0];
+        msg.extend_from_slice(&100_000u32.to_le_bytes());
+        msg.resize(msg.len() + 100_000, 7);
+        msg.resize(msg.len().next_multiple_of(8) + 4, 0); // align the f64 (offsets count from after the header)
+        msg.extend_from_slice(&2.5f64.to_le_bytes());
+        let v = decode(&img, &msg).unwrap();
+        assert_eq!((v.get("data"), v.get("x")), (Some(&Value::Null), Some(&Value::F(2.5))));
         let deep = MsgSet::parse("p/R", "R[] r\n").unwrap();
         let mut msg = vec![0, 1, 0, 0];
         for _ in 0..40 {

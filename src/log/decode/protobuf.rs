@@ -1,7 +1,8 @@
 //! Protobuf channels (`protobuf` messages, schema = a serialized `google.protobuf.FileDescriptorSet`, the
 //! schema's name = the full message name), decoded dynamically with `prost-reflect` into a [`Value`] tree:
 //! every field of the descriptor by its name (absent scalars take their protobuf default), enums as their
-//! number (so `[classes] "1" = "car"` maps enum codes), `bytes` as an array of bytes, maps as structures.
+//! number (so `[classes] "1" = "car"` maps enum codes), `bytes` as an array of bytes, maps as structures;
+//! `bytes` and repeated fields longer than 65536 elements are not kept (`Null`).
 
 use super::Value;
 use prost_reflect::{DescriptorPool, DynamicMessage, MapKey, MessageDescriptor, ReflectMessage};
@@ -47,6 +48,9 @@ fn convert(v: &prost_reflect::Value, depth: usize) -> Result<Value, String> {
         P::F32(x) => Value::F(f64::from(*x)),
         P::F64(x) => Value::F(*x),
         P::String(s) => Value::Str(s.clone()),
+        // Like CDR: longer arrays (images, point clouds) are not kept.
+        P::Bytes(b) if b.len() > super::cdr::MAX_KEPT => Value::Null,
+        P::List(items) if items.len() > super::cdr::MAX_KEPT => Value::Null,
         P::Bytes(b) => Value::Arr(b.iter().map(|&x| Value::U(u64::from(x))).collect()),
         P::EnumNumber(n) => Value::I(i64::from(*n)),
         P::Message(m) => message(m, depth + 1)?,
