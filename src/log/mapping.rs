@@ -82,7 +82,8 @@ pub struct ChannelMapping {
     /// Targets only: MCAP field (dotted path) holding a frame's target array.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub array: Option<String>,
-    /// MCAP: dotted path to the message's time stamp (default: `fields.t`, else the message's `log_time`).
+    /// MCAP: dotted path to the message's time stamp (default: the field `fields.t` names, default `t`, when the
+    /// message has it, else the message's `log_time`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub time: Option<String>,
     /// Canonical column → source column / field path, or a field of another topic.

@@ -14,6 +14,8 @@
 //!
 //! Reading streams the file (memory = the trip plus one chunk), validates chunk CRCs, and turns every
 //! container error (truncation, bad magic, CRC mismatch, undecodable chunk) into a [`LogError::Mcap`].
+//! Foreign files (ROS 2 CDR, protobuf, other JSON) are read through a mapping: each channel it reads is
+//! decoded by its encodings (`crate::log::decode`), an encoding it cannot decode is a [`LogError::Decode`].
 
 mod channel;
 mod read;
