@@ -97,6 +97,21 @@ pub enum LogError {
         /// The MCAP library's description.
         message: String,
     },
+    /// An MCAP channel the mapping reads cannot be decoded: an unsupported message or schema encoding, a
+    /// missing or unparsable schema, or a message that does not match its schema.
+    #[error("{file}: {channel}{}: topic {topic}: {message}", at_row(*.row))]
+    Decode {
+        /// File.
+        file: String,
+        /// Canonical channel the topic feeds (`ego`, `targets`, `lanes`).
+        channel: String,
+        /// MCAP topic and its encodings (message encoding / schema encoding), e.g. `/status (cdr/ros2msg)`.
+        topic: String,
+        /// 1-based message of the topic, when one message is at fault.
+        row: Option<usize>,
+        /// What is wrong.
+        message: String,
+    },
     /// `trip.toml` or the MCAP trip metadata is invalid.
     #[error("{file}: trip: {message}")]
     Meta {
@@ -173,6 +188,7 @@ impl LogError {
             | Self::BadRow { file, .. }
             | Self::Empty { file, .. }
             | Self::Mcap { file, .. }
+            | Self::Decode { file, .. }
             | Self::Meta { file, .. }
             | Self::Mapping { file, .. }
             | Self::Format { file, .. }
@@ -200,6 +216,7 @@ impl LogError {
             Self::Mcap { record, message, .. } => {
                 p("mcap", None, format!("MCAP file is damaged{}: {message}", at_record(*record)))
             }
+            Self::Decode { channel, row, topic, message, .. } => p(channel, *row, format!("topic {topic}: {message}")),
             Self::Meta { message, .. } => p("trip", None, message.clone()),
             Self::Mapping { message, .. } => p("mapping", None, message.clone()),
             Self::Write { channel, message, .. } => p(channel, None, format!("cannot write: {message}")),
