@@ -94,7 +94,7 @@ pub(crate) fn lane_columns(l: &LaneChannel) -> Vec<(&'static str, Out<'_>)> {
 }
 
 /// Checks that every column has as many rows as `t`.
-fn check_lengths(file: &str, ch: Channel, cols: &[(&'static str, Out<'_>)]) -> Result<usize, LogError> {
+pub(crate) fn check_lengths(file: &str, ch: Channel, cols: &[(&'static str, Out<'_>)]) -> Result<usize, LogError> {
     let n = cols.first().map_or(0, |c| c.1.len());
     for (name, c) in cols {
         if c.len() != n {

@@ -102,20 +102,6 @@ fn push_object(out: &mut Vec<u8>, cols: &[(&'static str, crate::log::csv::Out<'_
     out.push(b'}');
 }
 
-fn check_len(file: &str, ch: Channel, cols: &[(&'static str, crate::log::csv::Out<'_>)]) -> Result<usize, LogError> {
-    let n = cols.first().map_or(0, |c| c.1.len());
-    for (name, c) in cols {
-        if c.len() != n {
-            return Err(LogError::Write {
-                file: file.into(),
-                channel: ch.name().into(),
-                message: format!("column `{name}` has {} rows but `t` has {n}", c.len()),
-            });
-        }
-    }
-    Ok(n)
-}
-
 /// Start index of each target frame (consecutive rows with the same `t` bits), plus the end.
 fn frames(t: &[f64]) -> Vec<usize> {
     let mut s = Vec::new();
@@ -134,10 +120,10 @@ pub fn write_trip(path: &Path, trip: &Trip, opts: &McapWriteOptions) -> Result<(
     let ego_cols = ego_columns(&trip.ego);
     let tg_cols = crate::log::csv::target_columns(&trip.targets);
     let lane_cols = trip.lanes.as_ref().map(crate::log::csv::lane_columns);
-    let n_ego = check_len(&file, Channel::Ego, &ego_cols)?;
-    let n_tg = check_len(&file, Channel::Targets, &tg_cols)?;
+    let n_ego = crate::log::csv::check_lengths(&file, Channel::Ego, &ego_cols)?;
+    let n_tg = crate::log::csv::check_lengths(&file, Channel::Targets, &tg_cols)?;
     let n_lane = match &lane_cols {
-        Some(c) => check_len(&file, Channel::Lanes, c)?,
+        Some(c) => crate::log::csv::check_lengths(&file, Channel::Lanes, c)?,
         None => 0,
     };
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
