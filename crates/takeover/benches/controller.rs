@@ -1,7 +1,7 @@
 //! Criterion benches of issue 5: one controller step (lateral and longitudinal, Np = Nu = 10) with gains
 //! recomputed, found in the gain table and reused, the full longitudinal per-sample path, a replay-like κ-ramp
 //! run through one controller with and without the gain table (issue 6), and whole 12 s scenarios.
-//! `CARGO_TARGET_DIR=/work/target-takeover cargo bench -p takeover --bench controller`
+//! `CARGO_TARGET_DIR=target/takeover-only cargo bench -p takeover --bench controller`
 #![allow(clippy::unwrap_used)]
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};

@@ -1,7 +1,7 @@
 //! Hit rate and cost of the Nash-gain table (`MpcSettings::gain_cache_entries`) on replay-like dangerous
 //! events, to choose its default; numbers go to docs/performance.md "## Controller". Run in release:
 //!
-//!     CARGO_TARGET_DIR=/work/target-takeover cargo run -p takeover --release --example gain_cache -- [EVENTS]
+//!     CARGO_TARGET_DIR=target/takeover-only cargo run -p takeover --release --example gain_cache -- [EVENTS]
 //!
 //! Each event is 10 s at T = 0.01 s (1000 closed-loop steps, point-mass ego), shaped like the dangerous events of
 //! `examples/replay_bench.rs` (ndrisk) but with every parameter different per event (low-discrepancy draws, so
