@@ -110,6 +110,12 @@ impl<'m> Builder<'m> {
     /// Parses one CSV cell of column `i` at 1-based data `row`.
     pub fn push_text(&mut self, i: usize, text: &[u8], row: usize) -> Result<(), LogError> {
         let Some(col) = self.cols[i].as_mut() else { return Ok(()) };
+        if let ColData::Class(v) = col {
+            if let Some(c) = class_bytes(text) {
+                v.push(c);
+                return Ok(());
+            }
+        }
         let ok = match col {
             ColData::F64(v) => match parse_f64(text) {
                 Some(x) => {
@@ -396,6 +402,21 @@ pub(crate) fn parse_f64(b: &[u8]) -> Option<f64> {
     }
 }
 
+/// A canonical class name in bytes, case-insensitive (what [`class_fast`] gives for UTF-8 text).
+fn class_bytes(b: &[u8]) -> Option<TargetClass> {
+    let b = b.trim_ascii();
+    [
+        TargetClass::Car,
+        TargetClass::Truck,
+        TargetClass::Motorcycle,
+        TargetClass::Bicycle,
+        TargetClass::Pedestrian,
+        TargetClass::Unknown,
+    ]
+    .into_iter()
+    .find(|c| c.as_str().as_bytes().eq_ignore_ascii_case(b))
+}
+
 /// A canonical class name, case-insensitive, without allocating.
 pub(crate) fn class_fast(s: &str) -> Option<TargetClass> {
     let s = s.trim();
@@ -411,7 +432,7 @@ pub(crate) fn class_fast(s: &str) -> Option<TargetClass> {
     .find(|c| c.as_str().eq_ignore_ascii_case(s))
 }
 
-fn parse_bool(b: &[u8]) -> Option<bool> {
+pub(crate) fn parse_bool(b: &[u8]) -> Option<bool> {
     match trim(b) {
         b"0" | b"false" | b"False" | b"FALSE" | b"0.0" => Some(false),
         b"1" | b"true" | b"True" | b"TRUE" | b"1.0" => Some(true),
@@ -419,7 +440,7 @@ fn parse_bool(b: &[u8]) -> Option<bool> {
     }
 }
 
-fn parse_i64(b: &[u8]) -> Option<i64> {
+pub(crate) fn parse_i64(b: &[u8]) -> Option<i64> {
     let s = std::str::from_utf8(trim(b)).ok()?;
     s.parse::<i64>().ok().or_else(|| {
         let x = s.parse::<f64>().ok()?;

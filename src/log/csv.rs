@@ -287,21 +287,15 @@ impl Rows {
         Self { slots, t_pos, last_t: Vec::new(), frame: 0, row: 0 }
     }
 
-    /// Pushes one record (`field(p)` = field at position `p`).
-    fn push<'a>(
-        &mut self,
-        b: &mut Builder<'_>,
-        src: &Source<'_, '_>,
-        budget: usize,
-        field: impl Fn(usize) -> &'a [u8],
-    ) -> Result<(), LogError> {
+    /// Counts one record against the sample budget and, for the targets channel, its frame (`t` = the record's
+    /// time text) against the per-frame limit.
+    fn count(&mut self, src: &Source<'_, '_>, budget: usize, t: Option<&[u8]>) -> Result<usize, LogError> {
         self.row += 1;
         let row = self.row;
         if row > budget {
             return Err(src.limits.exceeded("max_samples_per_trip", &src.file, src.ch.name(), Some(row)));
         }
-        if let Some(p) = self.t_pos {
-            let t = field(p);
+        if let Some(t) = t {
             if t == self.last_t.as_slice() {
                 self.frame += 1;
                 if self.frame > src.limits.max_targets_per_frame {
@@ -313,11 +307,67 @@ impl Rows {
                 self.frame = 1;
             }
         }
+        Ok(row)
+    }
+
+    /// Pushes one record (`field(p)` = field at position `p`).
+    fn push<'a>(
+        &mut self,
+        b: &mut Builder<'_>,
+        src: &Source<'_, '_>,
+        budget: usize,
+        field: impl Fn(usize) -> &'a [u8],
+    ) -> Result<(), LogError> {
+        let row = self.count(src, budget, self.t_pos.map(&field))?;
         for &(p, ci) in &self.slots {
             b.push_text(ci, field(p), row)?;
         }
         Ok(())
     }
+}
+
+/// The error of the first bad cell of a plain line of the right width, in canonical column order (the order
+/// the general reader checks cells in). The builder is abandoned after it.
+fn first_bad_cell(b: &mut Builder<'_>, line: &[u8], slots: &[(usize, usize)], row: usize) -> LogError {
+    use super::csv_lines::split_fields;
+    let mut fields = Vec::new();
+    split_fields(line, &mut fields);
+    // The fast path took the number and flag columns out of the builder: put empty ones in to parse into.
+    for &(p, ci) in slots {
+        if b.cols[ci].is_none() {
+            b.declare(ci, 0);
+        }
+        if let Err(e) = b.push_text(ci, &line[fields[p].clone()], row) {
+            return e;
+        }
+    }
+    LogError::BadRow {
+        file: b.file.clone(),
+        channel: b.ch.name().into(),
+        row,
+        message: "a cell could not be read (no cell parser says which)".into(),
+    }
+}
+
+/// Field `p` of a plain line, `None` when a quote or `\r` comes before its end (the line needs the general
+/// reader).
+fn nth_field(line: &[u8], p: usize) -> Option<&[u8]> {
+    let mut start = 0;
+    let mut k = 0;
+    for (i, &c) in line.iter().enumerate() {
+        match c {
+            b',' => {
+                if k == p {
+                    return Some(&line[start..i]);
+                }
+                k += 1;
+                start = i + 1;
+            }
+            b'"' | b'\r' => return None,
+            _ => {}
+        }
+    }
+    (k == p).then(|| &line[start..])
 }
 
 /// Rows reserved per column: one per 40 bytes of file (a typical row), at most 2²⁴.
@@ -328,9 +378,10 @@ fn reserve(size: u64) -> usize {
 /// The fast path; `Ok(None)` when the file needs the general reader.
 fn read_fast<'m>(path: &Path, src: &Source<'_, 'm>, samples: &mut usize) -> Result<Option<Builder<'m>>, LogError> {
     use super::csv_lines::{LineError, Lines, Split, split_fields};
+    use super::csv_row::{self, Fail, RowParser};
     let f = super::open_regular(path, src.ch.name())?;
     let size = f.metadata().map(|m| m.len()).unwrap_or(0);
-    let mut lines = Lines::new(f, src.limits.max_csv_line_bytes);
+    let mut lines = Lines::new(f, src.limits.max_csv_line_bytes, Some(size));
     let head = lines.head().map_err(|e| LogError::io(&src.file, e))?;
     check_encoding(&src.file, src.ch, head)?;
     let fail = |e: LineError, row: usize| match e {
@@ -354,19 +405,38 @@ fn read_fast<'m>(path: &Path, src: &Source<'_, 'm>, samples: &mut usize) -> Resu
     let names: Vec<&[u8]> = fields.iter().map(|r| &header[r.clone()]).collect();
     let width = names.len();
     let slots = src.map_header(&mut b, &names, reserve(size))?;
+    let mut parser = RowParser::new(&mut b, width, &slots);
     let mut rows = Rows::new(src.ch, slots);
     while let Some(line) = lines.next_line().map_err(|e| fail(e, rows.row + 1))? {
         if line.is_empty() {
             continue;
         }
-        if split_fields(line, &mut fields) == Split::General {
-            return Ok(None);
+        let t = match rows.t_pos {
+            Some(p) => match nth_field(line, p) {
+                Some(t) => Some(t),
+                None => return Ok(None),
+            },
+            None => None,
+        };
+        let (counted, pushed) = match rows.count(src, *samples, t) {
+            Ok(row) => (true, parser.push(&mut b, line, row)),
+            Err(e) => (false, Err(Fail::Log(e))),
+        };
+        if let Err(f) = pushed {
+            // The order of the general reader: a quote, the field count, the sample and frame limits, then the
+            // cells in canonical column order.
+            return match csv_row::shape(line, width) {
+                Some(Fail::General) => Ok(None),
+                Some(Fail::Ragged(n)) => Err(src.ragged(rows.row, n, width)),
+                _ if !counted => match f {
+                    Fail::Log(e) => Err(e),
+                    _ => Ok(None),
+                },
+                _ => Err(first_bad_cell(&mut b, line, &rows.slots, rows.row)),
+            };
         }
-        if fields.len() != width {
-            return Err(src.ragged(rows.row + 1, fields.len(), width));
-        }
-        rows.push(&mut b, src, *samples, |p| &line[fields[p].clone()])?;
     }
+    parser.finish(&mut b);
     *samples -= rows.row;
     b.rows = rows.row;
     Ok(Some(b))
@@ -416,7 +486,7 @@ fn check_encoding(file: &str, ch: Channel, head: &[u8]) -> Result<(), LogError> 
         Some("is UTF-16 little-endian (byte-order mark FF FE); save it as UTF-8")
     } else if head.starts_with(&[0xFE, 0xFF]) {
         Some("is UTF-16 big-endian (byte-order mark FE FF); save it as UTF-8")
-    } else if head.contains(&0) {
+    } else if head[..head.len().min(4096)].contains(&0) {
         Some("contains NUL bytes: UTF-16 without a byte-order mark, or not a text file; save it as UTF-8 CSV")
     } else {
         None
@@ -568,12 +638,23 @@ mod tests {
 
     /// Both readers on the same file: equal channels or equal messages.
     fn both(text: &[u8]) -> (Result<Option<String>, String>, Result<String, String>) {
+        both_in(Channel::Ego, text)
+    }
+
+    fn both_in(ch: Channel, text: &[u8]) -> (Result<Option<String>, String>, Result<String, String>) {
         let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("ego.csv");
+        let p = dir.path().join(format!("{}.csv", ch.name()));
         std::fs::write(&p, text).unwrap();
-        let limits = IngestLimits { max_csv_line_bytes: 64, ..IngestLimits::default() };
-        let src = Source { file: p.display().to_string(), ch: Channel::Ego, map: None, mapping: None, limits: &limits };
-        let show = |b: Builder<'_>| b.into_ego().map(|e| format!("{e:?}")).map_err(|e| e.to_string());
+        let limits = IngestLimits { max_csv_line_bytes: 64, max_targets_per_frame: 3, ..IngestLimits::default() };
+        let src = Source { file: p.display().to_string(), ch, map: None, mapping: None, limits: &limits };
+        let show = |b: Builder<'_>| {
+            match ch {
+                Channel::Ego => b.into_ego().map(|e| format!("{e:?}")),
+                Channel::Targets => b.into_targets().map(|e| format!("{e:?}")),
+                Channel::Lanes => b.into_lanes().map(|e| format!("{e:?}")),
+            }
+            .map_err(|e| e.to_string())
+        };
         let fast = match read_fast(&p, &src, &mut 1000) {
             Ok(Some(b)) => show(b).map(Some),
             Ok(None) => Ok(None),
@@ -581,6 +662,30 @@ mod tests {
         };
         let general = read_general(&p, &src, &mut 1000).map_err(|e| e.to_string()).and_then(show);
         (fast, general)
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(600))]
+        /// Random lines of digits, points, signs, commas, spaces, quotes, CRs and words: the fast path gives
+        /// what the `csv` crate reader gives (values bit for bit, or the same message), or declines the file.
+        #[test]
+        fn fast_path_equals_the_general_reader(
+            targets in proptest::bool::ANY,
+            lines in proptest::collection::vec("[0-9.,-]{0,12}|[0-9]{1,3},[0-9]{1,2}\\.[0-9]|1,car,2|[0-9e .,\"\r-]{0,10}|x,truck|NaN,1|,,,,", 0..12),
+        ) {
+            let (ch, header) = if targets {
+                (Channel::Targets, "t,id,class,dx,dy,vx_rel,brake")
+            } else {
+                (Channel::Ego, "t,speed,brake,accel")
+            };
+            let text = format!("{header}\n{}", lines.join("\n"));
+            let (fast, general) = both_in(ch, text.as_bytes());
+            match fast {
+                Ok(Some(f)) => proptest::prop_assert_eq!(Ok(f), general, "{:?}", text),
+                Ok(None) => {}
+                Err(f) => proptest::prop_assert_eq!(Err(f), general, "{:?}", text),
+            }
+        }
     }
 
     #[test]

@@ -23,9 +23,12 @@ pub(crate) struct TooLong;
 #[derive(Debug)]
 pub(crate) struct Lines<R> {
     inner: R,
+    /// The buffered input: `buf[start..]` is not handed out yet. Filled by `read_to_end` into its spare
+    /// capacity, so no buffer is ever zeroed first.
     buf: Vec<u8>,
+    /// How much `buf` may hold before a refill must wait for lines to be handed out.
+    cap: usize,
     start: usize,
-    end: usize,
     eof: bool,
     max: usize,
 }
@@ -43,22 +46,29 @@ pub(crate) enum LineError {
 const BUFFER: usize = 1 << 20;
 
 impl<R: Read> Lines<R> {
-    /// Lines of `inner`, each at most `max` bytes.
-    pub(crate) fn new(inner: R, max: usize) -> Self {
-        Self { inner, buf: vec![0; BUFFER], start: 0, end: 0, eof: false, max }
+    /// Lines of `inner`, each at most `max` bytes; `size` (the file's length, when known) bounds the buffer.
+    pub(crate) fn new(inner: R, max: usize, size: Option<u64>) -> Self {
+        let cap = size.map_or(BUFFER, |s| usize::try_from(s.saturating_add(1)).unwrap_or(BUFFER).clamp(1, BUFFER));
+        Self { inner, buf: Vec::with_capacity(cap), cap, start: 0, eof: false, max }
+    }
+
+    /// Reads more input into the buffer's free room (`eof` when there is none to read).
+    fn fill(&mut self) -> std::io::Result<()> {
+        let room = self.cap.saturating_sub(self.buf.len());
+        self.buf.reserve_exact(room);
+        let n = (&mut self.inner).take(room as u64).read_to_end(&mut self.buf)?;
+        if n < room {
+            self.eof = true;
+        }
+        Ok(())
     }
 
     /// The first block of the input (read now when nothing is buffered yet), for encoding checks.
     pub(crate) fn head(&mut self) -> std::io::Result<&[u8]> {
-        while self.end == 0 && !self.eof {
-            match self.inner.read(&mut self.buf) {
-                Ok(0) => self.eof = true,
-                Ok(n) => self.end = n,
-                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-                Err(e) => return Err(e),
-            }
+        if self.buf.is_empty() && !self.eof {
+            self.fill()?;
         }
-        Ok(&self.buf[self.start..self.end])
+        Ok(&self.buf[self.start..])
     }
 
     fn strip(&self, r: Range<usize>) -> Range<usize> {
@@ -68,7 +78,8 @@ impl<R: Read> Lines<R> {
     /// The next line, `None` at the end of the input.
     pub(crate) fn next_line(&mut self) -> Result<Option<&[u8]>, LineError> {
         loop {
-            if let Some(p) = memchr(b'\n', &self.buf[self.start..self.end]) {
+            let end = self.buf.len();
+            if let Some(p) = memchr(b'\n', &self.buf[self.start..end]) {
                 if p > self.max {
                     return Err(LineError::TooLong(TooLong));
                 }
@@ -76,33 +87,26 @@ impl<R: Read> Lines<R> {
                 self.start += p + 1;
                 return Ok(Some(&self.buf[r]));
             }
-            if self.end - self.start > self.max {
+            if end - self.start > self.max {
                 return Err(LineError::TooLong(TooLong));
             }
             if self.eof {
-                if self.start == self.end {
+                if self.start == end {
                     return Ok(None);
                 }
-                let r = self.strip(self.start..self.end);
-                self.start = self.end;
+                let r = self.strip(self.start..end);
+                self.start = end;
                 return Ok(Some(&self.buf[r]));
             }
             if self.start > 0 {
-                self.buf.copy_within(self.start..self.end, 0);
-                self.end -= self.start;
+                self.buf.drain(..self.start);
                 self.start = 0;
             }
-            if self.end == self.buf.len() {
+            if self.buf.len() >= self.cap {
                 // A line longer than the buffer (but within the limit): grow, up to the limit.
-                let grown = (self.buf.len() * 2).min(self.max.saturating_add(2)).max(self.buf.len() + 1);
-                self.buf.resize(grown, 0);
+                self.cap = (self.cap * 2).min(self.max.saturating_add(2)).max(self.cap + 1);
             }
-            match self.inner.read(&mut self.buf[self.end..]) {
-                Ok(0) => self.eof = true,
-                Ok(n) => self.end += n,
-                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-                Err(e) => return Err(LineError::Io(e)),
-            }
+            self.fill().map_err(LineError::Io)?;
         }
     }
 }
@@ -141,7 +145,7 @@ mod tests {
     use super::*;
 
     fn lines(input: &[u8], max: usize) -> Result<Vec<Vec<u8>>, String> {
-        let mut l = Lines::new(input, max);
+        let mut l = Lines::new(input, max, None);
         let mut out = Vec::new();
         loop {
             match l.next_line() {
@@ -184,7 +188,7 @@ mod tests {
                 Ok(n)
             }
         }
-        let mut l = Lines::new(Slow(text.as_bytes()), 100);
+        let mut l = Lines::new(Slow(text.as_bytes()), 100, None);
         let mut n = 0;
         while let Some(x) = l.next_line().unwrap() {
             assert_eq!(x, format!("{n},{}", n * 2).as_bytes());

@@ -12,6 +12,7 @@
 mod columns;
 pub mod csv;
 mod csv_lines;
+mod csv_row;
 mod decode;
 pub mod discover;
 pub mod error;

@@ -229,6 +229,14 @@ fn check_lengths(out: &mut Vec<Problem>, f: &str, ch: Channel, n: usize, cols: &
 }
 
 fn check_time(out: &mut Vec<Problem>, f: &str, ch: Channel, t: &[f64], strict: bool, s: &ValidateSettings) {
+    // The common case first, in branch-free passes the compiler vectorises: every time finite and in order.
+    let finite = t.iter().fold(true, |a, x| a & x.is_finite());
+    let pairs = t.iter().zip(t.iter().skip(1));
+    let ordered =
+        if strict { pairs.fold(true, |a, (p, q)| a & (q > p)) } else { pairs.fold(true, |a, (p, q)| a & (q >= p)) };
+    if finite && ordered {
+        return;
+    }
     let what = if strict { "time not strictly increasing" } else { "time goes backwards" };
     let mut r = Rows::new(out, f, ch, what, s.max_listed_rows);
     for i in 0..t.len() {
@@ -242,6 +250,9 @@ fn check_time(out: &mut Vec<Problem>, f: &str, ch: Channel, t: &[f64], strict: b
 
 fn check_finite(out: &mut Vec<Problem>, f: &str, ch: Channel, cols: &[(&str, &[f64])], s: &ValidateSettings) {
     for (name, v) in cols {
+        if v.iter().fold(true, |a, x| a & x.is_finite()) {
+            continue; // the common case, in one vectorised pass
+        }
         let mut r = Rows::new(out, f, ch, format!("`{name}` is NaN or infinite"), s.max_listed_rows);
         for (i, x) in v.iter().enumerate() {
             if !x.is_finite() {
