@@ -402,34 +402,26 @@ pub(crate) fn parse_f64(b: &[u8]) -> Option<f64> {
     }
 }
 
+/// The canonical classes, in the order names are tried.
+const CLASSES: [TargetClass; 6] = [
+    TargetClass::Car,
+    TargetClass::Truck,
+    TargetClass::Motorcycle,
+    TargetClass::Bicycle,
+    TargetClass::Pedestrian,
+    TargetClass::Unknown,
+];
+
 /// A canonical class name in bytes, case-insensitive (what [`class_fast`] gives for UTF-8 text).
 fn class_bytes(b: &[u8]) -> Option<TargetClass> {
     let b = b.trim_ascii();
-    [
-        TargetClass::Car,
-        TargetClass::Truck,
-        TargetClass::Motorcycle,
-        TargetClass::Bicycle,
-        TargetClass::Pedestrian,
-        TargetClass::Unknown,
-    ]
-    .into_iter()
-    .find(|c| c.as_str().as_bytes().eq_ignore_ascii_case(b))
+    CLASSES.into_iter().find(|c| c.as_str().as_bytes().eq_ignore_ascii_case(b))
 }
 
 /// A canonical class name, case-insensitive, without allocating.
 pub(crate) fn class_fast(s: &str) -> Option<TargetClass> {
     let s = s.trim();
-    [
-        TargetClass::Car,
-        TargetClass::Truck,
-        TargetClass::Motorcycle,
-        TargetClass::Bicycle,
-        TargetClass::Pedestrian,
-        TargetClass::Unknown,
-    ]
-    .into_iter()
-    .find(|c| c.as_str().eq_ignore_ascii_case(s))
+    CLASSES.into_iter().find(|c| c.as_str().eq_ignore_ascii_case(s))
 }
 
 pub(crate) fn parse_bool(b: &[u8]) -> Option<bool> {

@@ -52,45 +52,55 @@ pub(crate) struct RowParser {
 /// Powers of ten exactly representable as f64 (10¹⁵ < 2⁵³).
 const POW10: [f64; 16] = [1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15];
 
+/// Accumulates the ASCII digits at `line[*p..]` into `m` (wrapping: callers reject more digits than fit) and
+/// advances `*p` past them; returns how many there were.
+#[inline]
+fn digits(line: &[u8], p: &mut usize, m: &mut u64) -> usize {
+    let start = *p;
+    while let Some(&c) = line.get(*p) {
+        let d = c.wrapping_sub(b'0');
+        if d > 9 {
+            break;
+        }
+        *m = m.wrapping_mul(10).wrapping_add(u64::from(d));
+        *p += 1;
+    }
+    *p - start
+}
+
+/// An optional leading minus at `line[*p]`, skipped.
+#[inline]
+fn minus(line: &[u8], p: &mut usize) -> bool {
+    let neg = line.get(*p) == Some(&b'-');
+    *p += usize::from(neg);
+    neg
+}
+
+/// Whether `p` is the end of a field: a comma or the end of the line.
+#[inline]
+fn at_field_end(line: &[u8], p: usize) -> bool {
+    line.get(p).is_none_or(|&c| c == b',')
+}
+
 /// Parses a plain decimal at `line[*i..]` (optional minus, digits, optionally a point and at least one digit,
 /// ≤ 15 digits) that ends at a comma or the end of the line, advancing `*i` to that end. `None` (and `*i`
 /// unspecified) for anything else: the caller then parses the field the general way. Same value, bit for bit,
 /// as `columns::parse_short_decimal` (m / 10ᵏ with exact operands: one correctly rounded division).
 #[inline]
 fn decimal(line: &[u8], i: &mut usize) -> Option<f64> {
-    let n = line.len();
     let mut p = *i;
-    let neg = p < n && line[p] == b'-';
-    p += usize::from(neg);
-    let start = p;
+    let neg = minus(line, &mut p);
     let mut m: u64 = 0;
-    while p < n {
-        let d = line[p].wrapping_sub(b'0');
-        if d > 9 {
-            break;
-        }
-        m = m.wrapping_mul(10).wrapping_add(u64::from(d));
-        p += 1;
-    }
-    let int_digits = p - start;
+    let int_digits = digits(line, &mut p, &mut m);
     let mut frac = 0;
-    if p < n && line[p] == b'.' {
+    if line.get(p) == Some(&b'.') {
         p += 1;
-        let fs = p;
-        while p < n {
-            let d = line[p].wrapping_sub(b'0');
-            if d > 9 {
-                break;
-            }
-            m = m.wrapping_mul(10).wrapping_add(u64::from(d));
-            p += 1;
-        }
-        frac = p - fs;
+        frac = digits(line, &mut p, &mut m);
         if frac == 0 {
             return None;
         }
     }
-    if int_digits == 0 || int_digits + frac > 15 || (p < n && line[p] != b',') {
+    if int_digits == 0 || int_digits + frac > 15 || !at_field_end(line, p) {
         return None;
     }
     *i = p;
@@ -103,24 +113,16 @@ fn decimal(line: &[u8], i: &mut usize) -> Option<f64> {
 /// line, advancing `*i` to that end; `None` for anything else (the caller parses the field the general way).
 #[inline]
 fn integer(line: &[u8], i: &mut usize) -> Option<i64> {
-    let n = line.len();
     let mut p = *i;
-    let neg = p < n && line[p] == b'-';
-    p += usize::from(neg);
-    let start = p;
-    let mut m: i64 = 0;
-    while p < n {
-        let d = line[p].wrapping_sub(b'0');
-        if d > 9 {
-            break;
-        }
-        m = m.wrapping_mul(10).wrapping_add(i64::from(d));
-        p += 1;
-    }
-    if p == start || p - start > 18 || (p < n && line[p] != b',') {
+    let neg = minus(line, &mut p);
+    let mut m: u64 = 0;
+    let n = digits(line, &mut p, &mut m);
+    if n == 0 || n > 18 || !at_field_end(line, p) {
         return None;
     }
     *i = p;
+    #[allow(clippy::cast_possible_wrap)] // m < 10¹⁸ < 2⁶³
+    let m = m as i64;
     Some(if neg { -m } else { m })
 }
 
