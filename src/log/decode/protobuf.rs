@@ -17,7 +17,19 @@ pub(crate) struct ProtoType(MessageDescriptor);
 impl ProtoType {
     /// Reads the descriptor set and finds the message `name` in it.
     pub fn parse(name: &str, descriptor_set: &[u8]) -> Result<Self, String> {
-        let pool = DescriptorPool::decode(descriptor_set)
+        use prost_reflect::prost::Message as _;
+        let set = prost_reflect::prost_types::FileDescriptorSet::decode(descriptor_set)
+            .map_err(|e| format!("schema is not a valid FileDescriptorSet: {e}"))?;
+        // prost-reflect 0.16 panics (an index into its file list before the file is added) on a `syntax` other
+        // than proto2/proto3; found by fuzzing (fixtures/fuzz/README.md). Refuse it first.
+        if let Some(f) = set.file.iter().find(|f| !matches!(f.syntax.as_deref(), None | Some("proto2" | "proto3"))) {
+            return Err(format!(
+                "schema file `{}` declares protobuf syntax `{}`; only proto2 and proto3 descriptors are supported",
+                f.name().chars().take(80).collect::<String>(),
+                f.syntax().chars().take(80).collect::<String>()
+            ));
+        }
+        let pool = DescriptorPool::from_file_descriptor_set(set)
             .map_err(|e| format!("schema is not a valid FileDescriptorSet: {e}"))?;
         let name = name.trim_start_matches('.');
         pool.get_message_by_name(name)

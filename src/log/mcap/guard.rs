@@ -140,4 +140,16 @@ mod tests {
         let e = crate::log::mcap::read_trip(&p, None).unwrap_err().to_string();
         assert!(e.contains("mcap_trip-oom-string-length.mcap") && e.contains("claims"), "{e}");
     }
+
+    #[test]
+    fn fuzz_regression_protobuf_unknown_syntax() {
+        // fixtures/fuzz/README.md: prost-reflect panicked on this schema's `syntax` before the check in
+        // decode/protobuf.rs. Read as the fuzz target reads it: with the protobuf fixture mapping.
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let p = root.join("fixtures/fuzz/mcap_trip-protobuf-unknown-syntax.mcap");
+        let text = std::fs::read_to_string(root.join("fixtures/foreign/mapping-protobuf.toml")).unwrap();
+        let m = crate::log::mapping::Mapping::from_toml_str(&text, "mapping-protobuf.toml").unwrap();
+        let e = crate::log::mcap::read_trip(&p, Some(&m)).unwrap_err().to_string();
+        assert!(e.contains("mcap_trip-protobuf-unknown-syntax.mcap") && e.contains("protobuf syntax"), "{e}");
+    }
 }
