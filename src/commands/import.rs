@@ -7,11 +7,12 @@ use crate::cli::Ctx;
 use crate::error::{Outcome, UsageError};
 use crate::import::{comma2k19, openacc};
 
+mod groups;
 mod trajectories;
 use crate::log::Trip;
 use anyhow::Context;
 use rayon::prelude::*;
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// Datasets `ndrisk import` understands.
@@ -172,68 +173,18 @@ fn import_openacc(ctx: &Ctx, input: &Path) -> anyhow::Result<Imported> {
 /// Import every comma2k19 segment (CAN + radar file pair sharing a prefix in one folder).
 fn import_comma2k19(ctx: &Ctx, input: &Path) -> anyhow::Result<Imported> {
     let settings = &ctx.config.import.comma2k19;
-    let root = if input.is_file() { input.parent().unwrap_or(Path::new(".")) } else { input };
-    let only = input
-        .is_file()
-        .then(|| input.file_name().and_then(|n| n.to_str()).and_then(comma2k19::segment_prefix).map(str::to_string));
-    if let Some(None) = only {
-        return Err(UsageError(format!(
-            "{}: not a comma2k19 file (expected a name ending in {}, {} or {})",
-            input.display(),
-            comma2k19::EGO_SUFFIX,
-            comma2k19::RADAR_SUFFIX,
-            comma2k19::IMU_SUFFIX
-        ))
-        .into());
-    }
-    let only = only.flatten();
-    let paths = files(root, &|n| comma2k19::segment_prefix(n).is_some(), ctx.config.ingest.limits.max_folder_depth)?;
-    // (folder, prefix) → files of the segment.
-    let mut segments: BTreeMap<(PathBuf, String), BTreeSet<PathBuf>> = BTreeMap::new();
-    for p in &paths {
-        let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
-        if let Some(prefix) = comma2k19::segment_prefix(name)
-            && only.as_deref().is_none_or(|o| o == prefix)
-        {
-            let folder = p.parent().map(Path::to_path_buf).unwrap_or_default();
-            segments.entry((folder, prefix.to_string())).or_default().insert(p.clone());
-        }
-    }
-    let mut warnings = Vec::new();
-    let mut jobs = Vec::new();
-    let mut seen = BTreeMap::new();
-    for (folder, prefix) in segments.keys() {
-        let ego = folder.join(format!("{prefix}{}", comma2k19::EGO_SUFFIX));
-        let radar = folder.join(format!("{prefix}{}", comma2k19::RADAR_SUFFIX));
-        if !ego.is_file() || !radar.is_file() {
-            let missing = if ego.is_file() { &radar } else { &ego };
-            warnings.push(format!(
-                "{}: segment `{prefix}` skipped: {} is missing",
-                folder.display(),
-                missing.display()
-            ));
-            continue;
-        }
-        if let Some(first) = seen.insert(prefix.clone(), folder.clone()) {
-            warnings.push(format!(
-                "{}: segment `{prefix}` also in {}: trip ids would collide, skipped",
-                folder.display(),
-                first.display()
-            ));
-            seen.insert(prefix.clone(), first);
-            continue;
-        }
-        jobs.push((prefix.clone(), ego, radar));
-    }
-    if jobs.is_empty() && warnings.is_empty() {
-        return Err(UsageError(format!(
-            "{}: no comma2k19 segment found (files named <segment>{} and <segment>{})",
-            input.display(),
-            comma2k19::EGO_SUFFIX,
-            comma2k19::RADAR_SUFFIX
-        ))
-        .into());
-    }
+    let layout = groups::Layout {
+        dataset: "comma2k19",
+        unit: "segment",
+        prefix: &comma2k19::segment_prefix,
+        required: &[comma2k19::EGO_SUFFIX, comma2k19::RADAR_SUFFIX],
+        suffixes: &[comma2k19::EGO_SUFFIX, comma2k19::RADAR_SUFFIX, comma2k19::IMU_SUFFIX],
+    };
+    let (groups, mut warnings, _) = groups::file_groups(&layout, input, ctx.config.ingest.limits.max_folder_depth)?;
+    let jobs: Vec<(String, PathBuf, PathBuf)> = groups
+        .into_iter()
+        .filter_map(|(prefix, files)| <[PathBuf; 2]>::try_from(files).ok().map(|[ego, radar]| (prefix, ego, radar)))
+        .collect();
     let results: Vec<anyhow::Result<comma2k19::Comma2k19Import>> = jobs
         .par_iter()
         .map(|(prefix, ego, radar)| {

@@ -8,7 +8,7 @@ use crate::error::UsageError;
 use crate::import::{commonroad, highd};
 use anyhow::Context;
 use rayon::prelude::*;
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// Import every CommonRoad scenario (`.xml`) under `input`; a file that is not one is skipped with a warning
@@ -63,64 +63,20 @@ pub fn import_commonroad(ctx: &Ctx, input: &Path) -> anyhow::Result<Imported> {
 /// Import every highD-layout recording under `input` (a folder, or one of a recording's files).
 pub fn import_highd(ctx: &Ctx, input: &Path) -> anyhow::Result<Imported> {
     let settings = &ctx.config.import.highd;
-    let root = if input.is_file() { input.parent().unwrap_or(Path::new(".")) } else { input };
-    let name_of = |p: &Path| p.file_name().and_then(|n| n.to_str()).unwrap_or("").to_string();
-    let only = input.is_file().then(|| highd::recording_prefix(&name_of(input)).map(str::to_string));
-    if let Some(None) = only {
-        return Err(UsageError(format!(
-            "{}: not a highD file (expected a name ending in {}, {} or {})",
-            input.display(),
-            highd::TRACKS_SUFFIX,
-            highd::TRACKS_META_SUFFIX,
-            highd::RECORDING_META_SUFFIX
-        ))
-        .into());
-    }
-    let only = only.flatten();
-    let paths = files(root, &|n| highd::recording_prefix(n).is_some(), ctx.config.ingest.limits.max_folder_depth)?;
-    let mut recordings: BTreeSet<(PathBuf, String)> = BTreeSet::new();
-    for p in &paths {
-        if let Some(prefix) = highd::recording_prefix(&name_of(p))
-            && only.as_deref().is_none_or(|o| o == prefix)
-        {
-            recordings.insert((p.parent().map(Path::to_path_buf).unwrap_or_default(), prefix.to_string()));
-        }
-    }
-    let mut warnings = Vec::new();
-    let mut jobs = Vec::new();
-    let mut seen: BTreeMap<String, PathBuf> = BTreeMap::new();
-    for (folder, prefix) in recordings {
-        let names = [highd::TRACKS_SUFFIX, highd::TRACKS_META_SUFFIX, highd::RECORDING_META_SUFFIX]
-            .map(|s| folder.join(format!("{prefix}{s}")));
-        if let Some(missing) = names.iter().find(|p| !p.is_file()) {
-            warnings.push(format!(
-                "{}: recording `{prefix}` skipped: {} is missing",
-                folder.display(),
-                missing.display()
-            ));
-            continue;
-        }
-        if let Some(first) = seen.get(&prefix) {
-            warnings.push(format!(
-                "{}: recording `{prefix}` also in {}: trip ids would collide, skipped",
-                folder.display(),
-                first.display()
-            ));
-            continue;
-        }
-        seen.insert(prefix.clone(), folder.clone());
-        jobs.push((prefix, names));
-    }
-    if jobs.is_empty() && warnings.is_empty() {
-        return Err(UsageError(format!(
-            "{}: no highD recording found (files named XX{}, XX{}, XX{})",
-            input.display(),
-            highd::TRACKS_SUFFIX,
-            highd::TRACKS_META_SUFFIX,
-            highd::RECORDING_META_SUFFIX
-        ))
-        .into());
-    }
+    let suffixes = [highd::TRACKS_SUFFIX, highd::TRACKS_META_SUFFIX, highd::RECORDING_META_SUFFIX];
+    let layout = super::groups::Layout {
+        dataset: "highD",
+        unit: "recording",
+        prefix: &highd::recording_prefix,
+        required: &suffixes,
+        suffixes: &suffixes,
+    };
+    let max_depth = ctx.config.ingest.limits.max_folder_depth;
+    let (groups, mut warnings, _) = super::groups::file_groups(&layout, input, max_depth)?;
+    let jobs: Vec<(String, [PathBuf; 3])> = groups
+        .into_iter()
+        .filter_map(|(prefix, files)| <[PathBuf; 3]>::try_from(files).ok().map(|f| (prefix, f)))
+        .collect();
     let results: Vec<anyhow::Result<highd::HighdImport>> = jobs
         .par_iter()
         .map(|(prefix, [t, m, r])| {
