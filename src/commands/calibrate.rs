@@ -1,13 +1,16 @@
 //! `ndrisk calibrate EVENTS_DIR --out calibration.toml`: reads the event tables, runs
 //! [`crate::calibrate::calibrate`] ([`calibrate`], the typed result) and writes the calibration TOML plus the
-//! report JSON (Table 1 with the intercept's SE, bootstrap CIs, counts, the onsets used) next to it, both
-//! atomically ([`write`], the file-writing shell).
+//! report JSON (Table 1 with the intercept's SE, bootstrap CIs, counts, the onsets used) next to it. The two files
+//! are published as one pair ([`crate::output_set::FileSet`]: staged beside their final names, one commit
+//! journal, renames): after a `kill -9` at any point they are the old pair or the new pair, or a journal that
+//! the next writer or reader rolls forward to the new pair. [`write`] is the plain writer `ndrisk run` uses.
 
 use super::write_atomic;
 use crate::calibrate::CalibrationReport;
 use crate::cli::Ctx;
-use crate::error::Outcome;
+use crate::error::{Outcome, UsageError};
 use crate::events::EventTables;
+use crate::output_set::FileSet;
 use anyhow::Context;
 use std::path::{Path, PathBuf};
 
@@ -52,20 +55,39 @@ pub fn calibrate(ctx: &Ctx, tables: &EventTables, input: &str) -> anyhow::Result
     Ok(Calibrated { report, toml, warnings })
 }
 
-/// Writes the calibration TOML to `out` and the report JSON to `report_file`.
-pub fn write(c: &Calibrated, out: &Path, report_file: &Path) -> anyhow::Result<()> {
-    write_atomic(out, c.toml.as_bytes())?;
+/// The report JSON text.
+fn report_json(c: &Calibrated) -> anyhow::Result<String> {
     let mut json = serde_json::to_string_pretty(&c.report).context("cannot serialise the calibration report")?;
     json.push('\n');
-    write_atomic(report_file, json.as_bytes())
+    Ok(json)
+}
+
+/// Writes the calibration TOML to `out` and the report JSON to `report_file`, each atomically (for a caller that
+/// publishes the folder holding them as a whole, like `ndrisk run`; the command publishes the pair with
+/// [`FileSet`]).
+pub fn write(c: &Calibrated, out: &Path, report_file: &Path) -> anyhow::Result<()> {
+    write_atomic(out, c.toml.as_bytes())?;
+    write_atomic(report_file, report_json(c)?.as_bytes())
 }
 
 /// Run the command.
 pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
+    let report_file = args.report.clone().unwrap_or_else(|| report_path(&args.out));
+    if report_file == args.out {
+        return Err(UsageError(format!("--report {} is the same file as --out", report_file.display())).into());
+    }
+    // The pair is staged beside its final names and published with one commit (crate::output_set::FileSet); a
+    // second writer of either file is refused before anything is read.
+    let (set, notes) = FileSet::begin(&[&args.out, &report_file])
+        .with_context(|| format!("cannot write {} and {}", args.out.display(), report_file.display()))?;
+    for n in notes {
+        eprintln!("note: {n}");
+    }
     let (tables, input) = super::event_set::read_event_dirs(&args.events_dir)?;
     let c = calibrate(ctx, &tables, &input)?;
-    let report_file = args.report.clone().unwrap_or_else(|| report_path(&args.out));
-    write(&c, &args.out, &report_file)?;
+    set.write(0, c.toml.as_bytes()).with_context(|| format!("cannot write {}", args.out.display()))?;
+    set.write(1, report_json(&c)?.as_bytes()).with_context(|| format!("cannot write {}", report_file.display()))?;
+    set.commit().with_context(|| format!("cannot publish {} and {}", args.out.display(), report_file.display()))?;
     if ctx.verbose > 0 {
         let (r, k) = (&c.report, &c.report.calibration);
         eprintln!(

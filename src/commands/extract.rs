@@ -25,7 +25,6 @@ use crate::events::spill::Spill;
 use crate::events::{self, TripEvents, label};
 use crate::log::validate::validate_trip_with;
 use crate::log::{Mapping, TripSource, read_trip_with};
-use crate::output_set::OutputSet;
 use crate::shard::{self, Digest256, Listing, Manifest, ShardSpec, TripRecord, UnusedOverride};
 use anyhow::Context;
 use rayon::prelude::*;
@@ -215,6 +214,15 @@ fn new_manifest(
     }
 }
 
+/// An up-to-date `--out`: this shard's trips, and the new and old trip counts when the listing was updated.
+#[derive(Debug, Clone, Copy)]
+pub struct UpToDate {
+    /// Trips of the shard.
+    pub trips: usize,
+    /// `(now, before)` trips under LOGS, when trips were added or removed in other shards.
+    pub listing_updated: Option<(usize, usize)>,
+}
+
 /// The typed result of `extract`: the summary written into `--out` (or found there up to date) and what the run
 /// measured (printed by [`run`], never written).
 #[derive(Debug, Clone)]
@@ -222,7 +230,7 @@ pub struct ExtractReport {
     /// `summary.json`.
     pub summary: Summary,
     /// The folder was up to date and nothing was redone.
-    pub up_to_date: bool,
+    pub up_to_date: Option<UpToDate>,
     /// Bytes of the trips read.
     pub bytes: u64,
     /// Seconds spent reading and extracting (parallel part).
@@ -271,21 +279,16 @@ pub fn extract(ctx: &Ctx, args: &Args) -> anyhow::Result<ExtractReport> {
         && let Some((mut old, summary)) = up_to_date(&args.out, &manifest, ctx.strict)
     {
         let path = args.out.join(shard::MANIFEST_JSON);
-        println!(
-            "up to date: {} matches the {} trip(s) of shard {shard}, the settings and the tool; nothing redone \
-             (--force redoes it)",
-            path.display(),
-            manifest.inputs.len()
-        );
+        let mut listing_updated = None;
         if old.listing != manifest.listing {
             // Trips were added or removed in other shards: record the new listing so `merge` sees one set.
-            println!("  trips under LOGS: {} (was {}); listing updated", manifest.listing.trips, old.listing.trips);
+            listing_updated = Some((manifest.listing.trips, old.listing.trips));
             old.listing = manifest.listing;
             super::write_atomic(&path, old.to_json()?.as_bytes())?;
         }
         return Ok(ExtractReport {
             summary,
-            up_to_date: true,
+            up_to_date: Some(UpToDate { trips: manifest.inputs.len(), listing_updated }),
             bytes: 0,
             extracted_s: 0.0,
             total_s: started.elapsed().as_secs_f64(),
@@ -296,11 +299,10 @@ pub fn extract(ctx: &Ctx, args: &Args) -> anyhow::Result<ExtractReport> {
     // The new set is written into a staging folder beside --out and published whole (crate::output_set); a
     // second writer of the same --out is refused. Series go to spill files in it as each trip finishes; only event
     // and onset rows stay in memory.
-    let (set, notes) =
-        OutputSet::begin(&args.out).with_context(|| format!("cannot write into {}", args.out.display()))?;
-    for n in notes {
-        eprintln!("note: {n}");
-    }
+    let mut inputs: Vec<&Path> = vec![&args.logs];
+    inputs.extend(args.labels.as_deref());
+    inputs.extend(args.mapping.as_deref());
+    let set = super::begin_out(&args.out, &inputs)?;
     let out = set.staging().to_path_buf();
     let spill =
         Spill::new_in(&out).with_context(|| format!("cannot create a temporary folder in {}", out.display()))?;
@@ -348,20 +350,23 @@ pub fn extract(ctx: &Ctx, args: &Args) -> anyhow::Result<ExtractReport> {
     write_manifest(&out, &mut manifest)?;
     set.publish().with_context(|| format!("cannot publish the event tables as {}", args.out.display()))?;
 
-    Ok(ExtractReport {
-        summary,
-        up_to_date: false,
-        bytes,
-        extracted_s,
-        total_s: started.elapsed().as_secs_f64(),
-        shard,
-    })
+    Ok(ExtractReport { summary, up_to_date: None, bytes, extracted_s, total_s: started.elapsed().as_secs_f64(), shard })
 }
 
 /// Prints the summary, and unless up to date the throughput (and with `-v` the timing).
 pub(crate) fn print_report(ctx: &Ctx, r: &ExtractReport, out: &Path) {
     let summary = &r.summary;
-    if r.up_to_date {
+    if let Some(u) = r.up_to_date {
+        println!(
+            "up to date: {} matches the {} trip(s) of shard {}, the settings and the tool; nothing redone \
+             (--force redoes it)",
+            out.join(shard::MANIFEST_JSON).display(),
+            u.trips,
+            r.shard
+        );
+        if let Some((now, before)) = u.listing_updated {
+            println!("  trips under LOGS: {now} (was {before}); listing updated");
+        }
         print_summary(summary, out);
         return;
     }

@@ -8,7 +8,8 @@
 //! two trips keeps the first one as an unsharded run does ([`super::event_set::summarise`]). Event and onset
 //! rows are small and sorted in memory. The series are not decoded at all: `series.parquet` holds one row group
 //! per trip, so each kept trip's row group is spliced out of its shard's file, in trip-id order, through the same
-//! [`crate::events::tables::SeriesWriter`] `extract` uses (docs/scale.md "Merge").
+//! [`crate::events::tables::SeriesWriter`] `extract` uses (docs/scale.md "Merge"). The set is staged beside
+//! `--out` and published whole ([`crate::output_set::OutputSet`]), as `extract` does.
 
 use super::event_set::{self as extract, OUTPUT_FILES, Plan, SUMMARY_JSON, Summary, plan, read_rows};
 use crate::cli::Ctx;
@@ -66,6 +67,9 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
             UsageError(format!("--out {} is one of the shard folders ({})", args.out.display(), d.display())).into()
         );
     }
+    let inputs: Vec<&Path> = args.dirs.iter().map(PathBuf::as_path).collect();
+    let set = super::begin_out(&args.out, &inputs)?;
+    let out = set.staging().to_path_buf();
     let plan = plan(&args.dirs, ctx.strict)?;
     let mut summary = plan.summary.clone();
     let tables = read_rows(&plan, false)?;
@@ -87,18 +91,11 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     }
     extract::count_events(&mut summary, &tables);
 
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
-    let manifest_path = args.out.join(shard::MANIFEST_JSON);
-    match std::fs::remove_file(&manifest_path) {
-        Ok(()) => {}
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-        Err(e) => return Err(e).with_context(|| format!("cannot remove the old {}", manifest_path.display())),
-    }
-    tables::write_event_rows(&args.out, &tables)
-        .with_context(|| format!("cannot write event tables into {}", args.out.display()))?;
-    let rows = merge_series(&plan, &args.out)?;
+    tables::write_event_rows(&out, &tables)
+        .with_context(|| format!("cannot write event tables into {}", out.display()))?;
+    let rows = merge_series(&plan, &out)?;
     let json = serde_json::to_string_pretty(&summary).context("cannot serialise the summary")?;
-    super::write_atomic(&args.out.join(SUMMARY_JSON), format!("{json}\n").as_bytes())?;
+    super::write_atomic(&out.join(SUMMARY_JSON), format!("{json}\n").as_bytes())?;
     let m0 = &plan.sets[0].1;
     let mut manifest = Manifest {
         format: shard::MANIFEST_FORMAT.to_string(),
@@ -112,8 +109,9 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         labels_unused: if summary.labels_file.is_some() { unused } else { Vec::new() },
         outputs: BTreeMap::new(),
     };
-    extract::write_manifest(&args.out, &mut manifest)?;
+    extract::write_manifest(&out, &mut manifest)?;
     debug_assert_eq!(OUTPUT_FILES.len(), manifest.outputs.len());
+    set.publish().with_context(|| format!("cannot publish the merged event set as {}", args.out.display()))?;
 
     let shards: Vec<String> = plan.sets.iter().map(|(d, m)| format!("{} ({})", d.display(), m.shard)).collect();
     println!("merged {} shard(s) of {}: {}", plan.sets.len(), m0.logs, shards.join(", "));

@@ -13,6 +13,7 @@ pub mod simulate;
 pub mod synth;
 pub mod validate;
 
+use crate::error::UsageError;
 use crate::log::{EGO_CSV, IngestLimits, Mapping, TripSource, discover::discover};
 use anyhow::Context;
 use std::path::Path;
@@ -21,6 +22,30 @@ use std::path::Path;
 /// file writer of the commands.
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     crate::atomic::write_file(path, bytes).with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// Starts the output set of `--out DIR` ([`crate::output_set::OutputSet`]): refuses a DIR that is or holds one of
+/// `inputs` (usage error: publishing replaces DIR as a whole), takes the lock, cleans up what killed writers
+/// left (each a `note:` line) and gives the staging folder to write into.
+pub(crate) fn begin_out(out: &Path, inputs: &[&Path]) -> anyhow::Result<crate::output_set::OutputSet> {
+    crate::output_set::check_out_holds_no_input(out, inputs).map_err(UsageError)?;
+    let (set, notes) =
+        crate::output_set::OutputSet::begin(out).with_context(|| format!("cannot write into {}", out.display()))?;
+    for n in notes {
+        eprintln!("note: {n}");
+    }
+    Ok(set)
+}
+
+/// Completes a killed `calibrate`'s publication of the calibration file `path` before it is read
+/// ([`crate::output_set::settle`]), so a reader gets the whole new pair; prints a `note:` line when it did.
+pub(crate) fn settle_calibration(path: &Path) -> anyhow::Result<()> {
+    let notes =
+        crate::output_set::settle(path).with_context(|| format!("cannot read calibration {}", path.display()))?;
+    for n in notes {
+        eprintln!("note: {n}");
+    }
+    Ok(())
 }
 
 /// The `--mapping` file (when given), the trips under `logs` it lets us find (its `[ego] file` marks CSV trip

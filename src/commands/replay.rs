@@ -9,6 +9,9 @@
 //!
 //! Skipped events (too short, no lead data, lead lost, gap and lead speed disagreeing) are warnings naming trip and
 //! event (exit code 3); with `--strict` the first one is an error.
+//!
+//! The files are published together as the set DIR ([`crate::output_set::OutputSet`]): a second writer of DIR is
+//! refused, a killed run leaves the old set.
 
 use super::write_atomic;
 use crate::cli::Ctx;
@@ -174,6 +177,10 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     // Settings and variants are checked before anything is read (usage errors first).
     settings(ctx, args.late_delay)?;
     parse_variants(&args.variants)?;
+    let mut inputs: Vec<&Path> = args.events_dir.iter().map(PathBuf::as_path).collect();
+    inputs.push(&args.calibration);
+    let set = super::begin_out(&args.out, &inputs)?;
+    super::settle_calibration(&args.calibration)?;
     let cal = takeover::Calibration::load(&args.calibration)?;
     let (tables, input) = super::event_set::read_event_dirs(&args.events_dir)?;
     let what = ReplayInput {
@@ -183,7 +190,8 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         late_delay: args.late_delay,
     };
     let r = replay(ctx, &tables, &input, &what)?;
-    write(&r, &args.out, &tables, &cal, args.no_plots)?;
+    write(&r, set.staging(), &tables, &cal, args.no_plots)?;
+    set.publish().with_context(|| format!("cannot publish the replay as {}", args.out.display()))?;
     if ctx.verbose > 0 {
         for v in &r.file.summary.variants {
             let d = &v.dangerous;

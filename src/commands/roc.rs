@@ -1,7 +1,9 @@
 //! `ndrisk roc EVENTS_DIR [--calibration FILE] --out DIR`: reads the event tables and writes `DIR/roc.csv`
 //! (`detector, threshold, tpr, fpr`) and `DIR/roc_summary.json` (AUCs with bootstrap CIs, the calibrated
 //! algorithm's operating points at RL ≥ 1 and RL ≥ 2 with warning lead times, paired DeLong tests of the risk
-//! sweeps against TTC, THW and TM under `delong`, cut-in sections), atomically.
+//! sweeps against TTC, THW and TM under `delong`, cut-in sections), published together as one pair
+//! ([`crate::output_set::FileSet`], as `calibrate` publishes its pair): DIR may hold other files (the calibration
+//! used, a run's other outputs), which stay.
 //! Without `--calibration` the paper's values ([`takeover::Calibration::paper`]) are used.
 //!
 //! [`roc`] computes the typed result ([`crate::roc::RocReport`] and the warnings), [`write`] writes it.
@@ -9,6 +11,7 @@
 use crate::cli::Ctx;
 use crate::error::Outcome;
 use crate::events::EventTables;
+use crate::output_set::FileSet;
 use crate::roc::RocReport;
 use anyhow::Context;
 use std::path::{Path, PathBuf};
@@ -67,23 +70,42 @@ pub fn roc(
     Ok((report, warnings))
 }
 
-/// Writes `out/roc.csv` and `out/roc_summary.json`.
-pub fn write(report: &RocReport, out: &Path) -> anyhow::Result<()> {
-    super::write_atomic(&out.join(ROC_CSV), crate::roc::to_csv(&report.rows).as_bytes())?;
+fn summary_json(report: &RocReport) -> anyhow::Result<String> {
     let mut json = serde_json::to_string_pretty(&report.summary).context("cannot serialise the ROC summary")?;
     json.push('\n');
-    super::write_atomic(&out.join(ROC_SUMMARY), json.as_bytes())
+    Ok(json)
+}
+
+/// Writes `out/roc.csv` and `out/roc_summary.json`, each atomically (for `ndrisk run`, which publishes its whole
+/// folder; the command publishes the pair with [`FileSet`]).
+pub fn write(report: &RocReport, out: &Path) -> anyhow::Result<()> {
+    super::write_atomic(&out.join(ROC_CSV), crate::roc::to_csv(&report.rows).as_bytes())?;
+    super::write_atomic(&out.join(ROC_SUMMARY), summary_json(report)?.as_bytes())
 }
 
 /// Run the command.
 pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
+    // The pair is published with one commit (FileSet, as calibrate does): DIR may hold other files, such as the
+    // calibration used; a second writer of either file is refused before anything is read.
+    let (csv, json) = (args.out.join(ROC_CSV), args.out.join(ROC_SUMMARY));
+    let (set, notes) = FileSet::begin(&[&csv, &json])
+        .with_context(|| format!("cannot write {} and {}", csv.display(), json.display()))?;
+    for n in notes {
+        eprintln!("note: {n}");
+    }
     let (cal, source) = match &args.calibration {
-        Some(p) => (Calibration::load(p)?, p.display().to_string()),
+        Some(p) => {
+            super::settle_calibration(p)?;
+            (Calibration::load(p)?, p.display().to_string())
+        }
         None => (Calibration::paper(), "paper".to_string()),
     };
     let (tables, input) = super::event_set::read_event_dirs(&args.events_dir)?;
     let (report, warnings) = roc(ctx, &tables, &input, &cal, &source)?;
-    write(&report, &args.out)?;
+    set.write(0, crate::roc::to_csv(&report.rows).as_bytes())
+        .with_context(|| format!("cannot write {}", csv.display()))?;
+    set.write(1, summary_json(&report)?.as_bytes()).with_context(|| format!("cannot write {}", json.display()))?;
+    set.commit().with_context(|| format!("cannot publish {} and {}", csv.display(), json.display()))?;
     let s = &report.summary;
     if ctx.verbose > 0 {
         for d in &s.detectors {

@@ -15,6 +15,12 @@
 //! the figures go to `DIR/figures/` (SVG + PNG), the page to `DIR/report.html` and a machine-readable
 //! `DIR/summary.json`. With no LOGS the bundled fixture dataset is used ([`default_logs`]).
 //!
+//! DIR is one output set ([`crate::output_set::OutputSet`]): the stages write into a staging folder beside it and
+//! one rename publishes the whole run, so DIR holds the complete previous run or the complete new one (never new
+//! events with an old calibration); a second `run` of the same DIR is refused. Files and messages name DIR, not
+//! the staging folder. Anything else that was in DIR is replaced with it. The previous run's event set is linked
+//! into the staging folder first, so an extraction that is up to date is not redone.
+//!
 //! Nothing written depends on the clock except the calibration's `created` (fixed by `SOURCE_DATE_EPOCH`) or on
 //! `--jobs` (every stage merges deterministically).
 
@@ -221,8 +227,16 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     if !logs.exists() {
         return Err(UsageError(format!("LOGS {} does not exist", logs.display())).into());
     }
-    let out = args.out.clone();
-    std::fs::create_dir_all(&out).with_context(|| format!("cannot create output folder {}", out.display()))?;
+    // The whole run folder is one output set (crate::output_set::OutputSet): every stage writes into the staging
+    // folder `out`, files name the final folder `shown`, and one rename publishes the lot. The previous run's event
+    // set is linked in first so an up-to-date extraction is not redone.
+    let shown = args.out.clone();
+    let mut inputs: Vec<&Path> = vec![&logs];
+    inputs.extend(args.labels.as_deref());
+    inputs.extend(args.mapping.as_deref());
+    let set = commands::begin_out(&shown, &inputs)?;
+    let out = set.staging().to_path_buf();
+    link_previous_events(&shown.join("events"), &out.join("events"));
     let mut stages: Vec<(String, StageStatus)> = Vec::new();
     let mut warnings: Vec<String> = Vec::new();
 
@@ -237,21 +251,22 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         force: false,
     };
     let ex = commands::extract::extract(ctx, &ex_args).with_context(|| format!("extract {} failed", logs.display()))?;
-    commands::extract::print_report(ctx, &ex, &events_dir);
+    let shown_events = shown.join("events");
+    commands::extract::print_report(ctx, &ex, &shown_events);
     let ex_summary = ex.summary;
     warnings
         .extend(outcome_warnings(commands::extract::outcome(&ex_summary)).into_iter().map(|x| format!("extract: {x}")));
     let tables = crate::events::tables::read_tables(&events_dir)
-        .with_context(|| format!("cannot read the event tables in {}", events_dir.display()))?;
+        .with_context(|| format!("cannot read the event tables in {}", shown_events.display()))?;
     stages.push((
         "extract".into(),
         StageStatus::Done(format!("{} events, {} onsets", tables.events.len(), tables.onsets.len())),
     ));
-    let input = events_dir.display().to_string();
+    let input = shown_events.display().to_string();
 
     // 2. Calibration (later stages use the calibrated values, or the paper's when calibration failed).
     let CalibrationStage { calibrated, stage_calibration, file: cal_file } =
-        calibration_stage(ctx, &out, &tables, &input, &mut stages, &mut warnings)?;
+        calibration_stage(ctx, (&out, &shown), &tables, &input, &mut stages, &mut warnings)?;
     let cal_report = calibrated.as_ref().map(|c| &c.report);
     let cal_name = cal_file.display().to_string();
 
@@ -272,6 +287,15 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let fig_dir = out.join("figures");
     let cal = calibrated.as_ref().map_or_else(|| stage_calibration.clone(), |c| c.report.calibration.clone());
     let figs = figures::draw_all(&fig_dir, &tables, &cal, cal_report, roc_summary, roc_rows)?;
+    // A stage's error may name a file in the staging folder: the report and summary.json name the final one.
+    let staged = out.display().to_string();
+    let unstage = |s: &mut String| *s = s.replace(&staged, &shown.display().to_string());
+    warnings.iter_mut().for_each(unstage);
+    for (_, st) in &mut stages {
+        match st {
+            StageStatus::Done(d) | StageStatus::Skipped(d) | StageStatus::Failed(d) => unstage(d),
+        }
+    }
     let summary = html_summary(&logs, &tables, &ex_summary, stages.clone());
     let report = html::Report {
         title: "ndrisk — naturalistic-driving risk calibration report".into(),
@@ -292,10 +316,32 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     json.push('\n');
     let sp = out.join("summary.json");
     write_atomic(&sp, json.as_bytes()).with_context(|| format!("cannot write {}", sp.display()))?;
+    set.publish().with_context(|| format!("cannot publish the run folder {}", shown.display()))?;
     if ctx.verbose > 0 {
-        eprintln!("run: wrote {} and {}", report_path.display(), sp.display());
+        eprintln!("run: wrote {} and {}", shown.join("report.html").display(), shown.join("summary.json").display());
     }
     Ok(Outcome::from_warnings(warnings))
+}
+
+/// Hard-links (or copies, where links are not possible) the files of the previous run's event set `old` into
+/// `new`, so `extract` finds it up to date and does not redo it; nothing is linked when `old` is missing, and a
+/// file that cannot be linked only means the extraction is redone. Safe: no writer changes a published file in
+/// place (each is replaced by a rename), so the old run folder stays as it was.
+fn link_previous_events(old: &Path, new: &Path) {
+    let Ok(entries) = std::fs::read_dir(old) else { return };
+    if std::fs::create_dir(new).is_err() {
+        return;
+    }
+    for e in entries.flatten() {
+        let name = e.file_name();
+        if name.to_string_lossy().starts_with('.') || !e.file_type().is_ok_and(|t| t.is_file()) {
+            continue;
+        }
+        let to = new.join(&name);
+        if std::fs::hard_link(e.path(), &to).is_err() {
+            let _ = std::fs::copy(e.path(), &to);
+        }
+    }
 }
 
 /// What the calibration stage leaves for the later ones.
@@ -313,28 +359,33 @@ struct CalibrationStage {
 /// `out/paper-calibration.toml` and used by ROC, simulation and replay.
 fn calibration_stage(
     ctx: &Ctx,
-    out: &Path,
+    (out, shown): (&Path, &Path),
     tables: &EventTables,
     input: &str,
     stages: &mut Vec<(String, StageStatus)>,
     warnings: &mut Vec<String>,
 ) -> anyhow::Result<CalibrationStage> {
     let cal_path = out.join("calibration.toml");
+    let cal_file = shown.join("calibration.toml");
     let calibrated = stage("calibrate", stages, warnings, "calibration.toml", || {
         let c = commands::calibrate::calibrate(ctx, tables, input)?;
         commands::calibrate::write(&c, &cal_path, &commands::calibrate::report_path(&cal_path))?;
-        let stage_cal = Calibration::from_toml_str(&c.toml, &cal_path.display().to_string())?;
+        let stage_cal = Calibration::from_toml_str(&c.toml, &cal_file.display().to_string())?;
         let w = c.warnings.clone();
         Ok(((c, stage_cal), w))
     });
     Ok(match calibrated {
-        Some((c, stage_calibration)) => CalibrationStage { calibrated: Some(c), stage_calibration, file: cal_path },
+        Some((c, stage_calibration)) => CalibrationStage { calibrated: Some(c), stage_calibration, file: cal_file },
         None => {
             let p = out.join("paper-calibration.toml");
             let text = Calibration::paper().to_toml_string().context("cannot serialise the paper's calibration")?;
             write_atomic(&p, text.as_bytes()).with_context(|| format!("cannot write {}", p.display()))?;
             warnings.push("calibration unavailable: ROC, simulation and replay use the paper's values".into());
-            CalibrationStage { calibrated: None, stage_calibration: Calibration::paper(), file: p }
+            CalibrationStage {
+                calibrated: None,
+                stage_calibration: Calibration::paper(),
+                file: shown.join("paper-calibration.toml"),
+            }
         }
     })
 }

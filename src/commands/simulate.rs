@@ -5,7 +5,7 @@
 //! `DIR/<scenario>/trace.csv` (scripted run), `trace_online.csv`, `metrics.json` (both runs), `kappa.{svg,png}`
 //! (Fig. 18/21 style), `results.{svg,png}` (Fig. 19/22 style), and `DIR/summary.json` over all scenarios run.
 //! Controller settings come from the `[simulate]` table of `--config` (defaults: the paper's values and the
-//! design of docs/controller.md).
+//! design of docs/controller.md). The folder is published whole ([`crate::output_set::OutputSet`]).
 
 use crate::cli::Ctx;
 use crate::error::{Outcome, UsageError};
@@ -185,14 +185,19 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
             UsageError(format!("--scenario {} is not one of {}|all", args.scenario, SCENARIO_NAMES.join("|"))).into()
         );
     };
+    let set = super::begin_out(&args.out, &args.calibration.as_deref().into_iter().collect::<Vec<_>>())?;
     let (cal, cal_name) = match &args.calibration {
-        Some(p) => (
-            Calibration::load(p).with_context(|| format!("cannot use calibration {}", p.display()))?,
-            p.display().to_string(),
-        ),
+        Some(p) => {
+            super::settle_calibration(p)?;
+            (
+                Calibration::load(p).with_context(|| format!("cannot use calibration {}", p.display()))?,
+                p.display().to_string(),
+            )
+        }
         None => (Calibration::paper(), "paper".to_string()),
     };
-    let summary = simulate(&names, &cal, &cal_name, &ctx.config.simulate, &args.out)?;
+    let summary = simulate(&names, &cal, &cal_name, &ctx.config.simulate, set.staging())?;
+    set.publish().with_context(|| format!("cannot publish the simulation as {}", args.out.display()))?;
     if ctx.verbose > 0 {
         for r in &summary.scenarios {
             let gap = match r.scripted.other_passed_t {

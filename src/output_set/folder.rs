@@ -1,4 +1,4 @@
-//! Whole output sets (docs/reliability.md, "Output sets"): a stage that writes several files into one `--out`
+//! A folder output set (docs/reliability.md, "Output sets"): a stage that writes several files into one `--out`
 //! folder writes them into a staging folder beside it and publishes the set by renaming folders, so a reader sees
 //! the complete old set, the complete new set, or (for the instant between two renames) no folder — never files
 //! of two runs side by side. A lock file beside the folder refuses a second writer.
@@ -14,39 +14,9 @@
 //! removes them, and restores the old folder when `DIR` itself is missing (killed between the renames), so the
 //! complete old set comes back. What it cleaned up is returned as notes.
 
+use super::lock::{Lock, lock_path};
+use super::{OutputSetError, io, split, sync_dir};
 use std::path::{Path, PathBuf};
-
-/// Why an output set could not be started or published.
-#[derive(Debug, thiserror::Error)]
-pub enum OutputSetError {
-    /// Another process holds the lock.
-    #[error("another ndrisk (pid {pid}) is writing {out}: lock file {lock}; wait for it or remove the lock if it died")]
-    Locked {
-        /// The output folder.
-        out: String,
-        /// The lock file.
-        lock: String,
-        /// The writer's pid.
-        pid: u32,
-    },
-    /// The output path has no folder name.
-    #[error("--out {0} must name a folder (not `.`, `..` or a root)")]
-    NoName(String),
-    /// A file operation failed.
-    #[error("{what} {path}: {source}")]
-    Io {
-        /// What was attempted.
-        what: &'static str,
-        /// The path.
-        path: String,
-        /// The error.
-        source: std::io::Error,
-    },
-}
-
-fn io<'a>(what: &'static str, path: &'a Path) -> impl FnOnce(std::io::Error) -> OutputSetError + 'a {
-    move |source| OutputSetError::Io { what, path: path.display().to_string(), source }
-}
 
 /// A staged output set of one `--out` folder; dropping it without [`OutputSet::publish`] removes the staging
 /// folder and releases the lock (the old set stays).
@@ -54,42 +24,27 @@ fn io<'a>(what: &'static str, path: &'a Path) -> impl FnOnce(std::io::Error) -> 
 pub struct OutputSet {
     out: PathBuf,
     staging: PathBuf,
-    lock: PathBuf,
     old: PathBuf,
     published: bool,
-}
-
-/// Whether a process with this pid runs (Linux `/proc`; elsewhere every pid counts as running, so a stale lock
-/// must be removed by hand).
-fn pid_alive(pid: u32) -> bool {
-    if cfg!(target_os = "linux") { Path::new(&format!("/proc/{pid}")).exists() } else { true }
+    /// Released (removed) after the staging folder, when the set is dropped.
+    _lock: Lock,
 }
 
 impl OutputSet {
     /// Take the lock for `out`, clean up what killed writers left, and create an empty staging folder.
     /// Returns the set and notes on what was cleaned up.
     pub fn begin(out: &Path) -> Result<(Self, Vec<String>), OutputSetError> {
-        let name = out
-            .file_name()
-            .filter(|n| !n.is_empty() && *n != "." && *n != "..")
-            .ok_or_else(|| OutputSetError::NoName(out.display().to_string()))?
-            .to_string_lossy()
-            .into_owned();
-        let parent = match out.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
+        let (parent, name) = split(out)?;
         std::fs::create_dir_all(&parent).map_err(io("cannot create", &parent))?;
         let pid = std::process::id();
-        let lock = parent.join(format!(".{name}.lock"));
         let mut notes = Vec::new();
-        take_lock(&lock, out, pid, &mut notes)?;
+        let lock = Lock::take(lock_path(&parent, &name), out, &mut notes)?;
         let set = Self {
             out: out.to_path_buf(),
             staging: parent.join(format!(".{name}.staging-{pid}")),
             old: parent.join(format!(".{name}.old-{pid}")),
-            lock,
             published: false,
+            _lock: lock,
         };
         set.recover(&parent, &name, &mut notes)?;
         std::fs::create_dir(&set.staging).map_err(io("cannot create", &set.staging))?;
@@ -108,6 +63,7 @@ impl OutputSet {
         }
         std::fs::rename(&self.staging, &self.out).map_err(io("cannot publish", &self.out))?;
         self.published = true;
+        sync_dir(crate::atomic::parent_dir(&self.out));
         if self.old.exists() {
             std::fs::remove_dir_all(&self.old).map_err(io("cannot remove the old set", &self.old))?;
         }
@@ -146,46 +102,11 @@ impl OutputSet {
     }
 }
 
-/// Create the lock exclusively; a lock of a dead pid is stale and taken over.
-fn take_lock(lock: &Path, out: &Path, pid: u32, notes: &mut Vec<String>) -> Result<(), OutputSetError> {
-    use std::io::Write;
-    for _ in 0..2 {
-        match std::fs::OpenOptions::new().write(true).create_new(true).open(lock) {
-            Ok(mut f) => {
-                return writeln!(f, "{pid}").map_err(io("cannot write the lock file", lock));
-            }
-            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                let text = std::fs::read_to_string(lock).unwrap_or_default();
-                match text.trim().parse::<u32>() {
-                    Ok(other) if other != pid && pid_alive(other) => {
-                        return Err(OutputSetError::Locked {
-                            out: out.display().to_string(),
-                            lock: lock.display().to_string(),
-                            pid: other,
-                        });
-                    }
-                    _ => {
-                        std::fs::remove_file(lock).map_err(io("cannot remove the stale lock file", lock))?;
-                        notes.push(format!(
-                            "removed the stale lock {} (pid `{}` no longer runs)",
-                            lock.display(),
-                            text.trim()
-                        ));
-                    }
-                }
-            }
-            Err(e) => return Err(io("cannot create the lock file", lock)(e)),
-        }
-    }
-    Err(io("cannot create the lock file", lock)(std::io::Error::other("it reappeared after removing a stale one")))
-}
-
 impl Drop for OutputSet {
     fn drop(&mut self) {
         if !self.published {
             let _ = std::fs::remove_dir_all(&self.staging);
         }
-        let _ = std::fs::remove_file(&self.lock);
     }
 }
 

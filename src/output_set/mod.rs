@@ -1,0 +1,101 @@
+//! Whole output sets (docs/reliability.md, "Output sets"): what a stage writes is published whole, so a reader
+//! sees the complete old set or the complete new set, never files of two runs side by side, and a second writer
+//! of the same output is refused.
+//!
+//! - [`OutputSet`] (`folder.rs`): a `--out DIR` folder, staged beside it and published by renaming folders
+//!   (`extract`, `merge`, `roc`, `replay`, `simulate`, `run`).
+//! - [`FileSet`] (`files.rs`): a few files that may sit in a shared folder or in different folders
+//!   (`calibrate --out FILE.toml --report FILE.json`), each staged beside its final name and published by a commit
+//!   journal that the next writer, or a reader ([`settle`]), rolls forward.
+//! - `lock.rs`: the lock file beside each output that refuses a second writer (a dead writer's lock is taken
+//!   over).
+
+mod files;
+mod folder;
+mod lock;
+
+pub use files::{FileSet, settle};
+pub use folder::OutputSet;
+
+use std::path::{Path, PathBuf};
+
+/// Why an output set could not be started, published or settled.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputSetError {
+    /// Another process holds the lock.
+    #[error("another ndrisk (pid {pid}) is writing {out}: lock file {lock}; wait for it or remove the lock if it died")]
+    Locked {
+        /// The output folder or file.
+        out: String,
+        /// The lock file.
+        lock: String,
+        /// The writer's pid.
+        pid: u32,
+    },
+    /// The output path has no file or folder name.
+    #[error("--out {0} must name a folder or file (not `.`, `..` or a root)")]
+    NoName(String),
+    /// A commit journal cannot be read.
+    #[error("commit journal {path} is damaged ({why}); the files it lists are left as they are, remove it by hand")]
+    Journal {
+        /// The journal.
+        path: String,
+        /// What is wrong with it.
+        why: String,
+    },
+    /// A file operation failed.
+    #[error("{what} {path}: {source}")]
+    Io {
+        /// What was attempted.
+        what: &'static str,
+        /// The path.
+        path: String,
+        /// The error.
+        source: std::io::Error,
+    },
+}
+
+fn io<'a>(what: &'static str, path: &'a Path) -> impl FnOnce(std::io::Error) -> OutputSetError + 'a {
+    move |source| OutputSetError::Io { what, path: path.display().to_string(), source }
+}
+
+/// The parent folder (`.` for a bare name) and the file name of `out`, which must have one.
+fn split(out: &Path) -> Result<(PathBuf, String), OutputSetError> {
+    let name = out
+        .file_name()
+        .filter(|n| !n.is_empty() && *n != "." && *n != "..")
+        .ok_or_else(|| OutputSetError::NoName(out.display().to_string()))?
+        .to_string_lossy()
+        .into_owned();
+    let parent = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    Ok((parent, name))
+}
+
+/// Syncs a folder so the renames in it survive a crash of the machine (best effort: not every platform can open
+/// a folder for syncing).
+fn sync_dir(dir: &Path) {
+    if let Ok(f) = std::fs::File::open(dir) {
+        let _ = f.sync_all();
+    }
+}
+
+/// Refuses an `--out` folder that is, or holds, one of the command's inputs: publishing replaces the folder as a
+/// whole, so the input would be lost. The message names both.
+pub fn check_out_holds_no_input(out: &Path, inputs: &[&Path]) -> Result<(), String> {
+    let Ok(o) = std::fs::canonicalize(out) else { return Ok(()) };
+    for i in inputs {
+        if let Ok(c) = std::fs::canonicalize(i)
+            && c.starts_with(&o)
+        {
+            return Err(format!(
+                "--out {} holds the input {} (the output folder is replaced as a whole); choose another --out",
+                out.display(),
+                i.display()
+            ));
+        }
+    }
+    Ok(())
+}
