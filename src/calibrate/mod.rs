@@ -19,6 +19,8 @@
 
 pub mod provenance;
 
+use crate::error::Num;
+use crate::events::tables::ONSETS_CSV;
 use crate::events::{EventKind, EventTables, Label};
 use crate::stats::{self, BootstrapSettings, Interval, OlsError, OlsFit};
 use serde::{Deserialize, Serialize};
@@ -151,7 +153,7 @@ pub struct Counts {
     pub dangerous_car_following: usize,
     /// Of those, without any onset row.
     pub dangerous_without_onset: usize,
-    /// Onsets dropped for non-finite v, 1/TTC or TM.
+    /// Onsets dropped for non-finite or implausible v, 1/TTC or TM.
     pub dropped_non_finite: usize,
     /// Onsets used by the fits.
     pub used: usize,
@@ -199,6 +201,32 @@ pub struct CalibrationReport {
     pub warnings: Vec<String>,
 }
 
+/// Largest |v_host| of an onset the fits use, m/s (as replay's `MAX_REPLAY_SPEED_MPS`).
+pub const MAX_ONSET_SPEED_MPS: f64 = 1000.0;
+/// Largest |1/TTC| of an onset the fits use, 1/s (a TTC of 1 ms).
+pub const MAX_ONSET_ITTC: f64 = 1000.0;
+/// Largest |TM| of an onset the fits use, s.
+pub const MAX_ONSET_TM_S: f64 = 1e5;
+
+/// Why an onset row cannot enter the fits: a non-finite value (any of v_host, 1/TTC, TM, onset time), or one
+/// beyond the plausibility limits above, which a hand-edited `onsets.csv` may hold and which would dominate a
+/// least-squares fit; `None` for a usable row.
+fn implausible(o: &crate::events::Onset) -> Option<String> {
+    let checks = [
+        ("v_host", o.v_host, MAX_ONSET_SPEED_MPS, "m/s"),
+        ("ittc", o.ittc, MAX_ONSET_ITTC, "1/s"),
+        ("tm", o.tm, MAX_ONSET_TM_S, "s"),
+        ("onset_t", o.onset_t, f64::MAX, "s"),
+    ];
+    checks.iter().find(|(_, x, max, _)| !x.is_finite() || x.abs() > *max).map(|(name, x, max, unit)| {
+        if x.is_finite() {
+            format!("{name} = {} {unit} is not plausible (|{name}| <= {} {unit})", Num(*x), Num(*max))
+        } else {
+            format!("{name} = {x} is not finite")
+        }
+    })
+}
+
 /// Selects the dangerous car-following onsets (step 1 of the module docs).
 pub fn dangerous_onsets(tables: &EventTables) -> (Vec<OnsetPoint>, Counts, Vec<String>) {
     let mut by_event: HashMap<(&str, u32), Vec<&crate::events::Onset>> = HashMap::new();
@@ -228,11 +256,13 @@ pub fn dangerous_onsets(tables: &EventTables) -> (Vec<OnsetPoint>, Counts, Vec<S
         let at_event_onset = e.onset_t.and_then(|t| list.iter().find(|o| (o.onset_t - t).abs() <= 1e-9));
         let earliest = list.iter().min_by(|a, b| a.onset_t.total_cmp(&b.onset_t));
         let Some(o) = at_event_onset.or(earliest) else { continue };
-        if !(o.v_host.is_finite() && o.ittc.is_finite() && o.tm.is_finite() && o.onset_t.is_finite()) {
+        if let Some(why) = implausible(o) {
             counts.dropped_non_finite += 1;
             warnings.push(format!(
-                "trip {} event {} onset {}: dropped, v_host = {}, ittc = {}, tm = {}",
-                o.trip, o.event_id, o.onset_t, o.v_host, o.ittc, o.tm
+                "{ONSETS_CSV}: trip {} event {} onset {}: dropped, {why}",
+                o.trip,
+                o.event_id,
+                Num(o.onset_t)
             ));
             continue;
         }

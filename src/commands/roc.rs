@@ -48,7 +48,11 @@ pub fn roc(
     let report = crate::roc::roc(tables, cal, source, &ctx.config.roc)
         .with_context(|| format!("cannot compute the ROC from {input}"))?;
     let s = &report.summary;
-    let mut warnings = Vec::new();
+    let mut warnings: Vec<String> = report
+        .skipped
+        .iter()
+        .map(|(trip, ev, why)| format!("{input}: trip {trip} event {ev} left out of the ROC: {why}"))
+        .collect();
     if s.counts.without_series > 0 {
         warnings.push(format!(
             "{input}: {} car-following events have no series and were left out of the ROC",

@@ -297,6 +297,44 @@ pub struct RocReport {
     pub rows: Vec<RocRow>,
     /// Summary.
     pub summary: RocSummary,
+    /// Car-following events left out because their row or series holds a non-finite or implausible value
+    /// (trip, event, why); not in the summary's counts, which describe the events used.
+    pub skipped: Vec<(String, u32, String)>,
+}
+
+/// Largest |speed| of a series sample the ROC uses, m/s (as replay's `MAX_REPLAY_SPEED_MPS`).
+pub const MAX_ROC_SPEED_MPS: f64 = 1000.0;
+/// Largest |gap| of a series sample the ROC uses, m (as replay's `MAX_REPLAY_GAP_M`).
+pub const MAX_ROC_GAP_M: f64 = 10_000.0;
+
+/// Why event `e` cannot enter the ROC: a non-finite start or onset time, or a sample of its alarm window
+/// (`lo..hi` of `s`) with a non-finite time, an infinite gap or speed, or one beyond the limits above — values a
+/// hand-edited or foreign event set may hold, which would make the event's scores meaningless; `None` for a
+/// usable event. A NaN gap or speed is a sample without a measurement (extract writes them where the lead is not
+/// seen); the detectors pass over it, so it is kept.
+fn implausible(e: &Event, s: &EventSeries, lo: usize, hi: usize) -> Option<String> {
+    use crate::error::Num;
+    if !e.t_start.is_finite() || e.onset_t.is_some_and(|t| !t.is_finite()) {
+        return Some(format!("t_start = {}, onset_t = {:?} in events.parquet: not finite", e.t_start, e.onset_t));
+    }
+    for i in lo..hi {
+        let checks = [
+            ("t", if s.t[i].is_nan() { f64::INFINITY } else { s.t[i] }, f64::MAX, "s"),
+            ("gap", s.gap[i], MAX_ROC_GAP_M, "m"),
+            ("v_host", s.v_host[i], MAX_ROC_SPEED_MPS, "m/s"),
+            ("v_target", s.v_target[i], MAX_ROC_SPEED_MPS, "m/s"),
+        ];
+        let bad = |x: f64, max: f64| !x.is_nan() && (x.is_infinite() || x.abs() > max);
+        if let Some((name, x, max, unit)) = checks.iter().find(|(_, x, max, _)| bad(*x, *max)) {
+            let why = if x.is_finite() {
+                format!("is not plausible (|{name}| <= {} {unit})", Num(*max))
+            } else {
+                "is not finite".to_string()
+            };
+            return Some(format!("series.parquet sample {i}: {name} = {} {unit} {why}", Num(*x)));
+        }
+    }
+    None
 }
 
 /// One event prepared for the detectors: its window of samples.
@@ -517,7 +555,7 @@ pub fn roc(
     settings: &RocSettings,
 ) -> Result<RocReport, RocError> {
     check(settings)?;
-    let (dangerous, normal, mut counts) = prepare(tables)?;
+    let (dangerous, normal, mut counts, skipped) = prepare(tables)?;
     let mut curves = threshold_curves(&dangerous, &normal, &calibration.kinematics);
     let pr1_fixed = settings.pr1_fixed.unwrap_or(calibration.potential_risk.tm_pr1);
     let mut nm = 0;
@@ -581,6 +619,7 @@ pub fn roc(
         .collect();
 
     Ok(RocReport {
+        skipped,
         rows,
         summary: RocSummary {
             tool: format!("ndrisk {}", env!("CARGO_PKG_VERSION")),
@@ -602,7 +641,11 @@ pub fn roc(
 /// The car-following events with a series, in (trip, event_id) order, split into dangerous (alarm window from
 /// the event start up to the onset) and normal (the whole window); ambiguous ones and those without a series or
 /// (dangerous) onset are counted and left out.
-fn prepare(tables: &EventTables) -> Result<(Vec<Prepared<'_>>, Vec<Prepared<'_>>, RocCounts), RocError> {
+/// Events with a non-finite or implausible value ([`implausible`]) are left out and returned with the reason.
+#[allow(clippy::type_complexity)]
+fn prepare(
+    tables: &EventTables,
+) -> Result<(Vec<Prepared<'_>>, Vec<Prepared<'_>>, RocCounts, Vec<(String, u32, String)>), RocError> {
     let series: HashMap<(&str, u32), &EventSeries> =
         tables.series.iter().map(|s| ((s.trip.as_str(), s.event_id), s)).collect();
     let mut counts = RocCounts {
@@ -616,6 +659,7 @@ fn prepare(tables: &EventTables) -> Result<(Vec<Prepared<'_>>, Vec<Prepared<'_>>
     };
     let mut dangerous = Vec::new();
     let mut normal = Vec::new();
+    let mut skipped = Vec::new();
     let mut events: Vec<&Event> = tables.events.iter().filter(|e| e.kind == EventKind::CarFollowing).collect();
     events.sort_by(|a, b| a.trip.cmp(&b.trip).then(a.event_id.cmp(&b.event_id)));
     for e in events {
@@ -629,15 +673,25 @@ fn prepare(tables: &EventTables) -> Result<(Vec<Prepared<'_>>, Vec<Prepared<'_>>
         };
         let n = s.t.len().min(s.gap.len()).min(s.v_host.len()).min(s.v_target.len());
         let lo = s.t[..n].partition_point(|&t| t < e.t_start);
-        match e.label {
+        let p = match e.label {
             Label::Dangerous => match e.onset_t {
                 Some(onset) => {
                     let hi = s.t[..n].partition_point(|&t| t <= onset);
-                    dangerous.push(Prepared { event: e, series: s, lo, hi: hi.max(lo) });
+                    Prepared { event: e, series: s, lo, hi: hi.max(lo) }
                 }
-                None => counts.dangerous_without_onset += 1,
+                None => {
+                    counts.dangerous_without_onset += 1;
+                    continue;
+                }
             },
-            _ => normal.push(Prepared { event: e, series: s, lo: 0, hi: n }),
+            _ => Prepared { event: e, series: s, lo: 0, hi: n },
+        };
+        if let Some(why) = implausible(e, s, p.lo, p.hi) {
+            skipped.push((e.trip.clone(), e.event_id, why));
+        } else if e.label == Label::Dangerous {
+            dangerous.push(p);
+        } else {
+            normal.push(p);
         }
     }
     counts.dangerous = dangerous.len();
@@ -652,7 +706,7 @@ fn prepare(tables: &EventTables) -> Result<(Vec<Prepared<'_>>, Vec<Prepared<'_>>
             without_series: counts.without_series,
         });
     }
-    Ok((dangerous, normal, counts))
+    Ok((dangerous, normal, counts, skipped))
 }
 
 /// The TTC, THW and TM detectors: each event's minimum over its alarm window is its score.

@@ -467,3 +467,154 @@ fn import_input_folder_with_a_symlink_loop_ends() {
     r.expect(r.code.unwrap_or(1), &[]); // no panic
     assert!(!r.stderr.contains("collide"), "the linked file must be imported once:\n{}", r.stderr);
 }
+
+// ------------------------------------------------------- per-event isolation in calibrate and roc (Deliver 5)
+
+/// The fixture's event set (both trips: enough onsets to calibrate), extracted into `dir/events`.
+fn fixture_events(dir: &Path) -> (ndrisk::events::EventTables, PathBuf) {
+    let ev = dir.join("events");
+    let r = run(&["extract", &s(&repo().join("fixtures/synth/csv")), "--out", &s(&ev)]);
+    assert!(matches!(r.code, Some(0 | 3)), "{}", r.stderr);
+    (ndrisk::events::read_tables(&ev).unwrap(), ev)
+}
+
+/// Dangerous or normal car-following events (trip, id) with a series.
+fn car_following(t: &ndrisk::events::EventTables, label: ndrisk::events::Label) -> Vec<(String, u32)> {
+    use ndrisk::events::EventKind;
+    t.events
+        .iter()
+        .filter(|e| e.kind == EventKind::CarFollowing && e.label == label)
+        .filter(|e| t.series.iter().any(|s| s.trip == e.trip && s.event_id == e.event_id))
+        .map(|e| (e.trip.clone(), e.event_id))
+        .collect()
+}
+
+#[test]
+fn calibrate_drops_an_onset_with_absurd_values_naming_file_and_event_and_fits_the_others() {
+    use ndrisk::events::Label;
+    let d = tempfile::tempdir().unwrap();
+    let (mut tables, ev) = fixture_events(d.path());
+    let clean = run(&["calibrate", &s(&ev), "--out", &s(&d.path().join("clean.toml"))]);
+    assert!(matches!(clean.code, Some(0 | 3)), "{}", clean.stderr);
+    // Hand-edited onsets.csv: a speed of 1e200 (finite, would dominate the fit), a NaN 1/TTC, a TM of -1e9.
+    let keys = car_following(&tables, Label::Dangerous);
+    assert!(keys.len() >= 6, "fixture has {} dangerous car-following events", keys.len());
+    for (n, (trip, id)) in keys.iter().take(3).enumerate() {
+        for o in tables.onsets.iter_mut().filter(|o| &o.trip == trip && o.event_id == *id) {
+            match n {
+                0 => o.v_host = 1e200,
+                1 => o.ittc = f64::NAN,
+                _ => o.tm = -1e9,
+            }
+        }
+    }
+    let poisoned = d.path().join("poisoned");
+    ndrisk::events::tables::write_tables(&poisoned, &tables).unwrap();
+    let cal = d.path().join("cal.toml");
+    let r = run(&["calibrate", &s(&poisoned), "--out", &s(&cal)]);
+    r.expect(
+        3,
+        &[
+            &format!("onsets.csv: trip {} event {} onset", keys[0].0, keys[0].1),
+            "dropped, v_host = 1e200 m/s is not plausible",
+            &format!("onsets.csv: trip {} event {} onset", keys[1].0, keys[1].1),
+            "ittc = NaN is not finite",
+            "tm = -1000000000 s is not plausible",
+        ],
+    );
+    // The others were fitted: three onsets fewer than from the clean tables, every threshold finite.
+    let used = |p: &Path| -> u64 {
+        let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+        v["counts"]["used"].as_u64().unwrap()
+    };
+    assert_eq!(used(&d.path().join("cal.report.json")) + 3, used(&d.path().join("clean.report.json")));
+    let text = std::fs::read_to_string(&cal).unwrap();
+    let values: Vec<&str> = text.lines().filter_map(|l| l.split_once('=')).map(|(_, v)| v.trim()).collect();
+    assert!(values.len() > 10, "{text}");
+    assert!(!values.iter().any(|v| v.contains("nan") || v.contains("inf") || v.contains("e200")), "{text}");
+}
+
+#[test]
+fn roc_leaves_out_events_with_absurd_series_naming_file_and_event_and_scores_the_others() {
+    use ndrisk::events::Label;
+    let d = tempfile::tempdir().unwrap();
+    let (mut tables, _) = fixture_events(d.path());
+    let with_onset = |(trip, id): &(String, u32)| {
+        tables.events.iter().any(|e| &e.trip == trip && e.event_id == *id && e.onset_t.is_some())
+    };
+    let dangerous: Vec<_> = car_following(&tables, Label::Dangerous).into_iter().filter(with_onset).collect();
+    let normal = car_following(&tables, Label::Normal);
+    assert!(dangerous.len() >= 3 && normal.len() >= 3, "{} dangerous, {} normal", dangerous.len(), normal.len());
+    // A dangerous event whose gaps are 1e300 m, a normal one with infinite host speeds, one with a NaN start time
+    // (NaN samples are samples without a measurement, which extract writes too: they are not skipped).
+    let series = |t: &mut ndrisk::events::EventTables, (trip, id): &(String, u32)| -> usize {
+        t.series.iter().position(|s| &s.trip == trip && s.event_id == *id).unwrap()
+    };
+    let i = series(&mut tables, &dangerous[0]);
+    tables.series[i].gap.iter_mut().for_each(|g| *g = 1e300);
+    let i = series(&mut tables, &normal[0]);
+    tables.series[i].v_host.iter_mut().for_each(|v| *v = f64::INFINITY);
+    let e = tables.events.iter_mut().find(|e| e.trip == normal[1].0 && e.event_id == normal[1].1).unwrap();
+    e.t_start = f64::NAN;
+    let poisoned = d.path().join("poisoned");
+    ndrisk::events::tables::write_tables(&poisoned, &tables).unwrap();
+    let out = d.path().join("roc");
+    let r = run(&["roc", &s(&poisoned), "--out", &s(&out)]);
+    let left_out = |(trip, id): &(String, u32)| format!("trip {trip} event {id} left out of the ROC: ");
+    r.expect(
+        3,
+        &[
+            &left_out(&dangerous[0]),
+            "series.parquet sample 0: gap = 1e300 m is not plausible",
+            &left_out(&normal[0]),
+            "v_host = inf m/s is not finite",
+            &left_out(&normal[1]),
+            "t_start = NaN",
+        ],
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("roc_summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["counts"]["dangerous"].as_u64().unwrap() as usize, dangerous.len() - 1, "{summary:#}");
+    assert_eq!(summary["counts"]["normal"].as_u64().unwrap() as usize, normal.len() - 2);
+    assert!(std::fs::read_to_string(out.join("roc.csv")).unwrap().lines().count() > 10);
+}
+
+// ------------------------------------------------------------------ damaged inputs of the later stages
+
+#[test]
+fn damaged_event_tables_and_calibration_are_clear_errors_naming_the_file() {
+    let d = tempfile::tempdir().unwrap();
+    let (_, ev) = fixture_events(d.path());
+    let copy = |name: &str| {
+        let dir = d.path().join(name);
+        std::fs::create_dir_all(&dir).unwrap();
+        for e in std::fs::read_dir(&ev).unwrap().flatten() {
+            std::fs::copy(e.path(), dir.join(e.file_name())).unwrap();
+        }
+        dir
+    };
+    // events.parquet cut in half, series.parquet replaced by text: each reader names the file.
+    let truncated = copy("truncated");
+    let bytes = std::fs::read(truncated.join("events.parquet")).unwrap();
+    std::fs::write(truncated.join("events.parquet"), &bytes[..bytes.len() / 2]).unwrap();
+    let garbage = copy("garbage");
+    std::fs::write(garbage.join("series.parquet"), "this is not a parquet file\n").unwrap();
+    let out = s(&d.path().join("out"));
+    let cal_out = s(&d.path().join("c.toml"));
+    let paper = s(&repo().join("fixtures/calibration/paper.toml"));
+    for dir in [&truncated, &garbage] {
+        let file = if dir == &truncated { "truncated/events.parquet" } else { "garbage/series.parquet" };
+        run(&["calibrate", &s(dir), "--out", &cal_out]).expect(1, &[file]);
+        run(&["roc", &s(dir), "--out", &out]).expect(1, &[file]);
+        run(&["replay", &s(dir), "--calibration", &paper, "--out", &out]).expect(1, &[file]);
+    }
+    // A garbage calibration.toml given to replay, roc and simulate.
+    let bad = d.path().join("bad.toml");
+    std::fs::write(&bad, "obvious_risk = [\u{0}\u{1}garbage\n").unwrap();
+    run(&["replay", &s(&ev), "--calibration", &s(&bad), "--out", &out]).expect(1, &["bad.toml"]);
+    run(&["roc", &s(&ev), "--calibration", &s(&bad), "--out", &out]).expect(1, &["bad.toml"]);
+    run(&["simulate", "--scenario", "cut-in-1", "--calibration", &s(&bad), "--out", &out]).expect(1, &["bad.toml"]);
+    for f in ["out/roc.csv", "out/replay.csv", "out/summary.json", "c.toml", "c.report.json"] {
+        assert!(!d.path().join(f).exists(), "{f} published");
+    }
+}
