@@ -263,6 +263,60 @@ fn roc_killed_at_20_points_leaves_the_old_or_the_new_pair() {
 }
 
 #[test]
+fn merge_killed_at_20_points_leaves_the_old_or_the_new_set() {
+    let d = tempfile::tempdir().unwrap();
+    // Two shard sets of the fixture, extracted with the two settings of the extract test.
+    let cfg = configs(d.path(), "", "[events]\nnormal_window_s = 15.0\n");
+    let logs = repo().join("fixtures/synth/csv");
+    let shards: Vec<[PathBuf; 2]> = (0..2)
+        .map(|k| {
+            [0, 1].map(|i| {
+                let dir = d.path().join(format!("s{k}_{i}"));
+                finish(
+                    bin(&cfg[k], &["extract", &s(&logs), "--shard", &format!("{i}/2"), "--out", &s(&dir)]),
+                    "extract",
+                );
+                dir
+            })
+        })
+        .collect();
+    let out = d.path().join("merged");
+    let cmd = |k: usize| bin(&cfg[k], &["merge", &s(&shards[k][0]), &s(&shards[k][1]), "--out", &s(&out)]);
+    let state = || folder_state(&out);
+    kill_test(&KillTest { what: "merge", cmd: &cmd, state: &state, leftovers: &[(d.path(), ".merged.".into())] });
+    refused_while_locked(cmd(0), &d.path().join(".merged.lock"), &state);
+}
+
+/// A `calibrate` killed after its commit journal and the first rename (made by hand here, the instant is too
+/// short to hit reliably): a reader of the calibration (`roc --calibration`) completes the publication first and
+/// reads the new pair; nothing is left.
+#[test]
+fn a_calibration_reader_rolls_a_killed_writers_commit_forward() {
+    let d = tempfile::tempdir().unwrap();
+    let ev = events(d.path(), false);
+    let (toml, report) = (d.path().join("cal.toml"), d.path().join("cal.report.json"));
+    ok(&ndrisk(&["calibrate", &s(&ev), "--out", &s(&toml)]), "calibrate");
+    let new_toml = std::fs::read_to_string(&toml).unwrap();
+    let dead = 4_194_305; // beyond pid_max: no such process
+    let staged = d.path().join(format!(".cal.report.json.staging-{dead}"));
+    std::fs::write(&staged, "{\"new\": true}\n").unwrap();
+    std::fs::write(&report, "{\"old\": true}\n").unwrap();
+    let j = serde_json::json!({
+        "format": "ndrisk-commit-1",
+        "renames": [[s(&d.path().join(format!(".cal.toml.staging-{dead}"))), s(&toml)], [s(&staged), s(&report)]],
+    });
+    std::fs::write(d.path().join(".cal.toml.commit"), j.to_string()).unwrap();
+    std::fs::write(d.path().join(".cal.toml.lock"), format!("{dead}\n")).unwrap();
+    let o = ndrisk(&["roc", &s(&ev), "--calibration", &s(&toml), "--out", &s(&d.path().join("roc"))]);
+    ok(&o, "roc");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("note: completed the publication of") && err.contains("cal.report.json"), "{err}");
+    assert_eq!(std::fs::read_to_string(&report).unwrap(), "{\"new\": true}\n");
+    assert_eq!(std::fs::read_to_string(&toml).unwrap(), new_toml);
+    assert!(starting_with(d.path(), ".cal.").is_empty(), "{:?}", starting_with(d.path(), ".cal."));
+}
+
+#[test]
 fn two_concurrent_extracts_end_with_one_whole_set() {
     let d = tempfile::tempdir().unwrap();
     let cfg = configs(d.path(), "", "");
