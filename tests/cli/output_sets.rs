@@ -92,7 +92,7 @@ fn finish(mut c: Command, what: &str) -> f64 {
 }
 
 /// Runs setting 1 then 0 to completion (the two reference sets, which must differ), then 20 runs alternating the
-/// settings, each killed (SIGKILL) at a point spread over one run's duration, asserting after each that the output
+/// settings, each killed (SIGKILL) at a point spread over the first 80 % of one run's duration, asserting after each that the output
 /// is one of the two complete sets; then a complete run, which must leave setting 0's set and no leftovers.
 /// Returns (kills that hit a running process, kills between renames).
 fn kill_test(t: &KillTest<'_>) -> (usize, usize) {
@@ -105,11 +105,23 @@ fn kill_test(t: &KillTest<'_>) -> (usize, usize) {
         refs.push(set);
     }
     assert_ne!(refs[0], refs[1], "{}: the two settings must give different sets", t.what);
-    let (mut running, mut between) = (0, 0);
+    let (mut running, mut between, first) = (0, 0, full);
     for i in 0..20 {
         let mut child = (t.cmd)(i % 2).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
-        std::thread::sleep(Duration::from_secs_f64(full * f64::from(i as u32) / 20.0));
-        if child.try_wait().unwrap().is_none() {
+        // Kill points spread over the first 80 % of one run (the first at the start). A run that ends before its
+        // kill point shows the runs got faster (the load of the other tests varies): later points use its time.
+        let (t0, at) = (Instant::now(), full * f64::from(i as u32) / 24.0);
+        let mut ended = false;
+        while t0.elapsed().as_secs_f64() < at {
+            if let Some(st) = child.try_wait().unwrap() {
+                assert!(matches!(st.code(), Some(0 | 3)), "{} kill point {i}: the run failed: {st:?}", t.what);
+                full = full.min(t0.elapsed().as_secs_f64());
+                ended = true;
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        if !ended && child.try_wait().unwrap().is_none() {
             running += 1;
         }
         let _ = child.kill(); // SIGKILL
@@ -119,7 +131,8 @@ fn kill_test(t: &KillTest<'_>) -> (usize, usize) {
         between += usize::from(b);
     }
     eprintln!(
-        "output sets: {}: 20 kill points over {full:.2} s, {running} while running, {between} between renames",
+        "output sets: {}: 20 kill points over a run of {first:.2} s (at the end {full:.2} s), {running} while running, \
+         {between} between renames",
         t.what
     );
     assert!(running >= 10, "{}: only {running} of 20 kills hit a running process (run {full:.2} s)", t.what);
@@ -202,8 +215,8 @@ fn calibrate_killed_at_20_points_leaves_the_old_or_the_new_pair() {
     std::fs::write(d.path().join("shared/other.txt"), "not ours").unwrap();
     let cfg = configs(
         d.path(),
-        "[calibrate]\nnotes = \"A\"\n[calibrate.bootstrap]\nreplicates = 20000\n",
-        "[calibrate]\nnotes = \"B\"\n[calibrate.bootstrap]\nreplicates = 20000\nseed = 7\n",
+        "[calibrate]\nnotes = \"A\"\n[calibrate.bootstrap]\nreplicates = 10000\n",
+        "[calibrate]\nnotes = \"B\"\n[calibrate.bootstrap]\nreplicates = 10000\nseed = 7\n",
     );
     let cmd = |k: usize| bin(&cfg[k], &["calibrate", &s(&ev), "--out", &s(&toml), "--report", &s(&report)]);
     let finals = [toml.clone(), report.clone()];
@@ -246,7 +259,7 @@ fn roc_killed_at_20_points_leaves_the_old_or_the_new_pair() {
     let out = d.path().join("res");
     let cal = out.join("cal.toml");
     ok(&ndrisk(&["calibrate", &s(&ev), "--out", &s(&cal)]), "calibrate");
-    let cfg = configs(d.path(), "[roc.bootstrap]\nreplicates = 10000\n", "[roc.bootstrap]\nreplicates = 10000\n");
+    let cfg = configs(d.path(), "[roc.bootstrap]\nreplicates = 5000\n", "[roc.bootstrap]\nreplicates = 5000\n");
     let cmd = |k: usize| {
         let mut c = bin(&cfg[k], &["roc", &s(&ev), "--out", &s(&out)]);
         if k == 1 {
