@@ -84,6 +84,32 @@ fn run_on_fixture_matches_expected_files_for_any_jobs() {
         assert!(html.contains(&format!("id=\"{id}\"")), "report.html lacks section {id}");
     }
     assert!(html.contains("Table 1") && html.matches("<svg").count() >= 4);
+    // A second run into the same folder publishes it whole again (docs/reliability.md "Output sets"): the
+    // previous events are found up to date, every compared file is the same, nothing names the staging folder,
+    // and no staging folder, old folder or lock is left beside it.
+    let before: Vec<Vec<u8>> = files.iter().map(|f| read(&b.join(f))).collect();
+    let again = ndrisk(&["--jobs", "2", "run", "--out", &sb]);
+    ok(&again, "second run --jobs 2");
+    let stdout = String::from_utf8_lossy(&again.stdout);
+    assert!(stdout.contains("up to date: ") && !stdout.contains("staging"), "{stdout}");
+    for (f, old) in files.iter().zip(&before) {
+        assert!(&read(&b.join(f)) == old, "{f} changed in the second run");
+    }
+    for f in ["summary.json", "report.html", "roc_summary.json", "replay/replay_summary.json", "simulate/summary.json"]
+    {
+        let text = String::from_utf8_lossy(&read(&b.join(f))).into_owned();
+        assert!(!text.contains(".staging-"), "{f} names a staging path");
+    }
+    let replay = String::from_utf8_lossy(&read(&b.join("replay/replay_summary.json"))).into_owned();
+    assert!(replay.contains(&format!("{sb}/events")) && replay.contains(&format!("{sb}/calibration.toml")), "{replay}");
+    let left: Vec<String> = std::fs::read_dir(tmp.path())
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(left.is_empty(), "leftovers beside the run folders: {left:?}");
+
     let summary: serde_json::Value = serde_json::from_slice(&read(&a.join("summary.json"))).unwrap();
     let stages = summary["stages"].as_array().unwrap();
     for st in ["extract", "calibrate", "roc"] {
