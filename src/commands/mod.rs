@@ -28,7 +28,7 @@ pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
 /// `inputs` (usage error: publishing replaces DIR as a whole), takes the lock, cleans up what killed writers
 /// left (each a `note:` line) and gives the staging folder to write into.
 pub(crate) fn begin_out(out: &Path, inputs: &[&Path]) -> anyhow::Result<crate::output_set::OutputSet> {
-    crate::output_set::check_out_holds_no_input(out, inputs).map_err(UsageError)?;
+    crate::output_set::check_out_holds_no_input(out, inputs).map_err(|e| UsageError(e.to_string()))?;
     let (set, notes) =
         crate::output_set::OutputSet::begin(out).with_context(|| format!("cannot write into {}", out.display()))?;
     for n in notes {

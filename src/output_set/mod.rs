@@ -35,6 +35,14 @@ pub enum OutputSetError {
     /// The output path has no file or folder name.
     #[error("--out {0} must name a folder or file (not `.`, `..` or a root)")]
     NoName(String),
+    /// The output folder is or holds one of the command's inputs.
+    #[error("--out {out} holds the input {input} (the output folder is replaced as a whole); choose another --out")]
+    HoldsInput {
+        /// The output folder.
+        out: String,
+        /// The input inside it.
+        input: String,
+    },
     /// A commit journal cannot be read.
     #[error("commit journal {path} is damaged ({why}); the files it lists are left as they are, remove it by hand")]
     Journal {
@@ -84,17 +92,13 @@ fn sync_dir(dir: &Path) {
 
 /// Refuses an `--out` folder that is, or holds, one of the command's inputs: publishing replaces the folder as a
 /// whole, so the input would be lost. The message names both.
-pub fn check_out_holds_no_input(out: &Path, inputs: &[&Path]) -> Result<(), String> {
+pub fn check_out_holds_no_input(out: &Path, inputs: &[&Path]) -> Result<(), OutputSetError> {
     let Ok(o) = std::fs::canonicalize(out) else { return Ok(()) };
     for i in inputs {
         if let Ok(c) = std::fs::canonicalize(i)
             && c.starts_with(&o)
         {
-            return Err(format!(
-                "--out {} holds the input {} (the output folder is replaced as a whole); choose another --out",
-                out.display(),
-                i.display()
-            ));
+            return Err(OutputSetError::HoldsInput { out: out.display().to_string(), input: i.display().to_string() });
         }
     }
     Ok(())

@@ -363,7 +363,7 @@ fn an_out_folder_holding_an_input_is_refused() {
         let o = ndrisk(&args.iter().map(String::as_str).collect::<Vec<_>>());
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert!(err.contains("holds the input") && err.contains("cal.toml") || err.contains("events"), "{err}");
+        assert!(err.contains("holds the input") && (err.contains("cal.toml") || err.contains("events")), "{err}");
     }
     assert!(cal.is_file() && ev.join("events.csv").is_file(), "the inputs stay");
 }
