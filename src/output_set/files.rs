@@ -104,6 +104,8 @@ impl FileSet {
             if !staged.is_file() {
                 return Err(io("not written before the commit:", staged)(std::io::ErrorKind::NotFound.into()));
             }
+            // The staged files' names must be durable before the journal that points at them.
+            sync_dir(crate::atomic::parent_dir(staged));
         }
         let j = Journal {
             format: JOURNAL_FORMAT.into(),
