@@ -9,6 +9,9 @@ use super::decode::{Need, Value};
 use super::mapping::{ChannelMapping, FieldSource, FieldSpec, Mapping};
 use super::schema::{Channel, Kind};
 
+#[path = "foreign_slots.rs"]
+pub(crate) mod slots;
+
 /// What one topic is for.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub(crate) enum Role {
@@ -138,6 +141,11 @@ impl Getter {
                 Cell::F(acc.sqrt())
             }
         };
+        self.adjust(cell)
+    }
+
+    /// The offset, then the flag threshold.
+    fn adjust(&self, cell: Cell) -> Cell {
         let cell = match (self.offset, &cell) {
             (Some(o), c) => c.as_f64().map_or(cell, |x| Cell::F(x + o)),
             (None, _) => cell,

@@ -22,6 +22,8 @@ mod foreign_tests;
 pub mod limits;
 pub mod mapping;
 pub mod mcap;
+#[cfg(test)]
+mod plan_tests;
 pub mod presets;
 #[cfg(test)]
 mod roundtrip_tests;

@@ -14,7 +14,7 @@ pub(crate) const MAX_DEPTH: usize = 32;
 /// large message on a mapped topic costs its bytes, not 32 bytes of tree per element.
 pub(crate) const MAX_KEPT: usize = 65_536;
 
-struct Reader<'a> {
+pub(super) struct Reader<'a> {
     b: &'a [u8],
     /// Values still allowed: a type of only `T[0]` fields takes no bytes, so the bytes alone do not bound the
     /// work of a hostile schema (`A[1000000]` of such a type).
@@ -25,7 +25,7 @@ struct Reader<'a> {
 }
 
 impl<'a> Reader<'a> {
-    fn take(&mut self, n: usize, align: usize) -> Result<&'a [u8], String> {
+    pub(super) fn take(&mut self, n: usize, align: usize) -> Result<&'a [u8], String> {
         let start = self.pos.next_multiple_of(align.max(1));
         let end = start
             .checked_add(n)
@@ -53,7 +53,7 @@ impl<'a> Reader<'a> {
         Ok(u32::from_le_bytes(self.arr::<4>()?))
     }
 
-    fn prim(&mut self, p: Prim) -> Result<Value, String> {
+    pub(super) fn prim(&mut self, p: Prim) -> Result<Value, String> {
         Ok(match p {
             Prim::Bool => Value::Bool(self.arr::<1>()?[0] != 0),
             Prim::U8 => Value::U(u64::from(self.arr::<1>()?[0])),
@@ -69,7 +69,7 @@ impl<'a> Reader<'a> {
         })
     }
 
-    fn string(&mut self) -> Result<Value, String> {
+    pub(super) fn string(&mut self) -> Result<Value, String> {
         let n = self.u32()? as usize;
         let s = self.take(n, 1)?;
         let s = s.strip_suffix(&[0]).unwrap_or(s);
@@ -77,8 +77,8 @@ impl<'a> Reader<'a> {
     }
 
     /// One element; `need = None` reads past it (checked, no value).
-    fn elem(&mut self, set: &MsgSet, e: &Elem, depth: usize, need: Option<&Plan>) -> Result<Value, String> {
-        self.budget = self.budget.checked_sub(1).ok_or("message has more values than its bytes can hold")?;
+    pub(super) fn elem(&mut self, set: &MsgSet, e: &Elem, depth: usize, need: Option<&Plan>) -> Result<Value, String> {
+        self.spend()?;
         match (e, need) {
             (Elem::Prim(p), Some(_)) => self.prim(*p),
             (Elem::Prim(p), None) => self.take(p.size(), p.size()).map(|_| Value::Null),
@@ -92,7 +92,14 @@ impl<'a> Reader<'a> {
     }
 
     /// `n` elements; more than [`MAX_KEPT`], or not needed, are read past (checked, not kept) and give `Null`.
-    fn array(&mut self, set: &MsgSet, e: &Elem, n: usize, depth: usize, need: Option<&Plan>) -> Result<Value, String> {
+    pub(super) fn array(
+        &mut self,
+        set: &MsgSet,
+        e: &Elem,
+        n: usize,
+        depth: usize,
+        need: Option<&Plan>,
+    ) -> Result<Value, String> {
         if n <= MAX_KEPT && need.is_some() {
             let mut items = Vec::with_capacity(n);
             for _ in 0..n {
@@ -110,8 +117,77 @@ impl<'a> Reader<'a> {
         Ok(Value::Null)
     }
 
+    /// The element count of an array field: its fixed size, or a sequence's `uint32` length (checked against the
+    /// bytes left).
+    pub(super) fn count(&mut self, f: &super::ros2msg::Field) -> Result<usize, String> {
+        if let Arity::Fixed(n) = f.arity {
+            return Ok(n);
+        }
+        let n = self.u32()? as usize;
+        let min = match f.elem {
+            Elem::Prim(p) => p.size(),
+            Elem::Str => 4,
+            Elem::Msg(_) => 1,
+        };
+        if n.saturating_mul(min) > self.left() {
+            return Err(format!(
+                "field `{}`: sequence of {n} elements is longer than the {} bytes left",
+                f.name,
+                self.left()
+            ));
+        }
+        Ok(n)
+    }
+
+    /// Reads past a run of fixed-size items: `(alignment, size)` each, costing `cost` of the budget. The same
+    /// positions as taking them one by one; fails exactly when one of those takes (or the budget) would.
+    pub(super) fn skip_fixed(&mut self, ops: &[(usize, usize)], cost: usize) -> Result<(), String> {
+        self.budget = self.budget.checked_sub(cost).ok_or("message has more values than its bytes can hold")?;
+        let mut pos = self.pos;
+        for &(a, n) in ops {
+            pos = pos.next_multiple_of(a).checked_add(n).ok_or("message too short")?;
+        }
+        if pos > self.b.len() {
+            return Err("message too short".into());
+        }
+        self.pos = pos;
+        Ok(())
+    }
+
+    /// Reads one needed primitive into `out` (no intermediate value).
+    pub(super) fn prim_into(&mut self, p: Prim, out: &mut super::slots::Slot) -> Result<(), String> {
+        use super::slots::Slot;
+        let n = p.size();
+        let start = self.pos.next_multiple_of(n);
+        let b = self.b.get(start..start + n).ok_or("message too short")?;
+        self.pos = start + n;
+        let mut a = [0u8; 8];
+        a[..n].copy_from_slice(b);
+        if !self.le {
+            a[..n].reverse();
+        }
+        let x = u64::from_le_bytes(a);
+        *out = Slot::V(match p {
+            Prim::Bool => Value::Bool(x != 0),
+            Prim::U8 | Prim::U16 | Prim::U32 | Prim::U64 => Value::U(x),
+            Prim::I8 => Value::I(i64::from(x as u8 as i8)),
+            Prim::I16 => Value::I(i64::from(x as u16 as i16)),
+            Prim::I32 => Value::I(i64::from(x as u32 as i32)),
+            Prim::I64 => Value::I(x as i64),
+            Prim::F32 => Value::F(f64::from(f32::from_bits(x as u32))),
+            Prim::F64 => Value::F(f64::from_bits(x)),
+        });
+        Ok(())
+    }
+
+    /// Consumes one unit of the value budget.
+    pub(super) fn spend(&mut self) -> Result<(), String> {
+        self.budget = self.budget.checked_sub(1).ok_or("message has more values than its bytes can hold")?;
+        Ok(())
+    }
+
     /// Message type `k`; with `need = None` it is read past and gives `Null`.
-    fn msg(&mut self, set: &MsgSet, k: usize, depth: usize, need: Option<&Plan>) -> Result<Value, String> {
+    pub(super) fn msg(&mut self, set: &MsgSet, k: usize, depth: usize, need: Option<&Plan>) -> Result<Value, String> {
         if depth > MAX_DEPTH {
             return Err(format!("message types nested deeper than {MAX_DEPTH}"));
         }
@@ -127,24 +203,7 @@ impl<'a> Reader<'a> {
             let v = match f.arity {
                 Arity::One => self.elem(set, &f.elem, depth, sub)?,
                 Arity::Fixed(_) | Arity::Seq => {
-                    let n = if let Arity::Fixed(n) = f.arity {
-                        n
-                    } else {
-                        let n = self.u32()? as usize;
-                        let min = match f.elem {
-                            Elem::Prim(p) => p.size(),
-                            Elem::Str => 4,
-                            Elem::Msg(_) => 1,
-                        };
-                        if n.saturating_mul(min) > self.left() {
-                            return Err(format!(
-                                "field `{}`: sequence of {n} elements is longer than the {} bytes left",
-                                f.name,
-                                self.left()
-                            ));
-                        }
-                        n
-                    };
+                    let n = self.count(f)?;
                     self.array(set, &f.elem, n, depth, sub)?
                 }
             };
@@ -190,7 +249,7 @@ impl Plan {
         Plan::Fields(fields)
     }
 
-    fn field(&self, i: usize) -> Option<&Plan> {
+    pub(super) fn field(&self, i: usize) -> Option<&Plan> {
         match self {
             Plan::All => Some(&ALL),
             Plan::Fields(f) => f.get(i).and_then(Option::as_ref),
@@ -201,6 +260,11 @@ impl Plan {
 /// Decodes one CDR message of the root type of `set`: the fields `plan` reads as values, the others read past
 /// (their lengths still checked against the bytes).
 pub(crate) fn decode(set: &MsgSet, data: &[u8], plan: &Plan) -> Result<Value, String> {
+    reader(data)?.msg(set, 0, 0, Some(plan))
+}
+
+/// A reader after the encapsulation header of `data` (its byte order, the value budget of its size).
+pub(super) fn reader(data: &[u8]) -> Result<Reader<'_>, String> {
     let (head, body) = data.split_at_checked(4).ok_or("message shorter than the 4-byte CDR header")?;
     let le = match head[..2] {
         [0, 0] => false,
@@ -209,8 +273,7 @@ pub(crate) fn decode(set: &MsgSet, data: &[u8], plan: &Plan) -> Result<Value, St
         _ => return Err("bad CDR header".into()),
     };
     let budget = body.len().saturating_add(1).saturating_mul(8);
-    let mut r = Reader { b: body, budget, pos: 0, le };
-    r.msg(set, 0, 0, Some(plan))
+    Ok(Reader { b: body, budget, pos: 0, le })
 }
 
 #[cfg(test)]

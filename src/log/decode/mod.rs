@@ -4,10 +4,13 @@
 //! that the mapping's dotted field paths address.
 
 pub(crate) mod cdr;
+pub(crate) mod cdr_plan;
+pub(crate) mod proto_plan;
 pub(crate) mod protobuf;
 pub(crate) mod protowire;
 pub(crate) mod ros2idl;
 pub(crate) mod ros2msg;
+pub(crate) mod slots;
 
 use super::columns::{Cell, class_fast};
 use std::sync::Arc;

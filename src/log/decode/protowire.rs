@@ -10,17 +10,17 @@
 use super::{Need, Value};
 use prost_reflect::{Cardinality, FieldDescriptor, Kind, MessageDescriptor};
 
-struct Wire<'a> {
-    b: &'a [u8],
-    i: usize,
+pub(super) struct Wire<'a> {
+    pub(super) b: &'a [u8],
+    pub(super) i: usize,
 }
 
-fn bad(what: &str) -> String {
+pub(super) fn bad(what: &str) -> String {
     format!("does not match: {what}")
 }
 
 impl<'a> Wire<'a> {
-    fn varint(&mut self) -> Result<u64, String> {
+    pub(super) fn varint(&mut self) -> Result<u64, String> {
         let mut x = 0u64;
         for k in 0..10 {
             let byte = *self.b.get(self.i).ok_or_else(|| bad("truncated varint"))?;
@@ -40,12 +40,12 @@ impl<'a> Wire<'a> {
         Ok(s)
     }
 
-    fn len_delimited(&mut self) -> Result<&'a [u8], String> {
+    pub(super) fn len_delimited(&mut self) -> Result<&'a [u8], String> {
         let n = usize::try_from(self.varint()?).map_err(|_| bad("length"))?;
         self.bytes(n)
     }
 
-    fn skip(&mut self, wire: u64) -> Result<(), String> {
+    pub(super) fn skip(&mut self, wire: u64) -> Result<(), String> {
         match wire {
             0 => self.varint().map(drop),
             1 => self.bytes(8).map(drop),
@@ -66,7 +66,7 @@ pub(crate) fn needs_full(desc: &MessageDescriptor, need: &Need, depth: usize) ->
         })
 }
 
-fn scalar(kind: &Kind, wire: u64, w: &mut Wire<'_>) -> Result<Value, String> {
+pub(super) fn scalar(kind: &Kind, wire: u64, w: &mut Wire<'_>) -> Result<Value, String> {
     let fixed = |w: &mut Wire<'_>, n: usize| -> Result<u64, String> {
         let s = w.bytes(n)?;
         let mut a = [0u8; 8];
@@ -115,6 +115,15 @@ fn scalar(kind: &Kind, wire: u64, w: &mut Wire<'_>) -> Result<Value, String> {
     })
 }
 
+/// The wire type of one element of a packed repeated field of `kind`.
+pub(super) fn packed_wire(kind: &Kind) -> u64 {
+    match kind {
+        Kind::Double | Kind::Fixed64 | Kind::Sfixed64 => 1,
+        Kind::Float | Kind::Fixed32 | Kind::Sfixed32 => 5,
+        _ => 0,
+    }
+}
+
 /// The default of an absent scalar field, as a value (proto2 explicit defaults included).
 fn default(f: &FieldDescriptor) -> Value {
     match f.default_value() {
@@ -135,19 +144,19 @@ fn default(f: &FieldDescriptor) -> Value {
 #[derive(Debug, Clone)]
 pub(crate) struct Plan {
     desc: MessageDescriptor,
-    fields: Vec<PlanField>,
+    pub(super) fields: Vec<PlanField>,
 }
 
 #[derive(Debug, Clone)]
-struct PlanField {
-    number: u32,
-    name: super::Name,
-    kind: Kind,
-    repeated: bool,
+pub(super) struct PlanField {
+    pub(super) number: u32,
+    pub(super) name: super::Name,
+    pub(super) kind: Kind,
+    pub(super) repeated: bool,
     /// Message fields: the plan of the message type.
-    sub: Option<Plan>,
+    pub(super) sub: Option<Plan>,
     /// The value of the field when absent.
-    default: Value,
+    pub(super) default: Value,
 }
 
 impl Plan {
@@ -211,11 +220,7 @@ impl Plan {
             } else if f.repeated && wire == 2 && !matches!(f.kind, Kind::String | Kind::Bytes) {
                 // Packed scalars.
                 let mut p = Wire { b: w.len_delimited()?, i: 0 };
-                let wire_of = match f.kind {
-                    Kind::Double | Kind::Fixed64 | Kind::Sfixed64 => 1,
-                    Kind::Float | Kind::Fixed32 | Kind::Sfixed32 => 5,
-                    _ => 0,
-                };
+                let wire_of = packed_wire(&f.kind);
                 while p.i < p.b.len() {
                     let v = scalar(&f.kind, wire_of, &mut p)?;
                     push(&mut out[k].1, v);

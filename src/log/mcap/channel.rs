@@ -5,8 +5,10 @@
 use super::read::Sub;
 use crate::log::columns::{Builder, Cell};
 use crate::log::decode::Value;
+use crate::log::decode::slots::Rows;
 use crate::log::error::LogError;
 use crate::log::foreign::Plan;
+use crate::log::foreign::slots::PlanSlots;
 use crate::log::limits::IngestLimits;
 use crate::log::mapping::Mapping;
 use crate::log::schema::Channel;
@@ -215,6 +217,28 @@ impl<'m> ChanState<'m> {
         self.rows.clear();
         let max = self.limits.max_targets_per_frame;
         match self.plan.extract(v, log_time, &mut self.cells, &mut self.rows, max) {
+            Ok(had_array) => self.push_parsed(had_array),
+            Err(None) => {
+                let row = Some(self.b.rows + 1);
+                Err(self.limits.exceeded("max_targets_per_frame", &self.b.file, self.b.ch.name(), row))
+            }
+            Err(Some(message)) => Err(sub.error(&self.b.file, self.b.ch.name(), Some(sub.n), message)),
+        }
+    }
+
+    /// One message decoded by a plan into slots (`slots` is this channel's reading of them); as
+    /// [`Self::tree_message`].
+    pub(super) fn slot_message(
+        &mut self,
+        slots: &PlanSlots,
+        m: &Rows,
+        log_time: u64,
+        sub: &Sub,
+    ) -> Result<(), LogError> {
+        self.cells.iter_mut().for_each(|c| *c = Cell::Absent);
+        self.rows.clear();
+        let max = self.limits.max_targets_per_frame;
+        match slots.extract(m, log_time, &mut self.cells, &mut self.rows, max) {
             Ok(had_array) => self.push_parsed(had_array),
             Err(None) => {
                 let row = Some(self.b.rows + 1);

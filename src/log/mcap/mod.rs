@@ -20,8 +20,11 @@
 mod cdr_write;
 mod channel;
 mod guard;
+mod planned;
 mod read;
 
+#[cfg(test)]
+pub(crate) use read::{PLANNED, read_trip_by_tree};
 pub use read::{read_trip, read_trip_with};
 
 use super::columns::push_f64;

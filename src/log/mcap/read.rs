@@ -3,6 +3,7 @@
 
 use super::channel::ChanState;
 use super::mcap_err;
+use super::planned::RoleSlots;
 use crate::log::decode::{Decoder, Need, SchemaInfo};
 use crate::log::error::LogError;
 use crate::log::foreign::{AuxSeries, Role};
@@ -39,6 +40,8 @@ pub(super) struct Sub {
     /// CDR: the fields of `need` by index (compiled once per channel).
     cdr: Option<crate::log::decode::cdr::Plan>,
     roles: Vec<Role>,
+    /// The decode plan (CDR, protobuf), when the mapping's fields allow one.
+    planned: Option<super::planned::Planned>,
     /// Messages read so far (the 1-based row of the current one).
     pub(super) n: usize,
 }
@@ -49,6 +52,12 @@ impl Sub {
         let topic = format!("{} ({})", self.topic, self.encoding);
         LogError::Decode { file: file.into(), channel: channel.into(), topic, row, message }
     }
+}
+
+#[cfg(test)]
+thread_local! {
+    /// Messages this thread decoded by a plan (tests: that the plans are really used).
+    pub(crate) static PLANNED: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
 }
 
 /// Everything one read of an MCAP trip keeps.
@@ -63,10 +72,12 @@ struct ReadState<'m> {
     subs: BTreeMap<u16, Sub>,
     n_messages: usize,
     meta: Option<TripMeta>,
+    /// Use decode plans (off: every message through the tree decoder, the reference).
+    plans: bool,
 }
 
 impl<'m> ReadState<'m> {
-    fn new(file: &str, mapping: Option<&'m Mapping>, limits: &IngestLimits) -> Self {
+    fn new(file: &str, mapping: Option<&'m Mapping>, limits: &IngestLimits, plans: bool) -> Self {
         let (roles, aux) = crate::log::foreign::roles(mapping);
         Self {
             file: file.into(),
@@ -79,6 +90,7 @@ impl<'m> ReadState<'m> {
             subs: BTreeMap::new(),
             n_messages: 0,
             meta: None,
+            plans,
         }
     }
 
@@ -131,7 +143,12 @@ impl<'m> ReadState<'m> {
             Decoder::Cdr(set) => Some(crate::log::decode::cdr::Plan::new(set, &need)),
             _ => None,
         };
-        self.subs.insert(c.id, Sub { topic: c.topic.clone(), encoding, decoder, proto, cdr, roles, n: 0 });
+        let planned = if self.plans {
+            super::planned::Planned::new(&decoder, cdr.as_ref(), proto.as_ref(), &roles, &self.states, &self.aux)
+        } else {
+            None
+        };
+        self.subs.insert(c.id, Sub { topic: c.topic.clone(), encoding, decoder, proto, cdr, roles, planned, n: 0 });
         Ok(())
     }
 
@@ -145,10 +162,28 @@ impl<'m> ReadState<'m> {
         let lt = header.log_time;
         let flat = matches!(sub.decoder, Decoder::Json)
             && sub.roles.iter().all(|r| matches!(r, Role::Primary(k) if self.states[*k].plan.is_flat()));
+        let planned = match &mut sub.planned {
+            Some(p) => p.decode(&sub.decoder, data).is_ok(),
+            None => false,
+        };
+        #[cfg(test)]
+        PLANNED.with(|n| n.set(n.get() + usize::from(planned)));
         if flat {
             for r in &sub.roles {
                 if let Role::Primary(k) = r {
                     self.states[*k].message(data, lt)?;
+                }
+            }
+        } else if let (true, Some(p)) = (planned, &sub.planned) {
+            for (r, slots) in sub.roles.iter().zip(&p.roles) {
+                match (r, slots) {
+                    (Role::Primary(k), RoleSlots::Primary(s)) => self.states[*k].slot_message(s, &p.rows, lt, sub)?,
+                    (Role::Aux(a), RoleSlots::Aux(s)) => {
+                        let ch = Channel::ALL[self.aux[*a].k].name();
+                        let pushed = self.aux[*a].push_slots(s, &p.rows, lt);
+                        pushed.map_err(|m| sub.error(&self.file, ch, Some(sub.n), m))?;
+                    }
+                    _ => {}
                 }
             }
         } else {
@@ -229,6 +264,17 @@ impl<'m> ReadState<'m> {
 /// mapping reads are decoded by their encoding (`json`, `cdr`, `protobuf`); another encoding or a missing schema is an
 /// error naming the file, topic and encoding.
 pub fn read_trip_with(path: &Path, mapping: Option<&Mapping>, limits: &IngestLimits) -> Result<Trip, LogError> {
+    read(path, mapping, limits, true)
+}
+
+/// [`read_trip`] with every message through the tree decoders (no decode plans): the reference the plans are
+/// tested against.
+#[cfg(test)]
+pub(crate) fn read_trip_by_tree(path: &Path, mapping: Option<&Mapping>) -> Result<Trip, LogError> {
+    read(path, mapping, &IngestLimits::default(), false)
+}
+
+fn read(path: &Path, mapping: Option<&Mapping>, limits: &IngestLimits, plans: bool) -> Result<Trip, LogError> {
     let file = path.display().to_string();
     let mut f = crate::log::open_regular(path, "mcap")?;
     let size = f.metadata().map_err(|e| LogError::io(&file, e))?.len();
@@ -245,7 +291,7 @@ pub fn read_trip_with(path: &Path, mapping: Option<&Mapping>, limits: &IngestLim
         _ => None,
     };
     let mut reader = mcap::sans_io::LinearReader::new_with_options(opts);
-    let mut st = ReadState::new(&file, mapping, limits);
+    let mut st = ReadState::new(&file, mapping, limits, plans);
     let mut n_records = 0usize;
     let mut buf_reader = std::io::BufReader::with_capacity(1 << 20, &mut f);
     while let Some(event) = reader.next_event() {

@@ -1,0 +1,313 @@
+//! CDR by a decode plan ([`super::slots`]): the walk of [`super::cdr`]'s tree decoder over the same fields (the
+//! same [`Plan`] of needed fields, so the same reads, alignment, length checks and value budget), but the
+//! needed leaves go straight into their slots and nothing else is kept: no tree, no names, no allocation
+//! except for strings that are read. The object array's elements each get a row of slots.
+
+use super::cdr::{MAX_DEPTH, MAX_KEPT, Plan, Reader};
+use super::ros2msg::{Arity, Elem, MsgSet, Prim};
+use super::slots::{EMPTY_ARR, Rows, Slot, Trie, Want};
+
+/// A message type's fields as read by a plan.
+#[derive(Debug, Clone)]
+struct TNode {
+    k: usize,
+    /// The slot of a path ending at this structure.
+    obj: Option<usize>,
+    fields: Vec<FNode>,
+}
+
+#[derive(Debug, Clone)]
+enum ENode {
+    Prim(Prim, Option<usize>),
+    Str(Option<usize>),
+    Msg(TNode),
+}
+
+#[derive(Debug, Clone)]
+enum FNode {
+    /// Not needed: read past.
+    Skip,
+    /// Not needed and of a fixed size: read past by `(alignment, size)` steps costing `cost` of the budget.
+    SkipFixed(Vec<(usize, usize)>, usize),
+    One(ENode),
+    /// An array; `leaf`: the slot of a path ending at it; `objects`: the elements are the object array's.
+    Many {
+        each: ENode,
+        leaf: Option<usize>,
+        objects: bool,
+    },
+}
+
+/// The decode plan of one CDR channel.
+#[derive(Debug, Clone)]
+pub(crate) struct CdrPlan {
+    root: TNode,
+    n_root: usize,
+    width: usize,
+    has_array: bool,
+}
+
+/// Why a plan cannot be made (the channel then decodes through the tree).
+type Unplanned = ();
+
+struct Compile<'a> {
+    set: &'a MsgSet,
+    elem: &'a Trie,
+    has_array: bool,
+}
+
+impl Compile<'_> {
+    /// The node of type `k` read by `plan`, with the slots of `trie`; `array`: the object array's path parts
+    /// left below this type.
+    fn node(
+        &mut self,
+        k: usize,
+        plan: &Plan,
+        trie: Option<&Trie>,
+        array: Option<&[String]>,
+        depth: usize,
+    ) -> Result<TNode, Unplanned> {
+        let t = self.set.types.get(k).ok_or(())?;
+        let mut fields = Vec::with_capacity(t.fields.len());
+        for (i, f) in t.fields.iter().enumerate() {
+            if t.fields[..i].iter().any(|g| g.name == f.name) {
+                return Err(());
+            }
+            let Some(sub) = plan.field(i) else {
+                let mut ops = Vec::new();
+                let node = match fixed_skip(self.set, &f.elem, f.arity, depth, &mut ops) {
+                    Some(cost) if ops.len() <= 64 => FNode::SkipFixed(ops, cost),
+                    _ => FNode::Skip,
+                };
+                fields.push(node);
+                continue;
+            };
+            let kid = trie.and_then(|t| t.kid(&f.name));
+            let rest = array.and_then(|a| a.split_first()).filter(|(first, _)| **first == *f.name).map(|(_, r)| r);
+            let node = match f.arity {
+                Arity::One => {
+                    let below = rest.filter(|r| !r.is_empty());
+                    FNode::One(self.elem(&f.elem, sub, kid, below, depth)?)
+                }
+                Arity::Fixed(_) | Arity::Seq => {
+                    if kid.is_some_and(|t| t.kids.iter().any(|(n, _)| n.parse::<usize>().is_ok())) {
+                        return Err(());
+                    }
+                    if rest.is_some_and(|r| !r.is_empty()) {
+                        return Err(());
+                    }
+                    let objects = rest.is_some() && matches!(f.elem, Elem::Msg(_));
+                    if objects {
+                        if kid.is_some() || self.elem.end.is_some() || self.has_array {
+                            return Err(());
+                        }
+                        self.has_array = true;
+                    }
+                    let each = match (&f.elem, objects) {
+                        (Elem::Msg(j), true) => {
+                            let elem = self.elem;
+                            ENode::Msg(self.node(*j, sub, Some(elem), None, depth + 1)?)
+                        }
+                        (e, _) => self.elem(e, sub, None, None, depth)?,
+                    };
+                    FNode::Many { each, leaf: kid.and_then(|t| t.end), objects }
+                }
+            };
+            fields.push(node);
+        }
+        Ok(TNode { k, obj: trie.and_then(|t| t.end), fields })
+    }
+
+    fn elem(
+        &mut self,
+        e: &Elem,
+        plan: &Plan,
+        trie: Option<&Trie>,
+        array: Option<&[String]>,
+        depth: usize,
+    ) -> Result<ENode, Unplanned> {
+        let end = trie.and_then(|t| t.end);
+        Ok(match e {
+            Elem::Prim(p) => ENode::Prim(*p, end),
+            Elem::Str => ENode::Str(end),
+            Elem::Msg(j) => ENode::Msg(self.node(*j, plan, trie, array, depth + 1)?),
+        })
+    }
+}
+
+/// The reads of an unneeded field of a fixed size (no strings, no sequences) as `(alignment, size)` steps
+/// appended to `ops`, in the order the tree decoder takes them; returns their cost in the value budget, `None`
+/// for a field of variable size (or nested deeper than the decoder allows from `depth`).
+fn fixed_skip(set: &MsgSet, e: &Elem, arity: Arity, depth: usize, ops: &mut Vec<(usize, usize)>) -> Option<usize> {
+    match (arity, e) {
+        (Arity::Seq, _) | (_, Elem::Str) => None,
+        (Arity::One, Elem::Prim(p)) => {
+            ops.push((p.size(), p.size()));
+            Some(1)
+        }
+        (Arity::Fixed(n), Elem::Prim(p)) => {
+            ops.push((p.size(), n.checked_mul(p.size())?));
+            Some(0)
+        }
+        (Arity::One, Elem::Msg(k)) => fixed_msg(set, *k, depth + 1, ops).map(|c| c + 1),
+        (Arity::Fixed(n), Elem::Msg(k)) => {
+            let mut cost = 0usize;
+            for _ in 0..n {
+                cost = cost.checked_add(fixed_msg(set, *k, depth + 1, ops)? + 1)?;
+                if ops.len() > 64 {
+                    return None;
+                }
+            }
+            Some(cost)
+        }
+    }
+}
+
+fn fixed_msg(set: &MsgSet, k: usize, depth: usize, ops: &mut Vec<(usize, usize)>) -> Option<usize> {
+    let t = set.types.get(k).filter(|_| depth <= MAX_DEPTH)?;
+    if t.fields.is_empty() {
+        ops.push((1, 1));
+        return Some(0);
+    }
+    let mut cost = 0usize;
+    for f in &t.fields {
+        cost = cost.checked_add(fixed_skip(set, &f.elem, f.arity, depth, ops)?)?;
+    }
+    Some(cost)
+}
+
+impl CdrPlan {
+    /// The plan of the root type of `set` for `want`, reading the fields of `plan` (the tree decoder's).
+    pub(crate) fn new(set: &MsgSet, plan: &Plan, want: &Want) -> Option<Self> {
+        if want.root.trie.end.is_some() {
+            return None;
+        }
+        let array: Option<Vec<String>> =
+            want.array.as_ref().map(|a| a.split('.').filter(|p| !p.is_empty()).map(String::from).collect());
+        let mut c = Compile { set, elem: &want.elem.trie, has_array: false };
+        let root = c.node(0, plan, Some(&want.root.trie), array.as_deref(), 0).ok()?;
+        Some(Self { root, n_root: want.root.len(), width: want.elem.len(), has_array: c.has_array })
+    }
+
+    /// Decodes one message into `rows`; any error (or an object array longer than the kept length) is an
+    /// `Err`, and the message is then decoded through the tree.
+    pub(crate) fn decode(&self, set: &MsgSet, data: &[u8], rows: &mut Rows) -> Result<(), String> {
+        let mut r = super::cdr::reader(data)?;
+        rows.root.clear();
+        rows.root.resize(self.n_root, Slot::Missing);
+        rows.elems.clear();
+        rows.width = self.width;
+        rows.had_array = self.has_array;
+        let mut w = Walk { set, r: &mut r, width: self.width };
+        w.msg(&self.root, 0, &mut rows.root, Some(&mut rows.elems))
+    }
+}
+
+struct Walk<'s, 'r, 'b> {
+    set: &'s MsgSet,
+    r: &'r mut Reader<'b>,
+    width: usize,
+}
+
+impl Walk<'_, '_, '_> {
+    fn msg(
+        &mut self,
+        node: &TNode,
+        depth: usize,
+        out: &mut [Slot],
+        mut rows: Option<&mut Vec<Slot>>,
+    ) -> Result<(), String> {
+        if depth > MAX_DEPTH {
+            return Err(format!("message types nested deeper than {MAX_DEPTH}"));
+        }
+        let set = self.set;
+        let t = set.types.get(node.k).ok_or("unknown message type")?;
+        if let Some(s) = node.obj {
+            out[s] = Slot::Obj;
+        }
+        if t.fields.is_empty() {
+            self.r.take(1, 1)?;
+            return Ok(());
+        }
+        for (f, fnode) in t.fields.iter().zip(&node.fields) {
+            match fnode {
+                FNode::SkipFixed(ops, cost) => self.r.skip_fixed(ops, *cost)?,
+                FNode::Skip => match f.arity {
+                    Arity::One => {
+                        self.r.elem(set, &f.elem, depth, None)?;
+                    }
+                    Arity::Fixed(_) | Arity::Seq => {
+                        let n = self.r.count(f)?;
+                        self.r.array(set, &f.elem, n, depth, None)?;
+                    }
+                },
+                FNode::One(e) => {
+                    self.r.spend()?;
+                    self.elem(e, depth, out, rows.as_deref_mut())?;
+                }
+                FNode::Many { each, leaf, objects } => {
+                    let n = self.r.count(f)?;
+                    if n > MAX_KEPT {
+                        if *objects {
+                            return Err("object array longer than the kept length".into());
+                        }
+                        self.r.array(set, &f.elem, n, depth, None)?;
+                        if let Some(s) = leaf {
+                            out[*s] = Slot::Arr { n, h: 0, bytes: false };
+                        }
+                        continue;
+                    }
+                    if let Some(s) = leaf {
+                        out[*s] = EMPTY_ARR;
+                    }
+                    for _ in 0..n {
+                        self.r.spend()?;
+                        if *objects {
+                            let (ENode::Msg(m), Some(rows)) = (each, rows.as_deref_mut()) else {
+                                return Err("object array outside the message scope".into());
+                            };
+                            let start = rows.len();
+                            rows.resize(start + self.width, Slot::Missing);
+                            self.msg(m, depth + 1, &mut rows[start..], None)?;
+                            continue;
+                        }
+                        let item = self.elem(each, depth, out, None)?;
+                        if let Some(s) = leaf {
+                            out[*s].push_item(&item);
+                        }
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// One element into its slot; returns its value when a scalar without a slot (else `Null`).
+    fn elem(
+        &mut self,
+        e: &ENode,
+        depth: usize,
+        out: &mut [Slot],
+        rows: Option<&mut Vec<Slot>>,
+    ) -> Result<super::Value, String> {
+        let (v, slot) = match e {
+            ENode::Prim(p, Some(s)) => {
+                self.r.prim_into(*p, &mut out[*s])?;
+                return Ok(super::Value::Null);
+            }
+            ENode::Prim(p, slot) => (self.r.prim(*p)?, slot),
+            ENode::Str(slot) => (self.r.string()?, slot),
+            ENode::Msg(m) => {
+                self.msg(m, depth + 1, out, rows)?;
+                return Ok(super::Value::Null);
+            }
+        };
+        match slot {
+            Some(s) => {
+                out[*s] = Slot::V(v);
+                Ok(super::Value::Null)
+            }
+            None => Ok(v),
+        }
+    }
+}

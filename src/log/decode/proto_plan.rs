@@ -1,0 +1,243 @@
+//! Protobuf by a decode plan ([`super::slots`]): the wire walk of [`super::protowire`] over the same needed
+//! fields (the same wire-type checks, packed and unpacked repeated scalars, nested messages by length, the
+//! others skipped by wire type), but the needed leaves go straight into their slots. Protobuf's rules are kept:
+//! an absent field has its default, a singular field given twice keeps the last (a message given again starts
+//! from its defaults), `path.N` is the N-th element of a repeated message; the object array's elements each get
+//! a row of slots.
+
+use super::Value;
+use super::cdr::MAX_KEPT;
+use super::protowire::{Plan, Wire, bad, packed_wire, scalar};
+use super::slots::{EMPTY_ARR, Rows, Slot, Trie, Want};
+use prost_reflect::Kind;
+
+#[derive(Debug, Clone)]
+struct PNode {
+    fields: Vec<PField>,
+    /// The value of every slot below when the message is absent (or starts again).
+    resets: Vec<(usize, Slot)>,
+}
+
+#[derive(Debug, Clone)]
+struct PField {
+    number: u32,
+    kind: Kind,
+    repeated: bool,
+    /// The slot of a path ending at this field.
+    leaf: Option<usize>,
+    /// A singular message: its fields; a repeated one: the plan of the elements no path indexes.
+    sub: Option<PNode>,
+    /// A repeated message: the plans of the elements paths index, with the slot counting the elements.
+    idx: Vec<(usize, PNode)>,
+    counter: Option<usize>,
+    /// The elements are the object array's.
+    objects: bool,
+}
+
+/// The decode plan of one protobuf channel.
+#[derive(Debug, Clone)]
+pub(crate) struct ProtoPlan {
+    root: PNode,
+    root_init: Vec<Slot>,
+    elem_init: Vec<Slot>,
+    has_array: bool,
+}
+
+struct Compile<'a> {
+    elem: &'a Trie,
+    /// Slots in use in the message scope and in the object scope (paths, then element counters).
+    n_root: usize,
+    n_elem: usize,
+    has_array: bool,
+}
+
+/// A value as its slot.
+fn slot_of(v: &Value) -> Slot {
+    match v {
+        Value::Arr(items) => {
+            let mut s = EMPTY_ARR;
+            items.iter().for_each(|x| s.push_item(x));
+            s
+        }
+        v => Slot::V(v.clone()),
+    }
+}
+
+impl Compile<'_> {
+    fn node(&mut self, plan: &Plan, trie: Option<&Trie>, array: Option<&str>, in_elem: bool) -> Result<PNode, ()> {
+        let mut fields = Vec::with_capacity(plan.fields.len());
+        let mut resets = Vec::new();
+        if let Some(s) = trie.and_then(|t| t.end) {
+            resets.push((s, Slot::Obj));
+        }
+        for f in &plan.fields {
+            let kid = trie.and_then(|t| t.kid(&f.name));
+            let indexed: Vec<(usize, &Trie)> =
+                kid.iter().flat_map(|t| &t.kids).filter_map(|(n, t)| Some((n.parse::<usize>().ok()?, t))).collect();
+            let objects = array == Some(&*f.name);
+            let is_msg = f.sub.is_some();
+            let bad_array = objects && !(f.repeated && is_msg && kid.is_none());
+            let bad_index = !(indexed.is_empty() || (f.repeated && is_msg));
+            if bad_array || bad_index {
+                return Err(());
+            }
+            let leaf = kid.and_then(|t| t.end);
+            let mut pf = PField {
+                number: f.number,
+                kind: f.kind.clone(),
+                repeated: f.repeated,
+                leaf,
+                sub: None,
+                idx: Vec::new(),
+                counter: None,
+                objects,
+            };
+            if let Some(p) = &f.sub {
+                if objects {
+                    if self.has_array || self.elem.end.is_some() || in_elem {
+                        return Err(());
+                    }
+                    self.has_array = true;
+                    let elem = self.elem;
+                    pf.sub = Some(self.node(p, Some(elem), None, true)?);
+                } else if f.repeated {
+                    pf.sub = Some(self.node(p, None, None, in_elem)?);
+                    for (k, t) in indexed {
+                        let n = self.node(p, Some(t), None, in_elem)?;
+                        resets.extend(n.resets.iter().map(|(s, _)| (*s, Slot::Missing)));
+                        pf.idx.push((k, n));
+                    }
+                    if !pf.idx.is_empty() {
+                        let n = if in_elem { &mut self.n_elem } else { &mut self.n_root };
+                        pf.counter = Some(*n);
+                        resets.push((*n, EMPTY_ARR));
+                        *n += 1;
+                    }
+                } else {
+                    let n = self.node(p, kid, None, in_elem)?;
+                    resets.extend(n.resets.iter().cloned());
+                    pf.sub = Some(n);
+                }
+            }
+            if let Some(s) = leaf {
+                match (f.repeated, is_msg) {
+                    (true, _) => resets.push((s, EMPTY_ARR)),
+                    (false, false) => resets.push((s, slot_of(&f.default))),
+                    (false, true) => {}
+                }
+            }
+            fields.push(pf);
+        }
+        Ok(PNode { fields, resets })
+    }
+}
+
+impl ProtoPlan {
+    /// The plan of `plan`'s message type (the tree decoder's needed fields) for `want`.
+    pub(crate) fn new(plan: &Plan, want: &Want) -> Option<Self> {
+        let array = want.array.as_deref();
+        if want.root.trie.end.is_some() || array.is_some_and(|a| a.contains('.')) {
+            return None;
+        }
+        let mut c =
+            Compile { elem: &want.elem.trie, n_root: want.root.len(), n_elem: want.elem.len(), has_array: false };
+        let root = c.node(plan, Some(&want.root.trie), array, false).ok()?;
+        let init = |n: usize, resets: &[(usize, Slot)]| {
+            let mut v = vec![Slot::Missing; n];
+            resets.iter().for_each(|(s, x)| v[*s] = x.clone());
+            v
+        };
+        let root_init = init(c.n_root, &root.resets);
+        let elem_node = root.fields.iter().find(|f| f.objects).and_then(|f| f.sub.as_ref());
+        let elem_init = init(c.n_elem, elem_node.map_or(&[][..], |n| &n.resets));
+        Some(Self { root, root_init, elem_init, has_array: c.has_array })
+    }
+
+    /// Decodes one message into `rows`; any error (or an array past the kept length that a path indexes) is an
+    /// `Err`, and the message is then decoded through the tree.
+    pub(crate) fn decode(&self, data: &[u8], rows: &mut Rows) -> Result<(), String> {
+        rows.root.clone_from(&self.root_init);
+        rows.elems.clear();
+        rows.width = self.elem_init.len();
+        rows.had_array = self.has_array;
+        self.msg(&self.root, data, &mut rows.root, Some(&mut rows.elems))
+    }
+
+    fn msg(&self, node: &PNode, data: &[u8], out: &mut [Slot], mut rows: Option<&mut Vec<Slot>>) -> Result<(), String> {
+        let mut w = Wire { b: data, i: 0 };
+        while w.i < data.len() {
+            let tag = w.varint()?;
+            let (number, wire) = (u32::try_from(tag >> 3).map_err(|_| bad("field number"))?, tag & 7);
+            let Some(f) = node.fields.iter().find(|f| f.number == number) else {
+                w.skip(wire)?;
+                continue;
+            };
+            if let Some(sub) = &f.sub {
+                if wire != 2 {
+                    return Err(bad("wire type of a message field"));
+                }
+                let bytes = w.len_delimited()?;
+                self.message_field(f, sub, bytes, out, rows.as_deref_mut())?;
+            } else if f.repeated && wire == 2 && !matches!(f.kind, Kind::String | Kind::Bytes) {
+                let mut p = Wire { b: w.len_delimited()?, i: 0 };
+                let wire_of = packed_wire(&f.kind);
+                while p.i < p.b.len() {
+                    let v = scalar(&f.kind, wire_of, &mut p)?;
+                    if let Some(s) = f.leaf {
+                        out[s].push_item(&v);
+                    }
+                }
+            } else {
+                let v = scalar(&f.kind, wire, &mut w)?;
+                match (f.leaf, f.repeated) {
+                    (Some(s), true) => out[s].push_item(&v),
+                    (Some(s), false) => out[s] = if let Value::Arr(_) = v { slot_of(&v) } else { Slot::V(v) },
+                    (None, _) => {}
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn message_field(
+        &self,
+        f: &PField,
+        sub: &PNode,
+        bytes: &[u8],
+        out: &mut [Slot],
+        rows: Option<&mut Vec<Slot>>,
+    ) -> Result<(), String> {
+        if f.objects {
+            let rows = rows.ok_or("object array outside the message scope")?;
+            let start = rows.len();
+            if start / self.elem_init.len().max(1) >= MAX_KEPT {
+                return Err("object array longer than the kept length".into());
+            }
+            rows.extend_from_slice(&self.elem_init);
+            return self.msg(sub, bytes, &mut rows[start..], None);
+        }
+        if !f.repeated {
+            sub.resets.iter().for_each(|(s, x)| out[*s] = x.clone());
+            return self.msg(sub, bytes, out, None);
+        }
+        if let Some(s) = f.leaf {
+            out[s].push_item(&Value::Null);
+        }
+        let Some(c) = f.counter else { return self.msg(sub, bytes, out, None) };
+        let k = match &out[c] {
+            Slot::Arr { n, .. } => *n,
+            _ => 0,
+        };
+        out[c].push_item(&Value::Null);
+        if k >= MAX_KEPT {
+            return Err("indexed array longer than the kept length".into());
+        }
+        match f.idx.iter().find(|(i, _)| *i == k) {
+            Some((_, n)) => {
+                n.resets.iter().for_each(|(s, x)| out[*s] = x.clone());
+                self.msg(n, bytes, out, None)
+            }
+            None => self.msg(sub, bytes, out, None),
+        }
+    }
+}

@@ -1,0 +1,153 @@
+//! Decode plans: the fields a channel's mapping reads, compiled once per channel against its schema, so the CDR
+//! and protobuf decoders write the needed leaves straight into a flat row of [`Slot`]s (one per dotted path)
+//! instead of building a [`Value`] tree for the mapping to walk. The tree decoders stay the reference: a plan
+//! reproduces exactly what a path lookup into the tree gives (a value, nothing, a structure, an array), and any
+//! message a plan cannot decode (an error, an array past the kept length) is decoded again through the tree,
+//! so errors are the tree's own.
+
+use super::Value;
+
+/// What a dotted path of a message holds, as a lookup into its decoded tree would give it.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum Slot {
+    /// The path is not in the message (`Value::get` gives `None`).
+    Missing,
+    /// A scalar (or `Null`: an array longer than the kept length).
+    V(Value),
+    /// A structure (its fields have their own slots).
+    Obj,
+    /// An array of `n` items; `bytes`: every item so far is an integer 0..=255, `h` their FNV-1a hash.
+    Arr { n: usize, h: u64, bytes: bool },
+}
+
+/// FNV-1a offset basis: the hash of no bytes.
+pub(crate) const FNV0: u64 = 0xcbf2_9ce4_8422_2325;
+
+/// An empty array.
+pub(crate) const EMPTY_ARR: Slot = Slot::Arr { n: 0, h: FNV0, bytes: true };
+
+impl Slot {
+    /// Appends one item to an array slot (other slots become an empty array first).
+    pub(crate) fn push_item(&mut self, item: &Value) {
+        if !matches!(self, Slot::Arr { .. }) {
+            *self = EMPTY_ARR;
+        }
+        if let Slot::Arr { n, h, bytes } = self {
+            *n += 1;
+            let b = match item {
+                Value::U(x) => u8::try_from(*x).ok(),
+                Value::I(x) => u8::try_from(*x).ok(),
+                _ => None,
+            };
+            match b {
+                Some(b) if *bytes => *h = (*h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3),
+                _ => *bytes = false,
+            }
+        }
+    }
+
+    /// The value a tree lookup would give, for a scalar; arrays longer than the kept length are `Null` there.
+    pub(crate) fn scalar(&self) -> Option<&Value> {
+        static NULL: Value = Value::Null;
+        match self {
+            Slot::V(v) => Some(v),
+            Slot::Arr { n, .. } if *n > super::cdr::MAX_KEPT => Some(&NULL),
+            _ => None,
+        }
+    }
+
+    /// For the `id` column: the array's bytes as one integer (FNV-1a, 63 bits), `None` when not all bytes.
+    pub(crate) fn bytes_id(&self) -> Option<i64> {
+        match self {
+            Slot::Arr { n, h, bytes: true } if *n <= super::cdr::MAX_KEPT => Some((h & (i64::MAX as u64)) as i64),
+            _ => None,
+        }
+    }
+}
+
+/// The dotted paths of one scope (a message, or an element of its object array) as a tree of parts; each path
+/// ends at a node holding its slot index.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub(crate) struct Trie {
+    pub end: Option<usize>,
+    pub kids: Vec<(String, Trie)>,
+}
+
+impl Trie {
+    /// The node of part `name`.
+    pub(crate) fn kid(&self, name: &str) -> Option<&Trie> {
+        self.kids.iter().find(|(n, _)| n == name).map(|(_, t)| t)
+    }
+
+    fn insert(&mut self, parts: &[&str], slot: usize) {
+        let Some((first, rest)) = parts.split_first() else {
+            self.end = Some(slot);
+            return;
+        };
+        let i = match self.kids.iter().position(|(n, _)| n == first) {
+            Some(i) => i,
+            None => {
+                self.kids.push(((*first).to_string(), Trie::default()));
+                self.kids.len() - 1
+            }
+        };
+        self.kids[i].1.insert(rest, slot);
+    }
+}
+
+/// The paths of one scope with their slot indexes (a path given twice has one slot).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Scope {
+    paths: Vec<String>,
+    pub trie: Trie,
+}
+
+impl Scope {
+    /// The slot of dotted path `path` (added when new).
+    pub(crate) fn add(&mut self, path: &str) -> usize {
+        if let Some(i) = self.paths.iter().position(|p| p == path) {
+            return i;
+        }
+        let parts: Vec<&str> = path.split('.').filter(|p| !p.is_empty()).collect();
+        let i = self.paths.len();
+        self.paths.push(path.to_string());
+        self.trie.insert(&parts, i);
+        i
+    }
+
+    /// Number of slots.
+    pub(crate) fn len(&self) -> usize {
+        self.paths.len()
+    }
+}
+
+/// What a channel reads: the message's paths, and (targets) the object array's path with its elements' paths.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Want {
+    pub root: Scope,
+    pub array: Option<String>,
+    pub elem: Scope,
+}
+
+/// One message decoded by a plan: its slots and, when it has the object array, one row of slots per object.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Rows {
+    pub root: Vec<Slot>,
+    /// `width` slots per object, flat.
+    pub elems: Vec<Slot>,
+    pub width: usize,
+    /// The message has the object array (a field of the schema: always, maybe empty).
+    pub had_array: bool,
+}
+
+impl Rows {
+    /// Number of objects.
+    pub(crate) fn n_objects(&self) -> usize {
+        self.elems.len().checked_div(self.width).unwrap_or(0)
+    }
+
+    /// The slots of object `i`.
+    pub(crate) fn object(&self, i: usize) -> &[Slot] {
+        &self.elems[i * self.width..(i + 1) * self.width]
+    }
+}

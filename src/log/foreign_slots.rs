@@ -1,0 +1,197 @@
+//! The mapping's reads of one channel over a decode plan's [`Slot`]s instead of a decoded tree: every path of
+//! a [`Plan`] or an [`AuxSeries`] gets a slot of the channel's [`Want`], and the cells are computed from the
+//! slots exactly as [`Getter::get`], [`Plan::extract`] and [`AuxSeries::push`] compute them from the tree.
+
+use super::{AuxSeries, Getter, Plan, Read, number};
+use crate::log::columns::Cell;
+use crate::log::decode::Value;
+use crate::log::decode::cdr::MAX_KEPT;
+use crate::log::decode::slots::{Rows, Slot, Want};
+
+/// The slots of a stamp path: the path, then its `sec`, `seconds`, `nanosec` and `nanos` fields.
+#[derive(Debug, Clone)]
+struct Stamp([usize; 5]);
+
+impl Stamp {
+    fn new(want: &mut Want, p: &str) -> Self {
+        let mut at = |suffix: &str| want.root.add(&format!("{p}{suffix}"));
+        Self([at(""), at(".sec"), at(".seconds"), at(".nanosec"), at(".nanos")])
+    }
+
+    /// [`Value::seconds`] of the value at the path (`None` when missing or not a stamp / number).
+    fn seconds(&self, s: &[Slot]) -> Option<f64> {
+        let num = |v: &Slot| match v.scalar()? {
+            Value::I(x) => Some(*x as f64),
+            Value::U(x) => Some(*x as f64),
+            Value::F(x) => Some(*x),
+            _ => None,
+        };
+        let either = |a: usize, b: usize| if s[a] == Slot::Missing { &s[b] } else { &s[a] };
+        let [p, sec, seconds, nanosec, nanos] = self.0;
+        match &s[p] {
+            Slot::Obj => {
+                let secs = num(either(sec, seconds))?;
+                let n = num(either(nanosec, nanos)).unwrap_or(0.0);
+                Some(secs + n * 1e-9)
+            }
+            v => num(v),
+        }
+    }
+}
+
+/// The cell a tree lookup gives for the value at a slot (`None`: the path is missing).
+fn cell_of(s: &Slot) -> Option<Cell> {
+    match s {
+        Slot::Missing => None,
+        Slot::Obj => Some(Cell::Absent),
+        Slot::Arr { n, .. } if *n <= MAX_KEPT => Some(Cell::Absent),
+        s => Some(s.scalar().map_or(Cell::Absent, Value::to_cell)),
+    }
+}
+
+impl Getter {
+    /// The slots of this getter's paths in one scope.
+    fn slots_in(&self, scope: &mut crate::log::decode::slots::Scope) -> Vec<usize> {
+        self.paths().into_iter().map(|p| scope.add(p)).collect()
+    }
+
+    /// [`Getter::get`] over slots: `ids` are the slots of [`Getter::paths`] in `s`.
+    fn get_slots(&self, ids: &[usize], s: &[Slot]) -> Cell {
+        let at = |i: usize| ids.get(i).map_or(&Slot::Missing, |&k| &s[k]);
+        let num = |v: &Slot| v.scalar().and_then(number);
+        let cell = match &self.read {
+            Read::Path(_) => match at(0) {
+                a @ Slot::Arr { n, .. } if *n <= MAX_KEPT && self.id => a.bytes_id().map_or(Cell::Absent, Cell::I),
+                a => cell_of(a).unwrap_or(Cell::Absent),
+            },
+            Read::Sum(terms) => {
+                let mut acc = 0.0;
+                for (i, (_, k)) in terms.iter().enumerate() {
+                    match num(at(i)) {
+                        Some(x) => acc += x * k,
+                        None => return Cell::Absent,
+                    }
+                }
+                Cell::F(acc)
+            }
+            Read::Norm(paths) => {
+                let mut acc = 0.0;
+                for i in 0..paths.len() {
+                    match num(at(i)) {
+                        Some(x) => acc += x * x,
+                        None => return Cell::Absent,
+                    }
+                }
+                Cell::F(acc.sqrt())
+            }
+        };
+        self.adjust(cell)
+    }
+}
+
+/// A column's getter with the slots of its paths in the message and in an object (targets).
+type ColSlots = (Getter, Vec<usize>, Vec<usize>);
+
+/// A channel's own columns over slots.
+#[derive(Debug, Clone)]
+pub(crate) struct PlanSlots {
+    /// Per column: its getter and the slots of its paths in the message, and in an object (targets).
+    cols: Vec<Option<ColSlots>>,
+    time: Option<(String, Stamp)>,
+    t: Option<usize>,
+}
+
+impl PlanSlots {
+    /// The slots `plan` reads, added to `want`.
+    pub(crate) fn new(plan: &Plan, want: &mut Want) -> Self {
+        if let Some(a) = &plan.array {
+            want.array = Some(a.clone());
+        }
+        let cols = plan
+            .paths
+            .iter()
+            .enumerate()
+            .map(|(i, g)| {
+                let g = g.as_ref().filter(|_| i > 0)?;
+                let root = g.slots_in(&mut want.root);
+                let elem = if plan.array.is_some() { g.slots_in(&mut want.elem) } else { Vec::new() };
+                Some((g.clone(), root, elem))
+            })
+            .collect();
+        let time = plan.time.as_ref().map(|p| (p.clone(), Stamp::new(want, p)));
+        let t = plan.t_path.as_ref().map(|p| want.root.add(p));
+        Self { cols, time, t }
+    }
+
+    /// [`Plan::extract`] over a message decoded into `m`.
+    pub(crate) fn extract(
+        &self,
+        m: &Rows,
+        log_time: u64,
+        cells: &mut [Cell],
+        rows: &mut Vec<Cell>,
+        max_rows: usize,
+    ) -> Result<bool, Option<String>> {
+        cells[0] = match &self.time {
+            Some((p, stamp)) => stamp
+                .seconds(&m.root)
+                .map(Cell::F)
+                .ok_or_else(|| Some(format!("time field `{p}` is missing or not a stamp / number of seconds")))?,
+            None => self.t.and_then(|k| cell_of(&m.root[k])).unwrap_or(Cell::F(log_time as f64 / 1e9)),
+        };
+        if !m.had_array {
+            for (c, col) in cells.iter_mut().zip(&self.cols).skip(1) {
+                if let Some((g, ids, _)) = col {
+                    *c = g.get_slots(ids, &m.root);
+                }
+            }
+            return Ok(false);
+        }
+        let n = m.n_objects();
+        if n > max_rows {
+            return Err(None);
+        }
+        let width = cells.len();
+        for i in 0..n {
+            let obj = m.object(i);
+            let start = rows.len();
+            rows.resize(start + width, Cell::Absent);
+            for (c, col) in rows[start..].iter_mut().zip(&self.cols).skip(1) {
+                if let Some((g, _, ids)) = col {
+                    *c = g.get_slots(ids, obj);
+                }
+            }
+        }
+        Ok(true)
+    }
+}
+
+/// A column from another topic over slots.
+#[derive(Debug, Clone)]
+pub(crate) struct AuxSlots {
+    field: Vec<usize>,
+    time: Option<Stamp>,
+}
+
+impl AuxSlots {
+    /// The slots `a` reads, added to `want`.
+    pub(crate) fn new(a: &AuxSeries, want: &mut Want) -> Self {
+        Self { field: a.field.slots_in(&mut want.root), time: a.time.as_ref().map(|p| Stamp::new(want, p)) }
+    }
+}
+
+impl AuxSeries {
+    /// [`AuxSeries::push`] over a message decoded into `m`.
+    pub(crate) fn push_slots(&mut self, s: &AuxSlots, m: &Rows, log_time: u64) -> Result<(), String> {
+        let t = match (&self.time, &s.time) {
+            (Some(p), Some(stamp)) => stamp
+                .seconds(&m.root)
+                .ok_or_else(|| format!("time field `{p}` is missing or not a stamp / number of seconds"))?,
+            _ => log_time as f64 / 1e9,
+        };
+        let cell = self.field.get_slots(&s.field, &m.root);
+        self.t.push(t);
+        self.v.push(cell);
+        Ok(())
+    }
+}
