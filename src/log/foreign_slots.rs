@@ -59,6 +59,9 @@ impl Getter {
     fn get_slots(&self, ids: &[usize], s: &[Slot]) -> Cell {
         let at = |i: usize| ids.get(i).map_or(&Slot::Missing, |&k| &s[k]);
         let num = |v: &Slot| v.scalar().and_then(number);
+        if let (Read::Path(_), false, None, None) = (&self.read, self.id, self.offset, self.above) {
+            return cell_of(at(0)).unwrap_or(Cell::Absent);
+        }
         let cell = match &self.read {
             Read::Path(_) => match at(0) {
                 a @ Slot::Arr { n, .. } if *n <= MAX_KEPT && self.id => a.bytes_id().map_or(Cell::Absent, Cell::I),

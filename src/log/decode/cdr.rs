@@ -154,6 +154,19 @@ impl<'a> Reader<'a> {
         Ok(())
     }
 
+    /// Reads past a string (its `uint32` length, then the bytes), as the tree decoder reads past one.
+    pub(super) fn skip_string(&mut self) -> Result<(), String> {
+        self.spend()?;
+        let n = self.u32()? as usize;
+        self.take(n, 1).map(drop)
+    }
+
+    /// `n` bytes as `n` one-byte elements, each costing one of the budget.
+    pub(super) fn bytes_n(&mut self, n: usize) -> Result<&'a [u8], String> {
+        self.budget = self.budget.checked_sub(n).ok_or("message has more values than its bytes can hold")?;
+        self.take(n, 1)
+    }
+
     /// Reads one needed primitive into `out` (no intermediate value).
     pub(super) fn prim_into(&mut self, p: Prim, out: &mut super::slots::Slot) -> Result<(), String> {
         use super::slots::Slot;

@@ -232,11 +232,16 @@ impl Walk<'_, '_, '_> {
         for (f, fnode) in t.fields.iter().zip(&node.fields) {
             match fnode {
                 FNode::SkipFixed(ops, cost) => self.r.skip_fixed(ops, *cost)?,
-                FNode::Skip => match f.arity {
-                    Arity::One => {
+                FNode::Skip => match (f.arity, &f.elem) {
+                    (Arity::One, Elem::Str) => self.r.skip_string()?,
+                    (Arity::Seq, Elem::Prim(p)) => {
+                        let n = self.r.count(f)?;
+                        self.r.skip_fixed(&[(p.size(), n.saturating_mul(p.size()))], 0)?;
+                    }
+                    (Arity::One, _) => {
                         self.r.elem(set, &f.elem, depth, None)?;
                     }
-                    Arity::Fixed(_) | Arity::Seq => {
+                    (Arity::Fixed(_) | Arity::Seq, _) => {
                         let n = self.r.count(f)?;
                         self.r.array(set, &f.elem, n, depth, None)?;
                     }
@@ -259,6 +264,14 @@ impl Walk<'_, '_, '_> {
                     }
                     if let Some(s) = leaf {
                         out[*s] = EMPTY_ARR;
+                    }
+                    if let ENode::Prim(Prim::U8, None) = each {
+                        // Bytes (a UUID): one read, the same positions and budget as one by one.
+                        let b = self.r.bytes_n(n)?;
+                        if let Some(s) = leaf {
+                            b.iter().for_each(|&x| out[*s].push_item(&super::Value::U(u64::from(x))));
+                        }
+                        continue;
                     }
                     for _ in 0..n {
                         self.r.spend()?;
