@@ -5,6 +5,8 @@
 
 pub(crate) mod cdr;
 pub(crate) mod cdr_plan;
+#[cfg(test)]
+mod plan_proto_tests;
 pub(crate) mod proto_plan;
 pub(crate) mod protobuf;
 pub(crate) mod protowire;

@@ -63,6 +63,37 @@ fn slot_of(v: &Value) -> Slot {
     }
 }
 
+/// A singular scalar straight into its slot: doubles, floats and varints without an intermediate value (the
+/// same wire-type checks and conversions as [`scalar`], which does the other kinds).
+fn scalar_into(kind: &Kind, wire: u64, w: &mut Wire<'_>, out: &mut Slot) -> Result<(), String> {
+    let v = match (kind, wire) {
+        (Kind::Double, 1) => {
+            let b = w.bytes(8)?;
+            let mut a = [0u8; 8];
+            a.copy_from_slice(b);
+            Value::F(f64::from_le_bytes(a))
+        }
+        (Kind::Float, 5) => {
+            let b = w.bytes(4)?;
+            let mut a = [0u8; 4];
+            a.copy_from_slice(b);
+            Value::F(f64::from(f32::from_le_bytes(a)))
+        }
+        (Kind::Int64, 0) => Value::I(w.varint()? as i64),
+        (Kind::Uint64, 0) => Value::U(w.varint()?),
+        (Kind::Int32 | Kind::Enum(_), 0) => Value::I(i64::from(w.varint()? as i32)),
+        (Kind::Uint32, 0) => Value::U(w.varint()? & 0xffff_ffff),
+        (Kind::Bool, 0) => Value::Bool(w.varint()? != 0),
+        _ => {
+            let v = scalar(kind, wire, w)?;
+            *out = if let Value::Arr(_) = v { slot_of(&v) } else { Slot::V(v) };
+            return Ok(());
+        }
+    };
+    *out = Slot::V(v);
+    Ok(())
+}
+
 impl Compile<'_> {
     fn node(&mut self, plan: &Plan, trie: Option<&Trie>, array: Option<&str>, in_elem: bool) -> Result<PNode, ()> {
         let mut fields = Vec::with_capacity(plan.fields.len());
@@ -165,19 +196,27 @@ impl ProtoPlan {
 
     fn msg(&self, node: &PNode, data: &[u8], out: &mut [Slot], mut rows: Option<&mut Vec<Slot>>) -> Result<(), String> {
         let mut w = Wire { b: data, i: 0 };
+        // Singular message fields seen in this message: given again, one starts from its defaults (the
+        // message's own start set every slot below to its default already).
+        let mut seen = 0u64;
         while w.i < data.len() {
             let tag = w.varint()?;
             let (number, wire) = (u32::try_from(tag >> 3).map_err(|_| bad("field number"))?, tag & 7);
-            let Some(f) = node.fields.iter().find(|f| f.number == number) else {
+            let Some(k) = node.fields.iter().position(|f| f.number == number) else {
                 w.skip(wire)?;
                 continue;
             };
+            let f = &node.fields[k];
             if let Some(sub) = &f.sub {
                 if wire != 2 {
                     return Err(bad("wire type of a message field"));
                 }
                 let bytes = w.len_delimited()?;
-                self.message_field(f, sub, bytes, out, rows.as_deref_mut())?;
+                let again = k >= 64 || seen & (1 << k) != 0;
+                if k < 64 {
+                    seen |= 1 << k;
+                }
+                self.message_field(f, sub, bytes, out, rows.as_deref_mut(), again)?;
             } else if f.repeated && wire == 2 && !matches!(f.kind, Kind::String | Kind::Bytes) {
                 let mut p = Wire { b: w.len_delimited()?, i: 0 };
                 let wire_of = packed_wire(&f.kind);
@@ -187,6 +226,8 @@ impl ProtoPlan {
                         out[s].push_item(&v);
                     }
                 }
+            } else if let (Some(s), false) = (f.leaf, f.repeated) {
+                scalar_into(&f.kind, wire, &mut w, &mut out[s])?;
             } else {
                 let v = scalar(&f.kind, wire, &mut w)?;
                 match (f.leaf, f.repeated) {
@@ -206,6 +247,7 @@ impl ProtoPlan {
         bytes: &[u8],
         out: &mut [Slot],
         rows: Option<&mut Vec<Slot>>,
+        again: bool,
     ) -> Result<(), String> {
         if f.objects {
             let rows = rows.ok_or("object array outside the message scope")?;
@@ -217,7 +259,9 @@ impl ProtoPlan {
             return self.msg(sub, bytes, &mut rows[start..], None);
         }
         if !f.repeated {
-            sub.resets.iter().for_each(|(s, x)| out[*s] = x.clone());
+            if again {
+                sub.resets.iter().for_each(|(s, x)| out[*s] = x.clone());
+            }
             return self.msg(sub, bytes, out, None);
         }
         if let Some(s) = f.leaf {

@@ -33,7 +33,7 @@ impl<'a> Wire<'a> {
         Err(bad("varint longer than 10 bytes"))
     }
 
-    fn bytes(&mut self, n: usize) -> Result<&'a [u8], String> {
+    pub(super) fn bytes(&mut self, n: usize) -> Result<&'a [u8], String> {
         let end = self.i.checked_add(n).filter(|&e| e <= self.b.len()).ok_or_else(|| bad("field runs past the end"))?;
         let s = &self.b[self.i..end];
         self.i = end;
