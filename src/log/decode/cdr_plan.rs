@@ -13,7 +13,8 @@ struct TNode {
     k: usize,
     /// The slot of a path ending at this structure.
     obj: Option<usize>,
-    fields: Vec<FNode>,
+    /// `(field index, node)` in field order; consecutive fixed-size skips are merged into one.
+    fields: Vec<(usize, FNode)>,
 }
 
 #[derive(Debug, Clone)]
@@ -115,7 +116,7 @@ impl Compile<'_> {
             };
             fields.push(node);
         }
-        Ok(TNode { k, obj: trie.and_then(|t| t.end), fields })
+        Ok(TNode { k, obj: trie.and_then(|t| t.end), fields: merge(fields) })
     }
 
     fn elem(
@@ -176,6 +177,20 @@ fn fixed_msg(set: &MsgSet, k: usize, depth: usize, ops: &mut Vec<(usize, usize)>
     Some(cost)
 }
 
+/// The field nodes with their indexes, runs of fixed-size skips as one (the same steps in the same order).
+fn merge(fields: Vec<FNode>) -> Vec<(usize, FNode)> {
+    let mut out: Vec<(usize, FNode)> = Vec::with_capacity(fields.len());
+    for (i, node) in fields.into_iter().enumerate() {
+        if let (Some((_, FNode::SkipFixed(ops, cost))), FNode::SkipFixed(more, c)) = (out.last_mut(), &node) {
+            ops.extend_from_slice(more);
+            *cost += c;
+            continue;
+        }
+        out.push((i, node));
+    }
+    out
+}
+
 impl CdrPlan {
     /// The plan of the root type of `set` for `want`, reading the fields of `plan` (the tree decoder's).
     pub(crate) fn new(set: &MsgSet, plan: &Plan, want: &Want) -> Option<Self> {
@@ -229,7 +244,8 @@ impl Walk<'_, '_, '_> {
             self.r.take(1, 1)?;
             return Ok(());
         }
-        for (f, fnode) in t.fields.iter().zip(&node.fields) {
+        for (i, fnode) in &node.fields {
+            let f = &t.fields[*i];
             match fnode {
                 FNode::SkipFixed(ops, cost) => self.r.skip_fixed(ops, *cost)?,
                 FNode::Skip => match (f.arity, &f.elem) {
