@@ -51,6 +51,10 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     if !args.input.exists() {
         return Err(UsageError(format!("input {} does not exist", args.input.display())).into());
     }
+    // The trip folders are written into a staging folder and published as one set (docs/reliability.md, "Output
+    // sets"): DIR is replaced as a whole, so each dataset goes into its own --out. Taken before the input is read,
+    // so a second writer or an --out holding the input is refused at once.
+    let set = super::begin_out(&args.out, &[&args.input])?;
     let (trips, warnings, sources) = match args.dataset {
         Dataset::Openacc => import_openacc(ctx, &args.input)?,
         Dataset::Comma2k19 => import_comma2k19(ctx, &args.input)?,
@@ -71,12 +75,14 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     }
     let bar = crate::progress::bar(trips.len() as u64, "import");
     trips.par_iter().try_for_each(|trip| {
-        let dir = args.out.join(&trip.meta.id);
-        crate::log::csv::write_trip(&dir, trip).with_context(|| format!("cannot write trip {}", dir.display()))?;
+        let dir = set.staging().join(&trip.meta.id);
+        crate::log::csv::write_trip(&dir, trip)
+            .with_context(|| format!("cannot write trip {}", args.out.join(&trip.meta.id).display()))?;
         bar.inc(1);
         anyhow::Ok(())
     })?;
     bar.finish_and_clear();
+    set.publish().with_context(|| format!("cannot publish the imported trips as {}", args.out.display()))?;
     println!(
         "imported {} trip(s) from {} file(s) into {} ({} warning(s))",
         trips.len(),

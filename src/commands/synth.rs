@@ -71,14 +71,17 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let mut scaled = ctx.config.synth.clone();
     scaled.paper_mix = scaled.paper_mix.scaled(args.scale as usize);
     let s = &scaled;
-    let csv_dir = args.out.join("csv");
-    let mcap_dir = args.out.join("mcap");
+    // Written into a staging folder and published as one set (docs/reliability.md, "Output sets").
+    let set = super::begin_out(&args.out, &[])?;
+    let out = set.staging().to_path_buf();
+    let csv_dir = out.join("csv");
+    let mcap_dir = out.join("mcap");
     let (want_csv, want_mcap) = match args.format {
         Format::Csv => (true, false),
         Format::Mcap => (false, true),
         Format::Both => (true, true),
     };
-    for (want, d) in [(true, &args.out), (want_csv, &csv_dir), (want_mcap, &mcap_dir)] {
+    for (want, d) in [(want_csv, &csv_dir), (want_mcap, &mcap_dir)] {
         if want {
             std::fs::create_dir_all(d).with_context(|| format!("cannot create {}", d.display()))?;
         }
@@ -91,12 +94,18 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
             let (trip, truth) = synth::generate_trip_full(s, args.profile, args.trips, args.seed, i);
             if want_csv {
                 let d = csv_dir.join(&trip.meta.id);
-                crate::log::csv::write_trip(&d, &trip).with_context(|| format!("cannot write trip {}", d.display()))?;
+                crate::log::csv::write_trip(&d, &trip).with_context(|| {
+                    format!("cannot write trip {}", args.out.join("csv").join(&trip.meta.id).display())
+                })?;
             }
             if want_mcap {
                 let p = mcap_dir.join(format!("{}.mcap", trip.meta.id));
-                crate::log::mcap::write_trip(&p, &trip, &opts)
-                    .with_context(|| format!("cannot write trip {}", p.display()))?;
+                crate::log::mcap::write_trip(&p, &trip, &opts).with_context(|| {
+                    format!(
+                        "cannot write trip {}",
+                        args.out.join("mcap").join(format!("{}.mcap", trip.meta.id)).display()
+                    )
+                })?;
             }
             pb.inc(1);
             Ok(truth)
@@ -107,10 +116,10 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let rows: Vec<_> = events.iter().map(|e| e.row.clone()).collect();
     let onsets: Vec<_> = truths.iter().flat_map(|t| t.onsets.iter().cloned()).collect();
     let non: Vec<_> = truths.iter().flat_map(|t| t.nonevents.iter().cloned()).collect();
-    write_atomic(&args.out.join("truth.csv"), &synth::truth::truth_csv(&rows))?;
-    write_atomic(&args.out.join("truth_events.csv"), &synth::truth::truth_events_csv(&events))?;
-    write_atomic(&args.out.join("truth_onsets.csv"), &synth::truth::truth_onsets_csv(&onsets))?;
-    write_atomic(&args.out.join("truth_nonevents.csv"), &synth::truth::truth_nonevents_csv(&non))?;
+    write_atomic(&out.join("truth.csv"), &synth::truth::truth_csv(&rows))?;
+    write_atomic(&out.join("truth_events.csv"), &synth::truth::truth_events_csv(&events))?;
+    write_atomic(&out.join("truth_onsets.csv"), &synth::truth::truth_onsets_csv(&onsets))?;
+    write_atomic(&out.join("truth_nonevents.csv"), &synth::truth::truth_nonevents_csv(&non))?;
     let settings = toml::to_string(s).context("cannot serialise the synth settings")?;
     let header = format!(
         "# ndrisk synth --trips {} --seed {} --profile {:?} --scale {} (format {:?}); settings used (paper_mix \
@@ -118,7 +127,8 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         args.trips, args.seed, args.profile, args.scale, args.format
     )
     .to_lowercase();
-    write_atomic(&args.out.join("synth_settings.toml"), &format!("{header}{settings}"))?;
+    write_atomic(&out.join("synth_settings.toml"), &format!("{header}{settings}"))?;
+    set.publish().with_context(|| format!("cannot publish the synthetic logs as {}", args.out.display()))?;
     if ctx.verbose > 0 {
         let n = |l: crate::events::Label| rows.iter().filter(|r| r.label == l).count();
         eprintln!(

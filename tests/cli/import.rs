@@ -302,7 +302,7 @@ fn real_data_comma2k19_segment() {
 #[test]
 fn import_usage_errors() {
     let out = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
-    let o = out.path().display().to_string();
+    let o = out.path().join("logs").display().to_string();
     assert_eq!(ndrisk(&["import", "openacc", "/nonexistent/x.csv", "--out", &o]).status.code(), Some(2));
     assert_eq!(ndrisk(&["import", "nuscenes", "x", "--out", &o]).status.code(), Some(2));
     // A file that is not OpenACC: error, nothing written.
@@ -311,6 +311,11 @@ fn import_usage_errors() {
     let r = ndrisk(&["import", "openacc", &f.display().to_string(), "--out", &o]);
     assert_eq!(r.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&r.stderr).contains("x.csv"));
+    assert!(!out.path().join("logs").exists(), "nothing written");
+    // An --out that holds the input would be replaced with it: a usage error.
+    let r = ndrisk(&["import", "openacc", &f.display().to_string(), "--out", &out.path().display().to_string()]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("holds the input"));
     // A folder without comma2k19 segments is a usage error.
     let empty = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
     let r = ndrisk(&["import", "comma2k19", &empty.path().display().to_string(), "--out", &o]);

@@ -367,3 +367,46 @@ fn an_out_folder_holding_an_input_is_refused() {
     }
     assert!(cal.is_file() && ev.join("events.csv").is_file(), "the inputs stay");
 }
+
+#[test]
+fn synth_and_import_replace_their_out_folder_as_a_whole() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("logs");
+    let synth = |trips: &str| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_ndrisk"));
+        c.args(["synth", "--trips", trips, "--seed", "3", "--format", "csv", "--out", &s(&out)]).env("CI", "1");
+        c
+    };
+    let trips = |set: &Snap| {
+        let mut t: Vec<String> = set.keys().filter_map(|k| k.strip_suffix("/ego.csv").map(str::to_string)).collect();
+        t.sort();
+        t
+    };
+    finish(synth("3"), "synth");
+    let (three, _) = folder_state(&out);
+    assert_eq!(trips(&three).len(), 3, "{:?}", three.keys());
+    std::fs::write(out.join("by-hand.txt"), "x").unwrap();
+    // A smaller set replaces the larger one whole: no trip folder of the first run is left beside the new ones.
+    finish(synth("2"), "synth");
+    let (two, _) = folder_state(&out);
+    assert_eq!(trips(&two), trips(&three)[..2].to_vec(), "{:?}", two.keys());
+    assert!(!two.contains_key("by-hand.txt") && two.contains_key("truth.csv"), "{:?}", two.keys());
+    refused_while_locked(synth("1"), &d.path().join(".logs.lock"), &|| folder_state(&out));
+    assert!(starting_with(d.path(), ".logs.staging-").is_empty(), "no staging folder left");
+
+    let imported = d.path().join("openacc");
+    let input = repo().join("fixtures/real/openacc");
+    let import = || {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_ndrisk"));
+        c.args(["import", "openacc", &s(&input), "--out", &s(&imported)]).env("CI", "1");
+        c
+    };
+    finish(import(), "import");
+    let (first, _) = folder_state(&imported);
+    assert!(!first.is_empty() && first.keys().all(|k| !k.contains("staging")), "{:?}", first.keys());
+    refused_while_locked(import(), &d.path().join(".openacc.lock"), &|| folder_state(&imported));
+    // Importing into LOGS' own folder would replace the input: refused before anything is written.
+    let o = ndrisk(&["import", "openacc", &s(&out), "--out", &s(d.path())]);
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(folder_state(&out).0 == two, "the input stays");
+}
