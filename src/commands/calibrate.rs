@@ -83,7 +83,8 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     for n in notes {
         eprintln!("note: {n}");
     }
-    let (tables, input) = super::event_set::read_event_dirs(&args.events_dir)?;
+    let (tables, input, skipped_rows) = super::event_set::read_event_dirs(&args.events_dir)?;
+    super::event_set::strict_rows(ctx, &skipped_rows)?;
     let c = calibrate(ctx, &tables, &input)?;
     set.write(0, c.toml.as_bytes()).with_context(|| format!("cannot write {}", args.out.display()))?;
     set.write(1, report_json(&c)?.as_bytes()).with_context(|| format!("cannot write {}", report_file.display()))?;
@@ -107,7 +108,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
             report_file.display()
         );
     }
-    Ok(Outcome::from_warnings(c.warnings))
+    Ok(Outcome::from_warnings(skipped_rows).merge(Outcome::from_warnings(c.warnings)))
 }
 
 #[cfg(test)]

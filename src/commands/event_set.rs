@@ -176,11 +176,23 @@ pub(crate) fn plan(dirs: &[PathBuf], strict: bool) -> anyhow::Result<Plan> {
 }
 
 /// The event and onset rows of a checked set, sorted by (trip, event_id); series only when `with_series`.
+/// An unparseable `onsets.csv` row is an error (`merge` copies the rows: it must not lose one).
 pub(crate) fn read_rows(plan: &Plan, with_series: bool) -> anyhow::Result<EventTables> {
+    let (all, skipped) = read_rows_skipping(plan, with_series)?;
+    match skipped.first() {
+        Some(first) => anyhow::bail!("{first}"),
+        None => Ok(all),
+    }
+}
+
+/// [`read_rows`], returning one message per unparseable `onsets.csv` row, skipped.
+fn read_rows_skipping(plan: &Plan, with_series: bool) -> anyhow::Result<(EventTables, Vec<String>)> {
     let mut all = EventTables::default();
+    let mut skipped = Vec::new();
     for (i, (d, _)) in plan.sets.iter().enumerate() {
-        let t = if with_series { tables::read_tables(d) } else { tables::read_event_rows(d) }
+        let (t, s) = if with_series { tables::read_tables_skipping(d) } else { tables::read_event_rows_skipping(d) }
             .with_context(|| format!("cannot read event tables in {}", d.display()))?;
+        skipped.extend(s);
         let mine = |trip: &str| plan.kept.get(trip) == Some(&i);
         all.events.extend(t.events.into_iter().filter(|e| mine(&e.trip)));
         all.onsets.extend(t.onsets.into_iter().filter(|o| mine(&o.trip)));
@@ -189,7 +201,7 @@ pub(crate) fn read_rows(plan: &Plan, with_series: bool) -> anyhow::Result<EventT
     all.events.sort_by(|a, b| (a.trip.as_str(), a.event_id).cmp(&(b.trip.as_str(), b.event_id)));
     all.onsets.sort_by(|a, b| (a.trip.as_str(), a.event_id).cmp(&(b.trip.as_str(), b.event_id)));
     all.series.sort_by(|a, b| (a.trip.as_str(), a.event_id).cmp(&(b.trip.as_str(), b.event_id)));
-    Ok(all)
+    Ok((all, skipped))
 }
 
 pub(crate) fn print_summary(s: &Summary, out: &Path) {
@@ -214,20 +226,30 @@ pub(crate) fn print_summary(s: &Summary, out: &Path) {
     );
 }
 
+/// With `--strict`, the first skipped `onsets.csv` row is an error.
+pub(crate) fn strict_rows(ctx: &crate::cli::Ctx, skipped: &[String]) -> anyhow::Result<()> {
+    match skipped.first() {
+        Some(first) if ctx.strict => anyhow::bail!("--strict: {first}"),
+        _ => Ok(()),
+    }
+}
+
 /// The event tables of `dirs` for `calibrate`, `roc` and `replay`: one folder as it is; several must be the
 /// complete shards of one extraction (as for `merge`) and are combined in memory like `merge` combines them.
-/// Also returns how the input is named in messages.
-pub(crate) fn read_event_dirs(dirs: &[PathBuf]) -> anyhow::Result<(EventTables, String)> {
+/// Also returns how the input is named in messages, and one warning per `onsets.csv` row that could not be parsed
+/// and was skipped (per-event isolation: the other events are used).
+pub(crate) fn read_event_dirs(dirs: &[PathBuf]) -> anyhow::Result<(EventTables, String, Vec<String>)> {
     match dirs {
         [] => Err(UsageError("no event folder given".into()).into()),
-        [d] => Ok((
-            tables::read_tables(d).with_context(|| format!("cannot read event tables in {}", d.display()))?,
-            d.display().to_string(),
-        )),
+        [d] => {
+            let (t, skipped) = tables::read_tables_skipping(d)
+                .with_context(|| format!("cannot read event tables in {}", d.display()))?;
+            Ok((t, d.display().to_string(), skipped))
+        }
         _ => {
             let p = plan(dirs, false).context("these folders are not one set of extract shards")?;
-            let t = read_rows(&p, true)?;
-            Ok((t, dirs.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(", ")))
+            let (t, skipped) = read_rows_skipping(&p, true)?;
+            Ok((t, dirs.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(", "), skipped))
         }
     }
 }

@@ -139,8 +139,21 @@ fn up_to_date(out: &Path, expected: &Manifest, strict: bool) -> Option<(Manifest
 }
 
 fn read_optional(path: Option<&Path>, what: &str) -> anyhow::Result<Option<Vec<u8>>> {
-    path.map(|p| std::fs::read(p).with_context(|| format!("cannot read {what} {}", p.display()))).transpose()
+    path.map(|p| {
+        let f = crate::log::open_regular(p, "file").with_context(|| format!("cannot read {what} {}", p.display()))?;
+        let mut bytes = Vec::new();
+        std::io::Read::read_to_end(&mut std::io::Read::take(f, MAX_LABELS_BYTES + 1), &mut bytes)
+            .with_context(|| format!("cannot read {what} {}", p.display()))?;
+        if bytes.len() as u64 > MAX_LABELS_BYTES {
+            anyhow::bail!("cannot read {what} {}: larger than {MAX_LABELS_BYTES} bytes", p.display());
+        }
+        Ok(bytes)
+    })
+    .transpose()
 }
+
+/// Largest `--labels` file read, bytes (one short line per event: 256 MiB is millions of events).
+const MAX_LABELS_BYTES: u64 = 256 << 20;
 
 /// Apply the `--labels` overrides to the tables; overrides matching no event become warnings (recorded in the
 /// manifest so a merge reports them once).

@@ -123,10 +123,23 @@ pub(crate) fn files(root: &Path, keep: &dyn Fn(&str) -> bool, max_depth: usize) 
     Ok(out)
 }
 
-/// Reads a whole input file; a FIFO, device or directory is refused before opening (it could block).
-pub(crate) fn read(path: &Path) -> anyhow::Result<String> {
+/// Opens an input file after checking that it is a regular file (a FIFO, device or directory is refused before
+/// opening: it could block) no larger than `[ingest.limits] max_import_file_bytes`.
+pub(crate) fn open_input(path: &Path, limits: &crate::log::IngestLimits) -> anyhow::Result<std::fs::File> {
+    let f = crate::log::open_regular(path, "file")?;
+    let len = f.metadata().with_context(|| format!("cannot read {}", path.display()))?.len();
+    if len > limits.max_import_file_bytes as u64 {
+        let e = limits.exceeded("max_import_file_bytes", &path.display().to_string(), "file", None);
+        anyhow::bail!("{e} (the file has {len} bytes)");
+    }
+    Ok(f)
+}
+
+/// Reads a whole input file ([`open_input`]'s checks; at most the limit is read even if the file grows).
+pub(crate) fn read(path: &Path, limits: &crate::log::IngestLimits) -> anyhow::Result<String> {
     let mut text = String::new();
-    std::io::Read::read_to_string(&mut crate::log::open_regular(path, "file")?, &mut text)
+    let f = open_input(path, limits)?;
+    std::io::Read::read_to_string(&mut std::io::Read::take(f, limits.max_import_file_bytes as u64), &mut text)
         .with_context(|| format!("cannot read {}", path.display()))?;
     Ok(text)
 }
@@ -140,7 +153,7 @@ fn import_openacc(ctx: &Ctx, input: &Path) -> anyhow::Result<Imported> {
     let results: Vec<anyhow::Result<openacc::OpenaccImport>> = paths
         .par_iter()
         .map(|p| {
-            let text = read(p)?;
+            let text = read(p, &ctx.config.ingest.limits)?;
             let r = openacc::parse_openacc(&text, &p.display().to_string(), settings)
                 .with_context(|| format!("cannot import {} as OpenACC", p.display()));
             bar.inc(1);
@@ -194,7 +207,8 @@ fn import_comma2k19(ctx: &Ctx, input: &Path) -> anyhow::Result<Imported> {
     let results: Vec<anyhow::Result<comma2k19::Comma2k19Import>> = jobs
         .par_iter()
         .map(|(prefix, ego, radar)| {
-            let (et, rt) = (read(ego)?, read(radar)?);
+            let lim = &ctx.config.ingest.limits;
+            let (et, rt) = (read(ego, lim)?, read(radar, lim)?);
             comma2k19::parse_comma2k19(
                 &et,
                 &ego.display().to_string(),

@@ -182,7 +182,8 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let set = super::begin_out(&args.out, &inputs)?;
     super::settle_calibration(&args.calibration)?;
     let cal = takeover::Calibration::load(&args.calibration)?;
-    let (tables, input) = super::event_set::read_event_dirs(&args.events_dir)?;
+    let (tables, input, skipped_rows) = super::event_set::read_event_dirs(&args.events_dir)?;
+    super::event_set::strict_rows(ctx, &skipped_rows)?;
     let what = ReplayInput {
         calibration: &cal,
         calibration_name: args.calibration.display().to_string(),
@@ -202,7 +203,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
             );
         }
     }
-    Ok(Outcome::from_warnings(r.warnings))
+    Ok(Outcome::from_warnings(skipped_rows).merge(Outcome::from_warnings(r.warnings)))
 }
 
 #[allow(clippy::too_many_arguments)]

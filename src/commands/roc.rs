@@ -104,7 +104,8 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         }
         None => (Calibration::paper(), "paper".to_string()),
     };
-    let (tables, input) = super::event_set::read_event_dirs(&args.events_dir)?;
+    let (tables, input, skipped_rows) = super::event_set::read_event_dirs(&args.events_dir)?;
+    super::event_set::strict_rows(ctx, &skipped_rows)?;
     let (report, warnings) = roc(ctx, &tables, &input, &cal, &source)?;
     set.write(0, crate::roc::to_csv(&report.rows).as_bytes())
         .with_context(|| format!("cannot write {}", csv.display()))?;
@@ -123,5 +124,5 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         }
         eprintln!("roc: risk algorithm beats TTC? {}", s.delong.risk_vs_ttc);
     }
-    Ok(Outcome::from_warnings(warnings))
+    Ok(Outcome::from_warnings(skipped_rows).merge(Outcome::from_warnings(warnings)))
 }

@@ -244,6 +244,11 @@ impl<R: ChunkReader + 'static> Table<R> {
         if cols(have) != cols(&want) {
             return Err(format!("columns are [{}], expected [{}]", cols(have).join(", "), cols(&want).join(", ")));
         }
+        // The footer's row counts decide how much is read: a claim beyond the limit is refused before any read.
+        let rows: i128 = reader.metadata().row_groups().iter().map(|g| i128::from(g.num_rows())).sum();
+        if !(0..=i128::from(MAX_TABLE_ROWS)).contains(&rows) {
+            return Err(format!("the footer claims {rows} rows; at most {MAX_TABLE_ROWS} are read (a damaged file?)"));
+        }
         Ok(Self { reader })
     }
 
@@ -308,10 +313,17 @@ impl<R: ChunkReader + 'static> Table<R> {
     }
 }
 
+/// Most rows read from one table file (events, series): 2·10⁸, about 20 GB of series values; a footer claiming
+/// more is a damaged file (docs/reliability.md, "Other inputs").
+pub const MAX_TABLE_ROWS: i64 = 200_000_000;
+
+/// Rows reserved ahead of reading (the rest grows as values really arrive, so a footer's claim costs nothing).
+const PREALLOCATED_ROWS: usize = 1 << 16;
+
 /// Reads `rows` records of a flat column; the definition levels only when the column is optional.
 fn read_typed<T: DataType>(r: ColumnReader, rows: usize, max_def: i16) -> PqResult<(Vec<T::T>, Vec<i16>)> {
     let mut r = T::get_column_reader(r).ok_or_else(|| "column type mismatch".to_string())?;
-    let mut values = Vec::with_capacity(rows);
+    let mut values = Vec::with_capacity(rows.min(PREALLOCATED_ROWS));
     let mut def = Vec::new();
     let mut got = 0;
     while got < rows {

@@ -197,7 +197,7 @@ impl SeriesFile {
     /// Opens `dir/series.parquet` and reads its footer.
     pub fn open(dir: &Path) -> Result<Self, TablesError> {
         let path = dir.join(SERIES_PARQUET);
-        let file = std::fs::File::open(&path).map_err(io(&path))?;
+        let file = super::tables::open_table(&path)?;
         let meta = pq::metadata(&file).map_err(|e| fmt_err(&path, e))?;
         let table = Table::open(file.try_clone().map_err(io(&path))?, &series_schema().map_err(|e| fmt_err(&path, e))?)
             .map_err(|e| fmt_err(&path, e))?;
@@ -231,7 +231,7 @@ fn need<T>(v: Option<T>, path: &Path, col: &str, row: usize) -> Result<T, Tables
 
 /// Reads every series of `path`, in file order. Columns are copied in runs of one series, not row by row.
 pub fn read_series(path: &Path) -> Result<Vec<EventSeries>, TablesError> {
-    let file = std::fs::File::open(path).map_err(io(path))?;
+    let file = super::tables::open_table(path)?;
     let table = Table::open(file, &series_schema().map_err(|e| fmt_err(path, e))?).map_err(|e| fmt_err(path, e))?;
     let mut out: Vec<EventSeries> = Vec::new();
     let mut row0 = 0usize;

@@ -163,8 +163,21 @@ fn need<T>(v: Option<T>, path: &Path, col: &str, row: usize) -> Result<T, Tables
     v.ok_or_else(|| fmt_err(path, format!("column `{col}`, row {row}: missing value")))
 }
 
+/// Opens a table file after checking that it is a regular file (a FIFO is never opened: it would block; a
+/// directory, device or dangling link is refused with a message naming it).
+pub(crate) fn open_table(path: &Path) -> Result<std::fs::File, TablesError> {
+    crate::log::open_regular(path, "file").map_err(|e| match e {
+        crate::log::LogError::Format { message, .. } => fmt_err(path, message),
+        other => fmt_err(path, other.to_string().trim_start_matches(&format!("{}: ", path.display()))),
+    })
+}
+
+/// Longest line of `onsets.csv` accepted, bytes (a row is about 150 bytes; a file without line breaks must not
+/// grow the record buffer without bound).
+pub const MAX_ONSETS_LINE_BYTES: usize = 1 << 20;
+
 fn read_events(path: &Path) -> Result<Vec<Event>, TablesError> {
-    let file = std::fs::File::open(path).map_err(io(path))?;
+    let file = open_table(path)?;
     let schema = pq::schema(EVENTS_SCHEMA).map_err(|e| fmt_err(path, e))?;
     let table = Table::open(file, &schema).map_err(|e| fmt_err(path, e))?;
     let mut out = Vec::new();
@@ -227,31 +240,78 @@ fn read_event_group(cols: &[Column], path: &Path, out: &mut Vec<Event>) -> Resul
     Ok(())
 }
 
-fn read_onsets(path: &Path) -> Result<Vec<Onset>, TablesError> {
-    let mut rdr = csv::Reader::from_path(path).map_err(|e| fmt_err(path, e))?;
-    let mut out = Vec::new();
-    for (row, rec) in rdr.deserialize::<Onset>().enumerate() {
-        out.push(rec.map_err(|e| fmt_err(path, format!("row {}: {e}", row + 1)))?);
+/// The rows of `onsets.csv` and one message per row that could not be parsed (`row N: why`, row 1 = the first
+/// data row). A header that is not `onsets.csv`'s, an I/O error or a line longer than
+/// [`MAX_ONSETS_LINE_BYTES`] is an error for the whole file.
+fn read_onsets(path: &Path) -> Result<(Vec<Onset>, Vec<String>), TablesError> {
+    // (`Vec<String>`: the reasons, without the file name; see `skipped_rows`.)
+    let file = open_table(path)?;
+    let lines = crate::log::limits::LineLimit::new(std::io::BufReader::new(file), MAX_ONSETS_LINE_BYTES);
+    let mut rdr = csv::Reader::from_reader(lines);
+    let header: Vec<String> = rdr.headers().map_err(|e| fmt_err(path, e))?.iter().map(str::to_string).collect();
+    if let Some(missing) = ONSET_COLUMNS.iter().find(|c| !header.iter().any(|h| h == *c)) {
+        return Err(fmt_err(path, format!("header has no column `{missing}` (columns: {})", ONSET_COLUMNS.join(","))));
     }
-    Ok(out)
+    let (mut out, mut skipped) = (Vec::new(), Vec::new());
+    for (row, rec) in rdr.deserialize::<Onset>().enumerate() {
+        match rec {
+            Ok(o) => out.push(o),
+            // A row the CSV layer cannot deliver (I/O, an over-long line) ends the file: an error.
+            Err(e) if matches!(e.kind(), csv::ErrorKind::Io(_)) => {
+                let why = match e.into_kind() {
+                    csv::ErrorKind::Io(io)
+                        if io.get_ref().is_some_and(|i| i.is::<crate::log::limits::LineTooLong>()) =>
+                    {
+                        format!("row {}: line longer than {MAX_ONSETS_LINE_BYTES} bytes", row + 1)
+                    }
+                    k => format!("row {}: {k:?}", row + 1),
+                };
+                return Err(fmt_err(path, why));
+            }
+            Err(e) => skipped.push(format!("row {}: {e}", row + 1)),
+        }
+    }
+    Ok((out, skipped))
 }
 
-/// Read the event and onset rows `write_tables` wrote (`series` stays empty; see [`SeriesFile`]).
+/// The event and onset rows `write_tables` wrote (`series` stays empty; see [`SeriesFile`]), and one message per
+/// `onsets.csv` row skipped because it could not be parsed (`FILE: row N: why; row skipped …`).
+pub fn read_event_rows_skipping(dir: &Path) -> Result<(EventTables, Vec<String>), TablesError> {
+    let path = dir.join(ONSETS_CSV);
+    let (onsets, bad) = read_onsets(&path)?;
+    let events = read_events(&dir.join(EVENTS_PARQUET))?;
+    Ok((EventTables { events, onsets, series: Vec::new() }, skipped_rows(&path, bad)))
+}
+
+/// The tables `write_tables` wrote (events and series from parquet, onsets from CSV), and one message per
+/// `onsets.csv` row skipped because it could not be parsed.
+pub fn read_tables_skipping(dir: &Path) -> Result<(EventTables, Vec<String>), TablesError> {
+    let (mut t, skipped) = read_event_rows_skipping(dir)?;
+    t.series = read_series(&dir.join(SERIES_PARQUET))?;
+    Ok((t, skipped))
+}
+
+fn skipped_rows(path: &Path, bad: Vec<String>) -> Vec<String> {
+    bad.into_iter()
+        .map(|why| format!("{}: {why}; row skipped (that event's braking onset is not used)", path.display()))
+        .collect()
+}
+
+/// [`read_event_rows_skipping`], with an unparseable `onsets.csv` row an error.
 pub fn read_event_rows(dir: &Path) -> Result<EventTables, TablesError> {
-    Ok(EventTables {
-        events: read_events(&dir.join(EVENTS_PARQUET))?,
-        onsets: read_onsets(&dir.join(ONSETS_CSV))?,
-        series: Vec::new(),
-    })
+    let path = dir.join(ONSETS_CSV);
+    let (onsets, bad) = read_onsets(&path)?;
+    if let Some(first) = bad.into_iter().next() {
+        return Err(fmt_err(&path, first));
+    }
+    Ok(EventTables { events: read_events(&dir.join(EVENTS_PARQUET))?, onsets, series: Vec::new() })
 }
 
-/// Read the tables `write_tables` wrote (events and series from parquet, onsets from CSV).
+/// [`read_tables_skipping`], with an unparseable `onsets.csv` row an error.
 pub fn read_tables(dir: &Path) -> Result<EventTables, TablesError> {
-    Ok(EventTables {
-        events: read_events(&dir.join(EVENTS_PARQUET))?,
-        onsets: read_onsets(&dir.join(ONSETS_CSV))?,
-        series: read_series(&dir.join(SERIES_PARQUET))?,
-    })
+    let mut t = read_event_rows(dir)?;
+    t.series = read_series(&dir.join(SERIES_PARQUET))?;
+    Ok(t)
 }
 
 #[cfg(test)]

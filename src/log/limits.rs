@@ -26,6 +26,9 @@ pub struct IngestLimits {
     pub max_csv_line_bytes: usize,
     /// Deepest folder searched for trips below LOGS (LOGS itself is depth 0).
     pub max_folder_depth: usize,
+    /// Largest input file of `ndrisk import`, bytes (OpenACC, comma2k19 and highD files are read whole into
+    /// memory; CommonRoad XML is streamed but checked too).
+    pub max_import_file_bytes: usize,
 }
 
 impl Default for IngestLimits {
@@ -38,6 +41,7 @@ impl Default for IngestLimits {
             max_targets_per_frame: 256,
             max_csv_line_bytes: 1 << 20,
             max_folder_depth: 32,
+            max_import_file_bytes: 2 << 30,
         }
     }
 }
@@ -56,6 +60,7 @@ impl IngestLimits {
             ("max_targets_per_frame", self.max_targets_per_frame),
             ("max_csv_line_bytes", self.max_csv_line_bytes),
             ("max_folder_depth", self.max_folder_depth),
+            ("max_import_file_bytes", self.max_import_file_bytes),
         ] {
             if !(1..=MAX_LIMIT).contains(&v) {
                 bad(&format!("ingest.limits.{k}"), v.to_string(), format!("must be in [1, {MAX_LIMIT}]"));
@@ -72,6 +77,7 @@ impl IngestLimits {
             "max_samples_per_trip" => self.max_samples_per_trip,
             "max_targets_per_frame" => self.max_targets_per_frame,
             "max_csv_line_bytes" => self.max_csv_line_bytes,
+            "max_import_file_bytes" => self.max_import_file_bytes,
             _ => self.max_folder_depth,
         };
         LogError::Limit { file: file.into(), channel: channel.into(), row, key, value }

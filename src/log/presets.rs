@@ -30,11 +30,25 @@ pub fn preset_text(name: &str) -> Result<&'static str, LogError> {
     })
 }
 
+/// Largest mapping file read, bytes (a mapping is a few kB of TOML).
+pub const MAX_MAPPING_BYTES: u64 = 16 << 20;
+
 /// The bytes of a `--mapping` argument: the preset's text for `preset:NAME`, else the file's bytes.
 pub fn mapping_bytes(path: &std::path::Path) -> Result<Vec<u8>, LogError> {
     match path.to_str().and_then(preset_name) {
         Some(name) => Ok(preset_text(name)?.as_bytes().to_vec()),
-        None => std::fs::read(path).map_err(|e| LogError::io(path.display(), e)),
+        None => {
+            // A regular file (a FIFO is never opened) of at most MAX_MAPPING_BYTES.
+            let f = super::open_regular(path, "file")?;
+            let mut bytes = Vec::new();
+            std::io::Read::read_to_end(&mut std::io::Read::take(f, MAX_MAPPING_BYTES + 1), &mut bytes)
+                .map_err(|e| LogError::io(path.display(), e))?;
+            if bytes.len() as u64 > MAX_MAPPING_BYTES {
+                let message = format!("larger than {MAX_MAPPING_BYTES} bytes: not a mapping file");
+                return Err(LogError::Format { file: path.display().to_string(), channel: "file".into(), message });
+            }
+            Ok(bytes)
+        }
     }
 }
 

@@ -618,3 +618,105 @@ fn damaged_event_tables_and_calibration_are_clear_errors_naming_the_file() {
         assert!(!d.path().join(f).exists(), "{f} published");
     }
 }
+
+#[test]
+fn an_unparseable_onsets_row_is_skipped_naming_file_and_row_and_the_others_are_used() {
+    let d = tempfile::tempdir().unwrap();
+    let (tables, ev) = fixture_events(d.path());
+    assert!(tables.onsets.len() >= 4, "fixture has {} onsets", tables.onsets.len());
+    let clean = run(&["calibrate", &s(&ev), "--out", &s(&d.path().join("clean.toml"))]);
+    assert!(matches!(clean.code, Some(0 | 3)), "{}", clean.stderr);
+    // Hand-edited onsets.csv: row 2 gets a speed that is not a number, row 3 one field too few.
+    let text = std::fs::read_to_string(ev.join("onsets.csv")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let mut f: Vec<String> = lines[2].split(',').map(str::to_string).collect();
+    f[4] = "fast".into();
+    lines[2] = f.join(",");
+    let cut = lines[3].rfind(',').unwrap();
+    lines[3].truncate(cut);
+    std::fs::write(ev.join("onsets.csv"), lines.join("\n") + "\n").unwrap();
+    let cal = d.path().join("cal.toml");
+    let r = run(&["calibrate", &s(&ev), "--out", &s(&cal)]);
+    r.expect(3, &["events/onsets.csv: row 2: ", "events/onsets.csv: row 3: ", "row skipped"]);
+    let used = |p: &Path| -> u64 {
+        let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+        v["counts"]["used"].as_u64().unwrap()
+    };
+    assert_eq!(used(&d.path().join("cal.report.json")) + 2, used(&d.path().join("clean.report.json")));
+    // roc and replay go on with the same warning; --strict turns it into an error, nothing written.
+    let roc = d.path().join("roc");
+    run(&["roc", &s(&ev), "--out", &s(&roc)]).expect(3, &["events/onsets.csv: row 2: "]);
+    assert!(roc.join("roc.csv").is_file());
+    let paper = s(&repo().join("fixtures/calibration/paper.toml"));
+    let rep = d.path().join("replay");
+    run(&["replay", &s(&ev), "--calibration", &paper, "--out", &s(&rep)]).expect(3, &["events/onsets.csv: row 3: "]);
+    assert!(rep.join("replay.csv").is_file());
+    let strict = d.path().join("strict.toml");
+    run(&["--strict", "calibrate", &s(&ev), "--out", &s(&strict)]).expect(1, &["--strict: ", "onsets.csv: row 2"]);
+    assert!(!strict.exists());
+    // merge copies rows and must not lose one: it refuses tables that differ from their manifest (hand-edited).
+    run(&["merge", &s(&ev), "--out", &s(&d.path().join("merged"))]).expect(1, &["do not match its manifest.json"]);
+}
+
+#[cfg(unix)]
+#[test]
+fn event_tables_calibration_labels_and_mapping_that_are_not_regular_files_are_refused_without_hanging() {
+    let d = tempfile::tempdir().unwrap();
+    let (_, ev) = fixture_events(d.path());
+    let fifo = |p: &Path| {
+        let _ = std::fs::remove_file(p);
+        let ok = Command::new("mkfifo").arg(p).status().unwrap().success();
+        assert!(ok, "mkfifo {}", p.display());
+    };
+    let out = s(&d.path().join("out"));
+    // A FIFO where events.parquet and series.parquet should be, a directory where onsets.csv should be.
+    for (name, kind) in [("events.parquet", "FIFO"), ("series.parquet", "FIFO"), ("onsets.csv", "directory")] {
+        let dir = d.path().join(format!("bad-{name}"));
+        std::fs::create_dir_all(&dir).unwrap();
+        for e in std::fs::read_dir(&ev).unwrap().flatten() {
+            std::fs::copy(e.path(), dir.join(e.file_name())).unwrap();
+        }
+        let p = dir.join(name);
+        std::fs::remove_file(&p).unwrap();
+        if kind == "FIFO" {
+            fifo(&p)
+        } else {
+            std::fs::create_dir(&p).unwrap()
+        }
+        let msg = format!("bad-{name}/{name}: is a");
+        run(&["calibrate", &s(&dir), "--out", &s(&d.path().join("c.toml"))]).expect(1, &[&msg, "not a regular file"]);
+        run(&["roc", &s(&dir), "--out", &out]).expect(1, &[&msg]);
+    }
+    // A FIFO as the calibration, the labels file and the mapping.
+    let f = d.path().join("pipe");
+    fifo(&f);
+    run(&["replay", &s(&ev), "--calibration", &s(&f), "--out", &out]).expect(1, &["pipe", "not a regular file"]);
+    let logs = repo().join("fixtures/synth/csv");
+    let ex = s(&d.path().join("ex"));
+    run(&["extract", &s(&logs), "--labels", &s(&f), "--out", &ex]).expect(1, &["labels file", "pipe", "FIFO"]);
+    run(&["validate", &s(&logs), "--mapping", &s(&f)]).expect(1, &["pipe", "FIFO"]);
+    for f in ["ex/events.parquet", "out/roc.csv", "out/replay.csv", "c.toml"] {
+        assert!(!d.path().join(f).exists(), "{f} published");
+    }
+}
+
+#[test]
+fn an_import_file_above_max_import_file_bytes_is_skipped_naming_file_and_key_and_the_other_is_imported() {
+    let d = tempfile::tempdir().unwrap();
+    let input = d.path().join("openacc");
+    std::fs::create_dir_all(&input).unwrap();
+    let excerpt = repo().join("fixtures/real/openacc/short_setting__dynamic_part1_t315-350.csv");
+    std::fs::copy(&excerpt, input.join("good.csv")).unwrap();
+    let len = std::fs::metadata(&excerpt).unwrap().len();
+    // The big file: the excerpt with padding comment lines after it, beyond the limit set just above the excerpt.
+    let mut big = std::fs::read(&excerpt).unwrap();
+    big.extend(std::iter::repeat_n(b'\n', 4096));
+    std::fs::write(input.join("big.csv"), &big).unwrap();
+    let cfg = config(d.path(), &format!("[ingest.limits]\nmax_import_file_bytes = {}\n", len + 100));
+    let out = d.path().join("logs");
+    let r = run(&["--config", &cfg, "import", "openacc", &s(&input), "--out", &s(&out)]);
+    r.expect(3, &["big.csv: file: exceeds the limit [ingest.limits] max_import_file_bytes", "(1 warning(s))"]);
+    assert!(!r.stderr.contains("good.csv"), "{}", r.stderr);
+    let trips = std::fs::read_dir(out.join("good")).map(|d| d.count()).unwrap_or(0);
+    assert!(trips > 0 && !out.join("big").exists(), "good.csv imported, big.csv not");
+}

@@ -201,6 +201,9 @@ pub struct Calibration {
     pub fit: Option<Fits>,
 }
 
+/// Largest calibration file read, bytes (the file holds about 60 numbers; 1 MiB leaves room for comments).
+pub const MAX_FILE_BYTES: u64 = 1 << 20;
+
 impl Calibration {
     /// The paper's published values (eqs. 3–10, Table 1). Fit rows carry only what Table 1 states
     /// (n = 75, t, DW); the slope of TM is not published, so the TM fit's slope/intercept are NaN-free zeros
@@ -259,10 +262,21 @@ impl Calibration {
         Ok(cal)
     }
 
-    /// Reads and checks a calibration file.
+    /// Reads and checks a calibration file: a regular file (a FIFO is never opened, it would block) of at most
+    /// [`MAX_FILE_BYTES`].
     pub fn load(path: &Path) -> Result<Self, CalibrationError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|source| CalibrationError::Io { path: path.display().to_string(), source })?;
+        let io = |source| CalibrationError::Io { path: path.display().to_string(), source };
+        let meta = std::fs::metadata(path).map_err(io)?;
+        if !meta.is_file() {
+            return Err(io(std::io::Error::other("not a regular file (a directory, FIFO or device)")));
+        }
+        if meta.len() > MAX_FILE_BYTES {
+            let why = format!("{} bytes, more than a calibration file can hold ({MAX_FILE_BYTES})", meta.len());
+            return Err(io(std::io::Error::other(why)));
+        }
+        let mut text = String::new();
+        let file = std::fs::File::open(path).map_err(io)?;
+        std::io::Read::read_to_string(&mut std::io::Read::take(file, MAX_FILE_BYTES), &mut text).map_err(io)?;
         Self::from_toml_str(&text, &path.display().to_string())
     }
 

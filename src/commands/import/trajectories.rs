@@ -25,7 +25,7 @@ pub fn import_commonroad(ctx: &Ctx, input: &Path) -> anyhow::Result<Imported> {
         .par_iter()
         .map(|p| {
             let name = p.display().to_string();
-            let f = crate::log::open_regular(p, "file")?;
+            let f = super::open_input(p, &ctx.config.ingest.limits)?;
             let r = commonroad::import_commonroad(std::io::BufReader::new(f), &name, settings)
                 .with_context(|| format!("cannot import {name} as a CommonRoad scenario"));
             bar.inc(1);
@@ -80,7 +80,8 @@ pub fn import_highd(ctx: &Ctx, input: &Path) -> anyhow::Result<Imported> {
     let results: Vec<anyhow::Result<highd::HighdImport>> = jobs
         .par_iter()
         .map(|(prefix, [t, m, r])| {
-            let (tt, mt, rt) = (read(t)?, read(m)?, read(r)?);
+            let lim = &ctx.config.ingest.limits;
+            let (tt, mt, rt) = (read(t, lim)?, read(m, lim)?, read(r, lim)?);
             let (tn, mn, rn) = (t.display().to_string(), m.display().to_string(), r.display().to_string());
             let f =
                 highd::HighdFiles { prefix, tracks: (&tn, &tt), tracks_meta: (&mn, &mt), recording_meta: (&rn, &rt) };
