@@ -95,32 +95,71 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
 
 pub(crate) type Imported = (Vec<Trip>, Vec<String>, usize);
 
-/// Files under `root` (or `root` itself) whose name satisfies `keep`, sorted.
-pub(crate) fn files(root: &Path, keep: &dyn Fn(&str) -> bool, max_depth: usize) -> anyhow::Result<Vec<PathBuf>> {
+/// Files under `root` (or `root` itself) whose name satisfies `keep`, sorted, and one warning per path passed
+/// over: a second path to a folder or file already found (a symbolic link, or a loop), a folder deeper than
+/// `max_depth` (as `extract`'s discovery reports them).
+pub(crate) fn files(
+    root: &Path,
+    keep: &dyn Fn(&str) -> bool,
+    max_depth: usize,
+) -> anyhow::Result<(Vec<PathBuf>, Vec<String>)> {
     if root.is_file() {
-        return Ok(vec![root.to_path_buf()]);
+        return Ok((vec![root.to_path_buf()], Vec::new()));
     }
     // Links are followed, but each folder and file is taken once by canonical path (a symlink loop ends).
-    let mut seen = std::collections::HashSet::new();
-    let mut out = Vec::new();
+    let mut seen: std::collections::HashMap<PathBuf, PathBuf> = std::collections::HashMap::new();
+    let (mut out, mut notes) = (Vec::new(), Vec::new());
     let mut stack = vec![(root.to_path_buf(), 0usize)];
+    let mut first_time = |path: &Path, notes: &mut Vec<String>, what: &str| match std::fs::canonicalize(path) {
+        Ok(c) => match seen.get(&c) {
+            Some(first) => {
+                notes.push(format!(
+                    "{}: same {what} as {} (symbolic link or loop); not read twice",
+                    path.display(),
+                    first.display()
+                ));
+                false
+            }
+            None => {
+                seen.insert(c, path.to_path_buf());
+                true
+            }
+        },
+        Err(_) => true, // the reader names what is wrong with it
+    };
     while let Some((dir, depth)) = stack.pop() {
-        if !std::fs::canonicalize(&dir).is_ok_and(|c| seen.insert(c)) || depth > max_depth {
+        if depth > max_depth {
+            notes.push(format!(
+                "{}: deeper than [ingest.limits] max_folder_depth = {max_depth} below {}; not searched",
+                dir.display(),
+                root.display()
+            ));
             continue;
         }
+        if !first_time(&dir, &mut notes, "folder") {
+            continue;
+        }
+        let mut entries = Vec::new();
         for entry in std::fs::read_dir(&dir).with_context(|| format!("cannot list {}", dir.display()))? {
-            let path = entry.with_context(|| format!("cannot list {}", dir.display()))?.path();
+            entries.push(entry.with_context(|| format!("cannot list {}", dir.display()))?.path());
+        }
+        entries.sort(); // the first path to a file or folder is the same on every run
+        for path in entries.into_iter().rev() {
             if path.is_dir() {
                 stack.push((path, depth + 1));
-            } else if path.file_name().and_then(|n| n.to_str()).is_some_and(keep)
-                && std::fs::canonicalize(&path).map_or(true, |c| seen.insert(c))
-            {
+            } else if path.file_name().and_then(|n| n.to_str()).is_some_and(keep) {
                 out.push(path);
             }
         }
     }
     out.sort();
-    Ok(out)
+    let mut kept = Vec::with_capacity(out.len());
+    for p in out {
+        if first_time(&p, &mut notes, "file") {
+            kept.push(p);
+        }
+    }
+    Ok((kept, notes))
 }
 
 /// Opens an input file after checking that it is a regular file (a FIFO, device or directory is refused before
@@ -147,7 +186,8 @@ pub(crate) fn read(path: &Path, limits: &crate::log::IngestLimits) -> anyhow::Re
 /// Import every OpenACC file; a file that is not OpenACC is skipped with a warning (an error for a single file).
 fn import_openacc(ctx: &Ctx, input: &Path) -> anyhow::Result<Imported> {
     let settings = &ctx.config.import.openacc;
-    let paths = files(input, &|n| n.to_ascii_lowercase().ends_with(".csv"), ctx.config.ingest.limits.max_folder_depth)?;
+    let (paths, walk_notes) =
+        files(input, &|n| n.to_ascii_lowercase().ends_with(".csv"), ctx.config.ingest.limits.max_folder_depth)?;
     let single = input.is_file();
     let bar = crate::progress::bar(paths.len() as u64, "read");
     let results: Vec<anyhow::Result<openacc::OpenaccImport>> = paths
@@ -162,7 +202,7 @@ fn import_openacc(ctx: &Ctx, input: &Path) -> anyhow::Result<Imported> {
         .collect();
     bar.finish_and_clear();
     let mut trips = Vec::new();
-    let mut warnings = Vec::new();
+    let mut warnings = walk_notes;
     let mut seen = BTreeMap::new();
     for (p, r) in paths.iter().zip(results) {
         let imp = match r {

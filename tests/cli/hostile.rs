@@ -463,8 +463,8 @@ fn import_input_folder_with_a_symlink_loop_ends() {
     std::os::unix::fs::symlink(&input, input.join("sub/loop")).unwrap();
     std::os::unix::fs::symlink(input.join("sub/good.csv"), input.join("again.csv")).unwrap();
     let r = run(&["import", "openacc", &s(&input), "--out", &s(&d.path().join("logs"))]);
-    assert!(r.code == Some(0) || r.code == Some(3), "{}", r.stderr);
-    r.expect(r.code.unwrap_or(1), &[]); // no panic
+    // Each repeat is reported by path (the loop and the second link to good.csv), the file imported once.
+    r.expect(3, &["sub/loop: same folder as ", "(symbolic link or loop); not read twice", "same file as "]);
     assert!(!r.stderr.contains("collide"), "the linked file must be imported once:\n{}", r.stderr);
 }
 

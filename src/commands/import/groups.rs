@@ -44,7 +44,7 @@ pub(super) fn file_groups(
         .into());
     }
     let only = only.flatten();
-    let paths = files(root, &|n| prefix_of(n).is_some(), max_depth)?;
+    let (paths, walk_notes) = files(root, &|n| prefix_of(n).is_some(), max_depth)?;
     let mut groups: BTreeSet<(PathBuf, String)> = BTreeSet::new();
     for p in &paths {
         if let Some(prefix) = prefix_of(&name_of(p))
@@ -53,7 +53,7 @@ pub(super) fn file_groups(
             groups.insert((p.parent().map(Path::to_path_buf).unwrap_or_default(), prefix.to_string()));
         }
     }
-    let mut warnings = Vec::new();
+    let mut warnings = walk_notes;
     let mut complete = Vec::new();
     let mut seen: BTreeMap<String, PathBuf> = BTreeMap::new();
     for (folder, prefix) in groups {

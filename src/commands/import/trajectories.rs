@@ -15,7 +15,8 @@ use std::path::{Path, PathBuf};
 /// (an error when it was given alone).
 pub fn import_commonroad(ctx: &Ctx, input: &Path) -> anyhow::Result<Imported> {
     let settings = &ctx.config.import.commonroad;
-    let paths = files(input, &|n| n.to_ascii_lowercase().ends_with(".xml"), ctx.config.ingest.limits.max_folder_depth)?;
+    let (paths, walk_notes) =
+        files(input, &|n| n.to_ascii_lowercase().ends_with(".xml"), ctx.config.ingest.limits.max_folder_depth)?;
     if paths.is_empty() {
         return Err(UsageError(format!("{}: no .xml file found", input.display())).into());
     }
@@ -33,7 +34,7 @@ pub fn import_commonroad(ctx: &Ctx, input: &Path) -> anyhow::Result<Imported> {
         })
         .collect();
     bar.finish_and_clear();
-    let (mut trips, mut warnings) = (Vec::new(), Vec::new());
+    let (mut trips, mut warnings) = (Vec::new(), walk_notes);
     let mut seen: BTreeMap<String, PathBuf> = BTreeMap::new();
     for (p, r) in paths.iter().zip(results) {
         let imp = match r {
