@@ -15,7 +15,7 @@ shift || true
 repo=$(cd "$(dirname "$0")/.." && pwd)
 cd "$repo"
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(csv_trip mcap_trip mapping config import_openacc import_comma2k19)
+[ ${#targets[@]} -gt 0 ] || targets=(csv_trip mcap_trip mapping config import_openacc import_comma2k19 import_commonroad import_highd)
 command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --locked
 corpus=target/fuzz-corpus
 seed() { # TARGET FILE...
@@ -25,7 +25,7 @@ seed() { # TARGET FILE...
     for f in "$@"; do cp "$f" "$corpus/$t/seed-$(basename "$(dirname "$f")")-$(basename "$f")"; done
 }
 head_lines() { head -n 40 "$1"; }
-mkdir -p "$corpus/csv_trip" "$corpus/import_openacc" "$corpus/import_comma2k19"
+mkdir -p "$corpus/csv_trip" "$corpus/import_openacc" "$corpus/import_comma2k19" "$corpus/import_commonroad" "$corpus/import_highd"
 i=0
 for d in fixtures/synth/csv/* fixtures/foreign/csv/*; do
     [ -f "$d/ego.csv" ] || continue
@@ -39,11 +39,18 @@ seed config fixtures/synth.toml fixtures/synth/synth_settings.toml
 for f in fixtures/real/openacc/*.csv; do head -n 60 "$f" >"$corpus/import_openacc/seed-$(basename "$f")"; done
 { head -n 60 fixtures/real/comma2k19/*_ego_can.csv; printf '\0'; head -n 60 fixtures/real/comma2k19/*_radar_tracks.csv; } \
     >"$corpus/import_comma2k19/seed-1"
+# CommonRoad: the whole synthetic scenario (its lanelet network comes first) and its first 64 KiB.
+cp fixtures/commonroad/*.xml "$corpus/import_commonroad/"
+for f in fixtures/commonroad/*.xml; do head -c 65536 "$f" >"$corpus/import_commonroad/seed-head-$(basename "$f")"; done
+{ head -n 120 fixtures/highd/01_tracks.csv; printf '\0'; cat fixtures/highd/01_tracksMeta.csv; printf '\0'
+  cat fixtures/highd/01_recordingMeta.csv; } >"$corpus/import_highd/seed-1"
 
 run() {
     local t=$1
     echo "== $t: ${secs} s, corpus $(ls "$corpus/$t" | wc -l) files"
-    cargo +nightly fuzz run "$t" "$corpus/$t" -- -max_total_time="$secs" -max_len=65536 -rss_limit_mb=2048 \
+    local max_len=65536
+    [ "$t" = import_commonroad ] && max_len=524288 # a scenario is a few hundred kB of XML
+    cargo +nightly fuzz run "$t" "$corpus/$t" -- -max_total_time="$secs" -max_len="$max_len" -rss_limit_mb=2048 \
         -timeout=10 -print_final_stats=1 2>&1 | tee "target/fuzz-$t.log" | grep -E "^(Done|stat::|==|SUMMARY|.*panicked)" || true
     if grep -q "SUMMARY\|panicked\|deadly signal" "target/fuzz-$t.log"; then
         echo "CRASH in $t: see target/fuzz-$t.log and fuzz/artifacts/$t/" >&2
