@@ -161,25 +161,53 @@ impl<'m> Builder<'m> {
     /// Appends one JSON row (`cells` indexed by canonical column; `Absent` where the message lacks the field).
     pub fn push_cells(&mut self, cells: &mut [Cell], row: usize) -> Result<(), LogError> {
         for (i, slot) in cells.iter_mut().enumerate().take(self.cols.len()) {
-            let cell = std::mem::take(slot);
-            let kind = self.ch.columns()[i].kind;
-            if self.cols[i].is_none() {
-                if matches!(cell, Cell::Absent) {
-                    continue;
-                }
-                if self.rows > 0 && kind != Kind::F64 {
-                    return Err(self.bad_value(i, 1, "<absent>", expected(kind)));
-                }
-                let mut data = ColData::new(kind, self.rows + 1);
-                if let ColData::F64(v) = &mut data {
-                    v.resize(self.rows, f64::NAN);
-                }
-                self.cols[i] = Some(data);
-            }
-            self.push_cell(i, cell, row)?;
+            self.push_one(i, std::mem::take(slot), row)?;
         }
-        self.rows += 1;
+        self.end_row();
         Ok(())
+    }
+
+    /// Cell `i` of the row being appended, by [`Self::push_cells`]' rules (a column absent so far is declared by
+    /// its first cell, an `f64` one back-filled with NaN); the caller gives every column `0..cols.len()` in
+    /// order, then calls [`Self::end_row`]. A decode plan's rows go straight to the columns this way.
+    #[inline]
+    pub fn push_one(&mut self, i: usize, cell: Cell, row: usize) -> Result<(), LogError> {
+        // The common case first: a number (or a missing value) into a declared `f64` column.
+        if let Some(Some(ColData::F64(v))) = self.cols.get_mut(i) {
+            let x = match cell {
+                Cell::F(x) => x,
+                Cell::Absent | Cell::Null => f64::NAN,
+                _ => return self.push_declared(i, cell, row),
+            };
+            v.push(x);
+            return Ok(());
+        }
+        self.push_declared(i, cell, row)
+    }
+
+    /// [`Self::push_one`] past its fast case.
+    fn push_declared(&mut self, i: usize, cell: Cell, row: usize) -> Result<(), LogError> {
+        let kind = self.ch.columns()[i].kind;
+        if self.cols[i].is_none() {
+            if matches!(cell, Cell::Absent) {
+                return Ok(());
+            }
+            if self.rows > 0 && kind != Kind::F64 {
+                return Err(self.bad_value(i, 1, "<absent>", expected(kind)));
+            }
+            let mut data = ColData::new(kind, self.rows + 1);
+            if let ColData::F64(v) = &mut data {
+                v.resize(self.rows, f64::NAN);
+            }
+            self.cols[i] = Some(data);
+        }
+        self.push_cell(i, cell, row)
+    }
+
+    /// Ends the row [`Self::push_one`] appended.
+    #[inline]
+    pub fn end_row(&mut self) {
+        self.rows += 1;
     }
 
     fn push_cell(&mut self, i: usize, cell: Cell, row: usize) -> Result<(), LogError> {

@@ -27,8 +27,8 @@ impl<'a> Scan<'a> {
         let b: &'a [u8] = self.b;
         let rest = b.get(start..)?;
         // A control character (< 0x20) is invalid JSON, an escape is left to serde_json: both fall back.
-        let len = rest.iter().position(|&c| c == b'"' || c == b'\\' || c < 0x20)?;
-        if rest[len] != b'"' {
+        let len = string_run(rest);
+        if rest.get(len) != Some(&b'"') {
             return None;
         }
         self.i = start + len + 1;
@@ -39,9 +39,7 @@ impl<'a> Scan<'a> {
     fn number(&mut self) -> Option<bool> {
         let digits = |s: &mut Self| {
             let from = s.i;
-            while s.peek().is_some_and(|c| c.is_ascii_digit()) {
-                s.i += 1;
-            }
+            s.i += digit_run(&s.b[s.i.min(s.b.len())..]);
             (s.i > from).then_some(())
         };
         let _ = self.eat(b'-');
@@ -106,8 +104,56 @@ impl<'a> Scan<'a> {
     }
 }
 
-fn slot(names: &[(String, usize)], key: &[u8]) -> Option<usize> {
-    names.iter().find(|(n, _)| n.as_bytes() == key).map(|(_, i)| *i)
+/// The column of `key`: `names` holds each name once, so the search may start at `hint` (the name after the
+/// last key matched: messages list their fields in the same order) and wrap around; `hint` moves past a match.
+/// The number of ASCII digits `b` starts with, eight bytes at a time: a byte `c` is a digit when both
+/// `c & 0xf0` and `(c + 6) & 0xf0` are `0x30`; a carry out of `c + 6` (only for `c >= 0xfa`, not a digit) can
+/// only spoil the bytes after it, and the run ends at the first byte that is not a digit.
+fn digit_run(b: &[u8]) -> usize {
+    const HI: u64 = 0xf0f0_f0f0_f0f0_f0f0;
+    const ZEROS: u64 = 0x3030_3030_3030_3030;
+    const SIX: u64 = 0x0606_0606_0606_0606;
+    let mut n = 0;
+    while let Some(chunk) = b.get(n..n + 8).and_then(|c| <[u8; 8]>::try_from(c).ok()) {
+        let x = u64::from_le_bytes(chunk);
+        let not_digit = ((x & HI) ^ ZEROS) | ((x.wrapping_add(SIX) & HI) ^ ZEROS);
+        if not_digit != 0 {
+            return n + (not_digit.trailing_zeros() / 8) as usize;
+        }
+        n += 8;
+    }
+    n + b[n..].iter().take_while(|c| c.is_ascii_digit()).count()
+}
+
+/// The number of bytes `b` starts with that are neither `"`, `\\` nor a control character (< 0x20), eight
+/// at a time: the classic "has a zero byte" test (`(v - 0x01…) & !v & 0x80…`) of `x ^ '"'`, of `x ^ '\\'`,
+/// and `(x - 0x20…) & !x & 0x80…` for the bytes below 0x20; a borrow can only mark bytes after a true mark,
+/// so the lowest mark is the first such byte.
+fn string_run(b: &[u8]) -> usize {
+    const ONES: u64 = 0x0101_0101_0101_0101;
+    const HIGH: u64 = 0x8080_8080_8080_8080;
+    let zero = |v: u64| v.wrapping_sub(ONES) & !v & HIGH;
+    let mut n = 0;
+    while let Some(chunk) = b.get(n..n + 8).and_then(|c| <[u8; 8]>::try_from(c).ok()) {
+        let x = u64::from_le_bytes(chunk);
+        let marks = zero(x ^ (ONES * u64::from(b'"')))
+            | zero(x ^ (ONES * u64::from(b'\\')))
+            | (x.wrapping_sub(ONES * 0x20) & !x & HIGH);
+        if marks != 0 {
+            return n + (marks.trailing_zeros() / 8) as usize;
+        }
+        n += 8;
+    }
+    n + b[n..].iter().take_while(|&&c| c != b'"' && c != b'\\' && c >= 0x20).count()
+}
+
+fn slot(names: &[(String, usize)], key: &[u8], hint: &mut usize) -> Option<usize> {
+    let (before, after) = names.split_at((*hint).min(names.len()));
+    let start = before.len();
+    let at = after.iter().position(|(n, _)| n.as_bytes() == key).map(|p| start + p);
+    let at = at.or_else(|| before.iter().position(|(n, _)| n.as_bytes() == key))?;
+    *hint = at + 1;
+    Some(names[at].1)
 }
 
 /// One object into `cells`; with `array`, the objects of that field go to `rows` (`width` cells each).
@@ -125,9 +171,10 @@ fn object(
     if s.eat(b'}').is_some() {
         return Some(false);
     }
+    let mut hint = 0;
     loop {
         let key = s.string()?;
-        let k = slot(names, key);
+        let k = slot(names, key, &mut hint);
         // A key equal to a known name is UTF-8; any other is checked.
         if k.is_none() {
             std::str::from_utf8(key).ok()?;
@@ -165,7 +212,7 @@ fn object(
     }
 }
 
-/// Decodes a whole message; `None` when it is not in the compact form, or has more than `max_rows` targets
+/// Decodes a whole message (`names`: each name once); `None` when it is not in the compact form, or has more than `max_rows` targets
 /// (the caller then uses serde_json, which reports the latter). On `None`, `cells` and `rows` may hold partial
 /// data and must be reset by the caller.
 pub(crate) fn decode(
@@ -207,6 +254,79 @@ mod tests {
         assert_eq!(rows[5], Cell::I(-4));
         assert_eq!(rows[6], Cell::S("Lorry".into()));
         assert_eq!(rows[7], Cell::Null);
+    }
+
+    #[test]
+    fn keys_in_any_order_find_their_column() {
+        let want = [Cell::F(1.5), Cell::U(3), Cell::Class(crate::log::TargetClass::Car), Cell::I(-2)];
+        let keys = [r#""t":1.5"#, r#""id":3"#, r#""class":"car""#, r#""dx":-2"#, r#""zz":0"#];
+        // Every rotation and both directions, the unknown key anywhere.
+        for r in 0..keys.len() {
+            for rev in [false, true] {
+                let mut order: Vec<&str> = keys.iter().cycle().skip(r).take(keys.len()).copied().collect();
+                if rev {
+                    order.reverse();
+                }
+                let msg = format!("{{{}}}", order.join(","));
+                let mut cells = vec![Cell::Absent; 4];
+                assert_eq!(decode(msg.as_bytes(), &names(), &mut cells, None, None, 4, 10), Some(false), "{msg}");
+                assert_eq!(cells, want, "{msg}");
+            }
+        }
+        // A key given twice: the last value.
+        let mut cells = vec![Cell::Absent; 4];
+        assert_eq!(decode(br#"{"dx":1,"t":2,"dx":3}"#, &names(), &mut cells, None, None, 4, 10), Some(false));
+        assert_eq!((&cells[0], &cells[3]), (&Cell::U(2), &Cell::U(3)));
+    }
+
+    #[test]
+    fn digit_runs_eight_at_a_time_equal_byte_by_byte() {
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for _ in 0..100_000 {
+            let len = (next() % 24) as usize;
+            // Mostly digits, sometimes any byte (0xfa..=0xff included: the carry case).
+            let b: Vec<u8> = (0..len)
+                .map(|_| match next() % 8 {
+                    0 => (next() % 256) as u8,
+                    1 => [b'/', b':', b'.', 0xfa, 0xff, 0x39 + 0xc0][(next() % 6) as usize],
+                    _ => b'0' + (next() % 10) as u8,
+                })
+                .collect();
+            let want = b.iter().take_while(|c| c.is_ascii_digit()).count();
+            assert_eq!(digit_run(&b), want, "{b:?}");
+        }
+        for t in ["", "1", "12345678", "123456789", "1234567.", "12345678901234567", "x1"] {
+            assert_eq!(digit_run(t.as_bytes()), t.bytes().take_while(u8::is_ascii_digit).count(), "{t}");
+        }
+    }
+
+    #[test]
+    fn string_runs_eight_at_a_time_equal_byte_by_byte() {
+        let mut state = 0x2545_F491_4F6C_DD1Du64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for _ in 0..100_000 {
+            let len = (next() % 24) as usize;
+            let b: Vec<u8> = (0..len)
+                .map(|_| match next() % 10 {
+                    0 => (next() % 256) as u8,
+                    1 => [b'"', b'\\', 0x00, 0x1f, 0x20, 0x21, 0x5b, 0x5d, 0x80, 0xff][(next() % 10) as usize],
+                    _ => b'a' + (next() % 26) as u8,
+                })
+                .collect();
+            let want = b.iter().position(|&c| c == b'"' || c == b'\\' || c < 0x20).unwrap_or(b.len());
+            assert_eq!(string_run(&b), want, "{b:?}");
+        }
     }
 
     /// Invalid JSON the fast path must not accept (serde_json then rejects it).

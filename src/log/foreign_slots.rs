@@ -2,11 +2,11 @@
 //! a [`Plan`] or an [`AuxSeries`] gets a slot of the channel's [`Want`], and the cells are computed from the
 //! slots exactly as [`Getter::get`], [`Plan::extract`] and [`AuxSeries::push`] compute them from the tree.
 
-use super::{AuxSeries, Getter, Plan, Read, number};
-use crate::log::columns::Cell;
-use crate::log::decode::Value;
+use super::{AuxSeries, Getter, Plan, Read};
+use crate::log::columns::{Builder, Cell};
 use crate::log::decode::cdr::MAX_KEPT;
-use crate::log::decode::slots::{Rows, Slot, Want};
+use crate::log::decode::slots::{Rows, Scalar, Slot, Want, text};
+use crate::log::error::LogError;
 
 /// The slots of a stamp path: the path, then its `sec`, `seconds`, `nanosec` and `nanos` fields.
 #[derive(Debug, Clone)]
@@ -21,9 +21,9 @@ impl Stamp {
     /// [`Value::seconds`] of the value at the path (`None` when missing or not a stamp / number).
     fn seconds(&self, s: &[Slot]) -> Option<f64> {
         let num = |v: &Slot| match v.scalar()? {
-            Value::I(x) => Some(*x as f64),
-            Value::U(x) => Some(*x as f64),
-            Value::F(x) => Some(*x),
+            Scalar::I(x) => Some(x as f64),
+            Scalar::U(x) => Some(x as f64),
+            Scalar::F(x) => Some(x),
             _ => None,
         };
         let either = |a: usize, b: usize| if s[a] == Slot::Missing { &s[b] } else { &s[a] };
@@ -39,14 +39,24 @@ impl Stamp {
     }
 }
 
-/// The cell a tree lookup gives for the value at a slot (`None`: the path is missing).
-fn cell_of(s: &Slot) -> Option<Cell> {
-    match s {
-        Slot::Missing => None,
-        Slot::Obj => Some(Cell::Absent),
-        Slot::Arr { n, .. } if *n <= MAX_KEPT => Some(Cell::Absent),
-        s => Some(s.scalar().map_or(Cell::Absent, Value::to_cell)),
-    }
+/// The cell a tree lookup gives for the value at a slot (`None`: the path is missing), as `Value::to_cell`;
+/// `strs`: the message's strings.
+fn cell_of(s: &Slot, strs: &[String]) -> Option<Cell> {
+    Some(match s {
+        Slot::Missing => return None,
+        Slot::V(Scalar::F(x)) => Cell::F(*x),
+        Slot::V(Scalar::I(x)) => Cell::I(*x),
+        Slot::V(Scalar::U(x)) => Cell::U(*x),
+        Slot::V(Scalar::Bool(b)) => Cell::B(*b),
+        Slot::V(Scalar::Null) => Cell::Null,
+        Slot::S(i) => {
+            let t = text(strs, *i);
+            crate::log::columns::class_fast(t).map_or_else(|| Cell::S(t.to_string()), Cell::Class)
+        }
+        Slot::Obj => Cell::Absent,
+        Slot::Arr { n, .. } if *n <= MAX_KEPT => Cell::Absent,
+        Slot::Arr { .. } => Cell::Null,
+    })
 }
 
 impl Getter {
@@ -55,17 +65,17 @@ impl Getter {
         self.paths().into_iter().map(|p| scope.add(p)).collect()
     }
 
-    /// [`Getter::get`] over slots: `ids` are the slots of [`Getter::paths`] in `s`.
-    fn get_slots(&self, ids: &[usize], s: &[Slot]) -> Cell {
+    /// [`Getter::get`] over slots: `ids` are the slots of [`Getter::paths`] in `s`, `strs` the message's strings.
+    fn get_slots(&self, ids: &[usize], s: &[Slot], strs: &[String]) -> Cell {
         let at = |i: usize| ids.get(i).map_or(&Slot::Missing, |&k| &s[k]);
-        let num = |v: &Slot| v.scalar().and_then(number);
+        let num = |v: &Slot| v.scalar().and_then(Scalar::number);
         if let (Read::Path(_), false, None, None) = (&self.read, self.id, self.offset, self.above) {
-            return cell_of(at(0)).unwrap_or(Cell::Absent);
+            return cell_of(at(0), strs).unwrap_or(Cell::Absent);
         }
         let cell = match &self.read {
             Read::Path(_) => match at(0) {
                 a @ Slot::Arr { n, .. } if *n <= MAX_KEPT && self.id => a.bytes_id().map_or(Cell::Absent, Cell::I),
-                a => cell_of(a).unwrap_or(Cell::Absent),
+                a => cell_of(a, strs).unwrap_or(Cell::Absent),
             },
             Read::Sum(terms) => {
                 let mut acc = 0.0;
@@ -126,7 +136,52 @@ impl PlanSlots {
         Self { cols, time, t }
     }
 
-    /// [`Plan::extract`] over a message decoded into `m`.
+    /// The message's time cell (column 0), as [`Plan::time_cell`].
+    fn time_cell(&self, m: &Rows, log_time: u64) -> Result<Cell, String> {
+        Ok(match &self.time {
+            Some((p, stamp)) => stamp
+                .seconds(&m.root)
+                .map(Cell::F)
+                .ok_or_else(|| format!("time field `{p}` is missing or not a stamp / number of seconds"))?,
+            None => self.t.and_then(|k| cell_of(&m.root[k], &m.strs)).unwrap_or(Cell::F(log_time as f64 / 1e9)),
+        })
+    }
+
+    /// [`Self::extract`] and [`Builder::push_cells`] of its rows in one pass, with no row of cells between
+    /// them: the same cells go to the same columns in the same order, so the columns, and the first error,
+    /// are the same.
+    pub(crate) fn push(&self, m: &Rows, log_time: u64, b: &mut Builder<'_>, max_rows: usize) -> Result<(), PushError> {
+        let t = self.time_cell(m, log_time).map_err(PushError::Message)?;
+        if !m.had_array {
+            let row = b.rows + 1;
+            b.push_one(0, t, row)?;
+            for (i, col) in self.cols.iter().enumerate().skip(1) {
+                let cell = col.as_ref().map_or(Cell::Absent, |(g, ids, _)| g.get_slots(ids, &m.root, &m.strs));
+                b.push_one(i, cell, row)?;
+            }
+            b.end_row();
+            return Ok(());
+        }
+        let n = m.n_objects();
+        if n > max_rows {
+            return Err(PushError::TooManyObjects);
+        }
+        for k in 0..n {
+            let obj = m.object(k);
+            let row = b.rows + 1;
+            // An object's `t` is the frame's (its other columns have no frame value to fill in).
+            b.push_one(0, t.clone(), row)?;
+            for (i, col) in self.cols.iter().enumerate().skip(1) {
+                let cell = col.as_ref().map_or(Cell::Absent, |(g, _, ids)| g.get_slots(ids, obj, &m.strs));
+                b.push_one(i, cell, row)?;
+            }
+            b.end_row();
+        }
+        Ok(())
+    }
+
+    /// [`Plan::extract`] over a message decoded into `m` (tests: the reference of [`Self::push`]).
+    #[cfg(test)]
     pub(crate) fn extract(
         &self,
         m: &Rows,
@@ -135,17 +190,11 @@ impl PlanSlots {
         rows: &mut Vec<Cell>,
         max_rows: usize,
     ) -> Result<bool, Option<String>> {
-        cells[0] = match &self.time {
-            Some((p, stamp)) => stamp
-                .seconds(&m.root)
-                .map(Cell::F)
-                .ok_or_else(|| Some(format!("time field `{p}` is missing or not a stamp / number of seconds")))?,
-            None => self.t.and_then(|k| cell_of(&m.root[k])).unwrap_or(Cell::F(log_time as f64 / 1e9)),
-        };
+        cells[0] = self.time_cell(m, log_time).map_err(Some)?;
         if !m.had_array {
             for (c, col) in cells.iter_mut().zip(&self.cols).skip(1) {
                 if let Some((g, ids, _)) = col {
-                    *c = g.get_slots(ids, &m.root);
+                    *c = g.get_slots(ids, &m.root, &m.strs);
                 }
             }
             return Ok(false);
@@ -161,11 +210,28 @@ impl PlanSlots {
             rows.resize(start + width, Cell::Absent);
             for (c, col) in rows[start..].iter_mut().zip(&self.cols).skip(1) {
                 if let Some((g, _, ids)) = col {
-                    *c = g.get_slots(ids, obj);
+                    *c = g.get_slots(ids, obj, &m.strs);
                 }
             }
         }
         Ok(true)
+    }
+}
+
+/// Why [`PlanSlots::push`] stopped.
+#[derive(Debug)]
+pub(crate) enum PushError {
+    /// The message's time field (the channel names file, topic and row).
+    Message(String),
+    /// More objects than `max_targets_per_frame`.
+    TooManyObjects,
+    /// A cell the column does not take.
+    Column(LogError),
+}
+
+impl From<LogError> for PushError {
+    fn from(e: LogError) -> Self {
+        Self::Column(e)
     }
 }
 
@@ -192,7 +258,7 @@ impl AuxSeries {
                 .ok_or_else(|| format!("time field `{p}` is missing or not a stamp / number of seconds"))?,
             _ => log_time as f64 / 1e9,
         };
-        let cell = self.field.get_slots(&s.field, &m.root);
+        let cell = self.field.get_slots(&s.field, &m.root, &m.strs);
         self.t.push(t);
         self.v.push(cell);
         Ok(())

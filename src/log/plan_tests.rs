@@ -5,21 +5,27 @@
 #![allow(clippy::unwrap_used)]
 
 use super::mapping::Mapping;
-use super::mcap::{Encoding, McapWriteOptions, PLANNED, read_trip, read_trip_by_tree, write_trip};
+use super::mcap::{CELL_ROWS, Encoding, McapWriteOptions, PLANNED, read_trip, read_trip_by_tree, write_trip};
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// Both readers on one file: the same trip (floats compared by their shortest text, so bit for bit up to NaN
-/// payloads) or the same error text. Returns the messages decoded by a plan and whether the read failed.
+/// The three readers on one file — plans writing straight into the columns, plans through a row of cells
+/// (`CELL_ROWS`), the tree only: the same trip (floats compared by their shortest text, so bit for bit up to
+/// NaN payloads) or the same error text. Returns the messages decoded by a plan and whether the read failed.
 fn same(path: &Path, m: Option<&Mapping>) -> (usize, bool) {
     let before = PLANNED.with(std::cell::Cell::get);
     let planned = read_trip(path, m);
     let used = PLANNED.with(std::cell::Cell::get) - before;
+    CELL_ROWS.with(|c| c.set(true));
+    let by_cells = read_trip(path, m);
+    CELL_ROWS.with(|c| c.set(false));
     let tree = read_trip_by_tree(path, m);
-    match (&planned, &tree) {
-        (Ok(a), Ok(b)) => assert_eq!(format!("{a:?}"), format!("{b:?}"), "{}", path.display()),
-        (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "{}", path.display()),
-        _ => panic!("{}: plan {planned:?} vs tree {tree:?}", path.display()),
+    for (name, other) in [("cells", &by_cells), ("tree", &tree)] {
+        match (&planned, other) {
+            (Ok(a), Ok(b)) => assert_eq!(format!("{a:?}"), format!("{b:?}"), "{} ({name})", path.display()),
+            (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "{} ({name})", path.display()),
+            _ => panic!("{}: plan {planned:?} vs {name} {other:?}", path.display()),
+        }
     }
     (used, planned.is_err())
 }
@@ -118,4 +124,32 @@ fn plans_equal_the_tree_on_mutated_messages() {
         // Both outcomes are exercised: mutations the decoders reject and mutations they read.
         assert!(failed > 0 && failed < 48, "{path}: {failed} of 48 mutated files failed");
     }
+}
+
+/// Mappings whose columns the values do not fit (a flag from a speed, an id from a distance, unmapped integer
+/// class codes, integers and structures into number columns, a path no message has): the direct column
+/// writing gives the same columns or the same error (column, row, value) as the row of cells and the tree.
+#[test]
+fn direct_columns_equal_the_cells_on_ill_fitting_mappings() {
+    let base = std::fs::read_to_string("fixtures/foreign/mapping.toml").unwrap();
+    let variants = [
+        ("[ego.fields]\n", "[ego.fields]\nadas = \"longitudinal_velocity\"\n"),
+        ("[ego.fields]\n", "[ego.fields]\nsteer = \"header.stamp.sec\"\nbrake_pressure = \"header\"\n"),
+        ("[ego.fields]\n", "[ego.fields]\nsteer = \"no.such.field\"\n"),
+        ("[ego.fields]\n", "[ego.fields]\nsteer = \"header.frame_id\"\n"),
+        ("[ego.fields]\n", "[ego.fields]\nadas = { field = \"longitudinal_velocity\", above = 1.0 }\n"),
+        ("id = \"id\"", "id = \"dx\""),
+        ("class = \"classification\"", "class = \"id\""),
+        ("\"7\" = \"pedestrian\"\n", ""),
+        ("dx = \"dx\"", "dx = \"classification\""),
+    ];
+    let mut failed = 0;
+    for (from, to) in variants {
+        assert!(base.contains(from), "{from}");
+        let m = Mapping::from_toml_str(&base.replacen(from, to, 1), "m.toml").unwrap();
+        let (used, err) = same(Path::new("fixtures/foreign/ros2.mcap"), Some(&m));
+        assert!(used > 0, "{to}");
+        failed += usize::from(err);
+    }
+    assert!(failed > 0 && failed < variants.len(), "{failed} of {} failed", variants.len());
 }

@@ -169,7 +169,7 @@ impl<'a> Reader<'a> {
 
     /// Reads one needed primitive into `out` (no intermediate value).
     pub(super) fn prim_into(&mut self, p: Prim, out: &mut super::slots::Slot) -> Result<(), String> {
-        use super::slots::Slot;
+        use super::slots::{Scalar, Slot};
         let n = p.size();
         let start = self.pos.next_multiple_of(n);
         let b = self.b.get(start..start + n).ok_or("message too short")?;
@@ -181,14 +181,14 @@ impl<'a> Reader<'a> {
         }
         let x = u64::from_le_bytes(a);
         *out = Slot::V(match p {
-            Prim::Bool => Value::Bool(x != 0),
-            Prim::U8 | Prim::U16 | Prim::U32 | Prim::U64 => Value::U(x),
-            Prim::I8 => Value::I(i64::from(x as u8 as i8)),
-            Prim::I16 => Value::I(i64::from(x as u16 as i16)),
-            Prim::I32 => Value::I(i64::from(x as u32 as i32)),
-            Prim::I64 => Value::I(x as i64),
-            Prim::F32 => Value::F(f64::from(f32::from_bits(x as u32))),
-            Prim::F64 => Value::F(f64::from_bits(x)),
+            Prim::Bool => Scalar::Bool(x != 0),
+            Prim::U8 | Prim::U16 | Prim::U32 | Prim::U64 => Scalar::U(x),
+            Prim::I8 => Scalar::I(i64::from(x as u8 as i8)),
+            Prim::I16 => Scalar::I(i64::from(x as u16 as i16)),
+            Prim::I32 => Scalar::I(i64::from(x as u32 as i32)),
+            Prim::I64 => Scalar::I(x as i64),
+            Prim::F32 => Scalar::F(f64::from(f32::from_bits(x as u32))),
+            Prim::F64 => Scalar::F(f64::from_bits(x)),
         });
         Ok(())
     }

@@ -210,10 +210,8 @@ impl CdrPlan {
         let mut r = super::cdr::reader(data)?;
         rows.root.clear();
         rows.root.resize(self.n_root, Slot::Missing);
-        rows.elems.clear();
-        rows.width = self.width;
-        rows.had_array = self.has_array;
-        let mut w = Walk { set, r: &mut r, width: self.width };
+        rows.start(self.width, self.has_array);
+        let mut w = Walk { set, r: &mut r, width: self.width, strs: &mut rows.strs };
         w.msg(&self.root, 0, &mut rows.root, Some(&mut rows.elems))
     }
 }
@@ -222,6 +220,8 @@ struct Walk<'s, 'r, 'b> {
     set: &'s MsgSet,
     r: &'r mut Reader<'b>,
     width: usize,
+    /// The strings read into slots.
+    strs: &'r mut Vec<String>,
 }
 
 impl Walk<'_, '_, '_> {
@@ -285,7 +285,7 @@ impl Walk<'_, '_, '_> {
                         // Bytes (a UUID): one read, the same positions and budget as one by one.
                         let b = self.r.bytes_n(n)?;
                         if let Some(s) = leaf {
-                            b.iter().for_each(|&x| out[*s].push_item(&super::Value::U(u64::from(x))));
+                            b.iter().for_each(|&x| out[*s].push_maybe_byte(Some(x)));
                         }
                         continue;
                     }
@@ -333,7 +333,7 @@ impl Walk<'_, '_, '_> {
         };
         match slot {
             Some(s) => {
-                out[*s] = Slot::V(v);
+                out[*s] = Slot::of_value(v, self.strs);
                 Ok(super::Value::Null)
             }
             None => Ok(v),

@@ -6,7 +6,7 @@
 
 use super::proto_plan::ProtoPlan;
 use super::protobuf::{ProtoType, Reading};
-use super::slots::{Rows, Slot, Want};
+use super::slots::{Rows, Scalar, Slot, Want};
 use super::{Need, Value};
 use proptest::prelude::*;
 use prost_reflect::prost::Message;
@@ -89,17 +89,16 @@ fn field(depth: u32) -> BoxedStrategy<Vec<u8>> {
     .boxed()
 }
 
-/// What the tree gives at `path`, as a slot.
-fn tree_slot(v: &Value, path: &str) -> Slot {
-    match v.get(path) {
-        None => Slot::Missing,
-        Some(Value::Obj(_)) => Slot::Obj,
-        Some(Value::Arr(items)) => {
-            let mut s = super::slots::EMPTY_ARR;
-            items.iter().for_each(|x| s.push_item(x));
-            s
-        }
-        Some(x) => Slot::V(x.clone()),
+/// What the tree gives at `path`, as a slot (its strings in `strs`).
+fn tree_slot(v: &Value, path: &str, strs: &mut Vec<String>) -> Slot {
+    v.get(path).map_or(Slot::Missing, |x| Slot::of_value(x.clone(), strs))
+}
+
+/// A slot with its text, comparable across two rows' strings.
+fn seen(s: &Slot, strs: &[String]) -> (Slot, Option<String>) {
+    match s {
+        Slot::S(i) => (Slot::S(0), Some(super::slots::text(strs, *i).to_string())),
+        s => (*s, None),
     }
 }
 
@@ -122,8 +121,10 @@ proptest! {
         let tree = wire.decode(&msg);
         match (&planned, &tree) {
             (Ok(()), Ok(v)) => {
+                let mut strs = Vec::new();
                 for (i, p) in PATHS.iter().enumerate() {
-                    prop_assert_eq!(&rows.root[i], &tree_slot(v, p), "{} in {:?}", p, msg);
+                    let t = tree_slot(v, p, &mut strs);
+                    prop_assert_eq!(seen(&rows.root[i], &rows.strs), seen(&t, &strs), "{} in {:?}", p, msg);
                 }
             }
             // A plan may give up on a message the tree reads (it then goes to the tree), never the reverse.
@@ -157,13 +158,14 @@ fn proto_plan_keeps_protobuf_rules() {
         let h = bytes.iter().fold(super::slots::FNV0, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3));
         Some((h & (i64::MAX as u64)) as i64)
     };
-    assert_eq!(rows.root[0], Slot::V(Value::I(6)));
-    assert_eq!(rows.root[1], Slot::V(Value::F(0.0)));
-    assert_eq!(rows.root[2], Slot::V(Value::I(3)));
+    assert_eq!(rows.root[0], Slot::V(Scalar::I(6)));
+    assert_eq!(rows.root[1], Slot::V(Scalar::F(0.0)));
+    assert_eq!(rows.root[2], Slot::V(Scalar::I(3)));
     assert_eq!(rows.root[3].bytes_id(), fnv(&[7, 8, 9]));
-    assert_eq!(rows.root[4], Slot::V(Value::F(0.0)), "absent double: its default");
+    assert_eq!(rows.root[4], Slot::V(Scalar::F(0.0)), "absent double: its default");
     let v = wire.decode(&msg).unwrap();
+    let mut strs = Vec::new();
     for (i, p) in ["m.k", "m.w", "os.2.k", "c", "a"].iter().enumerate() {
-        assert_eq!(rows.root[i], tree_slot(&v, p), "{p}");
+        assert_eq!(rows.root[i], tree_slot(&v, p, &mut strs), "{p}");
     }
 }

@@ -8,7 +8,7 @@
 use super::Value;
 use super::cdr::MAX_KEPT;
 use super::protowire::{Plan, Wire, bad, packed_wire, scalar};
-use super::slots::{EMPTY_ARR, Rows, Slot, Trie, Want};
+use super::slots::{EMPTY_ARR, NO_TEXT, Rows, Scalar, Slot, Trie, Want};
 use prost_reflect::Kind;
 
 #[derive(Debug, Clone)]
@@ -51,42 +51,39 @@ struct Compile<'a> {
     has_array: bool,
 }
 
-/// A value as its slot.
-fn slot_of(v: &Value) -> Slot {
+/// A field's default as its slot; `None` for a default string that is not empty (such a channel reads through
+/// the tree: a row of slots holds no text of its own).
+fn default_slot(v: &Value) -> Option<Slot> {
     match v {
-        Value::Arr(items) => {
-            let mut s = EMPTY_ARR;
-            items.iter().for_each(|x| s.push_item(x));
-            s
-        }
-        v => Slot::V(v.clone()),
+        Value::Str(s) if s.is_empty() => Some(Slot::S(NO_TEXT)),
+        Value::Str(_) => None,
+        v => Some(Slot::of_value(v.clone(), &mut Vec::new())),
     }
 }
 
 /// A singular scalar straight into its slot: doubles, floats and varints without an intermediate value (the
-/// same wire-type checks and conversions as [`scalar`], which does the other kinds).
-fn scalar_into(kind: &Kind, wire: u64, w: &mut Wire<'_>, out: &mut Slot) -> Result<(), String> {
+/// same wire-type checks and conversions as [`scalar`], which does the other kinds; their strings go to `strs`).
+fn scalar_into(kind: &Kind, wire: u64, w: &mut Wire<'_>, out: &mut Slot, strs: &mut Vec<String>) -> Result<(), String> {
     let v = match (kind, wire) {
         (Kind::Double, 1) => {
             let b = w.bytes(8)?;
             let mut a = [0u8; 8];
             a.copy_from_slice(b);
-            Value::F(f64::from_le_bytes(a))
+            Scalar::F(f64::from_le_bytes(a))
         }
         (Kind::Float, 5) => {
             let b = w.bytes(4)?;
             let mut a = [0u8; 4];
             a.copy_from_slice(b);
-            Value::F(f64::from(f32::from_le_bytes(a)))
+            Scalar::F(f64::from(f32::from_le_bytes(a)))
         }
-        (Kind::Int64, 0) => Value::I(w.varint()? as i64),
-        (Kind::Uint64, 0) => Value::U(w.varint()?),
-        (Kind::Int32 | Kind::Enum(_), 0) => Value::I(i64::from(w.varint()? as i32)),
-        (Kind::Uint32, 0) => Value::U(w.varint()? & 0xffff_ffff),
-        (Kind::Bool, 0) => Value::Bool(w.varint()? != 0),
+        (Kind::Int64, 0) => Scalar::I(w.varint()? as i64),
+        (Kind::Uint64, 0) => Scalar::U(w.varint()?),
+        (Kind::Int32 | Kind::Enum(_), 0) => Scalar::I(i64::from(w.varint()? as i32)),
+        (Kind::Uint32, 0) => Scalar::U(w.varint()? & 0xffff_ffff),
+        (Kind::Bool, 0) => Scalar::Bool(w.varint()? != 0),
         _ => {
-            let v = scalar(kind, wire, w)?;
-            *out = if let Value::Arr(_) = v { slot_of(&v) } else { Slot::V(v) };
+            *out = Slot::of_value(scalar(kind, wire, w)?, strs);
             return Ok(());
         }
     };
@@ -153,7 +150,7 @@ impl Compile<'_> {
             if let Some(s) = leaf {
                 match (f.repeated, is_msg) {
                     (true, _) => resets.push((s, EMPTY_ARR)),
-                    (false, false) => resets.push((s, slot_of(&f.default))),
+                    (false, false) => resets.push((s, default_slot(&f.default).ok_or(())?)),
                     (false, true) => {}
                 }
             }
@@ -175,7 +172,7 @@ impl ProtoPlan {
         let root = c.node(plan, Some(&want.root.trie), array, false).ok()?;
         let init = |n: usize, resets: &[(usize, Slot)]| {
             let mut v = vec![Slot::Missing; n];
-            resets.iter().for_each(|(s, x)| v[*s] = x.clone());
+            resets.iter().for_each(|(s, x)| v[*s] = *x);
             v
         };
         let root_init = init(c.n_root, &root.resets);
@@ -187,14 +184,20 @@ impl ProtoPlan {
     /// Decodes one message into `rows`; any error (or an array past the kept length that a path indexes) is an
     /// `Err`, and the message is then decoded through the tree.
     pub(crate) fn decode(&self, data: &[u8], rows: &mut Rows) -> Result<(), String> {
-        rows.root.clone_from(&self.root_init);
-        rows.elems.clear();
-        rows.width = self.elem_init.len();
-        rows.had_array = self.has_array;
-        self.msg(&self.root, data, &mut rows.root, Some(&mut rows.elems))
+        rows.root.clear();
+        rows.root.extend_from_slice(&self.root_init);
+        rows.start(self.elem_init.len(), self.has_array);
+        self.msg(&self.root, data, &mut rows.root, Some(&mut rows.elems), &mut rows.strs)
     }
 
-    fn msg(&self, node: &PNode, data: &[u8], out: &mut [Slot], mut rows: Option<&mut Vec<Slot>>) -> Result<(), String> {
+    fn msg(
+        &self,
+        node: &PNode,
+        data: &[u8],
+        out: &mut [Slot],
+        mut rows: Option<&mut Vec<Slot>>,
+        strs: &mut Vec<String>,
+    ) -> Result<(), String> {
         let mut w = Wire { b: data, i: 0 };
         // Singular message fields seen in this message: given again, one starts from its defaults (the
         // message's own start set every slot below to its default already).
@@ -216,7 +219,7 @@ impl ProtoPlan {
                 if k < 64 {
                     seen |= 1 << k;
                 }
-                self.message_field(f, sub, bytes, out, rows.as_deref_mut(), again)?;
+                self.message_field(f, sub, bytes, (out, rows.as_deref_mut(), strs), again)?;
             } else if f.repeated && wire == 2 && !matches!(f.kind, Kind::String | Kind::Bytes) {
                 let mut p = Wire { b: w.len_delimited()?, i: 0 };
                 let wire_of = packed_wire(&f.kind);
@@ -227,12 +230,12 @@ impl ProtoPlan {
                     }
                 }
             } else if let (Some(s), false) = (f.leaf, f.repeated) {
-                scalar_into(&f.kind, wire, &mut w, &mut out[s])?;
+                scalar_into(&f.kind, wire, &mut w, &mut out[s], strs)?;
             } else {
                 let v = scalar(&f.kind, wire, &mut w)?;
                 match (f.leaf, f.repeated) {
                     (Some(s), true) => out[s].push_item(&v),
-                    (Some(s), false) => out[s] = if let Value::Arr(_) = v { slot_of(&v) } else { Slot::V(v) },
+                    (Some(s), false) => out[s] = Slot::of_value(v, strs),
                     (None, _) => {}
                 }
             }
@@ -240,15 +243,16 @@ impl ProtoPlan {
         Ok(())
     }
 
+    /// A message field: `to` holds the slots, the object rows (message scope) and the strings.
     fn message_field(
         &self,
         f: &PField,
         sub: &PNode,
         bytes: &[u8],
-        out: &mut [Slot],
-        rows: Option<&mut Vec<Slot>>,
+        to: (&mut [Slot], Option<&mut Vec<Slot>>, &mut Vec<String>),
         again: bool,
     ) -> Result<(), String> {
+        let (out, rows, strs) = to;
         if f.objects {
             let rows = rows.ok_or("object array outside the message scope")?;
             let start = rows.len();
@@ -256,18 +260,18 @@ impl ProtoPlan {
                 return Err("object array longer than the kept length".into());
             }
             rows.extend_from_slice(&self.elem_init);
-            return self.msg(sub, bytes, &mut rows[start..], None);
+            return self.msg(sub, bytes, &mut rows[start..], None, strs);
         }
         if !f.repeated {
             if again {
-                sub.resets.iter().for_each(|(s, x)| out[*s] = x.clone());
+                sub.resets.iter().for_each(|(s, x)| out[*s] = *x);
             }
-            return self.msg(sub, bytes, out, None);
+            return self.msg(sub, bytes, out, None, strs);
         }
         if let Some(s) = f.leaf {
             out[s].push_item(&Value::Null);
         }
-        let Some(c) = f.counter else { return self.msg(sub, bytes, out, None) };
+        let Some(c) = f.counter else { return self.msg(sub, bytes, out, None, strs) };
         let k = match &out[c] {
             Slot::Arr { n, .. } => *n,
             _ => 0,
@@ -278,10 +282,10 @@ impl ProtoPlan {
         }
         match f.idx.iter().find(|(i, _)| *i == k) {
             Some((_, n)) => {
-                n.resets.iter().for_each(|(s, x)| out[*s] = x.clone());
-                self.msg(n, bytes, out, None)
+                n.resets.iter().for_each(|(s, x)| out[*s] = *x);
+                self.msg(n, bytes, out, None, strs)
             }
-            None => self.msg(sub, bytes, out, None),
+            None => self.msg(sub, bytes, out, None, strs),
         }
     }
 }

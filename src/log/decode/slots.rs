@@ -7,17 +7,51 @@
 
 use super::Value;
 
-/// What a dotted path of a message holds, as a lookup into its decoded tree would give it.
-#[derive(Debug, Clone, PartialEq)]
+/// What a dotted path of a message holds, as a lookup into its decoded tree would give it. `Copy`, so a row
+/// of slots starts from its defaults by one copy; strings live beside the rows ([`Rows::strs`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) enum Slot {
     /// The path is not in the message (`Value::get` gives `None`).
     Missing,
-    /// A scalar (or `Null`: an array longer than the kept length).
-    V(Value),
+    /// A scalar other than a string (or `Null`: an array longer than the kept length).
+    V(Scalar),
+    /// A string: its index in [`Rows::strs`] ([`NO_TEXT`]: the empty string of a protobuf default).
+    S(u32),
     /// A structure (its fields have their own slots).
     Obj,
     /// An array of `n` items; `bytes`: every item so far is an integer 0..=255, `h` their FNV-1a hash.
     Arr { n: usize, h: u64, bytes: bool },
+}
+
+/// A scalar [`Value`] other than a string.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Scalar {
+    Null,
+    Bool(bool),
+    I(i64),
+    U(u64),
+    F(f64),
+}
+
+impl Scalar {
+    /// The number (flags as 0/1), as `foreign::number` of the value.
+    pub(crate) fn number(self) -> Option<f64> {
+        match self {
+            Scalar::F(x) => Some(x),
+            Scalar::I(x) => Some(x as f64),
+            Scalar::U(x) => Some(x as f64),
+            Scalar::Bool(b) => Some(f64::from(u8::from(b))),
+            Scalar::Null => None,
+        }
+    }
+}
+
+/// The string index of the empty string no message gave (a protobuf default).
+pub(crate) const NO_TEXT: u32 = u32::MAX;
+
+/// The text of string slot `i`.
+pub(crate) fn text(strs: &[String], i: u32) -> &str {
+    strs.get(i as usize).map_or("", String::as_str)
 }
 
 /// FNV-1a offset basis: the hash of no bytes.
@@ -27,18 +61,45 @@ pub(crate) const FNV0: u64 = 0xcbf2_9ce4_8422_2325;
 pub(crate) const EMPTY_ARR: Slot = Slot::Arr { n: 0, h: FNV0, bytes: true };
 
 impl Slot {
+    /// A decoded value as its slot: a string goes to `strs`, an array counts its items, a structure is `Obj`.
+    pub(crate) fn of_value(v: Value, strs: &mut Vec<String>) -> Slot {
+        match v {
+            Value::Null => Slot::V(Scalar::Null),
+            Value::Bool(b) => Slot::V(Scalar::Bool(b)),
+            Value::I(x) => Slot::V(Scalar::I(x)),
+            Value::U(x) => Slot::V(Scalar::U(x)),
+            Value::F(x) => Slot::V(Scalar::F(x)),
+            Value::Str(s) => {
+                let i = u32::try_from(strs.len()).unwrap_or(NO_TEXT);
+                strs.push(s);
+                Slot::S(i)
+            }
+            Value::Arr(items) => {
+                let mut s = EMPTY_ARR;
+                items.iter().for_each(|x| s.push_item(x));
+                s
+            }
+            Value::Obj(_) => Slot::Obj,
+        }
+    }
+
     /// Appends one item to an array slot (other slots become an empty array first).
     pub(crate) fn push_item(&mut self, item: &Value) {
+        let b = match item {
+            Value::U(x) => u8::try_from(*x).ok(),
+            Value::I(x) => u8::try_from(*x).ok(),
+            _ => None,
+        };
+        self.push_maybe_byte(b);
+    }
+
+    /// Appends one item that is the byte `b` (`None`: not an integer 0..=255).
+    pub(crate) fn push_maybe_byte(&mut self, b: Option<u8>) {
         if !matches!(self, Slot::Arr { .. }) {
             *self = EMPTY_ARR;
         }
         if let Slot::Arr { n, h, bytes } = self {
             *n += 1;
-            let b = match item {
-                Value::U(x) => u8::try_from(*x).ok(),
-                Value::I(x) => u8::try_from(*x).ok(),
-                _ => None,
-            };
             match b {
                 Some(b) if *bytes => *h = (*h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3),
                 _ => *bytes = false,
@@ -46,12 +107,12 @@ impl Slot {
         }
     }
 
-    /// The value a tree lookup would give, for a scalar; arrays longer than the kept length are `Null` there.
-    pub(crate) fn scalar(&self) -> Option<&Value> {
-        static NULL: Value = Value::Null;
+    /// The value a tree lookup would give, for a scalar other than a string; arrays longer than the kept length
+    /// are `Null` there.
+    pub(crate) fn scalar(&self) -> Option<Scalar> {
         match self {
-            Slot::V(v) => Some(v),
-            Slot::Arr { n, .. } if *n > super::cdr::MAX_KEPT => Some(&NULL),
+            Slot::V(v) => Some(*v),
+            Slot::Arr { n, .. } if *n > super::cdr::MAX_KEPT => Some(Scalar::Null),
             _ => None,
         }
     }
@@ -135,12 +196,22 @@ pub(crate) struct Rows {
     pub root: Vec<Slot>,
     /// `width` slots per object, flat.
     pub elems: Vec<Slot>,
+    /// The strings the slots of this message hold ([`Slot::S`]).
+    pub strs: Vec<String>,
     pub width: usize,
     /// The message has the object array (a field of the schema: always, maybe empty).
     pub had_array: bool,
 }
 
 impl Rows {
+    /// Empties the rows for the next message (`width` slots per object).
+    pub(crate) fn start(&mut self, width: usize, had_array: bool) {
+        self.elems.clear();
+        self.strs.clear();
+        self.width = width;
+        self.had_array = had_array;
+    }
+
     /// Number of objects.
     pub(crate) fn n_objects(&self) -> usize {
         self.elems.len().checked_div(self.width).unwrap_or(0)

@@ -8,7 +8,7 @@ use crate::log::decode::Value;
 use crate::log::decode::slots::Rows;
 use crate::log::error::LogError;
 use crate::log::foreign::Plan;
-use crate::log::foreign::slots::PlanSlots;
+use crate::log::foreign::slots::{PlanSlots, PushError};
 use crate::log::limits::IngestLimits;
 use crate::log::mapping::Mapping;
 use crate::log::schema::Channel;
@@ -181,6 +181,12 @@ impl<'de> Visitor<'de> for ArraySeed<'_> {
     }
 }
 
+#[cfg(test)]
+thread_local! {
+    /// Tests: planned messages go through a row of cells (the path before the direct one), as reference.
+    pub(crate) static CELL_ROWS: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
 /// Per-channel reading state.
 pub(super) struct ChanState<'m> {
     pub(super) b: Builder<'m>,
@@ -201,10 +207,14 @@ impl<'m> ChanState<'m> {
         let cm = mapping.map(|m| m.channel(ch));
         let b = Builder::new(ch, file.to_string(), cm, mapping.map(|m| &m.classes));
         let plan = Plan::new(ch, cm);
-        let names = (0..ch.columns().len())
-            .filter(|&i| i == 0 || plan.paths[i].is_some())
-            .map(|i| (b.source_name(i).to_string(), i))
-            .collect();
+        // A name two columns read goes to the first (as a search of the list finds it): listed once.
+        let mut names: Vec<(String, usize)> = Vec::new();
+        for i in (0..ch.columns().len()).filter(|&i| i == 0 || plan.paths[i].is_some()) {
+            let name = b.source_name(i);
+            if !names.iter().any(|(n, _)| *n == name) {
+                names.push((name.to_string(), i));
+            }
+        }
         let array = plan.array.clone();
         let width = ch.columns().len();
         let cells = vec![Cell::Absent; width];
@@ -226,8 +236,8 @@ impl<'m> ChanState<'m> {
         }
     }
 
-    /// One message decoded by a plan into slots (`slots` is this channel's reading of them); as
-    /// [`Self::tree_message`].
+    /// One message decoded by a plan into slots (`slots` is this channel's reading of them), straight into the
+    /// columns; as [`Self::tree_message`].
     pub(super) fn slot_message(
         &mut self,
         slots: &PlanSlots,
@@ -235,6 +245,26 @@ impl<'m> ChanState<'m> {
         log_time: u64,
         sub: &Sub,
     ) -> Result<(), LogError> {
+        #[cfg(test)]
+        if CELL_ROWS.with(std::cell::Cell::get) {
+            return self.slot_message_by_cells(slots, m, log_time, sub);
+        }
+        let max = self.limits.max_targets_per_frame;
+        match slots.push(m, log_time, &mut self.b, max) {
+            Ok(()) => Ok(()),
+            Err(PushError::Column(e)) => Err(e),
+            Err(PushError::TooManyObjects) => {
+                let row = Some(self.b.rows + 1);
+                Err(self.limits.exceeded("max_targets_per_frame", &self.b.file, self.b.ch.name(), row))
+            }
+            Err(PushError::Message(message)) => Err(sub.error(&self.b.file, self.b.ch.name(), Some(sub.n), message)),
+        }
+    }
+
+    /// [`Self::slot_message`] through a row of cells and [`Builder::push_cells`] (the reference the direct
+    /// path is tested against).
+    #[cfg(test)]
+    fn slot_message_by_cells(&mut self, slots: &PlanSlots, m: &Rows, log_time: u64, sub: &Sub) -> Result<(), LogError> {
         self.cells.iter_mut().for_each(|c| *c = Cell::Absent);
         self.rows.clear();
         let max = self.limits.max_targets_per_frame;

@@ -24,6 +24,8 @@ mod planned;
 mod read;
 
 #[cfg(test)]
+pub(crate) use channel::CELL_ROWS;
+#[cfg(test)]
 pub(crate) use read::{PLANNED, read_trip_by_tree};
 pub use read::{read_trip, read_trip_with};
 

@@ -42,6 +42,8 @@ pub(super) struct Sub {
     roles: Vec<Role>,
     /// The decode plan (CDR, protobuf), when the mapping's fields allow one.
     planned: Option<super::planned::Planned>,
+    /// JSON read by the flat reader (every role a channel's own flat fields), decided once per channel.
+    flat: bool,
     /// Messages read so far (the 1-based row of the current one).
     pub(super) n: usize,
 }
@@ -148,7 +150,10 @@ impl<'m> ReadState<'m> {
         } else {
             None
         };
-        self.subs.insert(c.id, Sub { topic: c.topic.clone(), encoding, decoder, proto, cdr, roles, planned, n: 0 });
+        let flat = matches!(decoder, Decoder::Json)
+            && roles.iter().all(|r| matches!(r, Role::Primary(k) if self.states[*k].plan.is_flat()));
+        let sub = Sub { topic: c.topic.clone(), encoding, decoder, proto, cdr, roles, planned, flat, n: 0 };
+        self.subs.insert(c.id, sub);
         Ok(())
     }
 
@@ -160,8 +165,7 @@ impl<'m> ReadState<'m> {
         let Some(sub) = self.subs.get_mut(&header.channel_id) else { return Ok(()) };
         sub.n += 1;
         let lt = header.log_time;
-        let flat = matches!(sub.decoder, Decoder::Json)
-            && sub.roles.iter().all(|r| matches!(r, Role::Primary(k) if self.states[*k].plan.is_flat()));
+        let flat = sub.flat;
         let planned = match &mut sub.planned {
             Some(p) => p.decode(&sub.decoder, data).is_ok(),
             None => false,
