@@ -69,7 +69,12 @@ pub(crate) struct Builder<'m> {
     pub rows: usize,
     map: Option<&'m ChannelMapping>,
     classes: Option<&'m BTreeMap<String, TargetClass>>,
+    /// Integer class codes looked up so far (at most [`MAX_CODES`]) and their class.
+    codes: Vec<(i128, Option<TargetClass>)>,
 }
+
+/// Integer class codes a builder remembers.
+const MAX_CODES: usize = 64;
 
 impl<'m> Builder<'m> {
     pub fn new(
@@ -78,7 +83,7 @@ impl<'m> Builder<'m> {
         map: Option<&'m ChannelMapping>,
         classes: Option<&'m BTreeMap<String, TargetClass>>,
     ) -> Self {
-        Self { ch, file, cols: vec![None; ch.columns().len()], rows: 0, map, classes }
+        Self { ch, file, cols: vec![None; ch.columns().len()], rows: 0, map, classes, codes: Vec::new() }
     }
 
     /// Source name of canonical column `i`.
@@ -105,6 +110,18 @@ impl<'m> Builder<'m> {
 
     fn class_of(&self, s: &str) -> Option<TargetClass> {
         class_fast(s).or_else(|| self.classes.and_then(|c| c.get(s).or_else(|| c.get(s.trim())).copied()))
+    }
+
+    /// [`Self::class_of`] an integer code's decimal text, remembered per code.
+    fn class_of_code(&mut self, x: i128) -> Option<TargetClass> {
+        if let Some((_, c)) = self.codes.iter().find(|(k, _)| *k == x) {
+            return *c;
+        }
+        let c = self.class_of(&x.to_string());
+        if self.codes.len() < MAX_CODES {
+            self.codes.push((x, c));
+        }
+        c
     }
 
     /// Parses one CSV cell of column `i` at 1-based data `row`.
@@ -216,8 +233,8 @@ impl<'m> Builder<'m> {
             Cell::Class(c) => Some(*c),
             Cell::S(s) => self.class_of(s),
             // Integer class codes (`[classes] "1" = "car"`).
-            Cell::I(x) if kind == Kind::Class => self.class_of(&x.to_string()),
-            Cell::U(x) if kind == Kind::Class => self.class_of(&x.to_string()),
+            Cell::I(x) if kind == Kind::Class => self.class_of_code(i128::from(*x)),
+            Cell::U(x) if kind == Kind::Class => self.class_of_code(i128::from(*x)),
             _ => None,
         };
         let describe = |c: &Cell| match c {
@@ -541,6 +558,31 @@ mod tests {
         assert!(parse_f64(b"").unwrap().is_nan());
         assert_eq!(parse_f64(b" 2.5 "), Some(2.5));
         assert_eq!(parse_f64(b"abc"), None);
+    }
+
+    #[test]
+    fn integer_class_codes_are_looked_up_once_with_the_same_result() {
+        let classes: BTreeMap<String, TargetClass> =
+            (0..100).map(|k| (k.to_string(), if k % 2 == 0 { TargetClass::Car } else { TargetClass::Truck })).collect();
+        let ch = Channel::Targets;
+        let class = ch.column_index("class").unwrap();
+        let mut b = Builder::new(ch, "f".into(), None, Some(&classes));
+        b.declare(class, 0);
+        // More distinct codes than are remembered, each several times, signed and unsigned.
+        for round in 0..3 {
+            for k in 0..100i64 {
+                let cell = if (k + round) % 2 == 0 { Cell::I(k) } else { Cell::U(k as u64) };
+                b.push_cell(class, cell, 1).unwrap();
+            }
+        }
+        let Some(ColData::Class(v)) = &b.cols[class] else { panic!("no class column") };
+        let want: Vec<TargetClass> = (0..300).map(|k| classes[&(k % 100).to_string()]).collect();
+        assert_eq!(v, &want);
+        let bad = |b: &mut Builder<'_>, c: Cell| b.push_cell(class, c, 7).unwrap_err().to_string();
+        let e = bad(&mut b, Cell::I(-3));
+        assert_eq!(e, bad(&mut b, Cell::I(-3)), "remembered code, same error");
+        assert!(e.contains("-3") && e.contains("row 7"), "{e}");
+        assert_eq!(bad(&mut b, Cell::U(100)), bad(&mut b, Cell::I(100)));
     }
 
     #[test]

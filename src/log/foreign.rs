@@ -313,9 +313,23 @@ impl AuxSeries {
         let mut order: Vec<usize> = (0..self.t.len()).collect();
         order.sort_by(|&a, &b| self.t[a].total_cmp(&self.t[b]));
         let ts: Vec<f64> = order.iter().map(|&i| self.t[i]).collect();
+        // `j`: the first sample not before `t`. For times that do not decrease it only moves forward, so it is
+        // found by walking on from the last one (the same index as the binary search; with a NaN among the
+        // samples or in `at` the search itself, as before).
+        let walk = !ts.iter().any(|x| x.is_nan());
+        let mut last: Option<(f64, usize)> = None;
         at.iter()
             .map(|&t| {
-                let j = ts.partition_point(|&x| x < t);
+                let j = match last {
+                    Some((prev, mut j)) if walk && t >= prev => {
+                        while j < ts.len() && ts[j] < t {
+                            j += 1;
+                        }
+                        j
+                    }
+                    _ => ts.partition_point(|&x| x < t),
+                };
+                last = (!t.is_nan()).then_some((t, j));
                 let best = [j.checked_sub(1), (j < ts.len()).then_some(j)]
                     .into_iter()
                     .flatten()
@@ -405,5 +419,58 @@ mod tests {
         };
         let got = a.align(&[-0.01, 0.04, 0.05, 0.16, 0.5], 0.05);
         assert_eq!(got, vec![Cell::F(0.0), Cell::F(0.0), Cell::F(0.0), Cell::F(2.0), Cell::Absent]);
+    }
+
+    #[test]
+    fn aligning_walks_like_the_binary_search() {
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for case in 0..300 {
+            let n = (next() * 40.0) as usize;
+            let mut t: Vec<f64> = (0..n).map(|_| (next() * 20.0).round() / 4.0).collect();
+            let mut at: Vec<f64> = (0..(next() * 60.0) as usize).map(|_| (next() * 22.0).round() / 4.0 - 0.5).collect();
+            // Mostly increasing times (the walk), some unordered, repeated or NaN (the search).
+            if case % 3 != 0 {
+                at.sort_by(f64::total_cmp);
+            }
+            if case % 7 == 0 && !at.is_empty() {
+                at[0] = f64::NAN;
+            }
+            if case % 11 == 0 && !t.is_empty() {
+                t[0] = f64::NAN;
+            }
+            let a = AuxSeries {
+                k: 0,
+                col: 2,
+                field: Getter::path("x"),
+                time: None,
+                v: (0..t.len()).map(|i| Cell::I(i as i64)).collect(),
+                t,
+            };
+            // The reference: the binary search for every time.
+            let mut order: Vec<usize> = (0..a.t.len()).collect();
+            order.sort_by(|&x, &y| a.t[x].total_cmp(&a.t[y]));
+            let ts: Vec<f64> = order.iter().map(|&i| a.t[i]).collect();
+            let want: Vec<Cell> = at
+                .iter()
+                .map(|&t| {
+                    let j = ts.partition_point(|&x| x < t);
+                    let best = [j.checked_sub(1), (j < ts.len()).then_some(j)]
+                        .into_iter()
+                        .flatten()
+                        .min_by(|&x, &y| (ts[x] - t).abs().total_cmp(&(ts[y] - t).abs()));
+                    match best {
+                        Some(b) if (ts[b] - t).abs() <= 0.3 => a.v[order[b]].clone(),
+                        _ => Cell::Absent,
+                    }
+                })
+                .collect();
+            assert_eq!(a.align(&at, 0.3), want, "case {case}");
+        }
     }
 }

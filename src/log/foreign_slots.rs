@@ -41,6 +41,7 @@ impl Stamp {
 
 /// The cell a tree lookup gives for the value at a slot (`None`: the path is missing), as `Value::to_cell`;
 /// `strs`: the message's strings.
+#[inline]
 fn cell_of(s: &Slot, strs: &[String]) -> Option<Cell> {
     Some(match s {
         Slot::Missing => return None,
@@ -66,12 +67,18 @@ impl Getter {
     }
 
     /// [`Getter::get`] over slots: `ids` are the slots of [`Getter::paths`] in `s`, `strs` the message's strings.
+    #[inline]
     fn get_slots(&self, ids: &[usize], s: &[Slot], strs: &[String]) -> Cell {
+        if let (Read::Path(_), false, None, None) = (&self.read, self.id, self.offset, self.above) {
+            return ids.first().and_then(|&k| cell_of(&s[k], strs)).unwrap_or(Cell::Absent);
+        }
+        self.get_slots_other(ids, s, strs)
+    }
+
+    /// [`Self::get_slots`] of an id, sum, norm, offset or threshold.
+    fn get_slots_other(&self, ids: &[usize], s: &[Slot], strs: &[String]) -> Cell {
         let at = |i: usize| ids.get(i).map_or(&Slot::Missing, |&k| &s[k]);
         let num = |v: &Slot| v.scalar().and_then(Scalar::number);
-        if let (Read::Path(_), false, None, None) = (&self.read, self.id, self.offset, self.above) {
-            return cell_of(at(0), strs).unwrap_or(Cell::Absent);
-        }
         let cell = match &self.read {
             Read::Path(_) => match at(0) {
                 a @ Slot::Arr { n, .. } if *n <= MAX_KEPT && self.id => a.bytes_id().map_or(Cell::Absent, Cell::I),

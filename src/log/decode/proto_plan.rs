@@ -14,6 +14,8 @@ use prost_reflect::Kind;
 #[derive(Debug, Clone)]
 struct PNode {
     fields: Vec<PField>,
+    /// Field number → 1 + index into `fields` (0: not needed), for the numbers below its length.
+    by_number: Vec<u8>,
     /// The value of every slot below when the message is absent (or starts again).
     resets: Vec<(usize, Slot)>,
 }
@@ -91,6 +93,31 @@ fn scalar_into(kind: &Kind, wire: u64, w: &mut Wire<'_>, out: &mut Slot, strs: &
     Ok(())
 }
 
+/// The table of [`PNode::by_number`]: numbers up to 255, the first field of a number (as a search finds it);
+/// only used with at most 255 fields.
+fn by_number(fields: &[PField]) -> Vec<u8> {
+    let top = fields.iter().map(|f| f.number).filter(|&n| n < 256).max().map_or(0, |n| n as usize + 1);
+    let mut t = vec![0u8; top];
+    for (k, f) in fields.iter().enumerate().take(255) {
+        if let Some(e) = t.get_mut(f.number as usize).filter(|e| **e == 0) {
+            *e = k as u8 + 1;
+        }
+    }
+    t
+}
+
+impl PNode {
+    /// The index of field `number` among the needed fields.
+    #[inline]
+    fn field(&self, number: u32) -> Option<usize> {
+        match self.by_number.get(number as usize) {
+            // With at most 255 fields, every field numbered below the table's length is in it.
+            Some(&k) if self.fields.len() <= 255 => usize::from(k).checked_sub(1),
+            _ => self.fields.iter().position(|f| f.number == number),
+        }
+    }
+}
+
 impl Compile<'_> {
     fn node(&mut self, plan: &Plan, trie: Option<&Trie>, array: Option<&str>, in_elem: bool) -> Result<PNode, ()> {
         let mut fields = Vec::with_capacity(plan.fields.len());
@@ -156,7 +183,7 @@ impl Compile<'_> {
             }
             fields.push(pf);
         }
-        Ok(PNode { fields, resets })
+        Ok(PNode { by_number: by_number(&fields), fields, resets })
     }
 }
 
@@ -205,7 +232,7 @@ impl ProtoPlan {
         while w.i < data.len() {
             let tag = w.varint()?;
             let (number, wire) = (u32::try_from(tag >> 3).map_err(|_| bad("field number"))?, tag & 7);
-            let Some(k) = node.fields.iter().position(|f| f.number == number) else {
+            let Some(k) = node.field(number) else {
                 w.skip(wire)?;
                 continue;
             };

@@ -20,7 +20,19 @@ pub(super) fn bad(what: &str) -> String {
 }
 
 impl<'a> Wire<'a> {
+    /// One varint; a one-byte varint (a tag, a small number, a short length) without the loop.
+    #[inline]
     pub(super) fn varint(&mut self) -> Result<u64, String> {
+        if let Some(&b) = self.b.get(self.i)
+            && b < 0x80
+        {
+            self.i += 1;
+            return Ok(u64::from(b));
+        }
+        self.varint_long()
+    }
+
+    fn varint_long(&mut self) -> Result<u64, String> {
         let mut x = 0u64;
         for k in 0..10 {
             let byte = *self.b.get(self.i).ok_or_else(|| bad("truncated varint"))?;
