@@ -104,6 +104,23 @@ impl<'a> Scan<'a> {
     }
 }
 
+/// `a == b` for the short keys of a message, inline: the lengths, then eight bytes at a time, then bytewise
+/// (a slice comparison calls `memcmp`, costly for a few bytes).
+#[inline]
+fn same(a: &[u8], b: &[u8]) -> bool {
+    if a.len() != b.len() {
+        return false;
+    }
+    let (mut a, mut b) = (a, b);
+    while let (Some((x, ra)), Some((y, rb))) = (a.split_first_chunk::<8>(), b.split_first_chunk::<8>()) {
+        if x != y {
+            return false;
+        }
+        (a, b) = (ra, rb);
+    }
+    a.iter().zip(b).all(|(x, y)| x == y)
+}
+
 /// The column of `key`: `names` holds each name once, so the search may start at `hint` (the name after the
 /// last key matched: messages list their fields in the same order) and wrap around; `hint` moves past a match.
 /// The number of ASCII digits `b` starts with, eight bytes at a time: a byte `c` is a digit when both
@@ -150,8 +167,8 @@ fn string_run(b: &[u8]) -> usize {
 fn slot(names: &[(String, usize)], key: &[u8], hint: &mut usize) -> Option<usize> {
     let (before, after) = names.split_at((*hint).min(names.len()));
     let start = before.len();
-    let at = after.iter().position(|(n, _)| n.as_bytes() == key).map(|p| start + p);
-    let at = at.or_else(|| before.iter().position(|(n, _)| n.as_bytes() == key))?;
+    let at = after.iter().position(|(n, _)| same(n.as_bytes(), key)).map(|p| start + p);
+    let at = at.or_else(|| before.iter().position(|(n, _)| same(n.as_bytes(), key)))?;
     *hint = at + 1;
     Some(names[at].1)
 }
@@ -180,7 +197,7 @@ fn object(
             std::str::from_utf8(key).ok()?;
         }
         s.eat(b':')?;
-        if array.is_some_and(|a| a.as_bytes() == key) {
+        if array.is_some_and(|a| same(a.as_bytes(), key)) {
             let rows = rows.as_deref_mut()?;
             had_array = true;
             s.eat(b'[')?;
@@ -277,6 +294,29 @@ mod tests {
         let mut cells = vec![Cell::Absent; 4];
         assert_eq!(decode(br#"{"dx":1,"t":2,"dx":3}"#, &names(), &mut cells, None, None, 4, 10), Some(false));
         assert_eq!((&cells[0], &cells[3]), (&Cell::U(2), &Cell::U(3)));
+    }
+
+    #[test]
+    fn short_key_comparison_equals_slice_equality() {
+        let words: [&[u8]; 12] = [
+            b"",
+            b"t",
+            b"dx",
+            b"dy",
+            b"speed",
+            b"yaw_rate",
+            b"yaw_rat",
+            b"yaw_ratf",
+            b"targets",
+            b"ax_rel",
+            b"longitudinal_velocity",
+            b"longitudinal_velocitz",
+        ];
+        for a in words {
+            for b in words {
+                assert_eq!(same(a, b), a == b, "{a:?} {b:?}");
+            }
+        }
     }
 
     #[test]
