@@ -3,7 +3,7 @@
 //! slots exactly as [`Getter::get`], [`Plan::extract`] and [`AuxSeries::push`] compute them from the tree.
 
 use super::{AuxSeries, Getter, Plan, Read};
-use crate::log::columns::{Builder, Cell};
+use crate::log::columns::{Builder, Cell, ColData};
 use crate::log::decode::cdr::MAX_KEPT;
 use crate::log::decode::slots::{Rows, Scalar, Slot, Want, text};
 use crate::log::error::LogError;
@@ -67,9 +67,14 @@ impl Getter {
     }
 
     /// [`Getter::get`] over slots: `ids` are the slots of [`Getter::paths`] in `s`, `strs` the message's strings.
+    /// A plain path, read as it is (no id, offset or threshold).
+    fn is_plain(&self) -> bool {
+        matches!((&self.read, self.id, self.offset, self.above), (Read::Path(_), false, None, None))
+    }
+
     #[inline]
     fn get_slots(&self, ids: &[usize], s: &[Slot], strs: &[String]) -> Cell {
-        if let (Read::Path(_), false, None, None) = (&self.read, self.id, self.offset, self.above) {
+        if self.is_plain() {
             return ids.first().and_then(|&k| cell_of(&s[k], strs)).unwrap_or(Cell::Absent);
         }
         self.get_slots_other(ids, s, strs)
@@ -117,6 +122,8 @@ type ColSlots = (Getter, Vec<usize>, Vec<usize>);
 pub(crate) struct PlanSlots {
     /// Per column: its getter and the slots of its paths in the message, and in an object (targets).
     cols: Vec<Option<ColSlots>>,
+    /// Per column whose getter is a plain path: its slot in the message and in an object.
+    plain: Vec<(Option<usize>, Option<usize>)>,
     time: Option<(String, Stamp)>,
     t: Option<usize>,
 }
@@ -127,7 +134,7 @@ impl PlanSlots {
         if let Some(a) = &plan.array {
             want.array = Some(a.clone());
         }
-        let cols = plan
+        let cols: Vec<Option<ColSlots>> = plan
             .paths
             .iter()
             .enumerate()
@@ -140,7 +147,14 @@ impl PlanSlots {
             .collect();
         let time = plan.time.as_ref().map(|p| (p.clone(), Stamp::new(want, p)));
         let t = plan.t_path.as_ref().map(|p| want.root.add(p));
-        Self { cols, time, t }
+        let plain = cols
+            .iter()
+            .map(|c| match c {
+                Some((g, root, elem)) if g.is_plain() => (root.first().copied(), elem.first().copied()),
+                _ => (None, None),
+            })
+            .collect();
+        Self { cols, plain, time, t }
     }
 
     /// The message's time cell (column 0), as [`Plan::time_cell`].
@@ -163,6 +177,9 @@ impl PlanSlots {
             let row = b.rows + 1;
             b.push_one(0, t, row)?;
             for (i, col) in self.cols.iter().enumerate().skip(1) {
+                if push_float(b, i, self.plain[i].0, &m.root) {
+                    continue;
+                }
                 let cell = col.as_ref().map_or(Cell::Absent, |(g, ids, _)| g.get_slots(ids, &m.root, &m.strs));
                 b.push_one(i, cell, row)?;
             }
@@ -179,6 +196,9 @@ impl PlanSlots {
             // An object's `t` is the frame's (its other columns have no frame value to fill in).
             b.push_one(0, t.clone(), row)?;
             for (i, col) in self.cols.iter().enumerate().skip(1) {
+                if push_float(b, i, self.plain[i].1, obj) {
+                    continue;
+                }
                 let cell = col.as_ref().map_or(Cell::Absent, |(g, _, ids)| g.get_slots(ids, obj, &m.strs));
                 b.push_one(i, cell, row)?;
             }
@@ -223,6 +243,18 @@ impl PlanSlots {
         }
         Ok(true)
     }
+}
+
+/// The common case of [`PlanSlots::push`]'s cells, with no cell: a plain path at slot `k` holding a float,
+/// for an `f64` column already declared (what [`cell_of`] and [`Builder::push_one`] do with it). Returns
+/// whether it pushed.
+#[inline]
+fn push_float(b: &mut Builder<'_>, i: usize, k: Option<usize>, s: &[Slot]) -> bool {
+    if let (Some(Slot::V(Scalar::F(x))), Some(Some(ColData::F64(v)))) = (k.and_then(|k| s.get(k)), b.cols.get_mut(i)) {
+        v.push(*x);
+        return true;
+    }
+    false
 }
 
 /// Why [`PlanSlots::push`] stopped.
