@@ -189,17 +189,20 @@ impl<'m> Builder<'m> {
     /// order, then calls [`Self::end_row`]. A decode plan's rows go straight to the columns this way.
     #[inline]
     pub fn push_one(&mut self, i: usize, cell: Cell, row: usize) -> Result<(), LogError> {
-        // The common case first: a number (or a missing value) into a declared `f64` column.
-        if let Some(Some(ColData::F64(v))) = self.cols.get_mut(i) {
-            let x = match cell {
-                Cell::F(x) => x,
-                Cell::Absent | Cell::Null => f64::NAN,
-                _ => return self.push_declared(i, cell, row),
-            };
-            v.push(x);
-            return Ok(());
+        // The common cases first (as `push_cell` takes them): a number or a missing value into a declared
+        // `f64` column, a flag, an integer, a class name into theirs.
+        match (self.cols.get_mut(i), &cell) {
+            (Some(Some(ColData::F64(v))), Cell::F(x)) => v.push(*x),
+            (Some(Some(ColData::F64(v))), Cell::Absent | Cell::Null) => v.push(f64::NAN),
+            (Some(Some(ColData::Bool(v))), Cell::B(b)) => v.push(*b),
+            (Some(Some(ColData::Bool(v))), Cell::I(0) | Cell::U(0)) => v.push(false),
+            (Some(Some(ColData::Bool(v))), Cell::I(1) | Cell::U(1)) => v.push(true),
+            (Some(Some(ColData::I64(v))), Cell::I(x)) => v.push(*x),
+            (Some(Some(ColData::I64(v))), Cell::U(x)) if i64::try_from(*x).is_ok() => v.push(*x as i64),
+            (Some(Some(ColData::Class(v))), Cell::Class(c)) => v.push(*c),
+            _ => return self.push_declared(i, cell, row),
         }
-        self.push_declared(i, cell, row)
+        Ok(())
     }
 
     /// [`Self::push_one`] past its fast case.
@@ -583,6 +586,68 @@ mod tests {
         assert_eq!(e, bad(&mut b, Cell::I(-3)), "remembered code, same error");
         assert!(e.contains("-3") && e.contains("row 7"), "{e}");
         assert_eq!(bad(&mut b, Cell::U(100)), bad(&mut b, Cell::I(100)));
+    }
+
+    #[test]
+    fn fast_cells_equal_the_general_rules() {
+        let cells = [
+            Cell::Absent,
+            Cell::Null,
+            Cell::F(0.0),
+            Cell::F(1.0),
+            Cell::F(2.5),
+            Cell::I(0),
+            Cell::I(1),
+            Cell::I(-7),
+            Cell::U(0),
+            Cell::U(1),
+            Cell::U(u64::MAX),
+            Cell::B(true),
+            Cell::Class(TargetClass::Truck),
+            Cell::S("car".into()),
+            Cell::S("x".into()),
+        ];
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = |n: usize| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state % n as u64) as usize
+        };
+        // Random rows of cells into every targets column (f64, i64, class) and the ego flags: push_one, and the
+        // general rules alone, give the same columns or the same first error.
+        for ch in [Channel::Targets, Channel::Ego] {
+            for _ in 0..400 {
+                let (mut fast, mut slow) =
+                    (Builder::new(ch, "f".into(), None, None), Builder::new(ch, "f".into(), None, None));
+                let declared: Vec<bool> = (0..ch.columns().len()).map(|_| next(2) == 0).collect();
+                for (i, d) in declared.iter().enumerate() {
+                    if *d {
+                        fast.declare(i, 0);
+                        slow.declare(i, 0);
+                    }
+                }
+                let run = |b: &mut Builder<'_>, fast: bool, rows: &[Vec<Cell>]| -> Result<(), String> {
+                    for (r, row) in rows.iter().enumerate() {
+                        for (i, c) in row.iter().enumerate() {
+                            let res = if fast {
+                                b.push_one(i, c.clone(), r + 1)
+                            } else {
+                                b.push_declared(i, c.clone(), r + 1)
+                            };
+                            res.map_err(|e| e.to_string())?;
+                        }
+                        b.end_row();
+                    }
+                    Ok(())
+                };
+                let rows: Vec<Vec<Cell>> = (0..1 + next(4))
+                    .map(|_| (0..ch.columns().len()).map(|_| cells[next(cells.len())].clone()).collect())
+                    .collect();
+                assert_eq!(run(&mut fast, true, &rows), run(&mut slow, false, &rows));
+                assert_eq!(format!("{:?}", fast.cols), format!("{:?}", slow.cols));
+            }
+        }
     }
 
     #[test]
