@@ -200,9 +200,29 @@ impl<'m> Builder<'m> {
             (Some(Some(ColData::I64(v))), Cell::I(x)) => v.push(*x),
             (Some(Some(ColData::I64(v))), Cell::U(x)) if i64::try_from(*x).is_ok() => v.push(*x as i64),
             (Some(Some(ColData::Class(v))), Cell::Class(c)) => v.push(*c),
+            // A column no cell has declared yet, and none now.
+            (Some(None), Cell::Absent) => {}
+            (Some(Some(ColData::Class(_))), Cell::I(_) | Cell::U(_)) => return self.push_code(i, cell, row),
             _ => return self.push_declared(i, cell, row),
         }
         Ok(())
+    }
+
+    /// An integer class code into a declared class column: its remembered class, else the general rules.
+    fn push_code(&mut self, i: usize, cell: Cell, row: usize) -> Result<(), LogError> {
+        let x = match cell {
+            Cell::I(x) => i128::from(x),
+            Cell::U(x) => i128::from(x),
+            _ => return self.push_declared(i, cell, row),
+        };
+        let known = self.codes.iter().find(|(k, _)| *k == x).and_then(|(_, c)| *c);
+        match (known, self.cols.get_mut(i)) {
+            (Some(c), Some(Some(ColData::Class(v)))) => {
+                v.push(c);
+                Ok(())
+            }
+            _ => self.push_declared(i, cell, row),
+        }
     }
 
     /// [`Self::push_one`] past its fast case.

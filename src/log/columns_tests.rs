@@ -59,9 +59,13 @@ fn fast_cells_equal_the_general_rules() {
     // Random rows of cells into every targets column (f64, i64, class) and the ego flags: push_one, and the
     // general rules alone, give the same columns or the same first error.
     for ch in [Channel::Targets, Channel::Ego] {
-        for _ in 0..400 {
+        let classes: BTreeMap<String, TargetClass> =
+            [("0".to_string(), TargetClass::Car), ("1".to_string(), TargetClass::Pedestrian)].into();
+        for k in 0..400 {
+            // With and without integer class codes.
+            let classes = (k % 2 == 0).then_some(&classes);
             let (mut fast, mut slow) =
-                (Builder::new(ch, "f".into(), None, None), Builder::new(ch, "f".into(), None, None));
+                (Builder::new(ch, "f".into(), None, classes), Builder::new(ch, "f".into(), None, classes));
             let declared: Vec<bool> = (0..ch.columns().len()).map(|_| next(2) == 0).collect();
             for (i, d) in declared.iter().enumerate() {
                 if *d {

@@ -168,6 +168,7 @@ impl<'a> Reader<'a> {
     }
 
     /// Reads one needed primitive into `out` (no intermediate value).
+    #[inline]
     pub(super) fn prim_into(&mut self, p: Prim, out: &mut super::slots::Slot) -> Result<(), String> {
         use super::slots::{Scalar, Slot};
         let n = p.size();
@@ -194,6 +195,7 @@ impl<'a> Reader<'a> {
     }
 
     /// Consumes one unit of the value budget.
+    #[inline]
     pub(super) fn spend(&mut self) -> Result<(), String> {
         self.budget = self.budget.checked_sub(1).ok_or("message has more values than its bytes can hold")?;
         Ok(())
