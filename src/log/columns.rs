@@ -69,7 +69,12 @@ pub(crate) struct Builder<'m> {
     pub rows: usize,
     map: Option<&'m ChannelMapping>,
     classes: Option<&'m BTreeMap<String, TargetClass>>,
+    /// Integer class codes looked up so far (at most [`MAX_CODES`]) and their class.
+    codes: Vec<(i128, Option<TargetClass>)>,
 }
+
+/// Integer class codes a builder remembers.
+const MAX_CODES: usize = 64;
 
 impl<'m> Builder<'m> {
     pub fn new(
@@ -78,7 +83,7 @@ impl<'m> Builder<'m> {
         map: Option<&'m ChannelMapping>,
         classes: Option<&'m BTreeMap<String, TargetClass>>,
     ) -> Self {
-        Self { ch, file, cols: vec![None; ch.columns().len()], rows: 0, map, classes }
+        Self { ch, file, cols: vec![None; ch.columns().len()], rows: 0, map, classes, codes: Vec::new() }
     }
 
     /// Source name of canonical column `i`.
@@ -105,6 +110,18 @@ impl<'m> Builder<'m> {
 
     fn class_of(&self, s: &str) -> Option<TargetClass> {
         class_fast(s).or_else(|| self.classes.and_then(|c| c.get(s).or_else(|| c.get(s.trim())).copied()))
+    }
+
+    /// [`Self::class_of`] an integer code's decimal text, remembered per code.
+    fn class_of_code(&mut self, x: i128) -> Option<TargetClass> {
+        if let Some((_, c)) = self.codes.iter().find(|(k, _)| *k == x) {
+            return *c;
+        }
+        let c = self.class_of(&x.to_string());
+        if self.codes.len() < MAX_CODES {
+            self.codes.push((x, c));
+        }
+        c
     }
 
     /// Parses one CSV cell of column `i` at 1-based data `row`.
@@ -161,25 +178,76 @@ impl<'m> Builder<'m> {
     /// Appends one JSON row (`cells` indexed by canonical column; `Absent` where the message lacks the field).
     pub fn push_cells(&mut self, cells: &mut [Cell], row: usize) -> Result<(), LogError> {
         for (i, slot) in cells.iter_mut().enumerate().take(self.cols.len()) {
-            let cell = std::mem::take(slot);
-            let kind = self.ch.columns()[i].kind;
-            if self.cols[i].is_none() {
-                if matches!(cell, Cell::Absent) {
-                    continue;
-                }
-                if self.rows > 0 && kind != Kind::F64 {
-                    return Err(self.bad_value(i, 1, "<absent>", expected(kind)));
-                }
-                let mut data = ColData::new(kind, self.rows + 1);
-                if let ColData::F64(v) = &mut data {
-                    v.resize(self.rows, f64::NAN);
-                }
-                self.cols[i] = Some(data);
-            }
-            self.push_cell(i, cell, row)?;
+            self.push_one(i, std::mem::take(slot), row)?;
         }
-        self.rows += 1;
+        self.end_row();
         Ok(())
+    }
+
+    /// Cell `i` of the row being appended, by [`Self::push_cells`]' rules (a column absent so far is declared by
+    /// its first cell, an `f64` one back-filled with NaN); the caller gives every column `0..cols.len()` in
+    /// order, then calls [`Self::end_row`]. A decode plan's rows go straight to the columns this way.
+    #[inline]
+    pub fn push_one(&mut self, i: usize, cell: Cell, row: usize) -> Result<(), LogError> {
+        // The common cases first (as `push_cell` takes them): a number or a missing value into a declared
+        // `f64` column, a flag, an integer, a class name into theirs.
+        match (self.cols.get_mut(i), &cell) {
+            (Some(Some(ColData::F64(v))), Cell::F(x)) => v.push(*x),
+            (Some(Some(ColData::F64(v))), Cell::Absent | Cell::Null) => v.push(f64::NAN),
+            (Some(Some(ColData::Bool(v))), Cell::B(b)) => v.push(*b),
+            (Some(Some(ColData::Bool(v))), Cell::I(0) | Cell::U(0)) => v.push(false),
+            (Some(Some(ColData::Bool(v))), Cell::I(1) | Cell::U(1)) => v.push(true),
+            (Some(Some(ColData::I64(v))), Cell::I(x)) => v.push(*x),
+            (Some(Some(ColData::I64(v))), Cell::U(x)) if i64::try_from(*x).is_ok() => v.push(*x as i64),
+            (Some(Some(ColData::Class(v))), Cell::Class(c)) => v.push(*c),
+            // A column no cell has declared yet, and none now.
+            (Some(None), Cell::Absent) => {}
+            (Some(Some(ColData::Class(_))), Cell::I(_) | Cell::U(_)) => return self.push_code(i, cell, row),
+            _ => return self.push_declared(i, cell, row),
+        }
+        Ok(())
+    }
+
+    /// An integer class code into a declared class column: its remembered class, else the general rules.
+    fn push_code(&mut self, i: usize, cell: Cell, row: usize) -> Result<(), LogError> {
+        let x = match cell {
+            Cell::I(x) => i128::from(x),
+            Cell::U(x) => i128::from(x),
+            _ => return self.push_declared(i, cell, row),
+        };
+        let known = self.codes.iter().find(|(k, _)| *k == x).and_then(|(_, c)| *c);
+        match (known, self.cols.get_mut(i)) {
+            (Some(c), Some(Some(ColData::Class(v)))) => {
+                v.push(c);
+                Ok(())
+            }
+            _ => self.push_declared(i, cell, row),
+        }
+    }
+
+    /// [`Self::push_one`] past its fast case.
+    fn push_declared(&mut self, i: usize, cell: Cell, row: usize) -> Result<(), LogError> {
+        let kind = self.ch.columns()[i].kind;
+        if self.cols[i].is_none() {
+            if matches!(cell, Cell::Absent) {
+                return Ok(());
+            }
+            if self.rows > 0 && kind != Kind::F64 {
+                return Err(self.bad_value(i, 1, "<absent>", expected(kind)));
+            }
+            let mut data = ColData::new(kind, self.rows + 1);
+            if let ColData::F64(v) = &mut data {
+                v.resize(self.rows, f64::NAN);
+            }
+            self.cols[i] = Some(data);
+        }
+        self.push_cell(i, cell, row)
+    }
+
+    /// Ends the row [`Self::push_one`] appended.
+    #[inline]
+    pub fn end_row(&mut self) {
+        self.rows += 1;
     }
 
     fn push_cell(&mut self, i: usize, cell: Cell, row: usize) -> Result<(), LogError> {
@@ -188,8 +256,8 @@ impl<'m> Builder<'m> {
             Cell::Class(c) => Some(*c),
             Cell::S(s) => self.class_of(s),
             // Integer class codes (`[classes] "1" = "car"`).
-            Cell::I(x) if kind == Kind::Class => self.class_of(&x.to_string()),
-            Cell::U(x) if kind == Kind::Class => self.class_of(&x.to_string()),
+            Cell::I(x) if kind == Kind::Class => self.class_of_code(i128::from(*x)),
+            Cell::U(x) if kind == Kind::Class => self.class_of_code(i128::from(*x)),
             _ => None,
         };
         let describe = |c: &Cell| match c {
@@ -456,6 +524,10 @@ pub(crate) fn push_f64(out: &mut Vec<u8>, x: f64, json: bool) {
         out.extend_from_slice(b"-inf");
     }
 }
+
+#[cfg(test)]
+#[path = "columns_tests.rs"]
+mod push_tests;
 
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
