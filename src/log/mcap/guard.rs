@@ -142,6 +142,20 @@ mod tests {
     }
 
     #[test]
+    fn fuzz_regression_chunk_record_overflow() {
+        // fixtures/fuzz/README.md: an uncompressed chunk whose inner record claims more bytes than the chunk holds;
+        // the mcap crate's reader panicked (subtract with overflow) with overflow checks on.
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let p = root.join("fixtures/fuzz/mcap_trip-chunk-record-overflow.mcap");
+        let e = crate::log::mcap::read_trip(&p, None).unwrap_err().to_string();
+        assert!(e.contains("mcap_trip-chunk-record-overflow.mcap"), "{e}");
+        let text = std::fs::read_to_string(root.join("fixtures/foreign/mapping-protobuf.toml")).unwrap();
+        let m = crate::log::mapping::Mapping::from_toml_str(&text, "mapping-protobuf.toml").unwrap();
+        let e = crate::log::mcap::read_trip(&p, Some(&m)).unwrap_err().to_string();
+        assert!(e.contains("mcap_trip-chunk-record-overflow.mcap"), "{e}");
+    }
+
+    #[test]
     fn fuzz_regression_protobuf_unknown_syntax() {
         // fixtures/fuzz/README.md: prost-reflect panicked on this schema's `syntax` before the check in
         // decode/protobuf.rs. Read as the fuzz target reads it: with the protobuf fixture mapping.

@@ -268,7 +268,14 @@ impl<'m> ReadState<'m> {
 /// mapping reads are decoded by their encoding (`json`, `cdr`, `protobuf`); another encoding or a missing schema is an
 /// error naming the file, topic and encoding.
 pub fn read_trip_with(path: &Path, mapping: Option<&Mapping>, limits: &IngestLimits) -> Result<Trip, LogError> {
-    read(path, mapping, limits, true)
+    // The mcap crate (0.26) subtracts an inner record's length from an uncompressed chunk's remaining bytes without
+    // a check: with overflow checks on that panics (found by fuzzing, fixtures/fuzz/README.md). A panic of the
+    // reading is caught and the file reported as damaged, like any other parse error; the other trips go on.
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| read(path, mapping, limits, true))).unwrap_or_else(|_| {
+        let message = "damaged MCAP: the reader stopped on an inconsistent record (a record inside a chunk longer \
+                       than the chunk?)";
+        Err(super::mcap_err(&path.display().to_string(), None, message))
+    })
 }
 
 /// [`read_trip`] with every message through the tree decoders (no decode plans): the reference the plans are
