@@ -98,6 +98,85 @@ pub(super) fn check(op: u8, data: &[u8]) -> Result<(), String> {
     Ok(())
 }
 
+/// Walks the top-level records of an MCAP file (after its 8-byte magic, up to the footer) and, inside every
+/// uncompressed chunk, the records' length prefixes: each inner record must fit in what is left of its chunk. The
+/// `mcap` crate (0.26) subtracts an inner record's length from the chunk's remaining bytes without this check
+/// (found by fuzzing, fixtures/fuzz/README.md). Reads headers only (compressed chunks are skipped by a seek); a
+/// file cut short ends the walk quietly, the library then reports it. Returns what does not fit.
+pub(super) fn check_uncompressed_chunks(file: &mut std::fs::File, size: u64) -> Result<(), String> {
+    use std::io::{Read, Seek};
+    let mut r = std::io::BufReader::with_capacity(64 << 10, &mut *file);
+    let mut pos = 8u64;
+    let seek_to = |r: &mut std::io::BufReader<&mut std::fs::File>, at: u64| r.seek(std::io::SeekFrom::Start(at));
+    let mut head = [0u8; 9];
+    let read_head = |r: &mut std::io::BufReader<&mut std::fs::File>, head: &mut [u8; 9]| -> Option<(u8, u64)> {
+        r.read_exact(head).ok()?;
+        let mut len = [0u8; 8];
+        len.copy_from_slice(&head[1..]);
+        Some((head[0], u64::from_le_bytes(len)))
+    };
+    if seek_to(&mut r, pos).is_err() {
+        return Ok(());
+    }
+    // `cur`: where the reader is; moves are relative, so records inside the buffer cost no system call.
+    let mut cur = pos;
+    let skip = |r: &mut std::io::BufReader<&mut std::fs::File>, cur: &mut u64, to: u64| -> bool {
+        let ok = i64::try_from(i128::from(to) - i128::from(*cur)).is_ok_and(|d| r.seek_relative(d).is_ok());
+        *cur = to;
+        ok
+    };
+    while pos.saturating_add(9) <= size {
+        let Some((op, len)) = read_head(&mut r, &mut head) else { return Ok(()) };
+        cur += 9;
+        let body = pos + 9;
+        // A chunk is read as a stream, so one claiming more than the file holds is still walked up to its end.
+        let end = body.saturating_add(len);
+        if op == 0x02 || (end > size && op != 0x06) {
+            return Ok(()); // the footer (the magic follows), or a record the library will find cut short
+        }
+        let end = end.min(size);
+        if op == 0x06 && end - body >= 28 + 4 {
+            let mut fixed = [0u8; 32];
+            if r.read_exact(&mut fixed).is_err() {
+                return Ok(());
+            }
+            cur += 32;
+            let clen = u64::from(u32::from_le_bytes([fixed[28], fixed[29], fixed[30], fixed[31]]));
+            if clen == 0 && end - body >= 32 + 8 {
+                let mut rl = [0u8; 8];
+                if r.read_exact(&mut rl).is_err() {
+                    return Ok(());
+                }
+                cur += 8;
+                // The declared length of the records, as the library counts it down.
+                let mut left = u64::from_le_bytes(rl);
+                let mut at = body + 40;
+                while left > 0 {
+                    let Some((_, l)) = read_head(&mut r, &mut head) else { return Ok(()) };
+                    cur += 9;
+                    let need = l.saturating_add(9);
+                    if need > left {
+                        return Err(format!(
+                            "chunk at byte {pos}: the record at byte {at} claims {need} bytes (9-byte header + {l}), \
+                             the chunk's records have {left} left"
+                        ));
+                    }
+                    left -= need;
+                    at = at.saturating_add(need);
+                    if !skip(&mut r, &mut cur, at) {
+                        return Ok(());
+                    }
+                }
+            }
+        }
+        pos = end;
+        if !skip(&mut r, &mut cur, pos) {
+            return Ok(());
+        }
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
 mod tests {
@@ -148,7 +227,7 @@ mod tests {
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
         let p = root.join("fixtures/fuzz/mcap_trip-chunk-record-overflow.mcap");
         let e = crate::log::mcap::read_trip(&p, None).unwrap_err().to_string();
-        assert!(e.contains("mcap_trip-chunk-record-overflow.mcap"), "{e}");
+        assert!(e.contains("mcap_trip-chunk-record-overflow.mcap") && e.contains("claims"), "{e}");
         let text = std::fs::read_to_string(root.join("fixtures/foreign/mapping-protobuf.toml")).unwrap();
         let m = crate::log::mapping::Mapping::from_toml_str(&text, "mapping-protobuf.toml").unwrap();
         let e = crate::log::mcap::read_trip(&p, Some(&m)).unwrap_err().to_string();

@@ -292,6 +292,11 @@ fn read(path: &Path, mapping: Option<&Mapping>, limits: &IngestLimits, plans: bo
     if size == 0 {
         return Err(LogError::Empty { file, channel: "mcap".into(), message: "file is empty (0 bytes)".into() });
     }
+    // Uncompressed chunks' inner record lengths, which the library does not check (guard.rs), then back to the start.
+    if let Err(m) = super::guard::check_uncompressed_chunks(&mut f, size) {
+        return Err(mcap_err(&file, None, m));
+    }
+    std::io::Seek::rewind(&mut f).map_err(|e| LogError::io(&file, e))?;
     // The library has one limit for records and decompressed chunks; records are checked again below.
     let opts = mcap::sans_io::LinearReaderOptions::default()
         .with_prevalidate_chunk_crcs(true)
