@@ -24,9 +24,54 @@ pub(super) struct Reader<'a> {
     le: bool,
 }
 
+/// The unsigned integer in `b` (1, 2, 4 or 8 bytes) in the message's byte order, read at its width: copying a
+/// variable number of bytes into a zeroed word and loading that word stalled store forwarding (a fifth of the
+/// Autoware profile, perf 2026-12-19).
+#[inline]
+fn word(b: &[u8], le: bool) -> u64 {
+    match *b {
+        [x] => u64::from(x),
+        [a, b] => u64::from(if le { u16::from_le_bytes([a, b]) } else { u16::from_be_bytes([a, b]) }),
+        [a, b, c, d] => u64::from(if le { u32::from_le_bytes([a, b, c, d]) } else { u32::from_be_bytes([a, b, c, d]) }),
+        // Eight bytes (no primitive has another size).
+        _ => match <[u8; 8]>::try_from(b) {
+            Ok(w) if le => u64::from_le_bytes(w),
+            Ok(w) => u64::from_be_bytes(w),
+            Err(_) => 0,
+        },
+    }
+}
+
+/// `pos` rounded up to a multiple of `align`. CDR alignments are 1, 2, 4 or 8: a mask, where `next_multiple_of`
+/// divides (a division per read was a sixth of the skipping, perf 2026-12-19). `pos` is at most the message
+/// length, so adding `align - 1` does not overflow.
+#[inline]
+fn align_up(pos: usize, align: usize) -> usize {
+    if align.is_power_of_two() { (pos + (align - 1)) & !(align - 1) } else { pos.next_multiple_of(align.max(1)) }
+}
+
+/// `pos` aligned to `align` (a power of two) and advanced by `n`; `None` on overflow.
+#[inline]
+fn step(pos: usize, align: usize, n: usize) -> Option<usize> {
+    let m = align.max(1) - 1;
+    pos.checked_add(m).map(|p| p & !m).and_then(|p| p.checked_add(n))
+}
+
+/// The length of a run of `(alignment, size)` steps for each start position modulo 8 (every alignment divides
+/// 8, so the padding depends on that alone); a length that overflows is `usize::MAX`, which no message holds.
+pub(super) fn run_lengths(ops: &[(usize, usize)]) -> [usize; 8] {
+    std::array::from_fn(|r| {
+        let mut pos = Some(r);
+        for &(a, n) in ops {
+            pos = pos.and_then(|p| step(p, a, n));
+        }
+        pos.map_or(usize::MAX, |p| p - r)
+    })
+}
+
 impl<'a> Reader<'a> {
     pub(super) fn take(&mut self, n: usize, align: usize) -> Result<&'a [u8], String> {
-        let start = self.pos.next_multiple_of(align.max(1));
+        let start = align_up(self.pos, align);
         let end = start
             .checked_add(n)
             .filter(|&e| e <= self.b.len())
@@ -145,7 +190,7 @@ impl<'a> Reader<'a> {
         self.budget = self.budget.checked_sub(cost).ok_or("message has more values than its bytes can hold")?;
         let mut pos = self.pos;
         for &(a, n) in ops {
-            pos = pos.next_multiple_of(a).checked_add(n).ok_or("message too short")?;
+            pos = step(pos, a, n).ok_or("message too short")?;
         }
         if pos > self.b.len() {
             return Err("message too short".into());
@@ -154,9 +199,25 @@ impl<'a> Reader<'a> {
         Ok(())
     }
 
+    /// [`Self::skip_fixed`] of a run whose total length for each start position modulo 8 is `len`
+    /// ([`run_lengths`]): one addition instead of a step per item. The same position, fails exactly when
+    /// `skip_fixed` would (too short, or the budget).
+    #[inline]
+    pub(super) fn skip_run(&mut self, len: &[usize; 8], cost: usize) -> Result<(), String> {
+        self.budget = self.budget.checked_sub(cost).ok_or("message has more values than its bytes can hold")?;
+        let pos = self.pos.checked_add(len[self.pos % 8]).filter(|&p| p <= self.b.len()).ok_or("message too short")?;
+        self.pos = pos;
+        Ok(())
+    }
+
     /// Reads past a string (its `uint32` length, then the bytes), as the tree decoder reads past one.
     pub(super) fn skip_string(&mut self) -> Result<(), String> {
         self.spend()?;
+        self.skip_string_unspent()
+    }
+
+    /// [`Self::skip_string`] without its unit of the budget (the caller spent it).
+    pub(super) fn skip_string_unspent(&mut self) -> Result<(), String> {
         let n = self.u32()? as usize;
         self.take(n, 1).map(drop)
     }
@@ -172,15 +233,10 @@ impl<'a> Reader<'a> {
     pub(super) fn prim_into(&mut self, p: Prim, out: &mut super::slots::Slot) -> Result<(), String> {
         use super::slots::{Scalar, Slot};
         let n = p.size();
-        let start = self.pos.next_multiple_of(n);
+        let start = align_up(self.pos, n);
         let b = self.b.get(start..start + n).ok_or("message too short")?;
         self.pos = start + n;
-        let mut a = [0u8; 8];
-        a[..n].copy_from_slice(b);
-        if !self.le {
-            a[..n].reverse();
-        }
-        let x = u64::from_le_bytes(a);
+        let x = word(b, self.le);
         *out = Slot::V(match p {
             Prim::Bool => Scalar::Bool(x != 0),
             Prim::U8 | Prim::U16 | Prim::U32 | Prim::U64 => Scalar::U(x),
@@ -359,6 +415,59 @@ mod tests {
             assert_eq!(v.get("s"), Some(&Value::Str("hi".into())));
             assert_eq!(v.get("c.0"), Some(&Value::I(-1)));
             assert_eq!(v.get("d.0.x"), Some(&Value::I(9)));
+        }
+    }
+
+    #[test]
+    fn runs_by_phase_and_masked_alignment_equal_the_steps_one_by_one() {
+        // Random runs of (alignment, size) steps from every start: the phase table, the masked skip and
+        // `next_multiple_of` one step at a time land on the same position and fail together.
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = |m: u64| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state % m
+        };
+        let body = vec![0u8; 200];
+        for _ in 0..500 {
+            let ops: Vec<(usize, usize)> = (0..1 + next(12))
+                .map(|_| {
+                    let a = 1usize << next(4);
+                    (a, a * next(5) as usize)
+                })
+                .collect();
+            let len = run_lengths(&ops);
+            for start in 0..body.len() {
+                let mut want = Some(start);
+                for &(a, n) in &ops {
+                    want = want.map(|p| p.next_multiple_of(a) + n).filter(|&p| p <= body.len());
+                }
+                let mut r = Reader { b: &body, budget: 1000, pos: start, le: true };
+                let got = r.skip_run(&len, 0).ok().map(|()| r.pos);
+                let mut r2 = Reader { b: &body, budget: 1000, pos: start, le: true };
+                let stepped = r2.skip_fixed(&ops, 0).ok().map(|()| r2.pos);
+                assert_eq!(got, want, "{ops:?} from {start}");
+                assert_eq!(stepped, want, "{ops:?} from {start}");
+            }
+        }
+        assert_eq!(run_lengths(&[(8, usize::MAX)])[1], usize::MAX);
+        for (pos, a) in [(0, 1), (5, 1), (5, 2), (5, 4), (5, 8), (8, 8), (9, 8), (3, 0)] {
+            assert_eq!(align_up(pos, a), pos.next_multiple_of(a.max(1)), "{pos} {a}");
+        }
+    }
+
+    #[test]
+    fn words_of_each_width_in_both_byte_orders() {
+        let b = [0x01u8, 0x02, 0x03, 0x04, 0x05, 0x06, 0x07, 0x08];
+        for n in [1usize, 2, 4, 8] {
+            let mut le = [0u8; 8];
+            le[..n].copy_from_slice(&b[..n]);
+            let mut be = [0u8; 8];
+            be[..n].copy_from_slice(&b[..n]);
+            be[..n].reverse();
+            assert_eq!(word(&b[..n], true), u64::from_le_bytes(le), "{n} le");
+            assert_eq!(word(&b[..n], false), u64::from_le_bytes(be), "{n} be");
         }
     }
 

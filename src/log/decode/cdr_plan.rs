@@ -28,8 +28,9 @@ enum ENode {
 enum FNode {
     /// Not needed: read past.
     Skip,
-    /// Not needed and of a fixed size: read past by `(alignment, size)` steps costing `cost` of the budget.
-    SkipFixed(Vec<(usize, usize)>, usize),
+    /// Not needed and of a fixed size: read past by `(alignment, size)` steps costing `cost` of the budget; the
+    /// third field is their total length for each start position modulo 8 (filled by [`merge`]).
+    SkipFixed(Vec<(usize, usize)>, usize, [usize; 8]),
     One(ENode),
     /// An array; `leaf`: the slot of a path ending at it; `objects`: the elements are the object array's.
     Many {
@@ -77,7 +78,7 @@ impl Compile<'_> {
             let Some(sub) = plan.field(i) else {
                 let mut ops = Vec::new();
                 let node = match fixed_skip(self.set, &f.elem, f.arity, depth, &mut ops) {
-                    Some(cost) if ops.len() <= 64 => FNode::SkipFixed(ops, cost),
+                    Some(cost) if ops.len() <= 64 => FNode::SkipFixed(ops, cost, [0; 8]),
                     _ => FNode::Skip,
                 };
                 fields.push(node);
@@ -177,16 +178,22 @@ fn fixed_msg(set: &MsgSet, k: usize, depth: usize, ops: &mut Vec<(usize, usize)>
     Some(cost)
 }
 
-/// The field nodes with their indexes, runs of fixed-size skips as one (the same steps in the same order).
+/// The field nodes with their indexes, runs of fixed-size skips as one (the same steps in the same order), each
+/// run with its length by start phase.
 fn merge(fields: Vec<FNode>) -> Vec<(usize, FNode)> {
     let mut out: Vec<(usize, FNode)> = Vec::with_capacity(fields.len());
     for (i, node) in fields.into_iter().enumerate() {
-        if let (Some((_, FNode::SkipFixed(ops, cost))), FNode::SkipFixed(more, c)) = (out.last_mut(), &node) {
+        if let (Some((_, FNode::SkipFixed(ops, cost, _))), FNode::SkipFixed(more, c, _)) = (out.last_mut(), &node) {
             ops.extend_from_slice(more);
             *cost += c;
             continue;
         }
         out.push((i, node));
+    }
+    for (_, node) in &mut out {
+        if let FNode::SkipFixed(ops, _, len) = node {
+            *len = super::cdr::run_lengths(ops);
+        }
     }
     out
 }
@@ -247,7 +254,7 @@ impl Walk<'_, '_, '_> {
         for (i, fnode) in &node.fields {
             let f = &t.fields[*i];
             match fnode {
-                FNode::SkipFixed(ops, cost) => self.r.skip_fixed(ops, *cost)?,
+                FNode::SkipFixed(_, cost, len) => self.r.skip_run(len, *cost)?,
                 FNode::Skip => match (f.arity, &f.elem) {
                     (Arity::One, Elem::Str) => self.r.skip_string()?,
                     (Arity::Seq, Elem::Prim(p)) => {
@@ -264,7 +271,7 @@ impl Walk<'_, '_, '_> {
                 },
                 FNode::One(e) => {
                     self.r.spend()?;
-                    self.elem(e, depth, out, rows.as_deref_mut())?;
+                    self.elem_in(e, depth, out, rows.as_deref_mut())?;
                 }
                 FNode::Many { each, leaf, objects } => {
                     let n = self.r.count(f)?;
@@ -309,6 +316,30 @@ impl Walk<'_, '_, '_> {
             }
         }
         Ok(())
+    }
+
+    /// One element into its slot, its value not wanted: [`Self::elem`] without building a value (a returned
+    /// `Value` went through the stack and stalled store forwarding, perf 2026-12-19). The same reads and checks:
+    /// a primitive without a slot is taken at its size and alignment, a string read past.
+    #[inline]
+    fn elem_in(
+        &mut self,
+        e: &ENode,
+        depth: usize,
+        out: &mut [Slot],
+        rows: Option<&mut Vec<Slot>>,
+    ) -> Result<(), String> {
+        match e {
+            ENode::Prim(p, Some(s)) => self.r.prim_into(*p, &mut out[*s]),
+            ENode::Prim(p, None) => self.r.take(p.size(), p.size()).map(drop),
+            ENode::Str(Some(s)) => {
+                let v = self.r.string()?;
+                out[*s] = Slot::of_value(v, self.strs);
+                Ok(())
+            }
+            ENode::Str(None) => self.r.skip_string_unspent(),
+            ENode::Msg(m) => self.msg(m, depth + 1, out, rows),
+        }
     }
 
     /// One element into its slot; returns its value when a scalar without a slot (else `Null`).

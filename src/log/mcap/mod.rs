@@ -19,6 +19,7 @@
 
 mod cdr_write;
 mod channel;
+mod chunk;
 mod guard;
 mod planned;
 mod read;

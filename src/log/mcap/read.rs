@@ -18,6 +18,8 @@ use std::path::Path;
 /// Bytes asked of the file per read: the reader's buffer grows only by what the file really delivers, so a
 /// length field claiming more than the file holds costs at most the file's size (plus this), never the claim.
 const READ_STEP: usize = 1 << 20;
+/// The least asked of the file per read.
+const READ_MIN: usize = 64 << 10;
 
 fn meta_from(md: &BTreeMap<String, String>) -> TripMeta {
     let g = |k: &str| md.get(k).cloned().unwrap_or_default();
@@ -232,6 +234,33 @@ impl<'m> ReadState<'m> {
         Ok(())
     }
 
+    /// One record outside or inside a chunk (`n_records`: the records so far, for messages).
+    fn record(&mut self, opcode: u8, data: &[u8], n_records: &mut usize) -> Result<(), LogError> {
+        if data.len() > self.limits.mcap_max_record_bytes {
+            return Err(self.limits.exceeded("mcap_max_record_bytes", &self.file, "mcap", None));
+        }
+        if let Err(message) = super::guard::check(opcode, data) {
+            let message = format!("record {} (opcode 0x{opcode:02x}): {message}", *n_records + 1);
+            return Err(LogError::Format { file: self.file.clone(), channel: "mcap".into(), message });
+        }
+        let rec = mcap::parse_record(opcode, data).map_err(|e| mcap_err(&self.file, Some(*n_records), e))?;
+        *n_records += 1;
+        match rec {
+            mcap::records::Record::Schema { header, data } => {
+                let info = SchemaInfo { name: header.name, encoding: header.encoding, data: data.into_owned() };
+                self.schemas.entry(header.id).or_insert(info);
+            }
+            mcap::records::Record::Channel(c) => self.channel(&c)?,
+            mcap::records::Record::Message { header, data } => self.message(&header, &data)?,
+            mcap::records::Record::Metadata(m) if m.name == "trip" && self.meta.is_none() => {
+                self.meta = Some(meta_from(&m.metadata));
+            }
+            // Summary records repeat schemas and channels; nothing new after the data end.
+            _ => {}
+        }
+        Ok(())
+    }
+
     /// Aligns the columns from other topics and assembles the trip.
     fn finish(mut self, path: &Path) -> Result<Trip, LogError> {
         for a in &self.aux {
@@ -297,19 +326,23 @@ fn read(path: &Path, mapping: Option<&Mapping>, limits: &IngestLimits, plans: bo
         return Err(mcap_err(&file, None, m));
     }
     std::io::Seek::rewind(&mut f).map_err(|e| LogError::io(&file, e))?;
-    // The library has one limit for records and decompressed chunks; records are checked again below.
+    // The library yields each chunk whole (its length within the limits) and ndrisk decompresses it (below):
+    // into one buffer reused for every chunk, without the streaming copies and zeroed buffers of the library's
+    // chunk reader (a tenth of the JSON profile), and walks its records with every length checked.
     let opts = mcap::sans_io::LinearReaderOptions::default()
-        .with_prevalidate_chunk_crcs(true)
+        .with_emit_chunks(true)
         .with_record_length_limit(limits.mcap_max_record_bytes.max(limits.mcap_max_chunk_bytes));
     let too_large = |e: &mcap::McapError| match e {
+        mcap::McapError::RecordTooLarge { opcode: 0x06, .. } | mcap::McapError::ChunkTooLarge(_) => {
+            Some("mcap_max_chunk_bytes")
+        }
         mcap::McapError::RecordTooLarge { .. } => Some("mcap_max_record_bytes"),
-        mcap::McapError::ChunkTooLarge(_) => Some("mcap_max_chunk_bytes"),
         _ => None,
     };
     let mut reader = mcap::sans_io::LinearReader::new_with_options(opts);
     let mut st = ReadState::new(&file, mapping, limits, plans);
     let mut n_records = 0usize;
-    let mut buf_reader = std::io::BufReader::with_capacity(1 << 20, &mut f);
+    let mut chunks = super::chunk::Chunks::default();
     while let Some(event) = reader.next_event() {
         let event = match event {
             Ok(ev) => ev,
@@ -320,33 +353,29 @@ fn read(path: &Path, mapping: Option<&Mapping>, limits: &IngestLimits, plans: bo
         };
         match event {
             mcap::sans_io::LinearReadEvent::ReadRequest(need) => {
-                let n = buf_reader.read(reader.insert(need.min(READ_STEP))).map_err(|e| LogError::io(&file, e))?;
+                // Straight from the file into the reader's buffer (no second buffer to copy through), at least
+                // READ_MIN at a time so that small records do not cost a system call each.
+                let n = f.read(reader.insert(need.clamp(READ_MIN, READ_STEP))).map_err(|e| LogError::io(&file, e))?;
                 reader.notify_read(n);
             }
-            mcap::sans_io::LinearReadEvent::Record { opcode, data } => {
-                if data.len() > limits.mcap_max_record_bytes {
-                    return Err(limits.exceeded("mcap_max_record_bytes", &file, "mcap", None));
+            mcap::sans_io::LinearReadEvent::Record { opcode: 0x06, data } => {
+                if data.len() > limits.mcap_max_chunk_bytes {
+                    return Err(limits.exceeded("mcap_max_chunk_bytes", &file, "mcap", None));
                 }
-                if let Err(message) = super::guard::check(opcode, data) {
-                    let message = format!("record {} (opcode 0x{opcode:02x}): {message}", n_records + 1);
+                if let Err(message) = super::guard::check(0x06, data) {
+                    let message = format!("record {} (opcode 0x06): {message}", n_records + 1);
                     return Err(LogError::Format { file, channel: "mcap".into(), message });
                 }
-                let rec = mcap::parse_record(opcode, data).map_err(|e| mcap_err(&file, Some(n_records), e))?;
-                n_records += 1;
-                match rec {
-                    mcap::records::Record::Schema { header, data } => {
-                        let info = SchemaInfo { name: header.name, encoding: header.encoding, data: data.into_owned() };
-                        st.schemas.entry(header.id).or_insert(info);
-                    }
-                    mcap::records::Record::Channel(c) => st.channel(&c)?,
-                    mcap::records::Record::Message { header, data } => st.message(&header, &data)?,
-                    mcap::records::Record::Metadata(m) if m.name == "trip" && st.meta.is_none() => {
-                        st.meta = Some(meta_from(&m.metadata));
-                    }
-                    // Summary records repeat schemas and channels; nothing new after the data end.
-                    _ => {}
+                let records = chunks.open(data, limits).map_err(|e| match e {
+                    super::chunk::ChunkError::TooLarge => limits.exceeded("mcap_max_chunk_bytes", &file, "mcap", None),
+                    super::chunk::ChunkError::Mcap(e) => mcap_err(&file, Some(n_records), e),
+                })?;
+                for rec in super::chunk::records(records) {
+                    let (opcode, data) = rec.map_err(|e| mcap_err(&file, Some(n_records), e))?;
+                    st.record(opcode, data, &mut n_records)?;
                 }
             }
+            mcap::sans_io::LinearReadEvent::Record { opcode, data } => st.record(opcode, data, &mut n_records)?,
         }
     }
     st.finish(path)
