@@ -159,14 +159,14 @@ impl<'m> ReadState<'m> {
         Ok(())
     }
 
-    fn message(&mut self, header: &mcap::records::MessageHeader, data: &[u8]) -> Result<(), LogError> {
+    /// A message record of channel `channel_id` logged at `lt` (ns) with payload `data`.
+    fn message(&mut self, channel_id: u16, lt: u64, data: &[u8]) -> Result<(), LogError> {
         self.n_messages += 1;
         if self.n_messages > self.limits.max_messages_per_trip {
             return Err(self.limits.exceeded("max_messages_per_trip", &self.file, "mcap", Some(self.n_messages)));
         }
-        let Some(sub) = self.subs.get_mut(&header.channel_id) else { return Ok(()) };
+        let Some(sub) = self.subs.get_mut(&channel_id) else { return Ok(()) };
         sub.n += 1;
-        let lt = header.log_time;
         let flat = sub.flat;
         let planned = match &mut sub.planned {
             Some(p) => p.decode(&sub.decoder, data).is_ok(),
@@ -243,6 +243,13 @@ impl<'m> ReadState<'m> {
             let message = format!("record {} (opcode 0x{opcode:02x}): {message}", *n_records + 1);
             return Err(LogError::Format { file: self.file.clone(), channel: "mcap".into(), message });
         }
+        // A message (most records): its fixed header read here — channel id (u16), sequence (u32), log and
+        // publish time (u64 each), then the payload; the same fields the library's parser reads.
+        if let (0x05, Some((head, payload))) = (opcode, data.split_first_chunk::<22>()) {
+            *n_records += 1;
+            let lt = u64::from_le_bytes([head[6], head[7], head[8], head[9], head[10], head[11], head[12], head[13]]);
+            return self.message(u16::from_le_bytes([head[0], head[1]]), lt, payload);
+        }
         let rec = mcap::parse_record(opcode, data).map_err(|e| mcap_err(&self.file, Some(*n_records), e))?;
         *n_records += 1;
         match rec {
@@ -251,7 +258,9 @@ impl<'m> ReadState<'m> {
                 self.schemas.entry(header.id).or_insert(info);
             }
             mcap::records::Record::Channel(c) => self.channel(&c)?,
-            mcap::records::Record::Message { header, data } => self.message(&header, &data)?,
+            mcap::records::Record::Message { header, data } => {
+                self.message(header.channel_id, header.log_time, &data)?
+            }
             mcap::records::Record::Metadata(m) if m.name == "trip" && self.meta.is_none() => {
                 self.meta = Some(meta_from(&m.metadata));
             }
