@@ -307,8 +307,9 @@ impl<'m> ReadState<'m> {
 /// error naming the file, topic and encoding.
 pub fn read_trip_with(path: &Path, mapping: Option<&Mapping>, limits: &IngestLimits) -> Result<Trip, LogError> {
     // The mcap crate (0.26) subtracts an inner record's length from an uncompressed chunk's remaining bytes without
-    // a check: with overflow checks on that panics (found by fuzzing, fixtures/fuzz/README.md). A panic of the
-    // reading is caught and the file reported as damaged, like any other parse error; the other trips go on.
+    // a check: with overflow checks on that panics (found by fuzzing, fixtures/fuzz/README.md). Chunks are now
+    // walked by chunk.rs (the crate yields them whole), so that code is not reached; still, a panic of the reading
+    // is caught and the file reported as damaged, like any other parse error, and the other trips go on.
     std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| read(path, mapping, limits, true))).unwrap_or_else(|_| {
         let message = "damaged MCAP: the reader stopped on an inconsistent record (a record inside a chunk longer \
                        than the chunk?)";
