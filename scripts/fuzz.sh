@@ -33,7 +33,8 @@ for d in fixtures/synth/csv/* fixtures/foreign/csv/*; do
     { head_lines "$d/ego.csv"; printf '\0'; head_lines "$d/targets.csv"; printf '\0'
       [ -f "$d/lanes.csv" ] && head_lines "$d/lanes.csv"; } >"$corpus/csv_trip/seed-$i"
 done
-seed mcap_trip fixtures/foreign/*.mcap
+# The MCAP fixtures whole, and small uncompressed copies of them (fixtures/fuzz/seeds, scripts/fuzz_seeds.py).
+seed mcap_trip fixtures/foreign/*.mcap fixtures/presets/*.mcap fixtures/fuzz/seeds/*.mcap
 seed mapping fixtures/foreign/*.toml $(ls mappings/*.toml 2>/dev/null || true)
 seed config fixtures/synth.toml fixtures/synth/synth_settings.toml
 for f in fixtures/real/openacc/*.csv; do head -n 60 "$f" >"$corpus/import_openacc/seed-$(basename "$f")"; done
@@ -50,6 +51,7 @@ run() {
     echo "== $t: ${secs} s, corpus $(ls "$corpus/$t" | wc -l) files"
     local max_len=65536
     [ "$t" = import_commonroad ] && max_len=524288 # a scenario is a few hundred kB of XML
+    [ "$t" = mcap_trip ] && max_len=262144         # the OSI seed's descriptor set alone is ~100 kB
     cargo +nightly fuzz run "$t" "$corpus/$t" -- -max_total_time="$secs" -max_len="$max_len" -rss_limit_mb=2048 \
         -timeout=10 -print_final_stats=1 2>&1 | tee "target/fuzz-$t.log" | grep -E "^(Done|stat::|==|SUMMARY|.*panicked)" || true
     if grep -q "SUMMARY\|panicked\|deadly signal" "target/fuzz-$t.log"; then

@@ -1,5 +1,6 @@
-//! An MCAP file from fuzzed bytes, read without a mapping (ndrisk's own layout, JSON) and with each shipped
-//! MCAP mapping of the fixtures (ROS 2 CDR, protobuf), with small limits. Any panic is a bug.
+//! An MCAP file from fuzzed bytes, read without a mapping (ndrisk's own layout, JSON), with each MCAP mapping of
+//! the fixtures (ROS 2 CDR, protobuf) and with each shipped preset (`preset:autoware`, `preset:osi`: their decode
+//! plans, integer class codes, UUID ids, OSI sums), with small limits. Any panic is a bug.
 #![no_main]
 use libfuzzer_sys::fuzz_target;
 use ndrisk::log::limits::IngestLimits;
@@ -28,6 +29,11 @@ fuzz_target!(|data: &[u8]| {
     let _ = ndrisk::log::mcap::read_trip_with(tmp.path(), None, &limits);
     for (name, text) in MAPPINGS {
         if let Ok(m) = Mapping::from_toml_str(text, name) {
+            let _ = ndrisk::log::mcap::read_trip_with(tmp.path(), Some(&m), &limits);
+        }
+    }
+    for name in ["autoware", "osi"] {
+        if let Ok(m) = ndrisk::log::presets::preset(name) {
             let _ = ndrisk::log::mcap::read_trip_with(tmp.path(), Some(&m), &limits);
         }
     }
