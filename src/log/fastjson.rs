@@ -6,6 +6,7 @@
 //! goes to serde_json, which rejects invalid JSON such as `01`.
 
 use super::columns::{Cell, class_fast};
+use super::decimal::{self, MAX_DIGITS, POW10, eight_digits, first_digits};
 
 /// Scanner state over one message.
 struct Scan<'a> {
@@ -34,33 +35,103 @@ impl<'a> Scan<'a> {
         self.i = start + len + 1;
         b.get(start..start + len)
     }
-    /// Scans a number in the strict JSON grammar `-?(0|[1-9][0-9]*)(.[0-9]+)?([eE][+-]?[0-9]+)?`; returns
-    /// whether it has a fraction or exponent, `None` for anything else (`01`, `+1`, `1.`, `.5`, `1e`).
-    fn number(&mut self) -> Option<bool> {
-        let digits = |s: &mut Self| {
-            let from = s.i;
-            s.i += digit_run(&s.b[s.i.min(s.b.len())..]);
-            (s.i > from).then_some(())
-        };
-        let _ = self.eat(b'-');
-        if self.eat(b'0').is_none() {
-            digits(self)?;
+    /// The digits at the cursor, eight at a time, appended to the decimal `w` (wrapping: the caller counts
+    /// the digits and uses `w` only for at most [`MAX_DIGITS`]); returns the new `w` and the digit count.
+    #[inline]
+    fn digits(&mut self, mut w: u64) -> (u64, usize) {
+        let from = self.i;
+        while let Some(chunk) = self.b.get(self.i..self.i + 8).and_then(|c| <[u8; 8]>::try_from(c).ok()) {
+            let x = u64::from_le_bytes(chunk);
+            let k = not_digit(x).trailing_zeros() / 8;
+            if k == 8 {
+                w = w.wrapping_mul(100_000_000).wrapping_add(eight_digits(x));
+                self.i += 8;
+                continue;
+            }
+            if k > 0 {
+                w = w.wrapping_mul(POW10[k as usize]).wrapping_add(first_digits(x, k));
+                self.i += k as usize;
+            }
+            return (w, self.i - from);
         }
+        while let Some(&c) = self.b.get(self.i).filter(|c| c.is_ascii_digit()) {
+            w = w.wrapping_mul(10).wrapping_add(u64::from(c - b'0'));
+            self.i += 1;
+        }
+        (w, self.i - from)
+    }
+
+    /// A number in the strict JSON grammar `-?(0|[1-9][0-9]*)(.[0-9]+)?([eE][+-]?[0-9]+)?`, read once: its
+    /// digits are gathered while scanned and converted by [`decimal::to_f64`] (the text by `fast-float2`
+    /// where that declines); `None` for anything else (`01`, `+1`, `1.`, `.5`, `1e`) and for integers beyond
+    /// `u64` / `i64` (serde_json reads those).
+    fn number(&mut self) -> Option<Cell> {
+        let start = self.i;
+        let neg = self.eat(b'-').is_some();
+        let first = self.i;
+        let (mut w, int_digits) = self.digits(0);
+        // No digit, or a leading zero followed by digits (`01`), is not JSON.
+        if int_digits == 0 || (int_digits > 1 && self.b[first] == b'0') {
+            return None;
+        }
+        let mut n = int_digits;
+        let mut q: i64 = 0;
         let mut float = false;
         if self.eat(b'.').is_some() {
             float = true;
-            digits(self)?;
+            let (w2, frac) = self.digits(w);
+            if frac == 0 {
+                return None;
+            }
+            (w, n, q) = (w2, n + frac, -(frac as i64));
         }
         if matches!(self.peek(), Some(b'e' | b'E')) {
             float = true;
             self.i += 1;
-            if matches!(self.peek(), Some(b'+' | b'-')) {
+            let exp_neg = match self.peek() {
+                Some(b'-') => {
+                    self.i += 1;
+                    true
+                }
+                Some(b'+') => {
+                    self.i += 1;
+                    false
+                }
+                _ => false,
+            };
+            let mut e: i64 = 0;
+            let from = self.i;
+            while let Some(&c) = self.b.get(self.i).filter(|c| c.is_ascii_digit()) {
+                // Saturated far beyond any double's range (the text conversion then gives 0 or infinity).
+                e = (e * 10 + i64::from(c - b'0')).min(1 << 20);
                 self.i += 1;
             }
-            digits(self)?;
+            if self.i == from {
+                return None;
+            }
+            q += if exp_neg { -e } else { e };
         }
-        // A digit right after `0` (as in `01`) is not JSON.
-        (!self.peek().is_some_and(|c| c.is_ascii_digit())).then_some(float)
+        let text = &self.b[start..self.i];
+        if !float {
+            // serde_json's convention: non-negative integers are u64, negative ones i64; "-0" is a float.
+            let x = if n <= MAX_DIGITS { w } else { checked_integer(&self.b[first..self.i])? };
+            return match (neg, x) {
+                (true, 0) => Some(Cell::F(-0.0)),
+                (true, x) => 0i64.checked_sub_unsigned(x).map(Cell::I),
+                (false, x) => Some(Cell::U(x)),
+            };
+        }
+        let fast = if n <= MAX_DIGITS && w == 0 {
+            Some(0.0)
+        } else if n <= MAX_DIGITS {
+            i32::try_from(q).ok().and_then(|q| decimal::to_f64(w, q))
+        } else {
+            None
+        };
+        match fast {
+            Some(x) => Some(Cell::F(if neg { -x } else { x })),
+            None => fast_float2::parse::<f64, _>(text).ok().map(Cell::F),
+        }
     }
     fn literal(&mut self, word: &[u8]) -> Option<()> {
         let end = self.i + word.len();
@@ -75,30 +146,7 @@ impl<'a> Scan<'a> {
             b'n' => self.literal(b"null").map(|()| Cell::Null),
             b't' => self.literal(b"true").map(|()| Cell::B(true)),
             b'f' => self.literal(b"false").map(|()| Cell::B(false)),
-            b'-' | b'0'..=b'9' => {
-                let start = self.i;
-                let float = self.number()?;
-                let text = self.b.get(start..self.i)?;
-                if float {
-                    fast_float2::parse::<f64, _>(text).ok().map(Cell::F)
-                } else {
-                    // serde_json's convention: non-negative integers are u64, negative ones i64; "-0" is a float.
-                    // `text` is `-?digits` (checked by `number`); an overflow goes to serde_json.
-                    let (neg, digits) = match text.split_first() {
-                        Some((b'-', d)) => (true, d),
-                        _ => (false, text),
-                    };
-                    let mut x: u64 = 0;
-                    for &d in digits {
-                        x = x.checked_mul(10)?.checked_add(u64::from(d - b'0'))?;
-                    }
-                    match (neg, x) {
-                        (true, 0) => Some(Cell::F(-0.0)),
-                        (true, x) => 0i64.checked_sub_unsigned(x).map(Cell::I),
-                        (false, x) => Some(Cell::U(x)),
-                    }
-                }
-            }
+            b'-' | b'0'..=b'9' => self.number(),
             _ => None,
         }
     }
@@ -123,23 +171,20 @@ fn same(a: &[u8], b: &[u8]) -> bool {
 
 /// The column of `key`: `names` holds each name once, so the search may start at `hint` (the name after the
 /// last key matched: messages list their fields in the same order) and wrap around; `hint` moves past a match.
-/// The number of ASCII digits `b` starts with, eight bytes at a time: a byte `c` is a digit when both
-/// `c & 0xf0` and `(c + 6) & 0xf0` are `0x30`; a carry out of `c + 6` (only for `c >= 0xfa`, not a digit) can
-/// only spoil the bytes after it, and the run ends at the first byte that is not a digit.
-fn digit_run(b: &[u8]) -> usize {
+/// Marks (the top bit of each byte) the bytes of `x` that are not ASCII digits: a byte `c` is a digit when
+/// both `c & 0xf0` and `(c + 6) & 0xf0` are `0x30`; a carry out of `c + 6` (only for `c >= 0xfa`, not a digit)
+/// can only spoil the bytes after it, so the lowest mark is the first byte that is not a digit.
+#[inline]
+fn not_digit(x: u64) -> u64 {
     const HI: u64 = 0xf0f0_f0f0_f0f0_f0f0;
     const ZEROS: u64 = 0x3030_3030_3030_3030;
     const SIX: u64 = 0x0606_0606_0606_0606;
-    let mut n = 0;
-    while let Some(chunk) = b.get(n..n + 8).and_then(|c| <[u8; 8]>::try_from(c).ok()) {
-        let x = u64::from_le_bytes(chunk);
-        let not_digit = ((x & HI) ^ ZEROS) | ((x.wrapping_add(SIX) & HI) ^ ZEROS);
-        if not_digit != 0 {
-            return n + (not_digit.trailing_zeros() / 8) as usize;
-        }
-        n += 8;
-    }
-    n + b[n..].iter().take_while(|c| c.is_ascii_digit()).count()
+    ((x & HI) ^ ZEROS) | ((x.wrapping_add(SIX) & HI) ^ ZEROS)
+}
+
+/// The value of more than [`MAX_DIGITS`] decimal digits, `None` beyond `u64`.
+fn checked_integer(digits: &[u8]) -> Option<u64> {
+    digits.iter().try_fold(0u64, |x, &d| x.checked_mul(10)?.checked_add(u64::from(d - b'0')))
 }
 
 /// The number of bytes `b` starts with that are neither `"`, `\\` nor a control character (< 0x20), eight
@@ -173,13 +218,38 @@ fn slot(names: &[(String, usize)], key: &[u8], hint: &mut usize) -> Option<usize
     Some(names[at].1)
 }
 
+/// The key at the cursor when it is `names[hint]` (the usual case: messages list their fields in the same
+/// order), compared in place: the quote, the name's bytes, the closing quote. Only with `plain` names (see
+/// [`plain_names`]): a name with a character that a JSON string must escape would match invalid JSON.
+/// Returns the key and its column; `hint` moves past it.
+#[inline]
+fn predicted<'a>(
+    s: &mut Scan<'a>,
+    names: &[(String, usize)],
+    plain: bool,
+    hint: &mut usize,
+) -> Option<(&'a [u8], usize)> {
+    let (name, col) = names.get(*hint)?;
+    let n = name.as_bytes();
+    let b: &'a [u8] = s.b;
+    let text = b.get(s.i..s.i + n.len() + 2)?;
+    let (open, rest) = text.split_first()?;
+    let (close, key) = rest.split_last()?;
+    if !plain || *open != b'"' || *close != b'"' || !same(key, n) {
+        return None;
+    }
+    s.i += n.len() + 2;
+    *hint += 1;
+    Some((key, *col))
+}
+
 /// One object into `cells`; with `array`, the objects of that field go to `rows` (`width` cells each).
 fn object(
     s: &mut Scan<'_>,
     names: &[(String, usize)],
+    plain: bool,
     cells: &mut [Cell],
-    array: Option<&str>,
-    mut rows: Option<&mut Vec<Cell>>,
+    mut targets: Option<(&str, &mut Vec<Cell>)>,
     width: usize,
     max_rows: usize,
 ) -> Option<bool> {
@@ -190,15 +260,19 @@ fn object(
     }
     let mut hint = 0;
     loop {
-        let key = s.string()?;
-        let k = slot(names, key, &mut hint);
+        let (key, k) = match predicted(s, names, plain, &mut hint) {
+            Some((key, k)) => (key, Some(k)),
+            None => {
+                let key = s.string()?;
+                (key, slot(names, key, &mut hint))
+            }
+        };
         // A key equal to a known name is UTF-8; any other is checked.
         if k.is_none() {
             std::str::from_utf8(key).ok()?;
         }
         s.eat(b':')?;
-        if array.is_some_and(|a| same(a.as_bytes(), key)) {
-            let rows = rows.as_deref_mut()?;
+        if let Some((_, rows)) = targets.as_mut().filter(|(a, _)| same(a.as_bytes(), key)) {
             had_array = true;
             s.eat(b'[')?;
             if s.eat(b']').is_none() {
@@ -209,7 +283,7 @@ fn object(
                         return None;
                     }
                     rows.resize(start + width, Cell::Absent);
-                    object(s, names, &mut rows[start..], None, None, width, 0)?;
+                    object(s, names, plain, &mut rows[start..], None, width, 0)?;
                     if s.eat(b',').is_none() {
                         s.eat(b']')?;
                         break;
@@ -229,20 +303,27 @@ fn object(
     }
 }
 
-/// Decodes a whole message (`names`: each name once); `None` when it is not in the compact form, or has more than `max_rows` targets
+/// Whether every name is a JSON string's content as it stands (no `"`, `\\` or control character), so that
+/// [`decode`] may match keys in place (its `plain`).
+pub(crate) fn plain_names(names: &[(String, usize)]) -> bool {
+    names.iter().all(|(n, _)| string_run(n.as_bytes()) == n.len())
+}
+
+/// Decodes a whole message (`names`: each name once, `plain` from [`plain_names`]; `targets`: the array
+/// field's name and the flat rows of its objects); `None` when it is not in the compact form, or has more than `max_rows` targets
 /// (the caller then uses serde_json, which reports the latter). On `None`, `cells` and `rows` may hold partial
 /// data and must be reset by the caller.
 pub(crate) fn decode(
     data: &[u8],
     names: &[(String, usize)],
+    plain: bool,
     cells: &mut [Cell],
-    array: Option<&str>,
-    rows: Option<&mut Vec<Cell>>,
+    targets: Option<(&str, &mut Vec<Cell>)>,
     width: usize,
     max_rows: usize,
 ) -> Option<bool> {
     let mut s = Scan { b: data, i: 0 };
-    let had = object(&mut s, names, cells, array, rows, width, max_rows)?;
+    let had = object(&mut s, names, plain, cells, targets, width, max_rows)?;
     (s.i == data.len()).then_some(had)
 }
 
@@ -261,7 +342,7 @@ mod tests {
         let mut rows = Vec::new();
         let msg =
             br#"{"t":1.5,"targets":[{"id":3,"class":"car","dx":-0.0},{"id":-4,"class":"Lorry","dx":null}],"x":true}"#;
-        let had = decode(msg, &names(), &mut cells, Some("targets"), Some(&mut rows), 4, 10).unwrap();
+        let had = decode(msg, &names(), true, &mut cells, Some(("targets", &mut rows)), 4, 10).unwrap();
         assert!(had);
         assert_eq!(cells[0], Cell::F(1.5));
         assert_eq!(rows.len(), 8);
@@ -286,14 +367,53 @@ mod tests {
                 }
                 let msg = format!("{{{}}}", order.join(","));
                 let mut cells = vec![Cell::Absent; 4];
-                assert_eq!(decode(msg.as_bytes(), &names(), &mut cells, None, None, 4, 10), Some(false), "{msg}");
+                assert_eq!(
+                    decode(msg.as_bytes(), &names(), plain_names(&names()), &mut cells, None, 4, 10),
+                    Some(false),
+                    "{msg}"
+                );
                 assert_eq!(cells, want, "{msg}");
             }
         }
         // A key given twice: the last value.
         let mut cells = vec![Cell::Absent; 4];
-        assert_eq!(decode(br#"{"dx":1,"t":2,"dx":3}"#, &names(), &mut cells, None, None, 4, 10), Some(false));
+        assert_eq!(decode(br#"{"dx":1,"t":2,"dx":3}"#, &names(), true, &mut cells, None, 4, 10), Some(false));
         assert_eq!((&cells[0], &cells[3]), (&Cell::U(2), &Cell::U(3)));
+    }
+
+    #[test]
+    fn keys_matched_in_place_are_valid_json_strings() {
+        // A name holding a quote or a backslash: the in-place match must not accept the invalid `"a"b"`, and
+        // the escaped form is serde_json's.
+        for name in ["a\"b", "a\\b", "a\tb"] {
+            let names = vec![(name.to_string(), 0)];
+            assert!(!plain_names(&names), "{name}");
+            let mut cells = vec![Cell::Absent; 1];
+            let raw = format!("{{\"{name}\":1}}");
+            assert_eq!(decode(raw.as_bytes(), &names, plain_names(&names), &mut cells, None, 1, 10), None, "{raw}");
+            let escaped = format!("{{{}:1}}", serde_json::to_string(name).unwrap());
+            assert_eq!(
+                decode(escaped.as_bytes(), &names, plain_names(&names), &mut cells, None, 1, 10),
+                None,
+                "{escaped}"
+            );
+            assert!(serde_json::from_str::<serde_json::Value>(&escaped).is_ok());
+        }
+        // In order, out of order, and a name that is a prefix of the key.
+        let names = vec![("d".to_string(), 0), ("dx".to_string(), 1)];
+        let mut cells = vec![Cell::Absent; 2];
+        for (msg, want) in
+            [(r#"{"d":1,"dx":2}"#, [1, 2]), (r#"{"dx":2,"d":1}"#, [1, 2]), (r#"{"dx":3,"dx":4}"#, [0, 4])]
+        {
+            cells.iter_mut().for_each(|c| *c = Cell::Absent);
+            assert_eq!(
+                decode(msg.as_bytes(), &names, plain_names(&names), &mut cells, None, 2, 10),
+                Some(false),
+                "{msg}"
+            );
+            let got: Vec<u64> = cells.iter().map(|c| if let Cell::U(x) = c { *x } else { 0 }).collect();
+            assert_eq!(got, want, "{msg}");
+        }
     }
 
     #[test]
@@ -320,13 +440,23 @@ mod tests {
     }
 
     #[test]
-    fn digit_runs_eight_at_a_time_equal_byte_by_byte() {
+    fn digits_eight_at_a_time_equal_byte_by_byte() {
         let mut state = 0x9E37_79B9_7F4A_7C15u64;
         let mut next = || {
             state ^= state << 13;
             state ^= state >> 7;
             state ^= state << 17;
             state
+        };
+        let check = |b: &[u8]| {
+            let run = b.iter().take_while(|c| c.is_ascii_digit()).count();
+            let mut s = Scan { b, i: 0 };
+            let (w, n) = s.digits(7);
+            assert_eq!((n, s.i), (run, run), "{b:?}");
+            if run < MAX_DIGITS {
+                let want: u64 = format!("7{}", std::str::from_utf8(&b[..run]).unwrap()).parse().unwrap();
+                assert_eq!(w, want, "{b:?}");
+            }
         };
         for _ in 0..100_000 {
             let len = (next() % 24) as usize;
@@ -338,11 +468,10 @@ mod tests {
                     _ => b'0' + (next() % 10) as u8,
                 })
                 .collect();
-            let want = b.iter().take_while(|c| c.is_ascii_digit()).count();
-            assert_eq!(digit_run(&b), want, "{b:?}");
+            check(&b);
         }
         for t in ["", "1", "12345678", "123456789", "1234567.", "12345678901234567", "x1"] {
-            assert_eq!(digit_run(t.as_bytes()), t.bytes().take_while(u8::is_ascii_digit).count(), "{t}");
+            check(t.as_bytes());
         }
     }
 
@@ -366,6 +495,57 @@ mod tests {
                 .collect();
             let want = b.iter().position(|&c| c == b'"' || c == b'\\' || c < 0x20).unwrap_or(b.len());
             assert_eq!(string_run(&b), want, "{b:?}");
+        }
+    }
+
+    /// Numbers as the writers print them (Rust's `Display` and `{:e}`, serde_json's shortest form) and as
+    /// random digit strings decode to the correctly rounded double of their text (`str::parse`).
+    #[test]
+    fn numbers_equal_the_correctly_rounded_value_of_their_text() {
+        let mut state = 0x2545_F491_4F6C_DD1Du64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut cells = vec![Cell::Absent; 4];
+        for i in 0..200_000 {
+            let x = f64::from_bits(next());
+            let text = match i % 5 {
+                _ if !x.is_finite() => continue,
+                0 => format!("{x}"),
+                1 => format!("{x:e}"),
+                2 => serde_json::to_string(&x).unwrap(),
+                3 => format!("{}", (x.abs().log2() as i64 % 60) as f64 / 7.0 + (next() % 1000) as f64 / 64.0),
+                _ => {
+                    let int = next() % 10u64.pow((next() % 12) as u32 + 1);
+                    let frac: String = (0..next() % 24).map(|_| char::from(b'0' + (next() % 10) as u8)).collect();
+                    let frac = if frac.is_empty() { String::new() } else { format!(".{frac}") };
+                    let exp = if next() % 3 == 0 { format!("e{}", (next() % 80) as i64 - 40) } else { String::new() };
+                    let sign = if next() % 2 == 0 { "-" } else { "" };
+                    format!("{sign}{int}{frac}{exp}")
+                }
+            };
+            let msg = format!("{{\"t\":{text}}}");
+            cells[0] = Cell::Absent;
+            let got = decode(msg.as_bytes(), &names(), plain_names(&names()), &mut cells, None, 4, 10);
+            let want = if text.contains(['.', 'e', 'E']) || text == "-0" {
+                Cell::F(text.parse().unwrap())
+            } else if let Ok(x) = text.parse::<u64>() {
+                Cell::U(x)
+            } else if let Ok(x) = text.parse::<i64>() {
+                Cell::I(x)
+            } else {
+                // Integers beyond u64 / i64 are serde_json's (it reads them as floats).
+                assert_eq!(got, None, "{msg}");
+                continue;
+            };
+            assert_eq!(got, Some(false), "{msg}");
+            match (&cells[0], &want) {
+                (Cell::F(a), Cell::F(b)) => assert_eq!(a.to_bits(), b.to_bits(), "{msg}"),
+                (a, b) => assert_eq!(a, b, "{msg}"),
+            }
         }
     }
 
@@ -400,7 +580,7 @@ mod tests {
             (br#"{"t":-0.5e-3}"#, Cell::F(-0.5e-3)),
             (br#"{"t":1E2}"#, Cell::F(100.0)),
         ] {
-            assert_eq!(decode(msg, &names(), &mut cells, None, None, 4, 10), Some(false));
+            assert_eq!(decode(msg, &names(), plain_names(&names()), &mut cells, None, 4, 10), Some(false));
             assert_eq!(cells[0], want);
         }
     }
@@ -410,13 +590,18 @@ mod tests {
         let mut cells = vec![Cell::Absent; 4];
         // Integers beyond u64 / i64 go to serde_json (which reads them as floats), as before.
         for msg in [&br#"{"t":18446744073709551616}"#[..], br#"{"t":-9223372036854775809}"#] {
-            assert_eq!(decode(msg, &names(), &mut cells, None, None, 4, 10), None);
+            assert_eq!(decode(msg, &names(), plain_names(&names()), &mut cells, None, 4, 10), None);
         }
         for msg in [&br#"{ "t": 1 }"#[..], br#"{"t":"a\"b"}"#, br#"{"t":1}x"#, br#"{"t":{"a":1}}"#, b"{\"t\":1", b""]
             .into_iter()
             .chain(INVALID.iter().copied())
         {
-            assert_eq!(decode(msg, &names(), &mut cells, None, None, 4, 10), None, "{}", String::from_utf8_lossy(msg));
+            assert_eq!(
+                decode(msg, &names(), plain_names(&names()), &mut cells, None, 4, 10),
+                None,
+                "{}",
+                String::from_utf8_lossy(msg)
+            );
         }
     }
 }

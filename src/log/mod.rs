@@ -13,6 +13,7 @@ mod columns;
 pub mod csv;
 mod csv_lines;
 mod csv_row;
+mod decimal;
 mod decode;
 pub mod discover;
 pub mod error;
@@ -25,6 +26,7 @@ pub mod mapping;
 pub mod mcap;
 #[cfg(test)]
 mod plan_tests;
+mod pow5;
 pub mod presets;
 #[cfg(test)]
 mod roundtrip_tests;

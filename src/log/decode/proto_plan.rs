@@ -14,6 +14,9 @@ use prost_reflect::Kind;
 #[derive(Debug, Clone)]
 struct PNode {
     fields: Vec<PField>,
+    /// Per field (same index), what a singular scalar leaf does, decided with the plan: the walk reads these
+    /// eight bytes instead of the field's description for the common fields.
+    acts: Vec<Act>,
     /// Field number → 1 + index into `fields` (0: not needed), for the numbers below its length.
     by_number: Vec<u8>,
     /// The value of every slot below when the message is absent (or starts again).
@@ -34,6 +37,42 @@ struct PField {
     counter: Option<usize>,
     /// The elements are the object array's.
     objects: bool,
+}
+
+/// A field's action in [`ProtoPlan::msg`]'s fast case: a singular `double` or varint scalar with a slot (the
+/// kinds [`scalar_into`] converts without an intermediate value), else the general branches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Act {
+    Double(u32),
+    /// The slot and the conversion of the varint.
+    Varint(u32, Var),
+    General,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Var {
+    Int64,
+    Uint64,
+    Int32,
+    Uint32,
+    Bool,
+}
+
+impl Act {
+    fn of(f: &PField) -> Self {
+        let Some(slot) = f.leaf.and_then(|s| u32::try_from(s).ok()).filter(|_| !f.repeated && f.sub.is_none()) else {
+            return Self::General;
+        };
+        match f.kind {
+            Kind::Double => Self::Double(slot),
+            Kind::Int64 => Self::Varint(slot, Var::Int64),
+            Kind::Uint64 => Self::Varint(slot, Var::Uint64),
+            Kind::Int32 | Kind::Enum(_) => Self::Varint(slot, Var::Int32),
+            Kind::Uint32 => Self::Varint(slot, Var::Uint32),
+            Kind::Bool => Self::Varint(slot, Var::Bool),
+            _ => Self::General,
+        }
+    }
 }
 
 /// The decode plan of one protobuf channel.
@@ -183,7 +222,8 @@ impl Compile<'_> {
             }
             fields.push(pf);
         }
-        Ok(PNode { by_number: by_number(&fields), fields, resets })
+        let acts = fields.iter().map(Act::of).collect();
+        Ok(PNode { by_number: by_number(&fields), fields, acts, resets })
     }
 }
 
@@ -236,6 +276,28 @@ impl ProtoPlan {
                 w.skip(wire)?;
                 continue;
             };
+            // The fast case: the same values and wire-type checks as `scalar_into` (a wrong wire type goes
+            // on to the general branches, which report it).
+            match (node.acts[k], wire) {
+                (Act::Double(s), 1) => {
+                    let b = w.bytes(8)?;
+                    let x = f64::from_le_bytes(b.try_into().map_err(|_| bad("double"))?);
+                    out[s as usize] = Slot::V(Scalar::F(x));
+                    continue;
+                }
+                (Act::Varint(s, var), 0) => {
+                    let x = w.varint()?;
+                    out[s as usize] = Slot::V(match var {
+                        Var::Int64 => Scalar::I(x as i64),
+                        Var::Uint64 => Scalar::U(x),
+                        Var::Int32 => Scalar::I(i64::from(x as i32)),
+                        Var::Uint32 => Scalar::U(x & 0xffff_ffff),
+                        Var::Bool => Scalar::Bool(x != 0),
+                    });
+                    continue;
+                }
+                _ => {}
+            }
             let f = &node.fields[k];
             if let Some(sub) = &f.sub {
                 if wire != 2 {

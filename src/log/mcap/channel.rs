@@ -191,6 +191,8 @@ thread_local! {
 pub(super) struct ChanState<'m> {
     pub(super) b: Builder<'m>,
     names: Vec<(String, usize)>,
+    /// [`crate::log::fastjson::plain_names`] of `names`.
+    plain: bool,
     array: Option<String>,
     /// A channel record on this channel's topic was seen.
     pub(super) seen: bool,
@@ -218,7 +220,8 @@ impl<'m> ChanState<'m> {
         let array = plan.array.clone();
         let width = ch.columns().len();
         let cells = vec![Cell::Absent; width];
-        Self { b, names, array, seen: false, cells, rows: Vec::new(), limits: *limits, plan }
+        let plain = crate::log::fastjson::plain_names(&names);
+        Self { b, names, plain, array, seen: false, cells, rows: Vec::new(), limits: *limits, plan }
     }
 
     /// One decoded message (CDR, or JSON read through field paths); `row` is its 1-based index on its topic.
@@ -299,9 +302,9 @@ impl<'m> ChanState<'m> {
         let fast = crate::log::fastjson::decode(
             data,
             &self.names,
+            self.plain,
             &mut self.cells,
-            self.array.as_deref(),
-            is_targets.then_some(&mut self.rows),
+            self.array.as_deref().map(|a| (a, &mut self.rows)),
             width,
             self.limits.max_targets_per_frame,
         );
@@ -349,14 +352,14 @@ impl<'m> ChanState<'m> {
             let row = self.b.rows + 1;
             return self.b.push_cells(&mut self.cells, row);
         }
+        // One pass per row: each cell, or the frame's where the object lacks the field, into its column.
         for r in self.rows.chunks_mut(width) {
-            for (c, frame) in r.iter_mut().zip(self.cells.iter()) {
-                if matches!(c, Cell::Absent) {
-                    *c = frame.clone();
-                }
-            }
             let row = self.b.rows + 1;
-            self.b.push_cells(r, row)?;
+            for (i, (c, frame)) in r.iter_mut().zip(&self.cells).enumerate() {
+                let cell = if matches!(c, Cell::Absent) { frame.clone() } else { std::mem::take(c) };
+                self.b.push_one(i, cell, row)?;
+            }
+            self.b.end_row();
         }
         Ok(())
     }
