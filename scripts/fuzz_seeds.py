@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Small uncompressed MCAP seeds for the `mcap_trip` fuzz target (scripts/fuzz.sh), from the foreign and preset
-fixtures: the same schemas and channels, the first N messages of each channel, chunks without compression and
+fixtures and one synthetic trip in ndrisk's own layout: the same schemas and channels, the first N messages of each channel, chunks without compression and
 small (so that libFuzzer's mutations reach the message decoders instead of breaking a zstd stream first).
 
     python3 scripts/fuzz_seeds.py OUT_DIR [N]        (needs `pip install mcap`; default N = 3)
@@ -15,7 +15,12 @@ repo = Path(__file__).resolve().parent.parent
 out = Path(sys.argv[1])
 n_per_channel = int(sys.argv[2]) if len(sys.argv) > 2 else 3
 out.mkdir(parents=True, exist_ok=True)
-sources = sorted((repo / "fixtures/foreign").glob("*.mcap")) + sorted((repo / "fixtures/presets").glob("*.mcap"))
+sources = (
+    sorted((repo / "fixtures/foreign").glob("*.mcap"))
+    + sorted((repo / "fixtures/presets").glob("*.mcap"))
+    # ndrisk's own layout (JSON messages), for the JSON fast path.
+    + [repo / "fixtures/synth/mcap/trip_0000.mcap"]
+)
 for src in sources:
     with open(src, "rb") as f:
         reader = make_reader(f)

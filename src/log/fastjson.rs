@@ -37,7 +37,7 @@ impl<'a> Scan<'a> {
     }
     /// The digits at the cursor, eight at a time, appended to the decimal `w` (wrapping: the caller counts
     /// the digits and uses `w` only for at most [`MAX_DIGITS`]); returns the new `w` and the digit count.
-    #[inline]
+    #[inline(always)]
     fn digits(&mut self, mut w: u64) -> (u64, usize) {
         let from = self.i;
         while let Some(chunk) = self.b.get(self.i..self.i + 8).and_then(|c| <[u8; 8]>::try_from(c).ok()) {
@@ -218,36 +218,45 @@ fn slot(names: &[(String, usize)], key: &[u8], hint: &mut usize) -> Option<usize
     Some(names[at].1)
 }
 
+/// A name and its closing quote as one little-endian word with the mask of its bytes, for names of at most
+/// seven bytes (mask 0: a longer name, compared by [`same`]).
+pub(crate) type KeyWord = (u64, u64);
+
 /// The key at the cursor when it is `names[hint]` (the usual case: messages list their fields in the same
-/// order), compared in place: the quote, the name's bytes, the closing quote. Only with `plain` names (see
-/// [`plain_names`]): a name with a character that a JSON string must escape would match invalid JSON.
-/// Returns the key and its column; `hint` moves past it.
+/// order), compared in place: the quote, then the name and its closing quote as one masked word (or by
+/// [`same`]). Only with `words` (see [`key_words`]). Returns the key and its column; `hint` moves past it.
 #[inline]
 fn predicted<'a>(
     s: &mut Scan<'a>,
     names: &[(String, usize)],
-    plain: bool,
+    words: Option<&[KeyWord]>,
     hint: &mut usize,
 ) -> Option<(&'a [u8], usize)> {
     let (name, col) = names.get(*hint)?;
-    let n = name.as_bytes();
+    let (mask, word) = *words?.get(*hint)?;
+    let n = name.len();
     let b: &'a [u8] = s.b;
-    let text = b.get(s.i..s.i + n.len() + 2)?;
-    let (open, rest) = text.split_first()?;
-    let (close, key) = rest.split_last()?;
-    if !plain || *open != b'"' || *close != b'"' || !same(key, n) {
+    if b.get(s.i) != Some(&b'"') {
         return None;
     }
-    s.i += n.len() + 2;
+    let after = s.i + 1;
+    let hit = match b.get(after..after + 8) {
+        Some(chunk) if mask != 0 => u64::from_le_bytes(chunk.try_into().ok()?) & mask == word,
+        _ => b.get(after + n) == Some(&b'"') && same(b.get(after..after + n)?, name.as_bytes()),
+    };
+    if !hit {
+        return None;
+    }
+    s.i = after + n + 1;
     *hint += 1;
-    Some((key, *col))
+    Some((&b[after..after + n], *col))
 }
 
 /// One object into `cells`; with `array`, the objects of that field go to `rows` (`width` cells each).
 fn object(
     s: &mut Scan<'_>,
     names: &[(String, usize)],
-    plain: bool,
+    words: Option<&[KeyWord]>,
     cells: &mut [Cell],
     mut targets: Option<(&str, &mut Vec<Cell>)>,
     width: usize,
@@ -260,7 +269,7 @@ fn object(
     }
     let mut hint = 0;
     loop {
-        let (key, k) = match predicted(s, names, plain, &mut hint) {
+        let (key, k) = match predicted(s, names, words, &mut hint) {
             Some((key, k)) => (key, Some(k)),
             None => {
                 let key = s.string()?;
@@ -283,7 +292,7 @@ fn object(
                         return None;
                     }
                     rows.resize(start + width, Cell::Absent);
-                    object(s, names, plain, &mut rows[start..], None, width, 0)?;
+                    object(s, names, words, &mut rows[start..], None, width, 0)?;
                     if s.eat(b',').is_none() {
                         s.eat(b']')?;
                         break;
@@ -303,27 +312,37 @@ fn object(
     }
 }
 
-/// Whether every name is a JSON string's content as it stands (no `"`, `\\` or control character), so that
-/// [`decode`] may match keys in place (its `plain`).
-pub(crate) fn plain_names(names: &[(String, usize)]) -> bool {
-    names.iter().all(|(n, _)| string_run(n.as_bytes()) == n.len())
+/// The [`KeyWord`]s of `names` for [`decode`]; `None` when a name holds a character a JSON string must
+/// escape (`"`, `\\`, control characters): matched in place, such a name would accept invalid JSON.
+pub(crate) fn key_words(names: &[(String, usize)]) -> Option<Vec<KeyWord>> {
+    let word = |n: &[u8]| {
+        if n.len() > 7 {
+            return (0, 0);
+        }
+        let mut b = [0u8; 8];
+        b[..n.len()].copy_from_slice(n);
+        b[n.len()] = b'"';
+        let mask = u64::MAX >> (8 * (7 - n.len()));
+        (mask, u64::from_le_bytes(b))
+    };
+    names.iter().map(|(n, _)| (string_run(n.as_bytes()) == n.len()).then(|| word(n.as_bytes()))).collect()
 }
 
-/// Decodes a whole message (`names`: each name once, `plain` from [`plain_names`]; `targets`: the array
+/// Decodes a whole message (`names`: each name once, `words` from [`key_words`]; `targets`: the array
 /// field's name and the flat rows of its objects); `None` when it is not in the compact form, or has more than `max_rows` targets
 /// (the caller then uses serde_json, which reports the latter). On `None`, `cells` and `rows` may hold partial
 /// data and must be reset by the caller.
 pub(crate) fn decode(
     data: &[u8],
     names: &[(String, usize)],
-    plain: bool,
+    words: Option<&[KeyWord]>,
     cells: &mut [Cell],
     targets: Option<(&str, &mut Vec<Cell>)>,
     width: usize,
     max_rows: usize,
 ) -> Option<bool> {
     let mut s = Scan { b: data, i: 0 };
-    let had = object(&mut s, names, plain, cells, targets, width, max_rows)?;
+    let had = object(&mut s, names, words, cells, targets, width, max_rows)?;
     (s.i == data.len()).then_some(had)
 }
 
@@ -342,7 +361,9 @@ mod tests {
         let mut rows = Vec::new();
         let msg =
             br#"{"t":1.5,"targets":[{"id":3,"class":"car","dx":-0.0},{"id":-4,"class":"Lorry","dx":null}],"x":true}"#;
-        let had = decode(msg, &names(), true, &mut cells, Some(("targets", &mut rows)), 4, 10).unwrap();
+        let had =
+            decode(msg, &names(), key_words(&names()).as_deref(), &mut cells, Some(("targets", &mut rows)), 4, 10)
+                .unwrap();
         assert!(had);
         assert_eq!(cells[0], Cell::F(1.5));
         assert_eq!(rows.len(), 8);
@@ -368,7 +389,7 @@ mod tests {
                 let msg = format!("{{{}}}", order.join(","));
                 let mut cells = vec![Cell::Absent; 4];
                 assert_eq!(
-                    decode(msg.as_bytes(), &names(), plain_names(&names()), &mut cells, None, 4, 10),
+                    decode(msg.as_bytes(), &names(), key_words(&names()).as_deref(), &mut cells, None, 4, 10),
                     Some(false),
                     "{msg}"
                 );
@@ -377,7 +398,10 @@ mod tests {
         }
         // A key given twice: the last value.
         let mut cells = vec![Cell::Absent; 4];
-        assert_eq!(decode(br#"{"dx":1,"t":2,"dx":3}"#, &names(), true, &mut cells, None, 4, 10), Some(false));
+        assert_eq!(
+            decode(br#"{"dx":1,"t":2,"dx":3}"#, &names(), key_words(&names()).as_deref(), &mut cells, None, 4, 10),
+            Some(false)
+        );
         assert_eq!((&cells[0], &cells[3]), (&Cell::U(2), &Cell::U(3)));
     }
 
@@ -387,18 +411,31 @@ mod tests {
         // the escaped form is serde_json's.
         for name in ["a\"b", "a\\b", "a\tb"] {
             let names = vec![(name.to_string(), 0)];
-            assert!(!plain_names(&names), "{name}");
+            assert_eq!(key_words(&names), None, "{name}");
             let mut cells = vec![Cell::Absent; 1];
             let raw = format!("{{\"{name}\":1}}");
-            assert_eq!(decode(raw.as_bytes(), &names, plain_names(&names), &mut cells, None, 1, 10), None, "{raw}");
+            assert_eq!(
+                decode(raw.as_bytes(), &names, key_words(&names).as_deref(), &mut cells, None, 1, 10),
+                None,
+                "{raw}"
+            );
             let escaped = format!("{{{}:1}}", serde_json::to_string(name).unwrap());
             assert_eq!(
-                decode(escaped.as_bytes(), &names, plain_names(&names), &mut cells, None, 1, 10),
+                decode(escaped.as_bytes(), &names, key_words(&names).as_deref(), &mut cells, None, 1, 10),
                 None,
                 "{escaped}"
             );
             assert!(serde_json::from_str::<serde_json::Value>(&escaped).is_ok());
         }
+        // Names longer than a word, and keys near the message's end (fewer than eight bytes left).
+        let names = vec![("yaw_rate_x".to_string(), 0), ("yaw_rate".to_string(), 1), ("e".to_string(), 2)];
+        let mut cells = vec![Cell::Absent; 3];
+        let msg = br#"{"yaw_rate_x":1,"yaw_rate":2,"e":3}"#;
+        assert_eq!(decode(msg, &names, key_words(&names).as_deref(), &mut cells, None, 3, 10), Some(false));
+        assert_eq!(cells, [Cell::U(1), Cell::U(2), Cell::U(3)]);
+        let msg = br#"{"yaw_rate":2,"yaw_rate_x":1,"e":3,"yaw_rate_":4}"#;
+        assert_eq!(decode(msg, &names, key_words(&names).as_deref(), &mut cells, None, 3, 10), Some(false));
+        assert_eq!(cells, [Cell::U(1), Cell::U(2), Cell::U(3)]);
         // In order, out of order, and a name that is a prefix of the key.
         let names = vec![("d".to_string(), 0), ("dx".to_string(), 1)];
         let mut cells = vec![Cell::Absent; 2];
@@ -407,7 +444,7 @@ mod tests {
         {
             cells.iter_mut().for_each(|c| *c = Cell::Absent);
             assert_eq!(
-                decode(msg.as_bytes(), &names, plain_names(&names), &mut cells, None, 2, 10),
+                decode(msg.as_bytes(), &names, key_words(&names).as_deref(), &mut cells, None, 2, 10),
                 Some(false),
                 "{msg}"
             );
@@ -529,7 +566,7 @@ mod tests {
             };
             let msg = format!("{{\"t\":{text}}}");
             cells[0] = Cell::Absent;
-            let got = decode(msg.as_bytes(), &names(), plain_names(&names()), &mut cells, None, 4, 10);
+            let got = decode(msg.as_bytes(), &names(), key_words(&names()).as_deref(), &mut cells, None, 4, 10);
             let want = if text.contains(['.', 'e', 'E']) || text == "-0" {
                 Cell::F(text.parse().unwrap())
             } else if let Ok(x) = text.parse::<u64>() {
@@ -580,7 +617,7 @@ mod tests {
             (br#"{"t":-0.5e-3}"#, Cell::F(-0.5e-3)),
             (br#"{"t":1E2}"#, Cell::F(100.0)),
         ] {
-            assert_eq!(decode(msg, &names(), plain_names(&names()), &mut cells, None, 4, 10), Some(false));
+            assert_eq!(decode(msg, &names(), key_words(&names()).as_deref(), &mut cells, None, 4, 10), Some(false));
             assert_eq!(cells[0], want);
         }
     }
@@ -590,14 +627,14 @@ mod tests {
         let mut cells = vec![Cell::Absent; 4];
         // Integers beyond u64 / i64 go to serde_json (which reads them as floats), as before.
         for msg in [&br#"{"t":18446744073709551616}"#[..], br#"{"t":-9223372036854775809}"#] {
-            assert_eq!(decode(msg, &names(), plain_names(&names()), &mut cells, None, 4, 10), None);
+            assert_eq!(decode(msg, &names(), key_words(&names()).as_deref(), &mut cells, None, 4, 10), None);
         }
         for msg in [&br#"{ "t": 1 }"#[..], br#"{"t":"a\"b"}"#, br#"{"t":1}x"#, br#"{"t":{"a":1}}"#, b"{\"t\":1", b""]
             .into_iter()
             .chain(INVALID.iter().copied())
         {
             assert_eq!(
-                decode(msg, &names(), plain_names(&names()), &mut cells, None, 4, 10),
+                decode(msg, &names(), key_words(&names()).as_deref(), &mut cells, None, 4, 10),
                 None,
                 "{}",
                 String::from_utf8_lossy(msg)

@@ -191,8 +191,8 @@ thread_local! {
 pub(super) struct ChanState<'m> {
     pub(super) b: Builder<'m>,
     names: Vec<(String, usize)>,
-    /// [`crate::log::fastjson::plain_names`] of `names`.
-    plain: bool,
+    /// [`crate::log::fastjson::key_words`] of `names`.
+    words: Option<Vec<crate::log::fastjson::KeyWord>>,
     array: Option<String>,
     /// A channel record on this channel's topic was seen.
     pub(super) seen: bool,
@@ -220,8 +220,8 @@ impl<'m> ChanState<'m> {
         let array = plan.array.clone();
         let width = ch.columns().len();
         let cells = vec![Cell::Absent; width];
-        let plain = crate::log::fastjson::plain_names(&names);
-        Self { b, names, plain, array, seen: false, cells, rows: Vec::new(), limits: *limits, plan }
+        let words = crate::log::fastjson::key_words(&names);
+        Self { b, names, words, array, seen: false, cells, rows: Vec::new(), limits: *limits, plan }
     }
 
     /// One decoded message (CDR, or JSON read through field paths); `row` is its 1-based index on its topic.
@@ -302,7 +302,7 @@ impl<'m> ChanState<'m> {
         let fast = crate::log::fastjson::decode(
             data,
             &self.names,
-            self.plain,
+            self.words.as_deref(),
             &mut self.cells,
             self.array.as_deref().map(|a| (a, &mut self.rows)),
             width,
