@@ -481,7 +481,7 @@ const CLASSES: [TargetClass; 6] = [
 ];
 
 /// A canonical class name in bytes, case-insensitive (what [`class_fast`] gives for UTF-8 text).
-fn class_bytes(b: &[u8]) -> Option<TargetClass> {
+pub(crate) fn class_bytes(b: &[u8]) -> Option<TargetClass> {
     let b = b.trim_ascii();
     CLASSES.into_iter().find(|c| c.as_str().as_bytes().eq_ignore_ascii_case(b))
 }

@@ -5,7 +5,7 @@
 //! (numbers by the JSON grammar, no control characters in strings, UTF-8 keys and strings); everything else
 //! goes to serde_json, which rejects invalid JSON such as `01`.
 
-use super::columns::{Cell, class_fast};
+use super::columns::{Cell, class_bytes, class_fast};
 use super::decimal::{self, MAX_DIGITS, POW10, eight_digits, first_digits};
 
 /// Scanner state over one message.
@@ -140,7 +140,12 @@ impl<'a> Scan<'a> {
     fn value(&mut self) -> Option<Cell> {
         match self.peek()? {
             b'"' => {
-                let s = std::str::from_utf8(self.string()?).ok()?;
+                let b = self.string()?;
+                // A class name (ASCII) without the UTF-8 check; any other string is checked.
+                if let Some(c) = class_bytes(b) {
+                    return Some(Cell::Class(c));
+                }
+                let s = std::str::from_utf8(b).ok()?;
                 Some(class_fast(s).map_or_else(|| Cell::S(s.to_string()), Cell::Class))
             }
             b'n' => self.literal(b"null").map(|()| Cell::Null),
