@@ -6,13 +6,14 @@
 //! and peak resident memory (VmHWM, reset before each read phase).
 //!
 //! ```text
-//! cargo run --release --example bench_mcap -- [--trips 4] [--minutes 30] [--dir DIR] [--reuse] [--only SET] [--jobs N]
+//! cargo run --release --example bench_mcap -- [--trips 4] [--minutes 30] [--resolution R] [--dir DIR] [--reuse] [--only SET] [--jobs N]
 //! ```
 //!
 //! The foreign files reuse the schema and channel records of `fixtures/presets/{autoware,osi}.mcap` (written
 //! by the official writers), so they are what those writers produce; only the messages are encoded here (CDR by
 //! hand, protobuf with `prost-reflect`). Each drive: ego 50 Hz, 8 targets at 15 Hz, noisy full-precision values,
-//! epoch stamps. With `--dir DIR` the files stay in `DIR/{json,ndrisk-cdr,cdr,protobuf}` (else a temporary folder) for `ndrisk validate`
+//! epoch stamps; with `--resolution R` (a power of ten) every signal is rounded to R and the times to 1 ms, as a
+//! recorder at that resolution writes them (short decimals in JSON). With `--dir DIR` the files stay in `DIR/{json,ndrisk-cdr,cdr,protobuf}` (else a temporary folder) for `ndrisk validate`
 //! (scripts/bench_mcap.sh runs it at `--jobs 1` and `2` under `/usr/bin/time -v`). Files are read right after
 //! being written (page cache warm): parsing figures, not disk figures.
 
@@ -47,6 +48,32 @@ impl Rng {
     }
     fn noise(&mut self, s: f64) -> f64 {
         (self.next() - 0.5) * 2.0 * s
+    }
+}
+
+/// `x` at resolution `res` (a power of ten such as 0.01): the double nearest the short decimal, as a log
+/// recorded at that resolution holds it; `res = 0`: unchanged.
+fn at_resolution(x: f64, res: f64) -> f64 {
+    let scale = (1.0 / res).round();
+    if res > 0.0 { (x * scale).round() / scale } else { x }
+}
+
+/// Every signal of `trip` at resolution `res` (time at 1 ms).
+fn quantize(trip: &mut Trip, res: f64) {
+    let q = |v: &mut Vec<f64>, r: f64| v.iter_mut().for_each(|x| *x = at_resolution(*x, r));
+    let e = &mut trip.ego;
+    q(&mut e.t, 1e-3);
+    q(&mut e.speed, res);
+    for v in [&mut e.accel, &mut e.yaw_rate, &mut e.steer].into_iter().flatten() {
+        q(v, res);
+    }
+    let g = &mut trip.targets;
+    q(&mut g.t, 1e-3);
+    for v in [&mut g.dx, &mut g.dy, &mut g.vx_rel] {
+        q(v, res);
+    }
+    for v in [&mut g.ax_rel, &mut g.width, &mut g.length].into_iter().flatten() {
+        q(v, res);
     }
 }
 
@@ -383,6 +410,8 @@ fn main() -> Res<()> {
     let args: Vec<String> = std::env::args().collect();
     let trips: usize = arg(&args, "--trips").map_or(Ok(4), |s| s.parse())?;
     let minutes: f64 = arg(&args, "--minutes").map_or(Ok(30.0), |s| s.parse())?;
+    // `--resolution 0.01`: signals at a recorder's resolution (short decimals) instead of full precision.
+    let resolution: f64 = arg(&args, "--resolution").map_or(Ok(0.0), |s| s.parse())?;
     let tmp;
     let root: PathBuf = match arg(&args, "--dir") {
         Some(d) => PathBuf::from(d),
@@ -406,7 +435,8 @@ fn main() -> Res<()> {
     let jobs: usize = arg(&args, "--jobs").map_or(Ok(1), |s| s.parse())?.max(1);
     println!("bench_mcap: {trips} trips x {minutes} min in {}", root.display());
     for k in (0..trips).filter(|_| !reuse) {
-        let trip = make_trip(k, minutes);
+        let mut trip = make_trip(k, minutes);
+        quantize(&mut trip, resolution);
         let name = format!("trip_{k:03}.mcap");
         let json = McapWriteOptions { encoding: Encoding::Json, ..Default::default() };
         ndrisk::log::mcap::write_trip(&root.join("json").join(&name), &trip, &json)?;
