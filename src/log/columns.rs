@@ -187,8 +187,19 @@ impl<'m> Builder<'m> {
     /// Cell `i` of the row being appended, by [`Self::push_cells`]' rules (a column absent so far is declared by
     /// its first cell, an `f64` one back-filled with NaN); the caller gives every column `0..cols.len()` in
     /// order, then calls [`Self::end_row`]. A decode plan's rows go straight to the columns this way.
-    #[inline]
+    #[inline(always)]
     pub fn push_one(&mut self, i: usize, cell: Cell, row: usize) -> Result<(), LogError> {
+        // The commonest case inline (a number into a declared `f64` column), the others in one call.
+        if let (Some(Some(ColData::F64(v))), Cell::F(x)) = (self.cols.get_mut(i), &cell) {
+            v.push(*x);
+            return Ok(());
+        }
+        self.push_other(i, cell, row)
+    }
+
+    /// [`Self::push_one`] past its inline case.
+    #[inline(never)]
+    fn push_other(&mut self, i: usize, cell: Cell, row: usize) -> Result<(), LogError> {
         // The common cases first (as `push_cell` takes them): a number or a missing value into a declared
         // `f64` column, a flag, an integer, a class name into theirs.
         match (self.cols.get_mut(i), &cell) {

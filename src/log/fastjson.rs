@@ -223,13 +223,14 @@ fn slot(names: &[(String, usize)], key: &[u8], hint: &mut usize) -> Option<usize
     Some(names[at].1)
 }
 
-/// A name and its closing quote as one little-endian word with the mask of its bytes, for names of at most
-/// seven bytes (mask 0: a longer name, compared by [`same`]).
+/// A name, its closing quote and the colon as one little-endian word with the mask of its bytes, for names of
+/// at most six bytes (mask 0: a longer name, compared by [`same`]).
 pub(crate) type KeyWord = (u64, u64);
 
 /// The key at the cursor when it is `names[hint]` (the usual case: messages list their fields in the same
-/// order), compared in place: the quote, then the name and its closing quote as one masked word (or by
-/// [`same`]). Only with `words` (see [`key_words`]). Returns the key and its column; `hint` moves past it.
+/// order), compared in place with the colon after it: the quote, then the name, closing quote and colon as one
+/// masked word (or by [`same`]). Only with `words` (see [`key_words`]). Returns the key and its column, the
+/// cursor after the colon; `hint` moves past it.
 #[inline]
 fn predicted<'a>(
     s: &mut Scan<'a>,
@@ -247,12 +248,12 @@ fn predicted<'a>(
     let after = s.i + 1;
     let hit = match b.get(after..after + 8) {
         Some(chunk) if mask != 0 => u64::from_le_bytes(chunk.try_into().ok()?) & mask == word,
-        _ => b.get(after + n) == Some(&b'"') && same(b.get(after..after + n)?, name.as_bytes()),
+        _ => b.get(after + n..after + n + 2) == Some(b"\":") && same(b.get(after..after + n)?, name.as_bytes()),
     };
     if !hit {
         return None;
     }
-    s.i = after + n + 1;
+    s.i = after + n + 2;
     *hint += 1;
     Some((&b[after..after + n], *col))
 }
@@ -278,14 +279,15 @@ fn object(
             Some((key, k)) => (key, Some(k)),
             None => {
                 let key = s.string()?;
-                (key, slot(names, key, &mut hint))
+                let k = slot(names, key, &mut hint);
+                // A key equal to a known name is UTF-8; any other is checked.
+                if k.is_none() {
+                    std::str::from_utf8(key).ok()?;
+                }
+                s.eat(b':')?;
+                (key, k)
             }
         };
-        // A key equal to a known name is UTF-8; any other is checked.
-        if k.is_none() {
-            std::str::from_utf8(key).ok()?;
-        }
-        s.eat(b':')?;
         if let Some((_, rows)) = targets.as_mut().filter(|(a, _)| same(a.as_bytes(), key)) {
             had_array = true;
             s.eat(b'[')?;
@@ -321,13 +323,13 @@ fn object(
 /// escape (`"`, `\\`, control characters): matched in place, such a name would accept invalid JSON.
 pub(crate) fn key_words(names: &[(String, usize)]) -> Option<Vec<KeyWord>> {
     let word = |n: &[u8]| {
-        if n.len() > 7 {
+        if n.len() > 6 {
             return (0, 0);
         }
         let mut b = [0u8; 8];
         b[..n.len()].copy_from_slice(n);
-        b[n.len()] = b'"';
-        let mask = u64::MAX >> (8 * (7 - n.len()));
+        b[n.len()..n.len() + 2].copy_from_slice(b"\":");
+        let mask = u64::MAX >> (8 * (6 - n.len()));
         (mask, u64::from_le_bytes(b))
     };
     names.iter().map(|(n, _)| (string_run(n.as_bytes()) == n.len()).then(|| word(n.as_bytes()))).collect()
