@@ -1,6 +1,7 @@
 //! Fast path for decoding the compact JSON objects ndrisk itself writes to MCAP (no whitespace, no escapes):
-//! numbers go straight to `fast-float2` (correctly rounded, so still bit-exact) and keys are matched as bytes.
-//! Anything unexpected returns `None` and the caller falls back to the general serde_json decoder, so foreign
+//! a number's digits are gathered once, eight at a time, and converted by [`decimal::to_f64`] (Eisel–Lemire,
+//! correctly rounded, so still bit-exact; `fast-float2` where it declines); the key a message is expected to
+//! have next is compared in place as one masked word, any other is scanned and looked up. Anything unexpected returns `None` and the caller falls back to the general serde_json decoder, so foreign
 //! or hand-written JSON is still read — this only makes the common case fast. What it accepts is strict JSON
 //! (numbers by the JSON grammar, no control characters in strings, UTF-8 keys and strings); everything else
 //! goes to serde_json, which rejects invalid JSON such as `01`.
