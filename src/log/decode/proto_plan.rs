@@ -43,12 +43,15 @@ struct PField {
 /// kinds [`scalar_into`] converts without an intermediate value), else the general branches.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Act {
+    /// The slot of a `double` (wire type 1).
     Double(u32),
     /// The slot and the conversion of the varint.
     Varint(u32, Var),
     General,
 }
 
+/// How a varint converts, as in [`scalar_into`]: `int32` and enums sign-extend their low 32 bits, `uint32` keeps
+/// them, `bool` is any non-zero value.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Var {
     Int64,
