@@ -562,13 +562,7 @@ mod tests {
             assert!(!same(t), "{t} should not take the fast path");
         }
         // 200 000 pseudo-random decimals of 1–15 digits with 0–15 after the point.
-        let mut state = 0x9E37_79B9_7F4A_7C15u64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        let mut next = crate::log::test_util::xorshift(0x9E37_79B9_7F4A_7C15);
         let mut fast = 0;
         for _ in 0..200_000 {
             let n = 1 + (next() % 15) as usize;

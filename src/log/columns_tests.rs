@@ -49,13 +49,8 @@ fn fast_cells_equal_the_general_rules() {
         Cell::S("car".into()),
         Cell::S("x".into()),
     ];
-    let mut state = 0x9E37_79B9_7F4A_7C15u64;
-    let mut next = |n: usize| {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state % n as u64) as usize
-    };
+    let mut rng = crate::log::test_util::xorshift(0x9E37_79B9_7F4A_7C15);
+    let mut next = |n: usize| (rng() % n as u64) as usize;
     // Random rows of cells into every targets column (f64, i64, class) and the ego flags: push_one, and the
     // general rules alone, give the same columns or the same first error.
     for ch in [Channel::Targets, Channel::Ego] {

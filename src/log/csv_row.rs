@@ -281,11 +281,9 @@ mod tests {
             assert_eq!(at(s), None, "{s}");
         }
         // Bit-equal to fast_float2 on random short decimals.
-        let mut state = 0x2545_F491_4F6C_DD1Du64;
+        let mut next = crate::log::test_util::xorshift(0x2545_F491_4F6C_DD1D);
         for _ in 0..100_000 {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
+            let state = next();
             let digits = format!("{}", state % 10_000_000_000);
             let p = (state >> 40) as usize % (digits.len() + 1);
             let t = if p == 0 || p == digits.len() { digits } else { format!("{}.{}", &digits[..p], &digits[p..]) };

@@ -105,15 +105,7 @@ pub(crate) const POW10: [u64; 8] = [1, 10, 100, 1_000, 10_000, 100_000, 1_000_00
 mod tests {
     use super::*;
 
-    struct Xs(u64);
-    impl Xs {
-        fn next(&mut self) -> u64 {
-            self.0 ^= self.0 << 13;
-            self.0 ^= self.0 >> 7;
-            self.0 ^= self.0 << 17;
-            self.0
-        }
-    }
+    use crate::log::test_util::xorshift;
 
     /// The reference: the standard library's correctly rounded conversion of the same decimal.
     fn reference(w: u64, q: i32) -> f64 {
@@ -122,15 +114,15 @@ mod tests {
 
     #[test]
     fn digits_eight_and_fewer_equal_their_value() {
-        let mut r = Xs(0x1234_5678_9abc_def1);
+        let mut next = xorshift(0x1234_5678_9abc_def1);
         for _ in 0..100_000 {
-            let n = r.next() % 100_000_000;
+            let n = next() % 100_000_000;
             let text = format!("{n:08}");
             let chunk = u64::from_le_bytes(text.as_bytes().try_into().unwrap());
             assert_eq!(eight_digits(chunk), n, "{text}");
             for k in 1..8u32 {
                 // The first k digits followed by any bytes.
-                let junk = (r.next() & !((1u64 << (8 * k)) - 1)) | (chunk & ((1u64 << (8 * k)) - 1));
+                let junk = (next() & !((1u64 << (8 * k)) - 1)) | (chunk & ((1u64 << (8 * k)) - 1));
                 assert_eq!(first_digits(junk, k), text[..k as usize].parse::<u64>().unwrap(), "{text} {k}");
             }
         }
@@ -152,23 +144,23 @@ mod tests {
 
     #[test]
     fn conversion_equals_std_on_shortest_and_random_decimals() {
-        let mut r = Xs(0x9e37_79b9_7f4a_7c15);
+        let mut next = xorshift(0x9e37_79b9_7f4a_7c15);
         let mut decided = 0;
         let n = 400_000;
         for i in 0..n {
             // Shortest round-trip decimals of random doubles across the range ndrisk meets (Display, as the
             // writers print them), and random digit strings of 1..=19 digits with random exponents.
             let (w, q) = if i % 2 == 0 {
-                let x = f64::from_bits(r.next() >> 2 | 0x3e00_0000_0000_0000) * [1.0, 1e6, 1e-6, 1e12][i % 4];
+                let x = f64::from_bits(next() >> 2 | 0x3e00_0000_0000_0000) * [1.0, 1e6, 1e-6, 1e12][i % 4];
                 let s = format!("{x:e}");
                 let (m, e) = s.split_once('e').unwrap();
                 let (a, b) = m.split_once('.').unwrap_or((m, ""));
                 let w: u64 = format!("{a}{b}").parse().unwrap();
                 (w, e.parse::<i32>().unwrap() - b.len() as i32)
             } else {
-                let digits = 1 + (r.next() % 19) as u32;
-                let w = r.next() % 10u64.pow(digits).max(2);
-                (w.max(1), (r.next() % 140) as i32 - 70)
+                let digits = 1 + (next() % 19) as u32;
+                let w = next() % 10u64.pow(digits).max(2);
+                (w.max(1), (next() % 140) as i32 - 70)
             };
             if let Some(x) = to_f64(w, q) {
                 decided += 1;

@@ -486,13 +486,7 @@ mod tests {
 
     #[test]
     fn digits_eight_at_a_time_equal_byte_by_byte() {
-        let mut state = 0x9E37_79B9_7F4A_7C15u64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        let mut next = crate::log::test_util::xorshift(0x9E37_79B9_7F4A_7C15u64);
         let check = |b: &[u8]| {
             let run = b.iter().take_while(|c| c.is_ascii_digit()).count();
             let mut s = Scan { b, i: 0 };
@@ -522,13 +516,7 @@ mod tests {
 
     #[test]
     fn string_runs_eight_at_a_time_equal_byte_by_byte() {
-        let mut state = 0x2545_F491_4F6C_DD1Du64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        let mut next = crate::log::test_util::xorshift(0x2545_F491_4F6C_DD1Du64);
         for _ in 0..100_000 {
             let len = (next() % 24) as usize;
             let b: Vec<u8> = (0..len)
@@ -547,13 +535,7 @@ mod tests {
     /// random digit strings decode to the correctly rounded double of their text (`str::parse`).
     #[test]
     fn numbers_equal_the_correctly_rounded_value_of_their_text() {
-        let mut state = 0x2545_F491_4F6C_DD1Du64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        let mut next = crate::log::test_util::xorshift(0x2545_F491_4F6C_DD1Du64);
         let mut cells = vec![Cell::Absent; 4];
         for i in 0..200_000 {
             let x = f64::from_bits(next());

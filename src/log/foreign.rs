@@ -423,13 +423,8 @@ mod tests {
 
     #[test]
     fn aligning_walks_like_the_binary_search() {
-        let mut state = 0x9E37_79B9_7F4A_7C15u64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = crate::log::test_util::xorshift(0x9E37_79B9_7F4A_7C15);
+        let mut next = || (rng() >> 11) as f64 / (1u64 << 53) as f64;
         for case in 0..300 {
             let n = (next() * 40.0) as usize;
             let mut t: Vec<f64> = (0..n).map(|_| (next() * 20.0).round() / 4.0).collect();

@@ -96,13 +96,8 @@ fn write(path: &Path, msgs: &[Msg]) {
 fn plans_equal_the_tree_on_mutated_messages() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("m.mcap");
-    let mut state = 0x2545_f491_4f6c_dd1du64;
-    let mut next = |n: usize| {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state % n.max(1) as u64) as usize
-    };
+    let mut rng = crate::log::test_util::xorshift(0x2545_f491_4f6c_dd1d);
+    let mut next = |n: usize| (rng() % n.max(1) as u64) as usize;
     for (path, m) in fixtures() {
         let msgs = messages(path);
         let mut failed = 0;

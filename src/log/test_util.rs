@@ -52,3 +52,15 @@ pub(crate) fn sample_trip() -> Trip {
         lanes: Some(LaneChannel { t, left: vec![1.75; n], right: vec![-1.75; n], quality: Some(vec![3.0; n]) }),
     }
 }
+
+/// A tiny deterministic generator for randomised tests (xorshift64, Marsaglia 2003): each call returns the next
+/// state; the same seed gives the same sequence.
+pub(crate) fn xorshift(seed: u64) -> impl FnMut() -> u64 {
+    let mut state = seed;
+    move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    }
+}

@@ -422,13 +422,8 @@ mod tests {
     fn runs_by_phase_and_masked_alignment_equal_the_steps_one_by_one() {
         // Random runs of (alignment, size) steps from every start: the phase table, the masked skip and
         // `next_multiple_of` one step at a time land on the same position and fail together.
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut next = |m: u64| {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state % m
-        };
+        let mut rng = crate::log::test_util::xorshift(0x2545_f491_4f6c_dd1d);
+        let mut next = |m: u64| rng() % m;
         let body = vec![0u8; 200];
         for _ in 0..500 {
             let ops: Vec<(usize, usize)> = (0..1 + next(12))
