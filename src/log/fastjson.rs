@@ -175,8 +175,6 @@ fn same(a: &[u8], b: &[u8]) -> bool {
     a.iter().zip(b).all(|(x, y)| x == y)
 }
 
-/// The column of `key`: `names` holds each name once, so the search may start at `hint` (the name after the
-/// last key matched: messages list their fields in the same order) and wrap around; `hint` moves past a match.
 /// Marks (the top bit of each byte) the bytes of `x` that are not ASCII digits: a byte `c` is a digit when
 /// both `c & 0xf0` and `(c + 6) & 0xf0` are `0x30`; a carry out of `c + 6` (only for `c >= 0xfa`, not a digit)
 /// can only spoil the bytes after it, so the lowest mark is the first byte that is not a digit.
@@ -215,6 +213,8 @@ fn string_run(b: &[u8]) -> usize {
     n + b[n..].iter().take_while(|&&c| c != b'"' && c != b'\\' && c >= 0x20).count()
 }
 
+/// The column of `key`: `names` holds each name once, so the search may start at `hint` (the name after the
+/// last key matched: messages list their fields in the same order) and wrap around; `hint` moves past a match.
 fn slot(names: &[(String, usize)], key: &[u8], hint: &mut usize) -> Option<usize> {
     let (before, after) = names.split_at((*hint).min(names.len()));
     let start = before.len();
