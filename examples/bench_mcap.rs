@@ -6,7 +6,7 @@
 //! and peak resident memory (VmHWM, reset before each read phase).
 //!
 //! ```text
-//! cargo run --release --example bench_mcap -- [--trips 4] [--minutes 30] [--resolution R] [--dir DIR] [--reuse] [--only SET] [--jobs N]
+//! cargo run --release --example bench_mcap -- [--trips 4] [--minutes 30] [--resolution R] [--dir DIR] [--reuse] [--only SET] [--jobs N] [--rounds R]
 //! ```
 //!
 //! The foreign files reuse the schema and channel records of `fixtures/presets/{autoware,osi}.mcap` (written
@@ -433,6 +433,9 @@ fn main() -> Res<()> {
     let reuse = args.iter().any(|a| a == "--reuse");
     let only = arg(&args, "--only");
     let jobs: usize = arg(&args, "--jobs").map_or(Ok(1), |s| s.parse())?.max(1);
+    // `--rounds R`: each set read R times in this process; round 1 pays for the process's fresh memory (the
+    // kernel zeroing the pages the columns first touch), the later rounds reuse it.
+    let rounds: usize = arg(&args, "--rounds").map_or(Ok(1), |s| s.parse())?.max(1);
     println!("bench_mcap: {trips} trips x {minutes} min in {}", root.display());
     for k in (0..trips).filter(|_| !reuse) {
         let mut trip = make_trip(k, minutes);
@@ -450,10 +453,10 @@ fn main() -> Res<()> {
     println!("{jobs} reading thread(s)");
     println!();
     println!(
-        "| encoding | trips | bytes on disk | wall (s) | CPU (s) | MB/s per CPU-s | samples/s per CPU-s | MB/s wall | \
-         peak RSS (MiB) |"
+        "| encoding | round | trips | bytes on disk | wall (s) | CPU (s) | MB/s per CPU-s | samples/s per CPU-s | \
+         MB/s wall | peak RSS (MiB) |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     for (s, mapping) in sets.iter().zip(&presets) {
         if only.as_deref().is_some_and(|o| o != *s) {
             continue;
@@ -461,22 +464,24 @@ fn main() -> Res<()> {
         let dir = root.join(s);
         let sources: Vec<TripSource> = ndrisk::log::find_trips(&dir)?;
         let bytes = dir_bytes(&dir);
-        reset_peak();
-        let base = peak_rss_mib();
-        let t = Instant::now();
-        let (samples, cpu) = read_all(&sources, mapping.as_ref(), jobs)?;
-        let secs = t.elapsed().as_secs_f64();
-        let peak = peak_rss_mib();
-        eprintln!("SET {s} trips={} bytes={bytes} samples={samples}", sources.len());
-        println!(
-            "| {s} | {} | {:.1} MB | {secs:.2} | {cpu:.2} | {:.0} | {:.3e} | {:.0} | {peak:.0} (+{:.0}) |",
-            sources.len(),
-            bytes as f64 / 1e6,
-            bytes as f64 / 1e6 / cpu,
-            samples as f64 / cpu,
-            bytes as f64 / 1e6 / secs,
-            peak - base
-        );
+        for round in 1..=rounds {
+            reset_peak();
+            let base = peak_rss_mib();
+            let t = Instant::now();
+            let (samples, cpu) = read_all(&sources, mapping.as_ref(), jobs)?;
+            let secs = t.elapsed().as_secs_f64();
+            let peak = peak_rss_mib();
+            eprintln!("SET {s} trips={} bytes={bytes} samples={samples}", sources.len());
+            println!(
+                "| {s} | {round} | {} | {:.1} MB | {secs:.2} | {cpu:.2} | {:.0} | {:.3e} | {:.0} | {peak:.0} (+{:.0}) |",
+                sources.len(),
+                bytes as f64 / 1e6,
+                bytes as f64 / 1e6 / cpu,
+                samples as f64 / cpu,
+                bytes as f64 / 1e6 / secs,
+                peak - base
+            );
+        }
     }
     Ok(())
 }
