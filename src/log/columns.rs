@@ -42,7 +42,10 @@ pub(crate) enum Cell {
     B(bool),
     /// A string that is a canonical class name (no allocation).
     Class(TargetClass),
-    S(String),
+    /// Any other string, boxed: a rare value, and the box keeps a cell at 16 bytes (two words, returned in
+    /// registers) instead of the 32 of an inline `String`.
+    #[allow(clippy::box_collection)]
+    S(Box<String>),
 }
 
 impl Cell {
@@ -279,7 +282,7 @@ impl<'m> Builder<'m> {
             Cell::U(x) => x.to_string(),
             Cell::B(b) => b.to_string(),
             Cell::Class(c) => c.as_str().to_string(),
-            Cell::S(s) => s.clone(),
+            Cell::S(s) => s.to_string(),
         };
         match (self.cols[i].as_mut(), &cell) {
             (Some(ColData::F64(v)), c) => match c {
@@ -544,6 +547,14 @@ mod push_tests;
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_cell_is_two_words() {
+        // A string boxed (`Cell::S`), so that the cells every message fills and the optional cells the
+        // decoders return stay at two words.
+        assert_eq!(std::mem::size_of::<Cell>(), 16);
+        assert_eq!(std::mem::size_of::<Option<Cell>>(), 16);
+    }
 
     #[test]
     fn short_decimals_equal_fast_float2_bit_for_bit() {

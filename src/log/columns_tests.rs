@@ -46,8 +46,8 @@ fn fast_cells_equal_the_general_rules() {
         Cell::U(u64::MAX),
         Cell::B(true),
         Cell::Class(TargetClass::Truck),
-        Cell::S("car".into()),
-        Cell::S("x".into()),
+        Cell::S(Box::new("car".into())),
+        Cell::S(Box::new("x".into())),
     ];
     let mut rng = crate::log::test_util::xorshift(0x9E37_79B9_7F4A_7C15);
     let mut next = |n: usize| (rng() % n as u64) as usize;

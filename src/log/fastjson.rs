@@ -147,7 +147,7 @@ impl<'a> Scan<'a> {
                     return Some(Cell::Class(c));
                 }
                 let s = std::str::from_utf8(b).ok()?;
-                Some(class_fast(s).map_or_else(|| Cell::S(s.to_string()), Cell::Class))
+                Some(class_fast(s).map_or_else(|| Cell::S(Box::new(s.to_string())), Cell::Class))
             }
             b'n' => self.literal(b"null").map(|()| Cell::Null),
             b't' => self.literal(b"true").map(|()| Cell::B(true)),
@@ -379,7 +379,7 @@ mod tests {
         assert_eq!(rows[2], Cell::Class(crate::log::TargetClass::Car));
         assert!(matches!(rows[3], Cell::F(x) if x == 0.0 && x.is_sign_negative()));
         assert_eq!(rows[5], Cell::I(-4));
-        assert_eq!(rows[6], Cell::S("Lorry".into()));
+        assert_eq!(rows[6], Cell::S(Box::new("Lorry".into())));
         assert_eq!(rows[7], Cell::Null);
     }
 

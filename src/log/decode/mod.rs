@@ -61,7 +61,7 @@ impl Value {
             Value::I(x) => Cell::I(*x),
             Value::U(x) => Cell::U(*x),
             Value::F(x) => Cell::F(*x),
-            Value::Str(s) => class_fast(s).map_or_else(|| Cell::S(s.clone()), Cell::Class),
+            Value::Str(s) => class_fast(s).map_or_else(|| Cell::S(Box::new(s.clone())), Cell::Class),
             Value::Arr(_) | Value::Obj(_) => Cell::Absent,
         }
     }

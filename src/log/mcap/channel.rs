@@ -44,7 +44,7 @@ impl<'de> Visitor<'de> for CellVisitor {
         Ok(Cell::B(v))
     }
     fn visit_str<E: de::Error>(self, v: &str) -> Result<Cell, E> {
-        Ok(crate::log::columns::class_fast(v).map_or_else(|| Cell::S(v.to_string()), Cell::Class))
+        Ok(crate::log::columns::class_fast(v).map_or_else(|| Cell::S(Box::new(v.to_string())), Cell::Class))
     }
     fn visit_unit<E: de::Error>(self) -> Result<Cell, E> {
         Ok(Cell::Null)
@@ -54,11 +54,11 @@ impl<'de> Visitor<'de> for CellVisitor {
     }
     fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Cell, A::Error> {
         while seq.next_element::<IgnoredAny>()?.is_some() {}
-        Ok(Cell::S("<array>".into()))
+        Ok(Cell::S(Box::new("<array>".into())))
     }
     fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Cell, A::Error> {
         while map.next_entry::<IgnoredAny, IgnoredAny>()?.is_some() {}
-        Ok(Cell::S("<object>".into()))
+        Ok(Cell::S(Box::new("<object>".into())))
     }
 }
 
