@@ -7,7 +7,8 @@
 # drives of MINUTES each four times — ndrisk's own MCAP layout with JSON and with CDR messages, an Autoware ROS 2 bag (CDR,
 # preset:autoware) and an ASAM OSI trace (protobuf, preset:osi) — and reads them back in-process on one thread.
 # Then, for each encoding, `ndrisk validate` (read + check every trip: the ingest) at --jobs 1 and 2, and at
-# --jobs 1 on half the files, each under /usr/bin/time -v: wall time, MB/s (bytes on disk), samples/s, peak RSS.
+# --jobs 1 on half the files, each under /usr/bin/time -v: wall time, MB/s (bytes on disk), samples/s, CPU
+# seconds (user + system) and MB per CPU-second, peak RSS.
 # Files are read right after being written (page cache warm): CPU figures, not disk figures.
 set -euo pipefail
 trips=${1:-8}
@@ -27,7 +28,7 @@ mkdir -p "$work"
 echo "machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), load before: $(cut -d' ' -f1-3 /proc/loadavg)"
 "$target/$profile/examples/bench_mcap" --trips "$trips" --minutes "$minutes" --dir "$work/data" 2>"$work/sets.txt"
 declare -A mapping=([json]="" [ndrisk-cdr]="" [cdr]="preset:autoware" [protobuf]="preset:osi")
-printf '%-10s %-6s %5s %6s %9s %8s %9s %12s %9s\n' encoding files jobs MB wall_s MB/s samples/s "per core" RSS_MiB
+printf '%-10s %-6s %5s %6s %9s %8s %9s %12s %7s %9s %9s\n' encoding files jobs MB wall_s MB/s samples/s "per core" CPU_s MB/CPU-s RSS_MiB
 for set in json ndrisk-cdr cdr protobuf; do
     line=$(grep "^SET $set " "$work/sets.txt")
     bytes=$(sed 's/.*bytes=\([0-9]*\).*/\1/' <<<"$line")
@@ -47,13 +48,15 @@ for set in json ndrisk-cdr cdr protobuf; do
         wall=$(grep 'Elapsed (wall clock)' "$work/time.txt" | awk '{print $NF}' |
             awk -F: '{ if (NF==3) print $1*3600+$2*60+$3; else print $1*60+$2 }')
         rss=$(grep 'Maximum resident set size' "$work/time.txt" | awk '{print $NF}')
+        # user + system time of the whole process: MB per CPU-second is the per-core figure on a shared machine
+        cpu=$(awk -F: '/User time|System time/ { s += $2 } END { print s }' "$work/time.txt")
         files=$(ls "$dir" | wc -l)
         # the half set: bytes and samples in proportion to its files (all drives have the same length)
         b=$(awk -v b="$bytes" -v f="$files" -v t="$trips" 'BEGIN { print b * f / t }')
         n=$(awk -v s="$samples" -v f="$files" -v t="$trips" 'BEGIN { print s * f / t }')
-        awk -v set="$set" -v files="$files" -v jobs="$jobs" -v b="$b" -v n="$n" -v w="$wall" -v r="$rss" 'BEGIN {
-            printf "%-10s %-6d %5d %6.0f %9.2f %8.1f %9.3g %12.1f %9.1f\n",
-                set, files, jobs, b / 1e6, w, b / 1e6 / w, n / w, b / 1e6 / w / jobs, r / 1024 }'
+        awk -v set="$set" -v files="$files" -v jobs="$jobs" -v b="$b" -v n="$n" -v w="$wall" -v r="$rss" -v c="$cpu" 'BEGIN {
+            printf "%-10s %-6d %5d %6.0f %9.2f %8.1f %9.3g %12.1f %7.2f %9.1f %9.1f\n",
+                set, files, jobs, b / 1e6, w, b / 1e6 / w, n / w, b / 1e6 / w / jobs, c, b / 1e6 / c, r / 1024 }'
     done
 done
 echo "load after: $(cut -d' ' -f1-3 /proc/loadavg)"
