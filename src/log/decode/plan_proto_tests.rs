@@ -94,10 +94,12 @@ fn tree_slot(v: &Value, path: &str, strs: &mut Vec<String>) -> Slot {
     v.get(path).map_or(Slot::Missing, |x| Slot::of_value(x.clone(), strs))
 }
 
-/// A slot with its text, comparable across two rows' strings.
+/// A slot with its text, comparable across two rows' strings; a float by its bits, so that the same NaN (a
+/// `float` field's bytes can be one) compares equal.
 fn seen(s: &Slot, strs: &[String]) -> (Slot, Option<String>) {
     match s {
         Slot::S(i) => (Slot::S(0), Some(super::slots::text(strs, *i).to_string())),
+        Slot::V(Scalar::F(x)) => (Slot::V(Scalar::U(x.to_bits())), Some("float bits".into())),
         s => (*s, None),
     }
 }
