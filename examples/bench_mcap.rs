@@ -471,7 +471,9 @@ fn main() -> Res<()> {
             let (samples, cpu) = read_all(&sources, mapping.as_ref(), jobs)?;
             let secs = t.elapsed().as_secs_f64();
             let peak = peak_rss_mib();
-            eprintln!("SET {s} trips={} bytes={bytes} samples={samples}", sources.len());
+            if round == 1 {
+                eprintln!("SET {s} trips={} bytes={bytes} samples={samples}", sources.len());
+            }
             println!(
                 "| {s} | {round} | {} | {:.1} MB | {secs:.2} | {cpu:.2} | {:.0} | {:.3e} | {:.0} | {peak:.0} (+{:.0}) |",
                 sources.len(),

@@ -49,6 +49,11 @@ pub(crate) enum Cell {
 }
 
 impl Cell {
+    /// A string value: its canonical class when it names one (no allocation), else the text.
+    pub fn of_text(s: &str) -> Cell {
+        class_fast(s).map_or_else(|| Cell::S(Box::new(s.to_string())), Cell::Class)
+    }
+
     /// The number in this cell (flags as 0/1), `None` for anything else.
     pub fn as_f64(&self) -> Option<f64> {
         match self {

@@ -147,6 +147,8 @@ impl<'a> Scan<'a> {
                     return Some(Cell::Class(c));
                 }
                 let s = std::str::from_utf8(b).ok()?;
+                // `Cell::of_text` written out: calling it here made the compiler lay out `object` with 1.8 % more
+                // instructions per byte (cachegrind), though the call is rarely reached.
                 Some(class_fast(s).map_or_else(|| Cell::S(Box::new(s.to_string())), Cell::Class))
             }
             b'n' => self.literal(b"null").map(|()| Cell::Null),

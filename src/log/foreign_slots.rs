@@ -52,7 +52,7 @@ fn cell_of(s: &Slot, strs: &[String]) -> Option<Cell> {
         Slot::V(Scalar::Null) => Cell::Null,
         Slot::S(i) => {
             let t = text(strs, *i);
-            crate::log::columns::class_fast(t).map_or_else(|| Cell::S(Box::new(t.to_string())), Cell::Class)
+            Cell::of_text(t)
         }
         Slot::Obj => Cell::Absent,
         Slot::Arr { n, .. } if *n <= MAX_KEPT => Cell::Absent,

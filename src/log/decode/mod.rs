@@ -14,7 +14,7 @@ pub(crate) mod ros2idl;
 pub(crate) mod ros2msg;
 pub(crate) mod slots;
 
-use super::columns::{Cell, class_fast};
+use super::columns::Cell;
 use std::sync::Arc;
 
 /// A field name, shared with the schema it comes from (no allocation per message).
@@ -61,7 +61,7 @@ impl Value {
             Value::I(x) => Cell::I(*x),
             Value::U(x) => Cell::U(*x),
             Value::F(x) => Cell::F(*x),
-            Value::Str(s) => class_fast(s).map_or_else(|| Cell::S(Box::new(s.clone())), Cell::Class),
+            Value::Str(s) => Cell::of_text(s),
             Value::Arr(_) | Value::Obj(_) => Cell::Absent,
         }
     }

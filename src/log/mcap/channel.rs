@@ -44,7 +44,7 @@ impl<'de> Visitor<'de> for CellVisitor {
         Ok(Cell::B(v))
     }
     fn visit_str<E: de::Error>(self, v: &str) -> Result<Cell, E> {
-        Ok(crate::log::columns::class_fast(v).map_or_else(|| Cell::S(Box::new(v.to_string())), Cell::Class))
+        Ok(Cell::of_text(v))
     }
     fn visit_unit<E: de::Error>(self) -> Result<Cell, E> {
         Ok(Cell::Null)
