@@ -6,8 +6,15 @@
 //! and peak resident memory (VmHWM, reset before each read phase).
 //!
 //! ```text
-//! cargo run --release --example bench_mcap -- [--trips 4] [--minutes 30] [--resolution R] [--dir DIR] [--reuse] [--only SET] [--jobs N] [--rounds R]
+//! cargo run --release --example bench_mcap -- [--trips 4] [--minutes 30] [--resolution R] [--dir DIR] [--reuse] [--only SET] [--jobs N] [--rounds R] [--probe]
+//! cargo run --release --example bench_mcap -- --dir DIR --probe-only [--jobs N]
 //! ```
+//!
+//! `--probe` runs a host-speed probe on each reading thread before each file: a fixed libzstd workload in
+//! which no ndrisk code takes part (the first 16 MiB of message text of the JSON set, decompressed twice,
+//! ≈ 30 ms); its MB of output per CPU-second, in its own column, tells a round the host ran slowly from a slow
+//! read (this guest's speed changes by up to 1.6× within a minute). It is not counted in the CPU column,
+//! but it is in the wall time. `--probe-only` runs only the probe (10 times per thread) and prints its figure.
 //!
 //! The foreign files reuse the schema and channel records of `fixtures/presets/{autoware,osi}.mcap` (written
 //! by the official writers), so they are what those writers produce; only the messages are encoded here (CDR by
@@ -436,6 +443,18 @@ fn main() -> Res<()> {
     // `--rounds R`: each set read R times in this process; round 1 pays for the process's fresh memory (the
     // kernel zeroing the pages the columns first touch), the later rounds reuse it.
     let rounds: usize = arg(&args, "--rounds").map_or(Ok(1), |s| s.parse())?.max(1);
+    // `--probe`: the host-speed probe before each file (column `probe`); `--probe-only`: only the probe, on
+    // `--jobs` threads for ≈ 0.3 s each, its MB per CPU-second printed (scripts/bench_mcap.sh brackets each
+    // `ndrisk validate` run with it).
+    let probe_input = if args.iter().any(|a| a == "--probe" || a == "--probe-only") {
+        probe_input(&root.join("json"))?
+    } else {
+        Vec::new()
+    };
+    if args.iter().any(|a| a == "--probe-only") {
+        println!("probe {:.0}", probe_alone(&probe_input, jobs)?);
+        return Ok(());
+    }
     println!("bench_mcap: {trips} trips x {minutes} min in {}", root.display());
     for k in (0..trips).filter(|_| !reuse) {
         let mut trip = make_trip(k, minutes);
@@ -454,9 +473,9 @@ fn main() -> Res<()> {
     println!();
     println!(
         "| encoding | round | trips | bytes on disk | wall (s) | CPU (s) | MB/s per CPU-s | samples/s per CPU-s | \
-         MB/s wall | peak RSS (MiB) |"
+         MB/s wall | peak RSS (MiB) | probe MB/CPU-s |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     for (s, mapping) in sets.iter().zip(&presets) {
         if only.as_deref().is_some_and(|o| o != *s) {
             continue;
@@ -468,47 +487,127 @@ fn main() -> Res<()> {
             reset_peak();
             let base = peak_rss_mib();
             let t = Instant::now();
-            let (samples, cpu) = read_all(&sources, mapping.as_ref(), jobs)?;
+            let (samples, cpu, probe) = read_all(&sources, mapping.as_ref(), jobs, &probe_input)?;
             let secs = t.elapsed().as_secs_f64();
             let peak = peak_rss_mib();
             if round == 1 {
                 eprintln!("SET {s} trips={} bytes={bytes} samples={samples}", sources.len());
             }
             println!(
-                "| {s} | {round} | {} | {:.1} MB | {secs:.2} | {cpu:.2} | {:.0} | {:.3e} | {:.0} | {peak:.0} (+{:.0}) |",
+                "| {s} | {round} | {} | {:.1} MB | {secs:.2} | {cpu:.2} | {:.0} | {:.3e} | {:.0} | {peak:.0} (+{:.0}) | {} |",
                 sources.len(),
                 bytes as f64 / 1e6,
                 bytes as f64 / 1e6 / cpu,
                 samples as f64 / cpu,
                 bytes as f64 / 1e6 / secs,
-                peak - base
+                peak - base,
+                if probe.is_nan() { "–".to_string() } else { format!("{probe:.0}") }
             );
         }
     }
     Ok(())
 }
 
+/// The host-speed probe's input: the first 16 MiB of message text of the JSON set's first file, zstd-compressed
+/// (level 3) in memory — the same for every set, so its figure compares across sets and runs.
+fn probe_input(json_dir: &Path) -> Res<Vec<u8>> {
+    let Some(TripSource::Mcap(path)) = ndrisk::log::find_trips(json_dir)?.into_iter().next() else {
+        return Err(format!("the probe needs a JSON file in {}", json_dir.display()).into());
+    };
+    let file = std::fs::read(path)?;
+    let mut text = Vec::new();
+    for m in mcap::MessageStream::new(&file)? {
+        text.extend_from_slice(&m?.data);
+        if text.len() >= 16 << 20 {
+            break;
+        }
+    }
+    Ok(zstd::bulk::compress(&text, 3)?)
+}
+
+/// A fixed workload that no ndrisk code takes part in — libzstd decompressing [`probe_input`] twice, ≈ 30 ms —
+/// run on each reading thread before each file: its MB of output per CPU-second says how fast the host ran
+/// at the moments of the round, so that a slow round can be told from slow code. Returns (MB out, CPU s).
+struct Probe<'a> {
+    input: &'a [u8],
+    z: zstd::bulk::Decompressor<'static>,
+    buf: Vec<u8>,
+}
+
+impl<'a> Probe<'a> {
+    fn new(input: &'a [u8]) -> Res<Self> {
+        let mut p = Self { input, z: zstd::bulk::Decompressor::new()?, buf: Vec::with_capacity(32 << 20) };
+        // The output buffer written once before any measurement: page faults are not the probe.
+        p.run()?;
+        Ok(p)
+    }
+    fn run(&mut self) -> Res<(f64, f64)> {
+        let c0 = cpu_s();
+        let mut out = 0usize;
+        for _ in 0..2 {
+            self.buf.clear();
+            out += self.z.decompress_to_buffer(self.input, &mut self.buf)?;
+        }
+        Ok((out as f64 / 1e6, cpu_s() - c0))
+    }
+}
+
 /// Reads the files on `jobs` threads (file k on thread k mod jobs); samples and the threads' total CPU time.
-fn read_all(sources: &[TripSource], mapping: Option<&Mapping>, jobs: usize) -> Res<(usize, f64)> {
-    let per: Vec<Result<(usize, f64), String>> = std::thread::scope(|sc| {
+/// The [`Probe`] alone on `jobs` threads, 10 runs each: MB per CPU-second.
+fn probe_alone(input: &[u8], jobs: usize) -> Res<f64> {
+    let per: Vec<Result<(f64, f64), String>> = std::thread::scope(|sc| {
+        let handles: Vec<_> = (0..jobs)
+            .map(|_| {
+                sc.spawn(move || {
+                    let mut p = Probe::new(input).map_err(|e| e.to_string())?;
+                    let (mut mb, mut cpu) = (0.0, 0.0);
+                    for _ in 0..10 {
+                        let (m, c) = p.run().map_err(|e| e.to_string())?;
+                        (mb, cpu) = (mb + m, cpu + c);
+                    }
+                    Ok((mb, cpu))
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap_or_else(|_| Err("probe thread panicked".into()))).collect()
+    });
+    let (mut mb, mut cpu) = (0.0, 0.0);
+    for r in per {
+        let (m, c) = r?;
+        (mb, cpu) = (mb + m, cpu + c);
+    }
+    Ok(mb / cpu)
+}
+
+/// with the [`Probe`] before each file when `probe` is not empty (not counted in the reading time); the
+/// probe's MB per CPU-second (NaN without it).
+fn read_all(sources: &[TripSource], mapping: Option<&Mapping>, jobs: usize, probe: &[u8]) -> Res<(usize, f64, f64)> {
+    let per: Vec<Result<(usize, f64, f64, f64), String>> = std::thread::scope(|sc| {
         let handles: Vec<_> = (0..jobs)
             .map(|j| {
                 sc.spawn(move || {
-                    let c0 = cpu_s();
-                    let mut n = 0usize;
+                    let mut p =
+                        if probe.is_empty() { None } else { Some(Probe::new(probe).map_err(|e| e.to_string())?) };
+                    let (mut n, mut cpu, mut probe_mb, mut probe_cpu) = (0usize, 0.0, 0.0, 0.0);
                     for src in sources.iter().skip(j).step_by(jobs) {
+                        if let Some(p) = p.as_mut() {
+                            let (mb, c) = p.run().map_err(|e| e.to_string())?;
+                            (probe_mb, probe_cpu) = (probe_mb + mb, probe_cpu + c);
+                        }
+                        let c0 = cpu_s();
                         n += ndrisk::log::read_trip(src, mapping).map_err(|e| e.to_string())?.samples();
+                        cpu += cpu_s() - c0;
                     }
-                    Ok((n, cpu_s() - c0))
+                    Ok((n, cpu, probe_mb, probe_cpu))
                 })
             })
             .collect();
         handles.into_iter().map(|h| h.join().unwrap_or_else(|_| Err("reader thread panicked".into()))).collect()
     });
-    let mut total = (0, 0.0);
+    let (mut n, mut cpu, mut probe_mb, mut probe_cpu) = (0, 0.0, 0.0, 0.0);
     for r in per {
-        let (n, c) = r?;
-        total = (total.0 + n, total.1 + c);
+        let (a, b, c, d) = r?;
+        (n, cpu, probe_mb, probe_cpu) = (n + a, cpu + b, probe_mb + c, probe_cpu + d);
     }
-    Ok(total)
+    Ok((n, cpu, if probe.is_empty() { f64::NAN } else { probe_mb / probe_cpu }))
 }
