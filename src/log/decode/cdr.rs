@@ -42,6 +42,23 @@ fn word(b: &[u8], le: bool) -> u64 {
     }
 }
 
+/// The primitive `p` in its bytes `b` (its size) as a slot's scalar.
+#[inline]
+pub(super) fn scalar(p: Prim, b: &[u8], le: bool) -> super::slots::Scalar {
+    use super::slots::Scalar;
+    let x = word(b, le);
+    match p {
+        Prim::Bool => Scalar::Bool(x != 0),
+        Prim::U8 | Prim::U16 | Prim::U32 | Prim::U64 => Scalar::U(x),
+        Prim::I8 => Scalar::I(i64::from(x as u8 as i8)),
+        Prim::I16 => Scalar::I(i64::from(x as u16 as i16)),
+        Prim::I32 => Scalar::I(i64::from(x as u32 as i32)),
+        Prim::I64 => Scalar::I(x as i64),
+        Prim::F32 => Scalar::F(f64::from(f32::from_bits(x as u32))),
+        Prim::F64 => Scalar::F(f64::from_bits(x)),
+    }
+}
+
 /// `pos` rounded up to a multiple of `align`. CDR alignments are 1, 2, 4 or 8: a mask, where `next_multiple_of`
 /// divides (a division per read was a sixth of the skipping, perf 2026-12-19). `pos` is at most the message
 /// length, so adding `align - 1` does not overflow.
@@ -52,7 +69,7 @@ fn align_up(pos: usize, align: usize) -> usize {
 
 /// `pos` aligned to `align` (a power of two) and advanced by `n`; `None` on overflow.
 #[inline]
-fn step(pos: usize, align: usize, n: usize) -> Option<usize> {
+pub(super) fn step(pos: usize, align: usize, n: usize) -> Option<usize> {
     let m = align.max(1) - 1;
     pos.checked_add(m).map(|p| p & !m).and_then(|p| p.checked_add(n))
 }
@@ -231,23 +248,31 @@ impl<'a> Reader<'a> {
     /// Reads one needed primitive into `out` (no intermediate value).
     #[inline]
     pub(super) fn prim_into(&mut self, p: Prim, out: &mut super::slots::Slot) -> Result<(), String> {
-        use super::slots::{Scalar, Slot};
+        use super::slots::Slot;
         let n = p.size();
         let start = align_up(self.pos, n);
         let b = self.b.get(start..start + n).ok_or("message too short")?;
         self.pos = start + n;
-        let x = word(b, self.le);
-        *out = Slot::V(match p {
-            Prim::Bool => Scalar::Bool(x != 0),
-            Prim::U8 | Prim::U16 | Prim::U32 | Prim::U64 => Scalar::U(x),
-            Prim::I8 => Scalar::I(i64::from(x as u8 as i8)),
-            Prim::I16 => Scalar::I(i64::from(x as u16 as i16)),
-            Prim::I32 => Scalar::I(i64::from(x as u32 as i32)),
-            Prim::I64 => Scalar::I(x as i64),
-            Prim::F32 => Scalar::F(f64::from(f32::from_bits(x as u32))),
-            Prim::F64 => Scalar::F(f64::from_bits(x)),
-        });
+        *out = Slot::V(scalar(p, b, self.le));
         Ok(())
+    }
+
+    /// The bytes of a run of fixed-size reads whose length from each start position modulo 8 is `len`,
+    /// costing `cost` of the value budget, and the start position modulo 8 (the run's offsets depend on it);
+    /// the cursor moves past them. The same checks as the reads one by one: the budget only decreases and the
+    /// position only grows, so they fail one by one exactly when they fail together.
+    pub(super) fn run(&mut self, len: &[usize; 8], cost: usize) -> Result<(&'a [u8], usize), String> {
+        self.budget = self.budget.checked_sub(cost).ok_or("message has more values than its bytes can hold")?;
+        let phase = self.pos % 8;
+        let end = self.pos.checked_add(len[phase]).filter(|&p| p <= self.b.len()).ok_or("message too short")?;
+        let b = &self.b[self.pos..end];
+        self.pos = end;
+        Ok((b, phase))
+    }
+
+    /// Whether the message is little-endian.
+    pub(super) fn little_endian(&self) -> bool {
+        self.le
     }
 
     /// Consumes one unit of the value budget.

@@ -3,8 +3,8 @@
 //! needed leaves go straight into their slots and nothing else is kept: no tree, no names, no allocation
 //! except for strings that are read. The object array's elements each get a row of slots.
 
-use super::cdr::{MAX_DEPTH, MAX_KEPT, Plan, Reader};
-use super::ros2msg::{Arity, Elem, MsgSet, Prim};
+use super::cdr::{MAX_DEPTH, MAX_KEPT, Plan, Reader, scalar, step};
+use super::ros2msg::{Arity, Elem, Field, MsgSet, Prim};
 use super::slots::{EMPTY_ARR, Rows, Slot, Trie, Want};
 
 /// A message type's fields as read by a plan.
@@ -38,6 +38,150 @@ enum FNode {
         leaf: Option<usize>,
         objects: bool,
     },
+    /// Consecutive fields of a fixed size, nested structures included (see [`Run`]).
+    Run(Box<Run>),
+}
+
+/// Consecutive fields whose reads all have a fixed size — needed primitives, fixed byte arrays (a UUID),
+/// structures of such fields, fixed-size skips — as one read: their bytes are taken at once (their length
+/// depends only on the start position modulo 8) and every needed leaf read at its offset for that start,
+/// instead of one call per structure and field (a third of an Autoware bag's decoding was that walk,
+/// callgrind 2026-12-20). The same bytes, values, budget and errors as the walk.
+#[derive(Debug, Clone, Default)]
+struct Run {
+    /// The `(alignment, size)` steps of the fields, in order.
+    ops: Vec<(usize, usize)>,
+    /// Their cost in the value budget.
+    cost: usize,
+    /// The needed leaves: the index of their step in `ops`, and what goes to which slot.
+    reads: Vec<(usize, RunRead)>,
+    /// The slots of paths ending at a structure inside.
+    objs: Vec<usize>,
+    /// The run's length for each start position modulo 8.
+    len: [usize; 8],
+    /// For each start position modulo 8: the leaves' byte offsets from the start.
+    at: [Vec<(usize, RunRead)>; 8],
+}
+
+#[derive(Debug, Clone, Copy)]
+enum RunRead {
+    /// A primitive into slot `.1`.
+    Prim(Prim, usize),
+    /// `.0` bytes into slot `.1`, as an array of bytes.
+    Bytes(usize, usize),
+}
+
+/// At most this many steps in one [`Run`] (a bound on the plan's size for a hostile schema).
+const MAX_RUN_STEPS: usize = 4096;
+
+impl Run {
+    /// Appends field node `node` (of type field `tf`, in a structure at `depth`) when its reads have a fixed
+    /// size; `false` when they do not (the run is then incomplete and not used).
+    fn piece(&mut self, set: &MsgSet, tf: &Field, node: &FNode, depth: usize) -> bool {
+        let ok = match node {
+            FNode::SkipFixed(ops, cost, _) => {
+                self.ops.extend_from_slice(ops);
+                self.spend(*cost)
+            }
+            FNode::Run(r) => {
+                let base = self.ops.len();
+                self.ops.extend_from_slice(&r.ops);
+                self.reads.extend(r.reads.iter().map(|&(j, rd)| (base + j, rd)));
+                self.objs.extend_from_slice(&r.objs);
+                self.spend(r.cost)
+            }
+            // As the walk: one unit of the budget for the field, then the element.
+            FNode::One(ENode::Prim(p, slot)) => {
+                if let Some(s) = slot {
+                    self.reads.push((self.ops.len(), RunRead::Prim(*p, *s)));
+                }
+                self.ops.push((p.size(), p.size()));
+                self.spend(1)
+            }
+            FNode::One(ENode::Msg(m)) => self.spend(1) && self.msg(set, m, depth + 1),
+            FNode::Many { each: ENode::Prim(Prim::U8, None), leaf, objects: false } => match tf.arity {
+                Arity::Fixed(n) if n <= MAX_KEPT => {
+                    if let Some(s) = leaf {
+                        self.reads.push((self.ops.len(), RunRead::Bytes(n, *s)));
+                    }
+                    self.ops.push((1, n));
+                    self.spend(n)
+                }
+                _ => false,
+            },
+            _ => false,
+        };
+        ok && self.ops.len() <= MAX_RUN_STEPS
+    }
+
+    /// A structure read by the walk's [`Walk::msg`] at `depth`: its slot, then its fields (an empty type is
+    /// one byte).
+    fn msg(&mut self, set: &MsgSet, m: &TNode, depth: usize) -> bool {
+        let Some(t) = set.types.get(m.k).filter(|_| depth <= MAX_DEPTH) else { return false };
+        if let Some(s) = m.obj {
+            self.objs.push(s);
+        }
+        if t.fields.is_empty() {
+            self.ops.push((1, 1));
+            return true;
+        }
+        m.fields.iter().all(|(i, f)| t.fields.get(*i).is_some_and(|tf| self.piece(set, tf, f, depth)))
+    }
+
+    fn spend(&mut self, cost: usize) -> bool {
+        self.cost.checked_add(cost).map(|c| self.cost = c).is_some()
+    }
+
+    /// The lengths and offsets for each start position modulo 8; `None` if a length overflows.
+    fn finish(mut self) -> Option<Self> {
+        for r in 0..8 {
+            let mut pos = r;
+            let mut starts = Vec::with_capacity(self.ops.len());
+            for &(a, n) in &self.ops {
+                let end = step(pos, a, n)?;
+                starts.push(end - n - r);
+                pos = end;
+            }
+            self.len[r] = pos - r;
+            self.at[r] = self.reads.iter().map(|&(j, rd)| (starts[j], rd)).collect();
+        }
+        Some(self)
+    }
+}
+
+/// The field nodes of type `k` at `depth` with each stretch of consecutive fixed-size fields as one [`Run`]
+/// (a lone fixed-size skip stays as it is: it is one step already).
+fn runs(set: &MsgSet, k: usize, fields: Vec<(usize, FNode)>, depth: usize) -> Vec<(usize, FNode)> {
+    let Some(t) = set.types.get(k) else { return fields };
+    let fixed = |i: usize, f: &FNode| t.fields.get(i).is_some_and(|tf| Run::default().piece(set, tf, f, depth));
+    let mut out = Vec::with_capacity(fields.len());
+    let mut stretch: Vec<(usize, FNode)> = Vec::new();
+    let flush = |stretch: &mut Vec<(usize, FNode)>, out: &mut Vec<(usize, FNode)>| {
+        let worth = stretch.len() > 1 || stretch.iter().any(|(_, f)| !matches!(f, FNode::SkipFixed(..)));
+        let mut run = Run::default();
+        let built =
+            worth && stretch.iter().all(|(i, f)| t.fields.get(*i).is_some_and(|tf| run.piece(set, tf, f, depth)));
+        match (built, stretch.first()) {
+            (true, Some(&(i, _))) => match run.finish() {
+                Some(run) => {
+                    out.push((i, FNode::Run(Box::new(run))));
+                    stretch.clear();
+                }
+                None => out.append(stretch),
+            },
+            _ => out.append(stretch),
+        }
+    };
+    for (i, f) in fields {
+        if fixed(i, &f) {
+            stretch.push((i, f));
+        } else {
+            flush(&mut stretch, &mut out);
+            out.push((i, f));
+        }
+    }
+    flush(&mut stretch, &mut out);
+    out
 }
 
 /// The decode plan of one CDR channel.
@@ -117,7 +261,7 @@ impl Compile<'_> {
             };
             fields.push(node);
         }
-        Ok(TNode { k, obj: trie.and_then(|t| t.end), fields: merge(fields) })
+        Ok(TNode { k, obj: trie.and_then(|t| t.end), fields: runs(self.set, k, merge(fields), depth) })
     }
 
     fn elem(
@@ -255,6 +399,7 @@ impl Walk<'_, '_, '_> {
             let f = &t.fields[*i];
             match fnode {
                 FNode::SkipFixed(_, cost, len) => self.r.skip_run(len, *cost)?,
+                FNode::Run(run) => self.run(run, out)?,
                 FNode::Skip => match (f.arity, &f.elem) {
                     (Arity::One, Elem::Str) => self.r.skip_string()?,
                     (Arity::Seq, Elem::Prim(p)) => {
@@ -292,7 +437,7 @@ impl Walk<'_, '_, '_> {
                         // Bytes (a UUID): one read, the same positions and budget as one by one.
                         let b = self.r.bytes_n(n)?;
                         if let Some(s) = leaf {
-                            b.iter().for_each(|&x| out[*s].push_maybe_byte(Some(x)));
+                            out[*s].push_bytes(b);
                         }
                         continue;
                     }
@@ -314,6 +459,29 @@ impl Walk<'_, '_, '_> {
                     }
                 }
             }
+        }
+        Ok(())
+    }
+
+    /// A [`Run`]: its bytes at once, each needed leaf at its offset.
+    #[inline]
+    fn run(&mut self, run: &Run, out: &mut [Slot]) -> Result<(), String> {
+        let (b, phase) = self.r.run(&run.len, run.cost)?;
+        let le = self.r.little_endian();
+        for &(off, rd) in &run.at[phase] {
+            match rd {
+                RunRead::Prim(p, s) => {
+                    let v = b.get(off..off + p.size()).ok_or("message too short")?;
+                    out[s] = Slot::V(scalar(p, v, le));
+                }
+                RunRead::Bytes(n, s) => {
+                    out[s] = EMPTY_ARR;
+                    out[s].push_bytes(b.get(off..off + n).ok_or("message too short")?);
+                }
+            }
+        }
+        for &s in &run.objs {
+            out[s] = Slot::Obj;
         }
         Ok(())
     }

@@ -6,6 +6,8 @@
 pub(crate) mod cdr;
 pub(crate) mod cdr_plan;
 #[cfg(test)]
+mod plan_cdr_tests;
+#[cfg(test)]
 mod plan_proto_tests;
 pub(crate) mod proto_plan;
 pub(crate) mod protobuf;

@@ -117,6 +117,23 @@ impl Slot {
         }
     }
 
+    /// Appends the bytes `b`, each an item: [`Self::push_maybe_byte`] of each, in one pass (a UUID's 16 bytes
+    /// one call at a time were 4 % of the instructions of an Autoware bag's read, callgrind 2026-12-20).
+    pub(crate) fn push_bytes(&mut self, b: &[u8]) {
+        if b.is_empty() {
+            return;
+        }
+        if !matches!(self, Slot::Arr { .. }) {
+            *self = EMPTY_ARR;
+        }
+        if let Slot::Arr { n, h, bytes } = self {
+            *n += b.len();
+            if *bytes {
+                *h = b.iter().fold(*h, |h, &x| (h ^ u64::from(x)).wrapping_mul(0x0100_0000_01b3));
+            }
+        }
+    }
+
     /// For the `id` column: the array's bytes as one integer (FNV-1a, 63 bits), `None` when not all bytes.
     pub(crate) fn bytes_id(&self) -> Option<i64> {
         match self {
@@ -220,5 +237,32 @@ impl Rows {
     /// The slots of object `i`.
     pub(crate) fn object(&self, i: usize) -> &[Slot] {
         &self.elems[i * self.width..(i + 1) * self.width]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The bytes in one pass are the bytes one at a time, after any slot and any earlier items.
+        #[test]
+        fn push_bytes_equals_one_byte_at_a_time(
+            before in prop::collection::vec(prop::option::of(any::<u8>()), 0..4),
+            bytes in prop::collection::vec(any::<u8>(), 0..40),
+            scalar_first in any::<bool>(),
+        ) {
+            let start = if scalar_first { Slot::V(Scalar::F(1.5)) } else { Slot::Missing };
+            let (mut one, mut all) = (start, start);
+            for b in &before {
+                one.push_maybe_byte(*b);
+                all.push_maybe_byte(*b);
+            }
+            bytes.iter().for_each(|&x| one.push_maybe_byte(Some(x)));
+            all.push_bytes(&bytes);
+            prop_assert_eq!(&all, &one);
+            prop_assert_eq!(all.bytes_id(), one.bytes_id());
+        }
     }
 }
