@@ -155,3 +155,43 @@ proptest! {
         }
     }
 }
+
+/// Fixed-size structures nested deeper than the decoder allows: not folded into a run past that depth, so the
+/// plan fails where the tree fails (and reads what the tree reads above it).
+#[test]
+fn runs_stop_at_the_nesting_limit() {
+    for levels in [20usize, 40] {
+        let mut text = String::from("float64 x\nt/L1 n\n");
+        for k in 1..levels {
+            text.push_str(&format!("====\nMSG: t/L{k}\nfloat64 x\nt/L{} n\n", k + 1));
+        }
+        text.push_str(&format!("====\nMSG: t/L{levels}\nfloat64 x\n"));
+        let set = MsgSet::parse("t/F", &text).unwrap();
+        let deep = format!("{}x", "n.".repeat(levels));
+        let paths = ["x".to_string(), "n.x".to_string(), deep];
+        let mut want = Want::default();
+        let mut need = Need::default();
+        for p in &paths {
+            want.root.add(p);
+            need.add(p);
+        }
+        let tree_plan = Plan::new(&set, &need);
+        let plan = CdrPlan::new(&set, &tree_plan, &want).unwrap();
+        let mut msg = vec![0, 1, 0, 0];
+        for k in 0..=levels {
+            msg.extend_from_slice(&(k as f64).to_le_bytes());
+        }
+        let mut rows = Rows::default();
+        let planned = plan.decode(&set, &msg, &mut rows);
+        let tree = decode(&set, &msg, &tree_plan);
+        assert_eq!(tree.is_err(), levels > super::cdr::MAX_DEPTH, "{levels} levels");
+        assert_eq!(planned.is_ok(), tree.is_ok(), "{levels} levels: plan {planned:?}");
+        if let Ok(v) = tree {
+            for (i, p) in paths.iter().enumerate() {
+                let t = v.get(p).map_or(Slot::Missing, |x| Slot::of_value(x.clone(), &mut Vec::new()));
+                assert_eq!(rows.root[i], t, "{p}");
+            }
+            assert_eq!(rows.root[2], Slot::V(Scalar::F(levels as f64)));
+        }
+    }
+}
