@@ -68,14 +68,14 @@ fn number(v: &Value) -> Option<f64> {
 
 /// FNV-1a (64 bit) of the bytes, as a non-negative `i64`: a UUID (`uint8[16]`) as a track id.
 fn bytes_id(items: &[Value]) -> Option<i64> {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut h = crate::log::decode::slots::FNV0;
     for it in items {
         let b = match it {
             Value::U(x) => u8::try_from(*x).ok()?,
             Value::I(x) => u8::try_from(*x).ok()?,
             _ => return None,
         };
-        h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+        h = crate::log::decode::slots::fnv(h, b);
     }
     Some((h & (i64::MAX as u64)) as i64)
 }

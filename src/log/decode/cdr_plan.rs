@@ -1,7 +1,9 @@
 //! CDR by a decode plan ([`super::slots`]): the walk of [`super::cdr`]'s tree decoder over the same fields (the
 //! same [`Plan`] of needed fields, so the same reads, alignment, length checks and value budget), but the
 //! needed leaves go straight into their slots and nothing else is kept: no tree, no names, no allocation
-//! except for strings that are read. The object array's elements each get a row of slots.
+//! except for strings that are read. The object array's elements each get a row of slots. Consecutive fields
+//! of a fixed size — nested structures of them included — are compiled into one [`Run`]: their bytes taken at
+//! once, each needed leaf read at its offset (tests: `plan_cdr_tests.rs`, `src/log/plan_tests.rs`).
 
 use super::cdr::{MAX_DEPTH, MAX_KEPT, Plan, Reader, scalar, step};
 use super::ros2msg::{Arity, Elem, Field, MsgSet, Prim};

@@ -157,7 +157,7 @@ fn proto_plan_keeps_protobuf_rules() {
     let mut rows = Rows::default();
     plan.decode(&msg, &mut rows).unwrap();
     let fnv = |bytes: &[u8]| {
-        let h = bytes.iter().fold(super::slots::FNV0, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3));
+        let h = bytes.iter().fold(super::slots::FNV0, |h, &b| super::slots::fnv(h, b));
         Some((h & (i64::MAX as u64)) as i64)
     };
     assert_eq!(rows.root[0], Slot::V(Scalar::I(6)));

@@ -57,6 +57,12 @@ pub(crate) fn text(strs: &[String], i: u32) -> &str {
 /// FNV-1a offset basis: the hash of no bytes.
 pub(crate) const FNV0: u64 = 0xcbf2_9ce4_8422_2325;
 
+/// One byte into an FNV-1a hash.
+#[inline]
+pub(crate) fn fnv(h: u64, b: u8) -> u64 {
+    (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+}
+
 /// An empty array.
 pub(crate) const EMPTY_ARR: Slot = Slot::Arr { n: 0, h: FNV0, bytes: true };
 
@@ -101,7 +107,7 @@ impl Slot {
         if let Slot::Arr { n, h, bytes } = self {
             *n += 1;
             match b {
-                Some(b) if *bytes => *h = (*h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3),
+                Some(b) if *bytes => *h = fnv(*h, b),
                 _ => *bytes = false,
             }
         }
@@ -118,7 +124,7 @@ impl Slot {
     }
 
     /// Appends the bytes `b`, each an item: [`Self::push_maybe_byte`] of each, in one pass (a UUID's 16 bytes
-    /// one call at a time were 4 % of the instructions of an Autoware bag's read, callgrind 2026-12-20).
+    /// one call at a time were nearly 5 % of the instructions of an Autoware bag's read, callgrind 2026-12-20).
     pub(crate) fn push_bytes(&mut self, b: &[u8]) {
         if b.is_empty() {
             return;
@@ -129,7 +135,7 @@ impl Slot {
         if let Slot::Arr { n, h, bytes } = self {
             *n += b.len();
             if *bytes {
-                *h = b.iter().fold(*h, |h, &x| (h ^ u64::from(x)).wrapping_mul(0x0100_0000_01b3));
+                *h = b.iter().fold(*h, |h, &x| fnv(h, x));
             }
         }
     }
