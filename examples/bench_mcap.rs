@@ -13,7 +13,7 @@
 //! `--probe` runs a host-speed probe on each reading thread before each file: a fixed libzstd workload in
 //! which no ndrisk code takes part (the first 16 MiB of message text of the JSON set, decompressed twice,
 //! ≈ 30 ms); its MB of output per CPU-second, in its own column, tells a round the host ran slowly from a slow
-//! read (this guest's speed changes by up to 1.6× within a minute). It is not counted in the CPU column,
+//! read (this guest's speed changes by up to 2× within minutes). It is not counted in the CPU column,
 //! but it is in the wall time. `--probe-only` runs only the probe (10 times per thread) and prints its figure.
 //!
 //! The foreign files reuse the schema and channel records of `fixtures/presets/{autoware,osi}.mcap` (written
@@ -527,7 +527,7 @@ fn probe_input(json_dir: &Path) -> Res<Vec<u8>> {
 
 /// A fixed workload that no ndrisk code takes part in — libzstd decompressing [`probe_input`] twice, ≈ 30 ms —
 /// run on each reading thread before each file: its MB of output per CPU-second says how fast the host ran
-/// at the moments of the round, so that a slow round can be told from slow code. Returns (MB out, CPU s).
+/// at the moments of the round, so that a slow round can be told from slow code.
 struct Probe<'a> {
     input: &'a [u8],
     z: zstd::bulk::Decompressor<'static>,
@@ -541,6 +541,8 @@ impl<'a> Probe<'a> {
         p.run()?;
         Ok(p)
     }
+
+    /// One probe: (MB out, CPU seconds).
     fn run(&mut self) -> Res<(f64, f64)> {
         let c0 = cpu_s();
         let mut out = 0usize;
@@ -552,62 +554,50 @@ impl<'a> Probe<'a> {
     }
 }
 
-/// Reads the files on `jobs` threads (file k on thread k mod jobs); samples and the threads' total CPU time.
+/// `f(j)` on `jobs` threads (`j` = 0..jobs), their results in order.
+fn on_threads<T: Send>(jobs: usize, f: impl Fn(usize) -> Res<T> + Sync) -> Res<Vec<T>> {
+    let f = &f;
+    let per: Vec<Result<T, String>> = std::thread::scope(|sc| {
+        let handles: Vec<_> = (0..jobs).map(|j| sc.spawn(move || f(j).map_err(|e| e.to_string()))).collect();
+        handles.into_iter().map(|h| h.join().unwrap_or_else(|_| Err("a bench thread panicked".into()))).collect()
+    });
+    per.into_iter().map(|r| r.map_err(Into::into)).collect()
+}
+
 /// The [`Probe`] alone on `jobs` threads, 10 runs each: MB per CPU-second.
 fn probe_alone(input: &[u8], jobs: usize) -> Res<f64> {
-    let per: Vec<Result<(f64, f64), String>> = std::thread::scope(|sc| {
-        let handles: Vec<_> = (0..jobs)
-            .map(|_| {
-                sc.spawn(move || {
-                    let mut p = Probe::new(input).map_err(|e| e.to_string())?;
-                    let (mut mb, mut cpu) = (0.0, 0.0);
-                    for _ in 0..10 {
-                        let (m, c) = p.run().map_err(|e| e.to_string())?;
-                        (mb, cpu) = (mb + m, cpu + c);
-                    }
-                    Ok((mb, cpu))
-                })
-            })
-            .collect();
-        handles.into_iter().map(|h| h.join().unwrap_or_else(|_| Err("probe thread panicked".into()))).collect()
-    });
-    let (mut mb, mut cpu) = (0.0, 0.0);
-    for r in per {
-        let (m, c) = r?;
-        (mb, cpu) = (mb + m, cpu + c);
-    }
+    let per = on_threads(jobs, |_| {
+        let mut p = Probe::new(input)?;
+        let (mut mb, mut cpu) = (0.0, 0.0);
+        for _ in 0..10 {
+            let (m, c) = p.run()?;
+            (mb, cpu) = (mb + m, cpu + c);
+        }
+        Ok((mb, cpu))
+    })?;
+    let (mb, cpu) = per.iter().fold((0.0, 0.0), |(a, b), (m, c)| (a + m, b + c));
     Ok(mb / cpu)
 }
 
-/// with the [`Probe`] before each file when `probe` is not empty (not counted in the reading time); the
-/// probe's MB per CPU-second (NaN without it).
+/// Reads the files on `jobs` threads (file k on thread k mod jobs), with the [`Probe`] before each file when
+/// `probe` is not empty (not counted in the reading time): samples, the threads' total CPU time of reading,
+/// and the probe's MB per CPU-second (NaN without it).
 fn read_all(sources: &[TripSource], mapping: Option<&Mapping>, jobs: usize, probe: &[u8]) -> Res<(usize, f64, f64)> {
-    let per: Vec<Result<(usize, f64, f64, f64), String>> = std::thread::scope(|sc| {
-        let handles: Vec<_> = (0..jobs)
-            .map(|j| {
-                sc.spawn(move || {
-                    let mut p =
-                        if probe.is_empty() { None } else { Some(Probe::new(probe).map_err(|e| e.to_string())?) };
-                    let (mut n, mut cpu, mut probe_mb, mut probe_cpu) = (0usize, 0.0, 0.0, 0.0);
-                    for src in sources.iter().skip(j).step_by(jobs) {
-                        if let Some(p) = p.as_mut() {
-                            let (mb, c) = p.run().map_err(|e| e.to_string())?;
-                            (probe_mb, probe_cpu) = (probe_mb + mb, probe_cpu + c);
-                        }
-                        let c0 = cpu_s();
-                        n += ndrisk::log::read_trip(src, mapping).map_err(|e| e.to_string())?.samples();
-                        cpu += cpu_s() - c0;
-                    }
-                    Ok((n, cpu, probe_mb, probe_cpu))
-                })
-            })
-            .collect();
-        handles.into_iter().map(|h| h.join().unwrap_or_else(|_| Err("reader thread panicked".into()))).collect()
-    });
-    let (mut n, mut cpu, mut probe_mb, mut probe_cpu) = (0, 0.0, 0.0, 0.0);
-    for r in per {
-        let (a, b, c, d) = r?;
-        (n, cpu, probe_mb, probe_cpu) = (n + a, cpu + b, probe_mb + c, probe_cpu + d);
-    }
+    let per = on_threads(jobs, |j| {
+        let mut p = if probe.is_empty() { None } else { Some(Probe::new(probe)?) };
+        let (mut n, mut cpu, mut probe_mb, mut probe_cpu) = (0usize, 0.0, 0.0, 0.0);
+        for src in sources.iter().skip(j).step_by(jobs) {
+            if let Some(p) = p.as_mut() {
+                let (mb, c) = p.run()?;
+                (probe_mb, probe_cpu) = (probe_mb + mb, probe_cpu + c);
+            }
+            let c0 = cpu_s();
+            n += ndrisk::log::read_trip(src, mapping)?.samples();
+            cpu += cpu_s() - c0;
+        }
+        Ok((n, cpu, probe_mb, probe_cpu))
+    })?;
+    let (n, cpu, probe_mb, probe_cpu) =
+        per.iter().fold((0, 0.0, 0.0, 0.0), |(n, c, m, pc), (a, b, x, y)| (n + a, c + b, m + x, pc + y));
     Ok((n, cpu, if probe.is_empty() { f64::NAN } else { probe_mb / probe_cpu }))
 }
