@@ -1,5 +1,5 @@
 //! Ingest throughput benchmark (issue 2 "Must show"): generates ≥ 1 GB of logs (CSV folders + MCAP files) in a
-//! temporary folder, then reads every trip back with `ndrisk::log::read_trip`, one trip at a time on one thread,
+//! temporary folder, then reads every trip back with `ndrisk::ingest::read_trip`, one trip at a time on one thread,
 //! and reports MB/s (bytes on disk), samples/s and peak resident memory (VmHWM, reset before each phase).
 //!
 //! ```text
@@ -11,8 +11,8 @@
 
 #![allow(clippy::print_stdout)]
 
-use ndrisk::log::mcap::McapWriteOptions;
-use ndrisk::log::{EgoChannel, LaneChannel, TargetChannel, TargetClass, Trip, TripMeta, TripSource};
+use ndrisk::ingest::mcap::McapWriteOptions;
+use ndrisk::ingest::{EgoChannel, LaneChannel, TargetChannel, TargetClass, Trip, TripMeta, TripSource};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -145,8 +145,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let trip = make_trip(k, hours);
         largest_samples = largest_samples.max(trip.samples());
         largest_mib = largest_mib.max(trip_bytes(&trip) as f64 / 1048576.0);
-        ndrisk::log::csv::write_trip(&csv_root.join(format!("trip_{k:03}")), &trip)?;
-        ndrisk::log::mcap::write_trip(
+        ndrisk::ingest::csv::write_trip(&csv_root.join(format!("trip_{k:03}")), &trip)?;
+        ndrisk::ingest::mcap::write_trip(
             &mcap_root.join(format!("trip_{k:03}.mcap")),
             &trip,
             &McapWriteOptions::default(),
@@ -163,13 +163,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("| format | trips | bytes on disk | time (s) | MB/s | samples/s | peak RSS (MiB) |");
     println!("|---|---|---|---|---|---|---|");
     for (name, root, bytes) in [("CSV", &csv_root, csv_bytes), ("MCAP zstd", &mcap_root, mcap_bytes)] {
-        let sources: Vec<TripSource> = ndrisk::log::find_trips(root)?;
+        let sources: Vec<TripSource> = ndrisk::ingest::find_trips(root)?;
         reset_peak();
         let base = peak_rss_mib();
         let t = Instant::now();
         let mut samples = 0usize;
         for s in &sources {
-            let trip = ndrisk::log::read_trip(s, None)?;
+            let trip = ndrisk::ingest::read_trip(s, None)?;
             samples += trip.samples();
         }
         let secs = t.elapsed().as_secs_f64();

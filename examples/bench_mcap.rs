@@ -1,6 +1,6 @@
 //! MCAP ingest throughput by encoding (issue 11 "Speed"): writes the same generated drives as ndrisk's own MCAP
 //! layout with JSON messages (`json`) and with CDR messages (`ndrisk-cdr`, `Encoding::Cdr`), as an Autoware ROS 2 bag (CDR, the types of `preset:autoware`) and as an ASAM OSI
-//! trace (protobuf, the types of `preset:osi`), then reads every file back with `ndrisk::log::read_trip` through
+//! trace (protobuf, the types of `preset:osi`), then reads every file back with `ndrisk::ingest::read_trip` through
 //! the matching mapping, one file at a time on **one thread** (`--jobs N`: N threads, files dealt round-robin), and prints wall and CPU time, MB/s (bytes on
 //! disk) and samples/s (rows of all channels) per CPU-second (the per-core figure, also on a shared machine),
 //! and peak resident memory (VmHWM, reset before each read phase).
@@ -26,8 +26,8 @@
 
 #![allow(clippy::print_stdout)]
 
-use ndrisk::log::mcap::{Encoding, McapWriteOptions};
-use ndrisk::log::{EgoChannel, Mapping, TargetChannel, TargetClass, Trip, TripMeta, TripSource};
+use ndrisk::ingest::mcap::{Encoding, McapWriteOptions};
+use ndrisk::ingest::{EgoChannel, Mapping, TargetChannel, TargetClass, Trip, TripMeta, TripSource};
 use prost_reflect::prost::Message as _;
 use prost_reflect::{DescriptorPool, DynamicMessage, MessageDescriptor, Value as Pv};
 use std::collections::BTreeMap;
@@ -461,14 +461,18 @@ fn main() -> Res<()> {
         quantize(&mut trip, resolution);
         let name = format!("trip_{k:03}.mcap");
         let json = McapWriteOptions { encoding: Encoding::Json, ..Default::default() };
-        ndrisk::log::mcap::write_trip(&root.join("json").join(&name), &trip, &json)?;
+        ndrisk::ingest::mcap::write_trip(&root.join("json").join(&name), &trip, &json)?;
         let cdr = McapWriteOptions { encoding: Encoding::Cdr, ..Default::default() };
-        ndrisk::log::mcap::write_trip(&root.join("ndrisk-cdr").join(&name), &trip, &cdr)?;
+        ndrisk::ingest::mcap::write_trip(&root.join("ndrisk-cdr").join(&name), &trip, &cdr)?;
         write_messages(&root.join("cdr").join(&name), &aw, autoware_messages(&trip))?;
         write_messages(&root.join("protobuf").join(&name), &osi, osi_messages(&trip, &host, &sensor)?)?;
     }
-    let presets: [Option<Mapping>; 4] =
-        [None, None, Some(ndrisk::log::presets::preset("autoware")?), Some(ndrisk::log::presets::preset("osi")?)];
+    let presets: [Option<Mapping>; 4] = [
+        None,
+        None,
+        Some(ndrisk::ingest::mapping::presets::preset("autoware")?),
+        Some(ndrisk::ingest::mapping::presets::preset("osi")?),
+    ];
     println!("{jobs} reading thread(s)");
     println!();
     println!(
@@ -481,7 +485,7 @@ fn main() -> Res<()> {
             continue;
         }
         let dir = root.join(s);
-        let sources: Vec<TripSource> = ndrisk::log::find_trips(&dir)?;
+        let sources: Vec<TripSource> = ndrisk::ingest::find_trips(&dir)?;
         let bytes = dir_bytes(&dir);
         for round in 1..=rounds {
             reset_peak();
@@ -511,7 +515,7 @@ fn main() -> Res<()> {
 /// The host-speed probe's input: the first 16 MiB of message text of the JSON set's first file, zstd-compressed
 /// (level 3) in memory — the same for every set, so its figure compares across sets and runs.
 fn probe_input(json_dir: &Path) -> Res<Vec<u8>> {
-    let Some(TripSource::Mcap(path)) = ndrisk::log::find_trips(json_dir)?.into_iter().next() else {
+    let Some(TripSource::Mcap(path)) = ndrisk::ingest::find_trips(json_dir)?.into_iter().next() else {
         return Err(format!("the probe needs a JSON file in {}", json_dir.display()).into());
     };
     let file = std::fs::read(path)?;
@@ -592,7 +596,7 @@ fn read_all(sources: &[TripSource], mapping: Option<&Mapping>, jobs: usize, prob
                 (probe_mb, probe_cpu) = (probe_mb + mb, probe_cpu + c);
             }
             let c0 = cpu_s();
-            n += ndrisk::log::read_trip(src, mapping)?.samples();
+            n += ndrisk::ingest::read_trip(src, mapping)?.samples();
             cpu += cpu_s() - c0;
         }
         Ok((n, cpu, probe_mb, probe_cpu))

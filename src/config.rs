@@ -18,8 +18,8 @@ pub mod validate;
 #[serde(deny_unknown_fields, default)]
 pub struct PipelineConfig {
     /// Reading and aligning logs.
-    #[schemars(schema_with = "crate::schema::from_default::<crate::log::IngestSettings>")]
-    pub ingest: crate::log::IngestSettings,
+    #[schemars(schema_with = "crate::schema::from_default::<crate::ingest::IngestSettings>")]
+    pub ingest: crate::ingest::IngestSettings,
     /// Event extraction and labels.
     pub events: crate::events::EventSettings,
     /// The decelerations of eq. 3, one pair for extraction and calibration.
@@ -117,7 +117,7 @@ impl PipelineConfig {
         // Check the type first: a FIFO or device must not block the read.
         let meta = std::fs::metadata(path).map_err(|e| usage(format!("{file}: cannot read config: {e}")))?;
         if !meta.is_file() {
-            return Err(usage(format!("{file}: cannot read config: {}", crate::log::discover::kind_of(&meta))));
+            return Err(usage(format!("{file}: cannot read config: {}", crate::ingest::discover::kind_of(&meta))));
         }
         let text = std::fs::read_to_string(path).map_err(|e| usage(format!("{file}: cannot read config: {e}")))?;
         Self::from_toml_str(&text, &file)

@@ -3,7 +3,7 @@
 //! Implements the method of Liu, Zhu, Zhao, Ma, "A Gradual Takeover Strategy of the Active Safety System" on
 //! field-operational-test logs. The data's path is the module path:
 //!
-//! logs ([`log`]) → events ([`events`]) → statistics → calibration → controller (`takeover` crate) →
+//! logs ([`ingest`]) → events ([`events`]) → statistics → calibration → controller (`takeover` crate) →
 //! closed loop → report. Each stage is a pure library module; [`commands`] wires stages to files.
 
 pub mod atomic;
@@ -14,7 +14,7 @@ pub mod config;
 pub mod error;
 pub mod events;
 pub mod import;
-pub mod log;
+pub mod ingest;
 pub mod output_set;
 pub mod progress;
 pub mod replay;

@@ -12,7 +12,7 @@
 //! **Manifest** (`manifest.json`, data-schema/extract-manifest.schema.json): see [`Manifest`]. It is written last,
 //! after every table, so a folder with a manifest whose output digests match holds a complete event set.
 
-use crate::log::TripSource;
+use crate::ingest::TripSource;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::collections::{BTreeMap, BTreeSet};

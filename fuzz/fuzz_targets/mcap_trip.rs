@@ -3,8 +3,8 @@
 //! plans, integer class codes, UUID ids, OSI sums), with small limits. Any panic is a bug.
 #![no_main]
 use libfuzzer_sys::fuzz_target;
-use ndrisk::log::limits::IngestLimits;
-use ndrisk::log::mapping::Mapping;
+use ndriskingest::limits::IngestLimits;
+use ndriskingest::mapping::Mapping;
 
 const MAPPINGS: [(&str, &str); 2] = [
     ("mapping.toml", include_str!("../../fixtures/foreign/mapping.toml")),
@@ -26,15 +26,15 @@ fuzz_target!(|data: &[u8]| {
         max_targets_per_frame: 64,
         ..IngestLimits::default()
     };
-    let _ = ndrisk::log::mcap::read_trip_with(tmp.path(), None, &limits);
+    let _ = ndriskingest::mcap::read_trip_with(tmp.path(), None, &limits);
     for (name, text) in MAPPINGS {
         if let Ok(m) = Mapping::from_toml_str(text, name) {
-            let _ = ndrisk::log::mcap::read_trip_with(tmp.path(), Some(&m), &limits);
+            let _ = ndriskingest::mcap::read_trip_with(tmp.path(), Some(&m), &limits);
         }
     }
     for name in ["autoware", "osi"] {
-        if let Ok(m) = ndrisk::log::presets::preset(name) {
-            let _ = ndrisk::log::mcap::read_trip_with(tmp.path(), Some(&m), &limits);
+        if let Ok(m) = ndriskingest::mapping::presets::preset(name) {
+            let _ = ndriskingest::mcap::read_trip_with(tmp.path(), Some(&m), &limits);
         }
     }
 });

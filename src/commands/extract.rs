@@ -1,6 +1,6 @@
 //! `ndrisk extract LOGS --out DIR [--labels FILE]`: event tables (docs/events.md §8) of every trip under LOGS.
 //!
-//! Trips are found in path order ([`crate::log::find_trips`]), read, checked ([`crate::log::validate_trip_with`])
+//! Trips are found in path order ([`crate::ingest::find_trips`]), read, checked ([`crate::ingest::validate_trip_with`])
 //! and extracted ([`crate::events::extract_trip`]) in parallel with rayon; the results are merged sorted by
 //! (trip, event_id), so the output is byte-identical for any `--jobs`. A trip that cannot be read or extracted
 //! is skipped and listed with its reason (file, channel, row); validation findings are listed too, but the trip's
@@ -23,8 +23,8 @@ use crate::cli::Ctx;
 use crate::error::Outcome;
 use crate::events::spill::Spill;
 use crate::events::{self, TripEvents, label};
-use crate::log::validate::validate_trip_with;
-use crate::log::{Mapping, TripSource, read_trip_with};
+use crate::ingest::validate::validate_trip_with;
+use crate::ingest::{Mapping, TripSource, read_trip_with};
 use crate::shard::{self, Digest256, Listing, Manifest, ShardSpec, TripRecord, UnusedOverride};
 use anyhow::Context;
 use rayon::prelude::*;
@@ -140,7 +140,8 @@ fn up_to_date(out: &Path, expected: &Manifest, strict: bool) -> Option<(Manifest
 
 fn read_optional(path: Option<&Path>, what: &str) -> anyhow::Result<Option<Vec<u8>>> {
     path.map(|p| {
-        let f = crate::log::open_regular(p, "file").with_context(|| format!("cannot read {what} {}", p.display()))?;
+        let f =
+            crate::ingest::open_regular(p, "file").with_context(|| format!("cannot read {what} {}", p.display()))?;
         let mut bytes = Vec::new();
         std::io::Read::read_to_end(&mut std::io::Read::take(f, MAX_LABELS_BYTES + 1), &mut bytes)
             .with_context(|| format!("cannot read {what} {}", p.display()))?;
@@ -279,7 +280,10 @@ pub fn extract(ctx: &Ctx, args: &Args) -> anyhow::Result<ExtractReport> {
     let mapping_bytes = args
         .mapping
         .as_deref()
-        .map(|p| crate::log::presets::mapping_bytes(p).with_context(|| format!("cannot read mapping {}", p.display())))
+        .map(|p| {
+            crate::ingest::mapping::presets::mapping_bytes(p)
+                .with_context(|| format!("cannot read mapping {}", p.display()))
+        })
         .transpose()?;
     let labels_name = args.labels.as_ref().map(|p| p.display().to_string());
     let settings_sha256 = shard::settings_digest(

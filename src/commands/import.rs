@@ -1,6 +1,6 @@
 //! `ndrisk import openacc|comma2k19|commonroad|highd INPUT --out DIR`: real public datasets → canonical CSV trip folders
 //! (docs/data-format.md). The parsing is in [`crate::import`]; this file finds the input files, reads
-//! them, writes one folder per trip (`DIR/<trip id>/`, atomically via [`crate::log::csv::write_trip`]) and turns
+//! them, writes one folder per trip (`DIR/<trip id>/`, atomically via [`crate::ingest::csv::write_trip`]) and turns
 //! the importers' warnings into [`Outcome::Warnings`] (exit 3; `--strict` stops at the first, exit 1).
 
 use crate::cli::Ctx;
@@ -9,7 +9,7 @@ use crate::import::{comma2k19, openacc};
 
 mod groups;
 mod trajectories;
-use crate::log::Trip;
+use crate::ingest::Trip;
 use anyhow::Context;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -76,7 +76,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let bar = crate::progress::bar(trips.len() as u64, "import");
     trips.par_iter().try_for_each(|trip| {
         let dir = set.staging().join(&trip.meta.id);
-        crate::log::csv::write_trip(&dir, trip)
+        crate::ingest::csv::write_trip(&dir, trip)
             .with_context(|| format!("cannot write trip {}", args.out.join(&trip.meta.id).display()))?;
         bar.inc(1);
         anyhow::Ok(())
@@ -164,8 +164,8 @@ pub(crate) fn files(
 
 /// Opens an input file after checking that it is a regular file (a FIFO, device or directory is refused before
 /// opening: it could block) no larger than `[ingest.limits] max_import_file_bytes`.
-pub(crate) fn open_input(path: &Path, limits: &crate::log::IngestLimits) -> anyhow::Result<std::fs::File> {
-    let f = crate::log::open_regular(path, "file")?;
+pub(crate) fn open_input(path: &Path, limits: &crate::ingest::IngestLimits) -> anyhow::Result<std::fs::File> {
+    let f = crate::ingest::open_regular(path, "file")?;
     let len = f.metadata().with_context(|| format!("cannot read {}", path.display()))?.len();
     if len > limits.max_import_file_bytes as u64 {
         let e = limits.exceeded("max_import_file_bytes", &path.display().to_string(), "file", None);
@@ -175,7 +175,7 @@ pub(crate) fn open_input(path: &Path, limits: &crate::log::IngestLimits) -> anyh
 }
 
 /// Reads a whole input file ([`open_input`]'s checks; at most the limit is read even if the file grows).
-pub(crate) fn read(path: &Path, limits: &crate::log::IngestLimits) -> anyhow::Result<String> {
+pub(crate) fn read(path: &Path, limits: &crate::ingest::IngestLimits) -> anyhow::Result<String> {
     let mut text = String::new();
     let f = open_input(path, limits)?;
     std::io::Read::read_to_string(&mut std::io::Read::take(f, limits.max_import_file_bytes as u64), &mut text)

@@ -14,7 +14,7 @@ pub mod synth;
 pub mod validate;
 
 use crate::error::UsageError;
-use crate::log::{EGO_CSV, IngestLimits, Mapping, TripSource, discover::discover};
+use crate::ingest::{EGO_CSV, IngestLimits, Mapping, TripSource, discover::discover};
 use anyhow::Context;
 use std::path::Path;
 

@@ -87,20 +87,20 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         }
     }
     let pb = crate::progress::bar(args.trips as u64, "synth");
-    let opts = crate::log::mcap::McapWriteOptions::default();
+    let opts = crate::ingest::mcap::McapWriteOptions::default();
     let truths: Vec<TripTruth> = (0..args.trips)
         .into_par_iter()
         .map(|i| -> anyhow::Result<TripTruth> {
             let (trip, truth) = synth::generate_trip_full(s, args.profile, args.trips, args.seed, i);
             if want_csv {
                 let d = csv_dir.join(&trip.meta.id);
-                crate::log::csv::write_trip(&d, &trip).with_context(|| {
+                crate::ingest::csv::write_trip(&d, &trip).with_context(|| {
                     format!("cannot write trip {}", args.out.join("csv").join(&trip.meta.id).display())
                 })?;
             }
             if want_mcap {
                 let p = mcap_dir.join(format!("{}.mcap", trip.meta.id));
-                crate::log::mcap::write_trip(&p, &trip, &opts).with_context(|| {
+                crate::ingest::mcap::write_trip(&p, &trip, &opts).with_context(|| {
                     format!(
                         "cannot write trip {}",
                         args.out.join("mcap").join(format!("{}.mcap", trip.meta.id)).display()

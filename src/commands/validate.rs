@@ -5,7 +5,7 @@
 
 use crate::cli::Ctx;
 use crate::error::Outcome;
-use crate::log::{Problem, validate::check_source_noted};
+use crate::ingest::{Problem, validate::check_source_noted};
 use rayon::prelude::*;
 use std::path::PathBuf;
 
@@ -26,7 +26,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let (mapping, sources, skipped) = super::mapping_and_trips(&args.logs, args.mapping.as_deref(), limits)?;
     let settings = &ctx.config.ingest.validate;
     let bar = crate::progress::bar(sources.len() as u64, "validate");
-    let check = |s: &crate::log::TripSource| {
+    let check = |s: &crate::ingest::TripSource| {
         let ps = check_source_noted(s, mapping.as_ref(), settings, limits);
         bar.inc(1);
         ps

@@ -25,7 +25,7 @@
 use super::EventSettings;
 use super::align::{Alignment, Lane, TIME_EPS};
 use super::onset::smooth;
-use crate::log::TargetChannel;
+use crate::ingest::TargetChannel;
 use std::collections::BTreeMap;
 
 /// A detected cut-in.
@@ -197,7 +197,7 @@ mod tests {
     }
 
     /// A car 25 m ahead moving from dy = 3.5 m (left lane) to 0 at 1 m/s lateral speed starting at 4.0 s, 10 Hz.
-    fn scene(speed_lat: f64) -> (Vec<f64>, crate::log::TargetChannel) {
+    fn scene(speed_lat: f64) -> (Vec<f64>, crate::ingest::TargetChannel) {
         let t: Vec<f64> = (0..150).map(|i| i as f64 * 0.1).collect();
         let rows: Vec<_> =
             t.iter().map(|&x| (x, 4, 25.0, (3.5 - speed_lat * (x - 4.0).max(0.0)).max(0.0), 0.0)).collect();

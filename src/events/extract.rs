@@ -8,7 +8,7 @@ use super::measures::{SeriesInput, minima, sample_at, series};
 use super::model::{Event, EventKind, EventSeries, EventTables, Onset};
 use super::onset::{BrakingPhase, derive_accel, phases_from_accel, phases_from_brake, smooth};
 use super::{EventSettings, cut_in, label, lead};
-use crate::log::{IngestSettings, Trip};
+use crate::ingest::{IngestSettings, Trip};
 
 /// Why a trip could not be processed. Messages name trip, channel, column and row.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -310,7 +310,7 @@ struct EmitContext<'a> {
     a_s: &'a [f64],
     adas: &'a [bool],
     al: &'a align::Alignment,
-    targets: &'a crate::log::TargetChannel,
+    targets: &'a crate::ingest::TargetChannel,
     s: &'a EventSettings,
 }
 
@@ -389,7 +389,7 @@ pub fn merge(trips: Vec<TripEvents>) -> EventTables {
 mod tests {
     use super::*;
     use crate::events::model::Label;
-    use crate::log::{EgoChannel, LaneChannel, TargetChannel, TargetClass, TripMeta};
+    use crate::ingest::{EgoChannel, LaneChannel, TargetChannel, TargetClass, TripMeta};
 
     /// 20 s at 20 Hz: ego at 15 m/s behind a lead 25 m ahead (same speed) in lane; from 12.0 s the driver brakes
     /// at `decel` m/s² for 1.5 s (brake switch on). Targets at 10 Hz, lanes at 10 Hz (±1.8 m).

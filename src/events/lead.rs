@@ -17,7 +17,7 @@
 
 use super::EventSettings;
 use super::align::{Alignment, TIME_EPS};
-use crate::log::TargetChannel;
+use crate::ingest::TargetChannel;
 
 /// One lead segment: ego samples `first..=last` following one (debounced) lead.
 #[derive(Debug, Clone, PartialEq)]
@@ -192,7 +192,7 @@ fn row_of(al: &Alignment, targets: &TargetChannel, i: usize, id: i64) -> Option<
 pub(crate) mod tests {
     use super::*;
     use crate::events::align::align;
-    use crate::log::TargetClass;
+    use crate::ingest::TargetClass;
 
     /// A target channel from (t, id, dx, dy, vx_rel) rows.
     pub(crate) fn targets(rows: &[(f64, i64, f64, f64, f64)]) -> TargetChannel {

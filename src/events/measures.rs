@@ -5,7 +5,7 @@
 //! seen are NaN in the series and ignored by the minima.
 
 use crate::events::model::EventSeries;
-use crate::log::TargetChannel;
+use crate::ingest::TargetChannel;
 use takeover::calibration::Kinematics;
 use takeover::risk;
 

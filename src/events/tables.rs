@@ -166,8 +166,8 @@ fn need<T>(v: Option<T>, path: &Path, col: &str, row: usize) -> Result<T, Tables
 /// Opens a table file after checking that it is a regular file (a FIFO is never opened: it would block; a
 /// directory, device or dangling link is refused with a message naming it).
 pub(crate) fn open_table(path: &Path) -> Result<std::fs::File, TablesError> {
-    crate::log::open_regular(path, "file").map_err(|e| match e {
-        crate::log::LogError::Format { message, .. } => fmt_err(path, message),
+    crate::ingest::open_regular(path, "file").map_err(|e| match e {
+        crate::ingest::LogError::Format { message, .. } => fmt_err(path, message),
         other => fmt_err(path, other.to_string().trim_start_matches(&format!("{}: ", path.display()))),
     })
 }
@@ -246,7 +246,7 @@ fn read_event_group(cols: &[Column], path: &Path, out: &mut Vec<Event>) -> Resul
 fn read_onsets(path: &Path) -> Result<(Vec<Onset>, Vec<String>), TablesError> {
     // (`Vec<String>`: the reasons, without the file name; see `skipped_rows`.)
     let file = open_table(path)?;
-    let lines = crate::log::limits::LineLimit::new(std::io::BufReader::new(file), MAX_ONSETS_LINE_BYTES);
+    let lines = crate::ingest::limits::LineLimit::new(std::io::BufReader::new(file), MAX_ONSETS_LINE_BYTES);
     let mut rdr = csv::Reader::from_reader(lines);
     let header: Vec<String> = rdr.headers().map_err(|e| fmt_err(path, e))?.iter().map(str::to_string).collect();
     if let Some(missing) = ONSET_COLUMNS.iter().find(|c| !header.iter().any(|h| h == *c)) {
@@ -260,7 +260,7 @@ fn read_onsets(path: &Path) -> Result<(Vec<Onset>, Vec<String>), TablesError> {
             Err(e) if matches!(e.kind(), csv::ErrorKind::Io(_)) => {
                 let why = match e.into_kind() {
                     csv::ErrorKind::Io(io)
-                        if io.get_ref().is_some_and(|i| i.is::<crate::log::limits::LineTooLong>()) =>
+                        if io.get_ref().is_some_and(|i| i.is::<crate::ingest::limits::LineTooLong>()) =>
                     {
                         format!("row {}: line longer than {MAX_ONSETS_LINE_BYTES} bytes", row + 1)
                     }

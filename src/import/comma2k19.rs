@@ -20,7 +20,7 @@
 //! Rows that cannot be used (empty or non-numeric cells, time not increasing) are dropped and reported.
 
 use super::{AccelFilter, ImportError, Problem, derive_accel, file_problem, number, run_problem, runs};
-use crate::log::{EgoChannel, TargetChannel, TargetClass, Trip, TripMeta};
+use crate::ingest::{EgoChannel, TargetChannel, TargetClass, Trip, TripMeta};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 

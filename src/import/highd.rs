@@ -24,7 +24,7 @@
 
 use super::egocentric::{Pose, TrajectorySettings, relative};
 use super::{ImportError, Problem, file_problem, number, run_problem, runs};
-use crate::log::{EgoChannel, LaneChannel, TargetChannel, TargetClass, Trip, TripMeta};
+use crate::ingest::{EgoChannel, LaneChannel, TargetChannel, TargetClass, Trip, TripMeta};
 use rayon::prelude::*;
 use std::collections::{BTreeMap, HashMap};
 

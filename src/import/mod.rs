@@ -1,4 +1,4 @@
-//! Importers for real public driving datasets into the canonical [`Trip`](crate::log::Trip) (docs/data-format.md;
+//! Importers for real public driving datasets into the canonical [`Trip`](crate::ingest::Trip) (docs/data-format.md;
 //! `ndrisk import openacc|comma2k19 INPUT --out DIR`).
 //!
 //! - [`openacc`]: JRC OpenACC platoon files (Makridis et al., Transportation Research Part C 125 (2021) 103047).
@@ -31,7 +31,7 @@ use std::fmt;
 
 /// One import warning: data that was dropped or could not be used, naming file, column and 1-based data row
 /// (the first row after the table header is row 1), with the values. Displays as
-/// `file: column row N: message`, like `log::error::Problem`.
+/// `file: column row N: message`, like `ingest::error::Problem`.
 #[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct Problem {
     /// Source file.

@@ -23,7 +23,7 @@
 //! runs of consecutive rows.
 
 use super::{AccelFilter, ImportError, Problem, derive_accel, file_problem, number, run_problem, runs};
-use crate::log::{EgoChannel, TargetChannel, TargetClass, Trip, TripMeta};
+use crate::ingest::{EgoChannel, TargetChannel, TargetClass, Trip, TripMeta};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -127,7 +127,7 @@ fn vehicle_count(value: Option<&str>, file: &str, line_no: usize) -> Result<Opti
             file: file.to_string(),
             message: format!(
                 "line {line_no}: Number_of_vehicles = {}: must be a whole number in [1, {MAX_VEHICLES}]",
-                crate::log::error::snippet(v)
+                crate::ingest::error::snippet(v)
             ),
         }),
     }
@@ -199,7 +199,7 @@ fn indexed(name: &str, prefix: &str, file: &str) -> Result<Option<usize>, Import
             file: file.to_string(),
             message: format!(
                 "column `{}`: vehicle index must be a whole number in [1, {MAX_VEHICLES}]",
-                crate::log::error::snippet(name)
+                crate::ingest::error::snippet(name)
             ),
         }),
     }

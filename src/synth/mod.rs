@@ -35,7 +35,7 @@ pub use scene::OnsetSettings;
 pub use sensor::SensorSettings;
 pub use truth::{TripTruth, TruthEvent, TruthNonEvent, TruthOnset, TruthRow};
 
-use crate::log::{Trip, TripMeta};
+use crate::ingest::{Trip, TripMeta};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;

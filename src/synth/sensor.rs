@@ -13,7 +13,7 @@
 
 use super::SynthSettings;
 use super::world::{Role, World};
-use crate::log::{EgoChannel, LaneChannel, TargetChannel, TargetClass, Trip, TripMeta};
+use crate::ingest::{EgoChannel, LaneChannel, TargetChannel, TargetClass, Trip, TripMeta};
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};

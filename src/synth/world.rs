@@ -11,7 +11,7 @@
 use super::scene::{OnsetScene, Quintic, SceneDomain, population, quintic_crossing};
 use super::{DriverSettings, SynthSettings};
 use crate::events::EventKind;
-use crate::log::TargetClass;
+use crate::ingest::TargetClass;
 use rand::Rng;
 
 /// Intended outcome of an episode (the label itself is computed from the motion, see `truth`).

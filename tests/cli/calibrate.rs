@@ -35,7 +35,7 @@ fn recovers_generator_percentiles_on_paper_profile() {
         .map(|i| {
             let (trip, truth) = ndrisk::synth::generate_trip_full(&settings, Profile::Paper, TRIPS, SEED, i);
             let d = logs.join(&trip.meta.id);
-            ndrisk::log::csv::write_trip(&d, &trip).unwrap_or_else(|e| panic!("cannot write {}: {e}", d.display()));
+            ndrisk::ingest::csv::write_trip(&d, &trip).unwrap_or_else(|e| panic!("cannot write {}: {e}", d.display()));
             truth
                 .events
                 .iter()

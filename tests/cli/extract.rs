@@ -27,7 +27,7 @@ fn generate(dir: &Path, n: usize, seed: u64) -> PathBuf {
         .map(|i| {
             let (trip, t) = ndrisk::synth::generate_trip_full(&settings, Profile::Default, n, seed, i);
             let d = logs.join(&trip.meta.id);
-            ndrisk::log::csv::write_trip(&d, &trip).unwrap_or_else(|e| panic!("cannot write {}: {e}", d.display()));
+            ndrisk::ingest::csv::write_trip(&d, &trip).unwrap_or_else(|e| panic!("cannot write {}: {e}", d.display()));
             t
         })
         .collect();
@@ -207,7 +207,7 @@ fn extract_on_synth_meets_accuracy_bounds() {
     // for the first ≈ 2 s of a window that truth says lasts 30–40 s (a disagreement to settle in synth).
     let mut adas_logged = 0;
     for (trip, evs) in &by_trip {
-        let tr = ndrisk::log::csv::read_trip(&logs.join(trip), None).unwrap_or_else(|err| panic!("{err}"));
+        let tr = ndrisk::ingest::csv::read_trip(&logs.join(trip), None).unwrap_or_else(|err| panic!("{err}"));
         let on: Vec<f64> =
             tr.ego.t.iter().zip(tr.ego.adas.unwrap_or_default()).filter(|(_, a)| *a).map(|(t, _)| *t).collect();
         adas_logged += evs.iter().filter(|e| on.iter().any(|t| *t >= e.t_start && *t <= e.t_end)).count();

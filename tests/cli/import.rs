@@ -6,7 +6,7 @@
 
 use crate::{ndrisk, repo};
 use ndrisk::import::comma2k19::TRACK_ID_STRIDE;
-use ndrisk::log::Trip;
+use ndrisk::ingest::Trip;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
@@ -33,7 +33,7 @@ fn import(dataset: &str, input: &Path, out: &Path) -> (i32, String) {
 }
 
 fn read(dir: &Path) -> Trip {
-    ndrisk::log::csv::read_trip(dir, None).unwrap_or_else(|e| panic!("cannot read trip {}: {e}", dir.display()))
+    ndrisk::ingest::csv::read_trip(dir, None).unwrap_or_else(|e| panic!("cannot read trip {}: {e}", dir.display()))
 }
 
 /// Trip folders (relative paths of folders holding ego.csv) under `root`, sorted.

@@ -5,7 +5,7 @@
 
 use crate::{ndrisk, repo, s};
 use ndrisk::events::{Event, EventKind, read_tables};
-use ndrisk::log::Trip;
+use ndrisk::ingest::Trip;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -49,7 +49,7 @@ fn tree(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
 }
 
 fn read_trip(dir: &Path) -> Trip {
-    ndrisk::log::csv::read_trip(dir, None).unwrap_or_else(|e| panic!("cannot read trip {}: {e}", dir.display()))
+    ndrisk::ingest::csv::read_trip(dir, None).unwrap_or_else(|e| panic!("cannot read trip {}: {e}", dir.display()))
 }
 
 /// (dx, dy) of target `id` at time `t`.

@@ -93,8 +93,8 @@ fn csv_and_mcap_carry_the_same_trip() {
     let out = tmp.path().join("s");
     let o = ndrisk(&["synth", "--out", &out.display().to_string(), "--trips", "1", "--seed", "5", "--format", "both"]);
     assert!(o.status.success(), "synth failed: {}", String::from_utf8_lossy(&o.stderr));
-    let c = ndrisk::log::csv::read_trip(&out.join("csv/trip_0000"), None).expect("read csv");
-    let m = ndrisk::log::mcap::read_trip(&out.join("mcap/trip_0000.mcap"), None).expect("read mcap");
+    let c = ndrisk::ingest::csv::read_trip(&out.join("csv/trip_0000"), None).expect("read csv");
+    let m = ndrisk::ingest::mcap::read_trip(&out.join("mcap/trip_0000.mcap"), None).expect("read mcap");
     assert_eq!(c.ego, m.ego);
     assert_eq!(c.targets, m.targets);
     assert_eq!(c.lanes, m.lanes);

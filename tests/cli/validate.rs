@@ -6,8 +6,8 @@
 #![allow(clippy::unwrap_used)]
 
 use crate::ndrisk;
-use ndrisk::log::mcap::{Compression, McapWriteOptions};
-use ndrisk::log::{EgoChannel, LaneChannel, TargetChannel, TargetClass, Trip, TripMeta};
+use ndrisk::ingest::mcap::{Compression, McapWriteOptions};
+use ndrisk::ingest::{EgoChannel, LaneChannel, TargetChannel, TargetClass, Trip, TripMeta};
 use std::path::Path;
 use std::process::Output;
 
@@ -48,9 +48,13 @@ fn clean_trip(id: &str) -> Trip {
 /// A dataset with the clean trip `a_clean` (CSV) and `b_clean.mcap`, plus what `bad` adds under `dir`.
 fn dataset(bad: impl FnOnce(&Path)) -> tempfile::TempDir {
     let d = tempfile::tempdir().unwrap();
-    ndrisk::log::csv::write_trip(&d.path().join("a_clean"), &clean_trip("a_clean")).unwrap();
-    ndrisk::log::mcap::write_trip(&d.path().join("b_clean.mcap"), &clean_trip("b_clean"), &McapWriteOptions::default())
-        .unwrap();
+    ndrisk::ingest::csv::write_trip(&d.path().join("a_clean"), &clean_trip("a_clean")).unwrap();
+    ndrisk::ingest::mcap::write_trip(
+        &d.path().join("b_clean.mcap"),
+        &clean_trip("b_clean"),
+        &McapWriteOptions::default(),
+    )
+    .unwrap();
     bad(d.path());
     d
 }
@@ -81,7 +85,7 @@ fn check_bad(bad: impl FnOnce(&Path), expect: &[&str]) {
 }
 
 fn write_csv(dir: &Path, name: &str, trip: &Trip) {
-    ndrisk::log::csv::write_trip(&dir.join(name), trip).unwrap();
+    ndrisk::ingest::csv::write_trip(&dir.join(name), trip).unwrap();
 }
 
 #[test]
@@ -152,7 +156,7 @@ fn non_monotonic_time_in_mcap() {
         |d| {
             let mut t = clean_trip("c_bad");
             t.lanes.as_mut().unwrap().t.swap(3, 4);
-            ndrisk::log::mcap::write_trip(&d.join("c_bad.mcap"), &t, &McapWriteOptions::default()).unwrap();
+            ndrisk::ingest::mcap::write_trip(&d.join("c_bad.mcap"), &t, &McapWriteOptions::default()).unwrap();
         },
         &["c_bad.mcap", "lanes row 5", "not strictly increasing"],
     );
@@ -164,7 +168,7 @@ fn truncated_mcap() {
         |d| {
             let p = d.join("c_bad.mcap");
             let o = McapWriteOptions { chunk_size: 4096, ..Default::default() };
-            ndrisk::log::mcap::write_trip(&p, &clean_trip("c_bad"), &o).unwrap();
+            ndrisk::ingest::mcap::write_trip(&p, &clean_trip("c_bad"), &o).unwrap();
             let bytes = std::fs::read(&p).unwrap();
             std::fs::write(&p, &bytes[..bytes.len() / 2]).unwrap();
         },
@@ -178,7 +182,7 @@ fn corrupt_chunk_crc() {
         |d| {
             let p = d.join("c_bad.mcap");
             let o = McapWriteOptions { compression: Compression::None, ..Default::default() };
-            ndrisk::log::mcap::write_trip(&p, &clean_trip("c_bad"), &o).unwrap();
+            ndrisk::ingest::mcap::write_trip(&p, &clean_trip("c_bad"), &o).unwrap();
             let mut bytes = std::fs::read(&p).unwrap();
             // The last ego message's speed digit (inside the last chunk; the summary holds no messages).
             let pos = bytes.windows(9).rposition(|w| w == b"\"speed\":2").unwrap();

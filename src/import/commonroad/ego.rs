@@ -13,7 +13,7 @@ use super::xml::{Obstacle, Scenario, State};
 use super::{ATTRIBUTION, class_of, step_runs, steps_text};
 use crate::import::egocentric::{Pose, TrajectorySettings, relative, unwrap};
 use crate::import::{Problem, derive_accel, file_problem};
-use crate::log::{EgoChannel, LaneChannel, TargetChannel, Trip, TripMeta};
+use crate::ingest::{EgoChannel, LaneChannel, TargetChannel, Trip, TripMeta};
 use std::collections::{BTreeSet, HashMap};
 
 /// What every ego of a scenario shares.

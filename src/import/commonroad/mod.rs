@@ -20,7 +20,7 @@ pub mod xml;
 
 use super::egocentric::TrajectorySettings;
 use super::{ImportError, Problem, file_problem};
-use crate::log::{TargetClass, Trip};
+use crate::ingest::{TargetClass, Trip};
 use network::Network;
 use rayon::prelude::*;
 use std::collections::HashMap;

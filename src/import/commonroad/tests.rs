@@ -3,7 +3,7 @@
 //! scenarios for the ego's lane change and for what is reported.
 
 use super::*;
-use crate::log::Trip;
+use crate::ingest::Trip;
 
 const CURVE: &str = include_str!("../../../fixtures/commonroad/SYN_Curve-1_1_T-1.xml");
 
