@@ -47,7 +47,7 @@ fn onset(trip: &str, id: u32, t: f64, v: f64, ittc: f64, tm: f64) -> Onset {
     }
 }
 
-/// Dangerous car-following onsets drawn like `synth --profile paper` (notes/synth-onset-sampling.md):
+/// Dangerous car-following onsets drawn like `synth --profile paper` (docs/synth.md "Dangerous car following: the scene at onset"):
 /// v ~ U(4, 25) m/s, 1/TTC = −0.0717·v + c with c split normal 0.49/1.18/1.73, TM split normal 0/0.5/1.4 s.
 pub(crate) fn drawn_tables(n: usize, seed: u64) -> EventTables {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);

@@ -145,7 +145,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
 }
 
 #[cfg(test)]
-#[allow(clippy::expect_used)] // tests may use expect (TEAM.md)
+#[allow(clippy::expect_used)] // tests may use expect (workspace lints warn on it elsewhere)
 mod tests {
     use crate::cli::{Cli, Command};
     use clap::Parser;

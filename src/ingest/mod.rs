@@ -16,6 +16,7 @@ pub mod error;
 pub mod limits;
 pub mod mapping;
 pub mod mcap;
+pub(crate) mod number;
 #[cfg(test)]
 mod roundtrip_tests;
 pub mod schema;

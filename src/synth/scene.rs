@@ -580,7 +580,7 @@ pub fn quintic_crossing(q: &Quintic, target: f64) -> Option<f64> {
 }
 
 #[cfg(test)]
-#[allow(clippy::expect_used)] // tests may use expect (TEAM.md)
+#[allow(clippy::expect_used)] // tests may use expect (workspace lints warn on it elsewhere)
 mod tests {
     use super::*;
     use rand::SeedableRng;

@@ -1,4 +1,4 @@
-#![allow(clippy::expect_used)] // tests may use expect (TEAM.md)
+#![allow(clippy::expect_used)] // tests may use expect (workspace lints warn on it elsewhere)
 
 use super::*;
 use crate::events::{EventKind, Label};

@@ -416,7 +416,7 @@ pub fn truth_nonevents_csv(rows: &[TruthNonEvent]) -> String {
 }
 
 #[cfg(test)]
-#[allow(clippy::expect_used)] // tests may use expect (TEAM.md)
+#[allow(clippy::expect_used)] // tests may use expect (workspace lints warn on it elsewhere)
 mod tests {
     use super::*;
 

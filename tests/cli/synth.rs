@@ -1,6 +1,6 @@
 //! `ndrisk synth` end to end: the committed fixture regenerates byte for byte, output does not depend on
 //! `--jobs`, CSV and MCAP carry the same trips, and the truth file has the documented columns.
-#![allow(clippy::expect_used)] // tests may use expect (TEAM.md)
+#![allow(clippy::expect_used)] // tests may use expect (workspace lints warn on it elsewhere)
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

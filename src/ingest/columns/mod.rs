@@ -438,56 +438,7 @@ fn trim(b: &[u8]) -> &[u8] {
     b.trim_ascii()
 }
 
-/// Powers of ten exactly representable as f64 (10¹⁵ < 2⁵³).
-const POW10: [f64; 16] = [1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15];
-
-/// The short plain decimals loggers write (`-12.345`: optional minus, ≤ 15 digits, an optional point with at
-/// least one digit after it, no exponent) as m / 10ᵏ with m < 2⁵³ and k ≤ 15: both are exact doubles, so the one
-/// IEEE division is the correctly rounded value (Clinger's fast path), bit for bit what `fast_float2` returns.
-/// `None` for anything else.
-fn parse_short_decimal(b: &[u8]) -> Option<f64> {
-    let (neg, digits) = match b.split_first() {
-        Some((b'-', rest)) => (true, rest),
-        _ => (false, b),
-    };
-    if digits.is_empty() || digits.len() > 16 {
-        return None;
-    }
-    let (mut m, mut n, mut frac, mut point) = (0u64, 0usize, 0usize, false);
-    for &c in digits {
-        match c {
-            b'0'..=b'9' => {
-                m = m * 10 + u64::from(c - b'0');
-                n += 1;
-                if point {
-                    frac += 1;
-                }
-            }
-            b'.' if !point && n > 0 => point = true,
-            _ => return None,
-        }
-    }
-    if n > 15 || (point && frac == 0) {
-        return None;
-    }
-    #[allow(clippy::cast_precision_loss)] // m < 10¹⁵ < 2⁵³: exact
-    let v = m as f64 / POW10[frac];
-    Some(if neg { -v } else { v })
-}
-
-/// Parses a number (correctly rounded, from bytes: no UTF-8 pass); an empty cell is NaN (a missing value).
-pub(crate) fn parse_f64(b: &[u8]) -> Option<f64> {
-    if let Some(x) = parse_short_decimal(b) {
-        return Some(x);
-    }
-    match fast_float2::parse::<f64, _>(b) {
-        Ok(x) => Some(x),
-        Err(_) => {
-            let t = trim(b);
-            if t.is_empty() { Some(f64::NAN) } else { fast_float2::parse::<f64, _>(t).ok() }
-        }
-    }
-}
+pub(crate) use crate::ingest::number::parse_f64;
 
 /// The canonical classes, in the order names are tried.
 const CLASSES: [TargetClass; 6] = [
@@ -558,38 +509,6 @@ mod tests {
         // decoders return stay at two words.
         assert_eq!(std::mem::size_of::<Cell>(), 16);
         assert_eq!(std::mem::size_of::<Option<Cell>>(), 16);
-    }
-
-    #[test]
-    fn short_decimals_equal_fast_float2_bit_for_bit() {
-        let same = |t: &str| {
-            let fast = parse_short_decimal(t.as_bytes());
-            if let Some(x) = fast {
-                let r: f64 = fast_float2::parse(t.as_bytes()).unwrap();
-                assert_eq!(x.to_bits(), r.to_bits(), "{t}");
-            }
-            fast.is_some()
-        };
-        for t in ["0", "-0", "-0.0", "10.66", "123456789012345", "0.00000000000001", "99999999999999.9", "-12.5"] {
-            assert!(same(t), "{t} should take the fast path");
-        }
-        for t in ["", "-", ".5", "1.", "1e5", "+1", "--1", "1.2.3", "1234567890123456", " 1", "1 ", "0x1", "inf"] {
-            assert!(!same(t), "{t} should not take the fast path");
-        }
-        // 200 000 pseudo-random decimals of 1–15 digits with 0–15 after the point.
-        let mut next = crate::ingest::test_util::xorshift(0x9E37_79B9_7F4A_7C15);
-        let mut fast = 0;
-        for _ in 0..200_000 {
-            let n = 1 + (next() % 15) as usize;
-            let digits: String = (0..n).map(|_| char::from(b'0' + (next() % 10) as u8)).collect();
-            let p = (next() % (n as u64 + 1)) as usize;
-            let mut t = if p == 0 || p == n { digits.clone() } else { format!("{}.{}", &digits[..p], &digits[p..]) };
-            if next() % 2 == 0 {
-                t.insert(0, '-');
-            }
-            fast += usize::from(same(&t));
-        }
-        assert!(fast > 150_000, "{fast}");
     }
 
     #[test]

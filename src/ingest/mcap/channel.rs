@@ -181,12 +181,6 @@ impl<'de> Visitor<'de> for ArraySeed<'_> {
     }
 }
 
-#[cfg(test)]
-thread_local! {
-    /// Tests: planned messages go through a row of cells (the path before the direct one), as reference.
-    pub(crate) static CELL_ROWS: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-}
-
 /// Per-channel reading state.
 pub(crate) struct ChanState<'m> {
     pub(crate) b: Builder<'m>,
@@ -202,10 +196,18 @@ pub(crate) struct ChanState<'m> {
     limits: IngestLimits,
     /// Field paths for decoded (CDR, nested JSON) messages.
     pub(crate) plan: Plan,
+    /// Planned messages go through a row of cells first (a reference path of the tests, `DecodePath`).
+    by_cells: bool,
 }
 
 impl<'m> ChanState<'m> {
-    pub(crate) fn new(ch: Channel, file: &str, mapping: Option<&'m Mapping>, limits: &IngestLimits) -> Self {
+    pub(crate) fn new(
+        ch: Channel,
+        file: &str,
+        mapping: Option<&'m Mapping>,
+        limits: &IngestLimits,
+        by_cells: bool,
+    ) -> Self {
         let cm = mapping.map(|m| m.channel(ch));
         let b = Builder::new(ch, file.to_string(), cm, mapping.map(|m| &m.classes));
         let plan = Plan::new(ch, cm);
@@ -221,7 +223,7 @@ impl<'m> ChanState<'m> {
         let width = ch.columns().len();
         let cells = vec![Cell::Absent; width];
         let words = crate::ingest::mcap::decode::json::key_words(&names);
-        Self { b, names, words, array, seen: false, cells, rows: Vec::new(), limits: *limits, plan }
+        Self { b, names, words, array, seen: false, cells, rows: Vec::new(), limits: *limits, plan, by_cells }
     }
 
     /// One decoded message (CDR, or JSON read through field paths); `row` is its 1-based index on its topic.
@@ -248,8 +250,7 @@ impl<'m> ChanState<'m> {
         log_time: u64,
         sub: &Sub,
     ) -> Result<(), LogError> {
-        #[cfg(test)]
-        if CELL_ROWS.with(std::cell::Cell::get) {
+        if self.by_cells {
             return self.slot_message_by_cells(slots, m, log_time, sub);
         }
         let max = self.limits.max_targets_per_frame;
@@ -266,7 +267,6 @@ impl<'m> ChanState<'m> {
 
     /// [`Self::slot_message`] through a row of cells and [`Builder::push_cells`] (the reference the direct
     /// path is tested against).
-    #[cfg(test)]
     fn slot_message_by_cells(&mut self, slots: &PlanSlots, m: &Rows, log_time: u64, sub: &Sub) -> Result<(), LogError> {
         self.cells.iter_mut().for_each(|c| *c = Cell::Absent);
         self.rows.clear();

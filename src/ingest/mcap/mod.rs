@@ -25,9 +25,7 @@ mod planned;
 mod write_cdr;
 
 #[cfg(test)]
-pub(crate) use channel::CELL_ROWS;
-#[cfg(test)]
-pub(crate) use container::{PLANNED, read_trip_by_tree};
+pub(crate) use container::{DecodePath, read_trip_by};
 pub use container::{read_trip, read_trip_with};
 
 use super::columns::push_f64;

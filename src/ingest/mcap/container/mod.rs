@@ -61,10 +61,17 @@ impl Sub {
     }
 }
 
-#[cfg(test)]
-thread_local! {
-    /// Messages this thread decoded by a plan (tests: that the plans are really used).
-    pub(crate) static PLANNED: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+/// How the messages of channels read through a mapping are decoded. The product reads by [`DecodePath::Plans`];
+/// the other two are the references the plans are tested against (`foreign/plan_tests.rs`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(not(test), allow(dead_code))] // the reference paths are built only by the tests
+pub(crate) enum DecodePath {
+    /// Decode plans writing straight into the columns (a message a plan cannot decode goes through the tree).
+    Plans,
+    /// Decode plans, each message through a row of cells first (the way before the direct push).
+    PlansThroughCells,
+    /// Every message through the tree decoders, no plans.
+    Tree,
 }
 
 /// Everything one read of an MCAP trip keeps.
@@ -79,25 +86,35 @@ struct ReadState<'m> {
     subs: BTreeMap<u16, Sub>,
     n_messages: usize,
     meta: Option<TripMeta>,
-    /// Use decode plans (off: every message through the tree decoder, the reference).
-    plans: bool,
+    /// How mapped channels are decoded.
+    path: DecodePath,
+    /// Messages decoded by a plan (the tests check that plans are really used), counted also when the read fails.
+    planned_messages: &'m std::cell::Cell<usize>,
 }
 
 impl<'m> ReadState<'m> {
-    fn new(file: &str, mapping: Option<&'m Mapping>, limits: &IngestLimits, plans: bool) -> Self {
+    fn new(
+        file: &str,
+        mapping: Option<&'m Mapping>,
+        limits: &IngestLimits,
+        path: DecodePath,
+        planned_messages: &'m std::cell::Cell<usize>,
+    ) -> Self {
+        let by_cells = path == DecodePath::PlansThroughCells;
         let (roles, aux) = crate::ingest::mcap::foreign::roles(mapping);
         Self {
             file: file.into(),
             limits: *limits,
             tolerance: mapping.map_or(crate::ingest::mapping::DEFAULT_ALIGN_TOLERANCE_S, Mapping::align_tolerance),
-            states: Channel::ALL.map(|ch| ChanState::new(ch, file, mapping, limits)),
+            states: Channel::ALL.map(|ch| ChanState::new(ch, file, mapping, limits, by_cells)),
             roles,
             aux,
             schemas: BTreeMap::new(),
             subs: BTreeMap::new(),
             n_messages: 0,
             meta: None,
-            plans,
+            path,
+            planned_messages,
         }
     }
 
@@ -151,7 +168,7 @@ impl<'m> ReadState<'m> {
             Decoder::Cdr(set) => Some(crate::ingest::mcap::decode::cdr::Plan::new(set, &need)),
             _ => None,
         };
-        let planned = if self.plans {
+        let planned = if self.path != DecodePath::Tree {
             super::planned::Planned::new(&decoder, cdr.as_ref(), proto.as_ref(), &roles, &self.states, &self.aux)
         } else {
             None
@@ -176,8 +193,7 @@ impl<'m> ReadState<'m> {
             Some(p) => p.decode(&sub.decoder, data).is_ok(),
             None => false,
         };
-        #[cfg(test)]
-        PLANNED.with(|n| n.set(n.get() + usize::from(planned)));
+        self.planned_messages.set(self.planned_messages.get() + usize::from(planned));
         if flat {
             for r in &sub.roles {
                 if let Role::Primary(k) = r {
@@ -314,21 +330,32 @@ pub fn read_trip_with(path: &Path, mapping: Option<&Mapping>, limits: &IngestLim
     // a check: with overflow checks on that panics (found by fuzzing, fixtures/fuzz/README.md). Chunks are now
     // walked by chunk.rs (the crate yields them whole), so that code is not reached; still, a panic of the reading
     // is caught and the file reported as damaged, like any other parse error, and the other trips go on.
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| read(path, mapping, limits, true))).unwrap_or_else(|_| {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        read(path, mapping, limits, DecodePath::Plans, &std::cell::Cell::new(0))
+    }))
+    .unwrap_or_else(|_| {
         let message = "damaged MCAP: the reader stopped on an inconsistent record (a record inside a chunk longer \
                        than the chunk?)";
         Err(super::mcap_err(&path.display().to_string(), None, message))
     })
 }
 
-/// [`read_trip`] with every message through the tree decoders (no decode plans): the reference the plans are
-/// tested against.
-#[cfg(test)]
-pub(crate) fn read_trip_by_tree(path: &Path, mapping: Option<&Mapping>) -> Result<Trip, LogError> {
-    read(path, mapping, &IngestLimits::default(), false)
+/// [`read_trip`] with the mapped channels decoded by `how`, and the number of messages a plan decoded (also when
+/// the read fails): the reference paths the plans are tested against.
+#[cfg_attr(not(test), allow(dead_code))]
+pub(crate) fn read_trip_by(path: &Path, mapping: Option<&Mapping>, how: DecodePath) -> (Result<Trip, LogError>, usize) {
+    let planned = std::cell::Cell::new(0);
+    let trip = read(path, mapping, &IngestLimits::default(), how, &planned);
+    (trip, planned.get())
 }
 
-fn read(path: &Path, mapping: Option<&Mapping>, limits: &IngestLimits, plans: bool) -> Result<Trip, LogError> {
+fn read(
+    path: &Path,
+    mapping: Option<&Mapping>,
+    limits: &IngestLimits,
+    how: DecodePath,
+    planned: &std::cell::Cell<usize>,
+) -> Result<Trip, LogError> {
     let file = path.display().to_string();
     let mut f = crate::ingest::open_regular(path, "mcap")?;
     let size = f.metadata().map_err(|e| LogError::io(&file, e))?.len();
@@ -354,7 +381,7 @@ fn read(path: &Path, mapping: Option<&Mapping>, limits: &IngestLimits, plans: bo
         _ => None,
     };
     let mut reader = mcap::sans_io::LinearReader::new_with_options(opts);
-    let mut st = ReadState::new(&file, mapping, limits, plans);
+    let mut st = ReadState::new(&file, mapping, limits, how, planned);
     let mut n_records = 0usize;
     let mut chunks = self::chunk::Chunks::default();
     while let Some(event) = reader.next_event() {

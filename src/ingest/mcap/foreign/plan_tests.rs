@@ -5,21 +5,19 @@
 #![allow(clippy::unwrap_used)]
 
 use crate::ingest::mapping::Mapping;
-use crate::ingest::mcap::{CELL_ROWS, Encoding, McapWriteOptions, PLANNED, read_trip, read_trip_by_tree, write_trip};
+use crate::ingest::mcap::{DecodePath, Encoding, McapWriteOptions, read_trip, read_trip_by, write_trip};
 use std::collections::BTreeMap;
 use std::path::Path;
 
 /// The three readers on one file — plans writing straight into the columns, plans through a row of cells
-/// (`CELL_ROWS`), the tree only: the same trip (floats compared by their shortest text, so bit for bit up to
+/// (`DecodePath::PlansThroughCells`), the tree only: the same trip (floats compared by their shortest text, so bit for bit up to
 /// NaN payloads) or the same error text. Returns the messages decoded by a plan and whether the read failed.
 fn same(path: &Path, m: Option<&Mapping>) -> (usize, bool) {
-    let before = PLANNED.with(std::cell::Cell::get);
-    let planned = read_trip(path, m);
-    let used = PLANNED.with(std::cell::Cell::get) - before;
-    CELL_ROWS.with(|c| c.set(true));
-    let by_cells = read_trip(path, m);
-    CELL_ROWS.with(|c| c.set(false));
-    let tree = read_trip_by_tree(path, m);
+    let (planned, used) = read_trip_by(path, m, DecodePath::Plans);
+    let direct = read_trip(path, m);
+    assert_eq!(format!("{planned:?}"), format!("{direct:?}"), "{}: read_trip reads by plans", path.display());
+    let by_cells = read_trip_by(path, m, DecodePath::PlansThroughCells).0;
+    let tree = read_trip_by(path, m, DecodePath::Tree).0;
     for (name, other) in [("cells", &by_cells), ("tree", &tree)] {
         match (&planned, other) {
             (Ok(a), Ok(b)) => assert_eq!(format!("{a:?}"), format!("{b:?}"), "{} ({name})", path.display()),

@@ -208,7 +208,6 @@ impl PlanSlots {
     }
 
     /// [`Plan::extract`] over a message decoded into `m` (tests: the reference of [`Self::push`]).
-    #[cfg(test)]
     pub(crate) fn extract(
         &self,
         m: &Rows,

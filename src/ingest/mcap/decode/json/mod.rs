@@ -1,16 +1,13 @@
 //! Fast path for decoding the compact JSON objects ndrisk itself writes to MCAP (no whitespace, no escapes):
-//! a number's digits are gathered once, eight at a time, and converted by [`decimal::to_f64`] (Eisel–Lemire,
+//! a number's digits are gathered once, eight at a time, and converted by [`to_f64`](crate::ingest::number::to_f64) (Eisel–Lemire,
 //! correctly rounded, so still bit-exact; `fast-float2` where it declines); the key a message is expected to
 //! have next is compared in place as one masked word, any other is scanned and looked up. Anything unexpected returns `None` and the caller falls back to the general serde_json decoder, so foreign
 //! or hand-written JSON is still read — this only makes the common case fast. What it accepts is strict JSON
 //! (numbers by the JSON grammar, no control characters in strings, UTF-8 keys and strings); everything else
 //! goes to serde_json, which rejects invalid JSON such as `01`.
 
-mod decimal;
-mod pow5;
-
-use self::decimal::{MAX_DIGITS, POW10, eight_digits, first_digits};
 use crate::ingest::columns::{Cell, class_bytes, class_fast};
+use crate::ingest::number::{MAX_DIGITS, POW10, eight_digits, first_digits, to_f64};
 
 /// Scanner state over one message.
 struct Scan<'a> {
@@ -66,7 +63,7 @@ impl<'a> Scan<'a> {
     }
 
     /// A number in the strict JSON grammar `-?(0|[1-9][0-9]*)(.[0-9]+)?([eE][+-]?[0-9]+)?`, read once: its
-    /// digits are gathered while scanned and converted by [`decimal::to_f64`] (the text by `fast-float2`
+    /// digits are gathered while scanned and converted by [`to_f64`] (the text by `fast-float2`
     /// where that declines); `None` for anything else (`01`, `+1`, `1.`, `.5`, `1e`) and for integers beyond
     /// `u64` / `i64` (serde_json reads those).
     fn number(&mut self) -> Option<Cell> {
@@ -128,7 +125,7 @@ impl<'a> Scan<'a> {
         let fast = if n <= MAX_DIGITS && w == 0 {
             Some(0.0)
         } else if n <= MAX_DIGITS {
-            i32::try_from(q).ok().and_then(|q| decimal::to_f64(w, q))
+            i32::try_from(q).ok().and_then(|q| to_f64(w, q))
         } else {
             None
         };

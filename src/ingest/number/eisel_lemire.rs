@@ -2,7 +2,7 @@
 //! `f64` by the Eisel–Lemire algorithm (D. Lemire, "Number parsing at a gigabyte per second", Software:
 //! Practice and Experience 51(8), 2021, section 5; the method of Rust's `str::parse` and of `fast-float2`).
 //!
-//! The JSON fast path ([`crate::ingest::mcap::decode::json`]) reads a number's digits once, eight at a time, into a decimal
+//! The JSON fast path (`ingest::mcap::decode::json`) reads a number's digits once, eight at a time, into a decimal
 //! significand `w` (at most 19 digits, so exact in a `u64`) and a power of ten `q`; [`to_f64`] then needs one
 //! or two 64 × 64-bit products with a 128-bit power of five ([`super::pow5`]). Where the algorithm cannot
 //! decide the rounding from those bits, or `q` is outside the table, or the value would be subnormal,

@@ -1,0 +1,137 @@
+#!/usr/bin/env python3
+"""Link check: every file the docs and the code comments refer to exists.
+
+    python3 scripts/check_links.py [ROOT]      check the repository (default: this script's repository)
+    python3 scripts/check_links.py --self-test plant a dead link in a scratch tree and check it is found
+
+What counts as a reference:
+- a Markdown link or image `[text](target)` with a relative target (resolved against the Markdown file's folder;
+  `#anchors` and `http(s):`/`mailto:` links are not files);
+- in Markdown text and in code comments (`//`, `//!`, `///`, `#` in scripts), a repository path: a word that starts
+  with one of the repository's top-level folders (`src/`, `docs/`, `scripts/`, …) or is a top-level Markdown file
+  (`README.md`, `CHANGELOG.md`, …), e.g. `docs/events.md` or `src/roc/mod.rs`.
+Paths with a placeholder (`DIR`, `N`, `*`, `{…}`, `<…>`, `$VAR`) and outputs the tool writes at run time (under
+`reports/` or `target/`) are not checked. Each dead reference is printed as `FILE:LINE: TARGET`; exit 1 if any.
+"""
+
+import os
+import pathlib
+import re
+import subprocess
+import sys
+import tempfile
+
+TOP = ("src", "crates", "docs", "scripts", "fixtures", "data-schema", "tests", "examples", "mappings", "fuzz",
+       "proptest-regressions", "notes", ".ci")
+GENERATED = ("reports/", "target/", "fuzz/target/", "fuzz/artifacts/", "fuzz/corpus/", "fuzz/coverage/")
+MD_LINK = re.compile(r"\[[^\]]*\]\(([^)\s]+)(?:\s+\"[^\"]*\")?\)")
+PATH = re.compile(r"(?<![\w./-])((?:" + "|".join(re.escape(t) for t in TOP) + r")/[\w./-]*[\w/]|[A-Z][A-Z_]+\.md)")
+PLACEHOLDER = re.compile(r"[*{}<>$]|(^|/)(DIR|N|NAME|FILE|OUT|ROOT|SET|KIND|TRIP|X|ID)(/|\.|$)|\.\.\.")
+CODE_SUFFIXES = {".rs", ".py", ".sh", ".toml", ".sbatch"}
+COMMENT = {".rs": re.compile(r"^\s*//[/!]?(.*)$|\s//[/!]?\s(.*)$"), ".py": re.compile(r"^\s*#(.*)$|\s#\s(.*)$"),
+           ".sh": re.compile(r"^\s*#(.*)$|\s#\s(.*)$"), ".toml": re.compile(r"^\s*#(.*)$|\s#\s(.*)$"),
+           ".sbatch": re.compile(r"^\s*#(.*)$|\s#\s(.*)$")}
+
+
+def tracked(root):
+    try:
+        out = subprocess.run(["git", "ls-files", "-co", "--exclude-standard"], cwd=root, capture_output=True,
+                             text=True, check=True).stdout.split()
+        return [root / p for p in out]
+    except (OSError, subprocess.CalledProcessError):
+        return [p for p in root.rglob("*") if p.is_file() and "target" not in p.parts and ".git" not in p.parts]
+
+
+def crate_root(root, f):
+    """The folder of the nearest Cargo.toml above `f` (a crate's `examples/x.rs` is relative to its crate)."""
+    for d in f.parents:
+        if (d / "Cargo.toml").exists() or d == root:
+            return d
+    return root
+
+
+def exists(root, bases, target):
+    target = target.split("#", 1)[0].rstrip(".,;:")
+    if not target:
+        return True
+    # `examples/bench_mcap` names the example built from examples/bench_mcap.rs.
+    return any((b / target).exists() or (b / (target + ".rs")).exists() for b in bases)
+
+
+def refs_in_line(text, md):
+    found = []
+    if md:
+        for m in MD_LINK.finditer(text):
+            t = m.group(1)
+            if not re.match(r"^[a-z][a-z0-9+.-]*:", t) and not t.startswith("#"):
+                found.append(("link", t))
+    for m in PATH.finditer(text):
+        if text[m.end():m.end() + 1] in ("*", "$", "{", "<"):
+            continue  # a pattern such as fixtures/highd/01_*.csv
+        found.append(("path", m.group(1)))
+    return found
+
+
+def check(root):
+    root = pathlib.Path(root).resolve()
+    dead = []
+    for f in tracked(root):
+        if not f.is_file() or f.name == "check_links.py":
+            continue
+        md = f.suffix == ".md"
+        if not md and f.suffix not in CODE_SUFFIXES:
+            continue
+        try:
+            lines = f.read_text(encoding="utf-8").split("\n")
+        except (UnicodeDecodeError, OSError):
+            continue
+        for i, line in enumerate(lines, 1):
+            if md:
+                text = line
+            else:
+                m = COMMENT[f.suffix].search(line)
+                if not m:
+                    continue
+                text = m.group(1) if m.group(1) is not None else m.group(2)
+            for kind, t in refs_in_line(text, md):
+                t2 = t.split("#", 1)[0].split(":", 1)[0] if kind == "path" else t
+                if PLACEHOLDER.search(t2) or t2.startswith(GENERATED) or "://" in t:
+                    continue
+                bases = [f.parent, root] if kind == "link" else [root, crate_root(root, f)]
+                if not exists(root, bases, t2):
+                    dead.append(f"{f.relative_to(root)}:{i}: {t}")
+    return dead
+
+
+def self_test():
+    with tempfile.TemporaryDirectory() as d:
+        r = pathlib.Path(d)
+        (r / "docs").mkdir()
+        (r / "src").mkdir()
+        (r / "docs" / "a.md").write_text("See [b](b.md) and `src/lib.rs`, and [web](https://x.org).\n")
+        (r / "docs" / "b.md").write_text("Back to [a](a.md#top); outputs in `reports/run/report.html`, `DIR/x.csv`.\n")
+        (r / "src" / "lib.rs").write_text("//! Defined in docs/a.md.\nfn f() {} // see docs/b.md\n")
+        assert check(r) == [], check(r)
+        (r / "docs" / "b.md").write_text("Back to [a](a.md) and [gone](gone.md), see `docs/missing.md`.\n")
+        (r / "src" / "lib.rs").write_text("//! Defined in docs/nowhere.md.\nlet s = \"docs/not-a-comment.md\";\n")
+        got = check(r)
+        want = ["docs/b.md:1: gone.md", "docs/b.md:1: docs/missing.md", "src/lib.rs:1: docs/nowhere.md"]
+        assert sorted(got) == sorted(want), got
+    print("check_links self-test: a planted dead link in Markdown, a dead path in Markdown and one in a code "
+          "comment found; live links, URLs, anchors, placeholders and run-time outputs passed")
+
+
+def main(argv):
+    if len(argv) > 1 and argv[1] == "--self-test":
+        self_test()
+        return 0
+    root = pathlib.Path(argv[1]) if len(argv) > 1 else pathlib.Path(__file__).resolve().parent.parent
+    dead = check(root)
+    for d in dead:
+        print(d)
+    print(f"link check: {len(dead)} dead reference(s)" if dead else "link check: no dead references")
+    return 1 if dead else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))
