@@ -340,7 +340,7 @@ pub fn extract(ctx: &Ctx, args: &Args) -> anyhow::Result<ExtractReport> {
 
     let records: Vec<&TripRecord> = results.iter().map(|(r, _)| r).collect();
     let (mut summary, kept) = summarise(&records, ctx.strict)?;
-    // Discovery problems (link repeats, folders too deep) come first, as before sharding; a merge of shards
+    // Discovery problems (link repeats, folders too deep) come first, as in an unsharded run; a merge of shards
     // recomputes the summary from the trip records and does not carry them.
     summary.warnings.splice(0..0, not_searched);
     let mut done = Vec::new();

@@ -1,16 +1,16 @@
 //! One plain CSV line parsed straight into typed columns, in one pass over its bytes.
 //!
-//! The fast path of [`crate::ingest::csv`] used to cut a line at commas into field ranges and then parse each field
-//! through the column builder, which looked up the column's kind per cell. Here the column layout is resolved
+//! The fast path of [`crate::ingest::csv`]: instead of cutting a line at commas into field ranges and then parsing
+//! each field through the column builder (a look-up of the column's kind per cell), the column layout is resolved
 //! once per file into one [`Sink`] per header position, and each line is walked once: a number field is parsed
 //! while it is scanned ([`crate::ingest::number::scan_decimal`]: digits, one point, a leading minus,
 //! Clinger's fast path), a 0/1 flag is read from its one byte, and only other text (exponents,
 //! `NaN`, spaces, integers, class names) goes through the general cell parser. The result is bit for bit what
 //! the split-then-parse path gives, and the same errors in the same order (tested against the `csv` crate
-//! reader in `csv.rs` and by a property test here).
+//! reader by the property test `fast_path_equals_the_general_reader` of `csv/mod.rs`).
 //!
 //! A field holding a quote or a `\r` makes the whole line [`Fail::General`]: the caller reads the file again with
-//! the general reader, as before.
+//! the general reader.
 
 use crate::ingest::columns::{Builder, ColData, parse_bool, parse_i64};
 use crate::ingest::number::{parse_f64, scan_decimal as decimal, scan_integer as integer};

@@ -2,8 +2,8 @@
 //! (yielded whole by the reader, within the size limits) goes in one call into a buffer kept for the whole
 //! file — zstd by `zstd::bulk` straight into the buffer's spare capacity, lz4 through its frame decoder — its
 //! CRC is checked, and its records are walked with every length checked against what the chunk holds.
-//! The library's chunk reader copied the records through a zero-filled staging buffer (10 % of the profile of
-//! ndrisk's JSON layout, perf 2026-12-19) and trusted inner record lengths (fixtures/fuzz/README.md).
+//! The library's chunk reader copies the records through a zero-filled staging buffer (10 % of the profile of
+//! ndrisk's JSON layout) and trusts inner record lengths (fixtures/fuzz/README.md).
 //!
 //! Chunk layout (<https://mcap.dev/spec#chunk-op0x06>): message start and end time, uncompressed size (u64),
 //! uncompressed CRC-32 (u32, 0 = none), compression (string: "", "zstd", "lz4"), then the compressed records
@@ -17,7 +17,7 @@ use std::io::Read;
 pub(crate) enum ChunkError {
     /// Its uncompressed size is above `mcap_max_chunk_bytes`.
     TooLarge,
-    /// Damaged: the `mcap` crate's error of the same kind, so the message reads as before.
+    /// Damaged: the `mcap` crate's error of the same kind, so the message reads as the crate's own.
     Mcap(mcap::McapError),
 }
 

@@ -318,7 +318,7 @@ impl AuxSeries {
         let ts: Vec<f64> = order.iter().map(|&i| self.t[i]).collect();
         // `j`: the first sample not before `t`. For times that do not decrease it only moves forward, so it is
         // found by walking on from the last one (the same index as the binary search; with a NaN among the
-        // samples or in `at` the search itself, as before).
+        // samples or in `at`, the binary search itself).
         let walk = !ts.iter().any(|x| x.is_nan());
         let mut last: Option<(f64, usize)> = None;
         at.iter()

@@ -31,8 +31,8 @@ pub(crate) struct Reader<'a> {
 }
 
 /// The unsigned integer in `b` (1, 2, 4 or 8 bytes) in the message's byte order, read at its width: copying a
-/// variable number of bytes into a zeroed word and loading that word stalled store forwarding (a fifth of the
-/// Autoware profile, perf 2026-12-19).
+/// variable number of bytes into a zeroed word and loading that word stalls store forwarding (measured at a fifth
+/// of the Autoware profile).
 #[inline]
 fn word(b: &[u8], le: bool) -> u64 {
     match *b {
@@ -66,7 +66,7 @@ pub(crate) fn scalar(p: Prim, b: &[u8], le: bool) -> super::slots::Scalar {
 }
 
 /// `pos` rounded up to a multiple of `align`. CDR alignments are 1, 2, 4 or 8: a mask, where `next_multiple_of`
-/// divides (a division per read was a sixth of the skipping, perf 2026-12-19). `pos` is at most the message
+/// divides (a division per read is a sixth of the skipping, by a profile of the Autoware read). `pos` is at most the message
 /// length, so adding `align - 1` does not overflow.
 #[inline]
 fn align_up(pos: usize, align: usize) -> usize {

@@ -489,7 +489,7 @@ impl Walk<'_, '_, '_> {
     }
 
     /// One element into its slot, its value not wanted: [`Self::elem`] without building a value (a returned
-    /// `Value` went through the stack and stalled store forwarding, perf 2026-12-19). The same reads and checks:
+    /// `Value` goes through the stack and stalls store forwarding). The same reads and checks:
     /// a primitive without a slot is taken at its size and alignment, a string read past.
     #[inline]
     fn elem_in(

@@ -617,7 +617,7 @@ mod tests {
     #[test]
     fn falls_back_on_anything_else() {
         let mut cells = vec![Cell::Absent; 4];
-        // Integers beyond u64 / i64 go to serde_json (which reads them as floats), as before.
+        // Integers beyond u64 / i64 go to serde_json (which reads them as floats).
         for msg in [&br#"{"t":18446744073709551616}"#[..], br#"{"t":-9223372036854775809}"#] {
             assert_eq!(decode(msg, &names(), key_words(&names()).as_deref(), &mut cells, None, 4, 10), None);
         }
