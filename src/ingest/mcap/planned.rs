@@ -1,5 +1,6 @@
 //! A channel's decode plan ([`crate::ingest::mcap::decode::slots`]): compiled once from its schema and the fields its
-//! mapping reads; a message it cannot decode goes through the tree decoder instead.
+//! mapping reads; a message it cannot decode goes through the tree decoder instead, and its tree is read into the
+//! same slots. [`Reads`]: those slots, read by the one mapping reader of `foreign/slots.rs`.
 
 use super::channel::ChanState;
 use crate::ingest::mcap::decode::cdr::plan::CdrPlan;
@@ -21,25 +22,18 @@ pub(crate) enum RoleSlots {
     Aux(AuxSlots),
 }
 
-/// The decode plan of one channel, with its reused buffers.
-pub(crate) struct Planned {
-    dec: PlanDec,
+/// What a channel's mapping reads, as slots: the paths of all its roles, and the row of slots each message is
+/// decoded into — by its plan, or from its decoded tree ([`Rows::fill_from_tree`]).
+pub(crate) struct Reads {
+    pub(crate) want: Want,
     pub(crate) rows: Rows,
     /// In the order of the channel's roles.
     pub(crate) roles: Vec<RoleSlots>,
 }
 
-impl Planned {
-    /// The plan of a channel with these roles, `None` when its fields need the tree decoder (JSON, or paths a
-    /// plan does not cover).
-    pub(crate) fn new(
-        decoder: &Decoder,
-        cdr: Option<&crate::ingest::mcap::decode::cdr::Plan>,
-        proto: Option<&Reading>,
-        roles: &[Role],
-        states: &[ChanState<'_>; 3],
-        aux: &[AuxSeries],
-    ) -> Option<Self> {
+impl Reads {
+    /// The slots of a channel with these roles.
+    pub(crate) fn new(roles: &[Role], states: &[ChanState<'_>; 3], aux: &[AuxSeries]) -> Self {
         let mut want = Want::default();
         let roles: Vec<RoleSlots> = roles
             .iter()
@@ -48,19 +42,37 @@ impl Planned {
                 Role::Aux(a) => RoleSlots::Aux(AuxSlots::new(&aux[*a], &mut want)),
             })
             .collect();
+        Self { want, rows: Rows::default(), roles }
+    }
+}
+
+/// The decode plan of one channel.
+pub(crate) struct Planned {
+    dec: PlanDec,
+}
+
+impl Planned {
+    /// The plan of a channel reading `want`, `None` when its fields need the tree decoder (JSON, or paths a plan
+    /// does not cover).
+    pub(crate) fn new(
+        decoder: &Decoder,
+        cdr: Option<&crate::ingest::mcap::decode::cdr::Plan>,
+        proto: Option<&Reading>,
+        want: &Want,
+    ) -> Option<Self> {
         let dec = match (decoder, cdr, proto) {
-            (Decoder::Cdr(set), Some(plan), _) => PlanDec::Cdr(CdrPlan::new(set, plan, &want)?),
-            (Decoder::Protobuf(_), _, Some(Reading::Wire(plan))) => PlanDec::Proto(ProtoPlan::new(plan, &want)?),
+            (Decoder::Cdr(set), Some(plan), _) => PlanDec::Cdr(CdrPlan::new(set, plan, want)?),
+            (Decoder::Protobuf(_), _, Some(Reading::Wire(plan))) => PlanDec::Proto(ProtoPlan::new(plan, want)?),
             _ => return None,
         };
-        Some(Self { dec, rows: Rows::default(), roles })
+        Some(Self { dec })
     }
 
-    /// Decodes one message into [`Self::rows`]; an `Err` sends it to the tree decoder.
-    pub(crate) fn decode(&mut self, decoder: &Decoder, data: &[u8]) -> Result<(), String> {
+    /// Decodes one message into `rows`; an `Err` sends it to the tree decoder.
+    pub(crate) fn decode(&self, decoder: &Decoder, data: &[u8], rows: &mut Rows) -> Result<(), String> {
         match (&self.dec, decoder) {
-            (PlanDec::Cdr(p), Decoder::Cdr(set)) => p.decode(set, data, &mut self.rows),
-            (PlanDec::Proto(p), _) => p.decode(data, &mut self.rows),
+            (PlanDec::Cdr(p), Decoder::Cdr(set)) => p.decode(set, data, rows),
+            (PlanDec::Proto(p), _) => p.decode(data, rows),
             _ => Err("decoder and plan differ".into()),
         }
     }

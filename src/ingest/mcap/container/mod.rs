@@ -45,6 +45,8 @@ pub(crate) struct Sub {
     /// CDR: the fields of `need` by index (compiled once per channel).
     cdr: Option<crate::ingest::mcap::decode::cdr::Plan>,
     roles: Vec<Role>,
+    /// What the mapping reads from this channel, as slots (every message is read from them).
+    reads: super::planned::Reads,
     /// The decode plan (CDR, protobuf), when the mapping's fields allow one.
     planned: Option<super::planned::Planned>,
     /// JSON read by the flat reader (every role a channel's own flat fields), decided once per channel.
@@ -70,8 +72,48 @@ pub(crate) enum DecodePath {
     Plans,
     /// Decode plans, each message through a row of cells first (the way before the direct push).
     PlansThroughCells,
-    /// Every message through the tree decoders, no plans.
+    /// Every message through the tree decoders, no plans (their trees read into slots, as the product does for
+    /// a message without a plan).
     Tree,
+    /// Every message through the tree decoders, read by the mapping's tree reader (`foreign/mod.rs`): the
+    /// reference of the slot reader.
+    TreeReference,
+}
+
+/// A message of `sub` decoded into its tree (the reference decoders; a message without a plan, or one its plan
+/// could not decode).
+fn tree(sub: &Sub, data: &[u8]) -> Result<crate::ingest::mcap::decode::Value, String> {
+    match &sub.decoder {
+        Decoder::Json => serde_json::from_slice::<serde_json::Value>(data)
+            .map(crate::ingest::mcap::decode::from_json)
+            .map_err(|e| format!("message is not valid JSON: {e}")),
+        Decoder::Cdr(set) => match &sub.cdr {
+            Some(plan) => crate::ingest::mcap::decode::cdr::decode(set, data, plan),
+            None => Err("no CDR plan".into()),
+        },
+        Decoder::Protobuf(_) => match &sub.proto {
+            Some(r) => r.decode(data),
+            None => Err("no protobuf reading".into()),
+        },
+    }
+}
+
+/// `max_samples_per_trip` after a message of a channel with these roles.
+fn check_samples(
+    states: &[ChanState<'_>; 3],
+    limits: &IngestLimits,
+    file: &str,
+    roles: &[Role],
+) -> Result<(), LogError> {
+    if states.iter().map(|s| s.b.rows).sum::<usize>() > limits.max_samples_per_trip {
+        let row = roles.iter().find_map(|r| match r {
+            Role::Primary(k) => Some((*k, states[*k].b.rows)),
+            Role::Aux(_) => None,
+        });
+        let (k, row) = row.unwrap_or((0, 0));
+        return Err(limits.exceeded("max_samples_per_trip", file, Channel::ALL[k].name(), Some(row)));
+    }
+    Ok(())
 }
 
 /// Everything one read of an MCAP trip keeps.
@@ -168,14 +210,15 @@ impl<'m> ReadState<'m> {
             Decoder::Cdr(set) => Some(crate::ingest::mcap::decode::cdr::Plan::new(set, &need)),
             _ => None,
         };
-        let planned = if self.path != DecodePath::Tree {
-            super::planned::Planned::new(&decoder, cdr.as_ref(), proto.as_ref(), &roles, &self.states, &self.aux)
+        let reads = super::planned::Reads::new(&roles, &self.states, &self.aux);
+        let planned = if matches!(self.path, DecodePath::Plans | DecodePath::PlansThroughCells) {
+            super::planned::Planned::new(&decoder, cdr.as_ref(), proto.as_ref(), &reads.want)
         } else {
             None
         };
         let flat = matches!(decoder, Decoder::Json)
             && roles.iter().all(|r| matches!(r, Role::Primary(k) if self.states[*k].plan.is_flat()));
-        let sub = Sub { topic: c.topic.clone(), encoding, decoder, proto, cdr, roles, planned, flat, n: 0 };
+        let sub = Sub { topic: c.topic.clone(), encoding, decoder, proto, cdr, roles, reads, planned, flat, n: 0 };
         self.subs.insert(c.id, sub);
         Ok(())
     }
@@ -188,70 +231,56 @@ impl<'m> ReadState<'m> {
         }
         let Some(sub) = self.subs.get_mut(&channel_id) else { return Ok(()) };
         sub.n += 1;
-        let flat = sub.flat;
-        let planned = match &mut sub.planned {
-            Some(p) => p.decode(&sub.decoder, data).is_ok(),
-            None => false,
-        };
-        self.planned_messages.set(self.planned_messages.get() + usize::from(planned));
-        if flat {
+        if sub.flat {
             for r in &sub.roles {
                 if let Role::Primary(k) = r {
                     self.states[*k].message(data, lt)?;
                 }
             }
-        } else if let (true, Some(p)) = (planned, &sub.planned) {
-            for (r, slots) in sub.roles.iter().zip(&p.roles) {
+        } else {
+            let planned = match &sub.planned {
+                Some(p) => p.decode(&sub.decoder, data, &mut sub.reads.rows).is_ok(),
+                None => false,
+            };
+            self.planned_messages.set(self.planned_messages.get() + usize::from(planned));
+            if !planned {
+                let value = tree(sub, data).map_err(|m| {
+                    let ch = match &sub.roles[0] {
+                        Role::Primary(k) => Channel::ALL[*k].name(),
+                        Role::Aux(a) => Channel::ALL[self.aux[*a].k].name(),
+                    };
+                    sub.error(&self.file, ch, Some(sub.n), m)
+                })?;
+                if self.path == DecodePath::TreeReference {
+                    for r in &sub.roles {
+                        match r {
+                            Role::Primary(k) => self.states[*k].tree_message(&value, lt, sub)?,
+                            Role::Aux(a) => {
+                                let ch = Channel::ALL[self.aux[*a].k].name();
+                                let pushed = self.aux[*a].push(&value, lt);
+                                pushed.map_err(|m| sub.error(&self.file, ch, Some(sub.n), m))?;
+                            }
+                        }
+                    }
+                    return check_samples(&self.states, &self.limits, &self.file, &sub.roles);
+                }
+                sub.reads.rows.fill_from_tree(&sub.reads.want, &value);
+            }
+            for (r, slots) in sub.roles.iter().zip(&sub.reads.roles) {
                 match (r, slots) {
-                    (Role::Primary(k), RoleSlots::Primary(s)) => self.states[*k].slot_message(s, &p.rows, lt, sub)?,
+                    (Role::Primary(k), RoleSlots::Primary(s)) => {
+                        self.states[*k].slot_message(s, &sub.reads.rows, lt, sub)?;
+                    }
                     (Role::Aux(a), RoleSlots::Aux(s)) => {
                         let ch = Channel::ALL[self.aux[*a].k].name();
-                        let pushed = self.aux[*a].push_slots(s, &p.rows, lt);
+                        let pushed = self.aux[*a].push_slots(s, &sub.reads.rows, lt);
                         pushed.map_err(|m| sub.error(&self.file, ch, Some(sub.n), m))?;
                     }
                     _ => {}
                 }
             }
-        } else {
-            let value = match &sub.decoder {
-                Decoder::Json => serde_json::from_slice::<serde_json::Value>(data)
-                    .map(crate::ingest::mcap::decode::from_json)
-                    .map_err(|e| format!("message is not valid JSON: {e}")),
-                Decoder::Cdr(set) => match &sub.cdr {
-                    Some(plan) => crate::ingest::mcap::decode::cdr::decode(set, data, plan),
-                    None => Err("no CDR plan".into()),
-                },
-                Decoder::Protobuf(_) => match &sub.proto {
-                    Some(r) => r.decode(data),
-                    None => Err("no protobuf reading".into()),
-                },
-            };
-            let value = value.map_err(|m| {
-                let ch = match &sub.roles[0] {
-                    Role::Primary(k) => Channel::ALL[*k].name(),
-                    Role::Aux(a) => Channel::ALL[self.aux[*a].k].name(),
-                };
-                sub.error(&self.file, ch, Some(sub.n), m)
-            })?;
-            for r in &sub.roles {
-                match r {
-                    Role::Primary(k) => self.states[*k].tree_message(&value, lt, sub)?,
-                    Role::Aux(a) => {
-                        let ch = Channel::ALL[self.aux[*a].k].name();
-                        self.aux[*a].push(&value, lt).map_err(|m| sub.error(&self.file, ch, Some(sub.n), m))?;
-                    }
-                }
-            }
         }
-        if self.states.iter().map(|s| s.b.rows).sum::<usize>() > self.limits.max_samples_per_trip {
-            let row = sub.roles.iter().find_map(|r| match r {
-                Role::Primary(k) => Some((*k, self.states[*k].b.rows)),
-                Role::Aux(_) => None,
-            });
-            let (k, row) = row.unwrap_or((0, 0));
-            return Err(self.limits.exceeded("max_samples_per_trip", &self.file, Channel::ALL[k].name(), Some(row)));
-        }
-        Ok(())
+        check_samples(&self.states, &self.limits, &self.file, &sub.roles)
     }
 
     /// One record outside or inside a chunk (`n_records`: the records so far, for messages).

@@ -244,6 +244,70 @@ impl Rows {
     pub(crate) fn object(&self, i: usize) -> &[Slot] {
         &self.elems[i * self.width..(i + 1) * self.width]
     }
+
+    /// The slots of `want` looked up in a decoded tree, as the plans would have written them: each path by the
+    /// lookup of `Value::get` (a structure's first field of the name, a numeric part indexing an array), the
+    /// object array's elements one row each. So a message decoded by a tree decoder is read by the same
+    /// mapping reader as a planned one (`foreign/slots.rs`). An array is counted up to [`super::cdr::MAX_KEPT`]
+    /// items (longer ones read as an array of that length, their bytes all hashed): a tree lookup gives such an
+    /// array as it is, where the tree decoders have already made it `Null`.
+    pub(crate) fn fill_from_tree(&mut self, want: &Want, v: &Value) {
+        let items = want.array.as_deref().and_then(|a| match v.get(a) {
+            Some(Value::Arr(items)) => Some(items),
+            _ => None,
+        });
+        self.start(want.elem.len(), items.is_some());
+        self.root.clear();
+        self.root.resize(want.root.len(), Slot::Missing);
+        walk(&want.root.trie, v, &mut self.root, &mut self.strs);
+        for item in items.into_iter().flatten() {
+            let start = self.elems.len();
+            self.elems.resize(start + self.width, Slot::Missing);
+            walk(&want.elem.trie, item, &mut self.elems[start..], &mut self.strs);
+        }
+    }
+}
+
+/// Fills the slots of `trie`'s paths below `v` (paths not in the tree stay [`Slot::Missing`]).
+fn walk(trie: &Trie, v: &Value, out: &mut [Slot], strs: &mut Vec<String>) {
+    if let Some(i) = trie.end {
+        out[i] = slot_of(v, strs);
+    }
+    for (name, kid) in &trie.kids {
+        let child = match v {
+            Value::Obj(fields) => fields.iter().find(|(n, _)| &**n == name.as_str()).map(|(_, x)| x),
+            Value::Arr(items) => name.parse::<usize>().ok().and_then(|i| items.get(i)),
+            _ => None,
+        };
+        if let Some(c) = child {
+            walk(kid, c, out, strs);
+        }
+    }
+}
+
+/// The slot of a tree value ([`Slot::of_value`] without taking it apart).
+fn slot_of(v: &Value, strs: &mut Vec<String>) -> Slot {
+    match v {
+        Value::Str(s) => {
+            let i = u32::try_from(strs.len()).unwrap_or(NO_TEXT);
+            strs.push(s.clone());
+            Slot::S(i)
+        }
+        Value::Arr(items) => {
+            let mut s = EMPTY_ARR;
+            items.iter().for_each(|x| s.push_item(x));
+            if let Slot::Arr { n, .. } = &mut s {
+                *n = (*n).min(super::cdr::MAX_KEPT);
+            }
+            s
+        }
+        Value::Obj(_) => Slot::Obj,
+        Value::Null => Slot::V(Scalar::Null),
+        Value::Bool(b) => Slot::V(Scalar::Bool(*b)),
+        Value::I(x) => Slot::V(Scalar::I(*x)),
+        Value::U(x) => Slot::V(Scalar::U(*x)),
+        Value::F(x) => Slot::V(Scalar::F(*x)),
+    }
 }
 
 #[cfg(test)]

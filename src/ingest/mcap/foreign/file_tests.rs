@@ -234,3 +234,115 @@ vx_rel = "vx"
     let e = read_trip(&p, Some(&m)).unwrap_err().to_string();
     assert!(e.contains("ros.mcap: ego row 2: topic /status (cdr/ros2msg): message too short"), "{e}");
 }
+
+/// A random JSON value of a few shapes: numbers, bools, null, strings, byte arrays, long arrays, stamps, objects.
+fn random_value(next: &mut impl FnMut() -> u64, depth: u32) -> String {
+    match next() % if depth == 0 { 7 } else { 9 } {
+        0 => format!("{}", (next() % 2000) as f64 / 8.0 - 100.0),
+        1 => format!("{}", next() % 300),
+        2 => ["true", "false", "null"][(next() % 3) as usize].to_string(),
+        3 => format!("\"{}\"", ["car", "7", "x", "", "truck"][(next() % 5) as usize]),
+        4 => format!("[{}]", (0..next() % 5).map(|_| (next() % 300).to_string()).collect::<Vec<_>>().join(",")),
+        5 => format!("{{\"sec\":{},\"nanosec\":{}}}", next() % 5, next() % 1_000_000_000),
+        6 => {
+            if next() % 4 == 0 {
+                format!("[{}]", vec!["1"; 65_540].join(","))
+            } else {
+                "-0.5".into()
+            }
+        }
+        _ => format!("{{\"x\":{},\"y\":{}}}", random_value(next, depth - 1), random_value(next, depth - 1)),
+    }
+}
+
+/// A whole number below `max`, or one time in `one_in` any shape.
+fn some(next: &mut impl FnMut() -> u64, one_in: u64, max: u64, depth: u32) -> String {
+    if next() % one_in == 0 { random_value(next, depth) } else { format!("{}", next() % max) }
+}
+
+/// The product reads a tree-decoded message (here nested JSON, which has no plan) into slots and through the
+/// slot reader; that equals the tree reader of `foreign/mod.rs`, trip for trip or error for error, on random
+/// messages under a mapping with stamps, sums, norms, offsets, thresholds, ids, numeric path parts and an
+/// object array.
+#[test]
+fn the_slot_reader_equals_the_tree_reader_on_random_nested_json() {
+    use crate::ingest::mcap::{DecodePath, read_trip_by};
+    let mapping = Mapping::from_toml_str(
+        r#"
+[ego]
+topic = "/ego"
+time = "h.stamp"
+[ego.fields]
+speed = "v.x"
+accel = { sum = { "a.x" = 1.0, "a.y" = -2.0 } }
+yaw_rate = { norm = ["v.x", "v.y"] }
+steer = { field = "arr.1", offset = 0.5 }
+brake = { field = "v.y", above = 1.0 }
+adas = "long"
+[targets]
+topic = "/obj"
+array = "objs"
+[targets.fields]
+id = "uuid"
+class = "c"
+dx = "p.x"
+dy = "p.y"
+vx_rel = "arr.0"
+[classes]
+"1" = "car"
+"#,
+        "m.toml",
+    )
+    .unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("r.mcap");
+    let mut next = crate::ingest::test_util::xorshift(0x5107_2026);
+    let (mut ok, mut failed) = (0, 0);
+    for _ in 0..200 {
+        let mut ego = Vec::new();
+        let mut obj = Vec::new();
+        for i in 0..4u64 {
+            // Mostly numbers (a file fails at its first unreadable cell), sometimes any shape.
+            let n = &mut next;
+            let stamp =
+                if i == 3 && n() % 5 == 0 { random_value(n, 2) } else { format!("{{\"sec\":{i},\"nanosec\":5}}") };
+            let (vx, vy, ax, ay, arr) =
+                (some(n, 80, 400, 2), some(n, 80, 2, 2), some(n, 80, 9, 2), some(n, 80, 9, 2), random_value(n, 1));
+            let m = format!(
+                r#"{{"h":{{"stamp":{stamp}}},"v":{{"x":{vx},"y":{vy}}},"a":{{"x":{ax},"y":{ay}}},"arr":{arr}}}"#
+            );
+            ego.push((i * 100_000_000, m.into_bytes()));
+            let mut objs = Vec::new();
+            for _ in 0..n() % 4 {
+                let uuid = match n() % 40 {
+                    0 => random_value(n, 1),
+                    // A byte array longer than the tree decoders keep: the tree reader hashes it whole.
+                    20 => format!("[{}]", vec!["7"; 65_540].join(",")),
+                    1..20 => format!("[{},{},{}]", n() % 256, n() % 256, n() % 256),
+                    _ => format!("{}", n() % 1000),
+                };
+                let c = ["\"car\"", "\"truck\"", "1", "\"1\""][(n() % 4) as usize];
+                let (x, y, arr) = (some(n, 60, 50, 1), some(n, 60, 5, 1), random_value(n, 1));
+                objs.push(format!(r#"{{"uuid":{uuid},"c":{c},"p":{{"x":{x},"y":{y}}},"arr":{arr}}}"#));
+            }
+            let objs = if n() % 6 == 0 { random_value(n, 1) } else { format!("[{}]", objs.join(",")) };
+            obj.push((i * 100_000_000, format!(r#"{{"objs":{objs}}}"#).into_bytes()));
+        }
+        let schema = Some(("s", "jsonschema", "{}"));
+        let chans = [
+            Chan { topic: "/ego", encoding: "json", schema, messages: ego },
+            Chan { topic: "/obj", encoding: "json", schema, messages: obj },
+        ];
+        write(&p, &chans);
+        let (slots, _) = read_trip_by(&p, Some(&mapping), DecodePath::Plans);
+        let (tree, _) = read_trip_by(&p, Some(&mapping), DecodePath::TreeReference);
+        match (&slots, &tree) {
+            (Ok(a), Ok(b)) => assert_eq!(format!("{a:?}"), format!("{b:?}")),
+            (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string()),
+            _ => panic!("slots {slots:?} vs tree {tree:?}"),
+        }
+        if slots.is_ok() { ok += 1 } else { failed += 1 }
+    }
+    // Both outcomes occur, so both paths were compared.
+    assert!(ok > 5 && failed > 5, "{ok} read, {failed} failed");
+}

@@ -3,6 +3,12 @@
 //! ([`AuxSeries`]), aligned onto the channel's rows after reading by the nearest sample within the mapping's
 //! `align_tolerance_s` (ties take the earlier sample; beyond the tolerance a number is NaN, and a flag, id or
 //! class is an error naming the row).
+//!
+//! The product reads every mapped message through [`slots`]: a planned message is decoded into slots, any other
+//! message into a tree whose needed paths are then looked up into the same slots
+//! (`decode::slots::Rows::fill_from_tree`). The tree readers here — [`Getter::get`], [`Plan::extract`],
+//! [`AuxSeries::push`] — are the reference the slot reader is tested against (`container::DecodePath::
+//! TreeReference`, `plan_tests.rs` and `file_tests.rs`); they define what a mapping's path means.
 
 use super::decode::{Need, Value};
 use crate::ingest::columns::Cell;

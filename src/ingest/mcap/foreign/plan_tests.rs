@@ -9,16 +9,19 @@ use crate::ingest::mcap::{DecodePath, Encoding, McapWriteOptions, read_trip, rea
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// The three readers on one file — plans writing straight into the columns, plans through a row of cells
-/// (`DecodePath::PlansThroughCells`), the tree only: the same trip (floats compared by their shortest text, so bit for bit up to
-/// NaN payloads) or the same error text. Returns the messages decoded by a plan and whether the read failed.
+/// The four readers on one file — plans writing straight into the columns, plans through a row of cells
+/// (`DecodePath::PlansThroughCells`), the tree decoders read into slots (`Tree`, what the product does for a
+/// message without a plan) and the tree decoders read by the tree reader of `foreign/mod.rs` (`TreeReference`):
+/// the same trip (floats compared by their shortest text, so bit for bit up to NaN payloads) or the same error
+/// text. Returns the messages decoded by a plan and whether the read failed.
 fn same(path: &Path, m: Option<&Mapping>) -> (usize, bool) {
     let (planned, used) = read_trip_by(path, m, DecodePath::Plans);
     let direct = read_trip(path, m);
     assert_eq!(format!("{planned:?}"), format!("{direct:?}"), "{}: read_trip reads by plans", path.display());
     let by_cells = read_trip_by(path, m, DecodePath::PlansThroughCells).0;
     let tree = read_trip_by(path, m, DecodePath::Tree).0;
-    for (name, other) in [("cells", &by_cells), ("tree", &tree)] {
+    let reference = read_trip_by(path, m, DecodePath::TreeReference).0;
+    for (name, other) in [("cells", &by_cells), ("tree", &tree), ("tree reader", &reference)] {
         match (&planned, other) {
             (Ok(a), Ok(b)) => assert_eq!(format!("{a:?}"), format!("{b:?}"), "{} ({name})", path.display()),
             (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "{} ({name})", path.display()),

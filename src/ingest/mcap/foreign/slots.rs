@@ -1,6 +1,7 @@
-//! The mapping's reads of one channel over a decode plan's [`Slot`]s instead of a decoded tree: every path of
-//! a [`Plan`] or an [`AuxSeries`] gets a slot of the channel's [`Want`], and the cells are computed from the
-//! slots exactly as [`Getter::get`], [`Plan::extract`] and [`AuxSeries::push`] compute them from the tree.
+//! The mapping's reader: the reads of one channel over a row of [`Slot`]s — written by a decode plan, or looked
+//! up in a decoded tree — instead of over the tree: every path of a [`Plan`] or an [`AuxSeries`] gets a slot of
+//! the channel's [`Want`], and the cells are computed from the slots exactly as the reference tree readers
+//! [`Getter::get`], [`Plan::extract`] and [`AuxSeries::push`] compute them from the tree.
 
 use crate::ingest::columns::{Builder, Cell, ColData};
 use crate::ingest::error::LogError;
