@@ -1,16 +1,18 @@
 //! Statistics used by calibration and ROC: ordinary least squares with the tests of Table 1 ([`ols`]),
-//! Hyndman–Fan type-7 quantiles ([`quantile`]), the seeded percentile bootstrap ([`bootstrap`]) and ROC
-//! helpers ([`roc`]). Pure functions over slices; every result is checked to be finite or reported as an error.
+//! Hyndman–Fan type-7 quantiles ([`quantile`]), the seeded percentile bootstrap ([`bootstrap`]), the
+//! random-intercept mixed model fitted by REML ([`mixed`]) and ROC helpers ([`roc`]). Pure functions over slices; every result is checked to be finite or reported as an error.
 //!
 //! Reference values in the tests come from `scripts/stats_reference.py` (numpy/scipy/statsmodels), committed as
 //! `fixtures/stats/reference.json`; the tests read that file at compile time and need no Python.
 
 pub mod bootstrap;
+pub mod mixed;
 pub mod ols;
 pub mod quantile;
 pub mod roc;
 
 pub use bootstrap::{BootstrapSettings, Interval, bootstrap, bootstrap_groups};
+pub use mixed::{GroupEffect, MixedError, MixedFit, fit_random_intercept};
 pub use ols::{OlsError, OlsFit, ols};
 pub use quantile::{QuantileError, quantile, quantile_sorted};
 pub use roc::{RocPoint, auc_trapezoid, score_roc};
