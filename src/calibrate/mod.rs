@@ -437,6 +437,8 @@ pub fn calibrate_at(
         kinematics: settings.kinematics,
         handover: settings.handover,
         fit: Some(Fits { ittc: to_fit(&fit_ittc), tm: to_fit(&fit_tm) }),
+        population_model: None,
+        drivers: std::collections::BTreeMap::new(),
     };
     calibration.check("<calibrate>").map_err(|e| CalibrateError::Invalid(e.to_string()))?;
     Ok(CalibrationReport {

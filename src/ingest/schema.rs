@@ -243,6 +243,43 @@ mod tests {
             durbin_watson: 2.0,
         };
         cal.fit = Some(takeover::calibration::Fits { ittc: fit, tm: fit });
+        // With the per-driver tables of `calibrate --by driver` (schema_version 2).
+        cal.schema_version = takeover::calibration::SCHEMA_VERSION_DRIVERS;
+        cal.population_model = Some(takeover::calibration::PopulationModel {
+            n_drivers: 1,
+            a_ittc: 1.0,
+            b_ittc: 0.0,
+            se_a_ittc: 0.1,
+            se_b_ittc: 0.01,
+            tau_ittc: 0.2,
+            sigma_ittc: 0.4,
+            icc_ittc: 0.2,
+            icc_ittc_ci: [0.1, 0.3],
+            lrt_p_ittc: 0.01,
+            a_tm: 0.5,
+            b_tm: 0.0,
+            se_a_tm: 0.1,
+            se_b_tm: 0.01,
+            tau_tm: 0.1,
+            sigma_tm: 0.5,
+            icc_tm: 0.04,
+            icc_tm_ci: [0.0, 0.1],
+            lrt_p_tm: 0.3,
+        });
+        let d = takeover::calibration::DriverThresholds {
+            n_onsets: 3,
+            ittc_offset: 0.1,
+            ittc_offset_sd: 0.05,
+            tm_offset: 0.0,
+            tm_offset_sd: 0.05,
+            intercept_p5: 0.5,
+            intercept_p50: 1.2,
+            intercept_p95: 1.8,
+            tm_pr1: 1.4,
+            tm_pr2: 0.5,
+            tm_pr3: 0.0,
+        };
+        cal.drivers.insert("d1".into(), d);
         let toml_text = cal.to_toml_string().unwrap();
         let as_json: Value = serde_json::to_value(toml::from_str::<toml::Value>(&toml_text).unwrap()).unwrap();
         fn walk(root: &Value, schema: &Value, value: &Value, path: &str) {
@@ -251,6 +288,13 @@ mod tests {
                 Some(name) => &root["$defs"][name],
                 None => schema,
             };
+            if schema["properties"].is_null() && schema["additionalProperties"].is_object() {
+                // A map (drivers by id): every value against the one schema.
+                for (k, v) in obj {
+                    walk(root, &schema["additionalProperties"], v, &format!("{path}.{k}"));
+                }
+                return;
+            }
             let props = schema["properties"].as_object().unwrap_or_else(|| panic!("{path}: no properties"));
             let mut a: Vec<&String> = obj.keys().collect();
             let mut b: Vec<&String> = props.keys().collect();

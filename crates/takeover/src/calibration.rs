@@ -1,6 +1,7 @@
 //! The calibration TOML shared by the `ndrisk` pipeline (which writes it) and the controller (which reads it).
 //!
-//! Keys are fixed by docs/data-format.md "Calibration TOML"; `schema_version = 1`. [`Calibration::paper`] returns
+//! Keys are fixed by docs/data-format.md "Calibration TOML"; `schema_version = 1`, or 2 with per-driver tables
+//! ([`crate::drivers`]). [`Calibration::paper`] returns
 //! the values
 //! of Liu, Zhu, Zhao, Ma, "A Gradual Takeover Strategy of the Active Safety System": eq. 4 (1/TTC percentile
 //! lines), eq. 5 floors, eq. 6 TM thresholds, eq. 3 decelerations and eqs. 9–10 handover durations.
@@ -8,10 +9,13 @@
 //! Unknown keys are rejected (`deny_unknown_fields`) so that a typo in a vehicle team's file is an error, not a
 //! silently ignored setting.
 
+pub use crate::drivers::{DriverThresholds, PopulationModel, SCHEMA_VERSION_DRIVERS, ThresholdsSource};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::path::Path;
 
-/// The only schema version this crate reads and writes.
+/// The schema version of a population calibration; a file with per-driver tables has
+/// [`SCHEMA_VERSION_DRIVERS`] (2). This build reads both.
 pub const SCHEMA_VERSION: u32 = 1;
 
 /// Errors reading or checking a calibration.
@@ -34,7 +38,9 @@ pub enum CalibrationError {
         message: String,
     },
     /// The schema version is not one this build understands.
-    #[error("calibration {path}: schema_version {found} is not supported (this build reads {SCHEMA_VERSION})")]
+    #[error(
+        "calibration {path}: schema_version {found} is not supported (this build reads {SCHEMA_VERSION} and {SCHEMA_VERSION_DRIVERS})"
+    )]
     Version {
         /// File (or `<string>`).
         path: String,
@@ -52,6 +58,16 @@ pub enum CalibrationError {
         value: f64,
         /// What is expected.
         why: &'static str,
+    },
+    /// A per-driver table is invalid.
+    #[error("calibration {path}: [drivers.\"{driver}\"] {why}")]
+    Driver {
+        /// File (or `<string>`).
+        path: String,
+        /// Driver id (empty: the tables as a whole).
+        driver: String,
+        /// What is wrong.
+        why: String,
     },
 }
 
@@ -199,6 +215,12 @@ pub struct Calibration {
     /// Regression results behind the thresholds (Table 1). Absent in hand-written files.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fit: Option<Fits>,
+    /// The mixed model behind per-driver thresholds (`calibrate --by driver`); needs `schema_version = 2`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub population_model: Option<PopulationModel>,
+    /// Per driver id (a pseudonym): that driver's thresholds ([`Calibration::for_driver`]).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub drivers: BTreeMap<String, DriverThresholds>,
 }
 
 /// Largest calibration file read, bytes (the file holds about 60 numbers; 1 MiB leaves room for comments).
@@ -241,6 +263,8 @@ impl Calibration {
                 total_privilege: 0.1,
             },
             fit: None,
+            population_model: None,
+            drivers: BTreeMap::new(),
         }
     }
 
@@ -253,6 +277,7 @@ impl Calibration {
         }
         if let Ok(VersionOnly { schema_version: Some(v) }) = toml::from_str::<VersionOnly>(text)
             && v != SCHEMA_VERSION
+            && v != SCHEMA_VERSION_DRIVERS
         {
             return Err(CalibrationError::Version { path: origin.into(), found: v });
         }
@@ -345,7 +370,7 @@ impl Calibration {
         if h.total_privilege <= 0.0 {
             return bad("handover.total_privilege", h.total_privilege, "must be > 0");
         }
-        Ok(())
+        self.check_drivers(origin)
     }
 }
 

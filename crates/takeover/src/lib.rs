@@ -18,6 +18,7 @@
 
 pub mod calibration;
 pub mod controller;
+pub mod drivers;
 pub mod gain_cache;
 pub mod lateral;
 pub mod longitudinal;
