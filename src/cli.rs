@@ -3,9 +3,9 @@
 
 use crate::commands;
 use crate::config::PipelineConfig;
-use crate::error::{Outcome, exit_code};
+use crate::error::{CliError, Outcome};
 use clap::{Parser, Subcommand};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// ndrisk — naturalistic-driving-data risk pipeline and gradual-takeover validation.
@@ -18,6 +18,9 @@ pub struct Cli {
     /// More output (-v, -vv).
     #[arg(short, long, action = clap::ArgAction::Count, global = true)]
     pub verbose: u8,
+    /// Print nothing but errors (the exit code still tells warnings, 3, from success, 0).
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    pub quiet: bool,
     /// Stop at the first problem instead of skipping the trip (exit 1).
     #[arg(long, global = true)]
     pub strict: bool,
@@ -75,6 +78,72 @@ impl Ctx {
     }
 }
 
+impl Command {
+    /// The paths named on the command line that must exist, with the argument's name (a missing one is a usage
+    /// error, exit 2, for every command). A `preset:NAME` mapping is not a path.
+    pub fn inputs(&self) -> Vec<(&'static str, &Path)> {
+        fn mapping(m: &Option<PathBuf>) -> Option<(&'static str, &Path)> {
+            m.as_deref().filter(|p| !p.to_string_lossy().starts_with("preset:")).map(|p| ("--mapping", p))
+        }
+        let mut v: Vec<(&'static str, &Path)> = Vec::new();
+        match self {
+            Command::Synth(_) => {}
+            Command::Import(a) => v.push(("INPUT", &a.input)),
+            Command::Validate(a) => {
+                v.push(("LOGS", &a.logs));
+                v.extend(mapping(&a.mapping));
+            }
+            Command::Extract(a) => {
+                v.push(("LOGS", &a.logs));
+                v.extend(a.labels.as_deref().map(|p| ("--labels", p)));
+                v.extend(mapping(&a.mapping));
+            }
+            Command::Merge(a) => v.extend(a.dirs.iter().map(|d| ("DIR", d.as_path()))),
+            Command::Calibrate(a) => v.extend(a.events_dir.iter().map(|d| ("EVENTS_DIR", d.as_path()))),
+            Command::Roc(a) => {
+                v.extend(a.events_dir.iter().map(|d| ("EVENTS_DIR", d.as_path())));
+                v.extend(a.calibration.as_deref().map(|p| ("--calibration", p)));
+            }
+            Command::Simulate(a) => v.extend(a.calibration.as_deref().map(|p| ("--calibration", p))),
+            Command::Replay(a) => {
+                v.extend(a.events_dir.iter().map(|d| ("EVENTS_DIR", d.as_path())));
+                v.push(("--calibration", &a.calibration));
+            }
+            Command::Run(a) => {
+                v.extend(a.logs.as_deref().map(|p| ("LOGS", p)));
+                v.extend(a.labels.as_deref().map(|p| ("--labels", p)));
+                v.extend(mapping(&a.mapping));
+            }
+        }
+        v
+    }
+
+    /// Where the full list of warnings goes: `DIR/warnings.csv` for a folder `--out`, `FILE.warnings.csv` for a
+    /// file `--out`, `validate --warnings FILE`.
+    pub fn warnings_file(&self) -> Option<PathBuf> {
+        let beside = |f: &Path| {
+            let mut name = f.file_name().unwrap_or_default().to_os_string();
+            name.push(".warnings.csv");
+            f.with_file_name(name)
+        };
+        match self {
+            Command::Validate(a) => a.warnings.clone(),
+            Command::Calibrate(a) => Some(beside(&a.out)),
+            Command::Synth(a) => Some(a.out.join(WARNINGS_CSV)),
+            Command::Import(a) => Some(a.out.join(WARNINGS_CSV)),
+            Command::Extract(a) => Some(a.out.join(WARNINGS_CSV)),
+            Command::Merge(a) => Some(a.out.join(WARNINGS_CSV)),
+            Command::Roc(a) => Some(a.out.join(WARNINGS_CSV)),
+            Command::Simulate(a) => Some(a.out.join(WARNINGS_CSV)),
+            Command::Replay(a) => Some(a.out.join(WARNINGS_CSV)),
+            Command::Run(a) => Some(a.out.join(WARNINGS_CSV)),
+        }
+    }
+}
+
+/// File name of the full warning list beside a folder output.
+pub const WARNINGS_CSV: &str = "warnings.csv";
+
 /// Parse the arguments, run, print errors and warnings, return the exit code.
 pub fn main_exit_code() -> ExitCode {
     let cli = match Cli::try_parse() {
@@ -84,30 +153,59 @@ pub fn main_exit_code() -> ExitCode {
             return ExitCode::from(if e.use_stderr() { crate::error::EXIT_USAGE } else { 0 });
         }
     };
+    crate::progress::set_quiet(cli.quiet);
+    let list = cli.command.warnings_file();
     let result = run(cli);
-    match &result {
-        Ok(Outcome::Success) => {}
-        Ok(Outcome::Warnings(w)) => {
-            eprintln!("finished with {} warning(s):", w.len());
-            for line in w {
-                eprintln!("  warning: {line}");
-            }
+    let warnings: &[String] = match &result {
+        Ok(Outcome::Warnings(w)) | Err(CliError::Failed { warnings: w, .. }) => w,
+        _ => &[],
+    };
+    let list = list.filter(|_| !warnings.is_empty()).and_then(|f| write_warnings(&f, warnings));
+    if !warnings.is_empty() && !crate::progress::quiet() {
+        for line in crate::error::grouped_warnings(warnings, list.as_deref()) {
+            eprintln!("{line}");
         }
-        Err(e) => eprintln!("error: {e:#}"),
     }
-    exit_code(&result)
+    match result {
+        Ok(o) => ExitCode::from(o.exit_code()),
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code())
+        }
+    }
 }
 
-/// Build the context and dispatch.
-pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
+/// Writes every warning to `file` ([`crate::error::warnings_csv`]) when its folder exists (it does not when the
+/// command failed before publishing); returns the path to name in the terminal summary.
+fn write_warnings(file: &Path, warnings: &[String]) -> Option<String> {
+    if !crate::atomic::parent_dir(file).is_dir() {
+        return None;
+    }
+    match crate::atomic::write_file(file, crate::error::warnings_csv(warnings).as_bytes()) {
+        Ok(()) => Some(file.display().to_string()),
+        Err(e) => {
+            eprintln!("error: cannot write the warning list {}: {e}", file.display());
+            None
+        }
+    }
+}
+
+/// Build the context, check the input paths and dispatch; every error is classified here
+/// ([`CliError::from_error`]).
+pub fn run(cli: Cli) -> Result<Outcome, CliError> {
     let config = match &cli.config {
-        Some(p) => PipelineConfig::load(p)?,
+        Some(p) => PipelineConfig::load(p).map_err(CliError::from_error)?,
         None => PipelineConfig::default(),
     };
+    for (what, path) in cli.command.inputs() {
+        if std::fs::metadata(path).is_err() && std::fs::symlink_metadata(path).is_err() {
+            return Err(CliError::MissingInput { what, path: path.display().to_string() });
+        }
+    }
     let jobs = cli.jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)).max(1);
     let ctx = Ctx { jobs, verbose: cli.verbose, strict: cli.strict, config };
     // A local pool so that `--jobs` is honoured and the global pool is untouched (tests run commands in-process).
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build()?;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build().map_err(|e| CliError::from_error(e.into()))?;
     pool.install(|| match cli.command {
         Command::Synth(a) => commands::synth::run(&ctx, a),
         Command::Import(a) => commands::import::run(&ctx, a),
@@ -120,4 +218,5 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Replay(a) => commands::replay::run(&ctx, a),
         Command::Run(a) => commands::run::run(&ctx, a),
     })
+    .map_err(CliError::from_error)
 }

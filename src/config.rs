@@ -37,6 +37,24 @@ pub struct PipelineConfig {
     pub simulate: takeover::sim::SimSettings,
     /// Synthetic FOT generator (`ndrisk synth`; see docs/synth.md).
     pub synth: crate::synth::SynthSettings,
+    /// When a stage that skipped inputs counts as failed (exit 1) rather than finished with warnings (exit 3).
+    pub outcome: OutcomeSettings,
+}
+
+/// When a stage that skipped some of its inputs has failed (`[outcome]`; README.md "Exit codes").
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutcomeSettings {
+    /// Largest share of a stage's inputs (trips of `extract` and `merge`) that may be skipped for the stage to
+    /// finish (exit 3); more is a failure (exit 1) and nothing is published. Reading none of N > 0 inputs is
+    /// always a failure. Default 0.5.
+    pub max_skipped_share: f64,
+}
+
+impl Default for OutcomeSettings {
+    fn default() -> Self {
+        Self { max_skipped_share: 0.5 }
+    }
 }
 
 /// The decelerations of eq. 3 (`[kinematics]`), m/s², positive: the TM of every sample and onset at extraction
@@ -88,6 +106,29 @@ pub fn moved_keys(raw: &toml::Table, file: &str) -> Result<(), UsageError> {
 }
 
 impl PipelineConfig {
+    /// Every setting that differs from its default, as `table.key = value` in key order (TOML values), for the
+    /// record: the calibration's provenance, the run's `summary.json` and the report's header.
+    pub fn non_default(&self) -> Vec<String> {
+        fn walk(prefix: &str, now: &toml::Value, default: Option<&toml::Value>, out: &mut Vec<String>) {
+            match now {
+                toml::Value::Table(t) => {
+                    for (k, v) in t {
+                        let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                        walk(&key, v, default.and_then(|d| d.get(k)), out);
+                    }
+                }
+                v if Some(v) != default => out.push(format!("{prefix} = {v}")),
+                _ => {}
+            }
+        }
+        let (Ok(now), Ok(default)) = (toml::Value::try_from(self), toml::Value::try_from(Self::default())) else {
+            return vec!["(settings cannot be listed)".into()];
+        };
+        let mut out = Vec::new();
+        walk("", &now, Some(&default), &mut out);
+        out
+    }
+
     /// Parse settings TOML (`file` names it in messages), refuse keys that moved ([`moved_keys`]),
     /// [`validate`](validate::validate) every value and hand `[kinematics]` to the stages that use it
     /// ([`PipelineConfig::share_kinematics`]). Every error is a [`UsageError`] (exit 2).

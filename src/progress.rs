@@ -1,11 +1,46 @@
-//! Progress bars for long work: shown on a terminal, hidden when stderr is not a TTY or `CI` is set.
+//! What a command prints besides its errors: progress bars for long work (shown on a terminal, hidden when
+//! stderr is not a TTY or `CI` is set), and the `-q` switch that silences everything but errors ([`say!`] for
+//! results on stdout, [`tell!`] for notes on stderr).
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+static QUIET: AtomicBool = AtomicBool::new(false);
+
+/// Silences [`say!`], [`tell!`], warnings and progress bars for the rest of the process (`-q`).
+pub fn set_quiet(quiet: bool) {
+    QUIET.store(quiet, Ordering::Relaxed);
+}
+
+/// Whether `-q` was given.
+pub fn quiet() -> bool {
+    QUIET.load(Ordering::Relaxed)
+}
+
+/// `println!` unless `-q`: what a command wrote and its headline.
+macro_rules! say {
+    ($($arg:tt)*) => {
+        if !$crate::progress::quiet() {
+            println!($($arg)*);
+        }
+    };
+}
+pub(crate) use say;
+
+/// `eprintln!` unless `-q`: notes and warnings on stderr.
+macro_rules! tell {
+    ($($arg:tt)*) => {
+        if !$crate::progress::quiet() {
+            eprintln!($($arg)*);
+        }
+    };
+}
+pub(crate) use tell;
 
 /// Whether progress should be drawn.
 pub fn enabled() -> bool {
-    std::env::var_os("CI").is_none() && std::io::stderr().is_terminal()
+    !quiet() && std::env::var_os("CI").is_none() && std::io::stderr().is_terminal()
 }
 
 /// A bar of `len` steps labelled `what` (hidden when [`enabled`] is false).

@@ -32,7 +32,7 @@ fn root<T: JsonSchema>() -> Schema {
 }
 
 /// Every generated schema.
-pub const GENERATED: [Generated; 8] = [
+pub const GENERATED: [Generated; 9] = [
     Generated {
         file: "pipeline-config.schema.json",
         title: "Pipeline settings (--config FILE, TOML)",
@@ -86,6 +86,13 @@ pub const GENERATED: [Generated; 8] = [
         description: "Written by ndrisk run beside report.html: stages, trips, event counts, calibration and ROC \
                       headlines, figures, warnings.",
         generate: root::<crate::commands::run::RunSummaryFile>,
+    },
+    Generated {
+        file: "output-set-marker.schema.json",
+        title: ".ndrisk-set of an output folder",
+        description: "Written (TOML) by every command with a folder --out into it: the command that wrote the set and \
+                      what it holds; a command replaces only a folder whose marker names it (docs/reliability.md).",
+        generate: root::<crate::output_set::Marker>,
     },
 ];
 

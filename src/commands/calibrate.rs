@@ -11,6 +11,7 @@ use crate::cli::Ctx;
 use crate::error::{Outcome, UsageError};
 use crate::events::EventTables;
 use crate::output_set::FileSet;
+use crate::progress::{say, tell};
 use anyhow::Context;
 use std::path::{Path, PathBuf};
 
@@ -22,8 +23,13 @@ pub struct Args {
     #[arg(required = true, num_args = 1..)]
     pub events_dir: Vec<PathBuf>,
     /// Calibration TOML to write.
+    /// An existing file that is not an ndrisk calibration is refused unless --replace; other files beside it
+    /// are left alone.
     #[arg(long)]
     pub out: PathBuf,
+    /// Replace a file at --out (or --report) that is not what this command writes.
+    #[arg(long)]
+    pub replace: bool,
     /// Report JSON to write (default: next to the TOML, `<stem>.report.json`).
     #[arg(long)]
     pub report: Option<PathBuf>,
@@ -48,8 +54,23 @@ pub struct Calibrated {
 
 /// Calibrate from the event tables read from `input` (named in errors and warnings).
 pub fn calibrate(ctx: &Ctx, tables: &EventTables, input: &str) -> anyhow::Result<Calibrated> {
-    let report = crate::calibrate::calibrate(tables, &ctx.config.calibrate)
-        .with_context(|| format!("cannot calibrate from {input}"))?;
+    let report = crate::calibrate::calibrate(tables, &ctx.config.calibrate).map_err(|e| {
+        let hint = match e {
+            crate::calibrate::CalibrateError::TooFewOnsets { .. } => format!(
+                "; an event is dangerous when its peak deceleration reaches [events] dangerous_decel_g = {} g \
+                 (docs/events.md \"6. Labels\"); [calibrate] min_onsets = {}",
+                crate::error::Num(ctx.config.events.dangerous_decel_g),
+                ctx.config.calibrate.min_onsets
+            ),
+            _ => String::new(),
+        };
+        anyhow::anyhow!("cannot calibrate from {input}: {e}{hint}")
+    })?;
+    let mut report = report;
+    let changed = ctx.config.non_default();
+    if !changed.is_empty() {
+        report.calibration.provenance.notes = format!("settings that differ from the defaults: {}", changed.join("; "));
+    }
     let toml = report.calibration.to_toml_string().context("cannot serialise the calibration")?;
     let warnings = report.warnings.iter().map(|w| format!("{input}: {w}")).collect();
     Ok(Calibrated { report, toml, warnings })
@@ -70,6 +91,48 @@ pub fn write(c: &Calibrated, out: &Path, report_file: &Path) -> anyhow::Result<(
     write_atomic(report_file, report_json(c)?.as_bytes())
 }
 
+/// What `calibrate` prints when it has written `files`: the onsets used, Table 1's two fits, the thresholds, the
+/// files (also the calibration block of `run`'s final block).
+pub fn final_block(c: &Calibrated, input: &str, files: &[&Path]) -> Vec<String> {
+    let (r, k) = (&c.report, &c.report.calibration);
+    let fit = |f: &crate::stats::ols::OlsFit| {
+        format!("{:.3} + {:.4}·v (p = {:.3}, R² = {:.2}, n = {})", f.intercept, f.slope, f.p, f.r2, f.n)
+    };
+    let o = &k.obvious_risk;
+    let pr = &k.potential_risk;
+    let mut lines = vec![
+        format!(
+            "calibrated from {input}: {} braking onsets used of {} dangerous car-following events",
+            r.counts.used, r.counts.dangerous_car_following
+        ),
+        format!("  Table 1: 1/TTC = {} 1/s; TM = {} s", fit(&r.fit_ittc), fit(&r.fit_tm)),
+        format!(
+            "  obvious risk (1/TTC, 1/s): c5 / c50 / c95 = {:.3} / {:.3} / {:.3}{}",
+            o.intercept_p5,
+            o.intercept_p50,
+            o.intercept_p95,
+            if o.speed_dependent { format!(" + {:.4}·v", o.slope) } else { " (not speed dependent)".into() }
+        ),
+        format!("  potential risk (TM, s): PR1 / PR2 / PR3 = {:.2} / {:.2} / {:.2}", pr.tm_pr1, pr.tm_pr2, pr.tm_pr3),
+    ];
+    let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
+    if !names.is_empty() {
+        lines.push(format!("wrote {}", names.join(" and ")));
+    }
+    lines
+}
+
+/// Whether `bytes` are a calibration TOML ndrisk wrote (its `[provenance] tool` names ndrisk).
+fn is_calibration(bytes: &[u8]) -> bool {
+    let Ok(t) = std::str::from_utf8(bytes).map(toml::from_str::<toml::Table>) else { return false };
+    t.ok().and_then(|t| t.get("provenance")?.get("tool")?.as_str().map(|s| s.starts_with("ndrisk"))).unwrap_or(false)
+}
+
+/// Whether `bytes` are a calibration report JSON (an object with the calibration in it).
+fn is_report(bytes: &[u8]) -> bool {
+    serde_json::from_slice::<serde_json::Value>(bytes).is_ok_and(|v| v.get("calibration").is_some())
+}
+
 /// Run the command.
 pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let report_file = args.report.clone().unwrap_or_else(|| report_path(&args.out));
@@ -78,10 +141,17 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     }
     // The pair is staged beside its final names and published with one commit (crate::output_set::FileSet); a
     // second writer of either file is refused before anything is read.
+    super::check_own_files(
+        &[
+            (&args.out, is_calibration, "an ndrisk calibration"),
+            (&report_file, is_report, "an ndrisk calibration report"),
+        ],
+        args.replace,
+    )?;
     let (set, notes) = FileSet::begin(&[&args.out, &report_file])
         .with_context(|| format!("cannot write {} and {}", args.out.display(), report_file.display()))?;
     for n in notes {
-        eprintln!("note: {n}");
+        tell!("note: {n}");
     }
     let (tables, input, skipped_rows) = super::event_set::read_event_dirs(&args.events_dir)?;
     super::event_set::strict_rows(ctx, &skipped_rows)?;
@@ -89,24 +159,8 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     set.write(0, c.toml.as_bytes()).with_context(|| format!("cannot write {}", args.out.display()))?;
     set.write(1, report_json(&c)?.as_bytes()).with_context(|| format!("cannot write {}", report_file.display()))?;
     set.commit().with_context(|| format!("cannot publish {} and {}", args.out.display(), report_file.display()))?;
-    if ctx.verbose > 0 {
-        let (r, k) = (&c.report, &c.report.calibration);
-        eprintln!(
-            "calibrate: {} onsets; 1/TTC slope {:.4} (p = {:.3e}, speed dependent: {}), c5/c50/c95 = {:.3}/{:.3}/{:.3}; \
-             TM thresholds {:.3}/{:.3}/{:.3} s; wrote {} and {}",
-            r.counts.used,
-            r.fit_ittc.slope,
-            r.fit_ittc.p,
-            k.obvious_risk.speed_dependent,
-            k.obvious_risk.intercept_p5,
-            k.obvious_risk.intercept_p50,
-            k.obvious_risk.intercept_p95,
-            k.potential_risk.tm_pr1,
-            k.potential_risk.tm_pr2,
-            k.potential_risk.tm_pr3,
-            args.out.display(),
-            report_file.display()
-        );
+    for line in final_block(&c, &input, &[&args.out, &report_file]) {
+        say!("{line}");
     }
     Ok(Outcome::from_warnings(skipped_rows).merge(Outcome::from_warnings(c.warnings)))
 }

@@ -6,6 +6,7 @@
 use crate::error::{Outcome, UsageError};
 use crate::events::tables;
 use crate::events::{self, EventKind, EventTables, Label};
+use crate::progress::say;
 use crate::shard::{self, Manifest, TripRecord};
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
@@ -98,6 +99,44 @@ pub(crate) fn summarise(records: &[&TripRecord], strict: bool) -> anyhow::Result
         }
     }
     Ok((summary, kept))
+}
+
+/// A stage that read none of its N > 0 trips, or skipped more than `[outcome] max_skipped_share` of them, has
+/// failed (exit 1; nothing is published, the previous `out` stays): the error names `logs`, the counts, the
+/// setting and the first reasons. An empty shard (0 of 0) succeeds.
+pub(crate) fn check_enough_read(
+    summary: &Summary,
+    max_skipped_share: f64,
+    logs: &str,
+    out: &Path,
+) -> anyhow::Result<()> {
+    let (found, read) = (summary.trips_found, summary.trips_read);
+    if found == 0 {
+        return Ok(());
+    }
+    let skipped = found - read.min(found);
+    let share = skipped as f64 / found as f64;
+    let why = if read == 0 {
+        format!("read 0 of {found} trip(s) under {logs}")
+    } else if share > max_skipped_share {
+        format!(
+            "skipped {skipped} of {found} trips under {logs} ({:.0} %), more than [outcome] max_skipped_share = {} \
+             ({:.0} %)",
+            share * 100.0,
+            crate::error::Num(max_skipped_share),
+            max_skipped_share * 100.0
+        )
+    } else {
+        return Ok(());
+    };
+    let mut msg = format!("{why}; nothing written ({} is left as it was)", out.display());
+    for k in summary.skipped.iter().take(3) {
+        msg.push_str(&format!("\n  skipped {}: {}", k.source, k.reason));
+    }
+    if summary.skipped.len() > 3 {
+        msg.push_str(&format!("\n  … and {} more", summary.skipped.len() - 3));
+    }
+    Err(anyhow::anyhow!(msg))
 }
 
 /// Fills the event counts of `summary` from the final tables.
@@ -205,25 +244,22 @@ fn read_rows_skipping(plan: &Plan, with_series: bool) -> anyhow::Result<(EventTa
 }
 
 pub(crate) fn print_summary(s: &Summary, out: &Path) {
-    println!("trips: {} found, {} read, {} skipped", s.trips_found, s.trips_read, s.skipped.len());
+    say!("trips: {} found, {} read, {} skipped", s.trips_found, s.trips_read, s.skipped.len());
     for k in &s.skipped {
-        println!("  skipped {}: {}", k.source, k.reason);
+        say!("  skipped {}: {}", k.source, k.reason);
     }
     if s.trips_default_lane > 0 {
-        println!("  {} trip(s) without lane lines: default lane used", s.trips_default_lane);
+        say!("  {} trip(s) without lane lines: default lane used", s.trips_default_lane);
     }
     for e in &s.epoch_time_trips {
-        println!("  {e}");
+        say!("  {e}");
     }
-    println!("events: {} ({} with onsets)", s.events, s.onsets);
+    say!("events: {} ({} with onsets)", s.events, s.onsets);
     for (kind, m) in &s.events_by_kind {
         let parts: Vec<String> = m.iter().map(|(l, n)| format!("{l} {n}")).collect();
-        println!("  {kind}: {}", parts.join(", "));
+        say!("  {kind}: {}", parts.join(", "));
     }
-    println!(
-        "wrote {}/{{events.parquet,events.csv,onsets.csv,series.parquet,summary.json,manifest.json}}",
-        out.display()
-    );
+    say!("wrote {}/{{events.parquet,events.csv,onsets.csv,series.parquet,summary.json,manifest.json}}", out.display());
 }
 
 /// With `--strict`, the first skipped `onsets.csv` row is an error.

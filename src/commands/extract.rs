@@ -18,13 +18,14 @@
 
 pub(crate) use super::event_set::outcome;
 pub use super::event_set::{OUTPUT_FILES, SUMMARY_JSON, Skipped, Summary};
-use super::event_set::{count_events, print_summary, summarise, write_manifest};
+use super::event_set::{check_enough_read, count_events, print_summary, summarise, write_manifest};
 use crate::cli::Ctx;
 use crate::error::Outcome;
 use crate::events::spill::Spill;
 use crate::events::{self, TripEvents, label};
 use crate::ingest::validate::validate_trip_with;
 use crate::ingest::{Mapping, TripSource, read_trip_with};
+use crate::progress::{say, tell};
 use crate::shard::{self, Digest256, Listing, Manifest, ShardSpec, TripRecord, UnusedOverride};
 use anyhow::Context;
 use rayon::prelude::*;
@@ -38,8 +39,13 @@ pub struct Args {
     /// A folder searched recursively for trips (CSV folders and .mcap files), or one trip.
     pub logs: PathBuf,
     /// Output folder for the event tables and summary.json.
+    /// Replaced as a whole only when it holds an earlier output of this command (its `.ndrisk-set` marker
+    /// says so); an existing non-empty folder that does not is refused unless --replace.
     #[arg(long)]
     pub out: PathBuf,
+    /// Replace --out even when it is not an earlier output of this command: everything in it is deleted.
+    #[arg(long)]
+    pub replace: bool,
     /// Manual labels `trip,event_id,label` overriding the computed ones.
     #[arg(long)]
     pub labels: Option<PathBuf>,
@@ -253,6 +259,10 @@ pub struct ExtractReport {
     pub total_s: f64,
     /// The shard processed.
     pub shard: ShardSpec,
+    /// Peak deceleration of every event, g (to say why none is dangerous when that happens).
+    pub peak_decel_g: Vec<f64>,
+    /// `[events] dangerous_decel_g`.
+    pub dangerous_decel_g: f64,
 }
 
 /// Extracts the events of `args.logs` into the folder `args.out`, published whole. The series are streamed to
@@ -310,6 +320,8 @@ pub fn extract(ctx: &Ctx, args: &Args) -> anyhow::Result<ExtractReport> {
             extracted_s: 0.0,
             total_s: started.elapsed().as_secs_f64(),
             shard,
+            peak_decel_g: Vec::new(),
+            dangerous_decel_g: ctx.config.events.dangerous_decel_g,
         });
     }
 
@@ -319,7 +331,7 @@ pub fn extract(ctx: &Ctx, args: &Args) -> anyhow::Result<ExtractReport> {
     let mut inputs: Vec<&Path> = vec![&args.logs];
     inputs.extend(args.labels.as_deref());
     inputs.extend(args.mapping.as_deref());
-    let set = super::begin_out(&args.out, &inputs)?;
+    let set = super::begin_out(&args.out, &inputs, "extract", args.replace)?;
     let out = set.staging().to_path_buf();
     let spill =
         Spill::new_in(&out).with_context(|| format!("cannot create a temporary folder in {}", out.display()))?;
@@ -343,6 +355,7 @@ pub fn extract(ctx: &Ctx, args: &Args) -> anyhow::Result<ExtractReport> {
     // Discovery problems (link repeats, folders too deep) come first, as before sharding; a merge of shards
     // recomputes the summary from the trip records and does not carry them.
     summary.warnings.splice(0..0, not_searched);
+    check_enough_read(&summary, ctx.config.outcome.max_skipped_share, &args.logs.display().to_string(), &args.out)?;
     let mut done = Vec::new();
     let mut spills: Vec<(String, PathBuf)> = Vec::new();
     let mut new_inputs = Vec::with_capacity(results.len());
@@ -365,16 +378,33 @@ pub fn extract(ctx: &Ctx, args: &Args) -> anyhow::Result<ExtractReport> {
     drop(spill);
     write_json_atomic(&out.join(SUMMARY_JSON), &summary)?;
     write_manifest(&out, &mut manifest)?;
-    set.publish().with_context(|| format!("cannot publish the event tables as {}", args.out.display()))?;
+    let what = format!(
+        "{} events from {} of {} trips under {}",
+        summary.events,
+        summary.trips_read,
+        summary.trips_found,
+        args.logs.display()
+    );
+    set.publish(&what).with_context(|| format!("cannot publish the event tables as {}", args.out.display()))?;
 
-    Ok(ExtractReport { summary, up_to_date: None, bytes, extracted_s, total_s: started.elapsed().as_secs_f64(), shard })
+    let peak_decel_g = tables.events.iter().map(|e| e.peak_decel / crate::events::STANDARD_GRAVITY).collect();
+    Ok(ExtractReport {
+        summary,
+        up_to_date: None,
+        bytes,
+        extracted_s,
+        total_s: started.elapsed().as_secs_f64(),
+        shard,
+        peak_decel_g,
+        dangerous_decel_g: ctx.config.events.dangerous_decel_g,
+    })
 }
 
 /// Prints the summary, and unless up to date the throughput (and with `-v` the timing).
 pub(crate) fn print_report(ctx: &Ctx, r: &ExtractReport, out: &Path) {
     let summary = &r.summary;
     if let Some(u) = r.up_to_date {
-        println!(
+        say!(
             "up to date: {} matches the {} trip(s) of shard {}, the settings and the tool; nothing redone \
              (--force redoes it)",
             out.join(shard::MANIFEST_JSON).display(),
@@ -382,14 +412,14 @@ pub(crate) fn print_report(ctx: &Ctx, r: &ExtractReport, out: &Path) {
             r.shard
         );
         if let Some((now, before)) = u.listing_updated {
-            println!("  trips under LOGS: {now} (was {before}); listing updated");
+            say!("  trips under LOGS: {now} (was {before}); listing updated");
         }
         print_summary(summary, out);
         return;
     }
     let secs = r.total_s.max(1e-9);
     if ctx.verbose > 0 {
-        eprintln!(
+        tell!(
             "timing: read + extract {:.2} s ({} threads), merge + write {:.2} s (one thread)",
             r.extracted_s,
             ctx.jobs,
@@ -397,7 +427,10 @@ pub(crate) fn print_report(ctx: &Ctx, r: &ExtractReport, out: &Path) {
         );
     }
     print_summary(summary, out);
-    println!(
+    if let Some(line) = why_none_dangerous(r) {
+        say!("{line}");
+    }
+    say!(
         "throughput: {:.0} samples/s, {:.1} MB/s ({} samples, {:.1} MB in {:.2} s, {} threads{})",
         summary.samples as f64 / secs,
         r.bytes as f64 / 1e6 / secs,
@@ -407,6 +440,30 @@ pub(crate) fn print_report(ctx: &Ctx, r: &ExtractReport, out: &Path) {
         ctx.jobs,
         if r.shard == ShardSpec::WHOLE { String::new() } else { format!(", shard {}", r.shard) }
     );
+}
+
+/// When events were found but none is dangerous: the peak decelerations against `[events] dangerous_decel_g`.
+fn why_none_dangerous(r: &ExtractReport) -> Option<String> {
+    let dangerous: usize = r.summary.events_by_kind.values().filter_map(|m| m.get("dangerous")).sum();
+    if dangerous > 0 || r.peak_decel_g.is_empty() {
+        return None;
+    }
+    let mut v: Vec<f64> = r.peak_decel_g.iter().copied().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let q = |p: f64| v.get(((v.len() - 1) as f64 * p).round() as usize).copied().unwrap_or(f64::NAN);
+    Some(format!(
+        "  no dangerous event: the peak decelerations of the {} events are median {:.2} g, 90th percentile {:.2} g, \
+         max {:.2} g, below [events] dangerous_decel_g = {} g (docs/events.md); recorded with ADAS on, or a \
+         gentle fleet? lower the setting to label harder brakings dangerous",
+        v.len(),
+        q(0.5),
+        q(0.9),
+        q(1.0),
+        crate::error::Num(r.dangerous_decel_g)
+    ))
 }
 
 /// Run the command.

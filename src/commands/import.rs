@@ -6,6 +6,8 @@
 use crate::cli::Ctx;
 use crate::error::{Outcome, UsageError};
 use crate::import::{comma2k19, openacc};
+use crate::output_set::Prior;
+use crate::progress::{say, tell};
 
 mod groups;
 mod trajectories;
@@ -42,20 +44,52 @@ pub struct Args {
     pub input: PathBuf,
     /// Output root: one trip folder per trip, `DIR/<file stem>/<leader>-<follower>/`, `DIR/<segment>/`,
     /// `DIR/<benchmark id>/<obstacle id>/` or `DIR/<recording>/<vehicle id>/`.
+    /// Replaced as a whole only when it holds an earlier output of this command (its `.ndrisk-set` marker
+    /// says so); an existing non-empty folder that does not is refused unless --replace.
     #[arg(long)]
     pub out: PathBuf,
+    /// Replace --out even when it is not an earlier output of this command: everything in it is deleted.
+    #[arg(long)]
+    pub replace: bool,
+    /// Add the trips to the import set already in --out: the set stays whole (the earlier and the new trips are
+    /// published together); a trip id already there is skipped with a warning.
+    #[arg(long, conflicts_with = "replace")]
+    pub append: bool,
 }
 
 /// Run the command.
 pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
-    if !args.input.exists() {
-        return Err(UsageError(format!("input {} does not exist", args.input.display())).into());
-    }
     // The trip folders are written into a staging folder and published as one set (docs/reliability.md, "Output
-    // sets"): DIR is replaced as a whole, so each dataset goes into its own --out. Taken before the input is read,
-    // so a second writer or an --out holding the input is refused at once.
-    let set = super::begin_out(&args.out, &[&args.input])?;
-    let (trips, warnings, sources) = match args.dataset {
+    // sets"). Taken before the input is read, so a second writer or an --out holding the input is refused at once.
+    // An earlier import in DIR is kept only with --append: its trips are linked into the staging folder first.
+    let set = super::begin_out_as(&args.out, &[&args.input], "import")?;
+    let earlier = match set.prior().clone() {
+        Prior::Empty => 0,
+        Prior::Other(found) => {
+            super::refuse_unless_replace(&args.out, &found, args.replace)?;
+            0
+        }
+        Prior::Own(m) if args.append => {
+            let n = link_tree(&args.out, set.staging())
+                .with_context(|| format!("cannot take over the trips of {}", args.out.display()))?;
+            tell!("appending to {}: {}", args.out.display(), m.what);
+            n
+        }
+        Prior::Own(m) if args.replace => {
+            tell!("replacing {}: {}", args.out.display(), m.what);
+            0
+        }
+        Prior::Own(m) => {
+            return Err(UsageError(format!(
+                "--out {} already holds an import ({}); pass --append to add these trips to it, --replace to \
+                 replace it, or choose another --out",
+                args.out.display(),
+                m.what
+            ))
+            .into());
+        }
+    };
+    let (trips, mut warnings, sources) = match args.dataset {
         Dataset::Openacc => import_openacc(ctx, &args.input)?,
         Dataset::Comma2k19 => import_comma2k19(ctx, &args.input)?,
         Dataset::Commonroad => trajectories::import_commonroad(ctx, &args.input)?,
@@ -73,6 +107,16 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         }
         anyhow::bail!(msg);
     }
+    let (trips, already): (Vec<&Trip>, Vec<&Trip>) =
+        trips.iter().partition(|t| !set.staging().join(&t.meta.id).join(crate::ingest::EGO_CSV).exists());
+    for t in &already {
+        warnings.push(format!(
+            "{}: trip {} is already in {}; the earlier one is kept",
+            args.input.display(),
+            t.meta.id,
+            args.out.display()
+        ));
+    }
     let bar = crate::progress::bar(trips.len() as u64, "import");
     trips.par_iter().try_for_each(|trip| {
         let dir = set.staging().join(&trip.meta.id);
@@ -82,8 +126,13 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         anyhow::Ok(())
     })?;
     bar.finish_and_clear();
-    set.publish().with_context(|| format!("cannot publish the imported trips as {}", args.out.display()))?;
-    println!(
+    let what = if earlier > 0 {
+        format!("{} trips: {earlier} earlier and {} from {}", earlier + trips.len(), trips.len(), args.input.display())
+    } else {
+        format!("{} trips from {}", trips.len(), args.input.display())
+    };
+    set.publish(&what).with_context(|| format!("cannot publish the imported trips as {}", args.out.display()))?;
+    say!(
         "imported {} trip(s) from {} file(s) into {} ({} warning(s))",
         trips.len(),
         sources,
@@ -91,6 +140,34 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         warnings.len()
     );
     Ok(Outcome::from_warnings(warnings))
+}
+
+/// Hard-links (or copies, where links are not possible) every file under the import set `from` into `to`, but
+/// the set's own hidden files (marker, locks); returns the number of trip folders. Safe: no writer changes a
+/// published file in place.
+fn link_tree(from: &Path, to: &Path) -> std::io::Result<usize> {
+    let mut trips = 0;
+    let mut stack = vec![(from.to_path_buf(), to.to_path_buf())];
+    while let Some((src, dst)) = stack.pop() {
+        std::fs::create_dir_all(&dst)?;
+        for e in std::fs::read_dir(&src)? {
+            let e = e?;
+            let name = e.file_name();
+            if src == from && name.to_string_lossy().starts_with('.') {
+                continue;
+            }
+            let (s, d) = (e.path(), dst.join(&name));
+            if e.file_type()?.is_dir() {
+                stack.push((s, d));
+            } else {
+                trips += usize::from(name == crate::ingest::EGO_CSV);
+                if std::fs::hard_link(&s, &d).is_err() {
+                    std::fs::copy(&s, &d)?;
+                }
+            }
+        }
+    }
+    Ok(trips)
 }
 
 pub(crate) type Imported = (Vec<Trip>, Vec<String>, usize);

@@ -15,6 +15,7 @@ use super::event_set::{self as extract, OUTPUT_FILES, Plan, SUMMARY_JSON, Summar
 use crate::cli::Ctx;
 use crate::error::{Outcome, UsageError};
 use crate::events::tables::{self, SeriesFile, SeriesWriter};
+use crate::progress::say;
 use crate::shard::{self, Manifest, ShardSpec};
 use anyhow::Context;
 use std::collections::BTreeMap;
@@ -27,8 +28,13 @@ pub struct Args {
     #[arg(required = true, num_args = 1..)]
     pub dirs: Vec<PathBuf>,
     /// Output folder for the merged event set.
+    /// Replaced as a whole only when it holds an earlier output of this command (its `.ndrisk-set` marker
+    /// says so); an existing non-empty folder that does not is refused unless --replace.
     #[arg(long)]
     pub out: PathBuf,
+    /// Replace --out even when it is not an earlier output of this command: everything in it is deleted.
+    #[arg(long)]
+    pub replace: bool,
 }
 
 /// Splices the row group of every kept trip, in trip-id order, from its shard's `series.parquet` into
@@ -68,10 +74,11 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         );
     }
     let inputs: Vec<&Path> = args.dirs.iter().map(PathBuf::as_path).collect();
-    let set = super::begin_out(&args.out, &inputs)?;
+    let set = super::begin_out(&args.out, &inputs, "merge", args.replace)?;
     let out = set.staging().to_path_buf();
     let plan = plan(&args.dirs, ctx.strict)?;
     let mut summary = plan.summary.clone();
+    extract::check_enough_read(&summary, ctx.config.outcome.max_skipped_share, &plan.sets[0].1.logs, &args.out)?;
     let tables = read_rows(&plan, false)?;
     let unused = shard::unused_overrides(&plan.sets, &plan.kept);
     // The labels file as the shards quoted it (its path and bytes are in the settings digest, so all agree).
@@ -111,13 +118,20 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     };
     extract::write_manifest(&out, &mut manifest)?;
     debug_assert_eq!(OUTPUT_FILES.len(), manifest.outputs.len());
-    set.publish().with_context(|| format!("cannot publish the merged event set as {}", args.out.display()))?;
+    let what = format!(
+        "{} events merged from {} shards of {} ({} trips read)",
+        summary.events,
+        plan.sets.len(),
+        plan.sets[0].1.logs,
+        summary.trips_read
+    );
+    set.publish(&what).with_context(|| format!("cannot publish the merged event set as {}", args.out.display()))?;
 
     let shards: Vec<String> = plan.sets.iter().map(|(d, m)| format!("{} ({})", d.display(), m.shard)).collect();
-    println!("merged {} shard(s) of {}: {}", plan.sets.len(), m0.logs, shards.join(", "));
+    say!("merged {} shard(s) of {}: {}", plan.sets.len(), m0.logs, shards.join(", "));
     extract::print_summary(&summary, &args.out);
     let secs = started.elapsed().as_secs_f64().max(1e-9);
-    println!(
+    say!(
         "merge: {} events, {rows} series rows in {secs:.2} s ({:.2} s per million series rows)",
         summary.events,
         secs / (rows.max(1) as f64 / 1e6)

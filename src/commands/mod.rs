@@ -15,6 +15,8 @@ pub mod validate;
 
 use crate::error::UsageError;
 use crate::ingest::{EGO_CSV, IngestLimits, Mapping, TripSource, discover::discover};
+use crate::output_set::{OutputSetError, Prior};
+use crate::progress::tell;
 use anyhow::Context;
 use std::path::Path;
 
@@ -24,17 +26,81 @@ pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     crate::atomic::write_file(path, bytes).with_context(|| format!("cannot write {}", path.display()))
 }
 
-/// Starts the output set of `--out DIR` ([`crate::output_set::OutputSet`]): refuses a DIR that is or holds one of
-/// `inputs` (usage error: publishing replaces DIR as a whole), takes the lock, cleans up what killed writers
-/// left (each a `note:` line) and gives the staging folder to write into.
-pub(crate) fn begin_out(out: &Path, inputs: &[&Path]) -> anyhow::Result<crate::output_set::OutputSet> {
-    crate::output_set::check_out_holds_no_input(out, inputs).map_err(|e| UsageError(e.to_string()))?;
-    let (set, notes) =
-        crate::output_set::OutputSet::begin(out).with_context(|| format!("cannot write into {}", out.display()))?;
-    for n in notes {
-        eprintln!("note: {n}");
+/// Starts the output set of `--out DIR` written by `command` ([`crate::output_set::OutputSet`]): refuses a DIR
+/// that is or holds one of `inputs` (usage error: publishing replaces DIR as a whole), takes the lock, cleans up
+/// what killed writers left (each a `note:` line) and gives the staging folder to write into. A DIR holding an
+/// earlier set of `command` is replaced (saying so); anything else non-empty is refused unless `replace`
+/// ([`refuse_unless_replace`]).
+pub(crate) fn begin_out(
+    out: &Path,
+    inputs: &[&Path],
+    command: &str,
+    replace: bool,
+) -> anyhow::Result<crate::output_set::OutputSet> {
+    let set = begin_out_as(out, inputs, command)?;
+    match set.prior().clone() {
+        Prior::Empty => {}
+        Prior::Own(m) => tell!("replacing {}: {}", out.display(), m.what),
+        Prior::Other(found) => refuse_unless_replace(out, &found, replace)?,
     }
     Ok(set)
+}
+
+/// [`begin_out`] without deciding about what DIR holds ([`crate::output_set::OutputSet::prior`]; `import`
+/// decides itself, for `--append`).
+pub(crate) fn begin_out_as(
+    out: &Path,
+    inputs: &[&Path],
+    command: &str,
+) -> anyhow::Result<crate::output_set::OutputSet> {
+    crate::output_set::check_out_holds_no_input(out, inputs).map_err(|e| UsageError(e.to_string()))?;
+    let (set, notes) = crate::output_set::OutputSet::begin(out, command)
+        .with_context(|| format!("cannot write into {}", out.display()))?;
+    for n in notes {
+        tell!("note: {n}");
+    }
+    Ok(set)
+}
+
+/// A usage error naming `out` and what it holds (`found`), unless `replace`: then one line says it is replaced.
+pub(crate) fn refuse_unless_replace(out: &Path, found: &str, replace: bool) -> anyhow::Result<()> {
+    if replace {
+        tell!("replacing {} (--replace): it {found}", out.display());
+        return Ok(());
+    }
+    let e = OutputSetError::NotOurs { out: out.display().to_string(), found: found.to_string() };
+    Err(UsageError(e.to_string()).into())
+}
+
+/// A file of a file output: its path, whether given bytes are what the command writes, and what that is called.
+pub(crate) type OwnFile<'a> = (&'a Path, fn(&[u8]) -> bool, &'a str);
+
+/// Refuses to overwrite a file of a file output (`calibrate --out FILE`, `roc`'s pair) that exists and is not
+/// what the command writes (`ours` looks at its bytes), unless `replace`. Other files beside it are never
+/// touched.
+pub(crate) fn check_own_files(files: &[OwnFile<'_>], replace: bool) -> anyhow::Result<()> {
+    for (path, ours, what) in files {
+        let meta = match std::fs::symlink_metadata(path) {
+            Ok(m) => m,
+            Err(_) => continue,
+        };
+        if meta.is_dir() {
+            return Err(UsageError(format!("{} is a folder, not a file", path.display())).into());
+        }
+        let bytes = std::fs::read(path).unwrap_or_default();
+        if !ours(&bytes) {
+            if replace {
+                tell!("replacing {} (--replace): it is not {what}", path.display());
+            } else {
+                return Err(UsageError(format!(
+                    "{} exists and is not {what}; it is not overwritten: choose another path, or pass --replace",
+                    path.display()
+                ))
+                .into());
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Completes a killed `calibrate`'s publication of the calibration file `path` before it is read
@@ -43,7 +109,7 @@ pub(crate) fn settle_calibration(path: &Path) -> anyhow::Result<()> {
     let notes =
         crate::output_set::settle(path).with_context(|| format!("cannot read calibration {}", path.display()))?;
     for n in notes {
-        eprintln!("note: {n}");
+        tell!("note: {n}");
     }
     Ok(())
 }

@@ -17,6 +17,7 @@ use super::write_atomic;
 use crate::cli::Ctx;
 use crate::error::{Outcome, UsageError};
 use crate::events::EventTables;
+use crate::progress::tell;
 use crate::replay::{self, ReplaySettings, System, Variant, summary};
 use crate::report::plots::render;
 use crate::report::replay_plots::{EventReplayFigure, ReductionHistogram};
@@ -34,8 +35,13 @@ pub struct Args {
     #[arg(long)]
     pub calibration: PathBuf,
     /// Output folder.
+    /// Replaced as a whole only when it holds an earlier output of this command (its `.ndrisk-set` marker
+    /// says so); an existing non-empty folder that does not is refused unless --replace.
     #[arg(long)]
     pub out: PathBuf,
+    /// Replace --out even when it is not an earlier output of this command: everything in it is deleted.
+    #[arg(long)]
+    pub replace: bool,
     /// Driver variants, comma separated: as-recorded, late, distracted (default: all three).
     #[arg(long, value_delimiter = ',')]
     pub variants: Vec<String>,
@@ -179,7 +185,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     parse_variants(&args.variants)?;
     let mut inputs: Vec<&Path> = args.events_dir.iter().map(PathBuf::as_path).collect();
     inputs.push(&args.calibration);
-    let set = super::begin_out(&args.out, &inputs)?;
+    let set = super::begin_out(&args.out, &inputs, "replay", args.replace)?;
     super::settle_calibration(&args.calibration)?;
     let cal = takeover::Calibration::load(&args.calibration)?;
     let (tables, input, skipped_rows) = super::event_set::read_event_dirs(&args.events_dir)?;
@@ -192,14 +198,20 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     };
     let r = replay(ctx, &tables, &input, &what)?;
     write(&r, set.staging(), &tables, &cal, args.no_plots)?;
-    set.publish().with_context(|| format!("cannot publish the replay as {}", args.out.display()))?;
+    let what = format!("replay of {} events of {input} with {}", tables.events.len(), args.calibration.display());
+    set.publish(&what).with_context(|| format!("cannot publish the replay as {}", args.out.display()))?;
     if ctx.verbose > 0 {
         for v in &r.file.summary.variants {
             let d = &v.dangerous;
             let n = &v.normal;
-            eprintln!(
+            tell!(
                 "replay {}: dangerous {} events, collisions off/on {}/{}; normal {} events, beyond RL1 {}",
-                v.variant, d.events, d.collisions_off, d.collisions_on, n.events, n.beyond_rl1
+                v.variant,
+                d.events,
+                d.collisions_off,
+                d.collisions_on,
+                n.events,
+                n.beyond_rl1
             );
         }
     }

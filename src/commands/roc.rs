@@ -12,6 +12,7 @@ use crate::cli::Ctx;
 use crate::error::Outcome;
 use crate::events::EventTables;
 use crate::output_set::FileSet;
+use crate::progress::{say, tell};
 use crate::roc::RocReport;
 use anyhow::Context;
 use std::path::{Path, PathBuf};
@@ -32,8 +33,13 @@ pub struct Args {
     #[arg(long)]
     pub calibration: Option<PathBuf>,
     /// Output folder.
+    /// Other files in it are left alone; an existing roc.csv or roc_summary.json that ndrisk did not write
+    /// is refused unless --replace.
     #[arg(long)]
     pub out: PathBuf,
+    /// Replace a file at --out that is not what this command writes.
+    #[arg(long)]
+    pub replace: bool,
 }
 
 /// The ROC of the event tables read from `input` with calibration `cal` (from `source`, a file or `paper`), and
@@ -92,10 +98,16 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     // The pair is published with one commit (FileSet, as calibrate does): DIR may hold other files, such as the
     // calibration used; a second writer of either file is refused before anything is read.
     let (csv, json) = (args.out.join(ROC_CSV), args.out.join(ROC_SUMMARY));
+    let is_csv = |b: &[u8]| b.starts_with(b"detector,threshold,");
+    let is_json = |b: &[u8]| serde_json::from_slice::<serde_json::Value>(b).is_ok_and(|v| v.get("detectors").is_some());
+    super::check_own_files(
+        &[(&csv, is_csv, "an ndrisk ROC table"), (&json, is_json, "an ndrisk ROC summary")],
+        args.replace,
+    )?;
     let (set, notes) = FileSet::begin(&[&csv, &json])
         .with_context(|| format!("cannot write {} and {}", csv.display(), json.display()))?;
     for n in notes {
-        eprintln!("note: {n}");
+        tell!("note: {n}");
     }
     let (cal, source) = match &args.calibration {
         Some(p) => {
@@ -111,18 +123,33 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         .with_context(|| format!("cannot write {}", csv.display()))?;
     set.write(1, summary_json(&report)?.as_bytes()).with_context(|| format!("cannot write {}", json.display()))?;
     set.commit().with_context(|| format!("cannot publish {} and {}", csv.display(), json.display()))?;
-    let s = &report.summary;
-    if ctx.verbose > 0 {
-        for d in &s.detectors {
-            eprintln!("roc: {:<10} AUC {:.3}", d.detector, d.auc);
-        }
-        for o in &s.operating_points {
-            eprintln!("roc: {} TPR {:.3} FPR {:.3}", o.name, o.tpr, o.fpr);
-        }
-        for c in &s.delong.comparisons {
-            eprintln!("roc: DeLong {}", c.verdict);
-        }
-        eprintln!("roc: risk algorithm beats TTC? {}", s.delong.risk_vs_ttc);
+    for line in final_block(&report.summary, &input, &[&csv, &json]) {
+        say!("{line}");
     }
     Ok(Outcome::from_warnings(skipped_rows).merge(Outcome::from_warnings(warnings)))
+}
+
+/// What `roc` prints when it has written `files`: the events used, every detector's AUC, the calibrated
+/// operating points and the verdict (also the ROC block of `run`'s final block).
+pub fn final_block(s: &crate::roc::RocSummary, input: &str, files: &[&Path]) -> Vec<String> {
+    let c = &s.counts;
+    let aucs: Vec<String> = s.detectors.iter().map(|d| format!("{} {:.3}", d.detector, d.auc)).collect();
+    let ops: Vec<String> =
+        s.operating_points.iter().map(|o| format!("{}: TPR {:.3}, FPR {:.3}", o.name, o.tpr, o.fpr)).collect();
+    let mut lines = vec![
+        format!(
+            "ROC of {input}: {} dangerous and {} normal car-following events, calibration {}",
+            c.dangerous, c.normal, s.calibration_source
+        ),
+        format!("  AUC: {}", aucs.join(", ")),
+    ];
+    if !ops.is_empty() {
+        lines.push(format!("  operating points: {}", ops.join("; ")));
+    }
+    lines.push(format!("  verdict: {}", s.delong.risk_vs_ttc));
+    let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
+    if !names.is_empty() {
+        lines.push(format!("wrote {}", names.join(" and ")));
+    }
+    lines
 }

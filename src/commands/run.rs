@@ -10,8 +10,8 @@
 //! 4. `simulate --scenario all --calibration … --out DIR/simulate`;
 //! 5. `replay DIR/events --calibration … --out DIR/replay`.
 //!
-//! A failing stage after extraction is recorded (and makes the run finish with warnings, exit 3) and the later
-//! stages go on: ROC, simulation and replay fall back to the paper's calibration when calibration failed. Then
+//! A failing stage after extraction is recorded and the later stages go on; the run folder is published with
+//! the report marking the stage failed, and the run exits 1 with the failed stages named last on stderr: ROC, simulation and replay fall back to the paper's calibration when calibration failed. Then
 //! the figures go to `DIR/figures/` (SVG + PNG), the page to `DIR/report.html` and a machine-readable
 //! `DIR/summary.json`. With no LOGS the bundled fixture dataset is used ([`default_logs`]).
 //!
@@ -24,12 +24,13 @@
 //! Nothing written depends on the clock except the calibration's `created` (fixed by `SOURCE_DATE_EPOCH`) or on
 //! `--jobs` (every stage merges deterministically).
 
+use crate::atomic::write_file as write_atomic;
 use crate::cli::Ctx;
 use crate::commands;
 use crate::error::{Outcome, UsageError};
 use crate::events::{EventKind, EventSeries, EventTables, Label};
+use crate::progress::say;
 use crate::report::html::{self, StageStatus};
-use crate::report::write_atomic;
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -53,8 +54,13 @@ pub struct Args {
     /// Logs folder searched recursively for trips (default: the bundled fixture dataset, or $NDRISK_FIXTURES).
     pub logs: Option<PathBuf>,
     /// Output folder (report.html, summary.json, and every stage's outputs).
+    /// Replaced as a whole only when it holds an earlier output of this command (its `.ndrisk-set` marker
+    /// says so); an existing non-empty folder that does not is refused unless --replace.
     #[arg(long)]
     pub out: PathBuf,
+    /// Replace --out even when it is not an earlier output of this command: everything in it is deleted.
+    #[arg(long)]
+    pub replace: bool,
     /// Manual labels `trip,event_id,label` (passed to extract).
     #[arg(long)]
     pub labels: Option<PathBuf>,
@@ -173,6 +179,8 @@ pub struct RunSummaryFile {
     pub figures: Vec<String>,
     /// Every warning of every stage.
     pub warnings: Vec<String>,
+    /// Settings that differ from the defaults, `table.key = value` (empty: all defaults).
+    pub settings: Vec<String>,
 }
 
 /// Serialises `v` with the keys of every object sorted (through [`serde_json::Value`], whose maps are sorted).
@@ -234,7 +242,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let mut inputs: Vec<&Path> = vec![&logs];
     inputs.extend(args.labels.as_deref());
     inputs.extend(args.mapping.as_deref());
-    let set = commands::begin_out(&shown, &inputs)?;
+    let set = commands::begin_out(&shown, &inputs, "run", args.replace)?;
     let out = set.staging().to_path_buf();
     link_previous_events(&shown.join("events"), &out.join("events"));
     let mut stages: Vec<(String, StageStatus)> = Vec::new();
@@ -249,6 +257,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         mapping: args.mapping.clone(),
         shard: None,
         force: false,
+        replace: false,
     };
     let ex = commands::extract::extract(ctx, &ex_args).with_context(|| format!("extract {} failed", logs.display()))?;
     let shown_events = shown.join("events");
@@ -296,7 +305,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
             StageStatus::Done(d) | StageStatus::Skipped(d) | StageStatus::Failed(d) => unstage(d),
         }
     }
-    let summary = html_summary(&logs, &tables, &ex_summary, stages.clone());
+    let summary = html_summary(&logs, &tables, &ex_summary, stages.clone(), ctx.config.non_default());
     let report = html::Report {
         title: "ndrisk — naturalistic-driving risk calibration report".into(),
         summary,
@@ -311,16 +320,78 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let report_path = out.join("report.html");
     write_atomic(&report_path, page.as_bytes()).with_context(|| format!("cannot write {}", report_path.display()))?;
 
-    let file = summary_file(&out, &logs, &stages, &tables, &ex_summary, cal_report, roc_summary, &figs, &warnings);
+    let file = summary_file(
+        &out,
+        &logs,
+        &stages,
+        &tables,
+        &ex_summary,
+        cal_report,
+        roc_summary,
+        &figs,
+        (&warnings, &ctx.config.non_default()),
+    );
     let mut json = serde_json::to_string_pretty(&file).context("cannot serialise summary.json")?;
     json.push('\n');
     let sp = out.join("summary.json");
     write_atomic(&sp, json.as_bytes()).with_context(|| format!("cannot write {}", sp.display()))?;
-    set.publish().with_context(|| format!("cannot publish the run folder {}", shown.display()))?;
-    if ctx.verbose > 0 {
-        eprintln!("run: wrote {} and {}", shown.join("report.html").display(), shown.join("summary.json").display());
+    let what = format!("run of {} ({} trips read)", shown_path(&logs), ex_summary.trips_read);
+    set.publish(&what).with_context(|| format!("cannot publish the run folder {}", shown.display()))?;
+    let blocks =
+        FinalBlock { logs: &logs, out: &shown, stages: &stages, calibrated: calibrated.as_ref(), roc: roc_summary };
+    for line in blocks.lines(&input) {
+        say!("{line}");
+    }
+    let failed: Vec<String> = stages
+        .iter()
+        .filter_map(|(n, st)| match st {
+            StageStatus::Failed(why) => Some(format!("  {n}: {why}")),
+            _ => None,
+        })
+        .collect();
+    if !failed.is_empty() {
+        let message = format!(
+            "{} stage(s) failed ({} marks them failed):\n{}",
+            failed.len(),
+            shown.join("report.html").display(),
+            failed.join("\n")
+        );
+        return Err(crate::error::Failure { message, warnings }.into());
     }
     Ok(Outcome::from_warnings(warnings))
+}
+
+/// What `run` prints last on stdout: the stage table, the thresholds, the AUCs and verdict, the report path.
+struct FinalBlock<'a> {
+    logs: &'a Path,
+    out: &'a Path,
+    stages: &'a [(String, StageStatus)],
+    calibrated: Option<&'a commands::calibrate::Calibrated>,
+    roc: Option<&'a crate::roc::RocSummary>,
+}
+
+impl FinalBlock<'_> {
+    fn lines(&self, input: &str) -> Vec<String> {
+        let mut lines = vec![format!("run of {}:", shown_path(self.logs))];
+        for (name, st) in self.stages {
+            let (status, detail) = match st {
+                StageStatus::Done(d) => ("done", d),
+                StageStatus::Skipped(d) => ("skipped", d),
+                StageStatus::Failed(d) => ("FAILED", d),
+            };
+            let detail = detail.lines().next().unwrap_or_default();
+            lines.push(format!("  {name:<10} {status:<8} {detail}"));
+        }
+        let indent = |l: String| format!("  {l}");
+        if let Some(c) = self.calibrated {
+            lines.extend(commands::calibrate::final_block(c, input, &[]).into_iter().map(indent));
+        }
+        if let Some(r) = self.roc {
+            lines.extend(commands::roc::final_block(r, input, &[]).into_iter().map(indent));
+        }
+        lines.push(format!("report: {} (summary.json beside it)", self.out.join("report.html").display()));
+        lines
+    }
 }
 
 /// Hard-links (or copies, where links are not possible) the files of the previous run's event set `old` into
@@ -334,7 +405,9 @@ fn link_previous_events(old: &Path, new: &Path) {
     }
     for e in entries.flatten() {
         let name = e.file_name();
-        if name.to_string_lossy().starts_with('.') || !e.file_type().is_ok_and(|t| t.is_file()) {
+        // Hidden files are a writer's locks and temporaries, except the set's marker (the events are extract's).
+        let hidden = name.to_string_lossy().starts_with('.') && name != crate::output_set::MARKER;
+        if hidden || !e.file_type().is_ok_and(|t| t.is_file()) {
             continue;
         }
         let to = new.join(&name);
@@ -451,7 +524,7 @@ fn summary_file(
     cal_report: Option<&crate::calibrate::CalibrationReport>,
     roc_summary: Option<&crate::roc::RocSummary>,
     figs: &figures::Figures,
-    warnings: &[String],
+    (warnings, settings): (&[String], &[String]),
 ) -> RunSummaryFile {
     RunSummaryFile {
         tool: format!("ndrisk {}", env!("CARGO_PKG_VERSION")),
@@ -493,6 +566,7 @@ fn summary_file(
         }),
         figures: figs.files.iter().map(|p| rel(out, p)).collect(),
         warnings: warnings.to_vec(),
+        settings: settings.to_vec(),
     }
 }
 
@@ -515,6 +589,7 @@ fn html_summary(
     t: &EventTables,
     ex: &commands::extract::Summary,
     stages: Vec<(String, StageStatus)>,
+    settings: Vec<String>,
 ) -> html::RunSummary {
     let mut events = Vec::new();
     for kind in [EventKind::CarFollowing, EventKind::CutIn] {
@@ -532,6 +607,7 @@ fn html_summary(
         events,
         onsets: t.onsets.len(),
         stages,
+        settings,
     }
 }
 

@@ -7,10 +7,11 @@
 //! Controller settings come from the `[simulate]` table of `--config` (defaults: the paper's values and the
 //! design of docs/controller.md). The folder is published whole ([`crate::output_set::OutputSet`]).
 
+use crate::atomic::write_file as write_atomic;
 use crate::cli::Ctx;
 use crate::error::{Outcome, UsageError};
+use crate::progress::tell;
 use crate::report::sim_plots::write_scenario_figures;
-use crate::report::write_atomic;
 use anyhow::Context;
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -29,8 +30,13 @@ pub struct Args {
     #[arg(long)]
     pub calibration: Option<PathBuf>,
     /// Output folder.
+    /// Replaced as a whole only when it holds an earlier output of this command (its `.ndrisk-set` marker
+    /// says so); an existing non-empty folder that does not is refused unless --replace.
     #[arg(long)]
     pub out: PathBuf,
+    /// Replace --out even when it is not an earlier output of this command: everything in it is deleted.
+    #[arg(long)]
+    pub replace: bool,
 }
 
 /// Columns of `trace.csv`, in order.
@@ -185,7 +191,12 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
             UsageError(format!("--scenario {} is not one of {}|all", args.scenario, SCENARIO_NAMES.join("|"))).into()
         );
     };
-    let set = super::begin_out(&args.out, &args.calibration.as_deref().into_iter().collect::<Vec<_>>())?;
+    let set = super::begin_out(
+        &args.out,
+        &args.calibration.as_deref().into_iter().collect::<Vec<_>>(),
+        "simulate",
+        args.replace,
+    )?;
     let (cal, cal_name) = match &args.calibration {
         Some(p) => {
             super::settle_calibration(p)?;
@@ -197,14 +208,15 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         None => (Calibration::paper(), "paper".to_string()),
     };
     let summary = simulate(&names, &cal, &cal_name, &ctx.config.simulate, set.staging())?;
-    set.publish().with_context(|| format!("cannot publish the simulation as {}", args.out.display()))?;
+    let what = format!("{} scenario(s) with calibration {cal_name}", summary.scenarios.len());
+    set.publish(&what).with_context(|| format!("cannot publish the simulation as {}", args.out.display()))?;
     if ctx.verbose > 0 {
         for r in &summary.scenarios {
             let gap = match r.scripted.other_passed_t {
                 Some(t) => format!("rear car passed at t = {t:.2} s"),
                 None => format!("min gap {:.2} m", r.scripted.min_gap),
             };
-            eprintln!(
+            tell!(
                 "{}: final dy {:.4} m, max |delta| {:.4} rad, {gap}, peak decel {:.2} m/s²",
                 r.scenario,
                 r.scripted.final_dy,
@@ -213,7 +225,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
             );
         }
         if let Some(s) = &summary.cut_in_braking {
-            eprintln!("{s}");
+            tell!("{s}");
         }
     }
     Ok(Outcome::Success)

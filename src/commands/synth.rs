@@ -8,10 +8,11 @@
 
 use crate::cli::Ctx;
 use crate::error::{Outcome, UsageError};
+use crate::progress::tell;
 use crate::synth::{self, Profile, TripTruth};
 use anyhow::Context;
 use rayon::prelude::*;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// Output formats.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -28,8 +29,13 @@ pub enum Format {
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Output folder.
+    /// Replaced as a whole only when it holds an earlier output of this command (its `.ndrisk-set` marker
+    /// says so); an existing non-empty folder that does not is refused unless --replace.
     #[arg(long)]
     pub out: PathBuf,
+    /// Replace --out even when it is not an earlier output of this command: everything in it is deleted.
+    #[arg(long)]
+    pub replace: bool,
     /// Number of trips.
     #[arg(long, default_value_t = 10)]
     pub trips: usize,
@@ -52,11 +58,6 @@ pub struct Args {
 /// Largest `--scale`.
 pub const MAX_SCALE: u64 = 1000;
 
-/// Write `text` to `path` atomically.
-fn write_atomic(path: &Path, text: &str) -> anyhow::Result<()> {
-    super::write_atomic(path, text.as_bytes())
-}
-
 /// Run the command.
 pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     if args.trips == 0 {
@@ -72,7 +73,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     scaled.paper_mix = scaled.paper_mix.scaled(args.scale as usize);
     let s = &scaled;
     // Written into a staging folder and published as one set (docs/reliability.md, "Output sets").
-    let set = super::begin_out(&args.out, &[])?;
+    let set = super::begin_out(&args.out, &[], "synth", args.replace)?;
     let out = set.staging().to_path_buf();
     let csv_dir = out.join("csv");
     let mcap_dir = out.join("mcap");
@@ -116,10 +117,10 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let rows: Vec<_> = events.iter().map(|e| e.row.clone()).collect();
     let onsets: Vec<_> = truths.iter().flat_map(|t| t.onsets.iter().cloned()).collect();
     let non: Vec<_> = truths.iter().flat_map(|t| t.nonevents.iter().cloned()).collect();
-    write_atomic(&out.join("truth.csv"), &synth::truth::truth_csv(&rows))?;
-    write_atomic(&out.join("truth_events.csv"), &synth::truth::truth_events_csv(&events))?;
-    write_atomic(&out.join("truth_onsets.csv"), &synth::truth::truth_onsets_csv(&onsets))?;
-    write_atomic(&out.join("truth_nonevents.csv"), &synth::truth::truth_nonevents_csv(&non))?;
+    super::write_atomic(&out.join("truth.csv"), synth::truth::truth_csv(&rows).as_bytes())?;
+    super::write_atomic(&out.join("truth_events.csv"), synth::truth::truth_events_csv(&events).as_bytes())?;
+    super::write_atomic(&out.join("truth_onsets.csv"), synth::truth::truth_onsets_csv(&onsets).as_bytes())?;
+    super::write_atomic(&out.join("truth_nonevents.csv"), synth::truth::truth_nonevents_csv(&non).as_bytes())?;
     let settings = toml::to_string(s).context("cannot serialise the synth settings")?;
     let header = format!(
         "# ndrisk synth --trips {} --seed {} --profile {:?} --scale {} (format {:?}); settings used (paper_mix \
@@ -127,11 +128,13 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         args.trips, args.seed, args.profile, args.scale, args.format
     )
     .to_lowercase();
-    write_atomic(&out.join("synth_settings.toml"), &format!("{header}{settings}"))?;
-    set.publish().with_context(|| format!("cannot publish the synthetic logs as {}", args.out.display()))?;
+    super::write_atomic(&out.join("synth_settings.toml"), format!("{header}{settings}").as_bytes())?;
+    let what =
+        format!("{} synthetic trips (seed {}, profile {:?})", args.trips, args.seed, args.profile).to_lowercase();
+    set.publish(&what).with_context(|| format!("cannot publish the synthetic logs as {}", args.out.display()))?;
     if ctx.verbose > 0 {
         let n = |l: crate::events::Label| rows.iter().filter(|r| r.label == l).count();
-        eprintln!(
+        tell!(
             "synth: {} trips, {} events ({} dangerous, {} normal, {} ambiguous) in {}",
             args.trips,
             rows.len(),

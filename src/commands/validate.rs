@@ -6,6 +6,7 @@
 use crate::cli::Ctx;
 use crate::error::Outcome;
 use crate::ingest::{Problem, validate::check_source_noted};
+use crate::progress::say;
 use rayon::prelude::*;
 use std::path::PathBuf;
 
@@ -18,6 +19,9 @@ pub struct Args {
     /// preset `preset:autoware` / `preset:osi` (docs/mcap.md).
     #[arg(long)]
     pub mapping: Option<PathBuf>,
+    /// Write every problem to FILE as CSV (`file,channel,row,message`; rows are data rows from 1).
+    #[arg(long, value_name = "FILE")]
+    pub warnings: Option<PathBuf>,
 }
 
 /// Run the command.
@@ -44,7 +48,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
             let lines: Vec<String> = ps.iter().map(Problem::to_string).collect();
             anyhow::bail!("--strict: trip {name} has {} problem(s):\n  {}", ps.len(), lines.join("\n  "));
         }
-        println!("validated {} trip(s): all clean", sources.len());
+        say!("validated {} trip(s): all clean", sources.len());
         return Ok(Outcome::Success);
     }
     let (results, notes): (Vec<Vec<Problem>>, Vec<Option<String>>) = sources.par_iter().map(check).unzip();
@@ -54,29 +58,21 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     for ((src, ps), note) in sources.iter().zip(&results).zip(&notes) {
         let status = if ps.is_empty() { "ok".to_string() } else { format!("{} problem(s)", ps.len()) };
         match note {
-            Some(n) => println!("{}: {status}; {n}", src.display_name()),
-            None => println!("{}: {status}", src.display_name()),
+            Some(n) => say!("{}: {status}; {n}", src.display_name()),
+            None => say!("{}: {status}", src.display_name()),
         }
         for p in ps {
-            println!("  {p}");
+            say!("  {p}");
         }
     }
-    println!(
+    say!(
         "validated {} trip(s): {} clean, {bad} with problems ({n_problems} problem(s))",
         sources.len(),
         sources.len() - bad
     );
-    // Problems are listed above (stdout); the warnings name the trips that have them (stderr, exit 3).
-    for line in &skipped {
-        println!("not searched: {line}");
-    }
+    // Problems are listed above (stdout); the warnings are every problem, grouped by kind on stderr and listed in
+    // full in `--warnings FILE` (exit 3).
     let mut warnings = skipped;
-    warnings.extend(
-        sources
-            .iter()
-            .zip(&results)
-            .filter(|(_, ps)| !ps.is_empty())
-            .map(|(s, ps)| format!("{}: {} problem(s), first: {}", s.display_name(), ps.len(), ps[0])),
-    );
+    warnings.extend(results.iter().flatten().map(Problem::to_string));
     Ok(Outcome::from_warnings(warnings))
 }

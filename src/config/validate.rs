@@ -170,6 +170,7 @@ pub fn validate(cfg: &PipelineConfig, file: &str) -> Result<(), ConfigInvalid> {
     replay(cfg, &mut c);
     simulate(cfg, &mut c);
     synth::synth(cfg, &mut c);
+    c.frac("outcome.max_skipped_share", cfg.outcome.max_skipped_share);
     let mut seen = std::collections::BTreeSet::new();
     let mut errors = Vec::new();
     for (i, e) in c.errors.into_iter().enumerate() {

@@ -91,7 +91,7 @@ pub fn encode_trip(series: &mut [EventSeries]) -> pq::PqResult<Option<Vec<u8>>> 
 /// Streams row groups into `dir/series.parquet` (see the module docs); nothing is left behind on error.
 pub struct SeriesWriter {
     path: PathBuf,
-    tmp: tempfile::NamedTempFile,
+    tmp: crate::atomic::AtomicFile,
     writer: SerializedFileWriter<std::io::BufWriter<std::fs::File>>,
     trips: Vec<String>,
     pending: Vec<EventSeries>,
@@ -108,8 +108,8 @@ impl SeriesWriter {
     pub fn create(dir: &Path) -> Result<Self, TablesError> {
         std::fs::create_dir_all(dir).map_err(io(dir))?;
         let path = dir.join(SERIES_PARQUET);
-        let tmp = crate::atomic::temp_file_in(dir).map_err(io(&path))?;
-        let file = tmp.as_file().try_clone().map_err(io(&path))?;
+        let mut tmp = crate::atomic::AtomicFile::create(&path).map_err(io(&path))?;
+        let file = tmp.file().try_clone().map_err(io(&path))?;
         let props = pq::properties().map_err(|e| fmt_err(&path, e))?;
         let schema = series_schema().map_err(|e| fmt_err(&path, e))?;
         let writer = SerializedFileWriter::new(std::io::BufWriter::with_capacity(1 << 20, file), schema, props)
@@ -178,8 +178,7 @@ impl SeriesWriter {
         buf.flush().map_err(io(&self.path))?;
         drop(buf);
         let path = self.path;
-        self.tmp.persist(&path).map_err(|e| TablesError::Io { path: path.clone(), source: e.error })?;
-        Ok(())
+        self.tmp.commit().map_err(io(&path))
     }
 }
 

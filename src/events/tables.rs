@@ -51,18 +51,17 @@ pub(crate) fn fmt_err(path: &Path, message: impl std::fmt::Display) -> TablesErr
     TablesError::Format { path: path.to_path_buf(), message: message.to_string() }
 }
 
-/// Write `bytes` (produced by `fill`) to `dir/name` atomically.
+/// Write `bytes` (produced by `fill`) to `dir/name` atomically ([`crate::atomic::AtomicFile`]).
 fn write_atomic(
     dir: &Path,
     name: &str,
     fill: impl FnOnce(&mut std::fs::File) -> Result<(), String>,
 ) -> Result<(), TablesError> {
     let path = dir.join(name);
-    let mut tmp = crate::atomic::temp_file_in(dir).map_err(io(&path))?;
-    fill(tmp.as_file_mut()).map_err(|m| fmt_err(&path, m))?;
-    tmp.as_file_mut().flush().map_err(io(&path))?;
-    tmp.persist(&path).map_err(|e| TablesError::Io { path: path.clone(), source: e.error })?;
-    Ok(())
+    let mut f = crate::atomic::AtomicFile::create(&path).map_err(io(&path))?;
+    fill(f.file()).map_err(|m| fmt_err(&path, m))?;
+    f.file().flush().map_err(io(&path))?;
+    f.commit().map_err(io(&path))
 }
 
 /// The columns of `events.parquet`.

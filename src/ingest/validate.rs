@@ -36,8 +36,18 @@ pub struct ValidateSettings {
     pub max_abs_yaw_rate: f64,
     /// |steer| above this (rad, front-wheel angle) means degrees or a steering-wheel angle.
     pub max_abs_steer: f64,
-    /// A target gap `dx` must be greater than this (m).
+    /// A target whose gap `dx` is at most this (m) and more than −(ego length + target length), laterally
+    /// overlapping the ego, overlaps the ego (a collision or a sensor fault) and is reported. Targets further
+    /// behind (dx ≤ −(lengths)) are ordinary targets: the canonical format allows them (docs/data-format.md).
     pub min_gap_m: f64,
+    /// Ego length for the overlap check (m).
+    pub ego_length_m: f64,
+    /// Ego width for the overlap check (m).
+    pub ego_width_m: f64,
+    /// Target length when the targets have no `length` column, or it is not a positive number (m).
+    pub target_length_m: f64,
+    /// Target width when the targets have no `width` column, or it is not a positive number (m).
+    pub target_width_m: f64,
 }
 
 impl Default for ValidateSettings {
@@ -54,6 +64,38 @@ impl Default for ValidateSettings {
             max_abs_yaw_rate: 2.0,
             max_abs_steer: 1.0,
             min_gap_m: 0.0,
+            ego_length_m: 4.5,
+            ego_width_m: 1.8,
+            target_length_m: 4.5,
+            target_width_m: 1.8,
+        }
+    }
+}
+
+/// Reports every target row that overlaps the ego physically: `−(L_ego + L_target) < dx ≤ min_gap_m` and
+/// `|dy| < (W_ego + W_target) / 2` (in the ego's lane, on top of it: a collision or a sensor fault). Targets
+/// behind the ego are ordinary targets and not reported.
+fn check_overlap(out: &mut Vec<Problem>, f: &str, tg: &super::trip::TargetChannel, s: &ValidateSettings) {
+    let size = |col: &Option<Vec<f64>>, i: usize, default: f64| {
+        col.as_ref().and_then(|c| c.get(i)).copied().filter(|v| v.is_finite() && *v > 0.0).unwrap_or(default)
+    };
+    let what = format!("target overlapping the ego (-(ego + target length) < dx <= {} m)", Num(s.min_gap_m));
+    let mut r = Rows::new(out, f, Channel::Targets, what, s.max_listed_rows);
+    for (i, &dx) in tg.dx.iter().enumerate() {
+        let (len, width) = (size(&tg.length, i, s.target_length_m), size(&tg.width, i, s.target_width_m));
+        let dy = tg.dy.get(i).copied().unwrap_or(0.0);
+        let behind = -(s.ego_length_m + len);
+        if dx <= s.min_gap_m && dx > behind && dy.abs() < (s.ego_width_m + width) / 2.0 {
+            r.add(i, || {
+                format!(
+                    "target id {} overlaps the ego: gap dx = {:.2} m, dy = {:.2} m (a collision or a sensor fault; \
+                     a target behind has dx <= {:.2} m)",
+                    tg.id.get(i).unwrap_or(&-1),
+                    dx,
+                    dy,
+                    behind
+                )
+            });
         }
     }
 }
@@ -158,21 +200,7 @@ pub fn validate_trip_with(trip: &Trip, origin: &str, s: &ValidateSettings) -> Ve
     }
     check_time(&mut out, f, Channel::Targets, &tg.t, false, s);
     check_finite(&mut out, f, Channel::Targets, &tcols, s);
-    {
-        let mut r = Rows::new(&mut out, f, Channel::Targets, format!("gap dx <= {} m", s.min_gap_m), s.max_listed_rows);
-        for (i, &dx) in tg.dx.iter().enumerate() {
-            if dx <= s.min_gap_m {
-                r.add(i, || {
-                    format!(
-                        "gap dx = {} m is <= {} m (target id {})",
-                        Num(dx),
-                        Num(s.min_gap_m),
-                        tg.id.get(i).unwrap_or(&-1)
-                    )
-                });
-            }
-        }
-    }
+    check_overlap(&mut out, f, tg, s);
     if tg_ok {
         let mut r = Rows::new(&mut out, f, Channel::Targets, "duplicate target id in one frame", s.max_listed_rows);
         let mut start = 0;
@@ -420,12 +448,27 @@ mod tests {
     #[test]
     fn gap_and_lane_problems() {
         let mut t = clean();
-        t.targets.dx[2] = 0.0;
+        t.targets.dx[2] = -1.5;
+        t.targets.dy[2] = 0.3;
+        // Behind the ego (beyond the two lengths) or beside it: ordinary targets.
+        t.targets.dx[4] = -9.5;
+        t.targets.dy[4] = 0.0;
+        t.targets.dx[5] = -2.0;
+        t.targets.dy[5] = 3.5;
         if let Some(l) = &mut t.lanes {
             l.left[3] = -2.0;
         }
         let s: Vec<String> = validate_trip(&t, "x").iter().map(|p| p.to_string()).collect();
-        assert!(s.iter().any(|p| p.starts_with("x: targets row 3:") && p.contains("gap")), "{s:?}");
+        let overlap: Vec<&String> = s.iter().filter(|p| p.contains("overlaps the ego")).collect();
+        assert_eq!(overlap.len(), 1, "{s:?}");
+        assert!(overlap[0].starts_with("x: targets row 3: target id "), "{s:?}");
+        assert!(
+            overlap[0].ends_with(
+                "overlaps the ego: gap dx = -1.50 m, dy = 0.30 m (a collision or a sensor fault; a target behind has \
+                 dx <= -9.00 m)"
+            ),
+            "{s:?}"
+        );
         assert!(s.iter().any(|p| p.starts_with("x: lanes row 4:")), "{s:?}");
     }
 
@@ -455,6 +498,7 @@ mod tests {
     fn long_runs_are_summarised() {
         let mut t = clean();
         t.targets.dx.iter_mut().for_each(|x| *x = -1.0);
+        t.targets.dy.iter_mut().for_each(|y| *y = 0.2);
         let s = ValidateSettings { max_listed_rows: 3, ..Default::default() };
         let ps = validate_trip_with(&t, "x", &s);
         assert_eq!(ps.iter().filter(|p| p.row.is_some()).count(), 3);

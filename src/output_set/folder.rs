@@ -15,14 +15,66 @@
 //! complete old set comes back. What it cleaned up is returned as notes.
 
 use super::lock::{Lock, lock_path};
-use super::{OutputSetError, io, split, sync_dir};
+use super::{MARKER, Marker, OutputSetError, io, split, sync_dir};
 use std::path::{Path, PathBuf};
+
+/// What `--out` held when the writer took its lock (after a killed writer's old set was restored).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Prior {
+    /// Nothing, or an empty folder.
+    Empty,
+    /// A set written by the same command.
+    Own(Marker),
+    /// Anything else: a file, a set of another command, or a non-empty folder without a marker; the text says
+    /// which (`is not empty and not an ndrisk output set (2 entries: notes.txt, thesis.tex)`).
+    Other(String),
+}
+
+/// What is at `out` ([`Prior`]) for a writer of sets of `command`.
+fn prior(out: &Path, command: &str) -> Result<Prior, OutputSetError> {
+    let meta = match std::fs::symlink_metadata(out) {
+        Ok(m) => m,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Prior::Empty),
+        Err(e) => return Err(io("cannot read", out)(e)),
+    };
+    if !meta.is_dir() {
+        return Ok(Prior::Other("is not a folder".into()));
+    }
+    if let Some(m) = Marker::read(out) {
+        return Ok(if m.command == command {
+            Prior::Own(m)
+        } else {
+            Prior::Other(format!("holds the output of `ndrisk {}` ({})", m.command, m.what))
+        });
+    }
+    let mut names: Vec<String> = std::fs::read_dir(out)
+        .map_err(io("cannot list", out))?
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    if names.is_empty() {
+        return Ok(Prior::Empty);
+    }
+    names.sort();
+    let n = names.len();
+    let shown: Vec<&str> = names.iter().take(3).map(String::as_str).collect();
+    let more = if n > 3 { ", …" } else { "" };
+    Ok(Prior::Other(format!(
+        "is not empty and not an ndrisk output set ({n} entr{}: {}{more})",
+        if n == 1 { "y" } else { "ies" },
+        shown.join(", ")
+    )))
+}
 
 /// A staged output set of one `--out` folder; dropping it without [`OutputSet::publish`] removes the staging
 /// folder and releases the lock (the old set stays).
 #[derive(Debug)]
 pub struct OutputSet {
     out: PathBuf,
+    /// The command writing the set (its marker's `command`).
+    command: String,
+    /// What `out` held when the lock was taken.
+    prior: Prior,
     staging: PathBuf,
     old: PathBuf,
     published: bool,
@@ -31,22 +83,26 @@ pub struct OutputSet {
 }
 
 impl OutputSet {
-    /// Take the lock for `out`, clean up what killed writers left, and create an empty staging folder.
-    /// Returns the set and notes on what was cleaned up.
-    pub fn begin(out: &Path) -> Result<(Self, Vec<String>), OutputSetError> {
+    /// Take the lock for `out` as the writer of a set of `command`, clean up what killed writers left, and
+    /// create an empty staging folder. Returns the set and notes on what was cleaned up; [`OutputSet::prior`]
+    /// says what `out` holds, for the caller to decide whether it may be replaced.
+    pub fn begin(out: &Path, command: &str) -> Result<(Self, Vec<String>), OutputSetError> {
         let (parent, name) = split(out)?;
         std::fs::create_dir_all(&parent).map_err(io("cannot create", &parent))?;
         let pid = std::process::id();
         let mut notes = Vec::new();
         let lock = Lock::take(lock_path(&parent, &name), out, &mut notes)?;
-        let set = Self {
+        let mut set = Self {
             out: out.to_path_buf(),
+            command: command.to_string(),
+            prior: Prior::Empty,
             staging: parent.join(format!(".{name}.staging-{pid}")),
             old: parent.join(format!(".{name}.old-{pid}")),
             published: false,
             _lock: lock,
         };
         set.recover(&parent, &name, &mut notes)?;
+        set.prior = prior(out, command)?;
         std::fs::create_dir(&set.staging).map_err(io("cannot create", &set.staging))?;
         Ok((set, notes))
     }
@@ -56,8 +112,22 @@ impl OutputSet {
         &self.staging
     }
 
-    /// Publish the staged set as `out` (old set renamed aside, staging renamed in, old set removed).
-    pub fn publish(mut self) -> Result<(), OutputSetError> {
+    /// What `out` held when the lock was taken.
+    pub fn prior(&self) -> &Prior {
+        &self.prior
+    }
+
+    /// The published folder.
+    pub fn out(&self) -> &Path {
+        &self.out
+    }
+
+    /// Publish the staged set as `out` with its marker saying `what` it holds (old set renamed aside, staging
+    /// renamed in, old set removed).
+    pub fn publish(mut self, what: &str) -> Result<(), OutputSetError> {
+        let marker = Marker { command: self.command.clone(), what: what.to_string() };
+        let mp = self.staging.join(MARKER);
+        crate::atomic::write_staged(&mp, marker.to_text().as_bytes()).map_err(io("cannot write", &mp))?;
         if self.out.exists() {
             std::fs::rename(&self.out, &self.old).map_err(io("cannot move the old set aside", &self.out))?;
         }
@@ -119,22 +189,22 @@ mod tests {
     fn publish_replaces_the_whole_folder_and_failure_keeps_the_old_one() {
         let d = tempfile::tempdir().unwrap();
         let out = d.path().join("events");
-        let (set, notes) = OutputSet::begin(&out).unwrap();
+        let (set, notes) = OutputSet::begin(&out, "extract").unwrap();
         assert!(notes.is_empty());
         std::fs::write(set.staging().join("a.csv"), "old").unwrap();
-        set.publish().unwrap();
+        set.publish("x").unwrap();
         assert_eq!(std::fs::read_to_string(out.join("a.csv")).unwrap(), "old");
         // A failed second run (dropped before publishing) leaves the old set and no staging folder.
-        let (set, _) = OutputSet::begin(&out).unwrap();
+        let (set, _) = OutputSet::begin(&out, "extract").unwrap();
         std::fs::write(set.staging().join("b.csv"), "new").unwrap();
         drop(set);
         assert!(out.join("a.csv").exists() && !out.join("b.csv").exists());
         let left: Vec<_> = std::fs::read_dir(d.path()).unwrap().flatten().map(|e| e.file_name()).collect();
         assert_eq!(left.len(), 1, "{left:?}");
         // A third run publishes a set without the old file.
-        let (set, _) = OutputSet::begin(&out).unwrap();
+        let (set, _) = OutputSet::begin(&out, "extract").unwrap();
         std::fs::write(set.staging().join("b.csv"), "new").unwrap();
-        set.publish().unwrap();
+        set.publish("x").unwrap();
         assert!(!out.join("a.csv").exists() && out.join("b.csv").exists());
     }
 
@@ -144,7 +214,7 @@ mod tests {
         let out = d.path().join("events");
         // pid 1 runs (init): a live writer.
         std::fs::write(d.path().join(".events.lock"), "1\n").unwrap();
-        let e = OutputSet::begin(&out).unwrap_err();
+        let e = OutputSet::begin(&out, "extract").unwrap_err();
         assert!(e.to_string().contains("pid 1") && e.to_string().contains(".events.lock"), "{e}");
         // A dead writer (pid beyond pid_max) killed between the renames: lock, staging and old set left, no out.
         std::fs::write(d.path().join(".events.lock"), "4194305\n").unwrap();
@@ -152,7 +222,7 @@ mod tests {
         let old = d.path().join(".events.old-4194305");
         std::fs::create_dir(&old).unwrap();
         std::fs::write(old.join("a.csv"), "old").unwrap();
-        let (set, notes) = OutputSet::begin(&out).unwrap();
+        let (set, notes) = OutputSet::begin(&out, "extract").unwrap();
         assert_eq!(notes.len(), 3, "{notes:?}");
         assert_eq!(std::fs::read_to_string(out.join("a.csv")).unwrap(), "old", "the old set is restored");
         drop(set);

@@ -15,7 +15,7 @@ mod folder;
 mod lock;
 
 pub use files::{FileSet, settle};
-pub use folder::OutputSet;
+pub use folder::{OutputSet, Prior};
 
 use std::path::{Path, PathBuf};
 
@@ -42,6 +42,17 @@ pub enum OutputSetError {
         out: String,
         /// The input inside it.
         input: String,
+    },
+    /// The output folder holds files that no ndrisk command of this kind wrote.
+    #[error(
+        "--out {out} {found}; it is not replaced (that would delete them): choose another --out, or pass \
+         --replace to replace it as a whole"
+    )]
+    NotOurs {
+        /// The output folder.
+        out: String,
+        /// What is there, e.g. `is not empty and not an ndrisk output set (3 entries: a, b, c)`.
+        found: String,
     },
     /// A commit journal cannot be read.
     #[error("commit journal {path} is damaged ({why}); the files it lists are left as they are, remove it by hand")]
@@ -80,6 +91,39 @@ fn split(out: &Path) -> Result<(PathBuf, String), OutputSetError> {
         _ => PathBuf::from("."),
     };
     Ok((parent, name))
+}
+
+/// The marker file inside every published output folder: it names the command that wrote the set, so a later
+/// run replaces only a set of its own kind ([`Marker`]).
+pub const MARKER: &str = ".ndrisk-set";
+
+/// What [`MARKER`] holds: the command that wrote the set and a one-line description of it (printed when it is
+/// replaced: `replacing DIR: 87 trips from …`).
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Marker {
+    /// The command, e.g. `extract`.
+    pub command: String,
+    /// What the set holds.
+    pub what: String,
+}
+
+impl Marker {
+    /// The marker of `dir`, when it has a readable one.
+    pub fn read(dir: &Path) -> Option<Marker> {
+        let text = std::fs::read_to_string(dir.join(MARKER)).ok()?;
+        toml::from_str(&text).ok()
+    }
+
+    /// The file's text: a comment saying what it is, then the two keys.
+    pub fn to_text(&self) -> String {
+        let body = toml::to_string(self).unwrap_or_default();
+        format!(
+            "# ndrisk output set: replaced only by `ndrisk {}` (or with --replace); docs/reliability.md \
+             \"Output sets\"\n{body}",
+            self.command
+        )
+    }
 }
 
 /// Syncs a folder so the renames in it survive a crash of the machine (best effort: not every platform can open

@@ -93,6 +93,8 @@ pub struct RunSummary {
     pub onsets: usize,
     /// Each stage: (name, status).
     pub stages: Vec<(String, StageStatus)>,
+    /// Settings that differ from the defaults, `table.key = value` (shown in the header; empty: all defaults).
+    pub settings: Vec<String>,
 }
 
 /// A threshold with its bootstrap confidence interval.
@@ -568,12 +570,18 @@ pub fn render(r: &Report) -> String {
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>{}</title>\n<style>{CSS}</style>\n</head>\n<body>\n",
         esc(&r.title)
     );
+    let settings = if r.summary.settings.is_empty() {
+        "settings: all defaults".to_string()
+    } else {
+        format!("settings that differ from the defaults: {}", r.summary.settings.join("; "))
+    };
     let _ = writeln!(
         out,
-        "<header><h1>{}</h1><p>{} · {}</p></header>",
+        "<header><h1>{}</h1><p>{} · {}</p><p class=\"settings\">{}</p></header>",
         esc(&r.title),
         esc(&r.summary.tool),
-        esc(&r.summary.input)
+        esc(&r.summary.input),
+        esc(&settings)
     );
     let mut nav = vec![("summary", "Summary")];
     if r.calibration.is_some() {
@@ -654,6 +662,7 @@ mod tests {
                     ("simulate".into(), StageStatus::Skipped("not available in this build".into())),
                     ("replay".into(), StageStatus::Failed("<boom> & co".into())),
                 ],
+                settings: vec!["events.dangerous_decel_g = 0.18".into()],
             },
             calibration: Some(CalibrationSection {
                 fits: Some(Fits { ittc: fit(75, -0.0717, -3.85, 0.00025), tm: fit(75, -0.01, -1.193, 0.237) }),

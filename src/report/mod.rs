@@ -13,10 +13,3 @@ pub mod plots;
 pub mod replay_plots;
 pub mod series_plot;
 pub mod sim_plots;
-
-use std::path::Path;
-
-/// Writes `bytes` to `path` atomically ([`crate::atomic::write_file`]).
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    crate::atomic::write_file(path, bytes)
-}

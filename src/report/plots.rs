@@ -12,7 +12,7 @@
 //! *stem* (`DIR/fig06_ittc`): it writes `stem.svg` and `stem.png` atomically and returns the SVG text, so the
 //! HTML report can inline it. Non-finite values are skipped, empty inputs give an empty, labelled chart.
 
-use super::write_atomic;
+use crate::atomic::write_file as write_atomic;
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
 use plotters::element::{Drawable, PointCollection};
@@ -93,15 +93,14 @@ pub fn render<F: Figure>(fig: &F, stem: &Path, size: (u32, u32)) -> Result<Figur
     };
     write_atomic(&svg_path, svg.as_bytes()).map_err(io(&svg_path))?;
     // The bitmap backend picks the encoder from the extension: the temporary file must end in `.png`.
-    let dir = crate::atomic::parent_dir(&png_path);
-    let tmp = crate::atomic::temp_file_with_suffix_in(dir, ".png").map_err(io(&png_path))?;
+    let tmp = crate::atomic::AtomicFile::with_suffix(&png_path, ".png").map_err(io(&png_path))?;
     {
-        let root = BitMapBackend::new(tmp.path(), size).into_drawing_area();
+        let root = BitMapBackend::new(tmp.temp_path(), size).into_drawing_area();
         root.fill(&WHITE).map_err(|e| draw_err(e.into()))?;
         fig.draw(&root).map_err(draw_err)?;
         root.present().map_err(|e| draw_err(e.into()))?;
     }
-    tmp.persist(&png_path).map_err(|e| io(&png_path)(e.error))?;
+    tmp.commit().map_err(io(&png_path))?;
     Ok(FigureFiles { svg_path, png_path, svg })
 }
 

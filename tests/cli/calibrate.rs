@@ -7,7 +7,7 @@
 
 #![allow(clippy::unwrap_used)]
 
-use crate::{ndrisk_reproducible as ndrisk, ok, s};
+use crate::{exit, ndrisk_reproducible as ndrisk, s};
 use ndrisk::events::{Event, EventKind, EventSeries, EventTables, Label, Onset, write_tables};
 use ndrisk::synth::{Profile, SynthSettings};
 use rayon::prelude::*;
@@ -46,9 +46,9 @@ fn recovers_generator_percentiles_on_paper_profile() {
         .flatten()
         .collect();
     let ev = dir.path().join("events");
-    ok(&ndrisk(&["extract", &s(&logs), "--out", &s(&ev)]), "extract");
+    exit(&ndrisk(&["extract", &s(&logs), "--out", &s(&ev)]), 0, "extract");
     let cal = dir.path().join("cal.toml");
-    ok(&ndrisk(&["calibrate", &s(&ev), "--out", &s(&cal)]), "calibrate");
+    exit(&ndrisk(&["calibrate", &s(&ev), "--out", &s(&cal)]), 0, "calibrate");
 
     let toml = std::fs::read_to_string(&cal).unwrap();
     let c = takeover::Calibration::from_toml_str(&toml, "cal.toml").unwrap();
@@ -93,7 +93,7 @@ fn recovers_generator_percentiles_on_paper_profile() {
 
     // ROC on the same events with that calibration: files exist, rates in range, the algorithm detects most.
     let roc = dir.path().join("roc");
-    ok(&ndrisk(&["roc", &s(&ev), "--calibration", &s(&cal), "--out", &s(&roc)]), "roc");
+    exit(&ndrisk(&["roc", &s(&ev), "--calibration", &s(&cal), "--out", &s(&roc)]), 0, "roc");
     let csv = std::fs::read_to_string(roc.join("roc.csv")).unwrap();
     assert!(csv.starts_with("detector,threshold,tpr,fpr\n"));
     let sum: serde_json::Value =
@@ -220,7 +220,7 @@ fn degenerate_input_is_a_clear_error() {
     fails_with(&["roc", &s(&no_normal), "--out", &s(&dir.path().join("roc"))], "normal car-following events");
     // The same tables calibrate fine, and the TOML has no NaN.
     let good = ndrisk(&["calibrate", &s(&no_normal), "--out", &s(&cal)]);
-    ok(&good, "calibrate");
+    exit(&good, 0, "calibrate");
     let text = std::fs::read_to_string(&cal).unwrap();
     // TOML spells non-finite floats `nan`, `+nan`, `-nan`, `inf`, `+inf`, `-inf`; no value may be one of them
     // (a substring test would trip over the word "provenance").

@@ -5,7 +5,7 @@
 //! `fixtures/synth/csv/trip_0001`). Stamps are EPOCH + t (the scripts' EPOCH), speeds are float32 (km/h in the
 //! bag), so onsets agree to ±0.05 s after subtracting EPOCH and values to float32 precision.
 
-use crate::{ndrisk, ok, repo, s};
+use crate::{exit, ndrisk, repo, s};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -91,8 +91,8 @@ fn same_events_as_csv(file: &Path, mapping: &str, csv_root: &Path, ids: Ids) {
     assert_eq!(v.status.code(), Some(0), "{}", String::from_utf8_lossy(&v.stdout));
     let tmp = tempfile::tempdir().unwrap();
     let (m, c) = (tmp.path().join("mcap"), tmp.path().join("csv"));
-    ok(&ndrisk(&["extract", &bag, "--mapping", mapping, "--out", &s(&m)]), "extract mcap");
-    ok(&ndrisk(&["extract", &s(csv_root), "--out", &s(&c)]), "extract csv");
+    exit(&ndrisk(&["extract", &bag, "--mapping", mapping, "--out", &s(&m)]), 0, "extract mcap");
+    exit(&ndrisk(&["extract", &s(csv_root), "--out", &s(&c)]), 0, "extract csv");
     let (em, ec) = (read_csv(&m.join("events.csv")), read_csv(&c.join("events.csv")));
     assert!(!ec.is_empty());
     assert_eq!(em.len(), ec.len());

@@ -155,10 +155,17 @@ fn config_that_is_not_a_regular_file_does_not_hang() {
 
 // ------------------------------------------------------------------ input discovery (Deliver 3)
 
-/// `extract logs` into `dir/out`, returning the run and the output folder.
+/// `extract logs` into `dir/out`, returning the run and the output folder. The tests plant more hostile trips
+/// than good ones to show that each is skipped alone, so (unless `extra` gives a config) the run allows any
+/// share of skipped trips (`[outcome] max_skipped_share = 1`; the default 0.5 is tested in output_sets.rs).
 fn extract(dir: &Path, logs: &Path, extra: &[&str]) -> (Run, PathBuf) {
     let out = dir.join("out");
     let mut a: Vec<String> = extra.iter().map(|x| x.to_string()).collect();
+    if !extra.contains(&"--config") {
+        let cfg = dir.join("isolation.toml");
+        std::fs::write(&cfg, "[outcome]\nmax_skipped_share = 1\n").unwrap();
+        a.extend(["--config".into(), s(&cfg)]);
+    }
     a.extend(["extract".into(), s(logs), "--out".into(), s(&out)]);
     let a: Vec<&str> = a.iter().map(String::as_str).collect();
     (run(&a), out)
@@ -297,7 +304,8 @@ fn messages_samples_targets_per_frame_and_line_length_limits_skip_only_that_trip
     let long = logs.join("long");
     std::fs::create_dir_all(&long).unwrap();
     std::fs::write(long.join("ego.csv"), format!("t,speed\n0,{}\n", "1".repeat(2 << 20))).unwrap();
-    let cfg = config(d.path(), "[ingest.limits]\nmax_messages_per_trip = 1000\n");
+    // Three of the four trips are skipped: allowed here (`[outcome] max_skipped_share = 1`, see [`extract`]).
+    let cfg = config(d.path(), "[ingest.limits]\nmax_messages_per_trip = 1000\n[outcome]\nmax_skipped_share = 1\n");
     let (r, out) = extract(d.path(), &logs, &["--config", &cfg]);
     r.expect(
         3,

@@ -4,7 +4,7 @@
 //! the full development samples (`NDRISK_REAL_DATA`, else `../shared/data/real` beside the repository) by the
 //! `#[ignore]`d `real_data_*` tests, which `.ci/run` runs and which fail when the data is missing.
 
-use crate::{ndrisk, repo};
+use crate::{ndrisk, repo, s};
 use ndrisk::import::comma2k19::TRACK_ID_STRIDE;
 use ndrisk::ingest::Trip;
 use std::collections::{BTreeMap, BTreeSet};
@@ -147,8 +147,8 @@ fn openacc_gaps_at_or_below_zero_and_empty_cells_are_reported_and_only_target_ro
     // The other pairs are untouched.
     assert_eq!(read(&out.join("bad_gaps/3-4")).targets.len(), 350);
     // --strict stops at the first warning.
-    let o =
-        ndrisk(&["--strict", "import", "openacc", &file.display().to_string(), "--out", &out.display().to_string()]);
+    let strict_out = out.with_extension("strict");
+    let o = ndrisk(&["--strict", "import", "openacc", &s(&file), "--out", &s(&strict_out)]);
     assert_eq!(o.status.code(), Some(1));
 }
 

@@ -27,7 +27,7 @@ fn import(dataset: &str, input: &Path, out: &Path, jobs: &str) -> (i32, String) 
 
 fn extract(logs: &Path, out: &Path) -> Vec<Event> {
     let o = ndrisk(&["extract", &s(logs), "--out", &s(out)]);
-    crate::ok(&o, "extract");
+    crate::exit(&o, 0, "extract");
     read_tables(out).unwrap_or_else(|e| panic!("{e}")).events
 }
 
@@ -40,7 +40,8 @@ fn tree(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
             let p = e.path();
             if p.is_dir() {
                 stack.push(p);
-            } else {
+            } else if d != root {
+                // The trips' files; the set's marker and warnings.csv sit at the root.
                 out.insert(p.strip_prefix(root).unwrap_or(&p).to_path_buf(), std::fs::read(&p).unwrap_or_default());
             }
         }
@@ -214,7 +215,7 @@ fn real_data_commonroad_windows_give_real_cut_ins_matching_the_reference() {
     let (code, err) = import("commonroad", files[0].parent().unwrap_or(Path::new(".")), &logs, "2");
     assert_eq!(code, 3, "{err}");
     let o = ndrisk(&["extract", &s(&logs), "--out", &s(&ev)]);
-    crate::ok(&o, "extract");
+    crate::exit(&o, 0, "extract");
     let tables = read_tables(&ev).unwrap_or_else(|e| panic!("{e}"));
 
     // 1. Lane-line crossings of the reference (near edge reaching an ego lane line from outside, 0 < gap ≤ 60 m;

@@ -2,6 +2,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests: a failed unwrap is a failed test
 
 mod calibrate;
+mod exit_codes;
 mod extract;
 mod foreign;
 mod hostile;
@@ -50,11 +51,13 @@ pub fn s(p: &std::path::Path) -> String {
     p.display().to_string()
 }
 
-/// Assert a command finished (exit 0, or 3 = finished with warnings), printing its stderr otherwise.
-pub fn ok(out: &std::process::Output, what: &str) {
-    assert!(
-        out.status.success() || out.status.code() == Some(3),
-        "{what} failed ({:?}):\n{}",
+/// Assert the exact exit code `code` of a command (0 success, 1 error, 2 usage, 3 finished with warnings; README
+/// "Exit codes"), printing its stderr otherwise.
+pub fn exit(out: &std::process::Output, code: i32, what: &str) {
+    assert_eq!(
+        out.status.code(),
+        Some(code),
+        "{what}: exit {:?}, expected {code}:\n{}",
         out.status.code(),
         String::from_utf8_lossy(&out.stderr)
     );

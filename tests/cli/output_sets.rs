@@ -4,7 +4,7 @@
 //! the complete old set beside it (folders), or a commit journal whose staged files complete the new set (file
 //! pairs) — and a second writer of the same output is refused. The kill loop is [`kill_test`].
 
-use crate::{ndrisk, ok, repo, s};
+use crate::{exit, ndrisk, repo, s};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -87,7 +87,7 @@ struct KillTest<'a> {
 fn finish(mut c: Command, what: &str) -> f64 {
     let t0 = Instant::now();
     let o = c.stdout(Stdio::null()).stderr(Stdio::piped()).output().unwrap();
-    ok(&o, what);
+    exit(&o, 0, what);
     t0.elapsed().as_secs_f64()
 }
 
@@ -186,7 +186,7 @@ fn events(dir: &Path, one_trip: bool) -> PathBuf {
     if one_trip {
         logs.push("trip_0000");
     }
-    ok(&ndrisk(&["extract", &s(&logs), "--out", &s(&ev)]), "extract");
+    exit(&ndrisk(&["extract", &s(&logs), "--out", &s(&ev)]), 0, "extract");
     ev
 }
 
@@ -258,7 +258,7 @@ fn roc_killed_at_20_points_leaves_the_old_or_the_new_pair() {
     // The ROC goes into the folder holding the calibration it uses, which must stay.
     let out = d.path().join("res");
     let cal = out.join("cal.toml");
-    ok(&ndrisk(&["calibrate", &s(&ev), "--out", &s(&cal)]), "calibrate");
+    exit(&ndrisk(&["calibrate", &s(&ev), "--out", &s(&cal)]), 0, "calibrate");
     let cfg = configs(d.path(), "[roc.bootstrap]\nreplicates = 5000\n", "[roc.bootstrap]\nreplicates = 5000\n");
     let cmd = |k: usize| {
         let mut c = bin(&cfg[k], &["roc", &s(&ev), "--out", &s(&out)]);
@@ -308,7 +308,7 @@ fn a_calibration_reader_rolls_a_killed_writers_commit_forward() {
     let d = tempfile::tempdir().unwrap();
     let ev = events(d.path(), false);
     let (toml, report) = (d.path().join("cal.toml"), d.path().join("cal.report.json"));
-    ok(&ndrisk(&["calibrate", &s(&ev), "--out", &s(&toml)]), "calibrate");
+    exit(&ndrisk(&["calibrate", &s(&ev), "--out", &s(&toml)]), 0, "calibrate");
     let new_toml = std::fs::read_to_string(&toml).unwrap();
     let dead = 4_194_305; // beyond pid_max: no such process
     let staged = d.path().join(format!(".cal.report.json.staging-{dead}"));
@@ -321,7 +321,7 @@ fn a_calibration_reader_rolls_a_killed_writers_commit_forward() {
     std::fs::write(d.path().join(".cal.toml.commit"), j.to_string()).unwrap();
     std::fs::write(d.path().join(".cal.toml.lock"), format!("{dead}\n")).unwrap();
     let o = ndrisk(&["roc", &s(&ev), "--calibration", &s(&toml), "--out", &s(&d.path().join("roc"))]);
-    ok(&o, "roc");
+    exit(&o, 0, "roc");
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("note: completed the publication of") && err.contains("cal.report.json"), "{err}");
     assert_eq!(std::fs::read_to_string(&report).unwrap(), "{\"new\": true}\n");
@@ -351,7 +351,7 @@ fn an_out_folder_holding_an_input_is_refused() {
     let d = tempfile::tempdir().unwrap();
     let ev = events(d.path(), false);
     let cal = d.path().join("res/cal.toml");
-    ok(&ndrisk(&["calibrate", &s(&ev), "--out", &s(&cal)]), "calibrate");
+    exit(&ndrisk(&["calibrate", &s(&ev), "--out", &s(&cal)]), 0, "calibrate");
     for args in [
         vec!["replay", &s(&ev), "--calibration", &s(&cal), "--out", &s(&d.path().join("res"))],
         vec!["replay", &s(&ev), "--calibration", &s(&cal), "--out", &s(d.path())],
@@ -409,4 +409,240 @@ fn synth_and_import_replace_their_out_folder_as_a_whole() {
     let o = ndrisk(&["import", "openacc", &s(&out), "--out", &s(d.path())]);
     assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(folder_state(&out).0 == two, "the input stays");
+}
+
+// ------------------------------------------------------------- --out safety and failures (issue 28, items 1–2)
+
+/// A folder of someone's files: `notes.txt` and `sub/thesis.tex`.
+fn precious(dir: &Path) -> PathBuf {
+    std::fs::create_dir_all(dir.join("sub")).unwrap();
+    std::fs::write(dir.join("notes.txt"), "mine").unwrap();
+    std::fs::write(dir.join("sub/thesis.tex"), "\\section{mine}").unwrap();
+    dir.to_path_buf()
+}
+
+fn stderr(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn a_foreign_out_is_refused_by_every_command_with_out_and_left_intact() {
+    let d = tempfile::tempdir().unwrap();
+    let ev = events(d.path(), true);
+    let cal = repo().join("fixtures/calibration/paper.toml");
+    let logs = repo().join("fixtures/synth/csv/trip_0000");
+    let p = precious(&d.path().join("precious"));
+    let before = dir_snap(&p).unwrap();
+    let (ps, evs, cals, logss) = (s(&p), s(&ev), s(&cal), s(&logs));
+    let openacc = s(&repo().join("fixtures/real/openacc"));
+    let folder_commands: Vec<Vec<&str>> = vec![
+        vec!["synth", "--trips", "1", "--out", &ps],
+        vec!["import", "openacc", &openacc, "--out", &ps],
+        vec!["extract", &logss, "--out", &ps],
+        vec!["merge", &evs, "--out", &ps],
+        vec!["simulate", "--scenario", "cut-in-1", "--out", &ps],
+        vec!["replay", &evs, "--calibration", &cals, "--out", &ps],
+        vec!["run", &logss, "--out", &ps],
+    ];
+    for args in &folder_commands {
+        let o = ndrisk(args);
+        let err = stderr(&o);
+        exit(&o, 2, &args[0..1].join(" "));
+        let want = format!(
+            "error: --out {ps} is not empty and not an ndrisk output set (2 entries: notes.txt, sub); it is not \
+             replaced (that would delete them): choose another --out, or pass --replace to replace it as a whole"
+        );
+        assert_eq!(err.lines().last(), Some(want.as_str()), "{args:?}");
+        assert!(dir_snap(&p).unwrap() == before, "{args:?} changed the folder");
+    }
+    // The file outputs leave other files beside them alone, and refuse to overwrite a file they did not write.
+    let (notes, roc_dir) = (p.join("notes.txt"), d.path().join("roc"));
+    std::fs::create_dir_all(&roc_dir).unwrap();
+    std::fs::write(roc_dir.join("roc.csv"), "my,own,table\n").unwrap();
+    let o = ndrisk(&["calibrate", &evs, "--out", &s(&notes)]);
+    exit(&o, 2, "calibrate");
+    assert_eq!(
+        stderr(&o).lines().last(),
+        Some(
+            format!(
+                "error: {} exists and is not an ndrisk calibration; it is not overwritten: choose another path, or \
+                 pass --replace",
+                s(&notes)
+            )
+            .as_str()
+        )
+    );
+    let o = ndrisk(&["roc", &evs, "--out", &s(&roc_dir)]);
+    exit(&o, 2, "roc");
+    assert!(stderr(&o).contains("roc.csv exists and is not an ndrisk ROC table"), "{}", stderr(&o));
+    assert_eq!(std::fs::read_to_string(roc_dir.join("roc.csv")).unwrap(), "my,own,table\n");
+    assert!(dir_snap(&p).unwrap() == before);
+    // A calibration beside the notes is fine: they stay.
+    exit(&ndrisk(&["calibrate", &evs, "--out", &s(&p.join("cal.toml"))]), 0, "calibrate beside");
+    assert_eq!(std::fs::read_to_string(&notes).unwrap(), "mine");
+
+    // --replace replaces, saying so; a second run of the same command replaces its own set, saying what it held.
+    let o = ndrisk(&["extract", &logss, "--out", &ps, "--replace"]);
+    exit(&o, 0, "extract --replace");
+    assert!(
+        stderr(&o).contains(&format!("replacing {ps} (--replace): it is not empty and not an ndrisk output set")),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!p.join("notes.txt").exists() && p.join("events.csv").is_file() && p.join(".ndrisk-set").is_file());
+    let o = ndrisk(&["extract", &logss, "--out", &ps, "--force"]);
+    exit(&o, 0, "extract again");
+    let events = std::fs::read_to_string(p.join("summary.json")).unwrap();
+    let n: serde_json::Value = serde_json::from_str(&events).unwrap();
+    assert_eq!(
+        stderr(&o).lines().next(),
+        Some(format!("replacing {ps}: {} events from 1 of 1 trips under {logss}", n["events"]).as_str())
+    );
+    // Another command's set is not replaced either.
+    let o = ndrisk(&["simulate", "--scenario", "cut-in-1", "--out", &ps]);
+    exit(&o, 2, "simulate into extract's set");
+    assert!(stderr(&o).contains(&format!("--out {ps} holds the output of `ndrisk extract` (")), "{}", stderr(&o));
+}
+
+#[test]
+fn a_second_import_is_refused_and_append_gives_the_trips_of_one_import() {
+    let d = tempfile::tempdir().unwrap();
+    // Two OpenACC files (copies of the fixture under two names) in one folder.
+    let src = d.path().join("src");
+    std::fs::create_dir_all(&src).unwrap();
+    let fixture = repo().join("fixtures/real/openacc/short_setting__dynamic_part1_t315-350.csv");
+    for name in ["drive_a.csv", "drive_b.csv"] {
+        std::fs::copy(&fixture, src.join(name)).unwrap();
+    }
+    let (whole, parts) = (d.path().join("whole"), d.path().join("parts"));
+    let import = |input: &Path, out: &Path, extra: &[&str]| {
+        let mut a = vec!["import", "openacc"];
+        let (i, o) = (s(input), s(out));
+        a.extend([i.as_str(), "--out", o.as_str()]);
+        a.extend(extra);
+        ndrisk(&a)
+    };
+    let code = import(&src, &whole, &[]).status.code().unwrap();
+    assert!(code == 0 || code == 3, "import of the folder: {code}");
+    exit(&import(&src.join("drive_a.csv"), &parts, &[]), code, "first import");
+    let before = dir_snap(&parts).unwrap();
+    let o = import(&src.join("drive_b.csv"), &parts, &[]);
+    exit(&o, 2, "second import");
+    assert!(
+        stderr(&o).contains(&format!(
+            "--out {} already holds an import ({} trips from {}); pass --append",
+            s(&parts),
+            before.keys().filter(|k| k.ends_with("/ego.csv")).count(),
+            s(&src.join("drive_a.csv"))
+        )),
+        "{}",
+        stderr(&o)
+    );
+    assert!(dir_snap(&parts).unwrap() == before, "refused: the first import stays");
+    let o = import(&src.join("drive_b.csv"), &parts, &["--append"]);
+    exit(&o, code, "import --append");
+    assert!(stderr(&o).contains(&format!("appending to {}: ", s(&parts))), "{}", stderr(&o));
+    let trips = |set: Snap| -> Snap { set.into_iter().filter(|(k, _)| k.contains('/')).collect() };
+    let (w, p) = (trips(dir_snap(&whole).unwrap()), trips(dir_snap(&parts).unwrap()));
+    assert_eq!(w.keys().collect::<Vec<_>>(), p.keys().collect::<Vec<_>>());
+    assert!(w == p, "the same trips, byte for byte");
+    // Appending the same file again keeps the earlier trips and says so.
+    let o = import(&src.join("drive_b.csv"), &parts, &["--append"]);
+    exit(&o, 3, "append again");
+    assert!(stderr(&o).contains("is already in"), "{}", stderr(&o));
+    assert!(trips(dir_snap(&parts).unwrap()) == w);
+}
+
+/// Two trips under `dir/bad` that cannot be read, and one good trip when `good`.
+fn logs_with_broken(dir: &Path, good: bool) -> PathBuf {
+    let logs = dir.join("bad");
+    for t in ["broken1", "broken2"] {
+        std::fs::create_dir_all(logs.join(t)).unwrap();
+        std::fs::write(logs.join(t).join("ego.csv"), "t,speed\n0,not-a-number\n").unwrap();
+    }
+    if good {
+        let to = logs.join("good");
+        std::fs::create_dir_all(&to).unwrap();
+        for e in std::fs::read_dir(repo().join("fixtures/synth/csv/trip_0000")).unwrap().flatten() {
+            std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
+        }
+    }
+    logs
+}
+
+#[test]
+fn extract_reading_no_trip_or_too_few_exits_1_and_keeps_the_previous_events() {
+    let d = tempfile::tempdir().unwrap();
+    let ev = events(d.path(), false);
+    let before = dir_snap(&ev).unwrap();
+    let bad = logs_with_broken(d.path(), false);
+    let o = ndrisk(&["extract", &s(&bad), "--out", &s(&ev)]);
+    exit(&o, 1, "extract of 0 of 2");
+    let err = stderr(&o);
+    let first = err.lines().find(|l| l.starts_with("error: ")).unwrap();
+    assert_eq!(
+        first,
+        format!("error: read 0 of 2 trip(s) under {}; nothing written ({} is left as it was)", s(&bad), s(&ev))
+    );
+    assert!(dir_snap(&ev).unwrap() == before, "the previous events are byte-identical");
+    // 2 of 3 skipped: more than the default max_skipped_share 0.5.
+    let mixed = logs_with_broken(&d.path().join("m"), true);
+    let o = ndrisk(&["extract", &s(&mixed), "--out", &s(&ev)]);
+    exit(&o, 1, "extract of 1 of 3");
+    assert!(
+        stderr(&o).contains(&format!(
+            "error: skipped 2 of 3 trips under {} (67 %), more than [outcome] max_skipped_share = 0.5 (50 %)",
+            s(&mixed)
+        )),
+        "{}",
+        stderr(&o)
+    );
+    assert!(dir_snap(&ev).unwrap() == before);
+    let cfg = d.path().join("lenient.toml");
+    std::fs::write(&cfg, "[outcome]\nmax_skipped_share = 0.7\n").unwrap();
+    let o = ndrisk(&["--config", &s(&cfg), "extract", &s(&mixed), "--out", &s(&ev)]);
+    exit(&o, 3, "extract of 1 of 3 allowed");
+    // Every warning is in warnings.csv beside the events; the terminal groups them.
+    let csv = std::fs::read_to_string(ev.join("warnings.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines[0], "file,channel,row,message");
+    assert_eq!(lines.len(), 3, "{csv}");
+    assert_eq!(
+        lines[1],
+        format!(
+            "{},ego,1,skipped: column `speed`: cannot read \"\"not-a-number\"\" as a number",
+            s(&mixed.join("broken1/ego.csv"))
+        )
+        .replace(",skipped", ",\"skipped")
+            + "\""
+    );
+    let err = stderr(&o);
+    let group: Vec<&str> = err.lines().skip_while(|l| !l.starts_with("finished with")).collect();
+    assert_eq!(group[0], format!("finished with 2 warning(s) (every one in {}):", s(&ev.join("warnings.csv"))));
+    assert_eq!(group[1], "  2 rows in 2 files: ego: skipped: column `speed`: cannot read \"not-a-number\" as a number");
+}
+
+#[test]
+fn run_with_a_failed_stage_exits_1_and_names_it_last() {
+    let d = tempfile::tempdir().unwrap();
+    let cfg = d.path().join("c.toml");
+    std::fs::write(&cfg, "[calibrate]\nmin_onsets = 100000\n").unwrap();
+    let out = d.path().join("run");
+    let logs = s(&repo().join("fixtures/synth/csv"));
+    let o = ndrisk(&["--config", &s(&cfg), "run", &logs, "--out", &s(&out), "--no-simulate", "--no-replay"]);
+    exit(&o, 1, "run with a failing calibrate");
+    let err = stderr(&o);
+    let lines: Vec<&str> = err.lines().collect();
+    let n = lines.len();
+    assert_eq!(
+        lines[n - 2],
+        format!("error: 1 stage(s) failed ({} marks them failed):", s(&out.join("report.html"))),
+        "{err}"
+    );
+    assert!(lines[n - 1].starts_with("  calibrate: cannot calibrate from "), "{err}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let cal = summary["stages"].as_array().unwrap().iter().find(|s| s["stage"] == "calibrate").unwrap();
+    assert_eq!(cal["status"], "failed");
+    assert!(std::fs::read_to_string(out.join("report.html")).unwrap().contains("failed"));
 }

@@ -8,7 +8,7 @@
 //! - output is byte-identical with `--jobs 1` and `--jobs 2`;
 //! - events that cannot be replayed are skipped with a warning naming trip and event (exit code 3).
 
-use crate::{ndrisk_reproducible as ndrisk, ok, repo, s};
+use crate::{exit, ndrisk_reproducible as ndrisk, repo, s};
 use ndrisk::events::{Event, EventKind, EventSeries, EventTables, Label, write_tables};
 use std::path::{Path, PathBuf};
 
@@ -41,9 +41,9 @@ fn variant<'a>(sum: &'a serde_json::Value, name: &str) -> &'a serde_json::Value 
 /// synth → extract, once per test binary run.
 fn synth_events(root: &Path) -> PathBuf {
     let logs = root.join("logs");
-    ok(&ndrisk(&["synth", "--out", &s(&logs), "--trips", TRIPS, "--seed", SEED, "--format", "csv"]), "synth");
+    exit(&ndrisk(&["synth", "--out", &s(&logs), "--trips", TRIPS, "--seed", SEED, "--format", "csv"]), 0, "synth");
     let ev = root.join("events");
-    ok(&ndrisk(&["extract", &s(&logs), "--out", &s(&ev)]), "extract");
+    exit(&ndrisk(&["extract", &s(&logs), "--out", &s(&ev)]), 0, "extract");
     ev
 }
 
@@ -55,9 +55,9 @@ fn synth_system_avoids_distracted_collisions_and_rarely_escalates_on_normal_even
     let out2 = dir.path().join("replay2");
     let cal = paper_cal();
     let r1 = ndrisk(&["--jobs", "1", "replay", &s(&ev), "--calibration", &cal, "--out", &s(&out1)]);
-    ok(&r1, "replay --jobs 1");
+    exit(&r1, 3, "replay --jobs 1");
     let r2 = ndrisk(&["--jobs", "2", "replay", &s(&ev), "--calibration", &cal, "--out", &s(&out2), "--no-plots"]);
-    ok(&r2, "replay --jobs 2");
+    exit(&r2, 3, "replay --jobs 2");
 
     // Determinism across --jobs.
     for f in ["replay.csv", "replay_summary.json"] {
@@ -105,12 +105,12 @@ fn real_data_openacc_hardest_braking_event_replays_faithfully() {
     assert!(src.is_dir(), "real development data not found at {} (set NDRISK_REAL_DATA)", src.display());
     let dir = tempfile::tempdir().unwrap();
     let logs = dir.path().join("logs");
-    ok(&ndrisk(&["import", "openacc", &s(&src), "--out", &s(&logs)]), "import openacc");
+    exit(&ndrisk(&["import", "openacc", &s(&src), "--out", &s(&logs)]), 0, "import openacc");
     let ev = dir.path().join("events");
-    ok(&ndrisk(&["extract", &s(&logs), "--out", &s(&ev)]), "extract");
+    exit(&ndrisk(&["extract", &s(&logs), "--out", &s(&ev)]), 0, "extract");
     let out = dir.path().join("replay");
     let r = ndrisk(&["replay", &s(&ev), "--calibration", &paper_cal(), "--out", &s(&out), "--variants", "as-recorded"]);
-    ok(&r, "replay");
+    exit(&r, 0, "replay");
     let tables = ndrisk::events::read_tables(&ev).unwrap();
     // Hardest recorded braking among the replayed events.
     let csv = std::fs::read_to_string(out.join("replay.csv")).unwrap();

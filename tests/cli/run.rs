@@ -9,7 +9,7 @@
 
 #![allow(clippy::unwrap_used)]
 
-use crate::ok;
+use crate::exit;
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
@@ -52,8 +52,8 @@ fn run_on_fixture_matches_expected_files_for_any_jobs() {
     let tmp = tempfile::tempdir().unwrap();
     let (a, b) = (tmp.path().join("jobs1"), tmp.path().join("jobs2"));
     let (sa, sb) = (a.display().to_string(), b.display().to_string());
-    ok(&ndrisk(&["--jobs", "1", "run", "--out", &sa]), "run --jobs 1");
-    ok(&ndrisk(&["--jobs", "2", "run", "--out", &sb]), "run --jobs 2");
+    exit(&ndrisk(&["--jobs", "1", "run", "--out", &sa]), 0, "run --jobs 1");
+    exit(&ndrisk(&["--jobs", "2", "run", "--out", &sb]), 0, "run --jobs 2");
 
     // Any --jobs: identical bytes.
     let files = compared(&a);
@@ -89,7 +89,7 @@ fn run_on_fixture_matches_expected_files_for_any_jobs() {
     // and no staging folder, old folder or lock is left beside it.
     let before: Vec<Vec<u8>> = files.iter().map(|f| read(&b.join(f))).collect();
     let again = ndrisk(&["--jobs", "2", "run", "--out", &sb]);
-    ok(&again, "second run --jobs 2");
+    exit(&again, 0, "second run --jobs 2");
     let stdout = String::from_utf8_lossy(&again.stdout);
     assert!(stdout.contains("up to date: ") && !stdout.contains("staging"), "{stdout}");
     for (f, old) in files.iter().zip(&before) {

@@ -5,7 +5,7 @@
 //! Data: 6 synth trips, plus a copy of one trip under another path (same trip id: the later one in path order is
 //! skipped, also across shards) and one unreadable trip (a skip with a reason), in a nested layout.
 
-use crate::{ndrisk, ndrisk_reproducible, ok, s};
+use crate::{exit, ndrisk, ndrisk_reproducible, s};
 use std::path::{Path, PathBuf};
 
 const TABLES: [&str; 6] =
@@ -24,7 +24,7 @@ fn copy_dir(from: &Path, to: &Path) {
 /// LOGS with 6 synth trips under `fleet/`, a same-id copy of trip_0002 under `zz/`, a broken trip under `bad/`.
 fn dataset(root: &Path) -> PathBuf {
     let syn = root.join("synth");
-    ok(&ndrisk(&["synth", "--trips", "6", "--format", "csv", "--seed", "14", "--out", &s(&syn)]), "synth");
+    exit(&ndrisk(&["synth", "--trips", "6", "--format", "csv", "--seed", "14", "--out", &s(&syn)]), 0, "synth");
     let logs = root.join("logs");
     for e in std::fs::read_dir(syn.join("csv")).unwrap() {
         let p = e.unwrap().path();
@@ -41,7 +41,12 @@ fn extract(logs: &Path, out: &Path, extra: &[&str]) -> String {
     a.extend(extra.iter().map(|x| x.to_string()));
     let refs: Vec<&str> = a.iter().map(String::as_str).collect();
     let o = ndrisk(&refs);
-    ok(&o, "extract");
+    // Exactly 3 when the folder's summary lists a skipped trip or a warning (the shard holding the broken trip
+    // or the duplicate id), else 0.
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let clean = summary["skipped"].as_array().unwrap().is_empty() && summary["warnings"].as_array().unwrap().is_empty();
+    exit(&o, if clean { 0 } else { 3 }, "extract");
     String::from_utf8_lossy(&o.stdout).into_owned()
 }
 
@@ -86,13 +91,11 @@ fn three_shards_merged_are_the_unsharded_extract_byte_for_byte() {
     a.extend(dirs.iter().rev().map(|d| s(d)));
     a.extend(["--out".to_string(), s(&merged)]);
     let o = ndrisk(&a.iter().map(String::as_str).collect::<Vec<_>>());
-    ok(&o, "merge");
+    exit(&o, 3, "merge");
     assert_same(&one, &merged, &TABLES);
     // The duplicate id and the broken trip are reported as the unsharded run reports them.
     let summary = std::fs::read_to_string(merged.join("summary.json")).unwrap();
     assert!(summary.contains("already used by an earlier trip") && summary.contains("broken"), "{summary}");
-    // Warnings give exit 3 like extract.
-    assert_eq!(o.status.code(), Some(3));
 
     // Calibration (and ROC) from the three folders = from the one.
     let cal = |inputs: &[PathBuf], name: &str| {
@@ -100,11 +103,11 @@ fn three_shards_merged_are_the_unsharded_extract_byte_for_byte() {
         let mut a = vec!["calibrate".to_string()];
         a.extend(inputs.iter().map(|d| s(d)));
         a.extend(["--out".to_string(), s(&out.join("calibration.toml"))]);
-        ok(&ndrisk_reproducible(&a.iter().map(String::as_str).collect::<Vec<_>>()), "calibrate");
+        exit(&ndrisk_reproducible(&a.iter().map(String::as_str).collect::<Vec<_>>()), 0, "calibrate");
         let mut a = vec!["roc".to_string()];
         a.extend(inputs.iter().map(|d| s(d)));
         a.extend(["--calibration".into(), s(&out.join("calibration.toml")), "--out".into(), s(&out)]);
-        ok(&ndrisk(&a.iter().map(String::as_str).collect::<Vec<_>>()), "roc");
+        exit(&ndrisk(&a.iter().map(String::as_str).collect::<Vec<_>>()), 0, "roc");
         out
     };
     let c1 = cal(std::slice::from_ref(&one), "cal_one");
@@ -157,7 +160,7 @@ fn adding_a_trip_moves_only_that_trip_and_redoes_only_its_shard() {
     let mut a = vec!["merge".to_string()];
     a.extend(dirs.iter().map(|d| s(d)));
     a.extend(["--out".to_string(), s(&merged)]);
-    ok(&ndrisk(&a.iter().map(String::as_str).collect::<Vec<_>>()), "merge");
+    exit(&ndrisk(&a.iter().map(String::as_str).collect::<Vec<_>>()), 3, "merge");
     assert_same(&one, &merged, &TABLES);
 
     // Resume: nothing changed → nothing redone; a changed input redoes its shard only; --force redoes anyway.

@@ -7,7 +7,7 @@
 //!   every cell has the column's type (numbers, integers, enums, empty only where the schema allows null);
 //! - a file the test cannot map to a schema fails it, so a new output needs a schema.
 
-use crate::{ndrisk, ndrisk_reproducible, ok, repo, s};
+use crate::{exit, ndrisk, ndrisk_reproducible, repo, s};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
@@ -52,6 +52,7 @@ fn document_schema(rel: &str) -> Option<&'static str> {
         (_, "roc_summary.json") => "roc-summary.schema.json",
         (_, "replay_summary.json") => "replay-summary.schema.json",
         (_, "calibration.toml" | "paper-calibration.toml") => "calibration.schema.json",
+        (_, ".ndrisk-set") => "output-set-marker.schema.json",
         _ => return None,
     })
 }
@@ -66,6 +67,7 @@ fn table_def(name: &str) -> Option<&'static str> {
         "replay.csv" => "replay_row",
         "trace.csv" | "trace_online.csv" => "trace_row",
         "truth.csv" => "truth_row",
+        "warnings.csv" => "warning_row",
         _ => return None,
     })
 }
@@ -216,7 +218,7 @@ fn files(dir: &Path, root: &Path, out: &mut Vec<(String, PathBuf)>) {
 fn every_file_of_the_fixture_run_matches_its_schema() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("run");
-    ok(&ndrisk_reproducible(&["run", "--out", &s(&out)]), "run on the fixture");
+    exit(&ndrisk_reproducible(&["run", "--out", &s(&out)]), 0, "run on the fixture");
     let tables = load_json(&schema_dir().join("tables.schema.json"));
     let mut all = Vec::new();
     files(&out, &out, &mut all);
@@ -224,7 +226,7 @@ fn every_file_of_the_fixture_run_matches_its_schema() {
     let (mut documents, mut table_rows, mut unmapped) = (0, Vec::new(), Vec::new());
     for (rel, p) in &all {
         let name = rel.rsplit('/').next().unwrap();
-        let ext = name.rsplit('.').next().unwrap();
+        let ext = if name == ".ndrisk-set" { "toml" } else { name.rsplit('.').next().unwrap() };
         match ext {
             "json" | "toml" => match document_schema(rel) {
                 Some(schema) => {

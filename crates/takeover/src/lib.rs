@@ -15,6 +15,32 @@
 //! - [`sim`]: plants, the section 5 scenarios, traces and metrics.
 //!
 //! The derivation and every choice the paper leaves open are in `docs/controller.md`.
+//!
+//! # Quick start
+//!
+//! Parse a calibration, build a controller, call `step` every `settings.mpc.dt` seconds (0.01 s by default) and
+//! send `StepOutput::u` (m/s² for [`LongitudinalController`], front-wheel angle in rad for
+//! [`LateralController`]) to the vehicle; a non-finite measurement is refused with [`ControllerError::Input`].
+//! The crate's README.md holds a complete example with the calibration TOML inline (compiled and run as a doc
+//! test):
+//!
+//! ```
+//! use takeover::{Calibration, LongitudinalController, LongitudinalInput, LongitudinalSettings};
+//! let cal = Calibration::paper();
+//! let settings = LongitudinalSettings::default();
+//! let mut ctl = LongitudinalController::new(&cal, settings)?;
+//! let input = LongitudinalInput {
+//!     gap: 40.0,
+//!     v_host: 25.0,
+//!     v_target: 15.0,
+//!     driver_speed: 25.0,
+//!     driver_accel: 0.0,
+//!     driver_intent: false,
+//! };
+//! let out = ctl.step(&input)?; // advances the controller by settings.mpc.dt = 0.01 s
+//! assert!(out.u.is_finite() && out.u <= 0.0, "a closing lead is not met with throttle: {} m/s²", out.u);
+//! # Ok::<(), takeover::ControllerError>(())
+//! ```
 
 pub mod calibration;
 pub mod controller;
@@ -34,3 +60,8 @@ pub use lateral::{LateralController, LateralInput, LateralPlanner, LateralSettin
 pub use longitudinal::{LongitudinalController, LongitudinalInput, LongitudinalSettings};
 pub use privilege::{PrivilegeMachine, Schedule};
 pub use risk::{Assessment, Level, RiskAssessor};
+
+/// The README's example, run as a doc test (`cargo test --workspace`).
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

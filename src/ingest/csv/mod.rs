@@ -111,33 +111,19 @@ pub(crate) fn check_lengths(file: &str, ch: Channel, cols: &[(&'static str, Out<
     Ok(n)
 }
 
-/// Writes `bytes` to `path` atomically (temp file in the same folder, then rename).
+/// Writes `path` atomically with `write` ([`crate::atomic::AtomicFile`]: buffered, synced, renamed, folder synced).
 pub(crate) fn write_atomic(
     path: &Path,
     write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
 ) -> Result<(), LogError> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     let err = |e: std::io::Error| LogError::io(path.display(), e);
-    let mut tmp = crate::atomic::temp_file_in(dir).map_err(err)?;
+    let mut f = crate::atomic::AtomicFile::create(path).map_err(err)?;
     {
-        let mut w = std::io::BufWriter::with_capacity(1 << 20, tmp.as_file_mut());
+        let mut w = std::io::BufWriter::with_capacity(1 << 20, f.file());
         write(&mut w).map_err(err)?;
         w.flush().map_err(err)?;
     }
-    publish(tmp, path)
-}
-
-/// Gives a finished temp file the usual permissions (temp files are created 0600) and renames it to `path`.
-pub(crate) fn publish(tmp: tempfile::NamedTempFile, path: &Path) -> Result<(), LogError> {
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        tmp.as_file()
-            .set_permissions(std::fs::Permissions::from_mode(0o644))
-            .map_err(|e| LogError::io(path.display(), e))?;
-    }
-    tmp.persist(path).map_err(|e| LogError::io(path.display(), e.error))?;
-    Ok(())
+    f.commit().map_err(err)
 }
 
 fn write_channel(dir: &Path, ch: Channel, cols: &[(&'static str, Out<'_>)]) -> Result<(), LogError> {

@@ -180,8 +180,7 @@ pub fn write_trip(path: &Path, trip: &Trip, opts: &McapWriteOptions) -> Result<(
         Some(c) => crate::ingest::csv::check_lengths(&file, Channel::Lanes, c)?,
         None => 0,
     };
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let mut tmp = crate::atomic::temp_file_in(dir).map_err(|e| LogError::io(&file, e))?;
+    let mut tmp = crate::atomic::AtomicFile::create(path).map_err(|e| LogError::io(&file, e))?;
     let compression = match opts.compression {
         Compression::None => None,
         Compression::Zstd => Some(mcap::Compression::Zstd),
@@ -197,7 +196,7 @@ pub fn write_trip(path: &Path, trip: &Trip, opts: &McapWriteOptions) -> Result<(
     }
     let werr = |e: mcap::McapError| mcap_err(&file, None, e);
     {
-        let buf = std::io::BufWriter::with_capacity(1 << 20, tmp.as_file_mut());
+        let buf = std::io::BufWriter::with_capacity(1 << 20, tmp.file());
         let mut w = wo.create(buf).map_err(werr)?;
         let meta = [
             ("id", &trip.meta.id),
@@ -271,7 +270,7 @@ pub fn write_trip(path: &Path, trip: &Trip, opts: &McapWriteOptions) -> Result<(
         let mut buf = w.into_inner();
         buf.flush().map_err(|e| LogError::io(&file, e))?;
     }
-    crate::ingest::csv::publish(tmp, path)
+    tmp.commit().map_err(|e| LogError::io(path.display(), e))
 }
 
 #[cfg(test)]

@@ -50,15 +50,17 @@ impl PrivilegeSource {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
 pub struct StepOutput {
-    /// Driver input u_D (first element of U₁*, eq. 27), before limits.
+    /// Driver input u_D (first element of U₁*, eq. 27), before limits: m/s² (longitudinal) or front-wheel angle,
+    /// rad (lateral).
     pub u_d: f64,
-    /// System input u_A (first element of U₂*, eq. 27), before limits.
+    /// System input u_A (first element of U₂*, eq. 27), before limits; units as `u_d`.
     pub u_a: f64,
-    /// What the vehicle receives: u_D + u_A clipped to the actuator limits.
+    /// What the vehicle receives: u_D + u_A clipped to the actuator limits; m/s² (longitudinal: an acceleration,
+    /// negative brakes) or front-wheel angle, rad (lateral). Valid for one step of `mpc.dt` s.
     pub u: f64,
-    /// Driver weight κ₁.
+    /// Driver weight κ₁ (0…1, dimensionless).
     pub kappa1: f64,
-    /// System weight κ₂.
+    /// System weight κ₂ (0…1, dimensionless).
     pub kappa2: f64,
     /// Risk level used this step.
     pub rl: Level,

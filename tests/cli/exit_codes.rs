@@ -1,0 +1,117 @@
+//! The exit-code matrix (README.md "Exit codes"; issue 27 item 3): every command × a missing input path, a bad
+//! config, a bad flag, a clean run and a run with warnings, each asserting the exact code (and for the errors the
+//! message's last line).
+
+use crate::{exit, ndrisk, repo, s};
+use std::path::Path;
+
+/// Runs `args`, asserts the exact `code` and, when given, the last stderr line.
+fn expect(args: &[&str], code: i32, last_line: Option<&str>) {
+    let o = ndrisk(args);
+    exit(&o, code, &args.join(" "));
+    if let Some(want) = last_line {
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(err.lines().last(), Some(want), "{args:?}");
+    }
+}
+
+#[test]
+fn every_command_exits_2_on_a_missing_input_a_bad_config_and_a_bad_flag() {
+    let d = tempfile::tempdir().unwrap();
+    let out = s(&d.path().join("out"));
+    let missing = "/nonexistent/ndrisk-input";
+    let cal = s(&repo().join("fixtures/calibration/paper.toml"));
+    let missing_cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["import", "openacc", missing, "--out", &out], "INPUT"),
+        (vec!["validate", missing], "LOGS"),
+        (vec!["extract", missing, "--out", &out], "LOGS"),
+        (vec!["merge", missing, "--out", &out], "DIR"),
+        (vec!["calibrate", missing, "--out", &out], "EVENTS_DIR"),
+        (vec!["roc", missing, "--out", &out], "EVENTS_DIR"),
+        (vec!["simulate", "--scenario", "all", "--calibration", missing, "--out", &out], "--calibration"),
+        (vec!["replay", missing, "--calibration", &cal, "--out", &out], "EVENTS_DIR"),
+        (vec!["run", missing, "--out", &out], "LOGS"),
+    ];
+    for (args, what) in &missing_cases {
+        expect(args, 2, Some(&format!("error: {what} {missing} does not exist")));
+    }
+    assert!(!Path::new(&out).exists(), "nothing written");
+    // A missing --calibration, --labels and --mapping are usage errors as well.
+    let logs = s(&repo().join("fixtures/synth/csv"));
+    expect(
+        &["extract", &logs, "--labels", missing, "--out", &out],
+        2,
+        Some(&format!("error: --labels {missing} does not exist")),
+    );
+    expect(&["validate", &logs, "--mapping", missing], 2, Some(&format!("error: --mapping {missing} does not exist")));
+
+    let bad = d.path().join("bad.toml");
+    std::fs::write(&bad, "[events]\nno_such_key = 1\n").unwrap();
+    let bad = s(&bad);
+    let all: Vec<Vec<&str>> = vec![
+        vec!["synth", "--out", &out],
+        vec!["import", "openacc", &logs, "--out", &out],
+        vec!["validate", &logs],
+        vec!["extract", &logs, "--out", &out],
+        vec!["merge", &logs, "--out", &out],
+        vec!["calibrate", &logs, "--out", &out],
+        vec!["roc", &logs, "--out", &out],
+        vec!["simulate", "--scenario", "all", "--out", &out],
+        vec!["replay", &logs, "--calibration", &cal, "--out", &out],
+        vec!["run", &logs, "--out", &out],
+    ];
+    for args in &all {
+        let mut a = vec!["--config", bad.as_str()];
+        a.extend(args);
+        let o = ndrisk(&a);
+        exit(&o, 2, &format!("bad config: {args:?}"));
+        assert!(String::from_utf8_lossy(&o.stderr).contains("no_such_key"), "{args:?}");
+        let mut a = args.clone();
+        a.push("--no-such-flag");
+        exit(&ndrisk(&a), 2, &format!("bad flag: {args:?}"));
+    }
+    assert!(!Path::new(&out).exists(), "nothing written");
+}
+
+#[test]
+fn clean_runs_exit_0_and_runs_with_warnings_exit_3() {
+    let d = tempfile::tempdir().unwrap();
+    let p = |n: &str| s(&d.path().join(n));
+    let trip = s(&repo().join("fixtures/synth/csv/trip_0000"));
+    let cal = s(&repo().join("fixtures/calibration/paper.toml"));
+    // Clean: every input used.
+    expect(&["synth", "--trips", "1", "--format", "csv", "--out", &p("synth")], 0, None);
+    expect(&["validate", &trip], 0, None);
+    expect(&["extract", &trip, "--out", &p("ev")], 0, None);
+    expect(&["merge", &p("ev"), "--out", &p("merged")], 0, None);
+    expect(&["calibrate", &p("ev"), "--out", &p("cal.toml")], 0, None);
+    expect(&["simulate", "--scenario", "cut-in-1", "--out", &p("sim")], 0, None);
+    expect(&["replay", &p("ev"), "--calibration", &cal, "--out", &p("replay")], 0, None);
+    expect(&["import", "highd", &s(&repo().join("fixtures/highd")), "--out", &p("highd")], 0, None);
+    expect(&["run", &trip, "--out", &p("run"), "--no-simulate", "--no-replay"], 0, None);
+    // Warnings: a trip with a problem beside a good one (replay with warnings, exit 3: tests/cli/replay.rs).
+    let logs = d.path().join("logs");
+    for (name, speed) in [("good", None), ("negative", Some("-5"))] {
+        let to = logs.join(name);
+        std::fs::create_dir_all(&to).unwrap();
+        for e in std::fs::read_dir(repo().join("fixtures/synth/csv/trip_0000")).unwrap().flatten() {
+            std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
+        }
+        if let Some(v) = speed {
+            let ego = std::fs::read_to_string(to.join("ego.csv")).unwrap();
+            let mut lines: Vec<String> = ego.lines().map(str::to_string).collect();
+            let speed_col = lines[0].split(',').position(|c| c == "speed").unwrap();
+            let mut cells: Vec<String> = lines[1].split(',').map(str::to_string).collect();
+            cells[speed_col] = v.to_string();
+            lines[1] = cells.join(",");
+            std::fs::write(to.join("ego.csv"), lines.join("\n") + "\n").unwrap();
+        }
+    }
+    expect(&["validate", &s(&logs)], 3, None);
+    expect(&["extract", &s(&logs), "--out", &p("ev3")], 3, None);
+    expect(&["merge", &p("ev3"), "--out", &p("merged3")], 3, None);
+    expect(&["import", "commonroad", &s(&repo().join("fixtures/commonroad")), "--out", &p("cr")], 3, None);
+    expect(&["run", &s(&logs), "--out", &p("run3"), "--no-simulate", "--no-replay"], 3, None);
+    // `extract /nonexistent` (issue 27): the user typed it wrong.
+    expect(&["extract", "/nonexistent", "--out", &p("x")], 2, Some("error: LOGS /nonexistent does not exist"));
+}
