@@ -380,6 +380,7 @@ fn longitudinal(key: &str, s: &takeover::LongitudinalSettings, c: &mut Check) {
     c.pos(&format!("{key}.gap_time_constant_s"), s.gap_time_constant_s);
     c.nonneg(&format!("{key}.return_hold_s"), s.return_hold_s);
     c.nonneg(&format!("{key}.share_smoothing_s"), s.share_smoothing_s);
+    c.nonneg(&format!("{key}.overlap_confirm_s"), s.overlap_confirm_s);
 }
 
 fn simulate(cfg: &PipelineConfig, c: &mut Check) {

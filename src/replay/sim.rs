@@ -14,7 +14,7 @@ use super::ReplaySettings;
 use super::driver::{DriverProfile, n_steps};
 use super::scene::{Grid, Scene};
 use serde::Serialize;
-use takeover::risk::{Level, RiskAssessor};
+use takeover::risk::{Lead, Level, RiskAssessor};
 
 /// What the closed loop hands the controller at step k.
 #[derive(Debug, Clone, Copy)]
@@ -86,7 +86,7 @@ impl DriverAlone {
 
 impl Controller for DriverAlone {
     fn step(&mut self, obs: &Observation<'_>) -> Result<Command, String> {
-        let rl = self.assessor.assess(obs.gap, obs.v_host, obs.v_target).rl;
+        let rl = self.assessor.assess(Lead::from_gap(obs.gap), obs.v_host, obs.v_target).rl;
         let u_d = driver_tracking(obs, self.tau_s);
         Ok(Command { u_d, u_a: 0.0, u: u_d, kappa1: self.total_privilege, kappa2: 0.0, rl })
     }
@@ -326,7 +326,7 @@ mod tests {
     impl Controller for BrakeAtRl2 {
         fn step(&mut self, obs: &Observation<'_>) -> Result<Command, String> {
             let mut c = self.inner.step(obs)?;
-            let rl = self.assessor.assess(obs.gap, obs.v_host, obs.v_target).rl;
+            let rl = self.assessor.assess(Lead::from_gap(obs.gap), obs.v_host, obs.v_target).rl;
             self.latched |= rl >= Level::L2;
             if self.latched {
                 c.u_a = -8.0 - c.u_d.max(0.0);

@@ -27,7 +27,7 @@ impl TakeoverSystem {
 impl Controller for TakeoverSystem {
     fn step(&mut self, obs: &Observation<'_>) -> Result<Command, String> {
         let input = LongitudinalInput {
-            gap: obs.gap,
+            lead: takeover::Lead::from_gap(obs.gap),
             v_host: obs.v_host,
             v_target: obs.v_target,
             driver_speed: obs.driver.v_at(obs.k),

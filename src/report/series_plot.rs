@@ -66,7 +66,11 @@ impl ExampleSeries {
             let v = if vh.is_finite() { vh } else { 0.0 };
             out.or_thresholds.push(obvious_thresholds(v, &cal.obvious_risk));
             out.pr_thresholds.push(potential_thresholds(v, &cal.potential_risk));
-            out.rl.push(if seen && vh.is_finite() { assessor.assess(gap, vh, vt).rl.index() as u8 } else { 0 });
+            out.rl.push(if seen && vh.is_finite() {
+                assessor.assess(takeover::Lead::Gap(gap), vh, vt).rl.index() as u8
+            } else {
+                0
+            });
         }
         out
     }
@@ -332,7 +336,7 @@ mod tests {
         assert!(ex.v_rel[50].is_nan(), "sample with a missing gap must not invent a relative speed");
         // RL is takeover's eq. 7 on the same sample.
         let i = 100;
-        let a = RiskAssessor::new(&cal).assess(s.gap[i], s.v_host[i], s.v_target[i]);
+        let a = RiskAssessor::new(&cal).assess(takeover::Lead::from_gap(s.gap[i]), s.v_host[i], s.v_target[i]);
         let j = ex.t.iter().position(|t| (t - (s.t[i] - 20.0)).abs() < 1e-9).unwrap();
         assert_eq!(ex.rl[j] as usize, a.rl.index());
         let dir = tempfile::tempdir().unwrap();

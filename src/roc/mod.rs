@@ -33,7 +33,7 @@ use crate::stats::{self, BootstrapSettings, Interval, RocPoint};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
-use takeover::risk::{self, Level};
+use takeover::risk::{Lead, Level};
 use takeover::{Calibration, RiskAssessor};
 
 /// An evenly spaced sweep: `count` values `from + i·step`, rounded to 1e-9 so that they print cleanly.
@@ -337,6 +337,13 @@ fn implausible(e: &Event, s: &EventSeries, lo: usize, hi: usize) -> Option<Strin
     None
 }
 
+/// The lead state of series sample `i`: a NaN gap is no lead, a gap > 0 a lead, a finite gap ≤ 0 an overlap
+/// (extract keeps a lead whose gap closes to ≤ 0 only while it overlaps the ego, docs/events.md), scored as
+/// TTC = THW = 0, TM = −∞ and RL3 by `takeover::risk`.
+fn lead_at(s: &EventSeries, i: usize) -> Lead {
+    Lead::from_gap(s.gap[i])
+}
+
 /// One event prepared for the detectors: its window of samples.
 struct Prepared<'a> {
     event: &'a Event,
@@ -447,7 +454,7 @@ fn risk_curve(
             .map(|p| {
                 let s = p.series;
                 let fires = |a: &RiskAssessor| {
-                    p.samples().any(|i| a.assess(s.gap[i], s.v_host[i], s.v_target[i]).rl >= Level::L1)
+                    p.samples().any(|i| a.assess(lead_at(s, i), s.v_host[i], s.v_target[i]).rl >= Level::L1)
                 };
                 // Smallest k with fires(k), K when none.
                 let (mut lo, mut hi) = (0usize, cals.len());
@@ -569,7 +576,7 @@ pub fn roc(
         evs.par_iter()
             .map(|p| {
                 let s = p.series;
-                let rl = |i: usize| assessor.assess(s.gap[i], s.v_host[i], s.v_target[i]).rl;
+                let rl = |i: usize| assessor.assess(lead_at(s, i), s.v_host[i], s.v_target[i]).rl;
                 [p.first_alarm(|i| rl(i) >= levels[0]), p.first_alarm(|i| rl(i) >= levels[1])]
             })
             .collect()
@@ -716,9 +723,9 @@ fn threshold_curves(dangerous: &[Prepared], normal: &[Prepared], k: &takeover::c
             .map(|p| {
                 let s = p.series;
                 [
-                    p.min_of(|i| risk::ttc(s.gap[i], s.v_host[i], s.v_target[i])),
-                    p.min_of(|i| risk::thw(s.gap[i], s.v_host[i])),
-                    p.min_of(|i| risk::time_margin(s.gap[i], s.v_host[i], s.v_target[i], k)),
+                    p.min_of(|i| lead_at(s, i).ttc(s.v_host[i], s.v_target[i])),
+                    p.min_of(|i| lead_at(s, i).thw(s.v_host[i])),
+                    p.min_of(|i| lead_at(s, i).time_margin(s.v_host[i], s.v_target[i], k)),
                 ]
             })
             .collect()

@@ -3,6 +3,7 @@
 use super::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use takeover::risk;
 
 /// An event with constant speeds and a linearly changing gap, sampled at 10 Hz over [0, t_end].
 #[allow(clippy::too_many_arguments)]
@@ -105,8 +106,10 @@ fn alarm_after_onset_does_not_count() {
     assert_eq!((op.tp, op.fp), (1, 0));
     let lead = op.lead_time.median.unwrap();
     let a = RiskAssessor::new(&Calibration::paper());
-    let first =
-        (0..=50).map(|i| i as f64 / 10.0).find(|&t| a.assess(40.0 - 5.0 * t, 15.0, 10.0).rl >= Level::L1).unwrap();
+    let first = (0..=50)
+        .map(|i| i as f64 / 10.0)
+        .find(|&t| a.assess(Lead::from_gap(40.0 - 5.0 * t), 15.0, 10.0).rl >= Level::L1)
+        .unwrap();
     assert!((lead - (5.0 - first)).abs() < 1e-9, "lead {lead}, first alarm {first}");
     // One event of each label: DeLong has no variance estimate and says so.
     let d = &r.summary.delong;
@@ -214,7 +217,8 @@ fn score_auc_equals_mann_whitney_and_rates_match_brute_force() {
     let a = RiskAssessor::new(&cal);
     let fires = |e: &Event, s: &EventSeries| {
         let end = if e.label == Label::Dangerous { e.onset_t.unwrap() } else { f64::INFINITY };
-        (0..s.t.len()).any(|i| s.t[i] <= end && a.assess(s.gap[i], s.v_host[i], s.v_target[i]).rl >= Level::L1)
+        (0..s.t.len())
+            .any(|i| s.t[i] <= end && a.assess(Lead::from_gap(s.gap[i]), s.v_host[i], s.v_target[i]).rl >= Level::L1)
     };
     let tp = t.events.iter().zip(&t.series).filter(|(e, s)| e.label == Label::Dangerous && fires(e, s)).count();
     let fp = t.events.iter().zip(&t.series).filter(|(e, s)| e.label == Label::Normal && fires(e, s)).count();
@@ -235,7 +239,9 @@ fn binary_search_sweep_equals_brute_force_at_every_threshold() {
             let a = RiskAssessor::new(&cal);
             let fires = |e: &Event, s: &EventSeries| {
                 let end = if e.label == Label::Dangerous { e.onset_t.unwrap() } else { f64::INFINITY };
-                (0..s.t.len()).any(|i| s.t[i] <= end && a.assess(s.gap[i], s.v_host[i], s.v_target[i]).rl >= Level::L1)
+                (0..s.t.len()).any(|i| {
+                    s.t[i] <= end && a.assess(Lead::from_gap(s.gap[i]), s.v_host[i], s.v_target[i]).rl >= Level::L1
+                })
             };
             let rate = |label: Label| {
                 let all: Vec<bool> = t

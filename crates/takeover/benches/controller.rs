@@ -8,7 +8,9 @@ use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use takeover::model::{VehicleParams, discretise, lateral_continuous, longitudinal_continuous};
 use takeover::sim::{KappaMode, Scenario, SimSettings, run};
-use takeover::{Calibration, LongitudinalController, LongitudinalInput, LongitudinalSettings, MpcSettings, NashMpc};
+use takeover::{
+    Calibration, Lead, LongitudinalController, LongitudinalInput, LongitudinalSettings, MpcSettings, NashMpc,
+};
 
 fn fill_targets(mpc: &mut NashMpc, a: f64, b: f64) {
     let (t1, t2) = mpc.targets_mut();
@@ -59,7 +61,7 @@ fn steps(c: &mut Criterion) {
     let cal = Calibration::paper();
     let mut ctl = LongitudinalController::new(&cal, LongitudinalSettings::default()).unwrap();
     let input = LongitudinalInput {
-        gap: 40.0,
+        lead: Lead::Gap(40.0),
         v_host: 20.0,
         v_target: 19.0,
         driver_speed: 20.0,
@@ -80,7 +82,7 @@ fn ramp_run(c: &mut LongitudinalController) -> usize {
     for k in 0..1000 {
         let o = c
             .step(&LongitudinalInput {
-                gap,
+                lead: Lead::from_gap(gap),
                 v_host: v,
                 v_target: vt,
                 driver_speed: 12.0,

@@ -13,7 +13,7 @@
 //! for the default size also a pass over the first N events on a new controller after `prefill_gain_table()`.
 
 use std::time::Instant;
-use takeover::{Calibration, LongitudinalController, LongitudinalInput, LongitudinalSettings, MpcSettings};
+use takeover::{Calibration, Lead, LongitudinalController, LongitudinalInput, LongitudinalSettings, MpcSettings};
 
 const T: f64 = 0.01;
 const STEPS: usize = 1000;
@@ -36,7 +36,7 @@ fn run(c: &mut LongitudinalController, i: usize, driver_brake_t: Option<f64>) ->
         };
         let o = c
             .step(&LongitudinalInput {
-                gap,
+                lead: Lead::from_gap(gap),
                 v_host: v,
                 v_target: vt,
                 driver_speed,

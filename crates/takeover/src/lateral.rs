@@ -13,7 +13,7 @@
 //!   [`ShareFilter`].
 //!
 //! Risk: the approaching car behind in the target lane is the "host" of the TTC/TM definitions
-//! (it closes on the ego): `assess(rear_gap, v_rear, v_ego)`.
+//! (it closes on the ego): `assess(Lead::Gap(rear_gap), v_rear, v_ego)`; a rear gap ≤ 0 (drawn level) is no lead.
 
 use crate::calibration::Calibration;
 use crate::controller::{
@@ -22,7 +22,7 @@ use crate::controller::{
 };
 use crate::model::{VehicleParams, discretise, lateral_continuous};
 use crate::privilege::{PrivilegeMachine, Schedule};
-use crate::risk::RiskAssessor;
+use crate::risk::{Lead, RiskAssessor};
 use serde::{Deserialize, Serialize};
 
 /// The system's lateral plan.
@@ -234,10 +234,12 @@ impl LateralController {
             self.mpc.set_model(model)?;
             self.speed = speed;
         }
-        let assessment = if input.rear_gap.is_finite() {
-            self.assessor.assess(input.rear_gap, finite("v_rear", input.v_rear)?, speed)
+        // The car behind in the target lane: once its gap is ≤ 0 it has drawn level and passes, which this
+        // scenario model treats as no risk (docs/controller.md); overlap-as-danger is the longitudinal lead's.
+        let assessment = if input.rear_gap.is_finite() && input.rear_gap > 0.0 {
+            self.assessor.assess(Lead::Gap(input.rear_gap), finite("v_rear", input.v_rear)?, speed)
         } else {
-            self.assessor.assess(f64::INFINITY, 0.0, speed)
+            self.assessor.assess(Lead::None, 0.0, speed)
         };
         let dt = self.settings.mpc.dt;
         let (k1, k2) = self.privilege.step(self.t, assessment.rl, input.driver_intent, dt);

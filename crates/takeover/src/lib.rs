@@ -33,4 +33,4 @@ pub use gain_cache::GainCacheStats;
 pub use lateral::{LateralController, LateralInput, LateralPlanner, LateralSettings};
 pub use longitudinal::{LongitudinalController, LongitudinalInput, LongitudinalSettings};
 pub use privilege::{PrivilegeMachine, Schedule};
-pub use risk::{Assessment, Level, RiskAssessor};
+pub use risk::{Assessment, Lead, Level, RiskAssessor};

@@ -11,6 +11,12 @@
 //! - system plan t_A: the lead's speed v_t, lowered by (d − d_min)/τ_gap when the gap is below `min_gap_m`, and
 //!   the gap that speed implies (never below `min_gap_m`);
 //! - T₁ = t_D, T₂ = [`ReferenceMode::blend`] of both with σ = κ₂/Λ passed through [`ShareFilter`].
+//!
+//! Overlap ([`Lead::Overlap`], a gap closed to ≤ 0 with the lead still in the lane) is confirmed before it acts:
+//! it must be read on consecutive steps spanning `overlap_confirm_s`. Until then the last gap reading is held
+//! (no lead if there was none), so one glitch at standstill neither brakes nor takes privilege. A confirmed overlap
+//! is assessed RL3 with gap 0 in the MPC state, so the privilege escalates at the RL3 rate and never returns
+//! while the overlap lasts (the return needs RL0).
 
 use crate::calibration::Calibration;
 use crate::controller::{
@@ -19,7 +25,7 @@ use crate::controller::{
 };
 use crate::model::{discretise, longitudinal_continuous};
 use crate::privilege::{PrivilegeMachine, Schedule};
-use crate::risk::RiskAssessor;
+use crate::risk::{Lead, RiskAssessor};
 use serde::{Deserialize, Serialize};
 
 /// Gap used internally when there is no lead (non-finite gap): large enough never to matter.
@@ -46,7 +52,13 @@ pub struct LongitudinalSettings {
     pub return_hold_s: f64,
     /// Time constant of each of the two smoothing stages of σ in the reference blend, s (0: off).
     pub share_smoothing_s: f64,
+    /// An overlap reading must last this long (consecutive steps) before it is acted on, s (0: at once).
+    pub overlap_confirm_s: f64,
 }
+
+/// Default of `overlap_confirm_s`, s: 0.2 s is 20 steps at T = 0.01 s and two samples of a 10 Hz sensor, far
+/// shorter than the 0.5 s RL3 ramp of eq. 9.
+pub const DEFAULT_OVERLAP_CONFIRM_S: f64 = 0.2;
 
 impl Default for LongitudinalSettings {
     fn default() -> Self {
@@ -59,6 +71,7 @@ impl Default for LongitudinalSettings {
             gap_time_constant_s: 2.0,
             return_hold_s: 0.0,
             share_smoothing_s: 0.15,
+            overlap_confirm_s: DEFAULT_OVERLAP_CONFIRM_S,
         }
     }
 }
@@ -67,11 +80,11 @@ impl Default for LongitudinalSettings {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
 pub struct LongitudinalInput {
-    /// Gap to the lead, bumper to bumper, m (non-finite: no lead).
-    pub gap: f64,
+    /// The lead: none, a bumper gap (m), or an overlap ([`Lead::from_gap`] maps a measured gap).
+    pub lead: Lead,
     /// Host speed, m/s.
     pub v_host: f64,
-    /// Lead speed, m/s (ignored without a lead).
+    /// Lead speed, m/s (ignored without a lead; a non-finite speed during an overlap is taken as 0).
     pub v_target: f64,
     /// The driver's target speed, m/s (driver intent model).
     pub driver_speed: f64,
@@ -90,6 +103,10 @@ pub struct LongitudinalController {
     privilege: PrivilegeSource,
     share: ShareFilter,
     t: f64,
+    /// Time of the first of the consecutive overlap readings now running (None: the last reading was none).
+    overlap_since: Option<f64>,
+    /// The last gap reading (gap, lead speed), held while an overlap reading is not yet confirmed.
+    last_gap: Option<(f64, f64)>,
 }
 
 impl LongitudinalController {
@@ -114,6 +131,13 @@ impl LongitudinalController {
                 return Err(ControllerError::Setting { name, value: v, why: "must be finite and >= 0" });
             }
         }
+        if !(s.overlap_confirm_s.is_finite() && s.overlap_confirm_s >= 0.0) {
+            return Err(ControllerError::Setting {
+                name: "overlap_confirm_s",
+                value: s.overlap_confirm_s,
+                why: "must be finite and >= 0",
+            });
+        }
         if !(s.gap_time_constant_s.is_finite() && s.gap_time_constant_s > 0.0) {
             return Err(ControllerError::Setting {
                 name: "gap_time_constant_s",
@@ -129,6 +153,8 @@ impl LongitudinalController {
             privilege,
             share: ShareFilter::new(s.share_smoothing_s, s.mpc.dt),
             t: 0.0,
+            overlap_since: None,
+            last_gap: None,
         })
     }
 
@@ -156,6 +182,44 @@ impl LongitudinalController {
         self.t = 0.0;
         self.privilege.reset();
         self.share.reset();
+        self.overlap_since = None;
+        self.last_gap = None;
+    }
+
+    /// Whether an overlap is confirmed now (read on consecutive steps over at least `overlap_confirm_s`).
+    pub fn overlap_confirmed(&self) -> bool {
+        self.overlap_since.is_some_and(|t0| self.overlap_span(t0) >= self.settings.overlap_confirm_s)
+    }
+
+    /// Time spanned by the overlap readings since `t0` up to the current step, s (rounded to 1e-9 so that
+    /// n steps of T = 0.01 s span exactly (n − 1)·T).
+    fn overlap_span(&self, t0: f64) -> f64 {
+        ((self.t - t0) * 1e9).round() / 1e9
+    }
+
+    /// The lead state acted on this step, with the lead speed: confirms overlaps and holds the last gap
+    /// reading while one is pending.
+    fn effective_lead(&mut self, lead: Lead, v_target: f64, v_host: f64) -> Result<(Lead, f64), ControllerError> {
+        match lead.normalised() {
+            Lead::None => {
+                self.overlap_since = None;
+                Ok((Lead::None, v_host))
+            }
+            Lead::Gap(d) => {
+                self.overlap_since = None;
+                let v_t = finite("v_target", v_target)?;
+                self.last_gap = Some((d, v_t));
+                Ok((Lead::Gap(d), v_t))
+            }
+            Lead::Overlap => {
+                let t0 = *self.overlap_since.get_or_insert(self.t);
+                if self.overlap_span(t0) >= self.settings.overlap_confirm_s {
+                    Ok((Lead::Overlap, if v_target.is_finite() { v_target } else { 0.0 }))
+                } else {
+                    Ok(self.last_gap.map_or((Lead::None, v_host), |(d, v_t)| (Lead::Gap(d), v_t)))
+                }
+            }
+        }
     }
 
     /// One step at the current time; advances time by T. Allocation-free.
@@ -163,12 +227,13 @@ impl LongitudinalController {
         let v_host = finite("v_host", input.v_host)?;
         let v_d = finite("driver_speed", input.driver_speed)?;
         let a_d = finite("driver_accel", input.driver_accel)?;
-        let (gap, v_t) = if input.gap.is_finite() {
-            (input.gap, finite("v_target", input.v_target)?)
-        } else {
-            (NO_LEAD_GAP_M, v_host)
+        let (lead, v_t) = self.effective_lead(input.lead, input.v_target, v_host)?;
+        let gap = match lead {
+            Lead::Gap(d) => d,
+            Lead::Overlap => 0.0,
+            Lead::None => NO_LEAD_GAP_M,
         };
-        let assessment = self.assessor.assess(gap, v_host, v_t);
+        let assessment = self.assessor.assess(lead, v_host, v_t);
         let dt = self.settings.mpc.dt;
         let (k1, k2) = self.privilege.step(self.t, assessment.rl, input.driver_intent, dt);
         let total = self.privilege.total();
@@ -216,7 +281,14 @@ mod tests {
     use crate::risk::Level;
 
     fn input(gap: f64, v: f64, vt: f64) -> LongitudinalInput {
-        LongitudinalInput { gap, v_host: v, v_target: vt, driver_speed: v, driver_accel: 0.0, driver_intent: false }
+        LongitudinalInput {
+            lead: Lead::from_gap(gap),
+            v_host: v,
+            v_target: vt,
+            driver_speed: v,
+            driver_accel: 0.0,
+            driver_intent: false,
+        }
     }
 
     #[test]
@@ -306,6 +378,71 @@ mod tests {
             gap += (vt - v) * 0.01;
         }
         assert_eq!(run.mpc().gain_cache_stats().misses, 0);
+    }
+
+    /// Closed loop: a lead 6 m ahead at 10 m/s brakes hard to a stop, the ego (12 m/s, a driver who keeps
+    /// the speed and wants to take over) is slowed by the system; from t = 3 s the sensor reports the lead as
+    /// overlapped (e.g. a cut-in so close that its rear is beside the ego's bumper) until the end at 8 s. The
+    /// system must end holding the full privilege, with RL3 on every step after the confirmation.
+    #[test]
+    fn overlapped_lead_ends_with_the_system_holding_privilege() {
+        let cal = Calibration::paper();
+        let mut c = LongitudinalController::new(&cal, LongitudinalSettings::default()).unwrap();
+        let (mut gap, mut v, mut vt) = (6.0, 12.0, 10.0);
+        let mut last = None;
+        for k in 0..800 {
+            let lead = if k >= 300 { Lead::Overlap } else { Lead::Gap(gap) };
+            let o = c
+                .step(&LongitudinalInput { lead, driver_intent: true, driver_speed: 12.0, ..input(gap, v, vt) })
+                .unwrap();
+            if k >= 320 {
+                assert!(c.overlap_confirmed(), "step {k}");
+                assert_eq!(o.rl, Level::L3, "step {k}");
+                assert_eq!(o.assessment.tm, f64::NEG_INFINITY);
+            }
+            vt = (vt - 6.0 * 0.01).max(0.0);
+            v = (v + o.u * 0.01).max(0.0);
+            gap = (gap + (vt - v) * 0.01).max(0.1);
+            last = Some(o);
+        }
+        let o = last.unwrap();
+        assert_eq!((o.kappa1, o.kappa2), (0.0, cal.handover.total_privilege), "{o:?}");
+    }
+
+    /// At standstill behind a stopped lead 2 m ahead, one overlap glitch (a single step) is not confirmed:
+    /// RL stays 0, κ₂ stays 0, no braking beyond what the driver asks for, and the controller is as if the glitch
+    /// had not happened.
+    #[test]
+    fn one_overlap_glitch_at_standstill_does_not_brake() {
+        let cal = Calibration::paper();
+        let mut c = LongitudinalController::new(&cal, LongitudinalSettings::default()).unwrap();
+        let mut clean = c.clone();
+        for k in 0..300 {
+            let lead = if k == 100 { Lead::Overlap } else { Lead::Gap(2.0) };
+            let o = c.step(&LongitudinalInput { lead, ..input(2.0, 0.0, 0.0) }).unwrap();
+            let want = clean.step(&input(2.0, 0.0, 0.0)).unwrap();
+            assert_eq!(o.rl, Level::L0, "step {k}");
+            assert_eq!(o.kappa2, 0.0, "step {k}");
+            assert!(!c.overlap_confirmed());
+            assert_eq!(o, want, "step {k}: the glitch changed the output");
+        }
+        // A glitch right after start (no gap reading yet to hold) is no lead, not a brake either.
+        let mut fresh = LongitudinalController::new(&cal, LongitudinalSettings::default()).unwrap();
+        let o = fresh.step(&LongitudinalInput { lead: Lead::Overlap, ..input(2.0, 0.0, 0.0) }).unwrap();
+        assert_eq!((o.rl, o.kappa2), (Level::L0, 0.0));
+        // With confirmation off (0 s) the same single reading is acted on at once.
+        let s = LongitudinalSettings { overlap_confirm_s: 0.0, ..LongitudinalSettings::default() };
+        let mut eager = LongitudinalController::new(&cal, s).unwrap();
+        let o = eager.step(&LongitudinalInput { lead: Lead::Overlap, ..input(2.0, 0.0, 0.0) }).unwrap();
+        assert_eq!(o.rl, Level::L3);
+        assert!(o.kappa2 > 0.0);
+    }
+
+    #[test]
+    fn overlap_confirm_setting_is_checked() {
+        let s = LongitudinalSettings { overlap_confirm_s: -1.0, ..LongitudinalSettings::default() };
+        let e = LongitudinalController::new(&Calibration::paper(), s).unwrap_err();
+        assert!(e.to_string().contains("overlap_confirm_s"), "{e}");
     }
 
     #[test]

@@ -4,14 +4,109 @@
 //!
 //! Conventions (docs/events.md §7): `gap` = D, bumper to bumper, m; `v_host` = v_h and `v_target` = v_t, m/s.
 //! 1/TTC = (v_h − v_t)/D is signed (≤ 0 when opening). TM = (D + v_t²/2a_t − v_h²/2a_h)/v_h, +∞ below
-//! [`MIN_HOST_SPEED_FOR_TM`] (no potential risk when standing). A missing or non-positive gap gives no risk
-//! (1/TTC = 0, TM = +∞): the caller decides whether a gap ≤ 0 is a collision or a sensor fault.
+//! [`MIN_HOST_SPEED_FOR_TM`] (no potential risk when standing). The free functions take a bare gap: a missing or
+//! non-positive gap gives no risk there (1/TTC = 0, TM = +∞).
+//!
+//! The assessor takes the lead state explicitly ([`Lead`]): no lead, a gap D > 0, or an **overlap** (the lead's
+//! rear is at or behind the ego's front bumper while its centre is in the ego lane, −(L_ego + L_target) < D ≤ 0).
+//! An overlap is danger: TTC = 0, 1/TTC = +∞, THW = 0, TM = −∞, so OR3, PR3 and RL3 (eq. 7). A missing gap stays
+//! "no lead" (RL0). [`Lead::from_gap`] maps a measured bumper gap to the state for callers that have only a gap.
 
 use crate::calibration::{Calibration, Kinematics, ObviousRisk, PotentialRisk};
 use serde::{Deserialize, Serialize};
 
 /// Below this host speed (m/s) TM is +∞ (docs/events.md §7: "+∞ below 0.5 m/s host speed").
 pub const MIN_HOST_SPEED_FOR_TM: f64 = 0.5;
+
+/// Default extent of the overlap range behind the ego's front bumper, m: a gap D with −10 < D ≤ 0 is an overlap
+/// in [`Lead::from_gap`] (L_ego + L_target of two 5 m passenger cars); a target further back is behind the ego.
+pub const DEFAULT_OVERLAP_RANGE_M: f64 = 10.0;
+
+/// The lead state the assessor is given.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(rename_all = "snake_case")]
+pub enum Lead {
+    /// No lead measured (no target in the lane ahead, or the measurement is missing): no risk.
+    #[default]
+    None,
+    /// A lead at bumper gap D > 0, m. A finite D ≤ 0 here is assessed as [`Lead::Overlap`] (never as no risk);
+    /// a non-finite D as [`Lead::None`].
+    Gap(f64),
+    /// The lead overlaps the ego (gap closed to ≤ 0 with the lead still in the lane): RL3.
+    Overlap,
+}
+
+impl Lead {
+    /// From a measured bumper gap with the default overlap range ([`DEFAULT_OVERLAP_RANGE_M`]).
+    pub fn from_gap(gap: f64) -> Self {
+        Self::from_gap_within(gap, DEFAULT_OVERLAP_RANGE_M)
+    }
+
+    /// From a measured bumper gap: non-finite → `None`; D > 0 → `Gap(D)`; −`overlap_range_m` < D ≤ 0 →
+    /// `Overlap`; D ≤ −`overlap_range_m` (a target behind the ego) → `None`.
+    pub fn from_gap_within(gap: f64, overlap_range_m: f64) -> Self {
+        if !gap.is_finite() {
+            Self::None
+        } else if gap > 0.0 {
+            Self::Gap(gap)
+        } else if gap > -overlap_range_m {
+            Self::Overlap
+        } else {
+            Self::None
+        }
+    }
+
+    /// The state as assessed: `Gap(D)` with a finite D ≤ 0 is an overlap, with a non-finite D no lead.
+    pub fn normalised(self) -> Self {
+        match self {
+            Self::Gap(d) if !d.is_finite() => Self::None,
+            Self::Gap(d) if d <= 0.0 => Self::Overlap,
+            other => other,
+        }
+    }
+
+    /// Whether this is (or is assessed as) an overlap.
+    pub fn is_overlap(self) -> bool {
+        self.normalised() == Self::Overlap
+    }
+
+    /// TTC, s: 0 for an overlap, +∞ without a lead, [`ttc`] for a gap.
+    pub fn ttc(self, v_host: f64, v_target: f64) -> f64 {
+        match self.normalised() {
+            Self::None => f64::INFINITY,
+            Self::Gap(d) => ttc(d, v_host, v_target),
+            Self::Overlap => 0.0,
+        }
+    }
+
+    /// Signed 1/TTC, s⁻¹: +∞ for an overlap, 0 without a lead, [`inverse_ttc`] for a gap.
+    pub fn inverse_ttc(self, v_host: f64, v_target: f64) -> f64 {
+        match self.normalised() {
+            Self::None => 0.0,
+            Self::Gap(d) => inverse_ttc(d, v_host, v_target),
+            Self::Overlap => f64::INFINITY,
+        }
+    }
+
+    /// THW, s: 0 for an overlap, +∞ without a lead, [`thw`] for a gap.
+    pub fn thw(self, v_host: f64) -> f64 {
+        match self.normalised() {
+            Self::None => f64::INFINITY,
+            Self::Gap(d) => thw(d, v_host),
+            Self::Overlap => 0.0,
+        }
+    }
+
+    /// TM (eq. 3), s: −∞ for an overlap, +∞ without a lead, [`time_margin`] for a gap.
+    pub fn time_margin(self, v_host: f64, v_target: f64, k: &Kinematics) -> f64 {
+        match self.normalised() {
+            Self::None => f64::INFINITY,
+            Self::Gap(d) => time_margin(d, v_host, v_target, k),
+            Self::Overlap => f64::NEG_INFINITY,
+        }
+    }
+}
 
 /// Time to collision D/(v_h − v_t) when closing, else +∞.
 pub fn ttc(gap: f64, v_host: f64, v_target: f64) -> f64 {
@@ -169,10 +264,11 @@ impl RiskAssessor {
         Self { obvious: cal.obvious_risk, potential: cal.potential_risk, kinematics: cal.kinematics }
     }
 
-    /// Assess one sample: gap D (m), host speed v_h and target speed v_t (m/s).
-    pub fn assess(&self, gap: f64, v_host: f64, v_target: f64) -> Assessment {
-        let ittc = inverse_ttc(gap, v_host, v_target);
-        let tm = time_margin(gap, v_host, v_target, &self.kinematics);
+    /// Assess one sample: the lead state (gap D in m, overlap or none), host speed v_h and target speed v_t
+    /// (m/s). An overlap is RL3 (1/TTC = +∞, TM = −∞) whatever the speeds.
+    pub fn assess(&self, lead: Lead, v_host: f64, v_target: f64) -> Assessment {
+        let ittc = lead.inverse_ttc(v_host, v_target);
+        let tm = lead.time_margin(v_host, v_target, &self.kinematics);
         let or = obvious_risk(ittc, v_host, &self.obvious);
         let pr = potential_risk(tm, v_host, &self.potential);
         Assessment { ittc, tm, or, pr, rl: risk_level(or, pr) }
@@ -247,13 +343,31 @@ mod tests {
         assert_eq!(potential_risk(f64::INFINITY, 10.0, &p), Level::L0);
     }
 
+    #[test]
+    fn overlap_is_rl3_and_missing_gap_is_no_lead() {
+        let r = paper();
+        let o = r.assess(Lead::Overlap, 0.0, 0.0);
+        assert_eq!((o.or, o.pr, o.rl), (Level::L3, Level::L3, Level::L3));
+        assert_eq!((o.ittc, o.tm), (f64::INFINITY, f64::NEG_INFINITY));
+        assert_eq!(Lead::Overlap.ttc(10.0, 10.0), 0.0);
+        assert_eq!(r.assess(Lead::Gap(-0.5), 10.0, 12.0).rl, Level::L3, "a non-positive Gap is an overlap");
+        let none = r.assess(Lead::None, 20.0, 0.0);
+        assert_eq!((none.rl, none.ittc, none.tm), (Level::L0, 0.0, f64::INFINITY));
+        assert_eq!(r.assess(Lead::Gap(f64::NAN), 20.0, 0.0).rl, Level::L0);
+        assert_eq!(Lead::from_gap(f64::NAN), Lead::None);
+        assert_eq!(Lead::from_gap(0.0), Lead::Overlap);
+        assert_eq!(Lead::from_gap(-9.0), Lead::Overlap);
+        assert_eq!(Lead::from_gap(-10.0), Lead::None, "behind the ego: an ordinary target");
+        assert_eq!(Lead::from_gap(3.0), Lead::Gap(3.0));
+    }
+
     proptest! {
         /// Risk never falls when the gap shrinks with speeds fixed (more danger ⇒ RL not lower).
         #[test]
         fn rl_monotone_in_gap(v_h in 0.0f64..40.0, v_t in 0.0f64..40.0, d in 0.5f64..150.0, shrink in 0.0f64..1.0) {
             let r = paper();
-            let far = r.assess(d, v_h, v_t).rl;
-            let near = r.assess(d * (1.0 - 0.99 * shrink), v_h, v_t).rl;
+            let far = r.assess(Lead::Gap(d), v_h, v_t).rl;
+            let near = r.assess(Lead::Gap(d * (1.0 - 0.99 * shrink)), v_h, v_t).rl;
             prop_assert!(near >= far, "gap {d} -> {}, rl {far:?} -> {near:?}", d * (1.0 - 0.99 * shrink));
         }
 
@@ -261,9 +375,25 @@ mod tests {
         #[test]
         fn rl_monotone_in_target_speed(v_h in 0.0f64..40.0, v_t in 0.0f64..40.0, d in 0.5f64..150.0, dv in 0.0f64..20.0) {
             let r = paper();
-            let a = r.assess(d, v_h, v_t).rl;
-            let b = r.assess(d, v_h, (v_t - dv).max(0.0)).rl;
+            let a = r.assess(Lead::Gap(d), v_h, v_t).rl;
+            let b = r.assess(Lead::Gap(d), v_h, (v_t - dv).max(0.0)).rl;
             prop_assert!(b >= a);
+        }
+
+        /// Risk never falls as the measured gap shrinks to and through 0 (into the overlap range), speeds fixed:
+        /// the gap maps to the lead state with [`Lead::from_gap`], and the overlap is RL3.
+        #[test]
+        fn rl_monotone_as_gap_shrinks_through_zero(
+            v_h in 0.0f64..40.0, v_t in 0.0f64..40.0, d in -9.9f64..60.0, drop in 0.0f64..70.0,
+        ) {
+            let r = paper();
+            let near_gap = (d - drop).max(-9.9);
+            let far = r.assess(Lead::from_gap(d), v_h, v_t).rl;
+            let near = r.assess(Lead::from_gap(near_gap), v_h, v_t).rl;
+            prop_assert!(near >= far, "gap {d} -> {near_gap}: rl {far:?} -> {near:?}");
+            if near_gap <= 0.0 {
+                prop_assert_eq!(near, Level::L3);
+            }
         }
 
         /// OR and PR are each monotone in their measure.

@@ -14,6 +14,7 @@ use crate::controller::ControllerError;
 use crate::lateral::{LateralController, LateralInput, LateralSettings};
 use crate::longitudinal::{LongitudinalController, LongitudinalInput, LongitudinalSettings};
 use crate::privilege::Schedule;
+use crate::risk::Lead;
 use serde::{Deserialize, Serialize};
 
 /// Lane-change scenario parameters.
@@ -239,7 +240,7 @@ fn run_cut_in(
         let t = k as f64 * dt;
         let [gap, v] = plant.x;
         let out = ctl.step(&LongitudinalInput {
-            gap,
+            lead: Lead::from_gap(gap),
             v_host: v,
             v_target: ci.v_target,
             driver_speed: ci.v0,
