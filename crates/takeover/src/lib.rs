@@ -60,7 +60,7 @@ pub use gain_cache::GainCacheStats;
 pub use lateral::{LateralController, LateralInput, LateralPlanner, LateralSettings};
 pub use longitudinal::{LongitudinalController, LongitudinalInput, LongitudinalSettings};
 pub use privilege::{PrivilegeMachine, Schedule};
-pub use risk::{Assessment, Level, RiskAssessor};
+pub use risk::{Assessment, Lead, Level, RiskAssessor};
 
 /// The README's example, run as a doc test (`cargo test --workspace`).
 #[doc = include_str!("../README.md")]
