@@ -27,9 +27,15 @@ with >= 5 s of states).
 
 lists instead every moment a vehicle's near edge (its rectangle corner nearest the ego lane, from the projected
 corners) reaches the ego lane's left or right line from outside, interpolated linearly between time steps, while
-its gap is in (0, 60] m: columns trip,target,side,t_cross,lane_change; lane_change = 1 when the vehicle's centre
-then enters the ego lane within 3 s and stays inside for at least 1 s (a lane change into the ego lane, the
-cut-in definition of docs/events.md §5), 0 for an edge that only touches the line.
+its gap is in (0, 60] m: columns trip,target,side,t_cross,lane_change,target_lane_change,ego_keeps_lane;
+lane_change = 1 when the vehicle's centre then enters the ego lane within 3 s and stays inside for at least 1 s
+(the cut-in definition of docs/events.md §5), 0 for an edge that only touches the line. The last two come from
+the scenario's own lanelet assignment (lanelet polygons holding the centres, not the projections):
+target_lane_change = 1 when the vehicle's centre is in a lanelet outside the ego's lane (the ego's lanelet
+chain at that step) at some step of the 3 s before the crossing and in the ego's lane at some step 0.5–4 s
+after it; ego_keeps_lane = 1 when the ego's lanelet chain is
+the same at every step from 3 s before the crossing (or the ego's first step) to the step when the
+vehicle's centre has been inside for 1 s (or 4 s after the crossing).
 """
 
 import sys
@@ -143,7 +149,7 @@ def corners(x, y, th, length, width):
 
 
 def main(paths, crossings=False):
-    print("trip,target,side,t_cross,lane_change" if crossings else "trip,t,lead,gap,vrel,thw,ttc,gap_corners")
+    print("trip,target,side,t_cross,lane_change,target_lane_change,ego_keeps_lane" if crossings else "trip,t,lead,gap,vrel,thw,ttc,gap_corners")
     for path in paths:
         bench, dt, lanelets, obstacles = read(path)
         polys = {i: np.vstack([l["left"], l["right"][::-1]]) for i, l in lanelets.items()}
@@ -152,6 +158,7 @@ def main(paths, crossings=False):
             if ego["type"] not in ("car", "truck", "bus", "motorcycle") or (steps[-1] - steps[0]) * dt < 5 - 1e-9:
                 continue
             prev = None
+            ego_chain = {}  # step -> the ego's lanelet chain (ids)
             hist = {}  # target -> [(t, penetration left, penetration right, gap, lane, centre inside)]
             for k in steps:
                 x, y, th, v = ego["states"][k]
@@ -166,6 +173,7 @@ def main(paths, crossings=False):
                 prev = lid
                 line, half = chain(lanelets, lid)
                 lane_ids = chain.ids
+                ego_chain[k] = lane_ids
                 pe = project(line, np.array([x, y]))
                 if pe is None:
                     continue
@@ -212,7 +220,47 @@ def main(paths, crossings=False):
                         if not (before[j] < 0 <= now[j]) or not 0 < now[3] <= 60:
                             continue
                         tc = before[0] + (now[0] - before[0]) * (-before[j]) / (now[j] - before[j])
-                        print(f"{bench}/{eid},{oid},{side},{tc:.6f},{int(enters(h, n, tc, dt))}")
+                        lc = enters(h, n, tc, dt)
+                        tlc = target_changes(polys, obstacles[oid], ego_chain, tc, dt)
+                        keeps = ego_keeps(ego_chain, h, n, tc, dt)
+                        print(f"{bench}/{eid},{oid},{side},{tc:.6f},{int(lc)},{int(tlc)},{int(keeps)}")
+
+
+def lanelets_at(polys, ob, k):
+    """The lanelets whose polygon holds the vehicle's centre at step k (empty without a state)."""
+    if k not in ob["states"]:
+        return set()
+    x, y = ob["states"][k][:2]
+    return {i for i in polys if inside(polys[i], (x, y))}
+
+
+def target_changes(polys, ob, ego_chain, tc, dt):
+    """Is the vehicle's centre in a lanelet outside the ego's lane at some step of the 3 s before the crossing,
+    and in the ego's lane at some step 0.5-4 s after it (lanelet polygons, the ego's chain at that step)?"""
+    def where(k):
+        if k not in ego_chain:
+            return None
+        ids = lanelets_at(polys, ob, k)
+        return None if not ids else bool(ids & set(ego_chain[k]))
+
+    kc = int(round(tc / dt))
+    before = [where(k) for k in range(kc - int(round(3 / dt)), kc + 1)]
+    after = [where(k) for k in range(kc + int(round(0.5 / dt)), kc + int(round(4 / dt)) + 1)]
+    return any(w is False for w in before) and any(w is True for w in after)
+
+
+def ego_keeps(ego_chain, h, n, tc, dt):
+    """Is the ego's lanelet chain one and the same from 3 s before the crossing to 1 s after the entry?"""
+    t_end = tc + 4
+    start = None
+    for m in range(n, len(h)):
+        if h[m][5]:
+            start = h[m][0] if start is None else start
+            if h[m][0] - start >= 1 - 1e-9:
+                t_end = h[m][0]
+                break
+    ks = [k for k in ego_chain if tc - 3 - 1e-9 <= k * dt <= t_end + 1e-9]
+    return len({ego_chain[k] for k in ks}) == 1
 
 
 def enters(h, n, tc, dt):

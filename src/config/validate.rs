@@ -220,8 +220,33 @@ fn events(cfg: &PipelineConfig, c: &mut Check) {
         ("pre_onset_s", e.pre_onset_s),
         ("post_onset_s", e.post_onset_s),
         ("normal_window_s", e.normal_window_s),
+        ("normal_guard_s", e.normal_guard_s),
     ] {
         c.nonneg(&format!("events.{k}"), v);
+    }
+    for (k, v) in [
+        ("max_lateral_speed_mps", e.max_lateral_speed_mps),
+        ("ego_lane_jump_frac", e.ego_lane_jump_frac),
+        ("ego_drift_min_s", e.ego_drift_min_s),
+        ("ego_drift_min_frac", e.ego_drift_min_frac),
+        ("alarm_window_s", e.alarm_window_s),
+        ("ego_length_m", e.ego_length_m),
+        ("default_target_length_m", e.default_target_length_m),
+    ] {
+        c.pos(&format!("events.{k}"), v);
+    }
+    c.order("events.ego_drift_min_s", e.ego_drift_min_s, "events.ego_drift_max_s", e.ego_drift_max_s);
+    c.count("events.ego_drift_min_targets", e.ego_drift_min_targets, 1, 1_000_000);
+    if let Some(x) = e.dangerous_min_ttc_s {
+        c.pos("events.dangerous_min_ttc_s", x);
+    }
+    // A normal window must hold a whole alarm window.
+    if e.normal_window_s < e.alarm_window_s && e.normal_window_s.is_finite() && e.alarm_window_s.is_finite() {
+        c.bad(
+            "events.normal_window_s",
+            show(e.normal_window_s),
+            format!("must be at least events.alarm_window_s = {}", show(e.alarm_window_s)),
+        );
     }
     // A cut-in window must reach past its crossing.
     c.pos("events.cut_in_post_s", e.cut_in_post_s);

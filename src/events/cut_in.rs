@@ -24,6 +24,7 @@
 
 use super::EventSettings;
 use super::align::{Alignment, Lane, TIME_EPS};
+use super::ego_lane::{EgoLaneChange, keeps_lane};
 use super::onset::smooth;
 use crate::ingest::TargetChannel;
 use std::collections::BTreeMap;
@@ -62,6 +63,10 @@ pub fn section(p: f64, lane_width: f64) -> &'static str {
     NAMES[k]
 }
 
+/// Time base over which the lateral speed of a crossing is measured, s: long enough to span a few camera frames
+/// (the ego samples between two frames repeat one frame), short against a lane change (2–5 s).
+const LATERAL_BASELINE_S: f64 = 0.2;
+
 /// One track's samples, aligned to the ego: (ego sample, target row).
 type Track = Vec<(usize, usize)>;
 
@@ -82,13 +87,15 @@ fn tracks(al: &Alignment, targets: &TargetChannel) -> BTreeMap<i64, Track> {
     out
 }
 
-/// Cut-ins of a trip (see module docs). `t` ego time, `dt` its nominal step, `adas` per-sample flag.
+/// Cut-ins of a trip (see module docs). `t` ego time, `dt` its nominal step, `adas` per-sample flag, `ego` the
+/// ego's own lane changes ([`super::ego_lane::detect`]).
 pub fn detect(
     t: &[f64],
     dt: f64,
     al: &Alignment,
     targets: &TargetChannel,
     adas: &[bool],
+    ego: &[EgoLaneChange],
     s: &EventSettings,
 ) -> Vec<CutIn> {
     let mut adas_before = vec![0usize; t.len() + 1];
@@ -135,8 +142,19 @@ pub fn detect(
             }
             // Crossing: last rise of the penetration through 0 at or before the entry.
             let Some(c) = (1..=entry).rev().find(|&c| pen[c - 1] < 0.0 && pen[c] >= 0.0) else { continue };
+            // Faster than a car moves sideways: the frame jumped (the ego's lane change), not a crossing. The speed
+            // is taken over LATERAL_BASELINE_S (several ego samples share one camera frame).
+            let j =
+                tt[..c].partition_point(|&x| x <= tt[c] - LATERAL_BASELINE_S + TIME_EPS).saturating_sub(1).min(c - 1);
+            if pen[c] - pen[j] > s.max_lateral_speed_mps * (tt[c] - tt[j]) + TIME_EPS {
+                continue;
+            }
             let crossing_t = tt[c - 1] + (0.0 - pen[c - 1]) / (pen[c] - pen[c - 1]) * (tt[c] - tt[c - 1]);
             if tt[entry] - crossing_t > s.cut_in_enter_within_s + TIME_EPS {
+                continue;
+            }
+            // The target changes lanes into the ego's lane, not the ego into the target's.
+            if !keeps_lane(ego, crossing_t - s.cut_in_lookback_s, tt[entry] + s.cut_in_min_in_lane_s) {
                 continue;
             }
             let dx_c = targets.dx[tr[c].1];
@@ -210,7 +228,7 @@ mod tests {
         let (t, tg) = scene(1.0);
         let al = align(&t, &tg.t, None, 0.15, 3.5);
         let s = EventSettings::default();
-        let c = detect(&t, 0.1, &al, &tg, &[false; 150], &s);
+        let c = detect(&t, 0.1, &al, &tg, &[false; 150], &[], &s);
         assert_eq!(c.len(), 1, "{c:?}");
         assert!((c[0].crossing_t - 4.85).abs() < 0.05, "{}", c[0].crossing_t);
         assert_eq!(c[0].id, 4);
@@ -222,7 +240,7 @@ mod tests {
         // With ADAS active anywhere in the window: no event.
         let mut adas = vec![false; 150];
         adas[60] = true;
-        assert!(detect(&t, 0.1, &al, &tg, &adas, &s).is_empty());
+        assert!(detect(&t, 0.1, &al, &tg, &adas, &[], &s).is_empty());
     }
 
     #[test]
@@ -234,10 +252,10 @@ mod tests {
             t.iter().map(|&x| (x, 4, 25.0, if (6.0..6.5).contains(&x) { 1.0 } else { 3.5 }, 0.0)).collect();
         let tg = targets(&rows);
         let al = align(&t, &tg.t, None, 0.15, 3.5);
-        assert!(detect(&t, 0.1, &al, &tg, &[false; 150], &s).is_empty());
+        assert!(detect(&t, 0.1, &al, &tg, &[false; 150], &[], &s).is_empty());
         // A proper lane change but 80 m ahead.
         let rows: Vec<_> = t.iter().map(|&x| (x, 4, 80.0, (3.5 - (x - 4.0).max(0.0)).max(0.0), 0.0)).collect();
         let tg = targets(&rows);
-        assert!(detect(&t, 0.1, &al, &tg, &[false; 150], &s).is_empty());
+        assert!(detect(&t, 0.1, &al, &tg, &[false; 150], &[], &s).is_empty());
     }
 }

@@ -7,7 +7,7 @@ use super::lead::LeadSegment;
 use super::measures::{SeriesInput, minima, sample_at, series};
 use super::model::{Event, EventKind, EventSeries, EventTables, Onset};
 use super::onset::{BrakingPhase, derive_accel, phases_from_accel, phases_from_brake, smooth};
-use super::{EventSettings, cut_in, label, lead};
+use super::{EventSettings, cut_in, ego_lane, label, lead};
 use crate::ingest::{IngestSettings, Trip};
 
 /// Why a trip could not be processed. Messages name trip, channel, column and row.
@@ -68,6 +68,8 @@ pub struct TripEvents {
     pub samples: usize,
     /// Whether the default lane was used throughout (no lane samples).
     pub default_lane: bool,
+    /// The ego's own lane changes (never cut-ins), in time order.
+    pub ego_lane_changes: Vec<ego_lane::EgoLaneChange>,
 }
 
 /// Nominal sample period: median step of the first (up to) 1000 steps; 0.1 s with fewer than 2 samples.
@@ -205,7 +207,8 @@ pub fn extract_trip(trip: &Trip, settings: &EventSettings, ingest: &IngestSettin
     let al = align::align(t, &trip.targets.t, lanes, ingest.align_tolerance_s, ingest.default_lane_width_m);
 
     let segs = lead::segments(t, dt, &al, &trip.targets, &adas, s);
-    let mut cuts = cut_in::detect(t, dt, &al, &trip.targets, &adas, s);
+    let ego_changes = ego_lane::detect(t, &al, &trip.targets, s);
+    let mut cuts = cut_in::detect(t, dt, &al, &trip.targets, &adas, &ego_changes, s);
     let following = hand_leads_to_cut_ins(segs, &mut cuts, &trip.targets.id);
     let drafts = draft_events(t, &a_s, &phases, following, cuts, &trip.targets.id, s);
 
@@ -215,6 +218,7 @@ pub fn extract_trip(trip: &Trip, settings: &EventSettings, ingest: &IngestSettin
         trip: id.clone(),
         samples: trip.samples(),
         default_lane: al.measured_lane_samples == 0,
+        ego_lane_changes: ego_changes,
         ..Default::default()
     };
     let ctx = EmitContext { trip: id.as_str(), inp: &inp, a_s: &a_s, adas: &adas, al: &al, targets: &trip.targets, s };

@@ -16,6 +16,7 @@
 pub mod align;
 pub mod car_following;
 pub mod cut_in;
+pub mod ego_lane;
 pub mod extract;
 pub mod label;
 pub mod lead;
@@ -104,6 +105,37 @@ pub struct EventSettings {
     pub cut_in_pre_s: f64,
     /// Width of the centred moving average applied to the target's lateral offset for the crossing, s.
     pub dy_smoothing_s: f64,
+    /// Cut-in: a penetration change between two samples faster than this is a jump of the frame (the ego's own
+    /// lane change, a track glitch), never a crossing, m/s.
+    pub max_lateral_speed_mps: f64,
+    /// Ego lane change from lane lines: both lines move by at least this fraction of the lane width between two
+    /// consecutive measured samples, in the same direction.
+    pub ego_lane_jump_frac: f64,
+    /// Ego lane change without lane lines: all tracked targets move sideways together over a stretch of at
+    /// least this long, s …
+    pub ego_drift_min_s: f64,
+    /// … and at most this long, s …
+    pub ego_drift_max_s: f64,
+    /// … each by at least this fraction of the default lane width …
+    pub ego_drift_min_frac: f64,
+    /// … with at least this many targets tracked at both ends of the stretch.
+    pub ego_drift_min_targets: usize,
+    /// A normal window keeps at least this far from every braking window (braking event, braking phase,
+    /// cut-in), s.
+    pub normal_guard_s: f64,
+    /// Alarm window of the ROC: every case is scored over this long (the time before the onset; the first
+    /// part of a normal window), s. A case with less before its onset is a short-exposure case.
+    pub alarm_window_s: f64,
+    /// The paper's case selection: a braking labelled dangerous by its deceleration stays dangerous only when
+    /// its event's minimum TTC is at most this, else it is ambiguous, s. Off (absent) by default: it selects
+    /// dangerous cases by TTC and so favours TTC in the ROC (docs/events.md §6).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dangerous_min_ttc_s: Option<f64>,
+    /// Ego length for the overlap zone of lead selection (a target with −(L_ego + L_target) < dx ≤ 0 whose
+    /// centre is in the ego lane is an overlap), m.
+    pub ego_length_m: f64,
+    /// Target length assumed when the log has none, m.
+    pub default_target_length_m: f64,
     /// Host braking deceleration a_h of eq. 3, m/s² (default 7). Not a key of `[events]`: set from
     /// `[kinematics] a_host` ([`crate::config::PipelineConfig::share_kinematics`]); it stays in the serialised
     /// settings, so the settings digest of an extract folder (docs/scale.md) covers it.
@@ -146,6 +178,17 @@ impl Default for EventSettings {
             cut_in_min_in_lane_s: 1.0,
             cut_in_pre_s: 3.0,
             dy_smoothing_s: 0.3,
+            max_lateral_speed_mps: 3.0,
+            ego_lane_jump_frac: 0.5,
+            ego_drift_min_s: 2.0,
+            ego_drift_max_s: 5.0,
+            ego_drift_min_frac: 0.6,
+            ego_drift_min_targets: 2,
+            normal_guard_s: 5.0,
+            alarm_window_s: 15.0,
+            dangerous_min_ttc_s: None,
+            ego_length_m: 4.5,
+            default_target_length_m: 4.5,
             a_host_mps2: 7.0,
             a_target_mps2: 7.0,
         }

@@ -218,18 +218,24 @@ fn real_data_commonroad_windows_give_real_cut_ins_matching_the_reference() {
     let tables = read_tables(&ev).unwrap_or_else(|e| panic!("{e}"));
 
     // 1. Lane-line crossings of the reference (near edge reaching an ego lane line from outside, 0 < gap ≤ 60 m;
-    // `lane_change` = 1 when the centre then enters the lane for ≥ 1 s) and the cut-ins: every cut-in's crossing
-    // is one of them (same ego, same vehicle, ±0.1 s), and every window with a lane change into an ego lane has
-    // a cut-in.
+    // `lane_change` = 1 when the centre then enters the lane for ≥ 1 s; `target_lane_change` = 1 when the
+    // scenario's own lanelet assignment puts the vehicle outside the ego's lane before and inside after;
+    // `ego_keeps_lane` = 1 when the ego's lanelet chain stays one from 3 s before the crossing to 1 s after the
+    // entry). Every cut-in is such a crossing of a vehicle changing lanes while the ego keeps its lane (same ego,
+    // same vehicle, ±0.1 s) — none is the ego's own lane change — and ≥ 90 % of the reference lane changes into
+    // the ego's lane are found.
     let crossings = reference(&files, true);
-    let mut by_pair: BTreeMap<(String, i64), Vec<f64>> = BTreeMap::new();
-    for r in &crossings {
-        by_pair.entry((r[0].clone(), r[1].parse().unwrap_or(-1))).or_default().push(f(&r[3]));
-    }
-    println!(
-        "window | trips | car-following events | cut-ins | reference: lane changes into an ego lane ahead within \
-         60 m (of them found as cut-ins ±0.1 s) | edge crossings without lane change"
+    assert!(
+        crossings.iter().all(|r| r.len() == 7),
+        "crossings.csv has 7 columns; rerun scripts/commonroad_reference.sh"
     );
+    let is_target_change = |r: &Vec<String>| r[4] == "1" && r[5] == "1" && r[6] == "1";
+    println!(
+        "window | trips | car-following events | cut-ins | reference: target lane changes into the ego's lane ahead \
+         within 60 m, ego keeping its lane (of them found as cut-ins ±0.1 s) | other edge crossings | ego lane changes \
+         in the trips' notes"
+    );
+    let (mut all_changes, mut all_found) = (0usize, 0usize);
     for file in &files {
         let bench = file.file_stem().and_then(|x| x.to_str()).unwrap_or("").to_string();
         let mine = |e: &&Event| e.trip.starts_with(&format!("{bench}/"));
@@ -237,49 +243,37 @@ fn real_data_commonroad_windows_give_real_cut_ins_matching_the_reference() {
         let cf = tables.events.iter().filter(mine).filter(|e| e.kind == EventKind::CarFollowing).count();
         let cut: Vec<&Event> = tables.events.iter().filter(mine).filter(|e| e.kind == EventKind::CutIn).collect();
         let refs: Vec<&Vec<String>> = crossings.iter().filter(|r| r[0].starts_with(&format!("{bench}/"))).collect();
-        let changes: Vec<&&Vec<String>> = refs.iter().filter(|r| r[4] == "1").collect();
-        let found = changes
-            .iter()
-            .filter(|r| {
-                cut.iter().any(|c| {
-                    c.trip == r[0]
-                        && c.lead_id.to_string() == r[1]
-                        && c.crossing_t.is_some_and(|t| (t - f(&r[3])).abs() <= 0.1)
-                })
-            })
-            .count();
+        let changes: Vec<&&Vec<String>> = refs.iter().filter(|r| is_target_change(r)).collect();
+        let matches = |c: &Event, r: &Vec<String>| {
+            c.trip == r[0] && c.lead_id.to_string() == r[1] && c.crossing_t.is_some_and(|t| (t - f(&r[3])).abs() <= 0.1)
+        };
+        let found = changes.iter().filter(|r| cut.iter().any(|c| matches(c, r))).count();
+        let mut ego_changes = 0;
+        for e in std::fs::read_dir(logs.join(&bench)).into_iter().flatten().flatten() {
+            let id = format!("{bench}/{}", e.file_name().to_string_lossy());
+            ego_changes += ego_lane_changes(&read_trip(&logs.join(&id)).meta.notes).len();
+        }
         println!(
-            "{bench} | {trips} | {cf} | {} | {} ({found}) | {}",
+            "{bench} | {trips} | {cf} | {} | {} ({found}) | {} | {ego_changes}",
             cut.len(),
             changes.len(),
             refs.len() - changes.len()
         );
         assert!(trips >= 10 && cf >= 1, "{bench}: {trips} trips, {cf} car-following events");
-        if !changes.is_empty() {
-            assert!(found >= 1, "{bench}: none of the {} lane changes into an ego lane is a cut-in", changes.len());
-        }
-        // A cut-in without a reference crossing must be the ego's own lane change: its frame jumps by a lane
-        // width at the first step in the new lanelet (named in the trip's notes), and a vehicle of the new lane
-        // is then "in the lane" — the crossing is interpolated across that jump, within one step before it.
-        let mut own = 0;
         for c in &cut {
-            let t = c.crossing_t.unwrap_or(f64::NAN);
-            let near =
-                by_pair.get(&(c.trip.clone(), c.lead_id)).is_some_and(|v| v.iter().any(|x| (x - t).abs() <= 0.1));
-            if !near {
-                let notes = read_trip(&logs.join(&c.trip)).meta.notes;
-                let lc = ego_lane_changes(&notes);
-                assert!(
-                    lc.iter().any(|&x| t > x - 0.1 - 1e-6 && t <= x + 1e-6),
-                    "{} cut-in by {} at {t} s: no reference crossing {:?} and no ego lane change {lc:?}",
-                    c.trip,
-                    c.lead_id,
-                    by_pair.get(&(c.trip.clone(), c.lead_id))
-                );
-                own += 1;
-            }
+            assert!(
+                changes.iter().any(|r| matches(c, r)),
+                "{} cut-in by {} at {:?} s is no reference lane change of the target with the ego keeping its lane: \
+                 reference rows {:?}; ego lane changes {:?}",
+                c.trip,
+                c.lead_id,
+                c.crossing_t,
+                refs.iter().filter(|r| r[0] == c.trip && r[1] == c.lead_id.to_string()).collect::<Vec<_>>(),
+                ego_lane_changes(&read_trip(&logs.join(&c.trip)).meta.notes)
+            );
         }
-        println!("  cut-ins at the ego's own lane change (its lines jump by a lane width): {own}");
+        all_changes += changes.len();
+        all_found += found;
         // Fig. 16 table of the window.
         let owned: Vec<Event> = cut.iter().map(|e| (*e).clone()).collect();
         let st = ndrisk::roc::cut_in::cut_in_stats(&owned);
@@ -333,6 +327,8 @@ fn real_data_commonroad_windows_give_real_cut_ins_matching_the_reference() {
     assert!(compared >= 20 && with_series >= 20, "{compared} / {with_series} samples");
     let all_cut_ins = tables.events.iter().filter(|e| e.kind == EventKind::CutIn).count();
     assert!(all_cut_ins >= 2, "{all_cut_ins} cut-ins in the three windows");
+    println!("reference target lane changes found as cut-ins: {all_found} of {all_changes}");
+    assert!(all_changes >= 10 && all_found * 10 >= all_changes * 9, "{all_found} of {all_changes} found (< 90 %)");
     assert!(worst[0] <= 0.05 && worst[1] <= 0.05, "{worst:?}");
     // THW = gap / v: 0.05 m at ≥ 5 m/s is 0.01 s; TTC within what the gap and speed tolerances allow.
     assert!(worst[2] <= 0.01 && worst[3] <= 1.0, "{worst:?}");
