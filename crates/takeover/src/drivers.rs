@@ -136,7 +136,7 @@ impl Calibration {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
-    use crate::risk::RiskAssessor;
+    use crate::risk::{Lead, RiskAssessor};
 
     fn with_drivers() -> Calibration {
         let mut cal = Calibration::paper();
@@ -211,8 +211,8 @@ mod tests {
         let line = cal.obvious_risk.intercept_p50 + cal.obvious_risk.slope * v;
         let gap = 30.0;
         let dv = (line.max(cal.obvious_risk.floor_or2) + 0.05) * gap;
-        let pop = RiskAssessor::new(&cal).assess(gap, v, v - dv);
-        let own = RiskAssessor::new(&d1).assess(gap, v, v - dv);
+        let pop = RiskAssessor::new(&cal).assess(Lead::Gap(gap), v, v - dv);
+        let own = RiskAssessor::new(&d1).assess(Lead::Gap(gap), v, v - dv);
         assert!(own.or < pop.or, "driver {:?} vs population {:?}", own.or, pop.or);
     }
 
