@@ -1,7 +1,7 @@
 //! Command-line interface: global options, one enum of subcommands, one `match` dispatching to
 //! `commands::<name>::run`.
 
-use crate::commands;
+use crate::commands::{self, Ctx};
 use crate::config::PipelineConfig;
 use crate::error::{CliError, Outcome};
 use clap::{Parser, Subcommand};
@@ -56,26 +56,6 @@ pub enum Command {
     Replay(commands::replay::Args),
     /// The whole pipeline and an HTML report.
     Run(commands::run::Args),
-}
-
-/// What every command receives besides its own arguments.
-#[derive(Debug, Clone)]
-pub struct Ctx {
-    /// Worker threads.
-    pub jobs: usize,
-    /// Verbosity.
-    pub verbose: u8,
-    /// Stop at the first problem.
-    pub strict: bool,
-    /// Pipeline settings.
-    pub config: PipelineConfig,
-}
-
-impl Ctx {
-    /// A context with defaults, for tests and library callers.
-    pub fn default_with_jobs(jobs: usize) -> Self {
-        Self { jobs, verbose: 0, strict: false, config: PipelineConfig::default() }
-    }
 }
 
 impl Command {

@@ -12,6 +12,7 @@ pub mod cli;
 pub mod commands;
 pub mod config;
 pub mod error;
+pub mod event_set;
 pub mod events;
 pub mod import;
 pub mod ingest;

@@ -7,7 +7,7 @@
 
 use super::write_atomic;
 use crate::calibrate::CalibrationReport;
-use crate::cli::Ctx;
+use crate::commands::Ctx;
 use crate::error::{Outcome, UsageError};
 use crate::events::EventTables;
 use crate::output_set::FileSet;

@@ -19,7 +19,7 @@
 pub(crate) use super::event_set::outcome;
 pub use super::event_set::{OUTPUT_FILES, SUMMARY_JSON, Skipped, Summary};
 use super::event_set::{check_enough_read, count_events, print_summary, summarise, write_manifest};
-use crate::cli::Ctx;
+use crate::commands::Ctx;
 use crate::error::Outcome;
 use crate::events::spill::Spill;
 use crate::events::{self, TripEvents, label};

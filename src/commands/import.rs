@@ -3,7 +3,7 @@
 //! them, writes one folder per trip (`DIR/<trip id>/`, atomically via [`crate::ingest::csv::write_trip`]) and turns
 //! the importers' warnings into [`Outcome::Warnings`] (exit 3; `--strict` stops at the first, exit 1).
 
-use crate::cli::Ctx;
+use crate::commands::Ctx;
 use crate::error::{Outcome, UsageError};
 use crate::import::{comma2k19, openacc};
 use crate::output_set::Prior;

@@ -12,7 +12,7 @@
 //! `--out` and published whole ([`crate::output_set::OutputSet`]), as `extract` does.
 
 use super::event_set::{self as extract, OUTPUT_FILES, Plan, SUMMARY_JSON, Summary, plan, read_rows};
-use crate::cli::Ctx;
+use crate::commands::Ctx;
 use crate::error::{Outcome, UsageError};
 use crate::events::tables::{self, SeriesFile, SeriesWriter};
 use crate::progress::say;

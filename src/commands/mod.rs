@@ -13,12 +13,33 @@ pub mod simulate;
 pub mod synth;
 pub mod validate;
 
+use crate::config::PipelineConfig;
 use crate::error::UsageError;
 use crate::ingest::{EGO_CSV, IngestLimits, Mapping, TripSource, discover::discover};
 use crate::output_set::{OutputSetError, Prior};
 use crate::progress::tell;
 use anyhow::Context;
 use std::path::Path;
+
+/// What every command receives besides its own arguments.
+#[derive(Debug, Clone)]
+pub struct Ctx {
+    /// Worker threads.
+    pub jobs: usize,
+    /// Verbosity.
+    pub verbose: u8,
+    /// Stop at the first problem.
+    pub strict: bool,
+    /// Pipeline settings.
+    pub config: PipelineConfig,
+}
+
+impl Ctx {
+    /// A context with defaults, for tests and library callers.
+    pub fn default_with_jobs(jobs: usize) -> Self {
+        Self { jobs, verbose: 0, strict: false, config: PipelineConfig::default() }
+    }
+}
 
 /// Writes `bytes` to `path` atomically ([`crate::atomic::write_file`]); the error names the file. The one
 /// file writer of the commands.

@@ -14,7 +14,7 @@
 //! refused, a killed run leaves the old set.
 
 use super::write_atomic;
-use crate::cli::Ctx;
+use crate::commands::Ctx;
 use crate::error::{Outcome, UsageError};
 use crate::events::EventTables;
 use crate::progress::tell;

@@ -8,7 +8,7 @@
 //!
 //! [`roc`] computes the typed result ([`crate::roc::RocReport`] and the warnings), [`write`] writes it.
 
-use crate::cli::Ctx;
+use crate::commands::Ctx;
 use crate::error::Outcome;
 use crate::events::EventTables;
 use crate::output_set::FileSet;

@@ -25,8 +25,8 @@
 //! `--jobs` (every stage merges deterministically).
 
 use crate::atomic::write_file as write_atomic;
-use crate::cli::Ctx;
 use crate::commands;
+use crate::commands::Ctx;
 use crate::error::{Outcome, UsageError};
 use crate::events::{EventKind, EventSeries, EventTables, Label};
 use crate::progress::say;

@@ -8,7 +8,7 @@
 //! design of docs/controller.md). The folder is published whole ([`crate::output_set::OutputSet`]).
 
 use crate::atomic::write_file as write_atomic;
-use crate::cli::Ctx;
+use crate::commands::Ctx;
 use crate::error::{Outcome, UsageError};
 use crate::progress::tell;
 use crate::report::sim_plots::write_scenario_figures;

@@ -6,7 +6,7 @@
 //! `DIR/truth_onsets.csv`, `DIR/truth_nonevents.csv` and `DIR/synth_settings.toml` (the settings and arguments used).
 //! Trips are generated in parallel; each depends only on (settings, profile, trips, seed, index).
 
-use crate::cli::Ctx;
+use crate::commands::Ctx;
 use crate::error::{Outcome, UsageError};
 use crate::progress::tell;
 use crate::synth::{self, Profile, TripTruth};

@@ -3,7 +3,7 @@
 //! Exit 0 when all trips are clean, 3 when some have problems (all trips are still checked), 1 with
 //! `--strict` at the first trip (in path order) that has a problem.
 
-use crate::cli::Ctx;
+use crate::commands::Ctx;
 use crate::error::Outcome;
 use crate::ingest::{Problem, validate::check_source_noted};
 use crate::progress::say;

@@ -3,7 +3,7 @@
 //! too); results are collected in path order, so the output does not depend on the thread count.
 
 use super::{Imported, files, read};
-use crate::cli::Ctx;
+use crate::commands::Ctx;
 use crate::error::UsageError;
 use crate::import::{commonroad, highd};
 use anyhow::Context;
