@@ -85,7 +85,7 @@ pub const GENERATED: [Generated; 9] = [
         title: "summary.json of ndrisk run",
         description: "Written by ndrisk run beside report.html: stages, trips, event counts, calibration and ROC \
                       headlines, figures, warnings.",
-        generate: root::<crate::commands::run::RunSummaryFile>,
+        generate: root::<crate::run_summary::RunSummaryFile>,
     },
     Generated {
         file: "output-set-marker.schema.json",
