@@ -12,8 +12,10 @@
 //! 4. Eq. 6: TM falls as danger grows, so the paper's p-th percentile is the (100 − p)/100-quantile:
 //!    tm_pr1 = Q_0.95, tm_pr2 = Q_0.50, tm_pr3 = Q_0.05 (of TMᵢ − b·vᵢ when TM is speed dependent).
 //! 5. Floors thr1..3 (eq. 5), kinematics (eq. 3) and handover (eqs. 8–10) come from [`CalibrateSettings`].
-//! 6. Bootstrap: resample the onsets B times (seeded, [`crate::stats::bootstrap`]), redo steps 2–4 with the
-//!    speed-dependence decisions of the full sample held fixed, and take the percentile interval of each value.
+//! 6. Bootstrap: resample the onsets' clusters (`cluster_by`, default the recording) B times with replacement
+//!    (seeded, [`crate::stats::bootstrap_clustered`]: every onset of a drawn cluster enters), redo steps 2–4 with
+//!    the speed-dependence decisions of the full sample held fixed, and take the percentile interval of each
+//!    value. With one onset per cluster this is the ordinary onset bootstrap.
 //!
 //! Degenerate input is a [`CalibrateError`], never a NaN in the TOML.
 
@@ -22,7 +24,7 @@ pub mod provenance;
 use crate::error::Num;
 use crate::events::tables::ONSETS_CSV;
 use crate::events::{EventKind, EventTables, Label};
-use crate::stats::{self, BootstrapSettings, Interval, OlsError, OlsFit};
+use crate::stats::{self, BootstrapSettings, ClusterBy, ClusterError, Interval, OlsError, OlsFit};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use takeover::calibration::{
@@ -52,6 +54,9 @@ pub struct CalibrateSettings {
     pub handover: Handover,
     /// Bootstrap of the thresholds.
     pub bootstrap: BootstrapSettings,
+    /// Clusters the bootstrap resamples (onsets of one recording are not independent): `recording` (default,
+    /// the trip id up to its last `/`), `trip`, or `driver` (refused until trips name drivers).
+    pub cluster_by: ClusterBy,
     /// Free text copied to `[provenance] notes`.
     pub notes: String,
 }
@@ -68,6 +73,7 @@ impl Default for CalibrateSettings {
             kinematics: paper.kinematics,
             handover: paper.handover,
             bootstrap: BootstrapSettings::default(),
+            cluster_by: ClusterBy::Recording,
             notes: String::new(),
         }
     }
@@ -120,6 +126,9 @@ pub enum CalibrateError {
         /// Expected.
         why: &'static str,
     },
+    /// The onsets cannot be clustered for the bootstrap.
+    #[error(transparent)]
+    Cluster(#[from] ClusterError),
     /// The result failed `takeover`'s checks (should not happen for valid input; reported, not hidden).
     #[error("the computed calibration is invalid: {0}")]
     Invalid(String),
@@ -380,7 +389,10 @@ pub fn calibrate_at(
     let est = thresholds(&v, &ittc, &tm, (fit_ittc.slope, fit_tm.slope), dependent, &pct)
         .ok_or_else(|| CalibrateError::Invalid("quantile of the onsets failed".into()))?;
 
-    let boot = stats::bootstrap(points.len(), &est, &settings.bootstrap, |idx| {
+    let (cluster_of, names) =
+        stats::cluster_ids(points.iter().map(|p| p.trip.as_str()), settings.cluster_by, "calibrate.cluster_by")?;
+    let groups = stats::bootstrap::members(&cluster_of, names.len());
+    let boot = stats::bootstrap_clustered(&groups, &est, &settings.bootstrap, |idx| {
         let rv: Vec<f64> = idx.iter().map(|&i| v[i]).collect();
         let ri: Vec<f64> = idx.iter().map(|&i| ittc[i]).collect();
         let rt: Vec<f64> = idx.iter().map(|&i| tm[i]).collect();

@@ -34,6 +34,12 @@ pub struct Args {
     /// Output folder.
     #[arg(long)]
     pub out: PathBuf,
+    /// Out-of-sample ROC over K folds of clusters (`[roc] folds`; off by default; 2 <= K <= clusters).
+    #[arg(long, value_name = "K")]
+    pub folds: Option<usize>,
+    /// Seed of the fold assignment (`[roc] fold_seed`).
+    #[arg(long)]
+    pub seed: Option<u64>,
 }
 
 /// The ROC of the event tables read from `input` with calibration `cal` (from `source`, a file or `paper`), and
@@ -44,8 +50,9 @@ pub fn roc(
     input: &str,
     cal: &Calibration,
     source: &str,
+    settings: &crate::roc::RocSettings,
 ) -> anyhow::Result<(RocReport, Vec<String>)> {
-    let report = crate::roc::roc(tables, cal, source, &ctx.config.roc)
+    let report = crate::roc::roc(tables, cal, source, settings, &ctx.config.calibrate)
         .with_context(|| format!("cannot compute the ROC from {input}"))?;
     let s = &report.summary;
     let mut warnings: Vec<String> = report
@@ -106,7 +113,10 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     };
     let (tables, input, skipped_rows) = super::event_set::read_event_dirs(&args.events_dir)?;
     super::event_set::strict_rows(ctx, &skipped_rows)?;
-    let (report, warnings) = roc(ctx, &tables, &input, &cal, &source)?;
+    let mut settings = ctx.config.roc.clone();
+    settings.folds = args.folds.unwrap_or(settings.folds);
+    settings.fold_seed = args.seed.unwrap_or(settings.fold_seed);
+    let (report, warnings) = roc(ctx, &tables, &input, &cal, &source, &settings)?;
     set.write(0, crate::roc::to_csv(&report.rows).as_bytes())
         .with_context(|| format!("cannot write {}", csv.display()))?;
     set.write(1, summary_json(&report)?.as_bytes()).with_context(|| format!("cannot write {}", json.display()))?;
@@ -123,6 +133,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
             eprintln!("roc: DeLong {}", c.verdict);
         }
         eprintln!("roc: risk algorithm beats TTC? {}", s.delong.risk_vs_ttc);
+        eprintln!("roc: verdict: {}", s.verdict);
     }
     Ok(Outcome::from_warnings(skipped_rows).merge(Outcome::from_warnings(warnings)))
 }

@@ -272,7 +272,11 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
 
     // 3. ROC.
     let roc_report = stage("roc", &mut stages, &mut warnings, "roc.csv, roc_summary.json", || {
-        let (r, w) = commands::roc::roc(ctx, &tables, &input, &stage_calibration, &cal_name)?;
+        let (settings, note) = crate::roc::run_settings(&tables, &ctx.config.roc);
+        if let Some(n) = note {
+            eprintln!("note: {n}");
+        }
+        let (r, w) = commands::roc::roc(ctx, &tables, &input, &stage_calibration, &cal_name, &settings)?;
         commands::roc::write(&r, &out)?;
         Ok((r, w))
     });

@@ -25,6 +25,8 @@ pub const MIN_SYNTH_DT_S: f64 = 1e-4;
 pub const MAX_SYNTH_DURATION_S: f64 = 3600.0;
 /// Largest number of episodes of one kind per synthetic trip (`[synth.default_mix]`, `[synth.paper_mix]`).
 pub const MAX_SYNTH_EPISODES: usize = 10_000;
+/// Largest number of folds of the out-of-sample ROC (`[roc] folds`).
+pub const MAX_ROC_FOLDS: usize = 1000;
 /// Largest number of thresholds of one ROC sweep (`[roc.*_sweep] count`).
 pub const MAX_SWEEP_COUNT: usize = 100_000;
 /// Largest retry count accepted for synthetic redraws (`max_redraws`, `history_tries`).
@@ -279,6 +281,13 @@ fn calibrate(cfg: &PipelineConfig, c: &mut Check) {
         c.pos(&format!("calibrate.handover.{k}"), v);
     }
     bootstrap("calibrate.bootstrap", &s.bootstrap, c);
+    if s.cluster_by == crate::stats::ClusterBy::Driver {
+        c.bad(
+            "calibrate.cluster_by",
+            "\"driver\"".into(),
+            "needs a driver per trip, which no trip names yet: use \"recording\" or \"trip\"",
+        );
+    }
 }
 
 fn roc(cfg: &PipelineConfig, c: &mut Check) {
@@ -293,6 +302,20 @@ fn roc(cfg: &PipelineConfig, c: &mut Check) {
         c.within("roc.pr1_fixed", p, -1e6, 1e6);
     }
     bootstrap("roc.bootstrap", &s.bootstrap, c);
+    c.within("roc.alarm_window_s", s.alarm_window_s, 0.1, 3600.0);
+    if s.folds == 1 || s.folds > MAX_ROC_FOLDS {
+        c.bad("roc.folds", s.folds.to_string(), format!("must be 0 (off) or in [2, {MAX_ROC_FOLDS}]"));
+    }
+    c.within("roc.partial_auc_max_fpr", s.partial_auc_max_fpr, 0.001, 1.0);
+    c.within("roc.band_max_fpr", s.band_max_fpr, 0.001, 1.0);
+    c.within("roc.band_step", s.band_step, 0.0001, s.band_max_fpr.clamp(0.0001, 1.0));
+    if s.cluster_by == crate::stats::ClusterBy::Driver {
+        c.bad(
+            "roc.cluster_by",
+            "\"driver\"".into(),
+            "needs a driver per trip, which no trip names yet: use \"recording\" or \"trip\"",
+        );
+    }
 }
 
 fn import(cfg: &PipelineConfig, c: &mut Check) {
@@ -464,6 +487,19 @@ mod tests {
         assert!(e[0].contains("[synth.driver] reaction_s = [2, 1]: the lower bound exceeds"), "{e:?}");
         let e = errs("[ingest.validate]\nmin_gap_m = -1e308\n");
         assert!(e[0].contains("-1e308"), "{e:?}");
+    }
+
+    #[test]
+    fn roc_settings_are_checked() {
+        let e = errs("[roc]\nfolds = 1\nalarm_window_s = 0\ncluster_by = \"driver\"\nband_step = 0.9\n");
+        let all = e.join("\n");
+        for key in
+            ["[roc] folds = 1", "[roc] alarm_window_s = 0", "[roc] cluster_by = \"driver\"", "[roc] band_step = 0.9"]
+        {
+            assert!(all.contains(key), "{key} not in {all}");
+        }
+        assert!(errs("[roc]\nfolds = 5\ncluster_by = \"trip\"\n").is_empty());
+        assert!(errs("[calibrate]\ncluster_by = \"driver\"\n")[0].contains("[calibrate] cluster_by = \"driver\""));
     }
 
     #[test]

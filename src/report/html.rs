@@ -166,9 +166,11 @@ pub struct DelongRow {
     pub ci: Option<(f64, f64)>,
     /// z statistic.
     pub z: Option<f64>,
-    /// Two-sided p.
+    /// Two-sided p (plain DeLong, cases independent).
     pub p: Option<f64>,
-    /// Plain-words result.
+    /// Two-sided p of the cluster-robust test (Obuchowski 1997).
+    pub p_clustered: Option<f64>,
+    /// Plain-words result (clustered test).
     pub verdict: String,
 }
 
@@ -189,6 +191,12 @@ pub struct RocSection {
     pub delong: Vec<DelongRow>,
     /// Whether the data support "the risk algorithm beats TTC", in words.
     pub delong_claim: String,
+    /// Alarm window of every case, s.
+    pub alarm_window_s: f64,
+    /// Cases left out of the main ROC for short exposure.
+    pub short_exposure: usize,
+    /// The verdict on the paper's claim (clustered; out of sample when folds were used).
+    pub verdict: String,
 }
 
 /// Everything the page shows.
@@ -492,9 +500,17 @@ fn roc(out: &mut String, r: &RocSection) {
     out.push_str("<section id=\"roc\"><h2>ROC — TTC, THW, TM and the risk algorithm</h2>\n");
     let _ = writeln!(
         out,
-        "<p>{} dangerous vs {} normal car-following events. A detector fires on a dangerous event if its alarm holds at any sample before the driver's braking onset; on a normal event, at any sample.</p>",
-        r.n_dangerous, r.n_normal
+        "<p>{} dangerous vs {} normal car-following cases, each scored over the same {} s alarm window: the {} s before the driver's braking onset, or the first {} s of a normal window without onset; {} cases with less exposure are left out (listed in roc_summary.json).</p>",
+        r.n_dangerous,
+        r.n_normal,
+        num(r.alarm_window_s, 0),
+        num(r.alarm_window_s, 0),
+        num(r.alarm_window_s, 0),
+        r.short_exposure
     );
+    if !r.verdict.is_empty() {
+        let _ = writeln!(out, "<p><strong>Verdict:</strong> {}</p>", esc(&r.verdict));
+    }
     if let Some(f) = &r.figure {
         figure(out, f);
     }
@@ -509,8 +525,10 @@ fn roc(out: &mut String, r: &RocSection) {
     }
     if !r.delong.is_empty() {
         let mut t = Table {
-            caption: "DeLong test of the paired AUC difference (same events), two-sided, 95 % CI".into(),
-            header: ["a", "b", "AUC a", "AUC b", "a − b", "95 % CI", "z", "p", "result"].map(String::from).to_vec(),
+            caption: "DeLong test of the paired AUC difference (same cases), two-sided, 95 % CI; clustered p = cluster-robust (Obuchowski 1997)".into(),
+            header: ["a", "b", "AUC a", "AUC b", "a − b", "95 % CI", "z", "p", "clustered p", "result"]
+                .map(String::from)
+                .to_vec(),
             ..Default::default()
         };
         let opt = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map_or("—".into(), f);
@@ -527,6 +545,7 @@ fn roc(out: &mut String, r: &RocSection) {
                     interval(d.ci, 3),
                     opt(d.z, &|z| num(z, 2)),
                     opt(d.p, &pval),
+                    opt(d.p_clustered, &pval),
                     d.verdict.clone(),
                 ]
             })
@@ -693,9 +712,14 @@ mod tests {
                     ci: Some((0.031, 0.164)),
                     z: Some(2.88),
                     p: Some(0.004),
-                    verdict: "risk_thr1 AUC higher than ttc (AUC 0.910 vs 0.812), p = 0.004".into(),
+                    p_clustered: Some(0.02),
+                    verdict: "risk_thr1 AUC higher than ttc (AUC 0.910 vs 0.812), clustered p = 0.020, 4 clusters"
+                        .into(),
                 }],
                 delong_claim: "supported: every risk sweep has a significantly higher AUC than TTC at 5 %".into(),
+                alarm_window_s: 15.0,
+                short_exposure: 2,
+                verdict: "in sample, clustered by recording (4 clusters): AUC vs TTC supported".into(),
             }),
             cut_in: None,
             examples: vec![],

@@ -233,6 +233,129 @@ pub fn delong_paired(
     Ok(out)
 }
 
+/// Result of [`delong_clustered`]: the cluster-robust (Obuchowski 1997) variance of the paired AUC difference.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct ClusteredTest {
+    /// Clusters I holding at least one case.
+    pub clusters: usize,
+    /// AUC of a.
+    pub auc_a: f64,
+    /// AUC of b.
+    pub auc_b: f64,
+    /// auc_a − auc_b.
+    pub diff: f64,
+    /// Clustered variance of auc_a.
+    pub var_a: Option<f64>,
+    /// Clustered variance of auc_b.
+    pub var_b: Option<f64>,
+    /// Clustered covariance of auc_a and auc_b.
+    pub cov_ab: Option<f64>,
+    /// Clustered variance of the difference.
+    pub var_diff: Option<f64>,
+    /// Its square root.
+    pub se: Option<f64>,
+    /// diff / se.
+    pub z: Option<f64>,
+    /// Two-sided p.
+    pub p: Option<f64>,
+    /// CI of the difference at `level`.
+    pub ci: Option<[f64; 2]>,
+    /// `ok`, `too_few_events` (fewer than 2 clusters, or no positive or negative) or `zero_variance`.
+    pub status: DelongStatus,
+}
+
+/// Per-cluster influence of one detector: ((V₁₀ sum − mᵢθ)/M + (V₀₁ sum − nᵢθ)/N) for each cluster i.
+fn cluster_influence(v10: &[f64], v01: &[f64], cl_pos: &[usize], cl_neg: &[usize], auc: f64, k: usize) -> Vec<f64> {
+    let (m, n) = (v10.len() as f64, v01.len() as f64);
+    let mut out = vec![0.0; k];
+    for (&c, &v) in cl_pos.iter().zip(v10) {
+        out[c] += (v - auc) / m;
+    }
+    for (&c, &v) in cl_neg.iter().zip(v01) {
+        out[c] += (v - auc) / n;
+    }
+    out
+}
+
+/// Cluster-robust DeLong test of AUC(a) − AUC(b) (N. A. Obuchowski 1997, "Nonparametric analysis of clustered
+/// ROC curve data", *Biometrics* 53, 567–578). `cl_pos[i]`, `cl_neg[j]` are the cluster indices (< K) of
+/// positive i and negative j. With the DeLong components V₁₀ (over all M positives) and V₀₁ (over all N
+/// negatives), their per-cluster sums V₁₀ᵢ, V₀₁ᵢ over the mᵢ positives and nᵢ negatives of cluster i and the I
+/// clusters holding a case:
+///
+/// Cov(Âʳ, Âˢ) = I/(I−1) Σᵢ [(V₁₀ᵢʳ − mᵢÂʳ)/M + (V₀₁ᵢʳ − nᵢÂʳ)/N]·[(V₁₀ᵢˢ − mᵢÂˢ)/M + (V₀₁ᵢˢ − nᵢÂˢ)/N],
+///
+/// which is Obuchowski's S₁₀/M + S₀₁/N + (S₁₁ʳˢ + S₁₁ˢʳ)/(MN); Var(Âᵃ − Âᵇ) = Sᵃᵃ + Sᵇᵇ − 2Sᵃᵇ. Scores as in
+/// [`delong_paired`].
+#[allow(clippy::too_many_arguments)]
+pub fn delong_clustered(
+    a_pos: &[f64],
+    a_neg: &[f64],
+    b_pos: &[f64],
+    b_neg: &[f64],
+    cl_pos: &[usize],
+    cl_neg: &[usize],
+    level: f64,
+) -> Result<ClusteredTest, DelongError> {
+    let plain = delong_paired(a_pos, a_neg, b_pos, b_neg, level)?;
+    let (m, n) = (a_pos.len(), a_neg.len());
+    if cl_pos.len() != m || cl_neg.len() != n {
+        return Err(DelongError::NotPaired { a_pos: m, a_neg: n, b_pos: cl_pos.len(), b_neg: cl_neg.len() });
+    }
+    let k = cl_pos.iter().chain(cl_neg).max().map_or(0, |&c| c + 1);
+    let mut used = vec![false; k];
+    for &c in cl_pos.iter().chain(cl_neg) {
+        used[c] = true;
+    }
+    let clusters = used.iter().filter(|&&u| u).count();
+    let mut out = ClusteredTest {
+        clusters,
+        auc_a: plain.auc_a,
+        auc_b: plain.auc_b,
+        diff: plain.diff,
+        var_a: None,
+        var_b: None,
+        cov_ab: None,
+        var_diff: None,
+        se: None,
+        z: None,
+        p: None,
+        ci: None,
+        status: DelongStatus::TooFewEvents,
+    };
+    if clusters < 2 {
+        return Ok(out);
+    }
+    let (a10, a01, _) = components(a_pos, a_neg);
+    let (b10, b01, _) = components(b_pos, b_neg);
+    let (a10, b10) = (halves(&a10, n), halves(&b10, n));
+    let (a01, b01) = (halves(&a01, m), halves(&b01, m));
+    let ia = cluster_influence(&a10, &a01, cl_pos, cl_neg, plain.auc_a, k);
+    let ib = cluster_influence(&b10, &b01, cl_pos, cl_neg, plain.auc_b, k);
+    let f = clusters as f64 / (clusters as f64 - 1.0);
+    let dot = |x: &[f64], y: &[f64]| f * x.iter().zip(y).map(|(p, q)| p * q).sum::<f64>();
+    let d: Vec<f64> = ia.iter().zip(&ib).map(|(x, y)| x - y).collect();
+    let (var_a, var_b, cov_ab, var_diff) = (dot(&ia, &ia), dot(&ib, &ib), dot(&ia, &ib), dot(&d, &d).max(0.0));
+    let se = var_diff.sqrt();
+    out.var_a = Some(var_a);
+    out.var_b = Some(var_b);
+    out.cov_ab = Some(cov_ab);
+    out.var_diff = Some(var_diff);
+    out.se = Some(se);
+    if var_diff <= 1e-12 * (var_a + var_b) || !var_diff.is_finite() {
+        out.status = DelongStatus::ZeroVariance;
+        return Ok(out);
+    }
+    let normal = Normal::standard();
+    let z = plain.diff / se;
+    let q = normal.inverse_cdf(0.5 + level / 2.0);
+    out.z = Some(z);
+    out.p = Some((2.0 * normal.sf(z.abs())).min(1.0));
+    out.ci = Some([plain.diff - q * se, plain.diff + q * se]);
+    out.status = DelongStatus::Ok;
+    Ok(out)
+}
+
 /// A p value in words: `p < 0.001` below 0.001, else `p = 0.xyz`.
 fn p_text(p: f64) -> String {
     if p < 0.001 { "p < 0.001".into() } else { format!("p = {p:.3}") }
@@ -255,6 +378,27 @@ pub fn verdict(a: &str, b: &str, t: &DelongTest, alpha: f64) -> String {
             t.m, t.n
         ),
         _ => format!("no test: the DeLong variance of the difference is zero ({aucs})"),
+    }
+}
+
+/// Plain-words verdict of the clustered test at significance `alpha` (as [`verdict`], naming the clusters).
+pub fn clustered_verdict(a: &str, b: &str, t: &ClusteredTest, alpha: f64) -> String {
+    let aucs = format!("AUC {:.3} vs {:.3}", t.auc_a, t.auc_b);
+    let cl = format!("{} clusters", t.clusters);
+    match (t.status, t.p) {
+        (DelongStatus::Ok, Some(p)) if p < alpha => {
+            let dir = if t.diff > 0.0 { "higher" } else { "lower" };
+            format!("{a} AUC {dir} than {b} ({aucs}), clustered {}, {cl}", p_text(p))
+        }
+        (DelongStatus::Ok, Some(p)) => format!(
+            "no significant difference between {a} and {b} at {} % ({aucs}, clustered {}, {cl})",
+            alpha * 100.0,
+            p_text(p)
+        ),
+        (DelongStatus::TooFewEvents, _) => {
+            format!("no test: the clustered variance needs at least 2 clusters ({aucs}, {cl})")
+        }
+        _ => format!("no test: the clustered variance of the difference is zero ({aucs}, {cl})"),
     }
 }
 
@@ -324,6 +468,131 @@ mod tests {
             }
         }
         assert!(with_ties >= 3, "at least 3 reference cases have ties between positives and negatives");
+    }
+
+    /// Cases of `fixtures/stats/clustered_delong_reference.json` (scripts/clustered_delong_reference.py, numpy;
+    /// Obuchowski 1997 written out from the paper's S₁₀, S₀₁, S₁₁ terms over the kernel matrix).
+    #[derive(Deserialize, schemars::JsonSchema)]
+    struct ClusteredCase {
+        name: String,
+        a_pos: Vec<f64>,
+        a_neg: Vec<f64>,
+        b_pos: Vec<f64>,
+        b_neg: Vec<f64>,
+        c_pos: Vec<usize>,
+        c_neg: Vec<usize>,
+        clusters: usize,
+        auc_a: f64,
+        auc_b: f64,
+        var_a: f64,
+        var_b: f64,
+        cov_ab: f64,
+        var_diff: f64,
+        se: f64,
+        z: f64,
+        p: f64,
+        ci95: [f64; 2],
+    }
+    #[derive(Deserialize, schemars::JsonSchema)]
+    struct ClusteredReference {
+        cases: Vec<ClusteredCase>,
+    }
+
+    #[test]
+    fn clustered_equals_numpy_obuchowski_reference_to_1e9() {
+        let r: ClusteredReference =
+            serde_json::from_str(include_str!("../../fixtures/stats/clustered_delong_reference.json")).unwrap();
+        assert!(r.cases.len() >= 4);
+        let mut with_ties = 0;
+        for c in &r.cases {
+            let t = delong_clustered(&c.a_pos, &c.a_neg, &c.b_pos, &c.b_neg, &c.c_pos, &c.c_neg, 0.95).unwrap();
+            let close = |what: &str, got: f64, want: f64| {
+                assert!((got - want).abs() <= 1e-9, "{}: {what} {got} vs numpy {want}", c.name);
+            };
+            assert_eq!((t.clusters, t.status), (c.clusters, DelongStatus::Ok), "{}", c.name);
+            close("auc_a", t.auc_a, c.auc_a);
+            close("auc_b", t.auc_b, c.auc_b);
+            close("var_a", t.var_a.unwrap(), c.var_a);
+            close("var_b", t.var_b.unwrap(), c.var_b);
+            close("cov_ab", t.cov_ab.unwrap(), c.cov_ab);
+            close("var_diff", t.var_diff.unwrap(), c.var_diff);
+            close("se", t.se.unwrap(), c.se);
+            close("z", t.z.unwrap(), c.z);
+            close("p", t.p.unwrap(), c.p);
+            close("ci lo", t.ci.unwrap()[0], c.ci95[0]);
+            close("ci hi", t.ci.unwrap()[1], c.ci95[1]);
+            let tied = |p: &[f64], q: &[f64]| p.iter().any(|x| q.contains(x));
+            if tied(&c.a_pos, &c.a_neg) || tied(&c.b_pos, &c.b_neg) {
+                with_ties += 1;
+            }
+        }
+        assert!(with_ties >= 3, "reference cases with ties between positives and negatives: {with_ties}");
+    }
+
+    #[test]
+    fn clustered_degenerate_cases() {
+        let t = delong_clustered(&[1.0, 2.0], &[0.0, 1.0], &[2.0, 1.0], &[1.0, 0.0], &[0, 0], &[0, 0], 0.95).unwrap();
+        assert_eq!((t.clusters, t.status, t.p), (1, DelongStatus::TooFewEvents, None));
+        let same =
+            delong_clustered(&[1.0, 2.0], &[0.0, 1.0], &[1.0, 2.0], &[0.0, 1.0], &[0, 1], &[0, 1], 0.95).unwrap();
+        assert_eq!(same.status, DelongStatus::ZeroVariance);
+        assert!(delong_clustered(&[1.0], &[0.0], &[1.0], &[0.0], &[0, 1], &[0], 0.95).is_err());
+    }
+
+    /// Standard normal draw (Box–Muller).
+    fn gauss(rng: &mut ChaCha8Rng) -> f64 {
+        let (u1, u2): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
+
+    /// Rejection rates at 5 % (clustered, plain) of a null simulation (H₀ true: both detectors have the same
+    /// AUC by symmetry): 80 clusters of 3 positives and 3 negatives, score = effect + e + 1·[positive] with
+    /// e ~ N(0, 1) per case and, per detector and cluster, one N(0, 1) effect shared by the cluster's positives
+    /// and negatives (`shared`) or separate N(0, 1) effects for its positives and its negatives.
+    fn null_rates(shared: bool, reps: usize, seed: u64) -> (f64, f64) {
+        let (clusters, per) = (80usize, 3usize);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let cl: Vec<usize> = (0..clusters).flat_map(|c| std::iter::repeat_n(c, per)).collect();
+        let (mut rej_clustered, mut rej_plain) = (0usize, 0usize);
+        for _ in 0..reps {
+            let effects = |rng: &mut ChaCha8Rng| -> (Vec<f64>, Vec<f64>) {
+                let p: Vec<f64> = (0..clusters).map(|_| gauss(rng)).collect();
+                let n = if shared { p.clone() } else { (0..clusters).map(|_| gauss(rng)).collect() };
+                (p, n)
+            };
+            let ((ua_p, ua_n), (ub_p, ub_n)) = (effects(&mut rng), effects(&mut rng));
+            let mut draw =
+                |u: &[f64], shift: f64| -> Vec<f64> { cl.iter().map(|&c| u[c] + gauss(&mut rng) + shift).collect() };
+            let (ap, an) = (draw(&ua_p, 1.0), draw(&ua_n, 0.0));
+            let (bp, bn) = (draw(&ub_p, 1.0), draw(&ub_n, 0.0));
+            let t = delong_clustered(&ap, &an, &bp, &bn, &cl, &cl, 0.95).unwrap();
+            let plain = delong_paired(&ap, &an, &bp, &bn, 0.95).unwrap();
+            rej_clustered += usize::from(t.p.unwrap() < 0.05);
+            rej_plain += usize::from(plain.p.unwrap() < 0.05);
+        }
+        (rej_clustered as f64 / reps as f64, rej_plain as f64 / reps as f64)
+    }
+
+    /// 2,000 replicates (seeded), separate cluster effects for positives and negatives: the clustered test
+    /// rejects within 3.9–6.1 % (the binomial 95 % range around 5 % is ±1 %); the plain DeLong test, which
+    /// treats the 480 cases as independent, is reported beside it and is anticonservative (asserted > 10 %).
+    #[test]
+    fn null_simulation_with_cluster_effects_keeps_the_clustered_level() {
+        let (rc, rp) = null_rates(false, 2000, 20261222);
+        eprintln!("null simulation, separate effects: clustered rejection {rc:.4}, plain {rp:.4} (2000 replicates)");
+        assert!((0.039..=0.061).contains(&rc), "clustered rejection rate {rc}");
+        assert!(rp > 0.10, "plain rejection rate {rp}");
+    }
+
+    /// The shared-effect design (one effect for a cluster's positives and negatives), printed, not asserted:
+    /// the plain test is conservative there (within a cluster a high positive comes with a high negative, a
+    /// negative covariance the plain variance leaves out); the clustered rate is near, slightly above, 5 %
+    /// (docs/statistics.md). `cargo test --release --lib -- --ignored null_simulation_shared --nocapture`.
+    #[test]
+    #[ignore = "measurement, 10,000 replicates"]
+    fn null_simulation_shared_effect() {
+        let (rc, rp) = null_rates(true, 10_000, 20261223);
+        eprintln!("null simulation, shared effect: clustered rejection {rc:.4}, plain {rp:.4} (10000 replicates)");
     }
 
     /// The double sum of the definition, for comparison.

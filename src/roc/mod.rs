@@ -1,12 +1,12 @@
 //! ROC comparison of TTC, THW, TM and the risk algorithm (paper section 3.2, Fig. 13), warning lead time and the
 //! cut-in statistics of section 3.3 ([`cut_in`]).
 //!
-//! Events: car-following events labelled dangerous (positives) or normal (negatives); ambiguous ones are
-//! excluded (docs/events.md §6: labels never use TTC or TM, so the ROC is not biased towards them). A detector fires
-//! on a dangerous event if its alarm holds at any sample from the event's start up to the braking onset (a
-//! warning after the driver braked is worthless), on a normal event at any sample. Events are the bounded
-//! windows of docs/events.md §4 (a braking event ≤ 15 s before its onset, a normal window 20 s). TPR = TP/(TP + FN) over
-//! dangerous, FPR = FP/(FP + TN) over normal events (Table 3).
+//! Cases: car-following events labelled dangerous (positives) or normal (negatives); ambiguous ones are
+//! excluded (docs/events.md §6: labels never use TTC or TM, so the ROC is not biased towards them). Every case is
+//! scored over the same alarm window of `alarm_window_s` = 15 s ([`cases`]): the 15 s before its onset, or the
+//! first 15 s of a normal window without onset; a case with less exposure is left out of the main ROC, listed,
+//! and scored in the all-cases ROC beside it. A detector fires on a case if its alarm holds at any sample of the
+//! window. TPR = TP/(TP + FN) over dangerous, FPR = FP/(FP + TN) over normal cases (Table 3).
 //!
 //! Detectors (all measures from `takeover::risk`, the one implementation):
 //! - `ttc`: TTC ≤ θ, `thw`: THW ≤ θ, `tm`: TM ≤ θ (eq. 3) — θ over every distinct per-event minimum, so the
@@ -15,26 +15,34 @@
 //!   `tm_pr1`, paper 1.4 s);
 //! - `risk_pr1`: RL ≥ 1 with the PR1 threshold (`tm_pr1`) swept and thr1 = 0.33 s⁻¹.
 //!
-//! The sweeps build modified calibrations and assess each sample with [`takeover::RiskAssessor`].
-//! AUC by the trapezoid rule with (0,0) and (1,1) added; its CI and those of the operating points come from a
-//! stratified percentile bootstrap (dangerous and normal events resampled separately, seeded).
+//! The sweeps build modified calibrations and assess each sample with [`takeover::RiskAssessor`] ([`curves`]).
+//! AUC and partial AUC (FPR ≤ 0.2) by the trapezoid rule; their CIs, those of the operating points and of the AUC
+//! differences come from one cluster bootstrap ([`compare`]; clusters = `[roc] cluster_by`, default recording).
 //!
-//! Paired DeLong tests ([`delong`]) of each risk sweep's AUC against TTC, THW and TM on the same events. The
-//! per-event score is minus the event's first firing index along the curve's alarm-growing order (K = never
-//! fires): for `ttc`/`thw`/`tm` that index is the rank of the event's window minimum among the distinct minima,
-//! for the risk sweeps the first grid value at which RL ≥ 1 holds. The Mann–Whitney AUC of these scores (ties ½)
-//! is exactly the trapezoid AUC of the reported curve (tested), so the test is about the AUCs in `detectors`.
+//! Paired DeLong tests ([`delong`]) of each risk sweep's AUC against TTC, THW and TM on the same cases, plain and
+//! cluster-robust (Obuchowski 1997). The per-case score is minus the case's first firing index along the curve's
+//! alarm-growing order, whose Mann–Whitney AUC (ties ½) is exactly the trapezoid AUC of the reported curve
+//! (tested). The paper's claim that the risk curve contains the TTC curve is tested with a simultaneous (sup-t)
+//! cluster-bootstrap band of TPR_risk − TPR_ttc over FPR ≤ 0.5. With `folds` > 0 ([`folds`]) the risk thresholds
+//! are fitted on K − 1 folds of clusters and every case is scored by the fold it was left out of; the verdict
+//! states the clustered, out-of-sample result.
 
+pub mod cases;
+pub mod compare;
+mod curves;
 pub mod cut_in;
 pub mod delong;
+pub mod folds;
 
-use crate::events::{Event, EventKind, EventSeries, EventTables, Label};
-use crate::stats::{self, BootstrapSettings, Interval, RocPoint};
-use rayon::prelude::*;
+use crate::calibrate::CalibrateSettings;
+use crate::events::{EventTables, Label};
+use crate::stats::{self, BootstrapSettings, ClusterBy, Interval};
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
-use takeover::risk::{Lead, Level};
-use takeover::{Calibration, RiskAssessor};
+use takeover::Calibration;
+
+pub use cases::{MAX_ROC_GAP_M, MAX_ROC_SPEED_MPS, alarm_window, available_exposure_s};
+pub use compare::ContainmentBand;
+pub use folds::FoldCalibration;
 
 /// An evenly spaced sweep: `count` values `from + i·step`, rounded to 1e-9 so that they print cleanly.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
@@ -55,6 +63,15 @@ impl Sweep {
     }
 }
 
+/// Default alarm window, s.
+pub const DEFAULT_ALARM_WINDOW_S: f64 = 15.0;
+/// Default seed of the fold assignment.
+pub const DEFAULT_FOLD_SEED: u64 = 20261222;
+/// Folds `run` uses when there are at least [`RUN_MIN_CLUSTERS_FOR_FOLDS`] clusters.
+pub const RUN_FOLDS: usize = 5;
+/// Clusters `run` needs before it scores out of sample.
+pub const RUN_MIN_CLUSTERS_FOR_FOLDS: usize = 10;
+
 /// Settings of `ndrisk roc` (`[roc]` in the pipeline config).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
@@ -67,8 +84,25 @@ pub struct RocSettings {
     pub thr1_fixed: f64,
     /// PR1 threshold held fixed while thr1 is swept; `None` = the calibration's `tm_pr1` (paper: 1.4 s).
     pub pr1_fixed: Option<f64>,
-    /// Bootstrap of AUCs and operating points.
+    /// Bootstrap of AUCs, partial AUCs, operating points, AUC differences and the containment band (resamples
+    /// clusters).
     pub bootstrap: BootstrapSettings,
+    /// Alarm window every case of the main ROC is scored over, s (default 15 s = the paper's recorder history;
+    /// the same value as the event tables' `[events] alarm_window_s`).
+    pub alarm_window_s: f64,
+    /// How cases are clustered for the clustered DeLong test, the bootstrap and the folds: `recording`
+    /// (default: the trip id up to its last `/`), `trip`, or `driver` (refused until trips name drivers).
+    pub cluster_by: ClusterBy,
+    /// Folds K of the out-of-sample ROC (0 = off, the default; `roc --folds K`; at most the number of clusters).
+    pub folds: usize,
+    /// Seed of the fold assignment (`roc --seed`).
+    pub fold_seed: u64,
+    /// Upper FPR of the partial AUC (default 0.2).
+    pub partial_auc_max_fpr: f64,
+    /// Upper FPR of the containment band (default 0.5).
+    pub band_max_fpr: f64,
+    /// FPR grid step of the containment band (default 0.005).
+    pub band_step: f64,
 }
 
 impl Default for RocSettings {
@@ -79,6 +113,13 @@ impl Default for RocSettings {
             thr1_fixed: 0.33,
             pr1_fixed: None,
             bootstrap: BootstrapSettings::default(),
+            alarm_window_s: DEFAULT_ALARM_WINDOW_S,
+            cluster_by: ClusterBy::Recording,
+            folds: 0,
+            fold_seed: DEFAULT_FOLD_SEED,
+            partial_auc_max_fpr: 0.2,
+            band_max_fpr: 0.5,
+            band_step: 0.005,
         }
     }
 }
@@ -119,6 +160,32 @@ pub enum RocError {
         /// Expected.
         why: &'static str,
     },
+    /// The cases cannot be clustered.
+    #[error("{0}")]
+    Cluster(String),
+    /// More folds than clusters (or fewer than 2).
+    #[error(
+        "roc.folds = {folds} needs 2 <= folds <= the number of clusters; the cases form {clusters} clusters \
+         (roc.cluster_by = \"{cluster_by}\")"
+    )]
+    Folds {
+        /// Folds asked for.
+        folds: usize,
+        /// Clusters.
+        clusters: usize,
+        /// How cases are clustered.
+        cluster_by: &'static str,
+    },
+    /// A fold's training calibration failed.
+    #[error("out-of-sample ROC: the calibration of fold {fold} of {folds} (fitted without it) failed: {why}")]
+    FoldCalibration {
+        /// Fold.
+        fold: usize,
+        /// Folds.
+        folds: usize,
+        /// Cause.
+        why: String,
+    },
 }
 
 /// One row of `roc.csv`.
@@ -145,12 +212,16 @@ pub struct DetectorSummary {
     pub thresholds: usize,
     /// AUC estimate.
     pub auc: f64,
-    /// Bootstrap CI of the AUC.
+    /// Cluster-bootstrap CI of the AUC.
     pub auc_ci: Option<Interval>,
+    /// Partial AUC over FPR ≤ `partial_auc_max_fpr` (unnormalised, at most that FPR; chance = its square / 2).
+    pub partial_auc: f64,
+    /// Cluster-bootstrap CI of the partial AUC.
+    pub partial_auc_ci: Option<Interval>,
 }
 
 /// Distribution of warning lead times (s) before the driver's onset on detected dangerous events.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct LeadTime {
     /// Detected dangerous events.
     pub n: usize,
@@ -202,10 +273,14 @@ pub struct OperatingPoint {
 pub struct RocCounts {
     /// Events in the input.
     pub events: usize,
-    /// Dangerous car-following events used (positives).
+    /// Dangerous cases in the main ROC (positives, full alarm window).
     pub dangerous: usize,
-    /// Normal car-following events used (negatives).
+    /// Normal cases in the main ROC (negatives, full alarm window).
     pub normal: usize,
+    /// Dangerous cases with less than `alarm_window_s` of exposure (all-cases ROC only).
+    pub dangerous_short_exposure: usize,
+    /// Normal cases with less than `alarm_window_s` of exposure (all-cases ROC only).
+    pub normal_short_exposure: usize,
     /// Ambiguous car-following events (excluded).
     pub ambiguous_excluded: usize,
     /// Dangerous car-following events without onset (excluded).
@@ -229,7 +304,7 @@ pub struct DelongComparison {
     pub auc_b: f64,
     /// auc_a − auc_b.
     pub diff: f64,
-    /// DeLong standard error of the difference (`None` with fewer than 2 events of a label).
+    /// Plain DeLong standard error of the difference (cases independent; `None` with fewer than 2 of a label).
     pub se: Option<f64>,
     /// z = diff / se.
     pub z: Option<f64>,
@@ -241,9 +316,13 @@ pub struct DelongComparison {
     pub m: usize,
     /// Normal events (negatives).
     pub n: usize,
-    /// `ok`, `too_few_events` or `zero_variance`.
+    /// `ok`, `too_few_events` or `zero_variance` (plain test).
     pub status: delong::DelongStatus,
-    /// The result in plain words at 5 %.
+    /// The cluster-robust test (Obuchowski 1997) of the same difference: the one the verdict uses.
+    pub clustered: delong::ClusteredTest,
+    /// Cluster-bootstrap percentile CI of the difference.
+    pub bootstrap_ci95: Option<Interval>,
+    /// The clustered result in plain words at 5 %.
     pub verdict: String,
 }
 
@@ -258,6 +337,12 @@ pub struct DelongSummary {
     pub risk_vs_ttc: String,
     /// `risk_thr1` and `risk_pr1` each against `ttc`, `thw`, `tm`.
     pub comparisons: Vec<DelongComparison>,
+    /// How cases were clustered, and the number of clusters.
+    pub cluster_by: ClusterBy,
+    /// Clusters holding a case of the main ROC.
+    pub clusters: usize,
+    /// Containment bands of each risk sweep against TTC over FPR ≤ `band_max_fpr`.
+    pub bands: Vec<ContainmentBand>,
 }
 
 /// Everything `roc` computes; `summary` is serialised as `roc_summary.json`.
@@ -288,6 +373,69 @@ pub struct RocSummary {
     pub cut_in: cut_in::CutInStats,
     /// Bootstrap settings.
     pub bootstrap: BootstrapSettings,
+    /// The alarm windows and the cases left out of the main ROC for short exposure, with the all-cases ROC.
+    pub exposure: ExposureSummary,
+    /// The out-of-sample ROC (`folds` > 0), else `None`.
+    pub out_of_sample: Option<OutOfSample>,
+    /// The verdict on the paper's claim, from the clustered tests and the containment band — out of sample when
+    /// `folds` > 0, else in sample (and saying so).
+    pub verdict: String,
+}
+
+/// A case left out of the main ROC for short exposure.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct ShortCase {
+    /// Trip id.
+    pub trip: String,
+    /// Event id.
+    pub event_id: u32,
+    /// `dangerous` or `normal`.
+    pub label: Label,
+    /// Exposure available, s.
+    pub exposure_s: f64,
+}
+
+/// AUC of one detector on all cases (`exposure.all_cases`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct AllCasesAuc {
+    /// Detector.
+    pub detector: String,
+    /// AUC over every case, each scored over the exposure it has (at most the alarm window).
+    pub auc: f64,
+}
+
+/// Equal alarm exposure (`roc_summary.json` key `exposure`).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct ExposureSummary {
+    /// Alarm window of every case in the main ROC, s.
+    pub alarm_window_s: f64,
+    /// Which part of each case is scored.
+    pub definition: String,
+    /// Cases with less exposure, left out of the main ROC (trip, event order).
+    pub short_cases: Vec<ShortCase>,
+    /// Dangerous and normal cases of the all-cases ROC.
+    pub all_cases_dangerous: usize,
+    /// Normal cases of the all-cases ROC.
+    pub all_cases_normal: usize,
+    /// AUCs of the all-cases ROC.
+    pub all_cases: Vec<AllCasesAuc>,
+}
+
+/// The out-of-sample ROC (`roc_summary.json` key `out_of_sample`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct OutOfSample {
+    /// Folds K.
+    pub folds: usize,
+    /// Seed of the fold assignment.
+    pub seed: u64,
+    /// Each fold's calibration.
+    pub fold_calibrations: Vec<FoldCalibration>,
+    /// Detectors scored out of sample (the threshold detectors are as in sample: nothing is fitted).
+    pub detectors: Vec<DetectorSummary>,
+    /// The calibrated algorithm at RL ≥ 1 and RL ≥ 2, each case at its fold's calibration.
+    pub operating_points: Vec<OperatingPoint>,
+    /// Plain and clustered DeLong tests on the out-of-sample curves.
+    pub delong: DelongSummary,
 }
 
 /// The ROC result: csv rows and the summary.
@@ -302,111 +450,6 @@ pub struct RocReport {
     pub skipped: Vec<(String, u32, String)>,
 }
 
-/// Largest |speed| of a series sample the ROC uses, m/s (as replay's `MAX_REPLAY_SPEED_MPS`).
-pub const MAX_ROC_SPEED_MPS: f64 = 1000.0;
-/// Largest |gap| of a series sample the ROC uses, m (as replay's `MAX_REPLAY_GAP_M`).
-pub const MAX_ROC_GAP_M: f64 = 10_000.0;
-
-/// Why event `e` cannot enter the ROC: a non-finite start or onset time, or a sample of its alarm window
-/// (`lo..hi` of `s`) with a non-finite time, an infinite gap or speed, or one beyond the limits above — values a
-/// hand-edited or foreign event set may hold, which would make the event's scores meaningless; `None` for a
-/// usable event. A NaN gap or speed is a sample without a measurement (extract writes them where the lead is not
-/// seen); the detectors pass over it, so it is kept.
-fn implausible(e: &Event, s: &EventSeries, lo: usize, hi: usize) -> Option<String> {
-    use crate::error::Num;
-    if !e.t_start.is_finite() || e.onset_t.is_some_and(|t| !t.is_finite()) {
-        return Some(format!("t_start = {}, onset_t = {:?} in events.parquet: not finite", e.t_start, e.onset_t));
-    }
-    for i in lo..hi {
-        let checks = [
-            ("t", if s.t[i].is_nan() { f64::INFINITY } else { s.t[i] }, f64::MAX, "s"),
-            ("gap", s.gap[i], MAX_ROC_GAP_M, "m"),
-            ("v_host", s.v_host[i], MAX_ROC_SPEED_MPS, "m/s"),
-            ("v_target", s.v_target[i], MAX_ROC_SPEED_MPS, "m/s"),
-        ];
-        let bad = |x: f64, max: f64| !x.is_nan() && (x.is_infinite() || x.abs() > max);
-        if let Some((name, x, max, unit)) = checks.iter().find(|(_, x, max, _)| bad(*x, *max)) {
-            let why = if x.is_finite() {
-                format!("is not plausible (|{name}| <= {} {unit})", Num(*max))
-            } else {
-                "is not finite".to_string()
-            };
-            return Some(format!("series.parquet sample {i}: {name} = {} {unit} {why}", Num(*x)));
-        }
-    }
-    None
-}
-
-/// The lead state of series sample `i`: a NaN gap is no lead, a gap > 0 a lead, a finite gap ≤ 0 an overlap
-/// (extract keeps a lead whose gap closes to ≤ 0 only while it overlaps the ego, docs/events.md), scored as
-/// TTC = THW = 0, TM = −∞ and RL3 by `takeover::risk`.
-fn lead_at(s: &EventSeries, i: usize) -> Lead {
-    Lead::from_gap(s.gap[i])
-}
-
-/// One event prepared for the detectors: its window of samples.
-struct Prepared<'a> {
-    event: &'a Event,
-    series: &'a EventSeries,
-    /// Samples [lo, hi) inside the alarm window.
-    lo: usize,
-    hi: usize,
-}
-
-impl Prepared<'_> {
-    fn samples(&self) -> impl Iterator<Item = usize> + '_ {
-        self.lo..self.hi
-    }
-    /// Minimum of a per-sample measure over the window (NaN ignored; +∞ when none).
-    fn min_of(&self, f: impl Fn(usize) -> f64) -> f64 {
-        self.samples().map(f).filter(|x| !x.is_nan()).fold(f64::INFINITY, f64::min)
-    }
-    /// First time in the window at which `alarm` holds.
-    fn first_alarm(&self, alarm: impl Fn(usize) -> bool) -> Option<f64> {
-        self.samples().find(|&i| alarm(i)).map(|i| self.series.t[i])
-    }
-}
-
-/// A curve in "alarm set grows with k" order: each event's first firing index (K = never).
-struct Curve {
-    name: &'static str,
-    description: String,
-    thresholds: Vec<f64>,
-    first_d: Vec<usize>,
-    first_n: Vec<usize>,
-}
-
-impl Curve {
-    /// Per-event scores for the DeLong test: minus the first firing index (higher = alarms sooner = more
-    /// dangerous-looking), dangerous then normal.
-    fn scores(&self) -> (Vec<f64>, Vec<f64>) {
-        let f = |v: &[usize]| v.iter().map(|&k| -(k as f64)).collect::<Vec<f64>>();
-        (f(&self.first_d), f(&self.first_n))
-    }
-    /// ROC points for k = 0..K, with per-event weights (resample multiplicities).
-    fn points(&self, wd: &[usize], wn: &[usize]) -> Vec<RocPoint> {
-        let k = self.thresholds.len();
-        let cum = |first: &[usize], w: &[usize]| {
-            let mut h = vec![0usize; k + 1];
-            for (&f, &wi) in first.iter().zip(w) {
-                h[f.min(k)] += wi;
-            }
-            let total: usize = w.iter().sum();
-            let mut acc = 0usize;
-            h.iter()
-                .take(k)
-                .map(|&c| {
-                    acc += c;
-                    if total == 0 { 0.0 } else { acc as f64 / total as f64 }
-                })
-                .collect::<Vec<f64>>()
-        };
-        let tpr = cum(&self.first_d, wd);
-        let fpr = cum(&self.first_n, wn);
-        tpr.into_iter().zip(fpr).map(|(tpr, fpr)| RocPoint { fpr, tpr }).collect()
-    }
-}
-
 fn check(settings: &RocSettings) -> Result<(), RocError> {
     for (name, s) in [("thr1_sweep", settings.thr1_sweep), ("pr1_sweep", settings.pr1_sweep)] {
         if s.count == 0 || !s.from.is_finite() || !s.step.is_finite() || s.step <= 0.0 {
@@ -419,64 +462,25 @@ fn check(settings: &RocSettings) -> Result<(), RocError> {
     if !(settings.bootstrap.level > 0.0 && settings.bootstrap.level < 1.0) {
         return Err(RocError::Setting { name: "bootstrap.level", why: "must be in (0, 1)" });
     }
+    if !(settings.alarm_window_s.is_finite() && settings.alarm_window_s > 0.0) {
+        return Err(RocError::Setting { name: "alarm_window_s", why: "must be a finite number of seconds > 0" });
+    }
+    let fpr = |x: f64| x.is_finite() && x > 0.0 && x <= 1.0;
+    if !fpr(settings.partial_auc_max_fpr) || !fpr(settings.band_max_fpr) {
+        return Err(RocError::Setting { name: "partial_auc_max_fpr/band_max_fpr", why: "must be in (0, 1]" });
+    }
+    if !(fpr(settings.band_step) && settings.band_step <= settings.band_max_fpr) {
+        return Err(RocError::Setting { name: "band_step", why: "must be in (0, band_max_fpr]" });
+    }
+    if settings.folds == 1 {
+        return Err(RocError::Setting { name: "folds", why: "must be 0 (off) or at least 2" });
+    }
     Ok(())
 }
 
-/// Score curve "score ≤ θ" over all distinct finite scores.
-fn score_curve(name: &'static str, description: &str, sd: &[f64], sn: &[f64]) -> Curve {
-    let mut th: Vec<f64> = sd.iter().chain(sn).copied().filter(|x| x.is_finite()).collect();
-    th.sort_by(f64::total_cmp);
-    th.dedup();
-    let first = |s: &[f64]| -> Vec<usize> {
-        s.iter().map(|&x| if x.is_finite() { th.partition_point(|&t| t < x) } else { th.len() }).collect()
-    };
-    Curve { name, description: description.into(), first_d: first(sd), first_n: first(sn), thresholds: th }
-}
-
-/// RL ≥ 1 sweep: `cals[k]` are the modified calibrations in alarm-growing order.
-///
-/// The alarm set {RL ≥ 1} = {OR ≥ 2} ∪ {PR ≥ 2} ∪ {OR ≥ 1 ∧ PR ≥ 1} (eq. 7) is upward closed in (OR, PR), OR falls
-/// as thr1 rises and PR rises with the PR1 threshold (eqs. 5–6), so an event's alarm is monotone along the sweep
-/// and its first firing index is found by binary search (⌈log₂ K⌉ + 1 window scans instead of K). As a spot check
-/// of that property, an event that fires at its first index but not at the most lenient one is counted in
-/// `non_monotone`.
-fn risk_curve(
-    name: &'static str,
-    description: String,
-    thresholds: Vec<f64>,
-    cals: &[RiskAssessor],
-    dangerous: &[Prepared],
-    normal: &[Prepared],
-    non_monotone: &mut usize,
-) -> Curve {
-    let first = |evs: &[Prepared]| -> Vec<(usize, bool)> {
-        evs.par_iter()
-            .map(|p| {
-                let s = p.series;
-                let fires = |a: &RiskAssessor| {
-                    p.samples().any(|i| a.assess(lead_at(s, i), s.v_host[i], s.v_target[i]).rl >= Level::L1)
-                };
-                // Smallest k with fires(k), K when none.
-                let (mut lo, mut hi) = (0usize, cals.len());
-                while lo < hi {
-                    let mid = lo + (hi - lo) / 2;
-                    if fires(&cals[mid]) { hi = mid } else { lo = mid + 1 }
-                }
-                let consistent = lo >= cals.len() || cals.last().is_some_and(fires);
-                (lo, consistent)
-            })
-            .collect()
-    };
-    let d = first(dangerous);
-    let n = first(normal);
-    *non_monotone += d.iter().chain(&n).filter(|x| !x.1).count();
-    Curve {
-        name,
-        description,
-        thresholds,
-        first_d: d.into_iter().map(|x| x.0).collect(),
-        first_n: n.into_iter().map(|x| x.0).collect(),
-    }
+/// References to the cases.
+fn refs<'a, 'b>(v: &'a [cases::Prepared<'b>]) -> Vec<&'a cases::Prepared<'b>> {
+    v.iter().collect()
 }
 
 fn lead_summary(mut v: Vec<f64>) -> LeadTime {
@@ -495,353 +499,104 @@ fn lead_summary(mut v: Vec<f64>) -> LeadTime {
     }
 }
 
-/// Significance level of the DeLong verdicts.
-const DELONG_ALPHA: f64 = 0.05;
-
-/// DeLong tests of `risk_thr1` and `risk_pr1` against `ttc`, `thw` and `tm` on the same events.
-fn delong_summary(curves: &[Curve]) -> DelongSummary {
-    let find = |name: &str| curves.iter().find(|c| c.name == name);
-    let mut comparisons = Vec::new();
-    for a in ["risk_thr1", "risk_pr1"] {
-        for b in ["ttc", "thw", "tm"] {
-            let (Some(ca), Some(cb)) = (find(a), find(b)) else { continue };
-            let ((ap, an), (bp, bn)) = (ca.scores(), cb.scores());
-            // Scores are finite integers and both curves cover the same events, so this cannot fail; an
-            // error would only drop the comparison.
-            let Ok(t) = delong::delong_paired(&ap, &an, &bp, &bn, 0.95) else { continue };
-            comparisons.push(DelongComparison {
-                a: a.into(),
-                b: b.into(),
-                auc_a: t.auc_a,
-                auc_b: t.auc_b,
-                diff: t.diff,
-                se: t.se,
-                z: t.z,
-                p: t.p,
-                ci95: t.ci,
-                m: t.m,
-                n: t.n,
-                status: t.status,
-                verdict: delong::verdict(a, b, &t, DELONG_ALPHA),
-            });
-        }
+/// Lead times of the detected dangerous cases filled into the operating points.
+fn with_lead_times(
+    mut ops: Vec<OperatingPoint>,
+    d: &[&cases::Prepared],
+    sd: &[curves::CaseScore],
+) -> Vec<OperatingPoint> {
+    for (j, op) in ops.iter_mut().enumerate() {
+        let leads: Vec<f64> = d.iter().zip(sd).filter_map(|(p, s)| Some(p.event.onset_t? - s.alarms[j]?)).collect();
+        op.lead_time = lead_summary(leads);
     }
-    let vs_ttc: Vec<&DelongComparison> = comparisons.iter().filter(|c| c.b == "ttc").collect();
-    let beats = |c: &&DelongComparison| c.p.is_some_and(|p| p < DELONG_ALPHA) && c.diff > 0.0;
-    let lower = |c: &&DelongComparison| c.p.is_some_and(|p| p < DELONG_ALPHA) && c.diff < 0.0;
-    let detail = vs_ttc.iter().map(|c| c.verdict.clone()).collect::<Vec<_>>().join("; ");
-    let risk_vs_ttc = if vs_ttc.is_empty() {
-        "no comparison with TTC".to_string()
-    } else if vs_ttc.iter().all(beats) {
-        format!("supported: every risk sweep has a significantly higher AUC than TTC at 5 % ({detail})")
-    } else if vs_ttc.iter().any(beats) {
-        format!("partly supported: only some risk sweeps have a significantly higher AUC than TTC at 5 % ({detail})")
-    } else if vs_ttc.iter().any(lower) {
-        format!("contradicted: a risk sweep has a significantly lower AUC than TTC at 5 % ({detail})")
-    } else {
-        format!("not supported: no significant AUC difference from TTC at 5 % ({detail})")
-    };
+    ops
+}
+
+/// The DeLong section of an analysis.
+fn delong_summary(a: &compare::Analysis, cluster_by: ClusterBy) -> DelongSummary {
     DelongSummary {
-        method: "DeLong, DeLong & Clarke-Pearson (1988) paired test of AUC differences on the same dangerous and \
-                 normal events; per-event score = minus the first firing index along the swept curve (ties 1/2), \
-                 so the AUCs are those of `detectors`; two-sided p, 95 % CI = diff -/+ 1.96 se, no multiplicity \
-                 adjustment"
+        method: "DeLong, DeLong & Clarke-Pearson (1988) paired test of AUC differences on the same cases (plain: \
+                 cases independent) and its cluster-robust variance (Obuchowski 1997, clusters = cluster_by) under \
+                 `clustered`, which the verdicts use; per-case score = minus the first firing index along the swept \
+                 curve (ties 1/2), so the AUCs are those of `detectors`; two-sided p, 95 % CI = diff -/+ 1.96 se, no \
+                 multiplicity adjustment; `bootstrap_ci95` = cluster-bootstrap percentile CI of the difference"
             .into(),
-        alpha: DELONG_ALPHA,
-        risk_vs_ttc,
-        comparisons,
+        alpha: compare::ALPHA,
+        risk_vs_ttc: compare::risk_vs_ttc(&a.comparisons),
+        comparisons: a.comparisons.clone(),
+        cluster_by,
+        clusters: a.clusters,
+        bands: a.bands.clone(),
     }
 }
 
-/// Computes the ROC curves, AUCs with CIs, operating points, lead times and cut-in statistics.
-/// `calibration_source` names the calibration in the summary.
-pub fn roc(
-    tables: &EventTables,
-    calibration: &Calibration,
-    calibration_source: &str,
-    settings: &RocSettings,
-) -> Result<RocReport, RocError> {
-    check(settings)?;
-    let (dangerous, normal, mut counts, skipped) = prepare(tables)?;
-    let mut curves = threshold_curves(&dangerous, &normal, &calibration.kinematics);
-    let pr1_fixed = settings.pr1_fixed.unwrap_or(calibration.potential_risk.tm_pr1);
-    let mut nm = 0;
-    curves.extend(risk_sweeps(calibration, settings, pr1_fixed, &dangerous, &normal, &mut nm));
-    counts.non_monotone = nm;
-
-    // Operating points of the calibrated algorithm: each event's first alarm at RL ≥ 1 and RL ≥ 2.
-    let assessor = RiskAssessor::new(calibration);
-    let levels = [Level::L1, Level::L2];
-    let alarm_first = |evs: &[Prepared]| -> Vec<[Option<f64>; 2]> {
-        evs.par_iter()
-            .map(|p| {
-                let s = p.series;
-                let rl = |i: usize| assessor.assess(lead_at(s, i), s.v_host[i], s.v_target[i]).rl;
-                [p.first_alarm(|i| rl(i) >= levels[0]), p.first_alarm(|i| rl(i) >= levels[1])]
-            })
-            .collect()
+/// The verdict of the summary: the clustered tests and the bands, out of sample when there is one.
+fn verdict(main: &DelongSummary, oos: Option<&OutOfSample>) -> String {
+    let (what, d) = match oos {
+        Some(o) => (format!("out of sample ({} folds of clusters)", o.folds), &o.delong),
+        None => ("in sample (the risk thresholds were fitted on these dangerous onsets; use --folds K)".into(), main),
     };
-    let ad = alarm_first(&dangerous);
-    let an = alarm_first(&normal);
+    let bands: Vec<&str> = d.bands.iter().map(|b| b.verdict.as_str()).collect();
+    format!(
+        "{what}, clustered by {} ({} clusters): AUC vs TTC {}; containment: {}",
+        d.cluster_by.name(),
+        d.clusters,
+        d.risk_vs_ttc,
+        if bands.is_empty() { "no band".to_string() } else { bands.join("; ") }
+    )
+}
 
-    // Estimates and the stratified bootstrap over one statistic vector laid out by `Layout`.
-    let layout = Layout { curves: curves.len() };
-    let ones_d = vec![1usize; dangerous.len()];
-    let ones_n = vec![1usize; normal.len()];
-    let stat = |wd: &[usize], wn: &[usize]| layout.statistic(&curves, &ad, &an, wd, wn);
-    let est = stat(&ones_d, &ones_n);
-    let weights = |idx: &[usize], n: usize| {
-        let mut w = vec![0usize; n];
-        for &i in idx {
-            w[i] += 1;
-        }
-        w
-    };
-    let (nd, nn) = (dangerous.len(), normal.len());
-    let ci = stats::bootstrap_groups(&[nd, nn], &est, &settings.bootstrap, |g| {
-        Some(stat(&weights(&g[0], nd), &weights(&g[1], nn)))
-    });
-
-    let (rows, detectors) = curve_tables(&curves, &est, &ci, &layout, &ones_d, &ones_n);
-    let delong = delong_summary(&curves);
-    let operating_points = (0..2)
-        .map(|j| {
-            let tp = ad.iter().filter(|a| a[j].is_some()).count();
-            let fp = an.iter().filter(|a| a[j].is_some()).count();
-            let leads: Vec<f64> =
-                dangerous.iter().zip(&ad).filter_map(|(p, a)| Some(p.event.onset_t? - a[j]?)).collect();
-            OperatingPoint {
-                name: format!("rl>={}", j + 1),
-                tp,
-                fn_: nd - tp,
-                fp,
-                tn: nn - fp,
-                tpr: est[layout.tpr(j)],
-                fpr: est[layout.fpr(j)],
-                tpr_ci: ci[layout.tpr(j)],
-                fpr_ci: ci[layout.fpr(j)],
-                lead_time: lead_summary(leads),
-            }
+/// The all-cases ROC (every case over the exposure it has): AUC per detector.
+fn all_cases(
+    c: &cases::Cases,
+    sd: &[curves::CaseScore],
+    sn: &[curves::CaseScore],
+    ssd: &[curves::CaseScore],
+    ssn: &[curves::CaseScore],
+    sweeps: &curves::Sweeps,
+    window_s: f64,
+) -> ExposureSummary {
+    let d: Vec<curves::CaseScore> = sd.iter().chain(ssd).copied().collect();
+    let n: Vec<curves::CaseScore> = sn.iter().chain(ssn).copied().collect();
+    let all = curves::curves(&d, &n, sweeps);
+    let mut short_cases: Vec<ShortCase> = c
+        .short_dangerous
+        .iter()
+        .chain(&c.short_normal)
+        .map(|p| ShortCase {
+            trip: p.event.trip.clone(),
+            event_id: p.event.event_id,
+            label: p.event.label,
+            exposure_s: p.window.exposure_s,
         })
         .collect();
-
-    Ok(RocReport {
-        skipped,
-        rows,
-        summary: RocSummary {
-            tool: format!("ndrisk {}", env!("CARGO_PKG_VERSION")),
-            input_digest: crate::calibrate::provenance::input_digest(tables),
-            calibration_source: calibration_source.to_string(),
-            calibration: calibration.clone(),
-            counts,
-            pr1_fixed,
-            thr1_fixed: settings.thr1_fixed,
-            detectors,
-            delong,
-            operating_points,
-            cut_in: cut_in::cut_in_stats(&tables.events),
-            bootstrap: settings.bootstrap,
-        },
-    })
-}
-
-/// The car-following events with a series, in (trip, event_id) order, split into dangerous (alarm window from
-/// the event start up to the onset) and normal (the whole window); ambiguous ones and those without a series or
-/// (dangerous) onset are counted and left out.
-/// Events with a non-finite or implausible value ([`implausible`]) are left out and returned with the reason.
-#[allow(clippy::type_complexity)]
-fn prepare(
-    tables: &EventTables,
-) -> Result<(Vec<Prepared<'_>>, Vec<Prepared<'_>>, RocCounts, Vec<(String, u32, String)>), RocError> {
-    let series: HashMap<(&str, u32), &EventSeries> =
-        tables.series.iter().map(|s| ((s.trip.as_str(), s.event_id), s)).collect();
-    let mut counts = RocCounts {
-        events: tables.events.len(),
-        dangerous: 0,
-        normal: 0,
-        ambiguous_excluded: 0,
-        dangerous_without_onset: 0,
-        without_series: 0,
-        non_monotone: 0,
-    };
-    let mut dangerous = Vec::new();
-    let mut normal = Vec::new();
-    let mut skipped = Vec::new();
-    let mut events: Vec<&Event> = tables.events.iter().filter(|e| e.kind == EventKind::CarFollowing).collect();
-    events.sort_by(|a, b| a.trip.cmp(&b.trip).then(a.event_id.cmp(&b.event_id)));
-    for e in events {
-        if e.label == Label::Ambiguous {
-            counts.ambiguous_excluded += 1;
-            continue;
-        }
-        let Some(s) = series.get(&(e.trip.as_str(), e.event_id)).copied() else {
-            counts.without_series += 1;
-            continue;
-        };
-        let n = s.t.len().min(s.gap.len()).min(s.v_host.len()).min(s.v_target.len());
-        let lo = s.t[..n].partition_point(|&t| t < e.t_start);
-        let p = match e.label {
-            Label::Dangerous => match e.onset_t {
-                Some(onset) => {
-                    let hi = s.t[..n].partition_point(|&t| t <= onset);
-                    Prepared { event: e, series: s, lo, hi: hi.max(lo) }
-                }
-                None => {
-                    counts.dangerous_without_onset += 1;
-                    continue;
-                }
-            },
-            _ => Prepared { event: e, series: s, lo: 0, hi: n },
-        };
-        if let Some(why) = implausible(e, s, p.lo, p.hi) {
-            skipped.push((e.trip.clone(), e.event_id, why));
-        } else if e.label == Label::Dangerous {
-            dangerous.push(p);
-        } else {
-            normal.push(p);
-        }
-    }
-    counts.dangerous = dangerous.len();
-    counts.normal = normal.len();
-    if normal.is_empty() {
-        return Err(RocError::NoNormalEvents { events: counts.events, without_series: counts.without_series });
-    }
-    if dangerous.is_empty() {
-        return Err(RocError::NoDangerousEvents {
-            events: counts.events,
-            without_onset: counts.dangerous_without_onset,
-            without_series: counts.without_series,
-        });
-    }
-    Ok((dangerous, normal, counts, skipped))
-}
-
-/// The TTC, THW and TM detectors: each event's minimum over its alarm window is its score.
-fn threshold_curves(dangerous: &[Prepared], normal: &[Prepared], k: &takeover::calibration::Kinematics) -> Vec<Curve> {
-    let minima = |evs: &[Prepared]| -> Vec<[f64; 3]> {
-        evs.par_iter()
-            .map(|p| {
-                let s = p.series;
-                [
-                    p.min_of(|i| lead_at(s, i).ttc(s.v_host[i], s.v_target[i])),
-                    p.min_of(|i| lead_at(s, i).thw(s.v_host[i])),
-                    p.min_of(|i| lead_at(s, i).time_margin(s.v_host[i], s.v_target[i], k)),
-                ]
-            })
-            .collect()
-    };
-    let md = minima(dangerous);
-    let mn = minima(normal);
-    let col = |m: &[[f64; 3]], j: usize| m.iter().map(|r| r[j]).collect::<Vec<f64>>();
-    vec![
-        score_curve("ttc", "TTC <= threshold (s)", &col(&md, 0), &col(&mn, 0)),
-        score_curve("thw", "THW <= threshold (s)", &col(&md, 1), &col(&mn, 1)),
-        score_curve("tm", "TM (eq. 3) <= threshold (s)", &col(&md, 2), &col(&mn, 2)),
-    ]
-}
-
-/// The two risk-algorithm sweeps of Fig. 13, each over calibrations that differ in one threshold:
-/// `risk_thr1` (thr1 swept, strictest first, PR1 threshold fixed) and `risk_pr1` (PR1 threshold swept
-/// ascending, thr1 fixed).
-fn risk_sweeps(
-    calibration: &Calibration,
-    settings: &RocSettings,
-    pr1_fixed: f64,
-    dangerous: &[Prepared],
-    normal: &[Prepared],
-    non_monotone: &mut usize,
-) -> Vec<Curve> {
-    let sweep = |name: &'static str, desc: String, values: Vec<f64>, set: &dyn Fn(&mut Calibration, f64)| {
-        let cals: Vec<RiskAssessor> = values
+    short_cases.sort_by(|a, b| a.trip.cmp(&b.trip).then(a.event_id.cmp(&b.event_id)));
+    ExposureSummary {
+        alarm_window_s: window_s,
+        definition: format!(
+            "every case is scored over {window_s} s: a case with an onset (dangerous, or a light braking labelled \
+             normal) over the {window_s} s before its onset, a normal window without onset over its first \
+             {window_s} s (its end may adjoin the approach to the next braking); exposure = onset (or window end) \
+             minus max(window start, first series sample), full when short of {window_s} s by at most one sample \
+             interval (windows start at the first sample at or after onset - {window_s} s); cases with less are \
+             left out of the main ROC and listed here, and scored over what they have in the all-cases ROC"
+        ),
+        short_cases,
+        all_cases_dangerous: d.len(),
+        all_cases_normal: n.len(),
+        all_cases: all
             .iter()
-            .map(|&t| {
-                let mut c = calibration.clone();
-                set(&mut c, t);
-                RiskAssessor::new(&c)
-            })
-            .collect();
-        let mut nm = 0;
-        let curve = risk_curve(name, desc, values, &cals, dangerous, normal, &mut nm);
-        (curve, nm)
-    };
-    let mut thr1: Vec<f64> = settings.thr1_sweep.values();
-    thr1.reverse(); // larger thr1 = fewer alarms: strictest first
-    let (a, na) = sweep(
-        "risk_thr1",
-        format!("RL >= 1 (eq. 7) with thr1 = threshold (1/s), PR1 threshold fixed at {pr1_fixed} s"),
-        thr1,
-        &|c, t| {
-            c.obvious_risk.floor_or1 = t;
-            c.potential_risk.tm_pr1 = pr1_fixed;
-        },
-    );
-    let (b, nb) = sweep(
-        "risk_pr1",
-        format!("RL >= 1 (eq. 7) with PR1 threshold tm_pr1 = threshold (s), thr1 fixed at {} 1/s", settings.thr1_fixed),
-        settings.pr1_sweep.values(), // larger PR1 threshold = more alarms: ascending
-        &|c, t| {
-            c.obvious_risk.floor_or1 = settings.thr1_fixed;
-            c.potential_risk.tm_pr1 = t;
-        },
-    );
-    *non_monotone += na + nb;
-    vec![a, b]
-}
-
-/// Positions in the statistic vector the bootstrap resamples: the AUC of every curve, then TPR and FPR of the
-/// operating points RL ≥ 1 and RL ≥ 2.
-struct Layout {
-    curves: usize,
-}
-
-impl Layout {
-    fn auc(&self, k: usize) -> usize {
-        debug_assert!(k < self.curves);
-        k
-    }
-    fn tpr(&self, j: usize) -> usize {
-        self.curves + 2 * j
-    }
-    fn fpr(&self, j: usize) -> usize {
-        self.curves + 2 * j + 1
-    }
-    /// The statistic for per-event weights (resample multiplicities) `wd`, `wn`.
-    fn statistic(
-        &self,
-        curves: &[Curve],
-        ad: &[[Option<f64>; 2]],
-        an: &[[Option<f64>; 2]],
-        wd: &[usize],
-        wn: &[usize],
-    ) -> Vec<f64> {
-        let mut out = vec![0.0; self.curves + 4];
-        for (k, c) in curves.iter().enumerate() {
-            out[self.auc(k)] = stats::auc_trapezoid(&c.points(wd, wn));
-        }
-        let (td, tn): (usize, usize) = (wd.iter().sum(), wn.iter().sum());
-        for j in 0..2 {
-            let hit_d: usize = ad.iter().zip(wd).filter(|(a, _)| a[j].is_some()).map(|(_, w)| w).sum();
-            let hit_n: usize = an.iter().zip(wn).filter(|(a, _)| a[j].is_some()).map(|(_, w)| w).sum();
-            out[self.tpr(j)] = hit_d as f64 / td.max(1) as f64;
-            out[self.fpr(j)] = hit_n as f64 / tn.max(1) as f64;
-        }
-        out
+            .zip(curves::aucs(&all))
+            .map(|(c, auc)| AllCasesAuc { detector: c.name.to_string(), auc })
+            .collect(),
     }
 }
 
-/// `roc.csv` rows (per curve, thresholds ascending) and the per-detector summaries with AUC and its CI.
-fn curve_tables(
-    curves: &[Curve],
-    est: &[f64],
-    ci: &[Option<Interval>],
-    layout: &Layout,
-    ones_d: &[usize],
-    ones_n: &[usize],
-) -> (Vec<RocRow>, Vec<DetectorSummary>) {
+/// `roc.csv` rows: per curve, thresholds ascending.
+fn rows(curves: &[curves::Curve]) -> Vec<RocRow> {
     let mut rows = Vec::new();
-    let mut detectors = Vec::new();
-    for (k, c) in curves.iter().enumerate() {
-        let pts = c.points(ones_d, ones_n);
+    for c in curves {
+        let pts = c.points(&vec![1; c.first_d.len()], &vec![1; c.first_n.len()]);
         let mut r: Vec<RocRow> = c
             .thresholds
             .iter()
@@ -850,15 +605,158 @@ fn curve_tables(
             .collect();
         r.sort_by(|a, b| a.threshold.total_cmp(&b.threshold));
         rows.extend(r);
-        detectors.push(DetectorSummary {
-            detector: c.name.to_string(),
-            description: c.description.clone(),
-            thresholds: c.thresholds.len(),
-            auc: est[layout.auc(k)],
-            auc_ci: ci[layout.auc(k)],
+    }
+    rows
+}
+
+/// Computes the ROC curves, AUCs with CIs, operating points, lead times, clustered tests, containment bands,
+/// the all-cases ROC, the out-of-sample ROC when `settings.folds` > 0 (calibrations fitted with `calibrate`) and
+/// the cut-in statistics. `calibration_source` names the calibration in the summary.
+pub fn roc(
+    tables: &EventTables,
+    calibration: &Calibration,
+    calibration_source: &str,
+    settings: &RocSettings,
+    calibrate: &CalibrateSettings,
+) -> Result<RocReport, RocError> {
+    check(settings)?;
+    let c = cases::prepare(tables, settings.alarm_window_s);
+    let counts = RocCounts {
+        events: tables.events.len(),
+        dangerous: c.dangerous.len(),
+        normal: c.normal.len(),
+        dangerous_short_exposure: c.short_dangerous.len(),
+        normal_short_exposure: c.short_normal.len(),
+        ambiguous_excluded: c.ambiguous,
+        dangerous_without_onset: c.dangerous_without_onset,
+        without_series: c.without_series,
+        non_monotone: 0,
+    };
+    if c.normal.is_empty() {
+        return Err(RocError::NoNormalEvents { events: counts.events, without_series: counts.without_series });
+    }
+    if c.dangerous.is_empty() {
+        return Err(RocError::NoDangerousEvents {
+            events: counts.events,
+            without_onset: counts.dangerous_without_onset,
+            without_series: counts.without_series,
         });
     }
-    (rows, detectors)
+    let (d, n) = (refs(&c.dangerous), refs(&c.normal));
+    let sweeps = curves::Sweeps::new(calibration, settings);
+    let k = &calibration.kinematics;
+    let (sd, sn) = (curves::score_cases(&d, &sweeps, k), curves::score_cases(&n, &sweeps, k));
+    let (ssd, ssn) = (
+        curves::score_cases(&refs(&c.short_dangerous), &sweeps, k),
+        curves::score_cases(&refs(&c.short_normal), &sweeps, k),
+    );
+    let counts = RocCounts { non_monotone: sd.iter().chain(&sn).filter(|s| !s.monotone).count(), ..counts };
+    let (cd, cn, names) = folds::clusters_of(&d, &n, settings.cluster_by)?;
+    let main = curves::curves(&sd, &sn, &sweeps);
+    let a = compare::analyse(&main, &sd, &sn, &cd, &cn, settings);
+    let delong = delong_summary(&a, settings.cluster_by);
+    let out_of_sample = if settings.folds > 0 {
+        let (od, on, fits) =
+            folds::out_of_sample(tables, &d, &n, (&cd, &cn), &names, settings, calibrate, settings.cluster_by)?;
+        let oos = compare::analyse(&curves::curves(&od, &on, &sweeps), &od, &on, &cd, &cn, settings);
+        Some(OutOfSample {
+            folds: settings.folds,
+            seed: settings.fold_seed,
+            fold_calibrations: fits,
+            detectors: oos.detectors.clone(),
+            operating_points: with_lead_times(oos.operating_points.clone(), &d, &od),
+            delong: delong_summary(&oos, settings.cluster_by),
+        })
+    } else {
+        None
+    };
+    let verdict = verdict(&delong, out_of_sample.as_ref());
+    Ok(RocReport {
+        skipped: c.skipped.clone(),
+        rows: rows(&main),
+        summary: RocSummary {
+            tool: format!("ndrisk {}", env!("CARGO_PKG_VERSION")),
+            input_digest: crate::calibrate::provenance::input_digest(tables),
+            calibration_source: calibration_source.to_string(),
+            calibration: calibration.clone(),
+            counts,
+            pr1_fixed: sweeps.pr1_fixed,
+            thr1_fixed: settings.thr1_fixed,
+            detectors: a.detectors,
+            delong,
+            operating_points: with_lead_times(a.operating_points, &d, &sd),
+            cut_in: cut_in::cut_in_stats(&tables.events),
+            bootstrap: settings.bootstrap,
+            exposure: all_cases(&c, &sd, &sn, &ssd, &ssn, &sweeps, settings.alarm_window_s),
+            out_of_sample,
+            verdict,
+        },
+    })
+}
+
+/// The alarm window of one case of the main ROC ([`scored_windows`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScoredWindow {
+    /// Trip id.
+    pub trip: String,
+    /// Event id.
+    pub event_id: u32,
+    /// Label.
+    pub label: Label,
+    /// Window start and end, s.
+    pub start: f64,
+    /// End (the onset for a case with an onset), s.
+    pub end: f64,
+    /// Time spanned by the series samples scored (last − first), s.
+    pub sample_span_s: f64,
+    /// The series' median sample interval, s.
+    pub sample_interval_s: f64,
+}
+
+/// The alarm windows of the cases the main ROC scores (dangerous, then normal, each in (trip, event) order): every
+/// one is `settings.alarm_window_s` long.
+pub fn scored_windows(tables: &EventTables, settings: &RocSettings) -> Vec<ScoredWindow> {
+    let c = cases::prepare(tables, settings.alarm_window_s);
+    c.dangerous
+        .iter()
+        .chain(&c.normal)
+        .map(|p| ScoredWindow {
+            trip: p.event.trip.clone(),
+            event_id: p.event.event_id,
+            label: p.event.label,
+            start: p.window.start,
+            end: p.window.end,
+            sample_span_s: p.sample_span_s(),
+            sample_interval_s: cases::median_interval_s(p.series),
+        })
+        .collect()
+}
+
+/// The `[roc]` settings `ndrisk run` uses: the configured ones, with `folds` = [`RUN_FOLDS`] when the config
+/// leaves them off and the main ROC's cases form at least [`RUN_MIN_CLUSTERS_FOR_FOLDS`] clusters; otherwise the
+/// second value says why the ROC stays in sample (a note the run prints).
+pub fn run_settings(tables: &EventTables, configured: &RocSettings) -> (RocSettings, Option<String>) {
+    let mut s = configured.clone();
+    if s.folds > 0 {
+        return (s, None);
+    }
+    let c = cases::prepare(tables, s.alarm_window_s);
+    let clusters = folds::clusters_of(&refs(&c.dangerous), &refs(&c.normal), s.cluster_by).map(|x| x.2.len());
+    match clusters {
+        Ok(k) if k >= RUN_MIN_CLUSTERS_FOR_FOLDS => {
+            s.folds = RUN_FOLDS;
+            (s, None)
+        }
+        Ok(k) => (
+            s,
+            Some(format!(
+                "roc: in-sample only (no out-of-sample folds): the cases form {k} clusters (roc.cluster_by = \"{}\"), \
+                 {RUN_FOLDS} folds need at least {RUN_MIN_CLUSTERS_FOR_FOLDS}",
+                configured.cluster_by.name()
+            )),
+        ),
+        Err(e) => (s, Some(format!("roc: in-sample only (no out-of-sample folds): {e}"))),
+    }
 }
 
 /// `roc.csv` text: header `detector,threshold,tpr,fpr`, one row per point, floats in Rust's shortest

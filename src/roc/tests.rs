@@ -1,9 +1,14 @@
 //! Tests of the ROC stage on constructed events.
 
 use super::*;
+use crate::calibrate::CalibrateSettings;
+use crate::events::{Event, EventKind, EventSeries};
+use crate::stats::ClusterBy;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use takeover::RiskAssessor;
 use takeover::risk;
+use takeover::risk::{Lead, Level};
 
 /// An event with constant speeds and a linearly changing gap, sampled at 10 Hz over [0, t_end].
 #[allow(clippy::too_many_arguments)]
@@ -57,11 +62,25 @@ fn tables(list: Vec<(Event, EventSeries)>) -> EventTables {
     EventTables { events, onsets: vec![], series }
 }
 
+/// Alarm window of the test cases (their series are 10 s long, onsets from 3 s on).
+const WINDOW_S: f64 = 3.0;
+
 fn quick() -> RocSettings {
-    RocSettings { bootstrap: BootstrapSettings { replicates: 200, ..Default::default() }, ..Default::default() }
+    RocSettings {
+        bootstrap: BootstrapSettings { replicates: 200, ..Default::default() },
+        alarm_window_s: WINDOW_S,
+        ..Default::default()
+    }
 }
 
-/// Random population: dangerous events close in on a slower lead, normal ones follow at a random headway.
+/// Whether sample `i` of `s` lies in the alarm window of `e` (brute force for comparisons).
+fn in_window(e: &Event, s: &EventSeries, i: usize) -> bool {
+    let w = alarm_window(e, s, WINDOW_S);
+    s.t[i] >= w.start - 1e-6 && s.t[i] <= w.end + 1e-6
+}
+
+/// Random population: dangerous events close in on a slower lead, normal ones follow at a random headway; one
+/// trip per event, 10 recordings `r0`…`r9` each holding both labels.
 fn population(seed: u64, nd: usize, nn: usize) -> EventTables {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut list = Vec::new();
@@ -70,13 +89,13 @@ fn population(seed: u64, nd: usize, nn: usize) -> EventTables {
         let dv: f64 = rng.random_range(0.5..6.0);
         let gap0: f64 = rng.random_range(20.0..60.0);
         let onset: f64 = rng.random_range(3.0..9.0);
-        list.push(ev("d", i as u32, Label::Dangerous, Some(onset), v_h, v_h - dv, gap0, 10.0));
+        list.push(ev(&format!("r{}/d{i}", i % 10), i as u32, Label::Dangerous, Some(onset), v_h, v_h - dv, gap0, 10.0));
     }
     for i in 0..nn {
         let v_h: f64 = rng.random_range(8.0..30.0);
         let dv: f64 = rng.random_range(-1.0..1.5);
         let thw: f64 = rng.random_range(0.8..3.0);
-        list.push(ev("n", i as u32, Label::Normal, None, v_h, v_h - dv, thw * v_h, 10.0));
+        list.push(ev(&format!("r{}/n{i}", i % 10), i as u32, Label::Normal, None, v_h, v_h - dv, thw * v_h, 10.0));
     }
     tables(list)
 }
@@ -90,7 +109,7 @@ fn alarm_after_onset_does_not_count() {
         ev("b", 1, Label::Normal, None, 20.0, 20.0, 30.0, 10.0),
         ev("c", 1, Label::Ambiguous, None, 20.0, 20.0, 1.0, 10.0),
     ]);
-    let r = roc(&t, &Calibration::paper(), "paper", &quick()).unwrap();
+    let r = roc(&t, &Calibration::paper(), "paper", &quick(), &CalibrateSettings::default()).unwrap();
     let ttc: Vec<&RocRow> = r.rows.iter().filter(|x| x.detector == "ttc").collect();
     // The only finite TTC minimum is the dangerous one, 15/5 = 3 s at the onset (not the later 1 s).
     assert_eq!(ttc.len(), 1);
@@ -121,7 +140,7 @@ fn alarm_after_onset_does_not_count() {
 #[test]
 fn delong_aucs_are_the_trapezoid_aucs_and_index_scores_equal_raw_minima() {
     let t = population(5, 40, 60);
-    let r = roc(&t, &Calibration::paper(), "paper", &quick()).unwrap();
+    let r = roc(&t, &Calibration::paper(), "paper", &quick(), &CalibrateSettings::default()).unwrap();
     let d = &r.summary.delong;
     let pairs: Vec<(&str, &str)> = d.comparisons.iter().map(|c| (c.a.as_str(), c.b.as_str())).collect();
     assert_eq!(
@@ -157,9 +176,8 @@ fn delong_aucs_are_the_trapezoid_aucs_and_index_scores_equal_raw_minima() {
     // DeLong on the raw minima gives the identical result.
     let (mut md, mut mn) = ([vec![], vec![]], [vec![], vec![]]);
     for (e, s) in t.events.iter().zip(&t.series) {
-        let end = if e.label == Label::Dangerous { e.onset_t.unwrap() } else { f64::INFINITY };
         let min = |f: &dyn Fn(usize) -> f64| {
-            (0..s.t.len()).filter(|&i| s.t[i] <= end).map(f).filter(|x| !x.is_nan()).fold(f64::INFINITY, f64::min)
+            (0..s.t.len()).filter(|&i| in_window(e, s, i)).map(f).filter(|x| !x.is_nan()).fold(f64::INFINITY, f64::min)
         };
         let v = [min(&|i| risk::ttc(s.gap[i], s.v_host[i], s.v_target[i])), min(&|i| risk::thw(s.gap[i], s.v_host[i]))];
         for j in 0..2 {
@@ -169,8 +187,8 @@ fn delong_aucs_are_the_trapezoid_aucs_and_index_scores_equal_raw_minima() {
     assert!(md[0].iter().chain(&mn[0]).any(|x| x.is_infinite()), "some windows never close in (TTC = inf)");
     let neg = |v: &[f64]| v.iter().map(|x| -x).collect::<Vec<f64>>();
     let raw = delong::delong_paired(&neg(&md[0]), &neg(&mn[0]), &neg(&md[1]), &neg(&mn[1]), 0.95).unwrap();
-    let ttc = score_curve("ttc", "", &md[0], &mn[0]).scores();
-    let thw = score_curve("thw", "", &md[1], &mn[1]).scores();
+    let ttc = curves::score_curve("ttc", "", &md[0], &mn[0]).scores();
+    let thw = curves::score_curve("thw", "", &md[1], &mn[1]).scores();
     let idx = delong::delong_paired(&ttc.0, &ttc.1, &thw.0, &thw.1, 0.95).unwrap();
     assert_eq!(raw, idx);
     assert!((raw.auc_a - auc("ttc")).abs() < 1e-12 && (raw.auc_b - auc("thw")).abs() < 1e-12);
@@ -179,12 +197,11 @@ fn delong_aucs_are_the_trapezoid_aucs_and_index_scores_equal_raw_minima() {
 #[test]
 fn score_auc_equals_mann_whitney_and_rates_match_brute_force() {
     let t = population(3, 40, 60);
-    let r = roc(&t, &Calibration::paper(), "paper", &quick()).unwrap();
+    let r = roc(&t, &Calibration::paper(), "paper", &quick(), &CalibrateSettings::default()).unwrap();
     // Brute-force THW minima in the windows.
     let min_thw = |e: &Event, s: &EventSeries| {
-        let end = if e.label == Label::Dangerous { e.onset_t.unwrap() } else { f64::INFINITY };
         (0..s.t.len())
-            .filter(|&i| s.t[i] <= end)
+            .filter(|&i| in_window(e, s, i))
             .map(|i| risk::thw(s.gap[i], s.v_host[i]))
             .fold(f64::INFINITY, f64::min)
     };
@@ -216,9 +233,9 @@ fn score_auc_equals_mann_whitney_and_rates_match_brute_force() {
     cal.obvious_risk.floor_or1 = 0.5;
     let a = RiskAssessor::new(&cal);
     let fires = |e: &Event, s: &EventSeries| {
-        let end = if e.label == Label::Dangerous { e.onset_t.unwrap() } else { f64::INFINITY };
-        (0..s.t.len())
-            .any(|i| s.t[i] <= end && a.assess(Lead::from_gap(s.gap[i]), s.v_host[i], s.v_target[i]).rl >= Level::L1)
+        (0..s.t.len()).any(|i| {
+            in_window(e, s, i) && a.assess(Lead::from_gap(s.gap[i]), s.v_host[i], s.v_target[i]).rl >= Level::L1
+        })
     };
     let tp = t.events.iter().zip(&t.series).filter(|(e, s)| e.label == Label::Dangerous && fires(e, s)).count();
     let fp = t.events.iter().zip(&t.series).filter(|(e, s)| e.label == Label::Normal && fires(e, s)).count();
@@ -231,16 +248,15 @@ fn score_auc_equals_mann_whitney_and_rates_match_brute_force() {
 #[test]
 fn binary_search_sweep_equals_brute_force_at_every_threshold() {
     let t = population(8, 25, 35);
-    let r = roc(&t, &Calibration::paper(), "paper", &quick()).unwrap();
+    let r = roc(&t, &Calibration::paper(), "paper", &quick(), &CalibrateSettings::default()).unwrap();
     let check = |detector: &str, set: &dyn Fn(&mut Calibration, f64)| {
         for row in r.rows.iter().filter(|x| x.detector == detector) {
             let mut cal = Calibration::paper();
             set(&mut cal, row.threshold);
             let a = RiskAssessor::new(&cal);
             let fires = |e: &Event, s: &EventSeries| {
-                let end = if e.label == Label::Dangerous { e.onset_t.unwrap() } else { f64::INFINITY };
                 (0..s.t.len()).any(|i| {
-                    s.t[i] <= end && a.assess(Lead::from_gap(s.gap[i]), s.v_host[i], s.v_target[i]).rl >= Level::L1
+                    in_window(e, s, i) && a.assess(Lead::from_gap(s.gap[i]), s.v_host[i], s.v_target[i]).rl >= Level::L1
                 })
             };
             let rate = |label: Label| {
@@ -277,8 +293,8 @@ fn deterministic_across_threads_and_csv_format() {
     let t = population(4, 20, 30);
     let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
     let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
-    let a = one.install(|| roc(&t, &Calibration::paper(), "paper", &quick()).unwrap());
-    let b = two.install(|| roc(&t, &Calibration::paper(), "paper", &quick()).unwrap());
+    let a = one.install(|| roc(&t, &Calibration::paper(), "paper", &quick(), &CalibrateSettings::default()).unwrap());
+    let b = two.install(|| roc(&t, &Calibration::paper(), "paper", &quick(), &CalibrateSettings::default()).unwrap());
     assert_eq!(a, b);
     let csv = to_csv(&a.rows);
     assert!(csv.starts_with("detector,threshold,tpr,fpr\n"));
@@ -302,20 +318,24 @@ fn deterministic_across_threads_and_csv_format() {
 #[test]
 fn degenerate_inputs_are_clear_errors() {
     let only_dangerous = tables(vec![ev("a", 1, Label::Dangerous, Some(5.0), 15.0, 10.0, 40.0, 10.0)]);
-    let e = roc(&only_dangerous, &Calibration::paper(), "paper", &quick()).unwrap_err();
+    let e = roc(&only_dangerous, &Calibration::paper(), "paper", &quick(), &CalibrateSettings::default()).unwrap_err();
     assert!(matches!(e, RocError::NoNormalEvents { events: 1, .. }), "{e}");
     assert!(e.to_string().contains("normal car-following events"), "{e}");
     let only_normal = tables(vec![
         ev("b", 1, Label::Normal, None, 20.0, 20.0, 30.0, 10.0),
         ev("a", 1, Label::Dangerous, None, 15.0, 10.0, 40.0, 10.0),
     ]);
-    let e = roc(&only_normal, &Calibration::paper(), "paper", &quick()).unwrap_err();
+    let e = roc(&only_normal, &Calibration::paper(), "paper", &quick(), &CalibrateSettings::default()).unwrap_err();
     assert!(matches!(e, RocError::NoDangerousEvents { without_onset: 1, .. }), "{e}");
-    let e = roc(&EventTables::default(), &Calibration::paper(), "paper", &quick()).unwrap_err();
+    let e = roc(&EventTables::default(), &Calibration::paper(), "paper", &quick(), &CalibrateSettings::default())
+        .unwrap_err();
     assert!(matches!(e, RocError::NoNormalEvents { events: 0, .. }));
     let mut bad = quick();
     bad.thr1_sweep.count = 0;
-    assert!(matches!(roc(&only_dangerous, &Calibration::paper(), "paper", &bad), Err(RocError::Setting { .. })));
+    assert!(matches!(
+        roc(&only_dangerous, &Calibration::paper(), "paper", &bad, &CalibrateSettings::default()),
+        Err(RocError::Setting { .. })
+    ));
 }
 
 #[test]
@@ -325,4 +345,131 @@ fn sweep_values_are_clean() {
     assert_eq!(v[28], 1.4);
     assert_eq!(v[100], 5.0);
     assert_eq!(format!("{}", v[3]), "0.15");
+}
+
+/// The population with one onset row per dangerous event (its values at the onset sample), so that it can be
+/// calibrated (folds).
+fn population_with_onsets(seed: u64, nd: usize, nn: usize) -> EventTables {
+    let mut t = population(seed, nd, nn);
+    let k = Calibration::paper().kinematics;
+    for (e, s) in t.events.iter().zip(&t.series) {
+        let Some(onset) = e.onset_t else { continue };
+        let i = s.t.partition_point(|&x| x < onset - 1e-9);
+        let (g, vh, vt) = (s.gap[i], s.v_host[i], s.v_target[i]);
+        t.onsets.push(crate::events::Onset {
+            trip: e.trip.clone(),
+            event_id: e.event_id,
+            label: e.label,
+            onset_t: onset,
+            v_host: vh,
+            v_target: vt,
+            gap: g,
+            ittc: risk::inverse_ttc(g, vh, vt),
+            tm: risk::time_margin(g, vh, vt, &k),
+            thw: risk::thw(g, vh),
+        });
+    }
+    t
+}
+
+#[test]
+fn every_scored_case_has_the_same_alarm_window_and_short_ones_are_listed() {
+    let mut t = population(12, 30, 30);
+    // Two dangerous cases whose window starts late (clipped by a previous braking): 1.5 s of exposure.
+    for (e, _) in t.events.iter_mut().zip(&t.series).filter(|(e, _)| e.label == Label::Dangerous).take(2) {
+        e.t_start = e.onset_t.unwrap() - 1.5;
+    }
+    let r = roc(&t, &Calibration::paper(), "paper", &quick(), &CalibrateSettings::default()).unwrap();
+    let c = cases::prepare(&t, WINDOW_S);
+    assert_eq!((c.dangerous.len(), c.short_dangerous.len(), c.normal.len()), (28, 2, 30));
+    for p in c.dangerous.iter().chain(&c.normal) {
+        assert!((p.window.end - p.window.start - WINDOW_S).abs() < 1e-9, "{:?}", p.window);
+        // The onsets here are off the 10 Hz grid, so the samples span the window up to one sample period.
+        let span = p.sample_span_s();
+        assert!(
+            span <= WINDOW_S + 1e-9 && span > WINDOW_S - 0.1 - 1e-9,
+            "{} {}: {span}",
+            p.event.trip,
+            p.event.event_id
+        );
+    }
+    let s = &r.summary;
+    assert_eq!((s.counts.dangerous, s.counts.dangerous_short_exposure, s.counts.normal), (28, 2, 30));
+    assert_eq!(s.exposure.short_cases.len(), 2);
+    assert!(s.exposure.short_cases.iter().all(|x| (x.exposure_s - 1.5).abs() < 1e-9 && x.label == Label::Dangerous));
+    assert_eq!((s.exposure.all_cases_dangerous, s.exposure.all_cases_normal), (30, 30));
+    assert_eq!(s.exposure.all_cases.len(), 5);
+    // A normal window without onset is scored over its first alarm_window_s.
+    let n = &c.normal[0];
+    assert_eq!((n.window.start, n.window.end), (0.0, WINDOW_S));
+}
+
+#[test]
+fn clustered_tests_bootstrap_and_bands_are_consistent() {
+    let t = population(21, 40, 60);
+    let r = roc(&t, &Calibration::paper(), "paper", &quick(), &CalibrateSettings::default()).unwrap();
+    let d = &r.summary.delong;
+    assert_eq!((d.cluster_by, d.clusters), (ClusterBy::Recording, 10));
+    for c in &d.comparisons {
+        assert_eq!(c.clustered.clusters, 10);
+        assert!((c.clustered.diff - c.diff).abs() < 1e-15);
+        let b = c.bootstrap_ci95.unwrap();
+        assert!(b.lo <= b.hi && (b.estimate - c.diff).abs() < 1e-12, "{b:?}");
+        assert!(c.verdict.contains("clusters"), "{}", c.verdict);
+    }
+    assert_eq!(d.bands.len(), 2);
+    for b in &d.bands {
+        assert_eq!(b.fpr.len(), 101);
+        assert!(b.critical.unwrap() >= 0.0);
+        for g in 0..b.fpr.len() {
+            assert!(b.lower[g] <= b.diff[g] + 1e-12 && b.diff[g] <= b.upper[g] + 1e-12);
+        }
+        assert_eq!(b.contains, b.lower.iter().all(|&l| l >= 0.0));
+    }
+    for x in &r.summary.detectors {
+        assert!(x.partial_auc >= 0.0 && x.partial_auc <= 0.2 + 1e-12, "{x:?}");
+    }
+    assert!(r.summary.verdict.starts_with("in sample"), "{}", r.summary.verdict);
+    // Trips as clusters: 100 clusters.
+    let s = RocSettings { cluster_by: ClusterBy::Trip, ..quick() };
+    let r = roc(&t, &Calibration::paper(), "paper", &s, &CalibrateSettings::default()).unwrap();
+    assert_eq!(r.summary.delong.clusters, 100);
+    let s = RocSettings { cluster_by: ClusterBy::Driver, ..quick() };
+    let e = roc(&t, &Calibration::paper(), "paper", &s, &CalibrateSettings::default()).unwrap_err();
+    assert!(e.to_string().contains("roc.cluster_by = \"driver\""), "{e}");
+}
+
+#[test]
+fn folds_are_deterministic_for_a_seed_and_refused_above_the_clusters() {
+    let t = population_with_onsets(31, 40, 40);
+    let cal = CalibrateSettings {
+        bootstrap: BootstrapSettings { replicates: 0, ..Default::default() },
+        ..Default::default()
+    };
+    let s = RocSettings { folds: 5, fold_seed: 7, ..quick() };
+    let a = roc(&t, &Calibration::paper(), "paper", &s, &cal).unwrap();
+    let b = roc(&t, &Calibration::paper(), "paper", &s, &cal).unwrap();
+    assert_eq!(a, b);
+    let o = a.summary.out_of_sample.as_ref().unwrap();
+    assert_eq!((o.folds, o.seed, o.fold_calibrations.len()), (5, 7, 5));
+    // Every cluster is held out exactly once; 10 clusters in 5 folds of 2.
+    let mut held: Vec<&String> = o.fold_calibrations.iter().flat_map(|f| &f.held_out_clusters).collect();
+    held.sort();
+    assert_eq!(held.len(), 10);
+    held.dedup();
+    assert_eq!(held.len(), 10);
+    assert!(o.fold_calibrations.iter().all(|f| f.held_out_clusters.len() == 2 && f.onsets_used == 32));
+    // The threshold detectors are not fitted: the same AUCs out of sample.
+    for j in 0..3 {
+        assert_eq!(o.detectors[j].auc, a.summary.detectors[j].auc);
+    }
+    assert!(a.summary.verdict.starts_with("out of sample (5 folds"), "{}", a.summary.verdict);
+    // Another seed deals other folds.
+    let c = roc(&t, &Calibration::paper(), "paper", &RocSettings { fold_seed: 8, ..s.clone() }, &cal).unwrap();
+    let oc = c.summary.out_of_sample.unwrap();
+    assert_ne!(o.fold_calibrations[0].held_out_clusters, oc.fold_calibrations[0].held_out_clusters);
+    // K above the number of clusters is refused, naming both.
+    let e = roc(&t, &Calibration::paper(), "paper", &RocSettings { folds: 11, ..s }, &cal).unwrap_err();
+    assert!(matches!(e, RocError::Folds { folds: 11, clusters: 10, .. }), "{e}");
+    assert!(e.to_string().contains("roc.folds = 11") && e.to_string().contains("10 clusters"), "{e}");
 }

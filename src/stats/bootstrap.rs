@@ -100,8 +100,65 @@ where
     intervals(&reps, estimate, settings)
 }
 
+/// The item indices of one cluster resample for replicate `b`: I = `members.len()` clusters drawn with
+/// replacement from ChaCha8 (`seed`, stream b), each drawn cluster contributing all its items (`members[c]`) in
+/// draw order. With one item per cluster (item i = cluster i) this is [`resample_indices`].
+pub fn cluster_resample(members: &[Vec<usize>], seed: u64, b: u64) -> Vec<usize> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(b);
+    let k = members.len();
+    let mut idx = Vec::new();
+    for _ in 0..k {
+        idx.extend_from_slice(&members[rng.random_range(0..k)]);
+    }
+    idx
+}
+
+/// The items of each cluster from the cluster index of every item (`cluster_of[i]` < `clusters`).
+pub fn members(cluster_of: &[usize], clusters: usize) -> Vec<Vec<usize>> {
+    let mut m = vec![Vec::new(); clusters];
+    for (i, &c) in cluster_of.iter().enumerate() {
+        if let Some(v) = m.get_mut(c) {
+            v.push(i);
+        }
+    }
+    m
+}
+
+/// The replicate values of `stat` on `settings.replicates` cluster resamples ([`cluster_resample`]), in
+/// replicate order (independent of the thread count); `None` for a replicate `stat` cannot evaluate.
+pub fn clustered_replicates<F>(members: &[Vec<usize>], settings: &BootstrapSettings, stat: F) -> Vec<Option<Vec<f64>>>
+where
+    F: Fn(&[usize]) -> Option<Vec<f64>> + Sync,
+{
+    if members.is_empty() {
+        return vec![None; settings.replicates];
+    }
+    (0..settings.replicates as u64)
+        .into_par_iter()
+        .map(|b| stat(&cluster_resample(members, settings.seed, b)))
+        .collect()
+}
+
+/// Cluster bootstrap (resampling whole clusters, the items of a drawn cluster all enter): percentile intervals
+/// of each component of `stat` around `estimate`, as [`bootstrap`].
+pub fn bootstrap_clustered<F>(
+    members: &[Vec<usize>],
+    estimate: &[f64],
+    settings: &BootstrapSettings,
+    stat: F,
+) -> Vec<Option<Interval>>
+where
+    F: Fn(&[usize]) -> Option<Vec<f64>> + Sync,
+{
+    if members.is_empty() || settings.replicates == 0 {
+        return vec![None; estimate.len()];
+    }
+    intervals(&clustered_replicates(members, settings, stat), estimate, settings)
+}
+
 /// Percentile intervals per component of the replicate values.
-fn intervals(reps: &[Option<Vec<f64>>], estimate: &[f64], settings: &BootstrapSettings) -> Vec<Option<Interval>> {
+pub fn intervals(reps: &[Option<Vec<f64>>], estimate: &[f64], settings: &BootstrapSettings) -> Vec<Option<Interval>> {
     let k = estimate.len();
     let alpha = ((1.0 - settings.level) / 2.0).clamp(0.0, 0.5);
     (0..k)
@@ -177,6 +234,26 @@ mod tests {
         assert_eq!(sizes[0].unwrap().lo, 3.0);
         assert_eq!(sizes[1].unwrap().hi, 5.0);
         assert_eq!(bootstrap_groups(&[3, 0], &[1.0], &s, |_| Some(vec![1.0])), vec![None]);
+    }
+
+    #[test]
+    fn singleton_clusters_equal_the_plain_bootstrap_and_clusters_stay_whole() {
+        let x: Vec<f64> = (0..40).map(|i| (i as f64 * 0.7).cos()).collect();
+        let s = BootstrapSettings { replicates: 300, level: 0.9, seed: 5 };
+        let mean = |idx: &[usize]| Some(vec![idx.iter().map(|&i| x[i]).sum::<f64>() / idx.len() as f64]);
+        let single: Vec<Vec<usize>> = (0..40).map(|i| vec![i]).collect();
+        assert_eq!(bootstrap(40, &[0.0], &s, mean), bootstrap_clustered(&single, &[0.0], &s, mean));
+        // Clusters {0,1,2}, {3}, {4,5}: every resample holds whole clusters, 3 draws.
+        let m = members(&[0, 0, 0, 1, 2, 2], 3);
+        assert_eq!(m, vec![vec![0, 1, 2], vec![3], vec![4, 5]]);
+        for b in 0..50 {
+            let idx = cluster_resample(&m, 1, b);
+            let whole = m.iter().all(|c| {
+                let k = idx.iter().filter(|i| c.contains(i)).count();
+                k % c.len() == 0
+            });
+            assert!(whole, "{idx:?}");
+        }
     }
 
     #[test]

@@ -6,14 +6,18 @@
 //! `fixtures/stats/reference.json`; the tests read that file at compile time and need no Python.
 
 pub mod bootstrap;
+pub mod cluster;
 pub mod ols;
 pub mod quantile;
 pub mod roc;
 
-pub use bootstrap::{BootstrapSettings, Interval, bootstrap, bootstrap_groups};
+pub use bootstrap::{
+    BootstrapSettings, Interval, bootstrap, bootstrap_clustered, bootstrap_groups, clustered_replicates,
+};
+pub use cluster::{ClusterBy, ClusterError, cluster_ids};
 pub use ols::{OlsError, OlsFit, ols};
 pub use quantile::{QuantileError, quantile, quantile_sorted};
-pub use roc::{RocPoint, auc_trapezoid, score_roc};
+pub use roc::{RocPoint, auc_trapezoid, partial_auc_trapezoid, score_roc, tpr_at_fpr};
 
 /// The committed reference vectors (see module docs), for tests in this crate.
 #[cfg(test)]

@@ -17,6 +17,11 @@ pub struct RocPoint {
 
 /// Trapezoid AUC of the given points (any order, duplicates allowed); non-finite points are ignored.
 pub fn auc_trapezoid(points: &[RocPoint]) -> f64 {
+    sorted_with_ends(points).windows(2).map(|w| (w[1].0 - w[0].0) * (w[1].1 + w[0].1) / 2.0).sum()
+}
+
+/// The points sorted by (FPR, TPR) with (0, 0) and (1, 1) added, non-finite ones dropped.
+fn sorted_with_ends(points: &[RocPoint]) -> Vec<(f64, f64)> {
     let mut pts: Vec<(f64, f64)> = points
         .iter()
         .filter(|p| p.fpr.is_finite() && p.tpr.is_finite())
@@ -25,7 +30,38 @@ pub fn auc_trapezoid(points: &[RocPoint]) -> f64 {
         .collect();
     pts.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
     pts.dedup();
-    pts.windows(2).map(|w| (w[1].0 - w[0].0) * (w[1].1 + w[0].1) / 2.0).sum()
+    pts
+}
+
+/// Partial AUC over FPR ∈ [0, `max_fpr`]: the trapezoid area of the same curve as [`auc_trapezoid`], the
+/// segment crossing `max_fpr` cut there by linear interpolation (unnormalised: at most `max_fpr`; a chance
+/// curve has `max_fpr`²/2).
+pub fn partial_auc_trapezoid(points: &[RocPoint], max_fpr: f64) -> f64 {
+    let pts = sorted_with_ends(points);
+    let mut area = 0.0;
+    for w in pts.windows(2) {
+        let ((f0, t0), (f1, t1)) = (w[0], w[1]);
+        if f0 >= max_fpr {
+            break;
+        }
+        if f1 <= max_fpr {
+            area += (f1 - f0) * (t0 + t1) / 2.0;
+        } else {
+            let t = t0 + (t1 - t0) * (max_fpr - f0) / (f1 - f0);
+            area += (max_fpr - f0) * (t0 + t) / 2.0;
+        }
+    }
+    area
+}
+
+/// TPR of the curve at FPR `f`: the TPR at the curve's largest FPR ≤ f (the highest TPR there; (0, 0) is on
+/// every curve), a step function of f.
+pub fn tpr_at_fpr(points: &[RocPoint], f: f64) -> f64 {
+    points
+        .iter()
+        .filter(|p| p.fpr.is_finite() && p.tpr.is_finite() && p.fpr <= f + 1e-12)
+        .map(|p| p.tpr)
+        .fold(0.0, f64::max)
 }
 
 /// ROC of "alarm when score ≤ θ" for θ over every distinct finite score (ascending), with TPR over `dangerous`
@@ -66,6 +102,22 @@ mod tests {
     }
 
     /// numpy.trapezoid and scipy.stats.mannwhitneyu values (scripts/stats_reference.py).
+    #[test]
+    fn partial_auc_and_tpr_at_fpr_by_hand() {
+        let p = |fpr, tpr| RocPoint { fpr, tpr };
+        // Chance diagonal: pAUC(0.2) = 0.02; a perfect curve: 0.2.
+        assert!((partial_auc_trapezoid(&[], 0.2) - 0.02).abs() < 1e-15);
+        assert!((partial_auc_trapezoid(&[p(0.0, 1.0)], 0.2) - 0.2).abs() < 1e-15);
+        // (0,0)-(0.1,0.5)-(0.3,0.7)-(1,1): 0.1·0.25 + 0.1·(0.5 + 0.6)/2 = 0.08 up to 0.2; full = auc_trapezoid.
+        let c = [p(0.1, 0.5), p(0.3, 0.7)];
+        assert!((partial_auc_trapezoid(&c, 0.2) - 0.08).abs() < 1e-15);
+        assert!((partial_auc_trapezoid(&c, 1.0) - auc_trapezoid(&c)).abs() < 1e-15);
+        assert_eq!(tpr_at_fpr(&c, 0.05), 0.0);
+        assert_eq!(tpr_at_fpr(&c, 0.1), 0.5);
+        assert_eq!(tpr_at_fpr(&c, 0.29), 0.5);
+        assert_eq!(tpr_at_fpr(&[p(0.0, 0.3), p(0.0, 0.4)], 0.0), 0.4);
+    }
+
     #[test]
     fn equals_numpy_trapezoid_and_mann_whitney() {
         let r: Reference = serde_json::from_str(crate::stats::REFERENCE_JSON).unwrap();

@@ -574,8 +574,13 @@ fn roc_leaves_out_events_with_absurd_series_naming_file_and_event_and_scores_the
     );
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("roc_summary.json")).unwrap()).unwrap();
-    assert_eq!(summary["counts"]["dangerous"].as_u64().unwrap() as usize, dangerous.len() - 1, "{summary:#}");
-    assert_eq!(summary["counts"]["normal"].as_u64().unwrap() as usize, normal.len() - 2);
+    // Scored: the main ROC's cases (full alarm window) plus those left out of it for short exposure.
+    let scored = |label: &str| {
+        summary["counts"][label].as_u64().unwrap()
+            + summary["counts"][format!("{label}_short_exposure")].as_u64().unwrap()
+    };
+    assert_eq!(scored("dangerous") as usize, dangerous.len() - 1, "{summary:#}");
+    assert_eq!(scored("normal") as usize, normal.len() - 2);
     assert!(std::fs::read_to_string(out.join("roc.csv")).unwrap().lines().count() > 10);
 }
 

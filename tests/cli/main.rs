@@ -9,6 +9,7 @@ mod import;
 mod import_traj;
 mod output_sets;
 mod replay;
+mod roc;
 mod run;
 mod scale;
 mod schemas;

@@ -113,10 +113,14 @@ pub fn roc(s: &RocSummary, figs: &Figures) -> RocSection {
                 ci: c.ci95.map(|[lo, hi]| (lo, hi)),
                 z: c.z,
                 p: c.p,
+                p_clustered: c.clustered.p,
                 verdict: c.verdict.clone(),
             })
             .collect(),
         delong_claim: s.delong.risk_vs_ttc.clone(),
+        alarm_window_s: s.exposure.alarm_window_s,
+        short_exposure: s.exposure.short_cases.len(),
+        verdict: s.verdict.clone(),
     }
 }
 

@@ -1,0 +1,134 @@
+//! Out-of-sample scoring by K-fold cross-validation over clusters (`roc --folds K`, docs/statistics.md
+//! "Out-of-sample ROC").
+//!
+//! The risk thresholds are fitted on the dangerous onsets, which are the ROC's positives; scored in sample they
+//! favour the risk algorithm (TTC, THW and TM have no fitted parameter). So the clusters are dealt into K folds
+//! (shuffled with ChaCha8 seeded by `fold_seed`, then dealt in turn: fold sizes differ by at most one cluster),
+//! the calibration is fitted K times on the events of the other K − 1 folds (the `[calibrate]` settings, no
+//! bootstrap), and every case is scored by the calibration of the fold it was left out of. The pooled scores give
+//! the out-of-sample curves of the risk sweeps and operating points; the threshold detectors are unchanged.
+
+use super::RocError;
+use super::cases::Prepared;
+use super::curves::{CaseScore, Sweeps, score_cases};
+use crate::calibrate::{CalibrateSettings, calibrate_at};
+use crate::events::EventTables;
+use crate::stats::{BootstrapSettings, ClusterBy, cluster_ids};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::collections::HashSet;
+
+/// One fold's calibration (`out_of_sample.folds` in `roc_summary.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct FoldCalibration {
+    /// Fold index 0..K.
+    pub fold: usize,
+    /// Clusters left out (scored by this fold's calibration).
+    pub held_out_clusters: Vec<String>,
+    /// Dangerous onsets the fold's calibration was fitted on.
+    pub onsets_used: usize,
+    /// Fitted c₅ of eq. 4 (s⁻¹).
+    pub intercept_p5: f64,
+    /// Fitted PR1 threshold tm_pr1 (s).
+    pub tm_pr1: f64,
+}
+
+/// Out-of-sample scores of the dangerous and normal cases, and each fold's calibration.
+pub(crate) type Scored = (Vec<CaseScore>, Vec<CaseScore>, Vec<FoldCalibration>);
+/// Cluster ids of the dangerous and normal cases, and the cluster names.
+pub(crate) type Clusters = (Vec<usize>, Vec<usize>, Vec<String>);
+
+/// The fold of every cluster 0..`clusters`: a seeded shuffle dealt into `k` folds.
+pub fn fold_of_clusters(clusters: usize, k: usize, seed: u64) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..clusters).collect();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    for i in (1..clusters).rev() {
+        order.swap(i, rng.random_range(0..=i));
+    }
+    let mut fold = vec![0; clusters];
+    for (j, &c) in order.iter().enumerate() {
+        fold[c] = j % k.max(1);
+    }
+    fold
+}
+
+/// Out-of-sample scores of the dangerous (`d`, clusters `cd`) and normal (`n`, `cn`) cases: case i is scored by
+/// the calibration fitted without its fold. `names` are the cluster names (index = cluster id).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn out_of_sample(
+    tables: &EventTables,
+    d: &[&Prepared],
+    n: &[&Prepared],
+    (cd, cn): (&[usize], &[usize]),
+    names: &[String],
+    settings: &super::RocSettings,
+    calibrate: &CalibrateSettings,
+    cluster_by: ClusterBy,
+) -> Result<Scored, RocError> {
+    let k = settings.folds;
+    if k < 2 || k > names.len() {
+        return Err(RocError::Folds { folds: k, clusters: names.len(), cluster_by: cluster_by.name() });
+    }
+    let fold = fold_of_clusters(names.len(), k, settings.fold_seed);
+    let mut sd: Vec<Option<CaseScore>> = vec![None; d.len()];
+    let mut sn: Vec<Option<CaseScore>> = vec![None; n.len()];
+    let mut fits = Vec::with_capacity(k);
+    let quiet = CalibrateSettings {
+        bootstrap: BootstrapSettings { replicates: 0, ..calibrate.bootstrap },
+        ..calibrate.clone()
+    };
+    for f in 0..k {
+        let held: HashSet<&str> =
+            names.iter().enumerate().filter(|(c, _)| fold[*c] == f).map(|(_, s)| s.as_str()).collect();
+        let out = |trip: &str| {
+            crate::stats::cluster::cluster_key(trip, cluster_by, "roc.cluster_by").is_ok_and(|c| held.contains(c))
+        };
+        let training = EventTables {
+            events: tables.events.iter().filter(|e| !out(&e.trip)).cloned().collect(),
+            onsets: tables.onsets.iter().filter(|o| !out(&o.trip)).cloned().collect(),
+            series: Vec::new(),
+        };
+        let report = calibrate_at(&training, &quiet, "").map_err(|e| RocError::FoldCalibration {
+            fold: f,
+            folds: k,
+            why: e.to_string(),
+        })?;
+        let cal = &report.calibration;
+        let sweeps = Sweeps::new(cal, settings);
+        let pick = |cases: &[&Prepared], cl: &[usize]| -> (Vec<usize>, Vec<CaseScore>) {
+            let idx: Vec<usize> = (0..cases.len()).filter(|&i| fold[cl[i]] == f).collect();
+            let sel: Vec<&Prepared> = idx.iter().map(|&i| cases[i]).collect();
+            let scores = score_cases(&sel, &sweeps, &cal.kinematics);
+            (idx, scores)
+        };
+        for (target, (idx, scores)) in [(&mut sd, pick(d, cd)), (&mut sn, pick(n, cn))] {
+            for (i, s) in idx.into_iter().zip(scores) {
+                target[i] = Some(s);
+            }
+        }
+        let mut held_out: Vec<String> = held.iter().map(|s| s.to_string()).collect();
+        held_out.sort();
+        fits.push(FoldCalibration {
+            fold: f,
+            held_out_clusters: held_out,
+            onsets_used: report.points.len(),
+            intercept_p5: cal.obvious_risk.intercept_p5,
+            tm_pr1: cal.potential_risk.tm_pr1,
+        });
+    }
+    // Every case's cluster is in exactly one fold, so every case was scored.
+    let all = |v: Vec<Option<CaseScore>>| v.into_iter().collect::<Option<Vec<CaseScore>>>();
+    match (all(sd), all(sn)) {
+        (Some(a), Some(b)) => Ok((a, b, fits)),
+        _ => Err(RocError::FoldCalibration { fold: 0, folds: k, why: "a case was not scored".into() }),
+    }
+}
+
+/// Cluster ids and names of the cases (dangerous, then normal).
+pub(crate) fn clusters_of(d: &[&Prepared], n: &[&Prepared], by: ClusterBy) -> Result<Clusters, RocError> {
+    let trips = d.iter().chain(n).map(|p| p.event.trip.as_str());
+    let (ids, names) = cluster_ids(trips, by, "roc.cluster_by").map_err(|e| RocError::Cluster(e.to_string()))?;
+    let (a, b) = ids.split_at(d.len());
+    Ok((a.to_vec(), b.to_vec(), names))
+}

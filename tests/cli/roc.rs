@@ -1,0 +1,75 @@
+//! `ndrisk roc` (issue 25): every case of the main ROC is scored over the same alarm window, on the bundled
+//! fixture and on the paper profile; `--folds K --seed S` is deterministic, another seed deals other folds, and K
+//! above the number of clusters is refused.
+
+#![allow(clippy::unwrap_used)]
+
+use crate::{ndrisk_reproducible as ndrisk, ok, repo, s};
+use ndrisk::roc::{RocSettings, scored_windows};
+use std::path::Path;
+
+/// Extracts `logs` into `out` and reads the event tables back.
+fn extract(logs: &Path, out: &Path) -> ndrisk::events::EventTables {
+    ok(&ndrisk(&["extract", &s(logs), "--out", &s(out)]), "extract");
+    ndrisk::events::tables::read_tables(out).unwrap()
+}
+
+/// Every scored case: window length exactly `alarm_window_s`, its samples spanning it up to one sample interval
+/// at each end (sample times are jittered: the first sample at or after onset − 15 s, the onset itself a sample).
+fn assert_equal_windows(tables: &ndrisk::events::EventTables, what: &str) -> usize {
+    let settings = RocSettings::default();
+    let w = scored_windows(tables, &settings);
+    assert!(w.len() > 10, "{what}: only {} scored cases", w.len());
+    for x in &w {
+        assert!((x.end - x.start - settings.alarm_window_s).abs() < 1e-9, "{what}: {x:?}");
+        assert!(
+            x.sample_span_s <= settings.alarm_window_s + 1e-6
+                && x.sample_span_s >= settings.alarm_window_s - 2.0 * x.sample_interval_s - 1e-6,
+            "{what}: {x:?}"
+        );
+    }
+    w.len()
+}
+
+#[test]
+fn roc_scores_every_case_over_the_same_alarm_window_on_the_fixture_and_the_paper_profile() {
+    let tmp = tempfile::tempdir().unwrap();
+    let fixture = extract(&repo().join("fixtures/synth/csv"), &tmp.path().join("fixture-events"));
+    let n = assert_equal_windows(&fixture, "fixture");
+    eprintln!("fixture: {n} cases scored over 15 s");
+    let logs = tmp.path().join("paper");
+    ok(&ndrisk(&["synth", "--profile", "paper", "--trips", "12", "--seed", "5", "--out", &s(&logs)]), "synth");
+    let paper = extract(&logs.join("csv"), &tmp.path().join("paper-events"));
+    let n = assert_equal_windows(&paper, "paper profile");
+    eprintln!("paper profile: {n} cases scored over 15 s");
+}
+
+#[test]
+fn roc_folds_are_deterministic_for_a_seed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let logs = tmp.path().join("paper");
+    ok(&ndrisk(&["synth", "--profile", "paper", "--trips", "12", "--seed", "9", "--out", &s(&logs)]), "synth");
+    let events = tmp.path().join("events");
+    extract(&logs.join("csv"), &events);
+    let run = |name: &str, extra: &[&str]| -> Vec<u8> {
+        let out = tmp.path().join(name);
+        let mut args = vec!["roc", events.to_str().unwrap(), "--out", out.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        ok(&ndrisk(&args), name);
+        std::fs::read(out.join("roc_summary.json")).unwrap()
+    };
+    let a = run("a", &["--folds", "4", "--seed", "3"]);
+    let b = run("b", &["--folds", "4", "--seed", "3"]);
+    assert!(a == b, "roc --folds 4 --seed 3 gave different summaries");
+    let c = run("c", &["--folds", "4", "--seed", "4"]);
+    assert!(a != c, "another seed should deal other folds");
+    let j: serde_json::Value = serde_json::from_slice(&a).unwrap();
+    assert_eq!(j["out_of_sample"]["folds"], 4);
+    assert!(j["verdict"].as_str().unwrap().starts_with("out of sample (4 folds"), "{}", j["verdict"]);
+    // 12 trips without '/' are 12 clusters: 13 folds are refused.
+    let out =
+        ndrisk(&["roc", events.to_str().unwrap(), "--out", tmp.path().join("d").to_str().unwrap(), "--folds", "13"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("roc.folds = 13") && err.contains("12 clusters"), "{err}");
+}
