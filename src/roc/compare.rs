@@ -108,11 +108,18 @@ impl Layout {
         }
         for (bi, &(a, b)) in self.band_pairs.iter().enumerate() {
             for (g, &f) in self.grid.iter().enumerate() {
-                out[self.band(bi, g)] = stats::tpr_at_fpr(&pts[a], f) - stats::tpr_at_fpr(&pts[b], f);
+                out[self.band(bi, g)] = tpr_at(&pts[a], f) - tpr_at(&pts[b], f);
             }
         }
         out
     }
+}
+
+/// [`stats::tpr_at_fpr`] on a curve's points in alarm-growing order (FPR and TPR non-decreasing along it), by
+/// binary search: the TPR of the last point with FPR ≤ f, 0 before the first.
+fn tpr_at(points: &[stats::RocPoint], f: f64) -> f64 {
+    let k = points.partition_point(|p| p.fpr <= f + 1e-12);
+    if k == 0 { 0.0 } else { points[k - 1].tpr }
 }
 
 /// The FPR grid 0, step, 2·step, … up to `max` (rounded to 1e-9).
@@ -333,5 +340,23 @@ pub(crate) fn risk_vs_ttc(comparisons: &[DelongComparison]) -> String {
         format!("contradicted: a risk sweep has a significantly lower AUC than TTC at 5 % ({detail})")
     } else {
         format!("not supported: no significant AUC difference from TTC at 5 % ({detail})")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use stats::RocPoint;
+
+    #[test]
+    fn binary_search_tpr_equals_the_definition() {
+        let pts: Vec<RocPoint> = [(0.0, 0.1), (0.0, 0.3), (0.1, 0.3), (0.25, 0.6), (0.25, 0.7), (0.6, 0.9), (1.0, 1.0)]
+            .iter()
+            .map(|&(fpr, tpr)| RocPoint { fpr, tpr })
+            .collect();
+        for f in grid(1.0, 0.01) {
+            assert_eq!(tpr_at(&pts, f), stats::tpr_at_fpr(&pts, f), "f = {f}");
+        }
+        assert_eq!(tpr_at(&pts[2..], 0.05), 0.0);
     }
 }
