@@ -40,6 +40,12 @@ pub struct Args {
     /// Replace a file at --out that is not what this command writes.
     #[arg(long)]
     pub replace: bool,
+    /// Out-of-sample ROC over K folds of clusters (`[roc] folds`; off by default; 2 <= K <= clusters).
+    #[arg(long, value_name = "K")]
+    pub folds: Option<usize>,
+    /// Seed of the fold assignment (`[roc] fold_seed`).
+    #[arg(long)]
+    pub seed: Option<u64>,
 }
 
 /// The ROC of the event tables read from `input` with calibration `cal` (from `source`, a file or `paper`), and
@@ -50,8 +56,9 @@ pub fn roc(
     input: &str,
     cal: &Calibration,
     source: &str,
+    settings: &crate::roc::RocSettings,
 ) -> anyhow::Result<(RocReport, Vec<String>)> {
-    let report = crate::roc::roc(tables, cal, source, &ctx.config.roc)
+    let report = crate::roc::roc(tables, cal, source, settings, &ctx.config.calibrate)
         .with_context(|| format!("cannot compute the ROC from {input}"))?;
     let s = &report.summary;
     let mut warnings: Vec<String> = report
@@ -118,13 +125,19 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     };
     let (tables, input, skipped_rows) = super::event_set::read_event_dirs(&args.events_dir)?;
     super::event_set::strict_rows(ctx, &skipped_rows)?;
-    let (report, warnings) = roc(ctx, &tables, &input, &cal, &source)?;
+    let mut settings = ctx.config.roc.clone();
+    settings.folds = args.folds.unwrap_or(settings.folds);
+    settings.fold_seed = args.seed.unwrap_or(settings.fold_seed);
+    let (report, warnings) = roc(ctx, &tables, &input, &cal, &source, &settings)?;
     set.write(0, crate::roc::to_csv(&report.rows).as_bytes())
         .with_context(|| format!("cannot write {}", csv.display()))?;
     set.write(1, summary_json(&report)?.as_bytes()).with_context(|| format!("cannot write {}", json.display()))?;
     set.commit().with_context(|| format!("cannot publish {} and {}", csv.display(), json.display()))?;
     for line in final_block(&report.summary, &input, &[&csv, &json]) {
         say!("{line}");
+    }
+    if ctx.verbose > 0 {
+        eprintln!("roc: clustered verdict: {}", report.summary.verdict);
     }
     Ok(Outcome::from_warnings(skipped_rows).merge(Outcome::from_warnings(warnings)))
 }
