@@ -217,8 +217,55 @@ fn gap_not_positive() {
             t.targets.dx[2] = -0.5;
             write_csv(d, "c_bad", &t);
         },
-        &["c_bad/targets.csv", "targets row 3", "gap dx = -0.5"],
+        &["c_bad/targets.csv", "targets row 3: target id 7 overlaps the ego: gap dx = -0.50 m, dy = 0.20 m"],
     );
+}
+
+/// Import the CommonRoad scenarios in `input` and validate the result: the targets behind each ego are ordinary
+/// targets, so no trip has a problem; a target planted on top of the ego in its lane is still reported.
+fn commonroad_validates_clean(input: &Path) {
+    let d = tempfile::tempdir().unwrap();
+    let logs = d.path().join("logs");
+    let o = ndrisk(&["import", "commonroad", &crate::s(input), "--out", &crate::s(&logs)]);
+    crate::exit(&o, 3, "import commonroad (vehicles entering and leaving are reported)");
+    let o = ndrisk(&["validate", &crate::s(&logs)]);
+    crate::exit(&o, 0, "validate");
+    let out = String::from_utf8_lossy(&o.stdout);
+    let last = out.lines().last().unwrap();
+    assert!(last.ends_with(" clean, 0 with problems (0 problem(s))"), "{last}");
+    // Plant an overlap: the first target row of the first trip moved on top of the ego.
+    let trip = out.lines().next().unwrap().split(':').next().unwrap().to_string();
+    let targets = Path::new(&trip).join("targets.csv");
+    let text = std::fs::read_to_string(&targets).unwrap();
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let header: Vec<&str> = lines[0].split(',').collect();
+    let (ix, iy) = (header.iter().position(|c| *c == "dx").unwrap(), header.iter().position(|c| *c == "dy").unwrap());
+    let mut row: Vec<String> = lines[1].split(',').map(str::to_string).collect();
+    row[ix] = "-1.25".into();
+    row[iy] = "0.1".into();
+    lines[1] = row.join(",");
+    std::fs::write(&targets, lines.join("\n") + "\n").unwrap();
+    let o = ndrisk(&["validate", &crate::s(&logs)]);
+    crate::exit(&o, 3, "validate with a planted overlap");
+    let out = String::from_utf8_lossy(&o.stdout);
+    let hit: Vec<&str> = out.lines().filter(|l| l.contains("overlaps the ego")).collect();
+    assert_eq!(hit.len(), 1, "{out}");
+    assert!(hit[0].contains(&format!("{}: targets row 1: target id ", targets.display())), "{}", hit[0]);
+    assert!(hit[0].contains("overlaps the ego: gap dx = -1.25 m, dy = 0.10 m"), "{}", hit[0]);
+    assert!(out.lines().last().unwrap().ends_with(" 1 with problems (1 problem(s))"), "{out}");
+}
+
+#[test]
+fn commonroad_import_validates_clean_and_a_planted_overlap_is_reported() {
+    commonroad_validates_clean(&crate::repo().join("fixtures/commonroad"));
+}
+
+#[test]
+#[ignore = "needs the real development data (../shared/data/real or NDRISK_REAL_DATA); .ci/run runs it"]
+fn real_data_commonroad_windows_validate_clean() {
+    let dir = crate::real_data_root().join("commonroad");
+    assert!(dir.is_dir(), "real development data not found at {} (set NDRISK_REAL_DATA)", dir.display());
+    commonroad_validates_clean(&dir);
 }
 
 #[test]
