@@ -228,3 +228,80 @@ fn degenerate_input_is_a_clear_error() {
     assert!(!text.lines().filter_map(|l| l.split_once('=')).any(|(_, v)| non_finite.contains(&v.trim())), "{text}");
     takeover::Calibration::from_toml_str(&text, "cal.toml").unwrap();
 }
+
+/// `calibrate` and `roc` print what they wrote and the headline: Table 1, the thresholds, the AUCs, the verdict.
+#[test]
+fn calibrate_and_roc_print_their_final_blocks() {
+    let d = tempfile::tempdir().unwrap();
+    let (ev, cal, roc) = (d.path().join("ev"), d.path().join("cal.toml"), d.path().join("roc"));
+    exit(&ndrisk(&["extract", &s(&crate::repo().join("fixtures/synth/csv")), "--out", &s(&ev)]), 0, "extract");
+    let o = ndrisk(&["calibrate", &s(&ev), "--out", &s(&cal)]);
+    exit(&o, 0, "calibrate");
+    let rep: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.path().join("cal.report.json")).unwrap()).unwrap();
+    let f = |v: &serde_json::Value| v.as_f64().unwrap();
+    let fit = |k: &str| {
+        let x = &rep[k];
+        format!(
+            "{:.3} + {:.4}·v (p = {:.3}, R² = {:.2}, n = {})",
+            f(&x["intercept"]),
+            f(&x["slope"]),
+            f(&x["p"]),
+            f(&x["r2"]),
+            x["n"]
+        )
+    };
+    let o_r = &rep["calibration"]["obvious_risk"];
+    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+    let lines: Vec<&str> = stdout.lines().collect();
+    assert_eq!(
+        lines,
+        [
+            format!(
+                "calibrated from {}: {} braking onsets used of {} dangerous car-following events",
+                s(&ev),
+                rep["counts"]["used"],
+                rep["counts"]["dangerous_car_following"]
+            ),
+            format!("  Table 1: 1/TTC = {} 1/s; TM = {} s", fit("fit_ittc"), fit("fit_tm")),
+            format!(
+                "  obvious risk (1/TTC, 1/s): c5 / c50 / c95 = {:.3} / {:.3} / {:.3} (not speed dependent)",
+                f(&o_r["intercept_p5"]),
+                f(&o_r["intercept_p50"]),
+                f(&o_r["intercept_p95"])
+            ),
+            format!(
+                "  potential risk (TM, s): PR1 / PR2 / PR3 = {:.2} / {:.2} / {:.2}",
+                f(&rep["calibration"]["potential_risk"]["tm_pr1"]),
+                f(&rep["calibration"]["potential_risk"]["tm_pr2"]),
+                f(&rep["calibration"]["potential_risk"]["tm_pr3"])
+            ),
+            format!("wrote {} and {}", s(&cal), s(&d.path().join("cal.report.json"))),
+        ]
+    );
+    let o = ndrisk(&["roc", &s(&ev), "--calibration", &s(&cal), "--out", &s(&roc)]);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(roc.join("roc_summary.json")).unwrap()).unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+    let lines: Vec<&str> = stdout.lines().collect();
+    let aucs: Vec<String> = summary["detectors"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|d| format!("{} {:.3}", d["detector"].as_str().unwrap(), f(&d["auc"])))
+        .collect();
+    assert_eq!(
+        lines[0],
+        format!(
+            "ROC of {}: {} dangerous and {} normal car-following events, calibration {}",
+            s(&ev),
+            summary["counts"]["dangerous"],
+            summary["counts"]["normal"],
+            s(&cal)
+        )
+    );
+    assert_eq!(lines[1], format!("  AUC: {}", aucs.join(", ")));
+    assert!(lines[2].starts_with("  operating points: rl>=1: TPR "), "{stdout}");
+    assert_eq!(lines[3], format!("  verdict: {}", summary["delong"]["risk_vs_ttc"].as_str().unwrap()));
+    assert_eq!(lines[4], format!("wrote {} and {}", s(&roc.join("roc.csv")), s(&roc.join("roc_summary.json"))));
+}

@@ -125,3 +125,84 @@ fn run_without_logs_and_without_fixtures_is_a_usage_error() {
     assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(String::from_utf8_lossy(&out.stderr).contains("does not exist"));
 }
+
+/// The run's final block (stage table, thresholds, AUCs, verdict, report path), the settings that differ from
+/// the defaults on record (calibration provenance, summary.json, report header), and `-q`.
+#[test]
+fn run_ends_with_its_final_block_and_records_non_default_settings() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = tmp.path().join("c.toml");
+    std::fs::write(&cfg, "[events]\ndangerous_decel_g = 0.35\n").unwrap();
+    let out = tmp.path().join("run");
+    let logs = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/synth/csv");
+    let args = |quiet: bool| {
+        let mut a = vec!["--config".to_string(), cfg.display().to_string()];
+        if quiet {
+            a.push("-q".into());
+        }
+        a.extend(
+            ["run", &logs.display().to_string(), "--out", &out.display().to_string(), "--no-simulate"]
+                .map(String::from),
+        );
+        a.push("--no-replay".into());
+        a
+    };
+    let a = args(false);
+    let o = ndrisk(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    exit(&o, 0, "run");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let lines: Vec<&str> = stdout.lines().collect();
+    let start = lines.iter().position(|l| l.starts_with("run of ")).unwrap();
+    let block = &lines[start..];
+    assert_eq!(block[0], "run of fixtures/synth/csv:", "LOGS relative to the working directory");
+    assert!(block[1].starts_with("  extract    done     "), "{stdout}");
+    assert_eq!(block[2], "  calibrate  done     calibration.toml");
+    assert_eq!(block[3], "  roc        done     roc.csv, roc_summary.json");
+    assert_eq!(block[4], "  simulate   skipped  --no-simulate");
+    assert_eq!(block[5], "  replay     skipped  --no-replay");
+    let rep: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("calibration.report.json")).unwrap()).unwrap();
+    let pr = &rep["calibration"]["potential_risk"];
+    let f = |v: &serde_json::Value| v.as_f64().unwrap();
+    assert!(block[6].starts_with("  calibrated from "), "{stdout}");
+    assert_eq!(
+        block[9],
+        format!(
+            "    potential risk (TM, s): PR1 / PR2 / PR3 = {:.2} / {:.2} / {:.2}",
+            f(&pr["tm_pr1"]),
+            f(&pr["tm_pr2"]),
+            f(&pr["tm_pr3"])
+        )
+    );
+    let roc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("roc_summary.json")).unwrap()).unwrap();
+    let aucs: Vec<String> = roc["detectors"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|d| format!("{} {:.3}", d["detector"].as_str().unwrap(), f(&d["auc"])))
+        .collect();
+    assert!(block[10].starts_with("  ROC of "), "{stdout}");
+    assert_eq!(block[11], format!("    AUC: {}", aucs.join(", ")));
+    assert_eq!(block[13], format!("    verdict: {}", roc["delong"]["risk_vs_ttc"].as_str().unwrap()));
+    assert_eq!(
+        block.last().unwrap(),
+        &format!("report: {} (summary.json beside it)", out.join("report.html").display())
+    );
+
+    // Settings on record.
+    let changed = "events.dangerous_decel_g = 0.35";
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["settings"], serde_json::json!([changed]));
+    let cal = std::fs::read_to_string(out.join("calibration.toml")).unwrap();
+    assert!(cal.contains(&format!("notes = \"settings that differ from the defaults: {changed}\"")), "{cal}");
+    let page = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(page.contains(&format!("<p class=\"settings\">settings that differ from the defaults: {changed}</p>")));
+
+    // -q: nothing but errors.
+    let a = args(true);
+    let o = ndrisk(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    exit(&o, 0, "run -q");
+    assert_eq!((o.stdout.len(), String::from_utf8_lossy(&o.stderr).into_owned()), (0, String::new()));
+}
