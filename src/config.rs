@@ -105,6 +105,56 @@ pub fn moved_keys(raw: &toml::Table, file: &str) -> Result<(), UsageError> {
     Ok(())
 }
 
+/// For a config with a key that is not a setting: `[events] dangerous_decel is not a setting; did you mean
+/// dangerous_decel_g?` (the nearest key of that table by edit distance, when one is close), from the keys of the
+/// defaults.
+fn unknown_key_hint(raw: &toml::Table) -> Option<String> {
+    fn find(prefix: &str, raw: &toml::Table, known: &toml::Table) -> Option<String> {
+        for (k, v) in raw {
+            let at = if prefix.is_empty() { String::new() } else { format!("[{prefix}] ") };
+            match known.get(k) {
+                Some(toml::Value::Table(kt)) => {
+                    if let toml::Value::Table(rt) = v {
+                        let p = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                        if let Some(h) = find(&p, rt, kt) {
+                            return Some(h);
+                        }
+                    }
+                }
+                Some(_) => {}
+                None => {
+                    let near =
+                        known.keys().map(|c| (edit_distance(k, c), c)).filter(|(d, c)| *d <= 2.max(c.len() / 3)).min();
+                    return Some(match near {
+                        Some((_, c)) => format!("{at}{k} is not a setting; did you mean {c}?"),
+                        None => {
+                            let keys: Vec<&str> = known.keys().map(String::as_str).collect();
+                            format!("{at}{k} is not a setting (the keys: {})", keys.join(", "))
+                        }
+                    });
+                }
+            }
+        }
+        None
+    }
+    let known = toml::Table::try_from(PipelineConfig::default()).ok()?;
+    find("", raw, &known)
+}
+
+/// Levenshtein distance of two keys.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut cur = vec![i + 1; b.len() + 1];
+        for (j, cb) in b.iter().enumerate() {
+            cur[j + 1] = (prev[j] + usize::from(ca != *cb)).min(prev[j + 1] + 1).min(cur[j] + 1);
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}
+
 impl PipelineConfig {
     /// Every setting that differs from its default, as `table.key = value` in key order (TOML values), for the
     /// record: the calibration's provenance, the run's `summary.json` and the report's header.
@@ -136,7 +186,10 @@ impl PipelineConfig {
         let usage = |m: String| anyhow::Error::from(UsageError(m));
         let raw: toml::Table = toml::from_str(text).map_err(|e| usage(format!("{file}: config is not valid: {e}")))?;
         moved_keys(&raw, file)?;
-        let mut cfg: Self = toml::from_str(text).map_err(|e| usage(format!("{file}: config is not valid: {e}")))?;
+        let mut cfg: Self = toml::from_str(text).map_err(|e| {
+            let hint = unknown_key_hint(&raw).map(|h| format!("\n{file}: {h}")).unwrap_or_default();
+            usage(format!("{file}: config is not valid: {e}{hint}"))
+        })?;
         validate::validate(&cfg, file).map_err(|e| usage(e.to_string()))?;
         cfg.share_kinematics();
         Ok(cfg)

@@ -51,7 +51,7 @@ impl Outcome {
 #[derive(Debug, thiserror::Error)]
 pub enum CliError {
     /// How the command was called: a bad value, a refused `--out`, a bad `--config` (exit 2).
-    #[error("{0:#}")]
+    #[error("{}", chain(.0))]
     Usage(anyhow::Error),
     /// A path named on the command line does not exist (exit 2: the user typed it wrong).
     #[error("{what} {path} does not exist")]
@@ -62,7 +62,7 @@ pub enum CliError {
         path: String,
     },
     /// The command failed (exit 1); `warnings` were collected before it did (printed before the error).
-    #[error("{error:#}")]
+    #[error("{}", chain(error))]
     Failed {
         /// The error.
         error: anyhow::Error,
@@ -89,6 +89,22 @@ impl CliError {
             CliError::Failed { .. } => EXIT_ERROR,
         }
     }
+}
+
+/// An error with its causes, `outer: cause: root`, each cause left out when the text before it already says it
+/// (an error whose message quotes its source would otherwise print it twice: `…(os error 2): …(os error 2)`).
+pub fn chain(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if out.is_empty() {
+            out = text;
+        } else if !out.contains(&text) {
+            out.push_str(": ");
+            out.push_str(&text);
+        }
+    }
+    out
 }
 
 /// A failure that comes with the warnings of the work that was done (`run` with a failed stage: the report is
@@ -271,6 +287,20 @@ pub fn warnings_csv(warnings: &[String]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_cause_the_message_already_quotes_is_said_once() {
+        #[derive(Debug, thiserror::Error)]
+        #[error("{file}: {source}")]
+        struct Io {
+            file: String,
+            source: std::io::Error,
+        }
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "No such file or directory (os error 2)");
+        let e = anyhow::Error::from(Io { file: "a/ego.csv".into(), source: io }).context("cannot read trip a");
+        assert_eq!(chain(&e), "cannot read trip a: a/ego.csv: No such file or directory (os error 2)");
+        assert_eq!(format!("{e:#}").matches("os error 2").count(), 2, "what anyhow alone prints");
+    }
 
     #[test]
     fn warnings_split_into_file_channel_row_message() {

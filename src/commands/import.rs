@@ -285,7 +285,7 @@ fn import_openacc(ctx: &Ctx, input: &Path) -> anyhow::Result<Imported> {
         let imp = match r {
             Ok(imp) => imp,
             Err(e) if !single && !ctx.strict => {
-                warnings.push(format!("{e:#}: file skipped"));
+                warnings.push(format!("{}: file skipped", crate::error::chain(&e)));
                 continue;
             }
             Err(e) => return Err(e),
@@ -344,7 +344,9 @@ fn import_comma2k19(ctx: &Ctx, input: &Path) -> anyhow::Result<Imported> {
                 warnings.extend(imp.warnings.iter().map(|w| w.to_string()));
                 trips.push(imp.trip);
             }
-            Err(e) if !ctx.strict && jobs.len() > 1 => warnings.push(format!("{e:#}: segment skipped")),
+            Err(e) if !ctx.strict && jobs.len() > 1 => {
+                warnings.push(format!("{}: segment skipped", crate::error::chain(&e)))
+            }
             Err(e) => return Err(e),
         }
     }

@@ -131,7 +131,16 @@ pub(crate) fn mapping_and_trips(
         discover(logs, ego_file, limits).with_context(|| format!("cannot search {} for trips", logs.display()))?;
     let (sources, skipped) = (found.trips, found.skipped);
     if sources.is_empty() {
-        anyhow::bail!("no trips under {} (a trip is a folder with {ego_file} or an .mcap file)", logs.display());
+        // What the search passed over (folders deeper than max_folder_depth, links) may be where the trips are.
+        let mut msg =
+            format!("no trips under {} (a trip is a folder with {ego_file} or an .mcap file)", logs.display());
+        for line in skipped.iter().take(5) {
+            msg.push_str(&format!("\n  {line}"));
+        }
+        if skipped.len() > 5 {
+            msg.push_str(&format!("\n  … and {} more", skipped.len() - 5));
+        }
+        anyhow::bail!(msg);
     }
     Ok((mapping, sources, skipped))
 }

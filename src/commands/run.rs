@@ -206,7 +206,7 @@ fn stage<T>(
             Some(value)
         }
         Err(e) => {
-            let msg = format!("{e:#}");
+            let msg = crate::error::chain(&e);
             if msg.contains("not implemented yet") {
                 stages.push((name.into(), StageStatus::Skipped("not available in this build".into())));
             } else {

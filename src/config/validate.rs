@@ -88,7 +88,9 @@ impl Check {
     /// `lo <= v <= hi` (finite).
     fn within(&mut self, key: &str, v: f64, lo: f64, hi: f64) {
         if !(v.is_finite() && (lo..=hi).contains(&v)) {
-            self.bad(key, show(v), format!("must be in [{}, {}]", show(lo), show(hi)));
+            // The smallest positive f64 as a lower bound means "> 0": printed as an open interval.
+            let from = if lo == f64::MIN_POSITIVE { "(0".to_string() } else { format!("[{}", show(lo)) };
+            self.bad(key, show(v), format!("must be in {from}, {}]", show(hi)));
         }
     }
     /// `v > 0` (finite).
@@ -464,6 +466,20 @@ mod tests {
         assert!(e[0].contains("[synth.driver] reaction_s = [2, 1]: the lower bound exceeds"), "{e:?}");
         let e = errs("[ingest.validate]\nmin_gap_m = -1e308\n");
         assert!(e[0].contains("-1e308"), "{e:?}");
+        // A bound of "> 0" reads as an open interval, not as the smallest f64.
+        let e = errs("[events]\ndangerous_decel_g = 4.0\n");
+        assert_eq!(e, vec!["c.toml: [events] dangerous_decel_g = 4: must be in (0, 3]"]);
+    }
+
+    #[test]
+    fn a_mistyped_key_gets_the_nearest_key() {
+        let e = PipelineConfig::from_toml_str("[events]\ndangerous_decel = 0.3\n", "c.toml").unwrap_err().to_string();
+        assert!(
+            e.ends_with("\nc.toml: [events] dangerous_decel is not a setting; did you mean dangerous_decel_g?"),
+            "{e}"
+        );
+        let e = PipelineConfig::from_toml_str("[outcom]\nmax_skipped_share = 1\n", "c.toml").unwrap_err().to_string();
+        assert!(e.ends_with("c.toml: outcom is not a setting; did you mean outcome?"), "{e}");
     }
 
     #[test]

@@ -305,3 +305,29 @@ fn calibrate_and_roc_print_their_final_blocks() {
     assert_eq!(lines[3], format!("  verdict: {}", summary["delong"]["risk_vs_ttc"].as_str().unwrap()));
     assert_eq!(lines[4], format!("wrote {} and {}", s(&roc.join("roc.csv")), s(&roc.join("roc_summary.json"))));
 }
+
+/// No dangerous event: `extract` says why (the peak decelerations against the setting) and `calibrate`'s error
+/// names the setting, its value and the docs section.
+#[test]
+fn no_dangerous_event_is_explained_and_calibrate_names_the_setting() {
+    let d = tempfile::tempdir().unwrap();
+    let cfg = d.path().join("strict.toml");
+    std::fs::write(&cfg, "[events]\ndangerous_decel_g = 2.5\n").unwrap();
+    let ev = d.path().join("ev");
+    let logs = s(&crate::repo().join("fixtures/synth/csv"));
+    let o = ndrisk(&["--config", &s(&cfg), "extract", &logs, "--out", &s(&ev)]);
+    exit(&o, 0, "extract");
+    let out = String::from_utf8_lossy(&o.stdout);
+    let line = out.lines().find(|l| l.starts_with("  no dangerous event: ")).unwrap_or_else(|| panic!("{out}"));
+    assert!(line.contains("below [events] dangerous_decel_g = 2.5 g (docs/events.md)"), "{line}");
+    let o = ndrisk(&["--config", &s(&cfg), "calibrate", &s(&ev), "--out", &s(&d.path().join("cal.toml"))]);
+    exit(&o, 1, "calibrate");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.trim_end().ends_with(
+            "; an event is dangerous when its peak deceleration reaches [events] dangerous_decel_g = 2.5 g \
+             (docs/events.md \"6. Labels\"); [calibrate] min_onsets = 3"
+        ),
+        "{err}"
+    );
+}

@@ -728,3 +728,24 @@ fn an_import_file_above_max_import_file_bytes_is_skipped_naming_file_and_key_and
     let trips = std::fs::read_dir(out.join("good")).map(|d| d.count()).unwrap_or(0);
     assert!(trips > 0 && !out.join("big").exists(), "good.csv imported, big.csv not");
 }
+
+/// A trip 100 folders deep is beyond `[ingest.limits] max_folder_depth`: the error says so and names the folder,
+/// not only "no trips".
+#[test]
+fn a_trip_beyond_max_folder_depth_is_named_with_the_limit() {
+    let d = tempfile::tempdir().unwrap();
+    let logs = d.path().join("logs");
+    let mut deep = logs.clone();
+    for i in 0..100 {
+        deep.push(format!("d{i}"));
+    }
+    std::fs::create_dir_all(&deep).unwrap();
+    for e in std::fs::read_dir(repo().join("fixtures/synth/csv/trip_0000")).unwrap().flatten() {
+        std::fs::copy(e.path(), deep.join(e.file_name())).unwrap();
+    }
+    let r = run(&["validate", &s(&logs)]);
+    r.expect(1, &[&format!("error: no trips under {} (a trip is a folder with ego.csv or an .mcap file)", s(&logs))]);
+    let line = r.stderr.lines().nth(1).unwrap_or_default();
+    assert!(line.starts_with(&format!("  {}/d0/", s(&logs))), "{}", r.stderr);
+    assert!(line.ends_with("folder deeper than [ingest.limits] max_folder_depth = 32; not searched"), "{}", r.stderr);
+}

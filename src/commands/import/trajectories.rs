@@ -40,7 +40,7 @@ pub fn import_commonroad(ctx: &Ctx, input: &Path) -> anyhow::Result<Imported> {
         let imp = match r {
             Ok(imp) => imp,
             Err(e) if !single && !ctx.strict => {
-                warnings.push(format!("{e:#}: file skipped"));
+                warnings.push(format!("{}: file skipped", crate::error::chain(&e)));
                 continue;
             }
             Err(e) => return Err(e),
@@ -96,7 +96,9 @@ pub fn import_highd(ctx: &Ctx, input: &Path) -> anyhow::Result<Imported> {
                 warnings.extend(imp.warnings.iter().map(ToString::to_string));
                 trips.extend(imp.trips);
             }
-            Err(e) if !ctx.strict && jobs.len() > 1 => warnings.push(format!("{e:#}: recording skipped")),
+            Err(e) if !ctx.strict && jobs.len() > 1 => {
+                warnings.push(format!("{}: recording skipped", crate::error::chain(&e)))
+            }
             Err(e) => return Err(e),
         }
     }
