@@ -180,6 +180,12 @@ pub fn split_warning(w: &str) -> WarningRow {
         }
     }
     match parts.as_slice() {
+        [first, second, rest @ ..]
+            if !rest.is_empty() && second.strip_prefix("row ").is_some_and(|r| r.parse::<usize>().is_ok()) =>
+        {
+            let row = second.strip_prefix("row ").and_then(|r| r.parse().ok());
+            WarningRow { file: first.to_string(), channel: String::new(), row, message: rest.join(": ") }
+        }
         [first, rest @ ..] if !rest.is_empty() && (first.contains('/') || first.contains('.')) => {
             WarningRow { file: first.to_string(), channel: String::new(), row: None, message: rest.join(": ") }
         }
@@ -318,6 +324,8 @@ mod tests {
         assert_eq!((r.file.as_str(), r.channel.as_str(), r.row), ("a/t1", "trip", None));
         assert_eq!(r.message, "no lanes.csv: default lane used");
         assert_eq!(split_warning("calibration unavailable").message, "calibration unavailable");
+        let r = split_warning("ev/onsets.csv: row 45: 2 fields; row skipped");
+        assert_eq!((r.file.as_str(), r.row, r.message.as_str()), ("ev/onsets.csv", Some(45), "2 fields; row skipped"));
         assert_eq!(thousands(1793), "1,793");
         assert_eq!(thousands(999), "999");
         assert_eq!(thousands(1_000_000), "1,000,000");

@@ -1,6 +1,7 @@
-//! The exit-code matrix (README.md "Exit codes"; issue 27 item 3): every command × a missing input path, a bad
-//! config, a bad flag, a clean run and a run with warnings, each asserting the exact code (and for the errors the
-//! message's last line).
+//! The exit-code matrix (README.md "Exit codes"): every command × a missing input path, a bad config, a bad flag,
+//! a clean run and a run with warnings, each asserting the exact code (and for a missing path the message).
+//! `synth` has no input and no warnings; `simulate` none but a calibration; `replay` with warnings: replay.rs.
+//! Failures (exit 1) of extract and run: output_sets.rs.
 
 use crate::{exit, ndrisk, repo, s};
 use std::path::Path;
@@ -85,6 +86,7 @@ fn clean_runs_exit_0_and_runs_with_warnings_exit_3() {
     expect(&["extract", &trip, "--out", &p("ev")], 0, None);
     expect(&["merge", &p("ev"), "--out", &p("merged")], 0, None);
     expect(&["calibrate", &p("ev"), "--out", &p("cal.toml")], 0, None);
+    expect(&["roc", &p("ev"), "--calibration", &p("cal.toml"), "--out", &p("roc")], 0, None);
     expect(&["simulate", "--scenario", "cut-in-1", "--out", &p("sim")], 0, None);
     expect(&["replay", &p("ev"), "--calibration", &cal, "--out", &p("replay")], 0, None);
     expect(&["import", "highd", &s(&repo().join("fixtures/highd")), "--out", &p("highd")], 0, None);
@@ -110,6 +112,18 @@ fn clean_runs_exit_0_and_runs_with_warnings_exit_3() {
     expect(&["validate", &s(&logs)], 3, None);
     expect(&["extract", &s(&logs), "--out", &p("ev3")], 3, None);
     expect(&["merge", &p("ev3"), "--out", &p("merged3")], 3, None);
+    // An event set with an onsets.csv row that cannot be parsed: the row is skipped, calibrate and roc warn.
+    let ev_bad = d.path().join("ev_bad");
+    std::fs::create_dir_all(&ev_bad).unwrap();
+    for e in std::fs::read_dir(d.path().join("ev")).unwrap().flatten() {
+        std::fs::copy(e.path(), ev_bad.join(e.file_name())).unwrap();
+    }
+    let onsets = std::fs::read_to_string(ev_bad.join("onsets.csv")).unwrap();
+    std::fs::write(ev_bad.join("onsets.csv"), onsets + "garbage,row\n").unwrap();
+    expect(&["calibrate", &s(&ev_bad), "--out", &p("cal_bad.toml")], 3, None);
+    let listed = std::fs::read_to_string(d.path().join("cal_bad.toml.warnings.csv")).unwrap();
+    assert_eq!(listed.lines().count(), 2, "{listed}");
+    expect(&["roc", &s(&ev_bad), "--out", &p("roc_bad")], 3, None);
     expect(&["import", "commonroad", &s(&repo().join("fixtures/commonroad")), "--out", &p("cr")], 3, None);
     expect(&["run", &s(&logs), "--out", &p("run3"), "--no-simulate", "--no-replay"], 3, None);
     // `extract /nonexistent` (issue 27): the user typed it wrong.
