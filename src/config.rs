@@ -45,9 +45,9 @@ pub struct PipelineConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct OutcomeSettings {
-    /// Largest share of a stage's inputs (trips of `extract` and `merge`) that may be skipped for the stage to
-    /// finish (exit 3); more is a failure (exit 1) and nothing is published. Reading none of N > 0 inputs is
-    /// always a failure. Default 0.5.
+    /// Largest share of a stage's inputs (trips of `extract` and `merge`, files of `import`) that may be skipped
+    /// for the stage to finish (exit 3); more is a failure (exit 1) and nothing is published. Reading none of
+    /// N > 0 inputs is always a failure. Default 0.5.
     pub max_skipped_share: f64,
 }
 

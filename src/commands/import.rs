@@ -107,6 +107,12 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         }
         anyhow::bail!(msg);
     }
+    let per_unit = match args.dataset {
+        Dataset::Openacc | Dataset::Commonroad => 1,
+        Dataset::Comma2k19 => 2,
+        Dataset::Highd => 3,
+    };
+    check_skipped_share(&warnings, sources / per_unit, ctx.config.outcome.max_skipped_share, &args)?;
     let (trips, already): (Vec<&Trip>, Vec<&Trip>) =
         trips.iter().partition(|t| !set.staging().join(&t.meta.id).join(crate::ingest::EGO_CSV).exists());
     for t in &already {
@@ -140,6 +146,33 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         warnings.len()
     );
     Ok(Outcome::from_warnings(warnings))
+}
+
+/// An import that skipped more than `[outcome] max_skipped_share` of its `units` input files (segments,
+/// recordings) has failed (exit 1, nothing published); the error names the setting and the first skipped ones.
+fn check_skipped_share(warnings: &[String], units: usize, max_share: f64, args: &Args) -> anyhow::Result<()> {
+    let skipped: Vec<&String> = warnings
+        .iter()
+        .filter(|w| [" file skipped", " segment skipped", " recording skipped"].iter().any(|e| w.ends_with(e)))
+        .collect();
+    if units == 0 || skipped.len() as f64 / units as f64 <= max_share {
+        return Ok(());
+    }
+    let share = skipped.len() as f64 / units as f64;
+    let mut msg = format!(
+        "skipped {} of {units} inputs under {} ({:.0} %), more than [outcome] max_skipped_share = {} ({:.0} %); \
+         nothing written ({} is left as it was)",
+        skipped.len(),
+        args.input.display(),
+        share * 100.0,
+        crate::error::Num(max_share),
+        max_share * 100.0,
+        args.out.display()
+    );
+    for w in skipped.iter().take(3) {
+        msg.push_str(&format!("\n  {w}"));
+    }
+    anyhow::bail!(msg)
 }
 
 /// Hard-links (or copies, where links are not possible) every file under the import set `from` into `to`, but

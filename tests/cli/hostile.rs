@@ -362,7 +362,10 @@ fn importers_refuse_absurd_ids_and_counts_without_panic_and_keep_the_good_file()
         .unwrap();
     std::fs::write(input.join("huge.csv"), format!("{head}Number_of_vehicles,1000000000\nTime,Speed1\n0,1\n")).unwrap();
     let out = d.path().join("logs");
-    run(&["import", "openacc", &s(&input), "--out", &s(&out)]).expect(
+    // Three hostile files beside one good one: allowed here to show each is skipped alone.
+    let cfg = d.path().join("isolation.toml");
+    std::fs::write(&cfg, "[outcome]\nmax_skipped_share = 1\n").unwrap();
+    run(&["--config", &s(&cfg), "import", "openacc", &s(&input), "--out", &s(&out)]).expect(
         3,
         &[
             "overflow.csv: column `Speed18446744073709551615`: vehicle index must be a whole number in [1, 1000]",

@@ -646,3 +646,52 @@ fn run_with_a_failed_stage_exits_1_and_names_it_last() {
     assert_eq!(cal["status"], "failed");
     assert!(std::fs::read_to_string(out.join("report.html")).unwrap().contains("failed"));
 }
+
+#[test]
+fn every_help_with_out_states_the_rule() {
+    let folder = "Replaced as a whole only when it holds an earlier output of this command (its `.ndrisk-set` marker \
+                  says so); an existing non-empty folder that does not is refused unless --replace";
+    for cmd in ["synth", "import", "extract", "merge", "simulate", "replay", "run"] {
+        let o = ndrisk(&[cmd, "--help"]);
+        exit(&o, 0, cmd);
+        let help = String::from_utf8_lossy(&o.stdout).split_whitespace().collect::<Vec<_>>().join(" ");
+        assert!(help.contains(folder), "{cmd}: {help}");
+        assert!(help.contains("--replace Replace --out even when it is not an earlier output"), "{cmd}: {help}");
+    }
+    for (cmd, rule) in [
+        ("calibrate", "An existing file that is not an ndrisk calibration is refused unless --replace"),
+        ("roc", "an existing roc.csv or roc_summary.json that ndrisk did not write is refused unless --replace"),
+    ] {
+        let o = ndrisk(&[cmd, "--help"]);
+        let help = String::from_utf8_lossy(&o.stdout).split_whitespace().collect::<Vec<_>>().join(" ");
+        assert!(help.contains(rule), "{cmd}: {help}");
+    }
+    let help = String::from_utf8_lossy(&ndrisk(&["import", "--help"]).stdout).into_owned();
+    assert!(help.contains("--append"), "{help}");
+}
+
+#[test]
+fn an_import_skipping_more_than_max_skipped_share_exits_1() {
+    let d = tempfile::tempdir().unwrap();
+    let src = d.path().join("src");
+    std::fs::create_dir_all(&src).unwrap();
+    std::fs::copy(repo().join("fixtures/real/openacc/short_setting__dynamic_part1_t315-350.csv"), src.join("a.csv"))
+        .unwrap();
+    for bad in ["b.csv", "c.csv"] {
+        std::fs::write(src.join(bad), "not,openacc\n1,2\n").unwrap();
+    }
+    let out = d.path().join("out");
+    let o = ndrisk(&["import", "openacc", &s(&src), "--out", &s(&out)]);
+    exit(&o, 1, "import of 1 good and 2 bad files");
+    let err = stderr(&o);
+    assert!(
+        err.contains(&format!(
+            "error: skipped 2 of 3 inputs under {} (67 %), more than [outcome] max_skipped_share = 0.5 (50 %); \
+             nothing written ({} is left as it was)",
+            s(&src),
+            s(&out)
+        )),
+        "{err}"
+    );
+    assert!(!out.exists(), "nothing published");
+}
