@@ -64,13 +64,21 @@ pub struct Args {
 /// One trip's record, and its events with the spill file holding their series when it was extracted.
 type TripResult = (TripRecord, Option<(TripEvents, PathBuf)>);
 
+/// Ego samples with ADAS engaged, and ego samples with an `adas` column, over the trips read (to say why no
+/// event is dangerous: brakings under ADAS are not the driver's).
+#[derive(Debug, Default)]
+struct AdasCount {
+    on: std::sync::atomic::AtomicUsize,
+    of: std::sync::atomic::AtomicUsize,
+}
+
 fn process(
-    index: usize,
-    src: &TripSource,
+    (index, src): (usize, &TripSource),
     base: TripRecord,
     mapping: Option<&Mapping>,
     ctx: &Ctx,
     spill: &Spill,
+    adas: &AdasCount,
 ) -> TripResult {
     let name = src.display_name();
     let skip = |reason: String| (TripRecord { skipped: Some(reason), ..base.clone() }, None);
@@ -80,6 +88,11 @@ fn process(
     };
     if trip.meta.id.is_empty() {
         trip.meta.id = name.clone();
+    }
+    if let Some(a) = &trip.ego.adas {
+        use std::sync::atomic::Ordering::Relaxed;
+        adas.on.fetch_add(a.iter().filter(|x| **x).count(), Relaxed);
+        adas.of.fetch_add(a.len(), Relaxed);
     }
     let problems: Vec<String> =
         validate_trip_with(&trip, &name, &ctx.config.ingest.validate).iter().map(ToString::to_string).collect();
@@ -157,6 +170,20 @@ fn read_optional(path: Option<&Path>, what: &str) -> anyhow::Result<Option<Vec<u
         Ok(bytes)
     })
     .transpose()
+}
+
+/// The `--labels` file's bytes (part of the settings digest) and its overrides.
+fn read_labels(path: Option<&Path>) -> anyhow::Result<(Option<Vec<u8>>, Option<label::Overrides>)> {
+    let bytes = read_optional(path, "labels file")?;
+    let overrides = match (path, &bytes) {
+        (Some(p), Some(b)) => {
+            let text = std::str::from_utf8(b)
+                .with_context(|| format!("cannot read labels file {}: not UTF-8", p.display()))?;
+            Some(label::parse_overrides(text, &p.display().to_string())?)
+        }
+        _ => None,
+    };
+    Ok((bytes, overrides))
 }
 
 /// Largest `--labels` file read, bytes (one short line per event: 256 MiB is millions of events).
@@ -263,6 +290,8 @@ pub struct ExtractReport {
     pub peak_decel_g: Vec<f64>,
     /// `[events] dangerous_decel_g`.
     pub dangerous_decel_g: f64,
+    /// Ego samples with ADAS engaged, and ego samples with an `adas` column.
+    pub adas_samples: (usize, usize),
 }
 
 /// Extracts the events of `args.logs` into the folder `args.out`, published whole. The series are streamed to
@@ -277,15 +306,7 @@ pub fn extract(ctx: &Ctx, args: &Args) -> anyhow::Result<ExtractReport> {
     let listing = Listing::of(&all_keys);
     let (sources, keys): (Vec<TripSource>, Vec<String>) =
         all_sources.into_iter().zip(all_keys).filter(|(_, k)| shard.contains(k)).unzip();
-    let labels_bytes = read_optional(args.labels.as_deref(), "labels file")?;
-    let overrides = match (&args.labels, &labels_bytes) {
-        (Some(p), Some(bytes)) => {
-            let text = std::str::from_utf8(bytes)
-                .with_context(|| format!("cannot read labels file {}: not UTF-8", p.display()))?;
-            Some(label::parse_overrides(text, &p.display().to_string())?)
-        }
-        _ => None,
-    };
+    let (labels_bytes, overrides) = read_labels(args.labels.as_deref())?;
     // A preset's bytes are its embedded text (part of the settings digest like a mapping file's bytes).
     let mapping_bytes = args
         .mapping
@@ -322,6 +343,7 @@ pub fn extract(ctx: &Ctx, args: &Args) -> anyhow::Result<ExtractReport> {
             shard,
             peak_decel_g: Vec::new(),
             dangerous_decel_g: ctx.config.events.dangerous_decel_g,
+            adas_samples: (0, 0),
         });
     }
 
@@ -336,12 +358,13 @@ pub fn extract(ctx: &Ctx, args: &Args) -> anyhow::Result<ExtractReport> {
     let spill =
         Spill::new_in(&out).with_context(|| format!("cannot create a temporary folder in {}", out.display()))?;
     let bar = crate::progress::bar(sources.len() as u64, "extract");
+    let adas = AdasCount::default();
     let results: Vec<TripResult> = sources
         .par_iter()
         .zip(manifest.inputs.par_iter())
         .enumerate()
         .map(|(i, (s, base))| {
-            let r = process(i, s, base.clone(), mapping.as_ref(), ctx, &spill);
+            let r = process((i, s), base.clone(), mapping.as_ref(), ctx, &spill, &adas);
             bar.inc(1);
             r
         })
@@ -397,6 +420,7 @@ pub fn extract(ctx: &Ctx, args: &Args) -> anyhow::Result<ExtractReport> {
         shard,
         peak_decel_g,
         dangerous_decel_g: ctx.config.events.dangerous_decel_g,
+        adas_samples: (adas.on.into_inner(), adas.of.into_inner()),
     })
 }
 
@@ -454,10 +478,16 @@ fn why_none_dangerous(r: &ExtractReport) -> Option<String> {
     }
     v.sort_by(f64::total_cmp);
     let q = |p: f64| v.get(((v.len() - 1) as f64 * p).round() as usize).copied().unwrap_or(f64::NAN);
+    let (on, of) = r.adas_samples;
+    let adas = if of > 0 {
+        format!("ADAS engaged in {:.0} % of the ego samples with an adas column; ", 100.0 * on as f64 / of as f64)
+    } else {
+        "no adas column; ".to_string()
+    };
     Some(format!(
-        "  no dangerous event: the peak decelerations of the {} events are median {:.2} g, 90th percentile {:.2} g, \
-         max {:.2} g, below [events] dangerous_decel_g = {} g (docs/events.md); recorded with ADAS on, or a \
-         gentle fleet? lower the setting to label harder brakings dangerous",
+        "  no dangerous event: {adas}the peak decelerations of the {} events are median {:.2} g, 90th percentile \
+         {:.2} g, max {:.2} g, below [events] dangerous_decel_g = {} g (docs/events.md); lower the setting to label \
+         harder brakings dangerous",
         v.len(),
         q(0.5),
         q(0.9),

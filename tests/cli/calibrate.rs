@@ -319,6 +319,13 @@ fn no_dangerous_event_is_explained_and_calibrate_names_the_setting() {
     exit(&o, 0, "extract");
     let out = String::from_utf8_lossy(&o.stdout);
     let line = out.lines().find(|l| l.starts_with("  no dangerous event: ")).unwrap_or_else(|| panic!("{out}"));
+    assert!(
+        line.starts_with(
+            "  no dangerous event: ADAS engaged in 3 % of the ego samples with an adas column; the peak \
+             decelerations of the 56 events are median "
+        ),
+        "{line}"
+    );
     assert!(line.contains("below [events] dangerous_decel_g = 2.5 g (docs/events.md)"), "{line}");
     let o = ndrisk(&["--config", &s(&cfg), "calibrate", &s(&ev), "--out", &s(&d.path().join("cal.toml"))]);
     exit(&o, 1, "calibrate");
