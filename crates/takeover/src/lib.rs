@@ -25,12 +25,12 @@
 //! test):
 //!
 //! ```
-//! use takeover::{Calibration, LongitudinalController, LongitudinalInput, LongitudinalSettings};
+//! use takeover::{Calibration, Lead, LongitudinalController, LongitudinalInput, LongitudinalSettings};
 //! let cal = Calibration::paper();
 //! let settings = LongitudinalSettings::default();
 //! let mut ctl = LongitudinalController::new(&cal, settings)?;
 //! let input = LongitudinalInput {
-//!     gap: 40.0,
+//!     lead: Lead::Gap(40.0), // m, bumper to bumper
 //!     v_host: 25.0,
 //!     v_target: 15.0,
 //!     driver_speed: 25.0,
