@@ -148,6 +148,8 @@ mod tests {
             min_thw: 1.5,
             crossing_t: None,
             section_at_onset: None,
+            alarm_start_t: 0.0,
+            exposure_s: 15.0,
         };
         let a = EventTables { events: vec![ev(1), ev(2)], ..Default::default() };
         let b = EventTables { events: vec![ev(2), ev(1)], ..Default::default() };

@@ -52,16 +52,25 @@ pub struct Window {
 ///
 /// `phases` are all braking phases of the trip in time order, `a_s` the smoothed ego acceleration. The result is
 /// in time order; braking events never share an onset, normal windows overlap nothing.
+///
+/// `busy` are sample ranges of other braking windows of the trip (cut-ins): braking phases with their onset
+/// in one of them belong to that window and get no car-following event here, and normal windows keep
+/// `normal_guard_s` from them as from every braking window.
 pub fn windows(
     t: &[f64],
     a_s: &[f64],
-    first: usize,
-    last: usize,
+    (first, last): (usize, usize),
     phases: &[BrakingPhase],
+    busy: &[(usize, usize)],
     s: &EventSettings,
 ) -> Vec<Window> {
     let mut out = braking_windows(t, first, last, phases, s);
-    out.extend(normal_windows(t, a_s, first, last, phases, &out, s));
+    out.retain(|w| {
+        w.phase.is_none_or(|p| !busy.iter().any(|&(a, b)| p.onset_t >= t[a] - TIME_EPS && p.onset_t <= t[b] + TIME_EPS))
+    });
+    let mut blocked: Vec<(usize, usize)> = out.iter().map(|w| (w.first, w.last)).collect();
+    blocked.extend_from_slice(busy);
+    out.extend(normal_windows(t, a_s, first, last, phases, &blocked, s));
     out.sort_by_key(|w| w.first);
     out
 }
@@ -110,25 +119,30 @@ fn normal_windows(
     first: usize,
     last: usize,
     phases: &[BrakingPhase],
-    braking: &[Window],
+    braking: &[(usize, usize)],
     s: &EventSettings,
 ) -> Vec<Window> {
     if s.normal_window_s <= 0.0 || last < first {
         return Vec::new();
     }
     let mut calm = vec![true; last - first + 1];
+    // Samples lo..=hi and `normal_guard_s` on either side are not calm.
+    let guard = s.normal_guard_s.max(0.0);
     let mut block = |lo: usize, hi: usize| {
-        for c in calm.iter_mut().take(hi.min(last).saturating_sub(first) + 1).skip(lo.saturating_sub(first)) {
+        let lo = index_at_or_after(t, t[lo.min(t.len() - 1)] - guard);
+        let hi = index_at_or_before(t, t[hi.min(t.len() - 1)] + guard).unwrap_or(0);
+        if hi < first || lo > last {
+            return;
+        }
+        for c in calm.iter_mut().take(hi.min(last) - first + 1).skip(lo.saturating_sub(first)) {
             *c = false;
         }
     };
-    for w in braking {
-        block(w.first, w.last);
+    for &(lo, hi) in braking {
+        block(lo, hi);
     }
     for p in phases {
-        if p.end_idx >= first && p.onset_idx <= last {
-            block(p.onset_idx.max(first), p.end_idx);
-        }
+        block(p.onset_idx, p.end_idx.max(p.onset_idx));
     }
     let limit = s.normal_max_decel_mps2();
     for (i, c) in calm.iter_mut().enumerate() {
@@ -216,7 +230,7 @@ mod tests {
                 *x = -p.peak_decel;
             }
         }
-        let w = windows(&t, &a, 0, 2000, &ph, &s);
+        let w = windows(&t, &a, (0, 2000), &ph, &[], &s);
         let braking: Vec<_> = w.iter().filter(|w| w.phase.is_some()).collect();
         assert_eq!(braking.len(), 3);
         let span = |w: &Window| (t[w.first], t[w.last]);
@@ -229,14 +243,22 @@ mod tests {
         for b in &braking {
             assert!(t[b.last] - t[b.first] <= s.pre_onset_s + s.post_onset_s + 1e-9);
         }
-        // Normal windows: calm 0–14.9 s (too short), 45.1–134.9 s (four windows of 20 s), 155.1–200 s (two).
+        // Normal windows keep normal_guard_s = 5 s from every braking window: calm 0–9.9 s (too short),
+        // 50.1–129.9 s (three windows of 20 s), 160.1–200 s (one; 39.9 s hold no second).
         let normal: Vec<_> = w.iter().filter(|w| w.phase.is_none()).map(span).collect();
-        assert_eq!(normal.len(), 6, "{normal:?}");
+        assert_eq!(normal.len(), 4, "{normal:?}");
         for (lo, hi) in &normal {
             assert!((hi - lo - 20.0).abs() < 1e-9, "{lo} {hi}");
         }
-        assert!((normal[0].0 - 45.1).abs() < 1e-9);
-        assert!((normal[4].0 - 155.1).abs() < 1e-9);
+        assert!((normal[0].0 - 50.1).abs() < 1e-9);
+        assert!((normal[3].0 - 160.1).abs() < 1e-9);
+        // A cut-in window (busy) owns the phase with its onset inside: no braking event for it, and normal
+        // windows keep the guard from the cut-in as well.
+        let w = windows(&t, &a, (0, 2000), &ph, &[(1400, 1520)], &s);
+        let onsets: Vec<f64> = w.iter().filter_map(|w| w.phase.map(|p| p.onset_t)).collect();
+        assert_eq!(onsets, vec![30.0, 40.0]);
+        let normal: Vec<_> = w.iter().filter(|w| w.phase.is_none()).map(span).collect();
+        assert!(normal.iter().all(|(lo, hi)| *hi < 135.0 - 1e-9 || *lo > 157.0 + 1e-9), "{normal:?}");
         // Nothing overlaps a braking phase, and windows are in time order.
         for w in w.windows(2) {
             assert!(w[0].first <= w[1].first);
@@ -258,11 +280,11 @@ mod tests {
         for p in &ph {
             a[p.onset_idx..=p.end_idx].iter_mut().for_each(|x| *x = -p.peak_decel);
         }
-        let w = windows(&t, &a, 0, 999, &ph, &s);
+        let w = windows(&t, &a, (0, 999), &ph, &[], &s);
         let got: Vec<(f64, f64, bool)> = w.iter().map(|w| (t[w.first], t[w.last], w.phase.is_some())).collect();
         let want = [
             (0.0, 11.0, true),   // E1
-            (11.1, 31.1, false), // N1 (the calm 11.1–44.9 s holds one 20 s window)
+            (16.1, 36.1, false), // N1 (the calm 11.1–44.9 s less 5 s guards: 16.1–39.9 s holds one 20 s window)
             (45.0, 65.0, true),  // E2
             (65.1, 77.0, true),  // E3: after P2's last sample
             (81.0, 99.9, true),  // E4: to the episode end
@@ -279,7 +301,7 @@ mod tests {
         let t = grid(501);
         let mut a = vec![0.0; t.len()];
         a[250] = -3.0; // a spike beyond 0.25 g that is no braking phase (e.g. a bump)
-        let w = windows(&t, &a, 0, 500, &[], &s);
+        let w = windows(&t, &a, (0, 500), &[], &[], &s);
         let spans: Vec<_> = w.iter().map(|w| (t[w.first], t[w.last])).collect();
         assert_eq!(spans.len(), 2, "{spans:?}");
         assert!(spans[0].1 < 25.0 && spans[1].0 > 25.0);

@@ -2,10 +2,10 @@
 //! tables, sorted by (trip, event_id) so the result does not depend on the order trips finished in.
 
 use super::align::{self, TimeProblem};
-use super::car_following::{episodes, phases_within, strongest, windows};
+use super::car_following::{episodes, phases_within, windows};
 use super::lead::LeadSegment;
 use super::measures::{SeriesInput, minima, sample_at, series};
-use super::model::{Event, EventKind, EventSeries, EventTables, Onset};
+use super::model::{Event, EventKind, EventSeries, EventTables, Label, Onset};
 use super::onset::{BrakingPhase, derive_accel, phases_from_accel, phases_from_brake, smooth};
 use super::{EventSettings, cut_in, ego_lane, label, lead};
 use crate::ingest::{IngestSettings, Trip};
@@ -272,22 +272,28 @@ fn draft_events(
 ) -> Vec<Draft> {
     let mut drafts = Vec::new();
     cuts.retain(|c| !c.provisional || t[c.last] - c.entry_t >= s.cut_in_min_in_lane_s - align::TIME_EPS);
+    // Sample ranges [crossing − cut_in_pre_s, end] of the cut-ins: the brakings with their onset in one belong
+    // to that cut-in only (never to a car-following event against the old lead).
+    let mut busy = Vec::new();
     for mut c in cuts {
         following.extend(bound_cut_in(t, &mut c, s));
-        let phases_in = phases_within(phases, t[c.first], t[c.last]);
+        let from = c.crossing_t - s.cut_in_pre_s;
+        let phases_in = phases_within(phases, from, t[c.last]);
+        busy.push((t.partition_point(|&x| x < from - align::TIME_EPS).min(c.first), c.last));
         drafts.push(Draft {
             kind: EventKind::CutIn,
             first: c.first,
             last: c.last,
             lead_id: c.id,
-            chosen: strongest(&phases_in),
+            // The driver's reaction is the first braking from cut_in_pre_s before the crossing on (Fig. 16).
+            chosen: phases_in.first().copied(),
             phases: phases_in,
             rows: c.rows,
             crossing_t: Some(c.crossing_t),
         });
     }
     for g in episodes(t, following, s) {
-        for w in windows(t, a_s, g.first, g.last, phases, s) {
+        for w in windows(t, a_s, (g.first, g.last), phases, &busy, s) {
             let rows = g.rows[w.first - g.first..=w.last - g.first].to_vec();
             // The track seen first in the window (the lead may have switched ids since the episode began).
             let lead_id = rows.iter().flatten().next().map_or(g.first_id, |&r| target_id[r]);
@@ -328,7 +334,12 @@ impl EmitContext<'_> {
         let (min_ttc, min_tm, min_thw) = minima(&ser, d.crossing_t.unwrap_or(t0));
         let peak_decel = self.a_s[d.first..=d.last].iter().filter(|x| x.is_finite()).fold(0.0_f64, |m, &x| m.max(-x));
         let adas_any = self.adas[d.first..=d.last].iter().any(|&x| x);
-        let lab = label::label(&d.phases, peak_decel, adas_any, s);
+        let mut lab = label::label(&d.phases, peak_decel, adas_any, s);
+        // The paper's case selection (off by default): a dangerous braking needs a small TTC as well.
+        if lab == Label::Dangerous && s.dangerous_min_ttc_s.is_some_and(|x| min_ttc.is_nan() || min_ttc > x) {
+            lab = Label::Ambiguous;
+        }
+        let (alarm_start_t, exposure_s) = exposure(t, d.first, d.last, chosen.map(|p| p.onset_t), s.alarm_window_s);
         let at_onset = chosen.and_then(|p| sample_at(&ser, p.onset_t, s.bridge_s));
         let section_at_onset = match (d.kind, at_onset) {
             (EventKind::CutIn, Some(j)) => {
@@ -370,8 +381,32 @@ impl EmitContext<'_> {
             min_thw,
             crossing_t: d.crossing_t,
             section_at_onset,
+            alarm_start_t,
+            exposure_s,
         });
         out.series.push(ser);
+    }
+}
+
+/// The alarm window of an event (docs/events.md §4, "Alarm windows"): `(alarm_start_t, exposure_s)`.
+///
+/// With an onset it is the `alarm` seconds before the onset; when the event does not reach back to the first
+/// sample at or after `onset − alarm` (clipped by the previous braking, the episode start, or a cut-in's
+/// window) it starts at the event start and the exposure is shorter. Without an onset (a normal window) it is
+/// the window's first `alarm` seconds.
+fn exposure(t: &[f64], first: usize, last: usize, onset: Option<f64>, alarm: f64) -> (f64, f64) {
+    let t0 = t[first];
+    match onset {
+        Some(on) => {
+            let a0 = on - alarm;
+            // Full when the event starts at the first sample at or after a0 (or earlier).
+            if t0 <= a0 + align::TIME_EPS || (first > 0 && t[first - 1] < a0 - align::TIME_EPS) {
+                (a0, alarm)
+            } else {
+                (t0.min(on), (on - t0).max(0.0))
+            }
+        }
+        None => (t0, alarm.min(t[last] - t0)),
     }
 }
 
@@ -392,7 +427,6 @@ pub fn merge(trips: Vec<TripEvents>) -> EventTables {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::events::model::Label;
     use crate::ingest::{EgoChannel, LaneChannel, TargetChannel, TargetClass, TripMeta};
 
     /// 20 s at 20 Hz: ego at 15 m/s behind a lead 25 m ahead (same speed) in lane; from 12.0 s the driver brakes
@@ -451,6 +485,27 @@ mod tests {
         assert_eq!(r.series[0].t.len(), 341);
         assert_eq!((e.t_start, e.t_end), (0.0, 17.0));
         assert!(!r.default_lane);
+        // The episode starts 12 s before the onset: a short-exposure case (12 s of the 15 s alarm window).
+        assert_eq!((e.alarm_start_t, e.exposure_s), (0.0, 12.0));
+        // The paper's case selection: min TTC here is 25 s, so with dangerous_min_ttc_s = 2 s it is not dangerous.
+        let s = EventSettings { dangerous_min_ttc_s: Some(2.0), ..EventSettings::default() };
+        let r2 = extract_trip(&tr, &s, &IngestSettings::default()).unwrap_or_default();
+        assert_eq!(r2.events.iter().map(|e| e.label).collect::<Vec<_>>(), vec![Label::Ambiguous]);
+        let s = EventSettings { dangerous_min_ttc_s: Some(30.0), ..EventSettings::default() };
+        let r3 = extract_trip(&tr, &s, &IngestSettings::default()).unwrap_or_default();
+        assert_eq!(r3.events.iter().map(|e| e.label).collect::<Vec<_>>(), vec![Label::Dangerous]);
+    }
+
+    #[test]
+    fn alarm_windows_of_full_and_clipped_cases() {
+        let t: Vec<f64> = (0..=400).map(|i| i as f64 * 0.1).collect();
+        // Onset at 20 s, the event reaching back to 5.0 s (the first sample at or after 20 − 15): full.
+        assert_eq!(exposure(&t, 50, 250, Some(20.0), 15.0), (5.0, 15.0));
+        // Clipped at 8.0 s by a previous braking: 12 s.
+        let (a, x) = exposure(&t, 80, 250, Some(20.0), 15.0);
+        assert!((a - 8.0).abs() < 1e-9 && (x - 12.0).abs() < 1e-9);
+        // A normal window 10–30 s: its first 15 s.
+        assert_eq!(exposure(&t, 100, 300, None, 15.0), (10.0, 15.0));
     }
 
     #[test]

@@ -93,6 +93,12 @@ pub struct Event {
     pub crossing_t: Option<f64>,
     /// Cut-ins: quarter-lane section `y0`…`y4` of the target at the driver's onset.
     pub section_at_onset: Option<String>,
+    /// Start of the event's alarm window, s: `onset_t − alarm_window_s` when the event reaches back that far,
+    /// else its start; a normal window's start (docs/events.md §4).
+    pub alarm_start_t: f64,
+    /// Length of the alarm window, s: `alarm_window_s` exactly for a full one, less for a short-exposure case
+    /// (clipped by a previous braking, the episode start or a cut-in's window).
+    pub exposure_s: f64,
 }
 
 /// One row of `onsets.csv`.

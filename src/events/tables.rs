@@ -81,6 +81,8 @@ pub const EVENTS_SCHEMA: &str = "message events {
   REQUIRED DOUBLE min_thw;
   OPTIONAL DOUBLE crossing_t;
   OPTIONAL BYTE_ARRAY section_at_onset (STRING);
+  REQUIRED DOUBLE alarm_start_t;
+  REQUIRED DOUBLE exposure_s;
 }";
 
 fn events_parquet(events: &[Event]) -> pq::PqResult<Vec<u8>> {
@@ -101,6 +103,8 @@ fn events_parquet(events: &[Event]) -> pq::PqResult<Vec<u8>> {
         ("min_thw", f(&|e| e.min_thw)),
         ("crossing_t", o(&|e| e.crossing_t)),
         ("section_at_onset", Values::OptStr(events.iter().map(|e| e.section_at_onset.as_deref()).collect())),
+        ("alarm_start_t", f(&|e| e.alarm_start_t)),
+        ("exposure_s", f(&|e| e.exposure_s)),
     ];
     pq::encode_file(&pq::schema(EVENTS_SCHEMA)?, &[cols])
 }
@@ -118,7 +122,7 @@ fn write_csv<T: serde::Serialize>(dir: &Path, name: &str, rows: &[T], header: &[
 }
 
 /// Column names of `events.csv` / `events.parquet`.
-pub const EVENT_COLUMNS: [&str; 14] = [
+pub const EVENT_COLUMNS: [&str; 16] = [
     "trip",
     "event_id",
     "kind",
@@ -133,6 +137,8 @@ pub const EVENT_COLUMNS: [&str; 14] = [
     "min_thw",
     "crossing_t",
     "section_at_onset",
+    "alarm_start_t",
+    "exposure_s",
 ];
 /// Column names of `onsets.csv`.
 pub const ONSET_COLUMNS: [&str; 10] =
@@ -205,6 +211,8 @@ fn read_event_group(cols: &[Column], path: &Path, out: &mut Vec<Event>) -> Resul
         Column::Dense(thw),
         Column::F64(cross),
         Column::Str(section),
+        Column::Dense(alarm0),
+        Column::Dense(exposure),
     ] = cols
     else {
         return Err(bad());
@@ -235,6 +243,8 @@ fn read_event_group(cols: &[Column], path: &Path, out: &mut Vec<Event>) -> Resul
             min_thw: thw[r],
             crossing_t: cross[r],
             section_at_onset: section[r].clone(),
+            alarm_start_t: alarm0[r],
+            exposure_s: exposure[r],
         });
     }
     Ok(())
@@ -335,6 +345,8 @@ mod tests {
             min_thw: 0.8,
             crossing_t: crossing,
             section_at_onset: crossing.map(|_| "y3".to_string()),
+            alarm_start_t: 0.0,
+            exposure_s: 15.0,
         };
         EventTables {
             events: vec![

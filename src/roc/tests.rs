@@ -34,6 +34,8 @@ fn ev(
         min_thw: 0.0,
         crossing_t: None,
         section_at_onset: None,
+        alarm_start_t: 0.0,
+        exposure_s: 15.0,
     };
     let s = EventSeries {
         trip: trip.into(),
