@@ -42,8 +42,21 @@ struct Run {
     rows: Vec<usize>,
 }
 
+/// Whether row `r` is ahead of the ego or overlapping it: dx > −(L_ego + L_target) (a gap ≤ 0 down to that is
+/// an overlap and stays a lead; farther back the target is behind the ego, never a lead).
+pub fn in_lead_zone(targets: &TargetChannel, r: usize, s: &EventSettings) -> bool {
+    let len = targets
+        .length
+        .as_ref()
+        .and_then(|l| l.get(r).copied())
+        .filter(|l| l.is_finite() && *l > 0.0)
+        .unwrap_or(s.default_target_length_m);
+    let dx = targets.dx[r];
+    dx.is_finite() && dx > -(s.ego_length_m + len)
+}
+
 /// The candidate row per ego sample (see module docs).
-pub fn candidates(al: &Alignment, targets: &TargetChannel, adas: &[bool]) -> Vec<Option<usize>> {
+pub fn candidates(al: &Alignment, targets: &TargetChannel, adas: &[bool], s: &EventSettings) -> Vec<Option<usize>> {
     al.frame_of
         .iter()
         .enumerate()
@@ -56,7 +69,7 @@ pub fn candidates(al: &Alignment, targets: &TargetChannel, adas: &[bool]) -> Vec
             let mut best: Option<usize> = None;
             for r in frame.rows.clone() {
                 let (dx, dy) = (targets.dx[r], targets.dy[r]);
-                if !(dx.is_finite() && dx > 0.0 && dy.is_finite() && targets.vx_rel[r].is_finite()) {
+                if !(in_lead_zone(targets, r, s) && dy.is_finite() && targets.vx_rel[r].is_finite()) {
                     continue;
                 }
                 if !lane.contains(dy) {
@@ -97,7 +110,7 @@ pub fn segments(
     adas: &[bool],
     s: &EventSettings,
 ) -> Vec<LeadSegment> {
-    let cand = candidates(al, targets, adas);
+    let cand = candidates(al, targets, adas, s);
     let runs = runs(&cand, targets);
     // Prefix count of ADAS samples, so "any ADAS between" is O(1).
     let mut adas_before = vec![0usize; t.len() + 1];
@@ -109,7 +122,7 @@ pub fn segments(
     // opposed to being hidden behind a nearer ghost).
     let unseen = |prev: &Run, next: &Run| -> f64 {
         let hidden = (prev.last + 1..next.first)
-            .filter(|&i| row_of(al, targets, i, prev.id).is_none() && row_of(al, targets, i, next.id).is_none())
+            .filter(|&i| row_of(al, targets, i, prev.id, s).is_none() && row_of(al, targets, i, next.id, s).is_none())
             .count();
         hidden as f64 * dt
     };
@@ -173,7 +186,8 @@ pub fn segments(
                     }
                     // Bridged stretch: the old track if still in the frame, else the new one.
                     for i in run.last + 1..nrun.first {
-                        rows[i - first] = row_of(al, targets, i, run.id).or_else(|| row_of(al, targets, i, nrun.id));
+                        rows[i - first] =
+                            row_of(al, targets, i, run.id, s).or_else(|| row_of(al, targets, i, nrun.id, s));
                     }
                 }
             }
@@ -183,9 +197,9 @@ pub fn segments(
 }
 
 /// The row of track `id` in the frame aligned to ego sample `i`.
-fn row_of(al: &Alignment, targets: &TargetChannel, i: usize, id: i64) -> Option<usize> {
+fn row_of(al: &Alignment, targets: &TargetChannel, i: usize, id: i64, s: &EventSettings) -> Option<usize> {
     let frame = al.frames.get((*al.frame_of.get(i)?)?)?;
-    frame.rows.clone().find(|&r| targets.id[r] == id && targets.dx[r].is_finite() && targets.dx[r] > 0.0)
+    frame.rows.clone().find(|&r| targets.id[r] == id && in_lead_zone(targets, r, s))
 }
 
 #[cfg(test)]
@@ -223,8 +237,28 @@ pub(crate) mod tests {
         let tg = targets(&[(0.0, 1, 30.0, 0.2, 0.0), (0.0, 2, 20.0, 3.0, 0.0), (0.0, 3, 25.0, -1.0, 0.0)]);
         let al = align(&[0.0], &tg.t, None, 0.15, 3.5);
         // id 2 is nearer but in the left lane (dy 3 > 1.75); id 3 is the nearest in lane.
-        assert_eq!(candidates(&al, &tg, &[false]), vec![Some(2)]);
-        assert_eq!(candidates(&al, &tg, &[true]), vec![None]);
+        assert_eq!(candidates(&al, &tg, &[false], &EventSettings::default()), vec![Some(2)]);
+        assert_eq!(candidates(&al, &tg, &[true], &EventSettings::default()), vec![None]);
+    }
+
+    #[test]
+    fn an_overlapped_lead_stays_the_lead_and_a_car_behind_never_is() {
+        // id 1 closes from 10 m to an overlap of −3 m (its rear level with the ego's middle); id 2 is 12 m behind
+        // the ego's front in the lane (dx ≤ −(4.5 + 4.5)): never a lead.
+        let ego = time(50);
+        let mut rows = Vec::new();
+        for &t in &ego {
+            rows.push((t, 1, 10.0 - 2.6 * t, 0.1, -2.6));
+            rows.push((t, 2, -12.0, 0.0, 0.0));
+        }
+        let tg = targets(&rows);
+        let segs = run_segments(&ego, &tg, &[false; 50]);
+        assert_eq!(segs.len(), 1, "{segs:?}");
+        assert_eq!((segs[0].first, segs[0].last, segs[0].first_id), (0, 49, 1));
+        assert!(segs[0].rows.iter().all(|r| r.is_some_and(|r| tg.id[r] == 1)));
+        // The measures of an overlap say danger: TTC 0, TM −∞.
+        let m = crate::events::measures::measures(-0.5, 10.0, -2.6, &EventSettings::default().kinematics());
+        assert_eq!((m.ttc, m.ittc, m.tm, m.thw), (0.0, f64::INFINITY, f64::NEG_INFINITY, 0.0));
     }
 
     #[test]

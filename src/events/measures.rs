@@ -29,8 +29,15 @@ pub struct Measures {
 }
 
 /// Measures from gap, host speed and relative speed (target − host).
+///
+/// A gap ≤ 0 is an **overlap** (the lead's rear is level with or behind the ego's front, lead selection keeps it
+/// as the lead, docs/events.md §2): TTC = 0, 1/TTC = +∞, TM = −∞ and THW = 0 — the most dangerous values, never
+/// the "no risk" a bare negative gap would give.
 pub fn measures(gap: f64, v_host: f64, vx_rel: f64, k: &Kinematics) -> Measures {
     let v_target = v_host + vx_rel;
+    if gap <= 0.0 {
+        return Measures { gap, v_host, v_target, ttc: 0.0, ittc: f64::INFINITY, tm: f64::NEG_INFINITY, thw: 0.0 };
+    }
     Measures {
         gap,
         v_host,

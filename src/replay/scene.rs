@@ -17,7 +17,7 @@
 //! compared over every stretch of `lead_recon_window_s`, and an event whose lead moves by more than
 //! `lead_recon_tolerance_m` differently from what its speed says within one such window (a target id switch, a
 //! range glitch, a relative speed of the wrong vehicle) is refused: the replayed lead would not be the lead the
-//! driver saw. Short lead dropouts (≤ `max_lead_dropout_s`) are bridged linearly, as the extraction bridges them;
+//! driver saw. Short lead dropouts (shorter than `max_lead_dropout_s`, missing samples × the nominal step) are bridged linearly, as the extraction bridges them;
 //! a longer dropout means the lead was lost and the event is refused.
 //!
 //! Cut-ins start at the crossing (paper section 3.3: risk assessment of a cut-in starts when the target reaches
@@ -294,9 +294,12 @@ pub struct Grid {
     pub v_host: Vec<f64>,
 }
 
-/// Bridges NaN runs of ≤ `max_s` in `col` by linear interpolation; returns the first unbridgeable run
-/// (start time, duration) otherwise. Leading/trailing NaNs count as unbridgeable (nothing to interpolate to).
-fn bridge(t: &[f64], col: &mut [f64], max_s: f64) -> Result<(), (f64, f64)> {
+/// Bridges NaN runs in `col` that last less than `max_s` by linear interpolation; returns the first
+/// unbridgeable run (start time, duration) otherwise. Leading/trailing NaNs count as unbridgeable (nothing to
+/// interpolate to). A run's duration is measured as the extraction measures a lead dropout (docs/events.md §2):
+/// its missing samples times the nominal sample step `step` — not the time between the samples around it, which
+/// is one step longer (a lead the extraction bridged must not be "lost" here).
+fn bridge(t: &[f64], col: &mut [f64], max_s: f64, step: f64) -> Result<(), (f64, f64)> {
     let n = col.len();
     let mut i = 0;
     while i < n {
@@ -315,8 +318,8 @@ fn bridge(t: &[f64], col: &mut [f64], max_s: f64) -> Result<(), (f64, f64)> {
             return Err((t[start], end_t - from));
         }
         let (ta, tb) = (t[start - 1], t[i]);
-        let missing = tb - ta;
-        if missing > max_s + 1e-9 {
+        let missing = (i - start) as f64 * step;
+        if missing >= max_s - 1e-9 {
             return Err((t[start], missing));
         }
         let (ya, yb) = (col[start - 1], col[i]);
@@ -457,8 +460,9 @@ pub fn build_scene(ev: &Event, s: &EventSeries, settings: &ReplaySettings) -> Re
         return Err(SkipReason::NonPositiveGap { t: t[0], gap: gap[0] });
     }
     // A lead "lost" in either column: report the earlier loss.
-    let lost_v = bridge(&t, &mut v_target, settings.max_lead_dropout_s).err();
-    let lost_g = bridge(&t, &mut gap, settings.max_lead_dropout_s).err();
+    let step = crate::events::extract::nominal_dt(&t);
+    let lost_v = bridge(&t, &mut v_target, settings.max_lead_dropout_s, step).err();
+    let lost_g = bridge(&t, &mut gap, settings.max_lead_dropout_s, step).err();
     let lost = match (lost_v, lost_g) {
         (Some(a), Some(b)) => Some(if a.0 <= b.0 { a } else { b }),
         (a, b) => a.or(b),
@@ -618,6 +622,18 @@ pub(crate) mod tests {
         let (ev, mut s) = braking_lead("a", 1, Label::Normal, 15.0, 30.0, 0.0, 0.0, 10.0);
         s.gap.iter_mut().for_each(|g| *g = f64::NAN);
         assert!(matches!(build_scene(&ev, &s, &set), Err(SkipReason::NoLeadAtStart { .. })));
+
+        // A dropout is measured as the extraction measures it: missing samples × the nominal step. Two missing
+        // samples of a 0.1 s series are 0.2 s (bridged) even when jitter puts their neighbours 0.32 s apart (what
+        // the synth's camera does to a 0.25 s lead dropout); three are 0.3 s, not shorter than 0.3 s: lost.
+        let (ev, mut s) = braking_lead("a", 1, Label::Normal, 15.0, 30.0, 0.0, 0.0, 10.0);
+        s.t[22] += 0.02;
+        for i in [20, 21] {
+            s.gap[i] = f64::NAN;
+        }
+        assert!(build_scene(&ev, &s, &set).is_ok());
+        s.gap[22] = f64::NAN;
+        assert!(matches!(build_scene(&ev, &s, &set), Err(SkipReason::LeadLost { .. })));
 
         // A 0.2 s dropout is bridged, a 1 s dropout is a lost lead.
         let (ev, mut s) = braking_lead("a", 1, Label::Normal, 15.0, 30.0, 0.0, 0.0, 10.0);
