@@ -71,6 +71,11 @@ pub struct Mix {
     pub adas: usize,
     /// Long car following (minutes behind one lead, several brakings of different strengths).
     pub long_following: usize,
+    /// Cut-ins (normal) in front of an existing lead: the braking is the cut-in's (truth: the cut-in event).
+    pub cut_in_with_lead: usize,
+    /// Ego lane changes into an adjacent lane with a car ahead in it and one in the old lane (no event; listed
+    /// in `truth_nonevents.csv` as `ego_lane_change`).
+    pub ego_lane_change: usize,
 }
 
 impl Default for Mix {
@@ -83,6 +88,8 @@ impl Default for Mix {
             normal_cut_in: 2,
             adas: 1,
             long_following: 1,
+            cut_in_with_lead: 0,
+            ego_lane_change: 0,
         }
     }
 }
@@ -98,6 +105,8 @@ impl Mix {
             normal_cut_in: 249,
             adas: 120,
             long_following: 0,
+            cut_in_with_lead: 0,
+            ego_lane_change: 0,
         }
     }
     /// `k` times every count (`synth --scale k`).
@@ -110,6 +119,8 @@ impl Mix {
             normal_cut_in: self.normal_cut_in * k,
             adas: self.adas * k,
             long_following: self.long_following * k,
+            cut_in_with_lead: self.cut_in_with_lead * k,
+            ego_lane_change: self.ego_lane_change * k,
         }
     }
     /// Trip `i` of `n`'s share of a total (the counts differ by at most one between trips).
@@ -124,6 +135,8 @@ impl Mix {
             normal_cut_in: f(self.normal_cut_in),
             adas: f(self.adas),
             long_following: f(self.long_following),
+            cut_in_with_lead: f(self.cut_in_with_lead),
+            ego_lane_change: f(self.ego_lane_change),
         }
     }
     fn episodes(&self) -> Vec<Episode> {
@@ -135,6 +148,8 @@ impl Mix {
         v.extend(std::iter::repeat_n(Episode::CutIn(Design::Normal), self.normal_cut_in));
         v.extend(std::iter::repeat_n(Episode::Adas, self.adas));
         v.extend(std::iter::repeat_n(Episode::LongFollowing, self.long_following));
+        v.extend(std::iter::repeat_n(Episode::CutInWithLead, self.cut_in_with_lead));
+        v.extend(std::iter::repeat_n(Episode::EgoLaneChange, self.ego_lane_change));
         v
     }
 }

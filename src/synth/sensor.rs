@@ -80,6 +80,8 @@ pub struct SensorSettings {
     pub lane_dropout_per_s: f64,
     /// Lane dropout duration range, s.
     pub lane_dropout_s: [f64; 2],
+    /// Whether the trips have lane lines (`lanes` channel); without, the extractor uses the default lane.
+    pub lane_lines: bool,
 }
 
 impl Default for SensorSettings {
@@ -114,6 +116,7 @@ impl Default for SensorSettings {
             lane_sigma_m: 0.03,
             lane_dropout_per_s: 1.0 / 90.0,
             lane_dropout_s: [0.3, 1.5],
+            lane_lines: true,
         }
     }
 }
@@ -236,7 +239,7 @@ pub fn observe<R: Rng + ?Sized>(rng: &mut R, world: &World, s: &SynthSettings, m
     let lane_drops = lane_dropouts(rng, ss, dur, &critical);
     let tracks = Tracks { ids: &ids, drops: &drops, ghosts: &ghosts, lane_drops: &lane_drops };
     let (targets, lanes) = log_frames(rng, world, ss, &lat, &tc, &tracks);
-    let trip = Trip { meta, ego, targets, lanes: Some(lanes) };
+    let trip = Trip { meta, ego, targets, lanes: ss.lane_lines.then_some(lanes) };
     let truth = SensorTruth {
         ids,
         ghosts: ghosts.iter().map(|g| (g.0, q(g.1, 4), q(g.2, 4))).collect(),
@@ -410,8 +413,11 @@ fn log_frames<R: Rng + ?Sized>(
     let (mut nl, mut nr) = (0.0, 0.0);
     let w = world.lane_width;
     for &t in tc {
-        let Some((xe, ve, ae, _)) = state_at(&ego.trace, t, dt) else { continue };
-        let ye = lat.y(t);
+        let Some((xe, ve, ae, y_lane)) = state_at(&ego.trace, t, dt) else { continue };
+        // The ego's lateral position: its lane changes plus lane-keeping wander; the camera reports the lines of
+        // the lane holding its centre (both jump by a lane width when the centre crosses one).
+        let ye = lat.y(t) + y_lane;
+        let centre = (ye / w).round() * w;
         let mut rows: Vec<Row> = vec![];
         for (ai, a) in world.actors.iter().enumerate() {
             let Some((x, v, aa, y)) = state_at(&a.trace, t, dt) else { continue };
@@ -475,8 +481,8 @@ fn log_frames<R: Rng + ?Sized>(
         nr = rho * nr + inn * nrm(rng);
         if !in_any(t, tracks.lane_drops) {
             lanes.t.push(t);
-            lanes.left.push(q(w / 2.0 - ye + ss.lane_sigma_m * nl, 2));
-            lanes.right.push(q(-w / 2.0 - ye + ss.lane_sigma_m * nr, 2));
+            lanes.left.push(q(centre + w / 2.0 - ye + ss.lane_sigma_m * nl, 2));
+            lanes.right.push(q(centre - w / 2.0 - ye + ss.lane_sigma_m * nr, 2));
             qual.push(if rng.random_bool(0.9) { 3.0 } else { 2.0 });
         }
     }

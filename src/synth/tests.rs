@@ -125,6 +125,8 @@ fn onset_scene_matches_the_draw_and_percentiles_follow_eqs_4_and_6() {
         normal_cut_in: 0,
         adas: 0,
         long_following: 0,
+        cut_in_with_lead: 0,
+        ego_lane_change: 0,
     };
     let mut rng = trip_rng(2024, 0);
     let eps = mix.episodes();
@@ -173,6 +175,8 @@ fn cut_in_crossing_is_the_near_edge_on_the_line() {
         normal_cut_in: 6,
         adas: 0,
         long_following: 0,
+        cut_in_with_lead: 0,
+        ego_lane_change: 0,
     };
     let mut rng = trip_rng(77, 0);
     let w = world::build_world(&mut rng, &s, &mix.episodes());
@@ -275,6 +279,8 @@ fn paper_population_at_scale_comes_back_through_extract_and_calibrate() {
             normal_cut_in: 4,
             adas: 2,
             long_following: 0,
+            cut_in_with_lead: 0,
+            ego_lane_change: 0,
         },
         ..SynthSettings::default()
     };

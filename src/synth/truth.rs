@@ -170,9 +170,9 @@ pub struct TruthOnset {
 pub struct TruthNonEvent {
     /// Trip id.
     pub trip: String,
-    /// `adas` or `ghost`.
+    /// `adas`, `ego_lane_change` or `ghost`.
     pub what: &'static str,
-    /// Track id (ghost) or −1.
+    /// Track id (ghost), the direction of an ego lane change (+1 left, −1 right), or −1.
     pub id: i64,
     /// Start, s.
     pub t_start: f64,
@@ -313,6 +313,13 @@ pub fn compute_truth(
         .iter()
         .map(|&(a, b)| TruthNonEvent { trip: trip.to_string(), what: "adas", id: -1, t_start: a, t_end: b })
         .collect();
+    nonevents.extend(world.ego_lane_changes.iter().map(|&(a, b, d)| TruthNonEvent {
+        trip: trip.to_string(),
+        what: "ego_lane_change",
+        id: i64::from(d),
+        t_start: a,
+        t_end: b,
+    }));
     nonevents.extend(ghosts.iter().map(|&(id, a, b)| TruthNonEvent {
         trip: trip.to_string(),
         what: "ghost",

@@ -152,6 +152,10 @@ pub struct World {
     pub adas_windows: Vec<(f64, f64)>,
     /// Draws of the onset scene that were rejected (diagnostics).
     pub rejected_draws: usize,
+    /// The ego's lane changes: (start, end, +1 left / −1 right), s.
+    pub ego_lane_changes: Vec<(f64, f64, i8)>,
+    /// Centre of the ego's lane at the end of the world built so far (lane frame), m.
+    pub lane_y: f64,
 }
 
 /// A segment under construction (local steps from 0, ego starts at x = 0).
@@ -163,6 +167,7 @@ struct Seg {
     actors: Vec<Actor>,
     events: Vec<EventDraft>,
     adas_windows: Vec<(f64, f64)>,
+    ego_lane_changes: Vec<(f64, f64, i8)>,
 }
 
 impl Seg {
@@ -174,13 +179,15 @@ impl Seg {
             actors: vec![],
             events: vec![],
             adas_windows: vec![],
+            ego_lane_changes: vec![],
         }
     }
     fn k(&self) -> usize {
         self.ego.x.len() - 1
     }
     fn push_ego(&mut self, a: f64, pedal: bool, adas: bool, dt: f64) {
-        self.ego.advance(a, 0.0, dt);
+        let y = self.ego.y.last().copied().unwrap_or(0.0);
+        self.ego.advance(a, y, dt);
         self.pedal.push(pedal);
         self.adas.push(adas);
     }
@@ -769,7 +776,13 @@ fn build_dangerous_cf<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, _rejected
 }
 
 /// A cut-in from the left or right adjacent lane.
-fn build_cut_in<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, v: f64, design: Design) -> Result<Seg, Reject> {
+fn build_cut_in<R: Rng + ?Sized>(
+    rng: &mut R,
+    s: &SynthSettings,
+    v: f64,
+    design: Design,
+    with_lead: bool,
+) -> Result<Seg, Reject> {
     let dt = s.dt_s;
     let w = s.lane_width_m;
     let ci = &s.cut_in;
@@ -779,7 +792,8 @@ fn build_cut_in<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, v: f64, design:
     let gap_x = uni(rng, if dangerous { ci.dangerous_gap_m } else { ci.normal_gap_m });
     let dv = uni(rng, if dangerous { ci.dangerous_closing_mps } else { ci.normal_closing_mps });
     let v_c = (v - dv).max(1.0);
-    let t_ls = uni(rng, [1.5, 3.0]);
+    // With a lead, the ego follows it for a while before the car cuts in between (a car-following episode).
+    let t_ls = uni(rng, if with_lead { [9.0, 12.0] } else { [1.5, 3.0] });
     let lc_dur = uni(rng, ci.lateral_duration_s);
     let q = Quintic::new(sd * w, 0.0, 0.0, 0.0, 0.0, 0.0, lc_dur);
     let edge_y = (w + width) / 2.0; // |y| at which the near edge is on the line
@@ -825,6 +839,27 @@ fn build_cut_in<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, v: f64, design:
         protect: vec![(t_on - p, t_on + p), (t_x - p, t_x + p)],
         no_switch_before: t_x.max(t_on) + p,
     });
+    if with_lead {
+        // The old lead, at the ego's speed well ahead of the cutting car (which is slower and falls back).
+        let gap_lead = gap_at(0.0).max(gap_x) + uni(rng, [15.0, 30.0]);
+        let n_all = ((t_out + s.episodes.after_exit_s) / dt).round() as usize;
+        let mut tl = Trace::start(0, gap_lead, v, 0.0);
+        for _ in 0..n_all {
+            tl.advance(0.0, 0.0, dt);
+        }
+        tl.finish();
+        let (lw, ll) = (uni(rng, [1.7, 1.95]), uni(rng, [4.1, 4.9]));
+        let no_switch = tl.x.len() as f64 * dt;
+        seg.actors.push(Actor {
+            role: Role::Lead,
+            class: TargetClass::Car,
+            width: lw,
+            length: ll,
+            trace: tl,
+            protect: vec![(t_on - p, t_on + p), (t_x - p, t_x + p)],
+            no_switch_before: no_switch,
+        });
+    }
     let mut a_peak = uni(rng, if dangerous { ci.dangerous_peak_decel_mps2 } else { ci.normal_peak_decel_mps2 });
     let drv = draw_driver(rng, s, v, s.driver.normal_decel_max_mps2.min(if dangerous { 9.0 } else { 2.0 }));
     let hold = k_on + ((uni(rng, [0.6, 1.2]) / dt).round() as usize);
@@ -851,6 +886,48 @@ fn build_cut_in<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, v: f64, design:
         a_peak += 1.0;
     }
     Err(Reject::Collision)
+}
+
+/// The ego changes into the adjacent lane on a random side (quintic over 3–5 s) at constant speed, with a car
+/// ahead in that lane (in the ego's lane after the change, seen for 3 s: what a naive cut-in detector takes for
+/// a cut-in) and one in the lane on the other side (so the change is visible without lane lines too).
+fn build_ego_lane_change<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, v: f64) -> Seg {
+    let dt = s.dt_s;
+    let w = s.lane_width_m;
+    let sd = side(rng);
+    let t_lc = uni(rng, [3.0, 5.0]);
+    let dur = uni(rng, [3.0, 5.0]);
+    let n = ((t_lc + dur + 3.0) / dt).round() as usize;
+    let y_ego = lane_change(0.0, sd * w, t_lc, dur);
+    let mut seg = Seg::new(v);
+    let mut cars = Vec::new();
+    for (y, gap) in [(sd * w, uni(rng, [20.0, 40.0])), (-sd * w, uni(rng, [25.0, 50.0]))] {
+        let vc = v + uni(rng, [-0.5, 0.5]);
+        let y = y + uni(rng, [-0.15, 0.15]);
+        let mut tr = Trace::start(0, gap, vc, y);
+        for _ in 0..n {
+            tr.advance(0.0, y, dt);
+        }
+        tr.finish();
+        let (class, width, length) = pick_class(rng, s);
+        cars.push(Actor {
+            role: Role::Adjacent,
+            class,
+            width,
+            length,
+            trace: tr,
+            protect: vec![],
+            no_switch_before: 1.0,
+        });
+    }
+    for k in 0..n {
+        seg.ego.advance(0.0, y_ego((k + 1) as f64 * dt), dt);
+        seg.pedal.push(false);
+        seg.adas.push(false);
+    }
+    seg.actors = cars;
+    seg.ego_lane_changes.push((t_lc, t_lc + dur, if sd > 0.0 { 1 } else { -1 }));
+    seg
 }
 
 /// Free driving from `v_a` to `v_b` (sin² acceleration pulse), no lead.
@@ -884,10 +961,16 @@ impl World {
         let off_k = self.ego.trace.x.len() - 1;
         let off_x = self.ego.trace.x[off_k];
         let off_t = off_k as f64 * self.dt;
+        // A segment is built in the lane frame of the ego's lane at its start.
+        let off_y = self.lane_y;
         let e = &mut self.ego.trace;
         e.x.extend(seg.ego.x[1..].iter().map(|x| x + off_x));
         e.v.extend_from_slice(&seg.ego.v[1..]);
-        e.y.extend_from_slice(&seg.ego.y[1..]);
+        e.y.extend(seg.ego.y[1..].iter().map(|y| y + off_y));
+        if let Some(&y_end) = seg.ego.y.last() {
+            self.lane_y = off_y + (y_end / self.lane_width).round() * self.lane_width;
+        }
+        self.ego_lane_changes.extend(seg.ego_lane_changes.iter().map(|&(a, b, d)| (a + off_t, b + off_t, d)));
         e.a.extend_from_slice(&seg.ego.a);
         self.ego.pedal.extend_from_slice(&seg.pedal);
         self.ego.adas.extend_from_slice(&seg.adas);
@@ -895,6 +978,7 @@ impl World {
         for mut a in seg.actors {
             a.trace.k0 += off_k;
             a.trace.x.iter_mut().for_each(|x| *x += off_x);
+            a.trace.y.iter_mut().for_each(|y| *y += off_y);
             a.protect.iter_mut().for_each(|p| *p = (p.0 + off_t, p.1 + off_t));
             a.no_switch_before += off_t;
             self.actors.push(a);
@@ -929,6 +1013,10 @@ pub enum Episode {
     Adas,
     /// Minutes behind the same lead with several brakings of different strengths.
     LongFollowing,
+    /// A normal cut-in between the ego and its lead.
+    CutInWithLead,
+    /// The ego changes into an adjacent lane.
+    EgoLaneChange,
 }
 
 /// Build the world of one trip from its episodes (in the given order).
@@ -942,7 +1030,11 @@ pub fn build_world<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, episodes: &[
         let mut seg = None;
         for _ in 0..s.episodes.max_redraws {
             // Start speed near the current one (short transitions), within the episode's range.
-            let r = if matches!(ep, Episode::CutIn(_)) { s.cut_in.ego_speed_mps } else { s.episodes.cruise_speed_mps };
+            let r = if matches!(ep, Episode::CutIn(_) | Episode::CutInWithLead) {
+                s.cut_in.ego_speed_mps
+            } else {
+                s.episodes.cruise_speed_mps
+            };
             let vn = world.v_now();
             let near = [r[0].max(vn - s.episodes.start_speed_step_mps), r[1].min(vn + s.episodes.start_speed_step_mps)];
             let v_des = uni(rng, if near[0] < near[1] { near } else { r });
@@ -951,7 +1043,9 @@ pub fn build_world<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, episodes: &[
                 Episode::Following(d) => build_following(rng, s, v_des, *d, false),
                 Episode::Adas => build_following(rng, s, v_des, Design::Normal, true),
                 Episode::LongFollowing => build_long_following(rng, s, v_des),
-                Episode::CutIn(d) => build_cut_in(rng, s, v_des, *d),
+                Episode::CutIn(d) => build_cut_in(rng, s, v_des, *d, false),
+                Episode::CutInWithLead => build_cut_in(rng, s, v_des, Design::Normal, true),
+                Episode::EgoLaneChange => Ok(build_ego_lane_change(rng, s, v_des)),
             };
             match r.and_then(|sg| {
                 if super::truth::segment_labels_ok(&sg_view(&sg, s), s) { Ok(sg) } else { Err(Reject::Label) }
@@ -1004,7 +1098,8 @@ fn add_adjacent_traffic<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, world: 
         let ve = world.ego.trace.v[k0];
         let v = (ve + uni(rng, [-4.0, 4.0])).max(0.0);
         let dx0 = uni(rng, [15.0, 110.0]);
-        let lane = side(rng) * w;
+        let ego_lane = (world.ego.trace.y[k0] / w).round() * w;
+        let lane = ego_lane + side(rng) * w;
         let wander = uni(rng, [-0.2, 0.2]);
         let (class, width, length) = pick_class(rng, s);
         let life = uni(rng, [8.0, 40.0]);

@@ -320,3 +320,109 @@ fn bad_input_is_reported_and_nothing_else_is_lost() {
     let o = ndrisk(&["extract", &s(&logs), "--out", &s(&tmp.path().join("strict")), "--strict"]);
     assert_eq!(o.status.code(), Some(1));
 }
+
+/// synth with ego lane changes (a car of the new lane then ahead in the lane: what a detector reading the
+/// frame's jump takes for a cut-in), cut-ins, and cut-ins in front of an existing lead, with and without lane
+/// lines: cut-in precision and recall ≥ 95 % against truth (crossing within ±0.3 s), no cut-in during an ego
+/// lane change, no braking both a cut-in's onset and a car-following event's, and every cut-in's onset the
+/// first true braking from `cut_in_pre_s` (3 s) before its crossing on.
+#[test]
+fn extract_on_synth_with_ego_lane_changes_and_cut_ins_in_front_of_a_lead() {
+    for lane_lines in [true, false] {
+        let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+        let cfg = tmp.path().join("cfg.toml");
+        let mix = "dangerous_following = 0\nnormal_following = 0\nmoderate_following = 0\nadas = 0\n\
+                   long_following = 0\ndangerous_cut_in = 1\nnormal_cut_in = 2\ncut_in_with_lead = 3\nego_lane_change = 4\n";
+        let text = format!("[synth.default_mix]\n{mix}\n[synth.sensor]\nlane_lines = {lane_lines}\n");
+        std::fs::write(&cfg, text).unwrap_or_else(|e| panic!("{e}"));
+        let logs = tmp.path().join("logs");
+        let o = ndrisk(&[
+            "--config",
+            &s(&cfg),
+            "synth",
+            "--out",
+            &s(&logs),
+            "--trips",
+            "12",
+            "--seed",
+            "11",
+            "--format",
+            "csv",
+        ]);
+        crate::ok(&o, "synth");
+        let ev = tmp.path().join("ev");
+        let o = ndrisk(&["extract", &s(&logs.join("csv")), "--out", &s(&ev)]);
+        assert!(matches!(o.status.code(), Some(0) | Some(3)), "{}", String::from_utf8_lossy(&o.stderr));
+        let tables = read_tables(&ev).unwrap_or_else(|e| panic!("{e}"));
+        let truth = read_csv(&logs.join("truth.csv"));
+        let true_cuts: Vec<(String, f64)> = truth
+            .iter()
+            .filter(|r| r["kind"] == "cut_in")
+            .filter_map(|r| Some((r["trip"].clone(), num(r, "crossing_t")?)))
+            .collect();
+        let cuts: Vec<&Event> = tables.events.iter().filter(|e| e.kind == EventKind::CutIn).collect();
+        let near = |trip: &str, x: f64, y: Option<f64>| y.is_some_and(|y| (x - y).abs() <= 0.3) && !trip.is_empty();
+        let tp =
+            cuts.iter().filter(|c| true_cuts.iter().any(|(tr, x)| *tr == c.trip && near(tr, *x, c.crossing_t))).count();
+        let found =
+            true_cuts.iter().filter(|(tr, x)| cuts.iter().any(|c| c.trip == *tr && near(tr, *x, c.crossing_t))).count();
+        let non = read_csv(&logs.join("truth_nonevents.csv"));
+        let lane_changes: Vec<(String, f64, f64)> = non
+            .iter()
+            .filter(|r| r["what"] == "ego_lane_change")
+            .map(|r| (r["trip"].clone(), num(r, "t_start").unwrap_or(0.0), num(r, "t_end").unwrap_or(0.0)))
+            .collect();
+        let during_change = cuts
+            .iter()
+            .filter(|c| {
+                let x = c.crossing_t.unwrap_or(f64::NAN);
+                lane_changes.iter().any(|(tr, a, b)| *tr == c.trip && x >= a - 1.0 && x <= b + 1.0)
+            })
+            .count();
+        // Brakings: no car-following event has a cut-in's onset, and every cut-in's onset is the first true
+        // braking at or after crossing − 3 s (truth_onsets.csv: every rising edge of the pedal).
+        let onsets = read_csv(&logs.join("truth_onsets.csv"));
+        let both = cuts
+            .iter()
+            .filter(|c| {
+                tables.events.iter().any(|e| {
+                    e.kind == EventKind::CarFollowing
+                        && e.trip == c.trip
+                        && e.onset_t.is_some()
+                        && e.onset_t.zip(c.onset_t).is_some_and(|(a, b)| (a - b).abs() < 1e-9)
+                })
+            })
+            .count();
+        let (mut with_onset, mut first_ok) = (0, 0);
+        for c in cuts.iter().filter(|c| c.onset_t.is_some()) {
+            let from = c.crossing_t.unwrap_or(f64::NAN) - 3.0;
+            let first = onsets
+                .iter()
+                .filter(|r| r["trip"] == c.trip)
+                .filter_map(|r| num(r, "t"))
+                .filter(|&t| t >= from - 0.15)
+                .fold(f64::INFINITY, f64::min);
+            with_onset += 1;
+            first_ok += usize::from(c.onset_t.is_some_and(|o| (o - first).abs() <= 0.15));
+        }
+        let with_lead_cf =
+            tables.events.iter().filter(|e| e.kind == EventKind::CarFollowing && e.onset_t.is_some()).count();
+        println!(
+            "lane lines {lane_lines}: {} true cut-ins, {} extracted, {tp} of them true (precision {:.3}), {found} found \
+             (recall {:.3}); {} ego lane changes, {during_change} cut-ins during one; {both} brakings both a cut-in \
+             onset and a car-following event ({with_lead_cf} car-following braking events); cut-in onset = first \
+             braking {first_ok}/{with_onset}",
+            true_cuts.len(),
+            cuts.len(),
+            tp as f64 / cuts.len().max(1) as f64,
+            found as f64 / true_cuts.len().max(1) as f64,
+            lane_changes.len(),
+        );
+        assert!(lane_changes.len() >= 40 && true_cuts.len() >= 60, "{} / {}", lane_changes.len(), true_cuts.len());
+        assert!(tp * 100 >= cuts.len() * 95, "precision {tp} of {}", cuts.len());
+        assert!(found * 100 >= true_cuts.len() * 95, "recall {found} of {}", true_cuts.len());
+        assert_eq!(during_change, 0, "cut-ins during an ego lane change");
+        assert_eq!(both, 0, "brakings that are both a cut-in onset and a car-following event");
+        assert!(with_onset >= 30 && first_ok == with_onset, "cut-in onset = first braking: {first_ok}/{with_onset}");
+    }
+}

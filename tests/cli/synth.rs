@@ -114,3 +114,37 @@ fn zero_trips_is_a_usage_error() {
     let o = ndrisk(&["synth", "--out", &tmp.path().display().to_string(), "--trips", "0"]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+/// `ndrisk run` on `synth --profile paper` (a small population: the paper's mix of kinds at about 1/15 of its
+/// counts, so the test stays fast) exits 0: the synth's own short lead dropouts are bridged by replay as by the
+/// extraction (before, 0.25 s dropouts seen 0.30–0.31 s apart by the 15 Hz camera made replay skip events and
+/// `run` exit 3).
+#[test]
+fn run_on_synth_paper_profile_exits_0() {
+    let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let cfg = tmp.path().join("cfg.toml");
+    let mix = "[synth.paper_mix]\ndangerous_following = 6\nnormal_following = 55\nmoderate_following = 0\n\
+               dangerous_cut_in = 6\nnormal_cut_in = 17\nadas = 8\nlong_following = 0\n";
+    std::fs::write(&cfg, mix).unwrap_or_else(|e| panic!("{e}"));
+    let logs = tmp.path().join("logs");
+    let o = ndrisk(&[
+        "--config",
+        &cfg.to_string_lossy(),
+        "synth",
+        "--profile",
+        "paper",
+        "--out",
+        &logs.to_string_lossy(),
+        "--trips",
+        "3",
+        "--seed",
+        "3",
+        "--format",
+        "csv",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "synth: {}", String::from_utf8_lossy(&o.stderr));
+    let out = tmp.path().join("run");
+    let o = ndrisk(&["run", &logs.join("csv").to_string_lossy(), "--out", &out.to_string_lossy(), "--no-simulate"]);
+    let (stdout, stderr) = (String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert_eq!(o.status.code(), Some(0), "run exit {:?}:\n{stdout}\n{stderr}", o.status.code());
+}
