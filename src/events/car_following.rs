@@ -53,22 +53,23 @@ pub struct Window {
 /// `phases` are all braking phases of the trip in time order, `a_s` the smoothed ego acceleration. The result is
 /// in time order; braking events never share an onset, normal windows overlap nothing.
 ///
-/// `busy` are sample ranges of other braking windows of the trip (cut-ins): braking phases with their onset
-/// in one of them belong to that window and get no car-following event here, and normal windows keep
-/// `normal_guard_s` from them as from every braking window.
+/// `busy` are sample ranges of the trip's cut-ins with whether they hold a braking: braking phases with their
+/// onset in one of them belong to that cut-in and get no car-following event here; normal windows never overlap
+/// a cut-in and keep `normal_guard_s` from one with a braking, as from every braking window.
 pub fn windows(
     t: &[f64],
     a_s: &[f64],
     (first, last): (usize, usize),
     phases: &[BrakingPhase],
-    busy: &[(usize, usize)],
+    busy: &[(usize, usize, bool)],
     s: &EventSettings,
 ) -> Vec<Window> {
     let mut out = braking_windows(t, first, last, phases, s);
     out.retain(|w| {
-        w.phase.is_none_or(|p| !busy.iter().any(|&(a, b)| p.onset_t >= t[a] - TIME_EPS && p.onset_t <= t[b] + TIME_EPS))
+        w.phase
+            .is_none_or(|p| !busy.iter().any(|&(a, b, _)| p.onset_t >= t[a] - TIME_EPS && p.onset_t <= t[b] + TIME_EPS))
     });
-    let mut blocked: Vec<(usize, usize)> = out.iter().map(|w| (w.first, w.last)).collect();
+    let mut blocked: Vec<(usize, usize, bool)> = out.iter().map(|w| (w.first, w.last, true)).collect();
     blocked.extend_from_slice(busy);
     out.extend(normal_windows(t, a_s, first, last, phases, &blocked, s));
     out.sort_by_key(|w| w.first);
@@ -119,16 +120,16 @@ fn normal_windows(
     first: usize,
     last: usize,
     phases: &[BrakingPhase],
-    braking: &[(usize, usize)],
+    braking: &[(usize, usize, bool)],
     s: &EventSettings,
 ) -> Vec<Window> {
     if s.normal_window_s <= 0.0 || last < first {
         return Vec::new();
     }
     let mut calm = vec![true; last - first + 1];
-    // Samples lo..=hi and `normal_guard_s` on either side are not calm.
-    let guard = s.normal_guard_s.max(0.0);
-    let mut block = |lo: usize, hi: usize| {
+    // Samples lo..=hi (and, when guarded, `normal_guard_s` on either side) are not calm.
+    let mut block = |lo: usize, hi: usize, guarded: bool| {
+        let guard = if guarded { s.normal_guard_s.max(0.0) } else { 0.0 };
         let lo = index_at_or_after(t, t[lo.min(t.len() - 1)] - guard);
         let hi = index_at_or_before(t, t[hi.min(t.len() - 1)] + guard).unwrap_or(0);
         if hi < first || lo > last {
@@ -138,11 +139,11 @@ fn normal_windows(
             *c = false;
         }
     };
-    for &(lo, hi) in braking {
-        block(lo, hi);
+    for &(lo, hi, guarded) in braking {
+        block(lo, hi, guarded);
     }
     for p in phases {
-        block(p.onset_idx, p.end_idx.max(p.onset_idx));
+        block(p.onset_idx, p.end_idx.max(p.onset_idx), true);
     }
     let limit = s.normal_max_decel_mps2();
     for (i, c) in calm.iter_mut().enumerate() {
@@ -254,7 +255,7 @@ mod tests {
         assert!((normal[3].0 - 160.1).abs() < 1e-9);
         // A cut-in window (busy) owns the phase with its onset inside: no braking event for it, and normal
         // windows keep the guard from the cut-in as well.
-        let w = windows(&t, &a, (0, 2000), &ph, &[(1400, 1520)], &s);
+        let w = windows(&t, &a, (0, 2000), &ph, &[(1400, 1520, true)], &s);
         let onsets: Vec<f64> = w.iter().filter_map(|w| w.phase.map(|p| p.onset_t)).collect();
         assert_eq!(onsets, vec![30.0, 40.0]);
         let normal: Vec<_> = w.iter().filter(|w| w.phase.is_none()).map(span).collect();

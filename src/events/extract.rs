@@ -279,7 +279,7 @@ fn draft_events(
         following.extend(bound_cut_in(t, &mut c, s));
         let from = c.crossing_t - s.cut_in_pre_s;
         let phases_in = phases_within(phases, from, t[c.last]);
-        busy.push((t.partition_point(|&x| x < from - align::TIME_EPS).min(c.first), c.last));
+        busy.push((t.partition_point(|&x| x < from - align::TIME_EPS).min(c.first), c.last, !phases_in.is_empty()));
         drafts.push(Draft {
             kind: EventKind::CutIn,
             first: c.first,

@@ -488,7 +488,7 @@ fn comma2k19_excerpt_lead_switch_is_one_episode_boundary() {
     // normal windows (docs/events.md §4). With 1 s windows each episode is cut from its start into windows,
     // so the episodes' extents show in the events table.
     let cfg = dir.path().join("short_windows.toml");
-    std::fs::write(&cfg, "[events]\nnormal_window_s = 1.0\n").unwrap_or_else(|e| panic!("{e}"));
+    std::fs::write(&cfg, "[events]\nnormal_window_s = 1.0\nalarm_window_s = 1.0\n").unwrap_or_else(|e| panic!("{e}"));
     let o = ndrisk(&[
         "--config",
         &cfg.display().to_string(),
