@@ -307,6 +307,9 @@ pub struct TripRecord {
     pub samples: usize,
     /// Default lane used throughout.
     pub default_lane: bool,
+    /// The ego's own lane changes found (never cut-ins; docs/events.md §5).
+    #[serde(default)]
+    pub ego_lane_changes: usize,
     /// The trip's times are absolute epoch stamps: the note saying so (`Trip::epoch_time_note`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub epoch_time: Option<String>,
@@ -555,6 +558,7 @@ mod tests {
                     warnings: vec![],
                     samples: 0,
                     default_lane: false,
+                    ego_lane_changes: 0,
                     epoch_time: None,
                 })
                 .collect(),

@@ -34,6 +34,9 @@ pub struct Summary {
     pub warnings: Vec<String>,
     /// Trips extracted with the default lane throughout (no lane lines).
     pub trips_default_lane: usize,
+    /// The ego's own lane changes over all trips read (never cut-ins; docs/events.md §5).
+    #[serde(default)]
+    pub ego_lane_changes: usize,
     /// Samples over all channels of the trips read.
     pub samples: usize,
     /// Number of events.
@@ -81,6 +84,7 @@ pub(crate) fn summarise(records: &[&TripRecord], strict: bool) -> anyhow::Result
                 summary.trips_read += 1;
                 summary.samples += r.samples;
                 summary.trips_default_lane += usize::from(r.default_lane);
+                summary.ego_lane_changes += r.ego_lane_changes;
                 if let (Some(id), Some(note)) = (&r.trip, &r.epoch_time) {
                     summary.epoch_time_trips.push(format!("{id}: {note}"));
                 }
@@ -208,6 +212,9 @@ pub(crate) fn print_summary(s: &Summary, out: &Path) {
     println!("trips: {} found, {} read, {} skipped", s.trips_found, s.trips_read, s.skipped.len());
     for k in &s.skipped {
         println!("  skipped {}: {}", k.source, k.reason);
+    }
+    if s.ego_lane_changes > 0 {
+        println!("  {} ego lane change(s) found (never cut-ins)", s.ego_lane_changes);
     }
     if s.trips_default_lane > 0 {
         println!("  {} trip(s) without lane lines: default lane used", s.trips_default_lane);

@@ -91,6 +91,7 @@ fn process(
                         warnings,
                         samples: ev.samples,
                         default_lane: ev.default_lane,
+                        ego_lane_changes: ev.ego_lane_changes.len(),
                         epoch_time,
                         ..base
                     };
@@ -211,6 +212,7 @@ fn new_manifest(
             warnings: Vec::new(),
             samples: 0,
             default_lane: false,
+            ego_lane_changes: 0,
             epoch_time: None,
         })
         .collect();

@@ -418,6 +418,12 @@ fn extract_on_synth_with_ego_lane_changes_and_cut_ins_in_front_of_a_lead() {
             found as f64 / true_cuts.len().max(1) as f64,
             lane_changes.len(),
         );
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(ev.join("summary.json")).unwrap_or_default())
+                .unwrap_or_else(|e| panic!("summary.json: {e}"));
+        let counted = summary["ego_lane_changes"].as_u64().unwrap_or(0) as usize;
+        println!("  ego lane changes counted in the extract summary: {counted} of {}", lane_changes.len());
+        assert_eq!(counted, lane_changes.len(), "ego lane changes in summary.json");
         assert!(lane_changes.len() >= 40 && true_cuts.len() >= 60, "{} / {}", lane_changes.len(), true_cuts.len());
         assert!(tp * 100 >= cuts.len() * 95, "precision {tp} of {}", cuts.len());
         assert!(found * 100 >= true_cuts.len() * 95, "recall {found} of {}", true_cuts.len());

@@ -205,6 +205,23 @@ fn f(x: &str) -> f64 {
     x.parse().unwrap_or(f64::NAN)
 }
 
+/// The ego's own lane changes the extractor found in the lines' jumps (summary.json) are the importer's (the
+/// trips' notes name every change of lanelet chain).
+fn ego_lane_changes_match_the_notes(files: &[PathBuf], logs: &Path, ev: &Path) {
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ev.join("summary.json")).unwrap_or_default())
+            .unwrap_or_else(|e| panic!("summary.json: {e}"));
+    let mut in_notes = 0;
+    for bench in files.iter().filter_map(|f| f.file_stem().and_then(|x| x.to_str())) {
+        for e in std::fs::read_dir(logs.join(bench)).into_iter().flatten().flatten() {
+            let id = format!("{bench}/{}", e.file_name().to_string_lossy());
+            in_notes += ego_lane_changes(&read_trip(&logs.join(&id)).meta.notes).len();
+        }
+    }
+    println!("ego lane changes: {} found by extract, {in_notes} in the trips' notes", summary["ego_lane_changes"]);
+    assert_eq!(summary["ego_lane_changes"].as_u64(), Some(in_notes as u64), "ego lane changes found vs notes");
+}
+
 #[test]
 #[ignore = "needs the real development data (../shared/data/real or NDRISK_REAL_DATA); .ci/run runs it"]
 fn real_data_commonroad_windows_give_real_cut_ins_matching_the_reference() {
@@ -328,6 +345,7 @@ fn real_data_commonroad_windows_give_real_cut_ins_matching_the_reference() {
     let all_cut_ins = tables.events.iter().filter(|e| e.kind == EventKind::CutIn).count();
     assert!(all_cut_ins >= 2, "{all_cut_ins} cut-ins in the three windows");
     println!("reference target lane changes found as cut-ins: {all_found} of {all_changes}");
+    ego_lane_changes_match_the_notes(&files, &logs, &ev);
     assert!(all_changes >= 10 && all_found * 10 >= all_changes * 9, "{all_found} of {all_changes} found (< 90 %)");
     assert!(worst[0] <= 0.05 && worst[1] <= 0.05, "{worst:?}");
     // THW = gap / v: 0.05 m at ≥ 5 m/s is 0.01 s; TTC within what the gap and speed tolerances allow.
