@@ -7,7 +7,7 @@
 //! in the episode is one **braking event**, labelled by that phase alone, with `onset_t` its rising edge and the
 //! bounded window of the `[events]` defaults (15 s before, 5 s after). A car-following episode without any
 //! braking is one row without onset (the extractor cuts it into normal windows). A cut-in is one event labelled
-//! by the phases overlapping its window, `onset_t` the rising edge of the strongest.
+//! by the phases overlapping its window, `onset_t` the rising edge of the first (the driver's first reaction).
 //!
 //! Label rule (docs/events.md §6): `dangerous` when the phase(s) peak at ≥ `dangerous_decel_g`·g (0.4 g), `normal`
 //! when none exceeds `normal_max_decel_g`·g (0.25 g) and `adas` is off throughout, else `ambiguous`.
@@ -228,9 +228,12 @@ pub fn compute_truth(
         let inside: Vec<(usize, &BrakePhase)> =
             phases.iter().enumerate().filter(|(_, p)| p.k_start >= k_s && p.k_start <= k_e).collect();
         if ev.kind == EventKind::CutIn || inside.is_empty() {
-            // A cut-in (its strongest overlapping phase), or car following without any braking.
+            // A cut-in (labelled by its overlapping phases; its onset the first of them, the driver's first
+            // reaction, as docs/events.md §5 defines it), or car following without any braking.
             let (label, strongest) = label_window(&phases, &e.adas, k_s, k_e, s);
-            cands.push(Cand { i, k_s, k_e, t_s: ev.t_start, t_e: ev.t_end, label, phase: strongest });
+            let first = phases.iter().find(|p| p.k_start <= k_e && p.k_end >= k_s).copied();
+            let phase = if ev.kind == EventKind::CutIn { first } else { strongest };
+            cands.push(Cand { i, k_s, k_e, t_s: ev.t_start, t_e: ev.t_end, label, phase });
             continue;
         }
         // Car following: one braking event per phase with its onset in the episode, labelled by that phase,
