@@ -64,6 +64,9 @@ pub struct Summary {
     pub warnings: Vec<String>,
     /// Trips extracted with the default lane throughout (no lane lines).
     pub trips_default_lane: usize,
+    /// The ego's own lane changes over all trips read (never cut-ins; docs/events.md §5).
+    #[serde(default)]
+    pub ego_lane_changes: usize,
     /// Samples over all channels of the trips read.
     pub samples: usize,
     /// Number of events.
@@ -111,6 +114,7 @@ pub fn summarise(records: &[&TripRecord], strict: bool) -> Result<(Summary, Vec<
                 summary.trips_read += 1;
                 summary.samples += r.samples;
                 summary.trips_default_lane += usize::from(r.default_lane);
+                summary.ego_lane_changes += r.ego_lane_changes;
                 if let (Some(id), Some(note)) = (&r.trip, &r.epoch_time) {
                     summary.epoch_time_trips.push(format!("{id}: {note}"));
                 }

@@ -70,6 +70,9 @@ pub(crate) fn print_summary(s: &Summary, out: &Path) {
     for k in &s.skipped {
         say!("  skipped {}: {}", k.source, k.reason);
     }
+    if s.ego_lane_changes > 0 {
+        say!("  {} ego lane change(s) found (never cut-ins)", s.ego_lane_changes);
+    }
     if s.trips_default_lane > 0 {
         say!("  {} trip(s) without lane lines: default lane used", s.trips_default_lane);
     }

@@ -110,6 +110,7 @@ fn process(
                         warnings,
                         samples: ev.samples,
                         default_lane: ev.default_lane,
+                        ego_lane_changes: ev.ego_lane_changes.len(),
                         epoch_time,
                         ..base
                     };
@@ -244,6 +245,7 @@ fn new_manifest(
             warnings: Vec::new(),
             samples: 0,
             default_lane: false,
+            ego_lane_changes: 0,
             epoch_time: None,
         })
         .collect();
