@@ -197,7 +197,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let roc_report = stage("roc", &mut stages, &mut warnings, "roc.csv, roc_summary.json", || {
         let (settings, note) = crate::roc::run_settings(&tables, &ctx.config.roc);
         if let Some(n) = note {
-            eprintln!("note: {n}");
+            crate::progress::tell!("note: {n}");
         }
         let (r, w) = commands::roc::roc(ctx, &tables, &input, &stage_calibration, &cal_name, &settings)?;
         commands::roc::write(&r, &out)?;

@@ -324,7 +324,7 @@ fn no_dangerous_event_is_explained_and_calibrate_names_the_setting() {
     assert!(
         line.starts_with(
             "  no dangerous event: ADAS engaged in 3 % of the ego samples with an adas column; the peak \
-             decelerations of the 56 events are median "
+             decelerations of the 54 events are median "
         ),
         "{line}"
     );

@@ -144,7 +144,14 @@ fn run_on_synth_paper_profile_exits_0() {
     ]);
     assert_eq!(o.status.code(), Some(0), "synth: {}", String::from_utf8_lossy(&o.stderr));
     let out = tmp.path().join("run");
-    let o = ndrisk(&["run", &logs.join("csv").to_string_lossy(), "--out", &out.to_string_lossy(), "--no-simulate"]);
+    // The paper profile's car-following episodes begin 6.9–15 s before their braking (docs/results.md), so at the
+    // default 15 s alarm window the main ROC of three trips holds no dangerous case and the roc stage fails; this
+    // test is about replay and extraction agreeing, so it scores the ROC over 6 s, which every case has.
+    let window = tmp.path().join("window6.toml");
+    std::fs::write(&window, "[events]\nalarm_window_s = 6.0\n[roc]\nalarm_window_s = 6.0\n")
+        .unwrap_or_else(|e| panic!("{e}"));
+    let (window, logs_csv, out_s) = (window.to_string_lossy(), logs.join("csv"), out.to_string_lossy());
+    let o = ndrisk(&["--config", &window, "run", &logs_csv.to_string_lossy(), "--out", &out_s, "--no-simulate"]);
     let (stdout, stderr) = (String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
     assert_eq!(o.status.code(), Some(0), "run exit {:?}:\n{stdout}\n{stderr}", o.status.code());
 }
