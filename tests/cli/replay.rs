@@ -105,12 +105,15 @@ fn real_data_openacc_hardest_braking_event_replays_faithfully() {
     assert!(src.is_dir(), "real development data not found at {} (set NDRISK_REAL_DATA)", src.display());
     let dir = tempfile::tempdir().unwrap();
     let logs = dir.path().join("logs");
-    exit(&ndrisk(&["import", "openacc", &s(&src), "--out", &s(&logs)]), 0, "import openacc");
+    // The recorded files have gaps (empty cells): the import drops those rows and says so (exit 3).
+    exit(&ndrisk(&["import", "openacc", &s(&src), "--out", &s(&logs)]), 3, "import openacc");
     let ev = dir.path().join("events");
     exit(&ndrisk(&["extract", &s(&logs), "--out", &s(&ev)]), 0, "extract");
     let out = dir.path().join("replay");
     let r = ndrisk(&["replay", &s(&ev), "--calibration", &paper_cal(), "--out", &s(&out), "--variants", "as-recorded"]);
-    exit(&r, 0, "replay");
+    // A few recorded events are skipped with their reason (the lead's gap and speed disagree, a hole in time):
+    // finished with warnings.
+    exit(&r, 3, "replay");
     let tables = ndrisk::events::read_tables(&ev).unwrap();
     // Hardest recorded braking among the replayed events.
     let csv = std::fs::read_to_string(out.join("replay.csv")).unwrap();
