@@ -90,8 +90,10 @@ report)
     rm -rf report/events
     mkdir -p report
     cp -a events report/events
+    # --replace: report/ holds the seeded copy of the merged events (no .ndrisk-set marker of `run` yet); the run
+    # reuses it and publishes the whole report set in its place.
     # shellcheck disable=SC2086
-    nd run "$NDRISK_LOGS" --out report --jobs "$J" ${NDRISK_RUN_ARGS:-}
+    nd run "$NDRISK_LOGS" --out report --replace --jobs "$J" ${NDRISK_RUN_ARGS:-}
     stamp "end report: SLURM_JOB_ID=$SLURM_JOB_ID"
     ;;
 *)
