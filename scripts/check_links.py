@@ -50,12 +50,28 @@ def crate_root(root, f):
     return root
 
 
-def exists(root, bases, target):
+def known_paths(root, files):
+    """Every tracked file and every folder that holds one, relative to `root`: a path counts only if the
+    repository has it, so a stale folder left on one machine (an empty `src/old/`) does not pass there and fail
+    on a clean clone."""
+    known = set()
+    for f in files:
+        rel = f.relative_to(root)
+        known.add(rel.as_posix())
+        known.update(p.as_posix() for p in rel.parents if p.as_posix() != ".")
+    return known
+
+
+def exists(root, known, bases, target):
     target = target.split("#", 1)[0].rstrip(".,;:")
     if not target:
         return True
-    # `examples/bench_mcap` names the example built from examples/bench_mcap.rs.
-    return any((b / target).exists() or (b / (target + ".rs")).exists() for b in bases)
+    for b in bases:
+        rel = os.path.relpath(os.path.normpath(b / target), root).replace(os.sep, "/").rstrip("/")
+        # `examples/bench_mcap` names the example built from examples/bench_mcap.rs.
+        if rel in known or rel + ".rs" in known or rel == ".":
+            return True
+    return False
 
 
 def refs_in_line(text, md):
@@ -75,7 +91,9 @@ def refs_in_line(text, md):
 def check(root):
     root = pathlib.Path(root).resolve()
     dead = []
-    for f in tracked(root):
+    files = tracked(root)
+    known = known_paths(root, files)
+    for f in files:
         if not f.is_file() or f.name == "check_links.py":
             continue
         md = f.suffix == ".md"
@@ -98,7 +116,7 @@ def check(root):
                 if PLACEHOLDER.search(t2) or t2.startswith(GENERATED) or "://" in t:
                     continue
                 bases = [f.parent, root] if kind == "link" else [root, crate_root(root, f)]
-                if not exists(root, bases, t2):
+                if not exists(root, known, bases, t2):
                     dead.append(f"{f.relative_to(root)}:{i}: {t}")
     return dead
 
@@ -114,11 +132,14 @@ def self_test():
         assert check(r) == [], check(r)
         (r / "docs" / "b.md").write_text("Back to [a](a.md) and [gone](gone.md), see `docs/missing.md`.\n")
         (r / "src" / "lib.rs").write_text("//! Defined in docs/nowhere.md.\nlet s = \"docs/not-a-comment.md\";\n")
+        (r / "src" / "old").mkdir()  # a stale empty folder on this machine only
+        (r / "docs" / "a.md").write_text("See [b](b.md), `src/lib.rs` and `src/old/`.\n")
         got = check(r)
-        want = ["docs/b.md:1: gone.md", "docs/b.md:1: docs/missing.md", "src/lib.rs:1: docs/nowhere.md"]
+        want = ["docs/b.md:1: gone.md", "docs/b.md:1: docs/missing.md", "src/lib.rs:1: docs/nowhere.md",
+                "docs/a.md:1: src/old/"]
         assert sorted(got) == sorted(want), got
     print("check_links self-test: a planted dead link in Markdown, a dead path in Markdown and one in a code "
-          "comment found; live links, URLs, anchors, placeholders and run-time outputs passed")
+          "comment found, and a path to a folder that holds no file; live links, URLs, anchors, placeholders and run-time outputs passed")
 
 
 def main(argv):
