@@ -82,6 +82,7 @@ fn make_trip(k: usize, hours: f64) -> Trip {
             vehicle: "bench".into(),
             source: "bench_ingest".into(),
             notes: String::new(),
+            driver: None,
         },
         ego: EgoChannel {
             brake: Some(accel.iter().map(|a| *a < -1.0).collect()),

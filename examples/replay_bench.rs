@@ -61,6 +61,7 @@ fn event(i: usize, dangerous: bool) -> (Event, EventSeries) {
         section_at_onset: None,
         alarm_start_t: 0.0,
         exposure_s: 15.0,
+        driver: None,
     };
     (e, s)
 }

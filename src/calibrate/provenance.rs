@@ -150,6 +150,7 @@ mod tests {
             section_at_onset: None,
             alarm_start_t: 0.0,
             exposure_s: 15.0,
+            driver: None,
         };
         let a = EventTables { events: vec![ev(1), ev(2)], ..Default::default() };
         let b = EventTables { events: vec![ev(2), ev(1)], ..Default::default() };

@@ -31,6 +31,7 @@ fn event(trip: &str, id: u32, kind: EventKind, label: Label, onset_t: Option<f64
         section_at_onset: None,
         alarm_start_t: 0.0,
         exposure_s: 15.0,
+        driver: None,
     }
 }
 
@@ -46,6 +47,7 @@ fn onset(trip: &str, id: u32, t: f64, v: f64, ittc: f64, tm: f64) -> Onset {
         ittc,
         tm,
         thw: 1.0,
+        driver: None,
     }
 }
 

@@ -227,6 +227,10 @@ pub fn extract_trip(trip: &Trip, settings: &EventSettings, ingest: &IngestSettin
         ctx.emit(d, event_id, &mut out, &mut warnings);
     }
     out.warnings = warnings;
+    if let Some(d) = &trip.meta.driver {
+        out.events.iter_mut().for_each(|e| e.driver = Some(d.clone()));
+        out.onsets.iter_mut().for_each(|o| o.driver = Some(d.clone()));
+    }
     Ok(out)
 }
 
@@ -359,6 +363,7 @@ impl EmitContext<'_> {
                 ittc: ser.ittc[j],
                 tm: ser.tm[j],
                 thw: ser.thw[j],
+                driver: None,
             });
         } else if let Some(p) = chosen {
             warnings.push(format!(
@@ -383,6 +388,7 @@ impl EmitContext<'_> {
             section_at_onset,
             alarm_start_t,
             exposure_s,
+            driver: None,
         });
         out.series.push(ser);
     }

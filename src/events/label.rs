@@ -127,6 +127,7 @@ mod tests {
             section_at_onset: None,
             alarm_start_t: 0.0,
             exposure_s: 15.0,
+            driver: None,
         };
         let mut tables = EventTables { events: vec![ev], ..Default::default() };
         let w = apply_overrides(&mut tables, &o, "labels.csv");

@@ -99,6 +99,9 @@ pub struct Event {
     /// Length of the alarm window, s: `alarm_window_s` exactly for a full one, less for a short-exposure case
     /// (clipped by a previous braking, the episode start or a cut-in's window).
     pub exposure_s: f64,
+    /// The trip's driver id (`trip.toml` / MCAP `trip` metadata, or `extract --drivers`); empty when unknown.
+    #[serde(default)]
+    pub driver: Option<String>,
 }
 
 /// One row of `onsets.csv`.
@@ -124,6 +127,9 @@ pub struct Onset {
     pub tm: f64,
     /// THW at onset, s.
     pub thw: f64,
+    /// The trip's driver id; empty when unknown (a file without the column reads as unknown).
+    #[serde(default)]
+    pub driver: Option<String>,
 }
 
 /// The aligned per-sample series of one event (rows of `series.parquet`). NaN where the lead was not seen.

@@ -82,6 +82,7 @@ pub const EVENTS_SCHEMA: &str = "message events {
   OPTIONAL BYTE_ARRAY section_at_onset (STRING);
   REQUIRED DOUBLE alarm_start_t;
   REQUIRED DOUBLE exposure_s;
+  OPTIONAL BYTE_ARRAY driver (STRING);
 }";
 
 fn events_parquet(events: &[Event]) -> pq::PqResult<Vec<u8>> {
@@ -104,6 +105,7 @@ fn events_parquet(events: &[Event]) -> pq::PqResult<Vec<u8>> {
         ("section_at_onset", Values::OptStr(events.iter().map(|e| e.section_at_onset.as_deref()).collect())),
         ("alarm_start_t", f(&|e| e.alarm_start_t)),
         ("exposure_s", f(&|e| e.exposure_s)),
+        ("driver", Values::OptStr(events.iter().map(|e| e.driver.as_deref()).collect())),
     ];
     pq::encode_file(&pq::schema(EVENTS_SCHEMA)?, &[cols])
 }
@@ -121,7 +123,7 @@ fn write_csv<T: serde::Serialize>(dir: &Path, name: &str, rows: &[T], header: &[
 }
 
 /// Column names of `events.csv` / `events.parquet`.
-pub const EVENT_COLUMNS: [&str; 16] = [
+pub const EVENT_COLUMNS: [&str; 17] = [
     "trip",
     "event_id",
     "kind",
@@ -138,10 +140,11 @@ pub const EVENT_COLUMNS: [&str; 16] = [
     "section_at_onset",
     "alarm_start_t",
     "exposure_s",
+    "driver",
 ];
-/// Column names of `onsets.csv`.
-pub const ONSET_COLUMNS: [&str; 10] =
-    ["trip", "event_id", "label", "onset_t", "v_host", "v_target", "gap", "ittc", "tm", "thw"];
+/// Column names of `onsets.csv` (a file without the last, `driver`, reads with the driver unknown).
+pub const ONSET_COLUMNS: [&str; 11] =
+    ["trip", "event_id", "label", "onset_t", "v_host", "v_target", "gap", "ittc", "tm", "thw", "driver"];
 
 /// Write the four files into `dir` (created when missing), each atomically.
 pub fn write_tables(dir: &Path, tables: &EventTables) -> Result<(), TablesError> {
@@ -212,6 +215,7 @@ fn read_event_group(cols: &[Column], path: &Path, out: &mut Vec<Event>) -> Resul
         Column::Str(section),
         Column::Dense(alarm0),
         Column::Dense(exposure),
+        Column::Str(driver),
     ] = cols
     else {
         return Err(bad());
@@ -244,6 +248,7 @@ fn read_event_group(cols: &[Column], path: &Path, out: &mut Vec<Event>) -> Resul
             section_at_onset: section[r].clone(),
             alarm_start_t: alarm0[r],
             exposure_s: exposure[r],
+            driver: driver[r].clone().filter(|d| !d.is_empty()),
         });
     }
     Ok(())
@@ -258,7 +263,8 @@ fn read_onsets(path: &Path) -> Result<(Vec<Onset>, Vec<String>), TablesError> {
     let lines = crate::ingest::limits::LineLimit::new(std::io::BufReader::new(file), MAX_ONSETS_LINE_BYTES);
     let mut rdr = csv::Reader::from_reader(lines);
     let header: Vec<String> = rdr.headers().map_err(|e| fmt_err(path, e))?.iter().map(str::to_string).collect();
-    if let Some(missing) = ONSET_COLUMNS.iter().find(|c| !header.iter().any(|h| h == *c)) {
+    let required = &ONSET_COLUMNS[..ONSET_COLUMNS.len() - 1];
+    if let Some(missing) = required.iter().find(|c| !header.iter().any(|h| h == *c)) {
         return Err(fmt_err(path, format!("header has no column `{missing}` (columns: {})", ONSET_COLUMNS.join(","))));
     }
     let (mut out, mut skipped) = (Vec::new(), Vec::new());
@@ -346,6 +352,7 @@ mod tests {
             section_at_onset: crossing.map(|_| "y3".to_string()),
             alarm_start_t: 0.0,
             exposure_s: 15.0,
+            driver: None,
         };
         EventTables {
             events: vec![
@@ -363,6 +370,7 @@ mod tests {
                 ittc: 0.25,
                 tm: f64::INFINITY,
                 thw: 1.25,
+                driver: None,
             }],
             series: vec![
                 EventSeries {

@@ -295,7 +295,14 @@ pub fn parse_comma2k19(
         h = settings.accel.half_window_s,
     );
     let trip = Trip {
-        meta: TripMeta { id: name.into(), vehicle: settings.vehicle.clone(), source: "comma2k19".into(), notes },
+        // comma2k19 does not say who drove (docs/import.md "Drivers").
+        meta: TripMeta {
+            id: name.into(),
+            vehicle: settings.vehicle.clone(),
+            source: "comma2k19".into(),
+            notes,
+            driver: None,
+        },
         ego,
         targets,
         lanes: None,

@@ -402,6 +402,8 @@ impl Recording<'_> {
                 vehicle: format!("{} {}", tr.class, tr.id),
                 source: "highd".into(),
                 notes,
+                // A recorded vehicle is its own driver (docs/import.md "Drivers").
+                driver: Some(format!("{}/{}", self.files.prefix, tr.id)),
             },
             ego,
             targets,

@@ -553,7 +553,14 @@ fn pair_trip(cx: &FileCtx<'_>, p: &Pair, stem: &str, warnings: &mut Vec<Problem>
         h = cx.settings.accel.half_window_s,
     );
     Some(Trip {
-        meta: TripMeta { id: format!("{stem}/{i}-{f}"), vehicle: follower, source: "openacc".into(), notes },
+        // OpenACC names vehicles, not drivers (docs/import.md "Drivers"): the driver stays unknown.
+        meta: TripMeta {
+            id: format!("{stem}/{i}-{f}"),
+            vehicle: follower,
+            source: "openacc".into(),
+            notes,
+            driver: None,
+        },
         ego,
         targets,
         lanes: None,

@@ -100,7 +100,7 @@ fn lanes() -> impl Strategy<Value = Option<LaneChannel>> {
 
 fn trip() -> impl Strategy<Value = Trip> {
     (ego(), targets(), lanes(), "[a-z0-9_]{1,12}", "[ -~]{0,20}").prop_map(|(ego, targets, lanes, id, notes)| Trip {
-        meta: TripMeta { id, vehicle: "v".into(), source: "proptest".into(), notes },
+        meta: TripMeta { id, vehicle: "v".into(), source: "proptest".into(), notes, driver: Some("d-01".into()) },
         ego,
         targets,
         lanes,

@@ -222,7 +222,7 @@ mod tests {
         let v: Value = serde_json::from_str(TRIP_SCHEMA).unwrap();
         let (mut p, r) = props(&v);
         p.sort();
-        assert_eq!(p, ["id", "notes", "source", "vehicle"]);
+        assert_eq!(p, ["driver", "id", "notes", "source", "vehicle"]);
         assert_eq!(r, ["id"]);
         assert_eq!(v["additionalProperties"], Value::Bool(false));
     }

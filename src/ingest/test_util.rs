@@ -27,6 +27,7 @@ pub(crate) fn sample_trip() -> Trip {
             vehicle: "test car".into(),
             source: "unit test".into(),
             notes: "".into(),
+            driver: None,
         },
         ego: EgoChannel {
             t: t.clone(),

@@ -19,6 +19,10 @@ pub struct TripMeta {
     /// Free text.
     #[serde(default)]
     pub notes: String,
+    /// Who drove: a pseudonymous driver id (docs/ingest.md "Drivers"; `ndrisk extract --drivers` sets or
+    /// overrides it). `None` when unknown.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub driver: Option<String>,
 }
 
 /// Ego CAN signals.

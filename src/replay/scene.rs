@@ -567,6 +567,7 @@ pub(crate) mod tests {
             section_at_onset: None,
             alarm_start_t: 0.0,
             exposure_s: 15.0,
+            driver: None,
         };
         (ev, s)
     }

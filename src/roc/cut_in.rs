@@ -89,6 +89,7 @@ mod tests {
             section_at_onset: sec.map(str::to_string),
             alarm_start_t: 0.0,
             exposure_s: 15.0,
+            driver: None,
         }
     }
 

@@ -42,6 +42,7 @@ fn ev(
         section_at_onset: None,
         alarm_start_t: 0.0,
         exposure_s: 15.0,
+        driver: None,
     };
     let s = EventSeries {
         trip: trip.into(),
@@ -369,6 +370,7 @@ fn population_with_onsets(seed: u64, nd: usize, nn: usize) -> EventTables {
             ittc: risk::inverse_ttc(g, vh, vt),
             tm: risk::time_margin(g, vh, vt, &k),
             thw: risk::thw(g, vh),
+            driver: None,
         });
     }
     t

@@ -535,6 +535,7 @@ pub fn generate_trip_full(
         vehicle: "synth".into(),
         source: "synth".into(),
         notes: format!("ndrisk synth seed={seed} profile={profile:?} trip {} of {n_trips}", index + 1).to_lowercase(),
+        driver: None,
     };
     let (trip, st) = sensor::observe(&mut rng, &w, s, meta);
     let truth = truth::compute_truth(&id, &w, &st.ids, &st.ghosts, s);

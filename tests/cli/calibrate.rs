@@ -142,6 +142,7 @@ fn event(trip: &str, id: u32, label: Label, onset: Option<f64>) -> Event {
         section_at_onset: None,
         alarm_start_t: 0.0,
         exposure_s: 15.0,
+        driver: None,
     }
 }
 
@@ -185,6 +186,7 @@ fn tables(n: usize, speed: impl Fn(usize) -> f64, normal: usize) -> EventTables 
             ittc: 4.0 / g + 0.01 * i as f64,
             tm: takeover::risk::time_margin(g, v, v - 4.0, &k) - 0.02 * (i % 3) as f64,
             thw: g / v,
+            driver: None,
         });
         t.series.push(s);
     }

@@ -192,6 +192,7 @@ fn series_event(trip: &str, id: u32, dur: f64, lose_lead: bool) -> (Event, Event
         section_at_onset: None,
         alarm_start_t: 0.0,
         exposure_s: 15.0,
+        driver: None,
     };
     (e, s)
 }

@@ -19,7 +19,13 @@ fn clean_trip(id: &str) -> Trip {
     let m = 200;
     let tt: Vec<f64> = (0..m).map(|i| i as f64 * 0.1 + 0.02).collect();
     Trip {
-        meta: TripMeta { id: id.into(), vehicle: "test".into(), source: "cli test".into(), notes: String::new() },
+        meta: TripMeta {
+            id: id.into(),
+            vehicle: "test".into(),
+            source: "cli test".into(),
+            notes: String::new(),
+            driver: None,
+        },
         ego: EgoChannel {
             t: t.clone(),
             speed,

@@ -185,6 +185,8 @@ impl<'a> Context<'a> {
                 vehicle: format!("{} {}", o.kind, o.id),
                 source: "commonroad".into(),
                 notes,
+                // A recorded vehicle is its own driver (docs/import.md "Drivers").
+                driver: Some(format!("{}/{}", self.sc.benchmark_id, o.id)),
             },
             ego: rows.ego,
             targets: rows.targets,

@@ -196,12 +196,15 @@ pub fn write_trip(path: &Path, trip: &Trip, opts: &McapWriteOptions) -> Result<(
     {
         let buf = std::io::BufWriter::with_capacity(1 << 20, tmp.file());
         let mut w = wo.create(buf).map_err(werr)?;
-        let meta = [
-            ("id", &trip.meta.id),
-            ("vehicle", &trip.meta.vehicle),
-            ("source", &trip.meta.source),
-            ("notes", &trip.meta.notes),
+        let mut meta = vec![
+            ("id", trip.meta.id.as_str()),
+            ("vehicle", trip.meta.vehicle.as_str()),
+            ("source", trip.meta.source.as_str()),
+            ("notes", trip.meta.notes.as_str()),
         ];
+        if let Some(d) = &trip.meta.driver {
+            meta.push(("driver", d.as_str()));
+        }
         w.write_metadata(&mcap::records::Metadata {
             name: "trip".into(),
             metadata: meta.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect(),

@@ -26,7 +26,8 @@ const READ_MIN: usize = 64 << 10;
 
 fn meta_from(md: &BTreeMap<String, String>) -> TripMeta {
     let g = |k: &str| md.get(k).cloned().unwrap_or_default();
-    TripMeta { id: g("id"), vehicle: g("vehicle"), source: g("source"), notes: g("notes") }
+    let driver = md.get("driver").map(|d| d.trim().to_string()).filter(|d| !d.is_empty());
+    TripMeta { id: g("id"), vehicle: g("vehicle"), source: g("source"), notes: g("notes"), driver }
 }
 
 /// Reads a trip from one MCAP file with the default [`IngestLimits`].
