@@ -77,6 +77,9 @@ pub struct Summary {
     pub onsets: usize,
     /// Whether a labels file overrode labels.
     pub labels_file: Option<String>,
+    /// The `--drivers` file that set trips' drivers (left out when none was given).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drivers_file: Option<String>,
     /// Trips whose times are absolute epoch stamps, `trip id: note` (left out when there are none).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub epoch_time_trips: Vec<String>,

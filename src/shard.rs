@@ -267,6 +267,7 @@ pub fn settings_digest(
     config: &crate::config::PipelineConfig,
     mapping: Option<&[u8]>,
     labels: Option<(&str, &[u8])>,
+    drivers: Option<(&str, &[u8])>,
 ) -> Result<String, ShardError> {
     let json = serde_json::to_string(&serde_json::json!({ "ingest": &config.ingest, "events": &config.events }))
         .map_err(|e| ShardError::Io { path: PathBuf::from("<settings>"), source: std::io::Error::other(e) })?;
@@ -279,6 +280,13 @@ pub fn settings_digest(
     }
     h.update(b"\0labels\0");
     if let Some((path, bytes)) = labels {
+        h.update(path.as_bytes());
+        h.update([0u8]);
+        h.update(Sha256::digest(bytes));
+    }
+    // Only when given, so the digest of a run without a drivers file is what it was before the option existed.
+    if let Some((path, bytes)) = drivers {
+        h.update(b"\0drivers\0");
         h.update(path.as_bytes());
         h.update([0u8]);
         h.update(Sha256::digest(bytes));

@@ -19,6 +19,7 @@
 //!
 //! Degenerate input is a [`CalibrateError`], never a NaN in the TOML.
 
+pub mod drivers;
 pub mod provenance;
 
 use crate::error::Num;
@@ -55,10 +56,26 @@ pub struct CalibrateSettings {
     /// Bootstrap of the thresholds.
     pub bootstrap: BootstrapSettings,
     /// Clusters the bootstrap resamples (onsets of one recording are not independent): `recording` (default,
-    /// the trip id up to its last `/`), `trip`, or `driver` (refused until trips name drivers).
+    /// the trip id up to its last `/`), `trip`, or `driver` (every onset's trip must name its driver).
     pub cluster_by: ClusterBy,
     /// Free text copied to `[provenance] notes`.
     pub notes: String,
+    /// `population` (default): one set of thresholds; `driver`: also the mixed model and each driver's
+    /// thresholds (`[population_model]`, `[drivers]`; `ndrisk calibrate --by driver`).
+    pub by: CalibrateBy,
+    /// Parametric-bootstrap replicates of the per-driver intervals (`by = "driver"`; 0 = no intervals).
+    pub driver_replicates: usize,
+}
+
+/// Whose thresholds `calibrate` computes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum CalibrateBy {
+    /// The population's (Table 1, eqs. 4 and 6).
+    #[default]
+    Population,
+    /// The population's and each driver's (random-intercept model, docs/statistics.md).
+    Driver,
 }
 
 impl Default for CalibrateSettings {
@@ -75,6 +92,8 @@ impl Default for CalibrateSettings {
             bootstrap: BootstrapSettings::default(),
             cluster_by: ClusterBy::Recording,
             notes: String::new(),
+            by: CalibrateBy::Population,
+            driver_replicates: 400,
         }
     }
 }
@@ -129,6 +148,9 @@ pub enum CalibrateError {
     /// The onsets cannot be clustered for the bootstrap.
     #[error(transparent)]
     Cluster(#[from] ClusterError),
+    /// The per-driver model cannot be fitted (`--by driver`).
+    #[error("{0}")]
+    Drivers(String),
     /// The result failed `takeover`'s checks (should not happen for valid input; reported, not hidden).
     #[error("the computed calibration is invalid: {0}")]
     Invalid(String),
@@ -149,6 +171,9 @@ pub struct OnsetPoint {
     pub ittc: f64,
     /// TM, s.
     pub tm: f64,
+    /// The trip's driver id; `None` when unknown.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub driver: Option<String>,
 }
 
 /// Input counts.
@@ -206,6 +231,9 @@ pub struct CalibrationReport {
     pub counts: Counts,
     /// The onsets, in the event time order used for Durbin–Watson.
     pub points: Vec<OnsetPoint>,
+    /// The per-driver model and thresholds (`by = "driver"`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drivers: Option<drivers::DriverReport>,
     /// Non-fatal remarks (dropped onsets, events without onset).
     pub warnings: Vec<String>,
 }
@@ -282,6 +310,7 @@ pub fn dangerous_onsets(tables: &EventTables) -> (Vec<OnsetPoint>, Counts, Vec<S
             v: o.v_host,
             ittc: o.ittc,
             tm: o.tm,
+            driver: o.driver.clone().or_else(|| e.driver.clone()),
         });
     }
     points.sort_by(|a, b| a.trip.cmp(&b.trip).then(a.onset_t.total_cmp(&b.onset_t)).then(a.event_id.cmp(&b.event_id)));
@@ -390,7 +419,11 @@ pub fn calibrate_at(
         .ok_or_else(|| CalibrateError::Invalid("quantile of the onsets failed".into()))?;
 
     let (cluster_of, names) =
-        stats::cluster_ids(points.iter().map(|p| p.trip.as_str()), settings.cluster_by, "calibrate.cluster_by")?;
+        stats::cluster_ids(
+        points.iter().map(|p| (p.trip.as_str(), p.driver.as_deref())),
+        settings.cluster_by,
+        "calibrate.cluster_by",
+    )?;
     let groups = stats::bootstrap::members(&cluster_of, names.len());
     let boot = stats::bootstrap_clustered(&groups, &est, &settings.bootstrap, |idx| {
         let rv: Vec<f64> = idx.iter().map(|&i| v[i]).collect();
@@ -419,7 +452,7 @@ pub fn calibrate_at(
         ));
     }
 
-    let calibration = Calibration {
+    let mut calibration = Calibration {
         schema_version: SCHEMA_VERSION,
         provenance: Provenance {
             tool: format!("ndrisk {}", env!("CARGO_PKG_VERSION")),
@@ -452,6 +485,18 @@ pub fn calibrate_at(
         population_model: None,
         drivers: std::collections::BTreeMap::new(),
     };
+    let by_driver = match settings.by {
+        CalibrateBy::Population => None,
+        CalibrateBy::Driver => Some(drivers::calibrate_drivers(&points, tables, &mut calibration, settings)?),
+    };
+    if let Some(d) = by_driver.as_ref().filter(|d| d.onsets_without_driver > 0) {
+        warnings.push(format!(
+            "--by driver: {} of {} dangerous onsets are left out of the driver model because their trip names no \
+             driver",
+            d.onsets_without_driver,
+            points.len()
+        ));
+    }
     calibration.check("<calibrate>").map_err(|e| CalibrateError::Invalid(e.to_string()))?;
     Ok(CalibrationReport {
         calibration,
@@ -461,6 +506,7 @@ pub fn calibrate_at(
         bootstrap: settings.bootstrap,
         counts,
         points,
+        drivers: by_driver,
         warnings,
     })
 }

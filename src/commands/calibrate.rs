@@ -33,6 +33,10 @@ pub struct Args {
     /// Report JSON to write (default: next to the TOML, `<stem>.report.json`).
     #[arg(long)]
     pub report: Option<PathBuf>,
+    /// `driver`: also fit the random-intercept model of 1/TTC and TM per driver and write each driver's
+    /// thresholds (`[population_model]`, `[drivers."<id>"]`; docs/statistics.md). Default: `[calibrate] by`.
+    #[arg(long, value_enum)]
+    pub by: Option<crate::calibrate::CalibrateBy>,
 }
 
 /// Default report path: `calibration.toml` → `calibration.report.json` in the same folder.
@@ -54,7 +58,17 @@ pub struct Calibrated {
 
 /// Calibrate from the event tables read from `input` (named in errors and warnings).
 pub fn calibrate(ctx: &Ctx, tables: &EventTables, input: &str) -> anyhow::Result<Calibrated> {
-    let report = crate::calibrate::calibrate(tables, &ctx.config.calibrate).map_err(|e| {
+    calibrate_with(ctx, &ctx.config.calibrate, tables, input)
+}
+
+/// [`calibrate`] with `settings` instead of the config's `[calibrate]`.
+pub fn calibrate_with(
+    ctx: &Ctx,
+    settings: &crate::calibrate::CalibrateSettings,
+    tables: &EventTables,
+    input: &str,
+) -> anyhow::Result<Calibrated> {
+    let report = crate::calibrate::calibrate(tables, settings).map_err(|e| {
         let hint = match e {
             crate::calibrate::CalibrateError::TooFewOnsets { .. } => format!(
                 "; an event is dangerous when its peak deceleration reaches [events] dangerous_decel_g = {} g \
@@ -115,11 +129,42 @@ pub fn final_block(c: &Calibrated, input: &str, files: &[&Path]) -> Vec<String> 
         ),
         format!("  potential risk (TM, s): PR1 / PR2 / PR3 = {:.2} / {:.2} / {:.2}", pr.tm_pr1, pr.tm_pr2, pr.tm_pr3),
     ];
+    if let Some(d) = &r.drivers {
+        lines.extend(driver_lines(d));
+    }
     let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
     if !names.is_empty() {
         lines.push(format!("wrote {}", names.join(" and ")));
     }
     lines
+}
+
+/// The per-driver lines of the final block: the model of each measure in words and the risk-level changes.
+fn driver_lines(d: &crate::calibrate::drivers::DriverReport) -> Vec<String> {
+    let m = &d.model;
+    let words = |tau: f64, ci: [f64; 2], icc: f64, icc_ci: [f64; 2], p: f64, unit: &str| {
+        format!(
+            "τ = {tau:.3} {unit} (95 % CI {:.3}–{:.3}), ICC = {icc:.2} ({:.2}–{:.2}), LR test of τ² = 0: p {}",
+            ci[0],
+            ci[1],
+            icc_ci[0],
+            icc_ci[1],
+            if p < 0.001 { "< 0.001".to_string() } else { format!("= {p:.3}") }
+        )
+    };
+    let c = &d.risk_level_changes;
+    vec![
+        format!("  drivers: {} drivers, {} dangerous onsets", m.n_drivers, d.onsets),
+        format!("    1/TTC: {}", words(m.tau_ittc, d.tau_ittc_ci, m.icc_ittc, m.icc_ittc_ci, m.lrt_p_ittc, "1/s")),
+        format!("    TM:    {}", words(m.tau_tm, d.tau_tm_ci, m.icc_tm, m.icc_tm_ci, m.lrt_p_tm, "s")),
+        format!(
+            "    a driver's own thresholds change the risk level at {} of {} onsets ({} higher, {} lower)",
+            c.higher + c.lower,
+            c.onsets,
+            c.higher,
+            c.lower
+        ),
+    ]
 }
 
 /// Whether `bytes` are a calibration TOML ndrisk wrote (its `[provenance] tool` names ndrisk).
@@ -155,7 +200,11 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     }
     let (tables, input, skipped_rows) = super::event_set::read_event_dirs(&args.events_dir)?;
     super::event_set::strict_rows(ctx, &skipped_rows)?;
-    let c = calibrate(ctx, &tables, &input)?;
+    let mut settings = ctx.config.calibrate.clone();
+    if let Some(by) = args.by {
+        settings.by = by;
+    }
+    let c = calibrate_with(ctx, &settings, &tables, &input)?;
     set.write(0, c.toml.as_bytes()).with_context(|| format!("cannot write {}", args.out.display()))?;
     set.write(1, report_json(&c)?.as_bytes()).with_context(|| format!("cannot write {}", report_file.display()))?;
     set.commit().with_context(|| format!("cannot publish {} and {}", args.out.display(), report_file.display()))?;

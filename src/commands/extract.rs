@@ -59,6 +59,10 @@ pub struct Args {
     /// Redo the extraction even when DIR/manifest.json shows it is up to date.
     #[arg(long)]
     pub force: bool,
+    /// Drivers file `trip,driver` (CSV; trip = the trip id): sets or overrides each listed trip's driver
+    /// (pseudonymous ids; docs/ingest.md "Drivers"). Part of the settings digest: a changed file redoes the set.
+    #[arg(long, value_name = "FILE")]
+    pub drivers: Option<PathBuf>,
 }
 
 /// One trip's record, and its events with the spill file holding their series when it was extracted.
@@ -76,6 +80,7 @@ fn process(
     (index, src): (usize, &TripSource),
     base: TripRecord,
     mapping: Option<&Mapping>,
+    drivers: Option<&BTreeMap<String, String>>,
     ctx: &Ctx,
     spill: &Spill,
     adas: &AdasCount,
@@ -88,6 +93,9 @@ fn process(
     };
     if trip.meta.id.is_empty() {
         trip.meta.id = name.clone();
+    }
+    if let Some(d) = drivers.and_then(|m| m.get(&trip.meta.id)) {
+        trip.meta.driver = Some(d.clone());
     }
     if let Some(a) = &trip.ego.adas {
         use std::sync::atomic::Ordering::Relaxed;
@@ -319,10 +327,21 @@ pub fn extract(ctx: &Ctx, args: &Args) -> anyhow::Result<ExtractReport> {
         })
         .transpose()?;
     let labels_name = args.labels.as_ref().map(|p| p.display().to_string());
+    let drivers_bytes = read_optional(args.drivers.as_deref(), "drivers file")?;
+    let drivers = match (&args.drivers, &drivers_bytes) {
+        (Some(p), Some(b)) => {
+            let name = p.display().to_string();
+            let text = std::str::from_utf8(b).with_context(|| format!("cannot read drivers file {name}: not UTF-8"))?;
+            Some(crate::ingest::drivers::parse_drivers(text, &name)?)
+        }
+        _ => None,
+    };
+    let drivers_name = args.drivers.as_ref().map(|p| p.display().to_string());
     let settings_sha256 = shard::settings_digest(
         &ctx.config,
         mapping_bytes.as_deref(),
         labels_name.as_deref().zip(labels_bytes.as_deref()),
+        drivers_name.as_deref().zip(drivers_bytes.as_deref()),
     )?;
     let mut manifest = new_manifest(&args.logs, shard, listing, settings_sha256, &sources, &keys);
     if !args.force
@@ -355,6 +374,7 @@ pub fn extract(ctx: &Ctx, args: &Args) -> anyhow::Result<ExtractReport> {
     let mut inputs: Vec<&Path> = vec![&args.logs];
     inputs.extend(args.labels.as_deref());
     inputs.extend(args.mapping.as_deref());
+    inputs.extend(args.drivers.as_deref());
     let set = super::begin_out(&args.out, &inputs, "extract", args.replace)?;
     let out = set.staging().to_path_buf();
     let spill =
@@ -366,7 +386,7 @@ pub fn extract(ctx: &Ctx, args: &Args) -> anyhow::Result<ExtractReport> {
         .zip(manifest.inputs.par_iter())
         .enumerate()
         .map(|(i, (s, base))| {
-            let r = process((i, s), base.clone(), mapping.as_ref(), ctx, &spill, &adas);
+            let r = process((i, s), base.clone(), mapping.as_ref(), drivers.as_ref(), ctx, &spill, &adas);
             bar.inc(1);
             r
         })
@@ -395,6 +415,25 @@ pub fn extract(ctx: &Ctx, args: &Args) -> anyhow::Result<ExtractReport> {
     let mut tables = events::merge(done);
     if let (Some(o), Some(p)) = (&overrides, &args.labels) {
         apply_labels(&mut tables, o, p, ctx.strict, &mut summary, &mut manifest)?;
+    }
+    if let (Some(m), Some(p)) = (&drivers, &args.drivers) {
+        let read: BTreeSet<&str> = manifest.inputs.iter().filter_map(|r| r.trip.as_deref()).collect();
+        let unused: Vec<&String> = m.keys().filter(|t| !read.contains(t.as_str())).collect();
+        if let Some(first) = unused.first() {
+            let w = format!(
+                "drivers file {}: {} of {} listed trips were not read in this run (first: `{first}`)",
+                p.display(),
+                unused.len(),
+                m.len()
+            );
+            if ctx.strict && shard == ShardSpec::WHOLE {
+                anyhow::bail!("--strict: {w}");
+            }
+            if shard == ShardSpec::WHOLE {
+                summary.warnings.push(w);
+            }
+        }
+        summary.drivers_file = Some(p.display().to_string());
     }
     count_events(&mut summary, &tables);
     events::tables::write_event_rows(&out, &tables)

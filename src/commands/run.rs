@@ -67,6 +67,9 @@ pub struct Args {
     /// Mapping TOML for foreign column/topic names and units, or `preset:NAME` (passed to extract).
     #[arg(long)]
     pub mapping: Option<PathBuf>,
+    /// Drivers file `trip,driver` (passed to extract; docs/ingest.md "Drivers").
+    #[arg(long, value_name = "FILE")]
+    pub drivers: Option<PathBuf>,
     /// Skip the closed-loop simulation of the paper's scenarios.
     #[arg(long)]
     pub no_simulate: bool,
@@ -156,6 +159,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let mut inputs: Vec<&Path> = vec![&logs];
     inputs.extend(args.labels.as_deref());
     inputs.extend(args.mapping.as_deref());
+    inputs.extend(args.drivers.as_deref());
     let set = commands::begin_out(&shown, &inputs, "run", args.replace)?;
     let out = set.staging().to_path_buf();
     link_previous_events(&shown.join("events"), &out.join("events"));
@@ -169,6 +173,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         out: events_dir.clone(),
         labels: args.labels.clone(),
         mapping: args.mapping.clone(),
+        drivers: args.drivers.clone(),
         shard: None,
         force: false,
         replace: false,

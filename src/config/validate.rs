@@ -309,13 +309,7 @@ fn calibrate(cfg: &PipelineConfig, c: &mut Check) {
         c.pos(&format!("calibrate.handover.{k}"), v);
     }
     bootstrap("calibrate.bootstrap", &s.bootstrap, c);
-    if s.cluster_by == crate::stats::ClusterBy::Driver {
-        c.bad(
-            "calibrate.cluster_by",
-            "\"driver\"".into(),
-            "needs a driver per trip, which no trip names yet: use \"recording\" or \"trip\"",
-        );
-    }
+    c.count("calibrate.driver_replicates", s.driver_replicates, 0, MAX_BOOTSTRAP_REPLICATES);
 }
 
 fn roc(cfg: &PipelineConfig, c: &mut Check) {
@@ -337,13 +331,6 @@ fn roc(cfg: &PipelineConfig, c: &mut Check) {
     c.within("roc.partial_auc_max_fpr", s.partial_auc_max_fpr, 0.001, 1.0);
     c.within("roc.band_max_fpr", s.band_max_fpr, 0.001, 1.0);
     c.within("roc.band_step", s.band_step, 0.0001, s.band_max_fpr.clamp(0.0001, 1.0));
-    if s.cluster_by == crate::stats::ClusterBy::Driver {
-        c.bad(
-            "roc.cluster_by",
-            "\"driver\"".into(),
-            "needs a driver per trip, which no trip names yet: use \"recording\" or \"trip\"",
-        );
-    }
 }
 
 fn import(cfg: &PipelineConfig, c: &mut Check) {
@@ -541,7 +528,7 @@ mod tests {
             assert!(all.contains(key), "{key} not in {all}");
         }
         assert!(errs("[roc]\nfolds = 5\ncluster_by = \"trip\"\n").is_empty());
-        assert!(errs("[calibrate]\ncluster_by = \"driver\"\n")[0].contains("[calibrate] cluster_by = \"driver\""));
+        assert!(errs("[calibrate]\ncluster_by = \"driver\"\n[roc]\ncluster_by = \"driver\"\n").is_empty());
     }
 
     #[test]

@@ -12,6 +12,7 @@
 mod columns;
 pub mod csv;
 pub mod discover;
+pub mod drivers;
 pub mod error;
 pub mod limits;
 pub mod mapping;

@@ -35,6 +35,7 @@ use crate::events::model::{EventKind, EventTables, Label};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use takeover::Calibration;
+pub use takeover::drivers::ThresholdsSource;
 
 /// Settings of the replay stage (`[replay]` in the pipeline TOML). Defaults are documented in docs/replay.md.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
@@ -210,6 +211,11 @@ pub struct ReplayRow {
     pub onset_t: Option<f64>,
     /// Largest |integrated lead position − (recorded host position + recorded gap)|, m.
     pub lead_recon_err_m: f64,
+    /// The trip's driver, when known.
+    pub driver: Option<String>,
+    /// Whose risk thresholds the run used: the driver's own (`[drivers."<id>"]` of the calibration) or the
+    /// population's.
+    pub thresholds: ThresholdsSource,
     /// The run's outcomes.
     pub outcome: RunOutcome,
 }
@@ -266,10 +272,35 @@ pub fn trace_event(
     let profile = driver::profile(&scene, variant, settings);
     let (mut off, mut on) = (Trace::new(), Trace::new());
     let mut ctl = system();
+    let (cal, _) = cal.for_driver(ev.driver.as_deref());
+    let cal = &cal;
+    ctl.use_thresholds(cal);
     let grid = scene.on_grid(settings.dt(), driver::n_steps(&scene, settings.dt()));
     run_one(&scene, &grid, &profile, System::Off, cal, settings, ctl.as_mut(), Some(&mut off))?;
     run_one(&scene, &grid, &profile, System::On, cal, settings, ctl.as_mut(), Some(&mut on))?;
     Ok(Some((scene, off, on)))
+}
+
+/// The calibration of each driver among `drivers` ([`Calibration::for_driver`]), each without the other drivers'
+/// tables (a calibration of a thousand drivers is not copied a thousand times).
+fn driver_calibrations<'a>(
+    cal: &Calibration,
+    drivers: impl Iterator<Item = Option<&'a str>>,
+) -> std::collections::BTreeMap<Option<&'a str>, (Calibration, ThresholdsSource)> {
+    let base = Calibration { drivers: std::collections::BTreeMap::new(), ..cal.clone() };
+    let mut out = std::collections::BTreeMap::new();
+    for d in drivers {
+        out.entry(d).or_insert_with(|| {
+            let mut one = base.clone();
+            if let Some((id, t)) = d.and_then(|id| cal.drivers.get_key_value(id)) {
+                one.drivers.insert(id.clone(), *t);
+            }
+            let (mut c, source) = one.for_driver(d);
+            c.drivers.clear();
+            (c, source)
+        });
+    }
+    out
 }
 
 /// Builds the closed-loop controller for "system on" runs. Called once per rayon worker job; the controller is
@@ -306,6 +337,7 @@ pub fn replay_tables_with_progress(
     }
     let mut events: Vec<&crate::events::model::Event> = tables.events.iter().collect();
     events.sort_by(|a, b| (a.trip.as_str(), a.event_id).cmp(&(b.trip.as_str(), b.event_id)));
+    let by_driver = driver_calibrations(cal, events.iter().map(|e| e.driver.as_deref()));
 
     type PerEvent = Result<Result<Vec<ReplayRow>, (String, u32, SkipReason)>, ReplayError>;
     let per_event: Vec<PerEvent> = events
@@ -319,6 +351,10 @@ pub fn replay_tables_with_progress(
                 Ok(s) => s,
                 Err(r) => return Ok(Err((ev.trip.clone(), ev.event_id, r))),
             };
+            // The trip's driver's thresholds when the calibration has them (assessor of the driver-alone loop
+            // and the system's), else the population's.
+            let (cal, thresholds) = by_driver.get(&ev.driver.as_deref()).map_or((cal, ThresholdsSource::Population), |(c, s)| (c, *s));
+            ctl.use_thresholds(cal);
             // One sweep of the recording for all variants and runs (profiles look N_p beyond the last step).
             let grid = scene.on_grid(settings.dt(), driver::profile_len(&scene, settings).saturating_sub(1));
             let mut rows = Vec::with_capacity(variants.len() * 2);
@@ -359,6 +395,8 @@ pub fn replay_tables_with_progress(
                         t0: scene.t0(),
                         onset_t: scene.onset_t,
                         lead_recon_err_m: scene.recon_max_err_m,
+                        driver: ev.driver.clone(),
+                        thresholds,
                         outcome: out,
                     });
                 }

@@ -61,6 +61,9 @@ pub trait Controller {
     /// Back to the state of a new run (t = 0, κ₁ = Λ). A reset controller must behave exactly like a fresh one;
     /// what it may keep is what does not change its outputs (the takeover controller keeps its gain cache).
     fn reset(&mut self);
+    /// Use the risk thresholds of `cal` (a driver's, [`takeover::Calibration::for_driver`]) from the next run
+    /// on; controllers without thresholds ignore it.
+    fn use_thresholds(&mut self, _cal: &takeover::Calibration) {}
 }
 
 /// Driver speed tracking, shared by the driver-alone loop: u_D = a_ff + (v_D − v_h)/τ, with a_ff the profile's own

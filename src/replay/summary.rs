@@ -9,7 +9,7 @@
 //!   gentle 3 s RL1 ramp — on a normal event that is a false intervention), and how often the system braked at all;
 //! - the system's timing relative to the driver's recorded onset (median over events with an onset).
 
-use super::{ReplayRow, System, Variant};
+use super::{ReplayRow, System, ThresholdsSource, Variant};
 use crate::events::model::Label;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -195,7 +195,7 @@ pub fn summarise(
 /// Column names of `replay.csv`.
 pub const CSV_HEADER: &str = "trip,event_id,kind,label,variant,system,t0,onset_t,lead_recon_err_m,sim_s,collision,\
 collision_t,impact_speed,min_gap,min_ttc,min_tm,peak_decel,peak_jerk,max_rl,time_rl0,time_rl1,time_rl2,time_rl3,\
-first_rl1_t,first_brake_t,rl1_rel_onset_s,brake_rel_onset_s,max_kappa2,gap_err_max_m,v_end";
+first_rl1_t,first_brake_t,rl1_rel_onset_s,brake_rel_onset_s,max_kappa2,gap_err_max_m,v_end,driver,thresholds";
 
 fn f(x: f64) -> String {
     if x.is_finite() {
@@ -256,6 +256,12 @@ pub fn to_csv(rows: &[ReplayRow]) -> String {
             f(o.max_kappa2),
             f(o.gap_err_max_m),
             f(o.v_end),
+            quote(r.driver.as_deref().unwrap_or("")),
+            match r.thresholds {
+                ThresholdsSource::Driver => "driver",
+                ThresholdsSource::Population => "population",
+            }
+            .to_string(),
         ];
         s.push_str(&fields.join(","));
         s.push('\n');
@@ -280,6 +286,8 @@ mod tests {
             t0: 0.0,
             onset_t: None,
             lead_recon_err_m: 0.0,
+            driver: None,
+            thresholds: ThresholdsSource::Population,
             outcome: RunOutcome {
                 sim_s: 1.0,
                 collision: hit.is_some(),

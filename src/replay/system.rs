@@ -40,6 +40,9 @@ impl Controller for TakeoverSystem {
     fn reset(&mut self) {
         self.ctl.reset();
     }
+    fn use_thresholds(&mut self, cal: &Calibration) {
+        self.ctl.set_thresholds(cal);
+    }
 }
 
 /// A factory of system-on controllers for [`super::replay_tables`]: checks the controller settings and fills its

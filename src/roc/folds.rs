@@ -81,12 +81,13 @@ pub(crate) fn out_of_sample(
     for f in 0..k {
         let held: HashSet<&str> =
             names.iter().enumerate().filter(|(c, _)| fold[*c] == f).map(|(_, s)| s.as_str()).collect();
-        let out = |trip: &str| {
-            crate::stats::cluster::cluster_key(trip, cluster_by, "roc.cluster_by").is_ok_and(|c| held.contains(c))
+        let out = |trip: &str, driver: &Option<String>| {
+            crate::stats::cluster::cluster_key(trip, driver.as_deref(), cluster_by, "roc.cluster_by")
+                .is_ok_and(|c| held.contains(c))
         };
         let training = EventTables {
-            events: tables.events.iter().filter(|e| !out(&e.trip)).cloned().collect(),
-            onsets: tables.onsets.iter().filter(|o| !out(&o.trip)).cloned().collect(),
+            events: tables.events.iter().filter(|e| !out(&e.trip, &e.driver)).cloned().collect(),
+            onsets: tables.onsets.iter().filter(|o| !out(&o.trip, &o.driver)).cloned().collect(),
             series: Vec::new(),
         };
         let report = calibrate_at(&training, &quiet, "").map_err(|e| RocError::FoldCalibration {
@@ -127,7 +128,7 @@ pub(crate) fn out_of_sample(
 
 /// Cluster ids and names of the cases (dangerous, then normal).
 pub(crate) fn clusters_of(d: &[&Prepared], n: &[&Prepared], by: ClusterBy) -> Result<Clusters, RocError> {
-    let trips = d.iter().chain(n).map(|p| p.event.trip.as_str());
+    let trips = d.iter().chain(n).map(|p| (p.event.trip.as_str(), p.event.driver.as_deref()));
     let (ids, names) = cluster_ids(trips, by, "roc.cluster_by").map_err(|e| RocError::Cluster(e.to_string()))?;
     let (a, b) = ids.split_at(d.len());
     Ok((a.to_vec(), b.to_vec(), names))

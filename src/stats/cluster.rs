@@ -7,7 +7,8 @@
 //!   `openacc/ASta_040719_platoon5/car2` → `openacc/ASta_040719_platoon5`); a trip id without `/` is its own
 //!   cluster;
 //! - `trip`: every trip is a cluster;
-//! - `driver`: one cluster per driver — refused until the trips name their drivers (no trip metadata holds one).
+//! - `driver`: one cluster per driver (the `driver` of the trip metadata, carried by the event tables); a case
+//!   whose trip names no driver is an error that names the trip.
 
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -21,7 +22,7 @@ pub enum ClusterBy {
     Recording,
     /// Each trip.
     Trip,
-    /// Each driver (not available yet: trips do not name drivers).
+    /// Each driver (every trip must name its driver).
     Driver,
 }
 
@@ -39,33 +40,41 @@ impl ClusterBy {
 /// Why cases cannot be clustered.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum ClusterError {
-    /// `driver` was asked for, but trips carry no driver.
+    /// `driver` was asked for, but a trip carries no driver.
     #[error(
-        "{key} = \"driver\" needs a driver per trip, and the event tables name none; use \"recording\" or \"trip\""
+        "{key} = \"driver\" needs a driver per trip, and trip `{trip}` names none (trip.toml `driver`, the MCAP \
+         trip metadata, or `ndrisk extract --drivers FILE`); use \"recording\" or \"trip\""
     )]
     NoDrivers {
         /// The config key.
         key: &'static str,
+        /// The first trip without a driver.
+        trip: String,
     },
 }
 
-/// The cluster name of a trip.
-pub fn cluster_key<'a>(trip: &'a str, by: ClusterBy, key: &'static str) -> Result<&'a str, ClusterError> {
+/// The cluster name of a case of trip `trip` driven by `driver`.
+pub fn cluster_key<'a>(
+    trip: &'a str,
+    driver: Option<&'a str>,
+    by: ClusterBy,
+    key: &'static str,
+) -> Result<&'a str, ClusterError> {
     match by {
         ClusterBy::Recording => Ok(trip.rsplit_once('/').map_or(trip, |(recording, _)| recording)),
         ClusterBy::Trip => Ok(trip),
-        ClusterBy::Driver => Err(ClusterError::NoDrivers { key }),
+        ClusterBy::Driver => driver.ok_or_else(|| ClusterError::NoDrivers { key, trip: trip.to_string() }),
     }
 }
 
-/// Dense cluster indices 0..I of the given trips (numbered in sorted cluster-name order, so independent of the
-/// case order), and the cluster names.
+/// Dense cluster indices 0..I of the given cases, each (trip, driver) (numbered in sorted cluster-name order, so
+/// independent of the case order), and the cluster names.
 pub fn cluster_ids<'a>(
-    trips: impl IntoIterator<Item = &'a str>,
+    cases: impl IntoIterator<Item = (&'a str, Option<&'a str>)>,
     by: ClusterBy,
     key: &'static str,
 ) -> Result<(Vec<usize>, Vec<String>), ClusterError> {
-    let keys: Vec<&str> = trips.into_iter().map(|t| cluster_key(t, by, key)).collect::<Result<_, _>>()?;
+    let keys: Vec<&str> = cases.into_iter().map(|(t, d)| cluster_key(t, d, by, key)).collect::<Result<_, _>>()?;
     let mut names: BTreeMap<&str, usize> = keys.iter().map(|&k| (k, 0)).collect();
     for (i, v) in names.values_mut().enumerate() {
         *v = i;
@@ -81,13 +90,15 @@ mod tests {
 
     #[test]
     fn recording_is_the_trip_up_to_its_last_slash() {
-        let k = |t| cluster_key(t, ClusterBy::Recording, "roc.cluster_by").unwrap();
+        let k = |t| cluster_key(t, None, ClusterBy::Recording, "roc.cluster_by").unwrap();
         assert_eq!(k("openacc/ASta_040719_platoon5/car2"), "openacc/ASta_040719_platoon5");
         assert_eq!(k("trip_0001"), "trip_0001");
-        assert_eq!(cluster_key("a/b", ClusterBy::Trip, "roc.cluster_by").unwrap(), "a/b");
-        let e = cluster_key("a/b", ClusterBy::Driver, "roc.cluster_by").unwrap_err();
-        assert!(e.to_string().contains("roc.cluster_by = \"driver\""), "{e}");
-        let (ids, names) = cluster_ids(["w2/e1", "w1/e1", "w2/e2", "solo"], ClusterBy::Recording, "k").unwrap();
+        assert_eq!(cluster_key("a/b", None, ClusterBy::Trip, "roc.cluster_by").unwrap(), "a/b");
+        let e = cluster_key("a/b", None, ClusterBy::Driver, "roc.cluster_by").unwrap_err();
+        assert!(e.to_string().contains("roc.cluster_by = \"driver\"") && e.to_string().contains("`a/b`"), "{e}");
+        assert_eq!(cluster_key("a/b", Some("d7"), ClusterBy::Driver, "k").unwrap(), "d7");
+        let cases = ["w2/e1", "w1/e1", "w2/e2", "solo"].map(|t| (t, None));
+        let (ids, names) = cluster_ids(cases, ClusterBy::Recording, "k").unwrap();
         assert_eq!(names, ["solo", "w1", "w2"]);
         assert_eq!(ids, [2, 1, 2, 0]);
     }

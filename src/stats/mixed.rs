@@ -209,9 +209,22 @@ fn argmax_lambda(m: &Model) -> f64 {
     if fx >= values[best] { x } else { grid[best] }
 }
 
-/// Fits the random-intercept model to `y` against `x` with `group[k]` the group (0-based) of observation k.
-/// Groups without observations are left out of the counts; their effects are reported with n = 0.
-pub fn fit_random_intercept(x: &[f64], y: &[f64], group: &[usize]) -> Result<MixedFit, MixedError> {
+/// The point estimates of the model only — fixed effects, τ, σ and the BLUPs — for resampling loops (a
+/// parametric bootstrap refits thousands of times): no LR test, no profile intervals.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PointFit {
+    /// Fixed intercept a and slope b.
+    pub a: f64,
+    pub b: f64,
+    /// Between-group SD τ and within-group SD σ.
+    pub tau: f64,
+    pub sigma: f64,
+    /// Per group (in group index order), the BLUP ûᵢ; 0 for a group without observations.
+    pub blups: Vec<f64>,
+}
+
+/// The model's sufficient statistics, checked.
+fn model(x: &[f64], y: &[f64], group: &[usize]) -> Result<Model, MixedError> {
     if x.len() != y.len() || x.len() != group.len() {
         return Err(MixedError::Lengths { x: x.len(), y: y.len(), g: group.len() });
     }
@@ -233,7 +246,36 @@ pub fn fit_random_intercept(x: &[f64], y: &[f64], group: &[usize]) -> Result<Mix
     if present < 2 || x.len() < 4 {
         return Err(MixedError::TooFew { n: x.len(), groups: present });
     }
-    let m = Model { groups, n: x.len() as f64 };
+    Ok(Model { groups, n: x.len() as f64 })
+}
+
+impl Model {
+    /// ûᵢ = nᵢλ/(1 + nᵢλ)·r̄ᵢ of every group at the GLS estimate of λ.
+    fn blups(&self, lambda: f64, at: &AtLambda) -> impl Iterator<Item = (f64, f64)> + '_ {
+        let beta = at.beta;
+        self.groups.iter().map(move |g| {
+            let r = g.sy - beta[0] * g.n - beta[1] * g.sx;
+            let shrink = lambda / g.n.mul_add(lambda, 1.0);
+            (shrink * r, shrink)
+        })
+    }
+}
+
+/// [`PointFit`] of the random-intercept model (the estimates of [`fit_random_intercept`], bit for bit).
+pub fn fit_point(x: &[f64], y: &[f64], group: &[usize]) -> Result<PointFit, MixedError> {
+    let m = model(x, y, group)?;
+    let lambda = argmax_lambda(&m);
+    let at = m.at(lambda).ok_or(MixedError::Degenerate)?;
+    let s2 = at.rss / (m.n - 2.0);
+    let blups = m.blups(lambda, &at).map(|(u, _)| u).collect();
+    Ok(PointFit { a: at.beta[0], b: at.beta[1], tau: (lambda * s2).sqrt(), sigma: s2.sqrt(), blups })
+}
+
+/// Fits the random-intercept model to `y` against `x` with `group[k]` the group (0-based) of observation k.
+/// Groups without observations are left out of the counts; their effects are reported with n = 0.
+pub fn fit_random_intercept(x: &[f64], y: &[f64], group: &[usize]) -> Result<MixedFit, MixedError> {
+    let m = model(x, y, group)?;
+    let present = m.groups.iter().filter(|g| g.n > 0.0).count();
     let lambda = argmax_lambda(&m);
     let at = m.at(lambda).ok_or(MixedError::Degenerate)?;
     let s2 = at.rss / (m.n - 2.0);
@@ -249,13 +291,9 @@ pub fn fit_random_intercept(x: &[f64], y: &[f64], group: &[usize]) -> Result<Mix
     let tau2 = lambda * s2;
     let tau2_ci = profile_interval(|t2| m.profile_tau2(t2, s2), tau2, level, LAMBDA_MAX * s2);
     let effects = m
-        .groups
-        .iter()
-        .map(|g| {
-            let r = g.sy - at.beta[0] * g.n - at.beta[1] * g.sx;
-            let shrink = lambda / g.n.mul_add(lambda, 1.0);
-            GroupEffect { n: g.n as usize, blup: shrink * r, cond_sd: (s2 * shrink).sqrt() }
-        })
+        .blups(lambda, &at)
+        .zip(&m.groups)
+        .map(|((blup, shrink), g)| GroupEffect { n: g.n as usize, blup, cond_sd: (s2 * shrink).sqrt() })
         .collect();
     Ok(MixedFit {
         n: x.len(),

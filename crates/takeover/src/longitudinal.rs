@@ -174,6 +174,14 @@ impl LongitudinalController {
     pub fn prefill_gain_table(&mut self) -> Result<usize, ControllerError> {
         self.mpc.prefill_lattice(&self.privilege, (self.settings.lambda[0], self.settings.lambda[1]))
     }
+    /// Assess risk with the thresholds of `cal` from now on — e.g. one driver's,
+    /// [`Calibration::for_driver`] — keeping the handover, kinematics-free state and Nash-gain table this
+    /// controller was built with (the privilege machine's durations are the population's in every driver's
+    /// calibration). Call it between runs, before [`Self::reset`].
+    pub fn set_thresholds(&mut self, cal: &Calibration) {
+        self.assessor = RiskAssessor::new(cal);
+    }
+
     /// Back to t = 0, κ₁ = Λ and σ = 0, ready for a new run with the same settings. The model has not changed,
     /// so the Nash-gain table is kept: gains are a function of the weights' bits alone, and a replay that reuses
     /// one controller per worker finds the κ values of earlier ramps there. The output of a run after `reset()`
