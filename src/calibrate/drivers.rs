@@ -181,7 +181,8 @@ fn measure(
             |(ys, scratch), r| {
                 let mut rng = ChaCha8Rng::seed_from_u64(seed);
                 rng.set_stream(stream.wrapping_mul(1 << 32).wrapping_add(r));
-                let u: Vec<f64> = (0..groups).map(|_| tau * Distribution::<f64>::sample(&StandardNormal, &mut rng)).collect();
+                let u: Vec<f64> =
+                    (0..groups).map(|_| tau * Distribution::<f64>::sample(&StandardNormal, &mut rng)).collect();
                 ys.clear();
                 ys.extend(v.iter().zip(group).map(|(&vi, &g)| {
                     let e: f64 = StandardNormal.sample(&mut rng);
@@ -345,9 +346,163 @@ pub fn calibrate_drivers(
 }
 
 #[cfg(test)]
-#[allow(clippy::unwrap_used)]
+#[allow(clippy::unwrap_used, clippy::cast_precision_loss)]
 mod tests {
     use super::*;
+    use crate::events::{Event, EventKind, Label, Onset};
+    use rand::Rng;
+
+    const DRIVERS: usize = 40;
+    const PER_DRIVER: usize = 30;
+    /// The simulated truth: 1/TTC = 1.2 − 0.07·v + uᵢ + ε (τ 0.2, σ 0.38 s⁻¹: the paper's residual SD, issue's
+    /// τ), TM = 0.6 − 0.01·v + wᵢ + ε (τ 0.15, σ 0.4 s).
+    const ITTC: (f64, f64, f64, f64) = (1.2, -0.07, 0.2, 0.38);
+    const TM: (f64, f64, f64, f64) = (0.6, -0.01, 0.15, 0.4);
+
+    /// Event tables of `DRIVERS` drivers with `PER_DRIVER` dangerous onsets each (one trip per driver), and the
+    /// true offsets (uᵢ, wᵢ).
+    fn simulated(seed: u64) -> (EventTables, Vec<(f64, f64)>) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut n = || -> f64 { rng.sample(StandardNormal) };
+        let offsets: Vec<(f64, f64)> = (0..DRIVERS).map(|_| (ITTC.2 * n(), TM.2 * n())).collect();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed + 1);
+        let mut t = EventTables::default();
+        for (i, (u, w)) in offsets.iter().enumerate() {
+            let (trip, driver) = (format!("trip{i:02}"), Some(format!("d{i:02}")));
+            for j in 0..PER_DRIVER {
+                let v: f64 = rng.random_range(4.0..20.0);
+                let e1: f64 = rng.sample(StandardNormal);
+                let e2: f64 = rng.sample(StandardNormal);
+                let ittc = ITTC.0 + ITTC.1 * v + u + ITTC.3 * e1;
+                let tm = TM.0 + TM.1 * v + w + TM.3 * e2;
+                let (id, ot) = (j as u32 + 1, 30.0 * j as f64 + 20.0);
+                t.events.push(Event {
+                    trip: trip.clone(),
+                    event_id: id,
+                    kind: EventKind::CarFollowing,
+                    label: Label::Dangerous,
+                    t_start: ot - 15.0,
+                    t_end: ot + 5.0,
+                    lead_id: 1,
+                    onset_t: Some(ot),
+                    peak_decel: 5.0,
+                    min_ttc: 1.0,
+                    min_tm: 0.1,
+                    min_thw: 0.8,
+                    crossing_t: None,
+                    section_at_onset: None,
+                    alarm_start_t: ot - 15.0,
+                    exposure_s: 15.0,
+                    driver: driver.clone(),
+                });
+                t.onsets.push(Onset {
+                    trip: trip.clone(),
+                    event_id: id,
+                    label: Label::Dangerous,
+                    onset_t: ot,
+                    v_host: v,
+                    v_target: v - 3.0,
+                    gap: 10.0,
+                    ittc,
+                    tm,
+                    thw: 1.0,
+                    driver: driver.clone(),
+                });
+            }
+        }
+        (t, offsets)
+    }
+
+    fn corr(a: &[f64], b: &[f64]) -> f64 {
+        let n = a.len() as f64;
+        let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
+        let cov: f64 = a.iter().zip(b).map(|(x, y)| (x - ma) * (y - mb)).sum();
+        let va: f64 = a.iter().map(|x| (x - ma).powi(2)).sum();
+        let vb: f64 = b.iter().map(|y| (y - mb).powi(2)).sum();
+        cov / (va * vb).sqrt()
+    }
+
+    /// τ recovered within 3 SE, BLUPs correlated with the truth, each driver's thresholds equal to the formula of
+    /// the module docs recomputed here from the fit, and the intervals covering the simulated drivers' true
+    /// thresholds at about their level (the truth of c_p,i is a + uᵢ + (b − s)·v̄ + σ·z_p).
+    #[test]
+    fn drivers_are_recovered_and_their_intervals_cover_the_truth() {
+        let (tables, offsets) = simulated(11);
+        let settings =
+            CalibrateSettings { by: super::super::CalibrateBy::Driver, driver_replicates: 300, ..Default::default() };
+        let rep = super::super::calibrate_at(&tables, &settings, "2024-01-01T00:00:00Z").unwrap();
+        let d = rep.drivers.as_ref().unwrap();
+        let cal = &rep.calibration;
+        assert_eq!((d.model.n_drivers, d.onsets, d.onsets_without_driver), (DRIVERS as u64, DRIVERS * PER_DRIVER, 0));
+        assert_eq!(cal.schema_version, SCHEMA_VERSION_DRIVERS);
+        assert_eq!(cal.drivers.len(), DRIVERS);
+        for (tau, ci, truth) in [(d.model.tau_ittc, d.tau_ittc_ci, ITTC.2), (d.model.tau_tm, d.tau_tm_ci, TM.2)] {
+            let se = (ci[1] - ci[0]) / (2.0 * 1.96);
+            assert!((tau - truth).abs() <= 3.0 * se, "τ = {tau} (CI {ci:?}) vs {truth}");
+        }
+        let blup: Vec<f64> = d.drivers.iter().map(|r| r.thresholds.ittc_offset).collect();
+        let truth: Vec<f64> = offsets.iter().map(|o| o.0).collect();
+        assert!(corr(&blup, &truth) >= 0.9, "BLUP correlation {}", corr(&blup, &truth));
+
+        // The formula, recomputed: residuals of the fit, their type-7 quantiles, the line at v̄.
+        let pts = &rep.points;
+        let v: Vec<f64> = pts.iter().map(|p| p.v).collect();
+        let v_mean = v.iter().sum::<f64>() / v.len() as f64;
+        let g: Vec<usize> = pts.iter().map(|p| p.driver.as_deref().unwrap()[1..].parse().unwrap()).collect();
+        let y: Vec<f64> = pts.iter().map(|p| p.ittc).collect();
+        let fit = mixed::fit_random_intercept(&v, &y, &g).unwrap();
+        let mut r: Vec<f64> = (0..v.len()).map(|k| y[k] - fit.a - fit.b * v[k] - fit.effects[g[k]].blup).collect();
+        r.sort_by(f64::total_cmp);
+        let q50 = stats::quantile_sorted(&r, 0.5).unwrap();
+        let s = cal.obvious_risk.slope;
+        for (i, row) in d.drivers.iter().enumerate() {
+            let want = fit.a + fit.effects[i].blup + (fit.b - s) * v_mean + q50;
+            assert!(
+                (row.thresholds.intercept_p50 - want).abs() < 1e-12,
+                "{}: {} vs {want}",
+                row.driver,
+                row.thresholds.intercept_p50
+            );
+        }
+
+        // Coverage over the 40 drivers: ≥ 34 of 40 (the 95 % intervals' expected 38, binomial SD 1.4).
+        let z = [-1.644_853_626_951_472_2, 0.0, 1.644_853_626_951_472_2];
+        let mut covered = [0usize; 2];
+        for (row, (u, w)) in d.drivers.iter().zip(&offsets) {
+            let c50 = ITTC.0 + u + (ITTC.1 - s) * v_mean + ITTC.3 * z[1];
+            let pr2 = TM.0 + w + (TM.1 - cal.potential_risk.slope) * v_mean + TM.3 * z[1];
+            let (ci, ct) = (row.intervals.intercept_p50.unwrap(), row.intervals.tm_pr2.unwrap());
+            assert!(ci.lo <= ci.estimate && ci.estimate <= ci.hi, "{ci:?}");
+            covered[0] += usize::from(ci.contains(c50));
+            covered[1] += usize::from(ct.contains(pr2));
+        }
+        assert!(covered.iter().all(|&c| c >= 34), "covered {covered:?} of {DRIVERS}");
+        assert_eq!(d.risk_level_changes.onsets, DRIVERS * PER_DRIVER);
+
+        // The TOML round trip keeps every driver, and for_driver picks the driver's thresholds.
+        let text = cal.to_toml_string().unwrap();
+        let back = Calibration::from_toml_str(&text, "<test>").unwrap();
+        assert_eq!(&back, cal);
+        let (own, source) = back.for_driver(Some("d07"));
+        assert_eq!(source, takeover::drivers::ThresholdsSource::Driver);
+        assert_eq!(own.obvious_risk.intercept_p50, d.drivers[7].thresholds.intercept_p50);
+    }
+
+    #[test]
+    fn too_few_drivers_is_an_error_that_says_how_to_name_them() {
+        let (mut tables, _) = simulated(3);
+        for e in &mut tables.events {
+            e.driver = None;
+        }
+        for o in &mut tables.onsets {
+            o.driver = (o.trip == "trip00").then(|| "d00".to_string());
+        }
+        let settings =
+            CalibrateSettings { by: super::super::CalibrateBy::Driver, driver_replicates: 0, ..Default::default() };
+        let e = super::super::calibrate_at(&tables, &settings, "2024-01-01T00:00:00Z").unwrap_err().to_string();
+        assert!(e.contains("at least 2 drivers; 30 of 1200 onsets name a driver (1 driver)"), "{e}");
+        assert!(e.contains("--drivers FILE"), "{e}");
+    }
 
     #[test]
     fn selection_quantiles_equal_the_sorted_ones() {

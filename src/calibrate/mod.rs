@@ -418,8 +418,7 @@ pub fn calibrate_at(
     let est = thresholds(&v, &ittc, &tm, (fit_ittc.slope, fit_tm.slope), dependent, &pct)
         .ok_or_else(|| CalibrateError::Invalid("quantile of the onsets failed".into()))?;
 
-    let (cluster_of, names) =
-        stats::cluster_ids(
+    let (cluster_of, names) = stats::cluster_ids(
         points.iter().map(|p| (p.trip.as_str(), p.driver.as_deref())),
         settings.cluster_by,
         "calibrate.cluster_by",

@@ -77,7 +77,11 @@ mod tests {
         assert_eq!(e("trip,name\nt,d\n"), "drivers file d.csv: the header is `trip,name`, expected `trip,driver`");
         assert_eq!(e("trip,driver\nt,d1\nt,d1\n"), "drivers file d.csv: row 2: trip `t` is listed twice");
         assert_eq!(e("trip,driver\nt,\n"), "drivers file d.csv: row 1 (trip `t`): the driver id is empty");
-        assert!(e("trip,driver\nt,d1,x\n").starts_with("drivers file d.csv: row 1: "), "{}", e("trip,driver\nt,d1,x\n"));
+        assert!(
+            e("trip,driver\nt,d1,x\n").starts_with("drivers file d.csv: row 1: "),
+            "{}",
+            e("trip,driver\nt,d1,x\n")
+        );
         assert!(e("trip,driver\n,d1\n").contains("row 1: the trip id is empty"));
         assert!(e("trip,driver\nt,a\u{7}b\n").contains("control character"));
     }

@@ -353,7 +353,8 @@ pub fn replay_tables_with_progress(
             };
             // The trip's driver's thresholds when the calibration has them (assessor of the driver-alone loop
             // and the system's), else the population's.
-            let (cal, thresholds) = by_driver.get(&ev.driver.as_deref()).map_or((cal, ThresholdsSource::Population), |(c, s)| (c, *s));
+            let (cal, thresholds) =
+                by_driver.get(&ev.driver.as_deref()).map_or((cal, ThresholdsSource::Population), |(c, s)| (c, *s));
             ctl.use_thresholds(cal);
             // One sweep of the recording for all variants and runs (profiles look N_p beyond the last step).
             let grid = scene.on_grid(settings.dt(), driver::profile_len(&scene, settings).saturating_sub(1));
@@ -483,6 +484,54 @@ mod tests {
         let mut sorted = keys.clone();
         sorted.sort();
         assert_eq!(keys, sorted);
+    }
+
+    /// An event of a trip whose driver has thresholds in the calibration is replayed with them (the driver-alone
+    /// loop's assessor and the system's); another driver's or an unknown one's with the population's.
+    #[test]
+    fn a_known_driver_is_replayed_with_the_drivers_thresholds() {
+        let mut cal = Calibration::paper();
+        // A driver warned much earlier than the population: every eq. 4 intercept and eq. 6 TM threshold raised.
+        let own = takeover::drivers::DriverThresholds {
+            n_onsets: 30,
+            ittc_offset: -1.0,
+            ittc_offset_sd: 0.05,
+            tm_offset: 3.0,
+            tm_offset_sd: 0.05,
+            intercept_p5: cal.obvious_risk.intercept_p5 - 1.0,
+            intercept_p50: cal.obvious_risk.intercept_p50 - 1.0,
+            intercept_p95: cal.obvious_risk.intercept_p95 - 1.0,
+            tm_pr1: cal.potential_risk.tm_pr1 + 3.0,
+            tm_pr2: cal.potential_risk.tm_pr2 + 3.0,
+            tm_pr3: cal.potential_risk.tm_pr3 + 3.0,
+        };
+        cal.schema_version = takeover::drivers::SCHEMA_VERSION_DRIVERS;
+        cal.drivers.insert("early".into(), own);
+        let mut t = tables();
+        for e in &mut t.events {
+            e.driver = Some(if e.trip == "t1" { "early".into() } else { "someone else".into() });
+        }
+        let set = ReplaySettings::default();
+        let f = system::factory(&cal, &set).unwrap();
+        let with = replay_tables(&t, &cal, &set, &[Variant::AsRecorded], &f).unwrap();
+        for e in &mut t.events {
+            e.driver = None;
+        }
+        let without = replay_tables(&t, &cal, &set, &[Variant::AsRecorded], &f).unwrap();
+        let row = |r: &ReplayResult, trip: &str, sys: System| {
+            r.rows.iter().find(|x| x.trip == trip && x.system == sys).unwrap().clone()
+        };
+        let (a, b) = (row(&with, "t1", System::On), row(&without, "t1", System::On));
+        assert_eq!((a.thresholds, a.driver.as_deref()), (ThresholdsSource::Driver, Some("early")));
+        assert_eq!(b.thresholds, ThresholdsSource::Population);
+        let (ta, tb) = (a.outcome.first_rl1_t.unwrap(), b.outcome.first_rl1_t.unwrap());
+        assert!(ta < tb, "the driver's thresholds warn earlier: RL1 at {ta} s vs the population's {tb} s");
+        assert!(a.outcome.time_at_rl[0] < b.outcome.time_at_rl[0], "{:?} vs {:?}", a.outcome, b.outcome);
+        let other = row(&with, "t0", System::On);
+        assert_eq!(
+            (other.thresholds, other.outcome),
+            (ThresholdsSource::Population, row(&without, "t0", System::On).outcome)
+        );
     }
 
     #[test]
