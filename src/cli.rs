@@ -76,6 +76,7 @@ impl Command {
             Command::Extract(a) => {
                 v.push(("LOGS", &a.logs));
                 v.extend(a.labels.as_deref().map(|p| ("--labels", p)));
+                v.extend(a.drivers.as_deref().map(|p| ("--drivers", p)));
                 v.extend(mapping(&a.mapping));
             }
             Command::Merge(a) => v.extend(a.dirs.iter().map(|d| ("DIR", d.as_path()))),
@@ -92,6 +93,7 @@ impl Command {
             Command::Run(a) => {
                 v.extend(a.logs.as_deref().map(|p| ("LOGS", p)));
                 v.extend(a.labels.as_deref().map(|p| ("--labels", p)));
+                v.extend(a.drivers.as_deref().map(|p| ("--drivers", p)));
                 v.extend(mapping(&a.mapping));
             }
         }

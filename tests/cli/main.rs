@@ -2,6 +2,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests: a failed unwrap is a failed test
 
 mod calibrate;
+mod drivers;
 mod exit_codes;
 mod extract;
 mod foreign;
