@@ -121,12 +121,18 @@ fn quantiles(buf: &mut [f64], ps: &[f64; 3]) -> Option<[f64; 3]> {
     Some(out)
 }
 
+/// The onsets of one measure: speeds, values and each one's group.
+#[derive(Clone, Copy)]
+struct Data<'a> {
+    v: &'a [f64],
+    y: &'a [f64],
+    group: &'a [usize],
+}
+
 /// The model's three thresholds of every group: a + ûᵢ + (b − s)·v̄ + Q_p(r).
 fn group_thresholds(
     (a, b, blups): (f64, f64, &[f64]),
-    v: &[f64],
-    y: &[f64],
-    group: &[usize],
+    Data { v, y, group }: Data<'_>,
     s: f64,
     v_mean: f64,
     ps: &[f64; 3],
@@ -167,7 +173,7 @@ fn measure(
     let v_mean = v.iter().sum::<f64>() / v.len() as f64;
     let blups: Vec<f64> = fit.effects.iter().map(|e| e.blup).collect();
     let mut scratch = Vec::with_capacity(v.len());
-    let thresholds = group_thresholds((fit.a, fit.b, &blups), v, y, group, s, v_mean, ps, &mut scratch)
+    let thresholds = group_thresholds((fit.a, fit.b, &blups), Data { v, y, group }, s, v_mean, ps, &mut scratch)
         .ok_or_else(|| CalibrateError::Drivers(format!("{name}: no residuals")))?;
     let groups = fit.effects.len();
     let zp = ps.map(z);
@@ -189,7 +195,7 @@ fn measure(
                     fit.a + fit.b * vi + u[g] + sigma * e
                 }));
                 let p = mixed::fit_point(v, ys, group).ok()?;
-                let got = group_thresholds((p.a, p.b, &p.blups), v, ys, group, s, v_mean, ps, scratch)?;
+                let got = group_thresholds((p.a, p.b, &p.blups), Data { v, y: ys, group }, s, v_mean, ps, scratch)?;
                 Some(
                     got.iter()
                         .zip(&u)

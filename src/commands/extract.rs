@@ -195,6 +195,51 @@ fn read_labels(path: Option<&Path>) -> anyhow::Result<(Option<Vec<u8>>, Option<l
     Ok((bytes, overrides))
 }
 
+/// The `--drivers` file's bytes (part of the settings digest) and its trip → driver table.
+type DriversFile = (Option<Vec<u8>>, Option<BTreeMap<String, String>>);
+
+fn read_drivers(path: Option<&Path>) -> anyhow::Result<DriversFile> {
+    let bytes = read_optional(path, "drivers file")?;
+    let map = match (path, &bytes) {
+        (Some(p), Some(b)) => {
+            let name = p.display().to_string();
+            let text = std::str::from_utf8(b).with_context(|| format!("cannot read drivers file {name}: not UTF-8"))?;
+            Some(crate::ingest::drivers::parse_drivers(text, &name)?)
+        }
+        _ => None,
+    };
+    Ok((bytes, map))
+}
+
+/// Trips of the drivers file that were not read: a warning when this run saw every trip (an unsharded run; a
+/// shard sees only its own), an error under `strict`. Records the file in the summary.
+fn note_unused_drivers(
+    m: &BTreeMap<String, String>,
+    p: &Path,
+    manifest: &Manifest,
+    strict: bool,
+    summary: &mut Summary,
+) -> anyhow::Result<()> {
+    let read: BTreeSet<&str> = manifest.inputs.iter().filter_map(|r| r.trip.as_deref()).collect();
+    let unused: Vec<&String> = m.keys().filter(|t| !read.contains(t.as_str())).collect();
+    if let Some(first) = unused.first()
+        && manifest.shard == ShardSpec::WHOLE
+    {
+        let w = format!(
+            "drivers file {}: {} of {} listed trips were not read in this run (first: `{first}`)",
+            p.display(),
+            unused.len(),
+            m.len()
+        );
+        if strict {
+            anyhow::bail!("--strict: {w}");
+        }
+        summary.warnings.push(w);
+    }
+    summary.drivers_file = Some(p.display().to_string());
+    Ok(())
+}
+
 /// Largest `--labels` file read, bytes (one short line per event: 256 MiB is millions of events).
 const MAX_LABELS_BYTES: u64 = 256 << 20;
 
@@ -327,15 +372,7 @@ pub fn extract(ctx: &Ctx, args: &Args) -> anyhow::Result<ExtractReport> {
         })
         .transpose()?;
     let labels_name = args.labels.as_ref().map(|p| p.display().to_string());
-    let drivers_bytes = read_optional(args.drivers.as_deref(), "drivers file")?;
-    let drivers = match (&args.drivers, &drivers_bytes) {
-        (Some(p), Some(b)) => {
-            let name = p.display().to_string();
-            let text = std::str::from_utf8(b).with_context(|| format!("cannot read drivers file {name}: not UTF-8"))?;
-            Some(crate::ingest::drivers::parse_drivers(text, &name)?)
-        }
-        _ => None,
-    };
+    let (drivers_bytes, drivers) = read_drivers(args.drivers.as_deref())?;
     let drivers_name = args.drivers.as_ref().map(|p| p.display().to_string());
     let settings_sha256 = shard::settings_digest(
         &ctx.config,
@@ -372,9 +409,7 @@ pub fn extract(ctx: &Ctx, args: &Args) -> anyhow::Result<ExtractReport> {
     // second writer of the same --out is refused. Series go to spill files in it as each trip finishes; only event
     // and onset rows stay in memory.
     let mut inputs: Vec<&Path> = vec![&args.logs];
-    inputs.extend(args.labels.as_deref());
-    inputs.extend(args.mapping.as_deref());
-    inputs.extend(args.drivers.as_deref());
+    inputs.extend(args.labels.iter().chain(&args.mapping).chain(&args.drivers).map(PathBuf::as_path));
     let set = super::begin_out(&args.out, &inputs, "extract", args.replace)?;
     let out = set.staging().to_path_buf();
     let spill =
@@ -417,23 +452,7 @@ pub fn extract(ctx: &Ctx, args: &Args) -> anyhow::Result<ExtractReport> {
         apply_labels(&mut tables, o, p, ctx.strict, &mut summary, &mut manifest)?;
     }
     if let (Some(m), Some(p)) = (&drivers, &args.drivers) {
-        let read: BTreeSet<&str> = manifest.inputs.iter().filter_map(|r| r.trip.as_deref()).collect();
-        let unused: Vec<&String> = m.keys().filter(|t| !read.contains(t.as_str())).collect();
-        if let Some(first) = unused.first() {
-            let w = format!(
-                "drivers file {}: {} of {} listed trips were not read in this run (first: `{first}`)",
-                p.display(),
-                unused.len(),
-                m.len()
-            );
-            if ctx.strict && shard == ShardSpec::WHOLE {
-                anyhow::bail!("--strict: {w}");
-            }
-            if shard == ShardSpec::WHOLE {
-                summary.warnings.push(w);
-            }
-        }
-        summary.drivers_file = Some(p.display().to_string());
+        note_unused_drivers(m, p, &manifest, shard == ShardSpec::WHOLE && ctx.strict, &mut summary)?;
     }
     count_events(&mut summary, &tables);
     events::tables::write_event_rows(&out, &tables)

@@ -46,6 +46,10 @@ pub struct Args {
     /// Seed of the fold assignment (`[roc] fold_seed`).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// `driver`: also compare out of sample the population's thresholds with each driver's own, on
+    /// leave-trips-out folds (K = --folds, else 5), clustered by driver (`[roc] by`; docs/statistics.md).
+    #[arg(long, value_enum)]
+    pub by: Option<crate::calibrate::CalibrateBy>,
 }
 
 /// The ROC of the event tables read from `input` with calibration `cal` (from `source`, a file or `paper`), and
@@ -128,6 +132,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let mut settings = ctx.config.roc.clone();
     settings.folds = args.folds.unwrap_or(settings.folds);
     settings.fold_seed = args.seed.unwrap_or(settings.fold_seed);
+    settings.by = args.by.unwrap_or(settings.by);
     let (report, warnings) = roc(ctx, &tables, &input, &cal, &source, &settings)?;
     set.write(0, crate::roc::to_csv(&report.rows).as_bytes())
         .with_context(|| format!("cannot write {}", csv.display()))?;
@@ -160,6 +165,9 @@ pub fn final_block(s: &crate::roc::RocSummary, input: &str, files: &[&Path]) -> 
         lines.push(format!("  operating points: {}", ops.join("; ")));
     }
     lines.push(format!("  verdict: {}", s.delong.risk_vs_ttc));
+    if let Some(p) = &s.personalisation {
+        lines.push(format!("  personalisation ({} drivers, {} folds by trip): {}", p.drivers, p.folds, p.verdict));
+    }
     let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
     if !names.is_empty() {
         lines.push(format!("wrote {}", names.join(" and ")));

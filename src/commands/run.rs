@@ -157,9 +157,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     // set is linked in first so an up-to-date extraction is not redone.
     let shown = args.out.clone();
     let mut inputs: Vec<&Path> = vec![&logs];
-    inputs.extend(args.labels.as_deref());
-    inputs.extend(args.mapping.as_deref());
-    inputs.extend(args.drivers.as_deref());
+    inputs.extend(args.labels.iter().chain(&args.mapping).chain(&args.drivers).map(PathBuf::as_path));
     let set = commands::begin_out(&shown, &inputs, "run", args.replace)?;
     let out = set.staging().to_path_buf();
     link_previous_events(&shown.join("events"), &out.join("events"));

@@ -33,6 +33,7 @@ mod curves;
 pub mod cut_in;
 pub mod delong;
 pub mod folds;
+pub mod personal;
 
 use crate::calibrate::CalibrateSettings;
 use crate::events::{EventTables, Label};
@@ -97,6 +98,9 @@ pub struct RocSettings {
     pub folds: usize,
     /// Seed of the fold assignment (`roc --seed`).
     pub fold_seed: u64,
+    /// `driver`: also compare, out of sample, the population's thresholds with each driver's own
+    /// (`roc --by driver`; [`personal`]). Default `population`: no such comparison.
+    pub by: crate::calibrate::CalibrateBy,
     /// Upper FPR of the partial AUC (default 0.2).
     pub partial_auc_max_fpr: f64,
     /// Upper FPR of the containment band (default 0.5).
@@ -117,6 +121,7 @@ impl Default for RocSettings {
             cluster_by: ClusterBy::Recording,
             folds: 0,
             fold_seed: DEFAULT_FOLD_SEED,
+            by: crate::calibrate::CalibrateBy::Population,
             partial_auc_max_fpr: 0.2,
             band_max_fpr: 0.5,
             band_step: 0.005,
@@ -176,6 +181,9 @@ pub enum RocError {
         /// How cases are clustered.
         cluster_by: &'static str,
     },
+    /// The personalisation comparison (`by = "driver"`) cannot be made.
+    #[error("roc --by driver: {0}")]
+    Personalisation(String),
     /// A fold's training calibration failed.
     #[error("out-of-sample ROC: the calibration of fold {fold} of {folds} (fitted without it) failed: {why}")]
     FoldCalibration {
@@ -377,6 +385,9 @@ pub struct RocSummary {
     pub exposure: ExposureSummary,
     /// The out-of-sample ROC (`folds` > 0), else `None`.
     pub out_of_sample: Option<OutOfSample>,
+    /// Population vs drivers' own thresholds out of sample (`by = "driver"`), else left out.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub personalisation: Option<personal::Personalisation>,
     /// The verdict on the paper's claim, from the clustered tests and the containment band — out of sample when
     /// `folds` > 0, else in sample (and saying so).
     pub verdict: String,
@@ -670,6 +681,10 @@ pub fn roc(
     } else {
         None
     };
+    let personalisation = match settings.by {
+        crate::calibrate::CalibrateBy::Population => None,
+        crate::calibrate::CalibrateBy::Driver => Some(personal::personalisation(tables, &d, &n, settings, calibrate)?),
+    };
     let verdict = verdict(&delong, out_of_sample.as_ref());
     Ok(RocReport {
         skipped: c.skipped.clone(),
@@ -689,6 +704,7 @@ pub fn roc(
             bootstrap: settings.bootstrap,
             exposure: all_cases(&c, &sd, &sn, &ssd, &ssn, &sweeps, settings.alarm_window_s),
             out_of_sample,
+            personalisation,
             verdict,
         },
     })

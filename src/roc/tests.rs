@@ -477,3 +477,77 @@ fn folds_are_deterministic_for_a_seed_and_refused_above_the_clusters() {
     assert!(matches!(e, RocError::Folds { folds: 11, clusters: 10, .. }), "{e}");
     assert!(e.to_string().contains("roc.folds = 11") && e.to_string().contains("10 clusters"), "{e}");
 }
+
+/// `by = "driver"`: 12 drivers of 2 trips each; each dangerous case has its onset row (the measures of its series
+/// at the onset). The comparison scores every named case in both arms on leave-trips-out folds, pairs them, tests
+/// with one cluster per driver, and is deterministic for a seed; cases without a driver are counted, not scored.
+#[test]
+fn personalisation_pairs_both_arms_on_leave_trips_out_folds() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let k = Calibration::paper().kinematics;
+    let mut t = EventTables::default();
+    for drv in 0..12 {
+        // Drivers differ in how close they let it get before braking (their own onset 1/TTC).
+        let own_gap: f64 = 10.0 + 2.0 * drv as f64;
+        for trip in 0..2 {
+            let name = format!("r{drv}/t{trip}");
+            for i in 0..4u32 {
+                let v_h: f64 = rng.random_range(10.0..20.0);
+                let dv: f64 = rng.random_range(2.0..5.0);
+                let onset = 6.0 + rng.random_range(0.0..3.0);
+                let gap0 = own_gap + dv * onset;
+                let (mut e, s) = ev(&name, i, Label::Dangerous, Some(onset), v_h, v_h - dv, gap0, 10.0);
+                e.driver = Some(format!("d{drv:02}"));
+                let j = s.t.iter().position(|&x| x >= onset - 1e-9).unwrap();
+                t.onsets.push(crate::events::Onset {
+                    trip: name.clone(),
+                    event_id: i,
+                    label: Label::Dangerous,
+                    onset_t: onset,
+                    v_host: v_h,
+                    v_target: v_h - dv,
+                    gap: s.gap[j],
+                    ittc: s.ittc[j],
+                    tm: risk::time_margin(s.gap[j], v_h, v_h - dv, &k),
+                    thw: s.thw[j],
+                    driver: e.driver.clone(),
+                });
+                t.events.push(e);
+                t.series.push(s);
+            }
+            for i in 10..14u32 {
+                let v_h: f64 = rng.random_range(10.0..25.0);
+                let thw: f64 = rng.random_range(0.8..3.0);
+                let (mut e, s) = ev(&name, i, Label::Normal, None, v_h, v_h - 0.5, thw * v_h, 10.0);
+                e.driver = Some(format!("d{drv:02}"));
+                t.events.push(e);
+                t.series.push(s);
+            }
+        }
+    }
+    // One case of a trip without a driver: left out of the comparison, counted.
+    let (e, s) = ev("solo", 1, Label::Normal, None, 15.0, 15.0, 30.0, 10.0);
+    t.events.push(e);
+    t.series.push(s);
+    let settings = RocSettings { by: crate::calibrate::CalibrateBy::Driver, folds: 4, ..quick() };
+    let r = roc(&t, &Calibration::paper(), "paper", &settings, &CalibrateSettings::default()).unwrap();
+    let p = r.summary.personalisation.clone().unwrap();
+    assert_eq!((p.dangerous, p.normal, p.without_driver, p.drivers, p.folds), (96, 96, 1, 12, 4));
+    assert_eq!(p.delong.clusters, 12);
+    assert!((0.0..=1.0).contains(&p.auc_population) && (0.0..=1.0).contains(&p.auc_driver), "{p:?}");
+    // The trapezoid AUC of each arm is its Mann–Whitney AUC of the DeLong test (to rounding).
+    assert!((p.delong.auc_a - p.auc_driver).abs() < 1e-12 && (p.delong.auc_b - p.auc_population).abs() < 1e-12);
+    assert_eq!(p.tpr_at_fpr.len(), 3);
+    assert!(!p.verdict.is_empty());
+    let again = roc(&t, &Calibration::paper(), "paper", &settings, &CalibrateSettings::default()).unwrap();
+    assert_eq!(again.summary.personalisation, Some(p));
+    // Too few named trips for the (default 5) folds: an error that says so.
+    for e in &mut t.events {
+        if !["r0/t0", "r1/t0", "r2/t1"].contains(&e.trip.as_str()) {
+            e.driver = None;
+        }
+    }
+    let few = RocSettings { folds: 0, ..settings };
+    let e = roc(&t, &Calibration::paper(), "paper", &few, &CalibrateSettings::default()).unwrap_err().to_string();
+    assert!(e.contains("deals trips into 5 folds and the cases come from 3 trips"), "{e}");
+}

@@ -1,0 +1,238 @@
+//! Does a driver's own threshold warn better than the population's? (`roc --by driver`, docs/statistics.md
+//! "Does personalisation help?")
+//!
+//! The cases of the main ROC whose trip names a driver are dealt into K folds by *trip* (leave-trips-out: a
+//! driver's other trips stay in training, so the driver has thresholds when their held-out trip is scored).
+//! For each fold the calibration is fitted on the other folds with `by = "driver"` (no bootstrap), and every
+//! held-out case is scored twice along the combined risk algorithm's thr1 sweep (`risk_thr1`, Fig. 13): with the
+//! fold's population thresholds and with its driver's own ([`takeover::Calibration::for_driver`]; a driver
+//! without onsets in the training folds falls back to the population's and is counted). Both arms are paired on
+//! the same held-out cases; their AUCs are compared by the cluster-robust DeLong test with one cluster per
+//! driver (a driver's cases are not independent), and their TPR is read at equal FPR.
+
+use super::RocError;
+use super::cases::Prepared;
+use super::curves::{CaseScore, Curve, Sweeps, score_cases};
+use super::delong::{ClusteredTest, delong_clustered};
+use super::folds::fold_of_clusters;
+use crate::calibrate::{CalibrateBy, CalibrateSettings, calibrate_at};
+use crate::events::EventTables;
+use crate::stats::{self, BootstrapSettings, ClusterBy, cluster_ids};
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, HashSet};
+
+/// TPR of both arms at one FPR (each curve's TPR at its largest FPR ≤ `fpr`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct TprAtFpr {
+    /// The FPR.
+    pub fpr: f64,
+    /// TPR with the population's thresholds.
+    pub population: f64,
+    /// TPR with each driver's own.
+    pub driver: f64,
+}
+
+/// The personalisation comparison (`roc_summary.json` key `personalisation`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct Personalisation {
+    /// How the arms are fitted and compared.
+    pub method: String,
+    /// Folds K (by trip) and their seed.
+    pub folds: usize,
+    pub seed: u64,
+    /// Dangerous and normal cases scored (those of the main ROC whose trip names a driver).
+    pub dangerous: usize,
+    pub normal: usize,
+    /// Cases of the main ROC left out because their trip names no driver.
+    pub without_driver: usize,
+    /// Drivers (clusters of the test).
+    pub drivers: usize,
+    /// Held-out cases whose driver had no thresholds in the training folds (scored with the population's in
+    /// both arms).
+    pub fallback_cases: usize,
+    /// AUC of `risk_thr1` with the population's and with the drivers' thresholds.
+    pub auc_population: f64,
+    pub auc_driver: f64,
+    /// Cluster-robust DeLong test of AUC(driver) − AUC(population), clusters = drivers.
+    pub delong: ClusteredTest,
+    /// TPR at FPR 0.05, 0.1, 0.2.
+    pub tpr_at_fpr: Vec<TprAtFpr>,
+    /// The answer in words.
+    pub verdict: String,
+}
+
+/// The `risk_thr1` curve of the scores.
+fn thr1_curve(d: &[CaseScore], n: &[CaseScore], sweeps_thr1: &[f64]) -> Curve {
+    Curve {
+        name: "risk_thr1",
+        description: String::new(),
+        thresholds: sweeps_thr1.to_vec(),
+        first_d: d.iter().map(|c| c.thr1).collect(),
+        first_n: n.iter().map(|c| c.thr1).collect(),
+    }
+}
+
+fn tpr_at(curve: &Curve, fpr: f64) -> f64 {
+    let pts = curve.points(&vec![1; curve.first_d.len()], &vec![1; curve.first_n.len()]);
+    pts.iter().filter(|p| p.fpr <= fpr + 1e-12).map(|p| p.tpr).fold(0.0, f64::max)
+}
+
+/// Scores of `cases` (indices `idx`) by the fold calibration `cal`: population arm and driver arm.
+fn score_fold(
+    cases: &[&Prepared],
+    idx: &[usize],
+    cal: &takeover::Calibration,
+    settings: &super::RocSettings,
+    fallback: &mut usize,
+) -> (Vec<CaseScore>, Vec<CaseScore>) {
+    let sel: Vec<&Prepared> = idx.iter().map(|&i| cases[i]).collect();
+    let pop = score_cases(&sel, &Sweeps::new(cal, settings), &cal.kinematics);
+    let mut own = pop.clone();
+    let mut by_driver: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
+    for (j, p) in sel.iter().enumerate() {
+        match p.event.driver.as_deref().filter(|d| cal.drivers.contains_key(*d)) {
+            Some(d) => by_driver.entry(d).or_default().push(j),
+            None => *fallback += 1,
+        }
+    }
+    for (d, js) in by_driver {
+        let (dcal, _) = cal.for_driver(Some(d));
+        let group: Vec<&Prepared> = js.iter().map(|&j| sel[j]).collect();
+        for (j, s) in js.iter().zip(score_cases(&group, &Sweeps::new(&dcal, settings), &dcal.kinematics)) {
+            own[*j] = s;
+        }
+    }
+    (pop, own)
+}
+
+/// The comparison over the main ROC's cases `d` (dangerous) and `n` (normal).
+pub(crate) fn personalisation(
+    tables: &EventTables,
+    d: &[&Prepared],
+    n: &[&Prepared],
+    settings: &super::RocSettings,
+    calibrate: &CalibrateSettings,
+) -> Result<Personalisation, RocError> {
+    let named = |v: &[&Prepared]| -> Vec<usize> { (0..v.len()).filter(|&i| v[i].event.driver.is_some()).collect() };
+    let (di, ni) = (named(d), named(n));
+    let without_driver = d.len() + n.len() - di.len() - ni.len();
+    let d: Vec<&Prepared> = di.iter().map(|&i| d[i]).collect();
+    let n: Vec<&Prepared> = ni.iter().map(|&i| n[i]).collect();
+    let fail = |why: String| RocError::Personalisation(why);
+    if d.is_empty() || n.is_empty() {
+        return Err(fail(format!(
+            "--by driver needs dangerous and normal cases whose trips name a driver; found {} and {}",
+            d.len(),
+            n.len()
+        )));
+    }
+    let trips = d.iter().chain(&n).map(|p| (p.event.trip.as_str(), None));
+    let (trip_of, trip_names) =
+        cluster_ids(trips, ClusterBy::Trip, "roc.cluster_by").map_err(|e| RocError::Cluster(e.to_string()))?;
+    let k = if settings.folds >= 2 { settings.folds } else { 5 };
+    if trip_names.len() < k {
+        return Err(fail(format!(
+            "--by driver deals trips into {k} folds and the cases come from {} trips",
+            trip_names.len()
+        )));
+    }
+    let drivers = d.iter().chain(&n).map(|p| (p.event.trip.as_str(), p.event.driver.as_deref()));
+    let (driver_of, driver_names) =
+        cluster_ids(drivers, ClusterBy::Driver, "roc.cluster_by").map_err(|e| RocError::Cluster(e.to_string()))?;
+    let (td, tn) = trip_of.split_at(d.len());
+    let (cd, cn) = driver_of.split_at(d.len());
+    let fold = fold_of_clusters(trip_names.len(), k, settings.fold_seed);
+    let quiet = CalibrateSettings {
+        bootstrap: BootstrapSettings { replicates: 0, ..calibrate.bootstrap },
+        by: CalibrateBy::Driver,
+        driver_replicates: 0,
+        ..calibrate.clone()
+    };
+    let mut arms: [[Vec<Option<CaseScore>>; 2]; 2] =
+        [[vec![None; d.len()], vec![None; n.len()]], [vec![None; d.len()], vec![None; n.len()]]];
+    let mut fallback = 0;
+    for f in 0..k {
+        let held: HashSet<&str> =
+            trip_names.iter().enumerate().filter(|(c, _)| fold[*c] == f).map(|(_, s)| s.as_str()).collect();
+        let training = EventTables {
+            events: tables.events.iter().filter(|e| !held.contains(e.trip.as_str())).cloned().collect(),
+            onsets: tables.onsets.iter().filter(|o| !held.contains(o.trip.as_str())).cloned().collect(),
+            series: Vec::new(),
+        };
+        let report = calibrate_at(&training, &quiet, "").map_err(|e| RocError::FoldCalibration {
+            fold: f,
+            folds: k,
+            why: e.to_string(),
+        })?;
+        let cal = &report.calibration;
+        for (which, (cases, trips)) in [(&d, td), (&n, tn)].into_iter().enumerate() {
+            let idx: Vec<usize> = (0..cases.len()).filter(|&i| fold[trips[i]] == f).collect();
+            let (pop, own) = score_fold(cases, &idx, cal, settings, &mut fallback);
+            for ((&i, p), o) in idx.iter().zip(pop).zip(own) {
+                arms[0][which][i] = Some(p);
+                arms[1][which][i] = Some(o);
+            }
+        }
+    }
+    let all = |v: &[Option<CaseScore>]| v.iter().copied().collect::<Option<Vec<CaseScore>>>();
+    let scored = |arm: &[Vec<Option<CaseScore>>; 2]| -> Result<(Vec<CaseScore>, Vec<CaseScore>), RocError> {
+        all(&arm[0]).zip(all(&arm[1])).ok_or_else(|| fail("a case was not scored".into()))
+    };
+    let (pd, pn) = scored(&arms[0])?;
+    let (od, on) = scored(&arms[1])?;
+    let thr1 = Sweeps::new(&takeover::Calibration::paper(), settings).thr1;
+    let (pc, oc) = (thr1_curve(&pd, &pn, &thr1), thr1_curve(&od, &on, &thr1));
+    let auc = |c: &Curve| stats::auc_trapezoid(&c.points(&vec![1; c.first_d.len()], &vec![1; c.first_n.len()]));
+    let (ap, ao) = (auc(&pc), auc(&oc));
+    let ((op, on_), (pp, pn_)) = (oc.scores(), pc.scores());
+    let level = settings.bootstrap.level;
+    let delong = delong_clustered(&op, &on_, &pp, &pn_, cd, cn, level).map_err(|e| fail(e.to_string()))?;
+    let tpr_at_fpr =
+        [0.05, 0.1, 0.2].map(|f| TprAtFpr { fpr: f, population: tpr_at(&pc, f), driver: tpr_at(&oc, f) }).to_vec();
+    let verdict = verdict(&delong, 1.0 - level, driver_names.len());
+    Ok(Personalisation {
+        method: format!(
+            "risk_thr1 (Fig. 13) scored out of sample on {k} leave-trips-out folds (seed {}): each fold's \
+             population thresholds vs each driver's own (calibrate --by driver on the training folds); \
+             cluster-robust DeLong (Obuchowski 1997) with one cluster per driver",
+            settings.fold_seed
+        ),
+        folds: k,
+        seed: settings.fold_seed,
+        dangerous: d.len(),
+        normal: n.len(),
+        without_driver,
+        drivers: driver_names.len(),
+        fallback_cases: fallback,
+        auc_population: ap,
+        auc_driver: ao,
+        delong,
+        tpr_at_fpr,
+        verdict,
+    })
+}
+
+/// The answer in words: a gain, a loss, or no difference at this sample size.
+fn verdict(t: &ClusteredTest, alpha: f64, drivers: usize) -> String {
+    match (t.p, t.ci) {
+        (Some(p), Some(ci)) if p < alpha && t.diff > 0.0 => format!(
+            "drivers' own thresholds warn better: AUC {:.3} vs {:.3} (difference {:+.3}, CI {:+.3} to {:+.3}, \
+             clustered p = {p:.3}, {drivers} drivers)",
+            t.auc_a, t.auc_b, t.diff, ci[0], ci[1]
+        ),
+        (Some(p), Some(ci)) if p < alpha => format!(
+            "drivers' own thresholds warn worse than the population's: AUC {:.3} vs {:.3} (difference {:+.3}, CI \
+             {:+.3} to {:+.3}, clustered p = {p:.3}, {drivers} drivers)",
+            t.auc_a, t.auc_b, t.diff, ci[0], ci[1]
+        ),
+        (Some(p), Some(ci)) => format!(
+            "no gain from personalisation at this sample size: AUC {:.3} (own) vs {:.3} (population), difference \
+             {:+.3}, CI {:+.3} to {:+.3}, clustered p = {p:.3}, {drivers} drivers",
+            t.auc_a, t.auc_b, t.diff, ci[0], ci[1]
+        ),
+        _ => format!(
+            "not testable: AUC {:.3} (own) vs {:.3} (population), {drivers} drivers ({:?})",
+            t.auc_a, t.auc_b, t.status
+        ),
+    }
+}
