@@ -82,6 +82,9 @@ pub fn roc(
             s.counts.dangerous_without_onset
         ));
     }
+    if let Some(why) = &s.personalisation_not_made {
+        warnings.push(format!("{input}: {why}"));
+    }
     if s.counts.non_monotone > 0 {
         warnings.push(format!(
             "{} events were not monotone in a risk sweep (check the calibration)",

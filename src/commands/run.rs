@@ -38,6 +38,7 @@ use std::path::{Path, PathBuf};
 use takeover::Calibration;
 use takeover::sim::scenarios::SCENARIO_NAMES;
 
+mod driver_section;
 mod figures;
 mod sections;
 
@@ -70,6 +71,10 @@ pub struct Args {
     /// Drivers file `trip,driver` (passed to extract; docs/ingest.md "Drivers").
     #[arg(long, value_name = "FILE")]
     pub drivers: Option<PathBuf>,
+    /// `driver`: calibrate per driver and compare the drivers' thresholds with the population's in the ROC
+    /// (sets `[calibrate] by` and `[roc] by`; the report gains a Drivers section).
+    #[arg(long, value_enum)]
+    pub by: Option<crate::calibrate::CalibrateBy>,
     /// Skip the closed-loop simulation of the paper's scenarios.
     #[arg(long)]
     pub no_simulate: bool,
@@ -143,8 +148,19 @@ fn outcome_warnings(o: Outcome) -> Vec<String> {
     }
 }
 
-/// Run the command.
+/// Run the command (`--by` set in a copy of the settings).
 pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
+    match args.by {
+        Some(by) => {
+            let mut c = ctx.clone();
+            (c.config.calibrate.by, c.config.roc.by) = (by, by);
+            run_with(&c, args)
+        }
+        None => run_with(ctx, args),
+    }
+}
+
+fn run_with(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let logs = match args.logs.clone() {
         Some(l) => l,
         None => default_logs()?,
@@ -214,9 +230,8 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let (sim, replayed) = closed.stages(&stage_calibration, &cal_name, &mut stages, &mut warnings);
 
     // Figures and report.
-    let fig_dir = out.join("figures");
     let cal = calibrated.as_ref().map_or_else(|| stage_calibration.clone(), |c| c.report.calibration.clone());
-    let figs = figures::draw_all(&fig_dir, &tables, &cal, cal_report, roc_summary, roc_rows)?;
+    let figs = figures::draw_all(&out.join("figures"), &tables, &cal, cal_report, roc_summary, roc_rows)?;
     // A stage's error may name a file in the staging folder: the report and summary.json name the final one.
     let staged = out.display().to_string();
     let unstage = |s: &mut String| *s = s.replace(&staged, &shown.display().to_string());
@@ -233,6 +248,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         calibration: calibrated.as_ref().map(|c| sections::calibration(&c.report, &c.toml, &figs)),
         roc: roc_summary.map(|s| sections::roc(s, &figs)),
         cut_in: roc_summary.and_then(|s| sections::cut_in(s, &figs)),
+        drivers: cal_report.and_then(|c| driver_section::drivers(c, roc_summary, &figs)),
         examples: figs.examples.clone(),
         simulation: sim.as_ref().map(|s| sections::simulation(s, &out.join("simulate"))),
         replay: replayed.as_ref().map(|r| sections::replay(&r.file, &out.join("replay"))),

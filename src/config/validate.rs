@@ -520,11 +520,9 @@ mod tests {
 
     #[test]
     fn roc_settings_are_checked() {
-        let e = errs("[roc]\nfolds = 1\nalarm_window_s = 0\ncluster_by = \"driver\"\nband_step = 0.9\n");
+        let e = errs("[roc]\nfolds = 1\nalarm_window_s = 0\nband_step = 0.9\n");
         let all = e.join("\n");
-        for key in
-            ["[roc] folds = 1", "[roc] alarm_window_s = 0", "[roc] cluster_by = \"driver\"", "[roc] band_step = 0.9"]
-        {
+        for key in ["[roc] folds = 1", "[roc] alarm_window_s = 0", "[roc] band_step = 0.9"] {
             assert!(all.contains(key), "{key} not in {all}");
         }
         assert!(errs("[roc]\nfolds = 5\ncluster_by = \"trip\"\n").is_empty());

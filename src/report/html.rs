@@ -214,6 +214,8 @@ pub struct Report {
     pub roc: Option<RocSection>,
     /// Cut-in statistics (Fig. 16 and a table), when there were cut-ins.
     pub cut_in: Option<Section>,
+    /// Per-driver model, thresholds and the personalisation ROC (`by = "driver"`).
+    pub drivers: Option<Section>,
     /// Example time series (Fig. 9–12).
     pub examples: Vec<Figure>,
     /// Simulation of the paper's scenarios, when present.
@@ -612,6 +614,9 @@ pub fn render(r: &Report) -> String {
     if r.cut_in.is_some() {
         nav.push(("cut-in", "Cut-ins"));
     }
+    if r.drivers.is_some() {
+        nav.push(("drivers", "Drivers"));
+    }
     if !r.examples.is_empty() {
         nav.push(("examples", "Example events"));
     }
@@ -635,6 +640,9 @@ pub fn render(r: &Report) -> String {
     }
     if let Some(s) = &r.cut_in {
         section(&mut out, "cut-in", s);
+    }
+    if let Some(s) = &r.drivers {
+        section(&mut out, "drivers", s);
     }
     if !r.examples.is_empty() {
         out.push_str("<section id=\"examples\"><h2>Example dangerous car-following events (Fig. 9–12 style)</h2>\n");
@@ -731,6 +739,7 @@ mod tests {
                 verdict: "in sample, clustered by recording (4 clusters): AUC vs TTC supported".into(),
             }),
             cut_in: None,
+            drivers: None,
             examples: vec![],
             simulation: None,
             replay: Some(Section { title: "Replay".into(), paragraphs: vec!["a < b".into()], ..Default::default() }),

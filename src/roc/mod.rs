@@ -388,6 +388,9 @@ pub struct RocSummary {
     /// Population vs drivers' own thresholds out of sample (`by = "driver"`), else left out.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub personalisation: Option<personal::Personalisation>,
+    /// Why the personalisation comparison asked for (`by = "driver"`) could not be made.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub personalisation_not_made: Option<String>,
     /// The verdict on the paper's claim, from the clustered tests and the containment band — out of sample when
     /// `folds` > 0, else in sample (and saying so).
     pub verdict: String,
@@ -681,9 +684,12 @@ pub fn roc(
     } else {
         None
     };
-    let personalisation = match settings.by {
-        crate::calibrate::CalibrateBy::Population => None,
-        crate::calibrate::CalibrateBy::Driver => Some(personal::personalisation(tables, &d, &n, settings, calibrate)?),
+    let (personalisation, personalisation_not_made) = match settings.by {
+        crate::calibrate::CalibrateBy::Population => (None, None),
+        crate::calibrate::CalibrateBy::Driver => match personal::personalisation(tables, &d, &n, settings, calibrate) {
+            Ok(p) => (Some(p), None),
+            Err(e) => (None, Some(e.to_string())),
+        },
     };
     let verdict = verdict(&delong, out_of_sample.as_ref());
     Ok(RocReport {
@@ -705,6 +711,7 @@ pub fn roc(
             exposure: all_cases(&c, &sd, &sn, &ssd, &ssn, &sweeps, settings.alarm_window_s),
             out_of_sample,
             personalisation,
+            personalisation_not_made,
             verdict,
         },
     })

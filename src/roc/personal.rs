@@ -121,7 +121,7 @@ pub(crate) fn personalisation(
     let fail = |why: String| RocError::Personalisation(why);
     if d.is_empty() || n.is_empty() {
         return Err(fail(format!(
-            "--by driver needs dangerous and normal cases whose trips name a driver; found {} and {}",
+            "the comparison needs dangerous and normal cases whose trips name a driver; found {} and {}",
             d.len(),
             n.len()
         )));
@@ -132,7 +132,7 @@ pub(crate) fn personalisation(
     let k = if settings.folds >= 2 { settings.folds } else { 5 };
     if trip_names.len() < k {
         return Err(fail(format!(
-            "--by driver deals trips into {k} folds and the cases come from {} trips",
+            "the comparison deals trips into {k} folds and the cases come from {} trips",
             trip_names.len()
         )));
     }

@@ -548,6 +548,11 @@ fn personalisation_pairs_both_arms_on_leave_trips_out_folds() {
         }
     }
     let few = RocSettings { folds: 0, ..settings };
-    let e = roc(&t, &Calibration::paper(), "paper", &few, &CalibrateSettings::default()).unwrap_err().to_string();
-    assert!(e.contains("deals trips into 5 folds and the cases come from 3 trips"), "{e}");
+    let r = roc(&t, &Calibration::paper(), "paper", &few, &CalibrateSettings::default()).unwrap();
+    let e = r.summary.personalisation_not_made.unwrap();
+    assert!(r.summary.personalisation.is_none());
+    assert!(
+        e.contains("roc --by driver: ") && e.contains("deals trips into 5 folds and the cases come from 3 trips"),
+        "{e}"
+    );
 }

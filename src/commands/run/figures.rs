@@ -2,7 +2,9 @@
 //! draws every figure into `DIR/figures/` (SVG + PNG).
 
 use crate::calibrate::CalibrationReport;
+use crate::calibrate::drivers::DriverReport;
 use crate::events::{EventKind, EventTables};
+use crate::report::driver_plots::{ForestFigure, ForestPanel, ForestRow, height};
 use crate::report::html::{Figure, FigureContent};
 use crate::report::plots::{
     CurveStyle, CutInFigure, FIG_SIZE, IttcFigure, LineFit, OnsetPoint, OperatingPoint, RocCurve, RocFigure, TmFigure,
@@ -29,6 +31,8 @@ pub struct Figures {
     pub fig13: Option<Figure>,
     /// Fig. 16.
     pub fig16: Option<Figure>,
+    /// The per-driver forest plot (`by = "driver"`).
+    pub forest: Option<Figure>,
     /// Fig. 9–12.
     pub examples: Vec<Figure>,
     /// Files written.
@@ -54,6 +58,47 @@ fn keep(f: &crate::report::plots::FigureFiles, out: &mut Figures) {
 
 fn svg(caption: String, files: &crate::report::plots::FigureFiles) -> Figure {
     Figure { caption, content: FigureContent::Svg(files.svg.clone()) }
+}
+
+/// The forest plot, when the calibration has drivers.
+fn draw_forest(dir: &Path, r: &CalibrationReport, out: &mut Figures) -> anyhow::Result<()> {
+    let Some(d) = r.drivers.as_ref() else { return Ok(()) };
+    let f = render(&forest(d, Some(&r.calibration)), &dir.join("drivers_forest"), (1200, height(d.drivers.len())))?;
+    keep(&f, out);
+    out.forest = Some(svg(
+        "Each driver's own c50 (eq. 4, left) and PR2 threshold (eq. 6, right) with its 95 % parametric-bootstrap \
+         interval, sorted; dashed: the population's."
+            .into(),
+        &f,
+    ));
+    Ok(())
+}
+
+/// The forest plot's data: c50 and PR2 of every driver with their intervals, and the population's.
+fn forest(d: &DriverReport, cal: Option<&Calibration>) -> ForestFigure {
+    let row = |r: &crate::calibrate::drivers::DriverRow, v: f64, ci: Option<crate::stats::Interval>| ForestRow {
+        driver: r.driver.clone(),
+        value: v,
+        lo: ci.map_or(v, |c| c.lo),
+        hi: ci.map_or(v, |c| c.hi),
+    };
+    let (c50, pr2) = cal.map_or((f64::NAN, f64::NAN), |c| (c.obvious_risk.intercept_p50, c.potential_risk.tm_pr2));
+    ForestFigure {
+        panels: [
+            ForestPanel {
+                title: "c50 of eq. 4 per driver".into(),
+                x_desc: "1/TTC intercept at braking onset (1/s)".into(),
+                rows: d.drivers.iter().map(|r| row(r, r.thresholds.intercept_p50, r.intervals.intercept_p50)).collect(),
+                population: c50,
+            },
+            ForestPanel {
+                title: "PR2 of eq. 6 per driver".into(),
+                x_desc: "TM threshold (s)".into(),
+                rows: d.drivers.iter().map(|r| row(r, r.thresholds.tm_pr2, r.intervals.tm_pr2)).collect(),
+                population: pr2,
+            },
+        ],
+    }
 }
 
 /// Draws Fig. 6, 7, 13, 16 and the examples that the available data allow.
@@ -145,6 +190,9 @@ pub fn draw_all(
                 &f16,
             ));
         }
+    }
+    if let Some(r) = cal_report {
+        draw_forest(dir, r, &mut out)?;
     }
     let index = super::series_index(tables);
     let cands: Vec<_> = tables
