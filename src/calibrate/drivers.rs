@@ -101,22 +101,9 @@ fn levels(pct: &[f64; 3]) -> ([f64; 3], [f64; 3]) {
 
 /// Type-7 quantiles of `buf` (reordered) at the probabilities `ps`, by selection (no full sort).
 fn quantiles(buf: &mut [f64], ps: &[f64; 3]) -> Option<[f64; 3]> {
-    let n = buf.len();
-    if n == 0 {
-        return None;
-    }
     let mut out = [0.0; 3];
     for (o, &p) in out.iter_mut().zip(ps) {
-        let h = (n - 1) as f64 * p;
-        let lo = h.floor() as usize;
-        let (_, &mut x_lo, rest) = buf.select_nth_unstable_by(lo, f64::total_cmp);
-        let frac = h - lo as f64;
-        *o = if frac > 0.0 {
-            let x_hi = rest.iter().copied().fold(f64::INFINITY, f64::min);
-            x_lo + frac * (x_hi - x_lo)
-        } else {
-            x_lo
-        };
+        *o = stats::quantile::quantile_select(buf, p).ok()?;
     }
     Some(out)
 }

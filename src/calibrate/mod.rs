@@ -329,23 +329,21 @@ fn thresholds(
     pct: &[f64; 3],
 ) -> Option<[f64; 8]> {
     let detrend = |y: &[f64], b: f64, on: bool| -> Vec<f64> {
-        let mut r: Vec<f64> = y.iter().zip(v).map(|(&yi, &vi)| if on { yi - b * vi } else { yi }).collect();
-        r.sort_by(f64::total_cmp);
-        r
+        y.iter().zip(v).map(|(&yi, &vi)| if on { yi - b * vi } else { yi }).collect()
     };
-    let ri = detrend(ittc, slopes.0, dependent.0);
-    let rt = detrend(tm, slopes.1, dependent.1);
-    let q = |s: &[f64], percent: f64| stats::quantile_sorted(s, percent / 100.0).ok();
+    let (mut ri, mut rt) = (detrend(ittc, slopes.0, dependent.0), detrend(tm, slopes.1, dependent.1));
+    // Selection, not a sort (the same type-7 values bit for bit; the bootstrap calls this B times).
+    let q = |s: &mut [f64], percent: f64| stats::quantile::quantile_select(s, percent / 100.0).ok();
     Some([
         slopes.0,
-        q(&ri, pct[0])?,
-        q(&ri, pct[1])?,
-        q(&ri, pct[2])?,
+        q(&mut ri, pct[0])?,
+        q(&mut ri, pct[1])?,
+        q(&mut ri, pct[2])?,
         slopes.1,
         // TM: the paper's p-th percentile is the (100 − p)-quantile.
-        q(&rt, 100.0 - pct[0])?,
-        q(&rt, 100.0 - pct[1])?,
-        q(&rt, 100.0 - pct[2])?,
+        q(&mut rt, 100.0 - pct[0])?,
+        q(&mut rt, 100.0 - pct[1])?,
+        q(&mut rt, 100.0 - pct[2])?,
     ])
 }
 

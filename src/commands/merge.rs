@@ -96,6 +96,8 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         summary.warnings.extend(unused.iter().map(|u| u.warning.clone()));
         summary.labels_file = Some(file);
     }
+    // Every shard was extracted with the same settings digest, which holds the drivers file.
+    summary.drivers_file = first_summary.drivers_file;
     extract::count_events(&mut summary, &tables);
 
     tables::write_event_rows(&out, &tables)

@@ -60,10 +60,56 @@ pub fn quantile_sorted(sorted: &[f64], p: f64) -> Result<f64, QuantileError> {
     Ok(if frac >= 0.5 { b - d * (1.0 - frac) } else { a + d * frac })
 }
 
+/// [`quantile_sorted`] of the values of `buf` without sorting them: the one or two order statistics it needs are
+/// found by selection (O(n) instead of O(n log n); `buf` is reordered), and combined by the same arithmetic, so the
+/// result is bit for bit that of sorting by `f64::total_cmp` first. For resampling loops over many values.
+pub fn quantile_select(buf: &mut [f64], p: f64) -> Result<f64, QuantileError> {
+    if !(0.0..=1.0).contains(&p) {
+        return Err(QuantileError::Probability(p));
+    }
+    let n = buf.len();
+    if n == 0 {
+        return Err(QuantileError::Empty);
+    }
+    let nth = |buf: &mut [f64], k: usize| *buf.select_nth_unstable_by(k, f64::total_cmp).1;
+    if n == 1 || p == 0.0 {
+        return Ok(nth(buf, 0));
+    }
+    if p == 1.0 {
+        return Ok(nth(buf, n - 1));
+    }
+    let h = (n - 1) as f64 * p;
+    let lo = h.floor();
+    let i = (lo as usize).min(n - 1);
+    let frac = h - lo;
+    let (_, &mut a, rest) = buf.select_nth_unstable_by(i, f64::total_cmp);
+    let b = rest.iter().copied().min_by(f64::total_cmp).unwrap_or(a);
+    let d = b - a;
+    Ok(if frac >= 0.5 { b - d * (1.0 - frac) } else { a + d * frac })
+}
+
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn selection_equals_sorting_bit_for_bit() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for n in [1usize, 2, 3, 10, 101, 1000] {
+            let x: Vec<f64> = (0..n).map(|_| rng.random_range(-3.0..3.0)).chain([0.0, -0.0]).collect();
+            let mut sorted = x.clone();
+            sorted.sort_by(f64::total_cmp);
+            for p in [0.0, 0.05, 0.1, 0.333, 0.5, 0.75, 0.95, 0.999, 1.0] {
+                let mut buf = x.clone();
+                let got = quantile_select(&mut buf, p).unwrap();
+                assert_eq!(got.to_bits(), quantile_sorted(&sorted, p).unwrap().to_bits(), "n = {n}, p = {p}");
+            }
+        }
+        assert_eq!(quantile_select(&mut [], 0.5), Err(QuantileError::Empty));
+        assert_eq!(quantile_select(&mut [1.0], 1.5), Err(QuantileError::Probability(1.5)));
+    }
     use serde::Deserialize;
 
     #[derive(Deserialize, schemars::JsonSchema)]
