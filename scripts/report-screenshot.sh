@@ -5,7 +5,9 @@
 #   scripts/report-screenshot.sh [REPORT_HTML] [SCREENSHOT_PNG]
 #     REPORT_HTML     default: reports/reference/report.html
 #     SCREENSHOT_PNG  default: next to the report, screenshot.png
-#   env: CHROMIUM (default /usr/bin/chromium), WINDOW (default 1280,4000)
+#   env: CHROMIUM (default /usr/bin/chromium), WINDOW (default 1280,4000), SECTION (a section id such as
+#        `drivers`: the page is rendered with that section alone under its own head and styles, so the screenshot
+#        shows it; an id the report lacks is an error)
 #
 # Exit codes: 0 rendered without console errors; 1 console errors / no screenshot; 2 usage or chromium missing.
 set -euo pipefail
@@ -15,6 +17,8 @@ report="${1:-reports/reference/report.html}"
 shot="${2:-$(dirname "$report")/screenshot.png}"
 chromium="${CHROMIUM:-/usr/bin/chromium}"
 window="${WINDOW:-1280,4000}"
+section="${SECTION:-}"
+one=""
 
 if [[ ! -x "$chromium" ]]; then
   echo "error: $chromium not found. Install Debian's chromium first, e.g.:" >&2
@@ -27,11 +31,25 @@ if [[ ! -f "$report" ]]; then
 fi
 
 abs_report="$(cd "$(dirname "$report")" && pwd)/$(basename "$report")"
+if [[ -n "$section" ]]; then
+  # The page's head (styles) and the one section, beside the report so relative links still resolve.
+  one="$(dirname "$abs_report")/.screenshot-$section.html"
+  python3 - "$abs_report" "$section" "$one" <<'PY' || exit 1
+import re, sys
+page = open(sys.argv[1], encoding="utf-8").read()
+m = re.search(r'<section id="%s">.*?</section>' % re.escape(sys.argv[2]), page, re.S)
+if not m:
+    sys.exit(f"error: {sys.argv[1]} has no section id={sys.argv[2]!r}")
+head = page.split("<body>", 1)[0]
+open(sys.argv[3], "w", encoding="utf-8").write(head + "<body>\n<main>\n" + m.group(0) + "\n</main>\n</body>\n</html>\n")
+PY
+  abs_report="$one"
+fi
 mkdir -p "$(dirname "$shot")"
 abs_shot="$(cd "$(dirname "$shot")" && pwd)/$(basename "$shot")"
 profile="$(mktemp -d)"
 log="$(mktemp)"
-trap 'rm -rf "$profile" "$log"' EXIT
+trap 'rm -rf "$profile" "$log" ${one:+"$one"}' EXIT
 rm -f "$abs_shot"
 
 # No network: the report must be self-contained. --enable-logging=stderr --v=0 makes chromium print the page's

@@ -147,7 +147,7 @@ pub fn drivers(c: &CalibrationReport, roc: Option<&RocSummary>, figs: &Figures) 
         }
         None => paragraphs.push(
             "The personalisation ROC (population vs each driver's own thresholds, out of sample) is computed by \
-             `ndrisk roc --by driver` or `[roc] by = \"driver\"`."
+             ndrisk run --by driver, ndrisk roc --by driver, or [roc] by = \"driver\"."
                 .into(),
         ),
     }
