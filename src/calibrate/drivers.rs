@@ -311,13 +311,22 @@ pub fn calibrate_drivers(
     cal.population_model = Some(model);
     cal.drivers = rows.iter().map(|r| (r.driver.clone(), r.thresholds)).collect();
     let mut changes = RiskLevelChanges { onsets: 0, higher: 0, lower: 0 };
+    // Each driver's calibration once, without the other drivers' tables (not one copy of them per onset).
+    let base = Calibration { drivers: BTreeMap::new(), ..cal.clone() };
+    let own: BTreeMap<&str, Calibration> = rows
+        .iter()
+        .map(|r| {
+            let mut one = base.clone();
+            one.drivers.insert(r.driver.clone(), r.thresholds);
+            (r.driver.as_str(), one.for_driver(Some(&r.driver)).0)
+        })
+        .collect();
     for o in &tables.onsets {
-        let Some(d) = o.driver.as_deref().filter(|d| cal.drivers.contains_key(*d)) else { continue };
+        let Some(own) = o.driver.as_deref().and_then(|d| own.get(d)) else { continue };
         if !(o.v_host.is_finite() && o.ittc.is_finite() && o.tm.is_finite()) {
             continue;
         }
-        let own = cal.for_driver(Some(d)).0;
-        let (a, b) = (level(cal, o.v_host, o.ittc, o.tm), level(&own, o.v_host, o.ittc, o.tm));
+        let (a, b) = (level(&base, o.v_host, o.ittc, o.tm), level(own, o.v_host, o.ittc, o.tm));
         changes.onsets += 1;
         match b.index().cmp(&a.index()) {
             std::cmp::Ordering::Greater => changes.higher += 1,

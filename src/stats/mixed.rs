@@ -104,24 +104,67 @@ struct AtLambda {
     log_det_h: f64,
 }
 
+/// The groups of one size nᵢ, summed: H_i⁻¹ = I − c(nᵢ)·11ᵀ depends on the group only through nᵢ, so every term
+/// of the likelihood is a sum over the distinct sizes (one evaluation costs O(sizes), not O(groups)).
+#[derive(Debug, Clone, Copy, Default)]
+struct SizeClass {
+    /// nᵢ and the number of groups of that size.
+    n: f64,
+    count: f64,
+    /// Σ over those groups of Σx, Σy, (Σx)², Σx·Σy, (Σy)².
+    sx: f64,
+    sy: f64,
+    sx_sx: f64,
+    sx_sy: f64,
+    sy_sy: f64,
+}
+
 #[derive(Debug)]
 struct Model {
     groups: Vec<Suff>,
     n: f64,
+    /// Σ over all groups.
+    total: Suff,
+    /// Groups by size (sizes ascending; empty groups left out).
+    sizes: Vec<SizeClass>,
 }
 
 impl Model {
+    fn new(groups: Vec<Suff>, n: f64) -> Self {
+        let mut total = Suff::default();
+        let mut by_size: std::collections::BTreeMap<u64, SizeClass> = std::collections::BTreeMap::new();
+        for g in groups.iter().filter(|g| g.n > 0.0) {
+            total.n += g.n;
+            total.sx += g.sx;
+            total.sxx += g.sxx;
+            total.sy += g.sy;
+            total.sxy += g.sxy;
+            total.syy += g.syy;
+            // Counts are whole numbers below 2⁵³.
+            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+            let c = by_size.entry(g.n as u64).or_insert(SizeClass { n: g.n, ..SizeClass::default() });
+            c.count += 1.0;
+            c.sx += g.sx;
+            c.sy += g.sy;
+            c.sx_sx += g.sx * g.sx;
+            c.sx_sy += g.sx * g.sy;
+            c.sy_sy += g.sy * g.sy;
+        }
+        Self { groups, n, total, sizes: by_size.into_values().collect() }
+    }
+
     fn at(&self, lambda: f64) -> Option<AtLambda> {
-        let (mut a, mut bv, mut q, mut log_det_h) = ([0.0; 3], [0.0; 2], 0.0, 0.0);
-        for g in &self.groups {
-            let c = lambda / (1.0 + g.n * lambda);
-            a[0] += g.n - c * g.n * g.n;
-            a[1] += g.sx - c * g.n * g.sx;
-            a[2] += g.sxx - c * g.sx * g.sx;
-            bv[0] += g.sy - c * g.n * g.sy;
-            bv[1] += g.sxy - c * g.sx * g.sy;
-            q += g.syy - c * g.sy * g.sy;
-            log_det_h += g.n.mul_add(lambda, 1.0).ln();
+        let t = &self.total;
+        let (mut a, mut bv, mut q, mut log_det_h) = ([t.n, t.sx, t.sxx], [t.sy, t.sxy], t.syy, 0.0);
+        for s in &self.sizes {
+            let c = lambda / (1.0 + s.n * lambda);
+            a[0] -= c * s.n * s.n * s.count;
+            a[1] -= c * s.n * s.sx;
+            a[2] -= c * s.sx_sx;
+            bv[0] -= c * s.n * s.sy;
+            bv[1] -= c * s.sx_sy;
+            q -= c * s.sy_sy;
+            log_det_h += s.count * s.n.mul_add(lambda, 1.0).ln();
         }
         let det = a[0].mul_add(a[2], -a[1] * a[1]);
         if !(det > 0.0 && det.is_finite()) {
@@ -246,7 +289,7 @@ fn model(x: &[f64], y: &[f64], group: &[usize]) -> Result<Model, MixedError> {
     if present < 2 || x.len() < 4 {
         return Err(MixedError::TooFew { n: x.len(), groups: present });
     }
-    Ok(Model { groups, n: x.len() as f64 })
+    Ok(Model::new(groups, x.len() as f64))
 }
 
 impl Model {
