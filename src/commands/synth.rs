@@ -1,9 +1,11 @@
 //! `ndrisk synth --out DIR [--trips N] [--seed S] [--format csv|mcap|both] [--profile default|paper]
-//! [--scale K]`: realistic synthetic FOT logs with ground truth (see `ndrisk::synth` and docs/synth.md).
+//! [--scale K] [--drivers N [--driver-sd-ittc S] [--driver-sd-tm S]]`: realistic synthetic FOT logs with ground
+//! truth (see `ndrisk::synth` and docs/synth.md).
 //!
 //! Layout: `DIR/csv/<trip>/{ego,targets,lanes}.csv + trip.toml`, `DIR/mcap/<trip>.mcap` (the same content),
 //! `DIR/truth.csv` (`trip,event_id,kind,label,onset_t,lead_id,crossing_t`), `DIR/truth_events.csv`,
-//! `DIR/truth_onsets.csv`, `DIR/truth_nonevents.csv` and `DIR/synth_settings.toml` (the settings and arguments used).
+//! `DIR/truth_onsets.csv`, `DIR/truth_nonevents.csv`, `DIR/truth_drivers.csv` (with `--drivers`) and
+//! `DIR/synth_settings.toml` (the settings and arguments used).
 //! Trips are generated in parallel; each depends only on (settings, profile, trips, seed, index).
 
 use crate::commands::Ctx;
@@ -53,6 +55,19 @@ pub struct Args {
     /// stretches of `paper_mix`), an integer from 1 to 1000.
     #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=MAX_SCALE))]
     pub scale: u64,
+    /// Assign the trips to N drivers: trip i → driver i mod N, ids d01… (zero-padded to the width of N), written
+    /// as `driver` into every trip and listed with their true offsets in `truth_drivers.csv`; needs at least N
+    /// trips. 0: no drivers. Default: `[synth.drivers] count` (0).
+    #[arg(long, value_name = "N")]
+    pub drivers: Option<usize>,
+    /// SD of the drivers' true offsets of the 1/TTC intercept of eq. 4, s⁻¹ (0: none); below the population SD
+    /// of the intercept (0.378 with the default `[synth.onset]`). Default: `[synth.drivers] sd_ittc` (0).
+    #[arg(long, value_name = "S")]
+    pub driver_sd_ittc: Option<f64>,
+    /// SD of the drivers' true offsets of TM at onset, s (0: none); below the population SD of TM (0.432 with
+    /// the default `[synth.onset]`). Default: `[synth.drivers] sd_tm` (0).
+    #[arg(long, value_name = "S")]
+    pub driver_sd_tm: Option<f64>,
 }
 
 /// Largest `--scale`.
@@ -71,7 +86,9 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     }
     let mut scaled = ctx.config.synth.clone();
     scaled.paper_mix = scaled.paper_mix.scaled(args.scale as usize);
+    apply_driver_flags(&mut scaled.drivers, &args, &scaled.onset)?;
     let s = &scaled;
+    let drivers = synth::drivers::drivers(s, args.seed);
     // Written into a staging folder and published as one set (docs/reliability.md, "Output sets").
     let set = super::begin_out(&args.out, &[], "synth", args.replace)?;
     let out = set.staging().to_path_buf();
@@ -92,7 +109,8 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let truths: Vec<TripTruth> = (0..args.trips)
         .into_par_iter()
         .map(|i| -> anyhow::Result<TripTruth> {
-            let (trip, truth) = synth::generate_trip_full(s, args.profile, args.trips, args.seed, i);
+            let driver = drivers.get(synth::drivers::driver_of_trip(i, drivers.len()));
+            let (trip, truth) = synth::generate_trip_for(s, args.profile, args.trips, args.seed, i, driver);
             if want_csv {
                 let d = csv_dir.join(&trip.meta.id);
                 crate::ingest::csv::write_trip(&d, &trip).with_context(|| {
@@ -121,16 +139,24 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     super::write_atomic(&out.join("truth_events.csv"), synth::truth::truth_events_csv(&events).as_bytes())?;
     super::write_atomic(&out.join("truth_onsets.csv"), synth::truth::truth_onsets_csv(&onsets).as_bytes())?;
     super::write_atomic(&out.join("truth_nonevents.csv"), synth::truth::truth_nonevents_csv(&non).as_bytes())?;
+    if !drivers.is_empty() {
+        let rows: Vec<synth::TruthDriver> = drivers.iter().map(synth::TruthDriver::from).collect();
+        super::write_atomic(&out.join("truth_drivers.csv"), synth::truth::truth_drivers_csv(&rows).as_bytes())?;
+    }
     let settings = toml::to_string(s).context("cannot serialise the synth settings")?;
+    let with_drivers = if drivers.is_empty() { String::new() } else { format!(" --drivers {}", drivers.len()) };
     let header = format!(
-        "# ndrisk synth --trips {} --seed {} --profile {:?} --scale {} (format {:?}); settings used (paper_mix \
-         scaled):\n",
+        "# ndrisk synth --trips {} --seed {} --profile {:?} --scale {}{with_drivers} (format {:?}); settings used \
+         (paper_mix scaled):\n",
         args.trips, args.seed, args.profile, args.scale, args.format
     )
     .to_lowercase();
     super::write_atomic(&out.join("synth_settings.toml"), format!("{header}{settings}").as_bytes())?;
-    let what =
+    let mut what =
         format!("{} synthetic trips (seed {}, profile {:?})", args.trips, args.seed, args.profile).to_lowercase();
+    if !drivers.is_empty() {
+        what = format!("{what} of {} drivers", drivers.len());
+    }
     set.publish(&what).with_context(|| format!("cannot publish the synthetic logs as {}", args.out.display()))?;
     if ctx.verbose > 0 {
         let n = |l: crate::events::Label| rows.iter().filter(|r| r.label == l).count();
@@ -145,6 +171,44 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         );
     }
     Ok(Outcome::Success)
+}
+
+/// The driver flags over `[synth.drivers]`, checked: a usage error names the flag (or the setting) and value.
+fn apply_driver_flags(
+    d: &mut synth::DriversSettings,
+    args: &Args,
+    onset: &synth::OnsetSettings,
+) -> Result<(), UsageError> {
+    let name = |flag: &str, key: &str, given: bool, v: &dyn std::fmt::Display| {
+        if given { format!("{flag} {v}") } else { format!("[synth.drivers] {key} = {v}") }
+    };
+    d.count = args.drivers.unwrap_or(d.count);
+    d.sd_ittc = args.driver_sd_ittc.unwrap_or(d.sd_ittc);
+    d.sd_tm = args.driver_sd_tm.unwrap_or(d.sd_tm);
+    let count = name("--drivers", "count", args.drivers.is_some(), &d.count);
+    if d.count > synth::drivers::MAX_DRIVERS {
+        return Err(UsageError(format!("{count}: at most {} drivers", synth::drivers::MAX_DRIVERS)));
+    }
+    if d.count > args.trips {
+        return Err(UsageError(format!("{count}: needs at least as many trips (--trips {})", args.trips)));
+    }
+    let (pc, pt) = synth::drivers::population_sds(onset);
+    for (flag, key, given, v, pop, unit) in [
+        ("--driver-sd-ittc", "sd_ittc", args.driver_sd_ittc.is_some(), d.sd_ittc, pc, "s⁻¹ (1/TTC intercept)"),
+        ("--driver-sd-tm", "sd_tm", args.driver_sd_tm.is_some(), d.sd_tm, pt, "s (TM)"),
+    ] {
+        let shown = name(flag, key, given, &v);
+        if !(v.is_finite() && v >= 0.0 && v < pop) {
+            return Err(UsageError(format!(
+                "{shown}: a driver SD must be >= 0 and below the population SD {pop:.4} {unit} (the within-driver \
+                 SD is √(σ² − τ²))"
+            )));
+        }
+        if v > 0.0 && d.count == 0 {
+            return Err(UsageError(format!("{shown}: needs --drivers N (N ≥ 1)")));
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -25,15 +25,23 @@
 //!
 //! Draws whose braking peak falls within `label_margin_mps2` of 0.25 g or 0.4 g are redrawn, so the labels do
 //! not hinge on sensor noise. Settings are [`SynthSettings`] (TOML section `[synth]` of `--config`).
+//!
+//! **Drivers** ([`drivers`], `[synth.drivers]`, `--drivers N`): trip i belongs to driver i mod N (`d01`…), and a
+//! driver's dangerous car-following onsets come from the population re-weighted by its latent scores (a
+//! Gaussian copula in the normal scores of c and TM), so each driver has a true offset of the 1/TTC intercept
+//! and of TM (SDs `sd_ittc`, `sd_tm`; `truth_drivers.csv`) while all drivers together draw the population.
+//! With 0 drivers (the default) nothing of this is drawn and the output is the same as without the feature.
 
+pub mod drivers;
 pub mod scene;
 pub mod sensor;
 pub mod truth;
 pub mod world;
 
+pub use drivers::{Driver, DriversSettings};
 pub use scene::OnsetSettings;
 pub use sensor::SensorSettings;
-pub use truth::{TripTruth, TruthEvent, TruthNonEvent, TruthOnset, TruthRow};
+pub use truth::{TripTruth, TruthDriver, TruthEvent, TruthNonEvent, TruthOnset, TruthRow};
 
 use crate::ingest::{Trip, TripMeta};
 use rand::SeedableRng;
@@ -463,6 +471,10 @@ pub struct SynthSettings {
     pub default_mix: Mix,
     /// Episodes in total of `--profile paper`.
     pub paper_mix: Mix,
+    /// Drivers (`--drivers`; left out of `synth_settings.toml` when off, so the output without drivers is as
+    /// before).
+    #[serde(skip_serializing_if = "DriversSettings::is_off")]
+    pub drivers: DriversSettings,
 }
 
 impl Default for SynthSettings {
@@ -485,6 +497,7 @@ impl Default for SynthSettings {
             sensor: SensorSettings::default(),
             default_mix: Mix::default(),
             paper_mix: Mix::paper(),
+            drivers: DriversSettings::default(),
         }
     }
 }
@@ -518,7 +531,9 @@ pub fn trip_episodes(
     eps
 }
 
-/// Generate trip `index` of `n_trips` with all its truth (pure; deterministic in its arguments).
+/// Generate trip `index` of `n_trips` with all its truth (pure; deterministic in its arguments). With
+/// `s.drivers.count` > 0 the trip belongs to driver `index mod count` of [`drivers::drivers`] (SDs outside the
+/// population's are clamped there; the command and config loading refuse them first).
 pub fn generate_trip_full(
     s: &SynthSettings,
     profile: Profile,
@@ -526,16 +541,34 @@ pub fn generate_trip_full(
     seed: u64,
     index: usize,
 ) -> (Trip, TripTruth) {
+    if s.drivers.count == 0 {
+        return generate_trip_for(s, profile, n_trips, seed, index, None);
+    }
+    let all = drivers::drivers(s, seed);
+    generate_trip_for(s, profile, n_trips, seed, index, all.get(drivers::driver_of_trip(index, s.drivers.count)))
+}
+
+/// [`generate_trip_full`] of a given driver (`None`: no driver, the trip of `s.drivers.count` = 0). The
+/// driver's id goes into the trip's metadata and its tilt into the dangerous car-following onsets; the trip's
+/// stream draws nothing else, so a driver without effect gives the same trip as no driver (but for the id).
+pub fn generate_trip_for(
+    s: &SynthSettings,
+    profile: Profile,
+    n_trips: usize,
+    seed: u64,
+    index: usize,
+    driver: Option<&Driver>,
+) -> (Trip, TripTruth) {
     let mut rng = trip_rng(seed, index);
     let eps = trip_episodes(s, profile, n_trips, &mut rng, index);
-    let w = world::build_world(&mut rng, s, &eps);
+    let w = world::build_world_for(&mut rng, s, &eps, driver.map(|d| &d.tilt));
     let id = trip_id(index);
     let meta = TripMeta {
         id: id.clone(),
         vehicle: "synth".into(),
         source: "synth".into(),
         notes: format!("ndrisk synth seed={seed} profile={profile:?} trip {} of {n_trips}", index + 1).to_lowercase(),
-        driver: None,
+        driver: driver.map(|d| d.id.clone()),
     };
     let (trip, st) = sensor::observe(&mut rng, &w, s, meta);
     let truth = truth::compute_truth(&id, &w, &st.ids, &st.ghosts, s);

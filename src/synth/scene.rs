@@ -15,6 +15,7 @@
 //! [`ScenePopulation`] instead is a joint density on the reachable set whose marginals and conditional means
 //! are the targets, so the *realised* onsets follow eqs. 4 and 6 (docs/synth.md).
 
+use super::drivers::Tilt;
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
@@ -54,6 +55,10 @@ impl SplitNormal {
     /// The quantile function (±∞ at 0 and 1).
     pub fn quantile(&self, u: f64) -> f64 {
         let z = std_normal().inverse_cdf(u.clamp(0.0, 1.0));
+        if z < 0.0 { self.median + z * self.sigma_lo } else { self.median + z * self.sigma_hi }
+    }
+    /// The value at normal score `z` (the quantile at Φ(z)): median + σ·z with σ the side's.
+    pub fn at_z(&self, z: f64) -> f64 {
         if z < 0.0 { self.median + z * self.sigma_lo } else { self.median + z * self.sigma_hi }
     }
     /// One draw.
@@ -304,6 +309,13 @@ pub struct ScenePopulation {
     bins: [usize; 3],
     /// Cumulative cell weights (cell (iv, ic, it) at (iv·nc + ic)·nt + it), last = 1.
     cum: Vec<f64>,
+    /// Per (iv, ic): the conditional distribution function of the TM cell given (iv, ic), at the nt + 1 cell
+    /// edges (0 … 1), at (iv·nc + ic)·(nt + 1) + it; used by the drivers' tilt.
+    fcond: Vec<f64>,
+    /// Mean TM of each TM cell (16 points in u), s.
+    tm_cell: Vec<f64>,
+    /// Mean c of each c cell (16 points in u), s⁻¹.
+    c_cell: Vec<f64>,
     /// Largest error of the fitted constraints (marginal shares relative to their target, conditional means
     /// in units of the target's sd).
     pub fit_error: f64,
@@ -463,11 +475,24 @@ impl ScenePopulation {
                 acc
             })
             .collect();
+        let mut fcond = Vec::with_capacity(nv * nc * (nt + 1));
+        for cell in w.chunks(nt) {
+            let sum: f64 = cell.iter().sum();
+            let mut f = 0.0;
+            fcond.push(0.0);
+            for (it, x) in cell.iter().enumerate() {
+                f += if sum > 0.0 { x / sum } else { 0.0 };
+                fcond.push(if it + 1 == nt { 1.0 } else { f.min(1.0) });
+            }
+        }
         Some(Self {
             settings: s.clone(),
             domain: *domain,
             bins: [nv, nc, nt],
             cum,
+            fcond,
+            tm_cell: (0..nt).map(|i| cell_mean(&td, i, nt)).collect(),
+            c_cell: (0..nc).map(|i| cell_mean(&cd, i, nc)).collect(),
             fit_error,
             reachable_share,
             iterations,
@@ -505,6 +530,182 @@ impl ScenePopulation {
         }
         None
     }
+
+    /// The driver's cells: the population re-weighted by the copula kernel of `t` (`synth::drivers`). The c
+    /// kernel acts on the marginal normal score of c (cell ic: P(z_c ∈ its score interval)·nc), the TM kernel on
+    /// the normal score of TM *conditional on the (v, c) cell* (Rosenblatt), so the driver's (v, c) cells are
+    /// the population's times the c kernel alone and its total weight is 1 for every tilt: the c offset depends
+    /// on η only, and averaged over the drivers' scores every cell keeps its population weight.
+    fn driver_cells(&self, t: &Tilt) -> DriverCells {
+        let [nv, nc, nt] = self.bins;
+        let zc = score_edges(nc);
+        let pc: Vec<f64> = (0..nc).map(|i| interval_prob(zc[i], zc[i + 1], t.mu_c, t.s_c) * nc as f64).collect();
+        let zt: Vec<f64> = self.fcond.iter().map(|&f| z_of(f)).collect();
+        let mut acc = 0.0;
+        let mut cum = Vec::with_capacity(self.cum.len());
+        for iv in 0..nv {
+            for (ic, pc_ic) in pc.iter().enumerate() {
+                let base = (iv * nc + ic) * nt;
+                let w_vc = (self.cum[base + nt - 1] - if base > 0 { self.cum[base - 1] } else { 0.0 }).max(0.0);
+                let e = (iv * nc + ic) * (nt + 1);
+                for it in 0..nt {
+                    acc += w_vc * pc_ic * interval_prob(zt[e + it], zt[e + it + 1], t.mu_t, t.s_t);
+                    cum.push(acc);
+                }
+            }
+        }
+        DriverCells { tilt: *t, zc, zt, cum, total: acc }
+    }
+
+    /// The cells of driver tilt `t`, computed once per process and population (a bounded cache).
+    fn cells_for(&self, t: &Tilt) -> Arc<DriverCells> {
+        type Cache = Vec<(OnsetSettings, SceneDomain, Arc<DriverCells>)>;
+        static CACHE: Mutex<Cache> = Mutex::new(Vec::new());
+        let mut cache = CACHE.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        if let Some((_, _, c)) = cache.iter().find(|(s, d, c)| c.tilt == *t && *d == self.domain && *s == self.settings)
+        {
+            return c.clone();
+        }
+        let c = Arc::new(self.driver_cells(t));
+        if cache.len() >= 1024 {
+            cache.remove(0);
+        }
+        cache.push((self.settings.clone(), self.domain, c.clone()));
+        c
+    }
+
+    /// The expected shifts of the 1/TTC intercept c (s⁻¹) and of TM (s) of driver tilt `t` against the
+    /// population, from the cell weights and the cells' mean c and TM (to the grid: within a cell the tilt's
+    /// shape is not resolved).
+    pub fn driver_shifts(&self, t: &Tilt) -> (f64, f64) {
+        let [_, nc, nt] = self.bins;
+        let cells = self.cells_for(t);
+        let (mut pc0, mut pt0, mut pc1, mut pt1, mut prev0, mut prev1) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        for (k, (&c0, &c1)) in self.cum.iter().zip(&cells.cum).enumerate() {
+            let (w0, w1) = ((c0 - prev0).max(0.0), (c1 - prev1).max(0.0) / cells.total.max(f64::MIN_POSITIVE));
+            (prev0, prev1) = (c0, c1);
+            let (c, tm) = (self.c_cell[(k / nt) % nc], self.tm_cell[k % nt]);
+            pc0 += w0 * c;
+            pt0 += w0 * tm;
+            pc1 += w1 * c;
+            pt1 += w1 * tm;
+        }
+        (pc1 - pc0, pt1 - pt0)
+    }
+
+    /// Draw one scene for a driver: without a tilt (or a neutral one) exactly [`Self::sample`]; with one, a cell
+    /// of the driver's cells ([`Self::driver_cells`]), then v uniformly in the cell and the normal scores of c
+    /// and of TM (conditional) from the driver's score distributions truncated to the cell, in the cell's
+    /// reachable part as in [`Self::sample`]. The driver's density is the population's times a positive weight,
+    /// so every scene is reachable and nothing outside the population is drawn.
+    pub fn sample_for<R: Rng + ?Sized>(&self, rng: &mut R, tilt: Option<&Tilt>) -> Option<OnsetScene> {
+        let Some(t) = tilt.filter(|t| !t.is_none()) else { return self.sample(rng) };
+        let s = &self.settings;
+        let [nv, nc, nt] = self.bins;
+        let (cd, td) = (s.ittc_intercept(), s.tm());
+        let cells = self.cells_for(t);
+        if !(cells.total > 0.0 && cells.total.is_finite()) {
+            return None;
+        }
+        for _ in 0..100 {
+            let r: f64 = rng.random::<f64>() * cells.total;
+            let k = cells.cum.partition_point(|&c| c <= r).min(cells.cum.len() - 1);
+            let (iv, ic, it) = (k / (nc * nt), (k / nt) % nc, k % nt);
+            let e = (iv * nc + ic) * (nt + 1) + it;
+            let (f_lo, f_hi) = (self.fcond[e], self.fcond[e + 1]);
+            if f_hi <= f_lo {
+                continue;
+            }
+            for _ in 0..2000 {
+                let uv = (iv as f64 + rng.random::<f64>()) / nv as f64;
+                let v = s.v_min_mps + uv * (s.v_max_mps - s.v_min_mps);
+                let Some(zc) = truncated_normal(rng, cells.zc[ic], cells.zc[ic + 1], t.mu_c, t.s_c) else { continue };
+                let Some(zt) = truncated_normal(rng, cells.zt[e], cells.zt[e + 1], t.mu_t, t.s_t) else { continue };
+                let frac = ((phi(zt) - f_lo) / (f_hi - f_lo)).clamp(0.0, 1.0);
+                let (c, tm) = (cd.at_z(zc), td.quantile((it as f64 + frac) / nt as f64));
+                let ittc = s.ittc_slope * v + c;
+                if !(c.is_finite() && tm.is_finite()) {
+                    continue;
+                }
+                let Some((lo, hi)) = self.domain.tm_range(v, ittc) else { continue };
+                if tm < lo || tm > hi {
+                    continue;
+                }
+                if let Some(sc) = self.domain.solve(v, ittc, tm) {
+                    return Some(sc);
+                }
+            }
+        }
+        None
+    }
+}
+
+/// A driver's re-weighted cells ([`ScenePopulation::driver_cells`]).
+#[derive(Debug, Clone, PartialEq)]
+struct DriverCells {
+    tilt: Tilt,
+    /// Marginal normal-score edges of the c cells.
+    zc: Vec<f64>,
+    /// Conditional normal-score edges of the TM cells per (v, c) cell (as `fcond`).
+    zt: Vec<f64>,
+    /// Cumulative driver weights.
+    cum: Vec<f64>,
+    /// Their total (1 up to the fit's tolerance and the grid).
+    total: f64,
+}
+
+/// Φ⁻¹ with ±∞ at 0 and 1.
+fn z_of(p: f64) -> f64 {
+    if p <= 0.0 {
+        f64::NEG_INFINITY
+    } else if p >= 1.0 {
+        f64::INFINITY
+    } else {
+        std_normal().inverse_cdf(p)
+    }
+}
+
+/// Φ with exact limits at ±∞.
+fn phi(x: f64) -> f64 {
+    if x == f64::INFINITY {
+        1.0
+    } else if x == f64::NEG_INFINITY {
+        0.0
+    } else {
+        std_normal().cdf(x)
+    }
+}
+
+/// Normal-score edges of `n` equal-probability cells: −∞, Φ⁻¹(1/n), …, +∞.
+fn score_edges(n: usize) -> Vec<f64> {
+    (0..=n).map(|i| if i == n { f64::INFINITY } else { z_of(i as f64 / n as f64) }).collect()
+}
+
+/// P(z ∈ [a, b]) for z ~ N(mu, s²) (computed in the lower tail for accuracy).
+fn interval_prob(a: f64, b: f64, mu: f64, s: f64) -> f64 {
+    let (a, b) = ((a - mu) / s, (b - mu) / s);
+    if a > 0.0 { phi(-a) - phi(-b) } else { phi(b) - phi(a) }.max(0.0)
+}
+
+/// One draw of z ~ N(mu, s²) truncated to [a, b] (inverse CDF, in the lower tail); `None` when the interval's
+/// probability underflows.
+fn truncated_normal<R: Rng + ?Sized>(rng: &mut R, a: f64, b: f64, mu: f64, s: f64) -> Option<f64> {
+    let (mut lo, mut hi) = ((a - mu) / s, (b - mu) / s);
+    let flip = lo > 0.0;
+    if flip {
+        (lo, hi) = (-hi, -lo);
+    }
+    let (pa, pb) = (phi(lo), phi(hi));
+    // Also refuses NaN (an empty or underflowing interval).
+    if pb.partial_cmp(&pa) != Some(std::cmp::Ordering::Greater) {
+        return None;
+    }
+    let p = pa + rng.random::<f64>() * (pb - pa);
+    let x = std_normal().inverse_cdf(p);
+    if !x.is_finite() {
+        return None;
+    }
+    Some((mu + s * if flip { -x } else { x }).clamp(a, b))
 }
 
 /// The fitted population of `s` in `domain`, computed once per process and distinct settings (the fit takes

@@ -180,6 +180,23 @@ pub struct TruthNonEvent {
     pub t_end: f64,
 }
 
+/// One driver of `synth --drivers N` (`truth_drivers.csv`): its true offsets of eq. 4's intercept and of TM.
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
+pub struct TruthDriver {
+    /// Driver id (`d01`…), as in the trips' `driver`.
+    pub driver: String,
+    /// E[c | driver] − E[c] of the 1/TTC intercept c (eq. 4), s⁻¹.
+    pub ittc_offset: f64,
+    /// E[TM | driver] − E[TM] at onset, s.
+    pub tm_offset: f64,
+}
+
+impl From<&super::Driver> for TruthDriver {
+    fn from(d: &super::Driver) -> Self {
+        Self { driver: d.id.clone(), ittc_offset: d.ittc_offset, tm_offset: d.tm_offset }
+    }
+}
+
 /// All truth of one trip.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct TripTruth {
@@ -412,6 +429,15 @@ pub fn truth_onsets_csv(onsets: &[TruthOnset]) -> String {
             fnum(o.peak_decel),
             o.event_id.map_or(String::new(), |e| e.to_string())
         );
+    }
+    s
+}
+
+/// `truth_drivers.csv` text: `driver,ittc_offset,tm_offset`, one row per driver in id order.
+pub fn truth_drivers_csv(rows: &[TruthDriver]) -> String {
+    let mut s = String::from("driver,ittc_offset,tm_offset\n");
+    for r in rows {
+        let _ = writeln!(s, "{},{},{}", r.driver, fnum(r.ittc_offset), fnum(r.tm_offset));
     }
     s
 }

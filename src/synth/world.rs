@@ -8,6 +8,7 @@
 //! the command through a first-order lag. The brake pedal (the logged `brake` switch) is on while the command
 //! asks for more than `brake_on` deceleration (hysteresis down to `brake_off`); without pedal the car only coasts.
 
+use super::drivers::Tilt;
 use super::scene::{OnsetScene, Quintic, SceneDomain, population, quintic_crossing};
 use super::{DriverSettings, SynthSettings};
 use crate::events::EventKind;
@@ -635,11 +636,17 @@ pub(super) fn scene_domain(s: &SynthSettings) -> SceneDomain {
 // The history before onset and the braking after it are one retry loop over the same scene (docs/synth.md):
 // its steps share the scene, the lead curve and the driver, so it stays one function.
 #[allow(clippy::too_many_lines)]
-fn build_dangerous_cf<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, _rejected: &mut usize) -> Result<Seg, Reject> {
+fn build_dangerous_cf<R: Rng + ?Sized>(
+    rng: &mut R,
+    s: &SynthSettings,
+    tilt: Option<&Tilt>,
+    _rejected: &mut usize,
+) -> Result<Seg, Reject> {
     let dt = s.dt_s;
     let w = s.lane_width_m;
     let pop = population(&s.onset, &scene_domain(s)).ok_or(Reject::Scene)?;
-    let sc = pop.sample(rng).ok_or(Reject::Scene)?;
+    // A driver's onsets: the population re-weighted by its tilt (`synth::drivers`); without one the population.
+    let sc = pop.sample_for(rng, tilt).ok_or(Reject::Scene)?;
     let dg = &s.dangerous;
     // Opening scenes (negative 1/TTC): the lead pulls away from a closer steady gap; closing: it slows down.
     let dv = sc.v_t - sc.v;
@@ -1021,6 +1028,17 @@ pub enum Episode {
 
 /// Build the world of one trip from its episodes (in the given order).
 pub fn build_world<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, episodes: &[Episode]) -> World {
+    build_world_for(rng, s, episodes, None)
+}
+
+/// [`build_world`] for a driver whose dangerous car-following onsets are drawn with `tilt` (`synth::drivers`);
+/// `None` is [`build_world`] (the same draws).
+pub fn build_world_for<R: Rng + ?Sized>(
+    rng: &mut R,
+    s: &SynthSettings,
+    episodes: &[Episode],
+    tilt: Option<&Tilt>,
+) -> World {
     let mut world = World { dt: s.dt_s, lane_width: s.lane_width_m, ..World::default() };
     let v0 = uni(rng, s.episodes.cruise_speed_mps);
     world.ego.trace = Trace::start(0, 0.0, v0, 0.0);
@@ -1039,7 +1057,7 @@ pub fn build_world<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, episodes: &[
             let near = [r[0].max(vn - s.episodes.start_speed_step_mps), r[1].min(vn + s.episodes.start_speed_step_mps)];
             let v_des = uni(rng, if near[0] < near[1] { near } else { r });
             let r = match ep {
-                Episode::Following(Design::Dangerous) => build_dangerous_cf(rng, s, &mut rejected),
+                Episode::Following(Design::Dangerous) => build_dangerous_cf(rng, s, tilt, &mut rejected),
                 Episode::Following(d) => build_following(rng, s, v_des, *d, false),
                 Episode::Adas => build_following(rng, s, v_des, Design::Normal, true),
                 Episode::LongFollowing => build_long_following(rng, s, v_des),

@@ -67,6 +67,7 @@ fn table_def(name: &str) -> Option<&'static str> {
         "replay.csv" => "replay_row",
         "trace.csv" | "trace_online.csv" => "trace_row",
         "truth.csv" => "truth_row",
+        "truth_drivers.csv" => "truth_driver_row",
         "warnings.csv" => "warning_row",
         _ => return None,
     })

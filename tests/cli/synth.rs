@@ -155,3 +155,62 @@ fn run_on_synth_paper_profile_exits_0() {
     let (stdout, stderr) = (String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
     assert_eq!(o.status.code(), Some(0), "run exit {:?}:\n{stdout}\n{stderr}", o.status.code());
 }
+
+/// `--drivers N`: every trip names its driver (trip i → driver i mod N, in trip.toml and the MCAP metadata),
+/// `truth_drivers.csv` lists the N drivers in id order, and the output depends on the seed but not on `--jobs`;
+/// SDs that do not fit inside the population's, or an SD without drivers, are usage errors naming the flag.
+#[test]
+fn drivers_are_named_in_every_trip_and_listed_with_their_offsets() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let cfg = tmp.path().join("cfg.toml");
+    let mix = "[synth.default_mix]\ndangerous_following = 2\nnormal_following = 1\nmoderate_following = 0\n\
+               dangerous_cut_in = 0\nnormal_cut_in = 0\nadas = 0\nlong_following = 0\n";
+    std::fs::write(&cfg, mix).expect("config");
+    let cfg = cfg.display().to_string();
+    let run = |jobs: &str, seed: &str, name: &str, extra: &[&str]| {
+        let out = tmp.path().join(name);
+        let out_s = out.display().to_string();
+        let mut args = vec!["--config", &cfg, "--jobs", jobs, "synth", "--out", &out_s, "--trips", "4", "--seed", seed];
+        args.extend_from_slice(extra);
+        (out, ndrisk(&args))
+    };
+    let flags = ["--drivers", "3", "--driver-sd-ittc", "0.2", "--driver-sd-tm", "0.1"];
+    let (a, o) = run("1", "3", "a", &flags);
+    assert!(o.status.success(), "synth failed: {}", String::from_utf8_lossy(&o.stderr));
+    let (b, o) = run("2", "3", "b", &flags);
+    assert!(o.status.success(), "synth failed: {}", String::from_utf8_lossy(&o.stderr));
+    assert_same(&a, &b);
+    for i in 0..4 {
+        let want = format!("d0{}", i % 3 + 1);
+        let toml = std::fs::read_to_string(a.join(format!("csv/trip_{i:04}/trip.toml"))).expect("trip.toml");
+        assert!(toml.contains(&format!("driver = \"{want}\"")), "trip {i}: {toml}");
+        let m = ndrisk::ingest::mcap::read_trip(&a.join(format!("mcap/trip_{i:04}.mcap")), None).expect("mcap");
+        assert_eq!(m.meta.driver.as_deref(), Some(want.as_str()), "trip {i}");
+    }
+    let truth = std::fs::read_to_string(a.join("truth_drivers.csv")).expect("truth_drivers.csv");
+    let lines: Vec<&str> = truth.lines().collect();
+    assert_eq!(lines[0], "driver,ittc_offset,tm_offset");
+    assert_eq!(lines[1..].iter().map(|l| &l[..3]).collect::<Vec<_>>(), ["d01", "d02", "d03"]);
+    let offsets: Vec<f64> =
+        lines[1..].iter().flat_map(|l| l.split(',').skip(1)).map(|x| x.parse().expect("number")).collect();
+    assert!(offsets.iter().all(|x| x.is_finite() && x.abs() < 1.0) && offsets.iter().any(|&x| x != 0.0), "{truth}");
+    let (c, o) = run("2", "4", "c", &flags);
+    assert!(o.status.success(), "synth failed: {}", String::from_utf8_lossy(&o.stderr));
+    assert_ne!(std::fs::read(c.join("truth_drivers.csv")).expect("c"), truth.as_bytes(), "offsets follow the seed");
+    // Without drivers there is no driver key and no truth_drivers.csv.
+    let (d, o) = run("2", "3", "d", &[]);
+    assert!(o.status.success(), "synth failed: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(!d.join("truth_drivers.csv").exists());
+    assert!(!std::fs::read_to_string(d.join("csv/trip_0000/trip.toml")).expect("toml").contains("driver"));
+    for (bad, says) in [
+        (vec!["--drivers", "3", "--driver-sd-ittc", "0.5"], "--driver-sd-ittc 0.5"),
+        (vec!["--drivers", "3", "--driver-sd-tm=-0.1"], "--driver-sd-tm -0.1"),
+        (vec!["--driver-sd-ittc", "0.1"], "--driver-sd-ittc 0.1: needs --drivers"),
+        (vec!["--drivers", "5"], "--drivers 5: needs at least as many trips"),
+    ] {
+        let (_, o) = run("1", "3", "e", &bad);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{bad:?}: {err}");
+        assert!(err.contains(says), "{bad:?}: {err}");
+    }
+}

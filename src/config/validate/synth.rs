@@ -202,6 +202,16 @@ fn synth_sensor_and_mix(cfg: &PipelineConfig, c: &mut Check) {
         c.bad("synth.sensor.ghost_frames", format!("[{g0}, {g1}]"), "the lower bound exceeds the upper bound");
     }
 
+    let d = &s.drivers;
+    c.count("synth.drivers.count", d.count, 0, crate::synth::drivers::MAX_DRIVERS);
+    let (pc, pt) = crate::synth::drivers::population_sds(&s.onset);
+    for (k, v, pop) in [("synth.drivers.sd_ittc", d.sd_ittc, pc), ("synth.drivers.sd_tm", d.sd_tm, pt)] {
+        if !(v.is_finite() && v >= 0.0 && v < pop) {
+            let why = format!("must be >= 0 and below the population SD {pop:.4} (within-driver SD √(σ² − τ²))");
+            c.bad(k, super::show(v), why);
+        }
+    }
+
     for (k, m) in [("synth.default_mix", s.default_mix), ("synth.paper_mix", s.paper_mix)] {
         for (f, n) in [
             ("dangerous_following", m.dangerous_following),
