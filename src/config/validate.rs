@@ -496,6 +496,9 @@ mod tests {
         assert_eq!(errs(""), Vec::<String>::new());
         let fixture = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/synth.toml")).unwrap();
         assert_eq!(errs(&fixture), Vec::<String>::new());
+        let drivers =
+            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/synth_drivers.toml")).unwrap();
+        assert_eq!(errs(&drivers), Vec::<String>::new());
     }
 
     #[test]
@@ -511,6 +514,10 @@ mod tests {
         assert!(e.iter().any(|l| l.contains("limits swapped")), "{e:?}");
         let e = errs("[ingest]\nalign_tolerance_s = -1.0\n[events]\nbridge_s = nan\n");
         assert_eq!(e.len(), 2, "{e:?}");
+        let e = errs("[synth.drivers]\ncount = 4\nsd_ittc = 0.4\n");
+        assert!(
+            e[0].starts_with("c.toml: [synth.drivers] sd_ittc = 0.4: must be >= 0 and below the population SD 0.3778")
+        );
         let e = errs("[synth.driver]\nreaction_s = [2.0, 1.0]\n");
         assert!(e[0].contains("[synth.driver] reaction_s = [2, 1]: the lower bound exceeds"), "{e:?}");
         let e = errs("[ingest.validate]\nmin_gap_m = -1e308\n");

@@ -5,12 +5,13 @@
 //! [`DRIVER_STREAM`] (never a trip's stream, so trips do not depend on `--jobs`, and the scores of driver `i`
 //! depend only on the seed and `i`). A driver's dangerous car-following onsets are drawn from the population
 //! ([`super::scene::ScenePopulation`]) re-weighted by the Gaussian-copula kernel of its scores: in the normal
-//! score z_c = Φ⁻¹(F_c(c)) of the 1/TTC intercept, z_c = ρ_c·η + √(1 − ρ_c²)·ε (likewise TM with ρ_t, ξ), so
-//! the driver's density is the population's times a positive weight — every drawn scene is one of the
-//! population's reachable scenes — and averaged over η the weight is 1 for every scene, so the drivers
-//! together draw the population itself (Table 1's numbers). ρ is chosen so that the driver offsets
-//! u = E[c | η] − E[c] have SD exactly `sd_ittc` (w likewise for TM with `sd_tm`); by the law of total
-//! variance the mean within-driver variance is then σ²_population − τ².
+//! score z_c = Φ⁻¹(F_c(c)) of the 1/TTC intercept, z_c = ρ_c·η + √(1 − ρ_c²)·ε (TM likewise with ρ_t, ξ, in
+//! its score conditional on the population's (v, c) cell), so the driver's density is the population's times
+//! a positive weight — every drawn scene is one of the population's reachable scenes — and averaged over the
+//! scores the weight is 1 for every scene, so the drivers together draw the population itself (Table 1's
+//! numbers). ρ_c is chosen so that the offsets u = E[c | η] − E[c] have SD exactly `sd_ittc` (ρ_t likewise for
+//! the TM score's own part with `sd_tm`); by the law of total variance the mean within-driver variance is then
+//! σ²_population − τ².
 
 use super::scene::{OnsetSettings, SplitNormal};
 use rand::SeedableRng;
@@ -23,7 +24,7 @@ use statrs::distribution::{Continuous, ContinuousCDF, Normal};
 pub const DRIVER_STREAM: u64 = u64::MAX;
 
 /// Largest `--drivers`.
-pub const MAX_DRIVERS: usize = 100_000;
+pub const MAX_DRIVERS: usize = 10_000;
 
 /// Drivers of `synth` (`[synth.drivers]`; flags `--drivers`, `--driver-sd-ittc`, `--driver-sd-tm` override).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, schemars::JsonSchema)]
@@ -189,36 +190,49 @@ fn rho_clamped(d: &SplitNormal, sd: f64) -> f64 {
     rho_for_sd(d, sd, "").unwrap_or(0.0)
 }
 
+/// The tilts of drivers 0..`n` (capped at the count) from the scores of `seed`'s driver stream.
+fn tilts(s: &super::SynthSettings, seed: u64, n: usize) -> Vec<Tilt> {
+    let (d, onset) = (&s.drivers, &s.onset);
+    let (rho_c, rho_t) = (rho_clamped(&onset.ittc_intercept(), d.sd_ittc), rho_clamped(&onset.tm(), d.sd_tm));
+    let (s_c, s_t) = ((1.0 - rho_c * rho_c).sqrt(), (1.0 - rho_t * rho_t).sqrt());
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(DRIVER_STREAM);
+    (0..n.min(d.count))
+        .map(|_| {
+            let eta: f64 = StandardNormal.sample(&mut rng);
+            let xi: f64 = StandardNormal.sample(&mut rng);
+            Tilt { mu_c: rho_c * eta, s_c, mu_t: rho_t * xi, s_t }
+        })
+        .collect()
+}
+
+/// Driver `i` with tilt `tilt` and its true offsets.
+fn make(s: &super::SynthSettings, i: usize, tilt: Tilt) -> Driver {
+    let onset = &s.onset;
+    let (cd, td) = (onset.ittc_intercept(), onset.tm());
+    let ittc_offset = mean_at(&cd, tilt.mu_c, tilt.s_c) - mean_at(&cd, 0.0, 1.0);
+    // TM: its own score's shift plus what its c shift carries along (TM depends on c in the reachable
+    // population); without a population (no reachable scene) the score's own part.
+    let tm_offset = if tilt.is_none() {
+        0.0
+    } else if let Some(p) = super::scene::population(onset, &super::world::scene_domain(s)) {
+        p.driver_shifts(&tilt).1
+    } else {
+        mean_at(&td, tilt.mu_t, tilt.s_t) - mean_at(&td, 0.0, 1.0)
+    };
+    Driver { id: driver_id(i, s.drivers.count), tilt, ittc_offset, tm_offset }
+}
+
 /// The drivers of `s.drivers` with scores from `seed` (empty when the count is 0). SDs are expected to pass
 /// [`check`]; one that does not is clamped (see `rho_clamped`). The 1/TTC offset is exact in η (SD `sd_ittc`);
 /// the TM offset is the driver's whole expected TM shift, from its cells (see [`Driver::tm_offset`]).
 pub fn drivers(s: &super::SynthSettings, seed: u64) -> Vec<Driver> {
-    let (d, onset) = (&s.drivers, &s.onset);
-    if d.count == 0 {
-        return vec![];
-    }
-    let pop = super::scene::population(onset, &super::world::scene_domain(s));
-    let (cd, td) = (onset.ittc_intercept(), onset.tm());
-    let (rho_c, rho_t) = (rho_clamped(&cd, d.sd_ittc), rho_clamped(&td, d.sd_tm));
-    let (s_c, s_t) = ((1.0 - rho_c * rho_c).sqrt(), (1.0 - rho_t * rho_t).sqrt());
-    let (mean_c, mean_t) = (mean_at(&cd, 0.0, 1.0), mean_at(&td, 0.0, 1.0));
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(DRIVER_STREAM);
-    (0..d.count)
-        .map(|i| {
-            let eta: f64 = StandardNormal.sample(&mut rng);
-            let xi: f64 = StandardNormal.sample(&mut rng);
-            let tilt = Tilt { mu_c: rho_c * eta, s_c, mu_t: rho_t * xi, s_t };
-            // TM: its own score's shift plus what its c shift carries along (TM depends on c in the reachable
-            // population); without a population (no reachable scene) the score's own part.
-            let tm_offset = match (&pop, tilt.is_none()) {
-                (_, true) => 0.0,
-                (Some(p), false) => p.driver_shifts(&tilt).1,
-                (None, false) => mean_at(&td, tilt.mu_t, s_t) - mean_t,
-            };
-            Driver { id: driver_id(i, d.count), tilt, ittc_offset: mean_at(&cd, tilt.mu_c, s_c) - mean_c, tm_offset }
-        })
-        .collect()
+    tilts(s, seed, s.drivers.count).into_iter().enumerate().map(|(i, t)| make(s, i, t)).collect()
+}
+
+/// Driver `i` of [`drivers`] alone (`None` when `i` ≥ the count).
+pub fn driver(s: &super::SynthSettings, seed: u64, i: usize) -> Option<Driver> {
+    tilts(s, seed, i + 1).get(i).map(|&t| make(s, i, t))
 }
 
 #[cfg(test)]
@@ -253,6 +267,8 @@ mod tests {
         };
         let (a, b) = (drivers(&s(3), 9), drivers(&s(5), 9));
         assert_eq!(a[2].tilt, b[2].tilt);
+        assert_eq!(driver(&s(5), 9, 2).as_ref(), Some(&b[2]));
+        assert_eq!(driver(&s(3), 9, 3), None);
         assert_ne!(a[0].tilt, drivers(&s(3), 10)[0].tilt);
         assert!(check(&s(3).drivers, &o).is_ok());
         let e = check(&DriversSettings { count: 3, sd_ittc: 0.0, sd_tm: 0.45 }, &o).expect_err("TM too large");

@@ -544,8 +544,8 @@ pub fn generate_trip_full(
     if s.drivers.count == 0 {
         return generate_trip_for(s, profile, n_trips, seed, index, None);
     }
-    let all = drivers::drivers(s, seed);
-    generate_trip_for(s, profile, n_trips, seed, index, all.get(drivers::driver_of_trip(index, s.drivers.count)))
+    let driver = drivers::driver(s, seed, drivers::driver_of_trip(index, s.drivers.count));
+    generate_trip_for(s, profile, n_trips, seed, index, driver.as_ref())
 }
 
 /// [`generate_trip_full`] of a given driver (`None`: no driver, the trip of `s.drivers.count` = 0). The
