@@ -380,7 +380,7 @@ fn driver_offsets_come_back_through_the_random_intercept_fit() {
     let seed = 3;
     let t0 = std::time::Instant::now();
     let all = drivers::drivers(&s, seed);
-    let truths: Vec<(usize, TripTruth)> = (0..n_drivers)
+    let truths: Vec<(usize, Vec<f64>, TripTruth)> = (0..n_drivers)
         .into_par_iter()
         .map(|i| {
             let driver = &all[drivers::driver_of_trip(i, n_drivers)];
@@ -388,12 +388,21 @@ fn driver_offsets_come_back_through_the_random_intercept_fit() {
             let eps = trip_episodes(&s, Profile::Default, n_drivers, &mut rng, i);
             let w = world::build_world_for(&mut rng, &s, &eps, Some(&driver.tilt));
             let ids: Vec<Vec<(f64, i64)>> = (0..w.actors.len()).map(|k| vec![(0.0, k as i64)]).collect();
-            (i, truth::compute_truth(&trip_id(i), &w, &ids, &[], &s))
+            let designed: Vec<f64> = w.events.iter().filter_map(|d| Some(d.onset_k? as f64 * s.dt_s)).collect();
+            (i, designed, truth::compute_truth(&trip_id(i), &w, &ids, &[], &s))
         })
         .collect();
     let (mut v, mut ittc, mut tm, mut g) = (vec![], vec![], vec![], vec![]);
-    for (i, t) in &truths {
-        for e in t.events.iter().filter(|e| e.row.kind == EventKind::CarFollowing && e.row.label == Label::Dangerous) {
+    for (i, designed, t) in &truths {
+        // The designed onsets only (a hard braking after one, near standstill, can be a dangerous event too).
+        let is_designed =
+            |e: &&truth::TruthEvent| e.row.onset_t.is_some_and(|on| designed.iter().any(|d| (d - on).abs() < 1e-9));
+        for e in t
+            .events
+            .iter()
+            .filter(|e| e.row.kind == EventKind::CarFollowing && e.row.label == Label::Dangerous)
+            .filter(is_designed)
+        {
             v.push(e.v_host);
             ittc.push(e.ittc);
             tm.push(e.tm);
