@@ -107,3 +107,62 @@ fn a_bad_drivers_file_is_refused_naming_file_and_row() {
         "missing",
     );
 }
+
+/// Issue's end-to-end check: `synth --drivers 40 --driver-sd-ittc 0.2` (fixtures/synth_drivers.toml: one trip of
+/// 32 dangerous car-following episodes per driver) → `extract` → `calibrate --by driver` gives ≥ 30 onsets per
+/// driver, τ of 1/TTC within 3 SE of the true 0.2 (SE from the profile interval, width / 2·1.96), and BLUPs
+/// correlated ≥ 0.9 with the true offsets of `truth_drivers.csv`. Bootstraps shortened for a debug build.
+#[test]
+fn synth_drivers_come_back_from_extract_and_calibrate_by_driver() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("cfg.toml");
+    let mut text = std::fs::read_to_string(repo().join("fixtures/synth_drivers.toml")).unwrap();
+    text.push_str("\n[calibrate]\ndriver_replicates = 50\n\n[calibrate.bootstrap]\nreplicates = 50\n");
+    std::fs::write(&cfg, text).unwrap();
+    let (logs, ev, cal) = (dir.path().join("s40"), dir.path().join("ev"), dir.path().join("cal.toml"));
+    let cfg = s(&cfg);
+    let synth = ["--config", &cfg, "synth", "--out", &s(&logs), "--trips", "40", "--seed", "1", "--format", "csv"];
+    exit(&ndrisk(&synth), 0, "synth --drivers 40");
+    exit(&ndrisk(&["extract", &s(&logs.join("csv")), "--out", &s(&ev)]), 0, "extract");
+    let out = ndrisk(&["--config", &cfg, "calibrate", &s(&ev), "--out", &s(&cal), "--by", "driver"]);
+    exit(&out, 0, "calibrate --by driver");
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("cal.report.json")).unwrap()).unwrap();
+    let d = &report["drivers"];
+    let rows = d["drivers"].as_array().unwrap();
+    assert_eq!(rows.len(), 40);
+    let n_min = rows.iter().map(|r| r["thresholds"]["n_onsets"].as_u64().unwrap()).min().unwrap();
+    assert!(n_min >= 30, "fewest onsets of a driver: {n_min}");
+    let tau = d["model"]["tau_ittc"].as_f64().unwrap();
+    let ci: Vec<f64> = d["tau_ittc_ci"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let se = (ci[1] - ci[0]) / (2.0 * 1.96);
+    assert!((tau - 0.2).abs() <= 3.0 * se, "τ = {tau} (interval {ci:?}, SE {se}) vs the true 0.2");
+    // truth_drivers.csv: driver,ittc_offset,tm_offset in id order, as the report's rows.
+    let truth = std::fs::read_to_string(logs.join("truth_drivers.csv")).unwrap();
+    let truth: Vec<(String, f64, f64)> = truth
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[0].to_string(), f[1].parse().unwrap(), f[2].parse().unwrap())
+        })
+        .collect();
+    let ids: Vec<&str> = rows.iter().map(|r| r["driver"].as_str().unwrap()).collect();
+    assert_eq!(ids, truth.iter().map(|t| t.0.as_str()).collect::<Vec<_>>());
+    let corr = |a: &[f64], b: &[f64]| {
+        let n = a.len() as f64;
+        let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
+        let cov: f64 = a.iter().zip(b).map(|(x, y)| (x - ma) * (y - mb)).sum();
+        cov / (a.iter().map(|x| (x - ma).powi(2)).sum::<f64>() * b.iter().map(|y| (y - mb).powi(2)).sum::<f64>()).sqrt()
+    };
+    let blup = |k: &str| rows.iter().map(|r| r["thresholds"][k].as_f64().unwrap()).collect::<Vec<f64>>();
+    let (ci_corr, tm_corr) = (
+        corr(&blup("ittc_offset"), &truth.iter().map(|t| t.1).collect::<Vec<_>>()),
+        corr(&blup("tm_offset"), &truth.iter().map(|t| t.2).collect::<Vec<_>>()),
+    );
+    println!(
+        "synth drivers end to end: τ(1/TTC) = {tau:.3} [{:.3}, {:.3}], fewest onsets {n_min}, BLUP correlation 1/TTC {ci_corr:.3}, TM {tm_corr:.3}",
+        ci[0], ci[1]
+    );
+    assert!(ci_corr >= 0.9, "BLUP correlation of 1/TTC: {ci_corr}");
+}
