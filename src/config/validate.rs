@@ -382,6 +382,7 @@ fn replay(cfg: &PipelineConfig, c: &mut Check) {
     }
     for (k, v) in [
         ("lead_recon_smooth_s", s.lead_recon_smooth_s),
+        ("lead_recon_tolerance_per_m", s.lead_recon_tolerance_per_m),
         ("late_delay_s", s.late_delay_s),
         ("max_lead_dropout_s", s.max_lead_dropout_s),
         ("intervention_accel_mps2", s.intervention_accel_mps2),

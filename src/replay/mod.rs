@@ -51,6 +51,11 @@ pub struct ReplaySettings {
     /// `lead_recon_window_s` that position may move by at most this much differently from the lead's integrated
     /// speed, m; otherwise the sensors disagree (id switch, range glitch) and the event is skipped.
     pub lead_recon_tolerance_m: f64,
+    /// The tolerance grows with range: within a window it is max(`lead_recon_tolerance_m`, this × the largest
+    /// recorded gap in the window), m per m of range. A range sensor's noise grows with range (synth's: σ of the
+    /// range 0.05 m + 0.5 % and of the relative speed 0.08 m/s + 0.3 % of it, docs/synth.md), so a fixed 2 m
+    /// refused leads at 60–80 m for noise alone; 0.04 reaches 2 m at 50 m and gives 3.2 m at 80 m (docs/replay.md).
+    pub lead_recon_tolerance_per_m: f64,
     /// Length of the stretches over which `lead_recon_tolerance_m` is checked, s.
     pub lead_recon_window_s: f64,
     /// The disagreement is averaged over this centered window first (range noise), s; 0 = raw.
@@ -80,6 +85,7 @@ impl Default for ReplaySettings {
             min_event_s: 2.0,
             max_lead_dropout_s: 0.3,
             lead_recon_tolerance_m: 2.0,
+            lead_recon_tolerance_per_m: 0.04,
             lead_recon_window_s: 5.0,
             lead_recon_smooth_s: 1.0,
             max_sample_step_s: 0.5,
@@ -154,8 +160,9 @@ impl ReplaySettings {
                 return Err(ReplayError::Setting { field, value, why: "must be a finite number > 0" });
             }
         }
-        let nonneg: [(&'static str, f64); 4] = [
+        let nonneg: [(&'static str, f64); 5] = [
             ("lead_recon_smooth_s", self.lead_recon_smooth_s),
+            ("lead_recon_tolerance_per_m", self.lead_recon_tolerance_per_m),
             ("late_delay_s", self.late_delay_s),
             ("max_lead_dropout_s", self.max_lead_dropout_s),
             ("intervention_accel_mps2", self.intervention_accel_mps2),

@@ -15,8 +15,10 @@
 //! The two sensors must still tell the same story: the consistency error e(tᵢ) = x_t(tᵢ) − x_t(t₀) − ∫v_t,
 //! averaged over `lead_recon_smooth_s` (centered; range noise of a few dm would otherwise dominate), is
 //! compared over every stretch of `lead_recon_window_s`, and an event whose lead moves by more than
-//! `lead_recon_tolerance_m` differently from what its speed says within one such window (a target id switch, a
-//! range glitch, a relative speed of the wrong vehicle) is refused: the replayed lead would not be the lead the
+//! its tolerance differently from what its speed says within one such window (a target id switch, a range
+//! glitch, a relative speed of the wrong vehicle) is refused. The tolerance grows with range, as a range sensor's
+//! noise does: max(`lead_recon_tolerance_m`, `lead_recon_tolerance_per_m` × the largest recorded gap in the
+//! window) (docs/replay.md): the replayed lead would not be the lead the
 //! driver saw. Short lead dropouts (shorter than `max_lead_dropout_s`, missing samples × the nominal step) are bridged linearly, as the extraction bridges them;
 //! a longer dropout means the lead was lost and the event is refused.
 //!
@@ -110,7 +112,8 @@ pub enum SkipReason {
         t: f64,
         /// The disagreement, m.
         err_m: f64,
-        /// Tolerance, m.
+        /// Tolerance of that window, m: max(`lead_recon_tolerance_m`, `lead_recon_tolerance_per_m` × its largest
+        /// recorded gap).
         tol_m: f64,
         /// Window, s.
         window_s: f64,
@@ -154,7 +157,8 @@ impl std::fmt::Display for SkipReason {
             Self::ReconstructionDrift { t, err_m, tol_m, window_s } => write!(
                 f,
                 "lead position from the recorded gap and lead speed disagree by {err_m:.2} m within \
-                 {window_s} s up to t = {t:.2} s (lead_recon_tolerance_m = {tol_m} m)"
+                 {window_s} s up to t = {t:.2} s (tolerance {tol_m:.2} m: lead_recon_tolerance_m, or \
+                 lead_recon_tolerance_per_m times the range)"
             ),
         }
     }
@@ -358,6 +362,56 @@ fn centered_mean(t: &[f64], y: &[f64], width_s: f64) -> Vec<f64> {
 
 /// Largest max − min of `e` over the samples of any stretch of at most `window_s` (sliding window with two
 /// monotone deques, O(n)); returns (time at the end of that stretch, spread).
+/// The stretch of `window_s` (ending at sample i) whose spread of `e` most exceeds its tolerance
+/// max(`tol_m`, `per_m` × the largest finite `gap` in the stretch): (t[i], spread, tolerance) of the largest
+/// spread/tolerance ratio.
+fn worst_against_tolerance(
+    t: &[f64],
+    e: &[f64],
+    gap: &[f64],
+    window_s: f64,
+    tol_m: f64,
+    per_m: f64,
+) -> (f64, f64, f64) {
+    use std::collections::VecDeque;
+    let (mut hi, mut lo, mut far) = (VecDeque::new(), VecDeque::new(), VecDeque::new());
+    let mut start = 0;
+    let mut worst = (t.first().copied().unwrap_or(0.0), 0.0_f64, tol_m);
+    let mut worst_ratio = 0.0_f64;
+    for i in 0..e.len() {
+        while t[i] - t[start] > window_s + 1e-9 {
+            start += 1;
+        }
+        while hi.back().is_some_and(|&j: &usize| e[j] <= e[i]) {
+            hi.pop_back();
+        }
+        while lo.back().is_some_and(|&j: &usize| e[j] >= e[i]) {
+            lo.pop_back();
+        }
+        let g = |j: usize| if gap[j].is_finite() { gap[j] } else { 0.0 };
+        while far.back().is_some_and(|&j: &usize| g(j) <= g(i)) {
+            far.pop_back();
+        }
+        hi.push_back(i);
+        lo.push_back(i);
+        far.push_back(i);
+        for q in [&mut hi, &mut lo, &mut far] {
+            while q.front().is_some_and(|&j| j < start) {
+                q.pop_front();
+            }
+        }
+        if let (Some(&a), Some(&b), Some(&c)) = (hi.front(), lo.front(), far.front()) {
+            let spread = e[a] - e[b];
+            let tol = tol_m.max(per_m * g(c));
+            if spread / tol > worst_ratio {
+                worst_ratio = spread / tol;
+                worst = (t[i], spread, tol);
+            }
+        }
+    }
+    worst
+}
+
 fn windowed_spread(t: &[f64], e: &[f64], window_s: f64) -> (f64, f64) {
     use std::collections::VecDeque;
     let (mut hi, mut lo) = (VecDeque::new(), VecDeque::new());
@@ -483,14 +537,18 @@ pub fn build_scene(ev: &Event, s: &EventSeries, settings: &ReplaySettings) -> Re
     }
     let x_target: Vec<f64> = x_host.iter().zip(&gap).map(|(xh, d)| xh + d).collect();
     let e: Vec<f64> = x_target.iter().zip(&along).map(|(xt, s)| xt - x_target[0] - s).collect();
-    let worst = windowed_spread(&t, &centered_mean(&t, &e, settings.lead_recon_smooth_s), settings.lead_recon_window_s);
-    if worst.1 > settings.lead_recon_tolerance_m {
-        return Err(SkipReason::ReconstructionDrift {
-            t: worst.0,
-            err_m: worst.1,
-            tol_m: settings.lead_recon_tolerance_m,
-            window_s: settings.lead_recon_window_s,
-        });
+    let smoothed = centered_mean(&t, &e, settings.lead_recon_smooth_s);
+    let worst = windowed_spread(&t, &smoothed, settings.lead_recon_window_s);
+    let (tw, err_m, tol_m) = worst_against_tolerance(
+        &t,
+        &smoothed,
+        &gap,
+        settings.lead_recon_window_s,
+        settings.lead_recon_tolerance_m,
+        settings.lead_recon_tolerance_per_m,
+    );
+    if err_m > tol_m {
+        return Err(SkipReason::ReconstructionDrift { t: tw, err_m, tol_m, window_s: settings.lead_recon_window_s });
     }
     let (t0, t1) = (t[0], t[t.len() - 1]);
     let onset_t = ev.onset_t.filter(|&o| o.is_finite() && o >= t0 && o <= t1);

@@ -12,8 +12,9 @@
 //! The exposure available to a case ([`available_exposure_s`], the one definition) is measured from its first
 //! sample: onset − max(t_start, first series time) with an onset, min(t_end, last series time) − max(t_start,
 //! first series time) without. Event windows start at the first sample at or after onset − 15 s, so a case whose
-//! exposure falls short of `alarm_window_s` by at most one sample interval (the series' median) has the full
-//! window. A case with less (a braking window clipped by the previous braking or the episode start — dense
+//! exposure falls short of `alarm_window_s` by less than one sample interval has the full window; the slack is
+//! [`FULL_WINDOW_SLACK_INTERVALS`] × the series' median interval, since a jittered log's intervals vary around
+//! their median (synth's by up to ±40 %). A case with less (a braking window clipped by the previous braking or the episode start — dense
 //! traffic, so dropping it is not neutral) is left out of the main ROC, counted and listed, and scored over what
 //! it has in the all-cases ROC reported beside it.
 
@@ -21,6 +22,11 @@ use crate::events::{Event, EventKind, EventSeries, EventTables, Label};
 use std::collections::HashMap;
 use takeover::risk::Lead;
 
+/// A case short of `alarm_window_s` by less than this many median sample intervals has the full window: its
+/// window starts at the first sample at or after onset − `alarm_window_s`, so it falls short by less than the
+/// interval before that sample, and a jittered log's intervals reach 1.4 × the median (synth's ego clock: ±20 %
+/// per sample). A case clipped by a previous braking or the episode start falls short by seconds.
+pub const FULL_WINDOW_SLACK_INTERVALS: f64 = 1.5;
 /// Slack of the alarm-window comparisons, s (sample times are decimal fractions of a second).
 pub const EXPOSURE_TOL_S: f64 = 1e-6;
 /// Largest |speed| of a series sample the ROC uses, m/s (as replay's `MAX_REPLAY_SPEED_MPS`).
@@ -58,7 +64,8 @@ pub struct AlarmWindow {
     pub end: f64,
     /// The exposure available, s ([`available_exposure_s`]).
     pub exposure_s: f64,
-    /// Whether `exposure_s` ≥ `alarm_window_s` up to one sample interval (the case enters the main ROC).
+    /// Whether `exposure_s` ≥ `alarm_window_s` up to [`FULL_WINDOW_SLACK_INTERVALS`] sample intervals (the case
+    /// enters the main ROC).
     pub full: bool,
 }
 
@@ -68,7 +75,7 @@ pub fn alarm_window(e: &Event, s: &EventSeries, window_s: f64) -> AlarmWindow {
     let exposure_s = available_exposure_s(e, s);
     // Event windows start at the first sample at or after onset − pre_onset_s, so an unclipped one has up to one
     // sample interval less than the nominal length: that much is full exposure.
-    let full = exposure_s >= window_s - median_interval_s(s) - EXPOSURE_TOL_S;
+    let full = exposure_s >= window_s - FULL_WINDOW_SLACK_INTERVALS * median_interval_s(s) - EXPOSURE_TOL_S;
     let len = if full { window_s } else { exposure_s.max(0.0) };
     match e.onset_t {
         Some(onset) => AlarmWindow { start: onset - len, end: onset, exposure_s, full },

@@ -584,13 +584,23 @@ mod tests {
         assert!(rp > 0.10, "plain rejection rate {rp}");
     }
 
-    /// The shared-effect design (one effect for a cluster's positives and negatives), printed, not asserted:
-    /// the plain test is conservative there (within a cluster a high positive comes with a high negative, a
-    /// negative covariance the plain variance leaves out); the clustered rate is near, slightly above, 5 %
-    /// (docs/statistics.md). `cargo test --release --lib -- --ignored null_simulation_shared --nocapture`.
+    /// The shared-effect design (one effect for a cluster's positives and negatives), 2,000 replicates (seeded):
+    /// the clustered test rejects within 3.9–6.1 % as well; the plain test is reported beside it and is
+    /// conservative there (within a cluster a high positive comes with a high negative, a negative covariance the
+    /// plain variance leaves out; asserted < 5 %). docs/statistics.md "Null simulation".
     #[test]
-    #[ignore = "measurement, 10,000 replicates"]
-    fn null_simulation_shared_effect() {
+    fn null_simulation_with_a_shared_cluster_effect_keeps_the_clustered_level() {
+        let (rc, rp) = null_rates(true, 2000, 20261224);
+        eprintln!("null simulation, shared effect: clustered rejection {rc:.4}, plain {rp:.4} (2000 replicates)");
+        assert!((0.039..=0.061).contains(&rc), "clustered rejection rate {rc}");
+        assert!(rp < 0.05, "plain rejection rate {rp}");
+    }
+
+    /// The shared-effect design at 10,000 replicates (binomial SE 0.22 %), printed:
+    /// `cargo test --release --lib -- --ignored null_simulation_shared_effect_10000 --nocapture`.
+    #[test]
+    #[ignore = "measurement, 10,000 replicates (about a minute in a debug build)"]
+    fn null_simulation_shared_effect_10000() {
         let (rc, rp) = null_rates(true, 10_000, 20261223);
         eprintln!("null simulation, shared effect: clustered rejection {rc:.4}, plain {rp:.4} (10000 replicates)");
     }

@@ -15,7 +15,7 @@
 //!   paper's 95th/50th/5th percentiles of eq. 6); (v, c, TM) is drawn from a fitted joint population on the
 //!   reachable scenes whose marginals and conditional means are those targets ([`scene::ScenePopulation`]), so
 //!   nothing is redrawn and the *realised* onsets follow Table 1 (checked in tests); the scene (gap, lead speed)
-//!   is solved as in [`scene`], the history is a ≥ 5.5 s steady following then a manoeuvre ending exactly in
+//!   is solved as in [`scene`], the history is a steady following then a manoeuvre (together ≥ `history_s` = 16 s) ending exactly in
 //!   that scene (retried for the same scene), and the driver then brakes 4.4–7.5 m/s² (more if needed to avoid
 //!   a collision);
 //! - **cut-ins** from the left or right lane: the near edge's penetration at the driver's braking onset is a
@@ -263,6 +263,12 @@ pub struct EpisodeSettings {
     pub max_redraws: usize,
     /// An episode's start speed is drawn within this of the current speed (when the range allows), m/s.
     pub start_speed_step_mps: f64,
+    /// Following before every braking of a car-following episode that is an ROC case (dangerous, or light and
+    /// labelled normal), counted from the lead's appearance and from the end of the episode's previous braking,
+    /// s: the `[events]`/`[roc]` `alarm_window_s` (15 s) plus a 1 s margin (the extracted episode starts at the
+    /// first target frame and the logged pedal switch rises at the next ego sample, each well under 0.1 s late;
+    /// a lead dropout at the start is shorter than 0.25 s), so that every such case has the full alarm window.
+    pub history_s: f64,
 }
 
 impl Default for EpisodeSettings {
@@ -276,6 +282,7 @@ impl Default for EpisodeSettings {
             cruise_speed_mps: [6.0, 28.0],
             max_redraws: 200,
             start_speed_step_mps: 6.0,
+            history_s: 16.0,
         }
     }
 }
@@ -286,9 +293,9 @@ impl Default for EpisodeSettings {
 pub struct LongFollowingSettings {
     /// Following before the lead leaves, s.
     pub duration_s: [f64; 2],
-    /// First lead braking after the episode start, s.
+    /// First lead braking after the episode start, s (≥ `[synth.episodes] history_s`).
     pub first_braking_s: [f64; 2],
-    /// Time from one lead braking to the next, s.
+    /// Time from one lead braking to the next, s (the lead's gentle speed changes stop `history_s` before each).
     pub spacing_s: [f64; 2],
     /// No lead braking starts later than this before the lead leaves, s.
     pub after_last_braking_s: f64,
@@ -308,8 +315,8 @@ impl Default for LongFollowingSettings {
     fn default() -> Self {
         Self {
             duration_s: [90.0, 240.0],
-            first_braking_s: [12.0, 20.0],
-            spacing_s: [25.0, 50.0],
+            first_braking_s: [16.0, 24.0],
+            spacing_s: [30.0, 55.0],
             after_last_braking_s: 10.0,
             hard_share: 0.35,
             moderate_share: 0.2,
@@ -324,7 +331,8 @@ impl Default for LongFollowingSettings {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct DangerousSettings {
-    /// Steady following before the manoeuvre, s (≥ 5 s so the episode is long enough before onset).
+    /// Steady following before the manoeuvre, s (≥ 5 s so the episode is long enough before onset); lengthened
+    /// where needed so that steady phase and manoeuvre together last at least `[synth.episodes] history_s`.
     pub steady_s: [f64; 2],
     /// Manoeuvre (gap curve) before onset, s.
     pub manoeuvre_s: [f64; 2],

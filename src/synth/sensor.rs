@@ -60,7 +60,10 @@ pub struct SensorSettings {
     pub max_targets: usize,
     /// Dropouts per second of track life.
     pub dropout_per_s: f64,
-    /// Duration range of dropouts of leads and cutting cars, s (below the extraction's 0.3 s `bridge_s`).
+    /// Duration range of dropouts of leads and cutting cars, s. A dropout of d s hides at most ⌈15·d⌉ camera frames,
+    /// and the ego samples nearest to them span as long: up to 0.18 s that is ≤ 3 frames, ≤ 0.2 s of ego samples,
+    /// below the 0.3 s that extraction (`bridge_s`) and replay (`max_lead_dropout_s`) bridge (0.25 s hid up to 4
+    /// frames, 6 ego samples at 20 Hz = 0.30 s, and replay refused such an event).
     pub dropout_lead_s: [f64; 2],
     /// Duration range of dropouts of other targets, s.
     pub dropout_other_s: [f64; 2],
@@ -106,7 +109,7 @@ impl Default for SensorSettings {
             fov: [2.0, 0.7],
             max_targets: 8,
             dropout_per_s: 0.05,
-            dropout_lead_s: [0.07, 0.25],
+            dropout_lead_s: [0.07, 0.18],
             dropout_other_s: [0.1, 1.0],
             id_switch_lead_p: 0.3,
             id_switch_other_p: 0.1,

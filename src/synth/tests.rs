@@ -42,13 +42,19 @@ fn default_trip_has_the_mix_and_valid_channels() {
     // — measured 1 of 40 worlds with 5 redraws each — so it is often skipped after `max_redraws`.)
     assert_eq!(count(EventKind::CutIn, Label::Dangerous), m.dangerous_cut_in);
     assert_eq!(count(EventKind::CutIn, Label::Normal), m.normal_cut_in);
-    // The long episode lasts minutes and holds several braking events.
-    let long: Vec<&truth::TruthEvent> =
-        truth.events.iter().filter(|e| e.row.kind == EventKind::CarFollowing && e.row.onset_t.is_some()).collect();
-    let span =
-        |a: &truth::TruthEvent, b: &truth::TruthEvent| b.row.onset_t.unwrap_or(0.0) - a.row.onset_t.unwrap_or(0.0);
-    let in_long = long.windows(2).filter(|w| span(w[0], w[1]) >= 20.0 && w[0].lead_ids == w[1].lead_ids).count();
-    assert!(in_long >= 1, "no two braking events behind the same lead ≥ 20 s apart");
+    // The long episode lasts minutes behind one lead (its brakings, spaced 30–55 s with 16 s of steady following
+    // before each, are light, moderate or hard: this seed's first one is light enough for no pedal at all).
+    let w = {
+        let mut rng = super::trip_rng(5, 0);
+        let eps = super::trip_episodes(&s, Profile::Default, 1, &mut rng, 0);
+        world::build_world(&mut rng, &s, &eps)
+    };
+    let long: Vec<_> = w.events.iter().filter(|e| e.design == world::Design::Mixed).collect();
+    assert_eq!(long.len(), m.long_following);
+    assert!(long.iter().all(|e| e.t_end - e.t_start >= s.long_following.duration_s[0]), "long episode too short");
+    let in_long =
+        |e: &truth::TruthEvent| long.iter().any(|l| e.row.onset_t.is_some_and(|t| t > l.t_start && t < l.t_end));
+    assert!(truth.events.iter().any(in_long), "no braking event in the long episode");
     let dur_trip = trip.ego.t[trip.ego.t.len() - 1] - trip.ego.t[0];
     assert!(dur_trip >= 300.0, "a default trip lasts minutes: {dur_trip} s");
     assert!(strictly_increasing(&trip.ego.t));
@@ -326,4 +332,35 @@ fn paper_population_at_scale_comes_back_through_extract_and_calibrate() {
     ] {
         assert!((got - want).abs() <= tol * widen, "{got} vs {want} ± {}", tol * widen);
     }
+}
+
+/// Every car-following braking that is an ROC case (dangerous, or light and labelled normal) has the full
+/// `[synth.episodes] history_s` = 16 s of following before it — its truth window reaches the full 15 s
+/// `pre_onset_s` back — in default trips (several brakings in the long episode, light brakings in normal
+/// following) and in trips of the paper profile (measured: every one of them, so the bound is all).
+#[test]
+fn every_case_braking_has_the_full_history_before_it() {
+    let s = SynthSettings::default();
+    let mut checked = [0usize; 2];
+    for (profile, n_trips, trips) in [(Profile::Default, 4, 0..4), (Profile::Paper, 60, 0..3)] {
+        for i in trips {
+            let (_, truth) = generate_trip_full(&s, profile, n_trips, 21, i);
+            for e in truth.events.iter().filter(|e| e.row.kind == EventKind::CarFollowing) {
+                let Some(onset) = e.row.onset_t else { continue };
+                if e.row.label == Label::Ambiguous {
+                    continue;
+                }
+                checked[usize::from(e.row.label == Label::Dangerous)] += 1;
+                assert!(
+                    (onset - e.t_start - 15.0).abs() < 1e-6,
+                    "{profile:?} trip {i} event {}: {:?} onset {onset} only {} s after the window start",
+                    e.row.event_id,
+                    e.row.label,
+                    onset - e.t_start
+                );
+            }
+        }
+    }
+    eprintln!("brakings with a full history: {} normal, {} dangerous", checked[0], checked[1]);
+    assert!(checked[1] >= 15 && checked[0] >= 3, "too few brakings checked: {checked:?}");
 }

@@ -104,6 +104,27 @@ pub(super) fn segment_labels_ok(v: &SegView<'_>, s: &SynthSettings) -> bool {
     })
 }
 
+/// Whether every braking of a car-following event of the segment that is an ROC case (its phase peaks at
+/// ≥ `dangerous_decel_g`·g, or at ≤ `normal_max_decel_g`·g without ADAS) has at least `[synth.episodes]
+/// history_s` of following before its rising edge: from the event's start (the lead's appearance) and from the
+/// end of the segment's previous braking phase of any strength (docs/synth.md "History before every braking").
+pub(super) fn segment_histories_ok(v: &SegView<'_>, s: &SynthSettings) -> bool {
+    let phases = brake_phases(v.a, v.pedal);
+    let need = s.episodes.history_s / v.dt - 1e-6;
+    v.events.iter().filter(|ev| ev.kind == EventKind::CarFollowing).all(|ev| {
+        let k_s = (ev.t_start / v.dt).floor() as usize;
+        let k_e = ((ev.t_end / v.dt).ceil() as usize).min(v.a.len().saturating_sub(1));
+        phases.iter().enumerate().filter(|(_, p)| p.k_start >= k_s && p.k_start <= k_e).all(|(i, p)| {
+            let (label, _) = label_window(std::slice::from_ref(p), v.adas, p.k_start, p.k_end, s);
+            if label == Label::Ambiguous {
+                return true;
+            }
+            let from = i.checked_sub(1).map_or(k_s, |j| phases[j].k_end.max(k_s));
+            (p.k_start - from) as f64 >= need
+        })
+    })
+}
+
 /// One row of `truth.csv`.
 #[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct TruthRow {

@@ -152,6 +152,9 @@ pub struct World {
     pub adas_windows: Vec<(f64, f64)>,
     /// Draws of the onset scene that were rejected (diagnostics).
     pub rejected_draws: usize,
+    /// Episodes redrawn because a braking that is an ROC case had less than `history_s` of following before it
+    /// (diagnostics; a dangerous scene's own history retries are not counted).
+    pub history_redraws: usize,
     /// The ego's lane changes: (start, end, +1 left / −1 right), s.
     pub ego_lane_changes: Vec<(f64, f64, i8)>,
     /// Centre of the ego's lane at the end of the world built so far (lane frame), m.
@@ -199,6 +202,8 @@ enum Reject {
     Scene,
     Collision,
     Label,
+    /// A braking that is an ROC case has less than `history_s` of following before it.
+    History,
 }
 
 /// IDM acceleration for speed `v`, gap `gap` (None: free road) and lead speed `v_lead`.
@@ -415,8 +420,14 @@ fn build_following<R: Rng + ?Sized>(
     });
     let t_follow = uni(rng, if acc { s.episodes.adas_follow_s } else { s.episodes.follow_s });
     let mut pulses = lead_plan(rng, t_follow, v_lead0, s);
+    // A following episode starts with `history_s` of steady following (the lead at its start speed) before its
+    // first speed change, so that a braking it causes has the full alarm window before it; the rest of the
+    // episode is the one drawn, shifted (ACC stretches are no cases and keep their timing).
+    let quiet = if acc { 0.0 } else { s.episodes.history_s };
+    pulses.iter_mut().for_each(|p| p.0 += quiet);
+    let t_follow = t_follow + quiet;
     if design == Design::Moderate {
-        let t0 = uni(rng, [5.0, 10.0]);
+        let t0 = quiet + uni(rng, [5.0, 10.0]);
         let a = uni(rng, s.traffic.moderate_lead_decel_mps2);
         let dur = uni(rng, [1.5, 3.0]).min(2.0 * (v_lead0 - 1.0).max(0.5) / a);
         pulses.retain(|(tp, dp, _)| tp + dp < t0 || *tp > t0 + dur + 2.0);
@@ -501,7 +512,8 @@ fn long_lead_plan<R: Rng + ?Sized>(
 ) -> Vec<(f64, f64, f64)> {
     let mut pulses = lead_plan(rng, t_follow, v_lead0, s);
     for &(t0, _, _, dur) in brakings {
-        pulses.retain(|(tp, dp, _)| tp + dp < t0 - 1.0 || *tp > t0 + dur + 8.0);
+        // Steady following over the `history_s` before each lead braking (nothing for the driver to brake for).
+        pulses.retain(|(tp, dp, _)| tp + dp < t0 - s.episodes.history_s || *tp > t0 + dur + 8.0);
     }
     let mut events: Vec<(f64, f64, f64, bool)> = pulses.iter().map(|&(a, b, c)| (a, b, c, false)).collect();
     events.extend(brakings.iter().map(|&(t0, _, a, dur)| (t0, dur, -a, true)));
@@ -665,6 +677,8 @@ fn build_dangerous_cf<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, _rejected
         };
         let n_m = ((t_m / dt).round() as usize).max(1);
         let t_m = n_m as f64 * dt;
+        // Long enough a history for the full alarm window before the onset (`history_s`): the steady phase grows.
+        let n_s = n_s.max(((s.episodes.history_s / dt).ceil() as usize).saturating_sub(n_m));
         let a_ec = -uni(rng, [0.0, s.driver.coast_decel_mps2]);
         let lead_brakes = rng.random_bool(dg.lead_brake_share.clamp(0.0, 1.0));
         let a_l0 = if lead_brakes { -uni(rng, dg.lead_decel_mps2) } else { uni(rng, [-0.3, 0.3]) };
@@ -761,7 +775,8 @@ fn build_dangerous_cf<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, _rejected
                     onset_k: Some(k_on),
                 });
                 // A label check failing here would redraw the scene in `build_world`: try another history.
-                if super::truth::segment_labels_ok(&sg_view(&trial, s), s) {
+                let view = sg_view(&trial, s);
+                if super::truth::segment_labels_ok(&view, s) && super::truth::segment_histories_ok(&view, s) {
                     return Ok(trial);
                 }
                 break;
@@ -1048,13 +1063,23 @@ pub fn build_world<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, episodes: &[
                 Episode::EgoLaneChange => Ok(build_ego_lane_change(rng, s, v_des)),
             };
             match r.and_then(|sg| {
-                if super::truth::segment_labels_ok(&sg_view(&sg, s), s) { Ok(sg) } else { Err(Reject::Label) }
+                let view = sg_view(&sg, s);
+                if !super::truth::segment_labels_ok(&view, s) {
+                    Err(Reject::Label)
+                } else if !super::truth::segment_histories_ok(&view, s) {
+                    Err(Reject::History)
+                } else {
+                    Ok(sg)
+                }
             }) {
                 Ok(sg) => {
                     seg = Some(sg);
                     break;
                 }
-                Err(_) => rejected += usize::from(matches!(ep, Episode::Following(Design::Dangerous))),
+                Err(why) => {
+                    rejected += usize::from(matches!(ep, Episode::Following(Design::Dangerous)));
+                    world.history_redraws += usize::from(why == Reject::History);
+                }
             }
         }
         world.rejected_draws += rejected;

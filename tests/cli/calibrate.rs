@@ -268,11 +268,14 @@ fn calibrate_and_roc_print_their_final_blocks() {
                 rep["counts"]["dangerous_car_following"]
             ),
             format!("  Table 1: 1/TTC = {} 1/s; TM = {} s", fit("fit_ittc"), fit("fit_tm")),
+            // The fixture's 1/TTC slope is significant (p = 0.001 on its 21 onsets, the fit printed above), so the
+            // thresholds are printed with their speed term.
             format!(
-                "  obvious risk (1/TTC, 1/s): c5 / c50 / c95 = {:.3} / {:.3} / {:.3} (not speed dependent)",
+                "  obvious risk (1/TTC, 1/s): c5 / c50 / c95 = {:.3} / {:.3} / {:.3} + {:.4}·v",
                 f(&o_r["intercept_p5"]),
                 f(&o_r["intercept_p50"]),
-                f(&o_r["intercept_p95"])
+                f(&o_r["intercept_p95"]),
+                f(&o_r["slope"])
             ),
             format!(
                 "  potential risk (TM, s): PR1 / PR2 / PR3 = {:.2} / {:.2} / {:.2}",
@@ -326,7 +329,7 @@ fn no_dangerous_event_is_explained_and_calibrate_names_the_setting() {
     assert!(
         line.starts_with(
             "  no dangerous event: ADAS engaged in 3 % of the ego samples with an adas column; the peak \
-             decelerations of the 54 events are median "
+             decelerations of the 56 events are median "
         ),
         "{line}"
     );

@@ -6,7 +6,8 @@
 //! - on the real OpenACC sample (imported), the `as-recorded` system-off replay of the hardest recorded braking
 //!   event reproduces the recorded gap within `FAITHFUL_GAP_M` (the figure is printed);
 //! - output is byte-identical with `--jobs 1` and `--jobs 2`;
-//! - events that cannot be replayed are skipped with a warning naming trip and event (exit code 3).
+//! - events that cannot be replayed are skipped with a warning naming trip and event (exit code 3; on the synth set
+//!   none is, exit 0).
 
 use crate::{exit, ndrisk_reproducible as ndrisk, repo, s};
 use ndrisk::events::{Event, EventKind, EventSeries, EventTables, Label, write_tables};
@@ -55,9 +56,12 @@ fn synth_system_avoids_distracted_collisions_and_rarely_escalates_on_normal_even
     let out2 = dir.path().join("replay2");
     let cal = paper_cal();
     let r1 = ndrisk(&["--jobs", "1", "replay", &s(&ev), "--calibration", &cal, "--out", &s(&out1)]);
-    exit(&r1, 3, "replay --jobs 1");
+    // Every event of the synth set replays: the lead-reconstruction tolerance grows with range and synth's lead
+    // dropouts stay below the bridged 0.3 s, so nothing is skipped (exit 0); skipping is tested in
+    // `unreplayable_events_are_skipped_with_trip_and_event`.
+    exit(&r1, 0, "replay --jobs 1");
     let r2 = ndrisk(&["--jobs", "2", "replay", &s(&ev), "--calibration", &cal, "--out", &s(&out2), "--no-plots"]);
-    exit(&r2, 3, "replay --jobs 2");
+    exit(&r2, 0, "replay --jobs 2");
 
     // Determinism across --jobs.
     for f in ["replay.csv", "replay_summary.json"] {

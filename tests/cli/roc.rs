@@ -8,6 +8,12 @@ use crate::{exit, ndrisk_reproducible as ndrisk, repo, s};
 use ndrisk::roc::{RocSettings, scored_windows};
 use std::path::Path;
 
+/// Least share of the fixture's dangerous brakings scored at the full alarm window: measured 100 % (21 of 21,
+/// this test's `--nocapture` output); the bound leaves room for a case or two a future fixture may clip.
+const FIXTURE_BOUND: f64 = 0.9;
+/// The same for `synth --profile paper --trips 12 --seed 5`: measured 100 %.
+const PAPER_BOUND: f64 = 0.95;
+
 /// Extracts `logs` into `out` and reads the event tables back.
 fn extract(logs: &Path, out: &Path) -> ndrisk::events::EventTables {
     exit(&ndrisk(&["extract", &s(logs), "--out", &s(out)]), 0, "extract");
@@ -16,7 +22,9 @@ fn extract(logs: &Path, out: &Path) -> ndrisk::events::EventTables {
 
 /// Every scored case: window length exactly `alarm_window_s`, its samples spanning it up to one sample interval
 /// at each end (sample times are jittered: the first sample at or after onset − 15 s, the onset itself a sample).
-fn assert_equal_windows(tables: &ndrisk::events::EventTables, what: &str) -> usize {
+/// Returns the number of scored cases and the share of the dangerous car-following brakings (with an onset)
+/// that the main ROC scores at the full window.
+fn assert_equal_windows(tables: &ndrisk::events::EventTables, what: &str) -> (usize, f64) {
     let settings = RocSettings::default();
     let w = scored_windows(tables, &settings);
     assert!(w.len() > 10, "{what}: only {} scored cases", w.len());
@@ -28,20 +36,36 @@ fn assert_equal_windows(tables: &ndrisk::events::EventTables, what: &str) -> usi
             "{what}: {x:?}"
         );
     }
-    w.len()
+    let dangerous = tables
+        .events
+        .iter()
+        .filter(|e| {
+            e.kind == ndrisk::events::EventKind::CarFollowing
+                && e.label == ndrisk::events::Label::Dangerous
+                && e.onset_t.is_some()
+        })
+        .count();
+    let scored = w.iter().filter(|x| x.label == ndrisk::events::Label::Dangerous).count();
+    assert!(dangerous > 0, "{what}: no dangerous braking");
+    (w.len(), scored as f64 / dangerous as f64)
 }
 
 #[test]
 fn roc_scores_every_case_over_the_same_alarm_window_on_the_fixture_and_the_paper_profile() {
     let tmp = tempfile::tempdir().unwrap();
     let fixture = extract(&repo().join("fixtures/synth/csv"), &tmp.path().join("fixture-events"));
-    let n = assert_equal_windows(&fixture, "fixture");
-    eprintln!("fixture: {n} cases scored over 15 s");
+    // synth builds `[synth.episodes] history_s` = 16 s of following before every braking that is a case
+    // (docs/synth.md), so nearly every dangerous braking has the full 15 s window (bounds: FIXTURE_BOUND,
+    // PAPER_BOUND, below the measured shares).
+    let (n, share) = assert_equal_windows(&fixture, "fixture");
+    eprintln!("fixture: {n} cases scored over 15 s, {:.1} % of the dangerous brakings", 100.0 * share);
+    assert!(share >= FIXTURE_BOUND, "fixture: only {:.1} % of the dangerous brakings scored", 100.0 * share);
     let logs = tmp.path().join("paper");
     exit(&ndrisk(&["synth", "--profile", "paper", "--trips", "12", "--seed", "5", "--out", &s(&logs)]), 0, "synth");
     let paper = extract(&logs.join("csv"), &tmp.path().join("paper-events"));
-    let n = assert_equal_windows(&paper, "paper profile");
-    eprintln!("paper profile: {n} cases scored over 15 s");
+    let (n, share) = assert_equal_windows(&paper, "paper profile");
+    eprintln!("paper profile: {n} cases scored over 15 s, {:.1} % of the dangerous brakings", 100.0 * share);
+    assert!(share >= PAPER_BOUND, "paper profile: only {:.1} % of the dangerous brakings scored", 100.0 * share);
 }
 
 #[test]

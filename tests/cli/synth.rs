@@ -116,9 +116,10 @@ fn zero_trips_is_a_usage_error() {
 }
 
 /// `ndrisk run` on `synth --profile paper` (a small population: the paper's mix of kinds at about 1/15 of its
-/// counts, so the test stays fast) exits 0: the synth's own short lead dropouts are bridged by replay as by the
-/// extraction (before, 0.25 s dropouts seen 0.30–0.31 s apart by the 15 Hz camera made replay skip events and
-/// `run` exit 3).
+/// counts, so the test stays fast) exits 0 with the default config: synth builds 16 s of following before every
+/// braking that is an ROC case, so the default 15 s main ROC has its dangerous cases; replay's lead
+/// reconstruction tolerance grows with range, so synth's range noise at 60–80 m does not skip events; and the
+/// synth's own short lead dropouts are bridged by replay as by the extraction.
 #[test]
 fn run_on_synth_paper_profile_exits_0() {
     let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
@@ -144,14 +145,8 @@ fn run_on_synth_paper_profile_exits_0() {
     ]);
     assert_eq!(o.status.code(), Some(0), "synth: {}", String::from_utf8_lossy(&o.stderr));
     let out = tmp.path().join("run");
-    // The paper profile's car-following episodes begin 6.9–15 s before their braking (docs/results.md), so at the
-    // default 15 s alarm window the main ROC of three trips holds no dangerous case and the roc stage fails; this
-    // test is about replay and extraction agreeing, so it scores the ROC over 6 s, which every case has.
-    let window = tmp.path().join("window6.toml");
-    std::fs::write(&window, "[events]\nalarm_window_s = 6.0\n[roc]\nalarm_window_s = 6.0\n")
-        .unwrap_or_else(|e| panic!("{e}"));
-    let (window, logs_csv, out_s) = (window.to_string_lossy(), logs.join("csv"), out.to_string_lossy());
-    let o = ndrisk(&["--config", &window, "run", &logs_csv.to_string_lossy(), "--out", &out_s, "--no-simulate"]);
+    let (logs_csv, out_s) = (logs.join("csv"), out.to_string_lossy());
+    let o = ndrisk(&["run", &logs_csv.to_string_lossy(), "--out", &out_s, "--no-simulate"]);
     let (stdout, stderr) = (String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
     assert_eq!(o.status.code(), Some(0), "run exit {:?}:\n{stdout}\n{stderr}", o.status.code());
 }
