@@ -23,11 +23,7 @@ def main(d):
     print(f"clusters: {j['delong']['clusters']} ({j['delong']['cluster_by']})")
     oos = j.get("out_of_sample")
     if oos:
-        cal = ", ".join(
-            f"{f['calibration']['obvious_risk']['intercept_p5']:.3f}/{f['calibration']['potential_risk']['tm_pr1']:.3f}"
-            if "calibration" in f else json.dumps(f)[:80]
-            for f in oos["fold_calibrations"]
-        )
+        cal = ", ".join(f"{f['intercept_p5']:.3f}/{f['tm_pr1']:.3f}" for f in oos["fold_calibrations"])
         print(f"fold calibrations c5/tm_pr1: {cal}")
     print()
     print("| detector | AUC in sample | AUC out of sample | pAUC in | pAUC out |")

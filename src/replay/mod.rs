@@ -54,7 +54,8 @@ pub struct ReplaySettings {
     /// The tolerance grows with range: within a window it is max(`lead_recon_tolerance_m`, this × the largest
     /// recorded gap in the window), m per m of range. A range sensor's noise grows with range (synth's: σ of the
     /// range 0.05 m + 0.5 % and of the relative speed 0.08 m/s + 0.3 % of it, docs/synth.md), so a fixed 2 m
-    /// refused leads at 60–80 m for noise alone; 0.04 reaches 2 m at 50 m and gives 3.2 m at 80 m (docs/replay.md).
+    /// refused leads at 50–95 m for noise alone; 0.06 (1.45 × the largest spread/range ratio measured beyond 30 m on
+    /// synth, 0.041) reaches 2 m at 33 m and gives 4.8 m at 80 m (docs/replay.md).
     pub lead_recon_tolerance_per_m: f64,
     /// Length of the stretches over which `lead_recon_tolerance_m` is checked, s.
     pub lead_recon_window_s: f64,
@@ -85,7 +86,7 @@ impl Default for ReplaySettings {
             min_event_s: 2.0,
             max_lead_dropout_s: 0.3,
             lead_recon_tolerance_m: 2.0,
-            lead_recon_tolerance_per_m: 0.04,
+            lead_recon_tolerance_per_m: 0.06,
             lead_recon_window_s: 5.0,
             lead_recon_smooth_s: 1.0,
             max_sample_step_s: 0.5,
