@@ -52,6 +52,12 @@ pub struct ReplaySettings {
     /// `lead_recon_window_s` that position may move by at most this much differently from the lead's integrated
     /// speed, m; otherwise the sensors disagree (id switch, range glitch) and the event is skipped.
     pub lead_recon_tolerance_m: f64,
+    /// The tolerance grows with range: within a window it is max(`lead_recon_tolerance_m`, this × the largest
+    /// recorded gap in the window), m per m of range. A range sensor's noise grows with range (synth's: σ of the
+    /// range 0.05 m + 0.5 % and of the relative speed 0.08 m/s + 0.3 % of it, docs/synth.md), so a fixed 2 m
+    /// refused leads at 50–95 m for noise alone; 0.06 (1.45 × the largest spread/range ratio measured beyond 30 m on
+    /// synth, 0.041) reaches 2 m at 33 m and gives 4.8 m at 80 m (docs/replay.md).
+    pub lead_recon_tolerance_per_m: f64,
     /// Length of the stretches over which `lead_recon_tolerance_m` is checked, s.
     pub lead_recon_window_s: f64,
     /// The disagreement is averaged over this centered window first (range noise), s; 0 = raw.
@@ -81,6 +87,7 @@ impl Default for ReplaySettings {
             min_event_s: 2.0,
             max_lead_dropout_s: 0.3,
             lead_recon_tolerance_m: 2.0,
+            lead_recon_tolerance_per_m: 0.06,
             lead_recon_window_s: 5.0,
             lead_recon_smooth_s: 1.0,
             max_sample_step_s: 0.5,
@@ -155,8 +162,9 @@ impl ReplaySettings {
                 return Err(ReplayError::Setting { field, value, why: "must be a finite number > 0" });
             }
         }
-        let nonneg: [(&'static str, f64); 4] = [
+        let nonneg: [(&'static str, f64); 5] = [
             ("lead_recon_smooth_s", self.lead_recon_smooth_s),
+            ("lead_recon_tolerance_per_m", self.lead_recon_tolerance_per_m),
             ("late_delay_s", self.late_delay_s),
             ("max_lead_dropout_s", self.max_lead_dropout_s),
             ("intervention_accel_mps2", self.intervention_accel_mps2),
