@@ -465,6 +465,7 @@ fn driver_offsets_come_back_through_the_random_intercept_fit() {
     {
         assert!((got - want).abs() <= tol, "{got} vs {want} ± {tol}");
     }
+}
 
 /// Every car-following braking that is an ROC case (dangerous, or light and labelled normal) has the full
 /// `[synth.episodes] history_s` = 16 s of following before it — its truth window reaches the full 15 s
