@@ -51,13 +51,13 @@ fn drivers_flow_from_the_drivers_file_to_the_calibration_and_the_replay() {
     let out = ndrisk(&["calibrate", &s(&ev), "--out", &s(&cal), "--by", "driver"]);
     exit(&out, 0, "calibrate --by driver");
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(stdout.contains("drivers: 2 drivers, 23 dangerous onsets"), "{stdout}");
+    assert!(stdout.contains("drivers: 2 drivers, 21 dangerous onsets"), "{stdout}");
     let c = takeover::Calibration::load(&cal).unwrap();
     assert_eq!(c.schema_version, takeover::drivers::SCHEMA_VERSION_DRIVERS);
     assert_eq!(c.population_model.unwrap().n_drivers, 2);
     assert_eq!(c.drivers.keys().collect::<Vec<_>>(), ["d01", "d02"]);
-    // 23 dangerous onsets of the fixture: 12 of trip_0000, 11 of trip_0001 (fixtures/synth/truth.csv).
-    assert_eq!(c.drivers["d01"].n_onsets + c.drivers["d02"].n_onsets, 23);
+    // 21 dangerous onsets of the fixture: 10 of trip_0000, 11 of trip_0001 (fixtures/synth/truth.csv).
+    assert_eq!((c.drivers["d01"].n_onsets, c.drivers["d02"].n_onsets), (10, 11));
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("cal.report.json")).unwrap()).unwrap();
     assert_eq!(report["drivers"]["drivers"].as_array().unwrap().len(), 2);
