@@ -189,7 +189,15 @@ pub(crate) fn personalisation(
     let delong = delong_clustered(&op, &on_, &pp, &pn_, cd, cn, level).map_err(|e| fail(e.to_string()))?;
     let tpr_at_fpr =
         [0.05, 0.1, 0.2].map(|f| TprAtFpr { fpr: f, population: tpr_at(&pc, f), driver: tpr_at(&oc, f) }).to_vec();
-    let verdict = verdict(&delong, 1.0 - level, driver_names.len());
+    let verdict = if fallback == d.len() + n.len() {
+        format!(
+            "not testable: no held-out case's driver has onsets in the training folds (each of the {} drivers \
+             drove one trip?), so both arms used the population's thresholds",
+            driver_names.len()
+        )
+    } else {
+        verdict(&delong, 1.0 - level, driver_names.len())
+    };
     Ok(Personalisation {
         method: format!(
             "risk_thr1 (Fig. 13) scored out of sample on {k} leave-trips-out folds (seed {}): each fold's \

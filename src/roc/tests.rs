@@ -541,6 +541,22 @@ fn personalisation_pairs_both_arms_on_leave_trips_out_folds() {
     assert!(!p.verdict.is_empty());
     let again = roc(&t, &Calibration::paper(), "paper", &settings, &CalibrateSettings::default()).unwrap();
     assert_eq!(again.summary.personalisation, Some(p));
+    // One trip per driver: a held-out trip's driver has no training onsets, both arms are the population's.
+    let mut solo = t.clone();
+    for e in solo.events.iter_mut().filter(|e| e.driver.is_some()) {
+        e.driver = Some(e.trip.clone());
+    }
+    for o in &mut solo.onsets {
+        o.driver = Some(o.trip.clone());
+    }
+    let r = roc(&solo, &Calibration::paper(), "paper", &settings, &CalibrateSettings::default()).unwrap();
+    let p = r.summary.personalisation.unwrap();
+    assert_eq!(p.fallback_cases, p.dangerous + p.normal);
+    assert!(
+        p.verdict.starts_with("not testable: no held-out case's driver has onsets in the training folds"),
+        "{}",
+        p.verdict
+    );
     // Too few named trips for the (default 5) folds: an error that says so.
     for e in &mut t.events {
         if !["r0/t0", "r1/t0", "r2/t1"].contains(&e.trip.as_str()) {
