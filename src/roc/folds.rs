@@ -81,19 +81,9 @@ pub(crate) fn out_of_sample(
     for f in 0..k {
         let held: HashSet<&str> =
             names.iter().enumerate().filter(|(c, _)| fold[*c] == f).map(|(_, s)| s.as_str()).collect();
-        let out = |trip: &str, driver: &Option<String>| {
-            crate::stats::cluster::cluster_key(trip, driver.as_deref(), cluster_by, "roc.cluster_by")
+        let report = fit_without(tables, &quiet, (f, k), |trip, driver| {
+            crate::stats::cluster::cluster_key(trip, driver, cluster_by, "roc.cluster_by")
                 .is_ok_and(|c| held.contains(c))
-        };
-        let training = EventTables {
-            events: tables.events.iter().filter(|e| !out(&e.trip, &e.driver)).cloned().collect(),
-            onsets: tables.onsets.iter().filter(|o| !out(&o.trip, &o.driver)).cloned().collect(),
-            series: Vec::new(),
-        };
-        let report = calibrate_at(&training, &quiet, "").map_err(|e| RocError::FoldCalibration {
-            fold: f,
-            folds: k,
-            why: e.to_string(),
         })?;
         let cal = &report.calibration;
         let sweeps = Sweeps::new(cal, settings);
@@ -124,6 +114,26 @@ pub(crate) fn out_of_sample(
         (Some(a), Some(b)) => Ok((a, b, fits)),
         _ => Err(RocError::FoldCalibration { fold: 0, folds: k, why: "a case was not scored".into() }),
     }
+}
+
+/// The calibration of fold `f` of `k`: fitted on the event and onset rows of `tables` whose (trip, driver) is
+/// not `held_out`.
+pub(crate) fn fit_without(
+    tables: &EventTables,
+    settings: &CalibrateSettings,
+    (f, k): (usize, usize),
+    held_out: impl Fn(&str, Option<&str>) -> bool,
+) -> Result<crate::calibrate::CalibrationReport, RocError> {
+    let training = EventTables {
+        events: tables.events.iter().filter(|e| !held_out(&e.trip, e.driver.as_deref())).cloned().collect(),
+        onsets: tables.onsets.iter().filter(|o| !held_out(&o.trip, o.driver.as_deref())).cloned().collect(),
+        series: Vec::new(),
+    };
+    calibrate_at(&training, settings, "").map_err(|e| RocError::FoldCalibration {
+        fold: f,
+        folds: k,
+        why: e.to_string(),
+    })
 }
 
 /// Cluster ids and names of the cases (dangerous, then normal).

@@ -14,8 +14,8 @@ use super::RocError;
 use super::cases::Prepared;
 use super::curves::{CaseScore, Curve, Sweeps, score_cases};
 use super::delong::{ClusteredTest, delong_clustered};
-use super::folds::fold_of_clusters;
-use crate::calibrate::{CalibrateBy, CalibrateSettings, calibrate_at};
+use super::folds::{fit_without, fold_of_clusters};
+use crate::calibrate::{CalibrateBy, CalibrateSettings};
 use crate::events::EventTables;
 use crate::stats::{self, BootstrapSettings, ClusterBy, cluster_ids};
 use serde::{Deserialize, Serialize};
@@ -154,16 +154,7 @@ pub(crate) fn personalisation(
     for f in 0..k {
         let held: HashSet<&str> =
             trip_names.iter().enumerate().filter(|(c, _)| fold[*c] == f).map(|(_, s)| s.as_str()).collect();
-        let training = EventTables {
-            events: tables.events.iter().filter(|e| !held.contains(e.trip.as_str())).cloned().collect(),
-            onsets: tables.onsets.iter().filter(|o| !held.contains(o.trip.as_str())).cloned().collect(),
-            series: Vec::new(),
-        };
-        let report = calibrate_at(&training, &quiet, "").map_err(|e| RocError::FoldCalibration {
-            fold: f,
-            folds: k,
-            why: e.to_string(),
-        })?;
+        let report = fit_without(tables, &quiet, (f, k), |trip, _| held.contains(trip))?;
         let cal = &report.calibration;
         for (which, (cases, trips)) in [(&d, td), (&n, tn)].into_iter().enumerate() {
             let idx: Vec<usize> = (0..cases.len()).filter(|&i| fold[trips[i]] == f).collect();
