@@ -312,15 +312,9 @@ pub fn calibrate_drivers(
     cal.drivers = rows.iter().map(|r| (r.driver.clone(), r.thresholds)).collect();
     let mut changes = RiskLevelChanges { onsets: 0, higher: 0, lower: 0 };
     // Each driver's calibration once, without the other drivers' tables (not one copy of them per onset).
-    let base = Calibration { drivers: BTreeMap::new(), ..cal.clone() };
-    let own: BTreeMap<&str, Calibration> = rows
-        .iter()
-        .map(|r| {
-            let mut one = base.clone();
-            one.drivers.insert(r.driver.clone(), r.thresholds);
-            (r.driver.as_str(), one.for_driver(Some(&r.driver)).0)
-        })
-        .collect();
+    let base = cal.for_driver_alone(None).0;
+    let own: BTreeMap<&str, Calibration> =
+        rows.iter().map(|r| (r.driver.as_str(), cal.for_driver_alone(Some(&r.driver)).0)).collect();
     for o in &tables.onsets {
         let Some(own) = o.driver.as_deref().and_then(|d| own.get(d)) else { continue };
         if !(o.v_host.is_finite() && o.ittc.is_finite() && o.tm.is_finite()) {

@@ -295,18 +295,9 @@ fn driver_calibrations<'a>(
     cal: &Calibration,
     drivers: impl Iterator<Item = Option<&'a str>>,
 ) -> std::collections::BTreeMap<Option<&'a str>, (Calibration, ThresholdsSource)> {
-    let base = Calibration { drivers: std::collections::BTreeMap::new(), ..cal.clone() };
     let mut out = std::collections::BTreeMap::new();
     for d in drivers {
-        out.entry(d).or_insert_with(|| {
-            let mut one = base.clone();
-            if let Some((id, t)) = d.and_then(|id| cal.drivers.get_key_value(id)) {
-                one.drivers.insert(id.clone(), *t);
-            }
-            let (mut c, source) = one.for_driver(d);
-            c.drivers.clear();
-            (c, source)
-        });
+        out.entry(d).or_insert_with(|| cal.for_driver_alone(d));
     }
     out
 }

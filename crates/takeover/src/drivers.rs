@@ -87,14 +87,38 @@ impl Calibration {
         let Some(d) = id.and_then(|id| self.drivers.get(id)) else {
             return (self.clone(), ThresholdsSource::Population);
         };
-        let mut cal = self.clone();
-        cal.obvious_risk.intercept_p5 = d.intercept_p5;
-        cal.obvious_risk.intercept_p50 = d.intercept_p50;
-        cal.obvious_risk.intercept_p95 = d.intercept_p95;
-        cal.potential_risk.tm_pr1 = d.tm_pr1;
-        cal.potential_risk.tm_pr2 = d.tm_pr2;
-        cal.potential_risk.tm_pr3 = d.tm_pr3;
-        (cal, ThresholdsSource::Driver)
+        (self.clone().with_thresholds_of(d), ThresholdsSource::Driver)
+    }
+
+    /// [`Self::for_driver`] without the `[drivers]` table in the result: what a controller of one driver needs,
+    /// without copying every other driver's thresholds (a replay of many events, each of its trip's driver).
+    pub fn for_driver_alone(&self, id: Option<&str>) -> (Calibration, ThresholdsSource) {
+        let alone = Calibration {
+            schema_version: self.schema_version,
+            provenance: self.provenance.clone(),
+            obvious_risk: self.obvious_risk,
+            potential_risk: self.potential_risk,
+            kinematics: self.kinematics,
+            handover: self.handover,
+            fit: self.fit,
+            population_model: self.population_model,
+            drivers: std::collections::BTreeMap::new(),
+        };
+        match id.and_then(|id| self.drivers.get(id)) {
+            Some(d) => (alone.with_thresholds_of(d), ThresholdsSource::Driver),
+            None => (alone, ThresholdsSource::Population),
+        }
+    }
+
+    /// This calibration with `d`'s eq. 4 intercepts and eq. 6 TM thresholds.
+    fn with_thresholds_of(mut self, d: &DriverThresholds) -> Calibration {
+        self.obvious_risk.intercept_p5 = d.intercept_p5;
+        self.obvious_risk.intercept_p50 = d.intercept_p50;
+        self.obvious_risk.intercept_p95 = d.intercept_p95;
+        self.potential_risk.tm_pr1 = d.tm_pr1;
+        self.potential_risk.tm_pr2 = d.tm_pr2;
+        self.potential_risk.tm_pr3 = d.tm_pr3;
+        self
     }
 
     /// Checks the per-driver tables: finite numbers, ordered thresholds, the schema version that holds them.
@@ -204,6 +228,14 @@ mod tests {
         for id in [Some("nobody"), None] {
             let (p, source) = cal.for_driver(id);
             assert_eq!((p, source), (cal.clone(), ThresholdsSource::Population));
+        }
+        // for_driver_alone: the same thresholds, without the drivers' table.
+        for id in [Some("d01"), Some("nobody"), None] {
+            let (mut full, s1) = cal.for_driver(id);
+            let (alone, s2) = cal.for_driver_alone(id);
+            assert!(alone.drivers.is_empty());
+            full.drivers.clear();
+            assert_eq!((full, s1), (alone, s2));
         }
         // A driver who brakes at a larger 1/TTC (offset +0.3) is warned later than the population at the same
         // closing: just above the population's OR2 line (eq. 4, p50) the population is at OR2, this driver at OR1.
