@@ -8,7 +8,8 @@
 //! trip per driver (`trip_0001` … driven by `d0001` …), each onset one dangerous car-following event. OUT gets
 //! `events.parquet`, `events.csv`, `onsets.csv` and an empty `series.parquet`, as `ndrisk extract` writes them.
 
-use ndrisk::events::{Event, EventKind, EventTables, Label, Onset, write_tables};
+use ndrisk::event_set::write_tables;
+use ndrisk::events::{Event, EventKind, EventTables, Label, Onset};
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
 

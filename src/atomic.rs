@@ -92,6 +92,12 @@ pub fn parent_dir(path: &Path) -> &Path {
     }
 }
 
+/// Creates the folder `path` and its parents (an output's subfolder that may stay empty, e.g. `synth`'s `csv/`
+/// with no trips); the one folder maker outside the output sets.
+pub fn make_dir(path: &Path) -> std::io::Result<()> {
+    std::fs::create_dir_all(path)
+}
+
 /// Writes `bytes` to `path` atomically ([`AtomicFile`]), creating the folder.
 pub fn write_file(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     write_with(path, |f| f.write_all(bytes))

@@ -59,47 +59,6 @@ pub enum Command {
 }
 
 impl Command {
-    /// The paths named on the command line that must exist, with the argument's name (a missing one is a usage
-    /// error, exit 2, for every command). A `preset:NAME` mapping is not a path.
-    pub fn inputs(&self) -> Vec<(&'static str, &Path)> {
-        fn mapping(m: &Option<PathBuf>) -> Option<(&'static str, &Path)> {
-            m.as_deref().filter(|p| !p.to_string_lossy().starts_with("preset:")).map(|p| ("--mapping", p))
-        }
-        let mut v: Vec<(&'static str, &Path)> = Vec::new();
-        match self {
-            Command::Synth(_) => {}
-            Command::Import(a) => v.push(("INPUT", &a.input)),
-            Command::Validate(a) => {
-                v.push(("LOGS", &a.logs));
-                v.extend(mapping(&a.mapping));
-            }
-            Command::Extract(a) => {
-                v.push(("LOGS", &a.logs));
-                v.extend(a.labels.as_deref().map(|p| ("--labels", p)));
-                v.extend(a.drivers.as_deref().map(|p| ("--drivers", p)));
-                v.extend(mapping(&a.mapping));
-            }
-            Command::Merge(a) => v.extend(a.dirs.iter().map(|d| ("DIR", d.as_path()))),
-            Command::Calibrate(a) => v.extend(a.events_dir.iter().map(|d| ("EVENTS_DIR", d.as_path()))),
-            Command::Roc(a) => {
-                v.extend(a.events_dir.iter().map(|d| ("EVENTS_DIR", d.as_path())));
-                v.extend(a.calibration.as_deref().map(|p| ("--calibration", p)));
-            }
-            Command::Simulate(a) => v.extend(a.calibration.as_deref().map(|p| ("--calibration", p))),
-            Command::Replay(a) => {
-                v.extend(a.events_dir.iter().map(|d| ("EVENTS_DIR", d.as_path())));
-                v.push(("--calibration", &a.calibration));
-            }
-            Command::Run(a) => {
-                v.extend(a.logs.as_deref().map(|p| ("LOGS", p)));
-                v.extend(a.labels.as_deref().map(|p| ("--labels", p)));
-                v.extend(a.drivers.as_deref().map(|p| ("--drivers", p)));
-                v.extend(mapping(&a.mapping));
-            }
-        }
-        v
-    }
-
     /// Where the full list of warnings goes: `DIR/warnings.csv` for a folder `--out`, `FILE.warnings.csv` for a
     /// file `--out`, `validate --warnings FILE`.
     pub fn warnings_file(&self) -> Option<PathBuf> {
@@ -111,14 +70,14 @@ impl Command {
         match self {
             Command::Validate(a) => a.warnings.clone(),
             Command::Calibrate(a) => Some(beside(&a.out)),
-            Command::Synth(a) => Some(a.out.join(WARNINGS_CSV)),
+            Command::Synth(a) => Some(a.out.out.join(WARNINGS_CSV)),
             Command::Import(a) => Some(a.out.join(WARNINGS_CSV)),
-            Command::Extract(a) => Some(a.out.join(WARNINGS_CSV)),
-            Command::Merge(a) => Some(a.out.join(WARNINGS_CSV)),
+            Command::Extract(a) => Some(a.out.out.join(WARNINGS_CSV)),
+            Command::Merge(a) => Some(a.out.out.join(WARNINGS_CSV)),
             Command::Roc(a) => Some(a.out.join(WARNINGS_CSV)),
-            Command::Simulate(a) => Some(a.out.join(WARNINGS_CSV)),
-            Command::Replay(a) => Some(a.out.join(WARNINGS_CSV)),
-            Command::Run(a) => Some(a.out.join(WARNINGS_CSV)),
+            Command::Simulate(a) => Some(a.out.out.join(WARNINGS_CSV)),
+            Command::Replay(a) => Some(a.out.out.join(WARNINGS_CSV)),
+            Command::Run(a) => Some(a.out.out.join(WARNINGS_CSV)),
         }
     }
 }
@@ -179,11 +138,6 @@ pub fn run(cli: Cli) -> Result<Outcome, CliError> {
         Some(p) => PipelineConfig::load(p).map_err(CliError::from_error)?,
         None => PipelineConfig::default(),
     };
-    for (what, path) in cli.command.inputs() {
-        if std::fs::metadata(path).is_err() && std::fs::symlink_metadata(path).is_err() {
-            return Err(CliError::MissingInput { what, path: path.display().to_string() });
-        }
-    }
     let jobs = cli.jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)).max(1);
     let ctx = Ctx { jobs, verbose: cli.verbose, strict: cli.strict, config };
     // A local pool so that `--jobs` is honoured and the global pool is untouched (tests run commands in-process).

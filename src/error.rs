@@ -53,14 +53,6 @@ pub enum CliError {
     /// How the command was called: a bad value, a refused `--out`, a bad `--config` (exit 2).
     #[error("{}", chain(.0))]
     Usage(anyhow::Error),
-    /// A path named on the command line does not exist (exit 2: the user typed it wrong).
-    #[error("{what} {path} does not exist")]
-    MissingInput {
-        /// Which argument, e.g. `LOGS`, `--calibration`.
-        what: &'static str,
-        /// The path as given.
-        path: String,
-    },
     /// The command failed (exit 1); `warnings` were collected before it did (printed before the error).
     #[error("{}", chain(error))]
     Failed {
@@ -85,7 +77,7 @@ impl CliError {
     /// 1 or 2.
     pub fn exit_code(&self) -> u8 {
         match self {
-            CliError::Usage(_) | CliError::MissingInput { .. } => EXIT_USAGE,
+            CliError::Usage(_) => EXIT_USAGE,
             CliError::Failed { .. } => EXIT_ERROR,
         }
     }

@@ -21,9 +21,7 @@ pub mod progress;
 pub mod replay;
 pub mod report;
 pub mod roc;
-pub mod run_summary;
 pub mod schema;
-pub mod shard;
 pub mod stats;
 pub mod synth;
 

@@ -44,7 +44,7 @@ pub const GENERATED: [Generated; 9] = [
         file: "extract-summary.schema.json",
         title: "summary.json of an extract / merge output folder",
         description: "Written by ndrisk extract and ndrisk merge beside the event tables (docs/events.md).",
-        generate: root::<crate::commands::extract::Summary>,
+        generate: root::<crate::event_set::Summary>,
     },
     Generated {
         file: "calibration-report.schema.json",
@@ -65,27 +65,27 @@ pub const GENERATED: [Generated; 9] = [
         title: "replay_summary.json",
         description: "Written by ndrisk replay: outcomes per driver variant, settings, skipped events \
                       (docs/replay.md).",
-        generate: root::<crate::commands::replay::SummaryFile>,
+        generate: root::<crate::replay::stage::SummaryFile>,
     },
     Generated {
         file: "simulate-summary.schema.json",
         title: "summary.json of ndrisk simulate",
         description: "Written by ndrisk simulate: settings and the metrics of every scenario run \
                       (docs/controller.md).",
-        generate: root::<crate::commands::simulate::Summary>,
+        generate: root::<crate::replay::simulate::Summary>,
     },
     Generated {
         file: "simulate-metrics.schema.json",
         title: "metrics.json of one simulated scenario",
         description: "Written by ndrisk simulate into DIR/<scenario>/: the scenario and the metrics of both runs.",
-        generate: root::<crate::commands::simulate::ScenarioReport>,
+        generate: root::<crate::replay::simulate::ScenarioReport>,
     },
     Generated {
         file: "run-summary.schema.json",
         title: "summary.json of ndrisk run",
         description: "Written by ndrisk run beside report.html: stages, trips, event counts, calibration and ROC \
                       headlines, figures, warnings.",
-        generate: root::<crate::run_summary::RunSummaryFile>,
+        generate: root::<crate::report::run::RunSummaryFile>,
     },
     Generated {
         file: "output-set-marker.schema.json",

@@ -21,9 +21,10 @@
 
 pub mod drivers;
 pub mod provenance;
+pub mod stage;
 
 use crate::error::Num;
-use crate::events::tables::ONSETS_CSV;
+use crate::event_set::ONSETS_CSV;
 use crate::events::{EventKind, EventTables, Label};
 use crate::stats::{self, BootstrapSettings, ClusterBy, ClusterError, Interval, OlsError, OlsFit};
 use serde::{Deserialize, Serialize};

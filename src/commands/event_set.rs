@@ -1,70 +1,13 @@
-//! The commands' side of the event set ([`crate::event_set`]): whether a stage read enough to publish, its
-//! outcome, the manifest written last, the printed summary, and `--strict` on skipped rows.
+//! The commands' side of the event set ([`crate::event_set`]): the printed summary, `--strict` on skipped rows,
+//! and reading the sets named on the command line.
 
-use crate::error::{Outcome, UsageError};
-use crate::event_set::EventSetError;
-pub use crate::event_set::{
-    OUTPUT_FILES, Plan, SUMMARY_JSON, Skipped, Summary, count_events, plan, read_rows, summarise,
-};
+use crate::error::UsageError;
+use crate::event_set::{EventSetError, Summary};
 use crate::events::EventTables;
 use crate::progress::say;
-use crate::shard::{self, Manifest};
-use anyhow::Context;
 use std::path::{Path, PathBuf};
 
-/// A stage that read none of its N > 0 trips, or skipped more than `[outcome] max_skipped_share` of them, has
-/// failed (exit 1; nothing is published, the previous `out` stays): the error names `logs`, the counts, the
-/// setting and the first reasons. An empty shard (0 of 0) succeeds.
-pub(crate) fn check_enough_read(
-    summary: &Summary,
-    max_skipped_share: f64,
-    logs: &str,
-    out: &Path,
-) -> anyhow::Result<()> {
-    let (found, read) = (summary.trips_found, summary.trips_read);
-    if found == 0 {
-        return Ok(());
-    }
-    let skipped = found - read.min(found);
-    let share = skipped as f64 / found as f64;
-    let why = if read == 0 {
-        format!("read 0 of {found} trip(s) under {logs}")
-    } else if share > max_skipped_share {
-        format!(
-            "skipped {skipped} of {found} trips under {logs} ({:.0} %), more than [outcome] max_skipped_share = {} \
-             ({:.0} %)",
-            share * 100.0,
-            crate::error::Num(max_skipped_share),
-            max_skipped_share * 100.0
-        )
-    } else {
-        return Ok(());
-    };
-    let mut msg = format!("{why}; nothing written ({} is left as it was)", out.display());
-    for k in summary.skipped.iter().take(3) {
-        msg.push_str(&format!("\n  skipped {}: {}", k.source, k.reason));
-    }
-    if summary.skipped.len() > 3 {
-        msg.push_str(&format!("\n  … and {} more", summary.skipped.len() - 3));
-    }
-    Err(anyhow::anyhow!(msg))
-}
-
-/// The outcome of an extraction with this summary: every skipped trip and warning is a warning (exit 3).
-pub(crate) fn outcome(summary: &Summary) -> Outcome {
-    let mut warnings: Vec<String> = summary.skipped.iter().map(|s| format!("skipped: {}", s.reason)).collect();
-    warnings.extend(summary.warnings.iter().cloned());
-    Outcome::from_warnings(warnings)
-}
-
-/// Digests the outputs into `manifest` and writes it (atomically, last: it marks the folder complete).
-pub(crate) fn write_manifest(out: &Path, manifest: &mut Manifest) -> anyhow::Result<()> {
-    manifest.outputs = shard::digest_outputs(out, &OUTPUT_FILES)
-        .with_context(|| format!("cannot hash the outputs in {}", out.display()))?;
-    let json = manifest.to_json()?;
-    super::write_atomic(&out.join(shard::MANIFEST_JSON), json.as_bytes())
-}
-
+/// Prints an event set's summary and the files written.
 pub(crate) fn print_summary(s: &Summary, out: &Path) {
     say!("trips: {} found, {} read, {} skipped", s.trips_found, s.trips_read, s.skipped.len());
     for k in &s.skipped {

@@ -41,6 +41,7 @@ pub struct Args {
     /// recursively for `<segment>_ego_can.csv` + `<segment>_radar_tracks.csv` (or one of those files).
     /// commonroad: a .xml file or a folder searched recursively for .xml files. highd: a folder searched
     /// recursively for recordings (the three files sharing an `XX_` prefix).
+    #[arg(value_parser = super::args::existing)]
     pub input: PathBuf,
     /// Output root: one trip folder per trip, `DIR/<file stem>/<leader>-<follower>/`, `DIR/<segment>/`,
     /// `DIR/<benchmark id>/<obstacle id>/` or `DIR/<recording>/<vehicle id>/`.
@@ -70,7 +71,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
             0
         }
         Prior::Own(m) if args.append => {
-            let n = link_tree(&args.out, set.staging())
+            let n = crate::output_set::link_tree(&args.out, set.staging(), crate::ingest::EGO_CSV)
                 .with_context(|| format!("cannot take over the trips of {}", args.out.display()))?;
             tell!("appending to {}: {}", args.out.display(), m.what);
             n
@@ -173,34 +174,6 @@ fn check_skipped_share(warnings: &[String], units: usize, max_share: f64, args: 
         msg.push_str(&format!("\n  {w}"));
     }
     anyhow::bail!(msg)
-}
-
-/// Hard-links (or copies, where links are not possible) every file under the import set `from` into `to`, but
-/// the set's own hidden files (marker, locks); returns the number of trip folders. Safe: no writer changes a
-/// published file in place.
-fn link_tree(from: &Path, to: &Path) -> std::io::Result<usize> {
-    let mut trips = 0;
-    let mut stack = vec![(from.to_path_buf(), to.to_path_buf())];
-    while let Some((src, dst)) = stack.pop() {
-        std::fs::create_dir_all(&dst)?;
-        for e in std::fs::read_dir(&src)? {
-            let e = e?;
-            let name = e.file_name();
-            if src == from && name.to_string_lossy().starts_with('.') {
-                continue;
-            }
-            let (s, d) = (e.path(), dst.join(&name));
-            if e.file_type()?.is_dir() {
-                stack.push((s, d));
-            } else {
-                trips += usize::from(name == crate::ingest::EGO_CSV);
-                if std::fs::hard_link(&s, &d).is_err() {
-                    std::fs::copy(&s, &d)?;
-                }
-            }
-        }
-    }
-    Ok(trips)
 }
 
 pub(crate) type Imported = (Vec<Trip>, Vec<String>, usize);

@@ -1,142 +1,42 @@
 //! `ndrisk merge DIR... --out DIR`: combines the folders of `ndrisk extract --shard I/N` (all N of them) into the
-//! event set an unsharded `extract` of the same LOGS writes, byte for byte: `events.parquet`, `events.csv`,
-//! `onsets.csv`, `series.parquet`, `summary.json` and `manifest.json`.
-//!
-//! The folders must be one complete set ([`crate::shard::check_set`]): same tool version, settings digest, LOGS,
-//! trip listing and N, each shard exactly once, and each folder's outputs as its manifest records them; anything
-//! else is an error naming the folders. Trips are taken in path order over the whole set, so a trip id used by
-//! two trips keeps the first one as an unsharded run does ([`super::event_set::summarise`]). Event and onset
-//! rows are small and sorted in memory. The series are not decoded at all: `series.parquet` holds one row group
-//! per trip, so each kept trip's row group is spliced out of its shard's file, in trip-id order, through the same
-//! [`crate::events::tables::SeriesWriter`] `extract` uses (docs/scale.md "Merge"). The set is staged beside
-//! `--out` and published whole ([`crate::output_set::OutputSet`]), as `extract` does.
+//! event set an unsharded `extract` of the same LOGS writes, byte for byte ([`crate::event_set::merge()`];
+//! docs/scale.md "Merge").
 
-use super::event_set::{self as extract, OUTPUT_FILES, Plan, SUMMARY_JSON, Summary, plan, read_rows};
-use crate::commands::Ctx;
-use crate::error::{Outcome, UsageError};
-use crate::events::tables::{self, SeriesFile, SeriesWriter};
-use crate::progress::say;
-use crate::shard::{self, Manifest, ShardSpec};
-use anyhow::Context;
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use super::Ctx;
+use super::event_set::print_summary;
+use crate::error::Outcome;
+use crate::event_set::{self, MergeRequest};
+use crate::progress::{say, tell};
+use std::path::PathBuf;
 
 /// Arguments of `ndrisk merge`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// The folders written by `ndrisk extract --shard I/N`, one per shard (any order).
-    #[arg(required = true, num_args = 1..)]
+    #[arg(required = true, num_args = 1.., value_name = "DIR", value_parser = super::args::existing)]
     pub dirs: Vec<PathBuf>,
-    /// Output folder for the merged event set.
-    /// Replaced as a whole only when it holds an earlier output of this command (its `.ndrisk-set` marker
-    /// says so); an existing non-empty folder that does not is refused unless --replace.
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Replace --out even when it is not an earlier output of this command: everything in it is deleted.
-    #[arg(long)]
-    pub replace: bool,
-}
-
-/// Splices the row group of every kept trip, in trip-id order, from its shard's `series.parquet` into
-/// `out/series.parquet`; returns the rows written.
-fn merge_series(plan: &Plan, out: &Path) -> anyhow::Result<u64> {
-    let series_file = |d: &Path| d.join(tables::SERIES_PARQUET).display().to_string();
-    let mut files = Vec::with_capacity(plan.sets.len());
-    for (d, _) in &plan.sets {
-        files.push(SeriesFile::open(d).with_context(|| format!("cannot read {}", series_file(d)))?);
-    }
-    let mut w = SeriesWriter::create(out).with_context(|| format!("cannot write {}", series_file(out)))?;
-    let mut rows = 0u64;
-    for (trip, &i) in &plan.kept {
-        let d = &plan.sets[i].0;
-        if let Some(n) = files[i].rows_of(trip) {
-            rows += n;
-            w.copy_trip(&files[i], trip).with_context(|| format!("cannot copy trip {trip} from {}", series_file(d)))?;
-        }
-    }
-    w.finish().with_context(|| format!("cannot write {}", series_file(out)))?;
-    Ok(rows)
-}
-
-fn same_folder(a: &Path, b: &Path) -> bool {
-    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
-        (Ok(x), Ok(y)) => x == y,
-        _ => a == b,
-    }
+    /// `--out DIR` and `--replace`.
+    #[command(flatten)]
+    pub out: super::args::FolderOut,
 }
 
 /// Run the command.
 pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let started = std::time::Instant::now();
-    if let Some(d) = args.dirs.iter().find(|d| same_folder(d, &args.out)) {
-        return Err(
-            UsageError(format!("--out {} is one of the shard folders ({})", args.out.display(), d.display())).into()
-        );
+    let req = MergeRequest { dirs: args.dirs, out: args.out.out, replace: args.out.replace };
+    let r = event_set::merge(&req, &ctx.config, ctx.strict)?;
+    for n in &r.notes {
+        tell!("{n}");
     }
-    let inputs: Vec<&Path> = args.dirs.iter().map(PathBuf::as_path).collect();
-    let set = super::begin_out(&args.out, &inputs, "merge", args.replace)?;
-    let out = set.staging().to_path_buf();
-    let plan = plan(&args.dirs, ctx.strict)?;
-    let mut summary = plan.summary.clone();
-    extract::check_enough_read(&summary, ctx.config.outcome.max_skipped_share, &plan.sets[0].1.logs, &args.out)?;
-    let tables = read_rows(&plan, false)?;
-    let unused = shard::unused_overrides(&plan.sets, &plan.kept);
-    // The labels file as the shards quoted it (its path and bytes are in the settings digest, so all agree).
-    let first_summary: Summary = {
-        let p = plan.sets[0].0.join(SUMMARY_JSON);
-        let text = std::fs::read_to_string(&p).with_context(|| format!("cannot read {}", p.display()))?;
-        serde_json::from_str(&text).with_context(|| format!("{} is not an extract summary", p.display()))?
-    };
-    if let Some(file) = first_summary.labels_file {
-        if ctx.strict
-            && let Some(u) = unused.first()
-        {
-            anyhow::bail!("--strict: {}", u.warning);
-        }
-        summary.warnings.extend(unused.iter().map(|u| u.warning.clone()));
-        summary.labels_file = Some(file);
-    }
-    // Every shard was extracted with the same settings digest, which holds the drivers file.
-    summary.drivers_file = first_summary.drivers_file;
-    extract::count_events(&mut summary, &tables);
-
-    tables::write_event_rows(&out, &tables)
-        .with_context(|| format!("cannot write event tables into {}", out.display()))?;
-    let rows = merge_series(&plan, &out)?;
-    let json = serde_json::to_string_pretty(&summary).context("cannot serialise the summary")?;
-    super::write_atomic(&out.join(SUMMARY_JSON), format!("{json}\n").as_bytes())?;
-    let m0 = &plan.sets[0].1;
-    let mut manifest = Manifest {
-        format: shard::MANIFEST_FORMAT.to_string(),
-        tool: m0.tool.clone(),
-        shard: ShardSpec::WHOLE,
-        partition: m0.partition.clone(),
-        logs: m0.logs.clone(),
-        listing: m0.listing.clone(),
-        settings_sha256: m0.settings_sha256.clone(),
-        inputs: plan.records.iter().map(|(_, r)| r.clone()).collect(),
-        labels_unused: if summary.labels_file.is_some() { unused } else { Vec::new() },
-        outputs: BTreeMap::new(),
-    };
-    extract::write_manifest(&out, &mut manifest)?;
-    debug_assert_eq!(OUTPUT_FILES.len(), manifest.outputs.len());
-    let what = format!(
-        "{} events merged from {} shards of {} ({} trips read)",
-        summary.events,
-        plan.sets.len(),
-        plan.sets[0].1.logs,
-        summary.trips_read
-    );
-    set.publish(&what).with_context(|| format!("cannot publish the merged event set as {}", args.out.display()))?;
-
-    let shards: Vec<String> = plan.sets.iter().map(|(d, m)| format!("{} ({})", d.display(), m.shard)).collect();
-    say!("merged {} shard(s) of {}: {}", plan.sets.len(), m0.logs, shards.join(", "));
-    extract::print_summary(&summary, &args.out);
+    let shards: Vec<String> = r.shards.iter().map(|(d, s)| format!("{} ({s})", d.display())).collect();
+    say!("merged {} shard(s) of {}: {}", r.shards.len(), r.logs, shards.join(", "));
+    print_summary(&r.summary, &req.out);
     let secs = started.elapsed().as_secs_f64().max(1e-9);
     say!(
-        "merge: {} events, {rows} series rows in {secs:.2} s ({:.2} s per million series rows)",
-        summary.events,
-        secs / (rows.max(1) as f64 / 1e6)
+        "merge: {} events, {} series rows in {secs:.2} s ({:.2} s per million series rows)",
+        r.summary.events,
+        r.series_rows,
+        secs / (r.series_rows.max(1) as f64 / 1e6)
     );
-    Ok(extract::outcome(&summary))
+    Ok(event_set::outcome(&r.summary))
 }

@@ -1,6 +1,7 @@
 //! One file per subcommand; each exposes `Args` (clap) and `run(ctx, args) -> Result<Outcome>`.
 //! Commands wire library stages to files; the science lives in the library modules.
 
+pub mod args;
 pub mod calibrate;
 pub mod event_set;
 pub mod extract;
@@ -15,8 +16,6 @@ pub mod validate;
 
 use crate::config::PipelineConfig;
 use crate::error::UsageError;
-use crate::ingest::{EGO_CSV, IngestLimits, Mapping, TripSource, discover::discover};
-use crate::output_set::{OutputSetError, Prior};
 use crate::progress::tell;
 use anyhow::Context;
 use std::path::Path;
@@ -47,50 +46,44 @@ pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     crate::atomic::write_file(path, bytes).with_context(|| format!("cannot write {}", path.display()))
 }
 
-/// Starts the output set of `--out DIR` written by `command` ([`crate::output_set::OutputSet`]): refuses a DIR
-/// that is or holds one of `inputs` (usage error: publishing replaces DIR as a whole), takes the lock, cleans up
-/// what killed writers left (each a `note:` line) and gives the staging folder to write into. A DIR holding an
-/// earlier set of `command` is replaced (saying so); anything else non-empty is refused unless `replace`
-/// ([`refuse_unless_replace`]).
+/// [`crate::output_set::begin_out`], its notes printed.
 pub(crate) fn begin_out(
     out: &Path,
     inputs: &[&Path],
     command: &str,
     replace: bool,
 ) -> anyhow::Result<crate::output_set::OutputSet> {
-    let set = begin_out_as(out, inputs, command)?;
-    match set.prior().clone() {
-        Prior::Empty => {}
-        Prior::Own(m) => tell!("replacing {}: {}", out.display(), m.what),
-        Prior::Other(found) => refuse_unless_replace(out, &found, replace)?,
-    }
-    Ok(set)
+    let mut notes = Vec::new();
+    let r = crate::output_set::begin_out(out, inputs, command, replace, &mut notes);
+    print_notes(&notes);
+    r
 }
 
-/// [`begin_out`] without deciding about what DIR holds ([`crate::output_set::OutputSet::prior`]; `import`
-/// decides itself, for `--append`).
+/// [`crate::output_set::begin_out_as`], its notes printed.
 pub(crate) fn begin_out_as(
     out: &Path,
     inputs: &[&Path],
     command: &str,
 ) -> anyhow::Result<crate::output_set::OutputSet> {
-    crate::output_set::check_out_holds_no_input(out, inputs).map_err(|e| UsageError(e.to_string()))?;
-    let (set, notes) = crate::output_set::OutputSet::begin(out, command)
-        .with_context(|| format!("cannot write into {}", out.display()))?;
-    for n in notes {
-        tell!("note: {n}");
-    }
-    Ok(set)
+    let mut notes = Vec::new();
+    let r = crate::output_set::begin_out_as(out, inputs, command, &mut notes);
+    print_notes(&notes);
+    r
 }
 
-/// A usage error naming `out` and what it holds (`found`), unless `replace`: then one line says it is replaced.
+/// [`crate::output_set::refuse_unless_replace`], its note printed.
 pub(crate) fn refuse_unless_replace(out: &Path, found: &str, replace: bool) -> anyhow::Result<()> {
-    if replace {
-        tell!("replacing {} (--replace): it {found}", out.display());
-        return Ok(());
+    let mut notes = Vec::new();
+    let r = crate::output_set::refuse_unless_replace(out, found, replace, &mut notes);
+    print_notes(&notes);
+    r
+}
+
+/// One line each on stderr (unless `-q`).
+pub(crate) fn print_notes(notes: &[String]) {
+    for n in notes {
+        tell!("{n}");
     }
-    let e = OutputSetError::NotOurs { out: out.display().to_string(), found: found.to_string() };
-    Err(UsageError(e.to_string()).into())
 }
 
 /// A file of a file output: its path, whether given bytes are what the command writes, and what that is called.
@@ -133,35 +126,4 @@ pub(crate) fn settle_calibration(path: &Path) -> anyhow::Result<()> {
         tell!("note: {n}");
     }
     Ok(())
-}
-
-/// The `--mapping` file (when given), the trips under `logs` it lets us find (its `[ego] file` marks CSV trip
-/// folders) and one line per thing the search passed over (links to what was already found, folders too deep);
-/// no trip at all is an error saying what a trip is. Shared by `validate` and `extract`.
-pub(crate) fn mapping_and_trips(
-    logs: &Path,
-    mapping: Option<&Path>,
-    limits: &IngestLimits,
-) -> anyhow::Result<(Option<Mapping>, Vec<TripSource>, Vec<String>)> {
-    let mapping = match mapping {
-        Some(p) => Some(Mapping::load(p).with_context(|| format!("cannot use mapping {}", p.display()))?),
-        None => None,
-    };
-    let ego_file = mapping.as_ref().and_then(|m| m.ego.file.as_deref()).unwrap_or(EGO_CSV);
-    let found =
-        discover(logs, ego_file, limits).with_context(|| format!("cannot search {} for trips", logs.display()))?;
-    let (sources, skipped) = (found.trips, found.skipped);
-    if sources.is_empty() {
-        // What the search passed over (folders deeper than max_folder_depth, links) may be where the trips are.
-        let mut msg =
-            format!("no trips under {} (a trip is a folder with {ego_file} or an .mcap file)", logs.display());
-        for line in skipped.iter().take(5) {
-            msg.push_str(&format!("\n  {line}"));
-        }
-        if skipped.len() > 5 {
-            msg.push_str(&format!("\n  … and {} more", skipped.len() - 5));
-        }
-        anyhow::bail!(msg);
-    }
-    Ok((mapping, sources, skipped))
 }

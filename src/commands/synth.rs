@@ -14,7 +14,6 @@ use crate::progress::tell;
 use crate::synth::{self, Profile, TripTruth};
 use anyhow::Context;
 use rayon::prelude::*;
-use std::path::PathBuf;
 
 /// Output formats.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -30,14 +29,9 @@ pub enum Format {
 /// Arguments of `ndrisk synth`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Output folder.
-    /// Replaced as a whole only when it holds an earlier output of this command (its `.ndrisk-set` marker
-    /// says so); an existing non-empty folder that does not is refused unless --replace.
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Replace --out even when it is not an earlier output of this command: everything in it is deleted.
-    #[arg(long)]
-    pub replace: bool,
+    /// `--out DIR` and `--replace`.
+    #[command(flatten)]
+    pub out: super::args::FolderOut,
     /// Number of trips.
     #[arg(long, default_value_t = 10)]
     pub trips: usize,
@@ -90,7 +84,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let s = &scaled;
     let drivers = synth::drivers::drivers(s, args.seed);
     // Written into a staging folder and published as one set (docs/reliability.md, "Output sets").
-    let set = super::begin_out(&args.out, &[], "synth", args.replace)?;
+    let set = super::begin_out(&args.out.out, &[], "synth", args.out.replace)?;
     let out = set.staging().to_path_buf();
     let csv_dir = out.join("csv");
     let mcap_dir = out.join("mcap");
@@ -101,7 +95,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     };
     for (want, d) in [(want_csv, &csv_dir), (want_mcap, &mcap_dir)] {
         if want {
-            std::fs::create_dir_all(d).with_context(|| format!("cannot create {}", d.display()))?;
+            crate::atomic::make_dir(d).with_context(|| format!("cannot create {}", d.display()))?;
         }
     }
     let pb = crate::progress::bar(args.trips as u64, "synth");
@@ -114,7 +108,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
             if want_csv {
                 let d = csv_dir.join(&trip.meta.id);
                 crate::ingest::csv::write_trip(&d, &trip).with_context(|| {
-                    format!("cannot write trip {}", args.out.join("csv").join(&trip.meta.id).display())
+                    format!("cannot write trip {}", args.out.out.join("csv").join(&trip.meta.id).display())
                 })?;
             }
             if want_mcap {
@@ -122,7 +116,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
                 crate::ingest::mcap::write_trip(&p, &trip, &opts).with_context(|| {
                     format!(
                         "cannot write trip {}",
-                        args.out.join("mcap").join(format!("{}.mcap", trip.meta.id)).display()
+                        args.out.out.join("mcap").join(format!("{}.mcap", trip.meta.id)).display()
                     )
                 })?;
             }
@@ -157,7 +151,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     if !drivers.is_empty() {
         what = format!("{what} of {} drivers", drivers.len());
     }
-    set.publish(&what).with_context(|| format!("cannot publish the synthetic logs as {}", args.out.display()))?;
+    set.publish(&what).with_context(|| format!("cannot publish the synthetic logs as {}", args.out.out.display()))?;
     if ctx.verbose > 0 {
         let n = |l: crate::events::Label| rows.iter().filter(|r| r.label == l).count();
         tell!(
@@ -167,7 +161,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
             n(crate::events::Label::Dangerous),
             n(crate::events::Label::Normal),
             n(crate::events::Label::Ambiguous),
-            args.out.display()
+            args.out.out.display()
         );
     }
     Ok(Outcome::Success)

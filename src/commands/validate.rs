@@ -14,10 +14,11 @@ use std::path::PathBuf;
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// A folder searched recursively for trips (CSV folders and .mcap files), or one trip.
+    #[arg(value_parser = super::args::existing)]
     pub logs: PathBuf,
     /// Mapping TOML for foreign column/topic names and units (data-schema/mapping.schema.json), or a shipped
     /// preset `preset:autoware` / `preset:osi` (docs/mcap.md).
-    #[arg(long)]
+    #[arg(long, value_parser = super::args::mapping)]
     pub mapping: Option<PathBuf>,
     /// Write every problem to FILE as CSV (`file,channel,row,message`; rows are data rows from 1).
     #[arg(long, value_name = "FILE")]
@@ -27,7 +28,8 @@ pub struct Args {
 /// Run the command.
 pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     let limits = &ctx.config.ingest.limits;
-    let (mapping, sources, skipped) = super::mapping_and_trips(&args.logs, args.mapping.as_deref(), limits)?;
+    let (mapping, sources, skipped) =
+        crate::ingest::search::mapping_and_trips(&args.logs, args.mapping.as_deref(), limits)?;
     let settings = &ctx.config.ingest.validate;
     let bar = crate::progress::bar(sources.len() as u64, "validate");
     let check = |s: &crate::ingest::TripSource| {

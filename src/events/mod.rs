@@ -10,8 +10,8 @@
 //! 5. [`label`]: dangerous / normal / ambiguous from deceleration only (never TTC/TM).
 //! 6. [`measures`]: per-sample 1/TTC, TM, THW via `takeover::risk` (eq. 3), and the event minima.
 //!
-//! [`tables`] writes and reads the event tables ([`parquet_io`], [`series_file`]); [`merge`] combines trips
-//! deterministically.
+//! [`merge`] combines trips deterministically. This module is the science only: no file is read or written here
+//! (the event set's files are [`crate::event_set`]).
 
 pub mod align;
 pub mod car_following;
@@ -23,14 +23,9 @@ pub mod lead;
 pub mod measures;
 pub mod model;
 pub mod onset;
-pub mod parquet_io;
-pub mod series_file;
-pub mod spill;
-pub mod tables;
 
 pub use extract::{EventError, TripEvents, extract_trip, merge};
 pub use model::{Event, EventKind, EventSeries, EventTables, Label, Onset};
-pub use tables::{TablesError, read_tables, write_tables};
 
 use serde::{Deserialize, Serialize};
 

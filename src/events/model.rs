@@ -1,4 +1,4 @@
-//! Plain data of the event tables (docs/events.md §8). Writing/reading them is in `events::tables`.
+//! Plain data of the event tables (docs/events.md §8). Writing/reading them is in `event_set::tables`.
 
 use serde::{Deserialize, Serialize};
 

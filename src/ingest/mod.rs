@@ -21,6 +21,7 @@ pub(crate) mod number;
 #[cfg(test)]
 mod roundtrip_tests;
 pub mod schema;
+pub mod search;
 #[cfg(test)]
 pub(crate) mod test_util;
 pub mod trip;

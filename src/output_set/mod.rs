@@ -7,13 +7,17 @@
 //! - [`FileSet`] (`files.rs`): a few files that may sit in a shared folder or in different folders
 //!   (`calibrate --out FILE.toml --report FILE.json`), each staged beside its final name and published by a commit
 //!   journal that the next writer, or a reader ([`settle`]), rolls forward.
+//! - [`begin_out`] (`begin.rs`): how every stage starts its `--out` (inputs refused, earlier sets replaced,
+//!   anything else refused unless `--replace`), saying what it did as notes for the command to print.
 //! - `lock.rs`: the lock file beside each output that refuses a second writer (a dead writer's lock is taken
 //!   over).
 
+mod begin;
 mod files;
 mod folder;
 mod lock;
 
+pub use begin::{begin_out, begin_out_as, link_previous_set, link_tree, refuse_unless_replace};
 pub use files::{FileSet, settle};
 pub use folder::{OutputSet, Prior};
 

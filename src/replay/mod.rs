@@ -23,6 +23,8 @@
 pub mod driver;
 pub mod scene;
 pub mod sim;
+pub mod simulate;
+pub mod stage;
 pub mod summary;
 pub mod system;
 

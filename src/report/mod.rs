@@ -13,5 +13,6 @@ pub mod driver_plots;
 pub mod html;
 pub mod plots;
 pub mod replay_plots;
+pub mod run;
 pub mod series_plot;
 pub mod sim_plots;

@@ -6,14 +6,19 @@
 //! - [`ReductionHistogram`]: impact-speed reduction Δv = v_imp,off − v_imp,on over the events where the driver
 //!   alone collides, one bar group per driver variant.
 //!
-//! Both draw plain data through [`super::plots::render`] (SVG + PNG, atomic writes).
+//! Both draw plain data through [`super::plots::render`] (SVG + PNG, atomic writes);
+//! [`draw_replay_figures`] draws them for a replay's worst events.
 
 use super::plots::{
     DrawResult, FONT, Figure, chart, legend, legend_dashed, legend_line, mesh, no_data, padded_range, palette,
 };
+use crate::events::EventTables;
 use crate::replay::sim::TraceSample;
+use crate::replay::{self, ReplaySettings, System, Variant, summary};
+use anyhow::Context;
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use std::path::Path;
 
 /// One event replayed with the system off and on.
 #[derive(Debug, Clone, PartialEq)]
@@ -172,6 +177,70 @@ impl Figure for ReductionHistogram {
         legend(&mut c, SeriesLabelPosition::UpperLeft)?;
         Ok(())
     }
+}
+
+/// Draws the replay figures into `out`: `replay_event_<n>.svg|png` (the worst events by impact speed of the
+/// driver alone, for the most demanding variant replayed, replayed again to trace them; `tables` and `cal` must be
+/// the ones replayed) and `replay_impact_reduction.svg|png`.
+pub fn draw_replay_figures(
+    r: &crate::replay::stage::Replayed,
+    out: &Path,
+    tables: &EventTables,
+    cal: &takeover::Calibration,
+) -> anyhow::Result<()> {
+    let settings = &r.file.settings;
+    let factory = replay::system::factory(cal, settings)
+        .with_context(|| format!("cannot build the takeover controller from {}", r.file.calibration))?;
+    draw_figures(out, tables, &r.result, &r.file.summary, &r.variants, cal, settings, &factory)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn draw_figures(
+    out: &Path,
+    tables: &EventTables,
+    result: &replay::ReplayResult,
+    summ: &summary::ReplaySummary,
+    variants: &[Variant],
+    cal: &takeover::Calibration,
+    settings: &ReplaySettings,
+    factory: &replay::SystemFactory<'_>,
+) -> anyhow::Result<()> {
+    // Worst events: the most demanding variant asked for (distracted > late > as-recorded), by impact speed of
+    // the driver alone, then by smallest gap; ties by (trip, event).
+    let Some(&variant) = variants.iter().max() else { return Ok(()) };
+    let mut offs: Vec<&replay::ReplayRow> =
+        result.rows.iter().filter(|r| r.variant == variant && r.system == System::Off).collect();
+    offs.sort_by(|a, b| {
+        let ia = a.outcome.impact_speed.unwrap_or(f64::NEG_INFINITY);
+        let ib = b.outcome.impact_speed.unwrap_or(f64::NEG_INFINITY);
+        ib.total_cmp(&ia)
+            .then(a.outcome.min_gap.total_cmp(&b.outcome.min_gap))
+            .then((a.trip.as_str(), a.event_id).cmp(&(b.trip.as_str(), b.event_id)))
+    });
+    for (i, r) in offs.iter().take(settings.plot_worst_events).enumerate() {
+        let Some((scene, off, on)) = replay::trace_event(tables, &r.trip, r.event_id, variant, cal, settings, factory)?
+        else {
+            continue;
+        };
+        let fig = EventReplayFigure {
+            title: format!("{} · event {} · {} · {}", r.trip, r.event_id, r.label.as_str(), variant),
+            t0: scene.t0(),
+            onset_t: scene.onset_t,
+            off,
+            on,
+        };
+        super::plots::render(&fig, &out.join(format!("replay_event_{}", i + 1)), (1000, 900))?;
+    }
+    let groups = variants
+        .iter()
+        .map(|v| (v.to_string(), summ.reductions.get(v).map(|x| x.iter().map(|r| r.2).collect()).unwrap_or_default()))
+        .collect();
+    super::plots::render(
+        &ReductionHistogram { groups, bin_mps: 1.0 },
+        &out.join("replay_impact_reduction"),
+        (1000, 600),
+    )?;
+    Ok(())
 }
 
 #[cfg(test)]

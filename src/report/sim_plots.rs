@@ -188,6 +188,13 @@ pub const RESULT_SIZE: (u32, u32) = (1000, 1000);
 /// Size of the κ figures.
 pub const KAPPA_SIZE: (u32, u32) = (1000, 700);
 
+/// [`write_scenario_figures`] in the shape [`crate::replay::simulate::simulate`] calls it
+/// ([`crate::replay::simulate::DrawScenario`]).
+pub fn draw_scenario(dir: &Path, name: &str, lateral: bool, scripted: &Trace, online: &Trace) -> anyhow::Result<()> {
+    write_scenario_figures(dir, name, lateral, scripted, online)?;
+    Ok(())
+}
+
 /// Writes `DIR/kappa.{svg,png}` and `DIR/results.{svg,png}` for one scenario.
 pub fn write_scenario_figures(
     dir: &Path,

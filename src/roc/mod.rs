@@ -34,6 +34,7 @@ pub mod cut_in;
 pub mod delong;
 pub mod folds;
 pub mod personal;
+pub mod stage;
 
 use crate::calibrate::CalibrateSettings;
 use crate::events::{EventTables, Label};

@@ -8,7 +8,8 @@
 #![allow(clippy::unwrap_used)]
 
 use crate::{exit, ndrisk_reproducible as ndrisk, s};
-use ndrisk::events::{Event, EventKind, EventSeries, EventTables, Label, Onset, write_tables};
+use ndrisk::event_set::write_tables;
+use ndrisk::events::{Event, EventKind, EventSeries, EventTables, Label, Onset};
 use ndrisk::synth::{Profile, SynthSettings};
 use rayon::prelude::*;
 

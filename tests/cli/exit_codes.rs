@@ -7,6 +7,16 @@ use crate::{exit, ndrisk, repo, s};
 use std::path::Path;
 
 /// Runs `args`, asserts the exact `code` and, when given, the last stderr line.
+/// A path named on the command line that does not exist: exit 2, clap's message naming the argument and the path
+/// first on stderr (the value parsers of `src/commands/args.rs`).
+fn expect_missing(args: &[&str], what: &str, path: &str) {
+    let o = ndrisk(args);
+    exit(&o, 2, &args.join(" "));
+    let err = String::from_utf8_lossy(&o.stderr);
+    let want = format!("error: invalid value '{path}' for '{what}': no such file or folder");
+    assert_eq!(err.lines().next(), Some(want.as_str()), "{args:?}");
+}
+
 fn expect(args: &[&str], code: i32, last_line: Option<&str>) {
     let o = ndrisk(args);
     exit(&o, code, &args.join(" "));
@@ -23,28 +33,24 @@ fn every_command_exits_2_on_a_missing_input_a_bad_config_and_a_bad_flag() {
     let missing = "/nonexistent/ndrisk-input";
     let cal = s(&repo().join("fixtures/calibration/paper.toml"));
     let missing_cases: Vec<(Vec<&str>, &str)> = vec![
-        (vec!["import", "openacc", missing, "--out", &out], "INPUT"),
-        (vec!["validate", missing], "LOGS"),
-        (vec!["extract", missing, "--out", &out], "LOGS"),
-        (vec!["merge", missing, "--out", &out], "DIR"),
-        (vec!["calibrate", missing, "--out", &out], "EVENTS_DIR"),
-        (vec!["roc", missing, "--out", &out], "EVENTS_DIR"),
-        (vec!["simulate", "--scenario", "all", "--calibration", missing, "--out", &out], "--calibration"),
-        (vec!["replay", missing, "--calibration", &cal, "--out", &out], "EVENTS_DIR"),
-        (vec!["run", missing, "--out", &out], "LOGS"),
+        (vec!["import", "openacc", missing, "--out", &out], "<INPUT>"),
+        (vec!["validate", missing], "<LOGS>"),
+        (vec!["extract", missing, "--out", &out], "<LOGS>"),
+        (vec!["merge", missing, "--out", &out], "<DIR>..."),
+        (vec!["calibrate", missing, "--out", &out], "<EVENTS_DIR>..."),
+        (vec!["roc", missing, "--out", &out], "<EVENTS_DIR>..."),
+        (vec!["simulate", "--scenario", "all", "--calibration", missing, "--out", &out], "--calibration <CALIBRATION>"),
+        (vec!["replay", missing, "--calibration", &cal, "--out", &out], "<EVENTS_DIR>..."),
+        (vec!["run", missing, "--out", &out], "[LOGS]"),
     ];
     for (args, what) in &missing_cases {
-        expect(args, 2, Some(&format!("error: {what} {missing} does not exist")));
+        expect_missing(args, what, missing);
     }
     assert!(!Path::new(&out).exists(), "nothing written");
     // A missing --calibration, --labels and --mapping are usage errors as well.
     let logs = s(&repo().join("fixtures/synth/csv"));
-    expect(
-        &["extract", &logs, "--labels", missing, "--out", &out],
-        2,
-        Some(&format!("error: --labels {missing} does not exist")),
-    );
-    expect(&["validate", &logs, "--mapping", missing], 2, Some(&format!("error: --mapping {missing} does not exist")));
+    expect_missing(&["extract", &logs, "--labels", missing, "--out", &out], "--labels <LABELS>", missing);
+    expect_missing(&["validate", &logs, "--mapping", missing], "--mapping <MAPPING>", missing);
 
     let bad = d.path().join("bad.toml");
     std::fs::write(&bad, "[events]\nno_such_key = 1\n").unwrap();
@@ -127,5 +133,5 @@ fn clean_runs_exit_0_and_runs_with_warnings_exit_3() {
     expect(&["import", "commonroad", &s(&repo().join("fixtures/commonroad")), "--out", &p("cr")], 3, None);
     expect(&["run", &s(&logs), "--out", &p("run3"), "--no-simulate", "--no-replay"], 3, None);
     // `extract /nonexistent` (issue 27): the user typed it wrong.
-    expect(&["extract", "/nonexistent", "--out", &p("x")], 2, Some("error: LOGS /nonexistent does not exist"));
+    expect_missing(&["extract", "/nonexistent", "--out", &p("x")], "<LOGS>", "/nonexistent");
 }

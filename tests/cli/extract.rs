@@ -9,7 +9,8 @@
 //! by `ndrisk::synth::truth`; the figures are computed from those files.
 
 use crate::{ndrisk, s};
-use ndrisk::events::{Event, EventKind, read_tables};
+use ndrisk::event_set::read_tables;
+use ndrisk::events::{Event, EventKind};
 use ndrisk::synth::{Profile, SynthSettings, truth};
 use rayon::prelude::*;
 use std::collections::BTreeMap;

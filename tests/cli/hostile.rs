@@ -115,19 +115,25 @@ fn config(dir: &Path, text: &str) -> String {
 fn invalid_settings_are_usage_errors_naming_file_and_key_in_every_section() {
     let d = tempfile::tempdir().unwrap();
     let out = s(&d.path().join("out"));
+    // The inputs exist (a missing one is refused by clap first, exit 2 as well, without reading the config).
+    let logs = s(&crate::repo().join("fixtures/synth/csv"));
+    let ev = d.path().join("ev");
+    std::fs::create_dir(&ev).unwrap();
+    let ev = s(&ev);
+    let cal = s(&crate::repo().join("fixtures/calibration/paper.toml"));
     let cases: [(&str, &[&str], &str); 6] = [
         ("[synth]\ndt_s = 0.0\n", &["synth", "--out", &out], "[synth] dt_s = 0"),
         ("[synth]\ndt_s = 1e-7\n", &["synth", "--out", &out], "[synth] dt_s = 1e-7"),
-        ("[events]\nbridge_s = nan\n", &["extract", "logs", "--out", &out], "[events] bridge_s = NaN"),
+        ("[events]\nbridge_s = nan\n", &["extract", &logs, "--out", &out], "[events] bridge_s = NaN"),
         (
             "[calibrate.bootstrap]\nreplicates = 1000000000000\n",
-            &["calibrate", "ev", "--out", &out],
+            &["calibrate", &ev, "--out", &out],
             "[calibrate.bootstrap] replicates = 1000000000000",
         ),
         ("[simulate.lateral.mpc]\nnp = 100000\n", &["simulate", "--out", &out], "[simulate.lateral.mpc] np = 100000"),
         (
             "[replay.controller.limits]\nmin_accel = 4.0\nmax_accel = -9.0\n",
-            &["replay", "ev", "--calibration", "c.toml", "--out", &out],
+            &["replay", &ev, "--calibration", &cal, "--out", &out],
             "limits swapped",
         ),
     ];
@@ -426,7 +432,7 @@ fn replay_skips_an_event_with_absurd_input_and_replays_the_others() {
     let logs = logs_with_good(d.path());
     let (r, ev) = extract(d.path(), &logs, &[]);
     r.expect(0, &[]);
-    let mut tables = ndrisk::events::read_tables(&ev).unwrap();
+    let mut tables = ndrisk::event_set::read_tables(&ev).unwrap();
     assert!(tables.events.len() >= 3, "fixture trip has {} events", tables.events.len());
     // Three poisoned events: speeds of 1e200 (finite, consistent), a NaN-only acceleration, an infinite lead.
     let keys: Vec<(String, u32)> = tables.events.iter().take(3).map(|e| (e.trip.clone(), e.event_id)).collect();
@@ -442,7 +448,7 @@ fn replay_skips_an_event_with_absurd_input_and_replays_the_others() {
         }
     }
     let poisoned = d.path().join("poisoned");
-    ndrisk::events::tables::write_tables(&poisoned, &tables).unwrap();
+    ndrisk::event_set::write_tables(&poisoned, &tables).unwrap();
     let cal = s(&repo().join("fixtures/calibration/paper.toml"));
     let out = d.path().join("replay");
     let r = run(&["replay", &s(&poisoned), "--calibration", &cal, "--out", &s(&out)]);
@@ -486,7 +492,7 @@ fn fixture_events(dir: &Path) -> (ndrisk::events::EventTables, PathBuf) {
     let ev = dir.join("events");
     let r = run(&["extract", &s(&repo().join("fixtures/synth/csv")), "--out", &s(&ev)]);
     assert!(matches!(r.code, Some(0 | 3)), "{}", r.stderr);
-    (ndrisk::events::read_tables(&ev).unwrap(), ev)
+    (ndrisk::event_set::read_tables(&ev).unwrap(), ev)
 }
 
 /// Dangerous or normal car-following events (trip, id) with a series.
@@ -520,7 +526,7 @@ fn calibrate_drops_an_onset_with_absurd_values_naming_file_and_event_and_fits_th
         }
     }
     let poisoned = d.path().join("poisoned");
-    ndrisk::events::tables::write_tables(&poisoned, &tables).unwrap();
+    ndrisk::event_set::write_tables(&poisoned, &tables).unwrap();
     let cal = d.path().join("cal.toml");
     let r = run(&["calibrate", &s(&poisoned), "--out", &s(&cal)]);
     r.expect(
@@ -568,7 +574,7 @@ fn roc_leaves_out_events_with_absurd_series_naming_file_and_event_and_scores_the
     let e = tables.events.iter_mut().find(|e| e.trip == normal[1].0 && e.event_id == normal[1].1).unwrap();
     e.t_start = f64::NAN;
     let poisoned = d.path().join("poisoned");
-    ndrisk::events::tables::write_tables(&poisoned, &tables).unwrap();
+    ndrisk::event_set::write_tables(&poisoned, &tables).unwrap();
     let out = d.path().join("roc");
     let r = run(&["roc", &s(&poisoned), "--out", &s(&out)]);
     let left_out = |(trip, id): &(String, u32)| format!("trip {trip} event {id} left out of the ROC: ");

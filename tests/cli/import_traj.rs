@@ -4,7 +4,8 @@
 //! real development data by the `#[ignore]`d `real_data_*` tests, against scripts/commonroad_reference.py.
 
 use crate::{ndrisk, repo, s};
-use ndrisk::events::{Event, EventKind, read_tables};
+use ndrisk::event_set::read_tables;
+use ndrisk::events::{Event, EventKind};
 use ndrisk::ingest::Trip;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

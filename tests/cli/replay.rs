@@ -10,7 +10,8 @@
 //!   none is, exit 0).
 
 use crate::{exit, ndrisk_reproducible as ndrisk, repo, s};
-use ndrisk::events::{Event, EventKind, EventSeries, EventTables, Label, write_tables};
+use ndrisk::event_set::write_tables;
+use ndrisk::events::{Event, EventKind, EventSeries, EventTables, Label};
 use std::path::{Path, PathBuf};
 
 /// Synth population: trips and seed.
@@ -118,7 +119,7 @@ fn real_data_openacc_hardest_braking_event_replays_faithfully() {
     // A few recorded events are skipped with their reason (the lead's gap and speed disagree, a hole in time):
     // finished with warnings.
     exit(&r, 3, "replay");
-    let tables = ndrisk::events::read_tables(&ev).unwrap();
+    let tables = ndrisk::event_set::read_tables(&ev).unwrap();
     // Hardest recorded braking among the replayed events.
     let csv = std::fs::read_to_string(out.join("replay.csv")).unwrap();
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();

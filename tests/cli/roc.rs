@@ -17,7 +17,7 @@ const PAPER_BOUND: f64 = 0.95;
 /// Extracts `logs` into `out` and reads the event tables back.
 fn extract(logs: &Path, out: &Path) -> ndrisk::events::EventTables {
     exit(&ndrisk(&["extract", &s(logs), "--out", &s(out)]), 0, "extract");
-    ndrisk::events::tables::read_tables(out).unwrap()
+    ndrisk::event_set::read_tables(out).unwrap()
 }
 
 /// Every scored case: window length exactly `alarm_window_s`, its samples spanning it up to one sample interval

@@ -123,7 +123,7 @@ fn run_without_logs_and_without_fixtures_is_a_usage_error() {
     let missing = tmp.path().join("nope");
     let out = ndrisk(&["run", &missing.display().to_string(), "--out", &tmp.path().join("o").display().to_string()]);
     assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("does not exist"));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("for '[LOGS]': no such file or folder"));
 }
 
 /// The run's final block (stage table, thresholds, AUCs, verdict, report path), the settings that differ from

@@ -132,7 +132,7 @@ fn adding_a_trip_moves_only_that_trip_and_redoes_only_its_shard() {
     let toml = std::fs::read_to_string(logs.join("fleet/trip_0001/trip.toml")).unwrap();
     std::fs::write(logs.join("fleet/trip_0001_b/trip.toml"), toml.replace("trip_0001", "trip_0001_b")).unwrap();
     let key = "fleet/trip_0001_b";
-    let target = ndrisk::shard::shard_of(key, 3) as usize;
+    let target = ndrisk::event_set::shard::shard_of(key, 3) as usize;
     let mut redone = Vec::new();
     for (i, d) in dirs.iter().enumerate() {
         let out = extract(&logs, d, &["--shard", &format!("{i}/3")]);
@@ -168,7 +168,7 @@ fn adding_a_trip_moves_only_that_trip_and_redoes_only_its_shard() {
         assert!(extract(&logs, d, &["--shard", &format!("{i}/3")]).contains("up to date"), "shard {i}");
     }
     let changed = "fleet/trip_0003";
-    let owner = ndrisk::shard::shard_of(changed, 3) as usize;
+    let owner = ndrisk::event_set::shard::shard_of(changed, 3) as usize;
     let ego = logs.join(changed).join("targets.csv");
     let mut text = std::fs::read_to_string(&ego).unwrap();
     text.push('\n');

@@ -6,50 +6,16 @@
 //!
 //! Column names and types are those of docs/events.md §8. Every file is written to a temporary file in the same
 //! folder and renamed into place (atomic). Rows are written in the order of [`EventTables`] (sorted by trip,
-//! event_id by [`super::merge`]), so equal tables give byte-identical files ([`super::parquet_io`] for the Parquet
+//! event_id by [`crate::events::merge`]), so equal tables give byte-identical files ([`super::parquet_io`] for the Parquet
 //! side, [`super::series_file`] for `series.parquet`).
 
-use super::model::{Event, EventKind, EventTables, Label, Onset};
+use super::error::{TablesError, fmt_err, io};
+pub use super::files::{EVENTS_CSV, EVENTS_PARQUET, ONSETS_CSV};
 use super::parquet_io::{self as pq, Column, Table, Values};
-pub use super::series_file::{SERIES_PARQUET, SeriesFile, SeriesWriter, read_series};
+use super::series_file::{SERIES_PARQUET, SeriesWriter, read_series};
+use crate::events::model::{Event, EventKind, EventTables, Label, Onset};
 use std::io::Write;
-use std::path::{Path, PathBuf};
-
-/// File names in the output folder.
-pub const EVENTS_PARQUET: &str = "events.parquet";
-/// Events as CSV.
-pub const EVENTS_CSV: &str = "events.csv";
-/// Onsets.
-pub const ONSETS_CSV: &str = "onsets.csv";
-
-/// A problem writing or reading event tables; names the file.
-#[derive(Debug, thiserror::Error)]
-pub enum TablesError {
-    /// Filesystem.
-    #[error("{path}: {source}")]
-    Io {
-        /// File.
-        path: PathBuf,
-        /// Cause.
-        source: std::io::Error,
-    },
-    /// Content.
-    #[error("{path}: {message}")]
-    Format {
-        /// File.
-        path: PathBuf,
-        /// What is wrong (column, row, value).
-        message: String,
-    },
-}
-
-pub(crate) fn io(path: &Path) -> impl Fn(std::io::Error) -> TablesError + '_ {
-    move |source| TablesError::Io { path: path.to_path_buf(), source }
-}
-
-pub(crate) fn fmt_err(path: &Path, message: impl std::fmt::Display) -> TablesError {
-    TablesError::Format { path: path.to_path_buf(), message: message.to_string() }
-}
+use std::path::Path;
 
 /// Write `bytes` (produced by `fill`) to `dir/name` atomically ([`crate::atomic::AtomicFile`]).
 fn write_atomic(
@@ -332,6 +298,7 @@ pub fn read_tables(dir: &Path) -> Result<EventTables, TablesError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::event_set::series_file::SeriesFile;
     use crate::events::EventSeries;
 
     pub(crate) fn sample_tables() -> EventTables {
@@ -480,7 +447,7 @@ mod tests {
                 .par_iter()
                 .map(|t| {
                     let mut mine: Vec<EventSeries> = series.iter().filter(|s| &s.trip == t).rev().cloned().collect();
-                    crate::events::series_file::encode_trip(&mut mine).unwrap().unwrap()
+                    crate::event_set::series_file::encode_trip(&mut mine).unwrap().unwrap()
                 })
                 .collect()
         });
@@ -523,7 +490,7 @@ mod tests {
         assert!(!dir.path().join(SERIES_PARQUET).exists());
         let mut ragged = series[0].clone();
         ragged.gap.pop();
-        let e = crate::events::series_file::encode_trip(&mut [ragged]).unwrap_err();
+        let e = crate::event_set::series_file::encode_trip(&mut [ragged]).unwrap_err();
         assert!(e.contains("unequal length"), "{e}");
     }
 

@@ -3,8 +3,8 @@
 
 use super::figures::Figures;
 use crate::calibrate::CalibrationReport;
-use crate::commands::replay::SummaryFile as ReplaySummaryFile;
-use crate::commands::simulate::Summary as SimSummary;
+use crate::replay::simulate::Summary as SimSummary;
+use crate::replay::stage::SummaryFile as ReplaySummaryFile;
 use crate::report::html::{
     AucRow, CalibrationSection, DelongRow, Figure, FigureContent, OperatingRow, RocSection, Section, Table,
     ThresholdRow, num,

@@ -19,8 +19,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
-/// File name of the manifest in an extract output folder.
-pub const MANIFEST_JSON: &str = "manifest.json";
+pub use super::files::MANIFEST_JSON;
 /// Value of [`Manifest::format`] written by this version.
 pub const MANIFEST_FORMAT: &str = "ndrisk-extract-manifest/1";
 /// Value of [`Manifest::partition`]: the partition rule, spelled out.
@@ -602,7 +601,7 @@ mod tests {
     #[test]
     fn schema_names_every_key_of_the_manifest() {
         let schema: serde_json::Value =
-            serde_json::from_str(include_str!("../data-schema/extract-manifest.schema.json")).unwrap();
+            serde_json::from_str(include_str!("../../data-schema/extract-manifest.schema.json")).unwrap();
         let mut m = manifest(0, 1, &["a"]);
         m.labels_unused.push(UnusedOverride { trip: "a".into(), event_id: 1, warning: "w".into() });
         m.outputs.insert("events.csv".into(), Digest256 { bytes: 1, sha256: "x".into() });

@@ -8,17 +8,16 @@
 //! in order and renames it into place at [`SeriesWriter::finish`]. The bytes depend only on the series, never on
 //! thread count or sharding.
 
-use super::model::EventSeries;
+use super::error::{TablesError, fmt_err, io};
 use super::parquet_io::{self as pq, Column, Table, Values};
-use super::tables::{TablesError, fmt_err, io};
+use crate::events::model::EventSeries;
 use parquet::file::metadata::{KeyValue, ParquetMetaData};
 use parquet::file::writer::SerializedFileWriter;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-/// File name.
-pub const SERIES_PARQUET: &str = "series.parquet";
+pub use super::files::SERIES_PARQUET;
 
 /// Footer key listing the trip of every row group.
 pub const TRIPS_KEY: &str = "ndrisk.row_group_trips";

@@ -8,7 +8,7 @@
 //! A spill file is the fragment's bytes, or empty when the trip has no series. It is private and short-lived
 //! (written and read by the same process) and its folder is removed when the [`Spill`] is dropped.
 
-use super::model::EventSeries;
+use crate::events::model::EventSeries;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 

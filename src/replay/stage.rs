@@ -1,0 +1,132 @@
+//! The replay stage as the commands use it: the event tables and a calibration in, [`Replayed`] out (the
+//! `replay_summary.json` content [`SummaryFile`], the rows of `replay.csv`, one warning per skipped event);
+//! [`write`] writes the two files. Nothing is printed here; the figures are drawn by
+//! [`crate::report::replay_plots::draw_replay_figures`].
+
+use super::summary;
+use super::{ReplaySettings, Variant};
+use crate::error::UsageError;
+use crate::events::EventTables;
+use anyhow::Context;
+use std::path::Path;
+
+/// Writes `bytes` to `path` atomically; the error names the file.
+fn write_file(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    crate::atomic::write_file(path, bytes).with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// `replay_summary.json`: the typed result of the stage (with [`super::ReplayResult`] for the rows).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct SummaryFile {
+    /// `ndrisk <version>`.
+    pub tool: String,
+    /// The event folder(s) replayed.
+    pub events_dir: String,
+    /// The calibration file used.
+    pub calibration: String,
+    /// The settings used (`[replay]` of the config, `--late-delay` applied).
+    pub settings: ReplaySettings,
+    /// Counts and outcomes per variant.
+    #[serde(flatten)]
+    pub summary: super::summary::ReplaySummary,
+}
+
+/// What the replay stage computed: the summary file's content, the rows of `replay.csv` and the stage's
+/// warnings (one per skipped event).
+#[derive(Debug, Clone)]
+pub struct Replayed {
+    /// `replay_summary.json`.
+    pub file: SummaryFile,
+    /// Rows of `replay.csv` and the skipped events.
+    pub result: super::ReplayResult,
+    /// The variants replayed.
+    pub variants: Vec<Variant>,
+    /// One per skipped event, naming trip and event.
+    pub warnings: Vec<String>,
+}
+
+/// What to replay with: the calibration (and the name of its file), the variants and the late delay.
+#[derive(Debug, Clone)]
+pub struct ReplayInput<'a> {
+    /// The calibration.
+    pub calibration: &'a takeover::Calibration,
+    /// Its file, as recorded in the summary.
+    pub calibration_name: String,
+    /// `--variants` (empty: all three).
+    pub variants: &'a [String],
+    /// `--late-delay`.
+    pub late_delay: Option<f64>,
+}
+
+/// The `--variants` list (empty: all three), checked.
+pub fn parse_variants(v: &[String]) -> anyhow::Result<Vec<Variant>> {
+    if v.is_empty() {
+        return Ok(Variant::ALL.to_vec());
+    }
+    let mut out = Vec::new();
+    for s in v {
+        let Some(x) = Variant::parse(s.trim()) else {
+            return Err(UsageError(format!("--variants: unknown variant {s:?} (as-recorded, late, distracted)")).into());
+        };
+        if !out.contains(&x) {
+            out.push(x);
+        }
+    }
+    out.sort();
+    Ok(out)
+}
+
+/// Replays the event tables read from `input` (named in errors and warnings).
+pub fn replay_stage(
+    config: &ReplaySettings,
+    strict: bool,
+    tables: &EventTables,
+    input: &str,
+    what: &ReplayInput<'_>,
+) -> anyhow::Result<Replayed> {
+    let settings = checked_settings(config, what.late_delay)?;
+    let variants = parse_variants(what.variants)?;
+    let cal = what.calibration;
+    let factory = super::system::factory(cal, &settings)
+        .with_context(|| format!("cannot build the takeover controller from {}", what.calibration_name))?;
+    let bar = crate::progress::bar(tables.events.len() as u64, "replay");
+    let result = super::replay_tables_with_progress(tables, cal, &settings, &variants, &factory, &|| bar.inc(1))?;
+    bar.finish_and_clear();
+    if strict && let Some((trip, ev, why)) = result.skipped.first() {
+        anyhow::bail!("{input}: trip {trip} event {ev}: {why}");
+    }
+    drop(factory);
+    let summary = super::summarise(&result.rows, &result.skipped, &variants);
+    let warnings = result
+        .skipped
+        .iter()
+        .map(|(trip, ev, why)| format!("{input}: trip {trip} event {ev} skipped: {why}"))
+        .collect();
+    let file = SummaryFile {
+        tool: format!("ndrisk {}", env!("CARGO_PKG_VERSION")),
+        events_dir: input.to_string(),
+        calibration: what.calibration_name.clone(),
+        settings,
+        summary,
+    };
+    Ok(Replayed { file, result, variants, warnings })
+}
+
+/// `[replay]` of the config with `--late-delay` applied, checked.
+pub fn checked_settings(config: &ReplaySettings, late_delay: Option<f64>) -> anyhow::Result<ReplaySettings> {
+    let mut settings = config.clone();
+    if let Some(d) = late_delay {
+        settings.late_delay_s = d;
+    }
+    settings.check().map_err(|e| UsageError(e.to_string()))?;
+    Ok(settings)
+}
+
+/// Writes `out/replay.csv` and `out/replay_summary.json`, each atomically (the figures are
+/// [`crate::report::replay_plots::draw_replay_figures`]).
+pub fn write(r: &Replayed, out: &Path) -> anyhow::Result<()> {
+    write_file(&out.join("replay.csv"), summary::to_csv(&r.result.rows).as_bytes())?;
+    let mut json = serde_json::to_string_pretty(&r.file).context("cannot serialise the replay summary")?;
+    json.push('\n');
+    write_file(&out.join("replay_summary.json"), json.as_bytes())
+}
