@@ -200,7 +200,7 @@ pub struct Fits {
 #[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct Calibration {
-    /// Always [`SCHEMA_VERSION`].
+    /// [`SCHEMA_VERSION`] (1), or [`SCHEMA_VERSION_DRIVERS`] (2) with `[population_model]` / `[drivers]`.
     pub schema_version: u32,
     /// Where the values came from.
     pub provenance: Provenance,
@@ -290,18 +290,8 @@ impl Calibration {
     /// Reads and checks a calibration file: a regular file (a FIFO is never opened, it would block) of at most
     /// [`MAX_FILE_BYTES`].
     pub fn load(path: &Path) -> Result<Self, CalibrationError> {
-        let io = |source| CalibrationError::Io { path: path.display().to_string(), source };
-        let meta = std::fs::metadata(path).map_err(io)?;
-        if !meta.is_file() {
-            return Err(io(std::io::Error::other("not a regular file (a directory, FIFO or device)")));
-        }
-        if meta.len() > MAX_FILE_BYTES {
-            let why = format!("{} bytes, more than a calibration file can hold ({MAX_FILE_BYTES})", meta.len());
-            return Err(io(std::io::Error::other(why)));
-        }
-        let mut text = String::new();
-        let file = std::fs::File::open(path).map_err(io)?;
-        std::io::Read::read_to_string(&mut std::io::Read::take(file, MAX_FILE_BYTES), &mut text).map_err(io)?;
+        let text = read_small_file(path, MAX_FILE_BYTES, "a calibration file")
+            .map_err(|source| CalibrationError::Io { path: path.display().to_string(), source })?;
         Self::from_toml_str(&text, &path.display().to_string())
     }
 
@@ -372,6 +362,22 @@ impl Calibration {
         }
         self.check_drivers(origin)
     }
+}
+
+/// The text of a regular file (a FIFO is never opened, it would block) of at most `max` bytes; `what` names the
+/// kind of file in the message of a larger one.
+pub(crate) fn read_small_file(path: &Path, max: u64, what: &str) -> std::io::Result<String> {
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() {
+        return Err(std::io::Error::other("not a regular file (a directory, FIFO or device)"));
+    }
+    if meta.len() > max {
+        return Err(std::io::Error::other(format!("{} bytes, more than {what} can hold ({max})", meta.len())));
+    }
+    let mut text = String::new();
+    let file = std::fs::File::open(path)?;
+    std::io::Read::read_to_string(&mut std::io::Read::take(file, max), &mut text)?;
+    Ok(text)
 }
 
 #[cfg(test)]

@@ -55,7 +55,7 @@ pub mod risk;
 pub mod sim;
 
 pub use calibration::{Calibration, CalibrationError};
-pub use controller::{ActuatorLimits, ControllerError, MpcSettings, NashMpc, ReferenceMode, StepOutput};
+pub use controller::{ActuatorLimits, ControllerError, MpcSettings, NashMpc, ReferenceMode, SettingsError, StepOutput};
 pub use gain_cache::GainCacheStats;
 pub use lateral::{LateralController, LateralInput, LateralPlanner, LateralSettings};
 pub use longitudinal::{LongitudinalController, LongitudinalInput, LongitudinalSettings};

@@ -18,15 +18,16 @@
 //! is assessed RL3 with gap 0 in the MPC state, so the privilege escalates at the RL3 rate and never returns
 //! while the overlap lasts (the return needs RL0).
 
-use crate::calibration::Calibration;
+use crate::calibration::{Calibration, read_small_file};
 use crate::controller::{
-    ActuatorLimits, ControllerError, MpcSettings, NashMpc, PrivilegeSource, ReferenceMode, ShareFilter, StepOutput,
-    finite,
+    ActuatorLimits, ControllerError, MpcSettings, NashMpc, PrivilegeSource, ReferenceMode, SettingsError, ShareFilter,
+    StepOutput, finite,
 };
 use crate::model::{discretise, longitudinal_continuous};
 use crate::privilege::{PrivilegeMachine, Schedule};
 use crate::risk::{Lead, RiskAssessor};
 use serde::{Deserialize, Serialize};
+use std::path::Path;
 
 /// Gap used internally when there is no lead (non-finite gap): large enough never to matter.
 pub const NO_LEAD_GAP_M: f64 = 1000.0;
@@ -73,6 +74,30 @@ impl Default for LongitudinalSettings {
             share_smoothing_s: 0.15,
             overlap_confirm_s: DEFAULT_OVERLAP_CONFIRM_S,
         }
+    }
+}
+
+/// Largest settings file read, bytes (the settings are about 20 numbers).
+pub const MAX_SETTINGS_FILE_BYTES: u64 = 1 << 20;
+
+impl LongitudinalSettings {
+    /// Parses settings from TOML text: this struct's keys at the top level, `[mpc]` and `[limits]` as tables
+    /// (the layout of `[replay.controller]` in ndrisk's config). A missing key takes its default, an unknown key
+    /// is an error; `origin` names the source in messages. Ranges are checked when a controller is built.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, SettingsError> {
+        toml::from_str(text).map_err(|e| SettingsError::Parse { path: origin.into(), message: e.to_string() })
+    }
+
+    /// Reads a settings file ([`Self::from_toml_str`]): a regular file of at most [`MAX_SETTINGS_FILE_BYTES`].
+    pub fn load(path: &Path) -> Result<Self, SettingsError> {
+        let text = read_small_file(path, MAX_SETTINGS_FILE_BYTES, "a settings file")
+            .map_err(|source| SettingsError::Io { path: path.display().to_string(), source })?;
+        Self::from_toml_str(&text, &path.display().to_string())
+    }
+
+    /// Serialises to TOML, every key written ([`Self::from_toml_str`] reads it back equal).
+    pub fn to_toml_string(&self) -> Result<String, SettingsError> {
+        toml::to_string(self).map_err(|e| SettingsError::Parse { path: "<serialise>".into(), message: e.to_string() })
     }
 }
 
@@ -451,6 +476,36 @@ mod tests {
         let s = LongitudinalSettings { overlap_confirm_s: -1.0, ..LongitudinalSettings::default() };
         let e = LongitudinalController::new(&Calibration::paper(), s).unwrap_err();
         assert!(e.to_string().contains("overlap_confirm_s"), "{e}");
+    }
+
+    #[test]
+    fn settings_round_trip_through_toml_and_a_file() {
+        let s = LongitudinalSettings {
+            limits: ActuatorLimits { min_accel: -9.0, max_accel: 4.0, ..ActuatorLimits::default() },
+            reference: ReferenceMode::Gated,
+            ..LongitudinalSettings::default()
+        };
+        let text = s.to_toml_string().unwrap();
+        assert!(text.contains("[limits]") && text.contains("min_accel = -9.0"), "{text}");
+        assert_eq!(LongitudinalSettings::from_toml_str(&text, "<test>").unwrap(), s);
+        let dir = std::env::temp_dir().join(format!("takeover-settings-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("controller.toml");
+        std::fs::write(&path, &text).unwrap();
+        assert_eq!(LongitudinalSettings::load(&path).unwrap(), s);
+        // Missing keys take their defaults.
+        let partial =
+            LongitudinalSettings::from_toml_str("[limits]\nmin_accel = -9.0\nmax_accel = 4.0\n", "p").unwrap();
+        assert_eq!(partial.limits, s.limits);
+        assert_eq!(partial.mpc, MpcSettings::default());
+        // A typo is an error naming the origin and the key; a directory and a missing file name the path.
+        let e = LongitudinalSettings::from_toml_str("[limits]\nmin_acel = -9.0\n", "team.toml").unwrap_err();
+        assert!(e.to_string().contains("team.toml") && e.to_string().contains("min_acel"), "{e}");
+        let e = LongitudinalSettings::load(&dir).unwrap_err().to_string();
+        assert!(e.contains(&dir.display().to_string()) && e.contains("not a regular file"), "{e}");
+        let e = LongitudinalSettings::load(&dir.join("none.toml")).unwrap_err().to_string();
+        assert!(e.starts_with("cannot read controller settings"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -20,7 +20,9 @@ pub mod settings;
 pub mod source;
 
 pub use reference::{Blender, ReferenceMode, RowBlend, ShareFilter};
-pub use settings::{ActuatorLimits, ControllerError, DEFAULT_GAIN_CACHE_ENTRIES, MAX_GAIN_CACHE_ENTRIES, MpcSettings};
+pub use settings::{
+    ActuatorLimits, ControllerError, DEFAULT_GAIN_CACHE_ENTRIES, MAX_GAIN_CACHE_ENTRIES, MpcSettings, SettingsError,
+};
 pub use source::{PrivilegeSource, StepOutput};
 
 use crate::gain_cache::{GainCache, GainCacheStats};

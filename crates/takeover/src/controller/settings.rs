@@ -34,6 +34,28 @@ pub enum ControllerError {
     },
 }
 
+/// Errors reading a settings file ([`crate::LongitudinalSettings::load`]). Its values are checked when a controller
+/// is built from it ([`ControllerError::Setting`]).
+#[derive(Debug, thiserror::Error)]
+pub enum SettingsError {
+    /// The file could not be read.
+    #[error("cannot read controller settings {path}: {source}")]
+    Io {
+        /// File that failed.
+        path: String,
+        /// Underlying error.
+        source: std::io::Error,
+    },
+    /// The TOML did not parse, has an unknown key or a value of the wrong type.
+    #[error("controller settings {path} are not valid: {message}")]
+    Parse {
+        /// File (or the origin given to `from_toml_str`).
+        path: String,
+        /// Parser message, with line and column.
+        message: String,
+    },
+}
+
 /// MPC settings (section 5.1 defaults: N_p = N_u = 10, T = 0.01 s, r₁ = r₂ = 1).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
