@@ -3,7 +3,8 @@
 //! The crate a vehicle team embeds (no Parquet, no plotters): it implements sections 3.4–5 of Liu, Zhu, Zhao, Ma,
 //! "A Gradual Takeover Strategy of the Active Safety System".
 //!
-//! - [`calibration`]: the calibration TOML written by the `ndrisk` pipeline (schema version 1);
+//! - [`calibration`]: the calibration TOML written by the `ndrisk` pipeline (schema version 1, or 2 with the
+//!   per-driver tables of [`drivers`]: [`Calibration::for_driver`]);
 //! - [`risk`]: TTC, 1/TTC, THW, time margin (eq. 3) and risk levels OR/PR/RL (eqs. 5–7), online;
 //! - [`privilege`]: the κ₁/κ₂ driving-privilege state machine and scripted ramps (eqs. 8–10);
 //! - [`model`]: lateral (eq. 12) and longitudinal (eq. 14) models, exact ZOH discretisation (eqs. 13, 15),
@@ -21,13 +22,18 @@
 //! Parse a calibration, build a controller, call `step` every `settings.mpc.dt` seconds (0.01 s by default) and
 //! send `StepOutput::u` (m/s² for [`LongitudinalController`], front-wheel angle in rad for
 //! [`LateralController`]) to the vehicle; a non-finite measurement is refused with [`ControllerError::Input`].
-//! The crate's README.md holds a complete example with the calibration TOML inline (compiled and run as a doc
-//! test):
+//! `step` allocates nothing after construction (tests/no_alloc.rs). The crate's README.md holds the complete
+//! examples — loading the calibration file `ndrisk calibrate` wrote, a per-driver calibration, the controller
+//! settings replay validated — compiled and run as doc tests; in short:
 //!
 //! ```
-//! use takeover::{Calibration, Lead, LongitudinalController, LongitudinalInput, LongitudinalSettings};
-//! let cal = Calibration::paper();
-//! let settings = LongitudinalSettings::default();
+//! use takeover::{ActuatorLimits, Calibration, Lead, LongitudinalController, LongitudinalInput, LongitudinalSettings};
+//! let cal = Calibration::paper(); // or Calibration::load(path) for the file `ndrisk calibrate` wrote
+//! // The settings replay validated: the defaults with actuator limits −9 … +4 m/s² (README, "Controller settings").
+//! let settings = LongitudinalSettings {
+//!     limits: ActuatorLimits { min_accel: -9.0, max_accel: 4.0, ..ActuatorLimits::default() },
+//!     ..LongitudinalSettings::default()
+//! };
 //! let mut ctl = LongitudinalController::new(&cal, settings)?;
 //! let input = LongitudinalInput {
 //!     lead: Lead::Gap(40.0), // m, bumper to bumper
@@ -62,7 +68,7 @@ pub use longitudinal::{LongitudinalController, LongitudinalInput, LongitudinalSe
 pub use privilege::{PrivilegeMachine, Schedule};
 pub use risk::{Assessment, Lead, Level, RiskAssessor};
 
-/// The README's example, run as a doc test (`cargo test --workspace`).
+/// The README's examples, run as doc tests (`cargo test -p takeover --doc`).
 #[doc = include_str!("../README.md")]
 #[cfg(doctest)]
 pub struct ReadmeDoctests;
