@@ -10,6 +10,9 @@ What counts as a reference:
 - in Markdown text and in code comments (`//`, `//!`, `///`, `#` in scripts), a repository path: a word that starts
   with one of the repository's top-level folders (`src/`, `docs/`, `scripts/`, …) or is a top-level Markdown file
   (`README.md`, `CHANGELOG.md`, …), e.g. `docs/events.md` or `src/roc/mod.rs`.
+A quoted section after a Markdown file (`docs/x.md "Output sets"`, also with a comma between) must name a heading
+of that file (the heading contains the text, case and backticks aside), and an anchor of a Markdown link
+(`x.md#output-sets`) a heading's GitHub anchor.
 Paths with a placeholder (`DIR`, `N`, `*`, `{…}`, `<…>`, `$VAR`) and outputs the tool writes at run time (under
 `reports/` or `target/`) are not checked. Each dead reference is printed as `FILE:LINE: TARGET`; exit 1 if any.
 """
@@ -74,6 +77,45 @@ def exists(root, known, bases, target):
     return False
 
 
+SECTION = re.compile(r"((?:" + "|".join(re.escape(x) for x in TOP) + r")/[\w./-]*\.md|[A-Z][A-Z_]+\.md),? \"([^\"]+)\"")
+
+
+def slug(heading):
+    """GitHub's anchor of a heading: lower case, punctuation but `-` and `_` dropped, spaces to `-`."""
+    h = heading.strip().lower().replace("`", "")
+    return re.sub(r"[^\w\- ]", "", h).replace(" ", "-")
+
+
+_HEADINGS = {}
+
+
+def headings(path):
+    """The headings of a Markdown file (text without `#` and backticks); cached."""
+    if path not in _HEADINGS:
+        try:
+            lines = path.read_text(encoding="utf-8").split("\n")
+        except (OSError, UnicodeDecodeError):
+            lines = []
+        out, fence = [], False
+        for line in lines:
+            if line.startswith("```"):
+                fence = not fence
+            elif not fence and re.match(r"^#{1,6} ", line):
+                out.append(line.lstrip("#").strip().replace("`", ""))
+        _HEADINGS[path] = out
+    return _HEADINGS[path]
+
+
+def section_found(md_file, section):
+    """A quoted section name matches a heading that contains it (case and backticks aside)."""
+    want = section.lstrip("#").strip().replace("`", "").lower()
+    return any(want in h.lower() for h in headings(md_file))
+
+
+def anchor_found(md_file, anchor):
+    return any(slug(h) == anchor for h in headings(md_file))
+
+
 def refs_in_line(text, md):
     found = []
     if md:
@@ -90,6 +132,7 @@ def refs_in_line(text, md):
 
 def check(root):
     root = pathlib.Path(root).resolve()
+    _HEADINGS.clear()
     dead = []
     files = tracked(root)
     known = known_paths(root, files)
@@ -118,6 +161,16 @@ def check(root):
                 bases = [f.parent, root] if kind == "link" else [root, crate_root(root, f)]
                 if not exists(root, known, bases, t2):
                     dead.append(f"{f.relative_to(root)}:{i}: {t}")
+                elif kind == "link" and "#" in t and t.split("#", 1)[0].endswith(".md"):
+                    page = t.split("#", 1)[0]
+                    target = next((b / page for b in bases if (b / page).is_file()), None)
+                    anchor = t.split("#", 1)[1]
+                    if target is not None and not anchor_found(target, anchor):
+                        dead.append(f"{f.relative_to(root)}:{i}: {t} (no such section)")
+            for m in SECTION.finditer(text):
+                target = root / m.group(1)
+                if target.is_file() and not section_found(target, m.group(2)):
+                    dead.append(f"{f.relative_to(root)}:{i}: {m.group(1)} \"{m.group(2)}\" (no such section)")
     return dead
 
 
@@ -126,20 +179,24 @@ def self_test():
         r = pathlib.Path(d)
         (r / "docs").mkdir()
         (r / "src").mkdir()
-        (r / "docs" / "a.md").write_text("See [b](b.md) and `src/lib.rs`, and [web](https://x.org).\n")
+        (r / "docs" / "a.md").write_text("# Top\n\nSee [b](b.md) and `src/lib.rs`, and [web](https://x.org).\n")
         (r / "docs" / "b.md").write_text("Back to [a](a.md#top); outputs in `reports/run/report.html`, `DIR/x.csv`.\n")
         (r / "src" / "lib.rs").write_text("//! Defined in docs/a.md.\nfn f() {} // see docs/b.md\n")
         assert check(r) == [], check(r)
         (r / "docs" / "b.md").write_text("Back to [a](a.md) and [gone](gone.md), see `docs/missing.md`.\n")
         (r / "src" / "lib.rs").write_text("//! Defined in docs/nowhere.md.\nlet s = \"docs/not-a-comment.md\";\n")
         (r / "src" / "old").mkdir()  # a stale empty folder on this machine only
-        (r / "docs" / "a.md").write_text("See [b](b.md), `src/lib.rs` and `src/old/`.\n")
+        (r / "docs" / "a.md").write_text("# Top\n\n## Output sets\n\nSee [b](b.md), `src/lib.rs` and `src/old/`.\n"
+                                         "Also [sets](a.md#output-sets), docs/a.md \"Output sets\", [x](a.md#nowhere) "
+                                         "and docs/a.md \"Huge pages\".\n")
         got = check(r)
         want = ["docs/b.md:1: gone.md", "docs/b.md:1: docs/missing.md", "src/lib.rs:1: docs/nowhere.md",
-                "docs/a.md:1: src/old/"]
+                "docs/a.md:5: src/old/", "docs/a.md:6: a.md#nowhere (no such section)",
+                "docs/a.md:6: docs/a.md \"Huge pages\" (no such section)"]
         assert sorted(got) == sorted(want), got
     print("check_links self-test: a planted dead link in Markdown, a dead path in Markdown and one in a code "
-          "comment found, and a path to a folder that holds no file; live links, URLs, anchors, placeholders and run-time outputs passed")
+          "comment found, a path to a folder that holds no file, a dead anchor and a dead quoted section; live links, URLs, "
+          "live anchors and sections, placeholders and run-time outputs passed")
 
 
 def main(argv):

@@ -587,7 +587,7 @@ mod tests {
     /// The shared-effect design (one effect for a cluster's positives and negatives), 2,000 replicates (seeded):
     /// the clustered test rejects within 3.9–6.1 % as well; the plain test is reported beside it and is
     /// conservative there (within a cluster a high positive comes with a high negative, a negative covariance the
-    /// plain variance leaves out; asserted < 5 %). docs/statistics.md "Null simulation".
+    /// plain variance leaves out; asserted < 5 %). docs/statistics.md "Cluster-robust DeLong test".
     #[test]
     fn null_simulation_with_a_shared_cluster_effect_keeps_the_clustered_level() {
         let (rc, rp) = null_rates(true, 2000, 20261224);
