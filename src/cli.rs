@@ -54,6 +54,8 @@ pub enum Command {
     Simulate(commands::simulate::Args),
     /// Closed-loop replay of recorded events.
     Replay(commands::replay::Args),
+    /// How often a calibration's risk levels warn over the logs' car following (false alarms per hour, 100 km).
+    Alarms(commands::alarms::Args),
     /// The whole pipeline and an HTML report.
     Run(commands::run::Args),
 }
@@ -77,6 +79,7 @@ impl Command {
             Command::Roc(a) => Some(a.out.join(WARNINGS_CSV)),
             Command::Simulate(a) => Some(a.out.out.join(WARNINGS_CSV)),
             Command::Replay(a) => Some(a.out.out.join(WARNINGS_CSV)),
+            Command::Alarms(a) => Some(a.out.out.join(WARNINGS_CSV)),
             Command::Run(a) => Some(a.out.out.join(WARNINGS_CSV)),
         }
     }
@@ -152,6 +155,7 @@ pub fn run(cli: Cli) -> Result<Outcome, CliError> {
         Command::Roc(a) => commands::roc::run(&ctx, a),
         Command::Simulate(a) => commands::simulate::run(&ctx, a),
         Command::Replay(a) => commands::replay::run(&ctx, a),
+        Command::Alarms(a) => commands::alarms::run(&ctx, a),
         Command::Run(a) => commands::run::run(&ctx, a),
     })
     .map_err(CliError::from_error)

@@ -6,6 +6,7 @@
 //! logs ([`ingest`]) → events ([`events`]) → statistics → calibration → controller (`takeover` crate) →
 //! closed loop → report. Each stage is a pure library module; [`commands`] wires stages to files.
 
+pub mod alarms;
 pub mod atomic;
 pub mod calibrate;
 pub mod cli;

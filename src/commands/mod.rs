@@ -1,6 +1,7 @@
 //! One file per subcommand; each exposes `Args` (clap) and `run(ctx, args) -> Result<Outcome>`.
 //! Commands wire library stages to files; the science lives in the library modules.
 
+pub mod alarms;
 pub mod args;
 pub mod calibrate;
 pub mod event_set;

@@ -179,9 +179,9 @@ fn read_labels(path: Option<&Path>) -> anyhow::Result<(Option<Vec<u8>>, Option<l
 }
 
 /// The `--drivers` file's bytes (part of the settings digest) and its trip → driver table.
-type DriversFile = (Option<Vec<u8>>, Option<BTreeMap<String, String>>);
+pub type DriversFile = (Option<Vec<u8>>, Option<BTreeMap<String, String>>);
 
-fn read_drivers(path: Option<&Path>) -> anyhow::Result<DriversFile> {
+pub fn read_drivers(path: Option<&Path>) -> anyhow::Result<DriversFile> {
     let bytes = read_optional(path, "drivers file")?;
     let map = match (path, &bytes) {
         (Some(p), Some(b)) => {

@@ -116,7 +116,7 @@ fn time_err<'a>(trip: &'a str, channel: &'static str, strict: bool) -> impl Fn(T
     }
 }
 
-fn validate(trip: &Trip) -> Result<(), EventError> {
+pub(super) fn validate(trip: &Trip) -> Result<(), EventError> {
     let id = trip.meta.id.as_str();
     let e = &trip.ego;
     let n = e.t.len();

@@ -18,6 +18,7 @@ pub mod car_following;
 pub mod cut_in;
 pub mod ego_lane;
 pub mod extract;
+pub mod following;
 pub mod label;
 pub mod lead;
 pub mod measures;

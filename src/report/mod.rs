@@ -9,6 +9,7 @@
 //!
 //! Both are pure: data structs in, files (or a string) out; the `run` command gathers the data.
 
+pub mod alarm_plots;
 pub mod driver_plots;
 pub mod html;
 pub mod plots;

@@ -1,6 +1,7 @@
 //! End-to-end CLI tests: one test binary (`cargo test --test cli`), one module per command.
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests: a failed unwrap is a failed test
 
+mod alarms;
 mod architecture;
 mod calibrate;
 mod drivers;
