@@ -175,7 +175,7 @@ fn need<T>(v: Option<T>, path: &Path, col: &str, row: usize) -> Result<T, Tables
 /// directory, device or dangling link is refused with a message naming it).
 pub(crate) fn open_table(path: &Path) -> Result<std::fs::File, TablesError> {
     crate::ingest::open_regular(path, "file").map_err(|e| match e {
-        crate::ingest::LogError::Format { message, .. } => fmt_err(path, message),
+        crate::ingest::IngestError::Format { message, .. } => fmt_err(path, message),
         other => fmt_err(path, other.to_string().trim_start_matches(&format!("{}: ", path.display()))),
     })
 }

@@ -2,7 +2,7 @@
 //! CSV trip (not searched further), every other `*.mcap` file is an MCAP trip. Recursive, sorted by path, so the order is the same on every
 //! machine.
 
-use super::error::LogError;
+use super::error::IngestError;
 use super::limits::IngestLimits;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -70,12 +70,12 @@ pub struct Discovery {
 }
 
 /// All trips under `root` (or `root` itself when it is a trip folder or an `.mcap` file).
-pub fn find_trips(root: &Path) -> Result<Vec<TripSource>, LogError> {
+pub fn find_trips(root: &Path) -> Result<Vec<TripSource>, IngestError> {
     find_trips_with(root, EGO_CSV)
 }
 
 /// [`find_trips`] where a CSV trip folder is one holding `ego_file` (a mapping's `[ego] file`).
-pub fn find_trips_with(root: &Path, ego_file: &str) -> Result<Vec<TripSource>, LogError> {
+pub fn find_trips_with(root: &Path, ego_file: &str) -> Result<Vec<TripSource>, IngestError> {
     Ok(discover(root, ego_file, &IngestLimits::default())?.trips)
 }
 
@@ -86,8 +86,8 @@ pub fn find_trips_with(root: &Path, ego_file: &str) -> Result<Vec<TripSource>, L
 /// a directory, FIFO or dangling link of that name) is a CSV trip, and every entry named `*.mcap` that is not
 /// a folder is an MCAP trip — the reader then refuses what is not a regular file with a message, so nothing
 /// is silently ignored and nothing blocks.
-pub fn discover(root: &Path, ego_file: &str, limits: &IngestLimits) -> Result<Discovery, LogError> {
-    let meta = std::fs::metadata(root).map_err(|e| LogError::io(root.display(), e))?;
+pub fn discover(root: &Path, ego_file: &str, limits: &IngestLimits) -> Result<Discovery, IngestError> {
+    let meta = std::fs::metadata(root).map_err(|e| IngestError::io(root.display(), e))?;
     let mut w = Walk { ego_file, max_depth: limits.max_folder_depth, seen: HashMap::new(), out: Discovery::default() };
     if !meta.is_dir() {
         if is_mcap(root) {
@@ -95,7 +95,7 @@ pub fn discover(root: &Path, ego_file: &str, limits: &IngestLimits) -> Result<Di
         }
         return Ok(w.out);
     }
-    let canon = std::fs::canonicalize(root).map_err(|e| LogError::io(root.display(), e))?;
+    let canon = std::fs::canonicalize(root).map_err(|e| IngestError::io(root.display(), e))?;
     w.seen.insert(canon, root.to_path_buf());
     w.walk(root, 0)?;
     w.out.trips.sort_by(|a, b| a.path().cmp(b.path()));
@@ -129,7 +129,7 @@ impl Walk<'_> {
         }
     }
 
-    fn walk(&mut self, dir: &Path, depth: usize) -> Result<(), LogError> {
+    fn walk(&mut self, dir: &Path, depth: usize) -> Result<(), IngestError> {
         if std::fs::symlink_metadata(dir.join(self.ego_file)).is_ok() {
             // A trip folder is a leaf: its subfolders (camera frames, raw dumps, …) are not searched.
             self.out.trips.push(TripSource::CsvDir(dir.to_path_buf()));
@@ -141,11 +141,11 @@ impl Walk<'_> {
                 self.out.skipped.push(format!("{}: cannot search folder: {e}", dir.display()));
                 return Ok(());
             }
-            Err(e) => return Err(LogError::io(dir.display(), e)),
+            Err(e) => return Err(IngestError::io(dir.display(), e)),
         };
         let mut entries: Vec<PathBuf> = Vec::new();
         for e in rd {
-            let e = e.map_err(|e| LogError::io(dir.display(), e))?;
+            let e = e.map_err(|e| IngestError::io(dir.display(), e))?;
             entries.push(e.path());
         }
         entries.sort();

@@ -1,4 +1,4 @@
-//! Errors of log I/O ([`LogError`]) and validation findings ([`Problem`]).
+//! Errors of log I/O ([`IngestError`]) and validation findings ([`Problem`]).
 //!
 //! Every message names the file, the channel (`ego`, `targets`, `lanes`, or `trip` for metadata) and, where
 //! there is one, the 1-based data row (the first row after the CSV header is row 1; in MCAP the n-th message
@@ -30,7 +30,7 @@ impl fmt::Display for Problem {
 
 /// An error reading or writing a trip.
 #[derive(Debug, thiserror::Error)]
-pub enum LogError {
+pub enum IngestError {
     /// The file could not be opened, read or written.
     #[error("{file}: {source}")]
     Io {
@@ -173,7 +173,7 @@ fn at_record(record: Option<usize>) -> String {
     record.map(|r| format!(" after record {r}")).unwrap_or_default()
 }
 
-impl LogError {
+impl IngestError {
     /// An I/O error on `file`.
     pub fn io(file: impl fmt::Display, source: std::io::Error) -> Self {
         Self::Io { file: file.to_string(), source }
@@ -248,7 +248,7 @@ mod tests {
 
     #[test]
     fn error_to_problem_keeps_row() {
-        let e = LogError::BadValue {
+        let e = IngestError::BadValue {
             file: "x/targets.csv".into(),
             channel: "targets".into(),
             row: 3,

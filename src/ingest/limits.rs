@@ -1,9 +1,9 @@
 //! Resource limits of the readers (`[ingest.limits]` of `--config`), so that a corrupt or hostile input costs a
-//! bounded amount of memory and time. Exceeding one makes that trip unreadable with a [`LogError::Limit`]
+//! bounded amount of memory and time. Exceeding one makes that trip unreadable with a [`IngestError::Limit`]
 //! naming the file, the channel or row, and the setting; the command skips the trip and goes on (exit 3).
 //! Defaults and the reasoning behind them: docs/reliability.md.
 
-use super::error::LogError;
+use super::error::IngestError;
 use serde::{Deserialize, Serialize};
 
 /// Limits applied while discovering and reading trips.
@@ -69,7 +69,7 @@ impl IngestLimits {
     }
 
     /// The error for exceeding limit `key` (a field name of this struct) in `file`.
-    pub(crate) fn exceeded(&self, key: &'static str, file: &str, channel: &str, row: Option<usize>) -> LogError {
+    pub(crate) fn exceeded(&self, key: &'static str, file: &str, channel: &str, row: Option<usize>) -> IngestError {
         let value = match key {
             "mcap_max_record_bytes" => self.mcap_max_record_bytes,
             "mcap_max_chunk_bytes" => self.mcap_max_chunk_bytes,
@@ -80,7 +80,7 @@ impl IngestLimits {
             "max_import_file_bytes" => self.max_import_file_bytes,
             _ => self.max_folder_depth,
         };
-        LogError::Limit { file: file.into(), channel: channel.into(), row, key, value }
+        IngestError::Limit { file: file.into(), channel: channel.into(), row, key, value }
     }
 }
 

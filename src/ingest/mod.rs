@@ -7,8 +7,9 @@
 //! - [`mapping`]: renames and unit scales for a team's own files; [`mapping::presets`]: the shipped mappings;
 //! - [`discover`]: [`find_trips`] under a folder, [`TripSource`]; [`read_trip`] reads either kind;
 //! - [`validate`]: [`validate_trip`] lists every [`Problem`] (file, channel, row);
-//! - [`schema`]: the canonical columns and the embedded JSON Schemas of `data-schema/`;
+//! - [`channels`]: the channels, their canonical columns and the embedded JSON Schemas of `data-schema/`;
 
+pub mod channels;
 mod columns;
 pub mod csv;
 pub mod discover;
@@ -20,14 +21,13 @@ pub mod mcap;
 pub(crate) mod number;
 #[cfg(test)]
 mod roundtrip_tests;
-pub mod schema;
 #[cfg(test)]
 pub(crate) mod test_util;
 pub mod trip;
 pub mod validate;
 
 pub use discover::{EGO_CSV, TripSource, find_trips, find_trips_with};
-pub use error::{LogError, Problem};
+pub use error::{IngestError, Problem};
 pub use limits::IngestLimits;
 pub use mapping::Mapping;
 pub use trip::{EgoChannel, LaneChannel, TargetChannel, TargetClass, Trip, TripMeta};
@@ -36,12 +36,12 @@ pub use validate::{ValidateSettings, validate_trip};
 use serde::{Deserialize, Serialize};
 
 /// Reads a trip from either kind of source, with the default [`IngestLimits`].
-pub fn read_trip(src: &TripSource, mapping: Option<&Mapping>) -> Result<Trip, LogError> {
+pub fn read_trip(src: &TripSource, mapping: Option<&Mapping>) -> Result<Trip, IngestError> {
     read_trip_with(src, mapping, &IngestLimits::default())
 }
 
 /// Reads a trip from either kind of source within `limits`.
-pub fn read_trip_with(src: &TripSource, mapping: Option<&Mapping>, limits: &IngestLimits) -> Result<Trip, LogError> {
+pub fn read_trip_with(src: &TripSource, mapping: Option<&Mapping>, limits: &IngestLimits) -> Result<Trip, IngestError> {
     match src {
         TripSource::CsvDir(d) => csv::read_trip_with(d, mapping, limits),
         TripSource::Mcap(p) => mcap::read_trip_with(p, mapping, limits),
@@ -50,7 +50,7 @@ pub fn read_trip_with(src: &TripSource, mapping: Option<&Mapping>, limits: &Inge
 
 /// Opens `path` for reading after checking that it is a regular file (following links): a directory, FIFO,
 /// device or dangling link is refused with a message naming it, and a FIFO is never opened (it would block).
-pub fn open_regular(path: &std::path::Path, channel: &str) -> Result<std::fs::File, LogError> {
+pub fn open_regular(path: &std::path::Path, channel: &str) -> Result<std::fs::File, IngestError> {
     let file = path.display().to_string();
     let meta = match std::fs::metadata(path) {
         Ok(m) => m,
@@ -58,15 +58,15 @@ pub fn open_regular(path: &std::path::Path, channel: &str) -> Result<std::fs::Fi
             let dangling = std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink());
             if dangling {
                 let message = "is a symbolic link to a file that does not exist (dangling link)".to_string();
-                return Err(LogError::Format { file, channel: channel.into(), message });
+                return Err(IngestError::Format { file, channel: channel.into(), message });
             }
-            return Err(LogError::io(file, e));
+            return Err(IngestError::io(file, e));
         }
     };
     if !meta.is_file() {
-        return Err(LogError::Format { file, channel: channel.into(), message: discover::kind_of(&meta).into() });
+        return Err(IngestError::Format { file, channel: channel.into(), message: discover::kind_of(&meta).into() });
     }
-    std::fs::File::open(path).map_err(|e| LogError::io(file, e))
+    std::fs::File::open(path).map_err(|e| IngestError::io(file, e))
 }
 
 /// Settings for reading and aligning logs.

@@ -4,10 +4,10 @@
 //! degrees). Every finding is a [`Problem`] with channel and 1-based row; long runs of one finding are
 //! listed up to [`ValidateSettings::max_listed_rows`] rows and then summarised.
 
+use super::channels::Channel;
 use super::discover::TripSource;
 use super::error::Problem;
 use super::mapping::Mapping;
-use super::schema::Channel;
 use super::trip::Trip;
 use crate::error::Num;
 use serde::{Deserialize, Serialize};

@@ -3,9 +3,9 @@
 //!
 //! [`Trip`]: super::Trip
 
-use super::error::{LogError, snippet};
+use super::channels::{Channel, Kind};
+use super::error::{IngestError, snippet};
 use super::mapping::ChannelMapping;
-use super::schema::{Channel, Kind};
 use super::trip::{EgoChannel, LaneChannel, TargetChannel, TargetClass};
 use std::collections::BTreeMap;
 
@@ -105,8 +105,8 @@ impl<'m> Builder<'m> {
         self.cols[i] = Some(ColData::new(self.ch.columns()[i].kind, cap));
     }
 
-    fn bad_value(&self, i: usize, row: usize, value: &str, expected: &'static str) -> LogError {
-        LogError::BadValue {
+    fn bad_value(&self, i: usize, row: usize, value: &str, expected: &'static str) -> IngestError {
+        IngestError::BadValue {
             file: self.file.clone(),
             channel: self.ch.name().into(),
             row,
@@ -133,7 +133,7 @@ impl<'m> Builder<'m> {
     }
 
     /// Parses one CSV cell of column `i` at 1-based data `row`.
-    pub fn push_text(&mut self, i: usize, text: &[u8], row: usize) -> Result<(), LogError> {
+    pub fn push_text(&mut self, i: usize, text: &[u8], row: usize) -> Result<(), IngestError> {
         let Some(col) = self.cols[i].as_mut() else { return Ok(()) };
         if let ColData::Class(v) = col {
             if let Some(c) = class_bytes(text) {
@@ -184,7 +184,7 @@ impl<'m> Builder<'m> {
     }
 
     /// Appends one JSON row (`cells` indexed by canonical column; `Absent` where the message lacks the field).
-    pub fn push_cells(&mut self, cells: &mut [Cell], row: usize) -> Result<(), LogError> {
+    pub fn push_cells(&mut self, cells: &mut [Cell], row: usize) -> Result<(), IngestError> {
         for (i, slot) in cells.iter_mut().enumerate().take(self.cols.len()) {
             self.push_one(i, std::mem::take(slot), row)?;
         }
@@ -196,7 +196,7 @@ impl<'m> Builder<'m> {
     /// its first cell, an `f64` one back-filled with NaN); the caller gives every column `0..cols.len()` in
     /// order, then calls [`Self::end_row`]. A decode plan's rows go straight to the columns this way.
     #[inline(always)]
-    pub fn push_one(&mut self, i: usize, cell: Cell, row: usize) -> Result<(), LogError> {
+    pub fn push_one(&mut self, i: usize, cell: Cell, row: usize) -> Result<(), IngestError> {
         // The commonest case inline (a number into a declared `f64` column), the others in one call.
         if let (Some(Some(ColData::F64(v))), Cell::F(x)) = (self.cols.get_mut(i), &cell) {
             v.push(*x);
@@ -207,7 +207,7 @@ impl<'m> Builder<'m> {
 
     /// [`Self::push_one`] past its inline case.
     #[inline(never)]
-    fn push_other(&mut self, i: usize, cell: Cell, row: usize) -> Result<(), LogError> {
+    fn push_other(&mut self, i: usize, cell: Cell, row: usize) -> Result<(), IngestError> {
         // The common cases first (as `push_cell` takes them): a number or a missing value into a declared
         // `f64` column, a flag, an integer, a class name into theirs.
         match (self.cols.get_mut(i), &cell) {
@@ -228,7 +228,7 @@ impl<'m> Builder<'m> {
     }
 
     /// An integer class code into a declared class column: its remembered class, else the general rules.
-    fn push_code(&mut self, i: usize, cell: Cell, row: usize) -> Result<(), LogError> {
+    fn push_code(&mut self, i: usize, cell: Cell, row: usize) -> Result<(), IngestError> {
         let x = match cell {
             Cell::I(x) => i128::from(x),
             Cell::U(x) => i128::from(x),
@@ -245,7 +245,7 @@ impl<'m> Builder<'m> {
     }
 
     /// [`Self::push_one`] past its fast case.
-    fn push_declared(&mut self, i: usize, cell: Cell, row: usize) -> Result<(), LogError> {
+    fn push_declared(&mut self, i: usize, cell: Cell, row: usize) -> Result<(), IngestError> {
         let kind = self.ch.columns()[i].kind;
         if self.cols[i].is_none() {
             if matches!(cell, Cell::Absent) {
@@ -269,7 +269,7 @@ impl<'m> Builder<'m> {
         self.rows += 1;
     }
 
-    fn push_cell(&mut self, i: usize, cell: Cell, row: usize) -> Result<(), LogError> {
+    fn push_cell(&mut self, i: usize, cell: Cell, row: usize) -> Result<(), IngestError> {
         let kind = self.ch.columns()[i].kind;
         let class = match &cell {
             Cell::Class(c) => Some(*c),
@@ -328,7 +328,7 @@ impl<'m> Builder<'m> {
     }
 
     /// Sets column `i` from one cell per row (a column taken from another topic); rows are 1-based in errors.
-    pub fn set_column(&mut self, i: usize, cells: Vec<Cell>) -> Result<(), LogError> {
+    pub fn set_column(&mut self, i: usize, cells: Vec<Cell>) -> Result<(), IngestError> {
         self.declare(i, cells.len());
         for (r, c) in cells.into_iter().enumerate() {
             self.push_cell(i, c, r + 1)?;
@@ -337,13 +337,13 @@ impl<'m> Builder<'m> {
     }
 
     /// Error for the first required column that is not present.
-    pub fn check_required(&self) -> Result<(), LogError> {
+    pub fn check_required(&self) -> Result<(), IngestError> {
         for (i, c) in self.ch.columns().iter().enumerate() {
             if c.required && self.cols[i].is_none() {
                 let src = self.source_name(i);
                 let column =
                     if src == c.name { c.name.to_string() } else { format!("{} (mapped from `{src}`)", c.name) };
-                return Err(LogError::MissingColumn {
+                return Err(IngestError::MissingColumn {
                     file: self.file.clone(),
                     channel: self.ch.name().into(),
                     column,
@@ -375,7 +375,7 @@ impl<'m> Builder<'m> {
     }
 
     /// The ego channel (required columns checked).
-    pub fn into_ego(mut self) -> Result<EgoChannel, LogError> {
+    pub fn into_ego(mut self) -> Result<EgoChannel, IngestError> {
         self.check_required()?;
         Ok(EgoChannel {
             t: self.take_f64("t").unwrap_or_default(),
@@ -390,7 +390,7 @@ impl<'m> Builder<'m> {
     }
 
     /// The targets channel.
-    pub fn into_targets(mut self) -> Result<TargetChannel, LogError> {
+    pub fn into_targets(mut self) -> Result<TargetChannel, IngestError> {
         self.check_required()?;
         let id = match self.ch.column_index("id").and_then(|i| self.cols[i].take()) {
             Some(ColData::I64(v)) => v,
@@ -414,7 +414,7 @@ impl<'m> Builder<'m> {
     }
 
     /// The lanes channel.
-    pub fn into_lanes(mut self) -> Result<LaneChannel, LogError> {
+    pub fn into_lanes(mut self) -> Result<LaneChannel, IngestError> {
         self.check_required()?;
         Ok(LaneChannel {
             t: self.take_f64("t").unwrap_or_default(),

@@ -7,11 +7,11 @@
 mod lines;
 mod row;
 
+use super::channels::Channel;
 use super::columns::{Builder, push_f64};
-use super::error::LogError;
+use super::error::IngestError;
 use super::limits::{IngestLimits, LineLimit, LineTooLong};
 use super::mapping::{ChannelMapping, Mapping};
-use super::schema::Channel;
 use super::trip::{EgoChannel, LaneChannel, TargetChannel, Trip, TripMeta};
 use std::io::Write;
 use std::path::Path;
@@ -97,11 +97,11 @@ pub(crate) fn lane_columns(l: &LaneChannel) -> Vec<(&'static str, Out<'_>)> {
 }
 
 /// Checks that every column has as many rows as `t`.
-pub(crate) fn check_lengths(file: &str, ch: Channel, cols: &[(&'static str, Out<'_>)]) -> Result<usize, LogError> {
+pub(crate) fn check_lengths(file: &str, ch: Channel, cols: &[(&'static str, Out<'_>)]) -> Result<usize, IngestError> {
     let n = cols.first().map_or(0, |c| c.1.len());
     for (name, c) in cols {
         if c.len() != n {
-            return Err(LogError::Write {
+            return Err(IngestError::Write {
                 file: file.into(),
                 channel: ch.name().into(),
                 message: format!("column `{name}` has {} rows but `t` has {n}", c.len()),
@@ -115,8 +115,8 @@ pub(crate) fn check_lengths(file: &str, ch: Channel, cols: &[(&'static str, Out<
 pub(crate) fn write_atomic(
     path: &Path,
     write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
-) -> Result<(), LogError> {
-    let err = |e: std::io::Error| LogError::io(path.display(), e);
+) -> Result<(), IngestError> {
+    let err = |e: std::io::Error| IngestError::io(path.display(), e);
     let mut f = crate::atomic::AtomicFile::create(path).map_err(err)?;
     {
         let mut w = std::io::BufWriter::with_capacity(1 << 20, f.file());
@@ -126,7 +126,7 @@ pub(crate) fn write_atomic(
     f.commit().map_err(err)
 }
 
-fn write_channel(dir: &Path, ch: Channel, cols: &[(&'static str, Out<'_>)]) -> Result<(), LogError> {
+fn write_channel(dir: &Path, ch: Channel, cols: &[(&'static str, Out<'_>)]) -> Result<(), IngestError> {
     let path = dir.join(ch.csv_file());
     let n = check_lengths(&path.display().to_string(), ch, cols)?;
     write_atomic(&path, |w| {
@@ -151,8 +151,8 @@ fn write_channel(dir: &Path, ch: Channel, cols: &[(&'static str, Out<'_>)]) -> R
 
 /// Writes a trip folder: `ego.csv`, `targets.csv`, `lanes.csv` (when the trip has lanes) and `trip.toml`.
 /// Creates `dir` if needed. A stale `lanes.csv` is removed when the trip has no lanes.
-pub fn write_trip(dir: &Path, trip: &Trip) -> Result<(), LogError> {
-    std::fs::create_dir_all(dir).map_err(|e| LogError::io(dir.display(), e))?;
+pub fn write_trip(dir: &Path, trip: &Trip) -> Result<(), IngestError> {
+    std::fs::create_dir_all(dir).map_err(|e| IngestError::io(dir.display(), e))?;
     write_channel(dir, Channel::Ego, &ego_columns(&trip.ego))?;
     write_channel(dir, Channel::Targets, &target_columns(&trip.targets))?;
     match &trip.lanes {
@@ -160,13 +160,13 @@ pub fn write_trip(dir: &Path, trip: &Trip) -> Result<(), LogError> {
         None => {
             let p = dir.join(Channel::Lanes.csv_file());
             if p.exists() {
-                std::fs::remove_file(&p).map_err(|e| LogError::io(p.display(), e))?;
+                std::fs::remove_file(&p).map_err(|e| IngestError::io(p.display(), e))?;
             }
         }
     }
     let meta_path = dir.join("trip.toml");
     let text = toml::to_string(&trip.meta)
-        .map_err(|e| LogError::Meta { file: meta_path.display().to_string(), message: e.to_string() })?;
+        .map_err(|e| IngestError::Meta { file: meta_path.display().to_string(), message: e.to_string() })?;
     write_atomic(&meta_path, |w| w.write_all(text.as_bytes()))
 }
 
@@ -180,7 +180,7 @@ fn read_channel<'m>(
     mapping: Option<&'m Mapping>,
     limits: &IngestLimits,
     samples: &mut usize,
-) -> Result<Builder<'m>, LogError> {
+) -> Result<Builder<'m>, IngestError> {
     let src = Source { file: path.display().to_string(), ch, map, mapping, limits };
     if let Some(b) = read_fast(path, &src, samples)? {
         return Ok(b);
@@ -202,12 +202,12 @@ impl<'m> Source<'_, 'm> {
         Builder::new(self.ch, self.file.clone(), self.map, self.mapping.map(|m| &m.classes))
     }
 
-    fn too_long(&self, row: usize) -> LogError {
+    fn too_long(&self, row: usize) -> IngestError {
         self.limits.exceeded("max_csv_line_bytes", &self.file, self.ch.name(), Some(row))
     }
 
-    fn ragged(&self, row: usize, len: usize, expected: usize) -> LogError {
-        LogError::BadRow {
+    fn ragged(&self, row: usize, len: usize, expected: usize) -> IngestError {
+        IngestError::BadRow {
             file: self.file.clone(),
             channel: self.ch.name().into(),
             row,
@@ -217,10 +217,15 @@ impl<'m> Source<'_, 'm> {
 
     /// Header fields → (position in the record, canonical column) for the columns present; declares them in `b`
     /// with `cap` rows reserved.
-    fn map_header(&self, b: &mut Builder<'_>, headers: &[&[u8]], cap: usize) -> Result<Vec<(usize, usize)>, LogError> {
+    fn map_header(
+        &self,
+        b: &mut Builder<'_>,
+        headers: &[&[u8]],
+        cap: usize,
+    ) -> Result<Vec<(usize, usize)>, IngestError> {
         let (file, ch) = (&self.file, self.ch);
         if headers.is_empty() || (headers.len() == 1 && headers[0].trim_ascii().is_empty()) {
-            return Err(LogError::Empty {
+            return Err(IngestError::Empty {
                 file: file.clone(),
                 channel: ch.name().into(),
                 message: "file is empty (no header line)".into(),
@@ -240,7 +245,7 @@ impl<'m> Source<'_, 'm> {
                 .collect();
             if found.len() > 1 {
                 let fields: Vec<String> = found.iter().map(|p| (p + 1).to_string()).collect();
-                return Err(LogError::Format {
+                return Err(IngestError::Format {
                     file: file.clone(),
                     channel: ch.name().into(),
                     message: format!(
@@ -278,7 +283,7 @@ impl Rows {
 
     /// Counts one record against the sample budget and, for the targets channel, its frame (`t` = the record's
     /// time text) against the per-frame limit.
-    fn count(&mut self, src: &Source<'_, '_>, budget: usize, t: Option<&[u8]>) -> Result<usize, LogError> {
+    fn count(&mut self, src: &Source<'_, '_>, budget: usize, t: Option<&[u8]>) -> Result<usize, IngestError> {
         self.row += 1;
         let row = self.row;
         if row > budget {
@@ -306,7 +311,7 @@ impl Rows {
         src: &Source<'_, '_>,
         budget: usize,
         field: impl Fn(usize) -> &'a [u8],
-    ) -> Result<(), LogError> {
+    ) -> Result<(), IngestError> {
         let row = self.count(src, budget, self.t_pos.map(&field))?;
         for &(p, ci) in &self.slots {
             b.push_text(ci, field(p), row)?;
@@ -317,7 +322,7 @@ impl Rows {
 
 /// The error of the first bad cell of a plain line of the right width, in canonical column order (the order
 /// the general reader checks cells in). The builder is abandoned after it.
-fn first_bad_cell(b: &mut Builder<'_>, line: &[u8], slots: &[(usize, usize)], row: usize) -> LogError {
+fn first_bad_cell(b: &mut Builder<'_>, line: &[u8], slots: &[(usize, usize)], row: usize) -> IngestError {
     use self::lines::split_fields;
     let mut fields = Vec::new();
     split_fields(line, &mut fields);
@@ -330,7 +335,7 @@ fn first_bad_cell(b: &mut Builder<'_>, line: &[u8], slots: &[(usize, usize)], ro
             return e;
         }
     }
-    LogError::BadRow {
+    IngestError::BadRow {
         file: b.file.clone(),
         channel: b.ch.name().into(),
         row,
@@ -365,16 +370,16 @@ fn reserve(size: u64) -> usize {
 }
 
 /// The fast path; `Ok(None)` when the file needs the general reader.
-fn read_fast<'m>(path: &Path, src: &Source<'_, 'm>, samples: &mut usize) -> Result<Option<Builder<'m>>, LogError> {
+fn read_fast<'m>(path: &Path, src: &Source<'_, 'm>, samples: &mut usize) -> Result<Option<Builder<'m>>, IngestError> {
     use self::lines::{LineError, Lines, Split, split_fields};
     use self::row::{Fail, RowParser};
     let f = super::open_regular(path, src.ch.name())?;
     let size = f.metadata().map(|m| m.len()).unwrap_or(0);
     let mut lines = Lines::new(f, src.limits.max_csv_line_bytes, Some(size));
-    let head = lines.head().map_err(|e| LogError::io(&src.file, e))?;
+    let head = lines.head().map_err(|e| IngestError::io(&src.file, e))?;
     check_encoding(&src.file, src.ch, head)?;
     let fail = |e: LineError, row: usize| match e {
-        LineError::Io(e) => LogError::io(&src.file, e),
+        LineError::Io(e) => IngestError::io(&src.file, e),
         LineError::TooLong(_) => src.too_long(row),
     };
     let mut b = src.builder();
@@ -432,7 +437,7 @@ fn read_fast<'m>(path: &Path, src: &Source<'_, 'm>, samples: &mut usize) -> Resu
 }
 
 /// The general path: the `csv` crate (quotes, any record terminator).
-fn read_general<'m>(path: &Path, src: &Source<'_, 'm>, samples: &mut usize) -> Result<Builder<'m>, LogError> {
+fn read_general<'m>(path: &Path, src: &Source<'_, 'm>, samples: &mut usize) -> Result<Builder<'m>, IngestError> {
     let (file, ch, limits) = (&src.file, src.ch, src.limits);
     let f = super::open_regular(path, ch.name())?;
     let size = f.metadata().map(|m| m.len()).unwrap_or(0);
@@ -441,7 +446,7 @@ fn read_general<'m>(path: &Path, src: &Source<'_, 'm>, samples: &mut usize) -> R
         if e.get_ref().is_some_and(|i| i.is::<LineTooLong>()) {
             limits.exceeded("max_csv_line_bytes", file, ch.name(), None)
         } else {
-            LogError::io(file, e)
+            IngestError::io(file, e)
         }
     })?;
     check_encoding(file, ch, head)?;
@@ -470,7 +475,7 @@ fn read_general<'m>(path: &Path, src: &Source<'_, 'm>, samples: &mut usize) -> R
 
 /// Refuses UTF-16 (byte-order mark, or NUL bytes in the first block) before the CSV parser sees it, so the
 /// message says what the file is instead of "missing column `t`".
-fn check_encoding(file: &str, ch: Channel, head: &[u8]) -> Result<(), LogError> {
+fn check_encoding(file: &str, ch: Channel, head: &[u8]) -> Result<(), IngestError> {
     let what = if head.starts_with(&[0xFF, 0xFE]) {
         Some("is UTF-16 little-endian (byte-order mark FF FE); save it as UTF-8")
     } else if head.starts_with(&[0xFE, 0xFF]) {
@@ -481,12 +486,12 @@ fn check_encoding(file: &str, ch: Channel, head: &[u8]) -> Result<(), LogError> 
         None
     };
     match what {
-        Some(m) => Err(LogError::Format { file: file.into(), channel: ch.name().into(), message: m.into() }),
+        Some(m) => Err(IngestError::Format { file: file.into(), channel: ch.name().into(), message: m.into() }),
         None => Ok(()),
     }
 }
 
-fn csv_error(file: &str, ch: Channel, row: usize, e: csv::Error, limits: &IngestLimits) -> LogError {
+fn csv_error(file: &str, ch: Channel, row: usize, e: csv::Error, limits: &IngestLimits) -> IngestError {
     if let csv::ErrorKind::Io(io) = e.kind()
         && io.get_ref().is_some_and(|i| i.is::<LineTooLong>())
     {
@@ -494,7 +499,7 @@ fn csv_error(file: &str, ch: Channel, row: usize, e: csv::Error, limits: &Ingest
     }
     let message = match e.kind() {
         csv::ErrorKind::UnequalLengths { expected_len, len, .. } => {
-            return LogError::BadRow {
+            return IngestError::BadRow {
                 file: file.into(),
                 channel: ch.name().into(),
                 row,
@@ -505,14 +510,14 @@ fn csv_error(file: &str, ch: Channel, row: usize, e: csv::Error, limits: &Ingest
         _ => e.to_string(),
     };
     if row == 0 {
-        return LogError::BadRow {
+        return IngestError::BadRow {
             file: file.into(),
             channel: ch.name().into(),
             row: 0,
             message: format!("header {message}"),
         };
     }
-    LogError::BadRow { file: file.into(), channel: ch.name().into(), row, message: format!("row {message}") }
+    IngestError::BadRow { file: file.into(), channel: ch.name().into(), row, message: format!("row {message}") }
 }
 
 /// Whether anything (file, folder, link, even a dangling one) is at `p`.
@@ -521,7 +526,7 @@ fn present(p: &Path) -> bool {
 }
 
 /// Reads `trip.toml` if present; the id defaults to the folder name.
-fn read_meta(dir: &Path) -> Result<TripMeta, LogError> {
+fn read_meta(dir: &Path) -> Result<TripMeta, IngestError> {
     let path = dir.join("trip.toml");
     let default_id = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     if !present(&path) {
@@ -530,18 +535,18 @@ fn read_meta(dir: &Path) -> Result<TripMeta, LogError> {
     let file = path.display().to_string();
     let mut text = String::new();
     std::io::Read::read_to_string(&mut super::open_regular(&path, "trip")?, &mut text)
-        .map_err(|e| LogError::io(&file, e))?;
-    toml::from_str(&text).map_err(|e| LogError::Meta { file, message: e.to_string() })
+        .map_err(|e| IngestError::io(&file, e))?;
+    toml::from_str(&text).map_err(|e| IngestError::Meta { file, message: e.to_string() })
 }
 
 /// Reads a trip folder with the default [`IngestLimits`]. With a mapping, file names, column names and units
 /// are translated first.
-pub fn read_trip(dir: &Path, mapping: Option<&Mapping>) -> Result<Trip, LogError> {
+pub fn read_trip(dir: &Path, mapping: Option<&Mapping>) -> Result<Trip, IngestError> {
     read_trip_with(dir, mapping, &IngestLimits::default())
 }
 
 /// Reads a trip folder within `limits`. Every file must be a regular file (links to one are followed).
-pub fn read_trip_with(dir: &Path, mapping: Option<&Mapping>, limits: &IngestLimits) -> Result<Trip, LogError> {
+pub fn read_trip_with(dir: &Path, mapping: Option<&Mapping>, limits: &IngestLimits) -> Result<Trip, IngestError> {
     let name = |ch: Channel| -> String {
         mapping.and_then(|m| m.channel(ch).file.clone()).unwrap_or_else(|| ch.csv_file().to_string())
     };

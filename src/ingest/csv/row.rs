@@ -12,9 +12,9 @@
 //! A field holding a quote or a `\r` makes the whole line [`Fail::General`]: the caller reads the file again with
 //! the general reader.
 
+use crate::ingest::channels::Kind;
 use crate::ingest::columns::{Builder, ColData, parse_bool, parse_i64};
 use crate::ingest::number::{parse_f64, scan_decimal as decimal, scan_integer as integer};
-use crate::ingest::schema::Kind;
 
 /// Where the field at one header position goes.
 #[derive(Debug)]
@@ -41,7 +41,7 @@ pub(crate) enum Fail {
     /// A cell could not be parsed (the caller finds the first such cell in the general reader's order).
     Bad,
     /// An error from the cell parser.
-    Log(crate::ingest::error::LogError),
+    Log(crate::ingest::error::IngestError),
 }
 
 /// The sinks of one file, taken out of a builder for the row loop and put back by [`RowParser::finish`].

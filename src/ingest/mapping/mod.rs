@@ -28,8 +28,8 @@
 
 pub mod presets;
 
-use super::error::LogError;
-use super::schema::{Channel, Kind};
+use super::channels::{Channel, Kind};
+use super::error::IngestError;
 use super::trip::TargetClass;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -206,21 +206,21 @@ fn check_spec(ch: Channel, k: &str, spec: &FieldSpec) -> Result<(), String> {
 
 impl Mapping {
     /// Parses and checks a mapping from TOML text; `origin` names it in messages.
-    pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, LogError> {
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, IngestError> {
         let m: Mapping =
-            toml::from_str(text).map_err(|e| LogError::Mapping { file: origin.into(), message: e.to_string() })?;
+            toml::from_str(text).map_err(|e| IngestError::Mapping { file: origin.into(), message: e.to_string() })?;
         m.check(origin)?;
         Ok(m)
     }
 
     /// Reads and checks a mapping file, or the shipped preset a path `preset:NAME` names ([`self::presets`]).
-    pub fn load(path: &Path) -> Result<Self, LogError> {
+    pub fn load(path: &Path) -> Result<Self, IngestError> {
         if let Some(name) = path.to_str().and_then(self::presets::preset_name) {
             return self::presets::preset(name);
         }
         let mut text = String::new();
         std::io::Read::read_to_string(&mut super::open_regular(path, "mapping")?, &mut text)
-            .map_err(|e| LogError::io(path.display(), e))?;
+            .map_err(|e| IngestError::io(path.display(), e))?;
         Self::from_toml_str(&text, &path.display().to_string())
     }
 
@@ -234,8 +234,8 @@ impl Mapping {
     }
 
     /// Checks that every key names a canonical column and every unit is known.
-    pub fn check(&self, origin: &str) -> Result<(), LogError> {
-        let bad = |message: String| Err(LogError::Mapping { file: origin.into(), message });
+    pub fn check(&self, origin: &str) -> Result<(), IngestError> {
+        let bad = |message: String| Err(IngestError::Mapping { file: origin.into(), message });
         for ch in Channel::ALL {
             let cm = self.channel(ch);
             let keys = cm.fields.keys().chain(cm.units.keys()).chain(cm.scale.keys());
@@ -353,7 +353,7 @@ array = "objects"
     /// The schema's unit list is exactly the units [`unit_factor`] knows.
     #[test]
     fn schema_units_are_known() {
-        let v: serde_json::Value = serde_json::from_str(super::super::schema::MAPPING_SCHEMA).unwrap();
+        let v: serde_json::Value = serde_json::from_str(super::super::channels::MAPPING_SCHEMA).unwrap();
         let units = v["$defs"]["channel"]["properties"]["units"]["additionalProperties"]["enum"].as_array().unwrap();
         for u in units {
             let u = u.as_str().unwrap();

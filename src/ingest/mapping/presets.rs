@@ -3,7 +3,7 @@
 //! Documented column by column in docs/mcap.md.
 
 use super::Mapping;
-use crate::ingest::error::LogError;
+use crate::ingest::error::IngestError;
 
 /// Prefix of a `--mapping` argument naming a preset.
 pub const PREFIX: &str = "preset:";
@@ -20,10 +20,10 @@ pub fn preset_name(arg: &str) -> Option<&str> {
 }
 
 /// The text of preset `name`; an unknown name is an error listing the presets.
-pub fn preset_text(name: &str) -> Result<&'static str, LogError> {
+pub fn preset_text(name: &str) -> Result<&'static str, IngestError> {
     PRESETS.iter().find(|(n, _, _)| *n == name).map(|(_, _, text)| *text).ok_or_else(|| {
         let known: Vec<String> = PRESETS.iter().map(|(n, _, _)| format!("{PREFIX}{n}")).collect();
-        LogError::Mapping {
+        IngestError::Mapping {
             file: format!("{PREFIX}{name}"),
             message: format!("no such preset (presets: {})", known.join(", ")),
         }
@@ -34,7 +34,7 @@ pub fn preset_text(name: &str) -> Result<&'static str, LogError> {
 pub const MAX_MAPPING_BYTES: u64 = 16 << 20;
 
 /// The bytes of a `--mapping` argument: the preset's text for `preset:NAME`, else the file's bytes.
-pub fn mapping_bytes(path: &std::path::Path) -> Result<Vec<u8>, LogError> {
+pub fn mapping_bytes(path: &std::path::Path) -> Result<Vec<u8>, IngestError> {
     match path.to_str().and_then(preset_name) {
         Some(name) => Ok(preset_text(name)?.as_bytes().to_vec()),
         None => {
@@ -42,10 +42,10 @@ pub fn mapping_bytes(path: &std::path::Path) -> Result<Vec<u8>, LogError> {
             let f = crate::ingest::open_regular(path, "file")?;
             let mut bytes = Vec::new();
             std::io::Read::read_to_end(&mut std::io::Read::take(f, MAX_MAPPING_BYTES + 1), &mut bytes)
-                .map_err(|e| LogError::io(path.display(), e))?;
+                .map_err(|e| IngestError::io(path.display(), e))?;
             if bytes.len() as u64 > MAX_MAPPING_BYTES {
                 let message = format!("larger than {MAX_MAPPING_BYTES} bytes: not a mapping file");
-                return Err(LogError::Format { file: path.display().to_string(), channel: "file".into(), message });
+                return Err(IngestError::Format { file: path.display().to_string(), channel: "file".into(), message });
             }
             Ok(bytes)
         }
@@ -53,7 +53,7 @@ pub fn mapping_bytes(path: &std::path::Path) -> Result<Vec<u8>, LogError> {
 }
 
 /// The parsed and checked preset `name`.
-pub fn preset(name: &str) -> Result<Mapping, LogError> {
+pub fn preset(name: &str) -> Result<Mapping, IngestError> {
     Mapping::from_toml_str(preset_text(name)?, &format!("{PREFIX}{name}"))
 }
 

@@ -3,15 +3,15 @@
 //! through the mapping's field paths.
 
 use super::container::Sub;
+use crate::ingest::channels::Channel;
 use crate::ingest::columns::{Builder, Cell};
-use crate::ingest::error::LogError;
+use crate::ingest::error::IngestError;
 use crate::ingest::limits::IngestLimits;
 use crate::ingest::mapping::Mapping;
 use crate::ingest::mcap::decode::Value;
 use crate::ingest::mcap::decode::slots::Rows;
 use crate::ingest::mcap::foreign::Plan;
 use crate::ingest::mcap::foreign::slots::{PlanSlots, PushError};
-use crate::ingest::schema::Channel;
 use serde::de::{self, DeserializeSeed, IgnoredAny, MapAccess, SeqAccess, Visitor};
 
 /// Deserializes one JSON value into a [`Cell`].
@@ -227,7 +227,7 @@ impl<'m> ChanState<'m> {
     }
 
     /// One decoded message (CDR, or JSON read through field paths); `row` is its 1-based index on its topic.
-    pub(crate) fn tree_message(&mut self, v: &Value, log_time: u64, sub: &Sub) -> Result<(), LogError> {
+    pub(crate) fn tree_message(&mut self, v: &Value, log_time: u64, sub: &Sub) -> Result<(), IngestError> {
         self.cells.iter_mut().for_each(|c| *c = Cell::Absent);
         self.rows.clear();
         let max = self.limits.max_targets_per_frame;
@@ -249,7 +249,7 @@ impl<'m> ChanState<'m> {
         m: &Rows,
         log_time: u64,
         sub: &Sub,
-    ) -> Result<(), LogError> {
+    ) -> Result<(), IngestError> {
         if self.by_cells {
             return self.slot_message_by_cells(slots, m, log_time, sub);
         }
@@ -267,7 +267,13 @@ impl<'m> ChanState<'m> {
 
     /// [`Self::slot_message`] through a row of cells and [`Builder::push_cells`] (the reference the direct
     /// path is tested against).
-    fn slot_message_by_cells(&mut self, slots: &PlanSlots, m: &Rows, log_time: u64, sub: &Sub) -> Result<(), LogError> {
+    fn slot_message_by_cells(
+        &mut self,
+        slots: &PlanSlots,
+        m: &Rows,
+        log_time: u64,
+        sub: &Sub,
+    ) -> Result<(), IngestError> {
         self.cells.iter_mut().for_each(|c| *c = Cell::Absent);
         self.rows.clear();
         let max = self.limits.max_targets_per_frame;
@@ -294,7 +300,7 @@ impl<'m> ChanState<'m> {
         }
     }
 
-    pub(crate) fn message(&mut self, data: &[u8], log_time: u64) -> Result<(), LogError> {
+    pub(crate) fn message(&mut self, data: &[u8], log_time: u64) -> Result<(), IngestError> {
         let width = self.b.ch.columns().len();
         self.cells.iter_mut().for_each(|c| *c = Cell::Absent);
         self.rows.clear();
@@ -331,7 +337,7 @@ impl<'m> ChanState<'m> {
                 return Err(self.limits.exceeded("max_targets_per_frame", &self.b.file, self.b.ch.name(), row));
             }
             Err(e) => {
-                return Err(LogError::BadRow {
+                return Err(IngestError::BadRow {
                     file: self.b.file.clone(),
                     channel: self.b.ch.name().into(),
                     row: self.b.rows + 1,
@@ -346,7 +352,7 @@ impl<'m> ChanState<'m> {
     }
 
     /// Pushes the parsed message: one row, or one row per object of the frame (frame fields filling in).
-    fn push_parsed(&mut self, had_array: bool) -> Result<(), LogError> {
+    fn push_parsed(&mut self, had_array: bool) -> Result<(), IngestError> {
         let width = self.b.ch.columns().len();
         if !had_array {
             let row = self.b.rows + 1;

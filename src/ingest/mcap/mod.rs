@@ -13,9 +13,9 @@
 //! written in shortest round-trip form, NaN/±inf as `null` (read back as NaN).
 //!
 //! Reading streams the file (memory = the trip plus one chunk), validates chunk CRCs, and turns every
-//! container error (truncation, bad magic, CRC mismatch, undecodable chunk) into a [`LogError::Mcap`].
+//! container error (truncation, bad magic, CRC mismatch, undecodable chunk) into a [`IngestError::Mcap`].
 //! Foreign files (ROS 2 CDR, protobuf, other JSON) are read through a mapping: each channel it reads is
-//! decoded by its encodings (`crate::ingest::mcap::decode`), an encoding it cannot decode is a [`LogError::Decode`].
+//! decoded by its encodings (`crate::ingest::mcap::decode`), an encoding it cannot decode is a [`IngestError::Decode`].
 
 mod channel;
 mod container;
@@ -28,9 +28,9 @@ mod write_cdr;
 pub(crate) use container::{DecodePath, read_trip_by};
 pub use container::{read_trip, read_trip_with};
 
+use super::channels::Channel;
 use super::columns::push_f64;
-use super::error::LogError;
-use super::schema::Channel;
+use super::error::IngestError;
 use super::trip::Trip;
 use crate::ingest::csv::ego_columns;
 use std::collections::BTreeMap;
@@ -82,8 +82,8 @@ fn log_time(t: f64) -> u64 {
     if t.is_finite() && t > 0.0 { (t * 1e9).round().min(u64::MAX as f64) as u64 } else { 0 }
 }
 
-fn mcap_err(file: &str, record: Option<usize>, e: impl std::fmt::Display) -> LogError {
-    LogError::Mcap { file: file.into(), record, message: e.to_string() }
+fn mcap_err(file: &str, record: Option<usize>, e: impl std::fmt::Display) -> IngestError {
+    IngestError::Mcap { file: file.into(), record, message: e.to_string() }
 }
 
 /// JSON for column values.
@@ -167,7 +167,7 @@ fn frames(t: &[f64]) -> Vec<usize> {
 }
 
 /// Writes a trip as one MCAP file, atomically (temp file in the same folder, then rename).
-pub fn write_trip(path: &Path, trip: &Trip, opts: &McapWriteOptions) -> Result<(), LogError> {
+pub fn write_trip(path: &Path, trip: &Trip, opts: &McapWriteOptions) -> Result<(), IngestError> {
     let file = path.display().to_string();
     let ego_cols = ego_columns(&trip.ego);
     let tg_cols = crate::ingest::csv::target_columns(&trip.targets);
@@ -178,7 +178,7 @@ pub fn write_trip(path: &Path, trip: &Trip, opts: &McapWriteOptions) -> Result<(
         Some(c) => crate::ingest::csv::check_lengths(&file, Channel::Lanes, c)?,
         None => 0,
     };
-    let mut tmp = crate::atomic::AtomicFile::create(path).map_err(|e| LogError::io(&file, e))?;
+    let mut tmp = crate::atomic::AtomicFile::create(path).map_err(|e| IngestError::io(&file, e))?;
     let compression = match opts.compression {
         Compression::None => None,
         Compression::Zstd => Some(mcap::Compression::Zstd),
@@ -211,7 +211,7 @@ pub fn write_trip(path: &Path, trip: &Trip, opts: &McapWriteOptions) -> Result<(
         })
         .map_err(werr)?;
         let cdr = opts.encoding == Encoding::Cdr;
-        let mut add = |ch: Channel, cols: &[(&'static str, crate::ingest::csv::Out<'_>)]| -> Result<u16, LogError> {
+        let mut add = |ch: Channel, cols: &[(&'static str, crate::ingest::csv::Out<'_>)]| -> Result<u16, IngestError> {
             let sid = if cdr {
                 let text = write_cdr::schema(ch, cols);
                 w.add_schema(write_cdr::schema_name(ch), "ros2msg", text.as_bytes())
@@ -269,9 +269,9 @@ pub fn write_trip(path: &Path, trip: &Trip, opts: &McapWriteOptions) -> Result<(
         }
         w.finish().map_err(werr)?;
         let mut buf = w.into_inner();
-        buf.flush().map_err(|e| LogError::io(&file, e))?;
+        buf.flush().map_err(|e| IngestError::io(&file, e))?;
     }
-    tmp.commit().map_err(|e| LogError::io(path.display(), e))
+    tmp.commit().map_err(|e| IngestError::io(path.display(), e))
 }
 
 #[cfg(test)]
@@ -316,7 +316,7 @@ mod tests {
         for cut in [1, 9, bytes.len() / 3, bytes.len() / 2, bytes.len() - 9, bytes.len() - 1] {
             std::fs::write(&p, &bytes[..cut]).unwrap();
             let e = read_trip(&p, None).unwrap_err();
-            assert!(matches!(e, LogError::Mcap { .. }), "cut {cut}: {e}");
+            assert!(matches!(e, IngestError::Mcap { .. }), "cut {cut}: {e}");
             assert!(e.to_string().contains("t.mcap"), "{e}");
         }
     }

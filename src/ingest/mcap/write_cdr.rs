@@ -5,8 +5,8 @@
 //! trip has (like the channel metadata `columns`). Read back by the CDR decoder like any ROS 2 bag, and by
 //! every ROS 2 / MCAP tool (the schemas are plain message definitions). Little-endian, XCDR1.
 
+use crate::ingest::channels::Channel;
 use crate::ingest::csv::Out;
-use crate::ingest::schema::Channel;
 
 fn type_of(c: &Out<'_>) -> &'static str {
     match c {

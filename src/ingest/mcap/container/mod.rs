@@ -7,12 +7,12 @@ mod guard;
 use super::channel::ChanState;
 use super::mcap_err;
 use super::planned::RoleSlots;
-use crate::ingest::error::LogError;
+use crate::ingest::channels::Channel;
+use crate::ingest::error::IngestError;
 use crate::ingest::limits::IngestLimits;
 use crate::ingest::mapping::Mapping;
 use crate::ingest::mcap::decode::{Decoder, Need, SchemaInfo};
 use crate::ingest::mcap::foreign::{AuxSeries, Role};
-use crate::ingest::schema::Channel;
 use crate::ingest::trip::{LaneChannel, TargetChannel, Trip, TripMeta};
 use std::collections::BTreeMap;
 use std::io::Read;
@@ -31,7 +31,7 @@ fn meta_from(md: &BTreeMap<String, String>) -> TripMeta {
 }
 
 /// Reads a trip from one MCAP file with the default [`IngestLimits`].
-pub fn read_trip(path: &Path, mapping: Option<&Mapping>) -> Result<Trip, LogError> {
+pub fn read_trip(path: &Path, mapping: Option<&Mapping>) -> Result<Trip, IngestError> {
     read_trip_with(path, mapping, &IngestLimits::default())
 }
 
@@ -58,9 +58,9 @@ pub(crate) struct Sub {
 
 impl Sub {
     /// The error of this channel's message `row` (or of the channel).
-    pub(crate) fn error(&self, file: &str, channel: &str, row: Option<usize>, message: String) -> LogError {
+    pub(crate) fn error(&self, file: &str, channel: &str, row: Option<usize>, message: String) -> IngestError {
         let topic = format!("{} ({})", self.topic, self.encoding);
-        LogError::Decode { file: file.into(), channel: channel.into(), topic, row, message }
+        IngestError::Decode { file: file.into(), channel: channel.into(), topic, row, message }
     }
 }
 
@@ -105,7 +105,7 @@ fn check_samples(
     limits: &IngestLimits,
     file: &str,
     roles: &[Role],
-) -> Result<(), LogError> {
+) -> Result<(), IngestError> {
     if states.iter().map(|s| s.b.rows).sum::<usize>() > limits.max_samples_per_trip {
         let row = roles.iter().find_map(|r| match r {
             Role::Primary(k) => Some((*k, states[*k].b.rows)),
@@ -169,7 +169,7 @@ impl<'m> ReadState<'m> {
     }
 
     /// A channel record: picks its decoder (an error for an encoding or schema it cannot decode).
-    fn channel(&mut self, c: &mcap::records::Channel) -> Result<(), LogError> {
+    fn channel(&mut self, c: &mcap::records::Channel) -> Result<(), IngestError> {
         let roles: Vec<Role> = self.roles.iter().filter(|(t, _)| *t == c.topic).map(|(_, r)| r.clone()).collect();
         if roles.is_empty() || self.subs.contains_key(&c.id) {
             return Ok(());
@@ -177,7 +177,7 @@ impl<'m> ReadState<'m> {
         let schema = (c.schema_id != 0).then(|| self.schemas.get(&c.schema_id)).flatten();
         let encoding = format!("{}/{}", c.message_encoding, schema.map_or("no schema", |s| s.encoding.as_str()));
         let decoder =
-            crate::ingest::mcap::decode::select(&c.message_encoding, schema).map_err(|e| LogError::Decode {
+            crate::ingest::mcap::decode::select(&c.message_encoding, schema).map_err(|e| IngestError::Decode {
                 file: self.file.clone(),
                 channel: self.role_channel(&roles[0]).into(),
                 topic: format!("{} ({encoding})", c.topic),
@@ -197,12 +197,14 @@ impl<'m> ReadState<'m> {
         }
         let proto = match &decoder {
             Decoder::Protobuf(t) => {
-                Some(crate::ingest::mcap::decode::protobuf::Reading::new(t, &need).map_err(|m| LogError::Decode {
-                    file: self.file.clone(),
-                    channel: self.role_channel(&roles[0]).into(),
-                    topic: format!("{} ({encoding})", c.topic),
-                    row: None,
-                    message: m,
+                Some(crate::ingest::mcap::decode::protobuf::Reading::new(t, &need).map_err(|m| {
+                    IngestError::Decode {
+                        file: self.file.clone(),
+                        channel: self.role_channel(&roles[0]).into(),
+                        topic: format!("{} ({encoding})", c.topic),
+                        row: None,
+                        message: m,
+                    }
                 })?)
             }
             _ => None,
@@ -225,7 +227,7 @@ impl<'m> ReadState<'m> {
     }
 
     /// A message record of channel `channel_id` logged at `lt` (ns) with payload `data`.
-    fn message(&mut self, channel_id: u16, lt: u64, data: &[u8]) -> Result<(), LogError> {
+    fn message(&mut self, channel_id: u16, lt: u64, data: &[u8]) -> Result<(), IngestError> {
         self.n_messages += 1;
         if self.n_messages > self.limits.max_messages_per_trip {
             return Err(self.limits.exceeded("max_messages_per_trip", &self.file, "mcap", Some(self.n_messages)));
@@ -285,13 +287,13 @@ impl<'m> ReadState<'m> {
     }
 
     /// One record outside or inside a chunk (`n_records`: the records so far, for messages).
-    fn record(&mut self, opcode: u8, data: &[u8], n_records: &mut usize) -> Result<(), LogError> {
+    fn record(&mut self, opcode: u8, data: &[u8], n_records: &mut usize) -> Result<(), IngestError> {
         if data.len() > self.limits.mcap_max_record_bytes {
             return Err(self.limits.exceeded("mcap_max_record_bytes", &self.file, "mcap", None));
         }
         if let Err(message) = self::guard::check(opcode, data) {
             let message = format!("record {} (opcode 0x{opcode:02x}): {message}", *n_records + 1);
-            return Err(LogError::Format { file: self.file.clone(), channel: "mcap".into(), message });
+            return Err(IngestError::Format { file: self.file.clone(), channel: "mcap".into(), message });
         }
         // A message (most records): its fixed header read here — channel id (u16), sequence (u32), log and
         // publish time (u64 each), then the payload; the same fields the library's parser reads.
@@ -321,7 +323,7 @@ impl<'m> ReadState<'m> {
     }
 
     /// Aligns the columns from other topics and assembles the trip.
-    fn finish(mut self, path: &Path) -> Result<Trip, LogError> {
+    fn finish(mut self, path: &Path) -> Result<Trip, IngestError> {
         for a in &self.aux {
             if a.t.is_empty() {
                 continue;
@@ -338,7 +340,7 @@ impl<'m> ReadState<'m> {
         if !ego.seen {
             let topic = &self.roles[0].0;
             let message = format!("no channel on topic {topic}");
-            return Err(LogError::Empty { file: self.file, channel: "ego".into(), message });
+            return Err(IngestError::Empty { file: self.file, channel: "ego".into(), message });
         }
         let ego = ego.b.into_ego()?;
         let targets = if !targets.seen || (targets.b.rows == 0 && targets.b.cols.iter().all(Option::is_none)) {
@@ -355,7 +357,7 @@ impl<'m> ReadState<'m> {
 /// `limits`: record and decompressed-chunk sizes, messages, samples and targets per frame. The channels the
 /// mapping reads are decoded by their encoding (`json`, `cdr`, `protobuf`); another encoding or a missing schema is an
 /// error naming the file, topic and encoding.
-pub fn read_trip_with(path: &Path, mapping: Option<&Mapping>, limits: &IngestLimits) -> Result<Trip, LogError> {
+pub fn read_trip_with(path: &Path, mapping: Option<&Mapping>, limits: &IngestLimits) -> Result<Trip, IngestError> {
     // The mcap crate (0.26) subtracts an inner record's length from an uncompressed chunk's remaining bytes without
     // a check: with overflow checks on that panics (found by fuzzing, fixtures/fuzz/README.md). Chunks are now
     // walked by chunk.rs (the crate yields them whole), so that code is not reached; still, a panic of the reading
@@ -373,7 +375,11 @@ pub fn read_trip_with(path: &Path, mapping: Option<&Mapping>, limits: &IngestLim
 /// [`read_trip`] with the mapped channels decoded by `how`, and the number of messages a plan decoded (also when
 /// the read fails): the reference paths the plans are tested against.
 #[cfg_attr(not(test), allow(dead_code))]
-pub(crate) fn read_trip_by(path: &Path, mapping: Option<&Mapping>, how: DecodePath) -> (Result<Trip, LogError>, usize) {
+pub(crate) fn read_trip_by(
+    path: &Path,
+    mapping: Option<&Mapping>,
+    how: DecodePath,
+) -> (Result<Trip, IngestError>, usize) {
     let planned = std::cell::Cell::new(0);
     let trip = read(path, mapping, &IngestLimits::default(), how, &planned);
     (trip, planned.get())
@@ -385,18 +391,18 @@ fn read(
     limits: &IngestLimits,
     how: DecodePath,
     planned: &std::cell::Cell<usize>,
-) -> Result<Trip, LogError> {
+) -> Result<Trip, IngestError> {
     let file = path.display().to_string();
     let mut f = crate::ingest::open_regular(path, "mcap")?;
-    let size = f.metadata().map_err(|e| LogError::io(&file, e))?.len();
+    let size = f.metadata().map_err(|e| IngestError::io(&file, e))?.len();
     if size == 0 {
-        return Err(LogError::Empty { file, channel: "mcap".into(), message: "file is empty (0 bytes)".into() });
+        return Err(IngestError::Empty { file, channel: "mcap".into(), message: "file is empty (0 bytes)".into() });
     }
     // Uncompressed chunks' inner record lengths, which the library does not check (guard.rs), then back to the start.
     if let Err(m) = self::guard::check_uncompressed_chunks(&mut f, size) {
         return Err(mcap_err(&file, None, m));
     }
-    std::io::Seek::rewind(&mut f).map_err(|e| LogError::io(&file, e))?;
+    std::io::Seek::rewind(&mut f).map_err(|e| IngestError::io(&file, e))?;
     // The library yields each chunk whole (its length within the limits) and ndrisk decompresses it (below):
     // into one buffer reused for every chunk, without the streaming copies and zeroed buffers of the library's
     // chunk reader (a tenth of the JSON profile), and walks its records with every length checked.
@@ -426,7 +432,8 @@ fn read(
             mcap::sans_io::LinearReadEvent::ReadRequest(need) => {
                 // Straight from the file into the reader's buffer (no second buffer to copy through), at least
                 // READ_MIN at a time so that small records do not cost a system call each.
-                let n = f.read(reader.insert(need.clamp(READ_MIN, READ_STEP))).map_err(|e| LogError::io(&file, e))?;
+                let n =
+                    f.read(reader.insert(need.clamp(READ_MIN, READ_STEP))).map_err(|e| IngestError::io(&file, e))?;
                 reader.notify_read(n);
             }
             mcap::sans_io::LinearReadEvent::Record { opcode: 0x06, data } => {
@@ -435,7 +442,7 @@ fn read(
                 }
                 if let Err(message) = self::guard::check(0x06, data) {
                     let message = format!("record {} (opcode 0x06): {message}", n_records + 1);
-                    return Err(LogError::Format { file, channel: "mcap".into(), message });
+                    return Err(IngestError::Format { file, channel: "mcap".into(), message });
                 }
                 let records = chunks.open(data, limits).map_err(|e| match e {
                     self::chunk::ChunkError::TooLarge => limits.exceeded("mcap_max_chunk_bytes", &file, "mcap", None),

@@ -5,7 +5,7 @@
 
 use crate::ingest::mapping::Mapping;
 use crate::ingest::mcap::read_trip;
-use crate::ingest::{LogError, TargetClass};
+use crate::ingest::{IngestError, TargetClass};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -53,7 +53,7 @@ fn unsupported_or_schemaless_channels_are_errors_naming_file_topic_encoding() {
         c.schema = schema;
         write(&p, &[c]);
         let e = read_trip(&p, None).unwrap_err();
-        assert!(matches!(e, LogError::Decode { .. }), "{e}");
+        assert!(matches!(e, IngestError::Decode { .. }), "{e}");
         let s = e.to_string();
         assert!(s.starts_with(&format!("{}: ego: ", p.display())) && s.contains(needle), "{s}");
     }

@@ -11,9 +11,9 @@
 //! TreeReference`, `plan_tests.rs` and `file_tests.rs`); they define what a mapping's path means.
 
 use super::decode::{Need, Value};
+use crate::ingest::channels::{Channel, Kind};
 use crate::ingest::columns::Cell;
 use crate::ingest::mapping::{ChannelMapping, FieldSource, FieldSpec, Mapping};
-use crate::ingest::schema::{Channel, Kind};
 
 #[cfg(test)]
 mod file_tests;

@@ -4,7 +4,7 @@
 //! [`Getter::get`], [`Plan::extract`] and [`AuxSeries::push`] compute them from the tree.
 
 use crate::ingest::columns::{Builder, Cell, ColData};
-use crate::ingest::error::LogError;
+use crate::ingest::error::IngestError;
 use crate::ingest::mcap::decode::cdr::MAX_KEPT;
 use crate::ingest::mcap::decode::slots::{Rows, Scalar, Slot, Want, text};
 use crate::ingest::mcap::foreign::{AuxSeries, Getter, Plan, Read};
@@ -265,11 +265,11 @@ pub(crate) enum PushError {
     /// More objects than `max_targets_per_frame`.
     TooManyObjects,
     /// A cell the column does not take.
-    Column(LogError),
+    Column(IngestError),
 }
 
-impl From<LogError> for PushError {
-    fn from(e: LogError) -> Self {
+impl From<IngestError> for PushError {
+    fn from(e: IngestError) -> Self {
         Self::Column(e)
     }
 }

@@ -1,4 +1,5 @@
-//! The canonical columns of each channel and the JSON Schemas of `data-schema/` (embedded, one source).
+//! The three channels of a trip ([`Channel`]: `ego`, `targets`, `lanes`) with their canonical columns, CSV file
+//! names, MCAP topics, and the JSON Schemas of `data-schema/` (embedded, one source).
 //!
 //! [`Channel::columns`] is what the CSV and MCAP readers and writers use; a test checks it against the
 //! embedded JSON Schema files so that the documentation, the files written and the code cannot drift apart.
