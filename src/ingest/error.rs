@@ -179,6 +179,11 @@ impl IngestError {
         Self::Io { file: file.to_string(), source }
     }
 
+    /// A damaged MCAP container of `file` (`record`: the records read before the damaged one, when known).
+    pub(crate) fn mcap(file: &str, record: Option<usize>, e: impl fmt::Display) -> Self {
+        Self::Mcap { file: file.into(), record, message: e.to_string() }
+    }
+
     /// The file the error is about.
     pub fn file(&self) -> &str {
         match self {

@@ -2,12 +2,12 @@
 //! `fastjson`, else serde_json through the seeds below) and decoded message trees (CDR, protobuf, nested JSON)
 //! through the mapping's field paths.
 
-use super::container::Sub;
 use crate::ingest::channels::Channel;
 use crate::ingest::columns::{Builder, Cell};
 use crate::ingest::error::IngestError;
 use crate::ingest::limits::IngestLimits;
 use crate::ingest::mapping::Mapping;
+#[cfg(test)]
 use crate::ingest::mcap::decode::Value;
 use crate::ingest::mcap::decode::slots::Rows;
 use crate::ingest::mcap::foreign::Plan;
@@ -181,6 +181,23 @@ impl<'de> Visitor<'de> for ArraySeed<'_> {
     }
 }
 
+/// The MCAP channel a mapped message comes from: its topic and encodings, and the messages read on it so far.
+pub(crate) struct Topic {
+    pub(crate) name: String,
+    /// `message_encoding/schema encoding`, for messages.
+    pub(crate) encoding: String,
+    /// Messages read so far (the 1-based row of the current one).
+    pub(crate) n: usize,
+}
+
+impl Topic {
+    /// The error of the current message (row [`Self::n`]) of this topic, read for canonical channel `channel`.
+    pub(crate) fn error(&self, file: &str, channel: &str, message: String) -> IngestError {
+        let topic = format!("{} ({})", self.name, self.encoding);
+        IngestError::Decode { file: file.into(), channel: channel.into(), topic, row: Some(self.n), message }
+    }
+}
+
 /// Per-channel reading state.
 pub(crate) struct ChanState<'m> {
     pub(crate) b: Builder<'m>,
@@ -196,18 +213,10 @@ pub(crate) struct ChanState<'m> {
     limits: IngestLimits,
     /// Field paths for decoded (CDR, nested JSON) messages.
     pub(crate) plan: Plan,
-    /// Planned messages go through a row of cells first (a reference path of the tests, `DecodePath`).
-    by_cells: bool,
 }
 
 impl<'m> ChanState<'m> {
-    pub(crate) fn new(
-        ch: Channel,
-        file: &str,
-        mapping: Option<&'m Mapping>,
-        limits: &IngestLimits,
-        by_cells: bool,
-    ) -> Self {
+    pub(crate) fn new(ch: Channel, file: &str, mapping: Option<&'m Mapping>, limits: &IngestLimits) -> Self {
         let cm = mapping.map(|m| m.channel(ch));
         let b = Builder::new(ch, file.to_string(), cm, mapping.map(|m| &m.classes));
         let plan = Plan::new(ch, cm);
@@ -223,36 +232,18 @@ impl<'m> ChanState<'m> {
         let width = ch.columns().len();
         let cells = vec![Cell::Absent; width];
         let words = crate::ingest::mcap::decode::json::key_words(&names);
-        Self { b, names, words, array, seen: false, cells, rows: Vec::new(), limits: *limits, plan, by_cells }
+        Self { b, names, words, array, seen: false, cells, rows: Vec::new(), limits: *limits, plan }
     }
 
-    /// One decoded message (CDR, or JSON read through field paths); `row` is its 1-based index on its topic.
-    pub(crate) fn tree_message(&mut self, v: &Value, log_time: u64, sub: &Sub) -> Result<(), IngestError> {
-        self.cells.iter_mut().for_each(|c| *c = Cell::Absent);
-        self.rows.clear();
-        let max = self.limits.max_targets_per_frame;
-        match self.plan.extract(v, log_time, &mut self.cells, &mut self.rows, max) {
-            Ok(had_array) => self.push_parsed(had_array),
-            Err(None) => {
-                let row = Some(self.b.rows + 1);
-                Err(self.limits.exceeded("max_targets_per_frame", &self.b.file, self.b.ch.name(), row))
-            }
-            Err(Some(message)) => Err(sub.error(&self.b.file, self.b.ch.name(), Some(sub.n), message)),
-        }
-    }
-
-    /// One message decoded by a plan into slots (`slots` is this channel's reading of them), straight into the
-    /// columns; as [`Self::tree_message`].
+    /// One message decoded by a plan into slots, or a tree read into them (`slots` is this channel's reading of
+    /// them), straight into the columns.
     pub(crate) fn slot_message(
         &mut self,
         slots: &PlanSlots,
         m: &Rows,
         log_time: u64,
-        sub: &Sub,
+        topic: &Topic,
     ) -> Result<(), IngestError> {
-        if self.by_cells {
-            return self.slot_message_by_cells(slots, m, log_time, sub);
-        }
         let max = self.limits.max_targets_per_frame;
         match slots.push(m, log_time, &mut self.b, max) {
             Ok(()) => Ok(()),
@@ -261,29 +252,48 @@ impl<'m> ChanState<'m> {
                 let row = Some(self.b.rows + 1);
                 Err(self.limits.exceeded("max_targets_per_frame", &self.b.file, self.b.ch.name(), row))
             }
-            Err(PushError::Message(message)) => Err(sub.error(&self.b.file, self.b.ch.name(), Some(sub.n), message)),
+            Err(PushError::Message(message)) => Err(topic.error(&self.b.file, self.b.ch.name(), message)),
         }
     }
 
-    /// [`Self::slot_message`] through a row of cells and [`Builder::push_cells`] (the reference the direct
-    /// path is tested against).
-    fn slot_message_by_cells(
+    /// The reference of [`Self::slot_message`] (tests, `container/reference.rs`): the slots through a row of
+    /// cells and [`Builder::push_cells`].
+    #[cfg(test)]
+    pub(crate) fn slot_message_by_cells(
         &mut self,
         slots: &PlanSlots,
         m: &Rows,
         log_time: u64,
-        sub: &Sub,
+        topic: &Topic,
     ) -> Result<(), IngestError> {
         self.cells.iter_mut().for_each(|c| *c = Cell::Absent);
         self.rows.clear();
         let max = self.limits.max_targets_per_frame;
-        match slots.extract(m, log_time, &mut self.cells, &mut self.rows, max) {
+        let extracted = slots.extract(m, log_time, &mut self.cells, &mut self.rows, max);
+        self.push_extracted(extracted, topic)
+    }
+
+    /// The reference of the slot reader (tests, `container/reference.rs`): a decoded tree (CDR, protobuf, JSON)
+    /// read through the mapping's field paths by the tree reader of `foreign/tree_reader.rs`.
+    #[cfg(test)]
+    pub(crate) fn tree_message(&mut self, v: &Value, log_time: u64, topic: &Topic) -> Result<(), IngestError> {
+        self.cells.iter_mut().for_each(|c| *c = Cell::Absent);
+        self.rows.clear();
+        let max = self.limits.max_targets_per_frame;
+        let extracted = self.plan.extract(v, log_time, &mut self.cells, &mut self.rows, max);
+        self.push_extracted(extracted, topic)
+    }
+
+    /// The cells an `extract` filled (whether the message had the object array; `Err(None)`: too many objects).
+    #[cfg(test)]
+    fn push_extracted(&mut self, extracted: Result<bool, Option<String>>, topic: &Topic) -> Result<(), IngestError> {
+        match extracted {
             Ok(had_array) => self.push_parsed(had_array),
             Err(None) => {
                 let row = Some(self.b.rows + 1);
                 Err(self.limits.exceeded("max_targets_per_frame", &self.b.file, self.b.ch.name(), row))
             }
-            Err(Some(message)) => Err(sub.error(&self.b.file, self.b.ch.name(), Some(sub.n), message)),
+            Err(Some(message)) => Err(topic.error(&self.b.file, self.b.ch.name(), message)),
         }
     }
 

@@ -82,10 +82,6 @@ fn log_time(t: f64) -> u64 {
     if t.is_finite() && t > 0.0 { (t * 1e9).round().min(u64::MAX as f64) as u64 } else { 0 }
 }
 
-fn mcap_err(file: &str, record: Option<usize>, e: impl std::fmt::Display) -> IngestError {
-    IngestError::Mcap { file: file.into(), record, message: e.to_string() }
-}
-
 /// JSON for column values.
 fn push_json_value(out: &mut Vec<u8>, c: &crate::ingest::csv::Out<'_>, i: usize) {
     use crate::ingest::csv::Out;
@@ -192,7 +188,7 @@ pub fn write_trip(path: &Path, trip: &Trip, opts: &McapWriteOptions) -> Result<(
     if !opts.with_summary {
         wo = wo.emit_summary_records(false).emit_summary_offsets(false);
     }
-    let werr = |e: mcap::McapError| mcap_err(&file, None, e);
+    let werr = |e: mcap::McapError| IngestError::mcap(&file, None, e);
     {
         let buf = std::io::BufWriter::with_capacity(1 << 20, tmp.file());
         let mut w = wo.create(buf).map_err(werr)?;

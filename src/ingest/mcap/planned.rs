@@ -2,13 +2,12 @@
 //! mapping reads; a message it cannot decode goes through the tree decoder instead, and its tree is read into the
 //! same slots. [`Reads`]: those slots, read by the one mapping reader of `foreign/slots.rs`.
 
-use super::channel::ChanState;
 use crate::ingest::mcap::decode::cdr::plan::CdrPlan;
 use crate::ingest::mcap::decode::protobuf::plan::ProtoPlan;
 use crate::ingest::mcap::decode::slots::{Rows, Want};
 use crate::ingest::mcap::decode::{Decoder, protobuf::Reading};
 use crate::ingest::mcap::foreign::slots::{AuxSlots, PlanSlots};
-use crate::ingest::mcap::foreign::{AuxSeries, Role};
+use crate::ingest::mcap::foreign::{AuxSeries, Plan, Role};
 
 /// How the planned messages are decoded.
 enum PlanDec {
@@ -32,13 +31,13 @@ pub(crate) struct Reads {
 }
 
 impl Reads {
-    /// The slots of a channel with these roles.
-    pub(crate) fn new(roles: &[Role], states: &[ChanState<'_>; 3], aux: &[AuxSeries]) -> Self {
+    /// The slots of a channel with these roles (`plans`: those of the canonical channels, [`Role::Primary`]).
+    pub(crate) fn new(roles: &[Role], plans: &[&Plan; 3], aux: &[AuxSeries]) -> Self {
         let mut want = Want::default();
         let roles: Vec<RoleSlots> = roles
             .iter()
             .map(|r| match r {
-                Role::Primary(k) => RoleSlots::Primary(PlanSlots::new(&states[*k].plan, &mut want)),
+                Role::Primary(k) => RoleSlots::Primary(PlanSlots::new(plans[*k], &mut want)),
                 Role::Aux(a) => RoleSlots::Aux(AuxSlots::new(&aux[*a], &mut want)),
             })
             .collect();

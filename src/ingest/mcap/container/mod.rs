@@ -3,9 +3,13 @@
 
 mod chunk;
 mod guard;
+#[cfg(test)]
+mod reference;
 
-use super::channel::ChanState;
-use super::mcap_err;
+#[cfg(test)]
+pub(crate) use reference::{DecodePath, read_trip_by};
+
+use super::channel::{ChanState, Topic};
 use super::planned::RoleSlots;
 use crate::ingest::channels::Channel;
 use crate::ingest::error::IngestError;
@@ -37,9 +41,8 @@ pub fn read_trip(path: &Path, mapping: Option<&Mapping>) -> Result<Trip, IngestE
 
 /// A channel (MCAP channel id) the mapping reads, with its decoder.
 pub(crate) struct Sub {
-    topic: String,
-    /// `message_encoding/schema encoding`, for messages.
-    encoding: String,
+    /// Topic, encodings and the messages read so far (the 1-based row of the current one).
+    topic: Topic,
     decoder: Decoder,
     /// Protobuf: how the fields of `need` are read (compiled once per channel).
     proto: Option<crate::ingest::mcap::decode::protobuf::Reading>,
@@ -52,36 +55,29 @@ pub(crate) struct Sub {
     planned: Option<super::planned::Planned>,
     /// JSON read by the flat reader (every role a channel's own flat fields), decided once per channel.
     flat: bool,
-    /// Messages read so far (the 1-based row of the current one).
-    pub(crate) n: usize,
 }
 
-impl Sub {
-    /// The error of this channel's message `row` (or of the channel).
-    pub(crate) fn error(&self, file: &str, channel: &str, row: Option<usize>, message: String) -> IngestError {
-        let topic = format!("{} ({})", self.topic, self.encoding);
-        IngestError::Decode { file: file.into(), channel: channel.into(), topic, row, message }
+/// How the messages of a mapped channel that the flat JSON reader does not take are read into the channels. The
+/// product has one way, [`Plans`]; the references it is tested against are other implementations
+/// (`reference.rs`, tests only). A type parameter of the read, so the product's loop has no branch for them.
+pub(crate) trait Decoding {
+    /// Message `data` of `sub`, logged at `lt` (ns), into `out`.
+    fn message(&self, out: &mut Channels<'_>, sub: &mut Sub, lt: u64, data: &[u8]) -> Result<(), IngestError>;
+}
+
+/// The product's decoding: a message by its channel's plan into the slots, or (no plan, or the plan could not
+/// decode it) by the tree decoders into a tree whose needed paths are looked up into the same slots; then the
+/// slots through the mapping's one reader into the columns.
+pub(crate) struct Plans;
+
+impl Decoding for Plans {
+    fn message(&self, out: &mut Channels<'_>, sub: &mut Sub, lt: u64, data: &[u8]) -> Result<(), IngestError> {
+        out.decode_into_slots(sub, data)?;
+        out.push_slots(sub, lt)
     }
 }
 
-/// How the messages of channels read through a mapping are decoded. The product reads by [`DecodePath::Plans`];
-/// the other two are the references the plans are tested against (`foreign/plan_tests.rs`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[cfg_attr(not(test), allow(dead_code))] // the reference paths are built only by the tests
-pub(crate) enum DecodePath {
-    /// Decode plans writing straight into the columns (a message a plan cannot decode goes through the tree).
-    Plans,
-    /// Decode plans, each message through a row of cells first (the way before the direct push).
-    PlansThroughCells,
-    /// Every message through the tree decoders, no plans (their trees read into slots, as the product does for
-    /// a message without a plan).
-    Tree,
-    /// Every message through the tree decoders, read by the mapping's tree reader (`foreign/mod.rs`): the
-    /// reference of the slot reader.
-    TreeReference,
-}
-
-/// A message of `sub` decoded into its tree (the reference decoders; a message without a plan, or one its plan
+/// A message of `sub` decoded into its tree (the tree decoders; a message without a plan, or one its plan
 /// could not decode).
 fn tree(sub: &Sub, data: &[u8]) -> Result<crate::ingest::mcap::decode::Value, String> {
     match &sub.decoder {
@@ -96,6 +92,60 @@ fn tree(sub: &Sub, data: &[u8]) -> Result<crate::ingest::mcap::decode::Value, St
             Some(r) => r.decode(data),
             None => Err("no protobuf reading".into()),
         },
+    }
+}
+
+/// The canonical channels one read fills: their states and the columns from other topics.
+pub(crate) struct Channels<'m> {
+    file: String,
+    states: [ChanState<'m>; 3],
+    aux: Vec<AuxSeries>,
+}
+
+impl Channels<'_> {
+    /// The canonical channel a role fills.
+    fn role_channel(&self, r: &Role) -> &'static str {
+        match r {
+            Role::Primary(k) => Channel::ALL[*k].name(),
+            Role::Aux(a) => Channel::ALL[self.aux[*a].k].name(),
+        }
+    }
+
+    /// [`tree`], its error naming the file, the channel, topic and row.
+    fn tree(&self, sub: &Sub, data: &[u8]) -> Result<crate::ingest::mcap::decode::Value, IngestError> {
+        tree(sub, data).map_err(|m| sub.topic.error(&self.file, self.role_channel(&sub.roles[0]), m))
+    }
+
+    /// Message `data` of `sub` into its slots: by its plan, else through its tree. Returns whether the plan
+    /// decoded it.
+    fn decode_into_slots(&self, sub: &mut Sub, data: &[u8]) -> Result<bool, IngestError> {
+        let planned = match &sub.planned {
+            Some(p) => p.decode(&sub.decoder, data, &mut sub.reads.rows).is_ok(),
+            None => false,
+        };
+        if !planned {
+            let value = self.tree(sub, data)?;
+            sub.reads.rows.fill_from_tree(&sub.reads.want, &value);
+        }
+        Ok(planned)
+    }
+
+    /// The slots of `sub`'s message, logged at `lt`, through each role's reader into its channel.
+    fn push_slots(&mut self, sub: &Sub, lt: u64) -> Result<(), IngestError> {
+        for (r, slots) in sub.roles.iter().zip(&sub.reads.roles) {
+            match (r, slots) {
+                (Role::Primary(k), RoleSlots::Primary(s)) => {
+                    self.states[*k].slot_message(s, &sub.reads.rows, lt, &sub.topic)?;
+                }
+                (Role::Aux(a), RoleSlots::Aux(s)) => {
+                    let ch = Channel::ALL[self.aux[*a].k].name();
+                    let pushed = self.aux[*a].push_slots(s, &sub.reads.rows, lt);
+                    pushed.map_err(|m| sub.topic.error(&self.file, ch, m))?;
+                }
+                _ => {}
+            }
+        }
+        Ok(())
     }
 }
 
@@ -119,52 +169,29 @@ fn check_samples(
 
 /// Everything one read of an MCAP trip keeps.
 struct ReadState<'m> {
-    file: String,
     limits: IngestLimits,
     tolerance: f64,
-    states: [ChanState<'m>; 3],
+    out: Channels<'m>,
     roles: Vec<(String, Role)>,
-    aux: Vec<AuxSeries>,
     schemas: BTreeMap<u16, SchemaInfo>,
     subs: BTreeMap<u16, Sub>,
     n_messages: usize,
     meta: Option<TripMeta>,
-    /// How mapped channels are decoded.
-    path: DecodePath,
-    /// Messages decoded by a plan (the tests check that plans are really used), counted also when the read fails.
-    planned_messages: &'m std::cell::Cell<usize>,
 }
 
 impl<'m> ReadState<'m> {
-    fn new(
-        file: &str,
-        mapping: Option<&'m Mapping>,
-        limits: &IngestLimits,
-        path: DecodePath,
-        planned_messages: &'m std::cell::Cell<usize>,
-    ) -> Self {
-        let by_cells = path == DecodePath::PlansThroughCells;
+    fn new(file: &str, mapping: Option<&'m Mapping>, limits: &IngestLimits) -> Self {
         let (roles, aux) = crate::ingest::mcap::foreign::roles(mapping);
+        let states = Channel::ALL.map(|ch| ChanState::new(ch, file, mapping, limits));
         Self {
-            file: file.into(),
             limits: *limits,
             tolerance: mapping.map_or(crate::ingest::mapping::DEFAULT_ALIGN_TOLERANCE_S, Mapping::align_tolerance),
-            states: Channel::ALL.map(|ch| ChanState::new(ch, file, mapping, limits, by_cells)),
+            out: Channels { file: file.into(), states, aux },
             roles,
-            aux,
             schemas: BTreeMap::new(),
             subs: BTreeMap::new(),
             n_messages: 0,
             meta: None,
-            path,
-            planned_messages,
-        }
-    }
-
-    fn role_channel(&self, r: &Role) -> &'static str {
-        match r {
-            Role::Primary(k) => Channel::ALL[*k].name(),
-            Role::Aux(a) => Channel::ALL[self.aux[*a].k].name(),
         }
     }
 
@@ -178,8 +205,8 @@ impl<'m> ReadState<'m> {
         let encoding = format!("{}/{}", c.message_encoding, schema.map_or("no schema", |s| s.encoding.as_str()));
         let decoder =
             crate::ingest::mcap::decode::select(&c.message_encoding, schema).map_err(|e| IngestError::Decode {
-                file: self.file.clone(),
-                channel: self.role_channel(&roles[0]).into(),
+                file: self.out.file.clone(),
+                channel: self.out.role_channel(&roles[0]).into(),
                 topic: format!("{} ({encoding})", c.topic),
                 row: None,
                 message: e.0,
@@ -189,18 +216,18 @@ impl<'m> ReadState<'m> {
         for r in &roles {
             match r {
                 Role::Primary(k) => {
-                    self.states[*k].declare(c.metadata.get("columns"));
-                    self.states[*k].plan.need(&mut need);
+                    self.out.states[*k].declare(c.metadata.get("columns"));
+                    self.out.states[*k].plan.need(&mut need);
                 }
-                Role::Aux(a) => self.aux[*a].need(&mut need),
+                Role::Aux(a) => self.out.aux[*a].need(&mut need),
             }
         }
         let proto = match &decoder {
             Decoder::Protobuf(t) => {
                 Some(crate::ingest::mcap::decode::protobuf::Reading::new(t, &need).map_err(|m| {
                     IngestError::Decode {
-                        file: self.file.clone(),
-                        channel: self.role_channel(&roles[0]).into(),
+                        file: self.out.file.clone(),
+                        channel: self.out.role_channel(&roles[0]).into(),
                         topic: format!("{} ({encoding})", c.topic),
                         row: None,
                         message: m,
@@ -213,96 +240,61 @@ impl<'m> ReadState<'m> {
             Decoder::Cdr(set) => Some(crate::ingest::mcap::decode::cdr::Plan::new(set, &need)),
             _ => None,
         };
-        let reads = super::planned::Reads::new(&roles, &self.states, &self.aux);
-        let planned = if matches!(self.path, DecodePath::Plans | DecodePath::PlansThroughCells) {
-            super::planned::Planned::new(&decoder, cdr.as_ref(), proto.as_ref(), &reads.want)
-        } else {
-            None
-        };
+        let plans = self.out.states.each_ref().map(|s| &s.plan);
+        let reads = super::planned::Reads::new(&roles, &plans, &self.out.aux);
+        let planned = super::planned::Planned::new(&decoder, cdr.as_ref(), proto.as_ref(), &reads.want);
         let flat = matches!(decoder, Decoder::Json)
-            && roles.iter().all(|r| matches!(r, Role::Primary(k) if self.states[*k].plan.is_flat()));
-        let sub = Sub { topic: c.topic.clone(), encoding, decoder, proto, cdr, roles, reads, planned, flat, n: 0 };
+            && roles.iter().all(|r| matches!(r, Role::Primary(k) if self.out.states[*k].plan.is_flat()));
+        let topic = Topic { name: c.topic.clone(), encoding, n: 0 };
+        let sub = Sub { topic, decoder, proto, cdr, roles, reads, planned, flat };
         self.subs.insert(c.id, sub);
         Ok(())
     }
 
     /// A message record of channel `channel_id` logged at `lt` (ns) with payload `data`.
-    fn message(&mut self, channel_id: u16, lt: u64, data: &[u8]) -> Result<(), IngestError> {
+    fn message<D: Decoding>(&mut self, d: &D, channel_id: u16, lt: u64, data: &[u8]) -> Result<(), IngestError> {
         self.n_messages += 1;
         if self.n_messages > self.limits.max_messages_per_trip {
-            return Err(self.limits.exceeded("max_messages_per_trip", &self.file, "mcap", Some(self.n_messages)));
+            return Err(self.limits.exceeded("max_messages_per_trip", &self.out.file, "mcap", Some(self.n_messages)));
         }
         let Some(sub) = self.subs.get_mut(&channel_id) else { return Ok(()) };
-        sub.n += 1;
+        sub.topic.n += 1;
         if sub.flat {
             for r in &sub.roles {
                 if let Role::Primary(k) = r {
-                    self.states[*k].message(data, lt)?;
+                    self.out.states[*k].message(data, lt)?;
                 }
             }
         } else {
-            let planned = match &sub.planned {
-                Some(p) => p.decode(&sub.decoder, data, &mut sub.reads.rows).is_ok(),
-                None => false,
-            };
-            self.planned_messages.set(self.planned_messages.get() + usize::from(planned));
-            if !planned {
-                let value = tree(sub, data).map_err(|m| {
-                    let ch = match &sub.roles[0] {
-                        Role::Primary(k) => Channel::ALL[*k].name(),
-                        Role::Aux(a) => Channel::ALL[self.aux[*a].k].name(),
-                    };
-                    sub.error(&self.file, ch, Some(sub.n), m)
-                })?;
-                if self.path == DecodePath::TreeReference {
-                    for r in &sub.roles {
-                        match r {
-                            Role::Primary(k) => self.states[*k].tree_message(&value, lt, sub)?,
-                            Role::Aux(a) => {
-                                let ch = Channel::ALL[self.aux[*a].k].name();
-                                let pushed = self.aux[*a].push(&value, lt);
-                                pushed.map_err(|m| sub.error(&self.file, ch, Some(sub.n), m))?;
-                            }
-                        }
-                    }
-                    return check_samples(&self.states, &self.limits, &self.file, &sub.roles);
-                }
-                sub.reads.rows.fill_from_tree(&sub.reads.want, &value);
-            }
-            for (r, slots) in sub.roles.iter().zip(&sub.reads.roles) {
-                match (r, slots) {
-                    (Role::Primary(k), RoleSlots::Primary(s)) => {
-                        self.states[*k].slot_message(s, &sub.reads.rows, lt, sub)?;
-                    }
-                    (Role::Aux(a), RoleSlots::Aux(s)) => {
-                        let ch = Channel::ALL[self.aux[*a].k].name();
-                        let pushed = self.aux[*a].push_slots(s, &sub.reads.rows, lt);
-                        pushed.map_err(|m| sub.error(&self.file, ch, Some(sub.n), m))?;
-                    }
-                    _ => {}
-                }
-            }
+            d.message(&mut self.out, sub, lt, data)?;
         }
-        check_samples(&self.states, &self.limits, &self.file, &sub.roles)
+        check_samples(&self.out.states, &self.limits, &self.out.file, &sub.roles)
     }
 
     /// One record outside or inside a chunk (`n_records`: the records so far, for messages).
-    fn record(&mut self, opcode: u8, data: &[u8], n_records: &mut usize) -> Result<(), IngestError> {
+    fn record<D: Decoding>(
+        &mut self,
+        d: &D,
+        opcode: u8,
+        data: &[u8],
+        n_records: &mut usize,
+    ) -> Result<(), IngestError> {
         if data.len() > self.limits.mcap_max_record_bytes {
-            return Err(self.limits.exceeded("mcap_max_record_bytes", &self.file, "mcap", None));
+            return Err(self.limits.exceeded("mcap_max_record_bytes", &self.out.file, "mcap", None));
         }
         if let Err(message) = self::guard::check(opcode, data) {
             let message = format!("record {} (opcode 0x{opcode:02x}): {message}", *n_records + 1);
-            return Err(IngestError::Format { file: self.file.clone(), channel: "mcap".into(), message });
+            return Err(IngestError::Format { file: self.out.file.clone(), channel: "mcap".into(), message });
         }
         // A message (most records): its fixed header read here — channel id (u16), sequence (u32), log and
         // publish time (u64 each), then the payload; the same fields the library's parser reads.
         if let (0x05, Some((head, payload))) = (opcode, data.split_first_chunk::<22>()) {
             *n_records += 1;
             let lt = u64::from_le_bytes([head[6], head[7], head[8], head[9], head[10], head[11], head[12], head[13]]);
-            return self.message(u16::from_le_bytes([head[0], head[1]]), lt, payload);
+            return self.message(d, u16::from_le_bytes([head[0], head[1]]), lt, payload);
         }
-        let rec = mcap::parse_record(opcode, data).map_err(|e| mcap_err(&self.file, Some(*n_records), e))?;
+        let rec =
+            mcap::parse_record(opcode, data).map_err(|e| IngestError::mcap(&self.out.file, Some(*n_records), e))?;
         *n_records += 1;
         match rec {
             mcap::records::Record::Schema { header, data } => {
@@ -311,7 +303,7 @@ impl<'m> ReadState<'m> {
             }
             mcap::records::Record::Channel(c) => self.channel(&c)?,
             mcap::records::Record::Message { header, data } => {
-                self.message(header.channel_id, header.log_time, &data)?
+                self.message(d, header.channel_id, header.log_time, &data)?
             }
             mcap::records::Record::Metadata(m) if m.name == "trip" && self.meta.is_none() => {
                 self.meta = Some(meta_from(&m.metadata));
@@ -324,15 +316,15 @@ impl<'m> ReadState<'m> {
 
     /// Aligns the columns from other topics and assembles the trip.
     fn finish(mut self, path: &Path) -> Result<Trip, IngestError> {
-        for a in &self.aux {
+        for a in &self.out.aux {
             if a.t.is_empty() {
                 continue;
             }
-            let b = &mut self.states[a.k].b;
+            let b = &mut self.out.states[a.k].b;
             let at = b.raw_f64(0).map(<[f64]>::to_vec).unwrap_or_default();
             b.set_column(a.col, a.align(&at, self.tolerance))?;
         }
-        let [ego, targets, lanes] = self.states;
+        let [ego, targets, lanes] = self.out.states;
         let mut meta = self.meta.unwrap_or_default();
         if meta.id.is_empty() {
             meta.id = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
@@ -340,7 +332,7 @@ impl<'m> ReadState<'m> {
         if !ego.seen {
             let topic = &self.roles[0].0;
             let message = format!("no channel on topic {topic}");
-            return Err(IngestError::Empty { file: self.file, channel: "ego".into(), message });
+            return Err(IngestError::Empty { file: self.out.file, channel: "ego".into(), message });
         }
         let ego = ego.b.into_ego()?;
         let targets = if !targets.seen || (targets.b.rows == 0 && targets.b.cols.iter().all(Option::is_none)) {
@@ -362,35 +354,21 @@ pub fn read_trip_with(path: &Path, mapping: Option<&Mapping>, limits: &IngestLim
     // a check: with overflow checks on that panics (found by fuzzing, fixtures/fuzz/README.md). Chunks are now
     // walked by chunk.rs (the crate yields them whole), so that code is not reached; still, a panic of the reading
     // is caught and the file reported as damaged, like any other parse error, and the other trips go on.
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        read(path, mapping, limits, DecodePath::Plans, &std::cell::Cell::new(0))
-    }))
-    .unwrap_or_else(|_| {
-        let message = "damaged MCAP: the reader stopped on an inconsistent record (a record inside a chunk longer \
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| read(path, mapping, limits, &Plans))).unwrap_or_else(
+        |_| {
+            let message = "damaged MCAP: the reader stopped on an inconsistent record (a record inside a chunk longer \
                        than the chunk?)";
-        Err(super::mcap_err(&path.display().to_string(), None, message))
-    })
+            Err(IngestError::mcap(&path.display().to_string(), None, message))
+        },
+    )
 }
 
-/// [`read_trip`] with the mapped channels decoded by `how`, and the number of messages a plan decoded (also when
-/// the read fails): the reference paths the plans are tested against.
-#[cfg_attr(not(test), allow(dead_code))]
-pub(crate) fn read_trip_by(
-    path: &Path,
-    mapping: Option<&Mapping>,
-    how: DecodePath,
-) -> (Result<Trip, IngestError>, usize) {
-    let planned = std::cell::Cell::new(0);
-    let trip = read(path, mapping, &IngestLimits::default(), how, &planned);
-    (trip, planned.get())
-}
-
-fn read(
+/// [`read_trip_with`] with the mapped channels decoded by `d` (the product: [`Plans`]).
+fn read<D: Decoding>(
     path: &Path,
     mapping: Option<&Mapping>,
     limits: &IngestLimits,
-    how: DecodePath,
-    planned: &std::cell::Cell<usize>,
+    d: &D,
 ) -> Result<Trip, IngestError> {
     let file = path.display().to_string();
     let mut f = crate::ingest::open_regular(path, "mcap")?;
@@ -400,7 +378,7 @@ fn read(
     }
     // Uncompressed chunks' inner record lengths, which the library does not check (guard.rs), then back to the start.
     if let Err(m) = self::guard::check_uncompressed_chunks(&mut f, size) {
-        return Err(mcap_err(&file, None, m));
+        return Err(IngestError::mcap(&file, None, m));
     }
     std::io::Seek::rewind(&mut f).map_err(|e| IngestError::io(&file, e))?;
     // The library yields each chunk whole (its length within the limits) and ndrisk decompresses it (below):
@@ -417,7 +395,7 @@ fn read(
         _ => None,
     };
     let mut reader = mcap::sans_io::LinearReader::new_with_options(opts);
-    let mut st = ReadState::new(&file, mapping, limits, how, planned);
+    let mut st = ReadState::new(&file, mapping, limits);
     let mut n_records = 0usize;
     let mut chunks = self::chunk::Chunks::default();
     while let Some(event) = reader.next_event() {
@@ -425,7 +403,7 @@ fn read(
             Ok(ev) => ev,
             Err(e) => match too_large(&e) {
                 Some(key) => return Err(limits.exceeded(key, &file, "mcap", None)),
-                None => return Err(mcap_err(&file, Some(n_records), e)),
+                None => return Err(IngestError::mcap(&file, Some(n_records), e)),
             },
         };
         match event {
@@ -446,14 +424,14 @@ fn read(
                 }
                 let records = chunks.open(data, limits).map_err(|e| match e {
                     self::chunk::ChunkError::TooLarge => limits.exceeded("mcap_max_chunk_bytes", &file, "mcap", None),
-                    self::chunk::ChunkError::Mcap(e) => mcap_err(&file, Some(n_records), e),
+                    self::chunk::ChunkError::Mcap(e) => IngestError::mcap(&file, Some(n_records), e),
                 })?;
                 for rec in self::chunk::records(records) {
-                    let (opcode, data) = rec.map_err(|e| mcap_err(&file, Some(n_records), e))?;
-                    st.record(opcode, data, &mut n_records)?;
+                    let (opcode, data) = rec.map_err(|e| IngestError::mcap(&file, Some(n_records), e))?;
+                    st.record(d, opcode, data, &mut n_records)?;
                 }
             }
-            mcap::sans_io::LinearReadEvent::Record { opcode, data } => st.record(opcode, data, &mut n_records)?,
+            mcap::sans_io::LinearReadEvent::Record { opcode, data } => st.record(d, opcode, data, &mut n_records)?,
         }
     }
     st.finish(path)

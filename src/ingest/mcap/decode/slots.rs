@@ -5,7 +5,7 @@
 //! message a plan cannot decode (an error, an array past the kept length) is decoded again through the tree,
 //! so errors are the tree's own.
 
-use super::Value;
+use super::value::Value;
 
 /// What a dotted path of a message holds, as a lookup into its decoded tree would give it. `Copy`, so a row
 /// of slots starts from its defaults by one copy; strings live beside the rows ([`Rows::strs`]).
@@ -118,7 +118,7 @@ impl Slot {
     pub(crate) fn scalar(&self) -> Option<Scalar> {
         match self {
             Slot::V(v) => Some(*v),
-            Slot::Arr { n, .. } if *n > super::cdr::MAX_KEPT => Some(Scalar::Null),
+            Slot::Arr { n, .. } if *n > super::value::MAX_KEPT => Some(Scalar::Null),
             _ => None,
         }
     }
@@ -143,7 +143,7 @@ impl Slot {
     /// For the `id` column: the array's bytes as one integer (FNV-1a, 63 bits), `None` when not all bytes.
     pub(crate) fn bytes_id(&self) -> Option<i64> {
         match self {
-            Slot::Arr { n, h, bytes: true } if *n <= super::cdr::MAX_KEPT => Some((h & (i64::MAX as u64)) as i64),
+            Slot::Arr { n, h, bytes: true } if *n <= super::value::MAX_KEPT => Some((h & (i64::MAX as u64)) as i64),
             _ => None,
         }
     }
@@ -248,7 +248,7 @@ impl Rows {
     /// The slots of `want` looked up in a decoded tree, as the plans would have written them: each path by the
     /// lookup of `Value::get` (a structure's first field of the name, a numeric part indexing an array), the
     /// object array's elements one row each. So a message decoded by a tree decoder is read by the same
-    /// mapping reader as a planned one (`foreign/slots.rs`). An array is counted up to [`super::cdr::MAX_KEPT`]
+    /// mapping reader as a planned one (`foreign/slots.rs`). An array is counted up to [`super::value::MAX_KEPT`]
     /// items (longer ones read as an array of that length, their bytes all hashed): a tree lookup gives such an
     /// array as it is, where the tree decoders have already made it `Null`.
     pub(crate) fn fill_from_tree(&mut self, want: &Want, v: &Value) {
@@ -297,7 +297,7 @@ fn slot_of(v: &Value, strs: &mut Vec<String>) -> Slot {
             let mut s = EMPTY_ARR;
             items.iter().for_each(|x| s.push_item(x));
             if let Slot::Arr { n, .. } = &mut s {
-                *n = (*n).min(super::cdr::MAX_KEPT);
+                *n = (*n).min(super::value::MAX_KEPT);
             }
             s
         }

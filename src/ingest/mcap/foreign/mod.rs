@@ -6,11 +6,12 @@
 //!
 //! The product reads every mapped message through [`slots`]: a planned message is decoded into slots, any other
 //! message into a tree whose needed paths are then looked up into the same slots
-//! (`decode::slots::Rows::fill_from_tree`). The tree readers here — [`Getter::get`], [`Plan::extract`],
-//! [`AuxSeries::push`] — are the reference the slot reader is tested against (`container::DecodePath::
-//! TreeReference`, `plan_tests.rs` and `file_tests.rs`); they define what a mapping's path means.
+//! (`decode::slots::Rows::fill_from_tree`). The tree reader of `tree_reader.rs` (tests only) — `Getter::get`,
+//! `Plan::extract`, `AuxSeries::push` — is the reference the slot reader is tested against
+//! (`container::DecodePath::TreeReference`, `plan_tests.rs` and `file_tests.rs`); it defines what a mapping's
+//! path means.
 
-use super::decode::{Need, Value};
+use super::decode::Need;
 use crate::ingest::channels::{Channel, Kind};
 use crate::ingest::columns::Cell;
 use crate::ingest::mapping::{ChannelMapping, FieldSource, FieldSpec, Mapping};
@@ -20,6 +21,8 @@ mod file_tests;
 #[cfg(test)]
 mod plan_tests;
 pub(crate) mod slots;
+#[cfg(test)]
+mod tree_reader;
 
 /// What one topic is for.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -48,45 +51,16 @@ enum Read {
     Norm(Vec<Path>),
 }
 
-/// A dotted path, split once.
+/// A dotted path.
 #[derive(Debug, Clone, PartialEq)]
 struct Path {
     text: String,
-    parts: Vec<String>,
 }
 
 impl Path {
     fn new(text: &str) -> Self {
-        Self { text: text.to_string(), parts: text.split('.').filter(|p| !p.is_empty()).map(String::from).collect() }
+        Self { text: text.to_string() }
     }
-
-    fn get<'v>(&self, v: &'v Value) -> Option<&'v Value> {
-        v.get_parts(self.parts.iter().map(String::as_str))
-    }
-}
-
-fn number(v: &Value) -> Option<f64> {
-    match v {
-        Value::F(x) => Some(*x),
-        Value::I(x) => Some(*x as f64),
-        Value::U(x) => Some(*x as f64),
-        Value::Bool(b) => Some(f64::from(u8::from(*b))),
-        _ => None,
-    }
-}
-
-/// FNV-1a (64 bit) of the bytes, as a non-negative `i64`: a UUID (`uint8[16]`) as a track id.
-fn bytes_id(items: &[Value]) -> Option<i64> {
-    let mut h = crate::ingest::mcap::decode::slots::FNV0;
-    for it in items {
-        let b = match it {
-            Value::U(x) => u8::try_from(*x).ok()?,
-            Value::I(x) => u8::try_from(*x).ok()?,
-            _ => return None,
-        };
-        h = crate::ingest::mcap::decode::slots::fnv(h, b);
-    }
-    Some((h & (i64::MAX as u64)) as i64)
 }
 
 impl Getter {
@@ -119,38 +93,6 @@ impl Getter {
             Read::Path(p) if !p.text.contains('.') && self.offset.is_none() && self.above.is_none() => Some(&p.text),
             _ => None,
         }
-    }
-
-    /// The cell of this column in message `v` (`Absent` when a path is missing).
-    pub fn get(&self, v: &Value) -> Cell {
-        let cell = match &self.read {
-            Read::Path(p) => match p.get(v) {
-                Some(Value::Arr(items)) if self.id => bytes_id(items).map_or(Cell::Absent, Cell::I),
-                Some(x) => x.to_cell(),
-                None => Cell::Absent,
-            },
-            Read::Sum(terms) => {
-                let mut acc = 0.0;
-                for (p, k) in terms {
-                    match p.get(v).and_then(number) {
-                        Some(x) => acc += x * k,
-                        None => return Cell::Absent,
-                    }
-                }
-                Cell::F(acc)
-            }
-            Read::Norm(paths) => {
-                let mut acc = 0.0;
-                for p in paths {
-                    match p.get(v).and_then(number) {
-                        Some(x) => acc += x * x,
-                        None => return Cell::Absent,
-                    }
-                }
-                Cell::F(acc.sqrt())
-            }
-        };
-        self.adjust(cell)
     }
 
     /// The offset, then the flag threshold.
@@ -225,61 +167,6 @@ impl Plan {
             && !self.t_path.as_ref().is_some_and(|p| p.contains('.'))
             && !self.array.as_ref().is_some_and(|a| a.contains('.'))
     }
-
-    /// The message's time in seconds (or the `t` cell to scale by the mapping's units).
-    pub fn time_cell(&self, v: &Value, log_time: u64) -> Result<Cell, String> {
-        if let Some(p) = &self.time {
-            return v
-                .get(p)
-                .and_then(Value::seconds)
-                .map(Cell::F)
-                .ok_or_else(|| format!("time field `{p}` is missing or not a stamp / number of seconds"));
-        }
-        match self.t_path.as_deref().and_then(|p| v.get(p)) {
-            Some(x) => Ok(x.to_cell()),
-            None => Ok(Cell::F(log_time as f64 / 1e9)),
-        }
-    }
-
-    /// Fills `cells` (the message's own columns) and, for a frame with an object array, `rows` (`width` cells
-    /// per object, at most `max_rows`). Returns whether the message had the array; `Err(None)` for too many
-    /// objects.
-    pub fn extract(
-        &self,
-        v: &Value,
-        log_time: u64,
-        cells: &mut [Cell],
-        rows: &mut Vec<Cell>,
-        max_rows: usize,
-    ) -> Result<bool, Option<String>> {
-        cells[0] = self.time_cell(v, log_time).map_err(Some)?;
-        let items = self.array.as_deref().and_then(|a| match v.get(a) {
-            Some(Value::Arr(items)) => Some(items),
-            _ => None,
-        });
-        let Some(items) = items else {
-            for (c, g) in cells.iter_mut().zip(&self.paths).skip(1) {
-                if let Some(g) = g {
-                    *c = g.get(v);
-                }
-            }
-            return Ok(false);
-        };
-        if items.len() > max_rows {
-            return Err(None);
-        }
-        let width = cells.len();
-        for item in items {
-            let start = rows.len();
-            rows.resize(start + width, Cell::Absent);
-            for (c, g) in rows[start..].iter_mut().zip(&self.paths).skip(1) {
-                if let Some(g) = g {
-                    *c = g.get(item);
-                }
-            }
-        }
-        Ok(true)
-    }
 }
 
 /// Samples of one column taken from another topic.
@@ -300,21 +187,6 @@ impl AuxSeries {
         for p in self.field.paths().into_iter().chain(self.time.as_deref()) {
             need.add(p);
         }
-    }
-
-    /// Adds the sample of one decoded message.
-    pub fn push(&mut self, v: &Value, log_time: u64) -> Result<(), String> {
-        let t = match &self.time {
-            Some(p) => v
-                .get(p)
-                .and_then(Value::seconds)
-                .ok_or_else(|| format!("time field `{p}` is missing or not a stamp / number of seconds"))?,
-            None => log_time as f64 / 1e9,
-        };
-        let cell = self.field.get(v);
-        self.t.push(t);
-        self.v.push(cell);
-        Ok(())
     }
 
     /// The value for each time of `at`: the nearest sample within `tol` seconds, else `Absent`.

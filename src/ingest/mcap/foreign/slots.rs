@@ -1,12 +1,12 @@
 //! The mapping's reader: the reads of one channel over a row of [`Slot`]s — written by a decode plan, or looked
 //! up in a decoded tree — instead of over the tree: every path of a [`Plan`] or an [`AuxSeries`] gets a slot of
 //! the channel's [`Want`], and the cells are computed from the slots exactly as the reference tree readers
-//! [`Getter::get`], [`Plan::extract`] and [`AuxSeries::push`] compute them from the tree.
+//! `Getter::get`, `Plan::extract` and `AuxSeries::push` compute them from the tree.
 
 use crate::ingest::columns::{Builder, Cell, ColData};
 use crate::ingest::error::IngestError;
-use crate::ingest::mcap::decode::cdr::MAX_KEPT;
 use crate::ingest::mcap::decode::slots::{Rows, Scalar, Slot, Want, text};
+use crate::ingest::mcap::decode::value::MAX_KEPT;
 use crate::ingest::mcap::foreign::{AuxSeries, Getter, Plan, Read};
 
 /// The slots of a stamp path: the path, then its `sec`, `seconds`, `nanosec` and `nanos` fields.
@@ -19,7 +19,7 @@ impl Stamp {
         Self([at(""), at(".sec"), at(".seconds"), at(".nanosec"), at(".nanos")])
     }
 
-    /// [`Value::seconds`] of the value at the path (`None` when missing or not a stamp / number).
+    /// `Value::seconds` of the value at the path (`None` when missing or not a stamp / number).
     fn seconds(&self, s: &[Slot]) -> Option<f64> {
         let num = |v: &Slot| match v.scalar()? {
             Scalar::I(x) => Some(x as f64),
@@ -67,7 +67,7 @@ impl Getter {
         self.paths().into_iter().map(|p| scope.add(p)).collect()
     }
 
-    /// [`Getter::get`] over slots: `ids` are the slots of [`Getter::paths`] in `s`, `strs` the message's strings.
+    /// `Getter::get` over slots: `ids` are the slots of [`Getter::paths`] in `s`, `strs` the message's strings.
     /// A plain path, read as it is (no id, offset or threshold).
     fn is_plain(&self) -> bool {
         matches!((&self.read, self.id, self.offset, self.above), (Read::Path(_), false, None, None))
@@ -158,7 +158,7 @@ impl PlanSlots {
         Self { cols, plain, time, t }
     }
 
-    /// The message's time cell (column 0), as [`Plan::time_cell`].
+    /// The message's time cell (column 0), as `Plan::time_cell`.
     fn time_cell(&self, m: &Rows, log_time: u64) -> Result<Cell, String> {
         Ok(match &self.time {
             Some((p, stamp)) => stamp
@@ -208,7 +208,8 @@ impl PlanSlots {
         Ok(())
     }
 
-    /// [`Plan::extract`] over a message decoded into `m` (tests: the reference of [`Self::push`]).
+    /// `Plan::extract` over a message decoded into `m` (tests: the reference of [`Self::push`]).
+    #[cfg(test)]
     pub(crate) fn extract(
         &self,
         m: &Rows,
@@ -289,7 +290,7 @@ impl AuxSlots {
 }
 
 impl AuxSeries {
-    /// [`AuxSeries::push`] over a message decoded into `m`.
+    /// `AuxSeries::push` over a message decoded into `m`.
     pub(crate) fn push_slots(&mut self, s: &AuxSlots, m: &Rows, log_time: u64) -> Result<(), String> {
         let t = match (&self.time, &s.time) {
             (Some(p), Some(stamp)) => stamp

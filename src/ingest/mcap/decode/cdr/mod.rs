@@ -11,14 +11,7 @@ pub(crate) mod ros2idl;
 pub(crate) mod ros2msg;
 
 use self::ros2msg::{Arity, Elem, MsgSet, Prim};
-use crate::ingest::mcap::decode::{Need, Value};
-
-/// Deepest nesting of message types decoded.
-pub(crate) const MAX_DEPTH: usize = 32;
-
-/// Longest array kept as values: a longer one (an image, a point cloud) is read past and becomes `Null`, so a
-/// large message on a mapped topic costs its bytes, not 32 bytes of tree per element.
-pub(crate) const MAX_KEPT: usize = 65_536;
+use crate::ingest::mcap::decode::value::{MAX_DEPTH, MAX_KEPT, Need, Value};
 
 pub(crate) struct Reader<'a> {
     b: &'a [u8],

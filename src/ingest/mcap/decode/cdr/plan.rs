@@ -6,8 +6,9 @@
 //! once, each needed leaf read at its offset (tests: `plan_cdr_tests.rs`, `src/ingest/mcap/foreign/plan_tests.rs`).
 
 use super::ros2msg::{Arity, Elem, Field, MsgSet, Prim};
-use crate::ingest::mcap::decode::cdr::{MAX_DEPTH, MAX_KEPT, Plan, Reader, scalar, step};
+use crate::ingest::mcap::decode::cdr::{Plan, Reader, scalar, step};
 use crate::ingest::mcap::decode::slots::{EMPTY_ARR, Rows, Slot, Trie, Want};
+use crate::ingest::mcap::decode::value::{MAX_DEPTH, MAX_KEPT};
 
 /// A message type's fields as read by a plan.
 #[derive(Debug, Clone)]
@@ -519,23 +520,23 @@ impl Walk<'_, '_, '_> {
         depth: usize,
         out: &mut [Slot],
         rows: Option<&mut Vec<Slot>>,
-    ) -> Result<crate::ingest::mcap::decode::Value, String> {
+    ) -> Result<crate::ingest::mcap::decode::value::Value, String> {
         let (v, slot) = match e {
             ENode::Prim(p, Some(s)) => {
                 self.r.prim_into(*p, &mut out[*s])?;
-                return Ok(crate::ingest::mcap::decode::Value::Null);
+                return Ok(crate::ingest::mcap::decode::value::Value::Null);
             }
             ENode::Prim(p, slot) => (self.r.prim(*p)?, slot),
             ENode::Str(slot) => (self.r.string()?, slot),
             ENode::Msg(m) => {
                 self.msg(m, depth + 1, out, rows)?;
-                return Ok(crate::ingest::mcap::decode::Value::Null);
+                return Ok(crate::ingest::mcap::decode::value::Value::Null);
             }
         };
         match slot {
             Some(s) => {
                 out[*s] = Slot::of_value(v, self.strs);
-                Ok(crate::ingest::mcap::decode::Value::Null)
+                Ok(crate::ingest::mcap::decode::value::Value::Null)
             }
             None => Ok(v),
         }

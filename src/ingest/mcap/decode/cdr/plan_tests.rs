@@ -7,9 +7,9 @@
 
 use super::plan::CdrPlan;
 use super::ros2msg::MsgSet;
-use crate::ingest::mcap::decode::Need;
 use crate::ingest::mcap::decode::cdr::{Plan, decode};
 use crate::ingest::mcap::decode::slots::{Rows, Scalar, Slot, Want};
+use crate::ingest::mcap::decode::value::Need;
 use proptest::prelude::*;
 
 const SCHEMA: &str = "uint8 a

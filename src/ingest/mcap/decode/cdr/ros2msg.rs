@@ -59,7 +59,7 @@ pub(crate) enum Arity {
 /// One field of a message type.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub(crate) struct Field {
-    pub name: crate::ingest::mcap::decode::Name,
+    pub name: crate::ingest::mcap::decode::value::Name,
     pub elem: Elem,
     pub arity: Arity,
 }

@@ -9,7 +9,7 @@ pub(crate) mod plan;
 mod plan_tests;
 pub(crate) mod wire;
 
-use crate::ingest::mcap::decode::{Need, Value};
+use crate::ingest::mcap::decode::value::{Need, Value};
 use prost_reflect::{DescriptorPool, DynamicMessage, MapKey, MessageDescriptor, ReflectMessage};
 
 /// Deepest nesting of messages converted.
@@ -66,14 +66,14 @@ fn convert(v: &prost_reflect::Value, depth: usize, need: &Need) -> Result<Value,
         P::F64(x) => Value::F(*x),
         P::String(s) => Value::Str(s.clone()),
         // Like CDR: longer arrays (images, point clouds) are not kept.
-        P::Bytes(b) if b.len() > super::cdr::MAX_KEPT => Value::Null,
-        P::List(items) if items.len() > super::cdr::MAX_KEPT => Value::Null,
+        P::Bytes(b) if b.len() > super::value::MAX_KEPT => Value::Null,
+        P::List(items) if items.len() > super::value::MAX_KEPT => Value::Null,
         P::Bytes(b) => Value::Arr(b.iter().map(|&x| Value::U(u64::from(x))).collect()),
         P::EnumNumber(n) => Value::I(i64::from(*n)),
         P::Message(m) => message(m, depth + 1, need)?,
         P::List(items) => Value::Arr(items.iter().map(|x| convert(x, depth, need)).collect::<Result<_, _>>()?),
         P::Map(m) => {
-            let mut fields: Vec<(super::Name, Value)> =
+            let mut fields: Vec<(super::value::Name, Value)> =
                 m.iter().map(|(k, x)| Ok((key(k).into(), convert(x, depth, need)?))).collect::<Result<_, String>>()?;
             fields.sort_by(|a, b| a.0.cmp(&b.0));
             Value::Obj(fields)

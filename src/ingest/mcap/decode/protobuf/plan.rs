@@ -6,9 +6,9 @@
 //! a row of slots.
 
 use super::wire::{Plan, Wire, bad, packed_wire, scalar};
-use crate::ingest::mcap::decode::Value;
-use crate::ingest::mcap::decode::cdr::MAX_KEPT;
 use crate::ingest::mcap::decode::slots::{EMPTY_ARR, NO_TEXT, Rows, Scalar, Slot, Trie, Want};
+use crate::ingest::mcap::decode::value::MAX_KEPT;
+use crate::ingest::mcap::decode::value::Value;
 use prost_reflect::Kind;
 
 #[derive(Debug, Clone)]

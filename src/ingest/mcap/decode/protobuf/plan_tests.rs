@@ -7,7 +7,7 @@
 use super::plan::ProtoPlan;
 use crate::ingest::mcap::decode::protobuf::{ProtoType, Reading};
 use crate::ingest::mcap::decode::slots::{Rows, Scalar, Slot, Want};
-use crate::ingest::mcap::decode::{Need, Value};
+use crate::ingest::mcap::decode::value::{Need, Value};
 use proptest::prelude::*;
 use prost_reflect::prost::Message;
 use prost_reflect::prost_types::{

@@ -7,7 +7,7 @@
 //! the two). Maps and groups are left to the full `DynamicMessage` decoder ([`needs_full`]). Fields not needed
 //! are checked only for their framing, not decoded.
 
-use crate::ingest::mcap::decode::{Need, Value};
+use crate::ingest::mcap::decode::value::{Need, Value};
 use prost_reflect::{Cardinality, FieldDescriptor, Kind, MessageDescriptor};
 
 pub(crate) struct Wire<'a> {
@@ -70,7 +70,7 @@ impl<'a> Wire<'a> {
 
 /// Whether `need` reaches a map or group field of `desc` (those go to the full decoder).
 pub(crate) fn needs_full(desc: &MessageDescriptor, need: &Need, depth: usize) -> bool {
-    depth <= crate::ingest::mcap::decode::cdr::MAX_DEPTH
+    depth <= crate::ingest::mcap::decode::value::MAX_DEPTH
         && desc.fields().any(|f| match need.child(f.name()) {
             None => false,
             Some(_) if f.is_map() || f.is_group() => true,
@@ -117,7 +117,7 @@ pub(crate) fn scalar(kind: &Kind, wire: u64, w: &mut Wire<'_>) -> Result<Value, 
         Kind::Bytes => {
             expect(2)?;
             let s = w.len_delimited()?;
-            if s.len() > crate::ingest::mcap::decode::cdr::MAX_KEPT {
+            if s.len() > crate::ingest::mcap::decode::value::MAX_KEPT {
                 Value::Null
             } else {
                 Value::Arr(s.iter().map(|&x| Value::U(u64::from(x))).collect())
@@ -162,7 +162,7 @@ pub(crate) struct Plan {
 #[derive(Debug, Clone)]
 pub(crate) struct PlanField {
     pub(crate) number: u32,
-    pub(crate) name: crate::ingest::mcap::decode::Name,
+    pub(crate) name: crate::ingest::mcap::decode::value::Name,
     pub(crate) kind: Kind,
     pub(crate) repeated: bool,
     /// Message fields: the plan of the message type.
@@ -174,8 +174,8 @@ pub(crate) struct PlanField {
 impl Plan {
     /// The plan of `desc` for `need` (finite: it follows the need tree, not the type graph).
     pub(crate) fn new(desc: &MessageDescriptor, need: &Need, depth: usize) -> Result<Self, String> {
-        if depth > crate::ingest::mcap::decode::cdr::MAX_DEPTH {
-            return Err(format!("messages nested deeper than {}", crate::ingest::mcap::decode::cdr::MAX_DEPTH));
+        if depth > crate::ingest::mcap::decode::value::MAX_DEPTH {
+            return Err(format!("messages nested deeper than {}", crate::ingest::mcap::decode::value::MAX_DEPTH));
         }
         let mut fields = Vec::new();
         for f in desc.fields() {
@@ -210,7 +210,7 @@ impl Plan {
     /// One message from `data`: the planned fields only.
     pub(crate) fn decode(&self, data: &[u8]) -> Result<Value, String> {
         let mut w = Wire { b: data, i: 0 };
-        let mut out: Vec<(crate::ingest::mcap::decode::Name, Value)> =
+        let mut out: Vec<(crate::ingest::mcap::decode::value::Name, Value)> =
             self.fields.iter().map(|f| (f.name.clone(), Value::Null)).collect();
         let mut seen = vec![false; self.fields.len()];
         while w.i < data.len() {
@@ -261,7 +261,7 @@ impl Plan {
 
 fn push(arr: &mut Value, v: Value) {
     if let Value::Arr(items) = arr {
-        if items.len() < crate::ingest::mcap::decode::cdr::MAX_KEPT {
+        if items.len() < crate::ingest::mcap::decode::value::MAX_KEPT {
             items.push(v);
         } else {
             *arr = Value::Null;
