@@ -13,11 +13,13 @@
 //! the TM score's own part with `sd_tm`); by the law of total variance the mean within-driver variance is then
 //! σ²_population − τ².
 
-use super::scene::{OnsetSettings, SplitNormal};
+use super::scene::SplitNormal;
+pub use super::scene::Tilt;
+pub use super::settings::DriversSettings;
+use super::settings::{OnsetSettings, SynthSettings};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
-use serde::{Deserialize, Serialize};
 use statrs::distribution::{Continuous, ContinuousCDF, Normal};
 
 /// Stream of the seed's generator that draws the driver scores (trips use streams 0, 1, …).
@@ -25,25 +27,6 @@ pub const DRIVER_STREAM: u64 = u64::MAX;
 
 /// Largest `--drivers`.
 pub const MAX_DRIVERS: usize = 10_000;
-
-/// Drivers of `synth` (`[synth.drivers]`; flags `--drivers`, `--driver-sd-ittc`, `--driver-sd-tm` override).
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, schemars::JsonSchema)]
-#[serde(deny_unknown_fields, default)]
-pub struct DriversSettings {
-    /// Number of drivers the trips are assigned to (trip i → driver i mod N); 0: trips carry no driver.
-    pub count: usize,
-    /// SD of the drivers' true offsets of the 1/TTC intercept c of eq. 4, s⁻¹ (0: no driver effect).
-    pub sd_ittc: f64,
-    /// SD of the drivers' true offsets of TM at onset (eq. 6), s (0: no driver effect).
-    pub sd_tm: f64,
-}
-
-impl DriversSettings {
-    /// The settings of `synth` without drivers (skipped in `synth_settings.toml`, which stays as before).
-    pub fn is_off(&self) -> bool {
-        *self == Self::default()
-    }
-}
 
 /// A driver SD that does not fit inside the population's spread.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -131,26 +114,6 @@ pub fn rho_for_sd(d: &SplitNormal, sd: f64, what: &'static str) -> Result<f64, D
     Ok(0.5 * (lo + hi))
 }
 
-/// The tilt of one driver in the normal scores of c and TM: z_c ~ N(`mu_c`, `s_c`²), z_t ~ N(`mu_t`, `s_t`²).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Tilt {
-    /// Mean of the c score (ρ_c·η).
-    pub mu_c: f64,
-    /// SD of the c score (√(1 − ρ_c²)).
-    pub s_c: f64,
-    /// Mean of the TM score (ρ_t·ξ).
-    pub mu_t: f64,
-    /// SD of the TM score.
-    pub s_t: f64,
-}
-
-impl Tilt {
-    /// No tilt (the population itself).
-    pub fn is_none(&self) -> bool {
-        self.mu_c == 0.0 && self.s_c == 1.0 && self.mu_t == 0.0 && self.s_t == 1.0
-    }
-}
-
 /// One driver: id, latent scores, tilt and its true offsets.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Driver {
@@ -191,7 +154,7 @@ fn rho_clamped(d: &SplitNormal, sd: f64) -> f64 {
 }
 
 /// The tilts of drivers 0..`n` (capped at the count) from the scores of `seed`'s driver stream.
-fn tilts(s: &super::SynthSettings, seed: u64, n: usize) -> Vec<Tilt> {
+fn tilts(s: &SynthSettings, seed: u64, n: usize) -> Vec<Tilt> {
     let (d, onset) = (&s.drivers, &s.onset);
     let (rho_c, rho_t) = (rho_clamped(&onset.ittc_intercept(), d.sd_ittc), rho_clamped(&onset.tm(), d.sd_tm));
     let (s_c, s_t) = ((1.0 - rho_c * rho_c).sqrt(), (1.0 - rho_t * rho_t).sqrt());
@@ -207,7 +170,7 @@ fn tilts(s: &super::SynthSettings, seed: u64, n: usize) -> Vec<Tilt> {
 }
 
 /// Driver `i` with tilt `tilt` and its true offsets.
-fn make(s: &super::SynthSettings, i: usize, tilt: Tilt) -> Driver {
+fn make(s: &SynthSettings, i: usize, tilt: Tilt) -> Driver {
     let onset = &s.onset;
     let (cd, td) = (onset.ittc_intercept(), onset.tm());
     let ittc_offset = mean_at(&cd, tilt.mu_c, tilt.s_c) - mean_at(&cd, 0.0, 1.0);
@@ -226,12 +189,12 @@ fn make(s: &super::SynthSettings, i: usize, tilt: Tilt) -> Driver {
 /// The drivers of `s.drivers` with scores from `seed` (empty when the count is 0). SDs are expected to pass
 /// [`check`]; one that does not is clamped (see `rho_clamped`). The 1/TTC offset is exact in η (SD `sd_ittc`);
 /// the TM offset is the driver's whole expected TM shift, from its cells (see [`Driver::tm_offset`]).
-pub fn drivers(s: &super::SynthSettings, seed: u64) -> Vec<Driver> {
+pub fn drivers(s: &SynthSettings, seed: u64) -> Vec<Driver> {
     tilts(s, seed, s.drivers.count).into_iter().enumerate().map(|(i, t)| make(s, i, t)).collect()
 }
 
 /// Driver `i` of [`drivers`] alone (`None` when `i` ≥ the count).
-pub fn driver(s: &super::SynthSettings, seed: u64, i: usize) -> Option<Driver> {
+pub fn driver(s: &SynthSettings, seed: u64, i: usize) -> Option<Driver> {
     tilts(s, seed, i + 1).get(i).map(|&t| make(s, i, t))
 }
 

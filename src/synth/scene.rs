@@ -15,10 +15,9 @@
 //! [`ScenePopulation`] instead is a joint density on the reachable set whose marginals and conditional means
 //! are the targets, so the *realised* onsets follow eqs. 4 and 6 (docs/synth.md).
 
-use super::drivers::Tilt;
+pub use super::settings::OnsetSettings;
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
-use serde::{Deserialize, Serialize};
 use statrs::distribution::{ContinuousCDF, Normal};
 use std::sync::{Arc, Mutex};
 
@@ -72,68 +71,27 @@ fn std_normal() -> Normal {
     Normal::standard()
 }
 
-/// Distributions of the onset draw (defaults: the paper's eq. 4 and eq. 6).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
-#[serde(deny_unknown_fields, default)]
-pub struct OnsetSettings {
-    /// Ego speed at onset is uniform in [v_min, v_max] (m/s).
-    pub v_min_mps: f64,
-    /// See `v_min_mps`.
-    pub v_max_mps: f64,
-    /// Slope of 1/TTC on speed (eq. 4), s⁻¹ per m/s.
-    pub ittc_slope: f64,
-    /// 5 % point of the intercept c in 1/TTC = slope·v + c (eq. 4), s⁻¹.
-    pub ittc_c_p5: f64,
-    /// 50 % point of c.
-    pub ittc_c_p50: f64,
-    /// 95 % point of c.
-    pub ittc_c_p95: f64,
-    /// Paper's TM "5th percentile" (5 % of drivers have braked: the 95 % quantile of TM), s.
-    pub tm_paper_p5: f64,
-    /// Paper's TM 50th percentile (the median), s.
-    pub tm_paper_p50: f64,
-    /// Paper's TM "95th percentile" (the 5 % quantile of TM), s.
-    pub tm_paper_p95: f64,
-    /// a_h = a_t of eq. 3, m/s².
-    pub a_tm_mps2: f64,
-    /// Smallest gap at onset, m.
-    pub min_gap_m: f64,
-    /// Largest gap at onset, m (within the sensor range).
-    pub max_gap_m: f64,
-    /// Opening scenes (lead faster than the ego): the lead pulled away from a gap ≥ the history's minimum gap
-    /// with at most this mean relative acceleration, m/s² (see [`SceneDomain`]).
-    pub opening_accel_mps2: f64,
-    /// Bins of the population fit in v, c and TM (equal-probability cells; TM's must put edges on 5/50/95 %).
-    pub fit_bins: [usize; 3],
-    /// Iterations of the population fit at most.
-    pub fit_max_iterations: usize,
-    /// The fit stops when every constraint is met to this.
-    pub fit_tolerance: f64,
+/// The tilt of one driver in the normal scores of c and TM: z_c ~ N(`mu_c`, `s_c`²), z_t ~ N(`mu_t`, `s_t`²).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tilt {
+    /// Mean of the c score (ρ_c·η).
+    pub mu_c: f64,
+    /// SD of the c score (√(1 − ρ_c²)).
+    pub s_c: f64,
+    /// Mean of the TM score (ρ_t·ξ).
+    pub mu_t: f64,
+    /// SD of the TM score.
+    pub s_t: f64,
 }
 
-impl Default for OnsetSettings {
-    fn default() -> Self {
-        Self {
-            v_min_mps: 4.0,
-            v_max_mps: 20.0,
-            ittc_slope: -0.0717,
-            ittc_c_p5: 0.49,
-            ittc_c_p50: 1.18,
-            ittc_c_p95: 1.73,
-            tm_paper_p5: 1.4,
-            tm_paper_p50: 0.5,
-            tm_paper_p95: 0.0,
-            a_tm_mps2: 7.0,
-            min_gap_m: 2.0,
-            max_gap_m: 100.0,
-            opening_accel_mps2: 1.2,
-            fit_bins: [24, 48, 40],
-            fit_max_iterations: 400,
-            fit_tolerance: 1e-9,
-        }
+impl Tilt {
+    /// No tilt (the population itself).
+    pub fn is_none(&self) -> bool {
+        self.mu_c == 0.0 && self.s_c == 1.0 && self.mu_t == 0.0 && self.s_t == 1.0
     }
 }
 
+/// The onset settings' distributions (the settings are `settings.rs`'s).
 impl OnsetSettings {
     /// Distribution of the 1/TTC intercept c.
     pub fn ittc_intercept(&self) -> SplitNormal {

@@ -11,118 +11,12 @@
 //! Dropouts and id switches of a lead are kept out of `protect_s` around its onset and crossing, and ghosts and
 //! lane dropouts out of `2·protect_s`, so the truth values stay measurable.
 
-use super::SynthSettings;
+pub use super::settings::SensorSettings;
+use super::settings::SynthSettings;
 use super::world::{Role, World};
 use crate::ingest::{EgoChannel, LaneChannel, TargetChannel, TargetClass, Trip, TripMeta};
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
-use serde::{Deserialize, Serialize};
-
-/// Sensor settings.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
-#[serde(deny_unknown_fields, default)]
-pub struct SensorSettings {
-    /// Ego channel rate is drawn per trip uniformly in this range, Hz.
-    pub ego_rate_hz: [f64; 2],
-    /// Timestamp jitter σ as a fraction of the period (clamped at ±0.2 periods).
-    pub jitter_frac: f64,
-    /// Camera/radar frame rate, Hz.
-    pub target_rate_hz: f64,
-    /// Ego speed noise σ, m/s.
-    pub speed_sigma_mps: f64,
-    /// Ego accel noise σ, m/s².
-    pub accel_sigma_mps2: f64,
-    /// Brake pressure per m/s² of brake deceleration, bar.
-    pub pressure_bar_per_mps2: f64,
-    /// Brake pressure noise σ, bar.
-    pub pressure_sigma_bar: f64,
-    /// Yaw-rate noise σ, rad/s.
-    pub yaw_sigma_rps: f64,
-    /// Steer noise σ, rad.
-    pub steer_sigma_rad: f64,
-    /// Wheelbase, m.
-    pub wheelbase_m: f64,
-    /// dx noise σ = base + per_m·dx.
-    pub dx_sigma: [f64; 2],
-    /// dy noise σ = base + per_m·dx.
-    pub dy_sigma: [f64; 2],
-    /// vx_rel noise σ = base + per_m·dx.
-    pub vx_sigma: [f64; 2],
-    /// ax_rel noise σ, m/s².
-    pub ax_sigma_mps2: f64,
-    /// AR(1) coefficient of target noise between frames.
-    pub noise_rho: f64,
-    /// Range of the sensor, m.
-    pub range_m: f64,
-    /// Field of view: |dy| ≤ base + slope·dx.
-    pub fov: [f64; 2],
-    /// At most this many targets per frame (nearest first).
-    pub max_targets: usize,
-    /// Dropouts per second of track life.
-    pub dropout_per_s: f64,
-    /// Duration range of dropouts of leads and cutting cars, s. A dropout of d s hides at most ⌈15·d⌉ camera frames,
-    /// and the ego samples nearest to them span as long: up to 0.18 s that is ≤ 3 frames, ≤ 0.2 s of ego samples,
-    /// below the 0.3 s that extraction (`bridge_s`) and replay (`max_lead_dropout_s`) bridge (0.25 s hid up to 4
-    /// frames, 6 ego samples at 20 Hz = 0.30 s, and replay refused such an event).
-    pub dropout_lead_s: [f64; 2],
-    /// Duration range of dropouts of other targets, s.
-    pub dropout_other_s: [f64; 2],
-    /// Probability that a lead / cutting car's track id switches once.
-    pub id_switch_lead_p: f64,
-    /// Probability that another target's track id switches once.
-    pub id_switch_other_p: f64,
-    /// Ghost targets per second.
-    pub ghost_per_s: f64,
-    /// Ghost life in frames.
-    pub ghost_frames: [usize; 2],
-    /// No dropout / id switch of an event's actor within this of its onset or crossing, s.
-    pub protect_s: f64,
-    /// Lane-line noise σ, m.
-    pub lane_sigma_m: f64,
-    /// Lane dropouts per second.
-    pub lane_dropout_per_s: f64,
-    /// Lane dropout duration range, s.
-    pub lane_dropout_s: [f64; 2],
-    /// Whether the trips have lane lines (`lanes` channel); without, the extractor uses the default lane.
-    pub lane_lines: bool,
-}
-
-impl Default for SensorSettings {
-    fn default() -> Self {
-        Self {
-            ego_rate_hz: [20.0, 50.0],
-            jitter_frac: 0.05,
-            target_rate_hz: 15.0,
-            speed_sigma_mps: 0.02,
-            accel_sigma_mps2: 0.08,
-            pressure_bar_per_mps2: 12.0,
-            pressure_sigma_bar: 0.2,
-            yaw_sigma_rps: 0.002,
-            steer_sigma_rad: 0.0005,
-            wheelbase_m: 2.7,
-            dx_sigma: [0.05, 0.005],
-            dy_sigma: [0.03, 0.002],
-            vx_sigma: [0.08, 0.003],
-            ax_sigma_mps2: 0.3,
-            noise_rho: 0.8,
-            range_m: 150.0,
-            fov: [2.0, 0.7],
-            max_targets: 8,
-            dropout_per_s: 0.05,
-            dropout_lead_s: [0.07, 0.18],
-            dropout_other_s: [0.1, 1.0],
-            id_switch_lead_p: 0.3,
-            id_switch_other_p: 0.1,
-            ghost_per_s: 1.0 / 60.0,
-            ghost_frames: [2, 5],
-            protect_s: 0.6,
-            lane_sigma_m: 0.03,
-            lane_dropout_per_s: 1.0 / 90.0,
-            lane_dropout_s: [0.3, 1.5],
-            lane_lines: true,
-        }
-    }
-}
 
 fn q(x: f64, decimals: i32) -> f64 {
     let m = 10f64.powi(decimals);

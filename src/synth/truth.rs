@@ -12,118 +12,12 @@
 //! Label rule (docs/events.md §6): `dangerous` when the phase(s) peak at ≥ `dangerous_decel_g`·g (0.4 g), `normal`
 //! when none exceeds `normal_max_decel_g`·g (0.25 g) and `adas` is off throughout, else `ambiguous`.
 
-use super::SynthSettings;
-use super::world::{Design, SegView, World};
+pub use super::labels::{BrakePhase, brake_phases, label_window};
+use super::settings::SynthSettings;
+use super::world::World;
 use crate::events::{EventKind, Label};
 use serde::Serialize;
 use std::fmt::Write as _;
-
-/// A run of steps with the pedal on.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BrakePhase {
-    /// First step with the pedal on (the rising edge).
-    pub k_start: usize,
-    /// Last step with the pedal on.
-    pub k_end: usize,
-    /// Largest deceleration (positive), m/s².
-    pub peak_decel: f64,
-}
-
-/// Braking phases of a pedal series.
-pub fn brake_phases(a: &[f64], pedal: &[bool]) -> Vec<BrakePhase> {
-    let mut out = vec![];
-    let mut cur: Option<BrakePhase> = None;
-    for (k, (&p, &ak)) in pedal.iter().zip(a).enumerate() {
-        match (&mut cur, p) {
-            (None, true) => cur = Some(BrakePhase { k_start: k, k_end: k, peak_decel: -ak }),
-            (Some(ph), true) => {
-                ph.k_end = k;
-                ph.peak_decel = ph.peak_decel.max(-ak);
-            }
-            (Some(ph), false) => {
-                out.push(*ph);
-                cur = None;
-            }
-            (None, false) => {}
-        }
-    }
-    out.extend(cur);
-    out
-}
-
-/// Label of the event covering steps `[k_s, k_e]`, and its strongest overlapping braking phase.
-pub fn label_window(
-    phases: &[BrakePhase],
-    adas: &[bool],
-    k_s: usize,
-    k_e: usize,
-    s: &SynthSettings,
-) -> (Label, Option<BrakePhase>) {
-    let over: Vec<&BrakePhase> = phases.iter().filter(|p| p.k_start <= k_e && p.k_end >= k_s).collect();
-    let strongest = over.iter().copied().copied().max_by(|a, b| a.peak_decel.total_cmp(&b.peak_decel));
-    let peak = strongest.map_or(0.0, |p| p.peak_decel);
-    let adas_on = adas.get(k_s..=k_e.min(adas.len().saturating_sub(1))).is_some_and(|w| w.iter().any(|&x| x));
-    let label = if peak >= s.dangerous_decel_g * s.g_mps2 {
-        Label::Dangerous
-    } else if peak <= s.normal_max_decel_g * s.g_mps2 && !adas_on {
-        Label::Normal
-    } else {
-        Label::Ambiguous
-    };
-    (label, strongest)
-}
-
-/// The label an episode was designed for (`None`: a long episode whose brakings are labelled one by one).
-fn intended(d: Design) -> Option<Label> {
-    match d {
-        Design::Dangerous => Some(Label::Dangerous),
-        Design::Normal => Some(Label::Normal),
-        Design::Moderate => Some(Label::Ambiguous),
-        Design::Mixed => None,
-    }
-}
-
-/// A segment's events got their intended labels, and no braking phase peaks within `label_margin_mps2` of a
-/// threshold (so noise in the logged acceleration cannot flip a label).
-pub(super) fn segment_labels_ok(v: &SegView<'_>, s: &SynthSettings) -> bool {
-    let phases = brake_phases(v.a, v.pedal);
-    let thr = [s.dangerous_decel_g * s.g_mps2, s.normal_max_decel_g * s.g_mps2];
-    if phases.iter().any(|p| thr.iter().any(|t| (p.peak_decel - t).abs() < s.label_margin_mps2)) {
-        return false;
-    }
-    v.events.iter().all(|ev| {
-        let k_s = (ev.t_start / v.dt).floor() as usize;
-        let k_e = ((ev.t_end / v.dt).ceil() as usize).min(v.a.len().saturating_sub(1));
-        let (label, strongest) = label_window(&phases, v.adas, k_s, k_e, s);
-        let onset_ok = match (ev.design, ev.onset_k, strongest) {
-            (Design::Dangerous, Some(k), Some(p)) => p.k_start == k,
-            (Design::Dangerous, _, _) => false,
-            _ => true,
-        };
-        intended(ev.design).is_none_or(|l| l == label) && onset_ok
-    })
-}
-
-/// Whether every braking of a car-following event of the segment that is an ROC case (its phase peaks at
-/// ≥ `dangerous_decel_g`·g, or at ≤ `normal_max_decel_g`·g without ADAS) has at least `[synth.episodes]
-/// history_s` of following before its rising edge: from the event's start (the lead's appearance) and from the
-/// end of the segment's previous braking phase of any strength (docs/synth.md "History before every braking").
-pub(super) fn segment_histories_ok(v: &SegView<'_>, s: &SynthSettings) -> bool {
-    let phases = brake_phases(v.a, v.pedal);
-    let need = s.episodes.history_s / v.dt - 1e-6;
-    v.events.iter().filter(|ev| ev.kind == EventKind::CarFollowing).all(|ev| {
-        let k_s = (ev.t_start / v.dt).floor() as usize;
-        let k_e = ((ev.t_end / v.dt).ceil() as usize).min(v.a.len().saturating_sub(1));
-        phases.iter().enumerate().filter(|(_, p)| p.k_start >= k_s && p.k_start <= k_e).all(|(i, p)| {
-            let (label, _) = label_window(std::slice::from_ref(p), v.adas, p.k_start, p.k_end, s);
-            if label == Label::Ambiguous {
-                return true;
-            }
-            let from = i.checked_sub(1).map_or(k_s, |j| phases[j].k_end.max(k_s));
-            (p.k_start - from) as f64 >= need
-        })
-    })
-}
 
 /// One row of `truth.csv`.
 #[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
@@ -212,8 +106,8 @@ pub struct TruthDriver {
     pub tm_offset: f64,
 }
 
-impl From<&super::Driver> for TruthDriver {
-    fn from(d: &super::Driver) -> Self {
+impl From<&super::drivers::Driver> for TruthDriver {
+    fn from(d: &super::drivers::Driver) -> Self {
         Self { driver: d.id.clone(), ittc_offset: d.ittc_offset, tm_offset: d.tm_offset }
     }
 }

@@ -8,10 +8,10 @@
 //! the command through a first-order lag. The brake pedal (the logged `brake` switch) is on while the command
 //! asks for more than `brake_on` deceleration (hysteresis down to `brake_off`); without pedal the car only coasts.
 
-use super::drivers::Tilt;
-use super::scene::{OnsetScene, Quintic, SceneDomain, population, quintic_crossing};
-use super::{DriverSettings, SynthSettings};
-use crate::events::EventKind;
+use super::labels::{brake_phases, label_window};
+use super::scene::{OnsetScene, Quintic, SceneDomain, Tilt, population, quintic_crossing};
+use super::settings::{DriverSettings, SynthSettings};
+use crate::events::{EventKind, Label};
 use crate::ingest::TargetClass;
 use rand::Rng;
 
@@ -783,7 +783,7 @@ fn build_dangerous_cf<R: Rng + ?Sized>(
                 });
                 // A label check failing here would redraw the scene in `build_world`: try another history.
                 let view = sg_view(&trial, s);
-                if super::truth::segment_labels_ok(&view, s) && super::truth::segment_histories_ok(&view, s) {
+                if segment_labels_ok(&view, s) && segment_histories_ok(&view, s) {
                     return Ok(trial);
                 }
                 break;
@@ -1082,9 +1082,9 @@ pub fn build_world_for<R: Rng + ?Sized>(
             };
             match r.and_then(|sg| {
                 let view = sg_view(&sg, s);
-                if !super::truth::segment_labels_ok(&view, s) {
+                if !segment_labels_ok(&view, s) {
                     Err(Reject::Label)
-                } else if !super::truth::segment_histories_ok(&view, s) {
+                } else if !segment_histories_ok(&view, s) {
                     Err(Reject::History)
                 } else {
                     Ok(sg)
@@ -1169,4 +1169,56 @@ fn add_adjacent_traffic<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, world: 
         });
         t += -rate.recip() * (1.0 - rng.random::<f64>()).ln();
     }
+}
+
+/// The label an episode was designed for (`None`: a long episode whose brakings are labelled one by one).
+fn intended(d: Design) -> Option<Label> {
+    match d {
+        Design::Dangerous => Some(Label::Dangerous),
+        Design::Normal => Some(Label::Normal),
+        Design::Moderate => Some(Label::Ambiguous),
+        Design::Mixed => None,
+    }
+}
+
+/// A segment's events got their intended labels, and no braking phase peaks within `label_margin_mps2` of a
+/// threshold (so noise in the logged acceleration cannot flip a label).
+fn segment_labels_ok(v: &SegView<'_>, s: &SynthSettings) -> bool {
+    let phases = brake_phases(v.a, v.pedal);
+    let thr = [s.dangerous_decel_g * s.g_mps2, s.normal_max_decel_g * s.g_mps2];
+    if phases.iter().any(|p| thr.iter().any(|t| (p.peak_decel - t).abs() < s.label_margin_mps2)) {
+        return false;
+    }
+    v.events.iter().all(|ev| {
+        let k_s = (ev.t_start / v.dt).floor() as usize;
+        let k_e = ((ev.t_end / v.dt).ceil() as usize).min(v.a.len().saturating_sub(1));
+        let (label, strongest) = label_window(&phases, v.adas, k_s, k_e, s);
+        let onset_ok = match (ev.design, ev.onset_k, strongest) {
+            (Design::Dangerous, Some(k), Some(p)) => p.k_start == k,
+            (Design::Dangerous, _, _) => false,
+            _ => true,
+        };
+        intended(ev.design).is_none_or(|l| l == label) && onset_ok
+    })
+}
+
+/// Whether every braking of a car-following event of the segment that is an ROC case (its phase peaks at
+/// ≥ `dangerous_decel_g`·g, or at ≤ `normal_max_decel_g`·g without ADAS) has at least `[synth.episodes]
+/// history_s` of following before its rising edge: from the event's start (the lead's appearance) and from the
+/// end of the segment's previous braking phase of any strength (docs/synth.md "History before every braking").
+fn segment_histories_ok(v: &SegView<'_>, s: &SynthSettings) -> bool {
+    let phases = brake_phases(v.a, v.pedal);
+    let need = s.episodes.history_s / v.dt - 1e-6;
+    v.events.iter().filter(|ev| ev.kind == EventKind::CarFollowing).all(|ev| {
+        let k_s = (ev.t_start / v.dt).floor() as usize;
+        let k_e = ((ev.t_end / v.dt).ceil() as usize).min(v.a.len().saturating_sub(1));
+        phases.iter().enumerate().filter(|(_, p)| p.k_start >= k_s && p.k_start <= k_e).all(|(i, p)| {
+            let (label, _) = label_window(std::slice::from_ref(p), v.adas, p.k_start, p.k_end, s);
+            if label == Label::Ambiguous {
+                return true;
+            }
+            let from = i.checked_sub(1).map_or(k_s, |j| phases[j].k_end.max(k_s));
+            (p.k_start - from) as f64 >= need
+        })
+    })
 }

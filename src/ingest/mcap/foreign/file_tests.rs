@@ -261,7 +261,7 @@ fn some(next: &mut impl FnMut() -> u64, one_in: u64, max: u64, depth: u32) -> St
 }
 
 /// The product reads a tree-decoded message (here nested JSON, which has no plan) into slots and through the
-/// slot reader; that equals the tree reader of `foreign/mod.rs`, trip for trip or error for error, on random
+/// slot reader; that equals the tree reader of `foreign/tree_reader.rs`, trip for trip or error for error, on random
 /// messages under a mapping with stamps, sums, norms, offsets, thresholds, ids, numeric path parts and an
 /// object array.
 #[test]

@@ -11,7 +11,7 @@ use std::path::Path;
 
 /// The four readers on one file — plans writing straight into the columns, plans through a row of cells
 /// (`DecodePath::PlansThroughCells`), the tree decoders read into slots (`Tree`, what the product does for a
-/// message without a plan) and the tree decoders read by the tree reader of `foreign/mod.rs` (`TreeReference`):
+/// message without a plan) and the tree decoders read by the tree reader of `foreign/tree_reader.rs` (`TreeReference`):
 /// the same trip (floats compared by their shortest text, so bit for bit up to NaN payloads) or the same error
 /// text. Returns the messages decoded by a plan and whether the read failed.
 fn same(path: &Path, m: Option<&Mapping>) -> (usize, bool) {
