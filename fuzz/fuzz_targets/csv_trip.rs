@@ -3,7 +3,7 @@
 //! any panic is a bug; errors are expected.
 #![no_main]
 use libfuzzer_sys::fuzz_target;
-use ndriskingest::limits::IngestLimits;
+use ndrisk::ingest::limits::IngestLimits;
 
 fuzz_target!(|data: &[u8]| {
     let Ok(dir) = tempfile::Builder::new().prefix("fz").tempdir_in(scratch()) else { return };
@@ -19,9 +19,9 @@ fuzz_target!(|data: &[u8]| {
         max_csv_line_bytes: 4096,
         ..IngestLimits::default()
     };
-    if let Ok(trip) = ndriskingest::csv::read_trip_with(dir.path(), None, &limits) {
+    if let Ok(trip) = ndrisk::ingest::csv::read_trip_with(dir.path(), None, &limits) {
         let cfg = ndrisk::config::PipelineConfig::default();
-        let _ = ndriskingest::validate::validate_trip_with(&trip, "fuzz", &cfg.ingest.validate);
+        let _ = ndrisk::ingest::validate::validate_trip_with(&trip, "fuzz", &cfg.ingest.validate);
         let _ = ndrisk::events::extract_trip(&trip, &cfg.events, &cfg.ingest);
     }
 });

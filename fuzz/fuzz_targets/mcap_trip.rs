@@ -3,8 +3,8 @@
 //! plans, integer class codes, UUID ids, OSI sums), with small limits. Any panic is a bug.
 #![no_main]
 use libfuzzer_sys::fuzz_target;
-use ndriskingest::limits::IngestLimits;
-use ndriskingest::mapping::Mapping;
+use ndrisk::ingest::limits::IngestLimits;
+use ndrisk::ingest::mapping::Mapping;
 
 const MAPPINGS: [(&str, &str); 2] = [
     ("mapping.toml", include_str!("../../fixtures/foreign/mapping.toml")),
@@ -26,15 +26,15 @@ fuzz_target!(|data: &[u8]| {
         max_targets_per_frame: 64,
         ..IngestLimits::default()
     };
-    let _ = ndriskingest::mcap::read_trip_with(tmp.path(), None, &limits);
+    let _ = ndrisk::ingest::mcap::read_trip_with(tmp.path(), None, &limits);
     for (name, text) in MAPPINGS {
         if let Ok(m) = Mapping::from_toml_str(text, name) {
-            let _ = ndriskingest::mcap::read_trip_with(tmp.path(), Some(&m), &limits);
+            let _ = ndrisk::ingest::mcap::read_trip_with(tmp.path(), Some(&m), &limits);
         }
     }
     for name in ["autoware", "osi"] {
-        if let Ok(m) = ndriskingest::mapping::presets::preset(name) {
-            let _ = ndriskingest::mcap::read_trip_with(tmp.path(), Some(&m), &limits);
+        if let Ok(m) = ndrisk::ingest::mapping::presets::preset(name) {
+            let _ = ndrisk::ingest::mcap::read_trip_with(tmp.path(), Some(&m), &limits);
         }
     }
 });
