@@ -5,7 +5,7 @@
 
 use crate::ingest::mapping::Mapping;
 use crate::ingest::mcap::read_trip;
-use crate::ingest::{LogError, TargetClass};
+use crate::ingest::{IngestError, TargetClass};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -53,7 +53,7 @@ fn unsupported_or_schemaless_channels_are_errors_naming_file_topic_encoding() {
         c.schema = schema;
         write(&p, &[c]);
         let e = read_trip(&p, None).unwrap_err();
-        assert!(matches!(e, LogError::Decode { .. }), "{e}");
+        assert!(matches!(e, IngestError::Decode { .. }), "{e}");
         let s = e.to_string();
         assert!(s.starts_with(&format!("{}: ego: ", p.display())) && s.contains(needle), "{s}");
     }
@@ -261,7 +261,7 @@ fn some(next: &mut impl FnMut() -> u64, one_in: u64, max: u64, depth: u32) -> St
 }
 
 /// The product reads a tree-decoded message (here nested JSON, which has no plan) into slots and through the
-/// slot reader; that equals the tree reader of `foreign/mod.rs`, trip for trip or error for error, on random
+/// slot reader; that equals the tree reader of `foreign/tree_reader.rs`, trip for trip or error for error, on random
 /// messages under a mapping with stamps, sums, norms, offsets, thresholds, ids, numeric path parts and an
 /// object array.
 #[test]
