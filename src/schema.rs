@@ -32,13 +32,20 @@ fn root<T: JsonSchema>() -> Schema {
 }
 
 /// Every generated schema.
-pub const GENERATED: [Generated; 9] = [
+pub const GENERATED: [Generated; 10] = [
     Generated {
         file: "pipeline-config.schema.json",
         title: "Pipeline settings (--config FILE, TOML)",
         description: "The settings of every stage; every key is optional (defaults shown), unknown keys are errors. \
                       TOML, described as the JSON object it parses to. Ranges are checked at load (docs/reliability.md).",
         generate: root::<crate::config::PipelineConfig>,
+    },
+    Generated {
+        file: "alarms-summary.schema.json",
+        title: "alarms_summary.json",
+        description: "Written by ndrisk alarms: per calibration the car-following exposure and the RL >= 1/2/3 \
+                      alarm counts and rates per hour and per 100 km, by speed band and driver (docs/statistics.md).",
+        generate: root::<crate::alarms::AlarmsSummary>,
     },
     Generated {
         file: "extract-summary.schema.json",
