@@ -27,6 +27,15 @@ pub(crate) fn print_summary(s: &Summary, out: &Path) {
         let parts: Vec<String> = m.iter().map(|(l, n)| format!("{l} {n}")).collect();
         say!("  {kind}: {}", parts.join(", "));
     }
+    if let Some(o) = &s.ordinary_braking_onsets {
+        let med = |m: &crate::event_set::ordinary::Measure| m.percentiles.map(|p| format!("{:.3}", p[1]));
+        say!(
+            "  ordinary braking onsets (descriptive, not Table 1): {}; median 1/TTC {} 1/s, median TM {} s",
+            o.onsets,
+            med(&o.ittc).unwrap_or_else(|| "n/a".into()),
+            med(&o.tm).unwrap_or_else(|| "n/a".into())
+        );
+    }
     say!("wrote {}/{{events.parquet,events.csv,onsets.csv,series.parquet,summary.json,manifest.json}}", out.display());
 }
 

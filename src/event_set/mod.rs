@@ -17,6 +17,7 @@ pub mod error;
 pub mod extract;
 pub mod files;
 pub mod merge;
+pub mod ordinary;
 pub mod parquet_io;
 pub mod publish;
 mod read;

@@ -50,6 +50,10 @@ pub struct Summary {
     /// Trips whose times are absolute epoch stamps, `trip id: note` (left out when there are none).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub epoch_time_trips: Vec<String>,
+    /// The onsets of the non-dangerous car-following brakings, described (not Table 1; left out when there are
+    /// none; [`super::ordinary`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ordinary_braking_onsets: Option<super::ordinary::OrdinaryOnsets>,
 }
 
 /// The trip part of `summary.json` from trip records in path order, resolving trip ids used twice as an unsharded
@@ -102,6 +106,7 @@ pub fn count_events(summary: &mut Summary, tables: &EventTables) {
             m.insert(l.as_str().to_string(), tables.events.iter().filter(|e| e.kind == kind && e.label == l).count());
         }
     }
+    summary.ordinary_braking_onsets = super::ordinary::ordinary_onsets(tables);
 }
 
 /// The outcome of an extraction with this summary: every skipped trip and warning is a warning (exit 3).
