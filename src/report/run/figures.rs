@@ -174,23 +174,8 @@ pub fn draw_all(
                 .into(),
             &f13,
         ));
-        let c = &s.cut_in;
-        let to64 = |a: [usize; 5]| a.map(|x| x as u64);
-        if c.normal.events + c.dangerous.events > 0 {
-            let f16 = render(
-                &CutInFigure { normal: to64(c.normal.by_section), dangerous: to64(c.dangerous.by_section) },
-                &dir.join("fig16_cut_in_sections"),
-                FIG_SIZE,
-            )?;
-            keep(&f16, &mut out);
-            out.fig16 = Some(svg(
-                "Fig. 16 — lateral section of the cutting-in target at the driver's braking onset (y2 = lane line, \
-                 y0/y1 outside, y3/y4 inside the ego lane), share of each group with the count above each bar."
-                    .into(),
-                &f16,
-            ));
-        }
     }
+    draw_fig16(dir, tables, &mut out)?;
     if let Some(r) = cal_report {
         draw_forest(dir, r, &mut out)?;
     }
@@ -221,4 +206,26 @@ pub fn draw_all(
         ));
     }
     Ok(out)
+}
+
+/// Fig. 16 from the cut-in events themselves (section 3.3), whether or not an ROC could be made: a set without a
+/// dangerous case still has its normal cut-ins.
+fn draw_fig16(dir: &Path, tables: &EventTables, out: &mut Figures) -> anyhow::Result<()> {
+    let c = crate::roc::cut_in::cut_in_stats(&tables.events);
+    let to64 = |a: [usize; 5]| a.map(|x| x as u64);
+    if c.normal.events + c.dangerous.events > 0 {
+        let f16 = render(
+            &CutInFigure { normal: to64(c.normal.by_section), dangerous: to64(c.dangerous.by_section) },
+            &dir.join("fig16_cut_in_sections"),
+            FIG_SIZE,
+        )?;
+        keep(&f16, out);
+        out.fig16 = Some(svg(
+            "Fig. 16 — lateral section of the cutting-in target at the driver's braking onset (y2 = lane line, \
+             y0/y1 outside, y3/y4 inside the ego lane), share of each group with the count above each bar."
+                .into(),
+            &f16,
+        ));
+    }
+    Ok(())
 }

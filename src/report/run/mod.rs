@@ -221,7 +221,7 @@ pub fn run_pipeline(args: &RunRequest, config: &PipelineConfig, strict: bool) ->
         summary,
         calibration: calibrated.as_ref().map(|c| sections::calibration(&c.report, &c.toml, &figs)),
         roc: roc_summary.map(|s| sections::roc(s, &figs)),
-        cut_in: roc_summary.and_then(|s| sections::cut_in(s, &figs)),
+        cut_in: sections::cut_in(&crate::roc::cut_in::cut_in_stats(&tables.events), &figs),
         drivers: cal_report.and_then(|c| driver_section::drivers(c, roc_summary, &figs)),
         examples: figs.examples.clone(),
         simulation: sim.as_ref().map(|s| sections::simulation(s, &out.join("simulate"))),

@@ -125,8 +125,7 @@ pub fn roc(s: &RocSummary, figs: &Figures) -> RocSection {
 }
 
 /// Fig. 16 and its counts, when there were cut-ins.
-pub fn cut_in(s: &RocSummary, figs: &Figures) -> Option<Section> {
-    let c = &s.cut_in;
+pub fn cut_in(c: &crate::roc::cut_in::CutInStats, figs: &Figures) -> Option<Section> {
     if c.normal.events + c.dangerous.events + c.ambiguous.events == 0 {
         return None;
     }
