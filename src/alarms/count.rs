@@ -180,7 +180,8 @@ mod tests {
         let c = count_trip(&[s], &[], &Calibration::paper(), 0.3, &[0.0, 10.0, 20.0, 30.0]);
         assert!((c.exposure_s - 10.0).abs() < 1e-9, "{}", c.exposure_s);
         assert!((c.distance_m - 300.0).abs() < 1e-6);
-        assert_eq!(c.band_exposure_s, [0.0, 0.0, 0.0, 10.0].map(|x: f64| x).to_vec());
+        let bands = &c.band_exposure_s;
+        assert!(bands[..3].iter().all(|&x| x == 0.0) && (bands[3] - 10.0).abs() < 1e-9, "{bands:?}");
         // Samples 30 and 32 (0.2 s apart < 0.3 s bridge) are one alarm, 60 another; at every level.
         let starts: Vec<(usize, f64, f64)> = c.alarms.iter().map(|a| (a.level, a.t_start, a.t_end)).collect();
         assert_eq!(starts.len(), 6, "{starts:?}");

@@ -73,10 +73,13 @@ pub fn segment_prefix(file_name: &str) -> Option<&str> {
 struct Table {
     names: Vec<String>,
     records: Vec<csv::StringRecord>,
+    /// The file ended inside a row, which was dropped ([`super::truncated`]).
+    truncated: bool,
 }
 
 impl Table {
     fn read(text: &str, file: &str) -> Result<Self, ImportError> {
+        let (text, truncated) = super::truncated::complete_rows(text);
         let mut r = csv::ReaderBuilder::new().flexible(true).trim(csv::Trim::All).from_reader(text.as_bytes());
         let names = r
             .headers()
@@ -89,7 +92,19 @@ impl Table {
             .enumerate()
             .map(|(k, rec)| rec.map_err(|e| ImportError::Csv { file: file.into(), row: k + 1, message: e.to_string() }))
             .collect::<Result<_, _>>()?;
-        Ok(Self { names, records })
+        Ok(Self { names, records, truncated })
+    }
+    /// The warning of a truncated file (its cut row named), when it was.
+    fn note_truncated(&self, file: &str, warnings: &mut Vec<Problem>) {
+        if self.truncated {
+            let row = Some(self.records.len() + 1);
+            warnings.push(Problem {
+                file: file.into(),
+                channel: "file".into(),
+                row,
+                message: super::truncated::message(),
+            });
+        }
     }
     fn col(&self, name: &str, file: &str) -> Result<usize, ImportError> {
         self.names
@@ -108,6 +123,7 @@ fn ego_channel(
     warnings: &mut Vec<Problem>,
 ) -> Result<EgoChannel, ImportError> {
     let can = Table::read(ego_text, ego_file)?;
+    can.note_truncated(ego_file, warnings);
     let (ct, cv) = (can.col("t_rel_s", ego_file)?, can.col("speed_mps", ego_file)?);
     let (mut t, mut v) = (Vec::new(), Vec::new());
     let (mut bad_t, mut back_t, mut bad_v) = (Vec::new(), Vec::new(), Vec::new());
@@ -188,6 +204,7 @@ fn radar_targets(
     warnings: &mut Vec<Problem>,
 ) -> Result<TargetChannel, ImportError> {
     let radar = Table::read(radar_text, radar_file)?;
+    radar.note_truncated(radar_file, warnings);
     let cols = ["t_rel_s", "track_address", "d_rel_m", "y_left_m", "v_rel_mps", "new_track"]
         .iter()
         .map(|c| radar.col(c, radar_file))

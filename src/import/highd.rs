@@ -96,8 +96,14 @@ struct Track {
     rows: Vec<Row>,
 }
 
-/// A CSV table: header names and records.
-fn table(name: &str, text: &str) -> Result<(Vec<String>, Vec<csv::StringRecord>), ImportError> {
+/// A CSV table: header names and records; a file that ends inside a row loses that row with a warning in
+/// `warnings` ([`super::truncated`]).
+fn table(
+    name: &str,
+    text: &str,
+    warnings: &mut Vec<Problem>,
+) -> Result<(Vec<String>, Vec<csv::StringRecord>), ImportError> {
+    let (text, truncated) = super::truncated::complete_rows(text);
     let mut r = csv::ReaderBuilder::new().flexible(true).trim(csv::Trim::All).from_reader(text.as_bytes());
     let names = r
         .headers()
@@ -109,7 +115,11 @@ fn table(name: &str, text: &str) -> Result<(Vec<String>, Vec<csv::StringRecord>)
         .records()
         .enumerate()
         .map(|(k, x)| x.map_err(|e| ImportError::Csv { file: name.into(), row: k + 1, message: e.to_string() }))
-        .collect::<Result<_, _>>()?;
+        .collect::<Result<Vec<_>, _>>()?;
+    if truncated {
+        let row = Some(recs.len() + 1);
+        warnings.push(Problem { file: name.into(), channel: "file".into(), row, message: super::truncated::message() });
+    }
     Ok((names, recs))
 }
 
@@ -126,7 +136,8 @@ fn columns<const N: usize>(file: &str, names: &[String], want: [&str; N]) -> Res
 
 /// Frame rate and the sorted marking y of each carriageway (`[upper, lower]`).
 fn recording_meta(file: &str, text: &str) -> Result<(f64, [Vec<f64>; 2], String), ImportError> {
-    let (names, recs) = table(file, text)?;
+    // One data row: cut off, the file has none, and the columns below say so.
+    let (names, recs) = table(file, text, &mut Vec::new())?;
     let [fr, up, low] = columns(file, &names, ["frameRate", "upperLaneMarkings", "lowerLaneMarkings"])?;
     let rec = recs.first().ok_or_else(|| ImportError::Format { file: file.into(), message: "no data row".into() })?;
     let bad = |what: &str| ImportError::Format { file: file.into(), message: format!("data row 1: {what}") };
@@ -154,7 +165,7 @@ fn tracks_meta(
     text: &str,
     warnings: &mut Vec<Problem>,
 ) -> Result<BTreeMap<i64, (String, u8)>, ImportError> {
-    let (names, recs) = table(file, text)?;
+    let (names, recs) = table(file, text, warnings)?;
     let [id, class, dir] = columns(file, &names, ["id", "class", "drivingDirection"])?;
     let mut out = BTreeMap::new();
     for (k, r) in recs.iter().enumerate() {
@@ -187,7 +198,7 @@ fn tracks(
     meta: &BTreeMap<i64, (String, u8)>,
     warnings: &mut Vec<Problem>,
 ) -> Result<Vec<Track>, ImportError> {
-    let (names, recs) = table(file, text)?;
+    let (names, recs) = table(file, text, warnings)?;
     let cols = columns(file, &names, ["frame", "id", "x", "y", "width", "height", "xVelocity", "xAcceleration"])?;
     let nb = columns(file, &names, NEIGHBOURS)?;
     let mut by_id: BTreeMap<i64, Vec<Row>> = BTreeMap::new();

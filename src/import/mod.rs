@@ -22,6 +22,7 @@ pub mod commonroad;
 pub mod egocentric;
 pub mod highd;
 pub mod openacc;
+pub mod truncated;
 
 pub use comma2k19::{Comma2k19Import, Comma2k19Settings, parse_comma2k19};
 pub use openacc::{MixedAcc, OpenaccImport, OpenaccSettings, parse_openacc};

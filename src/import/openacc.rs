@@ -214,11 +214,14 @@ struct Table {
     speed_cols: BTreeMap<usize, usize>,
     /// Vehicle index → column of `IVS<i>`.
     ivs_cols: BTreeMap<usize, usize>,
+    /// The file ended inside a row, which was dropped ([`super::truncated`]).
+    truncated: bool,
 }
 
 impl Table {
     /// Reads the table text (from the `Time,…` header line on).
     fn read(table: &str, file: &str) -> Result<Self, ImportError> {
+        let (table, truncated) = super::truncated::complete_rows(table);
         let mut reader = csv::ReaderBuilder::new().flexible(true).trim(csv::Trim::All).from_reader(table.as_bytes());
         let names: Vec<String> = reader
             .headers()
@@ -246,7 +249,7 @@ impl Table {
                 r.map_err(|e| ImportError::Csv { file: file.to_string(), row: k + 1, message: e.to_string() })
             })
             .collect::<Result<_, _>>()?;
-        Ok(Self { names, records, time_col, speed_cols, ivs_cols })
+        Ok(Self { names, records, time_col, speed_cols, ivs_cols, truncated })
     }
 
     /// The cells of column `j`, one per row.
@@ -577,6 +580,15 @@ pub fn parse_openacc(text: &str, file_name: &str, settings: &OpenaccSettings) ->
     let (header, offset) = parse_header(text, file)?;
     let table = Table::read(text.get(offset..).unwrap_or(""), file)?;
     let mut warnings = Vec::new();
+    if table.truncated {
+        let row = Some(table.records.len() + 1);
+        warnings.push(Problem {
+            file: file.to_string(),
+            channel: "file".into(),
+            row,
+            message: super::truncated::message(),
+        });
+    }
     let (t, time_ok) = row_times(&table, file, &mut warnings);
     report_missing_vehicles(&header, &table.speed_cols, file, &mut warnings);
     let adas = adas_value(&header, settings, file, &mut warnings);
@@ -656,6 +668,35 @@ mod tests {
         assert!((trip.targets.t[7] - 11.0).abs() < 1e-9);
         assert!((trip.targets.vx_rel[7] + 2.0).abs() < 1e-9);
         assert!((trip.targets.dx[7] - 18.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_file_cut_inside_a_number_of_its_last_row_loses_that_row_with_a_warning() {
+        // The follower's speed is the last field; the copy stopped after "1" of "13.56": read whole, the follower
+        // would jump from 13.5 to 1 m/s (−125 m/s² over 0.1 s) and be labelled a dangerous braking.
+        let mut s = String::from(
+            "Date,8,10,2019\nVehicle_order,LEAD,CAR_A\nNumber_of_vehicles,2\nACC,0\nTime,Speed1,IVS1,Speed2\n",
+        );
+        for k in 0..10 {
+            s.push_str(&format!("{:.1},14,20,13.5\n", 10.0 + 0.1 * k as f64));
+        }
+        s.push_str("11.0,14,20,1");
+        let imp = parse_openacc(&s, "cut.csv", &OpenaccSettings::default()).unwrap();
+        assert_eq!(imp.trips.len(), 1, "{:#?}", imp.warnings);
+        let trip = &imp.trips[0];
+        assert_eq!(trip.ego.t.len(), 10, "the cut row 11 is dropped");
+        assert!(trip.ego.speed.iter().all(|&v| (v - 13.5).abs() < 1e-12));
+        let w: Vec<String> = imp.warnings.iter().map(|p| p.to_string()).collect();
+        assert!(
+            w.iter()
+                .any(|x| x == "cut.csv: file row 11: the file ends inside this row (truncated?): the row is dropped"),
+            "{w:#?}"
+        );
+        // The same file with its last line break is whole and says nothing of it.
+        s.push('\n');
+        let imp = parse_openacc(&s, "cut.csv", &OpenaccSettings::default()).unwrap_or_default();
+        assert_eq!(imp.trips[0].ego.t.len(), 11);
+        assert!(!imp.warnings.iter().any(|p| p.message.contains("truncated")));
     }
 
     #[test]
