@@ -48,6 +48,14 @@ pub struct ValidateSettings {
     pub target_length_m: f64,
     /// Target width when the targets have no `width` column, or it is not a positive number (m).
     pub target_width_m: f64,
+    /// |ego acceleration| above this (m/s²) is not a car on a road: the `accel` column, and the speed's change
+    /// between two samples, are flagged beyond it. Road tyres on dry asphalt reach a peak friction coefficient of
+    /// about 0.8–0.9 (Gillespie, *Fundamentals of Vehicle Dynamics*, SAE 1992, ch. 3), i.e. about 8–9 m/s² of
+    /// braking; 15 m/s² (1.5 g) leaves room for sensor noise and still catches a unit or a cut-off number.
+    pub max_abs_accel_mps2: f64,
+    /// A median ego time step above this (in the file's time unit) is not seconds: no logger samples a car's
+    /// speed less than once a second, while 10–100 Hz in milliseconds gives steps of 10–100.
+    pub max_time_step_s: f64,
 }
 
 impl Default for ValidateSettings {
@@ -68,6 +76,70 @@ impl Default for ValidateSettings {
             ego_width_m: 1.8,
             target_length_m: 4.5,
             target_width_m: 1.8,
+            max_abs_accel_mps2: 15.0,
+            max_time_step_s: 1.0,
+        }
+    }
+}
+
+/// Physical plausibility of the ego's motion: a time column not in seconds (its step), an `accel` beyond
+/// `max_abs_accel_mps2`, and a speed that changes between two samples faster than that (a spike, or a number cut
+/// off by a truncated copy). Each flagged sample is listed (file, channel, row).
+fn check_plausible(out: &mut Vec<Problem>, f: &str, trip: &Trip, s: &ValidateSettings) {
+    let e = &trip.ego;
+    let mut steps: Vec<f64> =
+        e.t.windows(2).take(1000).map(|w| w[1] - w[0]).filter(|d| d.is_finite() && *d > 0.0).collect();
+    steps.sort_by(f64::total_cmp);
+    let step = steps.get(steps.len() / 2).copied().unwrap_or(f64::NAN);
+    if step > s.max_time_step_s {
+        let unit = if step >= 1e6 {
+            "nanoseconds"
+        } else if step >= 1e3 {
+            "microseconds"
+        } else {
+            "milliseconds"
+        };
+        out.push(Problem {
+            file: f.into(),
+            channel: "ego".into(),
+            row: None,
+            message: format!(
+                "the median time step is {} (more than {} s): `t` looks like {unit}, not seconds (a mapping with \
+                 [ego.units] t = \"{}\" converts it)",
+                Num(step),
+                Num(s.max_time_step_s),
+                match unit {
+                    "nanoseconds" => "ns",
+                    "microseconds" => "us",
+                    _ => "ms",
+                }
+            ),
+        });
+        return; // accelerations in per-millisecond units say nothing more
+    }
+    let max = s.max_abs_accel_mps2;
+    if let Some(a) = &e.accel {
+        let mut r = Rows::new(out, f, Channel::Ego, format!("|accel| > {} m/s²", Num(max)), s.max_listed_rows);
+        for (i, x) in a.iter().enumerate() {
+            if x.abs() > max {
+                r.add(i, || format!("accel = {} m/s² exceeds {} m/s² (1.5 g): not a car on a road", Num(*x), Num(max)));
+            }
+        }
+    }
+    let mut r = Rows::new(out, f, Channel::Ego, format!("speed jumps faster than {} m/s²", Num(max)), s.max_listed_rows);
+    for i in 1..e.t.len() {
+        let dt = e.t[i] - e.t[i - 1];
+        let dv = e.speed[i] - e.speed[i - 1];
+        if dt > 0.0 && (dv / dt).abs() > max && dv.abs() > 0.5 {
+            r.add(i, || {
+                format!(
+                    "speed jumps from {} to {} m/s in {} s ({} m/s²): a spike, or a number cut off?",
+                    Num(e.speed[i - 1]),
+                    Num(e.speed[i]),
+                    Num((dt * 1e4).round() / 1e4),
+                    Num((dv / dt * 10.0).round() / 10.0)
+                )
+            });
         }
     }
 }
@@ -182,6 +254,7 @@ pub fn validate_trip_with(trip: &Trip, origin: &str, s: &ValidateSettings) -> Ve
     check_finite(&mut out, f, Channel::Ego, &f64_cols, s);
     if ego_ok {
         check_speed(&mut out, f, trip, s);
+        check_plausible(&mut out, f, trip, s);
     }
     // --- targets
     let tg = &trip.targets;

@@ -115,6 +115,44 @@ fn missing_column() {
 }
 
 #[test]
+fn a_speed_jump_of_minus_18_m_s2_is_flagged_at_its_row() {
+    // From row 101 on the speed is 0.9 m/s lower: 22 + 0.2·4.95 = 22.99 m/s, then 22 + 0.2·5 − 0.9 = 22.1 m/s
+    // 0.05 s later, −17.8 m/s² (a spike, or a cut-off number).
+    check_bad(
+        |d| {
+            let mut t = clean_trip("c_bad");
+            t.ego.speed[100..].iter_mut().for_each(|v| *v -= 0.9);
+            write_csv(d, "c_bad", &t);
+        },
+        &["c_bad", "ego row 101", "speed jumps from 22.99 to 22.1 m/s in 0.05 s (-17.8 m/s²)"],
+    );
+}
+
+#[test]
+fn a_time_column_in_milliseconds_is_named() {
+    check_bad(
+        |d| {
+            let mut t = clean_trip("c_bad");
+            t.ego.t.iter_mut().for_each(|x| *x *= 1000.0);
+            t.targets.t.iter_mut().for_each(|x| *x *= 1000.0);
+            write_csv(d, "c_bad", &t);
+        },
+        &["c_bad", "ego", "`t` looks like milliseconds, not seconds", "t = \"ms\""],
+    );
+}
+
+#[test]
+fn a_semicolon_separated_file_names_the_delimiter() {
+    check_bad(
+        |d| {
+            write_csv(d, "c_bad", &clean_trip("c_bad"));
+            std::fs::write(d.join("c_bad/ego.csv"), "t;speed\n0;22\n0.05;22\n").unwrap();
+        },
+        &["c_bad/ego.csv", "missing column `t`", "separated by `;`, not by commas"],
+    );
+}
+
+#[test]
 fn wrong_type() {
     check_bad(
         |d| {

@@ -260,7 +260,28 @@ impl<'m> Source<'_, 'm> {
                 slots.push((p, ci));
             }
         }
-        b.check_required()?;
+        if let Err(e) = b.check_required() {
+            // One field holding `;` (or a tab): the file is not comma-separated; say so instead of "missing column".
+            let one = headers.first().filter(|_| headers.len() == 1).map(|h| String::from_utf8_lossy(h).into_owned());
+            if let Some(sep) = one.as_deref().and_then(|h| [';', '\t'].into_iter().find(|c| h.contains(*c))) {
+                let shown = if sep == ';' { "`;`" } else { "a tab" };
+                return Err(IngestError::Format {
+                    file: file.clone(),
+                    channel: ch.name().into(),
+                    message: format!(
+                        "missing column `{}`: the header is one field holding {shown} (`{}`): the file is separated \
+                         by {shown}, not by commas; ndrisk reads comma-separated CSV (docs/data-format.md \"CSV \
+                         folders\")",
+                        match &e {
+                            IngestError::MissingColumn { column, .. } => column.as_str(),
+                            _ => "",
+                        },
+                        crate::ingest::error::snippet(one.as_deref().unwrap_or(""))
+                    ),
+                });
+            }
+            return Err(e);
+        }
         Ok(slots)
     }
 }
