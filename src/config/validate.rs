@@ -325,6 +325,7 @@ fn roc(cfg: &PipelineConfig, c: &mut Check) {
     }
     bootstrap("roc.bootstrap", &s.bootstrap, c);
     c.within("roc.alarm_window_s", s.alarm_window_s, 0.1, 3600.0);
+    c.within("roc.min_lead_s", s.min_lead_s, 0.0, (s.alarm_window_s - 0.1).max(0.0));
     if s.folds == 1 || s.folds > MAX_ROC_FOLDS {
         c.bad("roc.folds", s.folds.to_string(), format!("must be 0 (off) or in [2, {MAX_ROC_FOLDS}]"));
     }

@@ -199,6 +199,16 @@ pub struct RocSection {
     pub short_exposure: usize,
     /// The verdict on the paper's claim (clustered; out of sample when folds were used).
     pub verdict: String,
+    /// Minimum warning lead: every scored window ends this long before the onset, s.
+    pub min_lead_s: f64,
+    /// The bootstrap that gave the CIs and p values, in words (e.g. "cluster bootstrap, 2000 resamples of 12
+    /// recordings").
+    pub bootstrap: String,
+    /// What the verdict's numbers are (`out of sample`, `in sample`, `external calibration`).
+    pub evidence: String,
+    /// Tables shown right after the verdict, the headline (out of sample wherever folds ran) first, each captioned
+    /// with what its numbers are: the primary comparison, the support tests, where each curve ends.
+    pub tables: Vec<Table>,
 }
 
 /// Everything the page shows.
@@ -504,23 +514,30 @@ fn roc(out: &mut String, r: &RocSection) {
     out.push_str("<section id=\"roc\"><h2>ROC — TTC, THW, TM and the risk algorithm</h2>\n");
     let _ = writeln!(
         out,
-        "<p>{} dangerous vs {} normal car-following cases, each scored over the same {} s alarm window: the {} s before the driver's braking onset, or the first {} s of a normal window without onset; {} cases with less exposure are left out (listed in roc_summary.json).</p>",
+        "<p>{} dangerous vs {} normal car-following cases, each scored over the same {} s: the {} s alarm window before the driver's braking onset (or the first {} s of a normal window without onset) less its last {} s, so an alarm counts only when it leaves the driver at least that long; {} cases with less exposure are left out (listed in roc_summary.json).</p>",
         r.n_dangerous,
         r.n_normal,
+        num(r.alarm_window_s - r.min_lead_s, 2),
         num(r.alarm_window_s, 0),
         num(r.alarm_window_s, 0),
-        num(r.alarm_window_s, 0),
+        num(r.min_lead_s, 2),
         r.short_exposure
     );
     if !r.verdict.is_empty() {
-        let _ = writeln!(out, "<p><strong>Verdict:</strong> {}</p>", esc(&r.verdict));
+        let _ = writeln!(out, "<p><strong>Verdict ({}):</strong> {}</p>", esc(&r.evidence), esc(&r.verdict));
+    }
+    if !r.bootstrap.is_empty() {
+        let _ = writeln!(out, "<p>CIs and p values: {}.</p>", esc(&r.bootstrap));
+    }
+    for t in &r.tables {
+        table(out, t);
     }
     if let Some(f) = &r.figure {
         figure(out, f);
     }
     if !r.auc.is_empty() {
         let mut t = Table {
-            caption: "Area under the ROC curve".into(),
+            caption: "Full-range area under the ROC curve (in sample; descriptive only: it closes each curve with a chord from where it ends to (1, 1), and no verdict uses it)".into(),
             header: ["detector", "AUC", "95 % CI"].map(String::from).to_vec(),
             ..Default::default()
         };
@@ -529,8 +546,8 @@ fn roc(out: &mut String, r: &RocSection) {
     }
     if !r.delong.is_empty() {
         let mut t = Table {
-            caption: "DeLong test of the paired AUC difference (same cases), two-sided, 95 % CI; clustered p = cluster-robust (Obuchowski 1997)".into(),
-            header: ["a", "b", "AUC a", "AUC b", "a − b", "95 % CI", "z", "p", "clustered p", "result"]
+            caption: "DeLong test of the paired full-range AUC difference (in sample; descriptive only, chords included: not used by the verdict); clustered 95 % CI and p = cluster-robust (Obuchowski 1997), z = plain".into(),
+            header: ["a", "b", "AUC a", "AUC b", "a − b", "clustered 95 % CI", "z", "plain p", "clustered p", "result"]
                 .map(String::from)
                 .to_vec(),
             ..Default::default()
@@ -556,8 +573,11 @@ fn roc(out: &mut String, r: &RocSection) {
             .collect();
         table(out, &t);
         if !r.delong_claim.is_empty() {
-            let _ =
-                writeln!(out, "<p>The paper's claim that the risk algorithm beats TTC is {}</p>", esc(&r.delong_claim));
+            let _ = writeln!(
+                out,
+                "<p>The paper's claim that the risk algorithm beats TTC, in sample: {}</p>",
+                esc(&r.delong_claim)
+            );
         }
     }
     if !r.operating.is_empty() {
@@ -737,6 +757,14 @@ mod tests {
                 alarm_window_s: 15.0,
                 short_exposure: 2,
                 verdict: "in sample, clustered by recording (4 clusters): AUC vs TTC supported".into(),
+                min_lead_s: 1.25,
+                bootstrap: "cluster bootstrap, 2000 resamples of 4 recordings".into(),
+                evidence: "in sample".into(),
+                tables: vec![Table {
+                    caption: "Primary comparison (in sample)".into(),
+                    header: vec!["detector".into(), "TPR".into()],
+                    rows: vec![vec!["ttc".into(), "0.700".into()]],
+                }],
             }),
             cut_in: None,
             drivers: None,

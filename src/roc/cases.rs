@@ -3,11 +3,13 @@
 //! exposure").
 //!
 //! - A case with an onset (a dangerous braking, or a light braking labelled normal) is scored over the
-//!   `alarm_window_s` before its onset, [onset − w, onset] (a warning after the driver braked is worthless).
-//! - A normal window without onset (20 s of calm following) is scored over its **first** `alarm_window_s`,
-//!   [start, start + w]: a normal window may end where a braking event's window begins, so its last seconds can
-//!   belong to the approach of the next braking; the first 15 s stay `normal_window_s − alarm_window_s` = 5 s
-//!   away from it.
+//!   `alarm_window_s` before its onset less the minimum warning lead `min_lead_s`, [onset − w, onset − lead]: a
+//!   warning at or after the driver's braking is worthless, and one that leaves the driver less than a brake
+//!   reaction time is too late to help (docs/statistics.md "Warning lead").
+//! - A normal window without onset (20 s of calm following) is scored over its **first** `alarm_window_s` less
+//!   the same lead, [start, start + w − lead], so every case is scored over w − lead seconds: a normal window may
+//!   end where a braking event's window begins, so its last seconds can belong to the approach of the next
+//!   braking; the first 15 s stay `normal_window_s − alarm_window_s` = 5 s away from it.
 //!
 //! The exposure available to a case ([`available_exposure_s`], the one definition) is measured from its first
 //! sample: onset − max(t_start, first series time) with an onset, min(t_end, last series time) − max(t_start,
@@ -60,7 +62,7 @@ pub fn median_interval_s(s: &EventSeries) -> f64 {
 pub struct AlarmWindow {
     /// First time scored, s.
     pub start: f64,
-    /// Last time scored, s (the onset for a case with an onset).
+    /// Last time scored, s (`min_lead_s` before the onset for a case with an onset).
     pub end: f64,
     /// The exposure available, s ([`available_exposure_s`]).
     pub exposure_s: f64,
@@ -69,19 +71,21 @@ pub struct AlarmWindow {
     pub full: bool,
 }
 
-/// The alarm window of case `e` for a window length `window_s` (module docs); a short case gets the exposure it
-/// has.
-pub fn alarm_window(e: &Event, s: &EventSeries, window_s: f64) -> AlarmWindow {
+/// The alarm window of case `e` for a window length `window_s` and a minimum warning lead `min_lead_s` (module
+/// docs): [onset − w, onset − lead] with an onset, [start, start + w − lead] without, so every full case is scored
+/// over the same w − lead seconds; a short case gets the exposure it has, less the lead.
+pub fn alarm_window(e: &Event, s: &EventSeries, window_s: f64, min_lead_s: f64) -> AlarmWindow {
     let exposure_s = available_exposure_s(e, s);
     // Event windows start at the first sample at or after onset − pre_onset_s, so an unclipped one has up to one
     // sample interval less than the nominal length: that much is full exposure.
     let full = exposure_s >= window_s - FULL_WINDOW_SLACK_INTERVALS * median_interval_s(s) - EXPOSURE_TOL_S;
     let len = if full { window_s } else { exposure_s.max(0.0) };
+    let lead = min_lead_s.clamp(0.0, len);
     match e.onset_t {
-        Some(onset) => AlarmWindow { start: onset - len, end: onset, exposure_s, full },
+        Some(onset) => AlarmWindow { start: onset - len, end: onset - lead, exposure_s, full },
         None => {
             let start = e.t_start.max(s.t.first().copied().unwrap_or(e.t_start));
-            AlarmWindow { start, end: start + len, exposure_s, full }
+            AlarmWindow { start, end: start + len - lead, exposure_s, full }
         }
     }
 }
@@ -176,7 +180,7 @@ pub(crate) struct Cases<'a> {
 /// `window_s` (module docs), full-length ones apart from short ones; ambiguous events, dangerous ones without
 /// onset and events without a series are counted and left out, events with an implausible value are returned
 /// with the reason.
-pub(crate) fn prepare(tables: &EventTables, window_s: f64) -> Cases<'_> {
+pub(crate) fn prepare(tables: &EventTables, window_s: f64, min_lead_s: f64) -> Cases<'_> {
     let series: HashMap<(&str, u32), &EventSeries> =
         tables.series.iter().map(|s| ((s.trip.as_str(), s.event_id), s)).collect();
     let mut c = Cases {
@@ -205,7 +209,7 @@ pub(crate) fn prepare(tables: &EventTables, window_s: f64) -> Cases<'_> {
             continue;
         }
         let n = s.t.len().min(s.gap.len()).min(s.v_host.len()).min(s.v_target.len());
-        let window = alarm_window(e, s, window_s);
+        let window = alarm_window(e, s, window_s, min_lead_s);
         let lo = s.t[..n].partition_point(|&t| t < window.start - EXPOSURE_TOL_S);
         let hi = s.t[..n].partition_point(|&t| t <= window.end + EXPOSURE_TOL_S).max(lo);
         if let Some(why) = implausible(e, s, lo, hi) {

@@ -356,6 +356,19 @@ pub fn delong_clustered(
     Ok(out)
 }
 
+/// Two-sided p of a statistic `z` referred to Student's t with `clusters` − 1 degrees of freedom (the
+/// small-sample reference of a cluster-robust variance from I clusters); 1 below 2 clusters.
+pub fn t_p(z: f64, clusters: usize) -> f64 {
+    use statrs::distribution::StudentsT;
+    if clusters < 2 || !z.is_finite() {
+        return 1.0;
+    }
+    match StudentsT::new(0.0, 1.0, (clusters - 1) as f64) {
+        Ok(t) => (2.0 * t.sf(z.abs())).min(1.0),
+        Err(_) => 1.0,
+    }
+}
+
 /// A p value in words: `p < 0.001` below 0.001, else `p = 0.xyz`.
 fn p_text(p: f64) -> String {
     if p < 0.001 { "p < 0.001".into() } else { format!("p = {p:.3}") }
@@ -594,6 +607,50 @@ mod tests {
         eprintln!("null simulation, shared effect: clustered rejection {rc:.4}, plain {rp:.4} (2000 replicates)");
         assert!((0.039..=0.061).contains(&rc), "clustered rejection rate {rc}");
         assert!(rp < 0.05, "plain rejection rate {rp}");
+    }
+
+    /// Rejection rates at 5 % of the clustered test with few clusters: `clusters` clusters of `per` positives
+    /// and `per` negatives, the shared-effect design of [`null_rates`]; (normal reference, t with I − 1 df).
+    pub(crate) fn few_cluster_rates(clusters: usize, per: usize, reps: usize, seed: u64) -> (f64, f64) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let cl: Vec<usize> = (0..clusters).flat_map(|c| std::iter::repeat_n(c, per)).collect();
+        let (mut rz, mut rt, mut ok) = (0usize, 0usize, 0usize);
+        for _ in 0..reps {
+            let ua: Vec<f64> = (0..clusters).map(|_| gauss(&mut rng)).collect();
+            let ub: Vec<f64> = (0..clusters).map(|_| gauss(&mut rng)).collect();
+            let mut draw =
+                |u: &[f64], shift: f64| -> Vec<f64> { cl.iter().map(|&c| u[c] + gauss(&mut rng) + shift).collect() };
+            let (ap, an) = (draw(&ua, 1.0), draw(&ua, 0.0));
+            let (bp, bn) = (draw(&ub, 1.0), draw(&ub, 0.0));
+            let t = delong_clustered(&ap, &an, &bp, &bn, &cl, &cl, 0.95).unwrap();
+            let Some(z) = t.z else { continue };
+            ok += 1;
+            rz += usize::from(t.p.unwrap() < 0.05);
+            rt += usize::from(t_p(z, clusters) < 0.05);
+        }
+        (rz as f64 / ok.max(1) as f64, rt as f64 / ok.max(1) as f64)
+    }
+
+    /// Asserted: the clustered test referred to t with I − 1 df rejects a true H₀ in at most 7 % of 1,000 data sets
+    /// at 4 and at 10 clusters (the normal reference: 13–15 % at 4, 8 % at 10, printed beside it).
+    #[test]
+    fn clustered_test_with_t_reference_keeps_its_level_at_4_and_10_clusters() {
+        for (i, seed) in [(4usize, 44u64), (10, 1010)] {
+            let (z, t) = few_cluster_rates(i, 10, 1000, seed);
+            eprintln!("clustered null, {i} clusters: t(I-1) rejection {t:.3}, normal reference {z:.3}");
+            assert!(t <= 0.07, "{i} clusters: {t}");
+        }
+    }
+
+    #[test]
+    #[ignore = "measurement of the clustered test's level with few clusters (about 20 s in a debug build)"]
+    fn few_cluster_levels() {
+        for i in [2usize, 3, 4, 5, 6, 8, 10, 15, 20] {
+            for per in [3usize, 10] {
+                let (z, t) = few_cluster_rates(i, per, 2000, 7 + i as u64);
+                eprintln!("clusters {i:>2}, {per:>2}+{per:<2} cases each: z {z:.4}, t(I-1) {t:.4}");
+            }
+        }
     }
 
     /// The shared-effect design at 10,000 replicates (binomial SE 0.22 %), printed:

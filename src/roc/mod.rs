@@ -43,7 +43,7 @@ use serde::{Deserialize, Serialize};
 use takeover::Calibration;
 
 pub use cases::{MAX_ROC_GAP_M, MAX_ROC_SPEED_MPS, alarm_window, available_exposure_s};
-pub use compare::ContainmentBand;
+pub use compare::{ContainmentBand, MIN_CLUSTERS, PrimaryComparison, PrimaryRow, Support, SupportTest, TprAt};
 pub use folds::FoldCalibration;
 
 /// An evenly spaced sweep: `count` values `from + i·step`, rounded to 1e-9 so that they print cleanly.
@@ -67,12 +67,14 @@ impl Sweep {
 
 /// Default alarm window, s.
 pub const DEFAULT_ALARM_WINDOW_S: f64 = 15.0;
+/// Default minimum warning lead, s: M. Green (2000), "How long does it take to stop? Methodological analysis of
+/// driver perception-brake times", *Transportation Human Factors* 2(3), 195–216 — about 1.25 s for an
+/// unexpected but common signal such as a lead's brake lights (0.7–0.75 s fully aware, 1.5 s surprised).
+pub const DEFAULT_MIN_LEAD_S: f64 = 1.25;
 /// Default seed of the fold assignment.
 pub const DEFAULT_FOLD_SEED: u64 = 20261222;
-/// Folds `run` uses when there are at least [`RUN_MIN_CLUSTERS_FOR_FOLDS`] clusters.
+/// Folds `run` uses when there are at least [`MIN_CLUSTERS`] clusters (at most that many).
 pub const RUN_FOLDS: usize = 5;
-/// Clusters `run` needs before it scores out of sample.
-pub const RUN_MIN_CLUSTERS_FOR_FOLDS: usize = 10;
 
 /// Settings of `ndrisk roc` (`[roc]` in the pipeline config).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
@@ -102,6 +104,11 @@ pub struct RocSettings {
     /// `driver`: also compare, out of sample, the population's thresholds with each driver's own
     /// (`roc --by driver`; [`personal`]). Default `population`: no such comparison.
     pub by: crate::calibrate::CalibrateBy,
+    /// Minimum warning lead, s (default [`DEFAULT_MIN_LEAD_S`] = 1.25 s, a driver's perception-brake time for an
+    /// unexpected but common signal, Green 2000): every case is scored over the `alarm_window_s` before its onset
+    /// (or the first `alarm_window_s` of a window without onset) less its last `min_lead_s`, so an alarm counts
+    /// only when it leaves the driver at least this long.
+    pub min_lead_s: f64,
     /// Upper FPR of the partial AUC (default 0.2).
     pub partial_auc_max_fpr: f64,
     /// Upper FPR of the containment band (default 0.5).
@@ -123,6 +130,7 @@ impl Default for RocSettings {
             folds: 0,
             fold_seed: DEFAULT_FOLD_SEED,
             by: crate::calibrate::CalibrateBy::Population,
+            min_lead_s: DEFAULT_MIN_LEAD_S,
             partial_auc_max_fpr: 0.2,
             band_max_fpr: 0.5,
             band_step: 0.005,
@@ -219,11 +227,22 @@ pub struct DetectorSummary {
     pub description: String,
     /// Number of thresholds (rows in `roc.csv`).
     pub thresholds: usize,
-    /// AUC estimate.
+    /// Where the curve ends (its most lenient threshold): no statistic reads it beyond `fpr_max`.
+    pub support: Support,
+    /// TPR at FPR 0.01, 0.05, 0.1 where inside the support (`None` beyond it).
+    pub tpr_at_fpr: Vec<TprAt>,
+    /// Mean TPR over the support [0, fpr_max] (the step-function area divided by fpr_max); `None` when the
+    /// support is narrower than `compare::MIN_SUPPORT_FPR` = 0.05 (operating points only).
+    pub support_mean_tpr: Option<f64>,
+    /// Full-range AUC (trapezoid with (0, 0) and (1, 1)): descriptive only, it closes the curve with a chord from
+    /// its last point to (1, 1) (`auc_chord` of it) and enters no test or verdict.
     pub auc: f64,
     /// Cluster-bootstrap CI of the AUC.
     pub auc_ci: Option<Interval>,
-    /// Partial AUC over FPR ≤ `partial_auc_max_fpr` (unnormalised, at most that FPR; chance = its square / 2).
+    /// The part of `auc` that is the chord beyond `support.fpr_max`: (1 − fpr_max)·(1 + tpr_at_fpr_max)/2.
+    pub auc_chord: f64,
+    /// Partial AUC over FPR ≤ `partial_auc_max_fpr` (unnormalised, at most that FPR; chance = its square / 2); as
+    /// `auc`, descriptive (a chord where the support ends below `partial_auc_max_fpr`).
     pub partial_auc: f64,
     /// Cluster-bootstrap CI of the partial AUC.
     pub partial_auc_ci: Option<Interval>,
@@ -250,6 +269,13 @@ pub struct LeadTime {
     pub min: Option<f64>,
     /// Maximum.
     pub max: Option<f64>,
+    /// Detected cases whose alarm was already on at the first sample of the scored window (their lead is the
+    /// window's length at least: the detector warned before the window began, or all along).
+    pub at_window_start: usize,
+    /// Share of all dangerous cases detected with a lead ≥ 1 s.
+    pub tpr_lead_1s: Option<f64>,
+    /// Share of all dangerous cases detected with a lead ≥ 2 s.
+    pub tpr_lead_2s: Option<f64>,
 }
 
 /// The calibrated algorithm at one risk level.
@@ -342,15 +368,25 @@ pub struct DelongSummary {
     pub method: String,
     /// Significance level of the verdicts.
     pub alpha: f64,
-    /// Does the data support the paper's claim that the risk algorithm beats TTC? In words.
+    /// What the numbers are: `in sample` (the risk thresholds were fitted on these events), `out of sample`
+    /// (each case scored by a calibration fitted without its fold) or `external calibration` (fitted on other
+    /// data: the calibration's input digest differs from the ROC's).
+    pub evidence: String,
+    /// Does the data support the paper's claim that the risk algorithm beats TTC? In words, from the primary
+    /// comparison and the support tests against TTC (never from a chord).
     pub risk_vs_ttc: String,
-    /// `risk_thr1` and `risk_pr1` each against `ttc`, `thw`, `tm`.
+    /// The primary comparison: TPR of TTC, THW and TM at the calibrated algorithm's FPR.
+    pub primary: PrimaryComparison,
+    /// Each risk sweep against TTC, THW and TM over the FPR range both cover.
+    pub support_tests: Vec<SupportTest>,
+    /// `risk_thr1` and `risk_pr1` each against `ttc`, `thw`, `tm`: full-range AUCs with their chords,
+    /// descriptive only (the verdicts do not use them).
     pub comparisons: Vec<DelongComparison>,
     /// How cases were clustered, and the number of clusters.
     pub cluster_by: ClusterBy,
     /// Clusters holding a case of the main ROC.
     pub clusters: usize,
-    /// Containment bands of each risk sweep against TTC over FPR ≤ `band_max_fpr`.
+    /// Containment bands of each risk sweep against TTC over the common support (at most `band_max_fpr`).
     pub bands: Vec<ContainmentBand>,
 }
 
@@ -367,6 +403,8 @@ pub struct RocSummary {
     pub calibration: Calibration,
     /// Counts.
     pub counts: RocCounts,
+    /// Minimum warning lead, s: every case's scored window ends this long before its onset.
+    pub min_lead_s: f64,
     /// PR1 threshold held fixed in `risk_thr1`, s.
     pub pr1_fixed: f64,
     /// thr1 held fixed in `risk_pr1`, s⁻¹.
@@ -480,6 +518,10 @@ fn check(settings: &RocSettings) -> Result<(), RocError> {
     if !(settings.alarm_window_s.is_finite() && settings.alarm_window_s > 0.0) {
         return Err(RocError::Setting { name: "alarm_window_s", why: "must be a finite number of seconds > 0" });
     }
+    if !(settings.min_lead_s.is_finite() && settings.min_lead_s >= 0.0 && settings.min_lead_s < settings.alarm_window_s)
+    {
+        return Err(RocError::Setting { name: "min_lead_s", why: "must be in [0, alarm_window_s)" });
+    }
     let fpr = |x: f64| x.is_finite() && x > 0.0 && x <= 1.0;
     if !fpr(settings.partial_auc_max_fpr) || !fpr(settings.band_max_fpr) {
         return Err(RocError::Setting { name: "partial_auc_max_fpr/band_max_fpr", why: "must be in (0, 1]" });
@@ -498,10 +540,20 @@ fn refs<'a, 'b>(v: &'a [cases::Prepared<'b>]) -> Vec<&'a cases::Prepared<'b>> {
     v.iter().collect()
 }
 
-fn lead_summary(mut v: Vec<f64>) -> LeadTime {
+/// The lead-time summary of detected cases (lead, alarm on at the window's first sample) out of `cases`
+/// dangerous cases.
+fn lead_summary(leads: Vec<(f64, bool)>, cases: usize) -> LeadTime {
+    let at_window_start = leads.iter().filter(|l| l.1).count();
+    let share =
+        |min: f64| (cases > 0).then(|| leads.iter().filter(|l| l.0 >= min - 1e-9).count() as f64 / cases as f64);
+    let (tpr_lead_1s, tpr_lead_2s) = (share(1.0), share(2.0));
+    let mut v: Vec<f64> = leads.into_iter().map(|l| l.0).collect();
     v.sort_by(f64::total_cmp);
     let q = |p: f64| stats::quantile_sorted(&v, p).ok();
     LeadTime {
+        at_window_start,
+        tpr_lead_1s,
+        tpr_lead_2s,
         n: v.len(),
         mean: (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64),
         p5: q(0.05),
@@ -521,23 +573,77 @@ fn with_lead_times(
     sd: &[curves::CaseScore],
 ) -> Vec<OperatingPoint> {
     for (j, op) in ops.iter_mut().enumerate() {
-        let leads: Vec<f64> = d.iter().zip(sd).filter_map(|(p, s)| Some(p.event.onset_t? - s.alarms[j]?)).collect();
-        op.lead_time = lead_summary(leads);
+        let leads: Vec<(f64, bool)> = d
+            .iter()
+            .zip(sd)
+            .filter_map(|(p, s)| {
+                let t = s.alarms[j]?;
+                Some((p.event.onset_t? - t, p.hi > p.lo && t <= p.series.t[p.lo]))
+            })
+            .collect();
+        op.lead_time = lead_summary(leads, d.len());
     }
     ops
 }
 
-/// The DeLong section of an analysis.
-fn delong_summary(a: &compare::Analysis, cluster_by: ClusterBy) -> DelongSummary {
+/// Lead times of threshold detector `name` (`ttc`, `thw`, `tm`) at threshold θ on the dangerous cases `d`.
+fn detector_leads(d: &[&cases::Prepared], name: &str, theta: f64, k: &takeover::calibration::Kinematics) -> LeadTime {
+    let leads: Vec<(f64, bool)> = d
+        .iter()
+        .filter_map(|p| {
+            let s = p.series;
+            let m = |i: usize| {
+                let l = cases::lead_at(s, i);
+                match name {
+                    "ttc" => l.ttc(s.v_host[i], s.v_target[i]),
+                    "thw" => l.thw(s.v_host[i]),
+                    _ => l.time_margin(s.v_host[i], s.v_target[i], k),
+                }
+            };
+            let t = p.first_alarm(|i| m(i) <= theta)?;
+            Some((p.event.onset_t? - t, t <= s.t[p.lo]))
+        })
+        .collect();
+    lead_summary(leads, d.len())
+}
+
+/// The primary comparison's rows with each detector's lead times at its matched threshold.
+fn with_detector_leads(
+    mut p: PrimaryComparison,
+    d: &[&cases::Prepared],
+    k: &takeover::calibration::Kinematics,
+) -> PrimaryComparison {
+    for r in &mut p.rows {
+        if let Some(theta) = r.threshold {
+            r.lead_time = detector_leads(d, &r.detector, theta, k);
+        } else {
+            r.lead_time = lead_summary(Vec::new(), d.len());
+        }
+    }
+    p
+}
+
+/// The tests of an analysis (`evidence` says what its numbers are).
+fn delong_summary(
+    a: &compare::Analysis,
+    cluster_by: ClusterBy,
+    evidence: &str,
+    d: &[&cases::Prepared],
+    k: &takeover::calibration::Kinematics,
+) -> DelongSummary {
     DelongSummary {
-        method: "DeLong, DeLong & Clarke-Pearson (1988) paired test of AUC differences on the same cases (plain: \
+        evidence: evidence.to_string(),
+        primary: with_detector_leads(a.primary.clone(), d, k),
+        support_tests: a.support_tests.clone(),
+        method: "Primary comparison and support tests: see `primary.definition` and docs/statistics.md \
+                 \"Support\"; the verdict uses them only. `comparisons`: DeLong, DeLong & Clarke-Pearson (1988) paired test of AUC differences on the same cases (plain: \
                  cases independent) and its cluster-robust variance (Obuchowski 1997, clusters = cluster_by) under \
                  `clustered`, which the verdicts use; per-case score = minus the first firing index along the swept \
                  curve (ties 1/2), so the AUCs are those of `detectors`; two-sided p, 95 % CI = diff -/+ 1.96 se, no \
                  multiplicity adjustment; `bootstrap_ci95` = cluster-bootstrap percentile CI of the difference"
             .into(),
         alpha: compare::ALPHA,
-        risk_vs_ttc: compare::risk_vs_ttc(&a.comparisons),
+        risk_vs_ttc: a.claim.clone(),
         comparisons: a.comparisons.clone(),
         cluster_by,
         clusters: a.clusters,
@@ -545,15 +651,25 @@ fn delong_summary(a: &compare::Analysis, cluster_by: ClusterBy) -> DelongSummary
     }
 }
 
-/// The verdict of the summary: the clustered tests and the bands, out of sample when there is one.
+/// What the main analysis's numbers are: `external calibration` when the calibration's provenance names other
+/// input than these event tables (e.g. `paper`), else `in sample`.
+fn evidence(calibration: &Calibration, input_digest: &str) -> &'static str {
+    if calibration.provenance.input_digest == input_digest { "in sample" } else { "external calibration" }
+}
+
+/// The verdict of the summary: the primary comparison, the support tests and the bands, out of sample when there
+/// is one.
 fn verdict(main: &DelongSummary, oos: Option<&OutOfSample>) -> String {
     let (what, d) = match oos {
         Some(o) => (format!("out of sample ({} folds of clusters)", o.folds), &o.delong),
-        None => ("in sample (the risk thresholds were fitted on these dangerous onsets; use --folds K)".into(), main),
+        None if main.evidence == "in sample" => {
+            ("in sample (the risk thresholds were fitted on these dangerous onsets; use --folds K)".into(), main)
+        }
+        None => ("external calibration (fitted on other data than these events)".into(), main),
     };
     let bands: Vec<&str> = d.bands.iter().map(|b| b.verdict.as_str()).collect();
     format!(
-        "{what}, clustered by {} ({} clusters): AUC vs TTC {}; containment: {}",
+        "{what}, clustered by {} ({} clusters): {}; containment: {}",
         d.cluster_by.name(),
         d.clusters,
         d.risk_vs_ttc,
@@ -635,7 +751,7 @@ pub fn roc(
     calibrate: &CalibrateSettings,
 ) -> Result<RocReport, RocError> {
     check(settings)?;
-    let c = cases::prepare(tables, settings.alarm_window_s);
+    let c = cases::prepare(tables, settings.alarm_window_s, settings.min_lead_s);
     let counts = RocCounts {
         events: tables.events.len(),
         dangerous: c.dangerous.len(),
@@ -669,7 +785,8 @@ pub fn roc(
     let (cd, cn, names) = folds::clusters_of(&d, &n, settings.cluster_by)?;
     let main = curves::curves(&sd, &sn, &sweeps);
     let a = compare::analyse(&main, &sd, &sn, &cd, &cn, settings);
-    let delong = delong_summary(&a, settings.cluster_by);
+    let input_digest = crate::calibrate::provenance::input_digest(tables);
+    let delong = delong_summary(&a, settings.cluster_by, evidence(calibration, &input_digest), &d, k);
     let out_of_sample = if settings.folds > 0 {
         let (od, on, fits) =
             folds::out_of_sample(tables, &d, &n, (&cd, &cn), &names, settings, calibrate, settings.cluster_by)?;
@@ -680,7 +797,7 @@ pub fn roc(
             fold_calibrations: fits,
             detectors: oos.detectors.clone(),
             operating_points: with_lead_times(oos.operating_points.clone(), &d, &od),
-            delong: delong_summary(&oos, settings.cluster_by),
+            delong: delong_summary(&oos, settings.cluster_by, "out of sample", &d, k),
         })
     } else {
         None
@@ -698,10 +815,11 @@ pub fn roc(
         rows: rows(&main),
         summary: RocSummary {
             tool: format!("ndrisk {}", env!("CARGO_PKG_VERSION")),
-            input_digest: crate::calibrate::provenance::input_digest(tables),
+            input_digest,
             calibration_source: calibration_source.to_string(),
             calibration: calibration.clone(),
             counts,
+            min_lead_s: settings.min_lead_s,
             pr1_fixed: sweeps.pr1_fixed,
             thr1_fixed: settings.thr1_fixed,
             detectors: a.detectors,
@@ -740,7 +858,7 @@ pub struct ScoredWindow {
 /// The alarm windows of the cases the main ROC scores (dangerous, then normal, each in (trip, event) order): every
 /// one is `settings.alarm_window_s` long.
 pub fn scored_windows(tables: &EventTables, settings: &RocSettings) -> Vec<ScoredWindow> {
-    let c = cases::prepare(tables, settings.alarm_window_s);
+    let c = cases::prepare(tables, settings.alarm_window_s, settings.min_lead_s);
     c.dangerous
         .iter()
         .chain(&c.normal)
@@ -756,26 +874,27 @@ pub fn scored_windows(tables: &EventTables, settings: &RocSettings) -> Vec<Score
         .collect()
 }
 
-/// The `[roc]` settings `ndrisk run` uses: the configured ones, with `folds` = [`RUN_FOLDS`] when the config
-/// leaves them off and the main ROC's cases form at least [`RUN_MIN_CLUSTERS_FOR_FOLDS`] clusters; otherwise the
+/// The `[roc]` settings `ndrisk run` uses: the configured ones, with `folds` = [`RUN_FOLDS`] (at most the
+/// clusters) when the config leaves them off and the main ROC's cases form at least [`MIN_CLUSTERS`] clusters;
+/// otherwise the
 /// second value says why the ROC stays in sample (a note the run prints).
 pub fn run_settings(tables: &EventTables, configured: &RocSettings) -> (RocSettings, Option<String>) {
     let mut s = configured.clone();
     if s.folds > 0 {
         return (s, None);
     }
-    let c = cases::prepare(tables, s.alarm_window_s);
+    let c = cases::prepare(tables, s.alarm_window_s, s.min_lead_s);
     let clusters = folds::clusters_of(&refs(&c.dangerous), &refs(&c.normal), s.cluster_by).map(|x| x.2.len());
     match clusters {
-        Ok(k) if k >= RUN_MIN_CLUSTERS_FOR_FOLDS => {
-            s.folds = RUN_FOLDS;
+        Ok(k) if k >= MIN_CLUSTERS => {
+            s.folds = RUN_FOLDS.min(k);
             (s, None)
         }
         Ok(k) => (
             s,
             Some(format!(
                 "roc: in-sample only (no out-of-sample folds): the cases form {k} clusters (roc.cluster_by = \"{}\"), \
-                 {RUN_FOLDS} folds need at least {RUN_MIN_CLUSTERS_FOR_FOLDS}",
+                 out-of-sample folds need at least {MIN_CLUSTERS} (compare::MIN_CLUSTERS)",
                 configured.cluster_by.name()
             )),
         ),

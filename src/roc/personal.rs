@@ -193,8 +193,10 @@ pub(crate) fn personalisation(
         method: format!(
             "risk_thr1 (Fig. 13) scored out of sample on {k} leave-trips-out folds (seed {}): each fold's \
              population thresholds vs each driver's own (calibrate --by driver on the training folds); \
-             cluster-robust DeLong (Obuchowski 1997) with one cluster per driver",
-            settings.fold_seed
+             cluster-robust DeLong (Obuchowski 1997) with one cluster per driver, z referred to t with I - 1 df (I \
+             drivers), no significance verdict below {} drivers",
+            settings.fold_seed,
+            super::MIN_CLUSTERS
         ),
         folds: k,
         seed: settings.fold_seed,
@@ -211,9 +213,21 @@ pub(crate) fn personalisation(
     })
 }
 
-/// The answer in words: a gain, a loss, or no difference at this sample size.
+/// The answer in words: a gain, a loss, or no difference at this sample size — with the clustered z referred to t
+/// with I − 1 df (I = drivers), and no significance verdict below [`super::MIN_CLUSTERS`] drivers
+/// (docs/statistics.md "Few clusters").
 fn verdict(t: &ClusteredTest, alpha: f64, drivers: usize) -> String {
-    match (t.p, t.ci) {
+    if drivers < super::MIN_CLUSTERS {
+        return format!(
+            "not testable: {drivers} drivers (a significance verdict needs at least {}): AUC {:.3} (own) vs {:.3} \
+             (population)",
+            super::MIN_CLUSTERS,
+            t.auc_a,
+            t.auc_b
+        );
+    }
+    let p = t.z.map(|z| super::delong::t_p(z, drivers));
+    match (p, t.ci) {
         (Some(p), Some(ci)) if p < alpha && t.diff > 0.0 => format!(
             "drivers' own thresholds warn better: AUC {:.3} vs {:.3} (difference {:+.3}, CI {:+.3} to {:+.3}, \
              clustered p = {p:.3}, {drivers} drivers)",
@@ -233,5 +247,51 @@ fn verdict(t: &ClusteredTest, alpha: f64, drivers: usize) -> String {
             "not testable: AUC {:.3} (own) vs {:.3} (population), {drivers} drivers ({:?})",
             t.auc_a, t.auc_b, t.status
         ),
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn gauss(rng: &mut ChaCha8Rng) -> f64 {
+        let (u1, u2): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
+
+    /// Share of `reps` null data sets on which the personalisation verdict claims a difference ("drivers' own
+    /// thresholds warn better/worse"): `drivers` drivers with 8 dangerous and 8 normal cases each, both arms
+    /// scoring every case alike up to noise (τ = 0: no driver effect on the thresholds; a driver effect on the
+    /// scores shared by both arms and one per arm), compared by the clustered test with one cluster per driver
+    /// and [`verdict`] (t with I − 1 df, no verdict below MIN_CLUSTERS drivers).
+    fn null_claims(drivers: usize, reps: usize, seed: u64) -> f64 {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let cl: Vec<usize> = (0..drivers).flat_map(|c| std::iter::repeat_n(c, 8)).collect();
+        let mut claims = 0usize;
+        for _ in 0..reps {
+            let shared: Vec<f64> = (0..drivers).map(|_| gauss(&mut rng)).collect();
+            let mut arm = |shift: f64| -> Vec<f64> {
+                let own: Vec<f64> = (0..drivers).map(|_| 0.5 * gauss(&mut rng)).collect();
+                cl.iter().map(|&c| shared[c] + own[c] + gauss(&mut rng) + shift).collect()
+            };
+            let (od, on, pd, pn) = (arm(1.0), arm(0.0), arm(1.0), arm(0.0));
+            let t = delong_clustered(&od, &on, &pd, &pn, &cl, &cl, 0.95).unwrap();
+            claims += usize::from(verdict(&t, 0.05, drivers).starts_with("drivers' own thresholds warn"));
+        }
+        claims as f64 / reps as f64
+    }
+
+    /// Asserted: with 3, 5 and 10 drivers and no driver effect the verdict claims a difference in at most 7 % of
+    /// 1,000 data sets (3 drivers: "not testable", below MIN_CLUSTERS).
+    #[test]
+    fn personalisation_null_simulation_at_3_5_and_10_drivers() {
+        for (drivers, seed) in [(3usize, 3u64), (5, 5), (10, 10)] {
+            let rate = null_claims(drivers, 1000, seed);
+            eprintln!("personalisation null, {drivers} drivers: claims {rate:.3} of 1000");
+            assert!(rate <= 0.07, "{drivers} drivers: {rate}");
+        }
     }
 }

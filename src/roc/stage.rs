@@ -74,24 +74,39 @@ pub fn write(report: &RocReport, out: &Path) -> anyhow::Result<()> {
     write_file(&out.join(ROC_SUMMARY), summary_json(report)?.as_bytes())
 }
 
-/// The lines `roc` prints when it has written `files`: the events used, every detector's AUC, the calibrated
-/// operating points and the verdict (also the ROC block of `run`'s final block).
+/// The lines `roc` prints when it has written `files`: the events used, where each curve ends, the primary
+/// comparison, the calibrated operating points and the verdict — out of sample when folds ran, each line saying
+/// which (also the ROC block of `run`'s final block).
 pub fn final_block(s: &super::RocSummary, input: &str, files: &[&Path]) -> Vec<String> {
     let c = &s.counts;
-    let aucs: Vec<String> = s.detectors.iter().map(|d| format!("{} {:.3}", d.detector, d.auc)).collect();
-    let ops: Vec<String> =
-        s.operating_points.iter().map(|o| format!("{}: TPR {:.3}, FPR {:.3}", o.name, o.tpr, o.fpr)).collect();
+    let (d, ops) = match &s.out_of_sample {
+        Some(o) => (&o.delong, &o.operating_points),
+        None => (&s.delong, &s.operating_points),
+    };
+    let label = &d.evidence;
+    let ends: Vec<String> = s.detectors.iter().map(|d| format!("{} {:.3}", d.detector, d.support.fpr_max)).collect();
+    let ops: Vec<String> = ops.iter().map(|o| format!("{}: TPR {:.3}, FPR {:.3}", o.name, o.tpr, o.fpr)).collect();
+    let p = &d.primary;
+    let rows: Vec<String> = p.rows.iter().map(|r| format!("{} {:.3}", r.detector, r.tpr)).collect();
     let mut lines = vec![
         format!(
-            "ROC of {input}: {} dangerous and {} normal car-following events, calibration {}",
-            c.dangerous, c.normal, s.calibration_source
+            "ROC of {input}: {} dangerous and {} normal car-following events, calibration {} ({}); windows end {} s \
+             before the onset",
+            c.dangerous, c.normal, s.calibration_source, s.delong.evidence, s.min_lead_s
         ),
-        format!("  AUC: {}", aucs.join(", ")),
+        format!("  curves end at FPR: {}", ends.join(", ")),
+        format!(
+            "  primary comparison ({label}, {} clusters): TPR at FPR {:.3}: RL >= 1 {:.3}; {}",
+            p.clusters,
+            p.matched_fpr,
+            p.algorithm_tpr,
+            rows.join(", ")
+        ),
     ];
     if !ops.is_empty() {
-        lines.push(format!("  operating points: {}", ops.join("; ")));
+        lines.push(format!("  operating points ({label}): {}", ops.join("; ")));
     }
-    lines.push(format!("  verdict: {}", s.delong.risk_vs_ttc));
+    lines.push(format!("  verdict ({label}): {}", d.risk_vs_ttc));
     if let Some(p) = &s.personalisation {
         lines.push(format!("  personalisation ({} drivers, {} folds by trip): {}", p.drivers, p.folds, p.verdict));
     }

@@ -72,13 +72,15 @@ fn quick() -> RocSettings {
     RocSettings {
         bootstrap: BootstrapSettings { replicates: 200, ..Default::default() },
         alarm_window_s: WINDOW_S,
+        // The tests below predate the lead rule and check the window up to the onset; `min_lead_…` tests it.
+        min_lead_s: 0.0,
         ..Default::default()
     }
 }
 
 /// Whether sample `i` of `s` lies in the alarm window of `e` (brute force for comparisons).
 fn in_window(e: &Event, s: &EventSeries, i: usize) -> bool {
-    let w = alarm_window(e, s, WINDOW_S);
+    let w = alarm_window(e, s, WINDOW_S, 0.0);
     s.t[i] >= w.start - 1e-6 && s.t[i] <= w.end + 1e-6
 }
 
@@ -137,7 +139,7 @@ fn alarm_after_onset_does_not_count() {
     let d = &r.summary.delong;
     assert_eq!(d.comparisons.len(), 6);
     assert!(d.comparisons.iter().all(|c| c.status == delong::DelongStatus::TooFewEvents && c.p.is_none()));
-    assert!(d.risk_vs_ttc.starts_with("not supported"), "{}", d.risk_vs_ttc);
+    assert!(d.risk_vs_ttc.starts_with("not testable: 2 clusters"), "{}", d.risk_vs_ttc);
 }
 
 #[test]
@@ -384,7 +386,7 @@ fn every_scored_case_has_the_same_alarm_window_and_short_ones_are_listed() {
         e.t_start = e.onset_t.unwrap() - 1.5;
     }
     let r = roc(&t, &Calibration::paper(), "paper", &quick(), &CalibrateSettings::default()).unwrap();
-    let c = cases::prepare(&t, WINDOW_S);
+    let c = cases::prepare(&t, WINDOW_S, 0.0);
     assert_eq!((c.dangerous.len(), c.short_dangerous.len(), c.normal.len()), (28, 2, 30));
     for p in c.dangerous.iter().chain(&c.normal) {
         assert!((p.window.end - p.window.start - WINDOW_S).abs() < 1e-9, "{:?}", p.window);
@@ -419,11 +421,14 @@ fn clustered_tests_bootstrap_and_bands_are_consistent() {
         assert!((c.clustered.diff - c.diff).abs() < 1e-15);
         let b = c.bootstrap_ci95.unwrap();
         assert!(b.lo <= b.hi && (b.estimate - c.diff).abs() < 1e-12, "{b:?}");
-        assert!(c.verdict.contains("clusters"), "{}", c.verdict);
+        assert!(c.verdict.contains("chord"), "{}", c.verdict);
     }
     assert_eq!(d.bands.len(), 2);
+    let end = |name: &str| r.summary.detectors.iter().find(|x| x.detector == name).unwrap().support.fpr_max;
     for b in &d.bands {
-        assert_eq!(b.fpr.len(), 101);
+        // The band's grid stops at the common support of the two curves.
+        let s = end(&b.a).min(end("ttc")).min(0.5);
+        assert!(b.fpr.last().is_none_or(|&f| f <= s + 1e-12) && b.fpr.len() == (s / 0.005 + 1e-9) as usize + 1);
         assert!(b.critical.unwrap() >= 0.0);
         for g in 0..b.fpr.len() {
             assert!(b.lower[g] <= b.diff[g] + 1e-12 && b.diff[g] <= b.upper[g] + 1e-12);
@@ -433,7 +438,8 @@ fn clustered_tests_bootstrap_and_bands_are_consistent() {
     for x in &r.summary.detectors {
         assert!(x.partial_auc >= 0.0 && x.partial_auc <= 0.2 + 1e-12, "{x:?}");
     }
-    assert!(r.summary.verdict.starts_with("in sample"), "{}", r.summary.verdict);
+    // The paper's calibration was fitted elsewhere: external.
+    assert!(r.summary.verdict.starts_with("external calibration"), "{}", r.summary.verdict);
     // Trips as clusters: 100 clusters.
     let s = RocSettings { cluster_by: ClusterBy::Trip, ..quick() };
     let r = roc(&t, &Calibration::paper(), "paper", &s, &CalibrateSettings::default()).unwrap();

@@ -151,9 +151,19 @@ pub fn draw_all(
             .iter()
             .map(|d| {
                 let (detector, style) = detector_name(d, s);
+                // The legend says where each curve ends (no chord is drawn or summed) and what its numbers are:
+                // the curves are roc.csv's, in sample (or with an external calibration).
+                let end = s.detectors.iter().find(|x| x.detector == *d).map(|x| x.support.fpr_max);
+                let detector = match end {
+                    Some(f) if d.starts_with("risk") => {
+                        format!("{detector}, ends at FPR {f:.3} ({})", s.delong.evidence)
+                    }
+                    Some(f) => format!("{detector}, ends at FPR {f:.3}"),
+                    None => detector,
+                };
                 RocCurve {
                     detector,
-                    auc: s.detectors.iter().find(|x| x.detector == *d).map(|x| x.auc),
+                    auc: None,
                     points: roc_rows.iter().filter(|r| r.detector == *d).map(|r| (r.fpr, r.tpr)).collect(),
                     style,
                 }
@@ -169,9 +179,21 @@ pub fn draw_all(
         let f13 = render(&fig, &dir.join("fig13_roc"), FIG_SIZE)?;
         keep(&f13, &mut out);
         out.fig13 = Some(svg(
-            "Fig. 13 — ROC of TTC, THW and TM threshold detectors and of the risk algorithm (RL ≥ 1, eq. 7) swept over \
-             thr1 and over the PR1 threshold; the calibrated algorithm's operating points are marked +."
-                .into(),
+            {
+                let head = s.out_of_sample.as_ref().map_or(&s.delong, |o| &o.delong);
+                let p = &head.primary;
+                format!(
+                    "Fig. 13 — ROC of TTC, THW and TM threshold detectors and of the risk algorithm (RL ≥ 1, eq. 7) \
+                     swept over thr1 and over the PR1 threshold, each curve drawn up to where it ends ({}); the \
+                     calibrated algorithm's operating points are marked +. Headline ({}): at FPR {:.3}, RL ≥ 1 TPR \
+                     {:.3}; {}.",
+                    s.delong.evidence,
+                    head.evidence,
+                    p.matched_fpr,
+                    p.algorithm_tpr,
+                    p.rows.iter().map(|r| format!("{} {:.3}", r.detector, r.tpr)).collect::<Vec<_>>().join(", ")
+                )
+            },
             &f13,
         ));
         let c = &s.cut_in;

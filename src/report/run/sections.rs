@@ -77,8 +77,166 @@ pub fn calibration(r: &CalibrationReport, toml: &str, figs: &Figures) -> Calibra
     }
 }
 
-/// Fig. 13, AUC and operating points.
+/// A number or a dash.
+fn opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or_else(|| "—".into(), |x| num(x, digits))
+}
+
+/// An interval as `[lo, hi]` or a dash.
+fn iv(i: &Option<Interval>) -> String {
+    i.as_ref().map_or_else(|| "—".into(), |i| format!("[{}, {}]", num(i.lo, 3), num(i.hi, 3)))
+}
+
+/// A p value as the report prints it.
+fn pv(p: Option<f64>) -> String {
+    match p {
+        Some(p) if p < 0.001 => "< 0.001".into(),
+        Some(p) => num(p, 3),
+        None => "not testable".into(),
+    }
+}
+
+/// The primary comparison and the support tests of one analysis, captioned with what their numbers are.
+fn evidence_tables(d: &crate::roc::DelongSummary) -> Vec<Table> {
+    let p = &d.primary;
+    let label = &d.evidence;
+    let floor = if p.floor_used { " (the floor: RL ≥ 1 has FPR 0)" } else { "" };
+    let mut primary = Table {
+        caption: format!(
+            "Primary comparison ({label}, clustered over {} clusters): TPR of each detector at FPR {}{floor}, the \
+             FPR of the calibrated algorithm RL ≥ 1 (TPR {} {}); thresholds re-matched in every bootstrap \
+             replicate; lead = onset − first alarm on the detected cases",
+            p.clusters,
+            num(p.matched_fpr, 3),
+            num(p.algorithm_tpr, 3),
+            iv(&p.algorithm_tpr_ci)
+        ),
+        header: [
+            "detector",
+            "threshold (s)",
+            "FPR",
+            "TPR",
+            "TPR 95 % CI",
+            "RL ≥ 1 − detector",
+            "clustered 95 % CI",
+            "clustered p",
+            "median lead (s)",
+            "on at window start",
+            "TPR lead ≥ 1 s",
+            "TPR lead ≥ 2 s",
+        ]
+        .map(String::from)
+        .to_vec(),
+        ..Default::default()
+    };
+    primary.rows = p
+        .rows
+        .iter()
+        .map(|r| {
+            vec![
+                r.detector.clone(),
+                opt(r.threshold, 3),
+                num(r.fpr, 3),
+                num(r.tpr, 3),
+                iv(&r.tpr_ci),
+                num(r.diff, 3),
+                iv(&r.diff_ci),
+                pv(r.p),
+                opt(r.lead_time.median, 2),
+                r.lead_time.at_window_start.to_string(),
+                opt(r.lead_time.tpr_lead_1s, 3),
+                opt(r.lead_time.tpr_lead_2s, 3),
+            ]
+        })
+        .collect();
+    let mut support = Table {
+        caption: format!(
+            "Risk sweeps against each detector over the FPR range both curves cover ({label}; mean TPR = area over \
+             [0, s] / s, step function, no chord; no area below a support of 0.05)"
+        ),
+        header: [
+            "a",
+            "b",
+            "common support FPR ≤",
+            "mean TPR a",
+            "mean TPR b",
+            "a − b",
+            "clustered 95 % CI",
+            "clustered p",
+            "result",
+        ]
+        .map(String::from)
+        .to_vec(),
+        ..Default::default()
+    };
+    support.rows = d
+        .support_tests
+        .iter()
+        .map(|t| {
+            vec![
+                t.a.clone(),
+                t.b.clone(),
+                num(t.support_fpr, 3),
+                opt(t.mean_tpr_a, 3),
+                opt(t.mean_tpr_b, 3),
+                opt(t.diff, 3),
+                iv(&t.diff_ci),
+                if t.evaluable { pv(t.p) } else { "—".into() },
+                t.verdict.clone(),
+            ]
+        })
+        .collect();
+    vec![primary, support]
+}
+
+/// Where each curve ends, its TPR at the fixed FPRs inside its support and its full-range AUC with the chord's
+/// share.
+fn support_table(detectors: &[crate::roc::DetectorSummary], label: &str) -> Table {
+    let mut t = Table {
+        caption: format!(
+            "Where each curve ends ({label}): nothing is read beyond fpr_max; TPR at fixed FPRs inside the support \
+             (— beyond it); full-range AUC with the part of it that is the chord from the end to (1, 1)"
+        ),
+        header: [
+            "detector",
+            "fpr_max",
+            "TPR there",
+            "TPR @ 0.01",
+            "TPR @ 0.05",
+            "TPR @ 0.1",
+            "mean TPR over support",
+            "full AUC",
+            "of which chord",
+        ]
+        .map(String::from)
+        .to_vec(),
+        ..Default::default()
+    };
+    t.rows = detectors
+        .iter()
+        .map(|d| {
+            let mut r = vec![d.detector.clone(), num(d.support.fpr_max, 3), num(d.support.tpr_at_fpr_max, 3)];
+            r.extend(d.tpr_at_fpr.iter().map(|x| opt(x.tpr, 3)));
+            r.extend([opt(d.support_mean_tpr, 3), num(d.auc, 3), num(d.auc_chord, 3)]);
+            r
+        })
+        .collect();
+    t
+}
+
+/// Fig. 13, the primary comparison and support tests (out of sample first where folds ran), AUC and operating
+/// points.
 pub fn roc(s: &RocSummary, figs: &Figures) -> RocSection {
+    let (head, head_dets, head_ops) = match &s.out_of_sample {
+        Some(o) => (&o.delong, &o.detectors, &o.operating_points),
+        None => (&s.delong, &s.detectors, &s.operating_points),
+    };
+    let mut tables = evidence_tables(head);
+    tables.push(support_table(head_dets, &head.evidence));
+    if s.out_of_sample.is_some() {
+        tables.extend(evidence_tables(&s.delong));
+        tables.push(support_table(&s.detectors, &s.delong.evidence));
+    }
     RocSection {
         n_dangerous: s.counts.dangerous,
         n_normal: s.counts.normal,
@@ -90,11 +248,10 @@ pub fn roc(s: &RocSummary, figs: &Figures) -> RocSection {
                 detector: format!("{} — {}", d.detector, d.description), auc: d.auc, ci: ci(&d.auc_ci)
             })
             .collect(),
-        operating: s
-            .operating_points
+        operating: head_ops
             .iter()
             .map(|o| OperatingRow {
-                name: format!("{} (TP {} FN {} FP {} TN {})", o.name, o.tp, o.fn_, o.fp, o.tn),
+                name: format!("{} (TP {} FN {} FP {} TN {}; {})", o.name, o.tp, o.fn_, o.fp, o.tn, head.evidence),
                 tpr: o.tpr,
                 fpr: o.fpr,
                 lead_time_median_s: o.lead_time.median,
@@ -110,7 +267,7 @@ pub fn roc(s: &RocSummary, figs: &Figures) -> RocSection {
                 auc_a: c.auc_a,
                 auc_b: c.auc_b,
                 diff: c.diff,
-                ci: c.ci95.map(|[lo, hi]| (lo, hi)),
+                ci: c.clustered.ci.map(|[lo, hi]| (lo, hi)),
                 z: c.z,
                 p: c.p,
                 p_clustered: c.clustered.p,
@@ -121,6 +278,19 @@ pub fn roc(s: &RocSummary, figs: &Figures) -> RocSection {
         alarm_window_s: s.exposure.alarm_window_s,
         short_exposure: s.exposure.short_cases.len(),
         verdict: s.verdict.clone(),
+        min_lead_s: s.min_lead_s,
+        bootstrap: format!(
+            "cluster bootstrap, {} resamples of the {} clusters ({}s; seed {}), percentile {} % intervals; p from \
+             the bootstrap standard error against t with clusters − 1 df, none below {} clusters",
+            s.bootstrap.replicates,
+            head.clusters,
+            head.cluster_by.name(),
+            s.bootstrap.seed,
+            num(s.bootstrap.level * 100.0, 0),
+            crate::roc::MIN_CLUSTERS
+        ),
+        evidence: head.evidence.clone(),
+        tables,
     }
 }
 

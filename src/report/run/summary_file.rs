@@ -51,10 +51,21 @@ pub struct RunOperatingPoint {
 pub struct RunRoc {
     /// Events in the ROC.
     pub counts: crate::roc::RocCounts,
-    /// AUC per detector.
+    /// What the numbers below are: `out of sample` wherever folds ran, else `in sample` or `external
+    /// calibration`.
+    pub evidence: String,
+    /// FPR at which each detector's curve ends (`support.fpr_max`).
+    pub fpr_max: BTreeMap<String, f64>,
+    /// The primary comparison's matched FPR (the calibrated algorithm's FPR at RL ≥ 1, or the floor).
+    pub primary_fpr: f64,
+    /// TPR at that FPR: `rl>=1` and each threshold detector.
+    pub primary_tpr: BTreeMap<String, f64>,
+    /// Full-range AUC per detector: descriptive (chord beyond `fpr_max`).
     pub auc: BTreeMap<String, f64>,
     /// The calibrated algorithm's operating points.
     pub operating_points: Vec<RunOperatingPoint>,
+    /// The verdict on the paper's claim, over the support.
+    pub verdict: String,
 }
 
 /// `summary.json` of `ndrisk run`. The `trips_skipped`, `calibration` and `roc` objects are written with their keys
@@ -132,19 +143,32 @@ pub(super) fn summary_file(
             fit: r.calibration.fit,
             onsets_used: r.counts.used,
         }),
-        roc: roc_summary.map(|s| RunRoc {
-            counts: s.counts,
-            auc: s.detectors.iter().map(|d| (d.detector.clone(), d.auc)).collect(),
-            operating_points: s
-                .operating_points
-                .iter()
-                .map(|o| RunOperatingPoint {
-                    name: o.name.clone(),
-                    tpr: o.tpr,
-                    fpr: o.fpr,
-                    lead_time_median_s: o.lead_time.median,
-                })
-                .collect(),
+        roc: roc_summary.map(|s| {
+            let (d, dets, ops) = match &s.out_of_sample {
+                Some(o) => (&o.delong, &o.detectors, &o.operating_points),
+                None => (&s.delong, &s.detectors, &s.operating_points),
+            };
+            let mut primary_tpr: BTreeMap<String, f64> =
+                d.primary.rows.iter().map(|r| (r.detector.clone(), r.tpr)).collect();
+            primary_tpr.insert("rl>=1".into(), d.primary.algorithm_tpr);
+            RunRoc {
+                counts: s.counts,
+                evidence: d.evidence.clone(),
+                fpr_max: dets.iter().map(|x| (x.detector.clone(), x.support.fpr_max)).collect(),
+                primary_fpr: d.primary.matched_fpr,
+                primary_tpr,
+                auc: dets.iter().map(|x| (x.detector.clone(), x.auc)).collect(),
+                verdict: d.risk_vs_ttc.clone(),
+                operating_points: ops
+                    .iter()
+                    .map(|o| RunOperatingPoint {
+                        name: o.name.clone(),
+                        tpr: o.tpr,
+                        fpr: o.fpr,
+                        lead_time_median_s: o.lead_time.median,
+                    })
+                    .collect(),
+            }
         }),
         figures: figs.files.iter().map(|p| rel(out, p)).collect(),
         warnings: warnings.to_vec(),
