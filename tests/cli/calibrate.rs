@@ -122,7 +122,12 @@ fn recovers_generator_percentiles_on_paper_profile() {
     }
     let answer = dl["risk_vs_ttc"].as_str().unwrap();
     eprintln!("risk algorithm vs TTC: {answer}");
-    assert!(["supported", "partly supported", "not supported", "contradicted"].iter().any(|w| answer.starts_with(w)));
+    assert!(
+        ["supported", "partly supported", "mixed", "not supported", "contradicted", "not testable"]
+            .iter()
+            .any(|w| answer.starts_with(w)),
+        "{answer}"
+    );
 }
 
 fn event(trip: &str, id: u32, label: Label, onset: Option<f64>) -> Event {
@@ -292,26 +297,29 @@ fn calibrate_and_roc_print_their_final_blocks() {
         serde_json::from_str(&std::fs::read_to_string(roc.join("roc_summary.json")).unwrap()).unwrap();
     let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
     let lines: Vec<&str> = stdout.lines().collect();
-    let aucs: Vec<String> = summary["detectors"]
+    let ends: Vec<String> = summary["detectors"]
         .as_array()
         .unwrap()
         .iter()
-        .map(|d| format!("{} {:.3}", d["detector"].as_str().unwrap(), f(&d["auc"])))
+        .map(|d| format!("{} {:.3}", d["detector"].as_str().unwrap(), f(&d["support"]["fpr_max"])))
         .collect();
+    // The calibration was fitted on these events and no folds ran: every line says "in sample".
     assert_eq!(
         lines[0],
         format!(
-            "ROC of {}: {} dangerous and {} normal car-following events, calibration {}",
+            "ROC of {}: {} dangerous and {} normal car-following events, calibration {} (in sample); windows end \
+             1.25 s before the onset",
             s(&ev),
             summary["counts"]["dangerous"],
             summary["counts"]["normal"],
             s(&cal)
         )
     );
-    assert_eq!(lines[1], format!("  AUC: {}", aucs.join(", ")));
-    assert!(lines[2].starts_with("  operating points: rl>=1: TPR "), "{stdout}");
-    assert_eq!(lines[3], format!("  verdict: {}", summary["delong"]["risk_vs_ttc"].as_str().unwrap()));
-    assert_eq!(lines[4], format!("wrote {} and {}", s(&roc.join("roc.csv")), s(&roc.join("roc_summary.json"))));
+    assert_eq!(lines[1], format!("  curves end at FPR: {}", ends.join(", ")));
+    assert!(lines[2].starts_with("  primary comparison (in sample, "), "{stdout}");
+    assert!(lines[3].starts_with("  operating points (in sample): rl>=1: TPR "), "{stdout}");
+    assert_eq!(lines[4], format!("  verdict (in sample): {}", summary["delong"]["risk_vs_ttc"].as_str().unwrap()));
+    assert_eq!(lines[5], format!("wrote {} and {}", s(&roc.join("roc.csv")), s(&roc.join("roc_summary.json"))));
 }
 
 /// No dangerous event: `extract` says why (the peak decelerations against the setting) and `calibrate`'s error

@@ -20,8 +20,9 @@ fn extract(logs: &Path, out: &Path) -> ndrisk::events::EventTables {
     ndrisk::event_set::read_tables(out).unwrap()
 }
 
-/// Every scored case: window length exactly `alarm_window_s`, its samples spanning it up to one sample interval
-/// at each end (sample times are jittered: the first sample at or after onset − 15 s, the onset itself a sample).
+/// Every scored case: window length exactly `alarm_window_s` − `min_lead_s`, its samples spanning it up to about
+/// one sample interval at each end (sample times are jittered by up to 1.4 × the median interval, and neither
+/// end, onset − 15 s nor onset − min_lead_s, is a sample: 3 median intervals of slack in all).
 /// Returns the number of scored cases and the share of the dangerous car-following brakings (with an onset)
 /// that the main ROC scores at the full window.
 fn assert_equal_windows(tables: &ndrisk::events::EventTables, what: &str) -> (usize, f64) {
@@ -29,10 +30,11 @@ fn assert_equal_windows(tables: &ndrisk::events::EventTables, what: &str) -> (us
     let w = scored_windows(tables, &settings);
     assert!(w.len() > 10, "{what}: only {} scored cases", w.len());
     for x in &w {
-        assert!((x.end - x.start - settings.alarm_window_s).abs() < 1e-9, "{what}: {x:?}");
+        // Every scored stretch is the window less the minimum lead, ending min_lead_s before the onset.
+        let len = settings.alarm_window_s - settings.min_lead_s;
+        assert!((x.end - x.start - len).abs() < 1e-9, "{what}: {x:?}");
         assert!(
-            x.sample_span_s <= settings.alarm_window_s + 1e-6
-                && x.sample_span_s >= settings.alarm_window_s - 2.0 * x.sample_interval_s - 1e-6,
+            x.sample_span_s <= len + 1e-6 && x.sample_span_s >= len - 3.0 * x.sample_interval_s - 1e-6,
             "{what}: {x:?}"
         );
     }
@@ -96,4 +98,47 @@ fn roc_folds_are_deterministic_for_a_seed() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("roc.folds = 13") && err.contains("12 clusters"), "{err}");
+}
+
+/// The fixture's `roc` with the paper's calibration (fitted elsewhere): every number is labelled "external
+/// calibration" (not "in sample"), each curve says where it ends, the primary comparison is there, and its 2
+/// recordings give no significance verdict ("not testable: 2 clusters"), no p value and no band.
+#[test]
+fn roc_with_the_papers_calibration_is_external_and_claims_nothing_from_2_clusters() {
+    let tmp = tempfile::tempdir().unwrap();
+    let events = tmp.path().join("events");
+    extract(&repo().join("fixtures/synth/csv"), &events);
+    let out = tmp.path().join("roc");
+    let cal = repo().join("fixtures/calibration/paper.toml");
+    let o = ndrisk(&["roc", &s(&events), "--calibration", &s(&cal), "--out", &s(&out)]);
+    exit(&o, 0, "roc --calibration paper.toml");
+    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+    eprintln!("{stdout}");
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("roc_summary.json")).unwrap()).unwrap();
+    assert_eq!(j["delong"]["evidence"], "external calibration");
+    assert!(j["verdict"].as_str().unwrap().starts_with("external calibration"), "{}", j["verdict"]);
+    assert!(!stdout.contains("in sample"), "{stdout}");
+    assert!(stdout.contains("verdict (external calibration): not testable: 2 clusters"), "{stdout}");
+    for d in j["detectors"].as_array().unwrap() {
+        let f = d["support"]["fpr_max"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&f), "{d}");
+    }
+    let p = &j["delong"]["primary"];
+    assert_eq!(p["clusters"], 2);
+    assert_eq!(p["testable"], false);
+    for r in p["rows"].as_array().unwrap() {
+        assert!(r["p"].is_null() && r["verdict"].as_str().unwrap().contains("not testable: 2 clusters"), "{r}");
+    }
+    for t in j["delong"]["support_tests"].as_array().unwrap() {
+        assert!(t["p"].is_null(), "{t}");
+    }
+    for b in j["delong"]["bands"].as_array().unwrap() {
+        assert_eq!(b["contains"], false, "{b}");
+        assert!(
+            b["verdict"].as_str().unwrap().starts_with("no band")
+                || b["verdict"].as_str().unwrap().contains("not testable")
+        );
+    }
+    assert!(!j["verdict"].as_str().unwrap().contains("p < 0.001"), "{}", j["verdict"]);
 }

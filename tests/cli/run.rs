@@ -176,15 +176,18 @@ fn run_ends_with_its_final_block_and_records_non_default_settings() {
     );
     let roc: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("roc_summary.json")).unwrap()).unwrap();
-    let aucs: Vec<String> = roc["detectors"]
+    let ends: Vec<String> = roc["detectors"]
         .as_array()
         .unwrap()
         .iter()
-        .map(|d| format!("{} {:.3}", d["detector"].as_str().unwrap(), f(&d["auc"])))
+        .map(|d| format!("{} {:.3}", d["detector"].as_str().unwrap(), f(&d["support"]["fpr_max"])))
         .collect();
     assert!(block[10].starts_with("  ROC of "), "{stdout}");
-    assert_eq!(block[11], format!("    AUC: {}", aucs.join(", ")));
-    assert_eq!(block[13], format!("    verdict: {}", roc["delong"]["risk_vs_ttc"].as_str().unwrap()));
+    assert_eq!(block[11], format!("    curves end at FPR: {}", ends.join(", ")));
+    assert!(block[12].starts_with("    primary comparison (in sample, 2 clusters)"), "{stdout}");
+    // The fixture's 2 recordings are 2 clusters: no significance verdict, no out-of-sample folds.
+    assert_eq!(block[14], format!("    verdict (in sample): {}", roc["delong"]["risk_vs_ttc"].as_str().unwrap()));
+    assert!(block[14].contains("not testable: 2 clusters"), "{stdout}");
     assert_eq!(
         block.last().unwrap(),
         &format!("report: {} (summary.json beside it)", out.join("report.html").display())
