@@ -371,39 +371,7 @@ pub(crate) fn analyse(
     });
     let ci = stats::bootstrap::intervals(&reps, &est, &settings.bootstrap);
     let rep_values = |i: usize| -> Vec<f64> { reps.iter().flatten().map(|r| r[i]).collect() };
-    let detectors = curves
-        .iter()
-        .enumerate()
-        .map(|(k, c)| {
-            let sup = supports[k];
-            let o = k * n_curve;
-            DetectorSummary {
-                detector: c.name.to_string(),
-                description: c.description.clone(),
-                thresholds: c.thresholds.len(),
-                support: sup,
-                tpr_at_fpr: FIXED_FPRS
-                    .iter()
-                    .enumerate()
-                    .map(|(j, &f)| {
-                        let inside = f <= sup.fpr_max + 1e-12;
-                        TprAt {
-                            fpr: f,
-                            tpr: inside.then(|| est[o + 2 + j]),
-                            ci: if inside { ci[o + 2 + j] } else { None },
-                        }
-                    })
-                    .collect(),
-                support_mean_tpr: (sup.fpr_max >= MIN_SUPPORT_FPR)
-                    .then(|| step_pauc(&full[k], sup.fpr_max) / sup.fpr_max),
-                auc: est[o],
-                auc_ci: ci[o],
-                auc_chord: (1.0 - sup.fpr_max) * (1.0 + sup.tpr_at_fpr_max) / 2.0,
-                partial_auc: est[o + 1],
-                partial_auc_ci: ci[o + 1],
-            }
-        })
-        .collect();
+    let detectors = detector_summaries(curves, &supports, &full, (&est, &ci), n_curve);
     let operating_points = operating_points(ad, an, &est[o_op..o_op + 4], &ci[o_op..o_op + 4]);
     let comparisons = pairs
         .iter()
@@ -439,6 +407,50 @@ pub(crate) fn analyse(
     let fpr_end = risk.iter().map(|&a| supports[a].fpr_max).fold(0.0, f64::max);
     let claim = claim(&primary, &support_tests, clusters, fpr_end);
     Analysis { detectors, operating_points, comparisons, bands, clusters, primary, support_tests, claim }
+}
+
+/// The per-detector summaries from the statistic vector (`n_curve` entries per curve: AUC, pAUC, TPR at the fixed
+/// FPRs).
+fn detector_summaries(
+    curves: &[Curve],
+    supports: &[Support],
+    full: &[Vec<stats::RocPoint>],
+    (est, ci): (&[f64], &[Option<Interval>]),
+    n_curve: usize,
+) -> Vec<DetectorSummary> {
+    curves
+        .iter()
+        .enumerate()
+        .map(|(k, c)| {
+            let sup = supports[k];
+            let o = k * n_curve;
+            DetectorSummary {
+                detector: c.name.to_string(),
+                description: c.description.clone(),
+                thresholds: c.thresholds.len(),
+                support: sup,
+                tpr_at_fpr: FIXED_FPRS
+                    .iter()
+                    .enumerate()
+                    .map(|(j, &f)| {
+                        let inside = f <= sup.fpr_max + 1e-12;
+                        TprAt {
+                            fpr: f,
+                            tpr: inside.then(|| est[o + 2 + j]),
+                            ci: if inside { ci[o + 2 + j] } else { None },
+                        }
+                    })
+                    .collect(),
+                support_mean_tpr: (sup.fpr_max >= MIN_SUPPORT_FPR)
+                    .then(|| step_pauc(&full[k], sup.fpr_max) / sup.fpr_max),
+                auc: est[o],
+                auc_ci: ci[o],
+                auc_chord: (1.0 - sup.fpr_max) * (1.0 + sup.tpr_at_fpr_max) / 2.0,
+                partial_auc: est[o + 1],
+                partial_auc_ci: ci[o + 1],
+            }
+        })
+        .collect()
 }
 
 /// One support test from its estimates `e` (mean TPR a, mean TPR b, difference), the CI of the difference and
@@ -769,8 +781,8 @@ mod tests {
     /// Share of `reps` null data sets on which the primary comparison claims a difference at 5 % (p < 0.05), with
     /// and without the [`MIN_CLUSTERS`] rule: `clusters` clusters of `per` dangerous and `per` normal cases; an
     /// operating point "a > 1.81" (FPR 0.1 in the population: a = u + e, u ~ N(0, 1) per cluster, e ~ N(0, 1),
-    /// + 1 on dangerous cases) and a comparator b drawn the same way (own cluster effects), "−b ≤ θ" re-matched
-    /// to the operating point's FPR by [`primary_statistic`]: equal TPR at equal FPR in the population (H₀). The
+    /// shifted by 1 on dangerous cases) and a comparator b drawn the same way (own cluster effects), "−b ≤ θ"
+    /// re-matched to the operating point's FPR by [`primary_statistic`]: equal TPR at equal FPR in the population (H₀). The
     /// cluster bootstrap has `b` replicates; the test is [`boot_test`], as in `analyse`.
     fn primary_null_rate(clusters: usize, per: usize, reps: usize, b: usize, seed: u64) -> (f64, f64) {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);

@@ -178,24 +178,7 @@ pub fn draw_all(
             RocFigure { curves, operating_points: ops, n_dangerous: s.counts.dangerous, n_normal: s.counts.normal };
         let f13 = render(&fig, &dir.join("fig13_roc"), FIG_SIZE)?;
         keep(&f13, &mut out);
-        out.fig13 = Some(svg(
-            {
-                let head = s.out_of_sample.as_ref().map_or(&s.delong, |o| &o.delong);
-                let p = &head.primary;
-                format!(
-                    "Fig. 13 — ROC of TTC, THW and TM threshold detectors and of the risk algorithm (RL ≥ 1, eq. 7) \
-                     swept over thr1 and over the PR1 threshold, each curve drawn up to where it ends ({}); the \
-                     calibrated algorithm's operating points are marked +. Headline ({}): at FPR {:.3}, RL ≥ 1 TPR \
-                     {:.3}; {}.",
-                    s.delong.evidence,
-                    head.evidence,
-                    p.matched_fpr,
-                    p.algorithm_tpr,
-                    p.rows.iter().map(|r| format!("{} {:.3}", r.detector, r.tpr)).collect::<Vec<_>>().join(", ")
-                )
-            },
-            &f13,
-        ));
+        out.fig13 = Some(svg(fig13_caption(s), &f13));
         let c = &s.cut_in;
         let to64 = |a: [usize; 5]| a.map(|x| x as u64);
         if c.normal.events + c.dangerous.events > 0 {
@@ -243,4 +226,21 @@ pub fn draw_all(
         ));
     }
     Ok(out)
+}
+
+/// Fig. 13's caption: where the curves end, what their numbers are, and the headline primary comparison (out of
+/// sample wherever folds ran).
+fn fig13_caption(s: &RocSummary) -> String {
+    let head = s.out_of_sample.as_ref().map_or(&s.delong, |o| &o.delong);
+    let p = &head.primary;
+    format!(
+        "Fig. 13 — ROC of TTC, THW and TM threshold detectors and of the risk algorithm (RL ≥ 1, eq. 7) swept over \
+         thr1 and over the PR1 threshold, each curve drawn up to where it ends ({}); the calibrated algorithm's \
+         operating points are marked +. Headline ({}): at FPR {:.3}, RL ≥ 1 TPR {:.3}; {}.",
+        s.delong.evidence,
+        head.evidence,
+        p.matched_fpr,
+        p.algorithm_tpr,
+        p.rows.iter().map(|r| format!("{} {:.3}", r.detector, r.tpr)).collect::<Vec<_>>().join(", ")
+    )
 }
