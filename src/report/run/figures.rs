@@ -151,9 +151,19 @@ pub fn draw_all(
             .iter()
             .map(|d| {
                 let (detector, style) = detector_name(d, s);
+                // The legend says where each curve ends (no chord is drawn or summed) and what its numbers are:
+                // the curves are roc.csv's, in sample (or with an external calibration).
+                let end = s.detectors.iter().find(|x| x.detector == *d).map(|x| x.support.fpr_max);
+                let detector = match end {
+                    Some(f) if d.starts_with("risk") => {
+                        format!("{detector}, ends at FPR {f:.3} ({})", s.delong.evidence)
+                    }
+                    Some(f) => format!("{detector}, ends at FPR {f:.3}"),
+                    None => detector,
+                };
                 RocCurve {
                     detector,
-                    auc: s.detectors.iter().find(|x| x.detector == *d).map(|x| x.auc),
+                    auc: None,
                     points: roc_rows.iter().filter(|r| r.detector == *d).map(|r| (r.fpr, r.tpr)).collect(),
                     style,
                 }
@@ -168,12 +178,7 @@ pub fn draw_all(
             RocFigure { curves, operating_points: ops, n_dangerous: s.counts.dangerous, n_normal: s.counts.normal };
         let f13 = render(&fig, &dir.join("fig13_roc"), FIG_SIZE)?;
         keep(&f13, &mut out);
-        out.fig13 = Some(svg(
-            "Fig. 13 — ROC of TTC, THW and TM threshold detectors and of the risk algorithm (RL ≥ 1, eq. 7) swept over \
-             thr1 and over the PR1 threshold; the calibrated algorithm's operating points are marked +."
-                .into(),
-            &f13,
-        ));
+        out.fig13 = Some(svg(fig13_caption(s), &f13));
     }
     draw_fig16(dir, tables, &mut out)?;
     if let Some(r) = cal_report {
@@ -228,4 +233,21 @@ fn draw_fig16(dir: &Path, tables: &EventTables, out: &mut Figures) -> anyhow::Re
         ));
     }
     Ok(())
+}
+
+/// Fig. 13's caption: where the curves end, what their numbers are, and the headline primary comparison (out of
+/// sample wherever folds ran).
+fn fig13_caption(s: &RocSummary) -> String {
+    let head = s.out_of_sample.as_ref().map_or(&s.delong, |o| &o.delong);
+    let p = &head.primary;
+    format!(
+        "Fig. 13 — ROC of TTC, THW and TM threshold detectors and of the risk algorithm (RL ≥ 1, eq. 7) swept over \
+         thr1 and over the PR1 threshold, each curve drawn up to where it ends ({}); the calibrated algorithm's \
+         operating points are marked +. Headline ({}): at FPR {:.3}, RL ≥ 1 TPR {:.3}; {}.",
+        s.delong.evidence,
+        head.evidence,
+        p.matched_fpr,
+        p.algorithm_tpr,
+        p.rows.iter().map(|r| format!("{} {:.3}", r.detector, r.tpr)).collect::<Vec<_>>().join(", ")
+    )
 }
