@@ -27,6 +27,7 @@ TABLES = {
     "series.parquet": "series_row",
     "roc.csv": "roc_row",
     "replay.csv": "replay_row",
+    "alarms.csv": "alarm_row",
     "trace.csv": "trace_row",
     "trace_online.csv": "trace_row",
     "truth.csv": "truth_row",

@@ -14,9 +14,10 @@ use crate::stats::{BootstrapSettings, Interval};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
-/// Fewest clusters for a cluster-bootstrap interval of a rate (the ROC's minimum for out-of-sample folds,
-/// `roc::RUN_MIN_CLUSTERS_FOR_FOLDS`, is the same number).
-pub const MIN_CLUSTERS_FOR_CI: usize = 10;
+/// Fewest clusters for a cluster-bootstrap interval of a rate: the project's one minimum of clusters
+/// ([`crate::roc::compare::MIN_CLUSTERS`], docs/statistics.md "Few clusters"; from 5 clusters a cluster bootstrap
+/// has more than 100 distinct resamples).
+pub const MIN_CLUSTERS_FOR_CI: usize = crate::roc::compare::MIN_CLUSTERS;
 
 /// The whole summary.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]

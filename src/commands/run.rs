@@ -36,6 +36,9 @@ pub struct Args {
     /// Skip the replay of recorded events.
     #[arg(long)]
     pub no_replay: bool,
+    /// Skip the count of alarms over the logs' car following (`ndrisk alarms`).
+    #[arg(long)]
+    pub no_alarms: bool,
 }
 
 /// The bundled fixture dataset: `$NDRISK_FIXTURES` when set, else the first of [`FIXTURE_CANDIDATES`] that exists
@@ -73,6 +76,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         drivers: args.inputs.drivers,
         no_simulate: args.no_simulate,
         no_replay: args.no_replay,
+        no_alarms: args.no_alarms,
     };
     let r = run_pipeline(&req, &config, ctx.strict)?;
     for n in &r.notes {

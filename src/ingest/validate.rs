@@ -126,7 +126,8 @@ fn check_plausible(out: &mut Vec<Problem>, f: &str, trip: &Trip, s: &ValidateSet
             }
         }
     }
-    let mut r = Rows::new(out, f, Channel::Ego, format!("speed jumps faster than {} m/s²", Num(max)), s.max_listed_rows);
+    let mut r =
+        Rows::new(out, f, Channel::Ego, format!("speed jumps faster than {} m/s²", Num(max)), s.max_listed_rows);
     for i in 1..e.t.len() {
         let dt = e.t[i] - e.t[i - 1];
         let dv = e.speed[i] - e.speed[i - 1];

@@ -232,6 +232,8 @@ pub struct Report {
     pub simulation: Option<Section>,
     /// Replay of recorded events, when present.
     pub replay: Option<Section>,
+    /// Everyday driving: alarm rates over the car following and the ordinary braking onsets, when present.
+    pub everyday: Option<Section>,
 }
 
 /// Escapes text for HTML element content and attribute values.
@@ -646,6 +648,9 @@ pub fn render(r: &Report) -> String {
     if r.replay.is_some() {
         nav.push(("replay", "Replay"));
     }
+    if r.everyday.is_some() {
+        nav.push(("everyday", "Everyday driving"));
+    }
     out.push_str("<nav>");
     for (id, name) in nav {
         let _ = write!(out, "<a href=\"#{id}\">{name}</a>");
@@ -676,6 +681,9 @@ pub fn render(r: &Report) -> String {
     }
     if let Some(s) = &r.replay {
         section(&mut out, "replay", s);
+    }
+    if let Some(s) = &r.everyday {
+        section(&mut out, "everyday", s);
     }
     out.push_str("</main>\n</body>\n</html>\n");
     out
@@ -771,6 +779,7 @@ mod tests {
             examples: vec![],
             simulation: None,
             replay: Some(Section { title: "Replay".into(), paragraphs: vec!["a < b".into()], ..Default::default() }),
+            everyday: None,
         }
     }
 

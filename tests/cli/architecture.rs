@@ -33,7 +33,7 @@ const MAY_USE: &[(&str, &[&str])] = &[
     ("roc", &["calibrate", "events", "stats", "error", "atomic"]),
     ("replay", &["events", "stats", "error", "atomic", "progress"]),
     ("event_set", &["events", "ingest", "output_set", "config", "atomic", "error", "progress"]),
-    ("alarms", &["events", "ingest", "event_set", "stats", "config", "atomic", "error", "progress"]),
+    ("alarms", &["events", "ingest", "event_set", "roc", "stats", "config", "atomic", "error", "progress"]),
     ("config", &["*", "!commands", "!cli", "!report", "!event_set", "!output_set", "!alarms"]),
     ("report", &["*", "!commands", "!cli"]),
     ("schema", &["*", "!commands", "!cli"]),

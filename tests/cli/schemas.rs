@@ -51,6 +51,7 @@ fn document_schema(rel: &str) -> Option<&'static str> {
         (_, "calibration.report.json") => "calibration-report.schema.json",
         (_, "roc_summary.json") => "roc-summary.schema.json",
         (_, "replay_summary.json") => "replay-summary.schema.json",
+        (_, "alarms_summary.json") => "alarms-summary.schema.json",
         (_, "calibration.toml" | "paper-calibration.toml") => "calibration.schema.json",
         (_, ".ndrisk-set") => "output-set-marker.schema.json",
         _ => return None,
@@ -65,6 +66,7 @@ fn table_def(name: &str) -> Option<&'static str> {
         "series.parquet" => "series_row",
         "roc.csv" => "roc_row",
         "replay.csv" => "replay_row",
+        "alarms.csv" => "alarm_row",
         "trace.csv" | "trace_online.csv" => "trace_row",
         "truth.csv" => "truth_row",
         "truth_drivers.csv" => "truth_driver_row",
@@ -260,6 +262,7 @@ fn every_file_of_the_fixture_run_matches_its_schema() {
         "events/series.parquet",
         "roc.csv",
         "replay/replay.csv",
+        "alarms/alarms.csv",
         "simulate/cut-in-1/trace.csv",
     ] {
         let n = table_rows.iter().find(|(r, _)| r == t).map(|(_, n)| *n);

@@ -38,6 +38,7 @@ use takeover::Calibration;
 use takeover::sim::scenarios::SCENARIO_NAMES;
 
 mod driver_section;
+mod everyday;
 mod figures;
 mod sections;
 mod summary_file;
@@ -64,6 +65,8 @@ pub struct RunRequest {
     pub no_simulate: bool,
     /// Skip the replay of recorded events.
     pub no_replay: bool,
+    /// Skip the count of alarms over the logs' car following.
+    pub no_alarms: bool,
 }
 
 /// What a run did, for the command to print.
@@ -202,6 +205,7 @@ pub fn run_pipeline(args: &RunRequest, config: &PipelineConfig, strict: bool) ->
     // 4–5. The paper's scenarios and the replay of the recorded events.
     let closed = ClosedLoop { config, strict, args, out: &out, tables: &tables, input: &input };
     let (sim, replayed) = closed.stages(&stage_calibration, &cal_name, &mut stages, &mut warnings);
+    let alarms = closed.alarms((&stage_calibration, &cal_name, calibrated.is_some()), &mut stages, &mut warnings);
 
     // Figures and report.
     let cal = calibrated.as_ref().map_or_else(|| stage_calibration.clone(), |c| c.report.calibration.clone());
@@ -226,6 +230,7 @@ pub fn run_pipeline(args: &RunRequest, config: &PipelineConfig, strict: bool) ->
         examples: figs.examples.clone(),
         simulation: sim.as_ref().map(|s| sections::simulation(s, &out.join("simulate"))),
         replay: replayed.as_ref().map(|r| sections::replay(&r.file, &out.join("replay"))),
+        everyday: everyday::everyday(alarms.as_ref().map(|a| &a.summary), &ex_summary, &out.join("alarms")),
     };
     let page = html::render(&report);
     let report_path = out.join("report.html");
@@ -248,9 +253,21 @@ pub fn run_pipeline(args: &RunRequest, config: &PipelineConfig, strict: bool) ->
     write_atomic(&sp, json.as_bytes()).with_context(|| format!("cannot write {}", sp.display()))?;
     let what = format!("run of {} ({} trips read)", shown_path(&logs), ex_summary.trips_read);
     set.publish(&what).with_context(|| format!("cannot publish the run folder {}", shown.display()))?;
-    let blocks =
-        FinalBlock { logs: &logs, out: &shown, stages: &stages, calibrated: calibrated.as_ref(), roc: roc_summary };
+    let blocks = FinalBlock {
+        logs: &logs,
+        out: &shown,
+        stages: &stages,
+        calibrated: calibrated.as_ref(),
+        roc: roc_summary,
+        alarms: alarms.as_ref().map(|a| &a.summary),
+    };
     let lines = blocks.lines(&input);
+    let failed = failed_stages(&stages, &shown);
+    Ok(RunReport { notes, extract: ex, shown_events, lines, warnings, failed })
+}
+
+/// When stages failed: the message naming each, and the report that marks them.
+fn failed_stages(stages: &[(String, StageStatus)], shown: &Path) -> Option<String> {
     let failed: Vec<String> = stages
         .iter()
         .filter_map(|(n, st)| match st {
@@ -258,15 +275,14 @@ pub fn run_pipeline(args: &RunRequest, config: &PipelineConfig, strict: bool) ->
             _ => None,
         })
         .collect();
-    let failed = (!failed.is_empty()).then(|| {
+    (!failed.is_empty()).then(|| {
         format!(
             "{} stage(s) failed ({} marks them failed):\n{}",
             failed.len(),
             shown.join("report.html").display(),
             failed.join("\n")
         )
-    });
-    Ok(RunReport { notes, extract: ex, shown_events, lines, warnings, failed })
+    })
 }
 
 /// What `run` prints last on stdout: the stage table, the thresholds, the AUCs and verdict, the report path.
@@ -276,6 +292,7 @@ struct FinalBlock<'a> {
     stages: &'a [(String, StageStatus)],
     calibrated: Option<&'a crate::calibrate::stage::Calibrated>,
     roc: Option<&'a crate::roc::RocSummary>,
+    alarms: Option<&'a crate::alarms::AlarmsSummary>,
 }
 
 impl FinalBlock<'_> {
@@ -296,6 +313,19 @@ impl FinalBlock<'_> {
         }
         if let Some(r) = self.roc {
             lines.extend(crate::roc::stage::final_block(r, input, &[]).into_iter().map(indent));
+        }
+        if let Some(a) = self.alarms {
+            for c in &a.calibrations {
+                let l = &c.levels[0];
+                let rate = l.per_hour.map_or_else(|| "n/a".to_string(), |r| format!("{r:.2}"));
+                lines.push(format!(
+                    "  alarms of {} over {:.2} h of car following: RL ≥ 1 {} ({rate} per hour){}",
+                    c.calibration,
+                    c.exposure_h,
+                    l.alarms,
+                    if a.interval_note.is_some() { "; no interval (too few clusters)" } else { "" }
+                ));
+            }
         }
         lines.push(format!("report: {} (summary.json beside it)", self.out.join("report.html").display()));
         lines
@@ -409,6 +439,38 @@ impl ClosedLoop<'_> {
             })
         };
         (sim, replayed)
+    }
+
+    /// The alarms of `cal` (and of the paper's calibration, when `cal` was fitted here) over the car following of
+    /// the logs (`out/alarms`; docs/statistics.md "False alarms per hour of driving"), unless switched off.
+    fn alarms(
+        &self,
+        (cal, cal_name, fitted): (&Calibration, &str, bool),
+        stages: &mut Vec<(String, StageStatus)>,
+        warnings: &mut Vec<String>,
+    ) -> Option<crate::alarms::AlarmsReport> {
+        if self.args.no_alarms {
+            stages.push(("alarms".into(), StageStatus::Skipped("--no-alarms".into())));
+            return None;
+        }
+        stage("alarms", stages, warnings, "alarms.csv, alarms_summary.json", || {
+            let mut calibrations = vec![(cal_name.to_string(), cal.clone())];
+            if fitted {
+                calibrations.push(("paper".into(), Calibration::paper()));
+            }
+            let req = crate::alarms::AlarmsRequest {
+                logs: self.args.logs.clone(),
+                mapping: self.args.mapping.clone(),
+                drivers: self.args.drivers.clone(),
+                calibrations,
+            };
+            let r = crate::alarms::alarms(&req, self.config, self.strict)?;
+            let dir = self.out.join("alarms");
+            crate::alarms::write(&r, &dir)?;
+            crate::report::alarm_plots::draw_alarm_figure(&r.summary, &dir)?;
+            // The trips' problems are extract's warnings already; the alarm stage adds none of its own.
+            Ok((r, Vec::new()))
+        })
     }
 }
 
