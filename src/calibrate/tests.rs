@@ -29,6 +29,8 @@ fn event(trip: &str, id: u32, kind: EventKind, label: Label, onset_t: Option<f64
         min_thw: 0.8,
         crossing_t: None,
         section_at_onset: None,
+        entry_t: None,
+        truncated: None,
         alarm_start_t: 0.0,
         exposure_s: 15.0,
         driver: None,

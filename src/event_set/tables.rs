@@ -45,6 +45,8 @@ pub const EVENTS_SCHEMA: &str = "message events {
   REQUIRED DOUBLE min_tm;
   REQUIRED DOUBLE min_thw;
   OPTIONAL DOUBLE crossing_t;
+  OPTIONAL DOUBLE entry_t;
+  OPTIONAL BYTE_ARRAY truncated (STRING);
   OPTIONAL BYTE_ARRAY section_at_onset (STRING);
   REQUIRED DOUBLE alarm_start_t;
   REQUIRED DOUBLE exposure_s;
@@ -68,6 +70,8 @@ fn events_parquet(events: &[Event]) -> pq::PqResult<Vec<u8>> {
         ("min_tm", f(&|e| e.min_tm)),
         ("min_thw", f(&|e| e.min_thw)),
         ("crossing_t", o(&|e| e.crossing_t)),
+        ("entry_t", o(&|e| e.entry_t)),
+        ("truncated", Values::OptStr(events.iter().map(|e| e.truncated.as_deref()).collect())),
         ("section_at_onset", Values::OptStr(events.iter().map(|e| e.section_at_onset.as_deref()).collect())),
         ("alarm_start_t", f(&|e| e.alarm_start_t)),
         ("exposure_s", f(&|e| e.exposure_s)),
@@ -89,7 +93,7 @@ fn write_csv<T: serde::Serialize>(dir: &Path, name: &str, rows: &[T], header: &[
 }
 
 /// Column names of `events.csv` / `events.parquet`.
-pub const EVENT_COLUMNS: [&str; 17] = [
+pub const EVENT_COLUMNS: [&str; 19] = [
     "trip",
     "event_id",
     "kind",
@@ -103,6 +107,8 @@ pub const EVENT_COLUMNS: [&str; 17] = [
     "min_tm",
     "min_thw",
     "crossing_t",
+    "entry_t",
+    "truncated",
     "section_at_onset",
     "alarm_start_t",
     "exposure_s",
@@ -178,6 +184,8 @@ fn read_event_group(cols: &[Column], path: &Path, out: &mut Vec<Event>) -> Resul
         Column::Dense(tm),
         Column::Dense(thw),
         Column::F64(cross),
+        Column::F64(entry),
+        Column::Str(truncated),
         Column::Str(section),
         Column::Dense(alarm0),
         Column::Dense(exposure),
@@ -211,6 +219,8 @@ fn read_event_group(cols: &[Column], path: &Path, out: &mut Vec<Event>) -> Resul
             min_tm: tm[r],
             min_thw: thw[r],
             crossing_t: cross[r],
+            entry_t: entry[r],
+            truncated: truncated[r].clone().filter(|x| !x.is_empty()),
             section_at_onset: section[r].clone(),
             alarm_start_t: alarm0[r],
             exposure_s: exposure[r],
@@ -316,6 +326,8 @@ mod tests {
             min_tm: -0.25,
             min_thw: 0.8,
             crossing_t: crossing,
+            entry_t: crossing.map(|c| c + 0.75),
+            truncated: crossing.filter(|_| id == 2).map(|_| "entry_near_record_end".to_string()),
             section_at_onset: crossing.map(|_| "y3".to_string()),
             alarm_start_t: 0.0,
             exposure_s: 15.0,
@@ -393,7 +405,7 @@ mod tests {
         assert_eq!(back.series[1].t, vec![5.0]);
         let csv = std::fs::read_to_string(dir.path().join(EVENTS_CSV)).unwrap_or_default();
         assert!(csv.starts_with("trip,event_id,kind,label,t_start,t_end,lead_id,onset_t,"), "{csv}");
-        assert!(csv.contains("a/1-2,2,cut_in,normal,1.5,9.25,7,,4.5,inf,-0.25,0.8,3.0,y3"), "{csv}");
+        assert!(csv.contains("a/1-2,2,cut_in,normal,1.5,9.25,7,,4.5,inf,-0.25,0.8,3.0,3.75,entry_near_record_end,y3"), "{csv}");
         // Same tables again → identical bytes.
         let bytes = |n: &str| std::fs::read(dir.path().join(n)).unwrap_or_default();
         let first: Vec<Vec<u8>> =

@@ -125,6 +125,8 @@ mod tests {
             min_thw: 1.0,
             crossing_t: None,
             section_at_onset: None,
+            entry_t: None,
+            truncated: None,
             alarm_start_t: 0.0,
             exposure_s: 15.0,
             driver: None,

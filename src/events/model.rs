@@ -91,6 +91,15 @@ pub struct Event {
     pub min_thw: f64,
     /// Cut-ins: when the target's near edge reached the lane line.
     pub crossing_t: Option<f64>,
+    /// Cut-ins: when the target's centre entered the ego lane (docs/events.md §5).
+    #[serde(default)]
+    pub entry_t: Option<f64>,
+    /// Cut-ins cut by the record's edge, kept flagged: `crossing_before_record` (the near edge was already over
+    /// the line when the record began; `crossing_t` is then the target's first sample) or `entry_near_record_end`
+    /// (the record ends less than `cut_in_min_in_lane_s` after the entry). Such a cut-in has no
+    /// `section_at_onset` (not used for Fig. 16). Empty otherwise.
+    #[serde(default)]
+    pub truncated: Option<String>,
     /// Cut-ins: quarter-lane section `y0`…`y4` of the target at the driver's onset.
     pub section_at_onset: Option<String>,
     /// Start of the event's alarm window, s: `onset_t − alarm_window_s` when the event reaches back that far,

@@ -87,6 +87,8 @@ mod tests {
             min_thw: 1.0,
             crossing_t: Some(4.0),
             section_at_onset: sec.map(str::to_string),
+            entry_t: None,
+            truncated: None,
             alarm_start_t: 0.0,
             exposure_s: 15.0,
             driver: None,

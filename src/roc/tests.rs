@@ -40,6 +40,8 @@ fn ev(
         min_thw: 0.0,
         crossing_t: None,
         section_at_onset: None,
+        entry_t: None,
+        truncated: None,
         alarm_start_t: 0.0,
         exposure_s: 15.0,
         driver: None,
