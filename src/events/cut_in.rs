@@ -12,6 +12,18 @@
 //!   `cut_in_lookback_s` before the crossing;
 //! - *crossing time*: the last time before the entry at which p rose through 0 (linear interpolation between
 //!   samples), no more than `cut_in_enter_within_s` before the entry, with 0 < dx ≤ `cut_in_max_dx_m` there.
+//!   The search goes back no further than the track's previous entry: a target that enters, drifts back with
+//!   its near edge still over the line and enters again has crossed once (the re-entry is no second cut-in);
+//! - *the ego keeps its lane* from the crossing to `cut_in_min_in_lane_s` after the entry ([`keeps_lane`]);
+//!   where that stretch has ego samples without measured lane lines, the ego's own lateral displacement
+//!   ([`EgoMotion::shift`]: yaw rate / steer, else the other targets' drift) must explain less than half of the
+//!   target's lateral move, and a candidate for which nothing measures it (no lines, no ego lateral signal, no
+//!   other target) is refused with a warning ([`Refused`]);
+//! - *the record's edges*: a target whose near edge is already over the line when the record begins (first
+//!   sample at the record's start, no rise before the entry) has its crossing at its first sample and is kept
+//!   flagged `crossing_before_record`; one whose record ends less than `cut_in_min_in_lane_s` after the entry
+//!   (still inside) is kept flagged `entry_near_record_end`. Flagged cut-ins are not used for Fig. 16
+//!   ([`super::extract`] leaves their `section_at_onset` empty).
 //!
 //! The event runs from `cut_in_pre_s` before the crossing (not before the first sighting) until the target
 //! leaves the lane or is lost; when the target then becomes the lead, [`super::extract`] extends the cut-in to
@@ -24,7 +36,7 @@
 
 use super::EventSettings;
 use super::align::{Alignment, Lane, TIME_EPS};
-use super::ego_lane::{EgoLaneChange, keeps_lane};
+use super::ego_lane::{EgoLaneChange, EgoMotion, keeps_lane};
 use super::onset::smooth;
 use crate::ingest::TargetChannel;
 use std::collections::BTreeMap;
@@ -47,7 +59,36 @@ pub struct CutIn {
     /// The track was lost inside the lane before `cut_in_min_in_lane_s` (e.g. an id switch): the cut-in only
     /// counts when the lead segment continuing it lasts long enough (checked in [`super::extract`]).
     pub provisional: bool,
+    /// Cut by the record's edge: `crossing_before_record` or `entry_near_record_end` (module docs).
+    pub truncated: Option<&'static str>,
 }
+
+/// A cut-in candidate refused because nothing tells the target's lateral motion from the ego's.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Refused {
+    /// Track id.
+    pub id: i64,
+    /// Crossing and entry time, s.
+    pub crossing_t: f64,
+    /// Entry time, s.
+    pub entry_t: f64,
+}
+
+impl Refused {
+    /// The warning (without the trip).
+    pub fn message(&self) -> String {
+        format!(
+            "target {}: possible cut-in (crossing {:.2} s, entry {:.2} s) not counted: no lane lines then, no ego \
+             yaw_rate or steer, and no other target tracked, so its sideways motion cannot be told from the ego's",
+            self.id, self.crossing_t, self.entry_t
+        )
+    }
+}
+
+/// Flag of a cut-in whose crossing was before the record began.
+pub const CROSSING_BEFORE_RECORD: &str = "crossing_before_record";
+/// Flag of a cut-in whose record ends less than `cut_in_min_in_lane_s` after the entry.
+pub const ENTRY_NEAR_RECORD_END: &str = "entry_near_record_end";
 
 /// Near-edge penetration past the lane line on the target's side (see module docs), m.
 pub fn penetration(dy: f64, width: f64, lane: &Lane) -> f64 {
@@ -87,17 +128,28 @@ fn tracks(al: &Alignment, targets: &TargetChannel) -> BTreeMap<i64, Track> {
     out
 }
 
-/// Cut-ins of a trip (see module docs). `t` ego time, `dt` its nominal step, `adas` per-sample flag, `ego` the
-/// ego's own lane changes ([`super::ego_lane::detect`]).
+/// The ego's side of a trip: its lane changes ([`super::ego_lane::detect`]) and lateral motion.
+#[derive(Debug, Clone, Copy)]
+pub struct Ego<'a> {
+    /// Lane changes.
+    pub changes: &'a [EgoLaneChange],
+    /// Lateral motion.
+    pub motion: &'a EgoMotion,
+}
+
+/// Cut-ins of a trip (see module docs) and the candidates refused. `t` ego time, `dt` its nominal step, `adas`
+/// per-sample flag.
 pub fn detect(
     t: &[f64],
     dt: f64,
     al: &Alignment,
     targets: &TargetChannel,
     adas: &[bool],
-    ego: &[EgoLaneChange],
+    ego: Ego<'_>,
     s: &EventSettings,
-) -> Vec<CutIn> {
+) -> (Vec<CutIn>, Vec<Refused>) {
+    let (Some(&t_first), Some(&t_last)) = (t.first(), t.last()) else { return (Vec::new(), Vec::new()) };
+    let mut refused = Vec::new();
     let mut adas_before = vec![0usize; t.len() + 1];
     for i in 0..t.len() {
         adas_before[i + 1] = adas_before[i] + usize::from(adas.get(i).copied().unwrap_or(false));
@@ -123,12 +175,16 @@ pub fn detect(
             (dy[k] >= l.left && dy[k] < l.left + w) || (dy[k] <= l.right && dy[k] > l.right - w)
         };
         let mut k = 1;
+        let mut prev_entry: Option<usize> = None;
         while k < tr.len() {
             if !inside(k) || inside(k - 1) {
                 k += 1;
                 continue;
             }
             let entry = k;
+            // The crossing of this entry lies after the previous entry (a re-entry has no crossing of its own).
+            let search_from = prev_entry.map_or(1, |p| p + 1);
+            prev_entry = Some(entry);
             // Stay inside (gaps < bridge_s tolerated) for cut_in_min_in_lane_s; find where it leaves / is lost.
             let mut end = entry;
             while end + 1 < tr.len() && inside(end + 1) && tt[end + 1] - tt[end] < s.bridge_s + dt {
@@ -140,32 +196,70 @@ pub fn detect(
             if provisional && left_lane {
                 continue;
             }
-            // Crossing: last rise of the penetration through 0 at or before the entry.
-            let Some(c) = (1..=entry).rev().find(|&c| pen[c - 1] < 0.0 && pen[c] >= 0.0) else { continue };
-            // Faster than a car moves sideways: the frame jumped (the ego's lane change), not a crossing. The speed
-            // is taken over LATERAL_BASELINE_S (several ego samples share one camera frame).
-            let j =
-                tt[..c].partition_point(|&x| x <= tt[c] - LATERAL_BASELINE_S + TIME_EPS).saturating_sub(1).min(c - 1);
-            if pen[c] - pen[j] > s.max_lateral_speed_mps * (tt[c] - tt[j]) + TIME_EPS {
-                continue;
-            }
-            let crossing_t = tt[c - 1] + (0.0 - pen[c - 1]) / (pen[c] - pen[c - 1]) * (tt[c] - tt[c - 1]);
+            // Still inside when the record ends (the track's last sample within a bridge of the record's end).
+            let at_record_end = !left_lane && t_last - tt[end] < s.bridge_s + dt - TIME_EPS;
+            // Crossing: last rise of the penetration through 0 at or before the entry, after the previous entry.
+            let rise = (search_from..=entry).rev().find(|&c| pen[c - 1] < 0.0 && pen[c] >= 0.0);
+            let (c, crossing_t, before_record) = match rise {
+                Some(c) => {
+                    // Faster than a car moves sideways: the frame jumped (the ego's lane change), not a crossing.
+                    // The speed is taken over LATERAL_BASELINE_S (several ego samples share one camera frame).
+                    let j = tt[..c]
+                        .partition_point(|&x| x <= tt[c] - LATERAL_BASELINE_S + TIME_EPS)
+                        .saturating_sub(1)
+                        .min(c - 1);
+                    if pen[c] - pen[j] > s.max_lateral_speed_mps * (tt[c] - tt[j]) + TIME_EPS {
+                        continue;
+                    }
+                    (c, tt[c - 1] + (0.0 - pen[c - 1]) / (pen[c] - pen[c - 1]) * (tt[c] - tt[c - 1]), false)
+                }
+                // Over the line since the record began (no rise, never below 0 before the entry).
+                None if search_from == 1 && pen[0] >= 0.0 && tt[0] - t_first < s.bridge_s + dt - TIME_EPS => {
+                    (0, tt[0], true)
+                }
+                None => continue,
+            };
             if tt[entry] - crossing_t > s.cut_in_enter_within_s + TIME_EPS {
                 continue;
             }
-            // The target changes lanes into the ego's lane, not the ego into the target's.
-            if !keeps_lane(ego, crossing_t - s.cut_in_lookback_s, tt[entry] + s.cut_in_min_in_lane_s) {
+            // The target changes lanes into the ego's lane, not the ego into the target's: no ego lane change from
+            // the crossing until the target has been in the lane cut_in_min_in_lane_s.
+            if !keeps_lane(ego.changes, crossing_t, tt[entry] + s.cut_in_min_in_lane_s) {
                 continue;
             }
             let dx_c = targets.dx[tr[c].1];
             if !(dx_c > 0.0 && dx_c <= s.cut_in_max_dx_m) {
                 continue;
             }
+            let upto = if before_record { 1 } else { c };
             let came_from_adjacent =
-                (0..c).any(|j| adjacent(j) && crossing_t - tt[j] <= s.cut_in_lookback_s + TIME_EPS);
+                (0..upto).any(|j| adjacent(j) && crossing_t - tt[j] <= s.cut_in_lookback_s + TIME_EPS);
             if !came_from_adjacent {
                 continue;
             }
+            // Without measured lines somewhere between crossing and entry, the lines cannot show the ego moving:
+            // the ego's own lateral displacement must explain less than half of the target's move.
+            let (ia, ib) = (tr[c].0, tr[entry].0);
+            if al.lane[ia..=ib].iter().any(|l| !l.measured) {
+                let moved = dy[entry] - dy[c];
+                let min_others = s.ego_drift_min_targets.saturating_sub(1);
+                match ego.motion.shift(tt[c], tt[entry], Some(id), min_others, lane[c].width(), s) {
+                    None => {
+                        refused.push(Refused { id, crossing_t, entry_t: tt[entry] });
+                        continue;
+                    }
+                    // A target keeping its lane moves by −d when the ego moves by d.
+                    Some((d, _)) if -d * moved.signum() >= 0.5 * moved.abs() => continue,
+                    Some(_) => {}
+                }
+            }
+            let truncated = if before_record {
+                Some(CROSSING_BEFORE_RECORD)
+            } else if provisional && at_record_end {
+                Some(ENTRY_NEAR_RECORD_END)
+            } else {
+                None
+            };
             // Event window in ego samples.
             let t0 = (crossing_t - s.cut_in_pre_s).max(tt[0]);
             let t1 = tt[end];
@@ -180,10 +274,10 @@ pub fn detect(
                     rows[i - first] = Some(r);
                 }
             }
-            out.push(CutIn { id, first, last, crossing_t, rows, entry_t: tt[entry], provisional });
+            out.push(CutIn { id, first, last, crossing_t, rows, entry_t: tt[entry], provisional, truncated });
         }
     }
-    out
+    (out, refused)
 }
 
 /// Section of the cutting target at ego sample `i` (its row `r`), using the raw lateral offset.
@@ -198,6 +292,19 @@ mod tests {
     use super::*;
     use crate::events::align::align;
     use crate::events::lead::tests::targets;
+    use crate::ingest::EgoChannel;
+
+    /// The ego driving straight at 20 m/s, yaw rate logged (0): its lateral motion is known.
+    fn still(t: &[f64], al: &Alignment, tg: &TargetChannel) -> Ego<'static> {
+        let ego = EgoChannel {
+            t: t.to_vec(),
+            speed: vec![20.0; t.len()],
+            yaw_rate: Some(vec![0.0; t.len()]),
+            ..Default::default()
+        };
+        let motion = Box::leak(Box::new(EgoMotion::new(&ego, al, tg, &EventSettings::default())));
+        Ego { changes: &[], motion }
+    }
 
     #[test]
     fn sections_of_the_lane() {
@@ -228,7 +335,7 @@ mod tests {
         let (t, tg) = scene(1.0);
         let al = align(&t, &tg.t, None, 0.15, 3.5);
         let s = EventSettings::default();
-        let c = detect(&t, 0.1, &al, &tg, &[false; 150], &[], &s);
+        let c = detect(&t, 0.1, &al, &tg, &[false; 150], still(&t, &al, &tg), &s).0;
         assert_eq!(c.len(), 1, "{c:?}");
         assert!((c[0].crossing_t - 4.85).abs() < 0.05, "{}", c[0].crossing_t);
         assert_eq!(c[0].id, 4);
@@ -240,7 +347,7 @@ mod tests {
         // With ADAS active anywhere in the window: no event.
         let mut adas = vec![false; 150];
         adas[60] = true;
-        assert!(detect(&t, 0.1, &al, &tg, &adas, &[], &s).is_empty());
+        assert!(detect(&t, 0.1, &al, &tg, &adas, still(&t, &al, &tg), &s).0.is_empty());
     }
 
     #[test]
@@ -252,10 +359,10 @@ mod tests {
             t.iter().map(|&x| (x, 4, 25.0, if (6.0..6.5).contains(&x) { 1.0 } else { 3.5 }, 0.0)).collect();
         let tg = targets(&rows);
         let al = align(&t, &tg.t, None, 0.15, 3.5);
-        assert!(detect(&t, 0.1, &al, &tg, &[false; 150], &[], &s).is_empty());
+        assert!(detect(&t, 0.1, &al, &tg, &[false; 150], still(&t, &al, &tg), &s).0.is_empty());
         // A proper lane change but 80 m ahead.
         let rows: Vec<_> = t.iter().map(|&x| (x, 4, 80.0, (3.5 - (x - 4.0).max(0.0)).max(0.0), 0.0)).collect();
         let tg = targets(&rows);
-        assert!(detect(&t, 0.1, &al, &tg, &[false; 150], &[], &s).is_empty());
+        assert!(detect(&t, 0.1, &al, &tg, &[false; 150], still(&t, &al, &tg), &s).0.is_empty());
     }
 }

@@ -152,6 +152,8 @@ struct Draft {
     lead_id: i64,
     rows: Vec<Option<usize>>,
     crossing_t: Option<f64>,
+    entry_t: Option<f64>,
+    truncated: Option<&'static str>,
     /// The braking phases that label the event (a braking event: its own; a cut-in: all in its window).
     phases: Vec<BrakingPhase>,
     /// The onset reported for the event.
@@ -207,8 +209,11 @@ pub fn extract_trip(trip: &Trip, settings: &EventSettings, ingest: &IngestSettin
     let al = align::align(t, &trip.targets.t, lanes, ingest.align_tolerance_s, ingest.default_lane_width_m);
 
     let segs = lead::segments(t, dt, &al, &trip.targets, &adas, s);
-    let ego_changes = ego_lane::detect(t, &al, &trip.targets, s);
-    let mut cuts = cut_in::detect(t, dt, &al, &trip.targets, &adas, &ego_changes, s);
+    let motion = ego_lane::EgoMotion::new(ego, &al, &trip.targets, s);
+    let ego_changes = ego_lane::detect(t, &al, &trip.targets, &motion, s);
+    let ego_side = cut_in::Ego { changes: &ego_changes, motion: &motion };
+    let (mut cuts, refused) = cut_in::detect(t, dt, &al, &trip.targets, &adas, ego_side, s);
+    warnings.extend(refused.iter().map(|r| format!("trip `{id}`: {}", r.message())));
     let following = hand_leads_to_cut_ins(segs, &mut cuts, &trip.targets.id);
     let drafts = draft_events(t, &a_s, &phases, following, cuts, &trip.targets.id, s);
 
@@ -275,10 +280,13 @@ fn draft_events(
     s: &EventSettings,
 ) -> Vec<Draft> {
     let mut drafts = Vec::new();
-    cuts.retain(|c| !c.provisional || t[c.last] - c.entry_t >= s.cut_in_min_in_lane_s - align::TIME_EPS);
+    cuts.retain(|c| {
+        !c.provisional || c.truncated.is_some() || t[c.last] - c.entry_t >= s.cut_in_min_in_lane_s - align::TIME_EPS
+    });
     // Sample ranges [crossing − cut_in_pre_s, end] of the cut-ins: the brakings with their onset in one belong
     // to that cut-in only (never to a car-following event against the old lead).
     let mut busy = Vec::new();
+    let first_cut = drafts.len();
     for mut c in cuts {
         following.extend(bound_cut_in(t, &mut c, s));
         let from = c.crossing_t - s.cut_in_pre_s;
@@ -294,8 +302,11 @@ fn draft_events(
             phases: phases_in,
             rows: c.rows,
             crossing_t: Some(c.crossing_t),
+            entry_t: Some(c.entry_t),
+            truncated: c.truncated,
         });
     }
+    one_onset_per_braking(&mut drafts[first_cut..]);
     for g in episodes(t, following, s) {
         for w in windows(t, a_s, (g.first, g.last), phases, &busy, s) {
             let rows = g.rows[w.first - g.first..=w.last - g.first].to_vec();
@@ -308,6 +319,8 @@ fn draft_events(
                 lead_id,
                 rows,
                 crossing_t: None,
+                entry_t: None,
+                truncated: None,
                 phases: w.phase.into_iter().collect(),
                 chosen: w.phase,
             });
@@ -315,6 +328,32 @@ fn draft_events(
     }
     drafts.sort_by(|a, b| t[a.first].total_cmp(&t[b.first]).then(a.kind.cmp(&b.kind)).then(a.lead_id.cmp(&b.lead_id)));
     drafts
+}
+
+/// One braking is the onset of at most one cut-in: when the first braking of several cut-ins is the same, the
+/// cut-in with the earliest crossing keeps it as its onset and the others have none; nor does that braking label
+/// them (it was the reaction to the other car).
+fn one_onset_per_braking(cuts: &mut [Draft]) {
+    let mut order: Vec<usize> = (0..cuts.len()).collect();
+    order.sort_by(|&a, &b| {
+        let x = |k: usize| cuts[k].crossing_t.unwrap_or(f64::INFINITY);
+        x(a).total_cmp(&x(b)).then(a.cmp(&b))
+    });
+    let mut taken: Vec<f64> = Vec::new();
+    for k in order {
+        let d = &mut cuts[k];
+        if let Some(p) = d.chosen {
+            if taken.contains(&p.onset_t) {
+                d.chosen = None;
+            } else {
+                taken.push(p.onset_t);
+            }
+        }
+    }
+    for d in cuts.iter_mut() {
+        let own = d.chosen.map(|p| p.onset_t);
+        d.phases.retain(|p| Some(p.onset_t) == own || !taken.contains(&p.onset_t));
+    }
 }
 
 /// What turning a draft into table rows needs.
@@ -346,6 +385,8 @@ impl EmitContext<'_> {
         let (alarm_start_t, exposure_s) = exposure(t, d.first, d.last, chosen.map(|p| p.onset_t), s.alarm_window_s);
         let at_onset = chosen.and_then(|p| sample_at(&ser, p.onset_t, s.bridge_s));
         let section_at_onset = match (d.kind, at_onset) {
+            // A cut-in cut by the record's edge is not used for Fig. 16's onset position.
+            (EventKind::CutIn, _) if d.truncated.is_some() => None,
             (EventKind::CutIn, Some(j)) => {
                 d.rows[j].map(|r| cut_in::section_at(self.al, self.targets, d.first + j, r, s).to_string())
             }
@@ -385,6 +426,8 @@ impl EmitContext<'_> {
             min_tm,
             min_thw,
             crossing_t: d.crossing_t,
+            entry_t: d.entry_t,
+            truncated: d.truncated.map(str::to_string),
             section_at_onset,
             alarm_start_t,
             exposure_s,
