@@ -405,7 +405,10 @@ mod tests {
         assert_eq!(back.series[1].t, vec![5.0]);
         let csv = std::fs::read_to_string(dir.path().join(EVENTS_CSV)).unwrap_or_default();
         assert!(csv.starts_with("trip,event_id,kind,label,t_start,t_end,lead_id,onset_t,"), "{csv}");
-        assert!(csv.contains("a/1-2,2,cut_in,normal,1.5,9.25,7,,4.5,inf,-0.25,0.8,3.0,3.75,entry_near_record_end,y3"), "{csv}");
+        assert!(
+            csv.contains("a/1-2,2,cut_in,normal,1.5,9.25,7,,4.5,inf,-0.25,0.8,3.0,3.75,entry_near_record_end,y3"),
+            "{csv}"
+        );
         // Same tables again → identical bytes.
         let bytes = |n: &str| std::fs::read(dir.path().join(n)).unwrap_or_default();
         let first: Vec<Vec<u8>> =

@@ -594,6 +594,233 @@ mod tests {
         assert!(matches!(run(&t), Err(EventError::ColumnLength { column: "dy", .. })));
     }
 
+    /// A hand-made cut-in trip at 10 Hz (ego 20 m/s, straight): `cars` = (id, dx, dy(t)); lines from `lanes(t)`
+    /// (None = no lane sample then; `lanes` None = no lane channel); `yaw(t)` the logged yaw rate (None = no
+    /// `yaw_rate` column); the brake switch on over `brake` at 5 m/s².
+    struct CutTrip<'a> {
+        dur: f64,
+        cars: Vec<(i64, f64, &'a dyn Fn(f64) -> f64)>,
+        lanes: Option<&'a dyn Fn(f64) -> Option<(f64, f64)>>,
+        yaw: Option<&'a dyn Fn(f64) -> f64>,
+        brake: Option<(f64, f64)>,
+    }
+
+    impl CutTrip<'_> {
+        fn trip(&self) -> Trip {
+            let t: Vec<f64> = (0..=(self.dur * 10.0).round() as usize).map(|i| i as f64 / 10.0).collect();
+            let braking = |x: f64| self.brake.is_some_and(|(a, b)| x >= a - 1e-9 && x < b - 1e-9);
+            let ego = EgoChannel {
+                speed: vec![20.0; t.len()],
+                accel: Some(t.iter().map(|&x| if braking(x) { -5.0 } else { 0.0 }).collect()),
+                brake: Some(t.iter().map(|&x| braking(x)).collect()),
+                yaw_rate: self.yaw.map(|f| t.iter().map(|&x| f(x)).collect()),
+                t: t.clone(),
+                ..Default::default()
+            };
+            let rows: Vec<_> =
+                t.iter().flat_map(|&x| self.cars.iter().map(move |(id, dx, dy)| (x, *id, *dx, dy(x), 0.0))).collect();
+            let targets = crate::events::lead::tests::targets(&rows);
+            let lanes = self.lanes.map(|f| {
+                let mut l = LaneChannel { left: vec![], right: vec![], quality: None, t: vec![] };
+                for &x in &t {
+                    if let Some((a, b)) = f(x) {
+                        l.t.push(x);
+                        l.left.push(a);
+                        l.right.push(b);
+                    }
+                }
+                l
+            });
+            Trip { meta: TripMeta { id: "cut".into(), ..Default::default() }, ego, targets, lanes }
+        }
+        fn cut_ins(&self, s: &EventSettings) -> (Vec<Event>, TripEvents) {
+            let r = extract_trip(&self.trip(), s, &IngestSettings::default()).unwrap_or_default();
+            (r.events.iter().filter(|e| e.kind == EventKind::CutIn).cloned().collect(), r)
+        }
+    }
+
+    const LANE: &dyn Fn(f64) -> Option<(f64, f64)> = &|_| Some((1.75, -1.75));
+
+    /// The ego's own 6 s lane change to the left (2–8 s, cosine profile, 3.5 m): its lateral position and yaw
+    /// rate at 20 m/s.
+    fn ego_y(x: f64) -> f64 {
+        let u = ((x - 2.0) / 6.0).clamp(0.0, 1.0);
+        3.5 * (1.0 - (std::f64::consts::PI * u).cos()) / 2.0
+    }
+    fn ego_yaw(x: f64) -> f64 {
+        if !(2.0..8.0).contains(&x) {
+            return 0.0;
+        }
+        let pi = std::f64::consts::PI;
+        3.5 * pi * pi / 72.0 * (pi * (x - 2.0) / 6.0).cos() / 20.0
+    }
+
+    #[test]
+    fn a_line_dropout_during_the_egos_own_lane_change_is_no_cut_in() {
+        // The camera loses the lines over 3.5–6.5 s, the middle half of the ego's lane change (lateral 0.51 →
+        // 2.99 m); before it the lines of lane A, after it those of lane B. A car keeps the centre of lane B
+        // 30 m ahead: relative to the ego it moves from 3.5 m to 0 — in the default lane of the dropout it crosses
+        // the line at 3.97 s and enters at 5.0 s. Across the dropout the lines move by only 0.97 m (< half a lane).
+        let lines = |x: f64| -> Option<(f64, f64)> {
+            let y = ego_y(x);
+            if x < 3.45 {
+                Some((1.75 - y, -1.75 - y))
+            } else if x < 6.45 {
+                None
+            } else {
+                Some((5.25 - y, 1.75 - y))
+            }
+        };
+        let in_b = |x: f64| 3.5 - ego_y(x);
+        let ahead_in_a = |x: f64| -ego_y(x);
+        let s = EventSettings::default();
+        // With the yaw rate logged: no cut-in; the ego's lane change is found across the dropout.
+        let trip =
+            CutTrip { dur: 12.0, cars: vec![(7, 30.0, &in_b)], lanes: Some(&lines), yaw: Some(&ego_yaw), brake: None };
+        let (cuts, r) = trip.cut_ins(&s);
+        assert!(cuts.is_empty(), "{cuts:?}");
+        assert_eq!(r.ego_lane_changes.len(), 1, "{:?}", r.ego_lane_changes);
+        let c = r.ego_lane_changes[0];
+        assert_eq!((c.direction, c.source), (1, ego_lane::LaneChangeSource::LinesAcrossDropout));
+        // From the last ego sample with a lane sample (3.5 s takes the one of 3.4 s, within the 0.15 s tolerance)
+        // to the first after the dropout (6.4 s takes 6.5 s).
+        assert!((c.t_start - 3.5).abs() < 1e-9 && (c.t_end - 6.4).abs() < 1e-9, "{c:?}");
+        assert!(r.warnings.is_empty(), "{:?}", r.warnings);
+        // Without yaw rate but with a second car (in lane A, 50 m ahead): the two drift together, no cut-in.
+        let trip = CutTrip {
+            dur: 12.0,
+            cars: vec![(7, 30.0, &in_b), (8, 50.0, &ahead_in_a)],
+            lanes: Some(&lines),
+            yaw: None,
+            brake: None,
+        };
+        let (cuts, r) = trip.cut_ins(&s);
+        assert!(cuts.is_empty(), "{cuts:?}");
+        assert_eq!(r.ego_lane_changes.len(), 1, "{:?}", r.ego_lane_changes);
+        // Neither: nothing tells the car's move from the ego's; refused with a warning naming trip and target.
+        let trip = CutTrip { dur: 12.0, cars: vec![(7, 30.0, &in_b)], lanes: Some(&lines), yaw: None, brake: None };
+        let (cuts, r) = trip.cut_ins(&s);
+        assert!(cuts.is_empty(), "{cuts:?}");
+        assert_eq!(r.warnings.len(), 1, "{:?}", r.warnings);
+        assert!(
+            r.warnings[0].starts_with("trip `cut`: target 7: possible cut-in (crossing 3.97 s"),
+            "{}",
+            r.warnings[0]
+        );
+    }
+
+    /// A car 25 m ahead moving from the left lane (dy 3.5 m) to the centre at `v` m/s from `t0`.
+    fn from_left(t0: f64, v: f64) -> impl Fn(f64) -> f64 {
+        move |x: f64| (3.5 - v * (x - t0).max(0.0)).max(0.0)
+    }
+
+    #[test]
+    fn no_lines_and_one_target_is_no_cut_in_and_says_why() {
+        let car = from_left(4.0, 1.0);
+        let trip = CutTrip { dur: 15.0, cars: vec![(4, 25.0, &car)], lanes: None, yaw: None, brake: None };
+        let (cuts, r) = trip.cut_ins(&EventSettings::default());
+        assert!(cuts.is_empty(), "{cuts:?}");
+        assert_eq!(
+            r.warnings,
+            vec![
+                "trip `cut`: target 4: possible cut-in (crossing 4.85 s, entry 5.80 s) not counted: no lane lines then, \
+                 no ego yaw_rate or steer, and no other target tracked, so its sideways motion cannot be told from the \
+                 ego's"
+                    .to_string()
+            ]
+        );
+        // The same with the ego's yaw rate logged (driving straight): one cut-in, no warning.
+        let zero = |_: f64| 0.0;
+        let trip = CutTrip { dur: 15.0, cars: vec![(4, 25.0, &car)], lanes: None, yaw: Some(&zero), brake: None };
+        let (cuts, r) = trip.cut_ins(&EventSettings::default());
+        assert_eq!(cuts.len(), 1, "{cuts:?}");
+        assert!((cuts[0].crossing_t.unwrap_or(0.0) - 4.85).abs() < 1e-6 && r.warnings.is_empty());
+        assert_eq!(cuts[0].entry_t, Some(5.8));
+    }
+
+    #[test]
+    fn two_cut_ins_around_one_braking_share_no_onset() {
+        // From the left at 4.0 s (crossing 4.85 s) and from the right at 5.0 s (crossing 5.85 s); one braking
+        // from 6.0 s inside both windows.
+        let left = from_left(4.0, 1.0);
+        let right = |x: f64| -(3.5 - (x - 5.0).max(0.0)).max(0.0);
+        let trip = CutTrip {
+            dur: 15.0,
+            cars: vec![(4, 25.0, &left), (5, 35.0, &right)],
+            lanes: Some(LANE),
+            yaw: None,
+            brake: Some((6.0, 7.5)),
+        };
+        let (cuts, r) = trip.cut_ins(&EventSettings::default());
+        let got: Vec<(i64, Option<f64>, Label)> = cuts.iter().map(|e| (e.lead_id, e.onset_t, e.label)).collect();
+        assert_eq!(got, vec![(4, Some(6.0), Label::Dangerous), (5, None, Label::Ambiguous)], "{cuts:?}");
+        assert!((cuts[0].crossing_t.unwrap_or(0.0) - 4.85).abs() < 1e-6);
+        assert!((cuts[1].crossing_t.unwrap_or(0.0) - 5.85).abs() < 1e-6);
+        // One onsets row for the braking.
+        assert_eq!(r.onsets.iter().filter(|o| o.onset_t == 6.0).count(), 1, "{:?}", r.onsets);
+    }
+
+    #[test]
+    fn a_slow_lane_change_is_a_cut_in_and_a_re_entry_is_not_a_second() {
+        // 0.2 m/s sideways from 2.0 s: the near edge reaches the line at 6.25 s, the centre enters at 10.75 s,
+        // 4.5 s later.
+        let slow = from_left(2.0, 0.2);
+        let trip = CutTrip { dur: 25.0, cars: vec![(4, 25.0, &slow)], lanes: Some(LANE), yaw: None, brake: None };
+        let (cuts, _) = trip.cut_ins(&EventSettings::default());
+        assert_eq!(cuts.len(), 1, "{cuts:?}");
+        assert!((cuts[0].crossing_t.unwrap_or(0.0) - 6.25).abs() < 1e-6, "{cuts:?}");
+        assert_eq!(cuts[0].entry_t, Some(10.8));
+        // With the former 3 s window it was missed.
+        let s3 = EventSettings { cut_in_enter_within_s: 3.0, ..EventSettings::default() };
+        assert!(trip.cut_ins(&s3).0.is_empty());
+        // Enters (5.8 s), drifts back until its centre is outside (near edge still over the line) and enters
+        // again 4 s later: one cut-in, of the crossing at 4.85 s.
+        let back = |x: f64| {
+            let d = from_left(4.0, 1.0)(x);
+            if (8.0..10.0).contains(&x) {
+                2.0
+            } else if x >= 10.0 {
+                0.5
+            } else {
+                d.max(1.0)
+            }
+        };
+        let trip = CutTrip { dur: 20.0, cars: vec![(4, 25.0, &back)], lanes: Some(LANE), yaw: None, brake: None };
+        let (cuts, _) = trip.cut_ins(&EventSettings::default());
+        let got: Vec<(Option<f64>, Option<f64>)> = cuts.iter().map(|e| (e.crossing_t, e.entry_t)).collect();
+        assert_eq!(cuts.len(), 1, "{got:?}");
+        assert!((cuts[0].crossing_t.unwrap_or(0.0) - 4.85).abs() < 1e-6 && cuts[0].entry_t == Some(5.8), "{got:?}");
+    }
+
+    #[test]
+    fn cut_ins_at_the_records_edges_are_kept_flagged_without_a_section() {
+        // Near edge over the line from the first sample (dy 2.3 m: 0.35 m past the line), centre in at 1.2 s.
+        let early = |x: f64| (2.3 - 0.5 * x).max(0.0);
+        let trip =
+            CutTrip { dur: 15.0, cars: vec![(4, 25.0, &early)], lanes: Some(LANE), yaw: None, brake: Some((2.0, 3.0)) };
+        let (cuts, _) = trip.cut_ins(&EventSettings::default());
+        assert_eq!(cuts.len(), 1, "{cuts:?}");
+        let e = &cuts[0];
+        assert_eq!(
+            (e.crossing_t, e.entry_t, e.truncated.as_deref()),
+            (Some(0.0), Some(1.2), Some("crossing_before_record"))
+        );
+        assert_eq!((e.onset_t, e.section_at_onset.as_deref()), (Some(2.0), None));
+        // The record ends 0.3 s after the entry (crossing 8.85 s, entry 9.8 s, end 10.1 s).
+        let late = from_left(8.0, 1.0);
+        let trip = CutTrip { dur: 10.1, cars: vec![(4, 25.0, &late)], lanes: Some(LANE), yaw: None, brake: None };
+        let (cuts, _) = trip.cut_ins(&EventSettings::default());
+        assert_eq!(cuts.len(), 1, "{cuts:?}");
+        assert_eq!((cuts[0].entry_t, cuts[0].truncated.as_deref()), (Some(9.8), Some("entry_near_record_end")));
+        // A cut-in well inside the record is not flagged.
+        let mid = from_left(4.0, 1.0);
+        let trip = CutTrip { dur: 15.0, cars: vec![(4, 25.0, &mid)], lanes: Some(LANE), yaw: None, brake: None };
+        assert_eq!(
+            trip.cut_ins(&EventSettings::default()).0.iter().map(|e| e.truncated.clone()).collect::<Vec<_>>(),
+            vec![None]
+        );
+    }
+
     #[test]
     fn merge_sorts_by_trip_and_event() {
         let mut a = run(&trip(5.0, false)).unwrap_or_default();

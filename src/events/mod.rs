@@ -93,7 +93,10 @@ pub struct EventSettings {
     /// Cut-in: the target must have been seen in the adjacent lane (centre outside the ego lane, less than one
     /// lane width beyond its line) within this long before the crossing, s.
     pub cut_in_lookback_s: f64,
-    /// Cut-in: after the crossing its centre must be inside the ego lane within this long, s …
+    /// Cut-in: after the crossing its centre must be inside the ego lane within this long, s (default 10.3 s: the
+    /// crossing-to-entry part of a lane change is shorter than the whole lane change, and naturalistic single lane
+    /// changes last 6.28 s on average with a standard deviation of 2.0 s — Olsen, Lee & Wierwille 2002, 7,192
+    /// lane changes of 16 commuters; the default is that mean + 2 SD) …
     pub cut_in_enter_within_s: f64,
     /// … and stay inside (debounced by `bridge_s`) at least this long, s (rejects aborted lane changes and ghosts).
     pub cut_in_min_in_lane_s: f64,
@@ -170,7 +173,7 @@ impl Default for EventSettings {
             cut_in_max_dx_m: 60.0,
             default_target_width_m: 1.8,
             cut_in_lookback_s: 3.0,
-            cut_in_enter_within_s: 3.0,
+            cut_in_enter_within_s: 10.3,
             cut_in_min_in_lane_s: 1.0,
             cut_in_pre_s: 3.0,
             dy_smoothing_s: 0.3,
