@@ -49,6 +49,8 @@ fn main() {
             min_thw: 0.8,
             crossing_t: None,
             section_at_onset: None,
+            entry_t: None,
+            truncated: None,
             alarm_start_t: onset_t - 15.0,
             exposure_s: 15.0,
             driver: driver.clone(),

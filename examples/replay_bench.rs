@@ -59,6 +59,8 @@ fn event(i: usize, dangerous: bool) -> (Event, EventSeries) {
         min_thw: f64::INFINITY,
         crossing_t: None,
         section_at_onset: None,
+        entry_t: None,
+        truncated: None,
         alarm_start_t: 0.0,
         exposure_s: 15.0,
         driver: None,

@@ -597,9 +597,12 @@ mod tests {
     /// A hand-made cut-in trip at 10 Hz (ego 20 m/s, straight): `cars` = (id, dx, dy(t)); lines from `lanes(t)`
     /// (None = no lane sample then; `lanes` None = no lane channel); `yaw(t)` the logged yaw rate (None = no
     /// `yaw_rate` column); the brake switch on over `brake` at 5 m/s².
+    /// A car of a hand-made trip: id, dx, dy(t).
+    type Car<'a> = (i64, f64, &'a dyn Fn(f64) -> f64);
+
     struct CutTrip<'a> {
         dur: f64,
-        cars: Vec<(i64, f64, &'a dyn Fn(f64) -> f64)>,
+        cars: Vec<Car<'a>>,
         lanes: Option<&'a dyn Fn(f64) -> Option<(f64, f64)>>,
         yaw: Option<&'a dyn Fn(f64) -> f64>,
         brake: Option<(f64, f64)>,

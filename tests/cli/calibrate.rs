@@ -141,6 +141,8 @@ fn event(trip: &str, id: u32, label: Label, onset: Option<f64>) -> Event {
         min_thw: 1.0,
         crossing_t: None,
         section_at_onset: None,
+        entry_t: None,
+        truncated: None,
         alarm_start_t: 0.0,
         exposure_s: 15.0,
         driver: None,

@@ -195,6 +195,8 @@ fn series_event(trip: &str, id: u32, dur: f64, lose_lead: bool) -> (Event, Event
         min_thw: 2.0,
         crossing_t: None,
         section_at_onset: None,
+        entry_t: None,
+        truncated: None,
         alarm_start_t: 0.0,
         exposure_s: 15.0,
         driver: None,
