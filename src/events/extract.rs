@@ -152,6 +152,8 @@ struct Draft {
     lead_id: i64,
     rows: Vec<Option<usize>>,
     crossing_t: Option<f64>,
+    entry_t: Option<f64>,
+    truncated: Option<&'static str>,
     /// The braking phases that label the event (a braking event: its own; a cut-in: all in its window).
     phases: Vec<BrakingPhase>,
     /// The onset reported for the event.
@@ -207,8 +209,11 @@ pub fn extract_trip(trip: &Trip, settings: &EventSettings, ingest: &IngestSettin
     let al = align::align(t, &trip.targets.t, lanes, ingest.align_tolerance_s, ingest.default_lane_width_m);
 
     let segs = lead::segments(t, dt, &al, &trip.targets, &adas, s);
-    let ego_changes = ego_lane::detect(t, &al, &trip.targets, s);
-    let mut cuts = cut_in::detect(t, dt, &al, &trip.targets, &adas, &ego_changes, s);
+    let motion = ego_lane::EgoMotion::new(ego, &al, &trip.targets, s);
+    let ego_changes = ego_lane::detect(t, &al, &trip.targets, &motion, s);
+    let ego_side = cut_in::Ego { changes: &ego_changes, motion: &motion };
+    let (mut cuts, refused) = cut_in::detect(t, dt, &al, &trip.targets, &adas, ego_side, s);
+    warnings.extend(refused.iter().map(|r| format!("trip `{id}`: {}", r.message())));
     let following = hand_leads_to_cut_ins(segs, &mut cuts, &trip.targets.id);
     let drafts = draft_events(t, &a_s, &phases, following, cuts, &trip.targets.id, s);
 
@@ -275,10 +280,13 @@ fn draft_events(
     s: &EventSettings,
 ) -> Vec<Draft> {
     let mut drafts = Vec::new();
-    cuts.retain(|c| !c.provisional || t[c.last] - c.entry_t >= s.cut_in_min_in_lane_s - align::TIME_EPS);
+    cuts.retain(|c| {
+        !c.provisional || c.truncated.is_some() || t[c.last] - c.entry_t >= s.cut_in_min_in_lane_s - align::TIME_EPS
+    });
     // Sample ranges [crossing − cut_in_pre_s, end] of the cut-ins: the brakings with their onset in one belong
     // to that cut-in only (never to a car-following event against the old lead).
     let mut busy = Vec::new();
+    let first_cut = drafts.len();
     for mut c in cuts {
         following.extend(bound_cut_in(t, &mut c, s));
         let from = c.crossing_t - s.cut_in_pre_s;
@@ -294,8 +302,11 @@ fn draft_events(
             phases: phases_in,
             rows: c.rows,
             crossing_t: Some(c.crossing_t),
+            entry_t: Some(c.entry_t),
+            truncated: c.truncated,
         });
     }
+    one_onset_per_braking(&mut drafts[first_cut..]);
     for g in episodes(t, following, s) {
         for w in windows(t, a_s, (g.first, g.last), phases, &busy, s) {
             let rows = g.rows[w.first - g.first..=w.last - g.first].to_vec();
@@ -308,6 +319,8 @@ fn draft_events(
                 lead_id,
                 rows,
                 crossing_t: None,
+                entry_t: None,
+                truncated: None,
                 phases: w.phase.into_iter().collect(),
                 chosen: w.phase,
             });
@@ -315,6 +328,32 @@ fn draft_events(
     }
     drafts.sort_by(|a, b| t[a.first].total_cmp(&t[b.first]).then(a.kind.cmp(&b.kind)).then(a.lead_id.cmp(&b.lead_id)));
     drafts
+}
+
+/// One braking is the onset of at most one cut-in: when the first braking of several cut-ins is the same, the
+/// cut-in with the earliest crossing keeps it as its onset and the others have none; nor does that braking label
+/// them (it was the reaction to the other car).
+fn one_onset_per_braking(cuts: &mut [Draft]) {
+    let mut order: Vec<usize> = (0..cuts.len()).collect();
+    order.sort_by(|&a, &b| {
+        let x = |k: usize| cuts[k].crossing_t.unwrap_or(f64::INFINITY);
+        x(a).total_cmp(&x(b)).then(a.cmp(&b))
+    });
+    let mut taken: Vec<f64> = Vec::new();
+    for k in order {
+        let d = &mut cuts[k];
+        if let Some(p) = d.chosen {
+            if taken.contains(&p.onset_t) {
+                d.chosen = None;
+            } else {
+                taken.push(p.onset_t);
+            }
+        }
+    }
+    for d in cuts.iter_mut() {
+        let own = d.chosen.map(|p| p.onset_t);
+        d.phases.retain(|p| Some(p.onset_t) == own || !taken.contains(&p.onset_t));
+    }
 }
 
 /// What turning a draft into table rows needs.
@@ -346,6 +385,8 @@ impl EmitContext<'_> {
         let (alarm_start_t, exposure_s) = exposure(t, d.first, d.last, chosen.map(|p| p.onset_t), s.alarm_window_s);
         let at_onset = chosen.and_then(|p| sample_at(&ser, p.onset_t, s.bridge_s));
         let section_at_onset = match (d.kind, at_onset) {
+            // A cut-in cut by the record's edge is not used for Fig. 16's onset position.
+            (EventKind::CutIn, _) if d.truncated.is_some() => None,
             (EventKind::CutIn, Some(j)) => {
                 d.rows[j].map(|r| cut_in::section_at(self.al, self.targets, d.first + j, r, s).to_string())
             }
@@ -385,6 +426,8 @@ impl EmitContext<'_> {
             min_tm,
             min_thw,
             crossing_t: d.crossing_t,
+            entry_t: d.entry_t,
+            truncated: d.truncated.map(str::to_string),
             section_at_onset,
             alarm_start_t,
             exposure_s,
@@ -549,6 +592,236 @@ mod tests {
         let mut t = trip(5.0, false);
         t.targets.dy.pop();
         assert!(matches!(run(&t), Err(EventError::ColumnLength { column: "dy", .. })));
+    }
+
+    /// A hand-made cut-in trip at 10 Hz (ego 20 m/s, straight): `cars` = (id, dx, dy(t)); lines from `lanes(t)`
+    /// (None = no lane sample then; `lanes` None = no lane channel); `yaw(t)` the logged yaw rate (None = no
+    /// `yaw_rate` column); the brake switch on over `brake` at 5 m/s².
+    /// A car of a hand-made trip: id, dx, dy(t).
+    type Car<'a> = (i64, f64, &'a dyn Fn(f64) -> f64);
+
+    struct CutTrip<'a> {
+        dur: f64,
+        cars: Vec<Car<'a>>,
+        lanes: Option<&'a dyn Fn(f64) -> Option<(f64, f64)>>,
+        yaw: Option<&'a dyn Fn(f64) -> f64>,
+        brake: Option<(f64, f64)>,
+    }
+
+    impl CutTrip<'_> {
+        fn trip(&self) -> Trip {
+            let t: Vec<f64> = (0..=(self.dur * 10.0).round() as usize).map(|i| i as f64 / 10.0).collect();
+            let braking = |x: f64| self.brake.is_some_and(|(a, b)| x >= a - 1e-9 && x < b - 1e-9);
+            let ego = EgoChannel {
+                speed: vec![20.0; t.len()],
+                accel: Some(t.iter().map(|&x| if braking(x) { -5.0 } else { 0.0 }).collect()),
+                brake: Some(t.iter().map(|&x| braking(x)).collect()),
+                yaw_rate: self.yaw.map(|f| t.iter().map(|&x| f(x)).collect()),
+                t: t.clone(),
+                ..Default::default()
+            };
+            let rows: Vec<_> =
+                t.iter().flat_map(|&x| self.cars.iter().map(move |(id, dx, dy)| (x, *id, *dx, dy(x), 0.0))).collect();
+            let targets = crate::events::lead::tests::targets(&rows);
+            let lanes = self.lanes.map(|f| {
+                let mut l = LaneChannel { left: vec![], right: vec![], quality: None, t: vec![] };
+                for &x in &t {
+                    if let Some((a, b)) = f(x) {
+                        l.t.push(x);
+                        l.left.push(a);
+                        l.right.push(b);
+                    }
+                }
+                l
+            });
+            Trip { meta: TripMeta { id: "cut".into(), ..Default::default() }, ego, targets, lanes }
+        }
+        fn cut_ins(&self, s: &EventSettings) -> (Vec<Event>, TripEvents) {
+            let r = extract_trip(&self.trip(), s, &IngestSettings::default()).unwrap_or_default();
+            (r.events.iter().filter(|e| e.kind == EventKind::CutIn).cloned().collect(), r)
+        }
+    }
+
+    const LANE: &dyn Fn(f64) -> Option<(f64, f64)> = &|_| Some((1.75, -1.75));
+
+    /// The ego's own 6 s lane change to the left (2–8 s, cosine profile, 3.5 m): its lateral position and yaw
+    /// rate at 20 m/s.
+    fn ego_y(x: f64) -> f64 {
+        let u = ((x - 2.0) / 6.0).clamp(0.0, 1.0);
+        3.5 * (1.0 - (std::f64::consts::PI * u).cos()) / 2.0
+    }
+    fn ego_yaw(x: f64) -> f64 {
+        if !(2.0..8.0).contains(&x) {
+            return 0.0;
+        }
+        let pi = std::f64::consts::PI;
+        3.5 * pi * pi / 72.0 * (pi * (x - 2.0) / 6.0).cos() / 20.0
+    }
+
+    #[test]
+    fn a_line_dropout_during_the_egos_own_lane_change_is_no_cut_in() {
+        // The camera loses the lines over 3.5–6.5 s, the middle half of the ego's lane change (lateral 0.51 →
+        // 2.99 m); before it the lines of lane A, after it those of lane B. A car keeps the centre of lane B
+        // 30 m ahead: relative to the ego it moves from 3.5 m to 0 — in the default lane of the dropout it crosses
+        // the line at 3.97 s and enters at 5.0 s. Across the dropout the lines move by only 0.97 m (< half a lane).
+        let lines = |x: f64| -> Option<(f64, f64)> {
+            let y = ego_y(x);
+            if x < 3.45 {
+                Some((1.75 - y, -1.75 - y))
+            } else if x < 6.45 {
+                None
+            } else {
+                Some((5.25 - y, 1.75 - y))
+            }
+        };
+        let in_b = |x: f64| 3.5 - ego_y(x);
+        let ahead_in_a = |x: f64| -ego_y(x);
+        let s = EventSettings::default();
+        // With the yaw rate logged: no cut-in; the ego's lane change is found across the dropout.
+        let trip =
+            CutTrip { dur: 12.0, cars: vec![(7, 30.0, &in_b)], lanes: Some(&lines), yaw: Some(&ego_yaw), brake: None };
+        let (cuts, r) = trip.cut_ins(&s);
+        assert!(cuts.is_empty(), "{cuts:?}");
+        assert_eq!(r.ego_lane_changes.len(), 1, "{:?}", r.ego_lane_changes);
+        let c = r.ego_lane_changes[0];
+        assert_eq!((c.direction, c.source), (1, ego_lane::LaneChangeSource::LinesAcrossDropout));
+        // From the last ego sample with a lane sample (3.5 s takes the one of 3.4 s, within the 0.15 s tolerance)
+        // to the first after the dropout (6.4 s takes 6.5 s).
+        assert!((c.t_start - 3.5).abs() < 1e-9 && (c.t_end - 6.4).abs() < 1e-9, "{c:?}");
+        assert!(r.warnings.is_empty(), "{:?}", r.warnings);
+        // Without yaw rate but with a second car (in lane A, 50 m ahead): the two drift together, no cut-in.
+        let trip = CutTrip {
+            dur: 12.0,
+            cars: vec![(7, 30.0, &in_b), (8, 50.0, &ahead_in_a)],
+            lanes: Some(&lines),
+            yaw: None,
+            brake: None,
+        };
+        let (cuts, r) = trip.cut_ins(&s);
+        assert!(cuts.is_empty(), "{cuts:?}");
+        assert_eq!(r.ego_lane_changes.len(), 1, "{:?}", r.ego_lane_changes);
+        // Neither: nothing tells the car's move from the ego's; refused with a warning naming trip and target.
+        let trip = CutTrip { dur: 12.0, cars: vec![(7, 30.0, &in_b)], lanes: Some(&lines), yaw: None, brake: None };
+        let (cuts, r) = trip.cut_ins(&s);
+        assert!(cuts.is_empty(), "{cuts:?}");
+        assert_eq!(r.warnings.len(), 1, "{:?}", r.warnings);
+        assert!(
+            r.warnings[0].starts_with("trip `cut`: target 7: possible cut-in (crossing 3.97 s"),
+            "{}",
+            r.warnings[0]
+        );
+    }
+
+    /// A car 25 m ahead moving from the left lane (dy 3.5 m) to the centre at `v` m/s from `t0`.
+    fn from_left(t0: f64, v: f64) -> impl Fn(f64) -> f64 {
+        move |x: f64| (3.5 - v * (x - t0).max(0.0)).max(0.0)
+    }
+
+    #[test]
+    fn no_lines_and_one_target_is_no_cut_in_and_says_why() {
+        let car = from_left(4.0, 1.0);
+        let trip = CutTrip { dur: 15.0, cars: vec![(4, 25.0, &car)], lanes: None, yaw: None, brake: None };
+        let (cuts, r) = trip.cut_ins(&EventSettings::default());
+        assert!(cuts.is_empty(), "{cuts:?}");
+        assert_eq!(
+            r.warnings,
+            vec![
+                "trip `cut`: target 4: possible cut-in (crossing 4.85 s, entry 5.80 s) not counted: no lane lines then, \
+                 no ego yaw_rate or steer, and no other target tracked, so its sideways motion cannot be told from the \
+                 ego's"
+                    .to_string()
+            ]
+        );
+        // The same with the ego's yaw rate logged (driving straight): one cut-in, no warning.
+        let zero = |_: f64| 0.0;
+        let trip = CutTrip { dur: 15.0, cars: vec![(4, 25.0, &car)], lanes: None, yaw: Some(&zero), brake: None };
+        let (cuts, r) = trip.cut_ins(&EventSettings::default());
+        assert_eq!(cuts.len(), 1, "{cuts:?}");
+        assert!((cuts[0].crossing_t.unwrap_or(0.0) - 4.85).abs() < 1e-6 && r.warnings.is_empty());
+        assert_eq!(cuts[0].entry_t, Some(5.8));
+    }
+
+    #[test]
+    fn two_cut_ins_around_one_braking_share_no_onset() {
+        // From the left at 4.0 s (crossing 4.85 s) and from the right at 5.0 s (crossing 5.85 s); one braking
+        // from 6.0 s inside both windows.
+        let left = from_left(4.0, 1.0);
+        let right = |x: f64| -(3.5 - (x - 5.0).max(0.0)).max(0.0);
+        let trip = CutTrip {
+            dur: 15.0,
+            cars: vec![(4, 25.0, &left), (5, 35.0, &right)],
+            lanes: Some(LANE),
+            yaw: None,
+            brake: Some((6.0, 7.5)),
+        };
+        let (cuts, r) = trip.cut_ins(&EventSettings::default());
+        let got: Vec<(i64, Option<f64>, Label)> = cuts.iter().map(|e| (e.lead_id, e.onset_t, e.label)).collect();
+        assert_eq!(got, vec![(4, Some(6.0), Label::Dangerous), (5, None, Label::Ambiguous)], "{cuts:?}");
+        assert!((cuts[0].crossing_t.unwrap_or(0.0) - 4.85).abs() < 1e-6);
+        assert!((cuts[1].crossing_t.unwrap_or(0.0) - 5.85).abs() < 1e-6);
+        // One onsets row for the braking.
+        assert_eq!(r.onsets.iter().filter(|o| o.onset_t == 6.0).count(), 1, "{:?}", r.onsets);
+    }
+
+    #[test]
+    fn a_slow_lane_change_is_a_cut_in_and_a_re_entry_is_not_a_second() {
+        // 0.2 m/s sideways from 2.0 s: the near edge reaches the line at 6.25 s, the centre enters at 10.75 s,
+        // 4.5 s later.
+        let slow = from_left(2.0, 0.2);
+        let trip = CutTrip { dur: 25.0, cars: vec![(4, 25.0, &slow)], lanes: Some(LANE), yaw: None, brake: None };
+        let (cuts, _) = trip.cut_ins(&EventSettings::default());
+        assert_eq!(cuts.len(), 1, "{cuts:?}");
+        assert!((cuts[0].crossing_t.unwrap_or(0.0) - 6.25).abs() < 1e-6, "{cuts:?}");
+        assert_eq!(cuts[0].entry_t, Some(10.8));
+        // With the former 3 s window it was missed.
+        let s3 = EventSettings { cut_in_enter_within_s: 3.0, ..EventSettings::default() };
+        assert!(trip.cut_ins(&s3).0.is_empty());
+        // Enters (5.8 s), drifts back until its centre is outside (near edge still over the line) and enters
+        // again 4 s later: one cut-in, of the crossing at 4.85 s.
+        let back = |x: f64| {
+            let d = from_left(4.0, 1.0)(x);
+            if (8.0..10.0).contains(&x) {
+                2.0
+            } else if x >= 10.0 {
+                0.5
+            } else {
+                d.max(1.0)
+            }
+        };
+        let trip = CutTrip { dur: 20.0, cars: vec![(4, 25.0, &back)], lanes: Some(LANE), yaw: None, brake: None };
+        let (cuts, _) = trip.cut_ins(&EventSettings::default());
+        let got: Vec<(Option<f64>, Option<f64>)> = cuts.iter().map(|e| (e.crossing_t, e.entry_t)).collect();
+        assert_eq!(cuts.len(), 1, "{got:?}");
+        assert!((cuts[0].crossing_t.unwrap_or(0.0) - 4.85).abs() < 1e-6 && cuts[0].entry_t == Some(5.8), "{got:?}");
+    }
+
+    #[test]
+    fn cut_ins_at_the_records_edges_are_kept_flagged_without_a_section() {
+        // Near edge over the line from the first sample (dy 2.3 m: 0.35 m past the line), centre in at 1.2 s.
+        let early = |x: f64| (2.3 - 0.5 * x).max(0.0);
+        let trip =
+            CutTrip { dur: 15.0, cars: vec![(4, 25.0, &early)], lanes: Some(LANE), yaw: None, brake: Some((2.0, 3.0)) };
+        let (cuts, _) = trip.cut_ins(&EventSettings::default());
+        assert_eq!(cuts.len(), 1, "{cuts:?}");
+        let e = &cuts[0];
+        assert_eq!(
+            (e.crossing_t, e.entry_t, e.truncated.as_deref()),
+            (Some(0.0), Some(1.2), Some("crossing_before_record"))
+        );
+        assert_eq!((e.onset_t, e.section_at_onset.as_deref()), (Some(2.0), None));
+        // The record ends 0.3 s after the entry (crossing 8.85 s, entry 9.8 s, end 10.1 s).
+        let late = from_left(8.0, 1.0);
+        let trip = CutTrip { dur: 10.1, cars: vec![(4, 25.0, &late)], lanes: Some(LANE), yaw: None, brake: None };
+        let (cuts, _) = trip.cut_ins(&EventSettings::default());
+        assert_eq!(cuts.len(), 1, "{cuts:?}");
+        assert_eq!((cuts[0].entry_t, cuts[0].truncated.as_deref()), (Some(9.8), Some("entry_near_record_end")));
+        // A cut-in well inside the record is not flagged.
+        let mid = from_left(4.0, 1.0);
+        let trip = CutTrip { dur: 15.0, cars: vec![(4, 25.0, &mid)], lanes: Some(LANE), yaw: None, brake: None };
+        assert_eq!(
+            trip.cut_ins(&EventSettings::default()).0.iter().map(|e| e.truncated.clone()).collect::<Vec<_>>(),
+            vec![None]
+        );
     }
 
     #[test]
