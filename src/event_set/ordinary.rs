@@ -100,6 +100,8 @@ mod tests {
             min_tm: 1.0,
             min_thw: 1.0,
             crossing_t: None,
+            entry_t: None,
+            truncated: None,
             section_at_onset: None,
             alarm_start_t: 0.0,
             exposure_s: 1.0,
