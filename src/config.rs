@@ -2,16 +2,67 @@
 //! Each stage owns its own settings struct; this file only composes them, and [`validate`] checks every value
 //! when the file is loaded.
 //!
-//! Exit code: any problem with `--config` (unreadable, not a regular file, invalid TOML, unknown key, a value
-//! out of range) is a usage error, exit 2 (`crate::error::EXIT_USAGE`), whatever the section: nothing has been
-//! processed yet and the fix is in how the command was called. The message starts with the file and names the
-//! dotted key (docs/reliability.md).
+//! Errors: any problem with `--config` (unreadable, not a regular file, invalid TOML, unknown key, a key that
+//! moved, a value out of range) is a [`ConfigError`], whatever the section; the message starts with the file and
+//! names the `[table] key` (docs/reliability.md). The CLI exits 2 on it (a usage error: nothing has been processed
+//! yet and the fix is in how the command was called; `crate::cli::exit`).
 
-use crate::error::UsageError;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 pub mod validate;
+
+pub use validate::{ConfigInvalid, SettingError};
+
+/// Why a settings file cannot be used. Every message starts with the file.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file cannot be read.
+    #[error("{file}: cannot read config: {source}")]
+    Read {
+        /// The config file.
+        file: String,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The path is not a regular file (a folder, FIFO, device: it is not opened).
+    #[error("{file}: cannot read config: {kind}")]
+    NotAFile {
+        /// The config file.
+        file: String,
+        /// What it is instead.
+        kind: String,
+    },
+    /// Not TOML, or a key that is not a setting, or a value of the wrong type.
+    #[error("{file}: config is not valid: {message}{}", hint.as_ref().map(|h| format!("\n{file}: {h}")).unwrap_or_default())]
+    Syntax {
+        /// The config file.
+        file: String,
+        /// The TOML reader's message.
+        message: String,
+        /// For a key that is not a setting: the nearest key (`[events] dangerous_decel is not a setting; did you
+        /// mean dangerous_decel_g?`).
+        hint: Option<String>,
+    },
+    /// A key of an old config that moved to `[kinematics]`.
+    #[error(
+        "{file}: [{table}] {key} has moved: set {new} in the [kinematics] table (one pair of eq. 3 decelerations \
+         used by extraction and calibration; docs/events.md)"
+    )]
+    Moved {
+        /// The config file.
+        file: String,
+        /// The old table.
+        table: &'static str,
+        /// The old key.
+        key: &'static str,
+        /// The key(s) of `[kinematics]` that replace it.
+        new: &'static str,
+    },
+    /// Values out of range or contradicting each other (every one listed, one line each).
+    #[error(transparent)]
+    Invalid(#[from] ConfigInvalid),
+}
 
 /// All settings of the pipeline.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default, schemars::JsonSchema)]
@@ -93,13 +144,10 @@ const MOVED: [(&str, &str, &str); 3] = [
 ];
 
 /// An error naming `file` and the first key of an old config that moved to `[kinematics]`.
-pub fn moved_keys(raw: &toml::Table, file: &str) -> Result<(), UsageError> {
+pub fn moved_keys(raw: &toml::Table, file: &str) -> Result<(), ConfigError> {
     for (table, key, new) in MOVED {
         if raw.get(table).and_then(toml::Value::as_table).is_some_and(|t| t.contains_key(key)) {
-            return Err(UsageError(format!(
-                "{file}: [{table}] {key} has moved: set {new} in the [kinematics] table (one pair of eq. 3 \
-                 decelerations used by extraction and calibration; docs/events.md)"
-            )));
+            return Err(ConfigError::Moved { file: file.to_string(), table, key, new });
         }
     }
     Ok(())
@@ -181,16 +229,14 @@ impl PipelineConfig {
 
     /// Parse settings TOML (`file` names it in messages), refuse keys that moved ([`moved_keys`]),
     /// [`validate`](validate::validate) every value and hand `[kinematics]` to the stages that use it
-    /// ([`PipelineConfig::share_kinematics`]). Every error is a [`UsageError`] (exit 2).
-    pub fn from_toml_str(text: &str, file: &str) -> anyhow::Result<Self> {
-        let usage = |m: String| anyhow::Error::from(UsageError(m));
-        let raw: toml::Table = toml::from_str(text).map_err(|e| usage(format!("{file}: config is not valid: {e}")))?;
+    /// ([`PipelineConfig::share_kinematics`]).
+    pub fn from_toml_str(text: &str, file: &str) -> Result<Self, ConfigError> {
+        let syntax =
+            |e: toml::de::Error, hint| ConfigError::Syntax { file: file.to_string(), message: e.to_string(), hint };
+        let raw: toml::Table = toml::from_str(text).map_err(|e| syntax(e, None))?;
         moved_keys(&raw, file)?;
-        let mut cfg: Self = toml::from_str(text).map_err(|e| {
-            let hint = unknown_key_hint(&raw).map(|h| format!("\n{file}: {h}")).unwrap_or_default();
-            usage(format!("{file}: config is not valid: {e}{hint}"))
-        })?;
-        validate::validate(&cfg, file).map_err(|e| usage(e.to_string()))?;
+        let mut cfg: Self = toml::from_str(text).map_err(|e| syntax(e, unknown_key_hint(&raw)))?;
+        validate::validate(&cfg, file)?;
         cfg.share_kinematics();
         Ok(cfg)
     }
@@ -204,16 +250,16 @@ impl PipelineConfig {
         self.calibrate.kinematics = k;
     }
 
-    /// Read a settings file ([`PipelineConfig::from_toml_str`]). Every error is a [`UsageError`] (exit 2).
-    pub fn load(path: &Path) -> anyhow::Result<Self> {
+    /// Read a settings file ([`PipelineConfig::from_toml_str`]).
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
         let file = path.display().to_string();
-        let usage = |m: String| anyhow::Error::from(UsageError(m));
+        let read = |source| ConfigError::Read { file: file.clone(), source };
         // Check the type first: a FIFO or device must not block the read.
-        let meta = std::fs::metadata(path).map_err(|e| usage(format!("{file}: cannot read config: {e}")))?;
+        let meta = std::fs::metadata(path).map_err(read)?;
         if !meta.is_file() {
-            return Err(usage(format!("{file}: cannot read config: {}", crate::ingest::discover::kind_of(&meta))));
+            return Err(ConfigError::NotAFile { file, kind: crate::ingest::discover::kind_of(&meta).to_string() });
         }
-        let text = std::fs::read_to_string(path).map_err(|e| usage(format!("{file}: cannot read config: {e}")))?;
+        let text = std::fs::read_to_string(path).map_err(read)?;
         Self::from_toml_str(&text, &file)
     }
 }

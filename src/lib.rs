@@ -14,6 +14,7 @@ pub mod config;
 pub mod error;
 pub mod event_set;
 pub mod events;
+pub mod format;
 pub mod import;
 pub mod ingest;
 pub mod output_set;
@@ -24,5 +25,6 @@ pub mod roc;
 pub mod schema;
 pub mod stats;
 pub mod synth;
+pub mod warnings;
 
-pub use error::Outcome;
+pub use warnings::Outcome;

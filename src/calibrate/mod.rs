@@ -23,9 +23,9 @@ pub mod drivers;
 pub mod provenance;
 pub mod stage;
 
-use crate::error::Num;
 use crate::event_set::ONSETS_CSV;
 use crate::events::{EventKind, EventTables, Label};
+use crate::format::Num;
 use crate::stats::{self, BootstrapSettings, ClusterBy, ClusterError, Interval, OlsError, OlsFit};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;

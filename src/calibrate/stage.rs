@@ -48,7 +48,7 @@ pub fn calibrate_with(
             super::CalibrateError::TooFewOnsets { .. } => format!(
                 "; an event is dangerous when its peak deceleration reaches [events] dangerous_decel_g = {} g \
                  (docs/events.md \"6. Labels\"); [calibrate] min_onsets = {}",
-                crate::error::Num(config.events.dangerous_decel_g),
+                crate::format::Num(config.events.dangerous_decel_g),
                 config.calibrate.min_onsets
             ),
             _ => String::new(),

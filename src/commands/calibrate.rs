@@ -5,11 +5,12 @@
 //! `kill -9` at any point they are the old pair or the new pair, or a journal that the next writer or reader rolls
 //! forward to the new pair.
 
+use super::UsageError;
 use crate::calibrate::stage::{calibrate_with, final_block, is_calibration, is_report, report_json, report_path};
 use crate::commands::Ctx;
-use crate::error::{Outcome, UsageError};
 use crate::output_set::FileSet;
 use crate::progress::{say, tell};
+use crate::warnings::Outcome;
 use anyhow::Context;
 use std::path::PathBuf;
 

@@ -1,7 +1,7 @@
 //! The commands' side of the event set ([`crate::event_set`]): the printed summary, `--strict` on skipped rows,
 //! and reading the sets named on the command line.
 
-use crate::error::UsageError;
+use super::UsageError;
 use crate::event_set::{EventSetError, Summary};
 use crate::events::EventTables;
 use crate::progress::say;

@@ -4,10 +4,10 @@
 
 use super::Ctx;
 use super::event_set::print_summary;
-use crate::error::Outcome;
 use crate::event_set::shard::ShardSpec;
 use crate::event_set::{ExtractReport, ExtractRequest, shard};
 use crate::progress::{say, tell};
+use crate::warnings::Outcome;
 use std::path::{Path, PathBuf};
 
 /// Arguments of `ndrisk extract`.

@@ -3,11 +3,12 @@
 //! them, writes one folder per trip (`DIR/<trip id>/`, atomically via [`crate::ingest::csv::write_trip`]) and turns
 //! the importers' warnings into [`Outcome::Warnings`] (exit 3; `--strict` stops at the first, exit 1).
 
+use super::UsageError;
 use crate::commands::Ctx;
-use crate::error::{Outcome, UsageError};
 use crate::import::{comma2k19, openacc};
 use crate::output_set::Prior;
 use crate::progress::{say, tell};
+use crate::warnings::Outcome;
 
 mod groups;
 mod trajectories;
@@ -166,7 +167,7 @@ fn check_skipped_share(warnings: &[String], units: usize, max_share: f64, args: 
         skipped.len(),
         args.input.display(),
         share * 100.0,
-        crate::error::Num(max_share),
+        crate::format::Num(max_share),
         max_share * 100.0,
         args.out.display()
     );

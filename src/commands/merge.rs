@@ -4,9 +4,9 @@
 
 use super::Ctx;
 use super::event_set::print_summary;
-use crate::error::Outcome;
 use crate::event_set::{self, MergeRequest};
 use crate::progress::{say, tell};
+use crate::warnings::Outcome;
 use std::path::PathBuf;
 
 /// Arguments of `ndrisk merge`.

@@ -15,7 +15,6 @@ pub mod synth;
 pub mod validate;
 
 use crate::config::PipelineConfig;
-use crate::error::UsageError;
 use crate::progress::tell;
 use anyhow::Context;
 use std::path::Path;
@@ -32,6 +31,13 @@ pub struct Ctx {
     /// Pipeline settings.
     pub config: PipelineConfig,
 }
+
+/// An error in how a command was called that only the command itself can see (exit 2): two flags that
+/// contradict each other, a value clap cannot check, an `--out` file that is not the command's own. The library
+/// stages never raise it: each returns its own typed error, and `crate::cli::exit` classifies them.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct UsageError(pub String);
 
 impl Ctx {
     /// A context with defaults, for tests and library callers.

@@ -14,9 +14,9 @@
 //! refused, a killed run leaves the old set.
 
 use crate::commands::Ctx;
-use crate::error::Outcome;
 use crate::progress::tell;
 use crate::replay::stage::{ReplayInput, checked_settings, parse_variants, replay_stage, write};
+use crate::warnings::Outcome;
 use anyhow::Context;
 use std::path::{Path, PathBuf};
 

@@ -9,10 +9,10 @@
 //! [`crate::roc::stage::roc_stage`] computes the typed result ([`crate::roc::RocReport`] and the warnings).
 
 use crate::commands::Ctx;
-use crate::error::Outcome;
 use crate::output_set::FileSet;
 use crate::progress::{say, tell};
 use crate::roc::stage::{ROC_CSV, ROC_SUMMARY, final_block, roc_stage, summary_json};
+use crate::warnings::Outcome;
 use anyhow::Context;
 use std::path::PathBuf;
 use takeover::Calibration;

@@ -1,10 +1,11 @@
 //! `ndrisk run [LOGS] --out DIR`: the whole pipeline and one self-contained HTML report
 //! ([`crate::report::run`]). With no LOGS the bundled fixture dataset is used ([`default_logs`]).
 
+use super::UsageError;
 use crate::commands::Ctx;
-use crate::error::{Outcome, UsageError};
 use crate::progress::{say, tell};
 use crate::report::run::{RunRequest, run_pipeline};
+use crate::warnings::Outcome;
 use std::path::{Path, PathBuf};
 
 /// Environment variable that overrides the bundled fixture folder used when LOGS is omitted.
@@ -83,7 +84,10 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         say!("{line}");
     }
     match r.failed {
-        Some(message) => Err(crate::error::Failure { message, warnings: r.warnings }.into()),
+        Some(message) => {
+            let warnings = r.warnings.into_iter().map(crate::warnings::Warning::from).collect();
+            Err(crate::warnings::Failure { message, warnings }.into())
+        }
         None => Ok(Outcome::from_warnings(r.warnings)),
     }
 }

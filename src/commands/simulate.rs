@@ -8,11 +8,12 @@
 //! Controller settings come from the `[simulate]` table of `--config` (defaults: the paper's values and the
 //! design of docs/controller.md). The folder is published whole ([`crate::output_set::OutputSet`]).
 
+use super::UsageError;
 use crate::commands::Ctx;
-use crate::error::{Outcome, UsageError};
 use crate::progress::tell;
 use crate::replay::simulate::simulate;
 use crate::report::sim_plots::draw_scenario;
+use crate::warnings::Outcome;
 use anyhow::Context;
 use std::path::PathBuf;
 use takeover::Calibration;

@@ -8,10 +8,11 @@
 //! `DIR/synth_settings.toml` (the settings and arguments used).
 //! Trips are generated in parallel; each depends only on (settings, profile, trips, seed, index).
 
+use super::UsageError;
 use crate::commands::Ctx;
-use crate::error::{Outcome, UsageError};
 use crate::progress::tell;
 use crate::synth::{self, Profile, TripTruth};
+use crate::warnings::Outcome;
 use anyhow::Context;
 use rayon::prelude::*;
 

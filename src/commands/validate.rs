@@ -4,9 +4,9 @@
 //! `--strict` at the first trip (in path order) that has a problem.
 
 use crate::commands::Ctx;
-use crate::error::Outcome;
 use crate::ingest::{Problem, validate::check_source_noted};
 use crate::progress::say;
+use crate::warnings::{Outcome, Warning};
 use rayon::prelude::*;
 use std::path::PathBuf;
 
@@ -74,7 +74,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     );
     // Problems are listed above (stdout); the warnings are every problem, grouped by kind on stderr and listed in
     // full in `--warnings FILE` (exit 3).
-    let mut warnings = skipped;
-    warnings.extend(results.iter().flatten().map(Problem::to_string));
+    let mut warnings: Vec<Warning> = skipped.into_iter().map(Warning::from).collect();
+    warnings.extend(results.iter().flatten().map(Warning::from));
     Ok(Outcome::from_warnings(warnings))
 }

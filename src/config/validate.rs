@@ -75,7 +75,7 @@ impl fmt::Display for ConfigInvalid {
 
 /// A number for a message: plain when it is of ordinary size, `{:e}` otherwise (never 309 digits).
 pub fn show(v: f64) -> String {
-    crate::error::Num(v).to_string()
+    crate::format::Num(v).to_string()
 }
 
 /// Collects problems.

@@ -64,3 +64,17 @@ pub enum EventSetError {
     #[error("no event folder given")]
     NoFolder,
 }
+
+/// A request of the event set's stages ([`super::MergeRequest`]) that cannot be carried out as asked: how the
+/// command was called, not the data (the CLI exits 2, `crate::cli::exit`).
+#[derive(Debug, thiserror::Error)]
+pub enum RequestError {
+    /// The output folder is one of the folders to merge (publishing replaces it as a whole).
+    #[error("--out {out} is one of the shard folders ({shard})")]
+    OutIsShard {
+        /// `--out`.
+        out: String,
+        /// The shard folder it is.
+        shard: String,
+    },
+}

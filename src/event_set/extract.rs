@@ -519,7 +519,7 @@ fn why_none_dangerous(r: &ExtractReport) -> Option<String> {
         q(0.5),
         q(0.9),
         q(1.0),
-        crate::error::Num(r.dangerous_decel_g)
+        crate::format::Num(r.dangerous_decel_g)
     ))
 }
 

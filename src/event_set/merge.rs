@@ -18,7 +18,6 @@ use super::read::{Plan, plan, read_rows};
 use super::shard::{self, Manifest, ShardSpec};
 use super::summary::{Summary, count_events};
 use super::{OUTPUT_FILES, SERIES_PARQUET, SUMMARY_JSON, SeriesFile, SeriesWriter, tables};
-use crate::error::UsageError;
 use anyhow::Context;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -80,9 +79,8 @@ fn same_folder(a: &Path, b: &Path) -> bool {
 /// Merges the shard folders `args.dirs` into `args.out`, published whole.
 pub fn merge(args: &MergeRequest, config: &crate::config::PipelineConfig, strict: bool) -> anyhow::Result<MergeReport> {
     if let Some(d) = args.dirs.iter().find(|d| same_folder(d, &args.out)) {
-        return Err(
-            UsageError(format!("--out {} is one of the shard folders ({})", args.out.display(), d.display())).into()
-        );
+        let (out, shard) = (args.out.display().to_string(), d.display().to_string());
+        return Err(super::RequestError::OutIsShard { out, shard }.into());
     }
     let inputs: Vec<&Path> = args.dirs.iter().map(PathBuf::as_path).collect();
     let mut notes = Vec::new();

@@ -26,7 +26,7 @@ pub mod spill;
 mod summary;
 pub mod tables;
 
-pub use error::{EventSetError, TablesError};
+pub use error::{EventSetError, RequestError, TablesError};
 pub use extract::{ExtractReport, ExtractRequest, UpToDate, extract};
 pub use files::{EVENTS_CSV, EVENTS_PARQUET, MANIFEST_JSON, ONSETS_CSV, OUTPUT_FILES, SERIES_PARQUET, SUMMARY_JSON};
 pub use merge::{MergeReport, MergeRequest, merge};

@@ -27,7 +27,7 @@ pub fn check_enough_read(summary: &Summary, max_skipped_share: f64, logs: &str, 
             "skipped {skipped} of {found} trips under {logs} ({:.0} %), more than [outcome] max_skipped_share = {} \
              ({:.0} %)",
             share * 100.0,
-            crate::error::Num(max_skipped_share),
+            crate::format::Num(max_skipped_share),
             max_skipped_share * 100.0
         )
     } else {

@@ -4,8 +4,8 @@
 
 use super::error::EventSetError;
 use super::shard::TripRecord;
-use crate::error::Outcome;
 use crate::events::{EventKind, EventTables, Label};
+use crate::warnings::Outcome;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
 

@@ -27,31 +27,12 @@ pub use comma2k19::{Comma2k19Import, Comma2k19Settings, parse_comma2k19};
 pub use openacc::{MixedAcc, OpenaccImport, OpenaccSettings, parse_openacc};
 
 use serde::{Deserialize, Serialize};
-use std::fmt;
 
-/// One import warning: data that was dropped or could not be used, naming file, column and 1-based data row
-/// (the first row after the table header is row 1), with the values. Displays as
-/// `file: column row N: message`, like `ingest::error::Problem`.
-#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub struct Problem {
-    /// Source file.
-    pub file: String,
-    /// Source column (or `file` for the whole file, `header` for the header lines).
-    pub channel: String,
-    /// First 1-based data row concerned, when the problem is at rows.
-    pub row: Option<usize>,
-    /// What is wrong and what was done about it.
-    pub message: String,
-}
-
-impl fmt::Display for Problem {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self.row {
-            Some(r) => write!(f, "{}: {} row {}: {}", self.file, self.channel, r, self.message),
-            None => write!(f, "{}: {}: {}", self.file, self.channel, self.message),
-        }
-    }
-}
+/// One import warning: data that was dropped or could not be used, naming file, column (the `channel`; `file`
+/// for the whole file, `header` for the header lines) and 1-based data row (the first row after the table header
+/// is row 1), with the values: the ingest [`Problem`](crate::ingest::Problem), displayed as
+/// `file: column row N: message`.
+pub use crate::ingest::Problem;
 
 /// Settings of the importers (`[import]` in the pipeline TOML).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
@@ -218,14 +199,14 @@ impl Run {
     /// `rows 12–15 (t = 1.1–1.4 s)` or `row 12 (t = 1.1 s)`.
     pub fn describe(&self) -> String {
         match (self.count, self.t_first.is_finite() && self.t_last.is_finite()) {
-            (1, true) => format!("row {} (t = {} s)", self.first_row, crate::error::Num(self.t_first)),
+            (1, true) => format!("row {} (t = {} s)", self.first_row, crate::format::Num(self.t_first)),
             (1, false) => format!("row {}", self.first_row),
             (_, true) => format!(
                 "rows {}–{} (t = {}–{} s, {} rows)",
                 self.first_row,
                 self.last_row,
-                crate::error::Num(self.t_first),
-                crate::error::Num(self.t_last),
+                crate::format::Num(self.t_first),
+                crate::format::Num(self.t_last),
                 self.count
             ),
             (_, false) => format!("rows {}–{} ({} rows)", self.first_row, self.last_row, self.count),

@@ -4,12 +4,11 @@
 //! is printed: what was done is pushed onto `notes`, one line each, for the command to print.
 
 use super::{MARKER, OutputSet, OutputSetError, Prior};
-use crate::error::UsageError;
 use anyhow::Context;
 use std::path::Path;
 
 /// Starts the output set of `--out DIR` written by `command` ([`OutputSet`]): refuses a DIR that is or holds one
-/// of `inputs` (usage error: publishing replaces DIR as a whole), takes the lock, cleans up what killed writers
+/// of `inputs` ([`OutputSetError::HoldsInput`]: publishing replaces DIR as a whole), takes the lock, cleans up what killed writers
 /// left (each a `note:` line) and gives the staging folder to write into. A DIR holding an earlier set of
 /// `command` is replaced (saying so); anything else non-empty is refused unless `replace`
 /// ([`refuse_unless_replace`]).
@@ -32,21 +31,21 @@ pub fn begin_out(
 /// [`begin_out`] without deciding about what DIR holds ([`OutputSet::prior`]; `import` decides itself, for
 /// `--append`).
 pub fn begin_out_as(out: &Path, inputs: &[&Path], command: &str, notes: &mut Vec<String>) -> anyhow::Result<OutputSet> {
-    super::check_out_holds_no_input(out, inputs).map_err(|e| UsageError(e.to_string()))?;
+    super::check_out_holds_no_input(out, inputs)?;
     let (set, cleaned) =
         OutputSet::begin(out, command).with_context(|| format!("cannot write into {}", out.display()))?;
     notes.extend(cleaned.into_iter().map(|n| format!("note: {n}")));
     Ok(set)
 }
 
-/// A usage error naming `out` and what it holds (`found`), unless `replace`: then one note says it is replaced.
+/// Refuses `out` with [`OutputSetError::NotOurs`] (naming what it holds, `found`) unless `replace`: then one note
+/// says it is replaced.
 pub fn refuse_unless_replace(out: &Path, found: &str, replace: bool, notes: &mut Vec<String>) -> anyhow::Result<()> {
     if replace {
         notes.push(format!("replacing {} (--replace): it {found}", out.display()));
         return Ok(());
     }
-    let e = OutputSetError::NotOurs { out: out.display().to_string(), found: found.to_string() };
-    Err(UsageError(e.to_string()).into())
+    Err(OutputSetError::NotOurs { out: out.display().to_string(), found: found.to_string() }.into())
 }
 
 /// Hard-links (or copies, where links are not possible) the files of a previous output set `old` (a run's event

@@ -105,6 +105,21 @@ impl Default for ReplaySettings {
     }
 }
 
+/// A request of the replay or simulate stage that cannot be carried out as asked: how the command was called, not
+/// the data (the CLI exits 2, `crate::cli::exit`).
+#[derive(Debug, thiserror::Error)]
+pub enum RequestError {
+    /// A `--variants` entry that is not a variant.
+    #[error("--variants: unknown variant {0:?} (as-recorded, late, distracted)")]
+    UnknownVariant(String),
+    /// A scenario name that is not one of the paper's.
+    #[error("unknown scenario {0}")]
+    UnknownScenario(String),
+    /// `[replay]` with `--late-delay` applied is out of range.
+    #[error(transparent)]
+    Setting(ReplayError),
+}
+
 /// Errors of the replay stage (bad settings; per-event problems are [`SkipReason`]s).
 #[derive(Debug, thiserror::Error)]
 pub enum ReplayError {

@@ -142,12 +142,12 @@ impl std::fmt::Display for SkipReason {
                 "lead lost mid-event at t = {t:.2} s: no lead data for {duration_s:.3} s (max_lead_dropout_s = {max_s} s)"
             ),
             Self::BadHost { t, column, value } => {
-                write!(f, "host column {column} = {} at t = {t:.2} s", crate::error::Num(*value))
+                write!(f, "host column {column} = {} at t = {t:.2} s", crate::format::Num(*value))
             }
             Self::Implausible { t, column, value, max } => write!(
                 f,
                 "{column} = {} at t = {t:.2} s is not plausible (largest replayed: {max})",
-                crate::error::Num(*value)
+                crate::format::Num(*value)
             ),
             Self::Failed { t, message } => write!(f, "replay failed at t = {t:.2} s: {message}"),
             Self::BadTime { t, step_s } => {

@@ -4,7 +4,6 @@
 //! `<out>/<scenario>/trace.csv` (scripted run), `trace_online.csv`, `metrics.json` (both runs), the figures
 //! (drawn by the caller's `draw`) and `<out>/summary.json` ([`Summary`]). Nothing is printed here.
 
-use crate::error::UsageError;
 use anyhow::Context;
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -118,7 +117,7 @@ pub fn simulate(
 ) -> anyhow::Result<Summary> {
     let mut reports = Vec::new();
     for name in names {
-        let sc = Scenario::paper(name).ok_or_else(|| UsageError(format!("unknown scenario {name}")))?;
+        let sc = Scenario::paper(name).ok_or_else(|| super::RequestError::UnknownScenario(name.to_string()))?;
         let scripted = run_scenario(&sc, KappaMode::Scripted, cal, settings)
             .with_context(|| format!("scenario {name} (scripted κ) failed"))?;
         let online = run_scenario(&sc, KappaMode::Online, cal, settings)

@@ -5,7 +5,6 @@
 
 use super::summary;
 use super::{ReplaySettings, Variant};
-use crate::error::UsageError;
 use crate::events::EventTables;
 use anyhow::Context;
 use std::path::Path;
@@ -66,7 +65,7 @@ pub fn parse_variants(v: &[String]) -> anyhow::Result<Vec<Variant>> {
     let mut out = Vec::new();
     for s in v {
         let Some(x) = Variant::parse(s.trim()) else {
-            return Err(UsageError(format!("--variants: unknown variant {s:?} (as-recorded, late, distracted)")).into());
+            return Err(super::RequestError::UnknownVariant(s.clone()).into());
         };
         if !out.contains(&x) {
             out.push(x);
@@ -118,7 +117,7 @@ pub fn checked_settings(config: &ReplaySettings, late_delay: Option<f64>) -> any
     if let Some(d) = late_delay {
         settings.late_delay_s = d;
     }
-    settings.check().map_err(|e| UsageError(e.to_string()))?;
+    settings.check().map_err(super::RequestError::Setting)?;
     Ok(settings)
 }
 

@@ -128,7 +128,7 @@ impl Prepared<'_> {
 /// usable event. A NaN gap or speed is a sample without a measurement (extract writes them where the lead is not
 /// seen); the detectors pass over it, so it is kept.
 fn implausible(e: &Event, s: &EventSeries, lo: usize, hi: usize) -> Option<String> {
-    use crate::error::Num;
+    use crate::format::Num;
     if !e.t_start.is_finite() || e.onset_t.is_some_and(|t| !t.is_finite()) {
         return Some(format!("t_start = {}, onset_t = {:?} in events.parquet: not finite", e.t_start, e.onset_t));
     }

@@ -1,7 +1,8 @@
 //! The exit-code matrix (README.md "Exit codes"): every command × a missing input path, a bad config, a bad flag,
 //! a clean run and a run with warnings, each asserting the exact code (and for a missing path the message).
 //! `synth` has no input and no warnings; `simulate` none but a calibration; `replay` with warnings: replay.rs.
-//! Failures (exit 1) of extract and run: output_sets.rs.
+//! Failures (exit 1) of extract and run: output_sets.rs. An input that holds nothing usable and a result the data
+//! cannot support (not estimable) are 1 for every command: [`nothing_usable_and_not_estimable_exit_1`].
 
 use crate::{exit, ndrisk, repo, s};
 use std::path::Path;
@@ -134,4 +135,48 @@ fn clean_runs_exit_0_and_runs_with_warnings_exit_3() {
     expect(&["run", &s(&logs), "--out", &p("run3"), "--no-simulate", "--no-replay"], 3, None);
     // `extract /nonexistent` (issue 27): the user typed it wrong.
     expect_missing(&["extract", "/nonexistent", "--out", &p("x")], "<LOGS>", "/nonexistent");
+}
+
+/// README "Exit codes" row 1, the two decisions: an input path that exists but holds nothing usable is 1 for every
+/// command (not 2: the path was typed right); a result the data cannot support is 1 (not 3: the Slurm chain takes
+/// 3 as done and would run roc and replay on a calibration that was not made), and nothing is written.
+#[test]
+fn nothing_usable_and_not_estimable_exit_1() {
+    let d = tempfile::tempdir().unwrap();
+    let p = |n: &str| s(&d.path().join(n));
+    let empty = d.path().join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let empty = s(&empty);
+    let nothing: Vec<Vec<&str>> = vec![
+        vec!["validate", &empty],
+        vec!["extract", &empty, "--out", "OUT"],
+        vec!["import", "openacc", &empty, "--out", "OUT"],
+        vec!["import", "comma2k19", &empty, "--out", "OUT"],
+        vec!["import", "commonroad", &empty, "--out", "OUT"],
+        vec!["import", "highd", &empty, "--out", "OUT"],
+        vec!["run", &empty, "--out", "OUT"],
+    ];
+    for (i, args) in nothing.iter().enumerate() {
+        let out = p(&format!("out{i}"));
+        let args: Vec<&str> = args.iter().map(|a| if *a == "OUT" { out.as_str() } else { a }).collect();
+        expect(&args, 1, None);
+        assert!(!Path::new(&out).exists(), "{args:?}: nothing published");
+    }
+    // One trip with no dangerous onset (the fixture's first trip): calibrate cannot estimate Table 1.
+    let trip = s(&repo().join("fixtures/synth/csv/trip_0000"));
+    expect(&["extract", &trip, "--out", &p("ev")], 0, None);
+    let strict_onsets = d.path().join("min_onsets.toml");
+    std::fs::write(&strict_onsets, "[calibrate]\nmin_onsets = 100000\n").unwrap();
+    let o = ndrisk(&["--config", &s(&strict_onsets), "calibrate", &p("ev"), "--out", &p("cal.toml")]);
+    exit(&o, 1, "calibrate, too few onsets");
+    assert!(String::from_utf8_lossy(&o.stderr).contains("cannot calibrate from"), "{o:?}");
+    assert!(!d.path().join("cal.toml").exists(), "no calibration written");
+    // An event set without dangerous cases: roc cannot estimate a true-positive rate.
+    let no_dangerous = d.path().join("no_dangerous.toml");
+    std::fs::write(&no_dangerous, "[events]\ndangerous_decel_g = 2.0\n").unwrap();
+    expect(&["--config", &s(&no_dangerous), "extract", &trip, "--out", &p("ev_normal")], 0, None);
+    let o = ndrisk(&["roc", &p("ev_normal"), "--out", &p("roc")]);
+    exit(&o, 1, "roc without dangerous cases");
+    assert!(String::from_utf8_lossy(&o.stderr).contains("ROC needs dangerous"), "{o:?}");
+    assert!(!d.path().join("roc/roc.csv").exists(), "no ROC written");
 }

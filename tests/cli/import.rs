@@ -316,10 +316,11 @@ fn import_usage_errors() {
     let r = ndrisk(&["import", "openacc", &f.display().to_string(), "--out", &out.path().display().to_string()]);
     assert_eq!(r.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&r.stderr).contains("holds the input"));
-    // A folder without comma2k19 segments is a usage error.
+    // A folder without comma2k19 segments holds nothing usable: a failure, as for every command (README "Exit
+    // codes"; tests/cli/exit_codes.rs).
     let empty = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
     let r = ndrisk(&["import", "comma2k19", &empty.path().display().to_string(), "--out", &o]);
-    assert_eq!(r.status.code(), Some(2));
+    assert_eq!(r.status.code(), Some(1));
 }
 
 /// Rows of a CSV file as maps column → text.

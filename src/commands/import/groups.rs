@@ -4,7 +4,6 @@
 //! ids would collide).
 
 use super::files;
-use crate::error::UsageError;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
@@ -36,12 +35,8 @@ pub(super) fn file_groups(
     let root = if input.is_file() { input.parent().unwrap_or(Path::new(".")) } else { input };
     let only = input.is_file().then(|| prefix_of(&name_of(input)).map(str::to_string));
     if let Some(None) = only {
-        return Err(UsageError(format!(
-            "{}: not a {dataset} file (expected a name ending in {})",
-            input.display(),
-            suffixes.join(", ")
-        ))
-        .into());
+        // The path exists, it holds nothing usable: a failure (exit 1), as every command has it.
+        anyhow::bail!("{}: not a {dataset} file (expected a name ending in {})", input.display(), suffixes.join(", "));
     }
     let only = only.flatten();
     let (paths, walk_notes) = files(root, &|n| prefix_of(n).is_some(), max_depth)?;
@@ -73,12 +68,7 @@ pub(super) fn file_groups(
     }
     if complete.is_empty() && warnings.is_empty() {
         let named: Vec<String> = required.iter().map(|s| format!("<{unit}>{s}")).collect();
-        return Err(UsageError(format!(
-            "{}: no {dataset} {unit} found (files named {})",
-            input.display(),
-            named.join(", ")
-        ))
-        .into());
+        anyhow::bail!("{}: no {dataset} {unit} found (files named {})", input.display(), named.join(", "));
     }
     Ok((complete, warnings, paths.len()))
 }

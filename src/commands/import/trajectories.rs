@@ -4,7 +4,6 @@
 
 use super::{Imported, files, read};
 use crate::commands::Ctx;
-use crate::error::UsageError;
 use crate::import::{commonroad, highd};
 use anyhow::Context;
 use rayon::prelude::*;
@@ -18,7 +17,8 @@ pub fn import_commonroad(ctx: &Ctx, input: &Path) -> anyhow::Result<Imported> {
     let (paths, walk_notes) =
         files(input, &|n| n.to_ascii_lowercase().ends_with(".xml"), ctx.config.ingest.limits.max_folder_depth)?;
     if paths.is_empty() {
-        return Err(UsageError(format!("{}: no .xml file found", input.display())).into());
+        // The path exists, it holds nothing usable: a failure (exit 1), as every command has it.
+        anyhow::bail!("{}: no .xml file found", input.display());
     }
     let single = input.is_file();
     let bar = crate::progress::bar(paths.len() as u64, "read");

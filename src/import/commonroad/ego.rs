@@ -138,7 +138,7 @@ impl<'a> Context<'a> {
             if let Some(l) = last_lane
                 && !lane.lanelets.contains(&l)
             {
-                changes.push(format!("{} s (lanelet {l} → {lid})", crate::error::Num(t[i])));
+                changes.push(format!("{} s (lanelet {l} → {lid})", crate::format::Num(t[i])));
             }
             last_lane = Some(lid);
             let e = self.pose(o, st, &p);

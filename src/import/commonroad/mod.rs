@@ -66,7 +66,7 @@ pub fn step_time(k: i64, dt: f64) -> f64 {
 
 /// Steps `a..=b` of a scenario as text: `time steps 3–7 (t = 0.3–0.7 s)`.
 pub(crate) fn steps_text(a: i64, b: i64, dt: f64) -> String {
-    let t = |k: i64| crate::error::Num(step_time(k, dt));
+    let t = |k: i64| crate::format::Num(step_time(k, dt));
     if a == b {
         format!("time step {a} (t = {} s)", t(a))
     } else {
@@ -161,7 +161,7 @@ fn check_obstacles(sc: &mut Scenario, file: &str, warnings: &mut Vec<Problem>) -
                 .zip(&usable)
                 .filter(|(_, u)| **u)
                 .filter_map(|(o, _)| {
-                    pick(o).map(|k| format!("{} (t = {} s)", o.id, crate::error::Num(step_time(k, dt))))
+                    pick(o).map(|k| format!("{} (t = {} s)", o.id, crate::format::Num(step_time(k, dt))))
                 })
                 .collect()
         };
@@ -217,7 +217,7 @@ pub fn import_commonroad<R: BufRead>(
         if span + 1e-9 >= settings.min_duration_s {
             egos.push(k);
         } else {
-            short.push(format!("{} ({} s)", o.id, crate::error::Num((span * 1e6).round() / 1e6)));
+            short.push(format!("{} ({} s)", o.id, crate::format::Num((span * 1e6).round() / 1e6)));
         }
     }
     egos.sort_by_key(|&k| sc.obstacles[k].id);

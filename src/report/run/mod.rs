@@ -27,10 +27,10 @@
 
 use crate::atomic::write_file as write_atomic;
 use crate::config::PipelineConfig;
-use crate::error::Outcome;
 use crate::event_set::ExtractReport;
 use crate::events::{EventSeries, EventTables};
 use crate::report::html::{self, StageStatus};
+use crate::warnings::Outcome;
 use anyhow::Context;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -124,12 +124,19 @@ fn stage<T>(
     }
 }
 
-/// The warnings of an outcome.
+/// The warnings of an outcome, as text (the run prefixes each with its stage and parses it again for
+/// `warnings.csv`, as the stage's own text was: the file keeps its columns).
 fn outcome_warnings(o: Outcome) -> Vec<String> {
-    match o {
-        Outcome::Success => Vec::new(),
-        Outcome::Warnings(w) => w,
-    }
+    o.into_warnings().iter().map(|w| w.text().to_string()).collect()
+}
+
+/// A [`RunRequest`] that cannot be carried out as asked: how the command was called, not the data (the CLI exits
+/// 2, `crate::cli::exit`).
+#[derive(Debug, thiserror::Error)]
+pub enum RequestError {
+    /// LOGS does not exist.
+    #[error("LOGS {0} does not exist")]
+    NoLogs(String),
 }
 
 /// Runs the whole pipeline on `args.logs` into `args.out` (published whole) and composes the report; see the
@@ -137,7 +144,7 @@ fn outcome_warnings(o: Outcome) -> Vec<String> {
 pub fn run_pipeline(args: &RunRequest, config: &PipelineConfig, strict: bool) -> anyhow::Result<RunReport> {
     let logs = args.logs.clone();
     if !logs.exists() {
-        return Err(crate::error::UsageError(format!("LOGS {} does not exist", logs.display())).into());
+        return Err(RequestError::NoLogs(logs.display().to_string()).into());
     }
     // The whole run folder is one output set (crate::output_set::OutputSet): every stage writes into the staging
     // folder `out`, files name the final folder `shown`, and one rename publishes the lot. The previous run's event

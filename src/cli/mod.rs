@@ -1,10 +1,13 @@
 //! Command-line interface: global options, one enum of subcommands, one `match` dispatching to
-//! `commands::<name>::run`.
+//! `commands::<name>::run`, and the exit codes ([`exit`]: the one table and the classification of errors).
+
+pub mod exit;
 
 use crate::commands::{self, Ctx};
 use crate::config::PipelineConfig;
-use crate::error::{CliError, Outcome};
+use crate::warnings::{Outcome, Warning};
 use clap::{Parser, Subcommand};
+use exit::{CliError, ExitKind};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -91,24 +94,24 @@ pub fn main_exit_code() -> ExitCode {
         Ok(c) => c,
         Err(e) => {
             let _ = e.print();
-            return ExitCode::from(if e.use_stderr() { crate::error::EXIT_USAGE } else { 0 });
+            return ExitCode::from(if e.use_stderr() { ExitKind::Usage.code() } else { ExitKind::Finished.code() });
         }
     };
     crate::progress::set_quiet(cli.quiet);
     let list = cli.command.warnings_file();
     let result = run(cli);
-    let warnings: &[String] = match &result {
+    let warnings: &[Warning] = match &result {
         Ok(Outcome::Warnings(w)) | Err(CliError::Failed { warnings: w, .. }) => w,
         _ => &[],
     };
     let list = list.filter(|_| !warnings.is_empty()).and_then(|f| write_warnings(&f, warnings));
     if !warnings.is_empty() && !crate::progress::quiet() {
-        for line in crate::error::grouped_warnings(warnings, list.as_deref()) {
+        for line in crate::warnings::grouped_warnings(warnings, list.as_deref()) {
             eprintln!("{line}");
         }
     }
     match result {
-        Ok(o) => ExitCode::from(o.exit_code()),
+        Ok(o) => ExitCode::from(exit::outcome_kind(&o).code()),
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::from(e.exit_code())
@@ -116,13 +119,13 @@ pub fn main_exit_code() -> ExitCode {
     }
 }
 
-/// Writes every warning to `file` ([`crate::error::warnings_csv`]) when its folder exists (it does not when the
+/// Writes every warning to `file` ([`crate::warnings::warnings_csv`]) when its folder exists (it does not when the
 /// command failed before publishing); returns the path to name in the terminal summary.
-fn write_warnings(file: &Path, warnings: &[String]) -> Option<String> {
+fn write_warnings(file: &Path, warnings: &[Warning]) -> Option<String> {
     if !crate::atomic::parent_dir(file).is_dir() {
         return None;
     }
-    match crate::atomic::write_file(file, crate::error::warnings_csv(warnings).as_bytes()) {
+    match crate::atomic::write_file(file, crate::warnings::warnings_csv(warnings).as_bytes()) {
         Ok(()) => Some(file.display().to_string()),
         Err(e) => {
             eprintln!("error: cannot write the warning list {}: {e}", file.display());
@@ -135,7 +138,7 @@ fn write_warnings(file: &Path, warnings: &[String]) -> Option<String> {
 /// ([`CliError::from_error`]).
 pub fn run(cli: Cli) -> Result<Outcome, CliError> {
     let config = match &cli.config {
-        Some(p) => PipelineConfig::load(p).map_err(CliError::from_error)?,
+        Some(p) => PipelineConfig::load(p).map_err(|e| CliError::from_error(e.into()))?,
         None => PipelineConfig::default(),
     };
     let jobs = cli.jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)).max(1);
