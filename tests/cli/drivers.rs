@@ -75,7 +75,7 @@ fn drivers_flow_from_the_drivers_file_to_the_calibration_and_the_replay() {
         "--variants",
         "as-recorded",
     ]);
-    assert!(matches!(out.status.code(), Some(0 | 3)), "replay: {}", String::from_utf8_lossy(&out.stderr));
+    crate::exit(&out, 0, "replay");
     let csv = std::fs::read_to_string(rp.join("replay.csv")).unwrap();
     assert!(csv.lines().next().unwrap().ends_with(",driver,thresholds"));
     let rows: Vec<&str> = csv.lines().skip(1).collect();

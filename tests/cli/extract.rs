@@ -132,7 +132,7 @@ fn extract_on_synth_meets_accuracy_bounds() {
     let o = ndrisk(&["extract", &s(&logs), "--out", &s(&out), "--jobs", "2"]);
     let stdout = String::from_utf8_lossy(&o.stdout);
     let stderr = String::from_utf8_lossy(&o.stderr);
-    assert!(matches!(o.status.code(), Some(0) | Some(3)), "extract failed: {stdout}\n{stderr}");
+    assert_eq!(o.status.code(), Some(0), "extract: {stdout}\n{stderr}");
     println!("{stdout}");
     let tables = read_tables(&out).unwrap_or_else(|e| panic!("{e}"));
     let mut by_trip: BTreeMap<&str, Vec<&Event>> = BTreeMap::new();
@@ -263,7 +263,7 @@ fn output_is_byte_identical_for_any_jobs() {
     let (a, b) = (tmp.path().join("j1"), tmp.path().join("j2"));
     for (dir, jobs) in [(&a, "1"), (&b, "2")] {
         let o = ndrisk(&["extract", &s(&logs), "--out", &s(dir), "--jobs", jobs]);
-        assert!(matches!(o.status.code(), Some(0) | Some(3)), "{}", String::from_utf8_lossy(&o.stderr));
+        crate::exit(&o, 0, "extract");
     }
     for f in ["events.parquet", "events.csv", "onsets.csv", "series.parquet", "summary.json"] {
         let (x, y) = (std::fs::read(a.join(f)), std::fs::read(b.join(f)));
@@ -353,7 +353,7 @@ fn extract_on_synth_with_ego_lane_changes_and_cut_ins_in_front_of_a_lead() {
         crate::exit(&o, 0, "synth");
         let ev = tmp.path().join("ev");
         let o = ndrisk(&["extract", &s(&logs.join("csv")), "--out", &s(&ev)]);
-        assert!(matches!(o.status.code(), Some(0) | Some(3)), "{}", String::from_utf8_lossy(&o.stderr));
+        crate::exit(&o, 0, "extract");
         let tables = read_tables(&ev).unwrap_or_else(|e| panic!("{e}"));
         let truth = read_csv(&logs.join("truth.csv"));
         let true_cuts: Vec<(String, f64)> = truth

@@ -491,7 +491,7 @@ fn import_input_folder_with_a_symlink_loop_ends() {
 fn fixture_events(dir: &Path) -> (ndrisk::events::EventTables, PathBuf) {
     let ev = dir.join("events");
     let r = run(&["extract", &s(&repo().join("fixtures/synth/csv")), "--out", &s(&ev)]);
-    assert!(matches!(r.code, Some(0 | 3)), "{}", r.stderr);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
     (ndrisk::event_set::read_tables(&ev).unwrap(), ev)
 }
 
@@ -512,7 +512,7 @@ fn calibrate_drops_an_onset_with_absurd_values_naming_file_and_event_and_fits_th
     let d = tempfile::tempdir().unwrap();
     let (mut tables, ev) = fixture_events(d.path());
     let clean = run(&["calibrate", &s(&ev), "--out", &s(&d.path().join("clean.toml"))]);
-    assert!(matches!(clean.code, Some(0 | 3)), "{}", clean.stderr);
+    assert_eq!(clean.code, Some(0), "{}", clean.stderr);
     // Hand-edited onsets.csv: a speed of 1e200 (finite, would dominate the fit), a NaN 1/TTC, a TM of -1e9.
     let keys = car_following(&tables, Label::Dangerous);
     assert!(keys.len() >= 6, "fixture has {} dangerous car-following events", keys.len());
@@ -647,7 +647,7 @@ fn an_unparseable_onsets_row_is_skipped_naming_file_and_row_and_the_others_are_u
     let (tables, ev) = fixture_events(d.path());
     assert!(tables.onsets.len() >= 4, "fixture has {} onsets", tables.onsets.len());
     let clean = run(&["calibrate", &s(&ev), "--out", &s(&d.path().join("clean.toml"))]);
-    assert!(matches!(clean.code, Some(0 | 3)), "{}", clean.stderr);
+    assert_eq!(clean.code, Some(0), "{}", clean.stderr);
     // Hand-edited onsets.csv: row 2 gets a speed that is not a number, row 3 one field too few.
     let text = std::fs::read_to_string(ev.join("onsets.csv")).unwrap();
     let mut lines: Vec<String> = text.lines().map(str::to_string).collect();

@@ -349,8 +349,11 @@ fn hand_measures(d: f64, vh: f64, vt: f64) -> (f64, f64, f64) {
 /// - no car-following event lasts longer than 60 s;
 /// - gap, speeds, 1/TTC, TM and THW at every onset equal the hand computation from the raw columns of the file.
 ///
+/// `import_code` is the import's exact exit code, which depends on the files: 0 for the committed excerpt, 3
+/// for the full drives of the real data (files with rows the importer drops, each a warning).
+///
 /// Returns (follower brakings beyond 3 m/s², onsets checked by hand, longest car-following event in s).
-fn openacc_braking_events(input: &Path, files: &[PathBuf]) -> (usize, usize, f64) {
+fn openacc_braking_events(input: &Path, files: &[PathBuf], import_code: i32) -> (usize, usize, f64) {
     let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
     // With `adas` from the ACC header the extractor (rightly) takes no event from ACC drives. To study the
     // followers' braking, import without the ACC flag.
@@ -359,9 +362,9 @@ fn openacc_braking_events(input: &Path, files: &[PathBuf]) -> (usize, usize, f64
     let (logs, ev) = (dir.path().join("logs"), dir.path().join("events"));
     let (cfg_s, logs_s, ev_s) = (cfg.display().to_string(), logs.display().to_string(), ev.display().to_string());
     let o = ndrisk(&["--config", &cfg_s, "import", "openacc", &input.display().to_string(), "--out", &logs_s]);
-    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", String::from_utf8_lossy(&o.stderr));
+    crate::exit(&o, import_code, "import openacc");
     let o = ndrisk(&["extract", &logs_s, "--out", &ev_s]);
-    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", String::from_utf8_lossy(&o.stderr));
+    crate::exit(&o, 0, "extract");
     let onsets = csv_rows(&ev.join("onsets.csv"));
     let events = csv_rows(&ev.join("events.csv"));
     let longest = events
@@ -450,7 +453,7 @@ fn openacc_braking_events(input: &Path, files: &[PathBuf]) -> (usize, usize, f64
 #[test]
 fn openacc_excerpt_every_hard_braking_is_an_onset_of_its_own_event_with_hand_computed_measures() {
     let file = openacc_excerpt();
-    let (brakings, checked, longest) = openacc_braking_events(&file, std::slice::from_ref(&file));
+    let (brakings, checked, longest) = openacc_braking_events(&file, std::slice::from_ref(&file), 0);
     println!(
         "OpenACC excerpt: {brakings} follower brakings beyond 3 m/s², {checked} onsets by hand, longest {longest} s"
     );
@@ -471,7 +474,7 @@ fn real_data_openacc_full_drives_every_hard_braking_is_an_onset_of_its_own_event
         .filter(|p| p.extension().is_some_and(|x| x == "csv"))
         .collect();
     files.sort();
-    let (brakings, checked, longest) = openacc_braking_events(&root, &files);
+    let (brakings, checked, longest) = openacc_braking_events(&root, &files, 3);
     println!(
         "OpenACC full drives: {brakings} follower brakings beyond 3 m/s², {checked} onsets by hand, longest {longest} s"
     );
@@ -498,7 +501,7 @@ fn comma2k19_excerpt_lead_switch_is_one_episode_boundary() {
         "--out",
         &ev.display().to_string(),
     ]);
-    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", String::from_utf8_lossy(&o.stderr));
+    crate::exit(&o, 0, "extract");
     let events: Vec<_> = csv_rows(&ev.join("events.csv"))
         .into_iter()
         .filter(|r| r.get("kind").map(String::as_str) == Some("car_following"))

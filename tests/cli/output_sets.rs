@@ -114,7 +114,7 @@ fn kill_test(t: &KillTest<'_>) -> (usize, usize) {
         let mut ended = false;
         while t0.elapsed().as_secs_f64() < at {
             if let Some(st) = child.try_wait().unwrap() {
-                assert!(matches!(st.code(), Some(0 | 3)), "{} kill point {i}: the run failed: {st:?}", t.what);
+                assert_eq!(st.code(), Some(0), "{} kill point {i}: the run failed: {st:?}", t.what);
                 full = full.min(t0.elapsed().as_secs_f64());
                 ended = true;
                 break;
@@ -522,9 +522,8 @@ fn a_second_import_is_refused_and_append_gives_the_trips_of_one_import() {
         a.extend(extra);
         ndrisk(&a)
     };
-    let code = import(&src, &whole, &[]).status.code().unwrap();
-    assert!(code == 0 || code == 3, "import of the folder: {code}");
-    exit(&import(&src.join("drive_a.csv"), &parts, &[]), code, "first import");
+    exit(&import(&src, &whole, &[]), 0, "import of the folder");
+    exit(&import(&src.join("drive_a.csv"), &parts, &[]), 0, "first import");
     let before = dir_snap(&parts).unwrap();
     let o = import(&src.join("drive_b.csv"), &parts, &[]);
     exit(&o, 2, "second import");
@@ -540,7 +539,7 @@ fn a_second_import_is_refused_and_append_gives_the_trips_of_one_import() {
     );
     assert!(dir_snap(&parts).unwrap() == before, "refused: the first import stays");
     let o = import(&src.join("drive_b.csv"), &parts, &["--append"]);
-    exit(&o, code, "import --append");
+    exit(&o, 0, "import --append");
     assert!(stderr(&o).contains(&format!("appending to {}: ", s(&parts))), "{}", stderr(&o));
     let trips = |set: Snap| -> Snap { set.into_iter().filter(|(k, _)| k.contains('/')).collect() };
     let (w, p) = (trips(dir_snap(&whole).unwrap()), trips(dir_snap(&parts).unwrap()));
