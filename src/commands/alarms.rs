@@ -5,8 +5,8 @@
 
 use super::Ctx;
 use crate::alarms::{AlarmsReport, AlarmsRequest};
-use crate::error::Outcome;
 use crate::progress::say;
+use crate::warnings::Outcome;
 use anyhow::Context;
 use std::path::{Path, PathBuf};
 use takeover::Calibration;
