@@ -5,7 +5,7 @@
 //! - A case with an onset (a dangerous braking, or a light braking labelled normal) is scored over the
 //!   `alarm_window_s` before its onset less the minimum warning lead `min_lead_s`, [onset − w, onset − lead]: a
 //!   warning at or after the driver's braking is worthless, and one that leaves the driver less than a brake
-//!   reaction time is too late to help (docs/statistics.md "Warning lead").
+//!   reaction time is too late to help (docs/statistics.md "ROC (Fig. 13)", its warning lead).
 //! - A normal window without onset (20 s of calm following) is scored over its **first** `alarm_window_s` less
 //!   the same lead, [start, start + w − lead], so every case is scored over w − lead seconds: a normal window may
 //!   end where a braking event's window begins, so its last seconds can belong to the approach of the next
