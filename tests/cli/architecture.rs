@@ -34,7 +34,10 @@ const MAY_USE: &[(&str, &[&str])] = &[
     ("calibrate", &["events", "event_set", "stats", "error", "format", "atomic", "config"]),
     ("roc", &["calibrate", "events", "stats", "error", "format", "atomic"]),
     ("replay", &["events", "stats", "error", "format", "atomic", "progress"]),
-    ("event_set", &["events", "ingest", "output_set", "config", "atomic", "error", "format", "warnings", "progress"]),
+    (
+        "event_set",
+        &["events", "ingest", "output_set", "config", "stats", "atomic", "error", "format", "warnings", "progress"],
+    ),
     (
         "alarms",
         &[
@@ -70,7 +73,10 @@ const CONTRACTS: &[(&str, &[&str])] = &[
     ("calibrate", &["drivers", "provenance", "stage"]),
     ("roc", &["cases", "compare", "cut_in", "delong", "folds", "personal", "stage"]),
     ("replay", &["driver", "scene", "sim", "simulate", "stage", "summary", "system"]),
-    ("event_set", &["shard", "tables", "series_file", "parquet_io", "spill", "extract", "merge", "publish", "files"]),
+    (
+        "event_set",
+        &["shard", "tables", "series_file", "parquet_io", "spill", "extract", "merge", "publish", "files", "ordinary"],
+    ),
     ("report", &["alarm_plots", "html", "plots", "driver_plots", "replay_plots", "series_plot", "sim_plots", "run"]),
     ("alarms", &["count"]),
     ("synth", &["drivers", "truth"]),

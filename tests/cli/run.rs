@@ -160,13 +160,14 @@ fn run_ends_with_its_final_block_and_records_non_default_settings() {
     assert_eq!(block[3], "  roc        done     roc.csv, roc_summary.json");
     assert_eq!(block[4], "  simulate   skipped  --no-simulate");
     assert_eq!(block[5], "  replay     skipped  --no-replay");
+    assert_eq!(block[6], "  alarms     done     alarms.csv, alarms_summary.json");
     let rep: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("calibration.report.json")).unwrap()).unwrap();
     let pr = &rep["calibration"]["potential_risk"];
     let f = |v: &serde_json::Value| v.as_f64().unwrap();
-    assert!(block[6].starts_with("  calibrated from "), "{stdout}");
+    assert!(block[7].starts_with("  calibrated from "), "{stdout}");
     assert_eq!(
-        block[9],
+        block[10],
         format!(
             "    potential risk (TM, s): PR1 / PR2 / PR3 = {:.2} / {:.2} / {:.2}",
             f(&pr["tm_pr1"]),
@@ -182,12 +183,12 @@ fn run_ends_with_its_final_block_and_records_non_default_settings() {
         .iter()
         .map(|d| format!("{} {:.3}", d["detector"].as_str().unwrap(), f(&d["support"]["fpr_max"])))
         .collect();
-    assert!(block[10].starts_with("  ROC of "), "{stdout}");
-    assert_eq!(block[11], format!("    curves end at FPR: {}", ends.join(", ")));
-    assert!(block[12].starts_with("    primary comparison (in sample, 2 clusters)"), "{stdout}");
+    assert!(block[11].starts_with("  ROC of "), "{stdout}");
+    assert_eq!(block[12], format!("    curves end at FPR: {}", ends.join(", ")));
+    assert!(block[13].starts_with("    primary comparison (in sample, 2 clusters)"), "{stdout}");
     // The fixture's 2 recordings are 2 clusters: no significance verdict, no out-of-sample folds.
-    assert_eq!(block[14], format!("    verdict (in sample): {}", roc["delong"]["risk_vs_ttc"].as_str().unwrap()));
-    assert!(block[14].contains("not testable: 2 clusters"), "{stdout}");
+    assert_eq!(block[15], format!("    verdict (in sample): {}", roc["delong"]["risk_vs_ttc"].as_str().unwrap()));
+    assert!(block[15].contains("not testable: 2 clusters"), "{stdout}");
     assert_eq!(
         block.last().unwrap(),
         &format!("report: {} (summary.json beside it)", out.join("report.html").display())

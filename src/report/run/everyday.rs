@@ -90,8 +90,7 @@ pub fn everyday(alarms: Option<&AlarmsSummary>, events: &EventSetSummary, alarms
     }
     if let Some(o) = ordinary {
         sec.paragraphs.push(format!(
-            "Ordinary braking onsets — descriptive, not Table 1: {}. The line's p-value would treat the onsets as \
-             independent, so none is shown.",
+            "Ordinary braking onsets, {}. The line's p-value would treat the onsets as independent, so none is shown.",
             o.note
         ));
         let mut t = Table {

@@ -212,7 +212,7 @@ pub fn run_pipeline(args: &RunRequest, config: &PipelineConfig, strict: bool) ->
     // 4–5. The paper's scenarios and the replay of the recorded events.
     let closed = ClosedLoop { config, strict, args, out: &out, tables: &tables, input: &input };
     let (sim, replayed) = closed.stages(&stage_calibration, &cal_name, &mut stages, &mut warnings);
-    let alarms = closed.alarms((&stage_calibration, &cal_name, calibrated.is_some()), &mut stages, &mut warnings);
+    let alarms = closed.alarms((&stage_calibration, calibrated.is_some()), &mut stages, &mut warnings);
 
     // Figures and report.
     let cal = calibrated.as_ref().map_or_else(|| stage_calibration.clone(), |c| c.report.calibration.clone());
@@ -452,7 +452,7 @@ impl ClosedLoop<'_> {
     /// the logs (`out/alarms`; docs/statistics.md "False alarms per hour of driving"), unless switched off.
     fn alarms(
         &self,
-        (cal, cal_name, fitted): (&Calibration, &str, bool),
+        (cal, fitted): (&Calibration, bool),
         stages: &mut Vec<(String, StageStatus)>,
         warnings: &mut Vec<String>,
     ) -> Option<crate::alarms::AlarmsReport> {
@@ -461,7 +461,8 @@ impl ClosedLoop<'_> {
             return None;
         }
         stage("alarms", stages, warnings, "alarms.csv, alarms_summary.json", || {
-            let mut calibrations = vec![(cal_name.to_string(), cal.clone())];
+            // Named as the run folder holds them (not by the folder's path, so the outputs do not depend on it).
+            let mut calibrations = vec![(if fitted { "calibration.toml" } else { "paper" }.to_string(), cal.clone())];
             if fitted {
                 calibrations.push(("paper".into(), Calibration::paper()));
             }
