@@ -61,7 +61,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         variants: &args.variants,
         late_delay: args.late_delay,
     };
-    let r = replay_stage(&ctx.config.replay, ctx.strict, &tables, &input, &what)?;
+    let r = replay_stage(&ctx.config.replay, ctx.config.outcome.max_skipped_share, ctx.strict, &tables, &input, &what)?;
     write(&r, set.staging())?;
     if !args.no_plots {
         crate::report::replay_plots::draw_replay_figures(&r, set.staging(), &tables, &cal)?;

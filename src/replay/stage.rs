@@ -78,6 +78,7 @@ pub fn parse_variants(v: &[String]) -> anyhow::Result<Vec<Variant>> {
 /// Replays the event tables read from `input` (named in errors and warnings).
 pub fn replay_stage(
     config: &ReplaySettings,
+    max_skipped_share: f64,
     strict: bool,
     tables: &EventTables,
     input: &str,
@@ -94,6 +95,7 @@ pub fn replay_stage(
     if strict && let Some((trip, ev, why)) = result.skipped.first() {
         anyhow::bail!("{input}: trip {trip} event {ev}: {why}");
     }
+    check_enough_replayed(tables.events.len(), &result.skipped, max_skipped_share, input)?;
     drop(factory);
     let summary = super::summarise(&result.rows, &result.skipped, &variants);
     let warnings = result
@@ -109,6 +111,42 @@ pub fn replay_stage(
         summary,
     };
     Ok(Replayed { file, result, variants, warnings })
+}
+
+/// A replay that replayed none of its N > 0 events, or skipped more than `[outcome] max_skipped_share` of them,
+/// has failed (README.md "Exit codes": exit 1, nothing published, the previous outputs stay); the error names the
+/// counts, the setting and the first reasons. An empty event set (0 of 0) succeeds.
+fn check_enough_replayed(
+    found: usize,
+    skipped: &[(String, u32, super::SkipReason)],
+    max_skipped_share: f64,
+    input: &str,
+) -> anyhow::Result<()> {
+    if found == 0 {
+        return Ok(());
+    }
+    let n = skipped.len().min(found);
+    let share = n as f64 / found as f64;
+    let mut msg = if n == found {
+        format!("replayed 0 of {found} event(s) of {input}")
+    } else if share > max_skipped_share {
+        format!(
+            "skipped {n} of {found} events of {input} ({:.0} %), more than [outcome] max_skipped_share = {} ({:.0} %)",
+            share * 100.0,
+            crate::format::Num(max_skipped_share),
+            max_skipped_share * 100.0
+        )
+    } else {
+        return Ok(());
+    };
+    msg.push_str("; nothing written (the previous replay is left as it was)");
+    for (trip, ev, why) in skipped.iter().take(3) {
+        msg.push_str(&format!("\n  skipped trip {trip} event {ev}: {why}"));
+    }
+    if skipped.len() > 3 {
+        msg.push_str(&format!("\n  … and {} more", skipped.len() - 3));
+    }
+    anyhow::bail!(msg)
 }
 
 /// `[replay]` of the config with `--late-delay` applied, checked.

@@ -216,7 +216,20 @@ fn unreplayable_events_are_skipped_with_trip_and_event() {
     let ev = dir.path().join("events");
     write_tables(&ev, &t).unwrap();
     let out = dir.path().join("out");
-    let r = ndrisk(&["replay", &s(&ev), "--calibration", &paper_cal(), "--out", &s(&out), "--no-plots"]);
+    // 2 of 3 skipped is more than the default `[outcome] max_skipped_share` (0.5): allowed here.
+    let cfg = dir.path().join("share.toml");
+    std::fs::write(&cfg, "[outcome]\nmax_skipped_share = 0.7\n").unwrap();
+    let r = ndrisk(&[
+        "--config",
+        &s(&cfg),
+        "replay",
+        &s(&ev),
+        "--calibration",
+        &paper_cal(),
+        "--out",
+        &s(&out),
+        "--no-plots",
+    ]);
     let err = String::from_utf8_lossy(&r.stderr);
     assert_eq!(r.status.code(), Some(3), "{err}");
     assert!(err.contains("trip trip_a event 2 skipped: too short"), "{err}");
@@ -227,4 +240,51 @@ fn unreplayable_events_are_skipped_with_trip_and_event() {
     // --strict stops at the first.
     let r = ndrisk(&["--strict", "replay", &s(&ev), "--calibration", &paper_cal(), "--out", &s(&out), "--no-plots"]);
     assert_eq!(r.status.code(), Some(1));
+}
+
+/// README "Exit codes" row 1 (issue 33): a replay that replays 0 of N events, or skips more than `[outcome]
+/// max_skipped_share`, fails (exit 1) and publishes nothing: the previous replay stays byte for byte.
+#[test]
+fn replay_of_0_of_n_events_exits_1_and_keeps_the_old_outputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("good");
+    let mut t = EventTables::default();
+    let (e, sr) = series_event("trip_a", 1, 8.0, false);
+    t.events.push(e);
+    t.series.push(sr);
+    write_tables(&good, &t).unwrap();
+    let out = dir.path().join("out");
+    exit(&ndrisk(&["replay", &s(&good), "--calibration", &paper_cal(), "--out", &s(&out), "--no-plots"]), 0, "good");
+    let before: Vec<(std::ffi::OsString, Vec<u8>)> = {
+        let mut v: Vec<_> = std::fs::read_dir(&out)
+            .unwrap()
+            .flatten()
+            .map(|e| (e.file_name(), std::fs::read(e.path()).unwrap()))
+            .collect();
+        v.sort();
+        v
+    };
+    // Every event too short or with the lead lost: 0 of 2 replayed.
+    let bad = dir.path().join("bad");
+    let mut t = EventTables::default();
+    for (id, dur, lose) in [(1, 1.0, false), (2, 8.0, true)] {
+        let (e, sr) = series_event("trip_b", id, dur, lose);
+        t.events.push(e);
+        t.series.push(sr);
+    }
+    write_tables(&bad, &t).unwrap();
+    let r = ndrisk(&["replay", &s(&bad), "--calibration", &paper_cal(), "--out", &s(&out), "--no-plots"]);
+    exit(&r, 1, "replay of 0 of 2 events");
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("replayed 0 of 2 event(s)"), "{err}");
+    let after: Vec<(std::ffi::OsString, Vec<u8>)> = {
+        let mut v: Vec<_> = std::fs::read_dir(&out)
+            .unwrap()
+            .flatten()
+            .map(|e| (e.file_name(), std::fs::read(e.path()).unwrap()))
+            .collect();
+        v.sort();
+        v
+    };
+    assert_eq!(after, before, "the previous replay is byte-identical");
 }

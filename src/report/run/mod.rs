@@ -437,7 +437,8 @@ impl ClosedLoop<'_> {
                     late_delay: None,
                 };
                 let c = &self.config.replay;
-                let r = crate::replay::stage::replay_stage(c, self.strict, self.tables, self.input, &what)?;
+                let share = self.config.outcome.max_skipped_share;
+                let r = crate::replay::stage::replay_stage(c, share, self.strict, self.tables, self.input, &what)?;
                 let dir = self.out.join("replay");
                 crate::replay::stage::write(&r, &dir)?;
                 crate::report::replay_plots::draw_replay_figures(&r, &dir, self.tables, cal)?;
