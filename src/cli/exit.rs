@@ -3,8 +3,8 @@
 //! ([`outcome_kind`], [`error_kind`]).
 //!
 //! An error is classified by walking its chain (`anyhow` contexts and `source()`s) for the typed errors that mean
-//! "how the command was called" ([`is_usage`]): clap's, [`ConfigError`], [`OutputSetError::HoldsInput`] and
-//! [`OutputSetError::NotOurs`], the request errors of the library stages (`event_set::RequestError`,
+//! "how the command was called" ([`is_usage`]): clap's, [`ConfigError`], [`OutputSetError::HoldsInput`],
+//! [`OutputSetError::InsideInput`] and [`OutputSetError::NotOurs`], the request errors of the library stages (`event_set::RequestError`,
 //! `replay::RequestError`, `report::run::RequestError`) and the commands' own [`UsageError`]. Anything else is a
 //! failure: unreadable input, an input that holds nothing usable, a stage that read too little, a result the data
 //! cannot support (`calibrate`'s `CalibrateError`, `roc`'s `RocError`), a failed stage of `run`.
@@ -98,7 +98,7 @@ pub fn is_usage(e: &(dyn std::error::Error + 'static)) -> bool {
         || e.is::<crate::event_set::RequestError>()
         || e.is::<crate::replay::RequestError>()
         || e.is::<crate::report::run::RequestError>()
-        || matches!(e.downcast_ref(), Some(OutputSetError::HoldsInput { .. } | OutputSetError::NotOurs { .. }))
+        || matches!(e.downcast_ref(), Some(OutputSetError::HoldsInput { .. } | OutputSetError::InsideInput { .. } | OutputSetError::NotOurs { .. }))
 }
 
 /// 2 when any error of the chain [`is_usage`], else 1.

@@ -15,8 +15,8 @@ use std::process::ExitCode;
 #[derive(Debug, Parser)]
 #[command(name = "ndrisk", version, about, long_about = None)]
 pub struct Cli {
-    /// Worker threads (default: all cores).
-    #[arg(long, global = true)]
+    /// Worker threads, at least 1 (default: all cores; `--jobs 0` is refused).
+    #[arg(long, global = true, value_parser = commands::args::jobs)]
     pub jobs: Option<usize>,
     /// More output (-v, -vv).
     #[arg(short, long, action = clap::ArgAction::Count, global = true)]
@@ -88,6 +88,81 @@ impl Command {
     }
 }
 
+impl Command {
+    /// The warnings list of a command that does not replace a folder as a whole (`validate --warnings FILE`,
+    /// `calibrate`'s `FILE.warnings.csv`, `roc`'s `DIR/warnings.csv`), and whether `--replace` was given: such a
+    /// file is checked before the command runs ([`check_own_warnings_file`]) and rewritten after it finished
+    /// (header-only after a clean run). The folder outputs' `DIR/warnings.csv` is inside the set they replace.
+    pub fn own_warnings_file(&self) -> Option<(PathBuf, bool)> {
+        match self {
+            Command::Validate(a) => a.warnings.clone().map(|f| (f, a.replace)),
+            Command::Calibrate(a) => self.warnings_file().map(|f| (f, a.replace)),
+            Command::Roc(a) => self.warnings_file().map(|f| (f, a.replace)),
+            _ => None,
+        }
+    }
+}
+
+/// Whether `bytes` are a warnings list ndrisk wrote ([`crate::warnings::warnings_csv`]: its header line).
+pub fn is_warnings_list(bytes: &[u8]) -> bool {
+    let header = b"file,channel,row,message";
+    bytes.starts_with(header) && matches!(bytes.get(header.len()), Some(b'\n') | Some(b'\r'))
+}
+
+/// Refuses, before the command runs (exit 2), a warnings list it would overwrite and did not write: `validate
+/// --warnings FILE` inside LOGS (it would be read as part of the logs, or replace one: a trip's `ego.csv`), and a
+/// file that exists and is not an ndrisk warnings list (`notes.txt`), or — for `roc` — a `DIR/warnings.csv` of
+/// another command's output set (extract's list when DIR is an events folder), unless `--replace`.
+pub fn check_own_warnings_file(cmd: &Command) -> anyhow::Result<()> {
+    let Some((file, replace)) = cmd.own_warnings_file() else { return Ok(()) };
+    if let Command::Validate(a) = cmd
+        && inside(&file, &a.logs)
+    {
+        return Err(commands::UsageError(format!(
+            "--warnings {} is inside LOGS {}: it would overwrite or be read as part of the logs; choose a file \
+             outside LOGS",
+            file.display(),
+            a.logs.display()
+        ))
+        .into());
+    }
+    let meta = match std::fs::symlink_metadata(&file) {
+        Ok(m) => m,
+        Err(_) => return Ok(()),
+    };
+    if meta.is_dir() {
+        return Err(commands::UsageError(format!("{} is a folder, not a warnings list", file.display())).into());
+    }
+    let bytes = std::fs::read(&file).unwrap_or_default();
+    let why = if !is_warnings_list(&bytes) {
+        Some("is not an ndrisk warnings list (its first line is not `file,channel,row,message`)".to_string())
+    } else if let Command::Roc(a) = cmd
+        && let Some(m) = crate::output_set::Marker::read(&a.out)
+    {
+        Some(format!("belongs to the output of `ndrisk {}` in {} ({})", m.command, a.out.display(), m.what))
+    } else {
+        None
+    };
+    match why {
+        None => Ok(()),
+        Some(why) if replace => {
+            crate::progress::tell!("replacing {} (--replace): it {why}", file.display());
+            Ok(())
+        }
+        Some(why) => Err(commands::UsageError(format!(
+            "{} exists and {why}; it is not overwritten: choose another path, or pass --replace",
+            file.display()
+        ))
+        .into()),
+    }
+}
+
+/// Whether `file` (which may not exist yet) is `dir` or inside it, comparing canonical paths.
+fn inside(file: &Path, dir: &Path) -> bool {
+    let Ok(d) = std::fs::canonicalize(dir) else { return false };
+    crate::output_set::canonical_lenient(file).is_some_and(|f| f.starts_with(&d))
+}
+
 /// File name of the full warning list beside a folder output.
 pub const WARNINGS_CSV: &str = "warnings.csv";
 
@@ -102,12 +177,24 @@ pub fn main_exit_code() -> ExitCode {
     };
     crate::progress::set_quiet(cli.quiet);
     let list = cli.command.warnings_file();
+    let own = cli.command.own_warnings_file().is_some();
+    let always = matches!(cli.command, Command::Validate(_));
     let result = run(cli);
     let warnings: &[Warning] = match &result {
         Ok(Outcome::Warnings(w)) | Err(CliError::Failed { warnings: w, .. }) => w,
         _ => &[],
     };
-    let list = list.filter(|_| !warnings.is_empty()).and_then(|f| write_warnings(&f, warnings));
+    let list = match (own, &result) {
+        // A warnings list of its own (validate, calibrate, roc) belongs to the files the command published: it
+        // is rewritten after a run that finished — header-only after a clean one, so no older run's rows
+        // remain (validate always writes the FILE it was given; calibrate and roc write it when there are
+        // warnings or an older list is there) — and left with the old outputs when the command failed.
+        (true, Ok(_)) => list
+            .filter(|f| !warnings.is_empty() || always || f.exists())
+            .and_then(|f| write_warnings(&f, warnings)),
+        (true, Err(_)) => None,
+        (false, _) => list.filter(|_| !warnings.is_empty()).and_then(|f| write_warnings(&f, warnings)),
+    };
     if !warnings.is_empty() && !crate::progress::quiet() {
         for line in crate::warnings::grouped_warnings(warnings, list.as_deref()) {
             eprintln!("{line}");
@@ -144,6 +231,7 @@ pub fn run(cli: Cli) -> Result<Outcome, CliError> {
         Some(p) => PipelineConfig::load(p).map_err(|e| CliError::from_error(e.into()))?,
         None => PipelineConfig::default(),
     };
+    check_own_warnings_file(&cli.command).map_err(CliError::from_error)?;
     let jobs = cli.jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)).max(1);
     let ctx = Ctx { jobs, verbose: cli.verbose, strict: cli.strict, config };
     // A local pool so that `--jobs` is honoured and the global pool is untouched (tests run commands in-process).

@@ -14,6 +14,16 @@ pub fn existing(s: &str) -> Result<PathBuf, String> {
     }
 }
 
+/// A `--jobs` value: a number of worker threads, at least 1 (0 is refused rather than read as 1; leave the flag
+/// out for all cores).
+pub fn jobs(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(0) => Err("0 worker threads cannot run anything: give at least 1, or leave --jobs out for all cores".into()),
+        Ok(n) => Ok(n),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
 /// A `--mapping` value: a shipped preset `preset:NAME` (checked when it is loaded), or a file that must exist.
 pub fn mapping(s: &str) -> Result<PathBuf, String> {
     if s.starts_with("preset:") { Ok(PathBuf::from(s)) } else { existing(s) }

@@ -21,8 +21,13 @@ pub struct Args {
     #[arg(long, value_parser = super::args::mapping)]
     pub mapping: Option<PathBuf>,
     /// Write every problem to FILE as CSV (`file,channel,row,message`; rows are data rows from 1).
+    /// FILE must be outside LOGS; an existing FILE that is not an ndrisk warnings list is refused unless
+    /// --replace.
     #[arg(long, value_name = "FILE")]
     pub warnings: Option<PathBuf>,
+    /// Overwrite a --warnings FILE that is not an ndrisk warnings list.
+    #[arg(long, requires = "warnings")]
+    pub replace: bool,
 }
 
 /// Run the command.

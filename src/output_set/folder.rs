@@ -40,30 +40,42 @@ fn prior(out: &Path, command: &str) -> Result<Prior, OutputSetError> {
     if !meta.is_dir() {
         return Ok(Prior::Other("is not a folder".into()));
     }
-    if let Some(m) = Marker::read(out) {
-        return Ok(if m.command == command {
-            Prior::Own(m)
-        } else {
-            Prior::Other(format!("holds the output of `ndrisk {}` ({})", m.command, m.what))
-        });
-    }
     let mut names: Vec<String> = std::fs::read_dir(out)
         .map_err(io("cannot list", out))?
         .flatten()
         .map(|e| e.file_name().to_string_lossy().into_owned())
         .collect();
+    names.sort();
+    if let Some(m) = Marker::read(out) {
+        if m.command != command {
+            return Ok(Prior::Other(format!("holds the output of `ndrisk {}` ({})", m.command, m.what)));
+        }
+        // Entries beyond the set's own list (the warnings list is written beside the set after it is published).
+        let foreign: Vec<String> = names
+            .into_iter()
+            .filter(|n| n != MARKER && n != crate::cli::WARNINGS_CSV && !m.files.contains(n))
+            .collect();
+        if m.files.is_empty() || foreign.is_empty() {
+            return Ok(Prior::Own(m));
+        }
+        return Ok(Prior::Other(format!(
+            "holds an earlier output of `ndrisk {command}` ({}) and {} that it did not write",
+            m.what,
+            entries(&foreign)
+        )));
+    }
     if names.is_empty() {
         return Ok(Prior::Empty);
     }
-    names.sort();
+    Ok(Prior::Other(format!("is not empty and not an ndrisk output set ({})", entries(&names))))
+}
+
+/// `2 entries: a, b` (the first three names, then `…`).
+fn entries(names: &[String]) -> String {
     let n = names.len();
     let shown: Vec<&str> = names.iter().take(3).map(String::as_str).collect();
     let more = if n > 3 { ", …" } else { "" };
-    Ok(Prior::Other(format!(
-        "is not empty and not an ndrisk output set ({n} entr{}: {}{more})",
-        if n == 1 { "y" } else { "ies" },
-        shown.join(", ")
-    )))
+    format!("{n} entr{}: {}{more}", if n == 1 { "y" } else { "ies" }, shown.join(", "))
 }
 
 /// A staged output set of one `--out` folder; dropping it without [`OutputSet::publish`] removes the staging
@@ -125,7 +137,14 @@ impl OutputSet {
     /// Publish the staged set as `out` with its marker saying `what` it holds (old set renamed aside, staging
     /// renamed in, old set removed).
     pub fn publish(mut self, what: &str) -> Result<(), OutputSetError> {
-        let marker = Marker { command: self.command.clone(), what: what.to_string() };
+        let mut files: Vec<String> = std::fs::read_dir(&self.staging)
+            .map_err(io("cannot list", &self.staging))?
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| n != MARKER)
+            .collect();
+        files.sort();
+        let marker = Marker { command: self.command.clone(), what: what.to_string(), files };
         let mp = self.staging.join(MARKER);
         crate::atomic::write_staged(&mp, marker.to_text().as_bytes()).map_err(io("cannot write", &mp))?;
         if self.out.exists() {

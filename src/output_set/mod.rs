@@ -47,6 +47,14 @@ pub enum OutputSetError {
         /// The input inside it.
         input: String,
     },
+    /// The output folder is inside one of the command's inputs (it would be read as input by the next run).
+    #[error("--out {out} is inside the input {input} (it would be read as part of it next time); choose an --out outside it")]
+    InsideInput {
+        /// The output folder.
+        out: String,
+        /// The input holding it.
+        input: String,
+    },
     /// The output folder holds files that no ndrisk command of this kind wrote.
     #[error(
         "--out {out} {found}; it is not replaced (that would delete them): choose another --out, or pass \
@@ -110,6 +118,11 @@ pub struct Marker {
     pub command: String,
     /// What the set holds.
     pub what: String,
+    /// The set's own entries (top-level names, the marker aside) as published; any other entry found in the folder
+    /// later (a calibration or ROC a user put there) is not the command's to delete, so the folder is then
+    /// refused unless `--replace`. Missing in markers of older versions (then nothing is checked).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub files: Vec<String>,
 }
 
 impl Marker {
@@ -138,9 +151,40 @@ fn sync_dir(dir: &Path) {
     }
 }
 
+/// `p` with its longest existing ancestor canonicalized and the rest appended (for a path that does not exist
+/// yet); `None` when no ancestor can be canonicalized.
+pub fn canonical_lenient(p: &Path) -> Option<PathBuf> {
+    let abs = if p.is_absolute() { p.to_path_buf() } else { std::env::current_dir().ok()?.join(p) };
+    let mut rest = Vec::new();
+    let mut cur = abs.as_path();
+    loop {
+        if let Ok(c) = std::fs::canonicalize(cur) {
+            return Some(rest.iter().rev().fold(c, |acc: PathBuf, n| acc.join(n)));
+        }
+        rest.push(cur.file_name()?.to_os_string());
+        cur = cur.parent()?;
+    }
+}
+
 /// Refuses an `--out` folder that is, or holds, one of the command's inputs: publishing replaces the folder as a
-/// whole, so the input would be lost. The message names both.
+/// whole, so the input would be lost; and one inside a folder input ([`OutputSetError::InsideInput`]). The message
+/// names both.
 pub fn check_out_holds_no_input(out: &Path, inputs: &[&Path]) -> Result<(), OutputSetError> {
+    // Nothing is written inside an input either: a folder input holding `out` would read it next time.
+    if let Some(o) = canonical_lenient(out) {
+        for i in inputs {
+            if let Ok(c) = std::fs::canonicalize(i)
+                && c.is_dir()
+                && o.starts_with(&c)
+                && o != c
+            {
+                return Err(OutputSetError::InsideInput {
+                    out: out.display().to_string(),
+                    input: i.display().to_string(),
+                });
+            }
+        }
+    }
     let Ok(o) = std::fs::canonicalize(out) else { return Ok(()) };
     for i in inputs {
         if let Ok(c) = std::fs::canonicalize(i)

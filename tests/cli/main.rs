@@ -12,6 +12,7 @@ mod hostile;
 mod import;
 mod import_traj;
 mod output_sets;
+mod ownership;
 mod replay;
 mod roc;
 mod run;
