@@ -98,7 +98,12 @@ pub fn is_usage(e: &(dyn std::error::Error + 'static)) -> bool {
         || e.is::<crate::event_set::RequestError>()
         || e.is::<crate::replay::RequestError>()
         || e.is::<crate::report::run::RequestError>()
-        || matches!(e.downcast_ref(), Some(OutputSetError::HoldsInput { .. } | OutputSetError::InsideInput { .. } | OutputSetError::NotOurs { .. }))
+        || matches!(
+            e.downcast_ref(),
+            Some(
+                OutputSetError::HoldsInput { .. } | OutputSetError::InsideInput { .. } | OutputSetError::NotOurs { .. }
+            )
+        )
 }
 
 /// 2 when any error of the chain [`is_usage`], else 1.

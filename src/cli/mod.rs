@@ -189,9 +189,9 @@ pub fn main_exit_code() -> ExitCode {
         // is rewritten after a run that finished — header-only after a clean one, so no older run's rows
         // remain (validate always writes the FILE it was given; calibrate and roc write it when there are
         // warnings or an older list is there) — and left with the old outputs when the command failed.
-        (true, Ok(_)) => list
-            .filter(|f| !warnings.is_empty() || always || f.exists())
-            .and_then(|f| write_warnings(&f, warnings)),
+        (true, Ok(_)) => {
+            list.filter(|f| !warnings.is_empty() || always || f.exists()).and_then(|f| write_warnings(&f, warnings))
+        }
         (true, Err(_)) => None,
         (false, _) => list.filter(|_| !warnings.is_empty()).and_then(|f| write_warnings(&f, warnings)),
     };

@@ -48,7 +48,9 @@ pub enum OutputSetError {
         input: String,
     },
     /// The output folder is inside one of the command's inputs (it would be read as input by the next run).
-    #[error("--out {out} is inside the input {input} (it would be read as part of it next time); choose an --out outside it")]
+    #[error(
+        "--out {out} is inside the input {input} (it would be read as part of it next time); choose an --out outside it"
+    )]
     InsideInput {
         /// The output folder.
         out: String,

@@ -150,7 +150,8 @@ fn trajectory_importers_refuse_what_they_cannot_read() {
     // A folder: the bad file is skipped with a warning, the fixture imported.
     std::fs::copy(repo().join("fixtures/commonroad/SYN_Curve-1_1_T-1.xml"), tmp.path().join("s.xml"))
         .unwrap_or_default();
-    let (code, err) = import("commonroad", tmp.path(), &tmp.path().join("o2"), "1");
+    let outs = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let (code, err) = import("commonroad", tmp.path(), &outs.path().join("o2"), "1");
     assert_eq!(code, 3, "{err}");
     assert!(err.contains("bad.xml") && err.contains("file skipped"), "{err}");
     // highD: a recording without its meta files.

@@ -385,7 +385,12 @@ fn synth_and_import_replace_their_out_folder_as_a_whole() {
     finish(synth("3"), "synth");
     let (three, _) = folder_state(&out);
     assert_eq!(trips(&three).len(), 3, "{:?}", three.keys());
+    // A file put into the set by hand is not synth's to delete (issue 33): refused, kept byte for byte.
     std::fs::write(out.join("by-hand.txt"), "x").unwrap();
+    let o = synth("2").output().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read(out.join("by-hand.txt")).unwrap(), b"x");
+    std::fs::remove_file(out.join("by-hand.txt")).unwrap();
     // A smaller set replaces the larger one whole: no trip folder of the first run is left beside the new ones.
     finish(synth("2"), "synth");
     let (two, _) = folder_state(&out);
