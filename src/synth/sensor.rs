@@ -57,6 +57,15 @@ fn state_at(tr: &super::world::Trace, t: f64, dt: f64) -> Option<(f64, f64, f64,
     Some((tr.x[i] + tr.v[i] * tau + 0.5 * a * tau * tau, tr.v[i] + a * tau, a, y))
 }
 
+/// Second derivative of a trace's lateral position at `t` (central difference over 0.05 s; 0 near its ends).
+fn lane_y_dd(tr: &super::world::Trace, t: f64, dt: f64) -> f64 {
+    let h = 0.05;
+    match (state_at(tr, t - h, dt), state_at(tr, t, dt), state_at(tr, t + h, dt)) {
+        (Some(a), Some(b), Some(c)) => (a.3 - 2.0 * b.3 + c.3) / (h * h),
+        _ => 0.0,
+    }
+}
+
 fn in_any(t: f64, w: &[(f64, f64)]) -> bool {
     w.iter().any(|(a, b)| t >= *a && t <= *b)
 }
@@ -121,7 +130,8 @@ pub fn observe<R: Rng + ?Sized>(rng: &mut R, world: &World, s: &SynthSettings, m
     // Critical times (onsets, crossings) keep ghosts and lane dropouts away.
     let mut critical: Vec<(f64, f64)> = vec![];
     for ev in &world.events {
-        for t in ev.onset_k.map(|k| k as f64 * dt).into_iter().chain(ev.crossing_t) {
+        // (`hard_cases`: also a cut-in's entry, which a slow cut-in has seconds after its crossing.)
+        for t in ev.onset_k.map(|k| k as f64 * dt).into_iter().chain(ev.crossing_t).chain(ev.entry_t) {
             critical.push((t - 2.0 * ss.protect_s, t + 2.0 * ss.protect_s));
         }
     }
@@ -134,7 +144,11 @@ pub fn observe<R: Rng + ?Sized>(rng: &mut R, world: &World, s: &SynthSettings, m
     let (ids, drops) = track_schedules(rng, world, ss, &mut next_id);
     let ghosts = draw_ghosts(rng, ss, dur, cam_period, &critical, &mut next_id);
     let lane_drops = lane_dropouts(rng, ss, dur, &critical);
-    let tracks = Tracks { ids: &ids, drops: &drops, ghosts: &ghosts, lane_drops: &lane_drops };
+    // `hard_cases`: the lines also drop out over the middle of every ego lane change (no draws: the values of
+    // those frames are still drawn and then left out, so every other draw stays the same).
+    let hard_drops: Vec<(f64, f64)> =
+        if s.hard_cases { world.ego_lane_change_dropouts().iter().map(|d| (d.0, d.1)).collect() } else { vec![] };
+    let tracks = Tracks { ids: &ids, drops: &drops, ghosts: &ghosts, lane_drops: &lane_drops, hard_drops: &hard_drops };
     let (targets, lanes) = log_frames(rng, world, ss, &lat, &tc, &tracks);
     let trip = Trip { meta, ego, targets, lanes: ss.lane_lines.then_some(lanes) };
     let truth = SensorTruth {
@@ -154,6 +168,8 @@ struct Tracks<'a> {
     drops: &'a [Vec<(f64, f64)>],
     ghosts: &'a [Ghost],
     lane_drops: &'a [(f64, f64)],
+    /// Lane dropouts of `hard_cases` (over ego lane changes).
+    hard_drops: &'a [(f64, f64)],
 }
 
 /// The ego CAN channel on its own jittered clock, and its period.
@@ -188,7 +204,9 @@ fn log_ego<R: Rng + ?Sized>(
         };
         prs.push(q(p, 1));
         let vv = v.max(2.0);
-        let yr = v * lat.kappa(t) + lat.y_dd(t) / vv;
+        // `hard_cases`: the ego's own lane changes turn it too (their lateral acceleration over v).
+        let lc_dd = if s.hard_cases { lane_y_dd(&ego.trace, t, dt) } else { 0.0 };
+        let yr = v * lat.kappa(t) + (lat.y_dd(t) + lc_dd) / vv;
         yaw.push(q(yr + ss.yaw_sigma_rps * nrm(rng), 5));
         ste.push(q(ss.wheelbase_m * yr / vv + ss.steer_sigma_rad * nrm(rng), 5));
         ads.push(ego.adas.get(k).copied().unwrap_or(false));
@@ -377,10 +395,13 @@ fn log_frames<R: Rng + ?Sized>(
         nl = rho * nl + inn * nrm(rng);
         nr = rho * nr + inn * nrm(rng);
         if !in_any(t, tracks.lane_drops) {
-            lanes.t.push(t);
-            lanes.left.push(q(centre + w / 2.0 - ye + ss.lane_sigma_m * nl, 2));
-            lanes.right.push(q(centre - w / 2.0 - ye + ss.lane_sigma_m * nr, 2));
-            qual.push(if rng.random_bool(0.9) { 3.0 } else { 2.0 });
+            let quality = if rng.random_bool(0.9) { 3.0 } else { 2.0 };
+            if !in_any(t, tracks.hard_drops) {
+                lanes.t.push(t);
+                lanes.left.push(q(centre + w / 2.0 - ye + ss.lane_sigma_m * nl, 2));
+                lanes.right.push(q(centre - w / 2.0 - ye + ss.lane_sigma_m * nr, 2));
+                qual.push(quality);
+            }
         }
     }
     tg.ax_rel = Some(axr);

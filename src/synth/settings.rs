@@ -414,6 +414,12 @@ pub struct SynthSettings {
     /// before).
     #[serde(skip_serializing_if = "DriversSettings::is_off")]
     pub drivers: DriversSettings,
+    /// The hard cases of cut-in detection (docs/synth.md, "Hard cases"): a 3 s lane-line dropout over the middle
+    /// of every ego lane change (and the lane change in the ego's yaw rate and steer), and normal cut-ins without
+    /// a lead that pause with the near edge over the line, so crossing → entry takes ≥ 4.5 s. Off by default and
+    /// then left out of `synth_settings.toml`, so the output without it is as before.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub hard_cases: bool,
 }
 
 impl Default for SynthSettings {
@@ -437,6 +443,7 @@ impl Default for SynthSettings {
             default_mix: Mix::default(),
             paper_mix: Mix::paper(),
             drivers: DriversSettings::default(),
+            hard_cases: false,
         }
     }
 }

@@ -497,3 +497,124 @@ fn every_case_braking_has_the_full_history_before_it() {
     eprintln!("brakings with a full history: {} normal, {} dangerous", checked[0], checked[1]);
     assert!(checked[1] >= 15 && checked[0] >= 3, "too few brakings checked: {checked:?}");
 }
+
+/// `hard_cases`: every slow cut-in (paused with its near edge over the line, crossing → entry ≥ 4.5 s) is found
+/// by extraction, and no cut-in is reported during an ego lane change whose lane lines drop out for 3 s over its
+/// middle; the lines are missing there and the truth files mark both. Off, nothing of it shows in the output.
+#[test]
+fn hard_cases_slow_cut_ins_found_and_no_cut_in_from_ego_lane_changes_under_line_dropouts() {
+    let mix = Mix {
+        dangerous_following: 0,
+        normal_following: 1,
+        moderate_following: 0,
+        dangerous_cut_in: 1,
+        normal_cut_in: 4,
+        adas: 0,
+        long_following: 0,
+        cut_in_with_lead: 0,
+        ego_lane_change: 4,
+    };
+    let s = SynthSettings { default_mix: mix, hard_cases: true, ..SynthSettings::default() };
+    assert!(toml::to_string(&s).expect("serialise").contains("hard_cases = true"));
+    assert!(!toml::to_string(&SynthSettings::default()).expect("serialise").contains("hard_cases"));
+    let trips = 5;
+    let (mut slow, mut slow_found, mut drops, mut lc_found, mut false_cut_ins) = (0, 0, 0, 0, 0);
+    let mut min_gap: f64 = f64::INFINITY;
+    for i in 0..trips {
+        let (trip, truth) = generate_trip_full(&s, Profile::Default, trips, 5, i);
+        let r = crate::events::extract_trip(&trip, &crate::events::EventSettings::default(), &Default::default())
+            .expect("extract");
+        let cuts: Vec<_> = r.events.iter().filter(|e| e.kind == crate::events::EventKind::CutIn).collect();
+        let csv = truth::truth_events_csv(&truth.events);
+        assert!(csv.lines().next().expect("header").ends_with(",entry_t,hard_case"), "{csv}");
+        for e in truth.events.iter().filter(|e| e.row.kind == crate::events::EventKind::CutIn) {
+            let (tx, te) = (e.row.crossing_t.expect("crossing"), e.entry_t.expect("entry"));
+            if e.hard_case != Some("slow_cut_in") {
+                continue;
+            }
+            slow += 1;
+            assert!(csv.contains(",slow_cut_in"), "{csv}");
+            min_gap = min_gap.min(te - tx);
+            assert!(te - tx >= 4.5, "slow cut-in crossing {tx} entry {te}");
+            let hit = cuts.iter().any(|c| c.crossing_t.is_some_and(|x| (x - tx).abs() < 0.5));
+            assert!(
+                hit,
+                "{}: slow cut-in {e:?} not found: {cuts:?}; truth {:?}; ego lane changes {:?}; warnings {:?}",
+                trip.meta.id,
+                truth.nonevents.iter().filter(|n| n.what != "ghost").collect::<Vec<_>>(),
+                r.ego_lane_changes,
+                r.warnings
+            );
+            slow_found += 1;
+            // The old 3 s enter-within window misses it (what the case is for).
+            let s3 = crate::events::EventSettings { cut_in_enter_within_s: 3.0, ..Default::default() };
+            let r3 = crate::events::extract_trip(&trip, &s3, &Default::default()).expect("extract");
+            let old = r3.events.iter().any(|c| {
+                c.kind == crate::events::EventKind::CutIn && c.crossing_t.is_some_and(|x| (x - tx).abs() < 0.5)
+            });
+            assert!(!old, "{}: slow cut-in at {tx:.2} found with a 3 s window", trip.meta.id);
+        }
+        let lanes = trip.lanes.as_ref().expect("lanes");
+        for ne in truth.nonevents.iter().filter(|n| n.what == "ego_lane_change_line_dropout") {
+            drops += 1;
+            assert!(!lanes.t.iter().any(|&t| t >= ne.t_start && t <= ne.t_end), "lines inside the dropout");
+            assert!((ne.t_end - ne.t_start - 3.0).abs() < 1e-9);
+            let lc = truth
+                .nonevents
+                .iter()
+                .find(|n| n.what == "ego_lane_change" && n.t_start <= ne.t_start && n.t_end >= ne.t_end - 3.0)
+                .expect("its lane change");
+            let near = |t: f64| t >= lc.t_start - 1.0 && t <= lc.t_end + 3.0;
+            let bad: Vec<_> =
+                cuts.iter().filter(|c| c.crossing_t.is_some_and(near) || c.entry_t.is_some_and(near)).collect();
+            false_cut_ins += bad.len();
+            assert!(bad.is_empty(), "{}: cut-in during ego lane change {lc:?}: {bad:?}", trip.meta.id);
+            if r.ego_lane_changes.iter().any(|x| x.t_end >= lc.t_start - 1.0 && x.t_start <= lc.t_end + 1.0) {
+                lc_found += 1;
+            }
+        }
+    }
+    eprintln!(
+        "hard cases: {slow} slow cut-ins, {slow_found} found (crossing -> entry >= {min_gap:.2} s); {drops} ego lane \
+         changes with a 3 s line dropout, {lc_found} seen as ego lane changes, {false_cut_ins} cut-ins during them"
+    );
+    assert!(slow >= 10 && drops >= 10, "{slow} slow cut-ins, {drops} dropouts");
+    assert_eq!(lc_found, drops, "every ego lane change under a dropout is seen as one");
+}
+
+/// With `hard_cases` off (the default) the committed fixture (`fixtures/synth.toml`, 2 trips, seed 7) comes
+/// out byte for byte: its trips' CSV files and its truth files (the CLI test `tests/cli/synth.rs` checks the
+/// whole set; this one runs with the library's tests).
+#[test]
+fn hard_cases_off_reproduces_the_committed_fixture() {
+    #[derive(serde::Deserialize)]
+    struct Cfg {
+        synth: SynthSettings,
+    }
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("fixtures/synth.toml")).expect("fixtures/synth.toml");
+    let s = toml::from_str::<Cfg>(&text).expect("parse").synth;
+    assert!(!s.hard_cases);
+    let fx = root.join("fixtures/synth");
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let mut truths = vec![];
+    for i in 0..2 {
+        let (trip, truth) = generate_trip_full(&s, Profile::Default, 2, 7, i);
+        let d = tmp.path().join(&trip.meta.id);
+        crate::ingest::csv::write_trip(&d, &trip).expect("write");
+        for f in ["ego.csv", "targets.csv", "lanes.csv", "trip.toml"] {
+            let got = std::fs::read(d.join(f)).expect("written");
+            let want = std::fs::read(fx.join("csv").join(&trip.meta.id).join(f)).expect("fixture");
+            assert!(got == want, "{}/{f} differs from the fixture", trip.meta.id);
+        }
+        truths.push(truth);
+    }
+    let events: Vec<_> = truths.iter().flat_map(|t| t.events.iter().cloned()).collect();
+    let non: Vec<_> = truths.iter().flat_map(|t| t.nonevents.iter().cloned()).collect();
+    let rows: Vec<_> = events.iter().map(|e| e.row.clone()).collect();
+    let read = |f: &str| std::fs::read_to_string(fx.join(f)).expect("fixture");
+    assert_eq!(truth::truth_events_csv(&events), read("truth_events.csv"));
+    assert_eq!(truth::truth_nonevents_csv(&non), read("truth_nonevents.csv"));
+    assert_eq!(truth::truth_csv(&rows), read("truth.csv"));
+    assert!(!read("synth_settings.toml").contains("hard_cases"));
+}

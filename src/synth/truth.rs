@@ -65,6 +65,13 @@ pub struct TruthEvent {
     pub episode_start: f64,
     /// End of that episode, s.
     pub episode_end: f64,
+    /// Cut-in with `hard_cases`: the time the cutting car's centre enters the ego lane (noise-free), s.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub entry_t: Option<f64>,
+    /// Cut-in with `hard_cases`: `slow_cut_in` when it pauses with its near edge over the line (crossing →
+    /// entry ≥ 4.5 s), else empty.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hard_case: Option<&'static str>,
 }
 
 /// Every brake rising edge of a trip (`truth_onsets.csv`).
@@ -85,7 +92,8 @@ pub struct TruthOnset {
 pub struct TruthNonEvent {
     /// Trip id.
     pub trip: String,
-    /// `adas`, `ego_lane_change` or `ghost`.
+    /// `adas`, `ego_lane_change`, `ego_lane_change_line_dropout` (`hard_cases`: the lane lines are missing
+    /// over the middle of an ego lane change; `id` its direction) or `ghost`.
     pub what: &'static str,
     /// Track id (ghost), the direction of an ego lane change (+1 left, −1 right), or −1.
     pub id: i64,
@@ -232,6 +240,8 @@ pub fn compute_truth(
             lead_ids,
             episode_start: ev.t_start,
             episode_end: ev.t_end,
+            entry_t: ev.entry_t,
+            hard_case: ev.slow.then_some("slow_cut_in"),
         });
     }
     let onsets = phases
@@ -255,6 +265,15 @@ pub fn compute_truth(
         t_start: a,
         t_end: b,
     }));
+    if s.hard_cases {
+        nonevents.extend(world.ego_lane_change_dropouts().into_iter().map(|(a, b, d)| TruthNonEvent {
+            trip: trip.to_string(),
+            what: "ego_lane_change_line_dropout",
+            id: i64::from(d),
+            t_start: a,
+            t_end: b,
+        }));
+    }
     nonevents.extend(ghosts.iter().map(|&(id, a, b)| TruthNonEvent {
         trip: trip.to_string(),
         what: "ghost",
@@ -297,16 +316,19 @@ fn fnum(x: f64) -> String {
     if x.is_finite() { format!("{}", (x * 1e6).round() / 1e6) } else { String::new() }
 }
 
-/// `truth_events.csv` text (the truth row plus window, peak, onset scene and all lead ids).
+/// `truth_events.csv` text (the truth row plus window, peak, onset scene and all lead ids). When an event has an
+/// `entry_t` (cut-ins with `hard_cases`), two more columns follow: `entry_t,hard_case`.
 pub fn truth_events_csv(events: &[TruthEvent]) -> String {
+    let hard = events.iter().any(|e| e.entry_t.is_some());
     let mut s = String::from(
         "trip,event_id,kind,label,t_start,t_end,onset_t,lead_id,crossing_t,peak_decel,v_host,v_target,gap,ittc,tm,lead_ids,\
-         episode_start,episode_end\n",
+         episode_start,episode_end",
     );
+    s.push_str(if hard { ",entry_t,hard_case\n" } else { "\n" });
     for e in events {
         let r = &e.row;
         let ids: Vec<String> = e.lead_ids.iter().map(|i| i.to_string()).collect();
-        let _ = writeln!(
+        let _ = write!(
             s,
             "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.trip,
@@ -328,6 +350,10 @@ pub fn truth_events_csv(events: &[TruthEvent]) -> String {
             fnum(e.episode_start),
             fnum(e.episode_end)
         );
+        if hard {
+            let _ = write!(s, ",{},{}", opt(e.entry_t.map(r6)), e.hard_case.unwrap_or(""));
+        }
+        s.push('\n');
     }
     s
 }

@@ -119,6 +119,10 @@ pub struct EventDraft {
     pub t_end: f64,
     /// Cut-in crossing time (near edge at the lane line), s.
     pub crossing_t: Option<f64>,
+    /// Cut-in entry time (the cutting car's centre enters the ego lane), s; set with `hard_cases` only.
+    pub entry_t: Option<f64>,
+    /// A slow cut-in of `hard_cases` (pauses with the near edge over the line before it enters).
+    pub slow: bool,
     /// Designed onset scene of dangerous car following.
     pub scene: Option<OnsetScene>,
     /// Designed onset step.
@@ -458,6 +462,8 @@ fn build_following<R: Rng + ?Sized>(
             t_start: t_s,
             t_end: t_e,
             crossing_t: None,
+            entry_t: None,
+            slow: false,
             scene: None,
             onset_k: None,
         });
@@ -622,6 +628,8 @@ fn build_long_following<R: Rng + ?Sized>(rng: &mut R, s: &SynthSettings, v_start
         t_start: 0.0,
         t_end: t_out,
         crossing_t: None,
+        entry_t: None,
+        slow: false,
         scene: None,
         onset_k: None,
     });
@@ -778,6 +786,8 @@ fn build_dangerous_cf<R: Rng + ?Sized>(
                     t_start: 0.0,
                     t_end: t_on + t_out_rel,
                     crossing_t: None,
+                    entry_t: None,
+                    slow: false,
                     scene: Some(sc),
                     onset_k: Some(k_on),
                 });
@@ -795,6 +805,57 @@ fn build_dangerous_cf<R: Rng + ?Sized>(
         }
     }
     Err(Reject::Scene)
+}
+
+/// Length of the lane-line dropout over the middle of an ego lane change (`hard_cases`), s.
+pub const HARD_LANE_DROPOUT_S: f64 = 3.0;
+/// Pause of a slow cut-in (`hard_cases`) with its near edge [`SLOW_CUT_IN_PEN_M`] over the line, s.
+pub const SLOW_CUT_IN_PAUSE_S: f64 = 5.0;
+/// Penetration of a slow cut-in's near edge into the ego lane during its pause, m.
+pub const SLOW_CUT_IN_PEN_M: f64 = 0.3;
+
+/// Lateral path of a cutting car from its lane centre (`sd`·w) to the ego lane's (0), from its start: one
+/// quintic over `dur`, or (slow) a quintic over 0.5·`dur` to the near edge [`SLOW_CUT_IN_PEN_M`] over the line,
+/// a pause of [`SLOW_CUT_IN_PAUSE_S`] and a quintic over 0.6·`dur` to the centre.
+#[derive(Debug, Clone, Copy)]
+struct CutInPath {
+    a: Quintic,
+    b: Quintic,
+    pause: f64,
+    slow: bool,
+}
+
+impl CutInPath {
+    fn new(sd: f64, w: f64, edge_y: f64, dur: f64, slow: bool) -> Self {
+        if !slow {
+            let q = Quintic::new(sd * w, 0.0, 0.0, 0.0, 0.0, 0.0, dur);
+            return Self { a: q, b: q, pause: 0.0, slow };
+        }
+        let y1 = sd * (edge_y - SLOW_CUT_IN_PEN_M);
+        Self {
+            a: Quintic::new(sd * w, 0.0, 0.0, y1, 0.0, 0.0, 0.5 * dur),
+            b: Quintic::new(y1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.6 * dur),
+            pause: SLOW_CUT_IN_PAUSE_S,
+            slow,
+        }
+    }
+    /// How much longer than one quintic over `dur` the path takes, s.
+    fn extra_s(&self) -> f64 {
+        if self.slow { self.a.t_end + self.pause + self.b.t_end - self.a.t_end / 0.5 } else { 0.0 }
+    }
+    fn eval(&self, t: f64) -> f64 {
+        if !self.slow || t <= self.a.t_end {
+            return self.a.eval(t).0;
+        }
+        self.b.eval(t - self.a.t_end - self.pause).0
+    }
+    /// First time the path reaches `y` (it is monotone).
+    fn crossing(&self, y: f64) -> Option<f64> {
+        if !self.slow {
+            return quintic_crossing(&self.a, y);
+        }
+        quintic_crossing(&self.a, y).or_else(|| quintic_crossing(&self.b, y).map(|t| t + self.a.t_end + self.pause))
+    }
 }
 
 /// A cut-in from the left or right adjacent lane.
@@ -817,9 +878,10 @@ fn build_cut_in<R: Rng + ?Sized>(
     // With a lead, the ego follows it for a while before the car cuts in between (a car-following episode).
     let t_ls = uni(rng, if with_lead { [9.0, 12.0] } else { [1.5, 3.0] });
     let lc_dur = uni(rng, ci.lateral_duration_s);
-    let q = Quintic::new(sd * w, 0.0, 0.0, 0.0, 0.0, 0.0, lc_dur);
     let edge_y = (w + width) / 2.0; // |y| at which the near edge is on the line
-    let t_x = t_ls + quintic_crossing(&q, sd * edge_y).ok_or(Reject::Scene)?;
+    // `hard_cases`: a normal cut-in without a lead pauses with its near edge over the line (no extra draws).
+    let path = CutInPath::new(sd, w, edge_y, lc_dur, s.hard_cases && !dangerous && !with_lead);
+    let t_x = t_ls + path.crossing(sd * edge_y).ok_or(Reject::Scene)?;
     // Lateral penetration of the near edge at onset (fraction of lane width, + inside).
     let (mu, sig) = if dangerous {
         (ci.dangerous_onset_pen_mean, ci.dangerous_onset_pen_sd)
@@ -828,20 +890,23 @@ fn build_cut_in<R: Rng + ?Sized>(
     };
     let z: f64 = rand_distr::Distribution::sample(&rand_distr::StandardNormal, rng);
     let pen = ((mu + sig * z) * w).clamp(-(w - width) / 2.0 * 0.8, (w + width) / 2.0 * 0.9);
-    let t_on = t_ls + quintic_crossing(&q, sd * (edge_y - pen)).ok_or(Reject::Scene)?;
+    let t_on = t_ls + path.crossing(sd * (edge_y - pen)).ok_or(Reject::Scene)?;
+    let t_entry = t_ls + path.crossing(sd * w / 2.0).ok_or(Reject::Scene)?;
     let k_on = (t_on / dt).round() as usize;
+    // A slow cut-in closes in slowly (a fifth of the drawn closing speed), so it is still ahead at its entry.
+    let v_c = if path.slow { (v - 0.2 * dv).max(1.0) } else { v_c };
     let gap_at = |t: f64| gap_x + (v_c - v) * (t - t_x);
-    if gap_at(0.0) > 150.0 || gap_at(k_on as f64 * dt) < 1.5 {
+    if gap_at(0.0) > 150.0 || gap_at(k_on as f64 * dt) < 1.5 || (path.slow && gap_at(t_entry) < 3.0) {
         return Err(Reject::Scene);
     }
     let mut seg = Seg::new(v);
-    let t_accel = t_x + uni(rng, [5.0, 8.0]);
+    let t_accel = t_x + path.extra_s() + uni(rng, [5.0, 8.0]);
     let a_up = uni(rng, [0.6, 1.2]);
     let t_exit_lc = t_accel + uni(rng, [3.0, 5.0]);
     let side_out = side(rng);
     let lc2 = uni(rng, [3.0, 4.5]);
     let t_out = exit_time(t_exit_lc, lc2, side_out, w);
-    let y_in = lane_change(sd * w, 0.0, t_ls, lc_dur);
+    let y_in = move |t: f64| if t <= t_ls { sd * w } else { path.eval(t - t_ls) };
     let y_out = lane_change(0.0, side_out * w, t_exit_lc, lc2);
     let y_f = move |t: f64| if t < t_exit_lc { y_in(t) } else { y_out(t) };
     let a_f = move |t: f64| if t >= t_accel && t < t_accel + 4.0 { a_up } else { 0.0 };
@@ -858,8 +923,13 @@ fn build_cut_in<R: Rng + ?Sized>(
         width,
         length,
         trace: tr,
-        protect: vec![(t_on - p, t_on + p), (t_x - p, t_x + p)],
-        no_switch_before: t_x.max(t_on) + p,
+        protect: if path.slow {
+            vec![(t_on - p, t_on + p), (t_x - p, t_x + p), (t_entry - p, t_entry + p)]
+        } else {
+            vec![(t_on - p, t_on + p), (t_x - p, t_x + p)]
+        },
+        // A slow cut-in keeps its track id until it has been in the lane for a while (extraction wants 1 s).
+        no_switch_before: if path.slow { t_x.max(t_on).max(t_entry + 1.5) + p } else { t_x.max(t_on) + p },
     });
     if with_lead {
         // The old lead, at the ego's speed well ahead of the cutting car (which is slower and falls back).
@@ -897,6 +967,8 @@ fn build_cut_in<R: Rng + ?Sized>(
                 t_start: t_ls,
                 t_end: t_out,
                 crossing_t: Some(t_x),
+                entry_t: s.hard_cases.then_some(t_entry),
+                slow: path.slow,
                 scene: None,
                 onset_k: Some(k_on),
             });
@@ -1010,6 +1082,7 @@ impl World {
             ev.t_start += off_t;
             ev.t_end += off_t;
             ev.crossing_t = ev.crossing_t.map(|t| t + off_t);
+            ev.entry_t = ev.entry_t.map(|t| t + off_t);
             ev.onset_k = ev.onset_k.map(|k| k + off_k);
             self.events.push(ev);
         }
@@ -1017,6 +1090,17 @@ impl World {
     }
     fn v_now(&self) -> f64 {
         self.ego.trace.v[self.ego.trace.v.len() - 1]
+    }
+    /// The lane-line dropouts of `hard_cases`: [`HARD_LANE_DROPOUT_S`] over the middle of every ego lane
+    /// change, with its direction (+1 left / −1 right).
+    pub fn ego_lane_change_dropouts(&self) -> Vec<(f64, f64, i8)> {
+        self.ego_lane_changes
+            .iter()
+            .map(|&(a, b, d)| {
+                let m = 0.5 * (a + b);
+                (m - 0.5 * HARD_LANE_DROPOUT_S, m + 0.5 * HARD_LANE_DROPOUT_S, d)
+            })
+            .collect()
     }
     /// Trip duration, s.
     pub fn duration(&self) -> f64 {
