@@ -503,18 +503,8 @@ fn every_case_braking_has_the_full_history_before_it() {
 /// middle; the lines are missing there and the truth files mark both. Off, nothing of it shows in the output.
 #[test]
 fn hard_cases_slow_cut_ins_found_and_no_cut_in_from_ego_lane_changes_under_line_dropouts() {
-    let mix = Mix {
-        dangerous_following: 0,
-        normal_following: 1,
-        moderate_following: 0,
-        dangerous_cut_in: 1,
-        normal_cut_in: 4,
-        adas: 0,
-        long_following: 0,
-        cut_in_with_lead: 0,
-        ego_lane_change: 4,
-    };
-    let s = SynthSettings { default_mix: mix, hard_cases: true, ..SynthSettings::default() };
+    let s = fixture_settings("fixtures/synth_hard_cases.toml");
+    assert!(s.hard_cases && s.default_mix.normal_cut_in == 4 && s.default_mix.ego_lane_change == 4);
     assert!(toml::to_string(&s).expect("serialise").contains("hard_cases = true"));
     assert!(!toml::to_string(&SynthSettings::default()).expect("serialise").contains("hard_cases"));
     let trips = 5;
@@ -587,13 +577,8 @@ fn hard_cases_slow_cut_ins_found_and_no_cut_in_from_ego_lane_changes_under_line_
 /// whole set; this one runs with the library's tests).
 #[test]
 fn hard_cases_off_reproduces_the_committed_fixture() {
-    #[derive(serde::Deserialize)]
-    struct Cfg {
-        synth: SynthSettings,
-    }
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(root.join("fixtures/synth.toml")).expect("fixtures/synth.toml");
-    let s = toml::from_str::<Cfg>(&text).expect("parse").synth;
+    let s = fixture_settings("fixtures/synth.toml");
     assert!(!s.hard_cases);
     let fx = root.join("fixtures/synth");
     let tmp = tempfile::tempdir().expect("tempdir");
@@ -617,4 +602,14 @@ fn hard_cases_off_reproduces_the_committed_fixture() {
     assert_eq!(truth::truth_nonevents_csv(&non), read("truth_nonevents.csv"));
     assert_eq!(truth::truth_csv(&rows), read("truth.csv"));
     assert!(!read("synth_settings.toml").contains("hard_cases"));
+}
+
+/// The `[synth]` section of a config file of the repository.
+fn fixture_settings(rel: &str) -> SynthSettings {
+    #[derive(serde::Deserialize)]
+    struct Cfg {
+        synth: SynthSettings,
+    }
+    let text = std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)).expect(rel);
+    toml::from_str::<Cfg>(&text).expect("parse").synth
 }
