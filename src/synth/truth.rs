@@ -253,12 +253,19 @@ pub fn compute_truth(
             event_id: windows.iter().find(|(a, b, _)| p.k_start <= *b && p.k_end >= *a).map(|w| w.2),
         })
         .collect();
-    let mut nonevents: Vec<TruthNonEvent> = world
+    let nonevents = nonevents(trip, world, ghosts, s);
+    TripTruth { events, onsets, nonevents }
+}
+
+/// The trip's `truth_nonevents.csv` rows: ADAS stretches, ego lane changes, (`hard_cases`) the line dropouts
+/// over them, ghosts.
+fn nonevents(trip: &str, world: &World, ghosts: &[(i64, f64, f64)], s: &SynthSettings) -> Vec<TruthNonEvent> {
+    let mut out: Vec<TruthNonEvent> = world
         .adas_windows
         .iter()
         .map(|&(a, b)| TruthNonEvent { trip: trip.to_string(), what: "adas", id: -1, t_start: a, t_end: b })
         .collect();
-    nonevents.extend(world.ego_lane_changes.iter().map(|&(a, b, d)| TruthNonEvent {
+    out.extend(world.ego_lane_changes.iter().map(|&(a, b, d)| TruthNonEvent {
         trip: trip.to_string(),
         what: "ego_lane_change",
         id: i64::from(d),
@@ -266,7 +273,7 @@ pub fn compute_truth(
         t_end: b,
     }));
     if s.hard_cases {
-        nonevents.extend(world.ego_lane_change_dropouts().into_iter().map(|(a, b, d)| TruthNonEvent {
+        out.extend(world.ego_lane_change_dropouts().into_iter().map(|(a, b, d)| TruthNonEvent {
             trip: trip.to_string(),
             what: "ego_lane_change_line_dropout",
             id: i64::from(d),
@@ -274,14 +281,14 @@ pub fn compute_truth(
             t_end: b,
         }));
     }
-    nonevents.extend(ghosts.iter().map(|&(id, a, b)| TruthNonEvent {
+    out.extend(ghosts.iter().map(|&(id, a, b)| TruthNonEvent {
         trip: trip.to_string(),
         what: "ghost",
         id,
         t_start: a,
         t_end: b,
     }));
-    TripTruth { events, onsets, nonevents }
+    out
 }
 
 fn opt(x: Option<f64>) -> String {
