@@ -164,7 +164,7 @@ fn inside(file: &Path, dir: &Path) -> bool {
 }
 
 /// File name of the full warning list beside a folder output.
-pub const WARNINGS_CSV: &str = "warnings.csv";
+pub use crate::output_set::WARNINGS_CSV;
 
 /// Parse the arguments, run, print errors and warnings, return the exit code.
 pub fn main_exit_code() -> ExitCode {

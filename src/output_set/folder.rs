@@ -51,10 +51,8 @@ fn prior(out: &Path, command: &str) -> Result<Prior, OutputSetError> {
             return Ok(Prior::Other(format!("holds the output of `ndrisk {}` ({})", m.command, m.what)));
         }
         // Entries beyond the set's own list (the warnings list is written beside the set after it is published).
-        let foreign: Vec<String> = names
-            .into_iter()
-            .filter(|n| n != MARKER && n != crate::cli::WARNINGS_CSV && !m.files.contains(n))
-            .collect();
+        let foreign: Vec<String> =
+            names.into_iter().filter(|n| n != MARKER && n != super::WARNINGS_CSV && !m.files.contains(n)).collect();
         if m.files.is_empty() || foreign.is_empty() {
             return Ok(Prior::Own(m));
         }

@@ -111,6 +111,10 @@ fn split(out: &Path) -> Result<(PathBuf, String), OutputSetError> {
 /// run replaces only a set of its own kind ([`Marker`]).
 pub const MARKER: &str = ".ndrisk-set";
 
+/// File name of the full warning list beside a folder output (written by the CLI after the set is published; a
+/// set's own entry).
+pub const WARNINGS_CSV: &str = "warnings.csv";
+
 /// What [`MARKER`] holds: the command that wrote the set and a one-line description of it (printed when it is
 /// replaced: `replacing DIR: 87 trips from …`).
 #[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]

@@ -214,8 +214,8 @@ fn merge_refuses_incomplete_overlapping_or_mismatched_sets() {
     std::fs::write(dirs[2].join("onsets.csv"), "trip,event_id\n").unwrap();
     let e = merge(&[&dirs[0], &dirs[1], &dirs[2]]);
     assert!(e.contains(&s(&dirs[2])) && e.contains("do not match"), "{e}");
-    // Folders that are not shards at all.
-    let e = merge(&[&dirs[0], tmp.path()]);
+    // Folders that are not shards at all (the logs; not a folder holding --out, which is refused as usage).
+    let e = merge(&[&dirs[0], &logs]);
     assert!(e.contains("manifest.json"), "{e}");
     // Bad --shard is a usage error.
     let o = ndrisk(&["extract", &s(&logs), "--out", &s(&out), "--shard", "3/3"]);
