@@ -144,7 +144,13 @@ fn one_trip(
 /// `alarms.csv` columns.
 pub const ALARMS_CSV_HEADER: &str = "calibration,trip,driver,episode,level,peak_level,t_start,t_end,v,gap,ttc,tm";
 
-/// The `alarms.csv` text (shortest round-trip floats; `inf` for an infinite TTC).
+/// A number as `alarms.csv` writes it: shortest round trip, empty when not finite (TTC and TM are +∞ when the gap
+/// is opening: no collision course), as the other tables write a missing value.
+fn finite_or_empty(x: f64) -> String {
+    if x.is_finite() { x.to_string() } else { String::new() }
+}
+
+/// The `alarms.csv` text (shortest round-trip floats; empty for an infinite TTC or TM).
 pub fn alarms_csv(alarms: &[(String, Option<String>, Alarm)]) -> String {
     let mut out = format!("{ALARMS_CSV_HEADER}\n");
     for (cal, driver, a) in alarms {
@@ -162,8 +168,8 @@ pub fn alarms_csv(alarms: &[(String, Option<String>, Alarm)]) -> String {
             a.t_end,
             a.v,
             a.gap,
-            a.ttc,
-            a.tm
+            finite_or_empty(a.ttc),
+            finite_or_empty(a.tm)
         ));
     }
     out
