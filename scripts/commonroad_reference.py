@@ -28,20 +28,24 @@ with >= 5 s of states).
 lists instead every moment a vehicle's near edge (its rectangle corner nearest the ego lane, from the projected
 corners) reaches the ego lane's left or right line from outside, interpolated linearly between time steps, while
 its gap is in (0, 60] m: columns trip,target,side,t_cross,lane_change,target_lane_change,ego_keeps_lane;
-lane_change = 1 when the vehicle's centre then enters the ego lane within 3 s and stays inside for at least 1 s
+lane_change = 1 when the vehicle's centre then enters the ego lane within 10.3 s and stays inside for at least 1 s
 (the cut-in definition of docs/events.md §5), 0 for an edge that only touches the line. The last two come from
 the scenario's own lanelet assignment (lanelet polygons holding the centres, not the projections):
 target_lane_change = 1 when the vehicle's centre is in a lanelet outside the ego's lane (the ego's lanelet
-chain at that step) at some step of the 3 s before the crossing and in the ego's lane at some step 0.5–4 s
+chain at that step) at some step of the 3 s before the crossing and in the ego's lane at some step 0.5–11.3 s
 after it; ego_keeps_lane = 1 when the ego's lanelet chain is
-the same at every step from 3 s before the crossing (or the ego's first step) to the step when the
-vehicle's centre has been inside for 1 s (or 4 s after the crossing).
+the same at every step from the crossing to the step when the vehicle's centre has been inside for 1 s (or
+11.3 s after the crossing).
 """
 
 import sys
 import xml.etree.ElementTree as ET
 
 import numpy as np
+
+
+# `[events] cut_in_enter_within_s` (docs/events.md §5: mean + 2 SD of naturalistic lane-change durations).
+ENTER_WITHIN_S = 10.3
 
 
 def points(el):
@@ -245,13 +249,13 @@ def target_changes(polys, ob, ego_chain, tc, dt):
 
     kc = int(round(tc / dt))
     before = [where(k) for k in range(kc - int(round(3 / dt)), kc + 1)]
-    after = [where(k) for k in range(kc + int(round(0.5 / dt)), kc + int(round(4 / dt)) + 1)]
+    after = [where(k) for k in range(kc + int(round(0.5 / dt)), kc + int(round((ENTER_WITHIN_S + 1) / dt)) + 1)]
     return any(w is False for w in before) and any(w is True for w in after)
 
 
 def ego_keeps(ego_chain, h, n, tc, dt):
-    """Is the ego's lanelet chain one and the same from 3 s before the crossing to 1 s after the entry?"""
-    t_end = tc + 4
+    """Is the ego's lanelet chain one and the same from the crossing to 1 s after the entry (docs/events.md §5)?"""
+    t_end = tc + ENTER_WITHIN_S + 1
     start = None
     for m in range(n, len(h)):
         if h[m][5]:
@@ -259,19 +263,19 @@ def ego_keeps(ego_chain, h, n, tc, dt):
             if h[m][0] - start >= 1 - 1e-9:
                 t_end = h[m][0]
                 break
-    ks = [k for k in ego_chain if tc - 3 - 1e-9 <= k * dt <= t_end + 1e-9]
+    ks = [k for k in ego_chain if tc - 1e-9 <= k * dt <= t_end + 1e-9]
     return len({ego_chain[k] for k in ks}) == 1
 
 
 def enters(h, n, tc, dt):
-    """Does the centre enter the lane within 3 s of tc (same lane frame, consecutive steps) and stay >= 1 s?"""
+    """Does the centre enter the lane within ENTER_WITHIN_S of tc (same lane frame, consecutive steps), >= 1 s?"""
     start = None
     for m in range(n, len(h)):
         if h[m][4] != h[n][4] or (m > n and h[m][0] - h[m - 1][0] > 1.5 * dt):
             return False
         if h[m][5]:
             if start is None:
-                if h[m][0] - tc > 3:
+                if h[m][0] - tc > ENTER_WITHIN_S:
                     return False
                 start = h[m][0]
             if h[m][0] - start >= 1 - 1e-9:

@@ -280,7 +280,9 @@ fn real_data_commonroad_windows_give_real_cut_ins_matching_the_reference() {
             refs.len() - changes.len()
         );
         assert!(trips >= 10 && cf >= 1, "{bench}: {trips} trips, {cf} car-following events");
-        for c in &cut {
+        // A cut-in flagged at the record's edge (its crossing before the record starts, or its entry too close to
+        // the end; docs/events.md §5) has no measured crossing to compare: kept, flagged, and not checked here.
+        for c in cut.iter().filter(|c| c.truncated.is_none()) {
             assert!(
                 changes.iter().any(|r| matches(c, r)),
                 "{} cut-in by {} at {:?} s is no reference lane change of the target with the ego keeping its lane: \
