@@ -116,7 +116,7 @@ fn time_err<'a>(trip: &'a str, channel: &'static str, strict: bool) -> impl Fn(T
     }
 }
 
-pub(super) fn validate(trip: &Trip) -> Result<(), EventError> {
+fn validate(trip: &Trip) -> Result<(), EventError> {
     let id = trip.meta.id.as_str();
     let e = &trip.ego;
     let n = e.t.len();
@@ -179,22 +179,40 @@ fn bound_cut_in(t: &[f64], c: &mut cut_in::CutIn, s: &EventSettings) -> Option<L
     }
 }
 
-/// Extract the events of one trip (pure; see the module docs of [`crate::events`]).
-pub fn extract_trip(trip: &Trip, settings: &EventSettings, ingest: &IngestSettings) -> Result<TripEvents, EventError> {
+/// What every per-trip analysis starts from, after the trip is checked ([`validate`]): the nominal ego step, the
+/// smoothed ego acceleration (the `accel` column, or derived from speed) and the per-sample ADAS flag.
+pub(super) struct EgoBasics {
+    /// Nominal sample period, s ([`nominal_dt`]).
+    pub dt: f64,
+    /// Smoothed ego acceleration, m/s².
+    pub a_s: Vec<f64>,
+    /// ADAS active per ego sample (all false without the column).
+    pub adas: Vec<bool>,
+}
+
+/// Checks `trip` and computes its [`EgoBasics`] (shared by [`extract_trip`] and
+/// [`super::following::following_series`]).
+pub(super) fn ego_basics(trip: &Trip, s: &EventSettings) -> Result<EgoBasics, EventError> {
     validate(trip)?;
-    let s = settings;
-    let id = trip.meta.id.clone();
     let ego = &trip.ego;
     let t = ego.t.as_slice();
-    let n = t.len();
-    let mut warnings = Vec::new();
-    let dt = nominal_dt(t);
     let accel = match &ego.accel {
         Some(a) => a.clone(),
         None => derive_accel(t, &ego.speed),
     };
     let a_s = smooth(t, &accel, s.accel_smoothing_s);
-    let adas: Vec<bool> = ego.adas.clone().unwrap_or_else(|| vec![false; n]);
+    let adas = ego.adas.clone().unwrap_or_else(|| vec![false; t.len()]);
+    Ok(EgoBasics { dt: nominal_dt(t), a_s, adas })
+}
+
+/// Extract the events of one trip (pure; see the module docs of [`crate::events`]).
+pub fn extract_trip(trip: &Trip, settings: &EventSettings, ingest: &IngestSettings) -> Result<TripEvents, EventError> {
+    let EgoBasics { dt, a_s, adas } = ego_basics(trip, settings)?;
+    let s = settings;
+    let id = trip.meta.id.clone();
+    let ego = &trip.ego;
+    let t = ego.t.as_slice();
+    let mut warnings = Vec::new();
     let phases = match &ego.brake {
         Some(b) => phases_from_brake(t, b, &a_s, s),
         None => phases_from_accel(t, &a_s, s),

@@ -8,10 +8,9 @@
 //! segment), and segments shorter than `min_episode_s` are dropped ([`super::car_following::episodes`]). Unlike
 //! the events, a cutting-in car's following is kept as following time.
 
-use super::extract::{EventError, nominal_dt, validate};
+use super::extract::{EgoBasics, EventError, ego_basics};
 use super::measures::{SeriesInput, series};
 use super::model::EventSeries;
-use super::onset::{derive_accel, smooth};
 use super::{EventSettings, align, car_following, lead};
 use crate::ingest::{IngestSettings, Trip};
 
@@ -22,18 +21,10 @@ pub fn following_series(
     settings: &EventSettings,
     ingest: &IngestSettings,
 ) -> Result<Vec<EventSeries>, EventError> {
-    validate(trip)?;
+    let EgoBasics { dt, a_s, adas } = ego_basics(trip, settings)?;
     let s = settings;
     let ego = &trip.ego;
     let t = ego.t.as_slice();
-    let n = t.len();
-    let dt = nominal_dt(t);
-    let accel = match &ego.accel {
-        Some(a) => a.clone(),
-        None => derive_accel(t, &ego.speed),
-    };
-    let a_s = smooth(t, &accel, s.accel_smoothing_s);
-    let adas: Vec<bool> = ego.adas.clone().unwrap_or_else(|| vec![false; n]);
     let lanes = trip.lanes.as_ref().map(|l| (l.t.as_slice(), l.left.as_slice(), l.right.as_slice()));
     let al = align::align(t, &trip.targets.t, lanes, ingest.align_tolerance_s, ingest.default_lane_width_m);
     let segs = lead::segments(t, dt, &al, &trip.targets, &adas, s);
