@@ -32,7 +32,7 @@ fn root<T: JsonSchema>() -> Schema {
 }
 
 /// Every generated schema.
-pub const GENERATED: [Generated; 10] = [
+pub const GENERATED: [Generated; 11] = [
     Generated {
         file: "pipeline-config.schema.json",
         title: "Pipeline settings (--config FILE, TOML)",
@@ -73,6 +73,13 @@ pub const GENERATED: [Generated; 10] = [
         description: "Written by ndrisk replay: outcomes per driver variant, settings, skipped events \
                       (docs/replay.md).",
         generate: root::<crate::replay::stage::SummaryFile>,
+    },
+    Generated {
+        file: "controller-settings.schema.json",
+        title: "controller.toml of ndrisk replay",
+        description: "Written (TOML) by ndrisk replay: the longitudinal controller settings it validated, read by \
+                      takeover::LongitudinalSettings::load (docs/replay.md).",
+        generate: root::<takeover::LongitudinalSettings>,
     },
     Generated {
         file: "simulate-summary.schema.json",

@@ -4,6 +4,7 @@
 //! - `DIR/replay.csv`: one row per event × variant × system (columns in [`crate::replay::summary::CSV_HEADER`]);
 //! - `DIR/replay_summary.json`: per variant, collisions without/with the system, impact-speed reduction,
 //!   interventions beyond RL1 on normal events, the system's timing; the settings used; skipped events;
+//! - `DIR/controller.toml`: the controller settings replayed, as `takeover::LongitudinalSettings::load` reads them;
 //! - figures `DIR/replay_event_<n>.svg|png` (the worst events by impact speed of the driver alone, for the
 //!   most demanding variant asked for) and `DIR/replay_impact_reduction.svg|png`.
 //!

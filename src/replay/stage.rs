@@ -1,6 +1,7 @@
 //! The replay stage as the commands use it: the event tables and a calibration in, [`Replayed`] out (the
 //! `replay_summary.json` content [`SummaryFile`], the rows of `replay.csv`, one warning per skipped event);
-//! [`write`] writes the two files. Nothing is printed here; the figures are drawn by
+//! [`write`] writes the two files and [`CONTROLLER_FILE`], the controller settings the replay validated, as a file
+//! `takeover::LongitudinalSettings::load` reads (docs/replay.md "The validated controller"). Nothing is printed here; the figures are drawn by
 //! [`crate::report::replay_plots::draw_replay_figures`].
 
 use super::summary;
@@ -12,6 +13,21 @@ use std::path::Path;
 /// Writes `bytes` to `path` atomically; the error names the file.
 fn write_file(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     crate::atomic::write_file(path, bytes).with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// The controller settings replay ran (`[replay.controller]`, actuator limits included), in the layout
+/// `takeover::LongitudinalSettings::load` reads: a vehicle team embeds exactly the controller that was validated.
+pub const CONTROLLER_FILE: &str = "controller.toml";
+
+/// The text of [`CONTROLLER_FILE`]: a comment naming what it is, then every key of the settings.
+pub fn controller_toml(settings: &ReplaySettings, calibration: &str) -> anyhow::Result<String> {
+    let body = settings.controller.to_toml_string().context("cannot serialise the controller settings")?;
+    Ok(format!(
+        "# Longitudinal controller settings validated by `ndrisk replay` (ndrisk {}) with the calibration\n\
+         # {calibration}. Load with takeover::LongitudinalSettings::load; the thresholds come from the calibration\n\
+         # file (takeover::Calibration::load). Actuator limits are also the replay plant's.\n{body}",
+        env!("CARGO_PKG_VERSION")
+    ))
 }
 
 /// `replay_summary.json`: the typed result of the stage (with [`super::ReplayResult`] for the rows).
@@ -159,10 +175,12 @@ pub fn checked_settings(config: &ReplaySettings, late_delay: Option<f64>) -> any
     Ok(settings)
 }
 
-/// Writes `out/replay.csv` and `out/replay_summary.json`, each atomically (the figures are
-/// [`crate::report::replay_plots::draw_replay_figures`]).
+/// Writes `out/replay.csv`, `out/replay_summary.json` and `out/`[`CONTROLLER_FILE`], each atomically (the
+/// figures are [`crate::report::replay_plots::draw_replay_figures`]).
 pub fn write(r: &Replayed, out: &Path) -> anyhow::Result<()> {
     write_file(&out.join("replay.csv"), summary::to_csv(&r.result.rows).as_bytes())?;
+    let controller = controller_toml(&r.file.settings, &r.file.calibration)?;
+    write_file(&out.join(CONTROLLER_FILE), controller.as_bytes())?;
     let mut json = serde_json::to_string_pretty(&r.file).context("cannot serialise the replay summary")?;
     json.push('\n');
     write_file(&out.join("replay_summary.json"), json.as_bytes())

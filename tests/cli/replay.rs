@@ -288,3 +288,108 @@ fn replay_of_0_of_n_events_exits_1_and_keeps_the_old_outputs() {
     };
     assert_eq!(after, before, "the previous replay is byte-identical");
 }
+
+/// The controller a vehicle team embeds is the one replay validated: `controller.toml` (written by replay) and
+/// the calibration, loaded with `takeover`'s own API and driven with the observations of one fixture event's
+/// system-on replay, give every command of replay's run, step by step, bit for bit (docs/replay.md "The validated
+/// controller").
+#[test]
+fn controller_file_reproduces_the_replayed_trajectory() {
+    use ndrisk::replay::sim::{Command, Controller, Observation};
+    use ndrisk::replay::{Variant, stage::SummaryFile};
+
+    /// Only the takeover crate's API: what an embedded controller does with the vehicle's signals.
+    struct Embedded {
+        ctl: takeover::LongitudinalController,
+    }
+    impl Controller for Embedded {
+        fn step(&mut self, obs: &Observation<'_>) -> Result<Command, String> {
+            let input = takeover::LongitudinalInput {
+                lead: takeover::Lead::from_gap(obs.gap),
+                v_host: obs.v_host,
+                v_target: obs.v_target,
+                driver_speed: obs.driver.v_at(obs.k),
+                driver_accel: obs.driver.a_ff(obs.k),
+                driver_intent: obs.intent,
+            };
+            let o = self.ctl.step(&input).map_err(|e| e.to_string())?;
+            Ok(Command { u_d: o.u_d, u_a: o.u_a, u: o.u, kappa1: o.kappa1, kappa2: o.kappa2, rl: o.rl })
+        }
+        fn reset(&mut self) {
+            self.ctl.reset();
+        }
+        fn use_thresholds(&mut self, cal: &takeover::Calibration) {
+            self.ctl.set_thresholds(cal);
+        }
+    }
+
+    let dir = tempfile::tempdir().unwrap();
+    let ev = dir.path().join("events");
+    exit(&ndrisk(&["extract", &s(&repo().join("fixtures/synth/csv")), "--out", &s(&ev)]), 0, "extract");
+    let out = dir.path().join("replay");
+    let cal_path = paper_cal();
+    let r = ndrisk(&[
+        "replay",
+        &s(&ev),
+        "--calibration",
+        &cal_path,
+        "--out",
+        &s(&out),
+        "--variants",
+        "distracted",
+        "--no-plots",
+    ]);
+    exit(&r, 0, "replay");
+
+    // The file loads with the crate's API and holds the settings replay recorded as used (replay's −9 … +4 limits).
+    let loaded = takeover::LongitudinalSettings::load(&out.join("controller.toml")).unwrap();
+    let used: SummaryFile =
+        serde_json::from_str(&std::fs::read_to_string(out.join("replay_summary.json")).unwrap()).unwrap();
+    assert_eq!(loaded, used.settings.controller);
+    assert_eq!((loaded.limits.min_accel, loaded.limits.max_accel), (-9.0, 4.0));
+    let cal = takeover::Calibration::load(Path::new(&cal_path)).unwrap();
+
+    // The first dangerous car-following event replayed with the system on.
+    let tables = ndrisk::event_set::read_tables(&ev).unwrap();
+    let csv = std::fs::read_to_string(out.join("replay.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let row: Vec<&str> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .find(|r| {
+            r[col("system")] == "on"
+                && tables.events.iter().any(|e| {
+                    e.trip == r[col("trip")]
+                        && e.event_id.to_string() == r[col("event_id")]
+                        && e.label == Label::Dangerous
+                        && e.kind == EventKind::CarFollowing
+                })
+        })
+        .expect("a dangerous car-following event replayed with the system on");
+    let (trip, event_id) = (row[col("trip")], row[col("event_id")].parse::<u32>().unwrap());
+
+    let standard = ndrisk::replay::system::factory(&cal, &used.settings).unwrap();
+    let (_, _, on) =
+        ndrisk::replay::trace_event(&tables, trip, event_id, Variant::Distracted, &cal, &used.settings, &standard)
+            .unwrap()
+            .unwrap();
+    let embedded = || {
+        Box::new(Embedded { ctl: takeover::LongitudinalController::new(&cal, loaded).unwrap() }) as Box<dyn Controller>
+    };
+    let (_, _, again) =
+        ndrisk::replay::trace_event(&tables, trip, event_id, Variant::Distracted, &cal, &used.settings, &embedded)
+            .unwrap()
+            .unwrap();
+    assert!(on.len() > 100, "trip {trip} event {event_id}: only {} steps replayed", on.len());
+    assert!(on.iter().any(|x| x.kappa2 > 0.0), "trip {trip} event {event_id}: the system never took privilege");
+    assert_eq!(on.len(), again.len());
+    for (k, (a, b)) in on.iter().zip(&again).enumerate() {
+        assert_eq!(a, b, "trip {trip} event {event_id}: step {k} differs");
+    }
+    // The trace is the run replay.csv reports: its smallest gap, to the CSV's 4 decimals.
+    let min_gap = on.iter().map(|x| x.gap).fold(f64::INFINITY, f64::min);
+    let reported: f64 = row[col("min_gap")].parse().unwrap();
+    assert!((min_gap - reported).abs() <= 5e-5, "min gap {min_gap} vs replay.csv {reported}");
+}

@@ -51,6 +51,7 @@ fn document_schema(rel: &str) -> Option<&'static str> {
         (_, "calibration.report.json") => "calibration-report.schema.json",
         (_, "roc_summary.json") => "roc-summary.schema.json",
         (_, "replay_summary.json") => "replay-summary.schema.json",
+        (_, "controller.toml") if rel.contains("replay") => "controller-settings.schema.json",
         (_, "alarms_summary.json") => "alarms-summary.schema.json",
         (_, "calibration.toml" | "paper-calibration.toml") => "calibration.schema.json",
         (_, ".ndrisk-set") => "output-set-marker.schema.json",
