@@ -23,9 +23,10 @@ pub const CONTROLLER_FILE: &str = "controller.toml";
 pub fn controller_toml(settings: &ReplaySettings, calibration: &str) -> anyhow::Result<String> {
     let body = settings.controller.to_toml_string().context("cannot serialise the controller settings")?;
     Ok(format!(
-        "# Longitudinal controller settings validated by `ndrisk replay` (ndrisk {}) with the calibration\n\
-         # {calibration}. Load with takeover::LongitudinalSettings::load; the thresholds come from the calibration\n\
-         # file (takeover::Calibration::load). Actuator limits are also the replay plant's.\n{body}",
+        "# Longitudinal controller settings validated by `ndrisk replay` (ndrisk {}).\n\
+         # Calibration replayed with: {calibration}\n\
+         # Load with takeover::LongitudinalSettings::load; the thresholds come from the calibration file\n\
+         # (takeover::Calibration::load). The actuator limits are also the replay plant's.\n{body}",
         env!("CARGO_PKG_VERSION")
     ))
 }
@@ -184,4 +185,24 @@ pub fn write(r: &Replayed, out: &Path) -> anyhow::Result<()> {
     let mut json = serde_json::to_string_pretty(&r.file).context("cannot serialise the replay summary")?;
     json.push('\n');
     write_file(&out.join("replay_summary.json"), json.as_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The takeover crate's committed example `data/controller.toml` (crates/takeover/data/README.md) is what
+    /// replay validates by default: a change of `[replay.controller]`'s defaults must regenerate it.
+    #[test]
+    fn takeover_example_controller_file_is_replays_default() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/takeover/data/controller.toml");
+        let committed = takeover::LongitudinalSettings::load(&path).unwrap();
+        assert_eq!(committed, ReplaySettings::default().controller);
+        // And the file replay writes reads back to the settings it was written from.
+        let mut s = ReplaySettings::default();
+        s.controller.limits.min_accel = -8.0;
+        let text = controller_toml(&s, "cal.toml").unwrap();
+        assert_eq!(takeover::LongitudinalSettings::from_toml_str(&text, "controller.toml").unwrap(), s.controller);
+        assert!(text.contains("# Calibration replayed with: cal.toml\n"), "{text}");
+    }
 }

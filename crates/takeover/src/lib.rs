@@ -27,13 +27,11 @@
 //! settings replay validated — compiled and run as doc tests; in short:
 //!
 //! ```
-//! use takeover::{ActuatorLimits, Calibration, Lead, LongitudinalController, LongitudinalInput, LongitudinalSettings};
+//! use takeover::{Calibration, Lead, LongitudinalController, LongitudinalInput, LongitudinalSettings};
 //! let cal = Calibration::paper(); // or Calibration::load(path) for the file `ndrisk calibrate` wrote
-//! // The settings replay validated: the defaults with actuator limits −9 … +4 m/s² (README, "Controller settings").
-//! let settings = LongitudinalSettings {
-//!     limits: ActuatorLimits { min_accel: -9.0, max_accel: 4.0, ..ActuatorLimits::default() },
-//!     ..LongitudinalSettings::default()
-//! };
+//! // The settings replay validated: LongitudinalSettings::load(path) of the controller.toml `ndrisk replay` wrote
+//! // (README, "Controller settings"); here the same text inline.
+//! let settings = LongitudinalSettings::from_toml_str("[limits]\nmin_accel = -9.0\nmax_accel = 4.0\n", "inline")?;
 //! let mut ctl = LongitudinalController::new(&cal, settings)?;
 //! let input = LongitudinalInput {
 //!     lead: Lead::Gap(40.0), // m, bumper to bumper
@@ -45,7 +43,7 @@
 //! };
 //! let out = ctl.step(&input)?; // advances the controller by settings.mpc.dt = 0.01 s
 //! assert!(out.u.is_finite() && out.u <= 0.0, "a closing lead is not met with throttle: {} m/s²", out.u);
-//! # Ok::<(), takeover::ControllerError>(())
+//! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
 pub mod calibration;
