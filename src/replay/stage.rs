@@ -156,7 +156,7 @@ fn check_enough_replayed(
     } else {
         return Ok(());
     };
-    msg.push_str("; nothing written (the previous replay is left as it was)");
+    msg.push_str("; no replay published");
     for (trip, ev, why) in skipped.iter().take(3) {
         msg.push_str(&format!("\n  skipped trip {trip} event {ev}: {why}"));
     }

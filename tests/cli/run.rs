@@ -210,3 +210,33 @@ fn run_ends_with_its_final_block_and_records_non_default_settings() {
     exit(&o, 0, "run -q");
     assert_eq!((o.stdout.len(), String::from_utf8_lossy(&o.stderr).into_owned()), (0, String::new()));
 }
+
+/// README "Exit codes" (0 of N): a run whose replay stage replays none of its events marks the stage failed on
+/// stdout and in `summary.json`, publishes no replay folder, and exits 1 with the stage named last on stderr; the
+/// other stages' outputs are there.
+#[test]
+fn run_whose_replay_replays_0_of_n_events_marks_the_stage_failed_and_exits_1() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = tmp.path().join("c.toml");
+    // Every fixture event is shorter than 1000 s: replay skips all of them.
+    std::fs::write(&cfg, "[replay]\nmin_event_s = 1000.0\n").unwrap();
+    let out = tmp.path().join("run");
+    let o =
+        ndrisk(&["--config", &cfg.display().to_string(), "run", "--out", &out.display().to_string(), "--no-simulate"]);
+    exit(&o, 1, "run with a replay of 0 of N");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let line = stdout.lines().find(|l| l.starts_with("  replay ")).unwrap_or_else(|| panic!("{stdout}"));
+    assert!(line.starts_with("  replay     FAILED   replayed 0 of "), "{line}");
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    let last = stderr.rfind("stage(s) failed").unwrap_or_else(|| panic!("{stderr}"));
+    assert!(stderr[last..].contains("replay: replayed 0 of "), "{stderr}");
+    let sum: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let replay = sum["stages"].as_array().unwrap().iter().find(|s| s["stage"] == "replay").unwrap();
+    assert_eq!(replay["status"], "failed");
+    assert!(replay["detail"].as_str().unwrap().contains("min_event_s = 1000 s"), "{replay}");
+    assert!(!out.join("replay").exists(), "no replay folder is published");
+    for f in ["calibration.toml", "roc.csv", "report.html", "events/events.parquet"] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+}
