@@ -75,7 +75,9 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     settings.folds = args.folds.unwrap_or(settings.folds);
     settings.fold_seed = args.seed.unwrap_or(settings.fold_seed);
     settings.by = args.by.unwrap_or(settings.by);
-    let (report, warnings) = roc_stage(&ctx.config.calibrate, &tables, &input, &cal, &source, &settings)?;
+    // The moderate-braking band from the labels' thresholds, the overlap rule from the replayed controller's.
+    let rules = crate::roc::CaseRules::new(&ctx.config.events, &ctx.config.replay.controller);
+    let (report, warnings) = roc_stage(&ctx.config.calibrate, &tables, &input, &cal, &source, &settings, &rules)?;
     set.write(0, crate::roc::to_csv(&report.rows).as_bytes())
         .with_context(|| format!("cannot write {}", csv.display()))?;
     set.write(1, summary_json(&report)?.as_bytes()).with_context(|| format!("cannot write {}", json.display()))?;

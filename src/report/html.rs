@@ -516,7 +516,7 @@ fn roc(out: &mut String, r: &RocSection) {
     out.push_str("<section id=\"roc\"><h2>ROC — TTC, THW, TM and the risk algorithm</h2>\n");
     let _ = writeln!(
         out,
-        "<p>{} dangerous vs {} normal car-following cases, each scored over the same {} s: the {} s alarm window before the driver's braking onset (or the first {} s of a normal window without onset) less its last {} s, so an alarm counts only when it leaves the driver at least that long; {} cases with less exposure are left out (listed in roc_summary.json).</p>",
+        "<p>{} dangerous vs {} normal car-following cases, each scored over the same {} s: the {} s alarm window before the driver's braking onset (or a {} s stretch at a random offset inside a calm-following window without onset, the main ROC's negatives; the other strata of negatives are in the strata table) less its last {} s, so an alarm counts only when it leaves the driver at least that long; {} cases with less exposure are left out (listed in roc_summary.json).</p>",
         r.n_dangerous,
         r.n_normal,
         num(r.alarm_window_s - r.min_lead_s, 2),

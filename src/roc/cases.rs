@@ -1,15 +1,20 @@
 //! The ROC's cases: car-following events with a series, each scored over its **alarm window** of
-//! `alarm_window_s` (15 s), the same length for every case of the main ROC (docs/statistics.md "Equal alarm
-//! exposure").
+//! `alarm_window_s` (15 s) less the minimum warning lead `min_lead_s`, the same length for every case
+//! (docs/statistics.md "Equal alarm exposure").
 //!
-//! - A case with an onset (a dangerous braking, or a light braking labelled normal) is scored over the
-//!   `alarm_window_s` before its onset less the minimum warning lead `min_lead_s`, [onset − w, onset − lead]: a
-//!   warning at or after the driver's braking is worthless, and one that leaves the driver less than a brake
-//!   reaction time is too late to help (docs/statistics.md "ROC (Fig. 13)", its warning lead).
-//! - A normal window without onset (20 s of calm following) is scored over its **first** `alarm_window_s` less
-//!   the same lead, [start, start + w − lead], so every case is scored over w − lead seconds: a normal window may
-//!   end where a braking event's window begins, so its last seconds can belong to the approach of the next
-//!   braking; the first 15 s stay `normal_window_s − alarm_window_s` = 5 s away from it.
+//! - A case with an onset (a dangerous braking, a light braking labelled normal, or a moderate braking of the
+//!   0.25–0.4 g band labelled ambiguous) is scored over the `alarm_window_s` before its onset less the minimum
+//!   warning lead `min_lead_s`, [onset − w, onset − lead]: a warning at or after the driver's braking is
+//!   worthless, and one that leaves the driver less than a brake reaction time is too late to help
+//!   (docs/statistics.md "ROC (Fig. 13)", its warning lead).
+//! - A normal window without onset (20 s of calm following) is scored over an `alarm_window_s` stretch at a
+//!   **random offset** inside it, [start + o, start + o + w − lead] with o uniform in [0, exposure − w], drawn
+//!   per case from a stable hash of (trip, event id) and the seed (`[roc] fold_seed`, `roc --seed`)
+//!   ([`offset_fraction`]): the same for any `--jobs` and any case order. Its end may adjoin the approach of the
+//!   next braking (docs/statistics.md "Negatives in strata": the first 15 s were the easiest part).
+//!
+//! The negatives come in strata ([`Stratum`], docs/statistics.md "Negatives in strata"): calm following (the
+//! main ROC's negatives, the paper's), light braking, moderate braking, and all of them.
 //!
 //! The exposure available to a case ([`available_exposure_s`], the one definition) is measured from its first
 //! sample: onset − max(t_start, first series time) with an onset, min(t_end, last series time) − max(t_start,
@@ -19,8 +24,14 @@
 //! their median (synth's by up to ±40 %). A case with less (a braking window clipped by the previous braking or the episode start — dense
 //! traffic, so dropping it is not neutral) is left out of the main ROC, counted and listed, and scored over what
 //! it has in the all-cases ROC reported beside it.
+//!
+//! The lead state of a sample follows the controller's overlap rule ([`effective_leads`]): a gap closed to ≤ 0
+//! counts as an overlap (RL3, TTC = 0) only once the overlap readings have lasted `overlap_confirm_s`, the
+//! controller's setting (`[replay.controller] overlap_confirm_s`, default
+//! `takeover::longitudinal::DEFAULT_OVERLAP_CONFIRM_S`); until then the last gap reading is held.
 
-use crate::events::{Event, EventKind, EventSeries, EventTables, Label};
+use super::strata::Stratum;
+use crate::events::{Event, EventKind, EventSeries, EventSettings, EventTables, Label};
 use std::collections::HashMap;
 use takeover::risk::Lead;
 
@@ -71,10 +82,28 @@ pub struct AlarmWindow {
     pub full: bool,
 }
 
+/// The offset fraction u ∈ [0, 1) of a calm-following case's scored stretch (module docs): SplitMix64 of the
+/// FNV-1a hash of the trip id, the event id and `seed`, so it depends on nothing but the case and the seed (not on
+/// the order of the cases or the threads).
+pub fn offset_fraction(trip: &str, event_id: u32, seed: u64) -> f64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in trip.bytes().chain([0xff]).chain(event_id.to_le_bytes()).chain(seed.to_le_bytes()) {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    // SplitMix64 finaliser: spreads the FNV state over all bits.
+    let mut z = h.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^= z >> 31;
+    (z >> 11) as f64 / (1u64 << 53) as f64
+}
+
 /// The alarm window of case `e` for a window length `window_s` and a minimum warning lead `min_lead_s` (module
-/// docs): [onset − w, onset − lead] with an onset, [start, start + w − lead] without, so every full case is scored
-/// over the same w − lead seconds; a short case gets the exposure it has, less the lead.
-pub fn alarm_window(e: &Event, s: &EventSeries, window_s: f64, min_lead_s: f64) -> AlarmWindow {
+/// docs): [onset − w, onset − lead] with an onset; without one, the w-second stretch at offset
+/// o = u·(exposure − w) into the window (u = [`offset_fraction`] of the case and `seed`), less the lead, so every
+/// full case is scored over the same w − lead seconds; a short case gets the exposure it has, less the lead.
+pub fn alarm_window(e: &Event, s: &EventSeries, window_s: f64, min_lead_s: f64, seed: u64) -> AlarmWindow {
     let exposure_s = available_exposure_s(e, s);
     // Event windows start at the first sample at or after onset − pre_onset_s, so an unclipped one has up to one
     // sample interval less than the nominal length: that much is full exposure.
@@ -84,17 +113,43 @@ pub fn alarm_window(e: &Event, s: &EventSeries, window_s: f64, min_lead_s: f64) 
     match e.onset_t {
         Some(onset) => AlarmWindow { start: onset - len, end: onset - lead, exposure_s, full },
         None => {
-            let start = e.t_start.max(s.t.first().copied().unwrap_or(e.t_start));
+            let first = e.t_start.max(s.t.first().copied().unwrap_or(e.t_start));
+            let room = (exposure_s - len).max(0.0);
+            let start = first + offset_fraction(&e.trip, e.event_id, seed) * room;
             AlarmWindow { start, end: start + len - lead, exposure_s, full }
         }
     }
 }
 
-/// The lead state of series sample `i`: a NaN gap is no lead, a gap > 0 a lead, a finite gap ≤ 0 an overlap
-/// (extract keeps a lead whose gap closes to ≤ 0 only while it overlaps the ego, docs/events.md), scored as
-/// TTC = THW = 0, TM = −∞ and RL3 by `takeover::risk`.
-pub(crate) fn lead_at(s: &EventSeries, i: usize) -> Lead {
-    Lead::from_gap(s.gap[i])
+/// The lead state and lead speed acted on at each sample `0..hi` of `s` under the controller's overlap rule
+/// (`takeover::LongitudinalController`, module docs): a NaN gap (or a target behind the ego) is no lead, a gap
+/// > 0 a lead; a finite gap ≤ 0 ([`Lead::from_gap`]) is an overlap — TTC = THW = 0, TM = −∞, RL3 — only once
+/// the overlap readings on consecutive samples span `overlap_confirm_s`; before that the last gap reading and its
+/// lead speed are held (no lead if there was none), so an overlap shorter than `overlap_confirm_s` never fires.
+pub(crate) fn effective_leads(s: &EventSeries, hi: usize, overlap_confirm_s: f64) -> Vec<(Lead, f64)> {
+    let (mut since, mut last): (Option<f64>, Option<(f64, f64)>) = (None, None);
+    (0..hi)
+        .map(|i| match Lead::from_gap(s.gap[i]) {
+            Lead::None => {
+                since = None;
+                (Lead::None, s.v_host[i])
+            }
+            Lead::Gap(d) => {
+                since = None;
+                last = Some((d, s.v_target[i]));
+                (Lead::Gap(d), s.v_target[i])
+            }
+            Lead::Overlap => {
+                let t0 = *since.get_or_insert(s.t[i]);
+                // As the controller's overlap_span: rounded to 1e-9 s.
+                if ((s.t[i] - t0) * 1e9).round() / 1e9 >= overlap_confirm_s {
+                    (Lead::Overlap, s.v_target[i])
+                } else {
+                    last.map_or((Lead::None, s.v_host[i]), |(d, v)| (Lead::Gap(d), v))
+                }
+            }
+        })
+        .collect()
 }
 
 /// One case prepared for the detectors: its alarm window of samples.
@@ -106,9 +161,15 @@ pub(crate) struct Prepared<'a> {
     pub hi: usize,
     /// The window.
     pub window: AlarmWindow,
+    /// Lead state and lead speed acted on at samples `lo..hi` ([`effective_leads`]).
+    leads: Vec<(Lead, f64)>,
 }
 
 impl Prepared<'_> {
+    /// The lead state and lead speed acted on at sample `i` (in `lo..hi`; [`effective_leads`]).
+    pub fn lead(&self, i: usize) -> (Lead, f64) {
+        self.leads[i - self.lo]
+    }
     pub fn samples(&self) -> impl Iterator<Item = usize> + '_ {
         self.lo..self.hi
     }
@@ -156,17 +217,54 @@ fn implausible(e: &Event, s: &EventSeries, lo: usize, hi: usize) -> Option<Strin
     None
 }
 
+/// What decides a case beyond the `[roc]` settings: the moderate-braking band and the overlap rule, each read
+/// from the setting it belongs to ([`CaseRules::new`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CaseRules {
+    /// Peak deceleration band (m/s², positive) of the moderate-braking stratum: above `[events]
+    /// normal_max_decel_g`, below `[events] dangerous_decel_g` (0.25–0.4 g by default).
+    pub moderate_band_mps2: (f64, f64),
+    /// How long an overlap must last before it counts, s: the controller's `overlap_confirm_s`.
+    pub overlap_confirm_s: f64,
+}
+
+impl CaseRules {
+    /// The rules of the event settings (the label thresholds) and the controller settings (`[replay.controller]`).
+    pub fn new(events: &EventSettings, controller: &takeover::LongitudinalSettings) -> Self {
+        Self {
+            moderate_band_mps2: (events.normal_max_decel_mps2(), events.dangerous_decel_mps2()),
+            overlap_confirm_s: controller.overlap_confirm_s,
+        }
+    }
+}
+
+impl Default for CaseRules {
+    /// The default event and controller settings (overlap: `takeover::longitudinal::DEFAULT_OVERLAP_CONFIRM_S`).
+    fn default() -> Self {
+        Self::new(&EventSettings::default(), &takeover::LongitudinalSettings::default())
+    }
+}
+
 /// The cases of the event tables, in (trip, event_id) order.
 pub(crate) struct Cases<'a> {
     /// Dangerous cases with the full alarm window (positives of the main ROC).
     pub dangerous: Vec<Prepared<'a>>,
-    /// Normal cases with the full alarm window (negatives of the main ROC).
+    /// Calm-following cases (normal, no onset) with the full alarm window: the main ROC's negatives.
     pub normal: Vec<Prepared<'a>>,
     /// Dangerous cases with less exposure (all-cases ROC only).
     pub short_dangerous: Vec<Prepared<'a>>,
-    /// Normal cases with less exposure.
+    /// Calm-following cases with less exposure (all-cases ROC only).
     pub short_normal: Vec<Prepared<'a>>,
-    /// Ambiguous car-following events (excluded).
+    /// Light-braking approaches (normal with an onset) with the full alarm window (stratum `light_braking`).
+    pub light: Vec<Prepared<'a>>,
+    /// Light-braking approaches with less exposure (left out of the strata).
+    pub short_light: Vec<Prepared<'a>>,
+    /// Moderate brakings (ambiguous with an onset, peak deceleration inside `moderate_band_mps2`) with the full
+    /// alarm window (stratum `moderate_braking`).
+    pub moderate: Vec<Prepared<'a>>,
+    /// Moderate brakings with less exposure (left out of the strata).
+    pub short_moderate: Vec<Prepared<'a>>,
+    /// Ambiguous car-following events (excluded from the main ROC; those of the band are a stratum).
     pub ambiguous: usize,
     /// Dangerous events without onset (excluded).
     pub dangerous_without_onset: usize,
@@ -176,11 +274,25 @@ pub(crate) struct Cases<'a> {
     pub skipped: Vec<(String, u32, String)>,
 }
 
-/// Splits the car-following events with a series into dangerous and normal cases, each with its alarm window of
-/// `window_s` (module docs), full-length ones apart from short ones; ambiguous events, dangerous ones without
-/// onset and events without a series are counted and left out, events with an implausible value are returned
-/// with the reason.
-pub(crate) fn prepare(tables: &EventTables, window_s: f64, min_lead_s: f64) -> Cases<'_> {
+/// The stratum of a car-following event that is not labelled dangerous, or `None` when it is in none (an
+/// ambiguous event outside the moderate band or without onset: ADAS, a demoted braking, a deceleration outside a
+/// braking phase).
+fn stratum_of(e: &Event, rules: &CaseRules) -> Option<Stratum> {
+    let (lo, hi) = rules.moderate_band_mps2;
+    match (e.label, e.onset_t) {
+        (Label::Normal, None) => Some(Stratum::CalmFollowing),
+        (Label::Normal, Some(_)) => Some(Stratum::LightBraking),
+        (Label::Ambiguous, Some(_)) if e.peak_decel > lo && e.peak_decel < hi => Some(Stratum::ModerateBraking),
+        _ => None,
+    }
+}
+
+/// Splits the car-following events with a series into dangerous cases and the negatives' strata, each with its
+/// alarm window (module docs; `settings.alarm_window_s`, `min_lead_s`, the calm-following offsets seeded by
+/// `fold_seed`), full-length ones apart from short ones, and each case's lead states under the overlap rule of
+/// `rules`; other ambiguous events, dangerous ones without onset and events without a series are counted and
+/// left out, events with an implausible value are returned with the reason.
+pub(crate) fn prepare<'a>(tables: &'a EventTables, settings: &super::RocSettings, rules: &CaseRules) -> Cases<'a> {
     let series: HashMap<(&str, u32), &EventSeries> =
         tables.series.iter().map(|s| ((s.trip.as_str(), s.event_id), s)).collect();
     let mut c = Cases {
@@ -188,6 +300,10 @@ pub(crate) fn prepare(tables: &EventTables, window_s: f64, min_lead_s: f64) -> C
         normal: Vec::new(),
         short_dangerous: Vec::new(),
         short_normal: Vec::new(),
+        light: Vec::new(),
+        short_light: Vec::new(),
+        moderate: Vec::new(),
+        short_moderate: Vec::new(),
         ambiguous: 0,
         dangerous_without_onset: 0,
         without_series: 0,
@@ -196,9 +312,12 @@ pub(crate) fn prepare(tables: &EventTables, window_s: f64, min_lead_s: f64) -> C
     let mut events: Vec<&Event> = tables.events.iter().filter(|e| e.kind == EventKind::CarFollowing).collect();
     events.sort_by(|a, b| a.trip.cmp(&b.trip).then(a.event_id.cmp(&b.event_id)));
     for e in events {
+        let stratum = stratum_of(e, rules);
         if e.label == Label::Ambiguous {
             c.ambiguous += 1;
-            continue;
+            if stratum.is_none() {
+                continue;
+            }
         }
         let Some(s) = series.get(&(e.trip.as_str(), e.event_id)).copied() else {
             c.without_series += 1;
@@ -209,20 +328,22 @@ pub(crate) fn prepare(tables: &EventTables, window_s: f64, min_lead_s: f64) -> C
             continue;
         }
         let n = s.t.len().min(s.gap.len()).min(s.v_host.len()).min(s.v_target.len());
-        let window = alarm_window(e, s, window_s, min_lead_s);
+        let window = alarm_window(e, s, settings.alarm_window_s, settings.min_lead_s, settings.fold_seed);
         let lo = s.t[..n].partition_point(|&t| t < window.start - EXPOSURE_TOL_S);
         let hi = s.t[..n].partition_point(|&t| t <= window.end + EXPOSURE_TOL_S).max(lo);
         if let Some(why) = implausible(e, s, lo, hi) {
             c.skipped.push((e.trip.clone(), e.event_id, why));
             continue;
         }
-        let p = Prepared { event: e, series: s, lo, hi, window };
-        match (e.label == Label::Dangerous, window.full) {
-            (true, true) => c.dangerous.push(p),
-            (false, true) => c.normal.push(p),
-            (true, false) => c.short_dangerous.push(p),
-            (false, false) => c.short_normal.push(p),
-        }
+        let leads = effective_leads(s, hi, rules.overlap_confirm_s).split_off(lo);
+        let p = Prepared { event: e, series: s, lo, hi, window, leads };
+        let (full, short) = match stratum {
+            None => (&mut c.dangerous, &mut c.short_dangerous),
+            Some(Stratum::CalmFollowing) => (&mut c.normal, &mut c.short_normal),
+            Some(Stratum::LightBraking) => (&mut c.light, &mut c.short_light),
+            Some(_) => (&mut c.moderate, &mut c.short_moderate),
+        };
+        if window.full { full.push(p) } else { short.push(p) }
     }
     c
 }

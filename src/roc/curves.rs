@@ -6,7 +6,7 @@
 //! RL ≥ 1 holds somewhere in the window (binary search, monotone).
 
 use super::RocSettings;
-use super::cases::{Prepared, lead_at};
+use super::cases::Prepared;
 use crate::stats::{self, RocPoint};
 use rayon::prelude::*;
 use takeover::risk::Level;
@@ -80,8 +80,12 @@ impl Sweeps {
 /// lenient one is flagged (`non_monotone` in the summary).
 fn first_firing(p: &Prepared, cals: &[RiskAssessor]) -> (usize, bool) {
     let s = p.series;
-    let fires =
-        |a: &RiskAssessor| p.samples().any(|i| a.assess(lead_at(s, i), s.v_host[i], s.v_target[i]).rl >= Level::L1);
+    let fires = |a: &RiskAssessor| {
+        p.samples().any(|i| {
+            let (l, v_t) = p.lead(i);
+            a.assess(l, s.v_host[i], v_t).rl >= Level::L1
+        })
+    };
     let (mut lo, mut hi) = (0usize, cals.len());
     while lo < hi {
         let mid = lo + (hi - lo) / 2;
@@ -102,13 +106,13 @@ pub(crate) fn score_cases(
         .map(|p| {
             let s = p.series;
             let minima = [
-                p.min_of(|i| lead_at(s, i).ttc(s.v_host[i], s.v_target[i])),
-                p.min_of(|i| lead_at(s, i).thw(s.v_host[i])),
-                p.min_of(|i| lead_at(s, i).time_margin(s.v_host[i], s.v_target[i], k)),
+                p.min_of(|i| p.lead(i).0.ttc(s.v_host[i], p.lead(i).1)),
+                p.min_of(|i| p.lead(i).0.thw(s.v_host[i])),
+                p.min_of(|i| p.lead(i).0.time_margin(s.v_host[i], p.lead(i).1, k)),
             ];
             let (thr1, m1) = first_firing(p, &sweeps.thr1_cals);
             let (pr1, m2) = first_firing(p, &sweeps.pr1_cals);
-            let rl = |i: usize| sweeps.calibrated.assess(lead_at(s, i), s.v_host[i], s.v_target[i]).rl;
+            let rl = |i: usize| sweeps.calibrated.assess(p.lead(i).0, s.v_host[i], p.lead(i).1).rl;
             let alarms = [p.first_alarm(|i| rl(i) >= Level::L1), p.first_alarm(|i| rl(i) >= Level::L2)];
             CaseScore { minima, thr1, pr1, monotone: m1 && m2, alarms }
         })

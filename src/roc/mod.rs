@@ -35,6 +35,7 @@ pub mod delong;
 pub mod folds;
 pub mod personal;
 pub mod stage;
+pub mod strata;
 
 use crate::calibrate::CalibrateSettings;
 use crate::events::{EventTables, Label};
@@ -42,9 +43,10 @@ use crate::stats::{self, BootstrapSettings, ClusterBy, Interval};
 use serde::{Deserialize, Serialize};
 use takeover::Calibration;
 
-pub use cases::{MAX_ROC_GAP_M, MAX_ROC_SPEED_MPS, alarm_window, available_exposure_s};
+pub use cases::{CaseRules, MAX_ROC_GAP_M, MAX_ROC_SPEED_MPS, alarm_window, available_exposure_s, offset_fraction};
 pub use compare::{ContainmentBand, MIN_CLUSTERS, PrimaryComparison, PrimaryRow, Support, SupportTest, TprAt};
 pub use folds::FoldCalibration;
+pub use strata::{StrataSummary, Stratum, StratumCurve, StratumSummary, claim_word};
 
 /// An evenly spaced sweep: `count` values `from + i·step`, rounded to 1e-9 so that they print cleanly.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
@@ -99,7 +101,8 @@ pub struct RocSettings {
     pub cluster_by: ClusterBy,
     /// Folds K of the out-of-sample ROC (0 = off, the default; `roc --folds K`; at most the number of clusters).
     pub folds: usize,
-    /// Seed of the fold assignment (`roc --seed`).
+    /// Seed of the fold assignment and of the calm-following cases' random offsets (`roc --seed`;
+    /// docs/statistics.md "Negatives in strata").
     pub fold_seed: u64,
     /// `driver`: also compare, out of sample, the population's thresholds with each driver's own
     /// (`roc --by driver`; [`personal`]). Default `population`: no such comparison.
@@ -141,9 +144,10 @@ impl Default for RocSettings {
 /// Why no ROC could be computed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum RocError {
-    /// No usable normal car-following events.
+    /// No usable calm-following case (normal, no onset) with the full alarm window.
     #[error(
-        "ROC needs normal car-following events with a series for the false-positive rate, found none \
+        "ROC needs normal car-following windows without a braking onset (calm following) with a series and the \
+         full [roc] alarm_window_s = {alarm_window_s} s of exposure for the false-positive rate, found none: {why} \
          ({events} events in total, {without_series} car-following events without a series)"
     )]
     NoNormalEvents {
@@ -151,6 +155,10 @@ pub enum RocError {
         events: usize,
         /// Car-following events lacking a series.
         without_series: usize,
+        /// `[roc] alarm_window_s`, s.
+        alarm_window_s: f64,
+        /// The normal cases there are and their longest exposure, in words.
+        why: String,
     },
     /// No usable dangerous car-following events.
     #[error(
@@ -310,7 +318,7 @@ pub struct RocCounts {
     pub events: usize,
     /// Dangerous cases in the main ROC (positives, full alarm window).
     pub dangerous: usize,
-    /// Normal cases in the main ROC (negatives, full alarm window).
+    /// Calm-following cases in the main ROC (negatives, full alarm window; the other strata under `strata`).
     pub normal: usize,
     /// Dangerous cases with less than `alarm_window_s` of exposure (all-cases ROC only).
     pub dangerous_short_exposure: usize,
@@ -405,6 +413,9 @@ pub struct RocSummary {
     pub counts: RocCounts,
     /// Minimum warning lead, s: every case's scored window ends this long before its onset.
     pub min_lead_s: f64,
+    /// How long a gap closed to <= 0 must last before it counts as an overlap (RL3, TTC = 0), s: the controller's
+    /// `[replay.controller] overlap_confirm_s` (docs/statistics.md "Overlaps").
+    pub overlap_confirm_s: f64,
     /// PR1 threshold held fixed in `risk_thr1`, s.
     pub pr1_fixed: f64,
     /// thr1 held fixed in `risk_pr1`, s⁻¹.
@@ -430,8 +441,10 @@ pub struct RocSummary {
     /// Why the personalisation comparison asked for (`by = "driver"`) could not be made.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub personalisation_not_made: Option<String>,
+    /// The ROC against each stratum of negatives (calm following, light braking, moderate braking, all).
+    pub strata: StrataSummary,
     /// The verdict on the paper's claim, from the clustered tests and the containment band — out of sample when
-    /// `folds` > 0, else in sample (and saying so).
+    /// `folds` > 0, else in sample (and saying so) — and the strata where it holds or does not.
     pub verdict: String,
 }
 
@@ -593,11 +606,11 @@ fn detector_leads(d: &[&cases::Prepared], name: &str, theta: f64, k: &takeover::
         .filter_map(|p| {
             let s = p.series;
             let m = |i: usize| {
-                let l = cases::lead_at(s, i);
+                let (l, v_t) = p.lead(i);
                 match name {
-                    "ttc" => l.ttc(s.v_host[i], s.v_target[i]),
+                    "ttc" => l.ttc(s.v_host[i], v_t),
                     "thw" => l.thw(s.v_host[i]),
-                    _ => l.time_margin(s.v_host[i], s.v_target[i], k),
+                    _ => l.time_margin(s.v_host[i], v_t, k),
                 }
             };
             let t = p.first_alarm(|i| m(i) <= theta)?;
@@ -750,8 +763,45 @@ pub fn roc(
     settings: &RocSettings,
     calibrate: &CalibrateSettings,
 ) -> Result<RocReport, RocError> {
+    roc_with(tables, calibration, calibration_source, settings, calibrate, &CaseRules::default())
+}
+
+/// Why there is no calm-following case with the full window: the normal cases there are, in words.
+fn no_normal(c: &cases::Cases, events: usize, window_s: f64) -> RocError {
+    let longest = |v: &[cases::Prepared]| v.iter().map(|p| p.window.exposure_s).fold(f64::NEG_INFINITY, f64::max);
+    let mut why = if c.short_normal.is_empty() {
+        "there is no calm-following case".to_string()
+    } else {
+        format!(
+            "{} calm-following cases are all shorter (longest exposure {:.2} s); lower [roc] alarm_window_s to score \
+             them",
+            c.short_normal.len(),
+            longest(&c.short_normal)
+        )
+    };
+    let light = c.light.len() + c.short_light.len();
+    if light > 0 {
+        why.push_str(&format!(
+            "; {light} normal cases with a braking onset (light braking, longest exposure {:.2} s) are no negatives of \
+             the main ROC",
+            longest(&c.light).max(longest(&c.short_light))
+        ));
+    }
+    RocError::NoNormalEvents { events, without_series: c.without_series, alarm_window_s: window_s, why }
+}
+
+/// [`roc`] with the moderate-braking band and the overlap rule of `rules` (the commands pass the configured
+/// `[events]` and `[replay.controller]` settings, [`CaseRules::new`]).
+pub fn roc_with(
+    tables: &EventTables,
+    calibration: &Calibration,
+    calibration_source: &str,
+    settings: &RocSettings,
+    calibrate: &CalibrateSettings,
+    rules: &CaseRules,
+) -> Result<RocReport, RocError> {
     check(settings)?;
-    let c = cases::prepare(tables, settings.alarm_window_s, settings.min_lead_s);
+    let c = cases::prepare(tables, settings, rules);
     let counts = RocCounts {
         events: tables.events.len(),
         dangerous: c.dangerous.len(),
@@ -764,7 +814,7 @@ pub fn roc(
         non_monotone: 0,
     };
     if c.normal.is_empty() {
-        return Err(RocError::NoNormalEvents { events: counts.events, without_series: counts.without_series });
+        return Err(no_normal(&c, counts.events, settings.alarm_window_s));
     }
     if c.dangerous.is_empty() {
         return Err(RocError::NoDangerousEvents {
@@ -787,21 +837,37 @@ pub fn roc(
     let a = compare::analyse(&main, &sd, &sn, &cd, &cn, settings);
     let input_digest = crate::calibrate::provenance::input_digest(tables);
     let delong = delong_summary(&a, settings.cluster_by, evidence(calibration, &input_digest), &d, k);
-    let out_of_sample = if settings.folds > 0 {
+    let oos = if settings.folds > 0 {
         let (od, on, fits) =
             folds::out_of_sample(tables, &d, &n, (&cd, &cn), &names, settings, calibrate, settings.cluster_by)?;
         let oos = compare::analyse(&curves::curves(&od, &on, &sweeps), &od, &on, &cd, &cn, settings);
-        Some(OutOfSample {
-            folds: settings.folds,
-            seed: settings.fold_seed,
-            fold_calibrations: fits,
-            detectors: oos.detectors.clone(),
-            operating_points: with_lead_times(oos.operating_points.clone(), &d, &od),
-            delong: delong_summary(&oos, settings.cluster_by, "out of sample", &d, k),
-        })
+        Some((oos, od, fits))
     } else {
         None
     };
+    let headline = oos.as_ref().map_or((&a, delong.evidence.as_str()), |o| (&o.0, "out of sample"));
+    let band_g = (
+        rules.moderate_band_mps2.0 / crate::events::STANDARD_GRAVITY,
+        rules.moderate_band_mps2.1 / crate::events::STANDARD_GRAVITY,
+    );
+    let strata_input = strata::StrataInput {
+        tables,
+        cases: &c,
+        scores: (&sd, &sn),
+        sweeps: &sweeps,
+        kinematics: k,
+        main: headline,
+        band_g: ((band_g.0 * 1e9).round() / 1e9, (band_g.1 * 1e9).round() / 1e9),
+    };
+    let strata = strata::strata(&strata_input, settings, calibrate, &|p| with_detector_leads(p, &d, k))?;
+    let out_of_sample = oos.map(|(oos, od, fits)| OutOfSample {
+        folds: settings.folds,
+        seed: settings.fold_seed,
+        fold_calibrations: fits,
+        detectors: oos.detectors.clone(),
+        operating_points: with_lead_times(oos.operating_points.clone(), &d, &od),
+        delong: delong_summary(&oos, settings.cluster_by, "out of sample", &d, k),
+    });
     let (personalisation, personalisation_not_made) = match settings.by {
         crate::calibrate::CalibrateBy::Population => (None, None),
         crate::calibrate::CalibrateBy::Driver => match personal::personalisation(tables, &d, &n, settings, calibrate) {
@@ -809,7 +875,7 @@ pub fn roc(
             Err(e) => (None, Some(e.to_string())),
         },
     };
-    let verdict = verdict(&delong, out_of_sample.as_ref());
+    let verdict = format!("{}; {}", verdict(&delong, out_of_sample.as_ref()), strata.verdict);
     Ok(RocReport {
         skipped: c.skipped.clone(),
         rows: rows(&main),
@@ -820,6 +886,7 @@ pub fn roc(
             calibration: calibration.clone(),
             counts,
             min_lead_s: settings.min_lead_s,
+            overlap_confirm_s: rules.overlap_confirm_s,
             pr1_fixed: sweeps.pr1_fixed,
             thr1_fixed: settings.thr1_fixed,
             detectors: a.detectors,
@@ -831,6 +898,7 @@ pub fn roc(
             out_of_sample,
             personalisation,
             personalisation_not_made,
+            strata,
             verdict,
         },
     })
@@ -858,7 +926,7 @@ pub struct ScoredWindow {
 /// The alarm windows of the cases the main ROC scores (dangerous, then normal, each in (trip, event) order): every
 /// one is `settings.alarm_window_s` long.
 pub fn scored_windows(tables: &EventTables, settings: &RocSettings) -> Vec<ScoredWindow> {
-    let c = cases::prepare(tables, settings.alarm_window_s, settings.min_lead_s);
+    let c = cases::prepare(tables, settings, &CaseRules::default());
     c.dangerous
         .iter()
         .chain(&c.normal)
@@ -883,7 +951,7 @@ pub fn run_settings(tables: &EventTables, configured: &RocSettings) -> (RocSetti
     if s.folds > 0 {
         return (s, None);
     }
-    let c = cases::prepare(tables, s.alarm_window_s, s.min_lead_s);
+    let c = cases::prepare(tables, &s, &CaseRules::default());
     let clusters = folds::clusters_of(&refs(&c.dangerous), &refs(&c.normal), s.cluster_by).map(|x| x.2.len());
     match clusters {
         Ok(k) if k >= MIN_CLUSTERS => {

@@ -19,7 +19,9 @@ fn write_file(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
 }
 
 /// The ROC of the event tables read from `input` with calibration `cal` (from `source`, a file or `paper`), and
-/// the stage's warnings (events left out, non-monotone sweeps).
+/// the stage's warnings (events left out, non-monotone sweeps); `rules` carry the configured moderate-braking
+/// band and the controller's overlap rule ([`super::CaseRules::new`]).
+#[allow(clippy::too_many_arguments)]
 pub fn roc_stage(
     calibrate: &crate::calibrate::CalibrateSettings,
     tables: &EventTables,
@@ -27,8 +29,9 @@ pub fn roc_stage(
     cal: &Calibration,
     source: &str,
     settings: &super::RocSettings,
+    rules: &super::CaseRules,
 ) -> anyhow::Result<(RocReport, Vec<String>)> {
-    let report = super::roc(tables, cal, source, settings, calibrate)
+    let report = super::roc_with(tables, cal, source, settings, calibrate, rules)
         .with_context(|| format!("cannot compute the ROC from {input}"))?;
     let s = &report.summary;
     let mut warnings: Vec<String> = report
@@ -74,6 +77,26 @@ pub fn write(report: &RocReport, out: &Path) -> anyhow::Result<()> {
     write_file(&out.join(ROC_SUMMARY), summary_json(report)?.as_bytes())
 }
 
+/// One stratum in one line: its negatives, the primary comparison's TPRs and the claim's word.
+fn stratum_line(st: &super::StratumSummary) -> String {
+    let word = super::strata::claim_word(&st.verdict);
+    match &st.primary {
+        Some(p) => {
+            let rows: Vec<String> = p.rows.iter().map(|r| format!("{} {:.3}", r.detector, r.tpr)).collect();
+            format!(
+                "  negatives {} ({}, {}): TPR at FPR {:.3}: RL >= 1 {:.3}; {}; {word}",
+                st.stratum.name(),
+                st.negatives,
+                st.evidence,
+                p.matched_fpr,
+                p.algorithm_tpr,
+                rows.join(", ")
+            )
+        }
+        None => format!("  negatives {} (0): {word}", st.stratum.name()),
+    }
+}
+
 /// The lines `roc` prints when it has written `files`: the events used, where each curve ends, the primary
 /// comparison, the calibrated operating points and the verdict — out of sample when folds ran, each line saying
 /// which (also the ROC block of `run`'s final block).
@@ -107,6 +130,9 @@ pub fn final_block(s: &super::RocSummary, input: &str, files: &[&Path]) -> Vec<S
         lines.push(format!("  operating points ({label}): {}", ops.join("; ")));
     }
     lines.push(format!("  verdict ({label}): {}", d.risk_vs_ttc));
+    for st in &s.strata.strata {
+        lines.push(stratum_line(st));
+    }
     if let Some(p) = &s.personalisation {
         lines.push(format!("  personalisation ({} drivers, {} folds by trip): {}", p.drivers, p.folds, p.verdict));
     }

@@ -82,7 +82,7 @@ fn quick() -> RocSettings {
 
 /// Whether sample `i` of `s` lies in the alarm window of `e` (brute force for comparisons).
 fn in_window(e: &Event, s: &EventSeries, i: usize) -> bool {
-    let w = alarm_window(e, s, WINDOW_S, 0.0);
+    let w = alarm_window(e, s, WINDOW_S, 0.0, quick().fold_seed);
     s.t[i] >= w.start - 1e-6 && s.t[i] <= w.end + 1e-6
 }
 
@@ -327,7 +327,18 @@ fn degenerate_inputs_are_clear_errors() {
     let only_dangerous = tables(vec![ev("a", 1, Label::Dangerous, Some(5.0), 15.0, 10.0, 40.0, 10.0)]);
     let e = roc(&only_dangerous, &Calibration::paper(), "paper", &quick(), &CalibrateSettings::default()).unwrap_err();
     assert!(matches!(e, RocError::NoNormalEvents { events: 1, .. }), "{e}");
-    assert!(e.to_string().contains("normal car-following events"), "{e}");
+    assert!(e.to_string().contains("normal car-following windows"), "{e}");
+    // Normal windows all shorter than the alarm window: the message names the setting, their number and their
+    // longest exposure.
+    let short = tables(vec![
+        ev("a", 1, Label::Dangerous, Some(5.0), 15.0, 10.0, 40.0, 10.0),
+        ev("b", 1, Label::Normal, None, 20.0, 20.0, 30.0, 2.0),
+        ev("c", 1, Label::Normal, None, 20.0, 20.0, 30.0, 1.5),
+    ]);
+    let e = roc(&short, &Calibration::paper(), "paper", &quick(), &CalibrateSettings::default()).unwrap_err();
+    let m = e.to_string();
+    assert!(m.contains("[roc] alarm_window_s = 3 s") && m.contains("2 calm-following cases are all shorter"), "{m}");
+    assert!(m.contains("longest exposure 2.00 s"), "{m}");
     let only_normal = tables(vec![
         ev("b", 1, Label::Normal, None, 20.0, 20.0, 30.0, 10.0),
         ev("a", 1, Label::Dangerous, None, 15.0, 10.0, 40.0, 10.0),
@@ -388,7 +399,7 @@ fn every_scored_case_has_the_same_alarm_window_and_short_ones_are_listed() {
         e.t_start = e.onset_t.unwrap() - 1.5;
     }
     let r = roc(&t, &Calibration::paper(), "paper", &quick(), &CalibrateSettings::default()).unwrap();
-    let c = cases::prepare(&t, WINDOW_S, 0.0);
+    let c = cases::prepare(&t, &quick(), &CaseRules::default());
     assert_eq!((c.dangerous.len(), c.short_dangerous.len(), c.normal.len()), (28, 2, 30));
     for p in c.dangerous.iter().chain(&c.normal) {
         assert!((p.window.end - p.window.start - WINDOW_S).abs() < 1e-9, "{:?}", p.window);
@@ -407,9 +418,15 @@ fn every_scored_case_has_the_same_alarm_window_and_short_ones_are_listed() {
     assert!(s.exposure.short_cases.iter().all(|x| (x.exposure_s - 1.5).abs() < 1e-9 && x.label == Label::Dangerous));
     assert_eq!((s.exposure.all_cases_dangerous, s.exposure.all_cases_normal), (30, 30));
     assert_eq!(s.exposure.all_cases.len(), 5);
-    // A normal window without onset is scored over its first alarm_window_s.
-    let n = &c.normal[0];
-    assert_eq!((n.window.start, n.window.end), (0.0, WINDOW_S));
+    // A normal window without onset (10 s here) is scored over an alarm_window_s stretch at the offset its hash
+    // gives: u·(10 − 3) s into the window.
+    for n in &c.normal {
+        let u = offset_fraction(&n.event.trip, n.event.event_id, quick().fold_seed);
+        assert!((n.window.start - u * (10.0 - WINDOW_S)).abs() < 1e-9, "{:?}", n.window);
+        assert!((n.window.end - n.window.start - WINDOW_S).abs() < 1e-9);
+    }
+    let starts: Vec<f64> = c.normal.iter().map(|n| n.window.start).collect();
+    assert!(starts.iter().any(|&x| x > 3.5) && starts.iter().any(|&x| x < 3.5), "{starts:?}");
 }
 
 #[test]
@@ -580,3 +597,6 @@ fn personalisation_pairs_both_arms_on_leave_trips_out_folds() {
         "{e}"
     );
 }
+
+#[path = "strata_tests.rs"]
+mod strata_tests;

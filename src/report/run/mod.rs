@@ -201,8 +201,16 @@ pub fn run_pipeline(args: &RunRequest, config: &PipelineConfig, strict: bool) ->
         if let Some(n) = note {
             notes.push(format!("note: {n}"));
         }
-        let (r, w) =
-            crate::roc::stage::roc_stage(&config.calibrate, &tables, &input, &stage_calibration, &cal_name, &settings)?;
+        let rules = crate::roc::CaseRules::new(&config.events, &config.replay.controller);
+        let (r, w) = crate::roc::stage::roc_stage(
+            &config.calibrate,
+            &tables,
+            &input,
+            &stage_calibration,
+            &cal_name,
+            &settings,
+            &rules,
+        )?;
         crate::roc::stage::write(&r, &out)?;
         Ok((r, w))
     });

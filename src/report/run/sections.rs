@@ -224,6 +224,71 @@ fn support_table(detectors: &[crate::roc::DetectorSummary], label: &str) -> Tabl
     t
 }
 
+/// The ROC per negative stratum: counts, the primary comparison in each stratum and the claim's word.
+fn strata_table(st: &crate::roc::StrataSummary) -> Table {
+    let mut t = Table {
+        caption: format!(
+            "Negatives in strata (docs/statistics.md \"Negatives in strata\"): the same dangerous cases against each \
+             kind of non-dangerous case; the primary comparison at the calibrated algorithm's RL ≥ 1 FPR in that \
+             stratum (calm following = the main ROC; moderate braking = {}–{} g; calm-following offsets seeded \
+             with {}). {}",
+            num(st.moderate_band_g[0], 2),
+            num(st.moderate_band_g[1], 2),
+            st.offset_seed,
+            st.verdict
+        ),
+        header: [
+            "stratum",
+            "negatives",
+            "left out (short)",
+            "clusters",
+            "numbers",
+            "matched FPR",
+            "TPR RL ≥ 1",
+            "TPR ttc",
+            "TPR thw",
+            "TPR tm",
+            "RL ≥ 1 − ttc",
+            "clustered 95 % CI",
+            "clustered p",
+            "claim",
+        ]
+        .map(String::from)
+        .to_vec(),
+        ..Default::default()
+    };
+    t.rows = st
+        .strata
+        .iter()
+        .map(|x| {
+            let mut r = vec![
+                x.stratum.name().to_string(),
+                x.negatives.to_string(),
+                x.negatives_short_exposure.to_string(),
+                x.clusters.to_string(),
+                x.evidence.clone(),
+            ];
+            match &x.primary {
+                Some(p) => {
+                    let row = |d: &str| p.rows.iter().find(|r| r.detector == d);
+                    r.extend([num(p.matched_fpr, 3), num(p.algorithm_tpr, 3)]);
+                    r.extend(["ttc", "thw", "tm"].map(|d| row(d).map_or("—".into(), |r| num(r.tpr, 3))));
+                    let ttc = row("ttc");
+                    r.extend([
+                        ttc.map_or("—".into(), |r| num(r.diff, 3)),
+                        ttc.map_or("—".into(), |r| iv(&r.diff_ci)),
+                        ttc.map_or("—".into(), |r| pv(r.p)),
+                    ]);
+                }
+                None => r.extend(std::iter::repeat_n("—".to_string(), 8)),
+            }
+            r.push(crate::roc::claim_word(&x.verdict).to_string());
+            r
+        })
+        .collect();
+    t
+}
+
 /// Fig. 13, the primary comparison and support tests (out of sample first where folds ran), AUC and operating
 /// points.
 pub fn roc(s: &RocSummary, figs: &Figures) -> RocSection {
@@ -233,6 +298,7 @@ pub fn roc(s: &RocSummary, figs: &Figures) -> RocSection {
     };
     let mut tables = evidence_tables(head);
     tables.push(support_table(head_dets, &head.evidence));
+    tables.push(strata_table(&s.strata));
     if s.out_of_sample.is_some() {
         tables.extend(evidence_tables(&s.delong));
         tables.push(support_table(&s.detectors, &s.delong.evidence));
