@@ -1,11 +1,13 @@
 //! ROC comparison of TTC, THW, TM and the risk algorithm (paper section 3.2, Fig. 13), warning lead time and the
 //! cut-in statistics of section 3.3 ([`cut_in`]).
 //!
-//! Cases: car-following events labelled dangerous (positives) or normal (negatives); ambiguous ones are
-//! excluded (docs/events.md §6: labels never use TTC or TM, so the ROC is not biased towards them). Every case is
-//! scored over the same alarm window of `alarm_window_s` = 15 s ([`cases`]): the 15 s before its onset, or the
-//! first 15 s of a normal window without onset; a case with less exposure is left out of the main ROC, listed,
-//! and scored in the all-cases ROC beside it. A detector fires on a case if its alarm holds at any sample of the
+//! Cases: car-following events labelled dangerous (positives) against calm-following windows (normal, without
+//! onset: the paper's negatives) in the main ROC; light brakings (normal with an onset) and moderate brakings
+//! (ambiguous, 0.25–0.4 g) are further strata of negatives ([`strata`]), other ambiguous events are excluded
+//! (docs/events.md §6: labels never use TTC or TM, so the ROC is not biased towards them). Every case is
+//! scored over the same alarm window of `alarm_window_s` = 15 s ([`cases`]): the 15 s before its onset, or a 15 s
+//! stretch at a seeded random offset in a calm-following window; a case with less exposure is left out of the
+//! main ROC, listed, and scored in the all-cases ROC beside it. A detector fires on a case if its alarm holds at any sample of the
 //! window. TPR = TP/(TP + FN) over dangerous, FPR = FP/(FP + TN) over normal cases (Table 3).
 //!
 //! Detectors (all measures from `takeover::risk`, the one implementation):
@@ -718,9 +720,10 @@ fn all_cases(
     ExposureSummary {
         alarm_window_s: window_s,
         definition: format!(
-            "every case is scored over {window_s} s: a case with an onset (dangerous, or a light braking labelled \
-             normal) over the {window_s} s before its onset, a normal window without onset over its first \
-             {window_s} s (its end may adjoin the approach to the next braking); exposure = onset (or window end) \
+            "every case is scored over {window_s} s: a dangerous case over the {window_s} s before its onset, a \
+             calm-following window (normal, without onset: the main ROC's negatives) over a {window_s} s stretch at \
+             a random offset seeded per case (its end may adjoin the approach to the next braking; light and \
+             moderate brakings are under `strata`); exposure = onset (or window end) \
              minus max(window start, first series sample), full when short of {window_s} s by at most one sample \
              interval (windows start at the first sample at or after onset - {window_s} s); cases with less are \
              left out of the main ROC and listed here, and scored over what they have in the all-cases ROC"

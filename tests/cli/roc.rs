@@ -142,3 +142,77 @@ fn roc_with_the_papers_calibration_is_external_and_claims_nothing_from_2_cluster
     }
     assert!(!j["verdict"].as_str().unwrap().contains("p < 0.001"), "{}", j["verdict"]);
 }
+
+/// `roc_summary.json` on the committed fixture has the four strata of negatives with their counts (measured: 21
+/// calm-following windows, 4 light brakings, 2 brakings of the 0.25–0.4 g band, 27 in all), each with its own
+/// primary comparison; the calm-following stratum is the main ROC, and the harder negatives lower TTC's TPR at
+/// the matched FPR (0.857 against calm following, 0.619 against light braking). The CLI prints one line per
+/// stratum and the overall verdict names every stratum.
+#[test]
+fn roc_summary_has_the_negative_strata_with_counts_on_the_fixture() {
+    let tmp = tempfile::tempdir().unwrap();
+    let events = tmp.path().join("events");
+    extract(&repo().join("fixtures/synth/csv"), &events);
+    let out = tmp.path().join("roc");
+    let o = ndrisk(&["roc", &s(&events), "--out", &s(&out)]);
+    exit(&o, 0, "roc");
+    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("roc_summary.json")).unwrap()).unwrap();
+    let strata = j["strata"]["strata"].as_array().unwrap();
+    let got: Vec<(&str, u64, u64)> = strata
+        .iter()
+        .map(|x| (x["stratum"].as_str().unwrap(), x["negatives"].as_u64().unwrap(), x["dangerous"].as_u64().unwrap()))
+        .collect();
+    assert_eq!(
+        got,
+        vec![
+            ("calm_following", 21, 21),
+            ("light_braking", 4, 21),
+            ("moderate_braking", 2, 21),
+            ("all_non_dangerous", 27, 21)
+        ]
+    );
+    assert_eq!(j["counts"]["normal"], 21);
+    assert_eq!(strata[0]["primary"], j["delong"]["primary"]);
+    let ttc = |x: &serde_json::Value| {
+        x["primary"]["rows"].as_array().unwrap().iter().find(|r| r["detector"] == "ttc").unwrap()["tpr"]
+            .as_f64()
+            .unwrap()
+    };
+    assert!((ttc(&strata[0]) - 18.0 / 21.0).abs() < 1e-12, "{}", ttc(&strata[0]));
+    assert!((ttc(&strata[1]) - 13.0 / 21.0).abs() < 1e-12, "{}", ttc(&strata[1]));
+    assert_eq!(j["strata"]["moderate_band_g"], serde_json::json!([0.25, 0.4]));
+    assert_eq!(j["overlap_confirm_s"], 0.2);
+    for (name, n) in [("calm_following", 21), ("light_braking", 4), ("moderate_braking", 2), ("all_non_dangerous", 27)]
+    {
+        assert!(stdout.contains(&format!("negatives {name} ({n}, ")), "{stdout}");
+        assert!(j["verdict"].as_str().unwrap().contains(name), "{}", j["verdict"]);
+    }
+}
+
+/// With normal windows all shorter than `[roc] alarm_window_s` (the fixture's are 20 s; 25 s asked), roc fails
+/// naming the setting with its value, the number of calm-following cases and their longest exposure.
+#[test]
+fn roc_without_a_full_normal_window_names_alarm_window_s_and_the_short_cases() {
+    let tmp = tempfile::tempdir().unwrap();
+    let events = tmp.path().join("events");
+    let t = extract(&repo().join("fixtures/synth/csv"), &events);
+    let calm = t
+        .events
+        .iter()
+        .filter(|e| {
+            e.kind == ndrisk::events::EventKind::CarFollowing
+                && e.label == ndrisk::events::Label::Normal
+                && e.onset_t.is_none()
+        })
+        .count();
+    let cfg = tmp.path().join("long.toml");
+    std::fs::write(&cfg, "[roc]\nalarm_window_s = 25.0\n").unwrap();
+    let o = ndrisk(&["--config", &s(&cfg), "roc", &s(&events), "--out", &s(&tmp.path().join("roc"))]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("[roc] alarm_window_s = 25 s"), "{err}");
+    assert!(err.contains(&format!("{calm} calm-following cases are all shorter (longest exposure 20.00 s)")), "{err}");
+    assert!(err.contains("4 normal cases with a braking onset"), "{err}");
+}
