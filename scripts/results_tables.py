@@ -5,7 +5,7 @@
 
 Reads ROC_DIR/roc_summary.json and prints: counts, the AUC table (in sample / out of sample, 95 % cluster-bootstrap
 CI, partial AUC), the operating points, the paired DeLong tests (clustered p in and out of sample, plain p and
-bootstrap CI out of sample), the containment bands and the verdict. Nothing is computed here that the summary does
+bootstrap CI out of sample), the containment bands, the negative strata and the verdict. Nothing is computed here that the summary does
 not hold, except formatting.
 """
 import json
@@ -75,6 +75,34 @@ def main(d):
         print(f"  in: {b['verdict']}")
         print(f"  out: {o['verdict']}")
     print()
+    st = j.get("strata")
+    if st:
+        print(f"negatives in strata (calm-following offsets seeded with {st['offset_seed']}; moderate braking "
+              f"{st['moderate_band_g'][0]:g}–{st['moderate_band_g'][1]:g} g):")
+        print()
+        print("| stratum | negatives | short | numbers | matched FPR | TPR RL ≥ 1 | TPR ttc | TPR thw | TPR tm "
+              "| RL ≥ 1 − ttc [CI] | p | claim |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+        for x in st["strata"]:
+            p = x.get("primary")
+            if not p:
+                print(f"| {x['stratum']} | 0 | {x['negatives_short_exposure']} | {x['evidence']} |"
+                      + " — |" * 7 + " not evaluable |")
+                continue
+            rows = {r["detector"]: r for r in p["rows"]}
+            t = rows.get("ttc", {})
+            ci = t.get("diff_ci") or {}
+            ci_t = f" [{ci['lo']:.3f}, {ci['hi']:.3f}]" if ci else ""
+            claim = x["verdict"].split("): ", 1)[-1].split(" over the support")[0].split(":")[0]
+            print(
+                f"| {x['stratum']} | {x['negatives']} | {x['negatives_short_exposure']} | {x['evidence']} | "
+                f"{p['matched_fpr']:.3f} | {p['algorithm_tpr']:.3f} | "
+                + " | ".join(f"{rows[d]['tpr']:.3f}" if d in rows else "—" for d in ("ttc", "thw", "tm"))
+                + f" | {t.get('diff', float('nan')):.3f}{ci_t} | {p_txt(t.get('p'))} | {claim} |"
+            )
+        print()
+        print("strata:", st["verdict"])
+        print()
     print("verdict:", j["verdict"])
 
 
