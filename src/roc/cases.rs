@@ -122,8 +122,8 @@ pub fn alarm_window(e: &Event, s: &EventSeries, window_s: f64, min_lead_s: f64, 
 }
 
 /// The lead state and lead speed acted on at each sample `0..hi` of `s` under the controller's overlap rule
-/// (`takeover::LongitudinalController`, module docs): a NaN gap (or a target behind the ego) is no lead, a gap
-/// > 0 a lead; a finite gap ≤ 0 ([`Lead::from_gap`]) is an overlap — TTC = THW = 0, TM = −∞, RL3 — only once
+/// (`takeover::LongitudinalController`, module docs): a NaN gap (or a target behind the ego) is no lead, a
+/// positive gap a lead; a finite gap ≤ 0 ([`Lead::from_gap`]) is an overlap — TTC = THW = 0, TM = −∞, RL3 — only once
 /// the overlap readings on consecutive samples span `overlap_confirm_s`; before that the last gap reading and its
 /// lead speed are held (no lead if there was none), so an overlap shorter than `overlap_confirm_s` never fires.
 pub(crate) fn effective_leads(s: &EventSeries, hi: usize, overlap_confirm_s: f64) -> Vec<(Lead, f64)> {
