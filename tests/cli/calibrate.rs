@@ -229,7 +229,7 @@ fn degenerate_input_is_a_clear_error() {
 
     let no_normal = dir.path().join("no_normal");
     write_tables(&no_normal, &tables(8, |i| 8.0 + i as f64, 0)).unwrap();
-    fails_with(&["roc", &s(&no_normal), "--out", &s(&dir.path().join("roc"))], "normal car-following events");
+    fails_with(&["roc", &s(&no_normal), "--out", &s(&dir.path().join("roc"))], "normal car-following windows");
     // The same tables calibrate fine, and the TOML has no NaN.
     let good = ndrisk(&["calibrate", &s(&no_normal), "--out", &s(&cal)]);
     exit(&good, 0, "calibrate");
@@ -321,7 +321,15 @@ fn calibrate_and_roc_print_their_final_blocks() {
     assert!(lines[2].starts_with("  primary comparison (in sample, "), "{stdout}");
     assert!(lines[3].starts_with("  operating points (in sample): rl>=1: TPR "), "{stdout}");
     assert_eq!(lines[4], format!("  verdict (in sample): {}", summary["delong"]["risk_vs_ttc"].as_str().unwrap()));
-    assert_eq!(lines[5], format!("wrote {} and {}", s(&roc.join("roc.csv")), s(&roc.join("roc_summary.json"))));
+    // One line per stratum of negatives, with its count and the claim's word.
+    let strata = summary["strata"]["strata"].as_array().unwrap();
+    for (k, st) in strata.iter().enumerate() {
+        let head =
+            format!("  negatives {} ({}, in sample): TPR at FPR ", st["stratum"].as_str().unwrap(), st["negatives"]);
+        assert!(lines[5 + k].starts_with(&head) && lines[5 + k].ends_with("; not testable"), "{stdout}");
+    }
+    assert_eq!(strata.len(), 4);
+    assert_eq!(lines[9], format!("wrote {} and {}", s(&roc.join("roc.csv")), s(&roc.join("roc_summary.json"))));
 }
 
 /// No dangerous event: `extract` says why (the peak decelerations against the setting) and `calibrate`'s error

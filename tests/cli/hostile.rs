@@ -560,7 +560,8 @@ fn roc_leaves_out_events_with_absurd_series_naming_file_and_event_and_scores_the
         tables.events.iter().any(|e| &e.trip == trip && e.event_id == *id && e.onset_t.is_some())
     };
     let dangerous: Vec<_> = car_following(&tables, Label::Dangerous).into_iter().filter(with_onset).collect();
-    let normal = car_following(&tables, Label::Normal);
+    // The main ROC's negatives: calm following (normal without onset; light brakings are a stratum of their own).
+    let normal: Vec<_> = car_following(&tables, Label::Normal).into_iter().filter(|x| !with_onset(x)).collect();
     assert!(dangerous.len() >= 3 && normal.len() >= 3, "{} dangerous, {} normal", dangerous.len(), normal.len());
     // A dangerous event whose gaps are 1e300 m, a normal one with infinite host speeds, one with a NaN start time
     // (NaN samples are samples without a measurement, which extract writes too: they are not skipped).
