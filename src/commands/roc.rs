@@ -37,7 +37,7 @@ pub struct Args {
     /// Out-of-sample ROC over K folds of clusters (`[roc] folds`; off by default; 2 <= K <= clusters).
     #[arg(long, value_name = "K")]
     pub folds: Option<usize>,
-    /// Seed of the fold assignment (`[roc] fold_seed`).
+    /// Seed of the fold assignment and of the calm-following windows' random offsets (`[roc] fold_seed`).
     #[arg(long)]
     pub seed: Option<u64>,
     /// `driver`: also compare out of sample the population's thresholds with each driver's own, on
