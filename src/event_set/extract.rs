@@ -26,7 +26,7 @@ use super::{SUMMARY_JSON, tables};
 use crate::config::PipelineConfig;
 use crate::events::{self, TripEvents, label};
 use crate::ingest::validate::validate_trip_with;
-use crate::ingest::{Mapping, TripSource, read_trip_with};
+use crate::ingest::{Mapping, TripSource, read_trip_noted};
 use anyhow::Context;
 use rayon::prelude::*;
 use std::collections::{BTreeMap, BTreeSet};
@@ -75,7 +75,7 @@ fn process(
 ) -> TripResult {
     let name = src.display_name();
     let skip = |reason: String| (TripRecord { skipped: Some(reason), ..base.clone() }, None);
-    let mut trip = match read_trip_with(src, mapping, &config.ingest.limits) {
+    let (mut trip, read) = match read_trip_noted(src, mapping, &config.ingest.limits) {
         Ok(t) => t,
         Err(e) => return skip(e.to_string()),
     };
@@ -90,8 +90,8 @@ fn process(
         adas.on.fetch_add(a.iter().filter(|x| **x).count(), Relaxed);
         adas.of.fetch_add(a.len(), Relaxed);
     }
-    let problems: Vec<String> =
-        validate_trip_with(&trip, &name, &config.ingest.validate).iter().map(ToString::to_string).collect();
+    let mut problems: Vec<String> = read.iter().map(ToString::to_string).collect();
+    problems.extend(validate_trip_with(&trip, &name, &config.ingest.validate).iter().map(ToString::to_string));
     let epoch_time = trip.epoch_time_note();
     match events::extract_trip(&trip, &config.events, &config.ingest) {
         Ok(mut ev) => {

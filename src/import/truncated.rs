@@ -18,7 +18,7 @@ pub fn complete_rows(text: &str) -> (&str, bool) {
 
 /// The warning for a file whose data row `row` (1-based) was cut off.
 pub fn message() -> String {
-    "the file ends inside this row (truncated?): the row is dropped".into()
+    crate::ingest::csv::TRUNCATED_ROW.into()
 }
 
 #[cfg(test)]

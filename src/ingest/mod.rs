@@ -49,6 +49,19 @@ pub fn read_trip_with(src: &TripSource, mapping: Option<&Mapping>, limits: &Inge
     }
 }
 
+/// [`read_trip_with`], and the warnings of reading it (a CSV folder's [`csv::read_trip_noted`]: a partial last row
+/// dropped, a header field that is an optional column but for case; none for MCAP).
+pub fn read_trip_noted(
+    src: &TripSource,
+    mapping: Option<&Mapping>,
+    limits: &IngestLimits,
+) -> Result<(Trip, Vec<Problem>), IngestError> {
+    match src {
+        TripSource::CsvDir(d) => csv::read_trip_noted(d, mapping, limits),
+        TripSource::Mcap(p) => mcap::read_trip_with(p, mapping, limits).map(|t| (t, Vec::new())),
+    }
+}
+
 /// Opens `path` for reading after checking that it is a regular file (following links): a directory, FIFO,
 /// device or dangling link is refused with a message naming it, and a FIFO is never opened (it would block).
 pub fn open_regular(path: &std::path::Path, channel: &str) -> Result<std::fs::File, IngestError> {

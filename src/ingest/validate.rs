@@ -470,9 +470,9 @@ pub fn check_source_noted(
     s: &ValidateSettings,
     limits: &super::IngestLimits,
 ) -> (Vec<Problem>, Option<String>) {
-    match super::read_trip_with(src, mapping, limits) {
+    match super::read_trip_noted(src, mapping, limits) {
         Err(e) => (vec![e.to_problem()], None),
-        Ok(trip) => {
+        Ok((trip, read)) => {
             let note = trip.epoch_time_note();
             let origin = src.display_name();
             let mut ps = validate_trip_with(&trip, &origin, s);
@@ -486,7 +486,10 @@ pub fn check_source_noted(
                     }
                 }
             }
-            (ps, note)
+            // The reader's warnings (already naming the channel's file) come first: they are about the file.
+            let mut all = read;
+            all.extend(ps);
+            (all, note)
         }
     }
 }

@@ -351,3 +351,109 @@ fn mapping_that_renames_the_ego_file_is_used_to_find_trips() {
     assert_ne!(out.status.code(), Some(0));
     assert!(se.contains("a folder with ego.csv or an .mcap file"), "{se}");
 }
+
+/// A copy of the committed fixture trip `trip_0000` under `dir/name`.
+fn fixture_trip(dir: &Path, name: &str) -> std::path::PathBuf {
+    let from = crate::repo().join("fixtures/synth/csv/trip_0000");
+    let to = dir.join(name);
+    std::fs::create_dir_all(&to).unwrap();
+    for f in ["ego.csv", "targets.csv", "lanes.csv", "trip.toml"] {
+        std::fs::copy(from.join(f), to.join(f)).unwrap();
+    }
+    to
+}
+
+/// `text` without its last line, and that line.
+fn split_last(text: &str) -> (&str, &str) {
+    let body = text.strip_suffix('\n').unwrap_or(text);
+    let i = body.rfind('\n').unwrap();
+    (&body[..=i], &body[i + 1..])
+}
+
+#[test]
+fn a_canonical_csv_cut_inside_its_last_number_drops_the_row_with_a_warning() {
+    // The last row of ego.csv (`t,speed`) loses the end of its speed (`25.99` → `2`) and its line break, as an
+    // interrupted copy leaves it. Read as a value it would be a −480 m/s² step (validate flags that once a line
+    // break follows); read as what it is, the row is dropped with a warning naming file and row.
+    let d = dataset(|d| {
+        let mut t = clean_trip("c_bad");
+        (t.ego.accel, t.ego.brake, t.ego.yaw_rate, t.ego.adas) = (None, None, None, None);
+        write_csv(d, "c_bad", &t);
+    });
+    let ego = d.path().join("c_bad/ego.csv");
+    let text = std::fs::read_to_string(&ego).unwrap();
+    let (body, last) = split_last(&text);
+    let cut = format!("{body}{},2", last.split(',').next().unwrap());
+    let rows = body.lines().count(); // header + data rows before the cut one
+    std::fs::write(&ego, &cut).unwrap();
+    let root = d.path().display().to_string();
+    let elsewhere = tempfile::tempdir().unwrap();
+    let list = elsewhere.path().join("w.csv");
+    let out = ndrisk(&["validate", &root, "--warnings", &list.display().to_string()]);
+    let (so, se) = text_of(&out);
+    assert_eq!(out.status.code(), Some(3), "{so}\n{se}");
+    let expect = format!("c_bad/ego.csv: ego row {rows}: the file ends inside this row (truncated?): the row is dropped");
+    assert!(so.contains(&expect), "{so}");
+    assert!(!so.contains("speed jumps"), "the cut value was read:\n{so}");
+    let csv = std::fs::read_to_string(&list).unwrap();
+    assert!(csv.lines().any(|l| l.contains("c_bad/ego.csv,ego,") && l.contains("(truncated?)")), "{csv}");
+    // The same row with its line break is a value: flagged as a jump (the test has teeth).
+    std::fs::write(&ego, format!("{cut}\n")).unwrap();
+    let (so, _) = text_of(&ndrisk(&["validate", &root]));
+    assert!(so.contains("speed jumps") && !so.contains("truncated?"), "{so}");
+    // A partial row with fewer fields is dropped the same way, not an error.
+    std::fs::write(&ego, format!("{body}{}", &last[..3])).unwrap();
+    let (so, _) = text_of(&ndrisk(&["validate", &root]));
+    assert!(so.contains(&expect), "{so}");
+}
+
+#[test]
+fn extract_of_a_truncated_canonical_csv_has_no_event_from_the_cut_row() {
+    let d = tempfile::tempdir().unwrap();
+    let (whole, cut) = (d.path().join("whole"), d.path().join("cut"));
+    let a = fixture_trip(&whole, "trip_0000");
+    let b = fixture_trip(&cut, "trip_0000");
+    let text = std::fs::read_to_string(a.join("ego.csv")).unwrap();
+    let (body, last) = split_last(&text);
+    std::fs::write(a.join("ego.csv"), body).unwrap();
+    // `1103.0827,9.73,…` cut inside its speed: `1103.0827,9`.
+    std::fs::write(b.join("ego.csv"), format!("{body}{}", &last[..last.find('.').unwrap() + 7])).unwrap();
+    let rows = body.lines().count();
+    let (ea, eb) = (d.path().join("ev_whole"), d.path().join("ev_cut"));
+    let o = ndrisk(&["extract", &crate::s(&whole), "--out", &crate::s(&ea)]);
+    crate::exit(&o, 0, "extract of the whole rows");
+    let o = ndrisk(&["extract", &crate::s(&cut), "--out", &crate::s(&eb)]);
+    crate::exit(&o, 3, "extract of the cut file");
+    let (_, se) = text_of(&o);
+    let expect = format!("trip_0000/ego.csv: ego row {rows}: the file ends inside this row (truncated?)");
+    assert!(se.contains(&expect), "{se}");
+    let list = std::fs::read_to_string(eb.join("warnings.csv")).unwrap();
+    assert!(list.lines().any(|l| l.contains("trip_0000/ego.csv,ego,") && l.contains("(truncated?)")), "{list}");
+    for f in ["events.csv", "onsets.csv"] {
+        let (x, y) = (std::fs::read(ea.join(f)).unwrap(), std::fs::read(eb.join(f)).unwrap());
+        assert!(x == y, "{f}: the cut row changed the events");
+    }
+}
+
+#[test]
+fn a_header_field_that_is_an_optional_column_but_for_case_is_named() {
+    let d = dataset(|d| write_csv(d, "c_bad", &clean_trip("c_bad")));
+    let ego = d.path().join("c_bad/ego.csv");
+    let text = std::fs::read_to_string(&ego).unwrap();
+    let (head, rest) = text.split_once('\n').unwrap();
+    std::fs::write(&ego, format!("{}\n{rest}", head.replace("adas", "ADAS").replace("brake,", "Brake,"))).unwrap();
+    let out = ndrisk(&["validate", &d.path().display().to_string()]);
+    let (so, se) = text_of(&out);
+    assert_eq!(out.status.code(), Some(3), "{so}\n{se}");
+    for (field, column) in [("ADAS", "adas"), ("Brake", "brake")] {
+        let expect = format!(
+            "c_bad/ego.csv: ego: header field `{field}` is not read: the optional column is `{column}` (column \
+             names are case-sensitive); rename it to read it"
+        );
+        assert!(so.contains(&expect), "{so}");
+    }
+}
+
+fn text_of(o: &Output) -> (String, String) {
+    text(o)
+}

@@ -9,7 +9,7 @@ mod row;
 
 use super::channels::Channel;
 use super::columns::{Builder, push_f64};
-use super::error::IngestError;
+use super::error::{IngestError, Problem};
 use super::limits::{IngestLimits, LineLimit, LineTooLong};
 use super::mapping::{ChannelMapping, Mapping};
 use super::trip::{EgoChannel, LaneChannel, TargetChannel, Trip, TripMeta};
@@ -172,7 +172,8 @@ pub fn write_trip(dir: &Path, trip: &Trip) -> Result<(), IngestError> {
 
 /// Reads one channel's CSV file into a builder; `samples` is what is left of the trip's sample budget. Plain
 /// files go through the fast line splitter ([`self::lines`]); a file with quotes or lone `\r` is read again
-/// by the general `csv` reader, with the same result and the same messages.
+/// by the general `csv` reader, with the same result and the same messages. What is read but not an error goes
+/// to `notes` (a header field that is an optional column but for case, a partial last row that was dropped).
 fn read_channel<'m>(
     path: &Path,
     ch: Channel,
@@ -180,13 +181,66 @@ fn read_channel<'m>(
     mapping: Option<&'m Mapping>,
     limits: &IngestLimits,
     samples: &mut usize,
+    notes: &mut Vec<Problem>,
 ) -> Result<Builder<'m>, IngestError> {
-    let src = Source { file: path.display().to_string(), ch, map, mapping, limits };
-    if let Some(b) = read_fast(path, &src, samples)? {
+    let file = path.display().to_string();
+    let (len, cut) = match std::fs::File::open(path) {
+        Ok(f) => whole_rows(&f, limits.max_csv_line_bytes).map_err(|e| IngestError::io(&file, e))?,
+        // `open_regular` in the readers says what is wrong with it.
+        Err(_) => (u64::MAX, false),
+    };
+    let src = Source { file, ch, map, mapping, limits, len, cut };
+    let mut found = Vec::new();
+    if let Some(b) = read_fast(path, &src, samples, &mut found)? {
+        notes.append(&mut found);
         return Ok(b);
     }
-    read_general(path, &src, samples)
+    found.clear();
+    let b = read_general(path, &src, samples, &mut found)?;
+    notes.append(&mut found);
+    Ok(b)
 }
+
+/// How many bytes of the file to read — up to and including its last line break (`\n`, or a lone `\r`) — and
+/// whether a partial last row follows it: a file that ends inside a row, as an interrupted copy leaves it, may have
+/// lost the end of that row's last number (`13.56` read as `1`), which no parser can tell from a value, so the
+/// row is dropped with a warning ([`TRUNCATED_ROW`]), as the importers do. A file without any line break (a
+/// header at most) is read whole; so is one whose last line break is followed by blanks only, or whose last
+/// line is longer than `max_line` (the reader reports that).
+fn whole_rows(f: &std::fs::File, max_line: usize) -> std::io::Result<(u64, bool)> {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut f = f;
+    let len = f.metadata()?.len();
+    let window = u64::try_from(max_line).unwrap_or(u64::MAX).saturating_add(2).min(len);
+    if len == 0 {
+        return Ok((0, false));
+    }
+    let mut tail = Vec::with_capacity(usize::try_from(window.min(1 << 16)).unwrap_or(1 << 16));
+    let mut end = len;
+    let mut blank = true;
+    while len - end < window {
+        let start = end.saturating_sub(1 << 16).max(len - window);
+        tail.resize(usize::try_from(end - start).unwrap_or(0), 0);
+        f.seek(SeekFrom::Start(start))?;
+        f.read_exact(&mut tail)?;
+        if let Some(i) = tail.iter().rposition(|&c| c == b'\n' || c == b'\r') {
+            let at = start + i as u64 + 1;
+            blank = blank && tail[i + 1..].iter().all(u8::is_ascii_whitespace);
+            f.seek(SeekFrom::Start(0))?;
+            return Ok(if blank { (len, false) } else { (at, true) });
+        }
+        blank = blank && tail.iter().all(u8::is_ascii_whitespace);
+        end = start;
+        if start == 0 {
+            break;
+        }
+    }
+    f.seek(SeekFrom::Start(0))?;
+    Ok((len, false))
+}
+
+/// The warning for a data row cut off at the end of a file ([`whole_rows`]; the importers' text).
+pub const TRUNCATED_ROW: &str = "the file ends inside this row (truncated?): the row is dropped";
 
 /// What both readers of a channel need.
 struct Source<'a, 'm> {
@@ -195,6 +249,10 @@ struct Source<'a, 'm> {
     map: Option<&'m ChannelMapping>,
     mapping: Option<&'m Mapping>,
     limits: &'a IngestLimits,
+    /// Bytes to read ([`whole_rows`]).
+    len: u64,
+    /// A partial last row follows them.
+    cut: bool,
 }
 
 impl<'m> Source<'_, 'm> {
@@ -204,6 +262,18 @@ impl<'m> Source<'_, 'm> {
 
     fn too_long(&self, row: usize) -> IngestError {
         self.limits.exceeded("max_csv_line_bytes", &self.file, self.ch.name(), Some(row))
+    }
+
+    /// The warning for the partial last row, data row `row`, when there was one.
+    fn cut_row(&self, row: usize, notes: &mut Vec<Problem>) {
+        if self.cut {
+            notes.push(Problem {
+                file: self.file.clone(),
+                channel: self.ch.name().into(),
+                row: Some(row),
+                message: TRUNCATED_ROW.into(),
+            });
+        }
     }
 
     fn ragged(&self, row: usize, len: usize, expected: usize) -> IngestError {
@@ -217,11 +287,14 @@ impl<'m> Source<'_, 'm> {
 
     /// Header fields → (position in the record, canonical column) for the columns present; declares them in `b`
     /// with `cap` rows reserved.
+    /// A header field equal to an optional column's name but for case (`ADAS`, `Brake`) is not that column: a
+    /// note in `notes` names both.
     fn map_header(
         &self,
         b: &mut Builder<'_>,
         headers: &[&[u8]],
         cap: usize,
+        notes: &mut Vec<Problem>,
     ) -> Result<Vec<(usize, usize)>, IngestError> {
         let (file, ch) = (&self.file, self.ch);
         if headers.is_empty() || (headers.len() == 1 && headers[0].trim_ascii().is_empty()) {
@@ -237,10 +310,7 @@ impl<'m> Source<'_, 'm> {
             let found: Vec<usize> = headers
                 .iter()
                 .enumerate()
-                .filter(|(_, h)| {
-                    let h = h.trim_ascii();
-                    h.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(h) == want.as_bytes()
-                })
+                .filter(|(_, h)| clean_name(h) == want.as_bytes())
                 .map(|(p, _)| p)
                 .collect();
             if found.len() > 1 {
@@ -258,6 +328,19 @@ impl<'m> Source<'_, 'm> {
             if let Some(&p) = found.first() {
                 b.declare(ci, cap);
                 slots.push((p, ci));
+            } else if !ch.columns()[ci].required
+                && let Some(h) = headers.iter().map(|h| clean_name(h)).find(|h| h.eq_ignore_ascii_case(want.as_bytes()))
+            {
+                let h = String::from_utf8_lossy(h);
+                notes.push(Problem {
+                    file: file.clone(),
+                    channel: ch.name().into(),
+                    row: None,
+                    message: format!(
+                        "header field `{h}` is not read: the optional column is `{want}` (column names are \
+                         case-sensitive); rename it to read it"
+                    ),
+                });
             }
         }
         if let Err(e) = b.check_required() {
@@ -284,6 +367,12 @@ impl<'m> Source<'_, 'm> {
         }
         Ok(slots)
     }
+}
+
+/// A header field without blanks around it and without a UTF-8 byte-order mark.
+fn clean_name(h: &[u8]) -> &[u8] {
+    let h = h.trim_ascii();
+    h.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(h)
 }
 
 /// Rows as they are pushed into a builder, with the sample budget and the per-frame target count.
@@ -391,12 +480,18 @@ fn reserve(size: u64) -> usize {
 }
 
 /// The fast path; `Ok(None)` when the file needs the general reader.
-fn read_fast<'m>(path: &Path, src: &Source<'_, 'm>, samples: &mut usize) -> Result<Option<Builder<'m>>, IngestError> {
+fn read_fast<'m>(
+    path: &Path,
+    src: &Source<'_, 'm>,
+    samples: &mut usize,
+    notes: &mut Vec<Problem>,
+) -> Result<Option<Builder<'m>>, IngestError> {
     use self::lines::{LineError, Lines, Split, split_fields};
     use self::row::{Fail, RowParser};
+    use std::io::Read;
     let f = super::open_regular(path, src.ch.name())?;
-    let size = f.metadata().map(|m| m.len()).unwrap_or(0);
-    let mut lines = Lines::new(f, src.limits.max_csv_line_bytes, Some(size));
+    let size = f.metadata().map(|m| m.len()).unwrap_or(0).min(src.len);
+    let mut lines = Lines::new(f.take(src.len), src.limits.max_csv_line_bytes, Some(size));
     let head = lines.head().map_err(|e| IngestError::io(&src.file, e))?;
     check_encoding(&src.file, src.ch, head)?;
     let fail = |e: LineError, row: usize| match e {
@@ -419,7 +514,7 @@ fn read_fast<'m>(path: &Path, src: &Source<'_, 'm>, samples: &mut usize) -> Resu
     }
     let names: Vec<&[u8]> = fields.iter().map(|r| &header[r.clone()]).collect();
     let width = names.len();
-    let slots = src.map_header(&mut b, &names, reserve(size))?;
+    let slots = src.map_header(&mut b, &names, reserve(size), notes)?;
     let mut parser = RowParser::new(&mut b, width, &slots);
     let mut rows = Rows::new(src.ch, slots);
     while let Some(line) = lines.next_line().map_err(|e| fail(e, rows.row + 1))? {
@@ -454,15 +549,23 @@ fn read_fast<'m>(path: &Path, src: &Source<'_, 'm>, samples: &mut usize) -> Resu
     parser.finish(&mut b);
     *samples -= rows.row;
     b.rows = rows.row;
+    src.cut_row(rows.row + 1, notes);
     Ok(Some(b))
 }
 
 /// The general path: the `csv` crate (quotes, any record terminator).
-fn read_general<'m>(path: &Path, src: &Source<'_, 'm>, samples: &mut usize) -> Result<Builder<'m>, IngestError> {
+fn read_general<'m>(
+    path: &Path,
+    src: &Source<'_, 'm>,
+    samples: &mut usize,
+    notes: &mut Vec<Problem>,
+) -> Result<Builder<'m>, IngestError> {
+    use std::io::Read;
     let (file, ch, limits) = (&src.file, src.ch, src.limits);
     let f = super::open_regular(path, ch.name())?;
-    let size = f.metadata().map(|m| m.len()).unwrap_or(0);
-    let mut input = std::io::BufReader::with_capacity(1 << 18, LineLimit::new(f, limits.max_csv_line_bytes));
+    let size = f.metadata().map(|m| m.len()).unwrap_or(0).min(src.len);
+    let mut input =
+        std::io::BufReader::with_capacity(1 << 18, LineLimit::new(f.take(src.len), limits.max_csv_line_bytes));
     let head = std::io::BufRead::fill_buf(&mut input).map_err(|e| {
         if e.get_ref().is_some_and(|i| i.is::<LineTooLong>()) {
             limits.exceeded("max_csv_line_bytes", file, ch.name(), None)
@@ -478,7 +581,7 @@ fn read_general<'m>(path: &Path, src: &Source<'_, 'm>, samples: &mut usize) -> R
         Err(e) => return Err(csv_error(file, ch, 0, e, limits)),
     };
     let names: Vec<&[u8]> = headers.iter().collect();
-    let slots = src.map_header(&mut b, &names, reserve(size))?;
+    let slots = src.map_header(&mut b, &names, reserve(size), notes)?;
     let mut rows = Rows::new(ch, slots);
     let mut rec = csv::ByteRecord::new();
     loop {
@@ -491,6 +594,7 @@ fn read_general<'m>(path: &Path, src: &Source<'_, 'm>, samples: &mut usize) -> R
     }
     *samples -= rows.row;
     b.rows = rows.row;
+    src.cut_row(rows.row + 1, notes);
     Ok(b)
 }
 
@@ -566,19 +670,32 @@ pub fn read_trip(dir: &Path, mapping: Option<&Mapping>) -> Result<Trip, IngestEr
     read_trip_with(dir, mapping, &IngestLimits::default())
 }
 
-/// Reads a trip folder within `limits`. Every file must be a regular file (links to one are followed).
+/// Reads a trip folder within `limits`. Every file must be a regular file (links to one are followed). The
+/// notes of [`read_trip_noted`] are dropped.
 pub fn read_trip_with(dir: &Path, mapping: Option<&Mapping>, limits: &IngestLimits) -> Result<Trip, IngestError> {
+    read_trip_noted(dir, mapping, limits).map(|(trip, _)| trip)
+}
+
+/// [`read_trip_with`], and the warnings of reading it: a partial last row dropped ([`TRUNCATED_ROW`]), a header
+/// field equal to an optional column but for case. Each names its file, channel and (for the row) data row.
+pub fn read_trip_noted(
+    dir: &Path,
+    mapping: Option<&Mapping>,
+    limits: &IngestLimits,
+) -> Result<(Trip, Vec<Problem>), IngestError> {
     let name = |ch: Channel| -> String {
         mapping.and_then(|m| m.channel(ch).file.clone()).unwrap_or_else(|| ch.csv_file().to_string())
     };
     let cm = |ch: Channel| mapping.map(|m| m.channel(ch));
     let mut budget = limits.max_samples_per_trip;
     let meta = read_meta(dir)?;
-    let mut read = |ch: Channel| read_channel(&dir.join(name(ch)), ch, cm(ch), mapping, limits, &mut budget);
+    let mut notes = Vec::new();
+    let mut read =
+        |ch: Channel| read_channel(&dir.join(name(ch)), ch, cm(ch), mapping, limits, &mut budget, &mut notes);
     let ego = read(Channel::Ego)?.into_ego()?;
     let targets = read(Channel::Targets)?.into_targets()?;
     let lanes = if present(&dir.join(name(Channel::Lanes))) { Some(read(Channel::Lanes)?.into_lanes()?) } else { None };
-    Ok(Trip { meta, ego, targets, lanes })
+    Ok((Trip { meta, ego, targets, lanes }, notes))
 }
 
 #[cfg(test)]
@@ -661,7 +778,15 @@ mod tests {
         let p = dir.path().join(format!("{}.csv", ch.name()));
         std::fs::write(&p, text).unwrap();
         let limits = IngestLimits { max_csv_line_bytes: 64, max_targets_per_frame: 3, ..IngestLimits::default() };
-        let src = Source { file: p.display().to_string(), ch, map: None, mapping: None, limits: &limits };
+        let src = Source {
+            file: p.display().to_string(),
+            ch,
+            map: None,
+            mapping: None,
+            limits: &limits,
+            len: u64::MAX,
+            cut: false,
+        };
         let show = |b: Builder<'_>| {
             match ch {
                 Channel::Ego => b.into_ego().map(|e| format!("{e:?}")),
@@ -670,12 +795,12 @@ mod tests {
             }
             .map_err(|e| e.to_string())
         };
-        let fast = match read_fast(&p, &src, &mut 1000) {
+        let fast = match read_fast(&p, &src, &mut 1000, &mut Vec::new()) {
             Ok(Some(b)) => show(b).map(Some),
             Ok(None) => Ok(None),
             Err(e) => Err(e.to_string()),
         };
-        let general = read_general(&p, &src, &mut 1000).map_err(|e| e.to_string()).and_then(show);
+        let general = read_general(&p, &src, &mut 1000, &mut Vec::new()).map_err(|e| e.to_string()).and_then(show);
         (fast, general)
     }
 
