@@ -44,6 +44,15 @@ pub enum ConfigError {
         /// mean dangerous_decel_g?`).
         hint: Option<String>,
     },
+    /// Keys that are not settings: every one, one line each, with the nearest key of its table when one is
+    /// close (`[events] dangerous_decel is not a setting; did you mean dangerous_decel_g?`).
+    #[error("{}", unknown_lines(file, keys))]
+    Unknown {
+        /// The config file.
+        file: String,
+        /// One line per key, without the file.
+        keys: Vec<String>,
+    },
     /// A key of an old config that moved to `[kinematics]`.
     #[error(
         "{file}: [{table}] {key} has moved: set {new} in the [kinematics] table (one pair of eq. 3 decelerations \
@@ -153,40 +162,102 @@ pub fn moved_keys(raw: &toml::Table, file: &str) -> Result<(), ConfigError> {
     Ok(())
 }
 
-/// For a config with a key that is not a setting: `[events] dangerous_decel is not a setting; did you mean
-/// dangerous_decel_g?` (the nearest key of that table by edit distance, when one is close), from the keys of the
-/// defaults.
-fn unknown_key_hint(raw: &toml::Table) -> Option<String> {
-    fn find(prefix: &str, raw: &toml::Table, known: &toml::Table) -> Option<String> {
-        for (k, v) in raw {
-            let at = if prefix.is_empty() { String::new() } else { format!("[{prefix}] ") };
-            match known.get(k) {
-                Some(toml::Value::Table(kt)) => {
-                    if let toml::Value::Table(rt) = v {
-                        let p = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
-                        if let Some(h) = find(&p, rt, kt) {
-                            return Some(h);
-                        }
-                    }
-                }
-                Some(_) => {}
-                None => {
-                    let near =
-                        known.keys().map(|c| (edit_distance(k, c), c)).filter(|(d, c)| *d <= 2.max(c.len() / 3)).min();
-                    return Some(match near {
-                        Some((_, c)) => format!("{at}{k} is not a setting; did you mean {c}?"),
-                        None => {
-                            let keys: Vec<&str> = known.keys().map(String::as_str).collect();
-                            format!("{at}{k} is not a setting (the keys: {})", keys.join(", "))
-                        }
-                    });
-                }
+/// The text of [`ConfigError::Unknown`]: each line prefixed with the file, as every config message is.
+fn unknown_lines(file: &str, keys: &[String]) -> String {
+    let lines: Vec<String> = keys.iter().map(|k| format!("{file}: {k}")).collect();
+    if keys.len() == 1 {
+        return lines.join("");
+    }
+    format!(
+        "{file}: {} keys are not settings (data-schema/pipeline-config.schema.json lists the settings):\n{}",
+        keys.len(),
+        lines.join("\n")
+    )
+}
+
+/// Every key of `raw` that is not a setting, as serde finds them (one unknown field at a time: each is taken
+/// out and the rest read again, so none hides another), each named with its table and the nearest key of that
+/// table when one is close (`[events] dangerous_decel is not a setting; did you mean dangerous_decel_g?`). The
+/// keys that moved ([`MOVED`]) are never offered. Empty when the error is not about unknown keys.
+fn unknown_keys(raw: &toml::Table) -> Vec<String> {
+    let Ok(mut known) = toml::Table::try_from(PipelineConfig::default()) else { return Vec::new() };
+    for (table, key, _) in MOVED {
+        if let Some(toml::Value::Table(t)) = known.get_mut(table) {
+            t.remove(key);
+        }
+    }
+    // Keys absent from the defaults' table (an optional setting left out) but known to serde are found by
+    // serde's errors only; the defaults give the table of each key and the nearest-key hint.
+    let mut raw = raw.clone();
+    let mut out = Vec::new();
+    for _ in 0..256 {
+        let Err(e) = toml::Value::Table(raw.clone()).try_into::<PipelineConfig>() else { break };
+        let msg = e.to_string();
+        let Some(name) = msg.split("unknown field `").nth(1).and_then(|r| r.split('`').next()).map(str::to_string)
+        else {
+            break;
+        };
+        let Some(path) = find_key(&raw, &known, &name, &mut Vec::new()) else {
+            out.push(format!("{name} is not a setting"));
+            break;
+        };
+        let (leaf, tables) = path.split_last().map(|(l, t)| (l.clone(), t.to_vec())).unwrap_or_default();
+        remove_at(&mut raw, &tables, &leaf);
+        let known_here = tables.iter().try_fold(&known, |k, t| match k.get(t) {
+            Some(toml::Value::Table(n)) => Some(n),
+            _ => None,
+        });
+        let at = if tables.is_empty() { String::new() } else { format!("[{}] ", tables.join(".")) };
+        let near = known_here.and_then(|k| {
+            // Close: at most 2 edits (a third of a long key), and at most half of what was typed.
+            k.keys()
+                .map(|c| (edit_distance(&leaf, c), c))
+                .filter(|(d, c)| *d <= 2.max(c.len() / 3) && 2 * d <= leaf.len())
+                .min()
+        });
+        out.push(match near {
+            Some((_, c)) => format!("{at}{leaf} is not a setting; did you mean {c}?"),
+            None => format!("{at}{leaf} is not a setting"),
+        });
+    }
+    out
+}
+
+/// Removes `leaf` from the table at `tables` of `raw`.
+fn remove_at(raw: &mut toml::Table, tables: &[String], leaf: &str) {
+    match tables.split_first() {
+        None => {
+            raw.remove(leaf);
+        }
+        Some((t, rest)) => {
+            if let Some(toml::Value::Table(next)) = raw.get_mut(t) {
+                remove_at(next, rest, leaf);
             }
         }
-        None
     }
-    let known = toml::Table::try_from(PipelineConfig::default()).ok()?;
-    find("", raw, &known)
+}
+
+/// The path (tables, then the key) of a key `name` of `raw` that the defaults `known` do not have, searching
+/// tables the defaults know; the first such in file order.
+fn find_key(raw: &toml::Table, known: &toml::Table, name: &str, at: &mut Vec<String>) -> Option<Vec<String>> {
+    for (k, v) in raw {
+        match (known.get(k), v) {
+            (Some(toml::Value::Table(kt)), toml::Value::Table(rt)) => {
+                at.push(k.clone());
+                if let Some(p) = find_key(rt, kt, name, at) {
+                    return Some(p);
+                }
+                at.pop();
+            }
+            (None, _) if k == name => {
+                let mut p = at.clone();
+                p.push(k.clone());
+                return Some(p);
+            }
+            _ => {}
+        }
+    }
+    None
 }
 
 /// Levenshtein distance of two keys.
@@ -235,7 +306,16 @@ impl PipelineConfig {
             |e: toml::de::Error, hint| ConfigError::Syntax { file: file.to_string(), message: e.to_string(), hint };
         let raw: toml::Table = toml::from_str(text).map_err(|e| syntax(e, None))?;
         moved_keys(&raw, file)?;
-        let mut cfg: Self = toml::from_str(text).map_err(|e| syntax(e, unknown_key_hint(&raw)))?;
+        let mut cfg: Self = match toml::from_str(text) {
+            Ok(c) => c,
+            Err(e) => {
+                let keys = unknown_keys(&raw);
+                if keys.is_empty() {
+                    return Err(syntax(e, None));
+                }
+                return Err(ConfigError::Unknown { file: file.to_string(), keys });
+            }
+        };
         validate::validate(&cfg, file)?;
         cfg.share_kinematics();
         Ok(cfg)

@@ -27,9 +27,24 @@ pub fn thousands(n: usize) -> String {
     out
 }
 
+/// `n` and the noun, singular for one: `plural(1, "cluster")` → `1 cluster`, `plural(3, "cluster")` →
+/// `3 clusters` (nouns that take `s`; the number grouped as by [`thousands`]).
+pub fn plural(n: usize, noun: &str) -> String {
+    if n == 1 { format!("1 {noun}") } else { format!("{} {noun}s", thousands(n)) }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn one_is_singular() {
+        assert_eq!((plural(1, "cluster"), plural(0, "event"), plural(1200, "trip")), (
+            "1 cluster".to_string(),
+            "0 events".to_string(),
+            "1,200 trips".to_string()
+        ));
+    }
 
     #[test]
     fn numbers_are_bounded_and_grouped() {

@@ -146,7 +146,7 @@ pub fn check_own_warnings_file(cmd: &Command) -> anyhow::Result<()> {
     match why {
         None => Ok(()),
         Some(why) if replace => {
-            crate::progress::tell!("replacing {} (--replace): it {why}", file.display());
+            crate::progress::tell!("--replace: {} will be overwritten (it {why})", file.display());
             Ok(())
         }
         Some(why) => Err(commands::UsageError(format!(
@@ -197,13 +197,14 @@ pub fn main_exit_code() -> ExitCode {
     };
     if !warnings.is_empty() && !crate::progress::quiet() {
         for line in crate::warnings::grouped_warnings(warnings, list.as_deref()) {
-            eprintln!("{line}");
+            eprintln!("{}", crate::progress::unstaged(&line));
         }
     }
     match result {
         Ok(o) => ExitCode::from(exit::outcome_kind(&o).code()),
         Err(e) => {
-            eprintln!("error: {e}");
+            // An error may name a file in a staging folder: it is named by its final path.
+            eprintln!("error: {}", crate::progress::unstaged(&e.to_string()));
             ExitCode::from(e.exit_code())
         }
     }
@@ -215,7 +216,8 @@ fn write_warnings(file: &Path, warnings: &[Warning]) -> Option<String> {
     if !crate::atomic::parent_dir(file).is_dir() {
         return None;
     }
-    match crate::atomic::write_file(file, crate::warnings::warnings_csv(warnings).as_bytes()) {
+    let text = crate::progress::unstaged(&crate::warnings::warnings_csv(warnings));
+    match crate::atomic::write_file(file, text.as_bytes()) {
         Ok(()) => Some(file.display().to_string()),
         Err(e) => {
             eprintln!("error: cannot write the warning list {}: {e}", file.display());

@@ -39,6 +39,7 @@ pub struct Args {
 
 /// Run the command.
 pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
+    super::event_set::check_event_dirs(&args.events.events_dir, "calibrate")?;
     let report_file = args.report.clone().unwrap_or_else(|| report_path(&args.out));
     if report_file == args.out {
         return Err(UsageError(format!("--report {} is the same file as --out", report_file.display())).into());

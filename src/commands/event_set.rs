@@ -7,8 +7,8 @@ use crate::events::EventTables;
 use crate::progress::say;
 use std::path::{Path, PathBuf};
 
-/// Prints an event set's summary and the files written.
-pub(crate) fn print_summary(s: &Summary, out: &Path) {
+/// Prints an event set's summary and, when `wrote`, the files written (an up-to-date set wrote nothing).
+pub(crate) fn print_summary(s: &Summary, out: &Path, wrote: bool) {
     say!("trips: {} found, {} read, {} skipped", s.trips_found, s.trips_read, s.skipped.len());
     for k in &s.skipped {
         say!("  skipped {}: {}", k.source, k.reason);
@@ -36,6 +36,9 @@ pub(crate) fn print_summary(s: &Summary, out: &Path) {
             med(&o.tm).unwrap_or_else(|| "n/a".into())
         );
     }
+    if !wrote {
+        return;
+    }
     say!("wrote {}/{{events.parquet,events.csv,onsets.csv,series.parquet,summary.json,manifest.json}}", out.display());
 }
 
@@ -45,6 +48,37 @@ pub(crate) fn strict_rows(ctx: &super::Ctx, skipped: &[String]) -> anyhow::Resul
         Some(first) if ctx.strict => anyhow::bail!("--strict: {first}"),
         _ => Ok(()),
     }
+}
+
+/// Checks, before anything is read or written, that every EVENTS_DIR given to `command` is an event folder: a
+/// file, a logs folder (trips found), another command's output or a folder without event tables is refused (exit
+/// 1, like every input that exists but holds nothing usable) with a message saying what it is and what folder the
+/// command needs — not "onsets.csv: Not a directory".
+pub(crate) fn check_event_dirs(dirs: &[PathBuf], command: &str) -> anyhow::Result<()> {
+    use crate::event_set::files::{EVENTS_CSV, EVENTS_PARQUET, ONSETS_CSV};
+    for d in dirs {
+        let meta = match std::fs::metadata(d) {
+            Ok(m) => m,
+            Err(_) => continue, // the reader says what is wrong with it
+        };
+        let (what, hint) = if !meta.is_dir() {
+            ("is a file, not a folder".to_string(), String::new())
+        } else if [EVENTS_PARQUET, ONSETS_CSV, EVENTS_CSV].iter().any(|f| d.join(f).exists()) {
+            continue;
+        } else if let Some(m) = crate::output_set::Marker::read(d) {
+            (format!("holds the output of `ndrisk {}` ({})", m.command, m.what), String::new())
+        } else {
+            match crate::ingest::find_trips(d) {
+                Ok(trips) if !trips.is_empty() => (
+                    format!("is a logs folder ({} found)", crate::format::plural(trips.len(), "trip")),
+                    format!(" (`ndrisk extract {} --out EVENTS` writes one)", d.display()),
+                ),
+                _ => (format!("holds no event tables ({ONSETS_CSV}, {EVENTS_PARQUET})"), String::new()),
+            }
+        };
+        anyhow::bail!("{} {what}; {command} needs an events folder written by `ndrisk extract`{hint}", d.display());
+    }
+    Ok(())
 }
 
 /// [`crate::event_set::read_event_dirs`]; no folder is a usage error (exit 2).

@@ -52,7 +52,7 @@ pub(crate) fn print_results(ctx: &Ctx, r: &ExtractReport, out: &Path) {
         if let Some((now, before)) = u.listing_updated {
             say!("  trips under LOGS: {now} (was {before}); listing updated");
         }
-        print_summary(summary, out);
+        print_summary(summary, out, false);
         return;
     }
     let secs = r.total_s.max(1e-9);
@@ -64,7 +64,7 @@ pub(crate) fn print_results(ctx: &Ctx, r: &ExtractReport, out: &Path) {
             secs - r.extracted_s
         );
     }
-    print_summary(summary, out);
+    print_summary(summary, out, true);
     if let Some(line) = r.why_none_dangerous() {
         say!("{line}");
     }

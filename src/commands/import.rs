@@ -64,9 +64,13 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     // The trip folders are written into a staging folder and published as one set (docs/reliability.md, "Output
     // sets"). Taken before the input is read, so a second writer or an --out holding the input is refused at once.
     // An earlier import in DIR is kept only with --append: its trips are linked into the staging folder first.
-    let set = super::begin_out_as(&args.out, &[&args.input], "import")?;
+    let mut set = super::begin_out_as(&args.out, &[&args.input], "import")?;
     let earlier = match set.prior().clone() {
         Prior::Empty => 0,
+        Prior::Other(found) if args.replace => {
+            set.replaces(format!("--replace; it {found}"));
+            0
+        }
         Prior::Other(found) => {
             super::refuse_unless_replace(&args.out, &found, args.replace)?;
             0
@@ -78,7 +82,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
             n
         }
         Prior::Own(m) if args.replace => {
-            tell!("replacing {}: {}", args.out.display(), m.what);
+            set.replaces(format!("previous contents: {}", m.what));
             0
         }
         Prior::Own(m) => {
@@ -139,7 +143,9 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     } else {
         format!("{} trips from {}", trips.len(), args.input.display())
     };
-    set.publish(&what).with_context(|| format!("cannot publish the imported trips as {}", args.out.display()))?;
+    let replaced =
+        set.publish(&what).with_context(|| format!("cannot publish the imported trips as {}", args.out.display()))?;
+    super::print_notes(&Vec::from_iter(replaced));
     say!(
         "imported {} trip(s) from {} file(s) into {} ({} warning(s))",
         trips.len(),

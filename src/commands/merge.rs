@@ -30,7 +30,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     }
     let shards: Vec<String> = r.shards.iter().map(|(d, s)| format!("{} ({s})", d.display())).collect();
     say!("merged {} shard(s) of {}: {}", r.shards.len(), r.logs, shards.join(", "));
-    print_summary(&r.summary, &req.out);
+    print_summary(&r.summary, &req.out, true);
     let secs = started.elapsed().as_secs_f64().max(1e-9);
     say!(
         "merge: {} events, {} series rows in {secs:.2} s ({:.2} s per million series rows)",

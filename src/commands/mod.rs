@@ -111,7 +111,7 @@ pub(crate) fn check_own_files(files: &[OwnFile<'_>], replace: bool) -> anyhow::R
         let bytes = std::fs::read(path).unwrap_or_default();
         if !ours(&bytes) {
             if replace {
-                tell!("replacing {} (--replace): it is not {what}", path.display());
+                tell!("--replace: {} will be overwritten (it is not {what})", path.display());
             } else {
                 return Err(UsageError(format!(
                     "{} exists and is not {what}; it is not overwritten: choose another path, or pass --replace",

@@ -14,7 +14,7 @@
 //! refused, a killed run leaves the old set.
 
 use crate::commands::Ctx;
-use crate::progress::tell;
+use crate::progress::say;
 use crate::replay::stage::{ReplayInput, checked_settings, parse_variants, replay_stage, write};
 use crate::warnings::Outcome;
 use anyhow::Context;
@@ -48,6 +48,7 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     // Settings and variants are checked before anything is read (usage errors first).
     checked_settings(&ctx.config.replay, args.late_delay)?;
     parse_variants(&args.variants)?;
+    super::event_set::check_event_dirs(&args.events.events_dir, "replay")?;
     let mut inputs: Vec<&Path> = args.events.events_dir.iter().map(PathBuf::as_path).collect();
     inputs.push(&args.calibration);
     let set = super::begin_out(&args.out.out, &inputs, "replay", args.out.replace)?;
@@ -67,21 +68,28 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         crate::report::replay_plots::draw_replay_figures(&r, set.staging(), &tables, &cal)?;
     }
     let what = format!("replay of {} events of {input} with {}", tables.events.len(), args.calibration.display());
-    set.publish(&what).with_context(|| format!("cannot publish the replay as {}", args.out.out.display()))?;
-    if ctx.verbose > 0 {
-        for v in &r.file.summary.variants {
-            let d = &v.dangerous;
-            let n = &v.normal;
-            tell!(
-                "replay {}: dangerous {} events, collisions off/on {}/{}; normal {} events, beyond RL1 {}",
-                v.variant,
-                d.events,
-                d.collisions_off,
-                d.collisions_on,
-                n.events,
-                n.beyond_rl1
-            );
-        }
+    let replaced = set.publish(&what).with_context(|| format!("cannot publish the replay as {}", args.out.out.display()))?;
+    super::print_notes(&Vec::from_iter(replaced));
+    let s = &r.file.summary;
+    say!(
+        "replayed {} of {} ({} skipped) with calibration {}, system off and on:",
+        s.events_replayed,
+        crate::format::plural(s.events_replayed + s.events_skipped, "event"),
+        s.events_skipped,
+        args.calibration.display()
+    );
+    for v in &s.variants {
+        let (d, n) = (&v.dangerous, &v.normal);
+        say!(
+            "  {}: collisions off → on {} → {} of {}; {} of {} beyond RL1",
+            v.variant,
+            d.collisions_off,
+            d.collisions_on,
+            crate::format::plural(d.events, "dangerous event"),
+            n.beyond_rl1,
+            crate::format::plural(n.events, "normal event"),
+        );
     }
+    say!("wrote {}/{{replay.csv,replay_summary.json{}}}", args.out.out.display(), if args.no_plots { "" } else { ",figures" });
     Ok(Outcome::from_warnings(skipped_rows).merge(Outcome::from_warnings(r.warnings)))
 }

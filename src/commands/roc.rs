@@ -48,6 +48,7 @@ pub struct Args {
 
 /// Run the command.
 pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
+    super::event_set::check_event_dirs(&args.events.events_dir, "roc")?;
     // The pair is published with one commit (FileSet, as calibrate does): DIR may hold other files, such as the
     // calibration used; a second writer of either file is refused before anything is read.
     let (csv, json) = (args.out.join(ROC_CSV), args.out.join(ROC_SUMMARY));

@@ -10,7 +10,7 @@
 
 use super::UsageError;
 use crate::commands::Ctx;
-use crate::progress::tell;
+use crate::progress::{say, tell};
 use crate::replay::simulate::simulate;
 use crate::report::sim_plots::draw_scenario;
 use crate::warnings::Outcome;
@@ -62,7 +62,32 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     };
     let summary = simulate(&names, &cal, &cal_name, &ctx.config.simulate, set.staging(), &draw_scenario)?;
     let what = format!("{} scenario(s) with calibration {cal_name}", summary.scenarios.len());
-    set.publish(&what).with_context(|| format!("cannot publish the simulation as {}", args.out.out.display()))?;
+    let replaced = set.publish(&what).with_context(|| format!("cannot publish the simulation as {}", args.out.out.display()))?;
+    super::print_notes(&Vec::from_iter(replaced));
+    say!(
+        "simulated {} with calibration {cal_name}, κ scripted and assessed online:",
+        crate::format::plural(summary.scenarios.len(), "scenario")
+    );
+    for r in &summary.scenarios {
+        let gap = |m: &takeover::sim::Metrics| match m.other_passed_t {
+            Some(t) => format!("rear car passed at t = {t:.2} s"),
+            None => format!("min gap {:.2} m", m.min_gap),
+        };
+        let collided = |m: &takeover::sim::Metrics| m.other_passed_t.is_none() && m.min_gap <= 0.0;
+        let collisions = [&r.scripted, &r.online].iter().filter(|m| collided(m)).count();
+        say!(
+            "  {}: {} scripted, {} online; {}",
+            r.scenario,
+            gap(&r.scripted),
+            gap(&r.online),
+            match collisions {
+                0 => "no collision".to_string(),
+                n => format!("COLLISION in {n} of 2 runs"),
+            }
+        );
+    }
+    let names: Vec<&str> = summary.scenarios.iter().map(|r| r.scenario.as_str()).collect();
+    say!("wrote {}/{{{}}}/ and summary.json", args.out.out.display(), names.join(","));
     if ctx.verbose > 0 {
         for r in &summary.scenarios {
             let gap = match r.scripted.other_passed_t {

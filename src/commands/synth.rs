@@ -10,7 +10,7 @@
 
 use super::UsageError;
 use crate::commands::Ctx;
-use crate::progress::tell;
+use crate::progress::say;
 use crate::synth::{self, Profile, TripTruth};
 use crate::warnings::Outcome;
 use anyhow::Context;
@@ -148,23 +148,28 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     .to_lowercase();
     super::write_atomic(&out.join("synth_settings.toml"), format!("{header}{settings}").as_bytes())?;
     let mut what =
-        format!("{} synthetic trips (seed {}, profile {:?})", args.trips, args.seed, args.profile).to_lowercase();
+        format!("{} (seed {}, profile {:?})", crate::format::plural(args.trips, "synthetic trip"), args.seed, args.profile)
+            .to_lowercase();
     if !drivers.is_empty() {
         what = format!("{what} of {} drivers", drivers.len());
     }
-    set.publish(&what).with_context(|| format!("cannot publish the synthetic logs as {}", args.out.out.display()))?;
-    if ctx.verbose > 0 {
-        let n = |l: crate::events::Label| rows.iter().filter(|r| r.label == l).count();
-        tell!(
-            "synth: {} trips, {} events ({} dangerous, {} normal, {} ambiguous) in {}",
-            args.trips,
-            rows.len(),
-            n(crate::events::Label::Dangerous),
-            n(crate::events::Label::Normal),
-            n(crate::events::Label::Ambiguous),
-            args.out.out.display()
-        );
-    }
+    let replaced = set.publish(&what).with_context(|| format!("cannot publish the synthetic logs as {}", args.out.out.display()))?;
+    super::print_notes(&Vec::from_iter(replaced));
+    let n = |l: crate::events::Label| rows.iter().filter(|r| r.label == l).count();
+    say!(
+        "{what}, {}: {} dangerous, {} normal, {} ambiguous",
+        crate::format::plural(rows.len(), "true event"),
+        n(crate::events::Label::Dangerous),
+        n(crate::events::Label::Normal),
+        n(crate::events::Label::Ambiguous)
+    );
+    let mut files: Vec<&str> = Vec::new();
+    files.extend(want_csv.then_some("csv/"));
+    files.extend(want_mcap.then_some("mcap/"));
+    files.extend(["truth.csv", "truth_events.csv", "truth_onsets.csv", "truth_nonevents.csv"]);
+    files.extend((!drivers.is_empty()).then_some("truth_drivers.csv"));
+    files.push("synth_settings.toml");
+    say!("wrote {}/{{{}}}", args.out.out.display(), files.join(","));
     Ok(Outcome::Success)
 }
 

@@ -519,12 +519,20 @@ mod tests {
     #[test]
     fn a_mistyped_key_gets_the_nearest_key() {
         let e = PipelineConfig::from_toml_str("[events]\ndangerous_decel = 0.3\n", "c.toml").unwrap_err().to_string();
-        assert!(
-            e.ends_with("\nc.toml: [events] dangerous_decel is not a setting; did you mean dangerous_decel_g?"),
-            "{e}"
-        );
+        assert_eq!(e, "c.toml: [events] dangerous_decel is not a setting; did you mean dangerous_decel_g?");
         let e = PipelineConfig::from_toml_str("[outcom]\nmax_skipped_share = 1\n", "c.toml").unwrap_err().to_string();
-        assert!(e.ends_with("c.toml: outcom is not a setting; did you mean outcome?"), "{e}");
+        assert_eq!(e, "c.toml: outcom is not a setting; did you mean outcome?");
+        // Every unknown key in one message, without serde's list of fields and without the keys that moved.
+        let text = "[events]\ndangerous_decel = 0.3\na_host = 1\n[roc]\nbar = 2\n[zzz]\nx = 1\n";
+        let e = PipelineConfig::from_toml_str(text, "c.toml").unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "c.toml: 4 keys are not settings (data-schema/pipeline-config.schema.json lists the settings):\n\
+             c.toml: [events] a_host is not a setting\n\
+             c.toml: [events] dangerous_decel is not a setting; did you mean dangerous_decel_g?\n\
+             c.toml: [roc] bar is not a setting\n\
+             c.toml: zzz is not a setting"
+        );
     }
 
     #[test]

@@ -330,7 +330,7 @@ pub struct ExtractReport {
     pub dangerous_decel_g: f64,
     /// Ego samples with ADAS engaged, and ego samples with an `adas` column.
     pub adas_samples: (usize, usize),
-    /// What was done to `out` before writing (replacing an earlier set, cleaning up after a killed writer), one
+    /// What was done to `out` (cleaning up after a killed writer; after publishing, the earlier set replaced), one
     /// line each, for the command to print.
     pub notes: Vec<String>,
 }
@@ -470,7 +470,9 @@ pub fn extract(args: &ExtractRequest, config: &PipelineConfig, strict: bool) -> 
         summary.trips_found,
         args.logs.display()
     );
-    set.publish(&what).with_context(|| format!("cannot publish the event tables as {}", args.out.display()))?;
+    let replaced =
+        set.publish(&what).with_context(|| format!("cannot publish the event tables as {}", args.out.display()))?;
+    notes.extend(replaced);
 
     let peak_decel_g = tables.events.iter().map(|e| e.peak_decel / crate::events::STANDARD_GRAVITY).collect();
     Ok(ExtractReport {

@@ -134,7 +134,9 @@ pub fn merge(args: &MergeRequest, config: &crate::config::PipelineConfig, strict
         plan.sets[0].1.logs,
         summary.trips_read
     );
-    set.publish(&what).with_context(|| format!("cannot publish the merged event set as {}", args.out.display()))?;
+    let replaced =
+        set.publish(&what).with_context(|| format!("cannot publish the merged event set as {}", args.out.display()))?;
+    notes.extend(replaced);
 
     let shards = plan.sets.iter().map(|(d, m)| (d.clone(), m.shard)).collect();
     Ok(MergeReport { summary, shards, logs: m0.logs.clone(), series_rows: rows, notes })

@@ -10,7 +10,8 @@ use std::path::Path;
 /// Starts the output set of `--out DIR` written by `command` ([`OutputSet`]): refuses a DIR that is or holds one
 /// of `inputs` ([`OutputSetError::HoldsInput`]: publishing replaces DIR as a whole), takes the lock, cleans up what killed writers
 /// left (each a `note:` line) and gives the staging folder to write into. A DIR holding an earlier set of
-/// `command` is replaced (saying so); anything else non-empty is refused unless `replace`
+/// `command` is replaced (the note "replaced DIR (previous contents: …)" is returned by
+/// [`OutputSet::publish`], after it happened); anything else non-empty is refused unless `replace`
 /// ([`refuse_unless_replace`]).
 pub fn begin_out(
     out: &Path,
@@ -19,10 +20,11 @@ pub fn begin_out(
     replace: bool,
     notes: &mut Vec<String>,
 ) -> anyhow::Result<OutputSet> {
-    let set = begin_out_as(out, inputs, command, notes)?;
+    let mut set = begin_out_as(out, inputs, command, notes)?;
     match set.prior().clone() {
         Prior::Empty => {}
-        Prior::Own(m) => notes.push(format!("replacing {}: {}", out.display(), m.what)),
+        Prior::Own(m) => set.replaces(format!("previous contents: {}", m.what)),
+        Prior::Other(found) if replace => set.replaces(format!("--replace; it {found}")),
         Prior::Other(found) => refuse_unless_replace(out, &found, replace, notes)?,
     }
     Ok(set)

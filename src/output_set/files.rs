@@ -81,7 +81,7 @@ impl FileSet {
         let mut files = Vec::with_capacity(abs.len());
         for (f, name) in &abs {
             let dir = crate::atomic::parent_dir(f);
-            remove_stale(dir, &[format!(".{name}.staging-"), format!(".{name}.commit-")], &mut notes)?;
+            remove_stale(dir, &[format!(".{name}.staging-"), format!(".{name}.commit-")], f, &mut notes)?;
             files.push((dir.join(format!(".{name}.staging-{pid}")), f.clone()));
         }
         Ok((Self { files, journal, committed: false, _locks: locks }, notes))
@@ -183,14 +183,15 @@ fn roll_forward(journal: &Path, notes: &mut Vec<String>) -> Result<(), OutputSet
     Ok(())
 }
 
-/// Removes the files in `dir` whose names start with one of `prefixes` (left by killed writers).
-fn remove_stale(dir: &Path, prefixes: &[String], notes: &mut Vec<String>) -> Result<(), OutputSetError> {
+/// Removes the files in `dir` whose names start with one of `prefixes` (left by killed writers of `file`); the
+/// note names `file`, not the staging name (no message names a staging path).
+fn remove_stale(dir: &Path, prefixes: &[String], file: &Path, notes: &mut Vec<String>) -> Result<(), OutputSetError> {
     for e in std::fs::read_dir(dir).map_err(io("cannot list", dir))?.flatten() {
-        let file = e.file_name().to_string_lossy().into_owned();
-        if prefixes.iter().any(|p| file.starts_with(p.as_str())) {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if prefixes.iter().any(|p| name.starts_with(p.as_str())) {
             let p = e.path();
             std::fs::remove_file(&p).map_err(io("cannot remove the stale staging file", &p))?;
-            notes.push(format!("removed {} left by a killed run", p.display()));
+            notes.push(format!("removed an unfinished copy of {} left by a killed run", file.display()));
         }
     }
     Ok(())

@@ -88,6 +88,8 @@ pub struct OutputSet {
     staging: PathBuf,
     old: PathBuf,
     published: bool,
+    /// What [`OutputSet::publish`] says it replaced ([`OutputSet::replaces`]).
+    replaced: Option<String>,
     /// Released (removed) after the staging folder, when the set is dropped.
     _lock: Lock,
 }
@@ -109,6 +111,7 @@ impl OutputSet {
             staging: parent.join(format!(".{name}.staging-{pid}")),
             old: parent.join(format!(".{name}.old-{pid}")),
             published: false,
+            replaced: None,
             _lock: lock,
         };
         set.recover(&parent, &name, &mut notes)?;
@@ -132,9 +135,17 @@ impl OutputSet {
         &self.out
     }
 
+    /// Records what publishing replaces (`previous contents: …`, or `--replace: it …`), for the note
+    /// [`OutputSet::publish`] returns: "replaced DIR (…)" is said after it happened, never before work that may
+    /// fail.
+    pub fn replaces(&mut self, what: String) {
+        self.replaced = Some(what);
+    }
+
     /// Publish the staged set as `out` with its marker saying `what` it holds (old set renamed aside, staging
-    /// renamed in, old set removed).
-    pub fn publish(mut self, what: &str) -> Result<(), OutputSetError> {
+    /// renamed in, old set removed). Returns the note `replaced DIR (…)` when it replaced an earlier set
+    /// ([`OutputSet::replaces`]), for the command to print.
+    pub fn publish(mut self, what: &str) -> Result<Option<String>, OutputSetError> {
         let mut files: Vec<String> = std::fs::read_dir(&self.staging)
             .map_err(io("cannot list", &self.staging))?
             .flatten()
@@ -154,7 +165,7 @@ impl OutputSet {
         if self.old.exists() {
             std::fs::remove_dir_all(&self.old).map_err(io("cannot remove the old set", &self.old))?;
         }
-        Ok(())
+        Ok(self.replaced.take().map(|r| format!("replaced {} ({r})", self.out.display())))
     }
 
     /// Remove staging and old folders of dead writers of the same `out`; restore an old set when `out` is gone.
@@ -166,7 +177,7 @@ impl OutputSet {
             let p = e.path();
             if file.starts_with(&staging_prefix) {
                 std::fs::remove_dir_all(&p).map_err(io("cannot remove the stale staging folder", &p))?;
-                notes.push(format!("removed {} left by a killed run", p.display()));
+                notes.push(format!("removed the unfinished new set of {} left by a killed run", self.out.display()));
             } else if file.starts_with(&old_prefix) {
                 olds.push(p);
             }
@@ -175,13 +186,12 @@ impl OutputSet {
         for p in olds {
             if self.out.exists() {
                 std::fs::remove_dir_all(&p).map_err(io("cannot remove the stale old set", &p))?;
-                notes.push(format!("removed {} left by a killed run", p.display()));
+                notes.push(format!("removed a previous set of {} left aside by a killed run", self.out.display()));
             } else {
                 std::fs::rename(&p, &self.out).map_err(io("cannot restore the old set", &p))?;
                 notes.push(format!(
-                    "restored {} from {} (a run was killed while publishing)",
-                    self.out.display(),
-                    p.display()
+                    "restored {}: its previous set, left aside by a run killed while publishing",
+                    self.out.display()
                 ));
             }
         }

@@ -116,7 +116,7 @@ pub const MARKER: &str = ".ndrisk-set";
 pub const WARNINGS_CSV: &str = "warnings.csv";
 
 /// What [`MARKER`] holds: the command that wrote the set and a one-line description of it (printed when it is
-/// replaced: `replacing DIR: 87 trips from …`).
+/// replaced: `replaced DIR (previous contents: 87 trips from …)`).
 #[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Marker {

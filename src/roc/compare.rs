@@ -473,7 +473,7 @@ fn support_test(
                 "{a} vs {b}: common support FPR <= {s:.3} is narrower than {MIN_SUPPORT_FPR}: operating points only"
             )
         }
-        None if clusters < MIN_CLUSTERS => format!("{what}; not testable: {clusters} clusters"),
+        None if clusters < MIN_CLUSTERS => format!("{what}; not testable: {}", crate::format::plural(clusters, "cluster")),
         None => format!("{what}; no test (no bootstrap spread)"),
         Some(p) if p < ALPHA => format!(
             "{a} {} than {b} over FPR <= {s:.3} ({what}, clustered {})",
@@ -516,7 +516,7 @@ fn primary_summary(
             let (se, p) = boot_test(est[od], &vals, clusters);
             let what = format!("TPR {:.3} vs {} {:.3} at FPR {:.3}", est[0], c.name, est[ot], matched);
             let verdict = match p {
-                _ if !testable => format!("{what}; not testable: {clusters} clusters"),
+                _ if !testable => format!("{what}; not testable: {}", crate::format::plural(clusters, "cluster")),
                 None => format!("{what}; no test (no bootstrap spread)"),
                 Some(p) if p < ALPHA => format!(
                     "RL >= 1 {} than {} ({what}, clustered {})",
@@ -587,8 +587,9 @@ pub(crate) fn claim(primary: &PrimaryComparison, support: &[SupportTest], cluste
     let beyond = format!("not evaluable beyond FPR {fpr_end:.3}");
     if clusters < MIN_CLUSTERS {
         return format!(
-            "not testable: {clusters} clusters (a significance verdict needs at least {MIN_CLUSTERS}); primary \
-             comparison: {}; {beyond}",
+            "not testable: {} (a significance verdict needs at least {MIN_CLUSTERS}); primary comparison: {}; \
+             {beyond}",
+            crate::format::plural(clusters, "cluster"),
             primary.verdict
         );
     }
@@ -715,8 +716,8 @@ fn band(
     }
     if clusters < MIN_CLUSTERS {
         out.verdict = format!(
-            "containment of {b} by {a} over FPR <= {max_fpr} not testable: {clusters} clusters (at least \
-             {MIN_CLUSTERS} needed)"
+            "containment of {b} by {a} over FPR <= {max_fpr} not testable: {} (at least {MIN_CLUSTERS} needed)",
+            crate::format::plural(clusters, "cluster")
         );
         return out;
     }

@@ -397,7 +397,7 @@ pub fn verdict(a: &str, b: &str, t: &DelongTest, alpha: f64) -> String {
 /// Plain-words verdict of the clustered test at significance `alpha` (as [`verdict`], naming the clusters).
 pub fn clustered_verdict(a: &str, b: &str, t: &ClusteredTest, alpha: f64) -> String {
     let aucs = format!("AUC {:.3} vs {:.3}", t.auc_a, t.auc_b);
-    let cl = format!("{} clusters", t.clusters);
+    let cl = crate::format::plural(t.clusters, "cluster");
     match (t.status, t.p) {
         (DelongStatus::Ok, Some(p)) if p < alpha => {
             let dir = if t.diff > 0.0 { "higher" } else { "lower" };

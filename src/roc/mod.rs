@@ -179,8 +179,9 @@ pub enum RocError {
     Cluster(String),
     /// More folds than clusters (or fewer than 2).
     #[error(
-        "roc.folds = {folds} needs 2 <= folds <= the number of clusters; the cases form {clusters} clusters \
-         (roc.cluster_by = \"{cluster_by}\")"
+        "roc.folds = {folds} needs 2 <= folds <= the number of clusters; the cases form {formed} \
+         (roc.cluster_by = \"{cluster_by}\")",
+        formed = crate::format::plural(*clusters, "cluster")
     )]
     Folds {
         /// Folds asked for.
@@ -669,9 +670,9 @@ fn verdict(main: &DelongSummary, oos: Option<&OutOfSample>) -> String {
     };
     let bands: Vec<&str> = d.bands.iter().map(|b| b.verdict.as_str()).collect();
     format!(
-        "{what}, clustered by {} ({} clusters): {}; containment: {}",
+        "{what}, clustered by {} ({}): {}; containment: {}",
         d.cluster_by.name(),
-        d.clusters,
+        crate::format::plural(d.clusters, "cluster"),
         d.risk_vs_ttc,
         if bands.is_empty() { "no band".to_string() } else { bands.join("; ") }
     )
@@ -893,8 +894,9 @@ pub fn run_settings(tables: &EventTables, configured: &RocSettings) -> (RocSetti
         Ok(k) => (
             s,
             Some(format!(
-                "roc: in-sample only (no out-of-sample folds): the cases form {k} clusters (roc.cluster_by = \"{}\"), \
+                "roc: in-sample only (no out-of-sample folds): the cases form {} (roc.cluster_by = \"{}\"), \
                  out-of-sample folds need at least {MIN_CLUSTERS} (compare::MIN_CLUSTERS)",
+                crate::format::plural(k, "cluster"),
                 configured.cluster_by.name()
             )),
         ),

@@ -96,8 +96,8 @@ pub fn final_block(s: &super::RocSummary, input: &str, files: &[&Path]) -> Vec<S
         ),
         format!("  curves end at FPR: {}", ends.join(", ")),
         format!(
-            "  primary comparison ({label}, {} clusters): TPR at FPR {:.3}: RL >= 1 {:.3}; {}",
-            p.clusters,
+            "  primary comparison ({label}, {}): TPR at FPR {:.3}: RL >= 1 {:.3}; {}",
+            crate::format::plural(p.clusters, "cluster"),
             p.matched_fpr,
             p.algorithm_tpr,
             rows.join(", ")

@@ -72,7 +72,7 @@ pub struct RunRequest {
 /// What a run did, for the command to print.
 #[derive(Debug)]
 pub struct RunReport {
-    /// Notes in the order they arose (replacing DIR, cleanups, settings adjusted), one line each, for stderr.
+    /// Notes in the order they arose (cleanups, settings adjusted, replaced DIR), one line each, for stderr.
     pub notes: Vec<String>,
     /// The extraction's report.
     pub extract: ExtractReport,
@@ -259,7 +259,8 @@ pub fn run_pipeline(args: &RunRequest, config: &PipelineConfig, strict: bool) ->
     let sp = out.join("summary.json");
     write_atomic(&sp, json.as_bytes()).with_context(|| format!("cannot write {}", sp.display()))?;
     let what = format!("run of {} ({} trips read)", shown_path(&logs), ex_summary.trips_read);
-    set.publish(&what).with_context(|| format!("cannot publish the run folder {}", shown.display()))?;
+    let replaced = set.publish(&what).with_context(|| format!("cannot publish the run folder {}", shown.display()))?;
+    notes.extend(replaced);
     let blocks = FinalBlock {
         logs: &logs,
         out: &shown,

@@ -103,10 +103,10 @@ fn evidence_tables(d: &crate::roc::DelongSummary) -> Vec<Table> {
     let floor = if p.floor_used { " (the floor: RL ≥ 1 has FPR 0)" } else { "" };
     let mut primary = Table {
         caption: format!(
-            "Primary comparison ({label}, clustered over {} clusters): TPR of each detector at FPR {}{floor}, the \
+            "Primary comparison ({label}, clustered over {}): TPR of each detector at FPR {}{floor}, the \
              FPR of the calibrated algorithm RL ≥ 1 (TPR {} {}); thresholds re-matched in every bootstrap \
              replicate; lead = onset − first alarm on the detected cases",
-            p.clusters,
+            crate::format::plural(p.clusters, "cluster"),
             num(p.matched_fpr, 3),
             num(p.algorithm_tpr, 3),
             iv(&p.algorithm_tpr_ci)
@@ -280,10 +280,10 @@ pub fn roc(s: &RocSummary, figs: &Figures) -> RocSection {
         verdict: s.verdict.clone(),
         min_lead_s: s.min_lead_s,
         bootstrap: format!(
-            "cluster bootstrap, {} resamples of the {} clusters ({}s; seed {}), percentile {} % intervals; p from \
+            "cluster bootstrap, {} resamples of the {} ({}s; seed {}), percentile {} % intervals; p from \
              the bootstrap standard error against t with clusters − 1 df, none below {} clusters",
             s.bootstrap.replicates,
-            head.clusters,
+            crate::format::plural(head.clusters, "cluster"),
             head.cluster_by.name(),
             s.bootstrap.seed,
             num(s.bootstrap.level * 100.0, 0),
