@@ -20,9 +20,13 @@ pub struct Warning {
     pub channel: String,
     /// Data row, when the warning is at one row.
     pub row: Option<usize>,
-    /// What the warnings of one group share: the channel and the message with its numbers masked (`#`), quoted
-    /// names kept (`ego: speed # m/s is negative`).
+    /// The kind of message, the key of its group on the terminal: a stable id ([`KINDS`]: `csv.truncated_row`,
+    /// `commonroad.obstacles_enter`, …) for the messages whose text holds names or lists (a model name such as
+    /// `TOYOTA_RAV4`, a list of obstacle ids), else the channel and the message with every word that holds a
+    /// digit masked as a whole (`ego: speed # m/s is negative`).
     pub kind: String,
+    /// How the group of [`Warning::kind`] is titled on the terminal.
+    pub title: String,
     /// What is wrong, with the values; a stage prefix (`extract: `, `skipped: `) stays in front.
     pub message: String,
     /// The whole line, as printed on the terminal.
@@ -44,8 +48,8 @@ impl Warning {
     }
 
     fn with_text(file: String, channel: String, row: Option<usize>, message: String, text: String) -> Warning {
-        let kind = kind_of(&channel, &message);
-        Warning { file, channel, row, kind, message, text }
+        let (kind, title) = kind_of(&channel, &message);
+        Warning { file, channel, row, kind, title, message, text }
     }
 
     /// Splits the text of a warning of the form `[prefix: ]FILE: CHANNEL row N: MESSAGE` or
@@ -125,25 +129,70 @@ impl From<&Problem> for Warning {
     }
 }
 
-/// The kind of a warning for grouping: its channel and its message with the numbers masked (`#`) and quoted
-/// names kept.
-fn kind_of(channel: &str, message: &str) -> String {
-    let mut out = String::with_capacity(message.len());
-    let mut in_number = false;
-    for c in message.chars() {
-        let numeric = c.is_ascii_digit() || (in_number && (c == '.' || c == 'e'));
-        if numeric {
-            if !in_number {
-                out.push('#');
+/// The message kinds with a stable id: (id, the fixed parts of the message in order, the group's title). A
+/// message holding every part in order is of that kind, whatever the names, numbers and lists between them.
+pub const KINDS: &[(&str, &[&str], &str)] = &[
+    (
+        "csv.truncated_row",
+        &["the file ends inside this row (truncated?)"],
+        "the file ends inside this row (truncated?): the row is dropped",
+    ),
+    (
+        "csv.header_case",
+        &["header field `", "` is not read: the optional column is `"],
+        "a header field is an optional column but for case: not read",
+    ),
+    (
+        "commonroad.obstacles_enter",
+        &["obstacle(s) enter the scenario after its first time step"],
+        "dynamicObstacle: obstacles enter the scenario after its first time step",
+    ),
+    (
+        "commonroad.obstacles_leave",
+        &["obstacle(s) leave it before its last time step"],
+        "dynamicObstacle: obstacles leave the scenario before its last time step",
+    ),
+    ("commonroad.hole", &["no state at ", ": a hole, not interpolated"], "no state at some time steps: a hole, not interpolated"),
+    (
+        "commonroad.states_dropped",
+        &["state(s) with a time step not after the previous one or a negative velocity: dropped"],
+        "states with a time step not after the previous one or a negative velocity: dropped",
+    ),
+    (
+        "commonroad.inexact_states",
+        &["state(s) without an exact position, orientation, time and velocity: not used"],
+        "states without an exact position, orientation, time and velocity: not used",
+    ),
+    ("commonroad.obstacle_id_twice", &["id used twice: the later one is not used"], "dynamicObstacle: id used twice"),
+    (
+        "commonroad.obstacle_shape",
+        &["no rectangle or circle shape with positive size: not used"],
+        "dynamicObstacle: no rectangle or circle shape with positive size: not used",
+    ),
+];
+
+/// The kind of a warning ([`Warning::kind`]) and its group's title.
+fn kind_of(channel: &str, message: &str) -> (String, String) {
+    for (id, parts, title) in KINDS {
+        let mut rest = message;
+        let all = parts.iter().all(|p| match rest.find(p) {
+            Some(i) => {
+                rest = &rest[i + p.len()..];
+                true
             }
-            in_number = true;
-        } else {
-            in_number = false;
-            out.push(c);
+            None => false,
+        });
+        if all {
+            return (id.to_string(), title.to_string());
         }
     }
-    let out = out.replace("-#", "#").replace("−#", "#");
-    if channel.is_empty() { out } else { format!("{channel}: {out}") }
+    // Every word holding a digit is masked as a whole (`1.5`, `-3`, `(t=2`, `TOYOTA_RAV4`), so names with digits
+    // do not split a kind and names without them stay.
+    let masked: Vec<&str> =
+        message.split(' ').map(|w| if w.chars().any(|c| c.is_ascii_digit()) { "#" } else { w }).collect();
+    let out = masked.join(" ");
+    let kind = if channel.is_empty() { out } else { format!("{channel}: {out}") };
+    (kind.clone(), kind)
 }
 
 /// How a command finished when it did not fail (exit 0 or 3: `crate::cli::exit`).
@@ -230,7 +279,7 @@ pub fn grouped_warnings(warnings: &[Warning], full_list: Option<&str>) -> Vec<St
         } else {
             format!("{} {unit}: ", thousands(members.len()))
         };
-        lines.push(format!("  {head}{k}"));
+        lines.push(format!("  {head}{}", warnings[members[0]].title));
         for &i in members.iter().take(3) {
             lines.push(format!("    {}", warnings[i]));
         }
@@ -295,6 +344,24 @@ mod tests {
         }
         let w = Warning::from(&p("targets", Some(3)));
         assert_eq!(parts(&w), ("a/t1/ego.csv", "targets", Some(3), "column `speed`: cannot read \"x\" as a number"));
+    }
+
+    #[test]
+    fn kinds_are_not_split_by_names_or_lists() {
+        let a = Warning::parse("c/TOYOTA_RAV4/ego.csv: ego row 3: vehicle TOYOTA_RAV4 has no radar");
+        let b = Warning::parse("c/HONDA_CIVIC/ego.csv: ego row 9: vehicle TOYOTA_RAV5 has no radar");
+        assert_eq!(a.kind, b.kind);
+        assert_eq!(a.kind, "ego: vehicle # has no radar");
+        let list = |ids: &str| {
+            Warning::parse(&format!(
+                "s/DEU_A-1.xml: dynamicObstacle: 2 obstacle(s) enter the scenario after its first time step (first/last \
+                 state): {ids}"
+            ))
+        };
+        let (x, y) = (list("31 (t = 0.4 s), 40 (t = 1 s)"), list("7 (t = 2 s)"));
+        assert_eq!((x.kind.as_str(), y.kind.as_str()), ("commonroad.obstacles_enter", "commonroad.obstacles_enter"));
+        let lines = grouped_warnings(&[x, y], None);
+        assert_eq!(lines[1], "  2 warnings: dynamicObstacle: obstacles enter the scenario after its first time step");
     }
 
     #[test]
