@@ -39,11 +39,10 @@ mod tests {
 
     #[test]
     fn one_is_singular() {
-        assert_eq!((plural(1, "cluster"), plural(0, "event"), plural(1200, "trip")), (
-            "1 cluster".to_string(),
-            "0 events".to_string(),
-            "1,200 trips".to_string()
-        ));
+        assert_eq!(
+            (plural(1, "cluster"), plural(0, "event"), plural(1200, "trip")),
+            ("1 cluster".to_string(), "0 events".to_string(), "1,200 trips".to_string())
+        );
     }
 
     #[test]

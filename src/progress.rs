@@ -93,7 +93,10 @@ mod tests {
     #[test]
     fn staging_names_become_the_final_names() {
         for (from, to) in [
-            ("cannot write small/.ev.staging-27974/series.parquet: No space", "cannot write small/ev/series.parquet: No space"),
+            (
+                "cannot write small/.ev.staging-27974/series.parquet: No space",
+                "cannot write small/ev/series.parquet: No space",
+            ),
             ("replacing ./.runint.staging-27646/events", "replacing ./runint/events"),
             (".out.staging-1/x and `/a/.cal.toml.staging-12`", "out/x and `/a/cal.toml`"),
             ("a.staging-1 b/.c.staging-x .staging-3", "a.staging-1 b/.c.staging-x .staging-3"),

@@ -152,7 +152,11 @@ pub const KINDS: &[(&str, &[&str], &str)] = &[
         &["obstacle(s) leave it before its last time step"],
         "dynamicObstacle: obstacles leave the scenario before its last time step",
     ),
-    ("commonroad.hole", &["no state at ", ": a hole, not interpolated"], "no state at some time steps: a hole, not interpolated"),
+    (
+        "commonroad.hole",
+        &["no state at ", ": a hole, not interpolated"],
+        "no state at some time steps: a hole, not interpolated",
+    ),
     (
         "commonroad.states_dropped",
         &["state(s) with a time step not after the previous one or a negative velocity: dropped"],

@@ -89,7 +89,8 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     crate::alarms::write(&r, set.staging())?;
     crate::report::alarm_plots::draw_alarm_figure(&r.summary, set.staging())?;
     let what = format!("alarms of {} calibration(s) over {}", req.calibrations.len(), args.logs.display());
-    let replaced = set.publish(&what).with_context(|| format!("cannot publish the alarms as {}", args.out.out.display()))?;
+    let replaced =
+        set.publish(&what).with_context(|| format!("cannot publish the alarms as {}", args.out.out.display()))?;
     super::print_notes(&Vec::from_iter(replaced));
     for line in final_block(&r, &args.out.out) {
         say!("{line}");

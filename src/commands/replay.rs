@@ -68,7 +68,8 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
         crate::report::replay_plots::draw_replay_figures(&r, set.staging(), &tables, &cal)?;
     }
     let what = format!("replay of {} events of {input} with {}", tables.events.len(), args.calibration.display());
-    let replaced = set.publish(&what).with_context(|| format!("cannot publish the replay as {}", args.out.out.display()))?;
+    let replaced =
+        set.publish(&what).with_context(|| format!("cannot publish the replay as {}", args.out.out.display()))?;
     super::print_notes(&Vec::from_iter(replaced));
     let s = &r.file.summary;
     say!(
@@ -90,6 +91,10 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
             crate::format::plural(n.events, "normal event"),
         );
     }
-    say!("wrote {}/{{replay.csv,replay_summary.json{}}}", args.out.out.display(), if args.no_plots { "" } else { ",figures" });
+    say!(
+        "wrote {}/{{replay.csv,replay_summary.json{}}}",
+        args.out.out.display(),
+        if args.no_plots { "" } else { ",figures" }
+    );
     Ok(Outcome::from_warnings(skipped_rows).merge(Outcome::from_warnings(r.warnings)))
 }

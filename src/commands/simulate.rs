@@ -62,7 +62,8 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     };
     let summary = simulate(&names, &cal, &cal_name, &ctx.config.simulate, set.staging(), &draw_scenario)?;
     let what = format!("{} scenario(s) with calibration {cal_name}", summary.scenarios.len());
-    let replaced = set.publish(&what).with_context(|| format!("cannot publish the simulation as {}", args.out.out.display()))?;
+    let replaced =
+        set.publish(&what).with_context(|| format!("cannot publish the simulation as {}", args.out.out.display()))?;
     super::print_notes(&Vec::from_iter(replaced));
     say!(
         "simulated {} with calibration {cal_name}, κ scripted and assessed online:",

@@ -147,13 +147,19 @@ pub fn run(ctx: &Ctx, args: Args) -> anyhow::Result<Outcome> {
     )
     .to_lowercase();
     super::write_atomic(&out.join("synth_settings.toml"), format!("{header}{settings}").as_bytes())?;
-    let mut what =
-        format!("{} (seed {}, profile {:?})", crate::format::plural(args.trips, "synthetic trip"), args.seed, args.profile)
-            .to_lowercase();
+    let mut what = format!(
+        "{} (seed {}, profile {:?})",
+        crate::format::plural(args.trips, "synthetic trip"),
+        args.seed,
+        args.profile
+    )
+    .to_lowercase();
     if !drivers.is_empty() {
         what = format!("{what} of {} drivers", drivers.len());
     }
-    let replaced = set.publish(&what).with_context(|| format!("cannot publish the synthetic logs as {}", args.out.out.display()))?;
+    let replaced = set
+        .publish(&what)
+        .with_context(|| format!("cannot publish the synthetic logs as {}", args.out.out.display()))?;
     super::print_notes(&Vec::from_iter(replaced));
     let n = |l: crate::events::Label| rows.iter().filter(|r| r.label == l).count();
     say!(

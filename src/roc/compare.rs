@@ -473,7 +473,9 @@ fn support_test(
                 "{a} vs {b}: common support FPR <= {s:.3} is narrower than {MIN_SUPPORT_FPR}: operating points only"
             )
         }
-        None if clusters < MIN_CLUSTERS => format!("{what}; not testable: {}", crate::format::plural(clusters, "cluster")),
+        None if clusters < MIN_CLUSTERS => {
+            format!("{what}; not testable: {}", crate::format::plural(clusters, "cluster"))
+        }
         None => format!("{what}; no test (no bootstrap spread)"),
         Some(p) if p < ALPHA => format!(
             "{a} {} than {b} over FPR <= {s:.3} ({what}, clustered {})",

@@ -11,6 +11,7 @@ mod foreign;
 mod hostile;
 mod import;
 mod import_traj;
+mod messages;
 mod output_sets;
 mod ownership;
 mod replay;

@@ -501,7 +501,10 @@ fn a_foreign_out_is_refused_by_every_command_with_out_and_left_intact() {
     let n: serde_json::Value = serde_json::from_str(&events).unwrap();
     assert_eq!(
         stderr(&o).lines().next(),
-        Some(format!("replaced {ps} (previous contents: {} events from 1 of 1 trips under {logss})", n["events"]).as_str())
+        Some(
+            format!("replaced {ps} (previous contents: {} events from 1 of 1 trips under {logss})", n["events"])
+                .as_str()
+        )
     );
     // Another command's set is not replaced either.
     let o = ndrisk(&["simulate", "--scenario", "cut-in-1", "--out", &ps]);

@@ -392,7 +392,8 @@ fn a_canonical_csv_cut_inside_its_last_number_drops_the_row_with_a_warning() {
     let out = ndrisk(&["validate", &root, "--warnings", &list.display().to_string()]);
     let (so, se) = text_of(&out);
     assert_eq!(out.status.code(), Some(3), "{so}\n{se}");
-    let expect = format!("c_bad/ego.csv: ego row {rows}: the file ends inside this row (truncated?): the row is dropped");
+    let expect =
+        format!("c_bad/ego.csv: ego row {rows}: the file ends inside this row (truncated?): the row is dropped");
     assert!(so.contains(&expect), "{so}");
     assert!(!so.contains("speed jumps"), "the cut value was read:\n{so}");
     let csv = std::fs::read_to_string(&list).unwrap();

@@ -307,12 +307,8 @@ impl<'m> Source<'_, 'm> {
         let mut slots: Vec<(usize, usize)> = Vec::new();
         for (ci, _) in ch.columns().iter().enumerate() {
             let want = b.source_name(ci).to_string();
-            let found: Vec<usize> = headers
-                .iter()
-                .enumerate()
-                .filter(|(_, h)| clean_name(h) == want.as_bytes())
-                .map(|(p, _)| p)
-                .collect();
+            let found: Vec<usize> =
+                headers.iter().enumerate().filter(|(_, h)| clean_name(h) == want.as_bytes()).map(|(p, _)| p).collect();
             if found.len() > 1 {
                 let fields: Vec<String> = found.iter().map(|p| (p + 1).to_string()).collect();
                 return Err(IngestError::Format {
