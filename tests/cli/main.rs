@@ -4,6 +4,7 @@
 mod alarms;
 mod architecture;
 mod calibrate;
+mod default_output;
 mod drivers;
 mod exit_codes;
 mod extract;
