@@ -184,10 +184,12 @@ fn read_channel<'m>(
     notes: &mut Vec<Problem>,
 ) -> Result<Builder<'m>, IngestError> {
     let file = path.display().to_string();
-    let (len, cut) = match std::fs::File::open(path) {
-        Ok(f) => whole_rows(&f, limits.max_csv_line_bytes).map_err(|e| IngestError::io(&file, e))?,
-        // `open_regular` in the readers says what is wrong with it.
-        Err(_) => (u64::MAX, false),
+    // Only a regular file is opened here (a FIFO would block); `open_regular` in the readers says what is wrong
+    // with anything else.
+    let regular = std::fs::metadata(path).is_ok_and(|m| m.is_file());
+    let (len, cut) = match regular.then(|| std::fs::File::open(path)) {
+        Some(Ok(f)) => whole_rows(&f, limits.max_csv_line_bytes).map_err(|e| IngestError::io(&file, e))?,
+        _ => (u64::MAX, false),
     };
     let src = Source { file, ch, map, mapping, limits, len, cut };
     let mut found = Vec::new();
