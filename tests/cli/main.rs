@@ -4,6 +4,7 @@
 mod alarms;
 mod architecture;
 mod calibrate;
+mod default_output;
 mod drivers;
 mod exit_codes;
 mod extract;
@@ -11,6 +12,7 @@ mod foreign;
 mod hostile;
 mod import;
 mod import_traj;
+mod messages;
 mod output_sets;
 mod ownership;
 mod replay;
