@@ -6,7 +6,12 @@
 //!    at the event's `onset_t`, else its earliest onset). Onsets with non-finite speed, 1/TTC or TM are dropped and
 //!    counted. Points are put in event time order, (trip, onset_t), for the Durbin–Watson statistic.
 //! 2. OLS of 1/TTC on v and of TM on v ([`crate::stats::ols`]). A measure is speed dependent when its slope's
-//!    p < `alpha` (0.05).
+//!    cluster-robust p < `alpha` (0.05): CR1 (Liang–Zeger) standard error over the `cluster_by` clusters (the
+//!    recording by default), t with G − 1 df ([`crate::stats::cluster_robust_slope`]; onsets of one recording are
+//!    not independent). With a single cluster there is no robust SE: the naive OLS p decides, and a warning says so.
+//!    The 5th/95th percentile thresholds (c_5, c_95, PR1, PR3) need
+//!    [`takeover::calibration::MIN_PERCENTILE_ONSETS`] = 20 onsets; with fewer they are written as not estimable
+//!    (`[not_estimable]`, [`takeover::estimable`]) and get no interval.
 //! 3. Eq. 4: for p ∈ {5, 50, 95} (percent), c_p = Q_{p/100}(1/TTCᵢ − b·vᵢ) (type 7) when speed dependent, else Q_p(1/TTCᵢ)
 //!    and the TOML slope is 0 (the fitted slope stays in `[fit.ittc]`).
 //! 4. Eq. 6: TM falls as danger grows, so the paper's p-th percentile is the (100 − p)/100-quantile:
@@ -15,7 +20,10 @@
 //! 6. Bootstrap: resample the onsets' clusters (`cluster_by`, default the recording) B times with replacement
 //!    (seeded, [`crate::stats::bootstrap_clustered`]: every onset of a drawn cluster enters), redo steps 2–4 with
 //!    the speed-dependence decisions of the full sample held fixed, and take the percentile interval of each
-//!    value. With one onset per cluster this is the ordinary onset bootstrap.
+//!    value. With one onset per cluster this is the ordinary onset bootstrap. With fewer than
+//!    [`crate::stats::MIN_CLUSTERS`] (5) clusters a cluster bootstrap is not run (its interval from 2–4 clusters
+//!    does not cover): the onsets are resampled one by one, and the report, its `bootstrap_method.label` and the
+//!    CLI say "onset bootstrap, N recordings: clusters ignored".
 //!
 //! Degenerate input is a [`CalibrateError`], never a NaN in the TOML.
 
@@ -26,11 +34,12 @@ pub mod stage;
 use crate::event_set::ONSETS_CSV;
 use crate::events::{EventKind, EventTables, Label};
 use crate::format::Num;
-use crate::stats::{self, BootstrapSettings, ClusterBy, ClusterError, Interval, OlsError, OlsFit};
+use crate::stats::{self, BootstrapSettings, ClusterBy, ClusterError, ClusterRobust, Interval, OlsError, OlsFit};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use takeover::calibration::{
-    Calibration, Fit, Fits, Handover, Kinematics, ObviousRisk, PotentialRisk, Provenance, SCHEMA_VERSION,
+    Calibration, ClusterRobustFit, Fit, Fits, Handover, Kinematics, MIN_PERCENTILE_ONSETS, ObviousRisk,
+    PotentialRisk, Provenance, SCHEMA_VERSION, SpeedTest,
 };
 
 /// Settings of `ndrisk calibrate` (`[calibrate]` in the pipeline config); defaults are the paper's
@@ -215,6 +224,20 @@ pub struct Confidence {
     pub tm_pr3: Option<Interval>,
 }
 
+/// Which bootstrap gave the intervals.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct BootstrapMethod {
+    /// Whether whole clusters were resampled (at least [`stats::MIN_CLUSTERS`] of them).
+    pub clustered: bool,
+    /// Clusters of the onsets (`cluster_by`).
+    pub clusters: usize,
+    /// What a cluster is: `recording`, `trip` or `driver`.
+    pub cluster_by: String,
+    /// In words, for the report and the CLI: "cluster bootstrap over 7 recordings" or "onset bootstrap,
+    /// 2 recordings: clusters ignored".
+    pub label: String,
+}
+
 /// Everything `calibrate` computes; serialised as the report JSON next to the TOML.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct CalibrationReport {
@@ -228,6 +251,8 @@ pub struct CalibrationReport {
     pub confidence: Confidence,
     /// Bootstrap settings used.
     pub bootstrap: BootstrapSettings,
+    /// The bootstrap that ran (clustered, or onsets when there are too few clusters).
+    pub bootstrap_method: BootstrapMethod,
     /// Counts.
     pub counts: Counts,
     /// The onsets, in the event time order used for Durbin–Watson.
@@ -366,6 +391,10 @@ fn check_settings(s: &CalibrateSettings) -> Result<(), CalibrateError> {
     Ok(())
 }
 
+fn robust_fit(r: &ClusterRobust) -> ClusterRobustFit {
+    ClusterRobustFit { se_slope: r.se_slope, t: r.t, p: r.p }
+}
+
 fn to_fit(f: &OlsFit) -> Fit {
     Fit {
         n: f.n as u64,
@@ -412,17 +441,51 @@ pub fn calibrate_at(
     };
     let fit_ittc = fit(&ittc, "1/TTC")?;
     let fit_tm = fit(&tm, "TM")?;
-    let dependent = (fit_ittc.significant(settings.alpha), fit_tm.significant(settings.alpha));
-    let pct = settings.percentiles;
-    let est = thresholds(&v, &ittc, &tm, (fit_ittc.slope, fit_tm.slope), dependent, &pct)
-        .ok_or_else(|| CalibrateError::Invalid("quantile of the onsets failed".into()))?;
-
     let (cluster_of, names) = stats::cluster_ids(
         points.iter().map(|p| (p.trip.as_str(), p.driver.as_deref())),
         settings.cluster_by,
         "calibrate.cluster_by",
     )?;
-    let groups = stats::bootstrap::members(&cluster_of, names.len());
+    let robust = |y: &[f64], measure: &'static str| {
+        stats::cluster_robust_slope(&v, y, &cluster_of).map_err(|source| CalibrateError::Fit { measure, source })
+    };
+    let (robust_ittc, robust_tm) = (robust(&ittc, "1/TTC")?, robust(&tm, "TM")?);
+    let decide = |f: &OlsFit, r: Option<&ClusterRobust>| r.map_or(f.p, |r| r.p) < settings.alpha;
+    let dependent = (decide(&fit_ittc, robust_ittc.as_ref()), decide(&fit_tm, robust_tm.as_ref()));
+    let mut warnings = warnings;
+    if robust_ittc.is_none() || robust_tm.is_none() {
+        warnings.push(format!(
+            "speed dependence: decided by the naive OLS t-test, {} {}{}: no cluster-robust standard error",
+            names.len(),
+            settings.cluster_by.name(),
+            if names.len() == 1 { "" } else { "s" }
+        ));
+    }
+    let pct = settings.percentiles;
+    let est = thresholds(&v, &ittc, &tm, (fit_ittc.slope, fit_tm.slope), dependent, &pct)
+        .ok_or_else(|| CalibrateError::Invalid("quantile of the onsets failed".into()))?;
+
+    let clustered = names.len() >= stats::MIN_CLUSTERS;
+    let plural = |n: usize| format!("{n} {}{}", settings.cluster_by.name(), if n == 1 { "" } else { "s" });
+    let bootstrap_method = BootstrapMethod {
+        clustered,
+        clusters: names.len(),
+        cluster_by: settings.cluster_by.name().to_string(),
+        label: if clustered {
+            format!("cluster bootstrap over {}", plural(names.len()))
+        } else {
+            format!(
+                "onset bootstrap, {}: clusters ignored (a cluster bootstrap needs {})",
+                plural(names.len()),
+                stats::MIN_CLUSTERS
+            )
+        },
+    };
+    let groups = if clustered {
+        stats::bootstrap::members(&cluster_of, names.len())
+    } else {
+        (0..points.len()).map(|i| vec![i]).collect()
+    };
     let boot = stats::bootstrap_clustered(&groups, &est, &settings.bootstrap, |idx| {
         let rv: Vec<f64> = idx.iter().map(|&i| v[i]).collect();
         let ri: Vec<f64> = idx.iter().map(|&i| ittc[i]).collect();
@@ -431,7 +494,9 @@ pub fn calibrate_at(
         let (bt, _) = stats::ols::ols_line(&rv, &rt).ok()?;
         thresholds(&rv, &ri, &rt, (bi, bt), dependent, &pct).map(|a| a.to_vec())
     });
-    let ci = |k: usize| boot.get(k).copied().flatten();
+    // No interval for a threshold that is not estimable (step 2).
+    let percentiles_ok = points.len() >= MIN_PERCENTILE_ONSETS;
+    let ci = |k: usize| boot.get(k).copied().flatten().filter(|_| percentiles_ok || ![1, 3, 5, 7].contains(&k));
     let confidence = Confidence {
         ittc_slope: ci(0),
         intercept_p5: ci(1),
@@ -442,7 +507,6 @@ pub fn calibrate_at(
         tm_pr2: ci(6),
         tm_pr3: ci(7),
     };
-    let mut warnings = warnings;
     if boot.iter().any(Option::is_none) {
         warnings.push(format!(
             "bootstrap: some intervals are missing because fewer than half of the {} replicates were usable",
@@ -480,8 +544,20 @@ pub fn calibrate_at(
         kinematics: settings.kinematics,
         handover: settings.handover,
         fit: Some(Fits { ittc: to_fit(&fit_ittc), tm: to_fit(&fit_tm) }),
+        speed_test: Some(SpeedTest {
+            method: if robust_ittc.is_some() && robust_tm.is_some() {
+                "cluster-robust CR1, t(G - 1)".into()
+            } else {
+                "naive OLS t-test (one cluster)".into()
+            },
+            cluster_by: settings.cluster_by.name().into(),
+            clusters: names.len() as u64,
+            ittc: robust_ittc.as_ref().map(robust_fit),
+            tm: robust_tm.as_ref().map(robust_fit),
+        }),
         population_model: None,
         drivers: std::collections::BTreeMap::new(),
+        not_estimable: None,
     };
     let by_driver = match settings.by {
         CalibrateBy::Population => None,
@@ -495,6 +571,22 @@ pub fn calibrate_at(
             points.len()
         ));
     }
+    let drivers_short = by_driver.as_ref().filter(|d| d.onsets < MIN_PERCENTILE_ONSETS);
+    if !percentiles_ok || drivers_short.is_some() {
+        let (n, whose) = match drivers_short {
+            Some(d) if percentiles_ok => (d.onsets, "the driver model's"),
+            _ => (points.len(), "the"),
+        };
+        let reason = format!(
+            "{n} of {whose} dangerous onsets < {MIN_PERCENTILE_ONSETS}: a 5th/95th percentile needs 0.05·n >= 1 \
+             onset beyond it (docs/statistics.md \"Percentiles\")"
+        );
+        warnings.push(format!(
+            "not estimable: the 5th/95th percentile thresholds ({reason}); omitted from the TOML, a reader falls back \
+             to named defaults ([not_estimable])"
+        ));
+        calibration.mark_not_estimable(!percentiles_ok, drivers_short.is_some() || !percentiles_ok, n as u64, reason);
+    }
     calibration.check("<calibrate>").map_err(|e| CalibrateError::Invalid(e.to_string()))?;
     Ok(CalibrationReport {
         calibration,
@@ -502,6 +594,7 @@ pub fn calibrate_at(
         fit_tm,
         confidence,
         bootstrap: settings.bootstrap,
+        bootstrap_method,
         counts,
         points,
         drivers: by_driver,

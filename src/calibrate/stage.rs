@@ -104,6 +104,34 @@ pub fn final_block(c: &Calibrated, input: &str, files: &[&Path]) -> Vec<String> 
         ),
         format!("  potential risk (TM, s): PR1 / PR2 / PR3 = {:.2} / {:.2} / {:.2}", pr.tm_pr1, pr.tm_pr2, pr.tm_pr3),
     ];
+    if let Some(st) = &k.speed_test {
+        let one = |name: &str, f: &crate::stats::ols::OlsFit, r: Option<takeover::calibration::ClusterRobustFit>| {
+            match r {
+                Some(r) => format!(
+                    "{name} slope SE {:.4} cluster-robust (p = {:.3}) vs {:.4} naive (p = {:.3})",
+                    r.se_slope, r.p, f.se_slope, f.p
+                ),
+                None => format!("{name} slope SE {:.4} naive (p = {:.3})", f.se_slope, f.p),
+            }
+        };
+        lines.push(format!(
+            "  speed dependence ({}, {} {}s): {}; {}",
+            st.method,
+            st.clusters,
+            st.cluster_by,
+            one("1/TTC", &r.fit_ittc, st.ittc),
+            one("TM", &r.fit_tm, st.tm)
+        ));
+    }
+    lines.push(format!("  intervals: {}", r.bootstrap_method.label));
+    if let Some(ne) = &k.not_estimable {
+        let keys: Vec<String> = k.fallbacks().iter().map(|f| format!("{} = {:.3}", f.key, f.value)).collect();
+        lines.push(format!(
+            "  NOT ESTIMABLE ({}): omitted from the TOML; readers fall back to {}",
+            ne.reason,
+            if keys.len() > 6 { format!("{} and {} more", keys[..6].join(", "), keys.len() - 6) } else { keys.join(", ") }
+        ));
+    }
     if let Some(d) = &r.drivers {
         lines.extend(driver_lines(d));
     }

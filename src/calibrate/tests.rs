@@ -197,7 +197,10 @@ fn non_finite_onsets_are_dropped_and_counted() {
     assert_eq!(r.counts.dropped_non_finite, 2);
     assert_eq!(r.counts.dangerous_without_onset, 1);
     assert_eq!(r.counts.used, 7);
-    assert_eq!(r.warnings.len(), 3);
+    // The three input remarks, then: one recording (naive speed test) and 7 < 20 onsets (not estimable).
+    assert_eq!(r.warnings.len(), 5, "{:?}", r.warnings);
+    assert!(r.warnings[3].contains("naive OLS t-test, 1 recording"), "{}", r.warnings[3]);
+    assert!(r.warnings[4].starts_with("not estimable: the 5th/95th percentile thresholds (7 of the"), "{}", r.warnings[4]);
 }
 
 #[test]
@@ -217,4 +220,80 @@ fn settings_toml_defaults_and_unknown_keys() {
     assert_eq!(s.bootstrap.level, 0.95);
     assert_eq!(s.floors, [0.33, 0.66, 1.0]);
     assert!(toml::from_str::<CalibrateSettings>("alpah = 0.01").is_err());
+}
+
+/// The one minimum of clusters: calibrate's bootstrap uses the ROC's (stats holds it, roc re-states it).
+#[test]
+fn min_clusters_is_the_rocs() {
+    assert_eq!(stats::MIN_CLUSTERS, crate::roc::compare::MIN_CLUSTERS);
+}
+
+/// Fewer than 20 onsets: the 5th/95th percentile thresholds are absent from the TOML, listed in
+/// `[not_estimable]`, have no interval, and the file read back holds the same fallbacks; from 20 on they are
+/// estimated.
+#[test]
+fn percentiles_of_fewer_than_20_onsets_are_not_estimable() {
+    let r = calibrate_at(&drawn_tables(12, 8), &quick(), "x").unwrap();
+    let cal = &r.calibration;
+    let ne = cal.not_estimable.as_ref().unwrap();
+    assert_eq!((ne.min_onsets, ne.onsets), (20, 12));
+    assert_eq!(ne.obvious_risk, ["intercept_p5", "intercept_p95"]);
+    assert_eq!(ne.potential_risk, ["tm_pr1", "tm_pr3"]);
+    let c = r.confidence;
+    assert!(c.intercept_p5.is_none() && c.intercept_p95.is_none() && c.tm_pr1.is_none() && c.tm_pr3.is_none());
+    assert!(c.intercept_p50.is_some() && c.tm_pr2.is_some());
+    let text = cal.to_toml_string().unwrap();
+    assert!(!text.contains("intercept_p5 =") && !text.contains("tm_pr3 ="), "{text}");
+    let back = Calibration::from_toml_str(&text, "<test>").unwrap();
+    assert_eq!(&back, cal);
+    assert_eq!(back.fallbacks().len(), 4);
+    assert!(back.require_estimable("<test>").is_err());
+    // 20 onsets: estimated, no section.
+    let r = calibrate_at(&drawn_tables(20, 8), &quick(), "x").unwrap();
+    assert!(r.calibration.not_estimable.is_none() && r.confidence.intercept_p5.is_some());
+}
+
+/// Two recordings: no cluster bootstrap (an onset bootstrap, labelled); five: clustered.
+#[test]
+fn few_recordings_get_a_labelled_onset_bootstrap() {
+    let r = calibrate_at(&drawn_tables(20, 9), &quick(), "x").unwrap();
+    let m = &r.bootstrap_method;
+    assert_eq!((m.clustered, m.clusters), (false, 2));
+    assert_eq!(m.label, "onset bootstrap, 2 recordings: clusters ignored (a cluster bootstrap needs 5)");
+    assert!(r.confidence.intercept_p50.is_some());
+    let r = calibrate_at(&drawn_tables(50, 9), &quick(), "x").unwrap();
+    assert_eq!(r.bootstrap_method.label, "cluster bootstrap over 5 recordings");
+}
+
+/// Speed dependence is decided by the cluster-robust p: a recording effect correlated with speed makes the naive
+/// OLS slope significant while the CR1 test over 4 recordings (t(3)) is not.
+#[test]
+fn speed_dependence_is_decided_by_the_cluster_robust_test() {
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let mut t = EventTables::default();
+    for (k, (centre, offset)) in [(6.0, 0.4), (10.0, -0.3), (14.0, 0.2), (18.0, -0.5)].iter().enumerate() {
+        for id in 0..15u32 {
+            let trip = format!("rec{k}/trip");
+            let v = centre + rng.random_range(-1.0..1.0);
+            let ittc = 1.0 + offset + 0.1 * rng.sample::<f64, _>(StandardNormal);
+            let ot = 10.0 + f64::from(id);
+            t.events.push(event(&trip, id, EventKind::CarFollowing, Label::Dangerous, Some(ot)));
+            t.onsets.push(onset(&trip, id, ot, v, ittc, 0.5 + 0.3 * rng.sample::<f64, _>(StandardNormal)));
+        }
+    }
+    let r = calibrate_at(&t, &quick(), "x").unwrap();
+    let st = r.calibration.speed_test.as_ref().unwrap();
+    let cr = st.ittc.unwrap();
+    assert_eq!((st.clusters, st.cluster_by.as_str()), (4, "recording"));
+    assert!(r.fit_ittc.p < 0.05, "naive p {}", r.fit_ittc.p);
+    assert!(cr.p >= 0.05 && cr.se_slope > r.fit_ittc.se_slope, "CR1 {cr:?} vs naive {:?}", r.fit_ittc);
+    assert!(!r.calibration.obvious_risk.speed_dependent);
+    let direct = stats::cluster_robust_slope(
+        &r.points.iter().map(|p| p.v).collect::<Vec<_>>(),
+        &r.points.iter().map(|p| p.ittc).collect::<Vec<_>>(),
+        &r.points.iter().map(|p| p.trip[3..4].parse::<usize>().unwrap()).collect::<Vec<_>>(),
+    )
+    .unwrap()
+    .unwrap();
+    assert_eq!(direct.se_slope, cr.se_slope);
 }

@@ -83,6 +83,11 @@ pub fn cluster_ids<'a>(
     Ok((ids, names.into_keys().map(str::to_string).collect()))
 }
 
+/// Fewest clusters for a cluster bootstrap interval or a clustered significance verdict: the value of
+/// `roc::compare::MIN_CLUSTERS` (docs/statistics.md "Few clusters"), here because `calibrate` sits below `roc`
+/// and cannot name it; `calibrate::tests::min_clusters_is_the_rocs` asserts they are equal.
+pub const MIN_CLUSTERS: usize = 5;
+
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
 mod tests {

@@ -15,9 +15,9 @@ pub mod roc;
 pub use bootstrap::{
     BootstrapSettings, Interval, bootstrap, bootstrap_clustered, bootstrap_groups, clustered_replicates,
 };
-pub use cluster::{ClusterBy, ClusterError, cluster_ids};
+pub use cluster::{ClusterBy, ClusterError, MIN_CLUSTERS, cluster_ids};
 pub use mixed::{GroupEffect, MixedError, MixedFit, fit_random_intercept};
-pub use ols::{OlsError, OlsFit, ols};
+pub use ols::{ClusterRobust, OlsError, OlsFit, cluster_robust_slope, ols};
 pub use quantile::{QuantileError, quantile, quantile_sorted};
 pub use roc::{RocPoint, auc_trapezoid, partial_auc_trapezoid, score_roc, tpr_at_fpr};
 

@@ -153,6 +153,55 @@ pub fn two_sided_p(t: f64, df: f64) -> f64 {
     }
 }
 
+/// The cluster-robust test of an OLS slope: CR1 (Liang–Zeger sandwich with the small-sample factor
+/// G/(G − 1)·(N − 1)/(N − 2), statsmodels' `cov_type="cluster"` default) and t with G − 1 df (G clusters).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct ClusterRobust {
+    /// Clusters G.
+    pub clusters: usize,
+    /// CR1 standard error of the slope.
+    pub se_slope: f64,
+    /// slope / se_slope.
+    pub t: f64,
+    /// Degrees of freedom, G − 1.
+    pub df: f64,
+    /// Two-sided p of t against t(G − 1).
+    pub p: f64,
+}
+
+/// [`ClusterRobust`] of the OLS slope of y on x, with `cluster[k]` the cluster (0-based) of point k; `None` with
+/// fewer than 2 clusters or a zero sandwich (every cluster's score 0).
+///
+/// V(b) = c · Σ_g (Σ_{i∈g} (xᵢ − x̄)·eᵢ)² / Sxx², c = G/(G − 1)·(N − 1)/(N − 2): the slope element of
+/// (X'X)⁻¹ (Σ_g X_g'e_g e_g'X_g) (X'X)⁻¹ for X = [1, x].
+pub fn cluster_robust_slope(x: &[f64], y: &[f64], cluster: &[usize]) -> Result<Option<ClusterRobust>, OlsError> {
+    let (slope, intercept, mx, sxx) = moments(x, y)?;
+    if cluster.len() != x.len() {
+        return Err(OlsError::Length { x: x.len(), y: cluster.len() });
+    }
+    let groups = cluster.iter().max().map_or(0, |m| m + 1);
+    let mut score = vec![0.0; groups];
+    let mut seen = vec![false; groups];
+    for ((&xi, &yi), &g) in x.iter().zip(y).zip(cluster) {
+        score[g] += (xi - mx) * (yi - intercept - slope * xi);
+        seen[g] = true;
+    }
+    let g = seen.iter().filter(|&&s| s).count();
+    if g < 2 {
+        return Ok(None);
+    }
+    let (gf, nf) = (g as f64, x.len() as f64);
+    let c = gf / (gf - 1.0) * (nf - 1.0) / (nf - 2.0);
+    let meat: f64 = score.iter().map(|s| s * s).sum();
+    let se_slope = (c * meat).sqrt() / sxx;
+    if !(se_slope.is_finite() && se_slope > 0.0) {
+        return Ok(None);
+    }
+    let t = slope / se_slope;
+    let df = gf - 1.0;
+    Ok(Some(ClusterRobust { clusters: g, se_slope, t, df, p: two_sided_p(t, df) }))
+}
+
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
 mod tests {
@@ -215,5 +264,47 @@ mod tests {
         assert!(matches!(ols(&[1.0, 2.0, 3.0], &[2.0, 4.0, 6.0]), Err(OlsError::PerfectFit { n: 3 })));
         assert!(matches!(ols(&[1.0, f64::NAN, 3.0], &[2.0, 4.0, 6.0]), Err(OlsError::NotFinite { which: "x", .. })));
         assert!(matches!(ols(&[1.0, 2.0], &[2.0]), Err(OlsError::Length { .. })));
+    }
+
+    #[derive(Deserialize)]
+    struct RobustCase {
+        name: String,
+        x: Vec<f64>,
+        y: Vec<f64>,
+        cluster: Vec<usize>,
+        clusters: usize,
+        se_slope_naive: f64,
+        p_naive: f64,
+        se_slope_cr1: f64,
+        t_cr1: f64,
+        df_cr1: f64,
+        p_cr1: f64,
+    }
+
+    /// statsmodels 0.15.0 `OLS(...).fit(cov_type="cluster", use_t=True)` (scripts/cluster_robust_reference.py →
+    /// fixtures/stats/cluster_robust_reference.json): CR1 SE, t, df = G − 1 and p to 1e-9.
+    #[test]
+    fn cluster_robust_equals_statsmodels_cr1() {
+        #[derive(Deserialize)]
+        struct Robust {
+            cases: Vec<RobustCase>,
+        }
+        let r: Robust =
+            serde_json::from_str(include_str!("../../fixtures/stats/cluster_robust_reference.json")).unwrap();
+        assert_eq!(r.cases.len(), 5);
+        for c in &r.cases {
+            let naive = ols(&c.x, &c.y).unwrap();
+            close(&c.name, "naive SE", naive.se_slope, c.se_slope_naive);
+            close(&c.name, "naive p", naive.p, c.p_naive);
+            let cr = cluster_robust_slope(&c.x, &c.y, &c.cluster).unwrap().unwrap();
+            assert_eq!(cr.clusters, c.clusters, "{}", c.name);
+            close(&c.name, "CR1 SE", cr.se_slope, c.se_slope_cr1);
+            close(&c.name, "CR1 t", cr.t, c.t_cr1);
+            close(&c.name, "df", cr.df, c.df_cr1);
+            close(&c.name, "CR1 p", cr.p, c.p_cr1);
+        }
+        // One cluster: no robust SE.
+        let c = &r.cases[0];
+        assert_eq!(cluster_robust_slope(&c.x, &c.y, &vec![0; c.x.len()]).unwrap(), None);
     }
 }

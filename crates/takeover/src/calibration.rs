@@ -1,7 +1,10 @@
 //! The calibration TOML shared by the `ndrisk` pipeline (which writes it) and the controller (which reads it).
 //!
-//! Keys are fixed by docs/data-format.md "Calibration TOML"; `schema_version = 1`, or 2 with per-driver tables
-//! ([`crate::drivers`]). [`Calibration::paper`] returns
+//! Keys are fixed by docs/data-format.md "Calibration TOML". This build writes `schema_version = 3` and reads 1
+//! (population thresholds), 2 (with the per-driver tables of [`crate::drivers`]) and 3 (2 plus `[not_estimable]`,
+//! [`crate::estimable`]: 5th/95th percentile thresholds of fewer than
+//! [`crate::estimable::MIN_PERCENTILE_ONSETS`] onsets are omitted, and this crate falls back to named defaults
+//! for them, saying so in [`Calibration::fallbacks`]). [`Calibration::paper`] returns
 //! the values
 //! of Liu, Zhu, Zhao, Ma, "A Gradual Takeover Strategy of the Active Safety System": eq. 4 (1/TTC percentile
 //! lines), eq. 5 floors, eq. 6 TM thresholds, eq. 3 decelerations and eqs. 9–10 handover durations.
@@ -10,13 +13,17 @@
 //! silently ignored setting.
 
 pub use crate::drivers::{DriverThresholds, PopulationModel, SCHEMA_VERSION_DRIVERS, ThresholdsSource};
+pub use crate::estimable::{Fallback, MIN_PERCENTILE_ONSETS, NotEstimable};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// The schema version of a population calibration; a file with per-driver tables has
-/// [`SCHEMA_VERSION_DRIVERS`] (2). This build reads both.
-pub const SCHEMA_VERSION: u32 = 1;
+/// The schema version this build writes (3: `[not_estimable]` added). It reads [`READ_VERSIONS`].
+pub const SCHEMA_VERSION: u32 = 3;
+
+/// The schema versions this build reads: 1 (population thresholds only), 2 ([`SCHEMA_VERSION_DRIVERS`], with
+/// `[population_model]` / `[drivers]`), 3 (also `[not_estimable]`).
+pub const READ_VERSIONS: [u32; 3] = [1, SCHEMA_VERSION_DRIVERS, SCHEMA_VERSION];
 
 /// Errors reading or checking a calibration.
 #[derive(Debug, thiserror::Error)]
@@ -39,7 +46,7 @@ pub enum CalibrationError {
     },
     /// The schema version is not one this build understands.
     #[error(
-        "calibration {path}: schema_version {found} is not supported (this build reads {SCHEMA_VERSION} and {SCHEMA_VERSION_DRIVERS})"
+        "calibration {path}: schema_version {found} is not supported (this build reads 1, 2 and 3)"
     )]
     Version {
         /// File (or `<string>`).
@@ -58,6 +65,20 @@ pub enum CalibrationError {
         value: f64,
         /// What is expected.
         why: &'static str,
+    },
+    /// The file marks thresholds not estimable and the caller asked for a file without fallbacks
+    /// ([`Calibration::require_estimable`]).
+    #[error(
+        "calibration {path}: {} not estimable ({reason}); this caller does not run on fallback thresholds",
+        keys.join(", ")
+    )]
+    NotEstimable {
+        /// File (or `<string>`).
+        path: String,
+        /// Dotted keys, e.g. `obvious_risk.intercept_p5`.
+        keys: Vec<String>,
+        /// The file's `[not_estimable] reason`.
+        reason: String,
     },
     /// A per-driver table is invalid.
     #[error("calibration {path}: [drivers.\"{driver}\"] {why}")]
@@ -184,6 +205,42 @@ pub struct Fit {
     pub durbin_watson: f64,
 }
 
+/// The cluster-robust test of one Table 1 slope: CR1 (Liang–Zeger) standard error over the clusters of
+/// [`SpeedTest`] and t with G − 1 df.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct ClusterRobustFit {
+    /// CR1 standard error of the slope.
+    pub se_slope: f64,
+    /// slope / se_slope, against t(G − 1).
+    pub t: f64,
+    /// Two-sided p.
+    pub p: f64,
+}
+
+/// `[speed_test]` (schema 3): how `speed_dependent` of `[obvious_risk]` and `[potential_risk]` was decided. The
+/// onsets of one recording are not independent, so the naive OLS p of `[fit]` is not the test: with at least
+/// 2 clusters the cluster-robust p of `ittc` / `tm` below decides (p < 0.05), with one the naive p (`method`
+/// says which).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct SpeedTest {
+    /// `cluster-robust CR1, t(G - 1)` or `naive OLS t-test (one cluster)`.
+    pub method: String,
+    /// What a cluster is (`recording`, `trip`, `driver`).
+    pub cluster_by: String,
+    /// Clusters G.
+    pub clusters: u64,
+    /// The test of the 1/TTC slope (absent with one cluster).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ittc: Option<ClusterRobustFit>,
+    /// The test of the TM slope (absent with one cluster).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tm: Option<ClusterRobustFit>,
+}
+
 /// Table 1 fits for 1/TTC and TM at braking onset.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
@@ -200,7 +257,7 @@ pub struct Fits {
 #[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct Calibration {
-    /// [`SCHEMA_VERSION`] (1), or [`SCHEMA_VERSION_DRIVERS`] (2) with `[population_model]` / `[drivers]`.
+    /// [`SCHEMA_VERSION`] (3) as written; 1 and 2 are read ([`READ_VERSIONS`]).
     pub schema_version: u32,
     /// Where the values came from.
     pub provenance: Provenance,
@@ -215,12 +272,19 @@ pub struct Calibration {
     /// Regression results behind the thresholds (Table 1). Absent in hand-written files.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fit: Option<Fits>,
+    /// How speed dependence was decided (schema 3; absent in hand-written and older files).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed_test: Option<SpeedTest>,
     /// The mixed model behind per-driver thresholds (`calibrate --by driver`); needs `schema_version = 2`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub population_model: Option<PopulationModel>,
     /// Per driver id (a pseudonym): that driver's thresholds ([`Calibration::for_driver`]).
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub drivers: BTreeMap<String, DriverThresholds>,
+    /// Thresholds the data could not give, omitted from the file and held here at their fallbacks
+    /// ([`crate::estimable`]); needs `schema_version = 3`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub not_estimable: Option<NotEstimable>,
 }
 
 /// Largest calibration file read, bytes (the file holds about 60 numbers; 1 MiB leaves room for comments).
@@ -263,8 +327,10 @@ impl Calibration {
                 total_privilege: 0.1,
             },
             fit: None,
+            speed_test: None,
             population_model: None,
             drivers: BTreeMap::new(),
+            not_estimable: None,
         }
     }
 
@@ -276,13 +342,19 @@ impl Calibration {
             schema_version: Option<u32>,
         }
         if let Ok(VersionOnly { schema_version: Some(v) }) = toml::from_str::<VersionOnly>(text)
-            && v != SCHEMA_VERSION
-            && v != SCHEMA_VERSION_DRIVERS
+            && !READ_VERSIONS.contains(&v)
         {
             return Err(CalibrationError::Version { path: origin.into(), found: v });
         }
-        let cal: Self = toml::from_str(text)
-            .map_err(|e| CalibrationError::Parse { path: origin.into(), message: e.to_string() })?;
+        let parse = |e: toml::de::Error| CalibrationError::Parse { path: origin.into(), message: e.to_string() };
+        let mut table: toml::Table = toml::from_str(text).map_err(parse)?;
+        let cal: Self = if table.contains_key("not_estimable") {
+            crate::estimable::fill(&mut table, origin)?;
+            toml::Value::Table(table).try_into().map_err(parse)?
+        } else {
+            // Straight from the text: parse errors keep their line and column.
+            toml::from_str(text).map_err(parse)?
+        };
         cal.check(origin)?;
         Ok(cal)
     }
@@ -295,10 +367,15 @@ impl Calibration {
         Self::from_toml_str(&text, &path.display().to_string())
     }
 
-    /// Serialises to TOML (stable key order: the struct order above).
+    /// Serialises to TOML (stable key order: the struct order above); the keys `[not_estimable]` names are
+    /// left out (their in-memory values are fallbacks, not estimates).
     pub fn to_toml_string(&self) -> Result<String, CalibrationError> {
-        toml::to_string(self)
-            .map_err(|e| CalibrationError::Parse { path: "<serialise>".into(), message: e.to_string() })
+        let text = toml::to_string(self)
+            .map_err(|e| CalibrationError::Parse { path: "<serialise>".into(), message: e.to_string() })?;
+        Ok(match &self.not_estimable {
+            Some(ne) => crate::estimable::omit(&text, ne),
+            None => text,
+        })
     }
 
     /// Checks ranges: finite values, ordered thresholds, positive decelerations and durations.
@@ -360,6 +437,9 @@ impl Calibration {
         if h.total_privilege <= 0.0 {
             return bad("handover.total_privilege", h.total_privilege, "must be > 0");
         }
+        if self.not_estimable.is_some() && self.schema_version < SCHEMA_VERSION {
+            return bad("schema_version", f64::from(self.schema_version), "[not_estimable] needs schema_version = 3");
+        }
         self.check_drivers(origin)
     }
 }
@@ -394,7 +474,7 @@ mod tests {
 
     #[test]
     fn rejects_other_schema_version() {
-        let text = Calibration::paper().to_toml_string().unwrap().replace("schema_version = 1", "schema_version = 7");
+        let text = Calibration::paper().to_toml_string().unwrap().replace("schema_version = 3", "schema_version = 7");
         let err = Calibration::from_toml_str(&text, "x.toml").unwrap_err();
         assert!(err.to_string().contains("schema_version 7"), "{err}");
     }

@@ -11,7 +11,8 @@
 use crate::calibration::{Calibration, CalibrationError};
 use serde::{Deserialize, Serialize};
 
-/// The schema version of a calibration with `[population_model]` or `[drivers]`.
+/// The schema version that introduced `[population_model]` and `[drivers]`; a file of this version or later
+/// (3, [`crate::calibration::SCHEMA_VERSION`]) may hold them.
 pub const SCHEMA_VERSION_DRIVERS: u32 = 2;
 
 /// The random-intercept model y = a + b·v + uᵢ + ε fitted by REML, for 1/TTC (s⁻¹) and TM (s) at the dangerous
@@ -101,8 +102,10 @@ impl Calibration {
             kinematics: self.kinematics,
             handover: self.handover,
             fit: self.fit,
+            speed_test: self.speed_test.clone(),
             population_model: self.population_model,
             drivers: std::collections::BTreeMap::new(),
+            not_estimable: self.not_estimable.clone(),
         };
         match id.and_then(|id| self.drivers.get(id)) {
             Some(d) => (alone.with_thresholds_of(d), ThresholdsSource::Driver),
@@ -124,8 +127,8 @@ impl Calibration {
     /// Checks the per-driver tables: finite numbers, ordered thresholds, the schema version that holds them.
     pub(crate) fn check_drivers(&self, origin: &str) -> Result<(), CalibrationError> {
         let has = self.population_model.is_some() || !self.drivers.is_empty();
-        if has && self.schema_version != SCHEMA_VERSION_DRIVERS {
-            let why = "[population_model] and [drivers] need schema_version = 2";
+        if has && self.schema_version < SCHEMA_VERSION_DRIVERS {
+            let why = "[population_model] and [drivers] need schema_version = 2 or later";
             return Err(CalibrationError::Driver { path: origin.into(), driver: String::new(), why: why.into() });
         }
         for (id, d) in &self.drivers {

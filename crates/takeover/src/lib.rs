@@ -3,8 +3,12 @@
 //! The crate a vehicle team embeds (no Parquet, no plotters): it implements sections 3.4–5 of Liu, Zhu, Zhao, Ma,
 //! "A Gradual Takeover Strategy of the Active Safety System".
 //!
-//! - [`calibration`]: the calibration TOML written by the `ndrisk` pipeline (schema version 1, or 2 with the
-//!   per-driver tables of [`drivers`]: [`Calibration::for_driver`]);
+//! - [`calibration`]: the calibration TOML written by the `ndrisk` pipeline (schema version 3; 1 and 2 are read),
+//!   with the per-driver tables of [`drivers`] ([`Calibration::for_driver`]);
+//! - [`estimable`]: 5th/95th percentile thresholds of fewer than 20 onsets are omitted from the file
+//!   (`[not_estimable]`); this crate then **falls back to named defaults and says so**
+//!   ([`Calibration::fallbacks`], to log), or refuses the file where the caller asks
+//!   ([`Calibration::require_estimable`], [`CalibrationError::NotEstimable`] naming the keys);
 //! - [`risk`]: TTC, 1/TTC, THW, time margin (eq. 3) and risk levels OR/PR/RL (eqs. 5–7), online;
 //! - [`privilege`]: the κ₁/κ₂ driving-privilege state machine and scripted ramps (eqs. 8–10);
 //! - [`model`]: lateral (eq. 12) and longitudinal (eq. 14) models, exact ZOH discretisation (eqs. 13, 15),
@@ -51,6 +55,7 @@
 pub mod calibration;
 pub mod controller;
 pub mod drivers;
+pub mod estimable;
 pub mod gain_cache;
 pub mod lateral;
 pub mod longitudinal;
