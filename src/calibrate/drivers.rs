@@ -2,22 +2,29 @@
 //!
 //! For 1/TTC (eq. 4) and TM (eq. 6) at the dangerous car-following onsets of trips that name their driver, the
 //! random-intercept model y_ij = a + b·v_ij + u_i + ε_ij is fitted by REML ([`crate::stats::mixed`]). Driver i's
-//! thresholds are the model's line for that driver plus the quantiles of the *within-driver* residuals
-//! r_ij = y_ij − a − b·v_ij − ûᵢ (pooled over drivers: one driver has too few onsets for its own quantiles), not
-//! the population's marginal percentiles shifted by ûᵢ, which also hold the spread between drivers:
+//! thresholds are the percentiles of that driver's **predictive distribution** of y − s·v at a new onset: given
+//! the data, y = a + ûᵢ + b·v + e with e ~ N(0, sdᵢ²), sdᵢ = √(σ² + cond_sdᵢ²) (cond_sdᵢ = √(τ²σ²/(σ² + nᵢτ²)),
+//! the conditional SD of uᵢ: a driver with few onsets gets wider percentiles, ≈ 10 % wider at nᵢ = 1), and v
+//! drawn from the onsets' speeds:
 //!
-//! c_p,i = a + ûᵢ + (b − s)·v̄ + Q_p(r),   and for TM   PR_k,i = a + ûᵢ + (b − s)·v̄ + Q_{1−p_k}(r),
+//! c_p,i = a + ûᵢ + Q_p(M_i),   PR_k,i = a + ûᵢ + Q_{1−p_k}(M_i),   M_i = (1/n) Σ_j N((b − s)·v_j, sdᵢ²),
 //!
 //! with s the slope the calibration's eq. 4 (eq. 6) line uses (the population's OLS slope when that measure is
-//! speed dependent, else 0) and v̄ the mean onset speed: the controller's line c_p,i + s·v meets the model's
-//! line a + ûᵢ + b·v + Q_p at v̄. A driver with few onsets is shrunk toward the population by the BLUP itself
-//! (ûᵢ = nᵢλ/(1 + nᵢλ)·r̄ᵢ): there is no cut-off on nᵢ.
+//! speed dependent, else 0). When s ≠ b — above all the flat line s = 0 of a measure that is not speed
+//! dependent — the mixture over the onset speeds keeps the spread (b − s)·v_j that the controller's line
+//! c_p,i + s·v does not follow, as the population's flat percentiles Q_p(y) keep it; with s = b it is the
+//! normal percentile a + ûᵢ + sdᵢ·z_p. Q_p(M_i) is found by safeguarded Newton steps between the components'
+//! percentiles (which bracket it). A driver with few onsets is shrunk toward the population by the BLUP
+//! (ûᵢ = nᵢλ/(1 + nᵢλ)·r̄ᵢ) and widened by cond_sdᵢ: there is no cut-off on nᵢ. The 5th/95th percentiles rest on σ
+//! estimated from all the model's onsets: fewer than 20 of them and they are not estimable
+//! ([`takeover::estimable`]).
 //!
 //! Intervals: parametric bootstrap. B replicates y* = â + b̂·v + u* + ε* with u*ᵢ ~ N(0, τ̂²) and ε* ~ N(0, σ̂²) on
-//! the observed speeds and drivers, refitted; per driver the error e* = c*_p,i − (â + u*ᵢ + (b̂ − s)·v̄ + σ̂·z_p)
-//! of the refitted threshold against that replicate's true one, and the interval [ĉ − Q_{1−α/2}(e*),
-//! ĉ − Q_{α/2}(e*)]. Because u*ᵢ is drawn anew in each replicate, the interval holds the prediction error of ûᵢ
-//! (its conditional variance) besides the uncertainty of a, b and the residual quantile.
+//! the observed speeds and drivers, refitted; per driver the error e* = c*_p,i − c†_p,i of the replicate's
+//! estimate (the same estimator: predictive percentiles with the refit's a*, b*, û*ᵢ, σ*, τ*) against its
+//! target, the same functional at the generating values (â + u*ᵢ + Q_p of the mixture with b̂ and sdᵢ of the
+//! fit), and the interval [ĉ − Q_{1−α/2}(e*), ĉ − Q_{α/2}(e*)]. Because u*ᵢ is drawn anew in each replicate, the
+//! interval holds the prediction error of ûᵢ besides the uncertainty of a, b and σ.
 //!
 //! The eq. 5 floors (thr1–thr3), slopes, kinematics and handover stay the population's; [`RiskLevelChanges`]
 //! says how often a driver's own thresholds give another risk level than the population's at that driver's
@@ -100,6 +107,7 @@ fn levels(pct: &[f64; 3]) -> ([f64; 3], [f64; 3]) {
 }
 
 /// Type-7 quantiles of `buf` (reordered) at the probabilities `ps`, by selection (no full sort).
+#[cfg(test)]
 fn quantiles(buf: &mut [f64], ps: &[f64; 3]) -> Option<[f64; 3]> {
     let mut out = [0.0; 3];
     for (o, &p) in out.iter_mut().zip(ps) {
@@ -108,27 +116,76 @@ fn quantiles(buf: &mut [f64], ps: &[f64; 3]) -> Option<[f64; 3]> {
     Some(out)
 }
 
-/// The onsets of one measure: speeds, values and each one's group.
-#[derive(Clone, Copy)]
-struct Data<'a> {
-    v: &'a [f64],
-    y: &'a [f64],
-    group: &'a [usize],
+/// Standard normal CDF and density.
+fn phi_cdf(x: f64) -> f64 {
+    0.5 * statrs::function::erf::erfc(-x / std::f64::consts::SQRT_2)
+}
+fn phi_pdf(x: f64) -> f64 {
+    (-0.5 * x * x).exp() / (2.0 * std::f64::consts::PI).sqrt()
 }
 
-/// The model's three thresholds of every group: a + ûᵢ + (b − s)·v̄ + Q_p(r).
-fn group_thresholds(
-    (a, b, blups): (f64, f64, &[f64]),
-    Data { v, y, group }: Data<'_>,
-    s: f64,
-    v_mean: f64,
-    ps: &[f64; 3],
-    scratch: &mut Vec<f64>,
-) -> Option<Vec<[f64; 3]>> {
-    scratch.clear();
-    scratch.extend(v.iter().zip(y).zip(group).map(|((&vi, &yi), &g)| yi - a - b * vi - blups[g]));
-    let q = quantiles(scratch, ps)?;
-    Some(blups.iter().map(|u| q.map(|qp| a + u + (b - s) * v_mean + qp)).collect())
+/// The p-quantile of the equal-weight mixture (1/n) Σ_j N(d_j, sd²): safeguarded Newton inside the bracket
+/// [min d + sd·z_p, max d + sd·z_p] (each component's p-quantile; the mixture's lies between them).
+fn mixture_quantile(d: &[f64], sd: f64, p: f64) -> f64 {
+    let zp = z(p);
+    let (lo_d, hi_d) = d.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+    let (mut lo, mut hi) = (lo_d + sd * zp, hi_d + sd * zp);
+    if hi - lo <= 1e-12 * sd.max(1.0) || sd <= 0.0 {
+        return 0.5 * (lo + hi);
+    }
+    let n = d.len() as f64;
+    let mut x = d.iter().sum::<f64>() / n + sd * zp;
+    for _ in 0..100 {
+        let (mut f, mut dens) = (0.0, 0.0);
+        for &dj in d {
+            let u = (x - dj) / sd;
+            f += phi_cdf(u);
+            dens += phi_pdf(u);
+        }
+        let (f, dens) = (f / n - p, dens / (n * sd));
+        if f > 0.0 {
+            hi = x;
+        } else {
+            lo = x;
+        }
+        let newton = x - f / dens;
+        let next = if dens > 0.0 && newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
+        if (next - x).abs() <= 1e-13 * (1.0 + x.abs()) || hi - lo <= 1e-13 * (1.0 + x.abs()) {
+            return next;
+        }
+        x = next;
+    }
+    x
+}
+
+/// The model's three thresholds of every group (module docs): centre a + ûᵢ (`centres`), predictive SD sdᵢ
+/// (`sds`), speed spread (b − s)·v_j.
+fn group_thresholds(centres: &[f64], sds: &[f64], b_minus_s: f64, v: &[f64], ps: &[f64; 3]) -> Vec<[f64; 3]> {
+    let d: Vec<f64> = v.iter().map(|&vj| b_minus_s * vj).collect();
+    // One mixture per distinct SD (drivers with the same nᵢ share it).
+    let mut cache: Vec<(u64, [f64; 3])> = Vec::new();
+    centres
+        .iter()
+        .zip(sds)
+        .map(|(&c, &sd)| {
+            let q = match cache.iter().find(|(bits, _)| *bits == sd.to_bits()) {
+                Some((_, q)) => *q,
+                None => {
+                    let q = ps.map(|p| mixture_quantile(&d, sd, p));
+                    cache.push((sd.to_bits(), q));
+                    q
+                }
+            };
+            q.map(|qp| c + qp)
+        })
+        .collect()
+}
+
+/// √(σ² + cond_sd²) with cond_sd² = τ²σ²/(σ² + nτ²): the predictive SD of a group of n onsets.
+fn predictive_sd(tau: f64, sigma: f64, n: usize) -> f64 {
+    let (t2, s2) = (tau * tau, sigma * sigma);
+    let cond = if t2 > 0.0 { t2 * s2 / (s2 + n as f64 * t2) } else { 0.0 };
+    (s2 + cond).sqrt()
 }
 
 /// One measure's fit, its thresholds per group and their intervals.
@@ -157,21 +214,23 @@ fn measure(
 ) -> Result<Measure, CalibrateError> {
     let fit = mixed::fit_random_intercept(v, y, group)
         .map_err(|e| CalibrateError::Drivers(format!("the mixed model of {name} cannot be fitted: {e}")))?;
-    let v_mean = v.iter().sum::<f64>() / v.len() as f64;
-    let blups: Vec<f64> = fit.effects.iter().map(|e| e.blup).collect();
-    let mut scratch = Vec::with_capacity(v.len());
-    let thresholds = group_thresholds((fit.a, fit.b, &blups), Data { v, y, group }, s, v_mean, ps, &mut scratch)
-        .ok_or_else(|| CalibrateError::Drivers(format!("{name}: no residuals")))?;
+    let centres: Vec<f64> = fit.effects.iter().map(|e| fit.a + e.blup).collect();
+    let sds: Vec<f64> = fit.effects.iter().map(|e| (fit.sigma * fit.sigma + e.cond_sd * e.cond_sd).sqrt()).collect();
+    let thresholds = group_thresholds(&centres, &sds, fit.b - s, v, ps);
+    if thresholds.iter().flatten().any(|t| !t.is_finite()) {
+        return Err(CalibrateError::Drivers(format!("{name}: the predictive percentiles are not finite")));
+    }
     let groups = fit.effects.len();
-    let zp = ps.map(z);
+    let sizes: Vec<usize> = fit.effects.iter().map(|e| e.n).collect();
     let b = settings.driver_replicates;
     let (seed, tau, sigma) = (settings.bootstrap.seed, fit.tau, fit.sigma);
+    let sds_fit = sds;
     // Per replicate: per group, the three errors e* (refitted minus true threshold).
     let errors: Vec<Option<Vec<[f64; 3]>>> = (0..b as u64)
         .into_par_iter()
         .map_init(
-            || (Vec::with_capacity(v.len()), Vec::with_capacity(v.len())),
-            |(ys, scratch), r| {
+            || Vec::with_capacity(v.len()),
+            |ys, r| {
                 let mut rng = ChaCha8Rng::seed_from_u64(seed);
                 rng.set_stream(stream.wrapping_mul(1 << 32).wrapping_add(r));
                 let u: Vec<f64> =
@@ -182,16 +241,12 @@ fn measure(
                     fit.a + fit.b * vi + u[g] + sigma * e
                 }));
                 let p = mixed::fit_point(v, ys, group).ok()?;
-                let got = group_thresholds((p.a, p.b, &p.blups), Data { v, y: ys, group }, s, v_mean, ps, scratch)?;
-                Some(
-                    got.iter()
-                        .zip(&u)
-                        .map(|(g, ui)| {
-                            let base = fit.a + ui + (fit.b - s) * v_mean;
-                            [0, 1, 2].map(|k| g[k] - (base + sigma * zp[k]))
-                        })
-                        .collect(),
-                )
+                let centres: Vec<f64> = p.blups.iter().map(|b| p.a + b).collect();
+                let sds: Vec<f64> = sizes.iter().map(|&n| predictive_sd(p.tau, p.sigma, n)).collect();
+                let got = group_thresholds(&centres, &sds, p.b - s, v, ps);
+                let true_centres: Vec<f64> = u.iter().map(|ui| fit.a + ui).collect();
+                let target = group_thresholds(&true_centres, &sds_fit, fit.b - s, v, ps);
+                Some(got.iter().zip(&target).map(|(g, t)| [0, 1, 2].map(|k| g[k] - t[k])).collect())
             },
         )
         .collect();
@@ -442,19 +497,34 @@ mod tests {
         let truth: Vec<f64> = offsets.iter().map(|o| o.0).collect();
         assert!(corr(&blup, &truth) >= 0.9, "BLUP correlation {}", corr(&blup, &truth));
 
-        // The formula, recomputed: residuals of the fit, their type-7 quantiles, the line at v̄.
+        // The formula, recomputed: the predictive percentile a + ûᵢ + Q_p of the mixture over the onset speeds
+        // of N((b − s)·v_j, σ² + cond_sdᵢ²), here by bisection on its CDF (not the Newton steps of the code).
         let pts = &rep.points;
         let v: Vec<f64> = pts.iter().map(|p| p.v).collect();
-        let v_mean = v.iter().sum::<f64>() / v.len() as f64;
         let g: Vec<usize> = pts.iter().map(|p| p.driver.as_deref().unwrap()[1..].parse().unwrap()).collect();
         let y: Vec<f64> = pts.iter().map(|p| p.ittc).collect();
         let fit = mixed::fit_random_intercept(&v, &y, &g).unwrap();
-        let mut r: Vec<f64> = (0..v.len()).map(|k| y[k] - fit.a - fit.b * v[k] - fit.effects[g[k]].blup).collect();
-        r.sort_by(f64::total_cmp);
-        let q50 = stats::quantile_sorted(&r, 0.5).unwrap();
         let s = cal.obvious_risk.slope;
+        let bisect = |d: &[f64], sd: f64, p: f64| {
+            let (mut lo, mut hi) = (-50.0, 50.0);
+            for _ in 0..200 {
+                let mid = 0.5 * (lo + hi);
+                let f = d.iter().map(|&dj| phi_cdf((mid - dj) / sd)).sum::<f64>() / d.len() as f64;
+                if f < p { lo = mid } else { hi = mid }
+            }
+            0.5 * (lo + hi)
+        };
+        let spread: Vec<f64> = v.iter().map(|&vj| (fit.b - s) * vj).collect();
         for (i, row) in d.drivers.iter().enumerate() {
-            let want = fit.a + fit.effects[i].blup + (fit.b - s) * v_mean + q50;
+            let e = &fit.effects[i];
+            let sd = (fit.sigma.powi(2) + e.cond_sd.powi(2)).sqrt();
+            assert!((sd - predictive_sd(fit.tau, fit.sigma, e.n)).abs() < 1e-12);
+            for (k, p) in [(0, 0.05), (1, 0.5)] {
+                let want = fit.a + e.blup + bisect(&spread, sd, p);
+                let got = [row.thresholds.intercept_p5, row.thresholds.intercept_p50][k];
+                assert!((got - want).abs() < 1e-9, "{} p {p}: {got} vs {want}", row.driver);
+            }
+            let want = fit.a + fit.effects[i].blup + bisect(&spread, sd, 0.5);
             assert!(
                 (row.thresholds.intercept_p50 - want).abs() < 1e-12,
                 "{}: {} vs {want}",
@@ -463,12 +533,17 @@ mod tests {
             );
         }
 
-        // Coverage over the 40 drivers: ≥ 34 of 40 (the 95 % intervals' expected 38, binomial SD 1.4).
-        let z = [-1.644_853_626_951_472_2, 0.0, 1.644_853_626_951_472_2];
+        // Coverage over the 40 drivers: ≥ 34 of 40 (the 95 % intervals' expected 38, binomial SD 1.4). The truth
+        // is the same functional at the simulated values: a + uᵢ + the median of the mixture with the true b, σ, τ.
         let mut covered = [0usize; 2];
+        let s_tm = cal.potential_risk.slope;
+        let spread_i: Vec<f64> = v.iter().map(|&vj| (ITTC.1 - s) * vj).collect();
+        let spread_t: Vec<f64> = v.iter().map(|&vj| (TM.1 - s_tm) * vj).collect();
+        let (sd_i, sd_t) = (predictive_sd(ITTC.2, ITTC.3, PER_DRIVER), predictive_sd(TM.2, TM.3, PER_DRIVER));
+        let (m_i, m_t) = (mixture_quantile(&spread_i, sd_i, 0.5), mixture_quantile(&spread_t, sd_t, 0.5));
         for (row, (u, w)) in d.drivers.iter().zip(&offsets) {
-            let c50 = ITTC.0 + u + (ITTC.1 - s) * v_mean + ITTC.3 * z[1];
-            let pr2 = TM.0 + w + (TM.1 - cal.potential_risk.slope) * v_mean + TM.3 * z[1];
+            let c50 = ITTC.0 + u + m_i;
+            let pr2 = TM.0 + w + m_t;
             let (ci, ct) = (row.intervals.intercept_p50.unwrap(), row.intervals.tm_pr2.unwrap());
             assert!(ci.lo <= ci.estimate && ci.estimate <= ci.hi, "{ci:?}");
             covered[0] += usize::from(ci.contains(c50));
@@ -500,6 +575,25 @@ mod tests {
         let e = super::super::calibrate_at(&tables, &settings, "2024-01-01T00:00:00Z").unwrap_err().to_string();
         assert!(e.contains("at least 2 drivers; 30 of 1200 onsets name a driver (1 driver)"), "{e}");
         assert!(e.contains("--drivers FILE"), "{e}");
+    }
+
+    /// The flat-line spread: with s = 0 and b ≠ 0 the mixture's 5th–95th percentile span is wider than the normal
+    /// one (the speeds' spread is kept); with s = b it is the normal percentile; a driver with one onset gets a
+    /// wider span than one with 30 (cond_sd).
+    #[test]
+    fn predictive_percentiles_keep_the_speed_spread_and_widen_for_few_onsets() {
+        let v: Vec<f64> = (0..50).map(|j| 4.0 + 0.4 * j as f64).collect();
+        let ps = [0.05, 0.5, 0.95];
+        let flat = group_thresholds(&[1.0], &[0.38], -0.07, &v, &ps)[0];
+        let line = group_thresholds(&[1.0], &[0.38], 0.0, &v, &ps)[0];
+        assert!((line[2] - (1.0 + 0.38 * 1.644_853_626_951_472_2)).abs() < 1e-9, "{line:?}");
+        assert!(flat[2] - flat[0] > line[2] - line[0] + 0.1, "flat {flat:?} vs line {line:?}");
+        // The mixture's median sits at the spread's centre when the speeds are symmetric.
+        assert!((flat[1] - (1.0 - 0.07 * 13.8)).abs() < 1e-6, "{flat:?}");
+        let (one, many) = (predictive_sd(0.2, 0.38, 1), predictive_sd(0.2, 0.38, 30));
+        assert!(one > many && one / 0.38 > 1.09 && one / 0.38 < 1.12, "{one} {many}");
+        let t = group_thresholds(&[1.0, 1.0], &[one, many], 0.0, &v, &ps);
+        assert!(t[0][2] - t[0][0] > t[1][2] - t[1][0]);
     }
 
     #[test]
