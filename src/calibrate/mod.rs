@@ -408,6 +408,102 @@ fn to_fit(f: &OlsFit) -> Fit {
     }
 }
 
+/// The speed test, the decisions (1/TTC, TM), and a warning.
+type SpeedDecision = (SpeedTest, (bool, bool), Option<String>);
+
+impl Confidence {
+    /// From the bootstrap's intervals in [`thresholds`] order; none for the 5th/95th percentile thresholds
+    /// unless `percentiles_ok`.
+    fn from_replicates(boot: &[Option<Interval>], percentiles_ok: bool) -> Self {
+        let ci = |k: usize| boot.get(k).copied().flatten().filter(|_| percentiles_ok || ![1, 3, 5, 7].contains(&k));
+        Confidence {
+            ittc_slope: ci(0),
+            intercept_p5: ci(1),
+            intercept_p50: ci(2),
+            intercept_p95: ci(3),
+            tm_slope: ci(4),
+            tm_pr1: ci(5),
+            tm_pr2: ci(6),
+            tm_pr3: ci(7),
+        }
+    }
+}
+
+/// Step 2's tests of speed dependence: the [`SpeedTest`] (CR1 over the clusters), the decisions for 1/TTC and
+/// TM, and a warning when the naive OLS test had to decide (one cluster).
+fn speed_test(
+    v: &[f64],
+    measures: [(&[f64], &OlsFit); 2],
+    cluster_of: &[usize],
+    clusters: usize,
+    settings: &CalibrateSettings,
+) -> Result<SpeedDecision, CalibrateError> {
+    let names = ["1/TTC", "TM"];
+    let mut robust = [None, None];
+    for (k, (y, _)) in measures.iter().enumerate() {
+        robust[k] = stats::cluster_robust_slope(v, y, cluster_of)
+            .map_err(|source| CalibrateError::Fit { measure: names[k], source })?;
+    }
+    let decide = |k: usize| robust[k].as_ref().map_or(measures[k].1.p, |r: &ClusterRobust| r.p) < settings.alpha;
+    let naive = robust.iter().any(Option::is_none);
+    let plural = if clusters == 1 { "" } else { "s" };
+    let warning = naive.then(|| {
+        format!(
+            "speed dependence: decided by the naive OLS t-test, {clusters} {}{plural}: no cluster-robust standard \
+             error",
+            settings.cluster_by.name()
+        )
+    });
+    let test = SpeedTest {
+        method: if naive { "naive OLS t-test (one cluster)".into() } else { "cluster-robust CR1, t(G - 1)".into() },
+        cluster_by: settings.cluster_by.name().into(),
+        clusters: clusters as u64,
+        ittc: robust[0].as_ref().map(robust_fit),
+        tm: robust[1].as_ref().map(robust_fit),
+    };
+    Ok((test, (decide(0), decide(1)), warning))
+}
+
+/// Which bootstrap runs with `clusters` clusters ([`stats::MIN_CLUSTERS`]), and its label.
+fn bootstrap_method(clusters: usize, by: ClusterBy) -> BootstrapMethod {
+    let clustered = clusters >= stats::MIN_CLUSTERS;
+    let plural = format!("{clusters} {}{}", by.name(), if clusters == 1 { "" } else { "s" });
+    BootstrapMethod {
+        clustered,
+        clusters,
+        cluster_by: by.name().to_string(),
+        label: if clustered {
+            format!("cluster bootstrap over {plural}")
+        } else {
+            format!("onset bootstrap, {plural}: clusters ignored (a cluster bootstrap needs {})", stats::MIN_CLUSTERS)
+        },
+    }
+}
+
+/// Marks the 5th/95th percentile thresholds not estimable when the population (`onsets`) or the driver model
+/// (`driver_onsets`) has fewer than [`MIN_PERCENTILE_ONSETS`]; the warning that says so.
+fn mark_short(cal: &mut Calibration, onsets: usize, driver_onsets: Option<usize>) -> Option<String> {
+    let population = onsets < MIN_PERCENTILE_ONSETS;
+    let drivers = population || driver_onsets.is_some_and(|n| n < MIN_PERCENTILE_ONSETS);
+    if !drivers {
+        return None;
+    }
+    let (n, whose) = match driver_onsets {
+        Some(d) if !population => (d, " in the driver model"),
+        _ => (onsets, ""),
+    };
+    let reason = format!(
+        "{n} dangerous onsets{whose} < {MIN_PERCENTILE_ONSETS}: a 5th/95th percentile needs 0.05·n >= 1 onset beyond \
+         it (docs/statistics.md \"Percentiles\")"
+    );
+    let warning = format!(
+        "not estimable: the 5th/95th percentile thresholds ({reason}); omitted from the TOML, a reader falls back to \
+         named defaults ([not_estimable])"
+    );
+    cal.mark_not_estimable(population, drivers, n as u64, reason);
+    Some(warning)
+}
+
 /// [`calibrate_at`] with the creation time from `SOURCE_DATE_EPOCH` or the clock.
 pub fn calibrate(tables: &EventTables, settings: &CalibrateSettings) -> Result<CalibrationReport, CalibrateError> {
     calibrate_at(tables, settings, &provenance::creation_time())
@@ -446,42 +542,16 @@ pub fn calibrate_at(
         settings.cluster_by,
         "calibrate.cluster_by",
     )?;
-    let robust = |y: &[f64], measure: &'static str| {
-        stats::cluster_robust_slope(&v, y, &cluster_of).map_err(|source| CalibrateError::Fit { measure, source })
-    };
-    let (robust_ittc, robust_tm) = (robust(&ittc, "1/TTC")?, robust(&tm, "TM")?);
-    let decide = |f: &OlsFit, r: Option<&ClusterRobust>| r.map_or(f.p, |r| r.p) < settings.alpha;
-    let dependent = (decide(&fit_ittc, robust_ittc.as_ref()), decide(&fit_tm, robust_tm.as_ref()));
+    let (speed_test, dependent, naive) =
+        speed_test(&v, [(&ittc, &fit_ittc), (&tm, &fit_tm)], &cluster_of, names.len(), settings)?;
     let mut warnings = warnings;
-    if robust_ittc.is_none() || robust_tm.is_none() {
-        warnings.push(format!(
-            "speed dependence: decided by the naive OLS t-test, {} {}{}: no cluster-robust standard error",
-            names.len(),
-            settings.cluster_by.name(),
-            if names.len() == 1 { "" } else { "s" }
-        ));
-    }
+    warnings.extend(naive);
     let pct = settings.percentiles;
     let est = thresholds(&v, &ittc, &tm, (fit_ittc.slope, fit_tm.slope), dependent, &pct)
         .ok_or_else(|| CalibrateError::Invalid("quantile of the onsets failed".into()))?;
 
-    let clustered = names.len() >= stats::MIN_CLUSTERS;
-    let plural = |n: usize| format!("{n} {}{}", settings.cluster_by.name(), if n == 1 { "" } else { "s" });
-    let bootstrap_method = BootstrapMethod {
-        clustered,
-        clusters: names.len(),
-        cluster_by: settings.cluster_by.name().to_string(),
-        label: if clustered {
-            format!("cluster bootstrap over {}", plural(names.len()))
-        } else {
-            format!(
-                "onset bootstrap, {}: clusters ignored (a cluster bootstrap needs {})",
-                plural(names.len()),
-                stats::MIN_CLUSTERS
-            )
-        },
-    };
-    let groups = if clustered {
+    let bootstrap_method = bootstrap_method(names.len(), settings.cluster_by);
+    let groups = if bootstrap_method.clustered {
         stats::bootstrap::members(&cluster_of, names.len())
     } else {
         (0..points.len()).map(|i| vec![i]).collect()
@@ -496,17 +566,7 @@ pub fn calibrate_at(
     });
     // No interval for a threshold that is not estimable (step 2).
     let percentiles_ok = points.len() >= MIN_PERCENTILE_ONSETS;
-    let ci = |k: usize| boot.get(k).copied().flatten().filter(|_| percentiles_ok || ![1, 3, 5, 7].contains(&k));
-    let confidence = Confidence {
-        ittc_slope: ci(0),
-        intercept_p5: ci(1),
-        intercept_p50: ci(2),
-        intercept_p95: ci(3),
-        tm_slope: ci(4),
-        tm_pr1: ci(5),
-        tm_pr2: ci(6),
-        tm_pr3: ci(7),
-    };
+    let confidence = Confidence::from_replicates(&boot, percentiles_ok);
     if boot.iter().any(Option::is_none) {
         warnings.push(format!(
             "bootstrap: some intervals are missing because fewer than half of the {} replicates were usable",
@@ -544,17 +604,7 @@ pub fn calibrate_at(
         kinematics: settings.kinematics,
         handover: settings.handover,
         fit: Some(Fits { ittc: to_fit(&fit_ittc), tm: to_fit(&fit_tm) }),
-        speed_test: Some(SpeedTest {
-            method: if robust_ittc.is_some() && robust_tm.is_some() {
-                "cluster-robust CR1, t(G - 1)".into()
-            } else {
-                "naive OLS t-test (one cluster)".into()
-            },
-            cluster_by: settings.cluster_by.name().into(),
-            clusters: names.len() as u64,
-            ittc: robust_ittc.as_ref().map(robust_fit),
-            tm: robust_tm.as_ref().map(robust_fit),
-        }),
+        speed_test: Some(speed_test),
         population_model: None,
         drivers: std::collections::BTreeMap::new(),
         not_estimable: None,
@@ -571,21 +621,8 @@ pub fn calibrate_at(
             points.len()
         ));
     }
-    let drivers_short = by_driver.as_ref().filter(|d| d.onsets < MIN_PERCENTILE_ONSETS);
-    if !percentiles_ok || drivers_short.is_some() {
-        let (n, whose) = match drivers_short {
-            Some(d) if percentiles_ok => (d.onsets, "the driver model's"),
-            _ => (points.len(), "the"),
-        };
-        let reason = format!(
-            "{n} of {whose} dangerous onsets < {MIN_PERCENTILE_ONSETS}: a 5th/95th percentile needs 0.05·n >= 1 \
-             onset beyond it (docs/statistics.md \"Percentiles\")"
-        );
-        warnings.push(format!(
-            "not estimable: the 5th/95th percentile thresholds ({reason}); omitted from the TOML, a reader falls back \
-             to named defaults ([not_estimable])"
-        ));
-        calibration.mark_not_estimable(!percentiles_ok, drivers_short.is_some() || !percentiles_ok, n as u64, reason);
+    if let Some(w) = mark_short(&mut calibration, points.len(), by_driver.as_ref().map(|d| d.onsets)) {
+        warnings.push(w);
     }
     calibration.check("<calibrate>").map_err(|e| CalibrateError::Invalid(e.to_string()))?;
     Ok(CalibrationReport {

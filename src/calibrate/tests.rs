@@ -200,7 +200,7 @@ fn non_finite_onsets_are_dropped_and_counted() {
     // The three input remarks, then: one recording (naive speed test) and 7 < 20 onsets (not estimable).
     assert_eq!(r.warnings.len(), 5, "{:?}", r.warnings);
     assert!(r.warnings[3].contains("naive OLS t-test, 1 recording"), "{}", r.warnings[3]);
-    assert!(r.warnings[4].starts_with("not estimable: the 5th/95th percentile thresholds (7 of the"), "{}", r.warnings[4]);
+    assert!(r.warnings[4].starts_with("not estimable: the 5th/95th percentile thresholds (7 dangerous onsets < 20"), "{}", r.warnings[4]);
 }
 
 #[test]
