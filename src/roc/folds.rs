@@ -34,6 +34,32 @@ pub struct FoldCalibration {
     pub tm_pr1: f64,
 }
 
+/// The fold of every case, stratified by `stratum` (the case's driver): each stratum's cases, in a seeded
+/// shuffle, are dealt into the `k` folds in turn, the deal going on from stratum to stratum (fold sizes differ by
+/// at most one case, and within a stratum by at most one). A stratum of at least `k` cases so has cases in the
+/// training folds of every fold: a driver with ≥ k dangerous onsets always has thresholds of its own.
+pub fn fold_of_cases_by_stratum(stratum: &[usize], k: usize, seed: u64) -> Vec<usize> {
+    let k = k.max(1);
+    let strata = stratum.iter().max().map_or(0, |m| m + 1);
+    let mut members: Vec<Vec<usize>> = vec![Vec::new(); strata];
+    for (i, &s) in stratum.iter().enumerate() {
+        members[s].push(i);
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut fold = vec![0; stratum.len()];
+    let mut next = 0usize;
+    for m in &mut members {
+        for i in (1..m.len()).rev() {
+            m.swap(i, rng.random_range(0..=i));
+        }
+        for &i in m.iter() {
+            fold[i] = next % k;
+            next += 1;
+        }
+    }
+    fold
+}
+
 /// Out-of-sample scores of the dangerous and normal cases, and each fold's calibration.
 pub(crate) type Scored = (Vec<CaseScore>, Vec<CaseScore>, Vec<FoldCalibration>);
 /// Cluster ids of the dangerous and normal cases, and the cluster names.
@@ -136,10 +162,71 @@ pub(crate) fn fit_without(
     })
 }
 
+/// [`fit_without`] with the held-out rows picked by (trip, event id).
+pub(crate) fn fit_without_events(
+    tables: &EventTables,
+    settings: &CalibrateSettings,
+    (f, k): (usize, usize),
+    held_out: impl Fn(&str, u32) -> bool,
+) -> Result<crate::calibrate::CalibrationReport, RocError> {
+    let training = EventTables {
+        events: tables.events.iter().filter(|e| !held_out(&e.trip, e.event_id)).cloned().collect(),
+        onsets: tables.onsets.iter().filter(|o| !held_out(&o.trip, o.event_id)).cloned().collect(),
+        series: Vec::new(),
+    };
+    calibrate_at(&training, settings, "").map_err(|e| RocError::FoldCalibration {
+        fold: f,
+        folds: k,
+        why: e.to_string(),
+    })
+}
+
 /// Cluster ids and names of the cases (dangerous, then normal).
 pub(crate) fn clusters_of(d: &[&Prepared], n: &[&Prepared], by: ClusterBy) -> Result<Clusters, RocError> {
     let trips = d.iter().chain(n).map(|p| (p.event.trip.as_str(), p.event.driver.as_deref()));
     let (ids, names) = cluster_ids(trips, by, "roc.cluster_by").map_err(|e| RocError::Cluster(e.to_string()))?;
     let (a, b) = ids.split_at(d.len());
     Ok((a.to_vec(), b.to_vec(), names))
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    /// Every stratum of ≥ k cases has cases outside every fold (so training always has some), its cases spread
+    /// over the folds within one of each other, and the folds' sizes within one.
+    #[test]
+    fn stratified_folds_leave_every_driver_in_training() {
+        let k = 5;
+        // 12 drivers with 1..=30 cases each, interleaved.
+        let sizes = [1usize, 2, 4, 5, 6, 7, 9, 12, 15, 20, 25, 30];
+        let mut stratum = Vec::new();
+        for round in 0..30 {
+            for (d, &n) in sizes.iter().enumerate() {
+                if round < n {
+                    stratum.push(d);
+                }
+            }
+        }
+        let fold = fold_of_cases_by_stratum(&stratum, k, 7);
+        assert_eq!(fold, fold_of_cases_by_stratum(&stratum, k, 7), "seeded");
+        let mut sizes_of_folds = vec![0usize; k];
+        for &f in &fold {
+            sizes_of_folds[f] += 1;
+        }
+        assert!(sizes_of_folds.iter().max().unwrap() - sizes_of_folds.iter().min().unwrap() <= 1, "{sizes_of_folds:?}");
+        for (d, &n) in sizes.iter().enumerate() {
+            let mut per_fold = vec![0usize; k];
+            for (i, &s) in stratum.iter().enumerate() {
+                if s == d {
+                    per_fold[fold[i]] += 1;
+                }
+            }
+            assert!(per_fold.iter().max().unwrap() - per_fold.iter().min().unwrap() <= 1, "driver {d}: {per_fold:?}");
+            if n >= k {
+                assert!(per_fold.iter().all(|&c| c < n), "driver {d} ({n} cases) all in one fold: {per_fold:?}");
+            }
+        }
+    }
 }

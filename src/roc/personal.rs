@@ -1,8 +1,12 @@
 //! Does a driver's own threshold warn better than the population's? (`roc --by driver`, docs/statistics.md
 //! "Does personalisation help?")
 //!
-//! The cases of the main ROC whose trip names a driver are dealt into K folds by *trip* (leave-trips-out: a
-//! driver's other trips stay in training, so the driver has thresholds when their held-out trip is scored).
+//! The cases of the main ROC whose trip names a driver are dealt into K folds **stratified by driver**
+//! ([`super::folds::fold_of_cases_by_stratum`]): each driver's dangerous cases are spread over the folds, and
+//! so are its normal ones, so a driver with at least K dangerous onsets has onsets in the training folds of every
+//! fold and never falls back to the population in both arms (dealing whole trips did: a driver with one trip, or
+//! whose trips fell in one fold, had no thresholds when scored). The unit is the event: a held-out event's
+//! neighbours in the same trip may train its driver's thresholds — that is what a driver's own thresholds are.
 //! For each fold the calibration is fitted on the other folds with `by = "driver"` (no bootstrap), and every
 //! held-out case is scored twice along the combined risk algorithm's thr1 sweep (`risk_thr1`, Fig. 13): with the
 //! fold's population thresholds and with its driver's own ([`takeover::Calibration::for_driver`]; a driver
@@ -14,12 +18,12 @@ use super::RocError;
 use super::cases::Prepared;
 use super::curves::{CaseScore, Curve, Sweeps, score_cases};
 use super::delong::{ClusteredTest, delong_clustered};
-use super::folds::{fit_without, fold_of_clusters};
+use super::folds::{fit_without_events, fold_of_cases_by_stratum};
 use crate::calibrate::{CalibrateBy, CalibrateSettings};
 use crate::events::EventTables;
 use crate::stats::{self, BootstrapSettings, ClusterBy, cluster_ids};
 use serde::{Deserialize, Serialize};
-use std::collections::{BTreeMap, HashSet};
+use std::collections::{BTreeMap, HashMap};
 
 /// TPR of both arms at one FPR (each curve's TPR at its largest FPR ≤ `fpr`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
@@ -37,7 +41,7 @@ pub struct TprAtFpr {
 pub struct Personalisation {
     /// How the arms are fitted and compared.
     pub method: String,
-    /// Folds K (by trip) and their seed.
+    /// Folds K (of events, stratified by driver) and their seed.
     pub folds: usize,
     pub seed: u64,
     /// Dangerous and normal cases scored (those of the main ROC whose trip names a driver).
@@ -126,22 +130,25 @@ pub(crate) fn personalisation(
             n.len()
         )));
     }
-    let trips = d.iter().chain(&n).map(|p| (p.event.trip.as_str(), None));
-    let (trip_of, trip_names) =
-        cluster_ids(trips, ClusterBy::Trip, "roc.cluster_by").map_err(|e| RocError::Cluster(e.to_string()))?;
     let k = if settings.folds >= 2 { settings.folds } else { 5 };
-    if trip_names.len() < k {
-        return Err(fail(format!(
-            "the comparison deals trips into {k} folds and the cases come from {} trips",
-            trip_names.len()
-        )));
+    if d.len() < k {
+        return Err(fail(format!("the comparison deals the cases into {k} folds and has {} dangerous cases", d.len())));
     }
     let drivers = d.iter().chain(&n).map(|p| (p.event.trip.as_str(), p.event.driver.as_deref()));
     let (driver_of, driver_names) =
         cluster_ids(drivers, ClusterBy::Driver, "roc.cluster_by").map_err(|e| RocError::Cluster(e.to_string()))?;
-    let (td, tn) = trip_of.split_at(d.len());
     let (cd, cn) = driver_of.split_at(d.len());
-    let fold = fold_of_clusters(trip_names.len(), k, settings.fold_seed);
+    // Dangerous and normal cases dealt apart (two streams of the seed), each stratified by driver.
+    let (fd, fn_) = (
+        fold_of_cases_by_stratum(cd, k, settings.fold_seed),
+        fold_of_cases_by_stratum(cn, k, settings.fold_seed.wrapping_add(1)),
+    );
+    let fold_of_event: HashMap<(&str, u32), usize> = d
+        .iter()
+        .zip(&fd)
+        .chain(n.iter().zip(&fn_))
+        .map(|(p, &f)| ((p.event.trip.as_str(), p.event.event_id), f))
+        .collect();
     let quiet = CalibrateSettings {
         bootstrap: BootstrapSettings { replicates: 0, ..calibrate.bootstrap },
         by: CalibrateBy::Driver,
@@ -152,12 +159,10 @@ pub(crate) fn personalisation(
         [[vec![None; d.len()], vec![None; n.len()]], [vec![None; d.len()], vec![None; n.len()]]];
     let mut fallback = 0;
     for f in 0..k {
-        let held: HashSet<&str> =
-            trip_names.iter().enumerate().filter(|(c, _)| fold[*c] == f).map(|(_, s)| s.as_str()).collect();
-        let report = fit_without(tables, &quiet, (f, k), |trip, _| held.contains(trip))?;
+        let report = fit_without_events(tables, &quiet, (f, k), |trip, id| fold_of_event.get(&(trip, id)) == Some(&f))?;
         let cal = &report.calibration;
-        for (which, (cases, trips)) in [(&d, td), (&n, tn)].into_iter().enumerate() {
-            let idx: Vec<usize> = (0..cases.len()).filter(|&i| fold[trips[i]] == f).collect();
+        for (which, (cases, folds)) in [(&d, &fd), (&n, &fn_)].into_iter().enumerate() {
+            let idx: Vec<usize> = (0..cases.len()).filter(|&i| folds[i] == f).collect();
             let (pop, own) = score_fold(cases, &idx, cal, settings, &mut fallback);
             for ((&i, p), o) in idx.iter().zip(pop).zip(own) {
                 arms[0][which][i] = Some(p);
@@ -191,7 +196,7 @@ pub(crate) fn personalisation(
     };
     Ok(Personalisation {
         method: format!(
-            "risk_thr1 (Fig. 13) scored out of sample on {k} leave-trips-out folds (seed {}): each fold's \
+            "risk_thr1 (Fig. 13) scored out of sample on {k} folds of events stratified by driver (seed {}): each fold's \
              population thresholds vs each driver's own (calibrate --by driver on the training folds); \
              cluster-robust DeLong (Obuchowski 1997) with one cluster per driver, z referred to t with I - 1 df (I \
              drivers), no significance verdict below {} drivers",

@@ -487,10 +487,11 @@ fn folds_are_deterministic_for_a_seed_and_refused_above_the_clusters() {
 }
 
 /// `by = "driver"`: 12 drivers of 2 trips each; each dangerous case has its onset row (the measures of its series
-/// at the onset). The comparison scores every named case in both arms on leave-trips-out folds, pairs them, tests
-/// with one cluster per driver, and is deterministic for a seed; cases without a driver are counted, not scored.
+/// at the onset). The comparison scores every named case in both arms on folds stratified by driver, pairs them,
+/// tests with one cluster per driver, and is deterministic for a seed; cases without a driver are counted, not
+/// scored.
 #[test]
-fn personalisation_pairs_both_arms_on_leave_trips_out_folds() {
+fn personalisation_pairs_both_arms_on_driver_stratified_folds() {
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     let k = Calibration::paper().kinematics;
     let mut t = EventTables::default();
@@ -549,7 +550,10 @@ fn personalisation_pairs_both_arms_on_leave_trips_out_folds() {
     assert!(!p.verdict.is_empty());
     let again = roc(&t, &Calibration::paper(), "paper", &settings, &CalibrateSettings::default()).unwrap();
     assert_eq!(again.summary.personalisation, Some(p));
-    // One trip per driver: a held-out trip's driver has no training onsets, both arms are the population's.
+    assert_eq!(again.summary.personalisation.as_ref().unwrap().fallback_cases, 0);
+    // One trip per driver (4 dangerous onsets each, 4 folds): dealing whole trips left every held-out case
+    // without its driver's onsets (all 192 fell back); the stratified folds keep 3 of each driver's 4 onsets in
+    // training, so none falls back.
     let mut solo = t.clone();
     for e in solo.events.iter_mut().filter(|e| e.driver.is_some()) {
         e.driver = Some(e.trip.clone());
@@ -559,15 +563,10 @@ fn personalisation_pairs_both_arms_on_leave_trips_out_folds() {
     }
     let r = roc(&solo, &Calibration::paper(), "paper", &settings, &CalibrateSettings::default()).unwrap();
     let p = r.summary.personalisation.unwrap();
-    assert_eq!(p.fallback_cases, p.dangerous + p.normal);
-    assert!(
-        p.verdict.starts_with("not testable: no held-out case's driver has onsets in the training folds"),
-        "{}",
-        p.verdict
-    );
-    // Too few named trips for the (default 5) folds: an error that says so.
+    assert_eq!((p.fallback_cases, p.drivers), (0, 24));
+    // Too few named dangerous cases for the (default 5) folds: an error that says so.
     for e in &mut t.events {
-        if !["r0/t0", "r1/t0", "r2/t1"].contains(&e.trip.as_str()) {
+        if e.trip != "r0/t0" {
             e.driver = None;
         }
     }
@@ -576,7 +575,7 @@ fn personalisation_pairs_both_arms_on_leave_trips_out_folds() {
     let e = r.summary.personalisation_not_made.unwrap();
     assert!(r.summary.personalisation.is_none());
     assert!(
-        e.contains("roc --by driver: ") && e.contains("deals trips into 5 folds and the cases come from 3 trips"),
+        e.contains("roc --by driver: ") && e.contains("deals the cases into 5 folds and has 4 dangerous cases"),
         "{e}"
     );
 }
