@@ -8,7 +8,9 @@
 //! 2. OLS of 1/TTC on v and of TM on v ([`crate::stats::ols`]). A measure is speed dependent when its slope's
 //!    cluster-robust p < `alpha` (0.05): CR1 (Liang–Zeger) standard error over the `cluster_by` clusters (the
 //!    recording by default), t with G − 1 df ([`crate::stats::cluster_robust_slope`]; onsets of one recording are
-//!    not independent). With a single cluster there is no robust SE: the naive OLS p decides, and a warning says so.
+//!    not independent). With fewer than [`crate::stats::MIN_CLUSTERS`] (5) clusters the sandwich rests on 2–4
+//!    cluster scores (with 2 they are one number and its negative, and the SE can be near 0): the naive OLS p
+//!    decides, `[speed_test] method` and a warning say so, and the CR1 numbers are written for information.
 //!    The 5th/95th percentile thresholds (c_5, c_95, PR1, PR3) need
 //!    [`takeover::calibration::MIN_PERCENTILE_ONSETS`] = 20 onsets; with fewer they are written as not estimable
 //!    (`[not_estimable]`, [`takeover::estimable`]) and get no interval.
@@ -38,8 +40,8 @@ use crate::stats::{self, BootstrapSettings, ClusterBy, ClusterError, ClusterRobu
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use takeover::calibration::{
-    Calibration, ClusterRobustFit, Fit, Fits, Handover, Kinematics, MIN_PERCENTILE_ONSETS, ObviousRisk,
-    PotentialRisk, Provenance, SCHEMA_VERSION, SpeedTest,
+    Calibration, ClusterRobustFit, Fit, Fits, Handover, Kinematics, MIN_PERCENTILE_ONSETS, ObviousRisk, PotentialRisk,
+    Provenance, SCHEMA_VERSION, SpeedTest,
 };
 
 /// Settings of `ndrisk calibrate` (`[calibrate]` in the pipeline config); defaults are the paper's
@@ -444,18 +446,31 @@ fn speed_test(
         robust[k] = stats::cluster_robust_slope(v, y, cluster_of)
             .map_err(|source| CalibrateError::Fit { measure: names[k], source })?;
     }
-    let decide = |k: usize| robust[k].as_ref().map_or(measures[k].1.p, |r: &ClusterRobust| r.p) < settings.alpha;
-    let naive = robust.iter().any(Option::is_none);
+    // Below MIN_CLUSTERS the sandwich rests on 2–4 cluster scores (with 2 they are ± one number: the SE can be
+    // near 0) and t(G − 1) does not rescue it: the naive test decides there, labelled.
+    let naive = robust.iter().any(Option::is_none) || clusters < stats::MIN_CLUSTERS;
+    let decide = |k: usize| {
+        let robust_p = robust[k].as_ref().filter(|_| !naive).map(|r: &ClusterRobust| r.p);
+        robust_p.unwrap_or(measures[k].1.p) < settings.alpha
+    };
     let plural = if clusters == 1 { "" } else { "s" };
+    let by = settings.cluster_by.name();
     let warning = naive.then(|| {
         format!(
-            "speed dependence: decided by the naive OLS t-test, {clusters} {}{plural}: no cluster-robust standard \
-             error",
-            settings.cluster_by.name()
+            "speed dependence: decided by the naive OLS t-test (onsets treated as independent): {clusters} {by}{plural}, \
+             fewer than the {} a cluster-robust test needs",
+            stats::MIN_CLUSTERS
         )
     });
     let test = SpeedTest {
-        method: if naive { "naive OLS t-test (one cluster)".into() } else { "cluster-robust CR1, t(G - 1)".into() },
+        method: if naive {
+            format!(
+                "naive OLS t-test: {clusters} {by}{plural}, fewer than {} for the cluster-robust test",
+                stats::MIN_CLUSTERS
+            )
+        } else {
+            "cluster-robust CR1, t(G - 1)".into()
+        },
         cluster_by: settings.cluster_by.name().into(),
         clusters: clusters as u64,
         ittc: robust[0].as_ref().map(robust_fit),

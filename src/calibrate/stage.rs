@@ -105,15 +105,14 @@ pub fn final_block(c: &Calibrated, input: &str, files: &[&Path]) -> Vec<String> 
         format!("  potential risk (TM, s): PR1 / PR2 / PR3 = {:.2} / {:.2} / {:.2}", pr.tm_pr1, pr.tm_pr2, pr.tm_pr3),
     ];
     if let Some(st) = &k.speed_test {
-        let one = |name: &str, f: &crate::stats::ols::OlsFit, r: Option<takeover::calibration::ClusterRobustFit>| {
-            match r {
+        let one =
+            |name: &str, f: &crate::stats::ols::OlsFit, r: Option<takeover::calibration::ClusterRobustFit>| match r {
                 Some(r) => format!(
                     "{name} slope SE {:.4} cluster-robust (p = {:.3}) vs {:.4} naive (p = {:.3})",
                     r.se_slope, r.p, f.se_slope, f.p
                 ),
                 None => format!("{name} slope SE {:.4} naive (p = {:.3})", f.se_slope, f.p),
-            }
-        };
+            };
         lines.push(format!(
             "  speed dependence ({}, {} {}s): {}; {}",
             st.method,
@@ -129,7 +128,11 @@ pub fn final_block(c: &Calibrated, input: &str, files: &[&Path]) -> Vec<String> 
         lines.push(format!(
             "  NOT ESTIMABLE ({}): omitted from the TOML; readers fall back to {}",
             ne.reason,
-            if keys.len() > 6 { format!("{} and {} more", keys[..6].join(", "), keys.len() - 6) } else { keys.join(", ") }
+            if keys.len() > 6 {
+                format!("{} and {} more", keys[..6].join(", "), keys.len() - 6)
+            } else {
+                keys.join(", ")
+            }
         ));
     }
     if let Some(d) = &r.drivers {

@@ -199,8 +199,16 @@ fn non_finite_onsets_are_dropped_and_counted() {
     assert_eq!(r.counts.used, 7);
     // The three input remarks, then: one recording (naive speed test) and 7 < 20 onsets (not estimable).
     assert_eq!(r.warnings.len(), 5, "{:?}", r.warnings);
-    assert!(r.warnings[3].contains("naive OLS t-test, 1 recording"), "{}", r.warnings[3]);
-    assert!(r.warnings[4].starts_with("not estimable: the 5th/95th percentile thresholds (7 dangerous onsets < 20"), "{}", r.warnings[4]);
+    assert!(
+        r.warnings[3].contains("naive OLS t-test (onsets treated as independent): 1 recording,"),
+        "{}",
+        r.warnings[3]
+    );
+    assert!(
+        r.warnings[4].starts_with("not estimable: the 5th/95th percentile thresholds (7 dangerous onsets < 20"),
+        "{}",
+        r.warnings[4]
+    );
 }
 
 #[test]
@@ -266,12 +274,13 @@ fn few_recordings_get_a_labelled_onset_bootstrap() {
 }
 
 /// Speed dependence is decided by the cluster-robust p: a recording effect correlated with speed makes the naive
-/// OLS slope significant while the CR1 test over 4 recordings (t(3)) is not.
+/// OLS slope significant while the CR1 test over 5 recordings (t(4)) is not; with 4 recordings (fewer than
+/// MIN_CLUSTERS) the naive test decides, labelled.
 #[test]
 fn speed_dependence_is_decided_by_the_cluster_robust_test() {
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let mut t = EventTables::default();
-    for (k, (centre, offset)) in [(6.0, 0.4), (10.0, -0.3), (14.0, 0.2), (18.0, -0.5)].iter().enumerate() {
+    for (k, (centre, offset)) in [(6.0, 0.4), (10.0, -0.3), (14.0, 0.2), (18.0, -0.5), (22.0, 0.1)].iter().enumerate() {
         for id in 0..15u32 {
             let trip = format!("rec{k}/trip");
             let v = centre + rng.random_range(-1.0..1.0);
@@ -284,7 +293,7 @@ fn speed_dependence_is_decided_by_the_cluster_robust_test() {
     let r = calibrate_at(&t, &quick(), "x").unwrap();
     let st = r.calibration.speed_test.as_ref().unwrap();
     let cr = st.ittc.unwrap();
-    assert_eq!((st.clusters, st.cluster_by.as_str()), (4, "recording"));
+    assert_eq!((st.clusters, st.cluster_by.as_str()), (5, "recording"));
     assert!(r.fit_ittc.p < 0.05, "naive p {}", r.fit_ittc.p);
     assert!(cr.p >= 0.05 && cr.se_slope > r.fit_ittc.se_slope, "CR1 {cr:?} vs naive {:?}", r.fit_ittc);
     assert!(!r.calibration.obvious_risk.speed_dependent);
@@ -296,4 +305,13 @@ fn speed_dependence_is_decided_by_the_cluster_robust_test() {
     .unwrap()
     .unwrap();
     assert_eq!(direct.se_slope, cr.se_slope);
+    // Four recordings: the naive test decides (speed dependent), and says so.
+    let mut four = t.clone();
+    four.events.retain(|e| !e.trip.starts_with("rec4"));
+    four.onsets.retain(|o| !o.trip.starts_with("rec4"));
+    let r = calibrate_at(&four, &quick(), "x").unwrap();
+    let st = r.calibration.speed_test.as_ref().unwrap();
+    assert!(st.method.starts_with("naive OLS t-test: 4 recordings"), "{}", st.method);
+    assert_eq!(r.calibration.obvious_risk.speed_dependent, r.fit_ittc.p < 0.05);
+    assert!(r.warnings.iter().any(|w| w.contains("4 recordings, fewer than the 5")), "{:?}", r.warnings);
 }

@@ -45,9 +45,7 @@ pub enum CalibrationError {
         message: String,
     },
     /// The schema version is not one this build understands.
-    #[error(
-        "calibration {path}: schema_version {found} is not supported (this build reads 1, 2 and 3)"
-    )]
+    #[error("calibration {path}: schema_version {found} is not supported (this build reads 1, 2 and 3)")]
     Version {
         /// File (or `<string>`).
         path: String,

@@ -101,7 +101,8 @@ pub fn fallback_value(cal: &Calibration, section: &str, key: &str) -> Option<f64
     })
 }
 
-const POPULATION_SOURCE: &str = "the paper's value (Calibration::paper), moved to the 50th-percentile threshold where it would cross it";
+const POPULATION_SOURCE: &str =
+    "the paper's value (Calibration::paper), moved to the 50th-percentile threshold where it would cross it";
 const DRIVER_SOURCE: &str = "the population's threshold shifted by the driver's 50th-percentile offset";
 
 fn parse_error(origin: &str, message: String) -> CalibrationError {
@@ -112,26 +113,42 @@ fn parse_error(origin: &str, message: String) -> CalibrationError {
 /// named key is also present, is not one that can be not estimable, or the file's version predates the section.
 pub(crate) fn fill(table: &mut toml::Table, origin: &str) -> Result<(), CalibrationError> {
     let Some(ne) = table.get("not_estimable").cloned() else { return Ok(()) };
-    let ne: NotEstimable = ne.try_into().map_err(|e: toml::de::Error| parse_error(origin, format!("[not_estimable]: {e}")))?;
+    let ne: NotEstimable =
+        ne.try_into().map_err(|e: toml::de::Error| parse_error(origin, format!("[not_estimable]: {e}")))?;
     let version = table.get("schema_version").and_then(toml::Value::as_integer).unwrap_or(0);
     if version < i64::from(crate::calibration::SCHEMA_VERSION) {
-        return Err(parse_error(origin, format!("[not_estimable] needs schema_version = {}", crate::calibration::SCHEMA_VERSION)));
+        return Err(parse_error(
+            origin,
+            format!("[not_estimable] needs schema_version = {}", crate::calibration::SCHEMA_VERSION),
+        ));
     }
-    let allowed = [("obvious_risk", &ne.obvious_risk, &OBVIOUS_RISK_KEYS[..]), ("potential_risk", &ne.potential_risk, &POTENTIAL_RISK_KEYS[..])];
+    let allowed = [
+        ("obvious_risk", &ne.obvious_risk, &OBVIOUS_RISK_KEYS[..]),
+        ("potential_risk", &ne.potential_risk, &POTENTIAL_RISK_KEYS[..]),
+    ];
     for (section, keys, ok) in allowed {
         for key in keys {
             if !ok.contains(&key.as_str()) {
-                return Err(parse_error(origin, format!("[not_estimable] {section} names {key:?}, which is not one of {ok:?}")));
+                return Err(parse_error(
+                    origin,
+                    format!("[not_estimable] {section} names {key:?}, which is not one of {ok:?}"),
+                ));
             }
             let sec = table.get(section).and_then(toml::Value::as_table);
             if sec.is_some_and(|s| s.contains_key(key)) {
-                return Err(parse_error(origin, format!("{section}.{key} is both given and listed in [not_estimable]")));
+                return Err(parse_error(
+                    origin,
+                    format!("{section}.{key} is both given and listed in [not_estimable]"),
+                ));
             }
         }
     }
     for key in &ne.drivers {
         if !DRIVER_KEYS.contains(&key.as_str()) {
-            return Err(parse_error(origin, format!("[not_estimable] drivers names {key:?}, which is not one of {DRIVER_KEYS:?}")));
+            return Err(parse_error(
+                origin,
+                format!("[not_estimable] drivers names {key:?}, which is not one of {DRIVER_KEYS:?}"),
+            ));
         }
     }
     // Population first (the drivers' fallbacks shift the population's thresholds), with placeholders so that
@@ -149,7 +166,10 @@ pub(crate) fn fill(table: &mut toml::Table, origin: &str) -> Result<(), Calibrat
             let Some(d) = d.as_table_mut() else { continue };
             for key in &ne.drivers {
                 if d.contains_key(key) {
-                    return Err(parse_error(origin, format!("drivers.{id}.{key} is both given and listed in [not_estimable]")));
+                    return Err(parse_error(
+                        origin,
+                        format!("drivers.{id}.{key} is both given and listed in [not_estimable]"),
+                    ));
                 }
                 d.insert(key.clone(), toml::Value::Float(0.0));
             }

@@ -61,7 +61,10 @@ fn a_not_estimable_file_falls_back_to_named_defaults_and_says_so() {
     let e = back.require_estimable("small.toml").unwrap_err();
     assert!(matches!(&e, CalibrationError::NotEstimable { keys, .. } if keys.len() == 4), "{e}");
     let msg = e.to_string();
-    assert!(msg.contains("small.toml") && msg.contains("obvious_risk.intercept_p5") && msg.contains("12 dangerous"), "{msg}");
+    assert!(
+        msg.contains("small.toml") && msg.contains("obvious_risk.intercept_p5") && msg.contains("12 dangerous"),
+        "{msg}"
+    );
     // A controller built from it runs (on the fallbacks).
     takeover::LongitudinalController::new(&back, takeover::LongitudinalSettings::default()).unwrap();
 }
