@@ -41,7 +41,8 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use takeover::calibration::Calibration;
-use takeover::drivers::{DriverThresholds, PopulationModel, SCHEMA_VERSION_DRIVERS};
+use takeover::calibration::SCHEMA_VERSION;
+use takeover::drivers::{DriverThresholds, PopulationModel};
 use takeover::risk;
 
 /// Intervals of one driver's thresholds (parametric bootstrap; `None` when fewer than half of the replicates
@@ -278,7 +279,7 @@ fn level(cal: &Calibration, v: f64, ittc: f64, tm: f64) -> risk::Level {
 }
 
 /// Fits the per-driver model to `points` (the dangerous onsets of [`super::dangerous_onsets`]), writes
-/// `[population_model]` and `[drivers]` into `cal` (schema version 2) and returns the report section.
+/// `[population_model]` and `[drivers]` into `cal` (schema version 3) and returns the report section.
 /// `tables` gives the onsets over which [`RiskLevelChanges`] are counted.
 pub fn calibrate_drivers(
     points: &[OnsetPoint],
@@ -362,7 +363,7 @@ pub fn calibrate_drivers(
         };
         rows.push(DriverRow { driver: name.clone(), thresholds, intervals });
     }
-    cal.schema_version = SCHEMA_VERSION_DRIVERS;
+    cal.schema_version = SCHEMA_VERSION;
     cal.population_model = Some(model);
     cal.drivers = rows.iter().map(|r| (r.driver.clone(), r.thresholds)).collect();
     let mut changes = RiskLevelChanges { onsets: 0, higher: 0, lower: 0 };
@@ -487,7 +488,7 @@ mod tests {
         let d = rep.drivers.as_ref().unwrap();
         let cal = &rep.calibration;
         assert_eq!((d.model.n_drivers, d.onsets, d.onsets_without_driver), (DRIVERS as u64, DRIVERS * PER_DRIVER, 0));
-        assert_eq!(cal.schema_version, SCHEMA_VERSION_DRIVERS);
+        assert_eq!(cal.schema_version, SCHEMA_VERSION);
         assert_eq!(cal.drivers.len(), DRIVERS);
         for (tau, ci, truth) in [(d.model.tau_ittc, d.tau_ittc_ci, ITTC.2), (d.model.tau_tm, d.tau_tm_ci, TM.2)] {
             let se = (ci[1] - ci[0]) / (2.0 * 1.96);

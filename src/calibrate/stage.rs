@@ -105,19 +105,22 @@ pub fn final_block(c: &Calibrated, input: &str, files: &[&Path]) -> Vec<String> 
         format!("  potential risk (TM, s): PR1 / PR2 / PR3 = {:.2} / {:.2} / {:.2}", pr.tm_pr1, pr.tm_pr2, pr.tm_pr3),
     ];
     if let Some(st) = &k.speed_test {
+        let naive = st.method.starts_with("naive");
         let one =
             |name: &str, f: &crate::stats::ols::OlsFit, r: Option<takeover::calibration::ClusterRobustFit>| match r {
+                Some(r) if naive => format!(
+                    "{name} slope SE {:.4} naive (p = {:.3}; CR1 {:.4}, p = {:.3}, not used)",
+                    f.se_slope, f.p, r.se_slope, r.p
+                ),
                 Some(r) => format!(
                     "{name} slope SE {:.4} cluster-robust (p = {:.3}) vs {:.4} naive (p = {:.3})",
                     r.se_slope, r.p, f.se_slope, f.p
                 ),
                 None => format!("{name} slope SE {:.4} naive (p = {:.3})", f.se_slope, f.p),
             };
+        let what = if naive { st.method.clone() } else { format!("{}, {} {}s", st.method, st.clusters, st.cluster_by) };
         lines.push(format!(
-            "  speed dependence ({}, {} {}s): {}; {}",
-            st.method,
-            st.clusters,
-            st.cluster_by,
+            "  speed dependence ({what}): {}; {}",
             one("1/TTC", &r.fit_ittc, st.ittc),
             one("TM", &r.fit_tm, st.tm)
         ));

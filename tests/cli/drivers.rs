@@ -53,7 +53,7 @@ fn drivers_flow_from_the_drivers_file_to_the_calibration_and_the_replay() {
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("drivers: 2 drivers, 21 dangerous onsets"), "{stdout}");
     let c = takeover::Calibration::load(&cal).unwrap();
-    assert_eq!(c.schema_version, takeover::drivers::SCHEMA_VERSION_DRIVERS);
+    assert_eq!(c.schema_version, takeover::calibration::SCHEMA_VERSION);
     assert_eq!(c.population_model.unwrap().n_drivers, 2);
     assert_eq!(c.drivers.keys().collect::<Vec<_>>(), ["d01", "d02"]);
     // 21 dangerous onsets of the fixture: 10 of trip_0000, 11 of trip_0001 (fixtures/synth/truth.csv).
