@@ -6,8 +6,9 @@
 //!    at the event's `onset_t`, else its earliest onset). Onsets with non-finite speed, 1/TTC or TM are dropped and
 //!    counted. Points are put in event time order, (trip, onset_t), for the Durbin–Watson statistic.
 //! 2. OLS of 1/TTC on v and of TM on v ([`crate::stats::ols`]). A measure is speed dependent when its slope's
-//!    cluster-robust p < `alpha` (0.05): CR1 (Liang–Zeger) standard error over the `cluster_by` clusters (the
-//!    recording by default), t with G − 1 df ([`crate::stats::cluster_robust_slope`]; onsets of one recording are
+//!    cluster-robust p < `alpha` (0.05): the larger of the CR1 (Liang–Zeger) standard error over the `cluster_by`
+//!    clusters (the recording by default) and the naive one (with few clusters CR1 is noisy and biased low: it
+//!    may widen the naive SE, never narrow it; Angrist & Pischke 2009, §8.2), t with G − 1 df ([`crate::stats::cluster_robust_slope`]; onsets of one recording are
 //!    not independent). With fewer than [`crate::stats::MIN_CLUSTERS`] (5) clusters the sandwich rests on 2–4
 //!    cluster scores (with 2 they are one number and its negative, and the SE can be near 0): the naive OLS p
 //!    decides, `[speed_test] method` and a warning say so, and the CR1 numbers are written for information.
@@ -393,8 +394,15 @@ fn check_settings(s: &CalibrateSettings) -> Result<(), CalibrateError> {
     Ok(())
 }
 
-fn robust_fit(r: &ClusterRobust) -> ClusterRobustFit {
-    ClusterRobustFit { se_slope: r.se_slope, t: r.t, p: r.p }
+/// The TOML's record of one CR1 test, with the p that decides: slope / max(CR1 SE, naive SE) against t(G − 1).
+fn robust_fit(r: &ClusterRobust, naive: &OlsFit) -> ClusterRobustFit {
+    let se = r.se_slope.max(naive.se_slope);
+    ClusterRobustFit {
+        se_slope: r.se_slope,
+        t: r.t,
+        p: r.p,
+        p_decision: stats::ols::two_sided_p(naive.slope / se, r.df),
+    }
 }
 
 fn to_fit(f: &OlsFit) -> Fit {
@@ -449,8 +457,12 @@ fn speed_test(
     // Below MIN_CLUSTERS the sandwich rests on 2–4 cluster scores (with 2 they are ± one number: the SE can be
     // near 0) and t(G − 1) does not rescue it: the naive test decides there, labelled.
     let naive = robust.iter().any(Option::is_none) || clusters < stats::MIN_CLUSTERS;
+    let fits = [
+        robust[0].as_ref().map(|r| robust_fit(r, measures[0].1)),
+        robust[1].as_ref().map(|r| robust_fit(r, measures[1].1)),
+    ];
     let decide = |k: usize| {
-        let robust_p = robust[k].as_ref().filter(|_| !naive).map(|r: &ClusterRobust| r.p);
+        let robust_p = fits[k].as_ref().filter(|_| !naive).map(|r| r.p_decision);
         robust_p.unwrap_or(measures[k].1.p) < settings.alpha
     };
     let plural = if clusters == 1 { "" } else { "s" };
@@ -469,12 +481,12 @@ fn speed_test(
                 stats::MIN_CLUSTERS
             )
         } else {
-            "cluster-robust CR1, t(G - 1)".into()
+            "cluster-robust: the larger of the CR1 and naive SE, t(G - 1)".into()
         },
         cluster_by: settings.cluster_by.name().into(),
         clusters: clusters as u64,
-        ittc: robust[0].as_ref().map(robust_fit),
-        tm: robust[1].as_ref().map(robust_fit),
+        ittc: fits[0],
+        tm: fits[1],
     };
     Ok((test, (decide(0), decide(1)), warning))
 }

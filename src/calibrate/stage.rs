@@ -113,8 +113,8 @@ pub fn final_block(c: &Calibrated, input: &str, files: &[&Path]) -> Vec<String> 
                     f.se_slope, f.p, r.se_slope, r.p
                 ),
                 Some(r) => format!(
-                    "{name} slope SE {:.4} cluster-robust (p = {:.3}) vs {:.4} naive (p = {:.3})",
-                    r.se_slope, r.p, f.se_slope, f.p
+                    "{name} slope SE {:.4} CR1 vs {:.4} naive (naive p = {:.3}; deciding p = {:.3})",
+                    r.se_slope, f.se_slope, f.p, r.p_decision
                 ),
                 None => format!("{name} slope SE {:.4} naive (p = {:.3})", f.se_slope, f.p),
             };

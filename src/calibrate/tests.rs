@@ -295,7 +295,11 @@ fn speed_dependence_is_decided_by_the_cluster_robust_test() {
     let cr = st.ittc.unwrap();
     assert_eq!((st.clusters, st.cluster_by.as_str()), (5, "recording"));
     assert!(r.fit_ittc.p < 0.05, "naive p {}", r.fit_ittc.p);
-    assert!(cr.p >= 0.05 && cr.se_slope > r.fit_ittc.se_slope, "CR1 {cr:?} vs naive {:?}", r.fit_ittc);
+    assert!(
+        cr.p >= 0.05 && cr.p_decision == cr.p && cr.se_slope > r.fit_ittc.se_slope,
+        "CR1 {cr:?} vs naive {:?}",
+        r.fit_ittc
+    );
     assert!(!r.calibration.obvious_risk.speed_dependent);
     let direct = stats::cluster_robust_slope(
         &r.points.iter().map(|p| p.v).collect::<Vec<_>>(),

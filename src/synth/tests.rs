@@ -320,7 +320,7 @@ fn paper_population_at_scale_comes_back_through_extract_and_calibrate() {
         o.intercept_p5, o.intercept_p50, o.intercept_p95, p.tm_pr1, p.tm_pr2, p.tm_pr3
     );
     assert!(r.counts.used * 100 >= s.paper_mix.dangerous_following * 97, "{:?}", r.counts);
-    assert!(o.speed_dependent && !p.speed_dependent, "TM slope p = {}", r.fit_tm.p);
+    assert!(o.speed_dependent && !p.speed_dependent, "TM slope p = {}, {:?}", r.fit_tm.p, r.calibration.speed_test);
     assert!((r.fit_ittc.slope + 0.0717).abs() <= 2.0 * r.fit_ittc.se_slope, "slope {}", r.fit_ittc.slope);
     for (got, want, tol) in [
         (o.intercept_p5, 0.49, 0.1),

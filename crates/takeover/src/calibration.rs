@@ -215,6 +215,9 @@ pub struct ClusterRobustFit {
     pub t: f64,
     /// Two-sided p.
     pub p: f64,
+    /// The p that decided `speed_dependent` (with at least 5 clusters): slope / max(CR1 SE, naive SE) against
+    /// t(G − 1) — with few clusters the CR1 SE is itself noisy and biased low, so it may only widen the naive one.
+    pub p_decision: f64,
 }
 
 /// `[speed_test]` (schema 3): how `speed_dependent` of `[obvious_risk]` and `[potential_risk]` was decided. The
