@@ -263,8 +263,12 @@ pub struct CalibrationReport {
     /// The per-driver model and thresholds (`by = "driver"`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub drivers: Option<drivers::DriverReport>,
-    /// Non-fatal remarks (dropped onsets, events without onset).
+    /// Non-fatal remarks (dropped onsets, events without onset, not-estimable thresholds).
     pub warnings: Vec<String>,
+    /// What the reader should know that is not a problem of the data (the naive speed test of fewer than 5
+    /// clusters).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
 }
 
 /// Largest |v_host| of an onset the fits use, m/s (as replay's `MAX_REPLAY_SPEED_MPS`).
@@ -571,8 +575,10 @@ pub fn calibrate_at(
     )?;
     let (speed_test, dependent, naive) =
         speed_test(&v, [(&ittc, &fit_ittc), (&tm, &fit_tm)], &cluster_of, names.len(), settings)?;
+    // The naive test's remark is a note of the report (and `[speed_test] method`, the CLI line), not a warning:
+    // every calibration of fewer than 5 recordings has it, and it is the documented rule, not a data problem.
     let mut warnings = warnings;
-    warnings.extend(naive);
+    let notes: Vec<String> = naive.into_iter().collect();
     let pct = settings.percentiles;
     let est = thresholds(&v, &ittc, &tm, (fit_ittc.slope, fit_tm.slope), dependent, &pct)
         .ok_or_else(|| CalibrateError::Invalid("quantile of the onsets failed".into()))?;
@@ -663,6 +669,7 @@ pub fn calibrate_at(
         points,
         drivers: by_driver,
         warnings,
+        notes,
     })
 }
 

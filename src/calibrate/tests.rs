@@ -197,17 +197,13 @@ fn non_finite_onsets_are_dropped_and_counted() {
     assert_eq!(r.counts.dropped_non_finite, 2);
     assert_eq!(r.counts.dangerous_without_onset, 1);
     assert_eq!(r.counts.used, 7);
-    // The three input remarks, then: one recording (naive speed test) and 7 < 20 onsets (not estimable).
-    assert_eq!(r.warnings.len(), 5, "{:?}", r.warnings);
+    // The three input remarks, then 7 < 20 onsets (not estimable); one recording (naive speed test) is a note.
+    assert_eq!(r.warnings.len(), 4, "{:?}", r.warnings);
+    assert!(r.notes[0].contains("naive OLS t-test (onsets treated as independent): 1 recording,"), "{:?}", r.notes);
     assert!(
-        r.warnings[3].contains("naive OLS t-test (onsets treated as independent): 1 recording,"),
+        r.warnings[3].starts_with("not estimable: the 5th/95th percentile thresholds (7 dangerous onsets < 20"),
         "{}",
         r.warnings[3]
-    );
-    assert!(
-        r.warnings[4].starts_with("not estimable: the 5th/95th percentile thresholds (7 dangerous onsets < 20"),
-        "{}",
-        r.warnings[4]
     );
 }
 
@@ -317,5 +313,5 @@ fn speed_dependence_is_decided_by_the_cluster_robust_test() {
     let st = r.calibration.speed_test.as_ref().unwrap();
     assert!(st.method.starts_with("naive OLS t-test: 4 recordings"), "{}", st.method);
     assert_eq!(r.calibration.obvious_risk.speed_dependent, r.fit_ittc.p < 0.05);
-    assert!(r.warnings.iter().any(|w| w.contains("4 recordings, fewer than the 5")), "{:?}", r.warnings);
+    assert!(r.notes.iter().any(|w| w.contains("4 recordings, fewer than the 5")), "{:?}", r.notes);
 }
