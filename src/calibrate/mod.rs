@@ -263,10 +263,10 @@ pub struct CalibrationReport {
     /// The per-driver model and thresholds (`by = "driver"`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub drivers: Option<drivers::DriverReport>,
-    /// Non-fatal remarks (dropped onsets, events without onset, not-estimable thresholds).
+    /// Non-fatal remarks (dropped onsets, events without onset).
     pub warnings: Vec<String>,
-    /// What the reader should know that is not a problem of the data (the naive speed test of fewer than 5
-    /// clusters).
+    /// What the reader should know that the rules decided, not a problem of a row: the naive speed test of fewer
+    /// than 5 clusters, 5th/95th percentiles not estimable from fewer than 20 onsets.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub notes: Vec<String>,
 }
@@ -654,9 +654,10 @@ pub fn calibrate_at(
             points.len()
         ));
     }
-    if let Some(w) = mark_short(&mut calibration, points.len(), by_driver.as_ref().map(|d| d.onsets)) {
-        warnings.push(w);
-    }
+    // A note like the naive test's: `[not_estimable]`, the CLI's NOT ESTIMABLE line and takeover's fallbacks say
+    // it where it matters; as a warning it would make every small calibration exit 3.
+    let mut notes = notes;
+    notes.extend(mark_short(&mut calibration, points.len(), by_driver.as_ref().map(|d| d.onsets)));
     calibration.check("<calibrate>").map_err(|e| CalibrateError::Invalid(e.to_string()))?;
     Ok(CalibrationReport {
         calibration,

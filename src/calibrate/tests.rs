@@ -197,13 +197,13 @@ fn non_finite_onsets_are_dropped_and_counted() {
     assert_eq!(r.counts.dropped_non_finite, 2);
     assert_eq!(r.counts.dangerous_without_onset, 1);
     assert_eq!(r.counts.used, 7);
-    // The three input remarks, then 7 < 20 onsets (not estimable); one recording (naive speed test) is a note.
-    assert_eq!(r.warnings.len(), 4, "{:?}", r.warnings);
+    // The three input remarks; one recording (naive speed test) and 7 < 20 onsets (not estimable) are notes.
+    assert_eq!(r.warnings.len(), 3, "{:?}", r.warnings);
     assert!(r.notes[0].contains("naive OLS t-test (onsets treated as independent): 1 recording,"), "{:?}", r.notes);
     assert!(
-        r.warnings[3].starts_with("not estimable: the 5th/95th percentile thresholds (7 dangerous onsets < 20"),
+        r.notes[1].starts_with("not estimable: the 5th/95th percentile thresholds (7 dangerous onsets < 20"),
         "{}",
-        r.warnings[3]
+        r.notes[1]
     );
 }
 

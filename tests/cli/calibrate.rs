@@ -291,6 +291,12 @@ fn calibrate_and_roc_print_their_final_blocks() {
                 f(&rep["calibration"]["potential_risk"]["tm_pr2"]),
                 f(&rep["calibration"]["potential_risk"]["tm_pr3"])
             ),
+            // 2 recordings: the naive test decides (CR1 shown, not used), and the intervals are an onset bootstrap.
+            "  speed dependence (naive OLS t-test: 2 recordings, fewer than 5 for the cluster-robust test): 1/TTC slope \
+             SE 0.0141 naive (p = 0.001; CR1 0.0128, p = 0.140, not used); TM slope SE 0.0171 naive (p = 0.786; CR1 \
+             0.0006, p = 0.075, not used)"
+                .to_string(),
+            "  intervals: onset bootstrap, 2 recordings: clusters ignored (a cluster bootstrap needs 5)".to_string(),
             format!("wrote {} and {}", s(&cal), s(&d.path().join("cal.report.json"))),
         ]
     );

@@ -183,12 +183,17 @@ fn run_ends_with_its_final_block_and_records_non_default_settings() {
         .iter()
         .map(|d| format!("{} {:.3}", d["detector"].as_str().unwrap(), f(&d["support"]["fpr_max"])))
         .collect();
-    assert!(block[11].starts_with("  ROC of "), "{stdout}");
-    assert_eq!(block[12], format!("    curves end at FPR: {}", ends.join(", ")));
-    assert!(block[13].starts_with("    primary comparison (in sample, 2 clusters)"), "{stdout}");
+    assert!(block[11].starts_with("    speed dependence (naive OLS t-test: 2 recordings"), "{stdout}");
+    assert_eq!(
+        block[12],
+        "    intervals: onset bootstrap, 2 recordings: clusters ignored (a cluster bootstrap needs 5)"
+    );
+    assert!(block[13].starts_with("  ROC of "), "{stdout}");
+    assert_eq!(block[14], format!("    curves end at FPR: {}", ends.join(", ")));
+    assert!(block[15].starts_with("    primary comparison (in sample, 2 clusters)"), "{stdout}");
     // The fixture's 2 recordings are 2 clusters: no significance verdict, no out-of-sample folds.
-    assert_eq!(block[15], format!("    verdict (in sample): {}", roc["delong"]["risk_vs_ttc"].as_str().unwrap()));
-    assert!(block[15].contains("not testable: 2 clusters"), "{stdout}");
+    assert_eq!(block[17], format!("    verdict (in sample): {}", roc["delong"]["risk_vs_ttc"].as_str().unwrap()));
+    assert!(block[17].contains("not testable: 2 clusters"), "{stdout}");
     assert_eq!(
         block.last().unwrap(),
         &format!("report: {} (summary.json beside it)", out.join("report.html").display())
