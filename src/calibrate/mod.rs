@@ -11,7 +11,7 @@
 //!    may widen the naive SE, never narrow it; Angrist & Pischke 2009, §8.2), t with G − 1 df ([`crate::stats::cluster_robust_slope`]; onsets of one recording are
 //!    not independent). With fewer than [`crate::stats::MIN_CLUSTERS`] (5) clusters the sandwich rests on 2–4
 //!    cluster scores (with 2 they are one number and its negative, and the SE can be near 0): the naive OLS p
-//!    decides, `[speed_test] method` and a warning say so, and the CR1 numbers are written for information.
+//!    decides, `[speed_test] method` and a report note say so, and the CR1 numbers are written for information.
 //!    The 5th/95th percentile thresholds (c_5, c_95, PR1, PR3) need
 //!    [`takeover::calibration::MIN_PERCENTILE_ONSETS`] = 20 onsets; with fewer they are written as not estimable
 //!    (`[not_estimable]`, [`takeover::estimable`]) and get no interval.
