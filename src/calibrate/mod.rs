@@ -6,7 +6,15 @@
 //!    at the event's `onset_t`, else its earliest onset). Onsets with non-finite speed, 1/TTC or TM are dropped and
 //!    counted. Points are put in event time order, (trip, onset_t), for the Durbin–Watson statistic.
 //! 2. OLS of 1/TTC on v and of TM on v ([`crate::stats::ols`]). A measure is speed dependent when its slope's
-//!    p < `alpha` (0.05).
+//!    cluster-robust p < `alpha` (0.05): the larger of the CR1 (Liang–Zeger) standard error over the `cluster_by`
+//!    clusters (the recording by default) and the naive one (with few clusters CR1 is noisy and biased low: it
+//!    may widen the naive SE, never narrow it; Angrist & Pischke 2009, §8.2), t with G − 1 df ([`crate::stats::cluster_robust_slope`]; onsets of one recording are
+//!    not independent). With fewer than [`crate::stats::MIN_CLUSTERS`] (5) clusters the sandwich rests on 2–4
+//!    cluster scores (with 2 they are one number and its negative, and the SE can be near 0): the naive OLS p
+//!    decides, `[speed_test] method` and a report note say so, and the CR1 numbers are written for information.
+//!    The 5th/95th percentile thresholds (c_5, c_95, PR1, PR3) need
+//!    [`takeover::calibration::MIN_PERCENTILE_ONSETS`] = 20 onsets; with fewer they are written as not estimable
+//!    (`[not_estimable]`, [`takeover::estimable`]) and get no interval.
 //! 3. Eq. 4: for p ∈ {5, 50, 95} (percent), c_p = Q_{p/100}(1/TTCᵢ − b·vᵢ) (type 7) when speed dependent, else Q_p(1/TTCᵢ)
 //!    and the TOML slope is 0 (the fitted slope stays in `[fit.ittc]`).
 //! 4. Eq. 6: TM falls as danger grows, so the paper's p-th percentile is the (100 − p)/100-quantile:
@@ -15,7 +23,10 @@
 //! 6. Bootstrap: resample the onsets' clusters (`cluster_by`, default the recording) B times with replacement
 //!    (seeded, [`crate::stats::bootstrap_clustered`]: every onset of a drawn cluster enters), redo steps 2–4 with
 //!    the speed-dependence decisions of the full sample held fixed, and take the percentile interval of each
-//!    value. With one onset per cluster this is the ordinary onset bootstrap.
+//!    value. With one onset per cluster this is the ordinary onset bootstrap. With fewer than
+//!    [`crate::stats::MIN_CLUSTERS`] (5) clusters a cluster bootstrap is not run (its interval from 2–4 clusters
+//!    does not cover): the onsets are resampled one by one, and the report, its `bootstrap_method.label` and the
+//!    CLI say "onset bootstrap, N recordings: clusters ignored".
 //!
 //! Degenerate input is a [`CalibrateError`], never a NaN in the TOML.
 
@@ -26,11 +37,12 @@ pub mod stage;
 use crate::event_set::ONSETS_CSV;
 use crate::events::{EventKind, EventTables, Label};
 use crate::format::Num;
-use crate::stats::{self, BootstrapSettings, ClusterBy, ClusterError, Interval, OlsError, OlsFit};
+use crate::stats::{self, BootstrapSettings, ClusterBy, ClusterError, ClusterRobust, Interval, OlsError, OlsFit};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use takeover::calibration::{
-    Calibration, Fit, Fits, Handover, Kinematics, ObviousRisk, PotentialRisk, Provenance, SCHEMA_VERSION,
+    Calibration, ClusterRobustFit, Fit, Fits, Handover, Kinematics, MIN_PERCENTILE_ONSETS, ObviousRisk, PotentialRisk,
+    Provenance, SCHEMA_VERSION, SpeedTest,
 };
 
 /// Settings of `ndrisk calibrate` (`[calibrate]` in the pipeline config); defaults are the paper's
@@ -215,6 +227,20 @@ pub struct Confidence {
     pub tm_pr3: Option<Interval>,
 }
 
+/// Which bootstrap gave the intervals.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct BootstrapMethod {
+    /// Whether whole clusters were resampled (at least [`stats::MIN_CLUSTERS`] of them).
+    pub clustered: bool,
+    /// Clusters of the onsets (`cluster_by`).
+    pub clusters: usize,
+    /// What a cluster is: `recording`, `trip` or `driver`.
+    pub cluster_by: String,
+    /// In words, for the report and the CLI: "cluster bootstrap over 7 recordings" or "onset bootstrap,
+    /// 2 recordings: clusters ignored".
+    pub label: String,
+}
+
 /// Everything `calibrate` computes; serialised as the report JSON next to the TOML.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct CalibrationReport {
@@ -228,6 +254,8 @@ pub struct CalibrationReport {
     pub confidence: Confidence,
     /// Bootstrap settings used.
     pub bootstrap: BootstrapSettings,
+    /// The bootstrap that ran (clustered, or onsets when there are too few clusters).
+    pub bootstrap_method: BootstrapMethod,
     /// Counts.
     pub counts: Counts,
     /// The onsets, in the event time order used for Durbin–Watson.
@@ -237,6 +265,10 @@ pub struct CalibrationReport {
     pub drivers: Option<drivers::DriverReport>,
     /// Non-fatal remarks (dropped onsets, events without onset).
     pub warnings: Vec<String>,
+    /// What the reader should know that the rules decided, not a problem of a row: the naive speed test of fewer
+    /// than 5 clusters, 5th/95th percentiles not estimable from fewer than 20 onsets.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
 }
 
 /// Largest |v_host| of an onset the fits use, m/s (as replay's `MAX_REPLAY_SPEED_MPS`).
@@ -366,6 +398,17 @@ fn check_settings(s: &CalibrateSettings) -> Result<(), CalibrateError> {
     Ok(())
 }
 
+/// The TOML's record of one CR1 test, with the p that decides: slope / max(CR1 SE, naive SE) against t(G − 1).
+fn robust_fit(r: &ClusterRobust, naive: &OlsFit) -> ClusterRobustFit {
+    let se = r.se_slope.max(naive.se_slope);
+    ClusterRobustFit {
+        se_slope: r.se_slope,
+        t: r.t,
+        p: r.p,
+        p_decision: stats::ols::two_sided_p(naive.slope / se, r.df),
+    }
+}
+
 fn to_fit(f: &OlsFit) -> Fit {
     Fit {
         n: f.n as u64,
@@ -377,6 +420,119 @@ fn to_fit(f: &OlsFit) -> Fit {
         r2: f.r2,
         durbin_watson: f.durbin_watson,
     }
+}
+
+/// The speed test, the decisions (1/TTC, TM), and a warning.
+type SpeedDecision = (SpeedTest, (bool, bool), Option<String>);
+
+impl Confidence {
+    /// From the bootstrap's intervals in [`thresholds`] order; none for the 5th/95th percentile thresholds
+    /// unless `percentiles_ok`.
+    fn from_replicates(boot: &[Option<Interval>], percentiles_ok: bool) -> Self {
+        let ci = |k: usize| boot.get(k).copied().flatten().filter(|_| percentiles_ok || ![1, 3, 5, 7].contains(&k));
+        Confidence {
+            ittc_slope: ci(0),
+            intercept_p5: ci(1),
+            intercept_p50: ci(2),
+            intercept_p95: ci(3),
+            tm_slope: ci(4),
+            tm_pr1: ci(5),
+            tm_pr2: ci(6),
+            tm_pr3: ci(7),
+        }
+    }
+}
+
+/// Step 2's tests of speed dependence: the [`SpeedTest`] (CR1 over the clusters), the decisions for 1/TTC and
+/// TM, and a warning when the naive OLS test had to decide (one cluster).
+fn speed_test(
+    v: &[f64],
+    measures: [(&[f64], &OlsFit); 2],
+    cluster_of: &[usize],
+    clusters: usize,
+    settings: &CalibrateSettings,
+) -> Result<SpeedDecision, CalibrateError> {
+    let names = ["1/TTC", "TM"];
+    let mut robust = [None, None];
+    for (k, (y, _)) in measures.iter().enumerate() {
+        robust[k] = stats::cluster_robust_slope(v, y, cluster_of)
+            .map_err(|source| CalibrateError::Fit { measure: names[k], source })?;
+    }
+    // Below MIN_CLUSTERS the sandwich rests on 2–4 cluster scores (with 2 they are ± one number: the SE can be
+    // near 0) and t(G − 1) does not rescue it: the naive test decides there, labelled.
+    let naive = robust.iter().any(Option::is_none) || clusters < stats::MIN_CLUSTERS;
+    let fits = [
+        robust[0].as_ref().map(|r| robust_fit(r, measures[0].1)),
+        robust[1].as_ref().map(|r| robust_fit(r, measures[1].1)),
+    ];
+    let decide = |k: usize| {
+        let robust_p = fits[k].as_ref().filter(|_| !naive).map(|r| r.p_decision);
+        robust_p.unwrap_or(measures[k].1.p) < settings.alpha
+    };
+    let plural = if clusters == 1 { "" } else { "s" };
+    let by = settings.cluster_by.name();
+    let warning = naive.then(|| {
+        format!(
+            "speed dependence: decided by the naive OLS t-test (onsets treated as independent): {clusters} {by}{plural}, \
+             fewer than the {} a cluster-robust test needs",
+            stats::MIN_CLUSTERS
+        )
+    });
+    let test = SpeedTest {
+        method: if naive {
+            format!(
+                "naive OLS t-test: {clusters} {by}{plural}, fewer than {} for the cluster-robust test",
+                stats::MIN_CLUSTERS
+            )
+        } else {
+            "cluster-robust: the larger of the CR1 and naive SE, t(G - 1)".into()
+        },
+        cluster_by: settings.cluster_by.name().into(),
+        clusters: clusters as u64,
+        ittc: fits[0],
+        tm: fits[1],
+    };
+    Ok((test, (decide(0), decide(1)), warning))
+}
+
+/// Which bootstrap runs with `clusters` clusters ([`stats::MIN_CLUSTERS`]), and its label.
+fn bootstrap_method(clusters: usize, by: ClusterBy) -> BootstrapMethod {
+    let clustered = clusters >= stats::MIN_CLUSTERS;
+    let plural = format!("{clusters} {}{}", by.name(), if clusters == 1 { "" } else { "s" });
+    BootstrapMethod {
+        clustered,
+        clusters,
+        cluster_by: by.name().to_string(),
+        label: if clustered {
+            format!("cluster bootstrap over {plural}")
+        } else {
+            format!("onset bootstrap, {plural}: clusters ignored (a cluster bootstrap needs {})", stats::MIN_CLUSTERS)
+        },
+    }
+}
+
+/// Marks the 5th/95th percentile thresholds not estimable when the population (`onsets`) or the driver model
+/// (`driver_onsets`) has fewer than [`MIN_PERCENTILE_ONSETS`]; the warning that says so.
+fn mark_short(cal: &mut Calibration, onsets: usize, driver_onsets: Option<usize>) -> Option<String> {
+    let population = onsets < MIN_PERCENTILE_ONSETS;
+    let drivers = population || driver_onsets.is_some_and(|n| n < MIN_PERCENTILE_ONSETS);
+    if !drivers {
+        return None;
+    }
+    let (n, whose) = match driver_onsets {
+        Some(d) if !population => (d, " in the driver model"),
+        _ => (onsets, ""),
+    };
+    let reason = format!(
+        "{n} dangerous onsets{whose} < {MIN_PERCENTILE_ONSETS}: a 5th/95th percentile needs 0.05·n >= 1 onset beyond \
+         it (docs/statistics.md \"Percentiles\")"
+    );
+    let warning = format!(
+        "not estimable: the 5th/95th percentile thresholds ({reason}); omitted from the TOML, a reader falls back to \
+         named defaults ([not_estimable])"
+    );
+    cal.mark_not_estimable(population, drivers, n as u64, reason);
+    Some(warning)
 }
 
 /// [`calibrate_at`] with the creation time from `SOURCE_DATE_EPOCH` or the clock.
@@ -412,17 +568,27 @@ pub fn calibrate_at(
     };
     let fit_ittc = fit(&ittc, "1/TTC")?;
     let fit_tm = fit(&tm, "TM")?;
-    let dependent = (fit_ittc.significant(settings.alpha), fit_tm.significant(settings.alpha));
-    let pct = settings.percentiles;
-    let est = thresholds(&v, &ittc, &tm, (fit_ittc.slope, fit_tm.slope), dependent, &pct)
-        .ok_or_else(|| CalibrateError::Invalid("quantile of the onsets failed".into()))?;
-
     let (cluster_of, names) = stats::cluster_ids(
         points.iter().map(|p| (p.trip.as_str(), p.driver.as_deref())),
         settings.cluster_by,
         "calibrate.cluster_by",
     )?;
-    let groups = stats::bootstrap::members(&cluster_of, names.len());
+    let (speed_test, dependent, naive) =
+        speed_test(&v, [(&ittc, &fit_ittc), (&tm, &fit_tm)], &cluster_of, names.len(), settings)?;
+    // The naive test's remark is a note of the report (and `[speed_test] method`, the CLI line), not a warning:
+    // every calibration of fewer than 5 recordings has it, and it is the documented rule, not a data problem.
+    let mut warnings = warnings;
+    let notes: Vec<String> = naive.into_iter().collect();
+    let pct = settings.percentiles;
+    let est = thresholds(&v, &ittc, &tm, (fit_ittc.slope, fit_tm.slope), dependent, &pct)
+        .ok_or_else(|| CalibrateError::Invalid("quantile of the onsets failed".into()))?;
+
+    let bootstrap_method = bootstrap_method(names.len(), settings.cluster_by);
+    let groups = if bootstrap_method.clustered {
+        stats::bootstrap::members(&cluster_of, names.len())
+    } else {
+        (0..points.len()).map(|i| vec![i]).collect()
+    };
     let boot = stats::bootstrap_clustered(&groups, &est, &settings.bootstrap, |idx| {
         let rv: Vec<f64> = idx.iter().map(|&i| v[i]).collect();
         let ri: Vec<f64> = idx.iter().map(|&i| ittc[i]).collect();
@@ -431,18 +597,9 @@ pub fn calibrate_at(
         let (bt, _) = stats::ols::ols_line(&rv, &rt).ok()?;
         thresholds(&rv, &ri, &rt, (bi, bt), dependent, &pct).map(|a| a.to_vec())
     });
-    let ci = |k: usize| boot.get(k).copied().flatten();
-    let confidence = Confidence {
-        ittc_slope: ci(0),
-        intercept_p5: ci(1),
-        intercept_p50: ci(2),
-        intercept_p95: ci(3),
-        tm_slope: ci(4),
-        tm_pr1: ci(5),
-        tm_pr2: ci(6),
-        tm_pr3: ci(7),
-    };
-    let mut warnings = warnings;
+    // No interval for a threshold that is not estimable (step 2).
+    let percentiles_ok = points.len() >= MIN_PERCENTILE_ONSETS;
+    let confidence = Confidence::from_replicates(&boot, percentiles_ok);
     if boot.iter().any(Option::is_none) {
         warnings.push(format!(
             "bootstrap: some intervals are missing because fewer than half of the {} replicates were usable",
@@ -480,8 +637,10 @@ pub fn calibrate_at(
         kinematics: settings.kinematics,
         handover: settings.handover,
         fit: Some(Fits { ittc: to_fit(&fit_ittc), tm: to_fit(&fit_tm) }),
+        speed_test: Some(speed_test),
         population_model: None,
         drivers: std::collections::BTreeMap::new(),
+        not_estimable: None,
     };
     let by_driver = match settings.by {
         CalibrateBy::Population => None,
@@ -495,6 +654,10 @@ pub fn calibrate_at(
             points.len()
         ));
     }
+    // A note like the naive test's: `[not_estimable]`, the CLI's NOT ESTIMABLE line and takeover's fallbacks say
+    // it where it matters; as a warning it would make every small calibration exit 3.
+    let mut notes = notes;
+    notes.extend(mark_short(&mut calibration, points.len(), by_driver.as_ref().map(|d| d.onsets)));
     calibration.check("<calibrate>").map_err(|e| CalibrateError::Invalid(e.to_string()))?;
     Ok(CalibrationReport {
         calibration,
@@ -502,10 +665,12 @@ pub fn calibrate_at(
         fit_tm,
         confidence,
         bootstrap: settings.bootstrap,
+        bootstrap_method,
         counts,
         points,
         drivers: by_driver,
         warnings,
+        notes,
     })
 }
 
