@@ -17,7 +17,7 @@ use std::collections::BTreeMap;
 /// Fewest clusters for a cluster-bootstrap interval of a rate: the project's one minimum of clusters
 /// ([`crate::roc::compare::MIN_CLUSTERS`], docs/statistics.md "Few clusters"; from 5 clusters a cluster bootstrap
 /// has more than 100 distinct resamples).
-pub const MIN_CLUSTERS_FOR_CI: usize = crate::roc::compare::MIN_CLUSTERS;
+pub const MIN_CLUSTERS_FOR_CI: usize = crate::stats::MIN_CLUSTERS;
 
 /// The whole summary.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]

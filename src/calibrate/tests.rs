@@ -226,12 +226,6 @@ fn settings_toml_defaults_and_unknown_keys() {
     assert!(toml::from_str::<CalibrateSettings>("alpah = 0.01").is_err());
 }
 
-/// The one minimum of clusters: calibrate's bootstrap uses the ROC's (stats holds it, roc re-states it).
-#[test]
-fn min_clusters_is_the_rocs() {
-    assert_eq!(stats::MIN_CLUSTERS, crate::roc::compare::MIN_CLUSTERS);
-}
-
 /// Fewer than 20 onsets: the 5th/95th percentile thresholds are absent from the TOML, listed in
 /// `[not_estimable]`, have no interval, and the file read back holds the same fallbacks; from 20 on they are
 /// estimated.

@@ -77,8 +77,9 @@ pub const FIXED_FPRS: [f64; 3] = [0.01, 0.05, 0.1];
 /// Fewest clusters with which a significance verdict is printed (the primary comparison, the support tests, the
 /// personalisation test; `run`'s folds): below it the result reads "not testable: I clusters". From the null
 /// simulations `roc::compare::tests::primary_null_levels` and `roc::delong::tests::few_cluster_levels`
-/// (docs/statistics.md "Few clusters").
-pub const MIN_CLUSTERS: usize = 5;
+/// (docs/statistics.md "Few clusters"). The one constant lives in [`crate::stats`] so that `calibrate` (below
+/// `roc`) uses it too.
+pub use crate::stats::MIN_CLUSTERS;
 
 /// Where a curve ends: its most lenient threshold (`support` of every detector in `roc_summary.json`).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, schemars::JsonSchema)]

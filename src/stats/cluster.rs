@@ -83,9 +83,9 @@ pub fn cluster_ids<'a>(
     Ok((ids, names.into_keys().map(str::to_string).collect()))
 }
 
-/// Fewest clusters for a cluster bootstrap interval or a clustered significance verdict: the value of
-/// `roc::compare::MIN_CLUSTERS` (docs/statistics.md "Few clusters"), here because `calibrate` sits below `roc`
-/// and cannot name it; `calibrate::tests::min_clusters_is_the_rocs` asserts they are equal.
+/// Fewest clusters for a cluster bootstrap interval or a clustered significance verdict, the one minimum of the
+/// crate (`roc::compare::MIN_CLUSTERS` re-exports it; its null simulations chose it; docs/statistics.md "Few
+/// clusters").
 pub const MIN_CLUSTERS: usize = 5;
 
 #[cfg(test)]
