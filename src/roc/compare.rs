@@ -456,7 +456,7 @@ fn detector_summaries(
 
 /// One support test from its estimates `e` (mean TPR a, mean TPR b, difference), the CI of the difference and
 /// its replicate values.
-fn support_test(
+pub(crate) fn support_test(
     a: &str,
     b: &str,
     s: f64,

@@ -11,8 +11,14 @@
 //! held-out case is scored twice along the combined risk algorithm's thr1 sweep (`risk_thr1`, Fig. 13): with the
 //! fold's population thresholds and with its driver's own ([`takeover::Calibration::for_driver`]; a driver
 //! without onsets in the training folds falls back to the population's and is counted). Both arms are paired on
-//! the same held-out cases; their AUCs are compared by the cluster-robust DeLong test with one cluster per
-//! driver (a driver's cases are not independent), and their TPR is read at equal FPR.
+//! the same held-out cases. A sweep ends where its most lenient threshold does (often at a small FPR), so the arms
+//! are compared only over their **common support** FPR ≤ s, s the smaller of the two curves' last FPRs: the mean
+//! TPR over [0, s] of each (the step area over the support, no chord to (1, 1); docs/statistics.md "Support"),
+//! their difference with a cluster-bootstrap interval and test over drivers (a driver's cases are not
+//! independent; t with I − 1 df, [`super::compare::boot_test`]); no test when s is narrower than
+//! [`super::compare::MIN_SUPPORT_FPR`] or below [`super::MIN_CLUSTERS`] drivers. TPR is read at equal FPR inside
+//! both supports. The full-range AUCs (which close each sweep with a chord) are reported for reference only, beside
+//! the clustered DeLong test of them, and decide nothing.
 
 use super::RocError;
 use super::cases::Prepared;
@@ -30,10 +36,10 @@ use std::collections::{BTreeMap, HashMap};
 pub struct TprAtFpr {
     /// The FPR.
     pub fpr: f64,
-    /// TPR with the population's thresholds.
-    pub population: f64,
-    /// TPR with each driver's own.
-    pub driver: f64,
+    /// TPR with the population's thresholds; `None` beyond that curve's support.
+    pub population: Option<f64>,
+    /// TPR with each driver's own; `None` beyond that curve's support.
+    pub driver: Option<f64>,
 }
 
 /// The personalisation comparison (`roc_summary.json` key `personalisation`).
@@ -54,12 +60,19 @@ pub struct Personalisation {
     /// Held-out cases whose driver had no thresholds in the training folds (scored with the population's in
     /// both arms).
     pub fallback_cases: usize,
-    /// AUC of `risk_thr1` with the population's and with the drivers' thresholds.
+    /// Where each arm's `risk_thr1` sweep ends: population, own.
+    pub support_population: super::Support,
+    pub support_driver: super::Support,
+    /// The comparison that decides: mean TPR over the common support, own (`a`) − population (`b`), paired
+    /// cluster bootstrap over drivers.
+    pub support: super::SupportTest,
+    /// Full-range AUC of `risk_thr1` with the population's and with the drivers' thresholds, each closed by a
+    /// chord beyond its support: for reference, not for the verdict.
     pub auc_population: f64,
     pub auc_driver: f64,
-    /// Cluster-robust DeLong test of AUC(driver) − AUC(population), clusters = drivers.
+    /// Cluster-robust DeLong test of those full-range AUCs (for reference, chord included; not for the verdict).
     pub delong: ClusteredTest,
-    /// TPR at FPR 0.05, 0.1, 0.2.
+    /// TPR at FPR 0.01, 0.05, 0.1, inside each curve's support.
     pub tpr_at_fpr: Vec<TprAtFpr>,
     /// The answer in words.
     pub verdict: String,
@@ -76,9 +89,54 @@ fn thr1_curve(d: &[CaseScore], n: &[CaseScore], sweeps_thr1: &[f64]) -> Curve {
     }
 }
 
-fn tpr_at(curve: &Curve, fpr: f64) -> f64 {
-    let pts = curve.points(&vec![1; curve.first_d.len()], &vec![1; curve.first_n.len()]);
-    pts.iter().filter(|p| p.fpr <= fpr + 1e-12).map(|p| p.tpr).fold(0.0, f64::max)
+/// A curve's TPR at `fpr` (its last point with FPR ≤ `fpr`), `None` beyond its support.
+fn tpr_at(pts: &[stats::RocPoint], fpr: f64) -> Option<f64> {
+    let last = pts.last()?;
+    (fpr <= last.fpr + 1e-12).then(|| super::compare::tpr_at(pts, fpr))
+}
+
+/// The arms' comparison over their common support (module docs): own (`od`, `on`) against population (`pd`,
+/// `pn`) curves on the same cases, clusters `cd`/`cn` (drivers).
+pub(crate) fn compare_over_support(
+    own: &Curve,
+    pop: &Curve,
+    cd: &[usize],
+    cn: &[usize],
+    bootstrap: &BootstrapSettings,
+) -> (super::Support, super::Support, super::SupportTest) {
+    use super::compare::{cap, step_pauc, weights};
+    let (nd, nn) = (own.first_d.len(), own.first_n.len());
+    let full = [own.points(&vec![1; nd], &vec![1; nn]), pop.points(&vec![1; nd], &vec![1; nn])];
+    let sup = super::compare::supports(&full);
+    let s = sup[0].fpr_max.min(sup[1].fpr_max);
+    let (ko, kp) = (cap(&full[0], s), cap(&full[1], s));
+    let statistic = |wd: &[usize], wn: &[usize]| -> Vec<f64> {
+        if s <= 0.0 {
+            return vec![f64::NAN; 3];
+        }
+        let (a, b) = (own.points(wd, wn), pop.points(wd, wn));
+        let (ma, mb) = (step_pauc(&a[..ko.min(a.len())], s) / s, step_pauc(&b[..kp.min(b.len())], s) / s);
+        vec![ma, mb, ma - mb]
+    };
+    let est = statistic(&vec![1; nd], &vec![1; nn]);
+    let cluster_of: Vec<usize> = cd.iter().chain(cn).copied().collect();
+    let k = cluster_of.iter().max().map_or(0, |&c| c + 1);
+    let groups: Vec<Vec<usize>> =
+        stats::bootstrap::members(&cluster_of, k).into_iter().filter(|m| !m.is_empty()).collect();
+    let evaluable = s >= super::compare::MIN_SUPPORT_FPR;
+    let reps = if evaluable {
+        stats::clustered_replicates(&groups, bootstrap, |idx| {
+            let (wd, wn) = weights(idx, nd, nn);
+            (wd.iter().any(|&w| w > 0) && wn.iter().any(|&w| w > 0)).then(|| statistic(&wd, &wn))
+        })
+    } else {
+        Vec::new()
+    };
+    let ci = stats::bootstrap::intervals(&reps, &est, bootstrap);
+    let diffs: Vec<f64> = reps.iter().flatten().map(|r| r[2]).collect();
+    let test =
+        super::compare::support_test("own", "population", s, &est, ci.get(2).copied().flatten(), &diffs, groups.len());
+    (sup[1], sup[0], test)
 }
 
 /// Scores of `cases` (indices `idx`) by the fold calibration `cal`: population arm and driver arm.
@@ -183,8 +241,14 @@ pub(crate) fn personalisation(
     let ((op, on_), (pp, pn_)) = (oc.scores(), pc.scores());
     let level = settings.bootstrap.level;
     let delong = delong_clustered(&op, &on_, &pp, &pn_, cd, cn, level).map_err(|e| fail(e.to_string()))?;
-    let tpr_at_fpr =
-        [0.05, 0.1, 0.2].map(|f| TprAtFpr { fpr: f, population: tpr_at(&pc, f), driver: tpr_at(&oc, f) }).to_vec();
+    let (support_population, support_driver, support) = compare_over_support(&oc, &pc, cd, cn, &settings.bootstrap);
+    let (ppts, opts) = (
+        pc.points(&vec![1; pc.first_d.len()], &vec![1; pc.first_n.len()]),
+        oc.points(&vec![1; oc.first_d.len()], &vec![1; oc.first_n.len()]),
+    );
+    let tpr_at_fpr = super::compare::FIXED_FPRS
+        .map(|f| TprAtFpr { fpr: f, population: tpr_at(&ppts, f), driver: tpr_at(&opts, f) })
+        .to_vec();
     let verdict = if fallback == d.len() + n.len() {
         format!(
             "not testable: no held-out case's driver has onsets in the training folds (each of the {} drivers \
@@ -192,14 +256,15 @@ pub(crate) fn personalisation(
             driver_names.len()
         )
     } else {
-        verdict(&delong, 1.0 - level, driver_names.len())
+        verdict(&support, driver_names.len())
     };
     Ok(Personalisation {
         method: format!(
             "risk_thr1 (Fig. 13) scored out of sample on {k} folds of events stratified by driver (seed {}): each fold's \
-             population thresholds vs each driver's own (calibrate --by driver on the training folds); \
-             cluster-robust DeLong (Obuchowski 1997) with one cluster per driver, z referred to t with I - 1 df (I \
-             drivers), no significance verdict below {} drivers",
+             population thresholds vs each driver's own (calibrate --by driver on the training folds); mean TPR \
+             over the sweeps' common support FPR <= s, paired cluster bootstrap over drivers, t with I - 1 df (I \
+             drivers), no significance verdict below {} drivers; the full-range AUCs close each sweep with a chord \
+             and are for reference only",
             settings.fold_seed,
             super::MIN_CLUSTERS
         ),
@@ -210,6 +275,9 @@ pub(crate) fn personalisation(
         without_driver,
         drivers: driver_names.len(),
         fallback_cases: fallback,
+        support_population,
+        support_driver,
+        support,
         auc_population: ap,
         auc_driver: ao,
         delong,
@@ -218,40 +286,41 @@ pub(crate) fn personalisation(
     })
 }
 
-/// The answer in words: a gain, a loss, or no difference at this sample size — with the clustered z referred to t
-/// with I − 1 df (I = drivers), and no significance verdict below [`super::MIN_CLUSTERS`] drivers
-/// (docs/statistics.md "Few clusters").
-fn verdict(t: &ClusteredTest, alpha: f64, drivers: usize) -> String {
+/// The answer in words from the support comparison `t` (own = a, population = b): a gain, a loss, no difference
+/// at this sample size, or why there is no test — no significance verdict below [`super::MIN_CLUSTERS`] drivers
+/// (docs/statistics.md "Few clusters") nor over a support narrower than `MIN_SUPPORT_FPR`.
+fn verdict(t: &super::SupportTest, drivers: usize) -> String {
+    let s = t.support_fpr;
+    let what = match (t.mean_tpr_a, t.mean_tpr_b, t.diff_ci) {
+        (Some(a), Some(b), Some(ci)) => format!(
+            "mean TPR over FPR <= {s:.3}: own {a:.3} vs population {b:.3} (difference {:+.3}, CI {:+.3} to {:+.3})",
+            a - b,
+            ci.lo,
+            ci.hi
+        ),
+        (Some(a), Some(b), None) => format!("mean TPR over FPR <= {s:.3}: own {a:.3} vs population {b:.3}"),
+        _ => return format!("not evaluable: the sweeps' common support ends at FPR {s:.3} (operating points only)"),
+    };
     if drivers < super::MIN_CLUSTERS {
         return format!(
-            "not testable: {drivers} drivers (a significance verdict needs at least {}): AUC {:.3} (own) vs {:.3} \
-             (population)",
-            super::MIN_CLUSTERS,
-            t.auc_a,
-            t.auc_b
+            "not testable: {} (a significance verdict needs at least {}): {what}",
+            crate::format::plural(drivers, "driver"),
+            super::MIN_CLUSTERS
         );
     }
-    let p = t.z.map(|z| super::delong::t_p(z, drivers));
-    match (p, t.ci) {
-        (Some(p), Some(ci)) if p < alpha && t.diff > 0.0 => format!(
-            "drivers' own thresholds warn better: AUC {:.3} vs {:.3} (difference {:+.3}, CI {:+.3} to {:+.3}, \
-             clustered p = {p:.3}, {drivers} drivers)",
-            t.auc_a, t.auc_b, t.diff, ci[0], ci[1]
+    let p = |p: f64| if p < 0.001 { "p < 0.001".to_string() } else { format!("p = {p:.3}") };
+    match (t.p, t.diff) {
+        (Some(pv), Some(d)) if pv < super::compare::ALPHA && d > 0.0 => {
+            format!("drivers' own thresholds warn better: {what}, clustered {}, {drivers} drivers", p(pv))
+        }
+        (Some(pv), Some(_)) if pv < super::compare::ALPHA => format!(
+            "drivers' own thresholds warn worse than the population's: {what}, clustered {}, {drivers} drivers",
+            p(pv)
         ),
-        (Some(p), Some(ci)) if p < alpha => format!(
-            "drivers' own thresholds warn worse than the population's: AUC {:.3} vs {:.3} (difference {:+.3}, CI \
-             {:+.3} to {:+.3}, clustered p = {p:.3}, {drivers} drivers)",
-            t.auc_a, t.auc_b, t.diff, ci[0], ci[1]
-        ),
-        (Some(p), Some(ci)) => format!(
-            "no gain from personalisation at this sample size: AUC {:.3} (own) vs {:.3} (population), difference \
-             {:+.3}, CI {:+.3} to {:+.3}, clustered p = {p:.3}, {drivers} drivers",
-            t.auc_a, t.auc_b, t.diff, ci[0], ci[1]
-        ),
-        _ => format!(
-            "not testable: AUC {:.3} (own) vs {:.3} (population), {drivers} drivers ({:?})",
-            t.auc_a, t.auc_b, t.status
-        ),
+        (Some(pv), _) => {
+            format!("no gain from personalisation at this sample size: {what}, clustered {}, {drivers} drivers", p(pv))
+        }
+        _ => format!("not testable (no bootstrap spread): {what}, {drivers} drivers"),
     }
 }
 
@@ -267,24 +336,39 @@ mod tests {
         (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
     }
 
+    /// A `risk_thr1`-like sweep of 40 thresholds over scores: a case first fires at index ⌊(2.5 − score)·8⌋
+    /// (clamped), and never (index 40) when that is beyond the sweep, so the curve ends below FPR 1 as the real
+    /// sweeps do.
+    fn sweep(d: &[f64], n: &[f64]) -> Curve {
+        let first = |v: &[f64]| v.iter().map(|x| ((2.5 - x) * 8.0).floor().clamp(0.0, 40.0) as usize).collect();
+        Curve {
+            name: "risk_thr1",
+            description: String::new(),
+            thresholds: (0..40).map(f64::from).collect(),
+            first_d: first(d),
+            first_n: first(n),
+        }
+    }
+
     /// Share of `reps` null data sets on which the personalisation verdict claims a difference ("drivers' own
     /// thresholds warn better/worse"): `drivers` drivers with 8 dangerous and 8 normal cases each, both arms
     /// scoring every case alike up to noise (τ = 0: no driver effect on the thresholds; a driver effect on the
-    /// scores shared by both arms and one per arm), compared by the clustered test with one cluster per driver
-    /// and [`verdict`] (t with I − 1 df, no verdict below MIN_CLUSTERS drivers).
+    /// scores shared by both arms and one per arm), compared over the common support by
+    /// [`compare_over_support`] (200 cluster-bootstrap replicates) and [`verdict`].
     fn null_claims(drivers: usize, reps: usize, seed: u64) -> f64 {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let cl: Vec<usize> = (0..drivers).flat_map(|c| std::iter::repeat_n(c, 8)).collect();
         let mut claims = 0usize;
-        for _ in 0..reps {
+        for r in 0..reps {
             let shared: Vec<f64> = (0..drivers).map(|_| gauss(&mut rng)).collect();
             let mut arm = |shift: f64| -> Vec<f64> {
                 let own: Vec<f64> = (0..drivers).map(|_| 0.5 * gauss(&mut rng)).collect();
                 cl.iter().map(|&c| shared[c] + own[c] + gauss(&mut rng) + shift).collect()
             };
             let (od, on, pd, pn) = (arm(1.0), arm(0.0), arm(1.0), arm(0.0));
-            let t = delong_clustered(&od, &on, &pd, &pn, &cl, &cl, 0.95).unwrap();
-            claims += usize::from(verdict(&t, 0.05, drivers).starts_with("drivers' own thresholds warn"));
+            let boot = BootstrapSettings { replicates: 200, seed: seed * 100_000 + r as u64, ..Default::default() };
+            let (_, _, t) = compare_over_support(&sweep(&od, &on), &sweep(&pd, &pn), &cl, &cl, &boot);
+            claims += usize::from(verdict(&t, drivers).starts_with("drivers' own thresholds warn"));
         }
         claims as f64 / reps as f64
     }
@@ -298,5 +382,33 @@ mod tests {
             eprintln!("personalisation null, {drivers} drivers: claims {rate:.3} of 1000");
             assert!(rate <= 0.07, "{drivers} drivers: {rate}");
         }
+    }
+
+    /// The comparison reads no chord: an own-thresholds sweep that ends at FPR 0.1 and a population sweep that
+    /// goes on are compared over FPR ≤ 0.1 only, so moving the population's cases that fire beyond FPR 0.1
+    /// changes nothing of the test.
+    #[test]
+    fn support_comparison_ignores_the_population_sweep_beyond_the_common_support() {
+        let cl: Vec<usize> = (0..40).map(|i| i % 10).collect();
+        // Own: 10 % of the normal cases fire (at index 5), the rest never; 30 dangerous cases fire by index 4.
+        let own = Curve {
+            name: "risk_thr1",
+            description: String::new(),
+            thresholds: (0..40).map(f64::from).collect(),
+            first_d: (0..40).map(|i| if i < 30 { i % 5 } else { 40 }).collect(),
+            first_n: (0..40).map(|i| if i < 4 { 5 } else { 40 }).collect(),
+        };
+        let pop = |late: usize| Curve {
+            first_d: (0..40).map(|i| if i < 25 { i % 20 } else { late }).collect(),
+            first_n: (0..40).map(|i| if i < 4 { 6 } else { late }).collect(),
+            ..own.clone()
+        };
+        let boot = BootstrapSettings { replicates: 200, ..Default::default() };
+        let (_, s_own, a) = compare_over_support(&own, &pop(30), &cl, &cl, &boot);
+        let (_, _, b) = compare_over_support(&own, &pop(39), &cl, &cl, &boot);
+        assert!((s_own.fpr_max - 0.1).abs() < 1e-12, "{s_own:?}");
+        assert!((a.support_fpr - 0.1).abs() < 1e-12, "{a:?}");
+        assert_eq!(a, b);
+        assert!(a.evaluable && a.diff.is_some_and(|d| d > 0.0), "{a:?}");
     }
 }

@@ -134,7 +134,10 @@ pub fn final_block(s: &super::RocSummary, input: &str, files: &[&Path]) -> Vec<S
         lines.push(stratum_line(st));
     }
     if let Some(p) = &s.personalisation {
-        lines.push(format!("  personalisation ({} drivers, {} folds by trip): {}", p.drivers, p.folds, p.verdict));
+        lines.push(format!(
+            "  personalisation ({} drivers, {} folds stratified by driver): {}",
+            p.drivers, p.folds, p.verdict
+        ));
     }
     let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
     if !names.is_empty() {

@@ -126,19 +126,36 @@ pub fn drivers(c: &CalibrationReport, roc: Option<&RocSummary>, figs: &Figures) 
     match roc.and_then(|r| r.personalisation.as_ref()) {
         Some(p) => {
             paragraphs.push(format!("Does personalisation help? {}. {}", p.verdict, p.method));
+            let opt = |x: Option<f64>| x.map_or_else(|| "beyond the curve".to_string(), |v| num(v, 3));
+            let mean = |x: Option<f64>| x.map_or_else(|| "n/a".to_string(), |v| num(v, 3));
             let mut rows = vec![
-                vec!["population".to_string(), num(p.auc_population, 3)],
-                vec!["each driver's own".to_string(), num(p.auc_driver, 3)],
+                vec![
+                    "population".to_string(),
+                    num(p.support_population.fpr_max, 3),
+                    mean(p.support.mean_tpr_b),
+                    num(p.auc_population, 3),
+                ],
+                vec![
+                    "each driver's own".to_string(),
+                    num(p.support_driver.fpr_max, 3),
+                    mean(p.support.mean_tpr_a),
+                    num(p.auc_driver, 3),
+                ],
             ];
             for t in &p.tpr_at_fpr {
-                rows[0].push(num(t.population, 3));
-                rows[1].push(num(t.driver, 3));
+                rows[0].push(opt(t.population));
+                rows[1].push(opt(t.driver));
             }
-            let mut header = vec!["thresholds".to_string(), "AUC (risk_thr1)".to_string()];
+            let mut header = vec![
+                "thresholds".to_string(),
+                "curve ends at FPR".to_string(),
+                format!("mean TPR over FPR ≤ {}", num(p.support.support_fpr, 3)),
+                "full-range AUC (chord included; reference only)".to_string(),
+            ];
             header.extend(p.tpr_at_fpr.iter().map(|t| format!("TPR at FPR {}", num(t.fpr, 2))));
             tables.push(Table {
                 caption: format!(
-                    "Out of sample, {} dangerous and {} normal cases of {} drivers, {} folds by trip",
+                    "Out of sample, {} dangerous and {} normal cases of {} drivers, {} folds stratified by driver",
                     p.dangerous, p.normal, p.drivers, p.folds
                 ),
                 header,
