@@ -256,7 +256,7 @@ pub(crate) fn personalisation(
             driver_names.len()
         )
     } else {
-        verdict(&support, driver_names.len())
+        verdict(&support, &tpr_at_fpr, driver_names.len())
     };
     Ok(Personalisation {
         method: format!(
@@ -287,9 +287,9 @@ pub(crate) fn personalisation(
 }
 
 /// The answer in words from the support comparison `t` (own = a, population = b): a gain, a loss, no difference
-/// at this sample size, or why there is no test — no significance verdict below [`super::MIN_CLUSTERS`] drivers
+/// at this sample size, or why there is no test (with the TPRs `at` fixed FPRs inside both supports, untested) — no significance verdict below [`super::MIN_CLUSTERS`] drivers
 /// (docs/statistics.md "Few clusters") nor over a support narrower than `MIN_SUPPORT_FPR`.
-fn verdict(t: &super::SupportTest, drivers: usize) -> String {
+fn verdict(t: &super::SupportTest, at: &[TprAtFpr], drivers: usize) -> String {
     let s = t.support_fpr;
     let what = match (t.mean_tpr_a, t.mean_tpr_b, t.diff_ci) {
         (Some(a), Some(b), Some(ci)) => format!(
@@ -299,7 +299,19 @@ fn verdict(t: &super::SupportTest, drivers: usize) -> String {
             ci.hi
         ),
         (Some(a), Some(b), None) => format!("mean TPR over FPR <= {s:.3}: own {a:.3} vs population {b:.3}"),
-        _ => return format!("not evaluable: the sweeps' common support ends at FPR {s:.3} (operating points only)"),
+        _ => {
+            let at: Vec<String> = at
+                .iter()
+                .filter_map(|x| {
+                    Some(format!("at FPR {}: own {:.3} vs population {:.3}", x.fpr, x.driver?, x.population?))
+                })
+                .collect();
+            let read = if at.is_empty() { String::new() } else { format!("; TPR {} (untested)", at.join(", ")) };
+            return format!(
+                "not evaluable: the sweeps' common support ends at FPR {s:.3}, narrower than {}{read}",
+                super::compare::MIN_SUPPORT_FPR
+            );
+        }
     };
     if drivers < super::MIN_CLUSTERS {
         return format!(
@@ -368,7 +380,7 @@ mod tests {
             let (od, on, pd, pn) = (arm(1.0), arm(0.0), arm(1.0), arm(0.0));
             let boot = BootstrapSettings { replicates: 200, seed: seed * 100_000 + r as u64, ..Default::default() };
             let (_, _, t) = compare_over_support(&sweep(&od, &on), &sweep(&pd, &pn), &cl, &cl, &boot);
-            claims += usize::from(verdict(&t, drivers).starts_with("drivers' own thresholds warn"));
+            claims += usize::from(verdict(&t, &[], drivers).starts_with("drivers' own thresholds warn"));
         }
         claims as f64 / reps as f64
     }
