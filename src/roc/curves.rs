@@ -182,7 +182,7 @@ pub(crate) fn curves(d: &[CaseScore], n: &[CaseScore], sweeps: &Sweeps) -> Vec<C
         Curve {
             name: "risk_thr1",
             description: format!(
-                "RL >= 1 (eq. 7) with thr1 = threshold (1/s), PR1 threshold fixed at {} s",
+                "RL >= 1 (eq. 7) with thr1 = threshold (1/s), PR1 threshold fixed at {:.3} s",
                 sweeps.pr1_fixed
             ),
             thresholds: sweeps.thr1.clone(),
@@ -192,7 +192,7 @@ pub(crate) fn curves(d: &[CaseScore], n: &[CaseScore], sweeps: &Sweeps) -> Vec<C
         Curve {
             name: "risk_pr1",
             description: format!(
-                "RL >= 1 (eq. 7) with PR1 threshold tm_pr1 = threshold (s), thr1 fixed at {} 1/s",
+                "RL >= 1 (eq. 7) with PR1 threshold tm_pr1 = threshold (s), thr1 fixed at {:.3} 1/s",
                 sweeps.thr1_fixed
             ),
             thresholds: sweeps.pr1.clone(),

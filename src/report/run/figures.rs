@@ -45,8 +45,8 @@ fn detector_name(d: &str, s: &RocSummary) -> (String, CurveStyle) {
         "ttc" => ("TTC ≤ θ".into(), CurveStyle::Line),
         "thw" => ("THW ≤ θ".into(), CurveStyle::Line),
         "tm" => ("TM ≤ θ".into(), CurveStyle::Line),
-        "risk_thr1" => (format!("RL ≥ 1, thr1 swept (PR1 at TM = {} s)", s.pr1_fixed), CurveStyle::Plus),
-        "risk_pr1" => (format!("RL ≥ 1, PR1 swept (thr1 = {} 1/s)", s.thr1_fixed), CurveStyle::Plus),
+        "risk_thr1" => (format!("RL ≥ 1, thr1 swept (PR1 at TM = {:.3} s)", s.pr1_fixed), CurveStyle::Plus),
+        "risk_pr1" => (format!("RL ≥ 1, PR1 swept (thr1 = {:.3} 1/s)", s.thr1_fixed), CurveStyle::Plus),
         other => (other.to_string(), CurveStyle::Line),
     }
 }
