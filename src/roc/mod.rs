@@ -417,7 +417,7 @@ pub struct RocSummary {
     /// Minimum warning lead, s: every case's scored window ends this long before its onset.
     pub min_lead_s: f64,
     /// How long a gap closed to <= 0 must last before it counts as an overlap (RL3, TTC = 0), s: the controller's
-    /// `[replay.controller] overlap_confirm_s` (docs/statistics.md "Overlaps").
+    /// `[replay.controller] overlap_confirm_s` (docs/statistics.md "Detectors").
     pub overlap_confirm_s: f64,
     /// PR1 threshold held fixed in `risk_thr1`, s.
     pub pr1_fixed: f64,
