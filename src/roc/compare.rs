@@ -223,6 +223,17 @@ pub(crate) fn step_pauc(points: &[stats::RocPoint], s: f64) -> f64 {
     area
 }
 
+/// Mean TPR of curves `a` and `b` over the common support [0, s] and their difference: the step area of each
+/// (its first `caps` points, those of the full sample with FPR ≤ s) divided by s; NaN when s = 0. The statistic
+/// of every support test (here and the personalisation's).
+pub(crate) fn support_means(a: &[stats::RocPoint], b: &[stats::RocPoint], s: f64, caps: (usize, usize)) -> [f64; 3] {
+    if s <= 0.0 {
+        return [f64::NAN; 3];
+    }
+    let (ma, mb) = (step_pauc(&a[..caps.0.min(a.len())], s) / s, step_pauc(&b[..caps.1.min(b.len())], s) / s);
+    [ma, mb, ma - mb]
+}
+
 /// The primary comparison's statistic for one set of case weights: algorithm TPR and FPR at RL ≥ 1 (hits
 /// `hit_d`, `hit_n`), then for each comparator (its points truncated to its cap) its TPR at the matched FPR and
 /// the difference. Shared by [`analyse`] and the null simulation.
@@ -347,12 +358,7 @@ pub(crate) fn analyse(
             out.push(out[a * n_curve] - out[b * n_curve]);
         }
         for &(a, b, s, ka, kb) in &support_pairs {
-            let (ma, mb) = if s > 0.0 {
-                (step_pauc(&pts[a][..ka], s) / s, step_pauc(&pts[b][..kb], s) / s)
-            } else {
-                (f64::NAN, f64::NAN)
-            };
-            out.extend([ma, mb, ma - mb]);
+            out.extend(support_means(&pts[a], &pts[b], s, (ka, kb)));
         }
         for (a, b, g, ka, kb) in &band_pairs {
             for &f in g {

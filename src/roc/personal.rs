@@ -95,8 +95,9 @@ fn tpr_at(pts: &[stats::RocPoint], fpr: f64) -> Option<f64> {
     (fpr <= last.fpr + 1e-12).then(|| super::compare::tpr_at(pts, fpr))
 }
 
-/// The arms' comparison over their common support (module docs): own (`od`, `on`) against population (`pd`,
-/// `pn`) curves on the same cases, clusters `cd`/`cn` (drivers).
+/// The arms' comparison over their common support (module docs): the `own` curve against the `pop` curve on the
+/// same cases, dangerous cases' clusters `cd` and normal cases' `cn` (drivers); returns (population support, own
+/// support, the test with own = a).
 pub(crate) fn compare_over_support(
     own: &Curve,
     pop: &Curve,
@@ -104,19 +105,14 @@ pub(crate) fn compare_over_support(
     cn: &[usize],
     bootstrap: &BootstrapSettings,
 ) -> (super::Support, super::Support, super::SupportTest) {
-    use super::compare::{cap, step_pauc, weights};
+    use super::compare::{cap, support_means, weights};
     let (nd, nn) = (own.first_d.len(), own.first_n.len());
     let full = [own.points(&vec![1; nd], &vec![1; nn]), pop.points(&vec![1; nd], &vec![1; nn])];
     let sup = super::compare::supports(&full);
     let s = sup[0].fpr_max.min(sup[1].fpr_max);
     let (ko, kp) = (cap(&full[0], s), cap(&full[1], s));
     let statistic = |wd: &[usize], wn: &[usize]| -> Vec<f64> {
-        if s <= 0.0 {
-            return vec![f64::NAN; 3];
-        }
-        let (a, b) = (own.points(wd, wn), pop.points(wd, wn));
-        let (ma, mb) = (step_pauc(&a[..ko.min(a.len())], s) / s, step_pauc(&b[..kp.min(b.len())], s) / s);
-        vec![ma, mb, ma - mb]
+        support_means(&own.points(wd, wn), &pop.points(wd, wn), s, (ko, kp)).to_vec()
     };
     let est = statistic(&vec![1; nd], &vec![1; nn]);
     let cluster_of: Vec<usize> = cd.iter().chain(cn).copied().collect();

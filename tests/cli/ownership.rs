@@ -4,26 +4,8 @@
 //! folder holding a calibration or ROC that `extract` would delete; and a clean rerun leaves a header-only
 //! warnings list, never the old rows.
 
-use crate::{exit, ndrisk, repo, s};
-use std::collections::BTreeMap;
+use crate::{exit, ndrisk, repo, s, snap};
 use std::path::{Path, PathBuf};
-
-/// Every file under `dir` (relative path → bytes).
-fn snap(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    fn walk(root: &Path, dir: &Path, out: &mut BTreeMap<String, Vec<u8>>) {
-        for e in std::fs::read_dir(dir).unwrap().flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                walk(root, &p, out);
-            } else {
-                out.insert(p.strip_prefix(root).unwrap().display().to_string(), std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    let mut out = BTreeMap::new();
-    walk(dir, dir, &mut out);
-    out
-}
 
 /// A copy of the fixture trip `fixtures/synth/csv/trip_0000` under `root/logs/trip_0000` (LOGS = `root/logs`).
 fn logs(root: &Path) -> PathBuf {

@@ -255,15 +255,7 @@ fn replay_of_0_of_n_events_exits_1_and_keeps_the_old_outputs() {
     write_tables(&good, &t).unwrap();
     let out = dir.path().join("out");
     exit(&ndrisk(&["replay", &s(&good), "--calibration", &paper_cal(), "--out", &s(&out), "--no-plots"]), 0, "good");
-    let before: Vec<(std::ffi::OsString, Vec<u8>)> = {
-        let mut v: Vec<_> = std::fs::read_dir(&out)
-            .unwrap()
-            .flatten()
-            .map(|e| (e.file_name(), std::fs::read(e.path()).unwrap()))
-            .collect();
-        v.sort();
-        v
-    };
+    let before = crate::snap(&out);
     // Every event too short or with the lead lost: 0 of 2 replayed.
     let bad = dir.path().join("bad");
     let mut t = EventTables::default();
@@ -277,15 +269,7 @@ fn replay_of_0_of_n_events_exits_1_and_keeps_the_old_outputs() {
     exit(&r, 1, "replay of 0 of 2 events");
     let err = String::from_utf8_lossy(&r.stderr);
     assert!(err.contains("replayed 0 of 2 event(s)"), "{err}");
-    let after: Vec<(std::ffi::OsString, Vec<u8>)> = {
-        let mut v: Vec<_> = std::fs::read_dir(&out)
-            .unwrap()
-            .flatten()
-            .map(|e| (e.file_name(), std::fs::read(e.path()).unwrap()))
-            .collect();
-        v.sort();
-        v
-    };
+    let after = crate::snap(&out);
     assert_eq!(after, before, "the previous replay is byte-identical");
 }
 
